@@ -1,0 +1,186 @@
+"""Error metrics of an estimate against a reference time series.
+
+The observer of eqs. 22-25 is judged by how its errors θ̃ = θ̂ − θ, dθ̃/dt, ũ(t,l),
+EI ũ''(t,0), EI ũ'''(t,0) and the field error ‖ũ(t,·)‖ decay. Every error signal is reduced
+to a magnitude m(t) (absolute value, or the Euclidean norm over joints) and summarised by
+`ErrorMetrics`.
+
+Definitions (also in docs/evaluation.md)
+----------------------------------------
+* RMS: ``sqrt(∫ m² dt / T)`` over the sampled span T (trapezoidal rule), so uneven sample
+  times are weighted by the time they cover.
+* max, final: the largest and the last sampled magnitude.
+* settling time to x % (x = 5, 1): the time, from the first sample, after which m(t) stays at or
+  below ``x/100 · m_ref`` up to the end of the record. The crossing is interpolated linearly
+  between the last sample above and the first sample below the threshold. ``None`` when the
+  last sample is still above it (not settled within the record).
+* m_ref is the **peak** magnitude of the record. For θ̃ this is the initial error (the observer
+  starts offset, θ̂(0) = θ(0) + observer.initial_offset, and the error decays from there). The
+  rate and beam errors start at zero (θ̂̇(0) = θ̇(0) = 0 and both beams start at rest), so the
+  "initial error" of the issue's wording is zero for them; their peak is the only scale that
+  makes a percentage meaningful.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.integrate import trapezoid
+
+SETTLING_FRACTIONS = (0.05, 0.01)
+"""Fractions of the peak error for the settling times (5 % and 1 %)."""
+
+
+@dataclass(frozen=True)
+class ErrorMetrics:
+    """Summary of one error signal.
+
+    Attributes
+    ----------
+    name : str
+        Quantity, e.g. ``'θ̃'`` or ``"EI ũ''(t,0)"``.
+    unit : str
+        SI unit of the values, e.g. ``'rad'``.
+    samples : int
+        Number of samples compared.
+    initial : float
+        Magnitude at the first sample [unit].
+    rms : float
+        Time-weighted root mean square of the magnitude [unit].
+    max : float
+        Peak magnitude [unit], the reference of the settling times.
+    t_max : float
+        Time of the peak, from the first sample [s].
+    final : float
+        Magnitude at the last sample [unit].
+    t_5pct, t_1pct : float | None
+        Time, from the first sample, to enter and stay within 5 % / 1 % of the peak [s];
+        ``None`` if the record ends outside the band.
+    """
+
+    name: str
+    unit: str
+    samples: int
+    initial: float
+    rms: float
+    max: float
+    t_max: float
+    final: float
+    t_5pct: float | None
+    t_1pct: float | None
+
+    def as_dict(self) -> dict[str, object]:
+        """Return the metrics as a JSON-ready dict."""
+        return asdict(self)
+
+
+def magnitude(error: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Return |e(t)| for a scalar signal (n,) or the Euclidean norm ‖e(t)‖ for (n, k)."""
+    values = np.asarray(error, dtype=np.float64)
+    if values.ndim == 1:
+        return np.abs(values)
+    return np.asarray(np.linalg.norm(values.reshape(values.shape[0], -1), axis=1))
+
+
+def settling_time(
+    t: NDArray[np.float64], mag: NDArray[np.float64], threshold: float
+) -> float | None:
+    """Time from ``t[0]`` after which ``mag`` stays at or below ``threshold`` [s].
+
+    Parameters
+    ----------
+    t : NDArray[np.float64]
+        Sample times, shape (n,), increasing [s].
+    mag : NDArray[np.float64]
+        Error magnitude at ``t``, shape (n,) [unit].
+    threshold : float
+        Band half-width [unit].
+
+    Returns
+    -------
+    float | None
+        The interpolated time of the last upward-to-downward crossing of ``threshold``, 0 if
+        the signal never exceeds it, ``None`` if the last sample exceeds it.
+    """
+    above = np.flatnonzero(mag > threshold)
+    if above.size == 0:
+        return 0.0
+    last = int(above[-1])
+    if last == mag.size - 1:
+        return None
+    # Linear interpolation of the crossing between sample `last` (above) and `last + 1`.
+    m0, m1 = float(mag[last]), float(mag[last + 1])
+    t0, t1 = float(t[last]), float(t[last + 1])
+    crossing = t0 + (t1 - t0) * (m0 - threshold) / (m0 - m1)
+    return crossing - float(t[0])
+
+
+def error_metrics(
+    name: str, unit: str, t: NDArray[np.float64], error: NDArray[np.float64]
+) -> ErrorMetrics:
+    """Summarise an error signal e(t) = estimate − reference.
+
+    Parameters
+    ----------
+    name : str
+        Quantity name for tables and JSON.
+    unit : str
+        SI unit of ``error``.
+    t : NDArray[np.float64]
+        Sample times, shape (n,), increasing, n ≥ 1 [s].
+    error : NDArray[np.float64]
+        Error samples, shape (n,) or (n, k) (norm over the trailing axes) [unit].
+
+    Returns
+    -------
+    ErrorMetrics
+        RMS, max, final and the 5 % / 1 % settling times (module docstring).
+    """
+    times = np.asarray(t, dtype=np.float64)
+    mag = magnitude(error)
+    if times.shape != mag.shape or times.size == 0:
+        msg = f'{name}: {times.size} times for {mag.size} error samples'
+        raise ValueError(msg)
+    span = float(times[-1] - times[0])
+    if span > 0.0:
+        rms = float(np.sqrt(trapezoid(mag**2, times) / span))
+    else:
+        rms = float(np.sqrt(np.mean(mag**2)))
+    peak_index = int(np.argmax(mag))
+    peak = float(mag[peak_index])
+    t_5pct, t_1pct = (settling_time(times, mag, f * peak) for f in SETTLING_FRACTIONS)
+    return ErrorMetrics(
+        name=name,
+        unit=unit,
+        samples=int(mag.size),
+        initial=float(mag[0]),
+        rms=rms,
+        max=peak,
+        t_max=float(times[peak_index] - times[0]),
+        final=float(mag[-1]),
+        t_5pct=t_5pct,
+        t_1pct=t_1pct,
+    )
+
+
+def beam_rms(r: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[np.float64]:
+    """RMS over the beam of a field sampled at points r_k: ``sqrt(∫₀ˡ u² dr / l)``.
+
+    This is the L2 norm ‖u(t,·)‖ divided by √l, so that it keeps the unit of u [m].
+
+    Parameters
+    ----------
+    r : NDArray[np.float64]
+        Sample abscissae r_k from the clamp, shape (p,), increasing, r_0 = 0, r_{p-1} = l [m].
+    u : NDArray[np.float64]
+        Field values at r_k, shape (n, p) (one row per time) [m].
+
+    Returns
+    -------
+    NDArray[np.float64]
+        Shape (n,) [m].
+    """
+    length = float(r[-1] - r[0])
+    return np.asarray(np.sqrt(trapezoid(np.asarray(u) ** 2, r, axis=-1) / length))
