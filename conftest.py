@@ -1,0 +1,17 @@
+"""Root pytest configuration: the opt-in ``slow`` marker (``pytest --runslow``)."""
+
+import pytest
+
+
+def pytest_addoption(parser: pytest.Parser) -> None:
+    parser.addoption('--runslow', action='store_true', default=False,
+                     help='also run tests marked slow (long studies)')
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    if config.getoption('--runslow'):
+        return
+    skip_slow = pytest.mark.skip(reason='slow study: run with --runslow')
+    for item in items:
+        if 'slow' in item.keywords:
+            item.add_marker(skip_slow)

@@ -1,0 +1,1 @@
+"""The ``flexbeam`` command-line dispatcher and the embedded SIL runner."""

@@ -1,0 +1,41 @@
+"""ament_python build of flexbeam_bringup (colcon); pip users install the root pyproject.toml."""
+
+from glob import glob
+import os
+
+from setuptools import find_packages, setup
+
+package_name = 'flexbeam_bringup'
+
+
+def _share(subdir: str, pattern: str) -> tuple[str, list[str]]:
+    # colcon installs data files relative to this directory; empty globs install nothing.
+    return (os.path.join('share', package_name, subdir), sorted(glob(pattern)))
+
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test', 'test.*']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        _share('launch', 'launch/*.launch.py'),
+        _share('config', 'config/*.yaml'),
+        _share('urdf', 'urdf/*'),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='flexbeam developers',
+    maintainer_email='flexbeam@example.com',
+    description=(
+        'flexbeam bringup: the flexbeam command-line dispatcher and the embedded '
+        'software-in-the-loop runner (flexbeam sil)'
+    ),
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'flexbeam = flexbeam_bringup.cli:main',
+        ],
+    },
+)

@@ -1,0 +1,1 @@
+"""The flexbeam controller: the observer-based joint law of eq. 51 and variants."""
