@@ -1,0 +1,94 @@
+r"""Joint-rate estimate for position-only JointState input (a "dirty derivative").
+
+The observer of eqs. 23-25 needs the measured joint rates θ̇. A driver that publishes positions
+only leaves ``JointState.velocity`` empty; the rate is then estimated from the sampled θ by a
+second-order low-pass differentiator,
+
+.. math::
+
+    \hat{\dot\theta}(s) = \frac{s\,\omega_c^2}{s^2 + \sqrt{2}\,\omega_c s + \omega_c^2}
+    \,\theta(s), \qquad \omega_c = 2\pi f_c,
+
+i.e. the derivative of θ passed through a Butterworth low-pass of cut-off ``f_c``
+(``observer.velocity_filter_hz``). Its rate estimate lags the true rate by about
+√2/ω_c (4.5 ms at 50 Hz) and is unbiased for a ramp.
+
+Between two samples θ is interpolated linearly (first-order hold), and the filter is
+discretised exactly for each interval, so non-uniform sample times need no special care.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.linalg import expm
+
+FloatArray = NDArray[np.float64]
+
+
+class VelocityFilter:
+    """Second-order low-pass differentiator for each joint, fed with timestamped θ samples.
+
+    Parameters
+    ----------
+    cutoff_hz : float
+        Cut-off frequency f_c of the Butterworth low-pass [Hz], > 0.
+    initial_position : array_like, shape (n,)
+        First sample θ(t0) [rad]; the filter starts at rest there (θ̇ estimate 0).
+
+    Notes
+    -----
+    The state per joint is ``z = (y, v)`` with ``ẏ = v`` and
+    ``v̇ = ω_c² (θ(t) − y) − √2 ω_c v``; ``v`` is the rate estimate [rad/s]. For
+    θ(t) = θ_k + s (t − t_k) on the interval the solution is exact: the 4×4 augmented matrix
+    ``[[F, g, 0], [0, 0, 1], [0, 0, 0]]`` with ``F = [[0, 1], [−ω², −√2 ω]]`` and
+    ``g = (0, ω²)`` is exponentiated once per interval (it is the same for all joints).
+    """
+
+    def __init__(self, cutoff_hz: float, initial_position: NDArray[np.float64]) -> None:
+        if not (math.isfinite(cutoff_hz) and cutoff_hz > 0.0):
+            msg = f'velocity filter cut-off must be a positive frequency, got {cutoff_hz!r} Hz'
+            raise ValueError(msg)
+        self._omega = 2.0 * math.pi * cutoff_hz
+        self._position = np.array(initial_position, dtype=float)
+        self._y = self._position.copy()
+        self._v = np.zeros_like(self._y)
+
+    @property
+    def rate(self) -> FloatArray:
+        """The current rate estimate dθ/dt [rad/s], shape (n,)."""
+        return self._v.copy()
+
+    def update(self, dt: float, position: NDArray[np.float64]) -> FloatArray:
+        """Advance by ``dt`` to the new sample ``position`` and return the rate estimate.
+
+        Parameters
+        ----------
+        dt : float
+            Time since the previous sample [s], > 0.
+        position : array_like, shape (n,)
+            Joint angles θ at the new sample [rad].
+
+        Returns
+        -------
+        numpy.ndarray, shape (n,)
+            Rate estimate at the new sample [rad/s].
+        """
+        position = np.asarray(position, dtype=float)
+        w = self._omega
+        augmented = np.zeros((4, 4))
+        augmented[0, 1] = 1.0
+        augmented[1, 0] = -w * w
+        augmented[1, 1] = -math.sqrt(2.0) * w
+        augmented[1, 2] = w * w
+        augmented[2, 3] = 1.0
+        transition = expm(augmented * dt)
+        slope = (position - self._position) / dt
+        # Each joint's augmented state is (y, v, θ at the interval start, slope).
+        stacked = np.vstack([self._y, self._v, self._position, slope])
+        advanced = transition @ stacked
+        self._y, self._v = advanced[0], advanced[1]
+        self._position = position.copy()
+        return self._v.copy()
