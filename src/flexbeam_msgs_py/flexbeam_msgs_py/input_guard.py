@@ -1,0 +1,328 @@
+"""Validation of every sample that enters a flexbeam core: the one gate for bad input.
+
+Real joint drivers and networks deliver broken data now and then. Wherever a message enters
+(observer, controller, plant, ``flexbeam eval``) it passes an `InputGuard` first, so that
+nothing broken reaches the numerics and the node keeps running. The defined behaviour:
+
+================  ==============================================  =========================
+reason            condition                                       behaviour
+================  ==============================================  =========================
+``malformed``     the message cannot be converted at all          sample dropped
+``non_finite``    NaN or ±inf in any array                        sample dropped
+``wrong_length``  an array has the wrong length                   sample dropped
+``missing_joint`` a configured joint is not in ``name``           sample dropped
+``duplicate_joint`` a joint name occurs twice                     sample dropped
+``bad_stamp``     the stamp is not finite                         sample dropped
+``time_repeated`` the stamp equals the last accepted one          sample dropped
+``time_backwards`` the stamp is older than the last accepted one  sample dropped
+``gap``           more than ``gap_periods`` periods since the     sample used, verdict
+                  last accepted sample                            ``RESTART``
+``clock_reset``   the stamp jumped back by more than              sample used, verdict
+                  ``gap_periods`` periods (simulator restarted,   ``RESTART``
+                  bag replayed from the start)
+================  ==============================================  =========================
+
+``RESTART`` tells the consumer that its state no longer connects to the new sample: the
+observer re-initialises its joint estimate from the measurement instead of integrating eqs.
+23-25 across the gap with inputs held for many periods (short gaps, up to ``gap_periods``,
+are integrated across as usual). A small backwards step is a reordered or duplicated message
+and is dropped, a big one is a new time base and restarts, so a restarted simulator is not
+ignored until its clock catches up.
+
+Every event is counted per reason (`InputGuard.counts`) and reported through a warning that
+is rate-limited per reason to one every ``warn_interval`` seconds of wall time; the next
+warning says how many similar events it suppressed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+import enum
+import logging
+import math
+import time
+from typing import TypeVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+from flexbeam_msgs_py.errors import MessageError
+
+T = TypeVar('T')
+
+DROP_REASONS = (
+    'malformed',
+    'non_finite',
+    'wrong_length',
+    'missing_joint',
+    'duplicate_joint',
+    'bad_stamp',
+    'time_repeated',
+    'time_backwards',
+)
+"""Reasons for which a sample is dropped."""
+
+RESTART_REASONS = ('gap', 'clock_reset')
+"""Reasons for which a sample is used but the consumer restarts from it."""
+
+_CONVERSION_ERRORS = (
+    MessageError,
+    ValueError,
+    TypeError,
+    IndexError,
+    AttributeError,
+    OverflowError,
+)
+# What converting a hostile message can raise: contract violations (MessageError), and what
+# numpy and attribute access raise on fields of the wrong type or shape.
+
+
+class Verdict(enum.Enum):
+    """What the consumer does with a sample."""
+
+    ACCEPT = 'accept'
+    """Use the sample."""
+    DROP = 'drop'
+    """Ignore the sample; keep the previous state."""
+    RESTART = 'restart'
+    """Use the sample, re-initialising the state from it (after a gap or a clock reset)."""
+
+
+@dataclass(frozen=True)
+class Admission:
+    """The guard's decision on one sample.
+
+    Attributes
+    ----------
+    verdict : Verdict
+        What to do with the sample.
+    reason : str or None
+        One of `DROP_REASONS` or `RESTART_REASONS`; None for a plain accept.
+    """
+
+    verdict: Verdict
+    reason: str | None = None
+
+    @property
+    def usable(self) -> bool:
+        """True when the sample may be used (ACCEPT or RESTART)."""
+        return self.verdict is not Verdict.DROP
+
+
+class InputGuard:
+    """Validates the samples of one input stream; counts and reports what it rejects.
+
+    Parameters
+    ----------
+    source : str
+        Name of the stream in warnings, e.g. ``'observer /joint_states'``.
+    lengths : Mapping[str, int]
+        Expected length of each array of a sample, e.g. ``{'position': 3, 'velocity': 3}``.
+    period : float
+        Nominal sample period [s] (1/sim.rate_hz), the unit of ``gap_periods``.
+    optional : frozenset of str, optional
+        Arrays that may also be empty (JointState.velocity when only θ is measured).
+    gap_periods : int, optional
+        A sample more than this many periods after (or before) the last accepted one is a gap
+        (a clock reset) and gets the verdict RESTART.
+    warn_interval : float, optional
+        Minimum wall time between two warnings of the same reason [s].
+    warn : Callable[[str], None], optional
+        Where warnings go (a node passes ``node.get_logger().warning``); default the
+        ``flexbeam.input`` logger.
+    clock : Callable[[], float], optional
+        Monotonic wall clock [s] for the rate limit (injectable for tests).
+    """
+
+    def __init__(
+        self,
+        source: str,
+        lengths: Mapping[str, int],
+        period: float,
+        *,
+        optional: frozenset[str] = frozenset(),
+        gap_periods: int = 20,
+        warn_interval: float = 1.0,
+        warn: Callable[[str], None] | None = None,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        self._source = source
+        self._lengths = dict(lengths)
+        self._optional = optional
+        self._gap = gap_periods * period
+        self._warn_interval = warn_interval
+        self._warn = warn if warn is not None else logging.getLogger('flexbeam.input').warning
+        self._clock = clock
+        self._last_t: float | None = None
+        self._counts = dict.fromkeys(DROP_REASONS + RESTART_REASONS, 0)
+        self._last_warning: dict[str, float] = {}
+        self._suppressed: dict[str, int] = {}
+        self.accepted = 0
+        """Number of usable samples (ACCEPT or RESTART)."""
+
+    @property
+    def counts(self) -> dict[str, int]:
+        """Events so far per reason (a copy)."""
+        return dict(self._counts)
+
+    @property
+    def dropped(self) -> int:
+        """Number of samples dropped so far."""
+        return sum(self._counts[reason] for reason in DROP_REASONS)
+
+    @property
+    def last_time(self) -> float | None:
+        """Stamp of the last usable sample [s], None before the first."""
+        return self._last_t
+
+    def convert(self, decode: Callable[[], T]) -> T | None:
+        """Run a message conversion; a conversion error becomes a counted drop.
+
+        Parameters
+        ----------
+        decode : Callable[[], T]
+            The conversion, e.g. ``lambda: joint_state_to_arrays(msg, joints)``.
+
+        Returns
+        -------
+        T or None
+            The conversion's result, or None when it raised (the sample is dropped).
+        """
+        try:
+            return decode()
+        except _CONVERSION_ERRORS as err:
+            self.reject(_classify(err), f'{type(err).__name__}: {err}')
+            return None
+
+    def admit(
+        self,
+        t: float | None,
+        *,
+        names: object = None,
+        joints: tuple[str, ...] = (),
+        **arrays: object,
+    ) -> Admission:
+        """Check one sample and decide what to do with it.
+
+        Parameters
+        ----------
+        t : float or None
+            Stamp of the sample [s]; None for messages without a stamp (Float64MultiArray
+            torque commands), which skips the time checks.
+        names : sequence of str, optional
+            JointState.name, checked against ``joints`` when given.
+        joints : tuple of str, optional
+            The joints the consumer needs (parameter ``joints``).
+        **arrays : array_like
+            The sample's arrays by name; each must have the length given in ``lengths``.
+
+        Returns
+        -------
+        Admission
+            The verdict and its reason.
+        """
+        problem = self._array_problem(arrays) or _name_problem(names, joints)
+        if problem is not None:
+            return self.reject(*problem)
+        if t is None:
+            self.accepted += 1
+            return Admission(Verdict.ACCEPT)
+        return self._admit_time(t)
+
+    def reject(self, reason: str, detail: str) -> Admission:
+        """Count a dropped sample and warn (rate-limited); return the DROP admission."""
+        self._record(reason, detail)
+        return Admission(Verdict.DROP, reason)
+
+    def _admit_time(self, t: object) -> Admission:
+        try:
+            stamp = float(t)  # type: ignore[arg-type]
+        except (TypeError, ValueError):
+            return self.reject('bad_stamp', f'stamp {t!r} is not a number')
+        if not math.isfinite(stamp):
+            return self.reject('bad_stamp', f'stamp {stamp} is not finite')
+        last = self._last_t
+        admission = Admission(Verdict.ACCEPT)
+        if last is not None:
+            step = stamp - last
+            if step == 0.0:
+                return self.reject('time_repeated', f'stamp {stamp:.9f} s repeated')
+            if -step > self._gap:
+                admission = Admission(Verdict.RESTART, 'clock_reset')
+                self._record('clock_reset', f'time jumped back from {last:.6f} s to {stamp:.6f} s')
+            elif step < 0.0:
+                return self.reject(
+                    'time_backwards', f'stamp {stamp:.9f} s older than last {last:.9f} s'
+                )
+            elif step > self._gap:
+                admission = Admission(Verdict.RESTART, 'gap')
+                self._record('gap', f'{step:.6f} s without a sample (from {last:.6f} s)')
+        self._last_t = stamp
+        self.accepted += 1
+        return admission
+
+    def _array_problem(self, arrays: Mapping[str, object]) -> tuple[str, str] | None:
+        for key, value in arrays.items():
+            try:
+                array: NDArray[np.float64] = np.asarray(value, dtype=np.float64)
+            except (TypeError, ValueError, OverflowError) as err:
+                return 'malformed', f'{key}: {type(err).__name__}: {err}'
+            expected = self._lengths[key]
+            empty_ok = key in self._optional and array.size == 0
+            if array.ndim != 1 or (array.shape[0] != expected and not empty_ok):
+                return 'wrong_length', f'{key} has shape {array.shape}, expected ({expected},)'
+            if not np.all(np.isfinite(array)):
+                return 'non_finite', f'{key} = {array.tolist()} is not finite'
+        return None
+
+    def _record(self, reason: str, detail: str) -> None:
+        self._counts[reason] += 1
+        now = self._clock()
+        last = self._last_warning.get(reason)
+        if last is not None and now - last < self._warn_interval:
+            self._suppressed[reason] = self._suppressed.get(reason, 0) + 1
+            return
+        self._last_warning[reason] = now
+        suppressed = self._suppressed.pop(reason, 0)
+        verb = 'restarting from' if reason in RESTART_REASONS else 'dropped'
+        more = f' ({suppressed} similar suppressed)' if suppressed else ''
+        self._warn(
+            f'{self._source}: {verb} sample: {reason}: {detail}; '
+            f'{self._counts[reason]} so far{more}'
+        )
+
+
+def _name_problem(names: object, joints: tuple[str, ...]) -> tuple[str, str] | None:
+    if names is None:
+        return None
+    try:
+        listed = [str(name) for name in names]  # type: ignore[attr-defined]
+    except TypeError as err:
+        return 'malformed', f'name: {err}'
+    seen: set[str] = set()
+    for name in listed:
+        if name in seen:
+            return 'duplicate_joint', f'joint {name!r} appears twice in {listed}'
+        seen.add(name)
+    missing = [joint for joint in joints if joint not in seen]
+    if missing:
+        return 'missing_joint', f'joints {missing} missing from {listed}'
+    return None
+
+
+def _classify(err: Exception) -> str:
+    """Map a conversion error to a reason (MessageError text names the rule it broke)."""
+    if not isinstance(err, MessageError):
+        return 'malformed'
+    text = str(err).lower()
+    for reason, words in (
+        ('duplicate_joint', ('duplicate', 'twice')),
+        ('missing_joint', ('missing',)),
+        ('non_finite', ('finite', 'nan', 'inf')),
+        ('wrong_length', ('length', 'shape')),
+        ('bad_stamp', ('stamp',)),
+    ):
+        if any(word in text for word in words):
+            return reason
+    return 'malformed'

@@ -1,0 +1,130 @@
+"""Detection of a numerical blow-up of the plant, so that it stops instead of publishing garbage.
+
+Two symptoms are checked after every step:
+
+* a non-finite state (NaN or ±inf in θ, q, θ̇, q̇): the integrator has already failed;
+* mechanical energy E (kinetic + elastic + gravitational, the plant model's own energy)
+  growing beyond what the joint torques put in. Over one period h the torque τ is held, so
+  the work it does is exactly ``W = τ·(θ(t+h) − θ(t))``, whatever the integrator. The balance
+  ``E(t) − E(0) − ΣW ≤ 0`` holds for the conservative paper model and for a damped beam
+  (damping only removes energy); integration error makes it slightly positive. An excess
+  beyond ``atol + rtol·(|E(t) − E(0)| + Σ|W|)`` means energy is being created: the step is
+  too long for the stiffest mode, or a term is wrong. It is caught while E is still finite,
+  long before the state overflows.
+
+The energy check needs one energy evaluation, so it runs every ``energy_every`` steps; the work
+is accumulated every step (one dot product), and the finiteness check runs every step.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from flexbeam_msgs_py.errors import FlexbeamError
+
+FloatArray = NDArray[np.float64]
+
+
+class PlantBlowupError(FlexbeamError, RuntimeError):
+    """The plant's state is no longer a valid simulation: non-finite or gaining energy."""
+
+
+class BlowupMonitor:
+    """Watches the plant state step by step and raises `PlantBlowupError` on a blow-up.
+
+    Parameters
+    ----------
+    energy : Callable[[FloatArray], float]
+        Total mechanical energy E(x) [J] of the plant model for the state
+        x = [θ(3), q(N), θ̇(3), q̇(N)].
+    n_joints : int, optional
+        Number of joints (θ are the first ``n_joints`` state entries).
+    rtol : float, optional
+        Allowed energy excess relative to the energy exchanged so far.
+    atol : float, optional
+        Allowed absolute energy excess [J] (integration error of the quiet start).
+    energy_every : int, optional
+        Steps between two energy checks.
+    """
+
+    def __init__(
+        self,
+        energy: Callable[[FloatArray], float],
+        *,
+        n_joints: int = 3,
+        rtol: float = 0.05,
+        atol: float = 1e-3,
+        energy_every: int = 10,
+    ) -> None:
+        self._energy = energy
+        self._n = n_joints
+        self._rtol = rtol
+        self._atol = atol
+        self._every = energy_every
+        self._steps = 0
+        self._e0: float | None = None
+        self._work = 0.0
+        self._abs_work = 0.0
+        self._theta: FloatArray | None = None
+
+    @property
+    def work(self) -> float:
+        """Work done by the joint torques so far, Σ τ·Δθ [J]."""
+        return self._work
+
+    def start(self, t: float, state: ArrayLike) -> None:
+        """Record the initial state at time t [s] (E(0) and θ(0))."""
+        x = self._finite(t, state)
+        self._e0 = float(self._energy(x))
+        self._theta = x[: self._n].copy()
+        self._work = 0.0
+        self._abs_work = 0.0
+        self._steps = 0
+
+    def check(self, t: float, state: ArrayLike, tau: ArrayLike) -> None:
+        """Check the state reached at t [s] after one step with the held torque τ [N m].
+
+        Raises
+        ------
+        PlantBlowupError
+            The state is not finite, or E grew beyond the work of τ and the tolerance.
+        """
+        x = self._finite(t, state)
+        if self._e0 is None or self._theta is None:
+            self.start(t, x)
+            return
+        theta = x[: self._n]
+        step_work = float(np.dot(np.asarray(tau, dtype=np.float64), theta - self._theta))
+        self._theta = theta.copy()
+        self._work += step_work
+        self._abs_work += abs(step_work)
+        self._steps += 1
+        if self._steps % self._every:
+            return
+        energy = float(self._energy(x))
+        change = energy - self._e0
+        excess = change - self._work
+        bound = self._atol + self._rtol * (abs(change) + self._abs_work)
+        if not np.isfinite(energy) or excess > bound:
+            msg = (
+                f'plant blew up at t = {t:.6f} s: energy grew by {change:.6g} J while the joint '
+                f'torques did {self._work:.6g} J of work (excess {excess:.6g} J > bound '
+                f'{bound:.6g} J); the integration step is too long for the stiffest beam mode '
+                '(lower beam.modes or raise sim.rate_hz) or the model is wrong'
+            )
+            raise PlantBlowupError(msg)
+
+    @staticmethod
+    def _finite(t: float, state: ArrayLike) -> FloatArray:
+        x = np.asarray(state, dtype=np.float64)
+        bad = np.flatnonzero(~np.isfinite(x))
+        if bad.size:
+            msg = (
+                f'plant blew up at t = {t:.6f} s: state entries {bad[:8].tolist()} are not '
+                f'finite ({x[bad[:8]].tolist()}); stopping instead of publishing them'
+            )
+            raise PlantBlowupError(msg)
+        return x

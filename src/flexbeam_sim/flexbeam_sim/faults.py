@@ -1,0 +1,304 @@
+"""Measurement and actuation faults between the plant and the loop: what a real robot adds.
+
+A real joint is read by an encoder, sent over a fieldbus and driven by a current-controlled
+motor. Each of these adds an imperfection that the paper's simulation (exact θ, θ̇ and τ, no
+delay) does not have. `FaultPipeline` inserts them, each one a parameter and off by default:
+
+Sensor side, in this order, once per control period h = 1/sim.rate_hz:
+
+1. Gaussian noise on θ, σ per joint (``faults.position_noise_std`` [rad]).
+2. Encoder quantisation to the nearest of ``faults.encoder_counts_per_rev`` counts per
+   revolution (resolution 2π/counts [rad]; 0 = off).
+3. θ̇ either as the sensor gives it plus Gaussian noise (``faults.velocity_noise_std``
+   [rad/s]), or, with ``faults.velocity_from_difference``, as the backward difference of the
+   measured (noisy, quantised) θ over one period, as drives without a velocity sensor compute
+   it (the first sample's velocity is then zero). The velocity noise is added in both cases.
+
+Fieldbus side:
+
+4. Measurement delay of ``faults.measurement_delay_periods`` whole periods: the sample taken
+   at t_k is delivered at t_{k+d}, still stamped t_k (a stamp says when the state was
+   sampled, not when it arrived).
+5. Dropped JointState messages: at each period a burst of ``faults.drop_burst_length``
+   consecutive lost messages starts with probability ``faults.drop_probability`` (burst
+   length 1 = independent drops). The long-run lost fraction is p L / (1 + p (L − 1)).
+
+Actuator side:
+
+6. Torque delay of ``faults.torque_delay_periods`` whole periods; before the first delayed
+   command arrives the actuator applies zero torque (the plant's "no command yet" default).
+7. Saturation at ±``faults.actuator_torque_limits`` [N m] per joint (0 = unlimited): the
+   motor's peak torque, independent of the controller's own ``controller.torque_limits``.
+
+The effort reported in JointState is the torque actually applied (after 6 and 7), carried
+through the delay with its sample. Each random source has its own stream spawned from
+``faults.seed``, so switching one fault on does not change the random numbers of another and
+a run is reproducible. With every fault off the pipeline passes values through unchanged
+(bit for bit), so the paper preset stays deterministic and byte-identical.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class FaultParams:
+    """Fault settings in SI units; see the module docstring for the meaning of each.
+
+    Attributes
+    ----------
+    seed : int
+        Seed of the fault random streams.
+    position_noise_std : FloatArray
+        σ of the Gaussian noise on θ per joint [rad].
+    velocity_noise_std : FloatArray
+        σ of the Gaussian noise on θ̇ per joint [rad/s].
+    encoder_counts_per_rev : int
+        Encoder counts per revolution; 0 = no quantisation.
+    velocity_from_difference : bool
+        θ̇ is the backward difference of the measured θ instead of the true θ̇.
+    measurement_delay_periods : int
+        Delay of each JointState sample [periods].
+    drop_probability : float
+        Probability per period that a burst of lost samples starts.
+    drop_burst_length : int
+        Length of a burst of lost samples [periods].
+    torque_delay_periods : int
+        Delay of the torque command [periods].
+    actuator_torque_limits : FloatArray
+        Actuator saturation per joint [N m]; 0 = unlimited.
+    """
+
+    seed: int = 0
+    position_noise_std: FloatArray = field(default_factory=lambda: np.zeros(3))
+    velocity_noise_std: FloatArray = field(default_factory=lambda: np.zeros(3))
+    encoder_counts_per_rev: int = 0
+    velocity_from_difference: bool = False
+    measurement_delay_periods: int = 0
+    drop_probability: float = 0.0
+    drop_burst_length: int = 1
+    torque_delay_periods: int = 0
+    actuator_torque_limits: FloatArray = field(default_factory=lambda: np.zeros(3))
+
+    @classmethod
+    def from_parameters(cls, params: Mapping[str, Any]) -> FaultParams:
+        """Read the ``faults.*`` parameters of the schema (flexbeam_msgs_py.parameters)."""
+        return cls(
+            seed=int(params['faults.seed']),
+            position_noise_std=_vector(params['faults.position_noise_std']),
+            velocity_noise_std=_vector(params['faults.velocity_noise_std']),
+            encoder_counts_per_rev=int(params['faults.encoder_counts_per_rev']),
+            velocity_from_difference=bool(params['faults.velocity_from_difference']),
+            measurement_delay_periods=int(params['faults.measurement_delay_periods']),
+            drop_probability=float(params['faults.drop_probability']),
+            drop_burst_length=int(params['faults.drop_burst_length']),
+            torque_delay_periods=int(params['faults.torque_delay_periods']),
+            actuator_torque_limits=_vector(params['faults.actuator_torque_limits']),
+        )
+
+    @property
+    def measurement_faults_on(self) -> bool:
+        """True when any sensor or fieldbus fault changes the JointState samples."""
+        return bool(
+            np.any(self.position_noise_std > 0)
+            or np.any(self.velocity_noise_std > 0)
+            or self.encoder_counts_per_rev > 0
+            or self.velocity_from_difference
+            or self.measurement_delay_periods > 0
+            or self.drop_probability > 0
+        )
+
+    @property
+    def actuation_faults_on(self) -> bool:
+        """True when the torque is delayed or saturated."""
+        return self.torque_delay_periods > 0 or bool(np.any(self.actuator_torque_limits > 0))
+
+
+@dataclass(frozen=True)
+class JointSample:
+    """One JointState sample as the loop receives it.
+
+    Attributes
+    ----------
+    t : float
+        Time the state was sampled [s] (the message stamp).
+    position : FloatArray
+        Measured θ [rad].
+    velocity : FloatArray
+        Measured θ̇ [rad/s].
+    effort : FloatArray
+        Torque applied over the period that ended at t [N m].
+    """
+
+    t: float
+    position: FloatArray
+    velocity: FloatArray
+    effort: FloatArray
+
+
+class MeasurementFaults:
+    """Sensor and fieldbus faults (steps 1-5 of the module docstring).
+
+    Parameters
+    ----------
+    params : FaultParams
+        Fault settings.
+    period : float
+        Control period h [s].
+    """
+
+    def __init__(self, params: FaultParams, period: float) -> None:
+        self._params = params
+        self._period = period
+        pos_seed, vel_seed, drop_seed = np.random.SeedSequence(params.seed).spawn(3)
+        self._pos_rng = np.random.default_rng(pos_seed)
+        self._vel_rng = np.random.default_rng(vel_seed)
+        self._drop_rng = np.random.default_rng(drop_seed)
+        counts = params.encoder_counts_per_rev
+        self._resolution = 2.0 * math.pi / counts if counts > 0 else 0.0
+        self._previous_position: FloatArray | None = None
+        self._in_flight: deque[JointSample] = deque()
+        self._burst_left = 0
+        self.dropped = 0
+        """Number of samples lost on the fieldbus so far."""
+
+    def sample(
+        self, t: float, theta: ArrayLike, dtheta: ArrayLike, effort: ArrayLike
+    ) -> JointSample | None:
+        """Sample the true state at t; return the sample delivered this period, if any.
+
+        Parameters
+        ----------
+        t : float
+            Simulation time [s].
+        theta, dtheta : ArrayLike
+            True joint angles θ [rad] and rates θ̇ [rad/s].
+        effort : ArrayLike
+            Torque applied over the period that ended at t [N m].
+
+        Returns
+        -------
+        JointSample or None
+            The sample taken ``measurement_delay_periods`` periods ago, or None while the delay
+            line fills and when the fieldbus lost this period's message.
+        """
+        p = self._params
+        position = np.array(theta, dtype=np.float64)
+        if np.any(p.position_noise_std > 0):
+            position = position + p.position_noise_std * self._pos_rng.standard_normal(
+                position.shape
+            )
+        if self._resolution > 0.0:
+            position = np.round(position / self._resolution) * self._resolution
+        if p.velocity_from_difference:
+            previous = self._previous_position
+            velocity = (
+                np.zeros_like(position)
+                if previous is None
+                else (position - previous) / self._period
+            )
+            self._previous_position = position
+        else:
+            velocity = np.array(dtheta, dtype=np.float64)
+        if np.any(p.velocity_noise_std > 0):
+            velocity = velocity + p.velocity_noise_std * self._vel_rng.standard_normal(
+                velocity.shape
+            )
+        self._in_flight.append(
+            JointSample(float(t), position, velocity, np.array(effort, dtype=np.float64))
+        )
+        if len(self._in_flight) <= p.measurement_delay_periods:
+            return None
+        delivered = self._in_flight.popleft()
+        if self._lost():
+            self.dropped += 1
+            return None
+        return delivered
+
+    def _lost(self) -> bool:
+        """Advance the burst-loss process by one period; True when this message is lost."""
+        p = self._params
+        starts = p.drop_probability > 0.0 and self._drop_rng.random() < p.drop_probability
+        if self._burst_left == 0 and starts:
+            self._burst_left = p.drop_burst_length
+        if self._burst_left > 0:
+            self._burst_left -= 1
+            return True
+        return False
+
+
+class ActuationFaults:
+    """Actuator faults (steps 6-7 of the module docstring).
+
+    Parameters
+    ----------
+    params : FaultParams
+        Fault settings.
+    """
+
+    def __init__(self, params: FaultParams) -> None:
+        self._limits = np.where(
+            params.actuator_torque_limits > 0, params.actuator_torque_limits, np.inf
+        )
+        self._delay = params.torque_delay_periods
+        self._queue: deque[FloatArray] = deque()
+        self.saturated = 0
+        """Number of periods in which the actuator limit clipped at least one joint."""
+
+    def apply(self, tau: ArrayLike) -> FloatArray:
+        """Return the torque the motors apply this period for the command τ [N m]."""
+        command = np.array(tau, dtype=np.float64)
+        self._queue.append(command)
+        if len(self._queue) <= self._delay:
+            return np.zeros_like(command)
+        applied = self._queue.popleft()
+        if np.any(np.abs(applied) > self._limits):
+            self.saturated += 1
+            applied = np.clip(applied, -self._limits, self._limits)
+        return applied
+
+
+class FaultPipeline:
+    """Measurement and actuation faults of one simulated robot.
+
+    Parameters
+    ----------
+    params : FaultParams
+        Fault settings.
+    period : float
+        Control period h = 1/sim.rate_hz [s].
+
+    Examples
+    --------
+    Once per period, in the runner or the plant node::
+
+        sample = faults.measurement.sample(plant.t, theta, dtheta, tau_applied)
+        if sample is not None:
+            ...  # publish / feed the observer
+        tau_applied = faults.actuation.apply(tau_command)
+        plant.step(tau_applied)
+    """
+
+    def __init__(self, params: FaultParams, period: float) -> None:
+        self.params = params
+        self.measurement = MeasurementFaults(params, period)
+        self.actuation = ActuationFaults(params)
+
+    @classmethod
+    def from_parameters(cls, params: Mapping[str, Any]) -> FaultPipeline:
+        """Build the pipeline from the ``faults.*`` and ``sim.rate_hz`` parameters."""
+        return cls(FaultParams.from_parameters(params), 1.0 / float(params['sim.rate_hz']))
+
+
+def _vector(value: Any) -> FloatArray:
+    return np.asarray(value, dtype=np.float64)
