@@ -1,0 +1,43 @@
+"""Figures from arrays (flexbeam_observer.figures) on a synthetic run."""
+
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+
+from flexbeam_observer.figures import write_figures
+
+from .synthetic import synthetic_run
+
+ALL_FIGURES = [
+    'fig2_joints.png', 'fig3_tip_deflection.png', 'fig4_root_strain.png', 'fig5_root_shear.png',
+    'fig6_deformation.png', 'fig7_deformation_error.png', 'fig8_torques.png',
+]
+PNG_SIGNATURE = b'\x89PNG\r\n\x1a\n'
+
+
+def test_every_figure_is_written_as_a_png(tmp_path: Path) -> None:
+    written = write_figures(synthetic_run(duration=2.0), tmp_path / 'figs')
+    assert [p.name for p in written] == ALL_FIGURES
+    for path in written:
+        data = path.read_bytes()
+        assert data.startswith(PNG_SIGNATURE)
+        # Small enough for the repository's docs/figures, big enough to hold a drawing.
+        assert 5_000 < len(data) < 400_000
+
+
+def test_a_bag_without_reference_skips_only_the_error_figure(tmp_path: Path) -> None:
+    run = replace(synthetic_run(duration=1.0), truth_beam=None, truth_tip=None,
+                  truth_wrench=None)
+    names = [p.name for p in write_figures(run, tmp_path)]
+    assert 'fig7_deformation_error.png' not in names
+    assert len(names) == len(ALL_FIGURES) - 1
+
+
+def test_mismatched_sample_points_are_reported(tmp_path: Path) -> None:
+    run = synthetic_run(duration=1.0)
+    beam = run.estimate_beam
+    assert beam is not None
+    odd = replace(run, estimate_beam=replace(beam, r=beam.r[:-1], u=beam.u[:, :-1]))
+    with pytest.raises(ValueError, match='different sample points'):
+        write_figures(odd, tmp_path)
