@@ -10,8 +10,13 @@ from flexbeam_observer.figures import write_figures
 from .synthetic import synthetic_run
 
 ALL_FIGURES = [
-    'fig2_joints.png', 'fig3_tip_deflection.png', 'fig4_root_strain.png', 'fig5_root_shear.png',
-    'fig6_deformation.png', 'fig7_deformation_error.png', 'fig8_torques.png',
+    'fig2_joints.png',
+    'fig3_tip_deflection.png',
+    'fig4_root_strain.png',
+    'fig5_root_shear.png',
+    'fig6_deformation.png',
+    'fig7_deformation_error.png',
+    'fig8_torques.png',
 ]
 PNG_SIGNATURE = b'\x89PNG\r\n\x1a\n'
 
@@ -27,8 +32,7 @@ def test_every_figure_is_written_as_a_png(tmp_path: Path) -> None:
 
 
 def test_a_bag_without_reference_skips_only_the_error_figure(tmp_path: Path) -> None:
-    run = replace(synthetic_run(duration=1.0), truth_beam=None, truth_tip=None,
-                  truth_wrench=None)
+    run = replace(synthetic_run(duration=1.0), truth_beam=None, truth_tip=None, truth_wrench=None)
     names = [p.name for p in write_figures(run, tmp_path)]
     assert 'fig7_deformation_error.png' not in names
     assert len(names) == len(ALL_FIGURES) - 1

@@ -59,5 +59,6 @@ def test_beam_rms_of_a_polynomial_shape() -> None:
     # u(r) = c r²: ∫₀ˡ c² r⁴ dr / l = c² l⁴ / 5; trapezoid error on 201 points is < 1e-4 relative.
     r = np.linspace(0.0, 1.0, 201)
     u = np.stack([2e-3 * r**2, -1e-3 * r**2])
-    assert beam_rms(r, u) == pytest.approx([2e-3 / math.sqrt(5.0), 1e-3 / math.sqrt(5.0)],
-                                           rel=1e-4)
+    assert beam_rms(r, u) == pytest.approx(
+        [2e-3 / math.sqrt(5.0), 1e-3 / math.sqrt(5.0)], rel=1e-4
+    )

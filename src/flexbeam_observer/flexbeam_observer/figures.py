@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -22,7 +22,6 @@ from numpy.typing import NDArray
 from flexbeam_observer.series import BeamSeries, RunSeries, TimeSeries, WrenchSeries, beam_error
 
 if TYPE_CHECKING:
-    from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
 DPI = 100
@@ -32,8 +31,8 @@ SURFACE_ROWS = 500
 """Most time rows drawn in the surfaces of Figs. 6-7; 500 resolves the first beam mode
 (≈ 4 Hz) over a 10 s run without aliasing."""
 
-TRUTH_STYLE = {'color': 'C0', 'linewidth': 1.4}
-ESTIMATE_STYLE = {'color': 'C3', 'linewidth': 1.1, 'linestyle': '--'}
+TRUTH_STYLE: dict[str, Any] = {'color': 'C0', 'linewidth': 1.4}
+ESTIMATE_STYLE: dict[str, Any] = {'color': 'C3', 'linewidth': 1.1, 'linestyle': '--'}
 MM_PER_M = 1e3
 
 
@@ -111,14 +110,20 @@ def joints_figure(series: RunSeries) -> Figure:
         ax_pos, ax_vel = axes[i, 0], axes[i, 1]
         ax_pos.plot(measured.t, measured.position[:, i], label=rf'$\theta_{j}$', **TRUTH_STYLE)
         if measured.velocity is not None:
-            ax_vel.plot(measured.t, measured.velocity[:, i], label=rf'$\dot\theta_{j}$',
-                        **TRUTH_STYLE)
+            ax_vel.plot(
+                measured.t, measured.velocity[:, i], label=rf'$\dot\theta_{j}$', **TRUTH_STYLE
+            )
         if estimate is not None:
-            ax_pos.plot(estimate.t, estimate.position[:, i], label=rf'$\hat\theta_{j}$',
-                        **ESTIMATE_STYLE)
+            ax_pos.plot(
+                estimate.t, estimate.position[:, i], label=rf'$\hat\theta_{j}$', **ESTIMATE_STYLE
+            )
             if estimate.velocity is not None:
-                ax_vel.plot(estimate.t, estimate.velocity[:, i],
-                            label=rf'$\dot{{\hat\theta}}_{j}$', **ESTIMATE_STYLE)
+                ax_vel.plot(
+                    estimate.t,
+                    estimate.velocity[:, i],
+                    label=rf'$\dot{{\hat\theta}}_{j}$',
+                    **ESTIMATE_STYLE,
+                )
         ax_pos.set_ylabel(rf'$\theta_{j}$ [rad]')
         ax_vel.set_ylabel(rf'$\dot\theta_{j}$ [rad/s]')
         for ax in (ax_pos, ax_vel):
@@ -168,7 +173,7 @@ def _signal_with_error(
         # Exact zeros (both at rest at t = 0) cannot be drawn on a log axis.
         bottom.semilogy(truth.t, np.where(error > 0.0, error, np.nan), color='k', linewidth=0.9)
         tilde = symbol.replace('u', r'\tilde{u}', 1)
-        bottom.set_ylabel(f'$|{tilde}|$ ' + ylabel[ylabel.index('['):])
+        bottom.set_ylabel(f'$|{tilde}|$ ' + ylabel[ylabel.index('[') :])
         bottom.grid(True, which='both', alpha=0.3)
     axes[-1].set_xlabel('t [s]')
     fig.suptitle(title)
@@ -218,10 +223,16 @@ def root_shear_figure(series: RunSeries) -> Figure | None:
 
 
 def _field_panels(
-    fig: Figure, column: int, columns: int, beam_t: NDArray[np.float64],
-    r: NDArray[np.float64], u: NDArray[np.float64], limit: float, symbol: str,
+    fig: Figure,
+    column: int,
+    columns: int,
+    beam_t: NDArray[np.float64],
+    r: NDArray[np.float64],
+    u: NDArray[np.float64],
+    limit: float,
+    symbol: str,
 ) -> None:
-    """A field in mm as a surface (the paper's view) above a t-r colour map of the same data.
+    """Draw a field in mm as a surface (the paper's view) above a t-r colour map of it.
 
     The beam rings at ≈ 4 Hz for seconds, so a surface alone shows little but its envelope;
     the map below it shows the oscillation, the mode shapes along r and the decay. Both use
@@ -235,8 +246,17 @@ def _field_panels(
     tt, rr = np.meshgrid(beam_t[::stride], r, indexing='ij')
     field = MM_PER_M * u[::stride]
     ax3 = fig.add_subplot(2, columns, column + 1, projection='3d')
-    ax3.plot_surface(tt, rr, field, cmap='coolwarm', norm=norm, linewidth=0,
-                     antialiased=False, rcount=tt.shape[0], ccount=r.size)
+    ax3.plot_surface(
+        tt,
+        rr,
+        field,
+        cmap='coolwarm',
+        norm=norm,
+        linewidth=0,
+        antialiased=False,
+        rcount=tt.shape[0],
+        ccount=r.size,
+    )
     ax3.set_zlim(-scale, scale)
     ax3.set_xlabel('t [s]')
     ax3.set_ylabel('r [m]')
@@ -252,8 +272,11 @@ def _field_panels(
 
 def deformation_figure(series: RunSeries) -> Figure | None:
     """Fig. 6: the deformation u(t,r) and its estimate û(t,r) [mm]."""
-    beams = [(b, s) for b, s in ((series.truth_beam, '$u(t,r)$'),
-                                 (series.estimate_beam, r'$\hat{u}(t,r)$')) if b is not None]
+    beams = [
+        (b, s)
+        for b, s in ((series.truth_beam, '$u(t,r)$'), (series.estimate_beam, r'$\hat{u}(t,r)$'))
+        if b is not None
+    ]
     if not beams:
         return None
     # One scale for both, so that û can be compared with u at a glance.
@@ -272,8 +295,9 @@ def deformation_error_figure(series: RunSeries) -> Figure | None:
         return None
     error = beam_error(truth, estimate)
     fig = _new_figure(7.0, 8.0)
-    _field_panels(fig, 0, 1, truth.t, truth.r, error, float(np.max(np.abs(error))),
-                  r'$\tilde{u}(t,r)$')
+    _field_panels(
+        fig, 0, 1, truth.t, truth.r, error, float(np.max(np.abs(error))), r'$\tilde{u}(t,r)$'
+    )
     fig.suptitle(r'Fig. 7  Deformation error $\tilde{u} = \hat{u} - u$ of the beam estimate')
     return fig
 

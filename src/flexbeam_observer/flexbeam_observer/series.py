@@ -147,9 +147,12 @@ def beam_error(truth: BeamSeries, estimate: BeamSeries) -> NDArray[np.float64]:
     coincide, as in a bag of ``flexbeam sil``). Both must use the same r_k.
     """
     if truth.r.shape != estimate.r.shape or not np.allclose(truth.r, estimate.r):
-        msg = (f'true and estimated beam use different sample points '
-               f'({truth.r.size} and {estimate.r.size} points)')
+        msg = (
+            f'true and estimated beam use different sample points '
+            f'({truth.r.size} and {estimate.r.size} points)'
+        )
         raise ValueError(msg)
-    hat = np.column_stack([np.interp(truth.t, estimate.t, estimate.u[:, k])
-                           for k in range(truth.r.size)])
+    hat = np.column_stack(
+        [np.interp(truth.t, estimate.t, estimate.u[:, k]) for k in range(truth.r.size)]
+    )
     return np.asarray(hat - truth.u)
