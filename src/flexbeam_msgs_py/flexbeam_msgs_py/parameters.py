@@ -280,6 +280,38 @@ _SPECS: tuple[ParameterSpec, ...] = (
        read_only=True),
     _P('controller.timeout', 0.05, 'float', 'watchdog: estimates older than this give the '
        'gravity torque only', 's', min=0.0, min_exclusive=True),
+    # Faults of a real robot between plant and loop, all off by default (flexbeam_sim.faults,
+    # docs/robustness.md; config/realistic.yaml sets typical values).
+    _P('faults.seed', 0, 'int', 'seed of the fault random streams', min=0, read_only=True),
+    _P('faults.position_noise_std', (0.0, 0.0, 0.0), 'float_list', 'σ of the Gaussian noise '
+       'on the measured joint angles', 'rad', 'σ_θ', length=3, min=0.0, read_only=True),
+    _P('faults.velocity_noise_std', (0.0, 0.0, 0.0), 'float_list', 'σ of the Gaussian noise '
+       'on the measured joint rates', 'rad/s', 'σ_θ̇', length=3, min=0.0, read_only=True),
+    _P('faults.encoder_counts_per_rev', 0, 'int', 'encoder quantisation, counts per '
+       'revolution (0 = off)', min=0, read_only=True),
+    _P('faults.velocity_from_difference', False, 'bool', 'measured θ̇ is the backward '
+       'difference of the measured θ over one period', read_only=True),
+    _P('faults.measurement_delay_periods', 0, 'int', 'delay of each JointState sample, in '
+       'periods 1/sim.rate_hz', min=0, max=1000, read_only=True),
+    _P('faults.drop_probability', 0.0, 'float', 'probability per period that a burst of lost '
+       'JointState messages starts', min=0.0, max=1.0, max_exclusive=True, read_only=True),
+    _P('faults.drop_burst_length', 1, 'int', 'length of a burst of lost JointState messages, '
+       'in periods (1 = independent drops)', min=1, max=100000, read_only=True),
+    _P('faults.torque_delay_periods', 0, 'int', 'actuation delay of the torque command, in '
+       'periods', min=0, max=1000, read_only=True),
+    _P('faults.actuator_torque_limits', (0.0, 0.0, 0.0), 'float_list', 'actuator peak torque '
+       '(saturation after the controller; 0 = unlimited)', 'N m', length=3, min=0.0,
+       read_only=True),
+    # Input validation (flexbeam_msgs_py.input_guard) and plant blow-up detection.
+    _P('input.gap_periods', 20, 'int', 'a sample this many periods after the last one (or '
+       'before it) restarts the consumer from it', min=1, read_only=True),
+    _P('input.warn_interval', 1.0, 'float', 'minimum wall time between two warnings of the '
+       'same kind of bad input', 's', min=0.0, read_only=True),
+    _P('sim.blowup_energy_rtol', 0.05, 'float', 'plant stops when its energy exceeds the '
+       'torque work by more than this fraction of the energy exchanged', min=0.0,
+       min_exclusive=True, read_only=True),
+    _P('sim.blowup_energy_atol', 1e-3, 'float', 'absolute part of that energy bound', 'J',
+       min=0.0, min_exclusive=True, read_only=True),
     # Joint names of JointState and of the command's order.
     _P('joints', ('joint1', 'joint2', 'joint3'), 'str_list', 'joint names, in the order of θ',
        length=3, read_only=True),
