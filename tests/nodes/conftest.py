@@ -1,0 +1,26 @@
+"""Put the rclpy test double first on ``sys.path`` and give each test a fresh fake graph.
+
+There is no ROS 2 on the CI machines; ``rclpy_double/`` holds fake ``rclpy``,
+``rcl_interfaces`` and message packages (see its ``ros_double`` module). Its message
+classes are rosbags' Jazzy typestore classes, the same ones ``flexbeam_msgs_py.messages``
+falls back to, so importing the double first changes no message class anywhere.
+"""
+
+from collections.abc import Iterator
+from pathlib import Path
+import sys
+
+import pytest
+
+DOUBLE = Path(__file__).parent / 'rclpy_double'
+if str(DOUBLE) not in sys.path:
+    sys.path.insert(0, str(DOUBLE))
+
+import ros_double  # noqa: E402
+
+
+@pytest.fixture(autouse=True)
+def ros_graph() -> Iterator[ros_double.Graph]:
+    """A fresh fake ROS graph (time, topics, logs) for every test."""
+    yield ros_double.reset()
+    ros_double.reset()

@@ -1,0 +1,1 @@
+"""Test double of the ``geometry_msgs`` message package."""

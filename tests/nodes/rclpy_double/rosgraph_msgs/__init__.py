@@ -1,0 +1,1 @@
+"""Test double of the ``rosgraph_msgs`` message package."""

@@ -1,0 +1,1 @@
+"""Test double of the ``sensor_msgs`` message package."""

@@ -1,0 +1,1 @@
+"""Test double of the ``visualization_msgs`` message package."""
