@@ -1,0 +1,411 @@
+"""Arrays ↔ messages for every topic of the contract (issue 4, :mod:`flexbeam_msgs_py.topics`).
+
+Builders take numpy arrays and a time in seconds and return a message; readers take a message
+and return arrays, raising :class:`~flexbeam_msgs_py.errors.MessageError` when the message
+breaks the contract (NaN, wrong length, missing or duplicate joint), so a node can log and drop
+it. The nodes and the embedded runner both go through these functions, which is why a bag
+recorded from either looks the same.
+
+Frames and signs
+----------------
+``beam_root`` has its origin at the clamp (r = 0), x along the undeformed beam axis e3, y along
+its normal n3 (the direction of the deflection u(t,r)) and z out of the vertical plane.
+
+Root wrench (``WrenchStamped``): ``torque.z = EI u''(t,0)`` [N m] and ``force.y = EI u'''(t,0)``
+[N]; every other component is 0. For a static load P [N] at the tip along +y,
+u = P r²(3l − r)/(6 EI), so ``torque.z = +P l`` (the moment the beam exerts on the clamp about
++z) and ``force.y = −P`` (the force the clamp exerts on the beam). A wrist force/torque sensor
+between link 3 and the beam, reporting the load the beam applies to it, reads
+``(force.y, torque.z) = (+P, +P l)``: flip the sign of ``force.y`` to compare.
+"""
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from flexbeam_msgs_py.errors import MessageError
+from flexbeam_msgs_py.messages import as_float64, float64_array, message_class, uint8_array
+from flexbeam_msgs_py.topics import BASE_FRAME, BEAM_FRAME
+
+FloatArray = npt.NDArray[np.float64]
+
+_NS_PER_S = 1_000_000_000
+
+# sensor_msgs/msg/PointField datatype constants.
+_FLOAT32, _FLOAT64 = 7, 8
+# PointCloud2 layout of the beam field: float32 x, y, z for viewers, then float64 r, u, u_dot
+# on 8-byte boundaries (x = r, y = u, z = 0 in beam_root). (name, offset, datatype)
+_CLOUD_FIELDS = (
+    ('x', 0, _FLOAT32), ('y', 4, _FLOAT32), ('z', 8, _FLOAT32),
+    ('r', 16, _FLOAT64), ('u', 24, _FLOAT64), ('u_dot', 32, _FLOAT64),
+)
+_CLOUD_DTYPE = np.dtype({
+    'names': [name for name, _, _ in _CLOUD_FIELDS],
+    'formats': ['<f4' if kind == _FLOAT32 else '<f8' for _, _, kind in _CLOUD_FIELDS],
+    'offsets': [offset for _, offset, _ in _CLOUD_FIELDS],
+    'itemsize': 40,
+})
+
+
+# --- time -------------------------------------------------------------------------------------
+
+def seconds_to_ns(t: float) -> int:
+    """Return time ``t`` [s] as integer nanoseconds (rounded to the nearest)."""
+    return round(t * _NS_PER_S)
+
+
+def stamp_from_ns(ns: int) -> Any:
+    """Return a ``builtin_interfaces/msg/Time`` for ``ns`` [ns] (nanosec in [0, 1e9))."""
+    sec, nanosec = divmod(int(ns), _NS_PER_S)
+    return message_class('builtin_interfaces/msg/Time')(sec=sec, nanosec=nanosec)
+
+
+def stamp_from_seconds(t: float) -> Any:
+    """Return a ``builtin_interfaces/msg/Time`` for ``t`` [s]."""
+    return stamp_from_ns(seconds_to_ns(t))
+
+
+def stamp_to_ns(stamp: Any) -> int:
+    """Return a ``builtin_interfaces/msg/Time`` as integer nanoseconds."""
+    return int(stamp.sec) * _NS_PER_S + int(stamp.nanosec)
+
+
+def stamp_to_seconds(stamp: Any) -> float:
+    """Return a ``builtin_interfaces/msg/Time`` in seconds."""
+    return stamp_to_ns(stamp) / _NS_PER_S
+
+
+def _header(t: float, frame_id: str) -> Any:
+    return message_class('std_msgs/msg/Header')(stamp=stamp_from_seconds(t), frame_id=frame_id)
+
+
+def _finite(values: FloatArray, what: str) -> FloatArray:
+    if not np.all(np.isfinite(values)):
+        raise MessageError(f'{what} is not finite: {values.tolist()!r}')
+    return values
+
+
+def _vector(values: npt.ArrayLike, what: str, length: int | None = None) -> FloatArray:
+    array = np.asarray(values, dtype=np.float64).reshape(-1)
+    if length is not None and array.size != length:
+        raise MessageError(f'{what} needs {length} values, got {array.size}')
+    return _finite(array, what)
+
+
+# --- /clock -----------------------------------------------------------------------------------
+
+def clock_msg(t: float) -> Any:
+    """Return a ``rosgraph_msgs/msg/Clock`` holding simulation time ``t`` [s]."""
+    return message_class('rosgraph_msgs/msg/Clock')(clock=stamp_from_seconds(t))
+
+
+def clock_seconds(msg: Any) -> float:
+    """Return the time [s] a ``rosgraph_msgs/msg/Clock`` holds."""
+    return stamp_to_seconds(msg.clock)
+
+
+# --- JointState -------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class JointSample:
+    """Joint values read from a JointState, in the order of the requested joints.
+
+    Parameters
+    ----------
+    t : float
+        Header stamp [s].
+    position : ndarray
+        θ [rad].
+    velocity : ndarray or None
+        θ̇ [rad/s]; None when the message has no velocities.
+    effort : ndarray or None
+        τ [N m]; None when the message has no efforts.
+    """
+
+    t: float
+    position: FloatArray
+    velocity: FloatArray | None
+    effort: FloatArray | None
+
+
+def joint_state_msg(
+    t: float,
+    names: tuple[str, ...] | list[str],
+    position: npt.ArrayLike,
+    velocity: npt.ArrayLike | None = None,
+    effort: npt.ArrayLike | None = None,
+    frame_id: str = BASE_FRAME,
+) -> Any:
+    """Return a ``sensor_msgs/msg/JointState``.
+
+    Parameters
+    ----------
+    t : float
+        Simulation time of the state [s].
+    names : sequence of str
+        Joint names, in the order of the arrays.
+    position : array_like
+        θ [rad] (or θ̂ for the estimate topic).
+    velocity : array_like or None
+        θ̇ [rad/s]; None leaves the field empty.
+    effort : array_like or None
+        τ applied [N m]; None leaves the field empty.
+    frame_id : str
+        Header frame (``base_link``, as ros2_control's joint_state_broadcaster).
+    """
+    n = len(names)
+    cls = message_class('sensor_msgs/msg/JointState')
+    fields = {'position': _vector(position, 'JointState position', n)}
+    for key, values in (('velocity', velocity), ('effort', effort)):
+        fields[key] = (np.empty(0) if values is None
+                       else _vector(values, f'JointState {key}', n))
+    return cls(
+        header=_header(t, frame_id),
+        name=list(names),
+        **{key: float64_array(cls, values) for key, values in fields.items()},
+    )
+
+
+def joint_state_arrays(msg: Any, joints: tuple[str, ...] | list[str]) -> JointSample:
+    """Read ``joints`` (by name) from a JointState with any order and extra joints.
+
+    Velocity or effort may be empty (→ None). Where a joint has no such interface,
+    ros2_control's joint_state_broadcaster writes NaN: all-NaN velocities or efforts of the
+    requested joints also read as None.
+
+    Raises
+    ------
+    MessageError
+        Duplicate or missing joint, a field whose length differs from ``name``, NaN position,
+        or velocity/effort NaN for only some of the requested joints.
+    """
+    names = list(msg.name)
+    if len(set(names)) != len(names):
+        raise MessageError(f'JointState names are not distinct: {names!r}')
+    missing = [joint for joint in joints if joint not in names]
+    if missing:
+        raise MessageError(f'JointState lacks joints {missing!r}: expected {list(joints)!r}, '
+                           f'got {names!r}')
+    index = np.array([names.index(joint) for joint in joints], dtype=np.intp)
+    position = as_float64(msg.position)
+    if position.size != len(names):
+        raise MessageError(f'JointState has {len(names)} names but {position.size} positions')
+    selected: dict[str, FloatArray | None] = {}
+    for key in ('velocity', 'effort'):
+        values = as_float64(getattr(msg, key))
+        if values.size == 0:
+            selected[key] = None
+            continue
+        if values.size != len(names):
+            raise MessageError(f'JointState has {len(names)} names but {values.size} {key} '
+                               'values')
+        picked = values[index]
+        nan = np.isnan(picked)
+        if nan.all():
+            selected[key] = None
+            continue
+        selected[key] = _finite(picked, f'JointState {key} of {list(joints)!r}')
+    return JointSample(
+        t=stamp_to_seconds(msg.header.stamp),
+        position=_finite(position[index], f'JointState position of {list(joints)!r}'),
+        velocity=selected['velocity'],
+        effort=selected['effort'],
+    )
+
+
+# --- effort command ---------------------------------------------------------------------------
+
+def effort_command_msg(tau: npt.ArrayLike) -> Any:
+    """Return a ``std_msgs/msg/Float64MultiArray`` τ command [N m], in joint order.
+
+    The layout is empty: ros2_control's JointGroupEffortController ignores it.
+    """
+    cls = message_class('std_msgs/msg/Float64MultiArray')
+    layout = message_class('std_msgs/msg/MultiArrayLayout')(dim=[], data_offset=0)
+    return cls(layout=layout, data=float64_array(cls, _vector(tau, 'effort command')))
+
+
+def effort_command_array(msg: Any, n_joints: int) -> FloatArray | None:
+    """Read τ [N m] from an effort command; None for an all-NaN message ("no command yet").
+
+    Raises
+    ------
+    MessageError
+        Wrong length (the controller's "command size does not match") or partly NaN.
+    """
+    data = as_float64(msg.data)
+    if data.size != n_joints:
+        raise MessageError(f'effort command needs {n_joints} values, got {data.size}')
+    if np.isnan(data).all():
+        return None
+    return _finite(data.copy(), 'effort command')
+
+
+# --- beam field (PointCloud2) -----------------------------------------------------------------
+
+@dataclass(frozen=True)
+class BeamField:
+    """Beam deflection sampled along the beam.
+
+    Parameters
+    ----------
+    t : float
+        Header stamp [s].
+    r : ndarray
+        Sample points r_k ∈ [0, l] [m].
+    u : ndarray
+        Deflection u(t, r_k) [m].
+    u_dot : ndarray
+        Deflection rate ∂u/∂t(t, r_k) [m/s].
+    """
+
+    t: float
+    r: FloatArray
+    u: FloatArray
+    u_dot: FloatArray
+
+
+def beam_cloud_msg(
+    t: float, r: npt.ArrayLike, u: npt.ArrayLike, u_dot: npt.ArrayLike,
+    frame_id: str = BEAM_FRAME,
+) -> Any:
+    """Return a ``sensor_msgs/msg/PointCloud2`` of the beam at the points r_k.
+
+    Each point has float32 ``x, y, z`` = (r_k, u(t,r_k), 0) for viewers and float64 ``r``,
+    ``u``, ``u_dot`` (exact values) in frame ``beam_root``.
+    """
+    r_k = _vector(r, 'beam r')
+    n = r_k.size
+    points = np.zeros(n, dtype=_CLOUD_DTYPE)
+    points['r'] = r_k
+    points['u'] = _vector(u, 'beam u', n)
+    points['u_dot'] = _vector(u_dot, 'beam u_dot', n)
+    points['x'] = points['r']
+    points['y'] = points['u']
+    cls = message_class('sensor_msgs/msg/PointCloud2')
+    field_cls = message_class('sensor_msgs/msg/PointField')
+    fields = [field_cls(name=name, offset=offset, datatype=kind, count=1)
+              for name, offset, kind in _CLOUD_FIELDS]
+    return cls(
+        header=_header(t, frame_id), height=1, width=n, fields=fields, is_bigendian=False,
+        point_step=_CLOUD_DTYPE.itemsize, row_step=_CLOUD_DTYPE.itemsize * n,
+        data=uint8_array(cls, points.tobytes()), is_dense=True,
+    )
+
+
+def beam_cloud_arrays(msg: Any) -> BeamField:
+    """Read r, u, ∂u/∂t from a beam PointCloud2 (any layout with float64 r, u, u_dot fields).
+
+    Raises
+    ------
+    MessageError
+        Missing or non-float64 field, big-endian data, size mismatch, NaN.
+    """
+    if msg.is_bigendian:
+        raise MessageError('beam PointCloud2 is big-endian; expected little-endian')
+    offsets = {field.name: (int(field.offset), int(field.datatype)) for field in msg.fields}
+    n = int(msg.width) * int(msg.height)
+    step = int(msg.point_step)
+    data = np.asarray(msg.data, dtype=np.uint8)
+    if data.size != n * step:
+        raise MessageError(f'beam PointCloud2 has {data.size} bytes, expected '
+                           f'{n} points x {step} bytes')
+    values = {}
+    for name in ('r', 'u', 'u_dot'):
+        if name not in offsets or offsets[name][1] != _FLOAT64:
+            raise MessageError(f'beam PointCloud2 needs a float64 field {name!r}; has '
+                               f'{sorted(offsets)!r}')
+        view = np.ndarray(n, dtype='<f8', buffer=data, offset=offsets[name][0], strides=(step,))
+        values[name] = _finite(view.astype(np.float64), f'beam {name}')
+    return BeamField(t=stamp_to_seconds(msg.header.stamp), **values)
+
+
+# --- tip (PointStamped) -----------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class TipSample:
+    """Beam tip position in ``beam_root``: (l, u(t,l)).
+
+    Parameters
+    ----------
+    t : float
+        Header stamp [s].
+    length : float
+        l [m], the x coordinate.
+    deflection : float
+        u(t, l) [m], the y coordinate.
+    """
+
+    t: float
+    length: float
+    deflection: float
+
+
+def tip_msg(t: float, length: float, deflection: float, frame_id: str = BEAM_FRAME) -> Any:
+    """Return a ``geometry_msgs/msg/PointStamped`` (l, u(t,l), 0) in ``beam_root``."""
+    length_, deflection_ = _vector([length, deflection], 'beam tip', 2)
+    point = message_class('geometry_msgs/msg/Point')(x=float(length_), y=float(deflection_),
+                                                    z=0.0)
+    return message_class('geometry_msgs/msg/PointStamped')(header=_header(t, frame_id),
+                                                           point=point)
+
+
+def tip_values(msg: Any) -> TipSample:
+    """Read the tip (l, u(t,l)) from a PointStamped; MessageError on NaN."""
+    length, deflection = _vector([msg.point.x, msg.point.y], 'beam tip', 2)
+    return TipSample(t=stamp_to_seconds(msg.header.stamp), length=float(length),
+                     deflection=float(deflection))
+
+
+# --- root wrench (WrenchStamped) --------------------------------------------------------------
+
+@dataclass(frozen=True)
+class RootWrench:
+    """Beam root loads (signs: module docstring).
+
+    Parameters
+    ----------
+    t : float
+        Header stamp [s].
+    moment : float
+        Bending moment EI u''(t,0) [N m] (``torque.z``).
+    shear : float
+        Shear force EI u'''(t,0) [N] (``force.y``).
+    """
+
+    t: float
+    moment: float
+    shear: float
+
+
+def root_wrench_msg(t: float, moment: float, shear: float, frame_id: str = BEAM_FRAME) -> Any:
+    """Return a ``geometry_msgs/msg/WrenchStamped``: torque.z = EI u''(0), force.y = EI u'''(0).
+
+    Parameters
+    ----------
+    t : float
+        Simulation time [s].
+    moment : float
+        EI u''(t,0) [N m].
+    shear : float
+        EI u'''(t,0) [N].
+    frame_id : str
+        ``beam_root``.
+    """
+    moment_, shear_ = _vector([moment, shear], 'root wrench', 2)
+    vector = message_class('geometry_msgs/msg/Vector3')
+    wrench = message_class('geometry_msgs/msg/Wrench')(
+        force=vector(x=0.0, y=float(shear_), z=0.0),
+        torque=vector(x=0.0, y=0.0, z=float(moment_)),
+    )
+    return message_class('geometry_msgs/msg/WrenchStamped')(header=_header(t, frame_id),
+                                                            wrench=wrench)
+
+
+def root_wrench_values(msg: Any) -> RootWrench:
+    """Read (EI u''(0), EI u'''(0)) from a WrenchStamped; MessageError on NaN."""
+    moment, shear = _vector([msg.wrench.torque.z, msg.wrench.force.y], 'root wrench', 2)
+    return RootWrench(t=stamp_to_seconds(msg.header.stamp), moment=float(moment),
+                      shear=float(shear))

@@ -1,0 +1,102 @@
+"""Message classes and CDR (de)serialisation: ROS 2's when available, else rosbags'.
+
+With ROS 2 sourced (``rclpy`` importable), the classes are the rosidl-generated ones of
+``sensor_msgs``, ``std_msgs``, ... Without ROS they come from rosbags' ROS 2 Jazzy typestore,
+whose dataclasses have the same field names, so the conversions have a single code path.
+What differs between the two kinds of class is confined to this module: how a float64[] or
+uint8[] field is built (``array.array`` for rosidl, ``numpy`` arrays for rosbags) and which
+library writes CDR. Both produce the same bytes (plain little-endian CDR, ros2-notes section 4).
+
+Set ``FLEXBEAM_MESSAGES=rosbags`` to force the rosbags classes on a ROS machine.
+"""
+
+import array
+from collections.abc import Sequence
+from functools import cache
+import importlib
+import importlib.util
+import os
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from flexbeam_msgs_py.errors import FlexbeamError, MessageError
+
+
+@cache
+def typestore() -> Any:
+    """Return rosbags' ROS 2 Jazzy typestore (message definitions, hashes, CDR)."""
+    try:
+        from rosbags.typesys import Stores, get_typestore
+    except ImportError:
+        raise FlexbeamError("message classes need ROS 2 (rclpy) or rosbags: pip install "
+                            "'flexbeam[bag]'") from None
+    return get_typestore(Stores.ROS2_JAZZY)
+
+
+def uses_ros() -> bool:
+    """Whether message classes come from the ROS 2 packages (rclpy importable)."""
+    choice = os.environ.get('FLEXBEAM_MESSAGES', '')
+    if choice == 'rosbags':
+        return False
+    return importlib.util.find_spec('rclpy') is not None
+
+
+@cache
+def message_class(type_name: str) -> Any:
+    """Return the class of a message type such as ``sensor_msgs/msg/JointState``."""
+    if uses_ros():
+        package, _, name = type_name.split('/')
+        return getattr(importlib.import_module(f'{package}.msg'), name)
+    try:
+        return typestore().types[type_name]
+    except KeyError:
+        raise MessageError(f'unknown message type {type_name!r}') from None
+
+
+def _is_rosbags(obj: Any) -> bool:
+    # rosbags' generated dataclasses carry the type name as a class variable.
+    return hasattr(obj, '__msgtype__')
+
+
+def float64_array(cls: Any, values: npt.ArrayLike) -> Any:
+    """Return ``values`` as a float64[] field value for messages of class ``cls``."""
+    data = np.ascontiguousarray(values, dtype=np.float64).reshape(-1)
+    if _is_rosbags(cls):
+        return data
+    return array.array('d', data.tobytes())
+
+
+def uint8_array(cls: Any, data: bytes) -> Any:
+    """Return ``data`` as a uint8[] field value for messages of class ``cls``."""
+    if _is_rosbags(cls):
+        return np.frombuffer(data, dtype=np.uint8)
+    return array.array('B', data)
+
+
+def as_float64(field: Sequence[float] | npt.ArrayLike) -> npt.NDArray[np.float64]:
+    """Return a float64[] field (numpy array, ``array.array`` or list) as a numpy array."""
+    return np.asarray(field, dtype=np.float64)
+
+
+def serialize(msg: Any, type_name: str) -> bytes:
+    """Serialise ``msg`` of ``type_name`` to CDR bytes (with the 4-byte encapsulation header)."""
+    if _is_rosbags(msg):
+        return bytes(typestore().serialize_cdr(msg, type_name))
+    from rclpy.serialization import serialize_message
+
+    return bytes(serialize_message(msg))
+
+
+def deserialize(data: bytes | memoryview, type_name: str) -> Any:
+    """Deserialise CDR bytes into a message of ``type_name`` (class of :func:`message_class`)."""
+    cls = message_class(type_name)
+    try:
+        if _is_rosbags(cls):
+            return typestore().deserialize_cdr(data, type_name)
+        from rclpy.serialization import deserialize_message
+
+        return deserialize_message(bytes(data), cls)
+    except (ValueError, IndexError, UnicodeDecodeError, AssertionError) as err:
+        raise MessageError(f'cannot deserialise {type_name}: {err}') from err

@@ -1,0 +1,84 @@
+"""QoS profiles of the topic contract, as plain data (issue 4; ros2-notes section 3).
+
+Every topic uses the ROS 2 default profile (reliable, volatile, keep last 10); ``/clock`` keeps
+only the newest message (keep last 1, reliable). A reliable publisher matches both reliable and
+best-effort subscribers, so rclpy's own best-effort ``/clock`` subscription still connects.
+
+The profiles convert to rosbags' ``Qos`` (for a bag's ``offered_qos_profiles``) and to an rclpy
+``QoSProfile`` (for the nodes); each converter imports its library only when called.
+"""
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Literal
+
+if TYPE_CHECKING:
+    from rosbags.interfaces import Qos
+
+#: rmw's "infinite" duration as the middleware reports it: (sec, nanosec).
+INFINITE_DURATION = (9223372036, 854775807)
+
+
+@dataclass(frozen=True)
+class QosProfile:
+    """A QoS profile in ROS 2 terms.
+
+    Parameters
+    ----------
+    depth : int
+        History depth (keep last ``depth``).
+    reliability : {'reliable', 'best_effort'}
+        Delivery guarantee.
+    durability : {'volatile', 'transient_local'}
+        Whether late joiners get old messages.
+    """
+
+    depth: int
+    reliability: Literal['reliable', 'best_effort'] = 'reliable'
+    durability: Literal['volatile', 'transient_local'] = 'volatile'
+    history: Literal['keep_last'] = 'keep_last'
+
+    def to_rosbags(self) -> 'Qos':
+        """Return the rosbags ``Qos`` stored in a bag's ``offered_qos_profiles``."""
+        from rosbags.interfaces import (
+            Qos,
+            QosDurability,
+            QosHistory,
+            QosLiveliness,
+            QosReliability,
+            QosTime,
+        )
+
+        infinite = QosTime(*INFINITE_DURATION)
+        return Qos(
+            QosHistory.KEEP_LAST,
+            self.depth,
+            QosReliability[self.reliability.upper()],
+            QosDurability[self.durability.upper()],
+            infinite,
+            infinite,
+            QosLiveliness.AUTOMATIC,
+            infinite,
+            False,
+        )
+
+    def to_rclpy(self) -> Any:
+        """Return an ``rclpy.qos.QoSProfile`` (needs ROS 2; imported only here)."""
+        from rclpy.qos import (
+            DurabilityPolicy,
+            HistoryPolicy,
+            QoSProfile,
+            ReliabilityPolicy,
+        )
+
+        return QoSProfile(
+            history=HistoryPolicy.KEEP_LAST,
+            depth=self.depth,
+            reliability=ReliabilityPolicy[self.reliability.upper()],
+            durability=DurabilityPolicy[self.durability.upper()],
+        )
+
+
+#: rmw ``qos_profile_default``: keep last 10, reliable, volatile.
+DEFAULT = QosProfile(depth=10)
+#: ``/clock``: only the newest time matters.
+CLOCK = QosProfile(depth=1)
