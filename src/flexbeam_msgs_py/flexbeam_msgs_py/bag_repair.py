@@ -1,0 +1,299 @@
+"""Recovery of a rosbag2 MCAP bag whose writer was killed (SIGKILL, power loss, OOM killer).
+
+rosbags' MCAP writer streams messages into chunks of about 1 MiB and writes each chunk to
+disk when it is full, but it writes the summary section (statistics, chunk indexes, footer) of
+the ``.mcap`` file and the bag's ``metadata.yaml`` only when the bag is closed. A killed run
+therefore leaves a directory without ``metadata.yaml`` and an ``.mcap`` file that stops after
+its last complete chunk, possibly in the middle of the next one. Readers that need
+``metadata.yaml`` or the summary (rosbags ``Reader``, ``ros2 bag play``) refuse it.
+
+`repair_bag` reads the file record by record from the start, keeps every chunk that is
+complete and decodes (schemas, channels and messages, in order), stops at the first truncated
+or undecodable record, and writes a new, closed bag with rosbags' writer: rosbag2 metadata
+version 9, MCAP storage, the original chunk compression, each topic's QoS profiles from the
+channel metadata (``offered_qos_profiles``) and its RIHS01 type hash. Message payloads are
+copied byte for byte with their original log times. Only what was in the unfinished last chunk
+is lost; that chunk was still in the writer's memory when it died.
+
+The command line is ``flexbeam bag repair BAG [--output DIR]``: in place by default (the
+damaged file is kept beside the new one as ``<name>.mcap.damaged``), or into a new directory.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+import shutil
+from typing import TYPE_CHECKING, BinaryIO
+
+from mcap.records import Channel, Chunk, Footer, McapRecord, Message, Schema
+from mcap.stream_reader import StreamReader, breakup_chunk
+from rosbags.rosbag2 import Writer
+from rosbags.rosbag2.enums import CompressionFormat, CompressionMode, StoragePlugin
+from rosbags.rosbag2.metadata import parse_qos
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+if TYPE_CHECKING:
+    from rosbags.interfaces import Connection, Qos
+    from rosbags.typesys.store import Typestore
+
+from flexbeam_msgs_py.errors import BagError
+
+MCAP_MAGIC = b'\x89MCAP0\r\n'
+"""First (and last) eight bytes of an MCAP file."""
+
+DAMAGED_SUFFIX = '.damaged'
+"""Suffix given to the damaged file when a bag is repaired in place."""
+
+
+@dataclass
+class RepairReport:
+    """What `repair_bag` found and recovered.
+
+    Attributes
+    ----------
+    source : Path
+        The damaged bag directory.
+    output : Path
+        The repaired bag directory (equal to ``source`` for an in-place repair).
+    chunks : int
+        Complete chunks recovered.
+    messages : int
+        Messages recovered.
+    topics : dict of str to int
+        Messages recovered per topic.
+    stopped_at : int
+        Byte offset of the first record that could not be read (the file size if none).
+    file_size : int
+        Size of the damaged file [bytes].
+    reason : str
+        Why reading stopped: ``'complete'`` (the file has its footer), or the error.
+    """
+
+    source: Path
+    output: Path
+    chunks: int = 0
+    messages: int = 0
+    topics: dict[str, int] = field(default_factory=dict)
+    stopped_at: int = 0
+    file_size: int = 0
+    reason: str = ''
+
+    def describe(self) -> str:
+        """One paragraph for the terminal."""
+        lost = self.file_size - self.stopped_at
+        topics = ', '.join(f'{topic} {count}' for topic, count in sorted(self.topics.items()))
+        return (
+            f'recovered {self.messages} messages in {self.chunks} complete chunks '
+            f'({topics or "no topics"}) into {self.output}; '
+            f'stopped at byte {self.stopped_at} of {self.file_size} '
+            f'({lost} bytes after it dropped): {self.reason}'
+        )
+
+
+def needs_repair(bag: str | Path) -> bool:
+    """Tell whether a bag directory lacks ``metadata.yaml`` or has an unclosed MCAP file."""
+    path = Path(bag)
+    if not (path / 'metadata.yaml').is_file():
+        return True
+    return any(not _has_footer(mcap) for mcap in _mcap_files(path))
+
+
+def repair_bag(bag: str | Path, output: str | Path | None = None) -> RepairReport:
+    """Rebuild a closed, readable bag from the complete chunks of a killed run.
+
+    Parameters
+    ----------
+    bag : str or Path
+        Bag directory holding one ``.mcap`` file (with or without ``metadata.yaml``).
+    output : str or Path, optional
+        New bag directory to write; must not exist. Default: repair in place, keeping the
+        damaged file as ``<name>.mcap.damaged``.
+
+    Returns
+    -------
+    RepairReport
+        Counts of what was recovered and where reading stopped.
+
+    Raises
+    ------
+    BagError
+        The directory holds no ``.mcap`` file, several, or nothing recoverable; or the output
+        exists.
+    """
+    source = Path(bag)
+    files = _mcap_files(source)
+    if len(files) != 1:
+        found = ', '.join(f.name for f in files) or 'none'
+        msg = f'{source}: expected one .mcap file in the bag directory, found {found}'
+        raise BagError(msg)
+    damaged = files[0]
+    in_place = output is None
+    target = source if output is None else Path(output)
+    if not in_place and target.exists():
+        msg = f'{target} exists already; choose a new --output directory'
+        raise BagError(msg)
+    staging_root = source.parent / f'.{source.name}.repair'
+    if staging_root.exists():
+        shutil.rmtree(staging_root)
+    staging_root.mkdir()
+    # The writer names its file after its directory; stage under the final name.
+    staging = staging_root / target.name
+    try:
+        report = _rewrite(damaged, staging)
+        report.source = source
+        report.output = target
+        _install(staging, source, damaged, target, in_place=in_place)
+    finally:
+        shutil.rmtree(staging_root, ignore_errors=True)
+    return report
+
+
+def _rewrite(damaged: Path, staging: Path) -> RepairReport:
+    report = RepairReport(source=damaged.parent, output=staging, file_size=damaged.stat().st_size)
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, Channel] = {}
+    connections: dict[int, Connection] = {}
+    writer = Writer(staging, version=9, storage_plugin=StoragePlugin.MCAP)
+    with damaged.open('rb') as stream:
+        for compression, record in _complete_records(stream, report):
+            if isinstance(record, Schema):
+                schemas[record.id] = record
+            elif isinstance(record, Channel):
+                channels[record.id] = record
+            elif isinstance(record, Message) and record.channel_id in channels:
+                if not connections and compression == 'zstd':
+                    # Same chunk compression as the original; must be set before open().
+                    writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+                if not connections:
+                    writer.open()
+                if record.channel_id not in connections:
+                    channel = channels[record.channel_id]
+                    connections[record.channel_id] = _connect(
+                        writer, channel, schemas.get(channel.schema_id), typestore
+                    )
+                writer.write(connections[record.channel_id], record.log_time, record.data)
+                topic = channels[record.channel_id].topic
+                report.topics[topic] = report.topics.get(topic, 0) + 1
+                report.messages += 1
+    if report.messages == 0:
+        msg = f'{damaged}: no complete chunk to recover ({report.reason})'
+        raise BagError(msg)
+    writer.close()
+    return report
+
+
+def _connect(
+    writer: Writer, channel: Channel, schema: Schema | None, typestore: Typestore
+) -> Connection:
+    """Add the channel's topic to the new bag, with its type hash and QoS."""
+    msgtype = schema.name if schema is not None else ''
+    if schema is not None and msgtype not in typestore.fielddefs:
+        typestore.register(get_types_from_msg(schema.data.decode(), msgtype))
+    return writer.add_connection(
+        channel.topic,
+        msgtype,
+        typestore=typestore,
+        serialization_format=channel.message_encoding,
+        offered_qos_profiles=_qos(channel),
+    )
+
+
+def _complete_records(stream: BinaryIO, report: RepairReport) -> Iterator[tuple[str, McapRecord]]:
+    """Yield (chunk compression, record) in file order up to the first damaged record.
+
+    Chunks are expanded into their records; records outside chunks come with compression ''.
+    """
+    records = StreamReader(stream, emit_chunks=True, record_size_limit=2**32).records
+    report.stopped_at = len(MCAP_MAGIC)
+    while True:
+        # Damaged bytes can fail in any way the parsers have (short reads, bad lengths, zstd
+        # frame errors, bad UTF-8): each means the same thing here, stop before this record.
+        try:
+            record = next(records)
+            inner = breakup_chunk(record) if isinstance(record, Chunk) else [record]
+        except StopIteration:
+            report.stopped_at = report.file_size
+            report.reason = 'complete'
+            return
+        except Exception as err:
+            report.reason = f'{type(err).__name__}: {err}' if str(err) else type(err).__name__
+            return
+        compression = record.compression if isinstance(record, Chunk) else ''
+        report.chunks += isinstance(record, Chunk)
+        report.stopped_at = stream.tell()
+        for item in inner:
+            yield compression, item
+        if isinstance(record, Footer):
+            report.stopped_at = report.file_size
+            report.reason = 'complete'
+            return
+
+
+def _qos(channel: Channel) -> list[Qos]:
+    """QoS profiles of a channel from its ``offered_qos_profiles`` metadata (empty if none)."""
+    text = channel.metadata.get('offered_qos_profiles', '')
+    return parse_qos(text) if text else []
+
+
+def _mcap_files(path: Path) -> list[Path]:
+    if not path.is_dir():
+        msg = f'{path}: not a bag directory'
+        raise BagError(msg)
+    return sorted(path.glob('*.mcap'))
+
+
+def _has_footer(mcap: Path) -> bool:
+    """Tell whether the file ends with the MCAP magic, i.e. whether its writer closed it."""
+    size = mcap.stat().st_size
+    if size < 2 * len(MCAP_MAGIC):
+        return False
+    with mcap.open('rb') as stream:
+        stream.seek(size - len(MCAP_MAGIC))
+        return stream.read() == MCAP_MAGIC
+
+
+def _install(staging: Path, source: Path, damaged: Path, target: Path, *, in_place: bool) -> None:
+    """Move the staged bag to its place; in place, keep the damaged file beside it."""
+    if not in_place:
+        shutil.move(staging, target)
+        return
+    damaged.rename(damaged.with_name(damaged.name + DAMAGED_SUFFIX))
+    for item in staging.iterdir():
+        destination = source / item.name
+        if destination.exists():
+            destination.unlink()
+        shutil.move(item, destination)
+
+
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Add ``flexbeam bag repair BAG [--output DIR]`` to the ``flexbeam`` dispatcher."""
+    bag = subparsers.add_parser('bag', help='rosbag2 bag utilities')
+    actions = bag.add_subparsers(dest='bag_command', required=True, metavar='ACTION')
+    repair = actions.add_parser(
+        'repair',
+        help='recover a bag whose recording was killed (every complete chunk)',
+        description=__doc__.split('\n', 1)[0] if __doc__ else None,
+    )
+    repair.add_argument('bag', type=Path, metavar='BAG', help='bag directory')
+    repair.add_argument(
+        '--output',
+        type=Path,
+        default=None,
+        metavar='DIR',
+        help='write the repaired bag here instead of repairing in place',
+    )
+    repair.set_defaults(func=run_repair)
+
+
+def run_repair(args: argparse.Namespace) -> int:
+    """Run ``flexbeam bag repair``; print what was recovered; 0 on success."""
+    if not needs_repair(args.bag) and args.output is None:
+        print(f'{args.bag}: closed and complete, nothing to repair')
+        return 0
+    report = repair_bag(args.bag, args.output)
+    print(report.describe())
+    return 0
