@@ -14,6 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from flexbeam_msgs_py.errors import MessageError
+
 
 @dataclass(frozen=True)
 class TimeSeries:
@@ -151,7 +153,7 @@ def beam_error(truth: BeamSeries, estimate: BeamSeries) -> NDArray[np.float64]:
             f'true and estimated beam use different sample points '
             f'({truth.r.size} and {estimate.r.size} points)'
         )
-        raise ValueError(msg)
+        raise MessageError(msg)
     hat = np.column_stack(
         [np.interp(truth.t, estimate.t, estimate.u[:, k]) for k in range(truth.r.size)]
     )

@@ -1,0 +1,377 @@
+"""Offline evaluation of the observer (eqs. 22-25) on a recorded run.
+
+The recorded measurement (/joint_states: θ, θ̇, τ) is fed through the **same** `Observer` class
+the observer node and ``flexbeam sil`` run, built from the evaluation's own parameters, so gains
+can be tuned on a recorded run. The offline estimates θ̂, dθ̂/dt, û(t,r), û(t,l), EI û''(t,0),
+EI û'''(t,0) are then compared with whatever reference the run holds:
+
+* the simulator's truth topics (u(t,r), u(t,l), root wrench), or
+* a wrist force/torque sensor publishing the root wrench (reference for the root loads only).
+
+θ̃ = θ̂ − θ and dθ̃/dt = dθ̂/dt − θ̇ use the measured joint states; in simulation they are the true
+errors, on a robot they are the measurement residuals, which is all a run without reference has.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from flexbeam_msgs_py.errors import BagError
+from flexbeam_observer.metrics import ErrorMetrics, beam_rms, error_metrics
+from flexbeam_observer.observer import Observer
+from flexbeam_observer.series import (
+    BeamSeries,
+    JointSeries,
+    RunSeries,
+    TimeSeries,
+    WrenchSeries,
+    beam_error,
+)
+from flexbeam_sim.model import ArmBeamModel, ModelParams
+
+ProgressCallback = Callable[[float], None]
+"""Called with the simulated time reached [s] while the observer runs."""
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Result of one offline evaluation.
+
+    Attributes
+    ----------
+    reference : str
+        ``'simulator'`` (truth topics), ``'force/torque sensor'`` (root wrench only) or
+        ``'none'``.
+    metrics : tuple[ErrorMetrics, ...]
+        One entry per compared quantity, in table order.
+    series : RunSeries
+        The run with its estimate fields replaced by the offline estimates.
+    online_difference : dict[str, float]
+        Largest |offline − online| per estimated quantity, for the estimates the bag holds
+        (empty when it holds none) [unit of the quantity].
+    velocity_estimated : bool
+        True when the bag has no joint velocities and the observer estimated θ̇ itself.
+    """
+
+    reference: str
+    metrics: tuple[ErrorMetrics, ...]
+    series: RunSeries
+    online_difference: dict[str, float]
+    velocity_estimated: bool
+
+    def as_dict(self) -> dict[str, Any]:
+        """Return the evaluation as a JSON-ready dict."""
+        return {
+            'reference': self.reference,
+            'duration_s': self.series.duration,
+            'joint_samples': int(self.series.joints.t.size),
+            'velocity_estimated': self.velocity_estimated,
+            'metrics': {m.name: m.as_dict() for m in self.metrics},
+            'online_offline_max_difference': self.online_difference,
+        }
+
+
+def torque_inputs(series: RunSeries, source: str) -> NDArray[np.float64]:
+    """Return the torque τ_k given to the observer with each joint sample k [N m], shape (n, 3).
+
+    Parameters
+    ----------
+    series : RunSeries
+        The recorded run.
+    source : {'effort', 'command'}
+        ``observer.torque_source``. ``effort``: the effort field of the same /joint_states
+        message (τ applied). ``command``: the last /effort_controller/commands message stamped
+        strictly before the joint state (the command in force when the sample was taken);
+        zero before the first command, as a robot whose controller has not yet spoken.
+
+    Raises
+    ------
+    BagError
+        The chosen source is not in the bag.
+    """
+    joints = series.joints
+    if source == 'effort':
+        if joints.effort is None:
+            msg = (
+                'observer.torque_source is effort but /joint_states carries no effort; '
+                'use -p observer.torque_source:=command'
+            )
+            raise BagError(msg)
+        return joints.effort
+    if series.command is None:
+        msg = (
+            'observer.torque_source is command but the bag has no torque command topic; '
+            'use -p observer.torque_source:=effort'
+        )
+        raise BagError(msg)
+    index = np.searchsorted(series.command.t, joints.t, side='left') - 1
+    torque = np.zeros((joints.t.size, 3))
+    known = index >= 0
+    torque[known] = series.command.values[index[known]]
+    return torque
+
+
+def field_times(series: RunSeries) -> NDArray[np.float64]:
+    """Stamps at which the offline beam estimate is sampled [s].
+
+    Those of the bag's beam topics (truth first, then the online estimate), so that the
+    comparison is sample by sample; for a bag without beam topics every joint sample.
+    """
+    for beam in (series.truth_beam, series.estimate_beam):
+        if beam is not None:
+            return beam.t
+    return series.joints.t
+
+
+def run_observer(
+    series: RunSeries,
+    params: Mapping[str, Any],
+    sample_points: NDArray[np.float64] | None = None,
+    progress: ProgressCallback | None = None,
+) -> RunSeries:
+    """Run the observer over the recorded joint states and return its estimates.
+
+    Parameters
+    ----------
+    series : RunSeries
+        The recorded run (joint states, and the command topic if the torque source needs it).
+    params : Mapping[str, Any]
+        Parameters (flexbeam_msgs_py.parameters); the observer reads its own
+        ``observer.*`` names and its model mirrors.
+    sample_points : NDArray[np.float64] | None
+        Abscissae r_k for û(t,r_k) [m]; default those of the bag's beam topics, else
+        ``beam.sample_points`` points spread evenly over the observer's beam length.
+    progress : ProgressCallback | None
+        Called now and then with the simulated time reached [s].
+
+    Returns
+    -------
+    RunSeries
+        ``series`` with every estimate field replaced by the offline estimates: joint states at
+        every joint sample, beam, tip and root wrench at :func:`field_times`.
+    """
+    model_params = ModelParams.from_parameters(params, scope='observer')
+    observer = Observer(ArmBeamModel(model_params), params)
+    joints = series.joints
+    torque = torque_inputs(series, str(params['observer.torque_source']))
+    r = _sample_points(series, params, model_params, sample_points)
+    wanted = field_times(series)
+    n = joints.t.size
+    theta_hat = np.empty((n, 3))
+    dtheta_hat = np.empty((n, 3))
+    # Each field stamp equals one joint stamp in a bag of the contract; a field stamp between
+    # joint samples takes the estimate of the last joint sample at or before it.
+    field_index = np.clip(np.searchsorted(joints.t, wanted, side='right') - 1, 0, n - 1)
+    at_field = np.zeros(n, dtype=bool)
+    at_field[field_index] = True
+    beam_rows: dict[int, tuple[NDArray[np.float64], NDArray[np.float64], float, float, float]]
+    beam_rows = {}
+    stride = max(1, n // 200)
+    tip = np.array([float(r[-1])])
+    for k in range(n):
+        velocity = None if joints.velocity is None else joints.velocity[k]
+        estimate = observer.update(float(joints.t[k]), joints.position[k], velocity, torque[k])
+        theta_hat[k] = estimate.theta
+        dtheta_hat[k] = estimate.dtheta
+        if at_field[k]:
+            beam_rows[k] = (
+                np.asarray(estimate.deflection(r), dtype=np.float64),
+                np.asarray(estimate.deflection_rate(r), dtype=np.float64),
+                float(np.asarray(estimate.deflection(tip))[0]),
+                float(estimate.root_moment),
+                float(estimate.root_shear),
+            )
+        if progress is not None and k % stride == 0:
+            progress(float(joints.t[k] - joints.t[0]))
+    if progress is not None:
+        progress(series.duration)
+    rows = [beam_rows[int(k)] for k in field_index]
+    u = np.array([row[0] for row in rows]).reshape(len(rows), r.size)
+    u_dot = np.array([row[1] for row in rows]).reshape(len(rows), r.size)
+    return replace(
+        series,
+        estimate_joints=JointSeries(joints.t, theta_hat, dtheta_hat, None),
+        estimate_beam=BeamSeries(wanted, r, u, u_dot),
+        estimate_tip=TimeSeries(wanted, np.array([row[2] for row in rows])),
+        estimate_wrench=WrenchSeries(
+            wanted, np.array([row[3] for row in rows]), np.array([row[4] for row in rows])
+        ),
+    )
+
+
+def _sample_points(
+    series: RunSeries,
+    params: Mapping[str, Any],
+    model_params: ModelParams,
+    sample_points: NDArray[np.float64] | None,
+) -> NDArray[np.float64]:
+    if sample_points is not None:
+        return np.asarray(sample_points, dtype=np.float64)
+    for beam in (series.truth_beam, series.estimate_beam):
+        if beam is not None:
+            return beam.r
+    return np.linspace(0.0, model_params.length, int(params['beam.sample_points']))
+
+
+def reference_kind(series: RunSeries) -> str:
+    """Which reference the run holds: ``'simulator'``, ``'force/torque sensor'`` or ``'none'``."""
+    if series.truth_beam is not None or series.truth_tip is not None:
+        return 'simulator'
+    if series.truth_wrench is not None:
+        return 'force/torque sensor'
+    return 'none'
+
+
+def compare(series: RunSeries) -> tuple[ErrorMetrics, ...]:
+    """Metrics of the series' estimates against its measurement and reference.
+
+    Parameters
+    ----------
+    series : RunSeries
+        A run with estimates (online from the bag, or offline from :func:`run_observer`).
+
+    Returns
+    -------
+    tuple[ErrorMetrics, ...]
+        θ̃ and dθ̃/dt (against the measured joint states), then, with a reference, ũ(t,l),
+        EI ũ''(t,0), EI ũ'''(t,0) and the field error ‖ũ(t,·)‖/√l, each at the reference's
+        stamps with the estimate interpolated linearly in time (exact at shared stamps).
+    """
+    out: list[ErrorMetrics] = []
+    joints, estimate = series.joints, series.estimate_joints
+    if estimate is None:
+        return ()
+    theta_hat = _interp_rows(joints.t, estimate.t, estimate.position)
+    out.append(error_metrics('θ̃ = θ̂ − θ', 'rad', joints.t, theta_hat - joints.position))
+    if joints.velocity is not None and estimate.velocity is not None:
+        dtheta_hat = _interp_rows(joints.t, estimate.t, estimate.velocity)
+        out.append(error_metrics('dθ̃/dt', 'rad/s', joints.t, dtheta_hat - joints.velocity))
+    truth_tip = series.truth_tip
+    if truth_tip is None and series.truth_beam is not None:
+        truth_tip = TimeSeries(series.truth_beam.t, series.truth_beam.u[:, -1])
+    if truth_tip is not None and series.estimate_tip is not None:
+        hat = np.interp(truth_tip.t, series.estimate_tip.t, series.estimate_tip.values)
+        out.append(error_metrics('ũ(t,l)', 'm', truth_tip.t, hat - truth_tip.values))
+    wrench, wrench_hat = series.truth_wrench, series.estimate_wrench
+    if wrench is not None and wrench_hat is not None:
+        moment = np.interp(wrench.t, wrench_hat.t, wrench_hat.moment)
+        shear = np.interp(wrench.t, wrench_hat.t, wrench_hat.shear)
+        out.append(error_metrics("EI ũ''(t,0)", 'N m', wrench.t, moment - wrench.moment))
+        out.append(error_metrics("EI ũ'''(t,0)", 'N', wrench.t, shear - wrench.shear))
+    if series.truth_beam is not None and series.estimate_beam is not None:
+        field = beam_rms(series.truth_beam.r, beam_error(series.truth_beam, series.estimate_beam))
+        out.append(error_metrics('‖ũ(t,·)‖/√l', 'm', series.truth_beam.t, field))
+    return tuple(out)
+
+
+def _interp_rows(
+    t: NDArray[np.float64], tp: NDArray[np.float64], values: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    if tp.shape == t.shape and np.array_equal(tp, t):
+        return values
+    return np.column_stack([np.interp(t, tp, values[:, i]) for i in range(values.shape[1])])
+
+
+def online_difference(online: RunSeries, offline: RunSeries) -> dict[str, float]:
+    """Largest |offline − online| per estimate, at the online stamps.
+
+    Both runs of the same `Observer` on the same inputs must agree to round-off; a larger
+    difference means different parameters or a different torque source.
+    """
+    out: dict[str, float] = {}
+    pairs: Sequence[tuple[str, Any, Any, Callable[[Any], NDArray[np.float64]]]] = (
+        ('θ̂ [rad]', online.estimate_joints, offline.estimate_joints, lambda s: s.position),
+        ('dθ̂/dt [rad/s]', online.estimate_joints, offline.estimate_joints, lambda s: s.velocity),
+        ('û(t,r) [m]', online.estimate_beam, offline.estimate_beam, lambda s: s.u),
+        ('∂û/∂t(t,r) [m/s]', online.estimate_beam, offline.estimate_beam, lambda s: s.u_dot),
+        ('û(t,l) [m]', online.estimate_tip, offline.estimate_tip, lambda s: s.values),
+        ("EI û''(t,0) [N m]", online.estimate_wrench, offline.estimate_wrench, lambda s: s.moment),
+        ("EI û'''(t,0) [N]", online.estimate_wrench, offline.estimate_wrench, lambda s: s.shear),
+    )
+    for name, a, b, get in pairs:
+        if a is None or b is None or get(a) is None or get(b) is None:
+            continue
+        va = np.asarray(get(a))
+        vb = np.asarray(get(b))
+        common, ia, ib = np.intersect1d(a.t, b.t, assume_unique=True, return_indices=True)
+        if common.size == 0 or va.shape[1:] != vb.shape[1:]:
+            continue
+        out[name] = float(np.max(np.abs(vb[ib] - va[ia])))
+    return out
+
+
+def evaluate(
+    series: RunSeries,
+    params: Mapping[str, Any],
+    progress: ProgressCallback | None = None,
+) -> Evaluation:
+    """Run the observer offline on a recorded run and compare it with the run's reference.
+
+    Parameters
+    ----------
+    series : RunSeries
+        The recorded run (:func:`flexbeam_observer.bag_series.read_series`).
+    params : Mapping[str, Any]
+        The evaluation's parameters (observer gains, model mirrors, torque source).
+    progress : ProgressCallback | None
+        Called now and then with the simulated time reached [s].
+
+    Returns
+    -------
+    Evaluation
+        Metrics of the offline estimates, and their difference from the online ones.
+    """
+    offline = run_observer(series, params, progress=progress)
+    return Evaluation(
+        reference=reference_kind(series),
+        metrics=compare(offline),
+        series=offline,
+        online_difference=online_difference(series, offline),
+        velocity_estimated=series.joints.velocity is None,
+    )
+
+
+def format_table(evaluation: Evaluation) -> str:
+    """Format the metrics as a plain-text table for the terminal."""
+    header = ('quantity', 'unit', 'RMS', 'max', 'final', 't 5% [s]', 't 1% [s]')
+    rows = [header]
+    for m in evaluation.metrics:
+        rows.append(
+            (
+                m.name,
+                m.unit,
+                f'{m.rms:.3e}',
+                f'{m.max:.3e}',
+                f'{m.final:.3e}',
+                _time(m.t_5pct),
+                _time(m.t_1pct),
+            )
+        )
+    widths = [max(len(row[i]) for row in rows) for i in range(len(header))]
+    lines = [
+        '  '.join(cell.ljust(w) for cell, w in zip(row, widths, strict=True)).rstrip()
+        for row in rows
+    ]
+    lines.insert(1, '  '.join('-' * w for w in widths))
+    notes = [
+        (
+            f'reference: {evaluation.reference}; {evaluation.series.joints.t.size} joint '
+            f'samples over {evaluation.series.duration:.3f} s; settling times are to 5 % / '
+            f'1 % of the peak error'
+        )
+    ]
+    if evaluation.velocity_estimated:
+        notes.append('the bag has no joint velocities: the observer estimated θ̇ itself')
+    if evaluation.online_difference:
+        worst = max(evaluation.online_difference.values())
+        notes.append(f'offline vs online estimates in the bag: max difference {worst:.2e}')
+    return '\n'.join(lines + notes)
+
+
+def _time(value: float | None) -> str:
+    return 'not reached' if value is None else f'{value:.3f}'
