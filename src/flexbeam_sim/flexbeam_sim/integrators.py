@@ -1,0 +1,189 @@
+"""Time integration of the arm + beam model: fixed-step RK4 with sub-steps, adaptive reference.
+
+The semi-discretised beam is stiff: the highest coupled mode is ~4·10³ rad/s at N = 8 and
+~1.6·10⁴ rad/s at N = 16, beyond the classical RK4 stability limit ω h < 2√2 at h = 1 ms. The
+fixed-step integrator therefore splits each publish period into n equal RK4 sub-steps with
+ω_max h ≤ ``courant`` (default 1.0: the top mode then loses ~1 % of its energy per sub-step,
+the first mode ~1e-12; docs/model.md "Integrators"), where ω_max is the largest linearised
+frequency over the reachable poses. M(θ) depends only on θ2, θ3, so a grid over those two
+angles bounds ω_max once, at construction.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.integrate import solve_ivp
+from scipy.linalg import eigh
+
+from flexbeam_sim.model import ArmBeamModel
+
+FloatArray = NDArray[np.float64]
+
+# RK4's stability interval on the imaginary axis is |ω h| < 2√2.
+RK4_STABILITY_LIMIT = 2.0 * np.sqrt(2.0)
+DEFAULT_COURANT = 1.0
+_POSE_GRID = 12
+
+
+def max_linearised_frequency(model: ArmBeamModel, n_grid: int = _POSE_GRID) -> float:
+    """
+    Largest natural frequency of the linearised free-arm system over all poses [rad/s].
+
+    Parameters
+    ----------
+    model : ArmBeamModel
+        The model.
+    n_grid : int
+        Grid points per angle for θ2, θ3 ∈ [0, 2π).
+
+    Returns
+    -------
+    float
+        max over the grid of √λ_max of K_q v = λ M_eff v, with the mode mass reduced by the
+        free arm, M_eff = m_q I − M_θqᵀ M_θθ⁻¹ M_θq (at q = 0), times 1.05 for poses between
+        grid points.
+    """
+    stiffness = model.locked_stiffness(np.zeros(3))
+    angles = np.linspace(0.0, 2.0 * np.pi, n_grid, endpoint=False)
+    largest = 0.0
+    q0 = np.zeros(model.n_modes)
+    for t2 in angles:
+        for t3 in angles:
+            mass = model.mass_matrix(np.array([0.0, t2, t3]), q0).real
+            m_tt, m_tq = mass[:3, :3], mass[:3, 3:]
+            m_eff = mass[3:, 3:] - m_tq.T @ np.linalg.solve(m_tt, m_tq)
+            lam = eigh(stiffness, m_eff, eigvals_only=True)
+            largest = max(largest, float(np.sqrt(lam[-1])))
+    return 1.05 * largest
+
+
+def rk4_step(f: Callable[[FloatArray], FloatArray], x: FloatArray, h: float) -> FloatArray:
+    """
+    One classical Runge–Kutta step of ẋ = f(x).
+
+    Parameters
+    ----------
+    f : callable
+        Right-hand side f(x).
+    x : numpy.ndarray
+        State at the start of the step.
+    h : float
+        Step [s].
+
+    Returns
+    -------
+    numpy.ndarray
+        State after h.
+    """
+    k1 = f(x)
+    k2 = f(x + (0.5 * h) * k1)
+    k3 = f(x + (0.5 * h) * k2)
+    k4 = f(x + h * k3)
+    result: FloatArray = x + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+    return result
+
+
+class FixedStepIntegrator:
+    """
+    Advance the model one period dt with the torque held, by n RK4 sub-steps.
+
+    Parameters
+    ----------
+    model : ArmBeamModel
+        The model.
+    dt : float
+        Period [s] (1/sim.rate_hz).
+    courant : float
+        Bound on ω_max h per sub-step, < 2√2 (stability); smaller is more accurate.
+
+    Attributes
+    ----------
+    substeps : int
+        Number n of RK4 sub-steps per period.
+    omega_max : float
+        Bound on the highest linearised frequency [rad/s].
+    """
+
+    def __init__(self, model: ArmBeamModel, dt: float, courant: float = DEFAULT_COURANT) -> None:
+        if not 0.0 < courant < RK4_STABILITY_LIMIT:
+            msg = f'courant must be in (0, {RK4_STABILITY_LIMIT:.3f}), got {courant}'
+            raise ValueError(msg)
+        if not dt > 0.0:
+            msg = f'dt must be > 0, got {dt}'
+            raise ValueError(msg)
+        self.model = model
+        self.dt = dt
+        self.omega_max = max_linearised_frequency(model)
+        self.substeps = max(1, int(np.ceil(self.omega_max * dt / courant)))
+        self.h = dt / self.substeps
+
+    def step(self, x: FloatArray, tau: FloatArray) -> FloatArray:
+        """
+        Advance the state by one period dt with τ held.
+
+        Parameters
+        ----------
+        x : numpy.ndarray
+            State [θ, q, θ̇, q̇].
+        tau : numpy.ndarray
+            Joint torques [N m], shape (3,), held over the period.
+
+        Returns
+        -------
+        numpy.ndarray
+            State at t + dt.
+        """
+        rhs = self.model.rhs
+
+        def f(y: FloatArray) -> FloatArray:
+            return rhs(y, tau)
+
+        for _ in range(self.substeps):
+            x = rk4_step(f, x, self.h)
+        return x
+
+
+def integrate_reference(
+    model: ArmBeamModel,
+    x0: FloatArray,
+    t_eval: FloatArray,
+    torque: Callable[[float, FloatArray], FloatArray] | None = None,
+    rtol: float = 1e-10,
+    atol: float = 1e-12,
+) -> FloatArray:
+    """
+    Integrate the model with scipy's adaptive DOP853, the accuracy reference for the tests.
+
+    Parameters
+    ----------
+    model : ArmBeamModel
+        The model.
+    x0 : numpy.ndarray
+        Initial state at t_eval[0].
+    t_eval : numpy.ndarray
+        Output times [s], increasing.
+    torque : callable, optional
+        τ(t, x) [N m]; zero if omitted.
+    rtol, atol : float
+        Tolerances of solve_ivp.
+
+    Returns
+    -------
+    numpy.ndarray
+        States at t_eval, shape (len(t_eval), 2(3+N)).
+    """
+    zero = np.zeros(3)
+
+    def f(t: float, x: FloatArray) -> FloatArray:
+        return model.rhs(x, zero if torque is None else torque(t, x))
+
+    sol = solve_ivp(f, (float(t_eval[0]), float(t_eval[-1])), x0, method='DOP853',
+                    t_eval=t_eval, rtol=rtol, atol=atol)
+    if not sol.success:
+        msg = f'reference integration failed: {sol.message}'
+        raise RuntimeError(msg)
+    result: FloatArray = sol.y.T
+    return result

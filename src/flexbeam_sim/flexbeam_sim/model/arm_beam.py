@@ -1,0 +1,798 @@
+"""The arm + beam model: Lagrangian (Galerkin) equations of motion and the paper's terms.
+
+Planar three-link arm in a vertical plane (gravity −g Ŷ) holding a uniform Euler–Bernoulli beam
+clamped at the end of link 3, semi-discretised with N clamped-free assumed modes,
+u(t, r) = Σ_j φ_j(r/l) q_j(t). State ``x = [θ(3), q(N), θ̇(3), q̇(N)]`` with θ1 the angle of link 1
+from the horizontal and θ2, θ3 relative joint angles [rad], q [m].
+
+The equations are those of the Lagrangian of model notes 5.1,
+
+.. math::
+
+    M(x) \\ddot x + \\dot M \\dot x - ½ ∂_x(\\dot x^T M \\dot x) + ∂_x U = [τ; -D \\dot q],
+
+regrouped so that the paper's terms of eq. (11) and Appendix A appear:
+
+.. math::
+
+    [M(θ) + M_t(θ)] θ̈ + M_{θq}(θ) q̈ + C(θ,θ̇)θ̇ + f(θ,q̇)θ̇
+        + (\\dot{\\tilde α}·θ̇)(m_0 \\tilde α + S_1 1) + G(θ) = τ,
+    M_{θq}^T θ̈ + m_q q̈ + (\\dot{\\tilde α}·θ̇) p + K q = 0,
+
+the discretised (11)-(12) with F by force summation. Extra terms (beam weight, floating frame,
+geometric stiffening, modal damping) are switched by ``ModelParams`` (model notes 4.4, 12).
+
+References
+----------
+.. [1] Dynamic modeling and infinite-dimensional observer-based control for manipulation of
+   flexible beam by a multi-link robot, Complex & Intelligent Systems 9:3249-3260 (2023).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from flexbeam_sim.model.modes import CantileverModes
+from flexbeam_sim.model.params import ModelParams
+
+FloatArray = NDArray[np.float64]
+# Arrays that may be complex, for complex-step differentiation of M(x) and U(x) in the tests.
+Array = NDArray[Any]
+
+_ONES = np.ones(3)
+# Absolute link angles φ = T θ (φ1 = θ1, φ2 = θ1+θ2, φ3 = θ1+θ2+θ3).
+_T = np.tril(np.ones((3, 3)))
+
+
+def _sym(a: Array, b: Array) -> Array:
+    """Return a bᵀ + b aᵀ."""
+    ab = np.outer(a, b)
+    result: Array = ab + ab.T
+    return result
+
+
+class _Trig:
+    """Sines and cosines of θ2, θ3, θ2+θ3 and of the absolute angles φ1, φ2, φ3."""
+
+    __slots__ = ('c2', 'c23', 'c3', 'cphi', 'phi_c', 'phi_s', 's2', 's23', 's3', 'sphi')
+
+    def __init__(self, theta: Array) -> None:
+        t1, t2, t3 = theta[0], theta[1], theta[2]
+        ang = np.array([t2, t3, t2 + t3, t1, t1 + t2, t1 + t2 + t3])
+        s = np.sin(ang)
+        c = np.cos(ang)
+        self.s2, self.s3, self.s23 = s[0], s[1], s[2]
+        self.c2, self.c3, self.c23 = c[0], c[1], c[2]
+        self.phi_s, self.phi_c = s[3:], c[3:]
+        self.sphi, self.cphi = s[5], c[5]
+
+
+class ArmBeamModel:
+    """
+    Three-link arm + clamped flexible beam, assumed-modes Lagrangian model.
+
+    Parameters
+    ----------
+    params : ModelParams
+        Physical parameters and model switches.
+
+    Attributes
+    ----------
+    n_modes : int
+        N, number of assumed modes.
+    n_dof : int
+        3 + N generalised coordinates.
+    modes : CantileverModes
+        The clamped-free modes φ_j.
+    m0, S1, J : float
+        ρK l [kg], ½ ρK l² [kg m], ⅓ ρK l³ [kg m²]: mass, first and second moment of the beam
+        about the clamp.
+    p, h : numpy.ndarray
+        p_j = ρK ∫φ_j dr [kg], h_j = ρK ∫ r φ_j dr [kg m], shape (N,).
+    m_q : float
+        Modal mass ρK l [kg] (M_qq = m_q I).
+    K : numpy.ndarray
+        Modal stiffness K_j = EI β_j⁴ / l³ [N/m], shape (N,).
+    omega_clamped : numpy.ndarray
+        Clamped-beam natural frequencies ω_j = √(K_j/m_q) [rad/s].
+    H0, H1 : numpy.ndarray
+        Geometric-stiffening matrices ρK ∫(1−x)φ_i'φ_j' dx [kg/m] and
+        ρK l ∫½(1−x²)φ_i'φ_j' dx [kg], shape (N, N).
+    """
+
+    def __init__(self, params: ModelParams) -> None:
+        self.params = params
+        n = params.modes
+        self.n_modes = n
+        self.n_dof = 3 + n
+        self.n_state = 2 * self.n_dof
+        self.modes = CantileverModes.first(n)
+        rho, l, ei = params.linear_density, params.beam_length, params.flexural_rigidity
+        self.rho, self.l, self.EI, self.g = rho, l, ei, params.gravity
+        self.L1, self.L2, self.L3 = params.link_lengths
+        self.L1g, self.L2g, self.L3g = params.com_distances
+        self.m1, self.m2, self.m3 = params.masses
+
+        self.m0 = rho * l
+        self.S1 = 0.5 * rho * l**2
+        self.J = rho * l**3 / 3.0
+        self.m_q = rho * l
+        self.p = rho * l * self.modes.integral()
+        self.h = rho * l**2 * self.modes.first_moment()
+        self.K = ei * self.modes.beta**4 / l**3
+        self.omega_clamped = np.sqrt(self.K / self.m_q)
+        self.damping = 2.0 * params.damping_ratio * self.omega_clamped * self.m_q
+        self.H0 = rho * self.modes.slope_gram('1-x')
+        self.H1 = rho * l * self.modes.slope_gram('(1-x^2)/2')
+        # Mode-derivative root curvature and shear per unit q: φ''(0) = 2β², φ'''(0) = −2σβ³.
+        self.curvature_modal = 2.0 * self.modes.beta**2 / l**2
+        self.shear_modal = -2.0 * self.modes.sigma * self.modes.beta**3 / l**3
+
+        # Links as point masses on the chain: point i = Σ_k c_ik e(φ_k).
+        m = np.array(params.masses)
+        chain = np.array([[self.L1g, 0.0, 0.0],
+                          [self.L1, self.L2g, 0.0],
+                          [self.L1, self.L2, self.L3g]])
+        self._mu = (chain.T * m) @ chain + np.diag(params.inertias)
+        self._mu1 = m @ chain
+        # Schur-complement constants of the paper form: M_θq M_θqᵀ / m_q with M_θq = α̃pᵀ + 1hᵀ.
+        self._pp = float(self.p @ self.p) / self.m_q
+        self._ph = float(self.p @ self.h) / self.m_q
+        self._hh = float(self.h @ self.h) / self.m_q
+        self._S_rigid = self.L3 * l + 0.5 * l**2
+        self._extras = params.floating_frame or params.geometric_stiffening
+        self._damped = params.damping_ratio > 0.0
+
+    # ----------------------------------------------------------------------------- kinematics
+
+    def alpha_tilde(self, theta: Array) -> Array:
+        """
+        Transverse clamp velocity per unit θ̇: A_n = α̃(θ)·θ̇ (model notes 2).
+
+        Parameters
+        ----------
+        theta : numpy.ndarray
+            θ [rad], shape (3,).
+
+        Returns
+        -------
+        numpy.ndarray
+            α̃ = [L1 cos(θ2+θ3) + L2 cos θ3 + L3, L2 cos θ3 + L3, L3] [m].
+        """
+        return self._alpha(_Trig(theta))
+
+    def beta(self, theta: Array) -> Array:
+        """
+        Axial clamp velocity per unit θ̇: A_e = β(θ)·θ̇.
+
+        Returns
+        -------
+        numpy.ndarray
+            β = [L1 sin(θ2+θ3) + L2 sin θ3, L2 sin θ3, 0] [m].
+        """
+        return self._beta(_Trig(theta))
+
+    def alpha_tilde_dot(self, theta: Array, dtheta: Array) -> Array:
+        """Return dα̃/dt at θ, θ̇ [m/s], shape (3,)."""
+        return self._alpha_dot(_Trig(theta), dtheta)
+
+    def W(self, theta: Array) -> Array:
+        """
+        Skew matrix with W(θ)θ̇ = dα̃/dt − ∇_θ(α̃·θ̇) (Appendix A, A22).
+
+        Returns
+        -------
+        numpy.ndarray
+            [[0, −a, −a−b], [a, 0, −b], [a+b, b, 0]], a = L1 sin(θ2+θ3), b = L2 sin θ3 [m].
+        """
+        return self._W(_Trig(theta))
+
+    def _alpha(self, tr: _Trig) -> Array:
+        return np.array([self.L1 * tr.c23 + self.L2 * tr.c3 + self.L3,
+                         self.L2 * tr.c3 + self.L3, self.L3])
+
+    def _beta(self, tr: _Trig) -> Array:
+        return np.array([self.L1 * tr.s23 + self.L2 * tr.s3, self.L2 * tr.s3, 0.0 * tr.s3])
+
+    def _alpha_dot(self, tr: _Trig, dth: Array) -> Array:
+        a = -self.L1 * tr.s23 * (dth[1] + dth[2]) - self.L2 * tr.s3 * dth[2]
+        return np.array([a, -self.L2 * tr.s3 * dth[2], 0.0 * a])
+
+    def _beta_dot(self, tr: _Trig, dth: Array) -> Array:
+        b = self.L1 * tr.c23 * (dth[1] + dth[2]) + self.L2 * tr.c3 * dth[2]
+        return np.array([b, self.L2 * tr.c3 * dth[2], 0.0 * b])
+
+    def _W(self, tr: _Trig) -> Array:
+        a = self.L1 * tr.s23
+        b = self.L2 * tr.s3
+        z = 0.0 * a
+        return np.array([[z, -a, -a - b], [a, z, -b], [a + b, b, z]])
+
+    def _W_beta_times(self, tr: _Trig, dth: Array) -> Array:
+        # dβ/dt − ∇_θ(β·θ̇): the β counterpart of W(θ)θ̇.
+        a = self.L1 * tr.c23
+        b = self.L2 * tr.c3
+        return np.array([a * (dth[1] + dth[2]) + b * dth[2],
+                         b * dth[2] - a * dth[0],
+                         -a * dth[0] - b * (dth[0] + dth[1])])
+
+    # ----------------------------------------------------------------------------- paper terms
+
+    def M(self, theta: Array) -> Array:
+        """
+        The paper's inertia matrix M(θ) (A1-A6, A5 corrected: cos θ3).
+
+        It is the links' inertia plus the clamp's axial-motion term ρK l ββᵀ; the beam's
+        transverse inertia is M_t (hidden in F in eq. 11).
+
+        Parameters
+        ----------
+        theta : numpy.ndarray
+            θ [rad], shape (3,).
+
+        Returns
+        -------
+        numpy.ndarray
+            M(θ) [kg m²], shape (3, 3), symmetric positive definite.
+        """
+        return self._M_paper(_Trig(theta))
+
+    def _M_links(self, tr: _Trig) -> Array:
+        # Absolute-angle inertia μ_kl cos(φ_k − φ_l), then θ coordinates: Tᵀ (·) T.
+        cosd = np.array([[1.0, tr.c2, tr.c23], [tr.c2, 1.0, tr.c3], [tr.c23, tr.c3, 1.0]])
+        result: Array = _T.T @ (self._mu * cosd) @ _T
+        return result
+
+    def _M_paper(self, tr: _Trig) -> Array:
+        be = self._beta(tr)
+        result: Array = self._M_links(tr) + self.m0 * np.outer(be, be)
+        return result
+
+    def M_t(self, theta: Array) -> Array:
+        """
+        Rigid transverse inertia of the beam about the joints, m0 α̃α̃ᵀ + S1(α̃1ᵀ + 1α̃ᵀ) + J 11ᵀ.
+
+        Returns
+        -------
+        numpy.ndarray
+            M_t(θ) [kg m²], shape (3, 3).
+        """
+        return self._M_t(self._alpha(_Trig(theta)))
+
+    def _M_t(self, al: Array) -> Array:
+        result: Array = (self.m0 * np.outer(al, al) + self.S1 * _sym(al, _ONES)
+                         + self.J * np.ones((3, 3)))
+        return result
+
+    def M_thetaq(self, theta: Array) -> Array:
+        """
+        Joint-mode coupling block of the paper kinematics, M_θq = α̃pᵀ + 1hᵀ.
+
+        Returns
+        -------
+        numpy.ndarray
+            M_θq(θ) [kg m], shape (3, N).
+        """
+        al = self._alpha(_Trig(theta))
+        result: Array = np.outer(al, self.p) + np.outer(_ONES, self.h)
+        return result
+
+    def C(self, theta: Array, dtheta: Array) -> Array:
+        """
+        Coriolis/centripetal matrix C(θ, θ̇) of Appendix A (A7-A15), corrected.
+
+        Corrections (model notes 4.2, 11 #5-7): in C12 the factor ρK on (L3 l + ½l²)Σθ̇ L1 s23,
+        the factor l on ρK L2 (θ̇1+θ̇2) c3 L1 s23 and L3g for L2g; in C21 the factor L1 and L3g;
+        C22 = −(m3 L3g − ρK l L2 c3) L2 θ̇3 s3. C13, C23, C31, C32 are kept as printed: they
+        differ from the Christoffel form by a skew matrix D with Dθ̇ = 0, so C θ̇ and the
+        skew-symmetry of Ṁ − 2(C + f) are unchanged.
+
+        Parameters
+        ----------
+        theta, dtheta : numpy.ndarray
+            θ [rad] and θ̇ [rad/s], shape (3,).
+
+        Returns
+        -------
+        numpy.ndarray
+            C [kg m²/s], shape (3, 3).
+        """
+        return self._C(_Trig(theta), dtheta)
+
+    def _C(self, tr: _Trig, dth: Array) -> Array:
+        L1, L2, L3g, m3 = self.L1, self.L2, self.L3g, self.m3
+        rho, l = self.rho, self.l
+        d1, d2, d3 = dth[0], dth[1], dth[2]
+        s2, s3, s23, c3, c23 = tr.s2, tr.s3, tr.s23, tr.c3, tr.c23
+        wsum = d1 + d2 + d3
+        k = self.m2 * self.L2g + m3 * L2
+        sp = rho * self._S_rigid
+        rl = rho * l
+        lever = L1 * (d2 + d3) * c23 + L2 * d3 * c3
+        c11 = (-k * L1 * d2 * s2 - m3 * L1 * L3g * s23 * (d2 + d3) - m3 * L2 * L3g * d3 * s3
+               + rl * (L1 * s23 + L2 * s3) * lever)
+        c12 = (-k * (d1 + d2) * L1 * s2 - m3 * wsum * L1 * L3g * s23 - m3 * L2 * L3g * d3 * s3
+               - sp * wsum * L1 * s23 + rl * L2 * s3 * lever - rl * L2 * (d1 + d2) * c3 * L1 * s23
+               + rl * L1 * L2 * d1 * c23 * s3)
+        c13 = -m3 * L1 * L3g * wsum * s23 - m3 * L2 * L3g * wsum * s3 - sp * wsum * (L1 * s23
+                                                                                    + L2 * s3)
+        c21 = (k * L1 * d1 * s2 + m3 * L1 * L3g * d1 * s23 - m3 * L2 * L3g * d3 * s3
+               + sp * wsum * L1 * s23 + rl * L2 * c3 * (L1 * wsum * s23 + L2 * d3 * s3)
+               - rl * L1 * L2 * d1 * c23 * s3)
+        c22 = -(m3 * L3g - rl * L2 * c3) * L2 * d3 * s3
+        c23_ = -m3 * L2 * L3g * wsum * s3 - sp * wsum * L2 * s3
+        c31 = m3 * L1 * L3g * d1 * s23 + m3 * (d1 + d2) * L2 * L3g * s3 + sp * wsum * (L1 * s23
+                                                                                      + L2 * s3)
+        c32 = m3 * L2 * L3g * (d1 + d2) * s3 + sp * wsum * L2 * s3
+        return np.array([[c11, c12, c13], [c21, c22, c23_], [c31, c32, 0.0 * c11]])
+
+    def f(self, theta: Array, dq: Array) -> Array:
+        """
+        The paper's f(θ, u̇) = ρK (∫u̇ dr) W(θ) = (p·q̇) W(θ) (A22, zero diagonal).
+
+        Parameters
+        ----------
+        theta : numpy.ndarray
+            θ [rad], shape (3,).
+        dq : numpy.ndarray
+            q̇ [m/s], shape (N,).
+
+        Returns
+        -------
+        numpy.ndarray
+            f [kg m²/s], shape (3, 3), skew-symmetric.
+        """
+        result: Array = (self.p @ dq) * self._W(_Trig(theta))
+        return result
+
+    def F(self, theta: Array, u2_0: float, u3_0: float) -> Array:
+        """
+        Joint torques spent on the beam, F_i = −EI u''(0) + α̃_i EI u'''(0) (A16-A18).
+
+        Parameters
+        ----------
+        theta : numpy.ndarray
+            θ [rad], shape (3,).
+        u2_0, u3_0 : float
+            Root curvature u''(t,0) [1/m] and its derivative u'''(t,0) [1/m²].
+
+        Returns
+        -------
+        numpy.ndarray
+            F [N m], shape (3,).
+        """
+        result: Array = -self.EI * u2_0 * _ONES + self.EI * u3_0 * self.alpha_tilde(theta)
+        return result
+
+    def G(self, theta: Array) -> Array:
+        """
+        Link gravity torques G(θ) (A19-A21): ∂/∂θ of g Σ m_i y_i.
+
+        Returns
+        -------
+        numpy.ndarray
+            G [N m], shape (3,).
+        """
+        return self._G_links(_Trig(theta))
+
+    def _G_links(self, tr: _Trig) -> Array:
+        g_abs = self.g * self._mu1 * tr.phi_c
+        return np.array([g_abs[0] + g_abs[1] + g_abs[2], g_abs[1] + g_abs[2], g_abs[2]])
+
+    def G_beam(self, theta: Array) -> Array:
+        """
+        Gravity torque of the undeformed beam's weight, missing from (A19)-(A21) (notes 4.1).
+
+        .. math:: G_{beam} = ρK g [l (\\tilde α \\cos φ + β \\sin φ) + ½ l² \\cos φ\\, 1]
+
+        Returns
+        -------
+        numpy.ndarray
+            G_beam [N m], shape (3,).
+        """
+        return self._G_beam(_Trig(theta))
+
+    def _G_beam(self, tr: _Trig) -> Array:
+        result: Array = self.g * (
+            tr.cphi * (self.m0 * self._alpha(tr) + self.S1 * _ONES)
+            + tr.sphi * self.m0 * self._beta(tr))
+        return result
+
+    # ----------------------------------------------------------------------------- Lagrangian
+
+    def mass_matrix(self, theta: Array, q: Array) -> Array:
+        """
+        Full mass matrix M(x) of T = ½ ẋᵀ M(x) ẋ (model notes 5.1).
+
+        Parameters
+        ----------
+        theta : numpy.ndarray
+            θ [rad], shape (3,). May be complex (complex-step differentiation).
+        q : numpy.ndarray
+            Modal coordinates [m], shape (N,).
+
+        Returns
+        -------
+        numpy.ndarray
+            M(x), shape (3+N, 3+N), blocks [[M + M_t (+ extras), M_θq], [M_θqᵀ, m_q I]].
+        """
+        tr = _Trig(theta)
+        al, be = self._alpha(tr), self._beta(tr)
+        m_tt = self._M_paper(tr) + self._M_t(al)
+        m_tq = np.outer(al, self.p) + np.outer(_ONES, self.h) + 0.0 * q[None, :]
+        if self._extras:
+            c_bw, c_ww, c_aw, gv = self._q_coefficients(q)
+            m_tt = m_tt + c_bw * _sym(be, _ONES) + c_ww * np.ones((3, 3)) + c_aw * _sym(al,
+                                                                                         _ONES)
+            m_tq = m_tq + np.outer(be, gv)
+        n = self.n_modes
+        out = np.zeros((3 + n, 3 + n), dtype=np.result_type(m_tt, m_tq))
+        out[:3, :3] = m_tt
+        out[:3, 3:] = m_tq
+        out[3:, :3] = m_tq.T
+        out[3:, 3:] = self.m_q * np.eye(n)
+        return out
+
+    def _q_coefficients(self, q: Array) -> tuple[Any, Any, Any, Array]:
+        # Coefficients of T_beam in the scalars a = α̃·θ̇, b = β·θ̇, w = 1·θ̇:
+        # T ∋ c_bw b w + ½ c_ww w² + c_aw a w + b gᵀq̇ (floating frame and stiffening terms).
+        c_bw: Any = 0.0
+        c_ww: Any = 0.0
+        c_aw: Any = 0.0
+        gv: Array = np.zeros(self.n_modes)
+        if self.params.floating_frame:
+            c_bw = -(self.p @ q)
+            c_ww = self.m_q * (q @ q)
+        if self.params.geometric_stiffening:
+            h0q = self.H0 @ q
+            c_ww = c_ww - q @ (self.H1 @ q)
+            c_aw = -0.5 * (q @ h0q)
+            gv = -h0q
+        return c_bw, c_ww, c_aw, gv
+
+    def potential_energy(self, theta: Array, q: Array) -> Any:
+        """
+        Potential energy U: link gravity, strain ½Σ K_j q_j², beam weight if switched on.
+
+        Parameters
+        ----------
+        theta : numpy.ndarray
+            θ [rad], shape (3,).
+        q : numpy.ndarray
+            q [m], shape (N,).
+
+        Returns
+        -------
+        float
+            U [J] (eq. 8; zero at θ with all links horizontal and q = 0... up to the links' y).
+        """
+        tr = _Trig(theta)
+        u = self.g * (self._mu1 @ tr.phi_s) + 0.5 * (self.K @ (q * q))
+        if self.params.beam_weight:
+            p3y = self.L1 * tr.phi_s[0] + self.L2 * tr.phi_s[1] + self.L3 * tr.phi_s[2]
+            u = u + self.g * (self.m0 * p3y + self.S1 * tr.sphi + tr.cphi * (self.p @ q))
+            if self.params.geometric_stiffening:
+                u = u - 0.5 * self.g * tr.sphi * (q @ (self.H0 @ q))
+        return u
+
+    def kinetic_energy(self, x: Array) -> Any:
+        """Kinetic energy T = ½ ẋᵀ M(x) ẋ [J] of state x."""
+        n = self.n_dof
+        v = x[n:]
+        return 0.5 * v @ (self.mass_matrix(x[:3], x[3:n]) @ v)
+
+    def energy(self, x: Array) -> float:
+        """Total mechanical energy T + U [J] of state x."""
+        n = self.n_dof
+        return float(self.kinetic_energy(x) + self.potential_energy(x[:3], x[3:n]))
+
+    def generalized_forces(
+        self,
+        theta: Array,
+        q: Array,
+        dtheta: Array,
+        dq: Array,
+        tau: Array,
+        *,
+        theta_c: Array | None = None,
+        dtheta_c: Array | None = None,
+        joint_force: Array | None = None,
+    ) -> tuple[Array, Array, Array, Array]:
+        """
+        Mass blocks and right-hand side of M(x) ẍ = r (see ``accelerations``).
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            M_θθ (3, 3), M_θq (3, N), r_θ (3,), r_q (N,).
+        """
+        tc = theta if theta_c is None else theta_c
+        dtc = dtheta if dtheta_c is None else dtheta_c
+        tr = _Trig(tc)
+        al, be = self._alpha(tr), self._beta(tr)
+        ald = self._alpha_dot(tr, dtc)
+        ald_v = ald @ dtheta
+        pdq = self.p @ dq
+        # Eq. (11) with F by force summation: C θ̇ + f θ̇ + (α̃̇·θ̇)(m0 α̃ + S1 1) + G.
+        r_th = (tau - self._G_links(tr) - self._C(tr, dtc) @ dtheta
+                - pdq * (self._W(tr) @ dtc) - ald_v * (self.m0 * al + self.S1 * _ONES))
+        r_q = -ald_v * self.p - self.K * q
+        if self._damped:
+            r_q = r_q - self.damping * dq
+        if self.params.beam_weight:
+            r_th = r_th - self._G_beam(tr) + self.g * tr.sphi * (self.p @ q) * _ONES
+            r_q = r_q - self.g * tr.cphi * self.p
+        if joint_force is not None:
+            r_th = r_th - joint_force
+        m_tt = self._M_paper(tr) + self._M_t(al)
+        m_tq = np.outer(al, self.p) + np.outer(_ONES, self.h)
+        if self._extras:
+            m_tt, m_tq, r_th, r_q = self._add_extras(tr, al, be, ald, dtc, q, dtheta, dq,
+                                                     m_tt, m_tq, r_th, r_q)
+        return m_tt, m_tq, r_th, r_q
+
+    def _add_extras(self, tr: _Trig, al: Array, be: Array, ald: Array, dtc: Array, q: Array,
+                    dth: Array, dq: Array, m_tt: Array, m_tq: Array, r_th: Array,
+                    r_q: Array) -> tuple[Array, Array, Array, Array]:
+        # Floating-frame and geometric-stiffening terms of the Lagrangian (notes 5.1), derived
+        # from T ∋ c_bw(q) b w + ½ c_ww(q) w² + c_aw(q) a w + b g(q)ᵀq̇ (docs/model.md §3).
+        c_bw, c_ww, c_aw, gv = self._q_coefficients(q)
+        a, b, w = al @ dth, be @ dth, dth[0] + dth[1] + dth[2]
+        ald_v = ald @ dth
+        bed_v = self._beta_dot(tr, dtc) @ dth
+        dc_bw: Any = 0.0
+        dc_ww: Any = 0.0
+        dc_aw: Any = 0.0
+        dg_dq: Any = 0.0
+        if self.params.floating_frame:
+            dc_bw = -(self.p @ dq)
+            dc_ww = 2.0 * self.m_q * (q @ dq)
+        if self.params.geometric_stiffening:
+            h0dq = self.H0 @ dq
+            dc_ww = dc_ww - 2.0 * (q @ (self.H1 @ dq))
+            dc_aw = -(q @ h0dq)
+            dg_dq = -(dq @ h0dq)
+        m_tt = m_tt + c_bw * _sym(be, _ONES) + c_ww * np.ones((3, 3)) + c_aw * _sym(al, _ONES)
+        m_tq = m_tq + np.outer(be, gv)
+        bias_th = (al * (dc_aw * w) + be * (dc_bw * w + dg_dq)
+                   + _ONES * (c_aw * ald_v + dc_ww * w + dc_bw * b + c_bw * bed_v + dc_aw * a)
+                   + (c_aw * w) * (self._W(tr) @ dtc)
+                   + (c_bw * w + gv @ dq) * self._W_beta_times(tr, dtc))
+        bias_q = gv * bed_v
+        if self.params.floating_frame:
+            bias_q = bias_q + (b * w) * self.p - (w * w * self.m_q) * q
+        if self.params.geometric_stiffening:
+            bias_q = bias_q + (w * w) * (self.H1 @ q) + (a * w) * (self.H0 @ q)
+            if self.params.beam_weight:
+                r_th = r_th + 0.5 * self.g * tr.cphi * (q @ (self.H0 @ q)) * _ONES
+                r_q = r_q + self.g * tr.sphi * (self.H0 @ q)
+        return m_tt, m_tq, r_th - bias_th, r_q - bias_q
+
+    def accelerations(
+        self,
+        theta: Array,
+        q: Array,
+        dtheta: Array,
+        dq: Array,
+        tau: Array,
+        *,
+        theta_c: Array | None = None,
+        dtheta_c: Array | None = None,
+        joint_force: Array | None = None,
+    ) -> tuple[FloatArray, FloatArray]:
+        """
+        Solve the coupled joint + mode equations for θ̈ and q̈.
+
+        .. math::
+
+            \\begin{bmatrix} M(θ_c) + M_t(θ_c) & M_{θq}(θ_c) \\\\ M_{θq}^T & m_q I \\end{bmatrix}
+            \\begin{bmatrix} θ̈ \\\\ q̈ \\end{bmatrix} =
+            \\begin{bmatrix} τ - G(θ_c) - C(θ_c, θ̇_c) θ̇ - (p·q̇) W(θ_c) θ̇_c
+                 - (\\dot{\\tilde α}(θ_c, θ̇_c)·θ̇)(m_0 \\tilde α + S_1 1) - F_{extra}
+            \\\\ -(\\dot{\\tilde α}(θ_c, θ̇_c)·θ̇) p - K q - D q̇ \\end{bmatrix}
+
+        With θ_c = θ and θ̇_c = θ̇ (the defaults) this is the plant. The observer (eq. 23,
+        model notes 6) passes its own θ̂, q̂, θ̂̇, q̂̇ as the state, the measured θ, θ̇ as θ_c,
+        θ̇_c, and its injection kd(θ̂̇ − θ̇) + kp(θ̂ − θ) as ``joint_force``. Solved with the 3×3
+        Schur complement of the diagonal M_qq = m_q I.
+
+        Parameters
+        ----------
+        theta, q, dtheta, dq : numpy.ndarray
+            State: θ [rad] (3,), q [m] (N,), θ̇ [rad/s] (3,), q̇ [m/s] (N,).
+        tau : numpy.ndarray
+            Joint torques τ [N m], shape (3,).
+        theta_c, dtheta_c : numpy.ndarray, optional
+            Where the configuration-dependent coefficients are evaluated (default: the state).
+            The switchable extra terms (floating frame, stiffening) use θ_c for coefficients and
+            θ̇_c for the time derivatives of coefficients, the state for the rest.
+        joint_force : numpy.ndarray, optional
+            Extra generalised force on the joints, moved to the left-hand side [N m], (3,).
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            θ̈ [rad/s²] (3,) and q̈ [m/s²] (N,).
+        """
+        m_tt, m_tq, r_th, r_q = self.generalized_forces(
+            theta, q, dtheta, dq, tau, theta_c=theta_c, dtheta_c=dtheta_c,
+            joint_force=joint_force)
+        return self._solve(m_tt, m_tq, r_th, r_q)
+
+    def _solve(self, m_tt: Array, m_tq: Array, r_th: Array,
+               r_q: Array) -> tuple[FloatArray, FloatArray]:
+        schur = m_tt - (m_tq @ m_tq.T) / self.m_q
+        ddth: FloatArray = np.linalg.solve(schur, r_th - (m_tq @ r_q) / self.m_q)
+        ddq: FloatArray = (r_q - ddth @ m_tq) / self.m_q
+        return ddth, ddq
+
+    def rhs(self, x: FloatArray, tau: FloatArray) -> FloatArray:
+        """
+        State derivative ẋ = [θ̇, q̇, θ̈, q̈] of the plant.
+
+        Parameters
+        ----------
+        x : numpy.ndarray
+            State [θ, q, θ̇, q̇], shape (2(3+N),).
+        tau : numpy.ndarray
+            τ [N m], shape (3,).
+
+        Returns
+        -------
+        numpy.ndarray
+            ẋ, shape (2(3+N),).
+        """
+        n = self.n_dof
+        ddth, ddq = self.accelerations(x[:3], x[3:n], x[n:n + 3], x[n + 3:], tau)
+        return np.concatenate((x[n:], ddth, ddq))
+
+    # ----------------------------------------------------------------------------- beam field
+
+    def shape_matrix(self, r: FloatArray, derivative: int = 0) -> FloatArray:
+        """
+        Matrix Φ with u^{(k)}(t, r_p) = Φ[p] · q: d^k/dr^k φ_j(r_p/l).
+
+        Parameters
+        ----------
+        r : numpy.ndarray
+            Abscissae r along the beam [m], in [0, l], shape (P,).
+        derivative : int
+            Order k of the derivative with respect to r.
+
+        Returns
+        -------
+        numpy.ndarray
+            Φ [m^-k], shape (P, N).
+        """
+        result: FloatArray = self.modes.shape(np.asarray(r) / self.l, derivative) / self.l**derivative
+        return result
+
+    def deflection(self, q: FloatArray, r: FloatArray) -> FloatArray:
+        """Return u(t, r) [m] at abscissae r [m] for modal coordinates q [m]."""
+        result: FloatArray = self.shape_matrix(r) @ q
+        return result
+
+    def tip_deflection(self, q: FloatArray) -> float:
+        """Return u(t, l) = Σ φ_j(1) q_j with φ_j(1) = 2(−1)^{j+1} [m]."""
+        return float(self.modes.shape(1.0)[0] @ q)
+
+    def root_loads_modal(self, q: FloatArray) -> tuple[float, float]:
+        """
+        Root moment and shear from the mode derivatives (converge slowly, notes 5.3).
+
+        Returns
+        -------
+        tuple of float
+            EI u''(t,0) [N m] and EI u'''(t,0) [N].
+        """
+        return (float(self.EI * (self.curvature_modal @ q)),
+                float(self.EI * (self.shear_modal @ q)))
+
+    def root_loads(self, x: FloatArray, ddtheta: FloatArray,
+                   ddq: FloatArray) -> tuple[float, float]:
+        """
+        Root moment and shear by force summation (integrated inertial load, notes 4.1, 5.3).
+
+        .. math::
+
+            EI u'''(0) = ρK∫(a_n + g\\cos φ)dr = m_0 \\tilde α·θ̈ + S_1 Σθ̈
+                + m_0 \\dot{\\tilde α}·θ̇ + p·q̈ \\;[+ m_0 φ̇ A_e − φ̇² p·q] \\;[+ m_0 g \\cos φ]
+
+            −EI u''(0) = S_1 \\tilde α·θ̈ + J Σθ̈ + S_1 \\dot{\\tilde α}·θ̇ + h·q̈
+                \\;[+ S_1 φ̇ A_e − φ̇² h·q] \\;[+ S_1 g \\cos φ] \\;[+ ∫ N u' dr]
+
+        Brackets: floating frame, beam weight, geometric stiffening (axial force N, notes 4.4).
+        Converges as fast as the deflection (unlike ``root_loads_modal``).
+
+        Parameters
+        ----------
+        x : numpy.ndarray
+            State, shape (2(3+N),).
+        ddtheta, ddq : numpy.ndarray
+            θ̈ [rad/s²] and q̈ [m/s²] from ``accelerations`` at x.
+
+        Returns
+        -------
+        tuple of float
+            EI u''(t,0) [N m] and EI u'''(t,0) [N].
+        """
+        n = self.n_dof
+        theta, q, dth = x[:3], x[3:n], x[n:n + 3]
+        tr = _Trig(theta)
+        al = self._alpha(tr)
+        ald_v = self._alpha_dot(tr, dth) @ dth
+        w_acc = ddtheta[0] + ddtheta[1] + ddtheta[2]
+        shear = self.m0 * (al @ ddtheta) + self.S1 * w_acc + self.m0 * ald_v + self.p @ ddq
+        moment = self.S1 * (al @ ddtheta) + self.J * w_acc + self.S1 * ald_v + self.h @ ddq
+        w = dth[0] + dth[1] + dth[2]
+        if self.params.floating_frame:
+            b = self._beta(tr) @ dth
+            shear += self.m0 * w * b - w * w * (self.p @ q)
+            moment += self.S1 * w * b - w * w * (self.h @ q)
+        if self.params.beam_weight:
+            shear += self.m0 * self.g * tr.cphi
+            moment += self.S1 * self.g * tr.cphi
+        if self.params.geometric_stiffening:
+            # ∫N u' dr with N = ρK[½(l²−r²)φ̇² − (l−r)(a_e + g sin φ)]: ∫½(1−x²)φ' = ∫xφ and
+            # ∫(1−x)φ' = ∫φ turn it into h and p.
+            a_e = (self._beta(tr) @ ddtheta + self._beta_dot(tr, dth) @ dth - w * (al @ dth))
+            if self.params.beam_weight:
+                a_e += self.g * tr.sphi
+            moment += w * w * (self.h @ q) / self.l - a_e * (self.p @ q)
+        return float(-moment), float(shear)
+
+    # ----------------------------------------------------------------------------- locked arm
+
+    def locked_stiffness(self, theta: FloatArray) -> FloatArray:
+        """
+        Modal stiffness with the arm locked at θ: K, plus −g sin φ H0 with weight + stiffening.
+
+        Returns
+        -------
+        numpy.ndarray
+            Symmetric stiffness [N/m], shape (N, N).
+        """
+        k = np.diag(self.K)
+        if self.params.beam_weight and self.params.geometric_stiffening:
+            k = k - self.g * float(np.sin(np.sum(theta))) * self.H0
+        return k
+
+    def locked_static_deflection(self, theta: FloatArray) -> FloatArray:
+        """
+        Static modal coordinates q of the beam under its weight with the arm locked at θ.
+
+        Returns
+        -------
+        numpy.ndarray
+            q [m], shape (N,); zero without ``beam_weight``.
+        """
+        if not self.params.beam_weight:
+            return np.zeros(self.n_modes)
+        load = -self.g * float(np.cos(np.sum(theta))) * self.p
+        result: FloatArray = np.linalg.solve(self.locked_stiffness(theta), load)
+        return result
+
+    def clamped_frequencies(self, theta: FloatArray) -> FloatArray:
+        """
+        Natural frequencies of the beam clamped to the arm locked at θ [rad/s], ascending.
+
+        Returns
+        -------
+        numpy.ndarray
+            ω_j, shape (N,); √(K_j/m_q) unless weight and stiffening are both on.
+        """
+        lam = np.linalg.eigvalsh(self.locked_stiffness(theta) / self.m_q)
+        result: FloatArray = np.sqrt(lam)
+        return result
+
+    def state(self, theta: FloatArray, q: FloatArray | None = None,
+              dtheta: FloatArray | None = None, dq: FloatArray | None = None) -> FloatArray:
+        """Assemble x = [θ, q, θ̇, q̇] (missing parts zero)."""
+        n = self.n_modes
+        z = np.zeros(n)
+        return np.concatenate((np.asarray(theta, dtype=float), z if q is None else q,
+                               np.zeros(3) if dtheta is None else dtheta,
+                               z if dq is None else dq))

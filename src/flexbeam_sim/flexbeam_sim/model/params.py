@@ -1,0 +1,206 @@
+"""Physical and modelling parameters of the arm + beam plant (paper Tables 1-2, model notes 1)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+import math
+from typing import Any
+
+PRESETS = ('paper', 'physical')
+
+# Switches that a preset sets unless they are given explicitly (model notes 12).
+# 'physical': ζ = 0.005 is the low end of the 0.2-2 % modal damping measured on bare metal
+# beams; it makes the high modes decay in seconds without changing the first mode's response
+# visibly (decay time 1/(ζω1) ≈ 9 s).
+PRESET_DEFAULTS: dict[str, dict[str, Any]] = {
+    'paper': {
+        'model.beam_weight': False,
+        'model.floating_frame': False,
+        'model.geometric_stiffening': False,
+        'beam.damping_ratio': 0.0,
+    },
+    'physical': {
+        'model.beam_weight': True,
+        'model.floating_frame': True,
+        'model.geometric_stiffening': True,
+        'beam.damping_ratio': 0.005,
+    },
+}
+
+# Defaults: the paper's Tables 1 and 2 (g not given there: 9.81 m/s²). N = 8 modes: the
+# convergence tests (tests/sim/test_convergence.py) show u(t,l) and the force-summation root
+# loads of the 2 s scenario within ~1e-3 of the N = 16 result at N = 8 (docs/model.md).
+DEFAULTS: dict[str, Any] = {
+    'model.preset': 'paper',
+    'arm.link_lengths': (0.7, 0.6, 0.2),
+    'arm.com_distances': (0.35, 0.35, 0.17),
+    'arm.masses': (8.0, 8.0, 4.0),
+    'arm.inertias': (37e-5, 37e-5, 37e-5),
+    'beam.flexural_rigidity': 20.0,
+    'beam.linear_density': 0.5,
+    'beam.length': 1.0,
+    'beam.modes': 8,
+    'gravity': 9.81,
+}
+
+Triple = tuple[float, float, float]
+
+
+def _triple(name: str, value: Any) -> Triple:
+    values = tuple(float(v) for v in value)
+    if len(values) != 3 or not all(math.isfinite(v) for v in values):
+        msg = f'{name}: expected 3 finite numbers, got {value!r}'
+        raise ValueError(msg)
+    return values[0], values[1], values[2]
+
+
+@dataclass(frozen=True)
+class ModelParams:
+    """
+    Parameters of the arm + beam model, SI units.
+
+    Attributes
+    ----------
+    link_lengths : tuple of float
+        L1, L2, L3 [m].
+    com_distances : tuple of float
+        L1g, L2g, L3g, centre of mass of link i from its proximal joint [m].
+    masses : tuple of float
+        m1, m2, m3 [kg].
+    inertias : tuple of float
+        I1, I2, I3, centroidal inertias [kg m²].
+    flexural_rigidity : float
+        EI [N m²].
+    linear_density : float
+        ρK, mass per unit length of the beam [kg/m].
+    beam_length : float
+        l [m].
+    modes : int
+        N, number of assumed modes of the semi-discretisation.
+    damping_ratio : float
+        ζ, modal damping ratio of every beam mode (damping force 2ζω_j m_q q̇_j).
+    gravity : float
+        g [m/s²], acting along −Y.
+    preset : str
+        'paper' or 'physical' (what the switches default to).
+    beam_weight : bool
+        Beam weight ρK g in the plant (missing from the paper's (12) and (A19)-(A21)).
+    floating_frame : bool
+        Keep the −u φ̇ axial velocity of the beam points (dropped by the paper's eq. 15).
+    geometric_stiffening : bool
+        Second-order foreshortening, giving the axial-force stiffening (H0, H1 terms).
+    """
+
+    link_lengths: Triple = DEFAULTS['arm.link_lengths']
+    com_distances: Triple = DEFAULTS['arm.com_distances']
+    masses: Triple = DEFAULTS['arm.masses']
+    inertias: Triple = DEFAULTS['arm.inertias']
+    flexural_rigidity: float = DEFAULTS['beam.flexural_rigidity']
+    linear_density: float = DEFAULTS['beam.linear_density']
+    beam_length: float = DEFAULTS['beam.length']
+    modes: int = DEFAULTS['beam.modes']
+    damping_ratio: float = 0.0
+    gravity: float = DEFAULTS['gravity']
+    preset: str = 'paper'
+    beam_weight: bool = False
+    floating_frame: bool = False
+    geometric_stiffening: bool = False
+
+    def __post_init__(self) -> None:
+        checks = (
+            ('beam.flexural_rigidity', self.flexural_rigidity > 0, 'must be > 0'),
+            ('beam.linear_density', self.linear_density > 0, 'must be > 0'),
+            ('beam.length', self.beam_length > 0, 'must be > 0'),
+            ('beam.modes', self.modes >= 1, 'must be >= 1'),
+            ('beam.damping_ratio', 0 <= self.damping_ratio < 1, 'must be in [0, 1)'),
+            ('gravity', math.isfinite(self.gravity), 'must be finite'),
+            ('arm.link_lengths', min(self.link_lengths) > 0, 'must all be > 0'),
+            ('arm.masses', min(self.masses) > 0, 'must all be > 0'),
+            ('arm.inertias', min(self.inertias) >= 0, 'must all be >= 0'),
+            ('model.preset', self.preset in PRESETS, f'must be one of {PRESETS}'),
+        )
+        for name, ok, rule in checks:
+            if not ok:
+                msg = f'{name} {rule}'
+                raise ValueError(msg)
+
+    @classmethod
+    def preset_params(cls, preset: str, **overrides: Any) -> ModelParams:
+        """
+        Build parameters of a preset with the paper's physical values.
+
+        Parameters
+        ----------
+        preset : str
+            'paper' or 'physical'.
+        **overrides
+            Field values that replace the preset's (e.g. ``modes=16``).
+
+        Returns
+        -------
+        ModelParams
+            The parameters.
+        """
+        return cls.from_parameters({'model.preset': preset}).replace(**overrides)
+
+    def replace(self, **changes: Any) -> ModelParams:
+        """Return a copy with some fields changed (validated again)."""
+        fields = {**self.__dict__, **changes}
+        return ModelParams(**fields)
+
+    @classmethod
+    def from_parameters(cls, params: Mapping[str, Any], scope: str = '') -> ModelParams:
+        """
+        Read the model parameters from a flat mapping of dotted names.
+
+        Parameters
+        ----------
+        params : Mapping[str, Any]
+            Dotted parameter names to values (``flexbeam_msgs_py.parameters.Parameters`` or a
+            plain dict). Missing names take the paper defaults; missing switches take the
+            defaults of ``model.preset``.
+        scope : str
+            '' for the plant; 'observer' reads ``observer.<name>`` when present, else
+            ``<name>`` (the observer's own model).
+
+        Returns
+        -------
+        ModelParams
+            The validated parameters.
+        """
+
+        def get(name: str, default: Any) -> Any:
+            if scope and f'{scope}.{name}' in params:
+                return params[f'{scope}.{name}']
+            return params.get(name, default)
+
+        preset = str(get('model.preset', DEFAULTS['model.preset']))
+        if preset not in PRESETS:
+            msg = f'model.preset must be one of {PRESETS}, got {preset!r}'
+            raise ValueError(msg)
+        defaults = {**DEFAULTS, **PRESET_DEFAULTS[preset]}
+        modes = get('beam.modes', defaults['beam.modes'])
+        if isinstance(modes, float) and not modes.is_integer():
+            msg = f'beam.modes must be an integer, got {modes!r}'
+            raise ValueError(msg)
+        return cls(
+            link_lengths=_triple('arm.link_lengths', get('arm.link_lengths',
+                                                         defaults['arm.link_lengths'])),
+            com_distances=_triple('arm.com_distances', get('arm.com_distances',
+                                                           defaults['arm.com_distances'])),
+            masses=_triple('arm.masses', get('arm.masses', defaults['arm.masses'])),
+            inertias=_triple('arm.inertias', get('arm.inertias', defaults['arm.inertias'])),
+            flexural_rigidity=float(get('beam.flexural_rigidity',
+                                        defaults['beam.flexural_rigidity'])),
+            linear_density=float(get('beam.linear_density', defaults['beam.linear_density'])),
+            beam_length=float(get('beam.length', defaults['beam.length'])),
+            modes=int(modes),
+            damping_ratio=float(get('beam.damping_ratio', defaults['beam.damping_ratio'])),
+            gravity=float(get('gravity', defaults['gravity'])),
+            preset=preset,
+            beam_weight=bool(get('model.beam_weight', defaults['model.beam_weight'])),
+            floating_frame=bool(get('model.floating_frame', defaults['model.floating_frame'])),
+            geometric_stiffening=bool(get('model.geometric_stiffening',
+                                          defaults['model.geometric_stiffening'])),
+        )
