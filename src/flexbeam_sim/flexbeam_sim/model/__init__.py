@@ -5,6 +5,7 @@ terms M, C, f, F, G (Appendix A, corrected), ``CantileverModes`` the clamped-fre
 """
 
 from flexbeam_sim.model.arm_beam import ArmBeamModel
+from flexbeam_sim.model.linearise import linearise
 from flexbeam_sim.model.modes import CantileverModes, cantilever_betas
 from flexbeam_sim.model.params import DEFAULTS, PRESET_DEFAULTS, PRESETS, ModelParams
 
@@ -16,4 +17,5 @@ __all__ = [
     'CantileverModes',
     'ModelParams',
     'cantilever_betas',
+    'linearise',
 ]

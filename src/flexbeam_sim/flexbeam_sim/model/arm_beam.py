@@ -762,17 +762,48 @@ class ArmBeamModel:
 
     def locked_static_deflection(self, theta: FloatArray) -> FloatArray:
         """
-        Static modal coordinates q of the beam under its weight with the arm locked at θ.
+        Static modal coordinates q of the beam under its own weight, arm locked at θ.
+
+        Solves (K − [stiffening] g sin φ H0) q = −g cos φ p whether or not ``beam_weight`` is
+        on in the dynamics (the controller's matched gravity needs it for the paper model too).
 
         Returns
         -------
         numpy.ndarray
-            q [m], shape (N,); zero without ``beam_weight``.
+            q [m], shape (N,).
         """
-        if not self.params.beam_weight:
-            return np.zeros(self.n_modes)
-        load = -self.g * float(np.cos(np.sum(theta))) * self.p
-        result: FloatArray = np.linalg.solve(self.locked_stiffness(theta), load)
+        phi = float(np.sum(theta))
+        k = np.diag(self.K)
+        if self.params.geometric_stiffening:
+            k = k - self.g * np.sin(phi) * self.H0
+        result: FloatArray = np.linalg.solve(k, -self.g * np.cos(phi) * self.p)
+        return result
+
+    def beam_weight_torque(self, theta: FloatArray, q: FloatArray | None = None) -> FloatArray:
+        """
+        Joint torques of the beam's weight, ∂U_weight/∂θ (static joint load, notes 4.1).
+
+        .. math:: G_{beam}(θ) − g \sin φ (p·q) 1 \;[− ½ g \cos φ\, qᵀH_0q\, 1]
+
+        Parameters
+        ----------
+        theta : numpy.ndarray
+            θ [rad], shape (3,).
+        q : numpy.ndarray, optional
+            Beam deflection [m], shape (N,); default the static one under the weight.
+
+        Returns
+        -------
+        numpy.ndarray
+            Torques [N m], shape (3,): what τ must add to G(θ) to hold the arm still.
+        """
+        if q is None:
+            q = self.locked_static_deflection(theta)
+        tr = _Trig(theta)
+        extra = -self.g * tr.sphi * (self.p @ q)
+        if self.params.geometric_stiffening:
+            extra -= 0.5 * self.g * tr.cphi * (q @ (self.H0 @ q))
+        result: FloatArray = self._G_beam(tr) + extra * _ONES
         return result
 
     def clamped_frequencies(self, theta: FloatArray) -> FloatArray:

@@ -1,0 +1,198 @@
+"""The simulated plant: the arm + beam model advanced one publish period at a time."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from flexbeam_sim.blowup import BlowupMonitor
+from flexbeam_sim.integrators import FixedStepIntegrator
+from flexbeam_sim.model import ArmBeamModel, ModelParams
+
+FloatArray = NDArray[np.float64]
+
+PAPER_INITIAL_POSITIONS = (2.2, 1.7, 0.2)
+
+
+@dataclass(frozen=True)
+class PlantTruth:
+    """
+    The plant's true beam state at time t (what the observer tries to estimate).
+
+    Attributes
+    ----------
+    t : float
+        Time [s].
+    u, u_dot : numpy.ndarray
+        u(t, r_k) [m] and ∂u/∂t(t, r_k) [m/s] at the sample points r_k, shape (P,).
+    tip : float
+        u(t, l) [m].
+    root_moment, root_shear : float
+        EI u''(t, 0) [N m] and EI u'''(t, 0) [N], by force summation.
+    energy : float
+        Total mechanical energy [J].
+    """
+
+    t: float
+    u: FloatArray
+    u_dot: FloatArray
+    tip: float
+    root_moment: float
+    root_shear: float
+    energy: float
+
+
+def _vector(name: str, value: ArrayLike, size: int = 3) -> FloatArray:
+    arr = np.asarray(value, dtype=np.float64).reshape(-1)
+    if arr.size != size or not np.all(np.isfinite(arr)):
+        msg = f'{name}: expected {size} finite numbers, got {value!r}'
+        raise ValueError(msg)
+    return arr
+
+
+class Plant:
+    """
+    Arm + flexible beam plant stepped at a fixed rate with the joint torque held (ZOH).
+
+    Parameters
+    ----------
+    model : ArmBeamModel
+        The plant model.
+    rate_hz : float
+        Step and publish rate 1/dt [Hz].
+    theta0 : array_like
+        θ(0) [rad], shape (3,).
+    dtheta0 : array_like
+        θ̇(0) [rad/s], shape (3,).
+    tip0 : float
+        Initial tip deflection u(0, l) [m], in the first mode's shape (q_1 = tip0/φ_1(1)).
+    blowup : BlowupMonitor, optional
+        Checked after every step; default one with the monitor's default tolerances.
+
+    Attributes
+    ----------
+    t : float
+        Simulated time [s].
+    state : numpy.ndarray
+        x = [θ, q, θ̇, q̇].
+    tau : numpy.ndarray
+        The torque held over the last step [N m].
+    """
+
+    def __init__(
+        self,
+        model: ArmBeamModel,
+        rate_hz: float = 1000.0,
+        theta0: ArrayLike = PAPER_INITIAL_POSITIONS,
+        dtheta0: ArrayLike = (0.0, 0.0, 0.0),
+        tip0: float = 0.0,
+        blowup: BlowupMonitor | None = None,
+    ) -> None:
+        if not rate_hz > 0.0:
+            msg = f'sim.rate_hz must be > 0, got {rate_hz}'
+            raise ValueError(msg)
+        self.model = model
+        self.rate_hz = float(rate_hz)
+        self.dt = 1.0 / self.rate_hz
+        self.integrator = FixedStepIntegrator(model, self.dt)
+        q0 = np.zeros(model.n_modes)
+        q0[0] = float(tip0) / float(model.modes.shape(1.0)[0, 0])
+        self.state = model.state(_vector('sim.initial_positions', theta0), q0,
+                                 _vector('sim.initial_velocities', dtheta0))
+        self._steps = 0
+        self.t = 0.0
+        self.tau = np.zeros(3)
+        self.blowup = BlowupMonitor(model.energy) if blowup is None else blowup
+        self.blowup.start(self.t, self.state)
+
+    @classmethod
+    def from_parameters(cls, params: Mapping[str, Any],
+                        model: ArmBeamModel | None = None) -> Plant:
+        """
+        Build the plant from dotted parameters (``sim.*`` and the model's names).
+
+        Parameters
+        ----------
+        params : Mapping[str, Any]
+            ``sim.rate_hz``, ``sim.initial_positions``, ``sim.initial_velocities``,
+            ``sim.initial_tip_deflection``, ``sim.blowup_energy_rtol``,
+            ``sim.blowup_energy_atol`` and the model parameters; missing names take defaults.
+        model : ArmBeamModel, optional
+            Use this model instead of building one from ``params``.
+
+        Returns
+        -------
+        Plant
+            The plant at t = 0.
+        """
+        if model is None:
+            model = ArmBeamModel(ModelParams.from_parameters(params))
+        monitor = BlowupMonitor(model.energy,
+                                rtol=float(params.get('sim.blowup_energy_rtol', 0.05)),
+                                atol=float(params.get('sim.blowup_energy_atol', 1e-3)))
+        return cls(model,
+                   rate_hz=float(params.get('sim.rate_hz', 1000.0)),
+                   theta0=params.get('sim.initial_positions', PAPER_INITIAL_POSITIONS),
+                   dtheta0=params.get('sim.initial_velocities', (0.0, 0.0, 0.0)),
+                   tip0=float(params.get('sim.initial_tip_deflection', 0.0)),
+                   blowup=monitor)
+
+    def step(self, tau: ArrayLike) -> None:
+        """
+        Advance one period 1/rate_hz with τ held.
+
+        Parameters
+        ----------
+        tau : array_like
+            Joint torques τ [N m], shape (3,).
+
+        Raises
+        ------
+        flexbeam_sim.blowup.PlantBlowupError
+            The state became non-finite or gained energy the torques did not supply.
+        """
+        self.tau = _vector('tau', tau)
+        self.state = self.integrator.step(self.state, self.tau)
+        self._steps += 1
+        # t from the step count, not by summing dt, so stamps stay exact multiples of dt.
+        self.t = self._steps * self.dt
+        self.blowup.check(self.t, self.state, self.tau)
+
+    def measurement(self) -> tuple[float, FloatArray, FloatArray]:
+        """Return (t [s], θ [rad], θ̇ [rad/s]) of the current state (copies)."""
+        n = self.model.n_dof
+        return self.t, self.state[:3].copy(), self.state[n:n + 3].copy()
+
+    def truth(self, sample_points: Sequence[float] | FloatArray) -> PlantTruth:
+        """
+        Return the true beam field and root loads at the current time.
+
+        Parameters
+        ----------
+        sample_points : array_like
+            Abscissae r_k along the beam [m], in [0, l].
+
+        Returns
+        -------
+        PlantTruth
+            u, ∂u/∂t at r_k, tip deflection, force-summation EI u''(0), EI u'''(0) (with the
+            accelerations of the current state under the held torque), energy.
+        """
+        m = self.model
+        n = m.n_dof
+        x = self.state
+        r = np.asarray(sample_points, dtype=np.float64)
+        shape = m.shape_matrix(r)
+        ddth, ddq = m.accelerations(x[:3], x[3:n], x[n:n + 3], x[n + 3:], self.tau)
+        moment, shear = m.root_loads(x, ddth, ddq)
+        return PlantTruth(t=self.t, u=shape @ x[3:n], u_dot=shape @ x[n + 3:],
+                          tip=m.tip_deflection(x[3:n]), root_moment=moment, root_shear=shear,
+                          energy=m.energy(x))
+
+    def energy(self) -> float:
+        """Total mechanical energy of the current state [J]."""
+        return self.model.energy(self.state)
