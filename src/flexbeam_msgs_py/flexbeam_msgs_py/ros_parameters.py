@@ -1,0 +1,228 @@
+"""ROS 2 parameter declarations of the flexbeam nodes, derived from the parameter schema.
+
+ROS-free, so it is tested without rclpy. The nodes (``*_node.py``) turn `DescriptorData` into
+``rcl_interfaces/msg/ParameterDescriptor`` and hand `declare_schema` a function that calls
+``Node.declare_parameter``.
+
+Three things differ between ROS 2 parameters and the schema, and are handled here:
+
+* ROS 2 parameters are strictly typed: a float parameter needs a float default (``1000.0``)
+  and a float override; a list needs one element type. `ros_value` gives the typed default.
+* ``FloatingPointRange``/``IntegerRange`` apply only to scalars and always include their
+  ends; the full rule (exclusive bounds, list lengths, element bounds, choices) is written
+  in ``additional_constraints`` and enforced by `check_update` in the on-set callback.
+* The schema resolves presets and observer mirrors from what was *given*. ROS 2 only hands a
+  node the value of each parameter it declares, so `declare_schema` declares in dependency
+  order (``model.preset`` first, the observer mirrors last) and passes each parameter the
+  default that the values read so far imply; a value that differs from that default was given.
+"""
+
+from collections.abc import Callable, Iterable, Mapping, Sequence
+import contextlib
+from dataclasses import dataclass
+import sys
+from typing import Any
+
+from flexbeam_msgs_py.errors import ParameterError
+from flexbeam_msgs_py.parameters import (
+    OBSERVER_PREFIX,
+    SCHEMA,
+    Parameters,
+    ParameterSpec,
+    build_parameters,
+)
+
+#: ``rcl_interfaces/msg/ParameterType`` of each schema kind.
+ROS_TYPES: Mapping[str, int] = {
+    'bool': 1,
+    'int': 2,
+    'float': 3,
+    'str': 4,
+    'float_list': 8,
+    'str_list': 9,
+}
+
+# A FloatingPointRange needs two ends; an open end is the largest double, as
+# generate_parameter_library writes it.
+_FLOAT_MAX = sys.float_info.max
+_INT_MAX = 2**63 - 1
+
+
+@dataclass(frozen=True)
+class DescriptorData:
+    """The fields of an ``rcl_interfaces/msg/ParameterDescriptor``, without ROS.
+
+    Attributes
+    ----------
+    name : str
+        Dotted parameter name.
+    type : int
+        ``rcl_interfaces/msg/ParameterType`` value.
+    description : str
+        Meaning, the paper's symbol and the SI unit, e.g. ``EI: flexural rigidity [N m²]``.
+    additional_constraints : str
+        The validation rule in words (``> 0``, ``3 values``, ``one of paper, physical``).
+    read_only : bool
+        Physical constants, sizes and rates: fixed for the node's lifetime.
+    floating_point_range : tuple of (float, float, float) or None
+        (from_value, to_value, step) for a bounded float scalar.
+    integer_range : tuple of (int, int, int) or None
+        (from_value, to_value, step) for a bounded int scalar.
+    """
+
+    name: str
+    type: int
+    description: str
+    additional_constraints: str
+    read_only: bool
+    floating_point_range: tuple[float, float, float] | None = None
+    integer_range: tuple[int, int, int] | None = None
+
+
+def descriptor_data(spec: ParameterSpec) -> DescriptorData:
+    """Return the ROS 2 descriptor fields of one schema parameter."""
+    bounded = spec.min is not None or spec.max is not None
+    float_range = None
+    int_range = None
+    if bounded and spec.kind == 'float':
+        low = -_FLOAT_MAX if spec.min is None else float(spec.min)
+        high = _FLOAT_MAX if spec.max is None else float(spec.max)
+        float_range = (low, high, 0.0)
+    elif bounded and spec.kind == 'int':
+        low_i = -_INT_MAX if spec.min is None else int(spec.min)
+        high_i = _INT_MAX if spec.max is None else int(spec.max)
+        int_range = (low_i, high_i, 0)
+    return DescriptorData(
+        name=spec.name,
+        type=ROS_TYPES[spec.kind],
+        description=spec.describe(),
+        additional_constraints=spec.rule(),
+        read_only=spec.read_only,
+        floating_point_range=float_range,
+        integer_range=int_range,
+    )
+
+
+def ros_value(spec: ParameterSpec, value: Any) -> Any:
+    """Return ``value`` typed as the ROS 2 parameter expects (floats as float, lists as list)."""
+    if spec.kind == 'float':
+        return float(value)
+    if spec.kind == 'float_list':
+        return [float(v) for v in value]
+    if spec.kind == 'str_list':
+        return [str(v) for v in value]
+    return value
+
+
+def schema_value(spec: ParameterSpec, value: Any) -> Any:
+    """Return a ROS 2 parameter value (``array.array``, list, scalar) validated by the schema.
+
+    Raises
+    ------
+    ParameterError
+        The value breaks the parameter's rule; the message names the parameter and the rule.
+    """
+    if spec.kind in ('float_list', 'str_list') and not isinstance(value, str):
+        with contextlib.suppress(TypeError):
+            value = list(value)
+    return spec.validate(value)
+
+
+def declaration_order(names: Iterable[str]) -> list[str]:
+    """Order ``names`` so that each parameter comes after the ones its default depends on.
+
+    ``model.preset`` first (it sets the model switches), then the other plant and node
+    parameters, then ``observer.model.preset``, then the observer's parameters and mirrors
+    (a mirror defaults to the plant's value).
+    """
+
+    def rank(name: str) -> tuple[int, int]:
+        if name == 'model.preset':
+            return (0, 0)
+        if name == OBSERVER_PREFIX + 'model.preset':
+            return (2, 0)
+        return (3 if name.startswith(OBSERVER_PREFIX) else 1, 0)
+
+    listed = list(names)
+    return sorted(listed, key=lambda n: (rank(n), listed.index(n)))
+
+
+def declare_schema(
+    declare: Callable[[str, Any, DescriptorData], Any],
+    names: Sequence[str] | None = None,
+) -> Parameters:
+    """Declare every schema parameter through ``declare`` and return the resolved values.
+
+    Parameters
+    ----------
+    declare : Callable[[str, Any, DescriptorData], Any]
+        Declares one parameter with a typed default and returns its effective value (the
+        override from the params file or ``-p`` when there is one): a node passes a wrapper
+        of ``Node.declare_parameter``.
+    names : sequence of str, optional
+        Parameters to declare; default every name of the schema.
+
+    Returns
+    -------
+    params : Parameters
+        The same values ``load_parameters`` gives for the same params file.
+
+    Raises
+    ------
+    ParameterError
+        A value breaks its rule, or the values are inconsistent.
+    """
+    given: dict[str, Any] = {}
+    defaults = build_parameters(given)
+    for name in declaration_order(SCHEMA if names is None else names):
+        spec = SCHEMA[name]
+        value = schema_value(
+            spec, declare(name, ros_value(spec, defaults[name]), descriptor_data(spec))
+        )
+        if value != defaults[name]:
+            given[name] = value
+            defaults = build_parameters(given)
+    return defaults
+
+
+def check_update(
+    params: Parameters, changes: Mapping[str, Any], live: Iterable[str]
+) -> tuple[Parameters | None, str]:
+    """Validate run-time parameter changes (``ros2 param set``) for one node.
+
+    Parameters
+    ----------
+    params : Parameters
+        The node's current values.
+    changes : Mapping[str, Any]
+        New ROS 2 values by name (``use_sim_time`` is rclpy's own and is skipped).
+    live : iterable of str
+        The parameters this node applies while running (gains, target, pacing).
+
+    Returns
+    -------
+    updated : Parameters or None
+        The new values, or None when a change is rejected.
+    reason : str
+        Why a change was rejected; empty when accepted.
+    """
+    live_names = frozenset(live)
+    checked: dict[str, Any] = {}
+    for name, value in changes.items():
+        if name == 'use_sim_time':
+            continue
+        spec = SCHEMA.get(name)
+        if spec is None:
+            return None, f'unknown parameter {name!r}'
+        if spec.read_only:
+            return None, f'parameter {name} is read-only (fixed when the node starts)'
+        if name not in live_names:
+            return None, f'parameter {name} has no effect on this node; set it where it is used'
+        try:
+            checked[name] = schema_value(spec, value)
+        except ParameterError as err:
+            return None, str(err)
+    try:
+        return params.updated(checked), ''
+    except ParameterError as err:
+        return None, str(err)

@@ -1,0 +1,67 @@
+"""Software in the loop: plant, observer and controller nodes on simulation time.
+
+    ros2 launch flexbeam_sim sil.launch.py [params_file:=FILE] [record:=true] [bag:=DIR]
+
+The plant publishes /clock and paces itself from steady time (sim.real_time_factor; 0 =
+lockstep with the controller); every node, robot_state_publisher and the recorder run on
+/clock time (use_sim_time). record:=true starts `ros2 bag record -s mcap` of the contract
+topics and the beam markers (the bag directory is `bag`, or rosbag2's rosbag2_<date> default).
+"""
+
+from pathlib import Path
+
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, ExecuteProcess, OpaqueFunction
+from launch.conditions import IfCondition
+from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
+from launch_ros.actions import Node
+from launch_ros.substitutions import FindPackageShare
+
+from flexbeam_msgs_py.markers import BEAM_MARKERS
+from flexbeam_msgs_py.topics import TOPICS, absolute
+
+
+def _robot_state_publisher(context, *args, **kwargs):
+    urdf = Path(PathJoinSubstitution(
+        [FindPackageShare('flexbeam_sim'), 'urdf', 'flexbeam.urdf']).perform(context))
+    return [Node(
+        package='robot_state_publisher', executable='robot_state_publisher',
+        name='robot_state_publisher', output='screen',
+        parameters=[{'robot_description': urdf.read_text(encoding='utf-8'),
+                     'use_sim_time': True}],
+    )]
+
+
+def _recorder(context, *args, **kwargs):
+    topics = [absolute(topic.name) for topic in TOPICS] + [absolute(BEAM_MARKERS.name)]
+    cmd = ['ros2', 'bag', 'record', '-s', 'mcap', '--use-sim-time']
+    bag = LaunchConfiguration('bag').perform(context)
+    if bag:
+        cmd += ['-o', bag]
+    return [ExecuteProcess(cmd=cmd + topics, output='screen',
+                           condition=IfCondition(LaunchConfiguration('record')))]
+
+
+def generate_launch_description():
+    params_file = LaunchConfiguration('params_file')
+    flexbeam_nodes = [
+        Node(package=package, executable=executable, name=executable, output='screen',
+             parameters=[params_file, {'use_sim_time': True}])
+        for package, executable in (('flexbeam_sim', 'plant'),
+                                    ('flexbeam_observer', 'observer'),
+                                    ('flexbeam_controller', 'controller'))
+    ]
+    return LaunchDescription([
+        DeclareLaunchArgument(
+            'params_file',
+            default_value=PathJoinSubstitution(
+                [FindPackageShare('flexbeam_sim'), 'config', 'paper.yaml']),
+            description='ROS 2 params file of all three nodes (the same file flexbeam sil reads)'),
+        DeclareLaunchArgument('record', default_value='false',
+                              description='true: ros2 bag record -s mcap of the contract topics'),
+        DeclareLaunchArgument('bag', default_value='',
+                              description='bag directory for record:=true (default: rosbag2)'),
+        *flexbeam_nodes,
+        OpaqueFunction(function=_robot_state_publisher),
+        OpaqueFunction(function=_recorder),
+    ])
