@@ -20,8 +20,9 @@ finite3 = arrays(np.float64, 3, elements=st.floats(-1e6, 1e6))
 def run(faults: MeasurementFaults, theta: np.ndarray, dtheta: np.ndarray | None = None):
     """Feed a trajectory theta[k] (k periods); return the delivered samples (None = nothing)."""
     dtheta = np.zeros_like(theta) if dtheta is None else dtheta
-    return [faults.sample(k * H, theta[k], dtheta[k], np.full(3, float(k)))
-            for k in range(len(theta))]
+    return [
+        faults.sample(k * H, theta[k], dtheta[k], np.full(3, float(k))) for k in range(len(theta))
+    ]
 
 
 @given(finite3, finite3, finite3)
@@ -43,7 +44,8 @@ def test_position_and_velocity_noise_have_the_configured_sigma_per_joint():
     sigma_v = np.array([0.0, 0.05, 0.1])
     n = 20000
     faults = MeasurementFaults(
-        FaultParams(position_noise_std=sigma_p, velocity_noise_std=sigma_v), H)
+        FaultParams(position_noise_std=sigma_p, velocity_noise_std=sigma_v), H
+    )
     samples = run(faults, np.ones((n, 3)), np.full((n, 3), 2.0))
     pos = np.array([s.position for s in samples]) - 1.0
     vel = np.array([s.velocity for s in samples]) - 2.0
@@ -72,7 +74,8 @@ def test_velocity_from_difference_is_exact_on_a_ramp_and_unbiased_when_quantised
     np.testing.assert_array_equal(vel[0], np.zeros(3))  # no previous sample yet
     np.testing.assert_allclose(vel[1:], np.broadcast_to(omega, (n - 1, 3)), rtol=1e-8)
     coarse = MeasurementFaults(
-        FaultParams(velocity_from_difference=True, encoder_counts_per_rev=2**16), H)
+        FaultParams(velocity_from_difference=True, encoder_counts_per_rev=2**16), H
+    )
     vel_q = np.array([s.velocity for s in run(coarse, theta)])
     step = 2 * math.pi / 2**16 / H
     # Each difference is a whole number of counts per period; their mean telescopes to ω.
@@ -120,8 +123,9 @@ def test_streams_are_independent_and_seeded():
     base = run(MeasurementFaults(noise, H), theta)
     dropped = run(MeasurementFaults(with_drops, H), theta)
     again = run(MeasurementFaults(noise, H), theta)
-    other = run(MeasurementFaults(FaultParams(position_noise_std=np.full(3, 1e-3), seed=8), H),
-                theta)
+    other = run(
+        MeasurementFaults(FaultParams(position_noise_std=np.full(3, 1e-3), seed=8), H), theta
+    )
     for a, b in zip(base, dropped, strict=True):
         if b is not None:  # drops do not shift the noise sequence
             np.testing.assert_array_equal(a.position, b.position)
@@ -130,8 +134,9 @@ def test_streams_are_independent_and_seeded():
 
 
 def test_torque_delay_and_saturation():
-    act = ActuationFaults(FaultParams(torque_delay_periods=2,
-                                      actuator_torque_limits=np.array([1.0, 0.0, 2.0])))
+    act = ActuationFaults(
+        FaultParams(torque_delay_periods=2, actuator_torque_limits=np.array([1.0, 0.0, 2.0]))
+    )
     commands = [np.array([k, -100.0 * k, -k]) for k in range(1, 6)]
     applied = [act.apply(tau) for tau in commands]
     np.testing.assert_array_equal(applied[0], np.zeros(3))

@@ -150,7 +150,8 @@ class InputGuard:
         self._source = source
         self._lengths = dict(lengths)
         self._optional = optional
-        self._gap = gap_periods * period
+        # Half a period of slack: stamps are rounded to nanoseconds.
+        self._gap = (gap_periods + 0.5) * period
         self._warn_interval = warn_interval
         self._warn = warn if warn is not None else logging.getLogger('flexbeam.input').warning
         self._clock = clock

@@ -97,18 +97,21 @@ class BlowupMonitor:
             self.start(t, x)
             return
         theta = x[: self._n]
-        step_work = float(np.dot(np.asarray(tau, dtype=np.float64), theta - self._theta))
+        # Overflow is a symptom here, not an error: an infinite energy is reported below.
+        with np.errstate(over='ignore', invalid='ignore'):
+            step_work = float(np.dot(np.asarray(tau, dtype=np.float64), theta - self._theta))
         self._theta = theta.copy()
         self._work += step_work
         self._abs_work += abs(step_work)
         self._steps += 1
         if self._steps % self._every:
             return
-        energy = float(self._energy(x))
+        with np.errstate(over='ignore', invalid='ignore'):
+            energy = float(self._energy(x))
         change = energy - self._e0
         excess = change - self._work
         bound = self._atol + self._rtol * (abs(change) + self._abs_work)
-        if not np.isfinite(energy) or excess > bound:
+        if not (np.isfinite(energy) and excess <= bound):
             msg = (
                 f'plant blew up at t = {t:.6f} s: energy grew by {change:.6g} J while the joint '
                 f'torques did {self._work:.6g} J of work (excess {excess:.6g} J > bound '
