@@ -1,0 +1,384 @@
+"""Read a rosbag2 bag of the message contract into a `RunSeries`; write a copy with estimates.
+
+Messages come through flexbeam_msgs_py's `BagReader` (MCAP or sqlite3, a bag directory or a
+bare ``.mcap`` file) and its conversions, the same ones the nodes use, so nothing here knows a
+message layout. The /joint_states samples pass the same `InputGuard` as in the observer node:
+a sample the node would drop (NaN, missing joint, repeated stamp, ...) is dropped and counted
+here too, and a sample after a gap is marked as a restart of the observer.
+
+Stamped messages are placed at their header stamp; the torque command (Float64MultiArray, no
+header) at its log time, which ``flexbeam sil`` writes as the simulation time of the step.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from flexbeam_msgs_py import conversions, topics
+from flexbeam_msgs_py.bag import BagReader, BagWriter
+from flexbeam_msgs_py.errors import BagError
+from flexbeam_msgs_py.input_guard import InputGuard, Verdict
+from flexbeam_msgs_py.qos import DEFAULT, QosProfile
+from flexbeam_observer.series import BeamSeries, JointSeries, RunSeries, TimeSeries, WrenchSeries
+
+NS_PER_S = 1e9
+
+# Contract topics (absolute default names) this module reads, with the series field they fill.
+MEASUREMENT = topics.absolute(topics.JOINT_STATES.name)
+COMMAND = topics.absolute(topics.EFFORT_COMMAND.name)
+ESTIMATE_JOINTS = topics.absolute(topics.ESTIMATE_JOINT_STATES.name)
+TRUTH_BEAM = topics.absolute(topics.TRUTH_BEAM.name)
+ESTIMATE_BEAM = topics.absolute(topics.ESTIMATE_BEAM.name)
+TRUTH_TIP = topics.absolute(topics.TRUTH_TIP.name)
+ESTIMATE_TIP = topics.absolute(topics.ESTIMATE_TIP.name)
+TRUTH_WRENCH = topics.absolute(topics.TRUTH_ROOT_WRENCH.name)
+ESTIMATE_WRENCH = topics.absolute(topics.ESTIMATE_ROOT_WRENCH.name)
+READ_TOPICS = (
+    MEASUREMENT,
+    COMMAND,
+    ESTIMATE_JOINTS,
+    TRUTH_BEAM,
+    ESTIMATE_BEAM,
+    TRUTH_TIP,
+    ESTIMATE_TIP,
+    TRUTH_WRENCH,
+    ESTIMATE_WRENCH,
+)
+
+
+@dataclass(frozen=True)
+class BagContents:
+    """A bag read into arrays, with what was dropped on the way.
+
+    Attributes
+    ----------
+    series : RunSeries
+        The run.
+    restarts : tuple[int, ...]
+        Indices of joint samples after a gap or clock reset (the observer restarts there).
+    dropped : dict[str, int]
+        Joint samples dropped by the input guard, per reason.
+    custom_data : dict[str, str]
+        The bag's ``custom_data`` metadata (``flexbeam sil`` stores its parameters there).
+    """
+
+    series: RunSeries
+    restarts: tuple[int, ...] = ()
+    dropped: dict[str, int] = field(default_factory=dict)
+    custom_data: dict[str, str] = field(default_factory=dict)
+
+
+def parse_remaps(remaps: list[str] | tuple[str, ...]) -> dict[str, str]:
+    """Parse ``FROM:=TO`` topic remappings (as ``--ros-args -r``) into contract → bag names.
+
+    Names are made absolute, so ``joint_states:=/arm/joint_states`` works.
+
+    Raises
+    ------
+    BagError
+        A remapping without ``:=`` or naming no contract topic.
+    """
+    out: dict[str, str] = {}
+    for text in remaps:
+        source, sep, target = text.partition(':=')
+        if not sep or not source or not target:
+            msg = f'remapping {text!r}: expected FROM:=TO, e.g. joint_states:=/arm/joint_states'
+            raise BagError(msg)
+        name = topics.absolute(source)
+        if name not in READ_TOPICS:
+            msg = f'remapping {text!r}: {name} is not a topic flexbeam eval reads'
+            raise BagError(msg)
+        out[name] = topics.absolute(target)
+    return out
+
+
+def read_series(
+    path: str | Path,
+    joints: tuple[str, ...] = topics.JOINT_NAMES,
+    remaps: Mapping[str, str] | None = None,
+    period: float = 1e-3,
+) -> RunSeries:
+    """Read a bag into a `RunSeries` (see :func:`read_bag` for the details)."""
+    return read_bag(path, joints, remaps, period).series
+
+
+def read_bag(
+    path: str | Path,
+    joints: tuple[str, ...] = topics.JOINT_NAMES,
+    remaps: Mapping[str, str] | None = None,
+    period: float = 1e-3,
+) -> BagContents:
+    """Read every contract topic of a bag into arrays.
+
+    Parameters
+    ----------
+    path : str | Path
+        Bag directory or bare ``.mcap`` file (MCAP or sqlite3 storage).
+    joints : tuple[str, ...]
+        Joint names in model order (parameter ``joints``); the JointState messages may list
+        them in any order, with extra joints.
+    remaps : Mapping[str, str] | None
+        Contract topic (absolute default name) → name in the bag.
+    period : float
+        Nominal sample period 1/sim.rate_hz [s], the input guard's unit of gaps.
+
+    Returns
+    -------
+    BagContents
+        The series and what was dropped.
+
+    Raises
+    ------
+    BagError
+        Missing, truncated or corrupt bag; no /joint_states topic or no usable sample in it; a
+        contract topic of the wrong type.
+    """
+    names = {topic: (remaps or {}).get(topic, topic) for topic in READ_TOPICS}
+    guard = InputGuard(
+        f'eval {names[MEASUREMENT]}',
+        {'position': 3, 'velocity': 3, 'effort': 3},
+        period,
+        optional=frozenset({'velocity', 'effort'}),
+    )
+    acc = _Accumulator(joints, guard)
+    with BagReader(path) as reader:
+        present = dict(reader.topics)
+        if names[MEASUREMENT] not in present:
+            msg = (
+                f'{path}: no {names[MEASUREMENT]} topic (has: '
+                f'{", ".join(sorted(present)) or "none"}); remap with --remap '
+                f'joint_states:=NAME'
+            )
+            raise BagError(msg)
+        wanted = {}
+        for topic, bag_name in names.items():
+            if bag_name not in present:
+                continue
+            expected = topics.by_name(topic).type
+            if present[bag_name] != expected:
+                msg = f'{path}: topic {bag_name} has type {present[bag_name]}, expected {expected}'
+                raise BagError(msg)
+            wanted[bag_name] = topic
+        for bag_name, t_ns, msg in reader.messages(list(wanted)):
+            acc.add(wanted[bag_name], t_ns, msg)
+        custom = dict(reader.custom_data)
+    return BagContents(acc.series(path), tuple(acc.restarts), guard.counts, custom)
+
+
+class _Accumulator:
+    """Collects converted samples per topic, then stacks them into arrays."""
+
+    def __init__(self, joints: tuple[str, ...], guard: InputGuard) -> None:
+        self.joints = joints
+        self.guard = guard
+        self.restarts: list[int] = []
+        self.measurement: list[conversions.JointSample] = []
+        self.command: list[tuple[float, NDArray[np.float64]]] = []
+        self.estimate_joints: list[conversions.JointSample] = []
+        self.beams: dict[str, list[conversions.BeamField]] = {TRUTH_BEAM: [], ESTIMATE_BEAM: []}
+        self.tips: dict[str, list[conversions.TipSample]] = {TRUTH_TIP: [], ESTIMATE_TIP: []}
+        self.wrenches: dict[str, list[conversions.RootWrench]] = {
+            TRUTH_WRENCH: [],
+            ESTIMATE_WRENCH: [],
+        }
+
+    def add(self, topic: str, t_ns: int, msg: Any) -> None:
+        if topic == MEASUREMENT:
+            self._add_measurement(msg)
+        elif topic == COMMAND:
+            tau = conversions.effort_command_array(msg, len(self.joints))
+            if tau is not None:
+                self.command.append((t_ns / NS_PER_S, tau))
+        elif topic == ESTIMATE_JOINTS:
+            self.estimate_joints.append(conversions.joint_state_arrays(msg, self.joints))
+        elif topic in self.beams:
+            self.beams[topic].append(conversions.beam_cloud_arrays(msg))
+        elif topic in self.tips:
+            self.tips[topic].append(conversions.tip_values(msg))
+        else:
+            self.wrenches[topic].append(conversions.root_wrench_values(msg))
+
+    def _add_measurement(self, msg: Any) -> None:
+        sample = self.guard.convert(lambda: conversions.joint_state_arrays(msg, self.joints))
+        if sample is None:
+            return
+        arrays = {'position': sample.position}
+        if sample.velocity is not None:
+            arrays['velocity'] = sample.velocity
+        if sample.effort is not None:
+            arrays['effort'] = sample.effort
+        admission = self.guard.admit(sample.t, **arrays)
+        if admission.verdict is Verdict.DROP:
+            return
+        if admission.verdict is Verdict.RESTART:
+            self.restarts.append(len(self.measurement))
+        self.measurement.append(sample)
+
+    def series(self, path: str | Path) -> RunSeries:
+        if not self.measurement:
+            msg = f'{path}: no usable {MEASUREMENT} sample'
+            raise BagError(msg)
+        return RunSeries(
+            joint_names=self.joints,
+            joints=_joint_series(self.measurement),
+            command=_command_series(self.command),
+            estimate_joints=_joint_series(self.estimate_joints) if self.estimate_joints else None,
+            truth_beam=_beam_series(self.beams[TRUTH_BEAM]),
+            estimate_beam=_beam_series(self.beams[ESTIMATE_BEAM]),
+            truth_tip=_tip_series(self.tips[TRUTH_TIP]),
+            estimate_tip=_tip_series(self.tips[ESTIMATE_TIP]),
+            truth_wrench=_wrench_series(self.wrenches[TRUTH_WRENCH]),
+            estimate_wrench=_wrench_series(self.wrenches[ESTIMATE_WRENCH]),
+        )
+
+
+def _optional_rows(rows: list[NDArray[np.float64] | None]) -> NDArray[np.float64] | None:
+    # A field counts only if every sample has it (a velocity missing in some messages
+    # cannot be filled in honestly; the observer then estimates θ̇ throughout).
+    if any(row is None for row in rows):
+        return None
+    return np.array(rows, dtype=np.float64)
+
+
+def _joint_series(samples: list[conversions.JointSample]) -> JointSeries:
+    return JointSeries(
+        t=np.array([s.t for s in samples]),
+        position=np.array([s.position for s in samples], dtype=np.float64),
+        velocity=_optional_rows([s.velocity for s in samples]),
+        effort=_optional_rows([s.effort for s in samples]),
+    )
+
+
+def _command_series(samples: list[tuple[float, NDArray[np.float64]]]) -> TimeSeries | None:
+    if not samples:
+        return None
+    return TimeSeries(np.array([t for t, _ in samples]), np.array([v for _, v in samples]))
+
+
+def _beam_series(fields: list[conversions.BeamField]) -> BeamSeries | None:
+    if not fields:
+        return None
+    r = fields[0].r
+    for f in fields:
+        if f.r.shape != r.shape or not np.array_equal(f.r, r):
+            msg = f'beam sample points change within the bag (at t = {f.t:.6f} s)'
+            raise BagError(msg)
+    return BeamSeries(
+        t=np.array([f.t for f in fields]),
+        r=np.asarray(r, dtype=np.float64),
+        u=np.array([f.u for f in fields], dtype=np.float64),
+        u_dot=np.array([f.u_dot for f in fields], dtype=np.float64),
+    )
+
+
+def _tip_series(samples: list[conversions.TipSample]) -> TimeSeries | None:
+    if not samples:
+        return None
+    return TimeSeries(np.array([s.t for s in samples]), np.array([s.deflection for s in samples]))
+
+
+def _wrench_series(samples: list[conversions.RootWrench]) -> WrenchSeries | None:
+    if not samples:
+        return None
+    return WrenchSeries(
+        t=np.array([s.t for s in samples]),
+        moment=np.array([s.moment for s in samples]),
+        shear=np.array([s.shear for s in samples]),
+    )
+
+
+OFFLINE_PREFIX = '/flexbeam/offline/estimate/'
+"""Namespace of the offline estimates in an ``--output-bag`` copy (docs/design.md)."""
+
+OFFLINE_TOPICS = {
+    'joint_states': topics.ESTIMATE_JOINT_STATES,
+    'beam': topics.ESTIMATE_BEAM,
+    'tip': topics.ESTIMATE_TIP,
+    'root_wrench': topics.ESTIMATE_ROOT_WRENCH,
+}
+
+
+def _offline_messages(offline: RunSeries) -> list[tuple[int, str, Any]]:
+    """Build the offline estimate messages (t_ns, topic, msg) with the contract's builders."""
+    out: list[tuple[int, str, Any]] = []
+    joints = offline.estimate_joints
+    if joints is not None:
+        for k, t in enumerate(joints.t):
+            velocity = None if joints.velocity is None else joints.velocity[k]
+            msg = conversions.joint_state_msg(t, offline.joint_names, joints.position[k], velocity)
+            out.append((conversions.seconds_to_ns(t), OFFLINE_PREFIX + 'joint_states', msg))
+    beam = offline.estimate_beam
+    if beam is not None:
+        for k, t in enumerate(beam.t):
+            msg = conversions.beam_cloud_msg(t, beam.r, beam.u[k], beam.u_dot[k])
+            out.append((conversions.seconds_to_ns(t), OFFLINE_PREFIX + 'beam', msg))
+    tip = offline.estimate_tip
+    if tip is not None:
+        length = float(beam.r[-1]) if beam is not None else float('nan')
+        for t, value in zip(tip.t, tip.values, strict=True):
+            msg = conversions.tip_msg(t, length, float(value))
+            out.append((conversions.seconds_to_ns(t), OFFLINE_PREFIX + 'tip', msg))
+    wrench = offline.estimate_wrench
+    if wrench is not None:
+        for t, moment, shear in zip(wrench.t, wrench.moment, wrench.shear, strict=True):
+            msg = conversions.root_wrench_msg(t, float(moment), float(shear))
+            out.append((conversions.seconds_to_ns(t), OFFLINE_PREFIX + 'root_wrench', msg))
+    out.sort(key=lambda item: item[0])
+    return out
+
+
+def write_with_estimates(
+    source: str | Path, target: str | Path, offline: RunSeries, overwrite: bool = False
+) -> dict[str, int]:
+    """Copy a bag and add the offline estimates under ``/flexbeam/offline/estimate/``.
+
+    Parameters
+    ----------
+    source : str | Path
+        The recorded bag (directory or bare ``.mcap``).
+    target : str | Path
+        New bag directory (MCAP, zstd chunks, rosbag2 version 9).
+    offline : RunSeries
+        The run with offline estimates (`flexbeam_observer.evaluation.run_observer`).
+    overwrite : bool
+        Replace an existing ``target``.
+
+    Returns
+    -------
+    dict[str, int]
+        Messages written per topic.
+
+    Notes
+    -----
+    Every message of the source is copied byte for byte at its log time. Topics of the
+    contract keep the contract's QoS; other topics get the ROS default profile.
+    """
+    added = _offline_messages(offline)
+    with BagReader(source) as reader, BagWriter(target, overwrite=overwrite) as writer:
+        present = reader.topics
+        for topic, type_name in present.items():
+            writer.add_topic(topic, type_name, _contract_qos(topic))
+        for name, contract in OFFLINE_TOPICS.items():
+            writer.add_topic(OFFLINE_PREFIX + name, contract.type, contract.qos)
+        index = 0
+        for topic, t_ns, data in reader.raw_messages(list(present)):
+            while index < len(added) and added[index][0] <= t_ns:
+                writer.write(added[index][1], added[index][0], added[index][2])
+                index += 1
+            writer.write_raw(topic, t_ns, data)
+        for t_ns, topic, msg in added[index:]:
+            writer.write(topic, t_ns, msg)
+        return dict(writer.counts)
+
+
+def _contract_qos(name: str) -> QosProfile:
+    try:
+        return topics.by_name(name).qos
+    except KeyError:
+        return DEFAULT

@@ -1,0 +1,146 @@
+"""Several observer settings evaluated on one recorded run, in parallel processes.
+
+``--sweep NAME=V1,V2,...`` gives one parameter and its values; several ``--sweep`` options
+combine as a Cartesian product. Each setting is a list of ``-p NAME:=VALUE`` overrides on top
+of the evaluation's own, run by `flexbeam_observer.evaluation.evaluate` in a worker process
+(`concurrent.futures.ProcessPoolExecutor`), so two settings use two cores.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+import itertools
+from typing import Any
+
+from flexbeam_msgs_py.errors import ParameterError
+from flexbeam_observer.evaluation import evaluate
+from flexbeam_observer.metrics import ErrorMetrics
+from flexbeam_observer.series import RunSeries
+
+DEFAULT_WORKERS = 2
+"""Worker processes (the target machines have two cores)."""
+
+BuildParameters = Callable[[Sequence[str]], Mapping[str, Any]]
+"""Turns a setting's ``NAME:=VALUE`` overrides into validated parameters (picklable)."""
+
+
+@dataclass(frozen=True)
+class SweepRow:
+    """The evaluation of one setting.
+
+    Attributes
+    ----------
+    setting : tuple[str, ...]
+        Its ``NAME:=VALUE`` overrides.
+    metrics : tuple[ErrorMetrics, ...]
+        As `Evaluation.metrics`.
+    """
+
+    setting: tuple[str, ...]
+    metrics: tuple[ErrorMetrics, ...]
+
+    def as_dict(self) -> dict[str, Any]:
+        """Return the row as a JSON-ready dict."""
+        return {
+            'setting': list(self.setting),
+            'metrics': {m.name: m.as_dict() for m in self.metrics},
+        }
+
+
+def split_values(text: str) -> list[str]:
+    """Split ``V1,V2,...`` at the commas outside brackets, so list values stay whole.
+
+    ``'[22, 17, 8],[44, 34, 16]'`` → ``['[22, 17, 8]', '[44, 34, 16]']``.
+    """
+    values, depth, start = [], 0, 0
+    for i, char in enumerate(text):
+        if char in '[{':
+            depth += 1
+        elif char in ']}':
+            depth -= 1
+        elif char == ',' and depth == 0:
+            values.append(text[start:i].strip())
+            start = i + 1
+    values.append(text[start:].strip())
+    return values
+
+
+def parse_sweep(options: Sequence[str]) -> list[tuple[str, ...]]:
+    """Expand ``NAME=V1,V2,...`` options into settings (lists of ``NAME:=VALUE``).
+
+    Raises
+    ------
+    ParameterError
+        An option without ``=`` or with an empty value.
+    """
+    axes = []
+    for option in options:
+        name, sep, rest = option.partition('=')
+        values = split_values(rest) if sep else []
+        if not sep or not name.strip() or not values or any(v == '' for v in values):
+            msg = (
+                f'--sweep {option!r}: expected NAME=V1,V2,... e.g. observer.kp=[22,17,8],[44,34,8]'
+            )
+            raise ParameterError(msg)
+        axes.append([f'{name.strip()}:={value}' for value in values])
+    return [tuple(combo) for combo in itertools.product(*axes)]
+
+
+def _evaluate_setting(
+    series: RunSeries, build: BuildParameters, setting: tuple[str, ...]
+) -> SweepRow:
+    return SweepRow(setting, evaluate(series, build(setting)).metrics)
+
+
+def run_sweep(
+    series: RunSeries,
+    build: BuildParameters,
+    settings: Sequence[tuple[str, ...]],
+    workers: int = DEFAULT_WORKERS,
+) -> list[SweepRow]:
+    """Evaluate every setting on the run, ``workers`` at a time, in the given order.
+
+    Parameters
+    ----------
+    series : RunSeries
+        The recorded run (sent to each worker once per setting).
+    build : BuildParameters
+        Builds the parameters of a setting in the worker; validating every setting first, in
+        the parent, makes a bad value fail before any work starts.
+    settings : Sequence[tuple[str, ...]]
+        From :func:`parse_sweep`.
+    workers : int
+        Worker processes; 1 runs in this process.
+
+    Returns
+    -------
+    list[SweepRow]
+        One row per setting.
+    """
+    for setting in settings:
+        build(setting)
+    if workers <= 1:
+        return [_evaluate_setting(series, build, s) for s in settings]
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        futures = [pool.submit(_evaluate_setting, series, build, s) for s in settings]
+        return [future.result() for future in futures]
+
+
+def format_sweep(rows: Sequence[SweepRow]) -> str:
+    """One line per setting: RMS and time to 1 % of each quantity."""
+    if not rows:
+        return ''
+    names = [m.name for m in rows[0].metrics]
+    header = ['setting'] + [f'{n} {col}' for n in names for col in ('RMS', 't1%')]
+    table = [header]
+    for row in rows:
+        cells = [' '.join(row.setting)]
+        for m in row.metrics:
+            cells += [f'{m.rms:.2e}', 'never' if m.t_1pct is None else f'{m.t_1pct:.2f}']
+        table.append(cells)
+    widths = [max(len(r[i]) for r in table) for i in range(len(header))]
+    return '\n'.join(
+        '  '.join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip() for r in table
+    )
