@@ -1,4 +1,4 @@
-"""The input guard: each hostile sample is dropped or restarts, counted, warned at a bounded rate."""
+"""The input guard: hostile samples are dropped or restart, counted, warned at a bounded rate."""
 
 import math
 
