@@ -1,0 +1,169 @@
+"""``flexbeam modes``: natural frequencies of the beam, clamped to the locked arm and coupled.
+
+``flexbeam modes [--params-file F] [-p NAME:=VALUE ...] [--pose θ1,θ2,θ3] [--json]`` prints,
+for each of the N assumed modes, the natural frequency of the beam clamped to the locked arm,
+the analytical Euler–Bernoulli value (β_n l)² √(EI/(ρK l⁴)) / 2π beside it with the relative
+error, and the frequency of the coupled arm + beam mode with the arm free (unactuated, no
+gravity) at the pose (default ``controller.target_positions``).
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Mapping, Sequence
+import json
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.linalg import eigh
+
+from flexbeam_sim.model import ArmBeamModel, ModelParams
+
+FloatArray = NDArray[np.float64]
+
+# β_n l of the clamped-free beam to 9 digits (e.g. Blevins, Formulas for Natural Frequency and
+# Mode Shape, table 8-1); beyond n = 4, (2n − 1)π/2 is exact to better than 1e-7 relative.
+TABULATED_BETA = (1.87510407, 4.69409113, 7.85475744, 10.99554073)
+PAPER_TARGET_POSE = (2.3, 1.8, 0.1)
+
+
+def analytical_betas(n_modes: int) -> FloatArray:
+    """
+    Return β_n l of the clamped-free beam: the tabulated values, then (2n − 1)π/2.
+
+    Parameters
+    ----------
+    n_modes : int
+        Number N of modes.
+
+    Returns
+    -------
+    numpy.ndarray
+        β_n l, shape (N,).
+    """
+    n = np.arange(1, n_modes + 1)
+    betas = (2 * n - 1) * np.pi / 2
+    k = min(n_modes, len(TABULATED_BETA))
+    betas[:k] = TABULATED_BETA[:k]
+    return betas
+
+
+def coupled_free_frequencies(model: ArmBeamModel, pose: FloatArray) -> FloatArray:
+    """
+    Frequencies of the arm + beam modes with the arm free (τ = 0, no gravity) at a pose.
+
+    Parameters
+    ----------
+    model : ArmBeamModel
+        The model.
+    pose : numpy.ndarray
+        θ [rad], shape (3,).
+
+    Returns
+    -------
+    numpy.ndarray
+        ω_j [rad/s], shape (N,): √ of the eigenvalues of K v = λ M_eff v with the free arm's
+        reduced mode mass M_eff = m_q I − M_θqᵀ M_θθ⁻¹ M_θq (the 3 rigid modes are at 0).
+    """
+    mass = model.mass_matrix(pose, np.zeros(model.n_modes)).real
+    m_tt, m_tq = mass[:3, :3], mass[:3, 3:]
+    m_eff = mass[3:, 3:] - m_tq.T @ np.linalg.solve(m_tt, m_tq)
+    lam = eigh(np.diag(model.K), m_eff, eigvals_only=True)
+    result: FloatArray = np.sqrt(lam)
+    return result
+
+
+def modes_report(model: ArmBeamModel, pose: Sequence[float] | FloatArray) -> dict[str, Any]:
+    """
+    Collect the clamped, analytical and coupled frequencies of a model.
+
+    Parameters
+    ----------
+    model : ArmBeamModel
+        The model.
+    pose : array_like
+        θ [rad] where the arm is locked (clamped) or free (coupled), shape (3,).
+
+    Returns
+    -------
+    dict
+        ``modes`` (1..N), ``clamped_hz``, ``analytical_hz``, ``relative_error``,
+        ``coupled_free_hz``, ``pose``.
+    """
+    theta = np.asarray(pose, dtype=np.float64)
+    prm = model.params
+    scale = np.sqrt(prm.flexural_rigidity / (prm.linear_density * prm.beam_length**4))
+    analytical = analytical_betas(model.n_modes) ** 2 * scale / (2 * np.pi)
+    clamped = model.clamped_frequencies(theta) / (2 * np.pi)
+    coupled = coupled_free_frequencies(model, theta) / (2 * np.pi)
+    return {
+        'modes': list(range(1, model.n_modes + 1)),
+        'clamped_hz': clamped.tolist(),
+        'analytical_hz': analytical.tolist(),
+        'relative_error': ((clamped - analytical) / analytical).tolist(),
+        'coupled_free_hz': coupled.tolist(),
+        'pose': theta.tolist(),
+    }
+
+
+def format_report(report: Mapping[str, Any]) -> str:
+    """Render a ``modes_report`` as a text table."""
+    lines = [
+        f"beam modes; arm locked (clamped) or free (coupled) at θ = {report['pose']} rad",
+        f"{'mode':>4} {'clamped [Hz]':>14} {'analytical [Hz]':>16} {'rel. error':>11} "
+        f"{'coupled free [Hz]':>18}",
+    ]
+    for j, fc, fa, err, ff in zip(report['modes'], report['clamped_hz'],
+                                   report['analytical_hz'], report['relative_error'],
+                                   report['coupled_free_hz'], strict=True):
+        lines.append(f'{j:>4} {fc:>14.6f} {fa:>16.6f} {err:>11.2e} {ff:>18.6f}')
+    return '\n'.join(lines)
+
+
+def _pose(text: str) -> tuple[float, float, float]:
+    values = [float(v) for v in text.split(',')]
+    if len(values) != 3:
+        msg = f'--pose needs three comma-separated angles, got {text!r}'
+        raise argparse.ArgumentTypeError(msg)
+    return values[0], values[1], values[2]
+
+
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Add ``modes`` to the ``flexbeam`` dispatcher."""
+    parser = subparsers.add_parser(
+        'modes', help='natural frequencies of the beam (clamped, analytical, coupled)',
+        description=__doc__.split('\n', 1)[0] if __doc__ else None)
+    parser.add_argument('--params-file', help='ROS 2 params file')
+    parser.add_argument('-p', dest='overrides', action='append', default=[],
+                        metavar='NAME:=VALUE', help='parameter override (repeatable)')
+    parser.add_argument('--pose', type=_pose, default=None, metavar='θ1,θ2,θ3',
+                        help='pose [rad] (default controller.target_positions)')
+    parser.add_argument('--json', action='store_true', help='print one JSON object')
+    parser.set_defaults(func=run_modes)
+
+
+def run_modes(args: argparse.Namespace) -> int:
+    """
+    Run ``flexbeam modes``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        ``params_file``, ``overrides``, ``pose``, ``json``.
+
+    Returns
+    -------
+    int
+        Exit code 0.
+    """
+    # Imported here: the parameter schema is only needed by the command, not by the model.
+    from flexbeam_msgs_py.parameters import load_parameters
+
+    params = load_parameters(args.params_file, args.overrides)
+    model = ArmBeamModel(ModelParams.from_parameters(params))
+    pose = args.pose if args.pose is not None else params.get('controller.target_positions',
+                                                              PAPER_TARGET_POSE)
+    report = modes_report(model, pose)
+    print(json.dumps(report) if args.json else format_report(report))
+    return 0
