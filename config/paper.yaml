@@ -1,6 +1,6 @@
 # flexbeam parameters: the paper's scenario (Tables 1 and 2), equal to the schema defaults.
 # The same names serve `flexbeam ... --params-file` and the ROS 2 nodes (--ros-args --params-file).
-# Regenerate: python -c 'from flexbeam_msgs_py.parameters import *; print(to_ros_yaml(load_parameters()), end="")'
+# Generated from flexbeam_msgs_py.parameters: python tools/param_table.py --write
 # Observer mirrors (observer.beam.*, observer.arm.*, ...) are left out: they follow the plant's values.
 /**:
   ros__parameters:
@@ -30,6 +30,8 @@
       initial_velocities: [0.0, 0.0, 0.0]
       initial_tip_deflection: 0.0
       no_command_torque: zero
+      blowup_energy_rtol: 0.05
+      blowup_energy_atol: 0.001
     observer:
       kp: [22.0, 17.0, 8.0]
       kd: [37.0, 10.0, 7.0]
@@ -38,6 +40,8 @@
       variant: paper
       torque_source: effort
       velocity_filter_hz: 50.0
+      injected_decay_rate: 1.0
+      injected_measurement_weight: 0.0001
     controller:
       target_positions: [2.3, 1.8, 0.1]
       k1: [50.0, 20.0, 12.0]
@@ -48,4 +52,18 @@
       gravity: paper
       variant: paper
       timeout: 0.05
+    faults:
+      seed: 0
+      position_noise_std: [0.0, 0.0, 0.0]
+      velocity_noise_std: [0.0, 0.0, 0.0]
+      encoder_counts_per_rev: 0
+      velocity_from_difference: false
+      measurement_delay_periods: 0
+      drop_probability: 0.0
+      drop_burst_length: 1
+      torque_delay_periods: 0
+      actuator_torque_limits: [0.0, 0.0, 0.0]
+    input:
+      gap_periods: 20
+      warn_interval: 1.0
     joints: [joint1, joint2, joint3]

@@ -258,6 +258,11 @@ _SPECS: tuple[ParameterSpec, ...] = (
     _P('observer.velocity_filter_hz', 50.0, 'float', 'cutoff of the velocity estimate used '
        'when JointState carries positions only', 'Hz', min=0.0, min_exclusive=True,
        read_only=True),
+    _P('observer.injected_decay_rate', 1.0, 'float', 'decay rate the injected variant '
+       'guarantees for every error pole', '1/s', 'α', min=0.0, read_only=True),
+    _P('observer.injected_measurement_weight', 1e-4, 'float', 'injected variant: LQE '
+       'measurement-noise intensity (smaller = larger gains)', '', 'r', min=0.0,
+       min_exclusive=True, read_only=True),
     # Controller, eq. 51 and paper Table 2.
     _P('controller.target_positions', (2.3, 1.8, 0.1), 'float_list', 'target joint angles',
        'rad', 'θd', length=3),
@@ -362,10 +367,11 @@ class Parameters(Mapping[str, Any]):
         self._explicit = explicit
 
     def __getitem__(self, name: str) -> Any:
+        # KeyError, as a Mapping must raise (``in`` and ``get`` rely on it).
         try:
             return self._values[name]
         except KeyError:
-            raise ParameterError(f'unknown parameter {name!r}') from None
+            raise KeyError(f'unknown parameter {name!r}') from None
 
     def __iter__(self) -> Iterator[str]:
         return iter(self._values)
@@ -386,6 +392,10 @@ class Parameters(Mapping[str, Any]):
     def given(self) -> dict[str, Any]:
         """Return the explicitly given values, by name (what :meth:`updated` starts from)."""
         return {name: self._values[name] for name in self._explicit}
+
+    def to_ros_yaml(self, node_name: str = '/**') -> str:
+        """Return these parameters as a ROS 2 params file (see :func:`to_ros_yaml`)."""
+        return to_ros_yaml(self, node_name)
 
     def updated(self, changes: Mapping[str, Any]) -> 'Parameters':
         """Return new parameters with ``changes`` applied on top of the given values.

@@ -1,0 +1,288 @@
+"""rosbag2 bags as ROS 2 Jazzy writes them: metadata version 9, MCAP storage, zstd chunks.
+
+:class:`BagWriter` streams messages to disk through rosbags' ``Writer`` (chunks of about
+1 MiB are flushed as they fill, so memory stays flat in the run's length); each topic carries
+its offered QoS profile (in ``metadata.yaml`` and in the MCAP channel metadata) and its RIHS01
+type hash. :class:`BagReader` reads a bag directory (MCAP or sqlite3) or a bare ``.mcap`` file
+and yields messages in time order, decoded into the classes of
+:mod:`flexbeam_msgs_py.messages`. Problems raise :class:`~flexbeam_msgs_py.errors.BagError`.
+
+Needs the ``bag`` extra (rosbags).
+"""
+
+from collections.abc import Iterable, Iterator, Mapping
+from pathlib import Path
+import shutil
+from types import TracebackType
+from typing import TYPE_CHECKING, Any, Self
+
+from flexbeam_msgs_py.errors import BagError, FlexbeamError
+from flexbeam_msgs_py.messages import deserialize, serialize, typestore
+from flexbeam_msgs_py.qos import DEFAULT, QosProfile
+
+if TYPE_CHECKING:
+    from rosbags.interfaces import Connection, Qos
+    from rosbags.rosbag2 import Writer
+
+#: Files a bag directory may hold; ``overwrite`` deletes a directory only if it holds no others.
+_BAG_FILE_SUFFIXES = ('.mcap', '.db3', '.yaml', '.damaged', '.zstd')
+
+
+def _import_rosbags() -> None:
+    try:
+        import rosbags  # noqa: F401
+    except ImportError:
+        raise FlexbeamError("bags need rosbags: pip install 'flexbeam[bag]'") from None
+
+
+class BagWriter:
+    """Write a rosbag2 bag (version 9, MCAP, zstd chunk compression), streaming.
+
+    Parameters
+    ----------
+    path : str or Path
+        Bag directory to create; it must not exist unless ``overwrite``.
+    overwrite : bool
+        Replace an existing bag directory (refused if it holds anything but bag files).
+    compress : bool
+        zstd chunk compression (rosbag2's MCAP storage compresses chunks, never messages).
+    storage : {'mcap', 'sqlite3'}
+        Storage plugin; ``mcap`` is Jazzy's default.
+
+    Examples
+    --------
+    >>> with BagWriter('run') as bag:                               # doctest: +SKIP
+    ...     bag.add_topic('/clock', 'rosgraph_msgs/msg/Clock')
+    ...     bag.write('/clock', t_ns, clock_msg(t))
+    """
+
+    def __init__(
+        self, path: str | Path, *, overwrite: bool = False, compress: bool = True,
+        storage: str = 'mcap',
+    ) -> None:
+        _import_rosbags()
+        from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
+        from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
+
+        self.path = Path(path)
+        if self.path.exists():
+            if not overwrite:
+                raise BagError(f'bag {self.path} exists already; pass --overwrite to replace it')
+            _remove_bag(self.path)
+        plugin = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}.get(storage)
+        if plugin is None:
+            raise BagError(f'bag storage {storage!r}: expected mcap or sqlite3')
+        try:
+            self._writer: Writer | None = Writer(self.path, version=9, storage_plugin=plugin)
+            if compress:
+                self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+            self._writer.open()
+        except (WriterError, OSError) as err:
+            raise BagError(f'bag {self.path}: cannot create ({err})') from None
+        self._connections: dict[str, Connection] = {}
+        self._types: dict[str, str] = {}
+        self.counts: dict[str, int] = {}
+        # close() may be reached from a signal handler that interrupted write(): then the
+        # close is deferred to the end of that write, so no chunk is cut in half.
+        self._writing = False
+        self._close_requested = False
+
+    @property
+    def closed(self) -> bool:
+        """Whether the bag has been closed (metadata.yaml and the MCAP summary written)."""
+        return self._writer is None
+
+    def add_topic(self, topic: str, type_name: str, qos: QosProfile = DEFAULT) -> None:
+        """Declare a topic (absolute name), its message type and offered QoS."""
+        writer = self._open_writer()
+        if topic in self._connections:
+            raise BagError(f'bag {self.path}: topic {topic} added twice')
+        self._connections[topic] = writer.add_connection(
+            topic, type_name, typestore=typestore(), offered_qos_profiles=[qos.to_rosbags()])
+        self._types[topic] = type_name
+        self.counts[topic] = 0
+
+    def set_custom_data(self, key: str, value: str) -> None:
+        """Store a string in ``metadata.yaml``'s ``custom_data`` (e.g. the run's parameters)."""
+        self._open_writer().set_custom_data(key, value)
+
+    def write(self, topic: str, t_ns: int, msg: Any) -> None:
+        """Serialise ``msg`` to CDR and append it to ``topic`` at receive time ``t_ns`` [ns]."""
+        self.write_raw(topic, t_ns, serialize(msg, self._type_of(topic)))
+
+    def write_raw(self, topic: str, t_ns: int, data: bytes | memoryview) -> None:
+        """Append already serialised CDR bytes to ``topic`` at ``t_ns`` [ns]."""
+        writer = self._open_writer()
+        connection = self._connections.get(topic)
+        if connection is None:
+            raise BagError(f'bag {self.path}: topic {topic} was not added')
+        self._writing = True
+        try:
+            writer.write(connection, t_ns, data)
+            self.counts[topic] += 1
+        finally:
+            self._writing = False
+        if self._close_requested:
+            self.close()
+
+    def close(self) -> None:
+        """Finish the bag (MCAP summary, ``metadata.yaml``). Idempotent.
+
+        Safe from a signal handler: if it interrupts a write, the bag is closed right after
+        that write completes.
+        """
+        if self._writer is None:
+            return
+        if self._writing:
+            self._close_requested = True
+            return
+        writer, self._writer = self._writer, None
+        try:
+            writer.close()
+        except OSError as err:
+            raise BagError(f'bag {self.path}: cannot finish ({err})') from None
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+    def _open_writer(self) -> 'Writer':
+        if self._writer is None:
+            raise BagError(f'bag {self.path} is closed')
+        return self._writer
+
+    def _type_of(self, topic: str) -> str:
+        try:
+            return self._types[topic]
+        except KeyError:
+            raise BagError(f'bag {self.path}: topic {topic} was not added') from None
+
+
+def _remove_bag(path: Path) -> None:
+    if not path.is_dir():
+        raise BagError(f'bag {path} exists and is not a bag directory; not replacing it')
+    foreign = [p.name for p in path.iterdir() if p.is_dir() or p.suffix not in _BAG_FILE_SUFFIXES]
+    if foreign:
+        raise BagError(f'bag {path}: not replacing a directory that holds {sorted(foreign)!r}')
+    shutil.rmtree(path)
+
+
+class BagReader:
+    """Read a rosbag2 bag: a directory (MCAP or sqlite3 storage) or a bare ``.mcap`` file.
+
+    Parameters
+    ----------
+    path : str or Path
+        Bag directory or ``.mcap`` file.
+
+    Raises
+    ------
+    BagError
+        Missing path, no ``metadata.yaml``, corrupt or truncated storage.
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        _import_rosbags()
+        from rosbags.highlevel import AnyReader
+
+        self.path = Path(path)
+        if not self.path.exists():
+            raise BagError(f'bag {self.path} does not exist')
+        if self.path.is_dir() and not (self.path / 'metadata.yaml').exists():
+            hint = (' (interrupted recording? try: flexbeam bag repair '
+                    f'{self.path})' if any(self.path.glob('*.mcap')) else '')
+            raise BagError(f'bag {self.path} has no metadata.yaml{hint}')
+        try:
+            self._reader: AnyReader = AnyReader([self.path])
+            self._reader.open()
+        except Exception as err:  # rosbags raises many types for a damaged file
+            raise BagError(f'bag {self.path} cannot be read: {err}') from None
+        self._by_topic = {c.topic: c for c in self._reader.connections}
+
+    @property
+    def topics(self) -> dict[str, str]:
+        """Topic name → message type."""
+        return {topic: c.msgtype for topic, c in self._by_topic.items()}
+
+    @property
+    def message_counts(self) -> dict[str, int]:
+        """Topic name → number of messages (from the bag's metadata)."""
+        return {topic: c.msgcount for topic, c in self._by_topic.items()}
+
+    @property
+    def type_hashes(self) -> dict[str, str]:
+        """Topic name → RIHS01 type hash ('' when the bag has none)."""
+        return {topic: c.digest for topic, c in self._by_topic.items()}
+
+    @property
+    def start_ns(self) -> int:
+        """Time of the first message [ns]."""
+        return int(self._reader.start_time)
+
+    @property
+    def end_ns(self) -> int:
+        """Time just after the last message [ns] (rosbags' convention: last + 1)."""
+        return int(self._reader.end_time)
+
+    @property
+    def custom_data(self) -> dict[str, str]:
+        """``custom_data`` of ``metadata.yaml`` (empty for a bare ``.mcap`` or none stored)."""
+        data: dict[str, str] = {}
+        for reader in self._reader.readers:
+            data.update(getattr(getattr(reader, 'metadata', None), 'custom', None) or {})
+        return data
+
+    def qos(self, topic: str) -> list['Qos']:
+        """Offered QoS profiles stored for ``topic``."""
+        return list(getattr(self._connection(topic).ext, 'offered_qos_profiles', []))
+
+    def require(self, expected: Mapping[str, str]) -> None:
+        """Check that each topic exists with the given type; BagError naming what differs."""
+        for topic, type_name in expected.items():
+            actual = self._connection(topic).msgtype
+            if actual != type_name:
+                raise BagError(f'bag {self.path}: topic {topic} has type {actual}, '
+                               f'expected {type_name}')
+
+    def raw_messages(
+        self, topics: Iterable[str] | None = None,
+    ) -> Iterator[tuple[str, int, bytes]]:
+        """Yield ``(topic, t_ns, cdr_bytes)`` in time order (all topics if None)."""
+        connections = [] if topics is None else [self._connection(t) for t in topics]
+        try:
+            for connection, t_ns, data in self._reader.messages(connections=connections):
+                yield connection.topic, t_ns, data
+        except Exception as err:  # truncated chunk, bad compression, bad index
+            raise BagError(f'bag {self.path} is damaged: {err}') from None
+
+    def messages(self, topics: Iterable[str] | None = None) -> Iterator[tuple[str, int, Any]]:
+        """Yield ``(topic, t_ns, msg)`` in time order, decoded (all topics if None)."""
+        types = self.topics
+        for topic, t_ns, data in self.raw_messages(topics):
+            yield topic, t_ns, deserialize(data, types[topic])
+
+    def close(self) -> None:
+        """Close the storage files. Idempotent."""
+        if self._reader.stack is not None:
+            self._reader.close()
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+    def _connection(self, topic: str) -> 'Connection':
+        try:
+            return self._by_topic[topic]
+        except KeyError:
+            raise BagError(f'bag {self.path} has no topic {topic}; it has '
+                           f'{sorted(self._by_topic)!r}') from None
