@@ -5,7 +5,9 @@ from pathlib import Path
 
 import pytest
 
+from flexbeam_msgs_py.errors import MessageError
 from flexbeam_observer.figures import write_figures
+from flexbeam_observer.series import beam_error
 
 from .synthetic import synthetic_run
 
@@ -38,10 +40,10 @@ def test_a_bag_without_reference_skips_only_the_error_figure(tmp_path: Path) -> 
     assert len(names) == len(ALL_FIGURES) - 1
 
 
-def test_mismatched_sample_points_are_reported(tmp_path: Path) -> None:
-    run = synthetic_run(duration=1.0)
-    beam = run.estimate_beam
+def test_mismatched_sample_points_are_reported() -> None:
+    run = synthetic_run(duration=0.1)
+    truth, beam = run.truth_beam, run.estimate_beam
+    assert truth is not None
     assert beam is not None
-    odd = replace(run, estimate_beam=replace(beam, r=beam.r[:-1], u=beam.u[:, :-1]))
-    with pytest.raises(ValueError, match='different sample points'):
-        write_figures(odd, tmp_path)
+    with pytest.raises(MessageError, match='different sample points'):
+        beam_error(truth, replace(beam, r=beam.r[:-1], u=beam.u[:, :-1]))

@@ -1,0 +1,203 @@
+"""``flexbeam eval`` and ``flexbeam plot``: the observer judged on a recorded bag, and the figures.
+
+``flexbeam eval BAG [--params-file F] [-p NAME:=VALUE ...] [--json FILE] [--plots DIR]
+[--output-bag DIR] [--remap FROM:=TO ...] [--sweep NAME=V1,V2,...]`` runs the observer offline
+on the bag's /joint_states and torque source and prints the error metrics; ``flexbeam plot BAG
+--out DIR`` draws the paper's Figs. 2-8 from the bag as it is.
+
+Parameters: those stored in the bag by ``flexbeam sil`` (``custom_data``), then the params file,
+then ``-p``; a bag without stored parameters starts from the schema defaults. Every error a user
+can cause (bag, topic, type, parameter) is a `FlexbeamError`, which the dispatcher prints as one
+line with a non-zero exit code.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Mapping, Sequence
+import functools
+import json
+from pathlib import Path
+import tempfile
+from typing import Any
+
+from flexbeam_msgs_py.bag import BagReader
+from flexbeam_msgs_py.errors import FlexbeamError
+from flexbeam_msgs_py.parameters import (
+    Parameters,
+    build_parameters,
+    parse_override,
+    read_params_file,
+)
+from flexbeam_observer.bag_series import parse_remaps, read_bag, write_with_estimates
+from flexbeam_observer.evaluation import evaluate, format_table
+from flexbeam_observer.sweep import DEFAULT_WORKERS, format_sweep, parse_sweep, run_sweep
+
+STORED_PARAMETERS_KEY = 'flexbeam.parameters'
+"""``custom_data`` key under which ``flexbeam sil`` stores its parameters (docs/design.md)."""
+
+
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Add ``eval`` and ``plot`` to the ``flexbeam`` dispatcher."""
+    ev = subparsers.add_parser(
+        'eval',
+        help='run the observer offline on a bag and compare it with the reference',
+        description=__doc__.split('\n', 1)[0] if __doc__ else None,
+    )
+    ev.add_argument('bag', type=Path, help='bag directory or bare .mcap file')
+    ev.add_argument('--params-file', type=Path, help='ROS 2 params file')
+    ev.add_argument(
+        '-p',
+        dest='overrides',
+        action='append',
+        default=[],
+        metavar='NAME:=VALUE',
+        help='parameter override (repeatable)',
+    )
+    ev.add_argument('--json', type=Path, help='write the metrics as JSON to this file')
+    ev.add_argument('--plots', type=Path, metavar='DIR', help='write Figs. 2-8 (offline)')
+    ev.add_argument(
+        '--output-bag',
+        type=Path,
+        metavar='DIR',
+        help='copy of the bag with the offline estimates under /flexbeam/offline/estimate/',
+    )
+    ev.add_argument('--overwrite', action='store_true', help='replace an existing --output-bag')
+    ev.add_argument(
+        '--remap',
+        action='append',
+        default=[],
+        metavar='FROM:=TO',
+        help='topic remapping, e.g. joint_states:=/arm/joint_states (repeatable)',
+    )
+    ev.add_argument(
+        '--sweep',
+        action='append',
+        default=[],
+        metavar='NAME=V1,V2,...',
+        help='evaluate several values of a parameter (repeatable: all combinations)',
+    )
+    ev.add_argument('--workers', type=int, default=DEFAULT_WORKERS, help='processes for --sweep')
+    ev.add_argument('--no-progress', action='store_true', help='no progress bar')
+    ev.set_defaults(func=run_eval)
+
+    plot = subparsers.add_parser(
+        'plot', help="draw the paper's Figs. 2-8 from a bag of the contract as PNG files"
+    )
+    plot.add_argument('bag', type=Path, help='bag directory or bare .mcap file')
+    plot.add_argument('--out', type=Path, required=True, metavar='DIR', help='output directory')
+    plot.add_argument(
+        '--remap', action='append', default=[], metavar='FROM:=TO', help='topic remapping'
+    )
+    plot.set_defaults(func=run_plot)
+
+
+def eval_parameters(
+    stored: str | None, params_file: Path | None, overrides: Sequence[str]
+) -> Parameters:
+    """Build the evaluation's parameters: stored in the bag, then the file, then ``-p``.
+
+    Parameters
+    ----------
+    stored : str | None
+        ROS 2 params YAML from the bag's ``custom_data`` (None: schema defaults).
+    params_file : Path | None
+        The user's params file.
+    overrides : Sequence[str]
+        ``NAME:=VALUE`` overrides, later ones win.
+
+    Returns
+    -------
+    params : Parameters
+        Validated parameters.
+    """
+    given: dict[str, Any] = {}
+    if stored:
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / 'bag_parameters.yaml'
+            path.write_text(stored, encoding='utf-8')
+            given.update(read_params_file(path))
+    if params_file is not None:
+        given.update(read_params_file(params_file))
+    for text in overrides:
+        name, value = parse_override(text)
+        given[name] = value
+    return build_parameters(given)
+
+
+def _setting_parameters(
+    stored: str | None,
+    params_file: Path | None,
+    overrides: tuple[str, ...],
+    setting: Sequence[str],
+) -> Mapping[str, Any]:
+    return eval_parameters(stored, params_file, (*overrides, *setting))
+
+
+def run_eval(args: argparse.Namespace) -> int:
+    """Run ``flexbeam eval``; 0 on success."""
+    remaps = parse_remaps(args.remap)
+    settings = parse_sweep(args.sweep)
+    # The stored parameters decide the joints and the period before the messages are read.
+    with_params = stored_parameters(args.bag)
+    params = eval_parameters(with_params, args.params_file, args.overrides)
+    contents = read_bag(
+        args.bag, tuple(params['joints']), remaps, 1.0 / float(params['sim.rate_hz'])
+    )
+    if settings:
+        build = functools.partial(
+            _setting_parameters, with_params, args.params_file, tuple(args.overrides)
+        )
+        rows = run_sweep(contents.series, build, settings, workers=args.workers)
+        print(format_sweep(rows))
+        if args.json is not None:
+            _write_json(args.json, {'sweep': [row.as_dict() for row in rows]})
+        return 0
+    evaluation = evaluate(contents.series, params, restarts=contents.restarts)
+    print(format_table(evaluation))
+    dropped = {reason: n for reason, n in contents.dropped.items() if n}
+    if dropped:
+        print(f'joint samples dropped by the input guard: {dropped}')
+    if args.json is not None:
+        report = evaluation.as_dict()
+        report['dropped_samples'] = dropped
+        report['parameters_from_bag'] = with_params is not None
+        _write_json(args.json, report)
+    if args.plots is not None:
+        from flexbeam_observer.figures import write_figures
+
+        for path in write_figures(evaluation.series, args.plots):
+            print(f'wrote {path}')
+    if args.output_bag is not None:
+        counts = write_with_estimates(
+            args.bag, args.output_bag, evaluation.series, overwrite=args.overwrite
+        )
+        print(f'wrote {args.output_bag} ({sum(counts.values())} messages)')
+    return 0
+
+
+def stored_parameters(bag: Path) -> str | None:
+    """Return the params YAML ``flexbeam sil`` stored in the bag, None if there is none."""
+    with BagReader(bag) as reader:
+        return reader.custom_data.get(STORED_PARAMETERS_KEY)
+
+
+def run_plot(args: argparse.Namespace) -> int:
+    """Run ``flexbeam plot``; 0 on success."""
+    from flexbeam_observer.figures import write_figures
+
+    params = eval_parameters(stored_parameters(args.bag), None, ())
+    contents = read_bag(args.bag, tuple(params['joints']), parse_remaps(args.remap))
+    written = write_figures(contents.series, args.out)
+    if not written:
+        raise FlexbeamError(f'{args.bag}: nothing to plot')
+    for path in written:
+        print(f'wrote {path}')
+    return 0
+
+
+def _write_json(path: Path, data: Mapping[str, Any]) -> None:
+    try:
+        path.write_text(json.dumps(data, indent=2, ensure_ascii=False) + '\n', encoding='utf-8')
+    except OSError as err:
+        raise FlexbeamError(f'cannot write {path}: {err.strerror}') from None
