@@ -783,7 +783,7 @@ class ArmBeamModel:
         """
         Joint torques of the beam's weight, ∂U_weight/∂θ (static joint load, notes 4.1).
 
-        .. math:: G_{beam}(θ) − g \sin φ (p·q) 1 \;[− ½ g \cos φ\, qᵀH_0q\, 1]
+        .. math:: G_{beam}(θ) − g \\sin φ (p·q) 1 \\;[− ½ g \\cos φ\\, qᵀH_0q\\, 1]
 
         Parameters
         ----------
