@@ -318,10 +318,10 @@ def _classify(err: Exception) -> str:
         return 'malformed'
     text = str(err).lower()
     for reason, words in (
-        ('duplicate_joint', ('duplicate', 'twice')),
-        ('missing_joint', ('missing',)),
-        ('non_finite', ('finite', 'nan', 'inf')),
-        ('wrong_length', ('length', 'shape')),
+        ('duplicate_joint', ('duplicate', 'twice', 'distinct')),
+        ('missing_joint', ('missing', 'lacks')),
+        ('non_finite', ('finite', 'nan')),
+        ('wrong_length', ('length', 'shape', 'values', 'positions')),
         ('bad_stamp', ('stamp',)),
     ):
         if any(word in text for word in words):
