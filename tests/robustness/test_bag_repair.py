@@ -132,7 +132,7 @@ def test_a_closed_bag_needs_no_repair_and_bad_input_is_a_clear_error(complete_ba
     with pytest.raises(BagError, match='not a bag directory'):
         repair_bag(tmp_path / 'nothing')
     (tmp_path / 'empty').mkdir()
-    with pytest.raises(BagError, match='expected one .mcap file'):
+    with pytest.raises(BagError, match=r'expected one \.mcap file'):
         repair_bag(tmp_path / 'empty')
     with pytest.raises(BagError, match='exists already'):
         repair_bag(complete_bag, tmp_path / 'empty')
