@@ -17,6 +17,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
+import unicodedata
 
 import numpy as np
 from numpy.typing import NDArray
@@ -133,6 +134,7 @@ def run_observer(
     params: Mapping[str, Any],
     sample_points: NDArray[np.float64] | None = None,
     progress: ProgressCallback | None = None,
+    restarts: Sequence[int] = (),
 ) -> RunSeries:
     """Run the observer over the recorded joint states and return its estimates.
 
@@ -148,6 +150,10 @@ def run_observer(
         ``beam.sample_points`` points spread evenly over the observer's beam length.
     progress : ProgressCallback | None
         Called now and then with the simulated time reached [s].
+    restarts : Sequence[int]
+        Joint samples after a gap (`bag_series.BagContents.restarts`): there the observer
+        restarts from the measurement (`Observer.restart`, as the observer node does), and the
+        estimate at that sample is the restart state θ̂ = θ, dθ̂/dt = θ̇, û = 0.
 
     Returns
     -------
@@ -172,20 +178,28 @@ def run_observer(
     beam_rows: dict[int, tuple[NDArray[np.float64], NDArray[np.float64], float, float, float]]
     beam_rows = {}
     stride = max(1, n // 200)
-    tip = np.array([float(r[-1])])
+    restart_at = set(restarts)
+    zeros = np.zeros(r.size)
     for k in range(n):
         velocity = None if joints.velocity is None else joints.velocity[k]
-        estimate = observer.update(float(joints.t[k]), joints.position[k], velocity, torque[k])
-        theta_hat[k] = estimate.theta
-        dtheta_hat[k] = estimate.dtheta
-        if at_field[k]:
-            beam_rows[k] = (
-                np.asarray(estimate.deflection(r), dtype=np.float64),
-                np.asarray(estimate.deflection_rate(r), dtype=np.float64),
-                float(np.asarray(estimate.deflection(tip))[0]),
-                float(estimate.root_moment),
-                float(estimate.root_shear),
-            )
+        if k in restart_at:
+            observer.restart(float(joints.t[k]), joints.position[k], velocity)
+            theta_hat[k] = joints.position[k]
+            dtheta_hat[k] = 0.0 if velocity is None else velocity
+            if at_field[k]:
+                beam_rows[k] = (zeros, zeros, 0.0, 0.0, 0.0)
+        else:
+            estimate = observer.update(float(joints.t[k]), joints.position[k], velocity, torque[k])
+            theta_hat[k] = estimate.theta
+            dtheta_hat[k] = estimate.dtheta
+            if at_field[k]:
+                beam_rows[k] = (
+                    np.asarray(estimate.deflection(r), dtype=np.float64),
+                    np.asarray(estimate.deflection_rate(r), dtype=np.float64),
+                    float(estimate.tip_deflection),
+                    float(estimate.root_moment),
+                    float(estimate.root_shear),
+                )
         if progress is not None and k % stride == 0:
             progress(float(joints.t[k] - joints.t[0]))
     if progress is not None:
@@ -215,7 +229,7 @@ def _sample_points(
     for beam in (series.truth_beam, series.estimate_beam):
         if beam is not None:
             return beam.r
-    return np.linspace(0.0, model_params.length, int(params['beam.sample_points']))
+    return np.linspace(0.0, model_params.beam_length, int(params['beam.sample_points']))
 
 
 def reference_kind(series: RunSeries) -> str:
@@ -309,6 +323,7 @@ def evaluate(
     series: RunSeries,
     params: Mapping[str, Any],
     progress: ProgressCallback | None = None,
+    restarts: Sequence[int] = (),
 ) -> Evaluation:
     """Run the observer offline on a recorded run and compare it with the run's reference.
 
@@ -320,13 +335,15 @@ def evaluate(
         The evaluation's parameters (observer gains, model mirrors, torque source).
     progress : ProgressCallback | None
         Called now and then with the simulated time reached [s].
+    restarts : Sequence[int]
+        Joint samples after a gap, see :func:`run_observer`.
 
     Returns
     -------
     Evaluation
         Metrics of the offline estimates, and their difference from the online ones.
     """
-    offline = run_observer(series, params, progress=progress)
+    offline = run_observer(series, params, progress=progress, restarts=restarts)
     return Evaluation(
         reference=reference_kind(series),
         metrics=compare(offline),
@@ -336,10 +353,27 @@ def evaluate(
     )
 
 
+def display_width(text: str) -> int:
+    """Terminal columns of ``text``: combining marks (the hat of θ̂, the tilde of θ̃) take none."""
+    return sum(0 if unicodedata.combining(char) else 1 for char in text)
+
+
+def text_table(rows: Sequence[Sequence[str]]) -> list[str]:
+    """Left-aligned columns, two spaces apart, a rule under the first row."""
+    widths = [max(display_width(row[i]) for row in rows) for i in range(len(rows[0]))]
+    lines = [
+        '  '.join(
+            cell + ' ' * (w - display_width(cell)) for cell, w in zip(row, widths, strict=True)
+        ).rstrip()
+        for row in rows
+    ]
+    lines.insert(1, '  '.join('-' * w for w in widths))
+    return lines
+
+
 def format_table(evaluation: Evaluation) -> str:
     """Format the metrics as a plain-text table for the terminal."""
-    header = ('quantity', 'unit', 'RMS', 'max', 'final', 't 5% [s]', 't 1% [s]')
-    rows = [header]
+    rows = [('quantity', 'unit', 'RMS', 'max', 'final', 't 5% [s]', 't 1% [s]')]
     for m in evaluation.metrics:
         rows.append(
             (
@@ -352,12 +386,7 @@ def format_table(evaluation: Evaluation) -> str:
                 _time(m.t_1pct),
             )
         )
-    widths = [max(len(row[i]) for row in rows) for i in range(len(header))]
-    lines = [
-        '  '.join(cell.ljust(w) for cell, w in zip(row, widths, strict=True)).rstrip()
-        for row in rows
-    ]
-    lines.insert(1, '  '.join('-' * w for w in widths))
+    lines = text_table(rows)
     notes = [
         (
             f'reference: {evaluation.reference}; {evaluation.series.joints.t.size} joint '

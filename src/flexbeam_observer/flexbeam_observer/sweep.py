@@ -15,7 +15,7 @@ import itertools
 from typing import Any
 
 from flexbeam_msgs_py.errors import ParameterError
-from flexbeam_observer.evaluation import evaluate
+from flexbeam_observer.evaluation import evaluate, text_table
 from flexbeam_observer.metrics import ErrorMetrics
 from flexbeam_observer.series import RunSeries
 
@@ -140,7 +140,4 @@ def format_sweep(rows: Sequence[SweepRow]) -> str:
         for m in row.metrics:
             cells += [f'{m.rms:.2e}', 'never' if m.t_1pct is None else f'{m.t_1pct:.2f}']
         table.append(cells)
-    widths = [max(len(r[i]) for r in table) for i in range(len(header))]
-    return '\n'.join(
-        '  '.join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip() for r in table
-    )
+    return '\n'.join(text_table(table))
