@@ -55,6 +55,8 @@ def good(guard: InputGuard, t: float):
         ('velocity', [math.inf, 0.0, 0.0], 'non_finite'),
         ('effort', [0.0, 0.0, -math.inf], 'non_finite'),
         ('position', [0.0, 0.0], 'wrong_length'),
+        ('velocity', [0.0, 1e4, 0.0], 'out_of_range'),
+        ('effort', [1e300, 0.0, 0.0], 'out_of_range'),
         ('effort', [[0.0, 0.0, 0.0]], 'wrong_length'),
         ('position', 'abc', 'malformed'),
         ('position', [0.0, None, 'x'], 'malformed'),

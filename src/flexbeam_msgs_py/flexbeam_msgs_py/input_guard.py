@@ -10,6 +10,8 @@ reason            condition                                       behaviour
 ``malformed``     the message cannot be converted at all          sample dropped
 ``non_finite``    NaN or ±inf in any array                        sample dropped
 ``wrong_length``  an array has the wrong length                   sample dropped
+``out_of_range``  a value beyond the array's physical bound       sample dropped
+                  (``limits``; e.g. |θ̇| > 1000 rad/s)
 ``missing_joint`` a configured joint is not in ``name``           sample dropped
 ``duplicate_joint`` a joint name occurs twice                     sample dropped
 ``bad_stamp``     the stamp is not finite                         sample dropped
@@ -55,6 +57,7 @@ DROP_REASONS = (
     'malformed',
     'non_finite',
     'wrong_length',
+    'out_of_range',
     'missing_joint',
     'duplicate_joint',
     'bad_stamp',
@@ -62,6 +65,9 @@ DROP_REASONS = (
     'time_backwards',
 )
 """Reasons for which a sample is dropped."""
+
+PHYSICAL_LIMITS: Mapping[str, float] = {'position': 1e3, 'velocity': 1e3, 'effort': 1e5}
+"""Default bounds: |θ| ≤ 1000 rad (160 turns), |θ̇| ≤ 1000 rad/s, |τ| ≤ 1e5 N m."""
 
 RESTART_REASONS = ('gap', 'clock_reset')
 """Reasons for which a sample is used but the consumer restarts from it."""
@@ -123,6 +129,9 @@ class InputGuard:
         Nominal sample period [s] (1/sim.rate_hz), the unit of ``gap_periods``.
     optional : frozenset of str, optional
         Arrays that may also be empty (JointState.velocity when only θ is measured).
+    limits : Mapping[str, float], optional
+        Largest physically possible magnitude of each array's entries (default
+        `PHYSICAL_LIMITS`); finite values beyond it are corrupt data, not a state to track.
     gap_periods : int, optional
         A sample more than this many periods after (or before) the last accepted one is a gap
         (a clock reset) and gets the verdict RESTART.
@@ -142,6 +151,7 @@ class InputGuard:
         period: float,
         *,
         optional: frozenset[str] = frozenset(),
+        limits: Mapping[str, float] | None = None,
         gap_periods: int = 20,
         warn_interval: float = 1.0,
         warn: Callable[[str], None] | None = None,
@@ -150,6 +160,7 @@ class InputGuard:
         self._source = source
         self._lengths = dict(lengths)
         self._optional = optional
+        self._limits = dict(PHYSICAL_LIMITS if limits is None else limits)
         # Half a period of slack: stamps are rounded to nanoseconds.
         self._gap = (gap_periods + 0.5) * period
         self._warn_interval = warn_interval
@@ -275,6 +286,9 @@ class InputGuard:
                 return 'wrong_length', f'{key} has shape {array.shape}, expected ({expected},)'
             if not np.all(np.isfinite(array)):
                 return 'non_finite', f'{key} = {array.tolist()} is not finite'
+            bound = self._limits.get(key, math.inf)
+            if array.size and np.max(np.abs(array)) > bound:
+                return 'out_of_range', f'{key} = {array.tolist()} beyond ±{bound:g}'
         return None
 
     def _record(self, reason: str, detail: str) -> None:
