@@ -89,8 +89,8 @@ def test_override_parses_yaml_like_ros2_run() -> None:
     ('gravity:=.nan', r'gravity: must be finite'),
     ('arm.inertias:=[1, .nan, 1]', r'arm\.inertias\[1\]: must be finite'),
     ('beam.flexural_rigidity:=.inf', r'beam\.flexural_rigidity: must be finite'),
-    ('beam.flexual_rigidity:=20', r"unknown parameter 'beam\.flexual_rigidity'.*did you mean "
-                                  r"'beam\.flexural_rigidity'"),
+    ('beam.flexual_rigidity:=20', (r"unknown parameter 'beam\.flexual_rigidity'.*did you mean "
+                                   r"'beam\.flexural_rigidity'")),
     ('model.preset:=exact', r'model\.preset: must be one of paper, physical'),
     ('beam.modes:=0', r'beam\.modes: must be >= 1'),
     ('beam.modes:=41', r'beam\.modes: must be <= 40'),
@@ -116,7 +116,7 @@ def test_bad_value_names_parameter_and_rule(override: str, match: str) -> None:
 
 
 def test_parameter_error_is_a_value_error() -> None:
-    with pytest.raises(ValueError, match='beam.length'):
+    with pytest.raises(ValueError, match=r'beam\.length'):
         load_parameters(None, ['beam.length:=-1'])
 
 
@@ -143,7 +143,8 @@ def test_observer_mirrors_follow_the_plant_unless_given() -> None:
     assert p['observer.beam.flexural_rigidity'] == 25.0
     assert p['observer.beam.modes'] == 12
     assert not p.explicit('observer.beam.modes')
-    p = load_parameters(None, ['beam.flexural_rigidity:=25', 'observer.beam.flexural_rigidity:=22'])
+    p = load_parameters(None, ['beam.flexural_rigidity:=25',
+                               'observer.beam.flexural_rigidity:=22'])
     assert (p['beam.flexural_rigidity'], p['observer.beam.flexural_rigidity']) == (25.0, 22.0)
     assert p['observer.gravity'] == p['gravity']
 
@@ -151,7 +152,8 @@ def test_observer_mirrors_follow_the_plant_unless_given() -> None:
 def test_observer_preset_applies_to_the_observer_only() -> None:
     # Model mismatch: a physical plant observed with the paper's model.
     p = load_parameters(None, ['model.preset:=physical', 'observer.model.preset:=paper'])
-    assert p['model.beam_weight'] and p['beam.damping_ratio'] == 0.005
+    assert p['model.beam_weight']
+    assert p['beam.damping_ratio'] == 0.005
     assert not p['observer.model.beam_weight']
     assert p['observer.beam.damping_ratio'] == 0.0
     # Without its own preset the observer mirrors the physical plant.
@@ -264,7 +266,7 @@ def test_updated_reresolves_mirrors() -> None:
     assert q['observer.beam.modes'] == 10
     assert q['controller.k1'] == (1.0, 2.0, 3.0)
     assert p['beam.modes'] == 6
-    with pytest.raises(ParameterError, match='controller.k1'):
+    with pytest.raises(ParameterError, match=r'controller\.k1'):
         p.updated({'controller.k1': [1, 2]})
 
 

@@ -1,0 +1,101 @@
+"""The ``flexbeam`` command: one dispatcher, subcommands contributed by each package.
+
+Convention (docs/design.md "CLI"): a package module listed in :data:`REGISTRARS` defines
+``register(subparsers)``, which adds its subcommands with ``subparsers.add_parser(...)`` and
+sets ``func`` (``parser.set_defaults(func=handler)``); ``handler(args) -> int`` returns the exit
+code. Commands that build a model take the shared options of
+:func:`flexbeam_msgs_py.cli_options.add_parameter_options`.
+
+Registrars are imported one by one: a module that does not exist yet is skipped, one that fails
+to import is reported only when its subcommand is asked for. Errors a user can fix
+(:class:`~flexbeam_msgs_py.errors.FlexbeamError`, bad arguments, files) end in one line on
+stderr and exit code 2, without a traceback.
+"""
+
+import argparse
+from collections.abc import Sequence
+import importlib
+import sys
+from typing import NoReturn
+
+from flexbeam_msgs_py.errors import FlexbeamError
+
+#: Modules whose ``register(subparsers)`` adds subcommands, lowest package first.
+REGISTRARS = (
+    'flexbeam_msgs_py.bag_repair',     # bag repair
+    'flexbeam_sim.cli',                # modes
+    'flexbeam_observer.cli',           # observer-poles
+    'flexbeam_observer.eval_cli',      # eval, plot
+    'flexbeam_controller.cli',
+    'flexbeam_bringup.sil',            # sil
+)
+
+#: Exit code for usage and user errors (argparse's).
+USAGE_ERROR = 2
+
+
+class _Parser(argparse.ArgumentParser):
+    """ArgumentParser whose errors are one line: ``flexbeam sil: error: ...``."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(USAGE_ERROR, f'{self.prog}: error: {message} (see {self.prog} --help)\n')
+
+
+def build_parser() -> tuple[argparse.ArgumentParser, dict[str, str]]:
+    """Return the parser with every available subcommand and the registrars that failed."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        release = version('flexbeam')
+    except PackageNotFoundError:  # running from a colcon install or the source tree
+        release = 'unknown'
+    parser = _Parser(prog='flexbeam', description='flexbeam: arm + flexible beam SIL suite')
+    parser.add_argument('--version', action='version', version=f'flexbeam {release}')
+    subparsers = parser.add_subparsers(dest='command', metavar='COMMAND')
+    failed: dict[str, str] = {}
+    for module_name in REGISTRARS:
+        try:
+            module = importlib.import_module(module_name)
+        except ModuleNotFoundError as err:
+            if err.name is not None and module_name.startswith(err.name):
+                continue  # not written (or not installed) yet
+            failed[module_name] = str(err)
+            continue
+        except ImportError as err:
+            failed[module_name] = str(err)
+            continue
+        module.register(subparsers)
+    return parser, failed
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``flexbeam``; return the exit code."""
+    parser, failed = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as stop:
+        if stop.code == USAGE_ERROR and failed:
+            for module_name, reason in failed.items():
+                print(f'flexbeam: note: {module_name} unavailable: {reason}', file=sys.stderr)
+        return int(stop.code or 0) if not isinstance(stop.code, str) else USAGE_ERROR
+    handler = getattr(args, 'func', None)
+    if handler is None:
+        parser.print_help(sys.stderr)
+        return USAGE_ERROR
+    prog = f'flexbeam {args.command}'
+    try:
+        code = handler(args)
+    except FlexbeamError as err:
+        print(f'{prog}: error: {err}', file=sys.stderr)
+        return USAGE_ERROR
+    except OSError as err:
+        print(f'{prog}: error: {err}', file=sys.stderr)
+        return USAGE_ERROR
+    except KeyboardInterrupt:
+        print(f'{prog}: interrupted', file=sys.stderr)
+        return 130
+    return int(code or 0)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
