@@ -1,0 +1,58 @@
+"""Poles of the observer's linearised error system (eqs. 26-30) about the arm at rest.
+
+With the arm at rest (θ̇ = 0) at θd the error equations (26)-(30) are linear and time-invariant,
+ė = A e with e = x − x̂ = (θ̃, q̃, dθ̃/dt, dq̃/dt). Because the observer's right-hand side is affine
+in its own state (its coefficient matrices are evaluated at the measured θ, θ̇), A is exactly the
+Jacobian of the observer's right-hand side with respect to the observer state (see
+`flexbeam_observer.observer.Observer.error_matrix`); this module summarises its eigenvalues.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+
+#: ln(100): an exponential with decay rate σ falls to 1 % after ln(100)/σ.
+_LN_100 = math.log(100.0)
+
+
+@dataclass(frozen=True)
+class ErrorPoles:
+    """Eigenvalues of the error system and what they predict.
+
+    Attributes
+    ----------
+    poles : numpy.ndarray of complex, shape (2(3+N),)
+        Eigenvalues λ of A, sorted by decreasing real part (slowest first) [1/s].
+    slowest_decay_rate : float
+        σ = −max Re λ [1/s]; positive when the observer converges, negative when it diverges
+        (the printed sign of eq. 23).
+    time_to_1pct : float
+        ln(100)/σ [s]: the time the slowest pole needs to decay to 1 %; ``inf`` when σ <= 0.
+    """
+
+    poles: NDArray[np.complex128]
+    slowest_decay_rate: float
+    time_to_1pct: float
+
+    @classmethod
+    def from_matrix(cls, error_matrix: FloatArray) -> ErrorPoles:
+        """Eigen-decompose the error-system matrix A [1/s]."""
+        poles = np.asarray(np.linalg.eigvals(error_matrix), dtype=np.complex128)
+        poles = poles[np.lexsort((np.abs(poles.imag), -poles.real))]
+        rate = float(-poles[0].real)
+        time = _LN_100 / rate if rate > 0.0 else math.inf
+        return cls(poles=poles, slowest_decay_rate=rate, time_to_1pct=time)
+
+    def as_dict(self) -> dict[str, object]:
+        """JSON-ready form: ``poles`` as [re, im] pairs [1/s], the rate [1/s], the time [s]."""
+        return {
+            'poles': [[float(p.real), float(p.imag)] for p in self.poles],
+            'slowest_decay_rate': self.slowest_decay_rate,
+            'time_to_1pct': self.time_to_1pct if math.isfinite(self.time_to_1pct) else None,
+        }

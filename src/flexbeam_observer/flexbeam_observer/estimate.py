@@ -1,0 +1,82 @@
+"""The observer's output at one sample time: θ̂, dθ̂/dt, the beam field û(t, r) and root loads."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from flexbeam_sim.model import ArmBeamModel
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """
+    State estimate of the observer (eqs. 22-25) at time t.
+
+    Attributes
+    ----------
+    t : float
+        Sample time [s].
+    theta, dtheta : numpy.ndarray
+        θ̂ [rad] and dθ̂/dt [rad/s], shape (3,).
+    q, dq : numpy.ndarray
+        Modal coordinates q̂ [m] and their rates [m/s] of û(t, r) = Σ φ_j(r/l) q̂_j, shape (N,).
+    ddtheta, ddq : numpy.ndarray
+        θ̂̈ [rad/s²] (3,) and q̂̈ [m/s²] (N,) from eqs. 23-24 at t, with the measured θ, θ̇ of
+        this sample and the torque held over the interval ending at t (as the plant truth).
+    root_moment : float
+        EI û''(t, 0) [N m], by force summation over the observer's beam (model notes 5.3).
+    root_shear : float
+        EI û'''(t, 0) [N], by force summation.
+    joint_load : numpy.ndarray
+        F̂ = F(θ, û''(0), û'''(0)) (A16-A18) at the measured θ [N m], shape (3,).
+    velocity_estimated : bool
+        True when the sample had no velocity and θ̇ came from the velocity filter.
+    model : ArmBeamModel
+        The observer's model, for field evaluation.
+    """
+
+    t: float
+    theta: FloatArray
+    dtheta: FloatArray
+    q: FloatArray
+    dq: FloatArray
+    ddtheta: FloatArray
+    ddq: FloatArray
+    root_moment: float
+    root_shear: float
+    joint_load: FloatArray
+    velocity_estimated: bool
+    model: ArmBeamModel = field(repr=False, compare=False)
+
+    @property
+    def state(self) -> FloatArray:
+        """Observer state x̂ = [θ̂, q̂, dθ̂/dt, q̂̇] in the model's layout."""
+        return np.concatenate((self.theta, self.q, self.dtheta, self.dq))
+
+    @property
+    def u2_0(self) -> float:
+        """Root curvature û''(t, 0) [1/m] (force summation)."""
+        return self.root_moment / self.model.EI
+
+    @property
+    def u3_0(self) -> float:
+        """Root curvature derivative û'''(t, 0) [1/m²] (force summation)."""
+        return self.root_shear / self.model.EI
+
+    @property
+    def tip_deflection(self) -> float:
+        """Tip deflection û(t, l) [m]."""
+        return self.model.tip_deflection(self.q)
+
+    def deflection(self, r: ArrayLike) -> FloatArray:
+        """Return û(t, r) [m] at abscissae r ∈ [0, l] [m]."""
+        return self.model.deflection(self.q, np.atleast_1d(np.asarray(r, dtype=float)))
+
+    def deflection_rate(self, r: ArrayLike) -> FloatArray:
+        """Return ∂û/∂t(t, r) [m/s] at abscissae r ∈ [0, l] [m]."""
+        return self.model.deflection(self.dq, np.atleast_1d(np.asarray(r, dtype=float)))

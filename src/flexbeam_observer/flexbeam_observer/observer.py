@@ -1,0 +1,520 @@
+r"""The infinite-dimensional observer of eqs. 22-25, with the sign of eq. 23 corrected.
+
+The observer runs its own copy of the arm + beam model (`flexbeam_sim.model.ArmBeamModel`,
+possibly with parameters different from the plant's) and is driven by the measured joint
+signals θ, θ̇ and torques τ. Discretised like the plant (model notes 6), its equations are
+
+.. math::
+
+    \begin{bmatrix} M(θ)+M_t(θ) & M_{θq}(θ) \\ M_{θq}^T & m_q I \end{bmatrix}
+    \begin{bmatrix} \ddot{\hat θ} \\ \ddot{\hat q} \end{bmatrix} =
+    \begin{bmatrix} τ - G(θ) - C(θ,θ̇)\dot{\hat θ} - (p·\dot{\hat q}) W(θ) θ̇
+        - (\dot{\tilde α}(θ,θ̇)·\dot{\hat θ})(m_0 \tilde α + S_1 1)
+        - s\,[k_d(\dot{\hat θ} - θ̇) + k_p(\hat θ - θ)] \\
+      -(\dot{\tilde α}(θ,θ̇)·\dot{\hat θ}) p - K \hat q \end{bmatrix}
+
+with every coefficient matrix at the **measured** θ, θ̇ and the velocities the observer's. The
+sign s = +1 (``observer.injection_sign: corrected``, the default) gives the error equations
+(26)-(28), ``M θ̃̈ + … + kd θ̃̇ + kp θ̃ = 0``; s = −1 is eq. 23 as printed, whose error system
+is unstable (model notes 11 #12). The ``injected`` variant adds ``L (y − H x̂)`` with
+y = (θ, θ̇) to every observer state (`flexbeam_observer.injection_design`).
+
+Time stepping. Between two samples t_k < t_{k+1} the measured θ, θ̇ are taken at the
+interval's midpoint (the mean of the two samples, i.e. linear interpolation evaluated at the
+midpoint) and the torque given with sample k is held (zero-order hold, as the plant applies
+it). With the coefficients frozen, the right-hand side g(x̂) is affine in the observer state
+x̂ for the paper kinematics, so one exponential step
+
+.. math::
+
+    \hat x_{k+1} = \hat x_k + h\,φ_1(hJ)\,g(\hat x_k), \qquad φ_1(z) = (e^z - 1)/z,
+
+with J = ∂g/∂x̂ is the exact solution of the frozen problem and second order in h overall. It
+is unconditionally stable, so the stiff beam modes (3.5e3 rad/s at N = 8) need no sub-steps
+and are not damped numerically. With the model's floating-frame or stiffening terms on, g is
+mildly nonlinear in q̂ and the same formula is the exponential Rosenbrock-Euler method.
+
+References
+----------
+.. [1] Dynamic modeling and infinite-dimensional observer-based control for manipulation of
+   flexible beam by a multi-link robot, Complex & Intelligent Systems 9:3249-3260 (2023).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.linalg import expm
+
+from flexbeam_msgs_py.errors import MessageError
+from flexbeam_observer.error_poles import ErrorPoles
+from flexbeam_observer.estimate import Estimate
+from flexbeam_observer.injection_design import design_injection_gain
+from flexbeam_observer.velocity_filter import VelocityFilter
+from flexbeam_sim.model import ArmBeamModel
+
+FloatArray = NDArray[np.float64]
+
+#: Output-injection sign s of eq. 23: corrected (gives eqs. 26-28) or as printed.
+INJECTION_SIGNS: Mapping[str, float] = {'corrected': 1.0, 'printed': -1.0}
+
+#: Defaults of the ``injected`` design while the schema lacks its parameters (docs/design.md).
+DEFAULT_INJECTED_DECAY_RATE = 1.0
+DEFAULT_INJECTED_MEASUREMENT_WEIGHT = 1e-4
+
+# Probe size of the one-sided differences that give J = ∂g/∂x̂. g is affine in x̂ for the
+# paper kinematics, so the differences are exact up to round-off ~eps |g| / probe.
+_PROBE = 1e-4
+
+_POSITION_ONLY_NOTICE = (
+    'observer: JointState carries no velocity; θ̇ is estimated by a second-order low-pass '
+    'differentiator at observer.velocity_filter_hz = {hz:g} Hz (lag ≈ {lag:.2g} ms)'
+)
+
+
+@dataclass(frozen=True)
+class ObserverConfig:
+    """
+    Observer settings (paper Table 2 and the observer parameters of the schema).
+
+    Attributes
+    ----------
+    kp, kd : numpy.ndarray
+        Injection gains kp [N m/rad] and kd [N m s/rad], shape (3,).
+    initial_offset : numpy.ndarray
+        θ̂(0) − θ(0) [rad], shape (3,). The paper gives none; the default 0.05 rad per joint is
+        ours (model notes 11 #22).
+    design_positions : numpy.ndarray
+        θd [rad]: the pose (arm at rest) where the error system is linearised for the
+        ``injected`` design and for `Observer.error_poles` (``controller.target_positions``).
+    injection_sign : str
+        ``corrected`` or ``printed`` (eq. 23).
+    variant : str
+        ``paper`` or ``injected``.
+    velocity_filter_hz : float
+        Cut-off of the rate estimate for position-only samples [Hz].
+    injected_decay_rate : float
+        α [1/s]: decay rate the ``injected`` variant guarantees for every error pole.
+    injected_measurement_weight : float
+        r: LQE measurement-noise intensity of the ``injected`` design.
+    """
+
+    kp: FloatArray
+    kd: FloatArray
+    initial_offset: FloatArray
+    design_positions: FloatArray
+    injection_sign: str = 'corrected'
+    variant: str = 'paper'
+    velocity_filter_hz: float = 50.0
+    injected_decay_rate: float = DEFAULT_INJECTED_DECAY_RATE
+    injected_measurement_weight: float = DEFAULT_INJECTED_MEASUREMENT_WEIGHT
+
+    def __post_init__(self) -> None:
+        if self.injection_sign not in INJECTION_SIGNS:
+            msg = (
+                f'observer.injection_sign must be corrected or printed, '
+                f'got {self.injection_sign!r}'
+            )
+            raise ValueError(msg)
+        if self.variant not in ('paper', 'injected'):
+            msg = f'observer.variant must be paper or injected, got {self.variant!r}'
+            raise ValueError(msg)
+
+    @classmethod
+    def from_parameters(cls, params: Mapping[str, Any]) -> ObserverConfig:
+        """Read the ``observer.*`` parameters and ``controller.target_positions``."""
+        return cls(
+            kp=np.array(params['observer.kp'], dtype=float),
+            kd=np.array(params['observer.kd'], dtype=float),
+            initial_offset=np.array(params['observer.initial_offset'], dtype=float),
+            injection_sign=str(params['observer.injection_sign']),
+            variant=str(params['observer.variant']),
+            velocity_filter_hz=float(params['observer.velocity_filter_hz']),
+            design_positions=np.array(params['controller.target_positions'], dtype=float),
+            injected_decay_rate=float(
+                params.get('observer.injected_decay_rate', DEFAULT_INJECTED_DECAY_RATE)
+            ),
+            injected_measurement_weight=float(
+                params.get(
+                    'observer.injected_measurement_weight', DEFAULT_INJECTED_MEASUREMENT_WEIGHT
+                )
+            ),
+        )
+
+
+class Observer:
+    """
+    Observer of eqs. 22-25 (sign corrected) on its own `ArmBeamModel`.
+
+    Parameters
+    ----------
+    model : ArmBeamModel
+        The observer's model (its discretisation N and parameters may differ from the plant's).
+    params : Mapping or ObserverConfig
+        Parameters (``observer.*``, ``controller.target_positions``) or a ready config.
+
+    Notes
+    -----
+    `update` is called once per sample. The first sample initialises θ̂ = θ + initial offset,
+    dθ̂/dt = 0, û = ∂û/∂t = 0. A rejected sample (`MessageError`) leaves the state unchanged.
+    """
+
+    def __init__(self, model: ArmBeamModel, params: Mapping[str, Any] | ObserverConfig) -> None:
+        self.model = model
+        self.config = (
+            params
+            if isinstance(params, ObserverConfig)
+            else ObserverConfig.from_parameters(params)
+        )
+        n = model.n_dof
+        self._n = n
+        self._sign = INJECTION_SIGNS[self.config.injection_sign]
+        # y = H x̂: the measured quantities θ (rows 0-2) and θ̇ (rows 3-5) of the state.
+        self._H = np.zeros((6, 2 * n))
+        self._H[:3, :3] = np.eye(3)
+        self._H[3:, n : n + 3] = np.eye(3)
+        self._L = np.zeros((2 * n, 6))
+        if self.config.variant == 'injected':
+            self._L = self._design_gain()
+        self._x: FloatArray | None = None
+        self._t = -math.inf
+        self._theta = np.zeros(3)
+        self._dtheta = np.zeros(3)
+        self._tau = np.zeros(3)
+        self._filter: VelocityFilter | None = None
+        self._notice: str | None = None
+        self._notice_given = False
+
+    # ----------------------------------------------------------------------------- public API
+
+    @property
+    def initialised(self) -> bool:
+        """Whether a first sample has been accepted."""
+        return self._x is not None
+
+    @property
+    def t(self) -> float:
+        """Time of the last accepted sample [s] (−inf before the first)."""
+        return self._t
+
+    @property
+    def state(self) -> FloatArray:
+        """Observer state x̂ = [θ̂, q̂, dθ̂/dt, q̂̇] (a copy)."""
+        if self._x is None:
+            msg = 'observer has no state before its first sample'
+            raise RuntimeError(msg)
+        return self._x.copy()
+
+    @property
+    def injection_gain(self) -> FloatArray:
+        """L of the ``injected`` variant, shape (2(3+N), 6); zero for ``paper``."""
+        return self._L.copy()
+
+    def take_notice(self) -> str | None:
+        """Return a one-time message for the user (e.g. position-only input), else None."""
+        if self._notice is None or self._notice_given:
+            return None
+        self._notice_given = True
+        return self._notice
+
+    def update(
+        self, t: float, theta: ArrayLike, dtheta: ArrayLike | None, tau: ArrayLike
+    ) -> Estimate:
+        """
+        Advance the observer to the sample at time t and return the estimate there.
+
+        Parameters
+        ----------
+        t : float
+            Sample time [s]; must be after the previous sample's.
+        theta : array_like, shape (3,)
+            Measured θ [rad].
+        dtheta : array_like, shape (3,), or None
+            Measured θ̇ [rad/s]; None or empty for position-only input (then θ̇ is estimated by
+            the velocity filter, and `take_notice` says so once).
+        tau : array_like, shape (3,)
+            Torque τ [N m] applied from t on (held until the next sample).
+
+        Returns
+        -------
+        Estimate
+            The estimate at t.
+
+        Raises
+        ------
+        MessageError
+            If a value is not finite, has the wrong length, or t is not after the last sample;
+            the observer state is then unchanged.
+        """
+        t, theta_m, dtheta_m, tau_m = self._validate(t, theta, dtheta, tau)
+        x = self._x
+        started = x is not None
+        if x is None:
+            self._start(t, theta_m, dtheta_m)
+            velocity_estimated = dtheta_m is None
+        else:
+            dt = t - self._t
+            assert self._filter is not None
+            filtered = self._filter.update(dt, theta_m)
+            velocity_estimated = dtheta_m is None
+            rate = filtered if dtheta_m is None else dtheta_m
+            theta_mid = 0.5 * (self._theta + theta_m)
+            dtheta_mid = 0.5 * (self._dtheta + rate)
+            self._x = self._step(x, dt, theta_mid, dtheta_mid, self._tau)
+            self._t = t
+            self._theta, self._dtheta = theta_m, rate
+        if velocity_estimated and self._notice is None:
+            hz = self.config.velocity_filter_hz
+            self._notice = _POSITION_ONLY_NOTICE.format(
+                hz=hz, lag=1e3 * math.sqrt(2.0) / (2.0 * math.pi * hz)
+            )
+        # The estimate's accelerations and root loads use the torque held over the interval
+        # that ends at t (the plant's truth does the same); the first sample has only τ.
+        estimate = self._estimate(velocity_estimated, self._tau if started else tau_m)
+        self._tau = tau_m
+        return estimate
+
+    def restart(self, t: float, theta: ArrayLike, dtheta: ArrayLike | None = None) -> None:
+        """
+        Restart after a gap in the input: θ̂ = θ, dθ̂/dt = θ̇ (0 if None), q̂ = q̂̇ = 0.
+
+        No initial offset is applied. The torque is zero until the next `update` gives one.
+
+        Raises
+        ------
+        MessageError
+            If the sample is invalid (the state is then unchanged).
+        """
+        t, theta_m, dtheta_m, tau_m = self._validate(
+            t, theta, dtheta, np.zeros(3), check_time=False
+        )
+        n = self._n
+        x = np.zeros(2 * n)
+        x[:3] = theta_m
+        if dtheta_m is not None:
+            x[n : n + 3] = dtheta_m
+        self._x = x
+        self._t = t
+        self._theta = theta_m
+        self._dtheta = np.zeros(3) if dtheta_m is None else dtheta_m
+        self._tau = tau_m
+        self._filter = VelocityFilter(self.config.velocity_filter_hz, theta_m)
+
+    def error_matrix(self, theta: ArrayLike, dtheta: ArrayLike | None = None) -> FloatArray:
+        """
+        Matrix A of the error system ė = A e, e = x − x̂, at measured θ, θ̇ (eqs. 26-30).
+
+        The observer's right-hand side is affine in x̂ with coefficients at the measured
+        signals, and equals the plant's when x̂ = x (same model), so the error obeys
+        ė = g(x) − g(x̂) = J e exactly, J = ∂g/∂x̂ (with −L H for the ``injected`` variant).
+        With θ̇ = 0 it is time-invariant.
+
+        Parameters
+        ----------
+        theta : array_like, shape (3,)
+            θ [rad].
+        dtheta : array_like, shape (3,), optional
+            θ̇ [rad/s]; default 0 (arm at rest).
+
+        Returns
+        -------
+        numpy.ndarray, shape (2(3+N), 2(3+N))
+            A [1/s in the velocity rows' units].
+        """
+        theta_c = np.asarray(theta, dtype=float)
+        dtheta_c = np.zeros(3) if dtheta is None else np.asarray(dtheta, dtype=float)
+        x_eq = self.model.state(theta_c, dtheta=dtheta_c)
+        return self._jacobian(x_eq, theta_c, dtheta_c, np.zeros(3))[0]
+
+    def error_poles(self, theta: ArrayLike | None = None) -> ErrorPoles:
+        """Poles of the error system with the arm at rest at θ (default θd) [1/s]."""
+        pose = self.config.design_positions if theta is None else theta
+        return ErrorPoles.from_matrix(self.error_matrix(pose))
+
+    def error_energy(self, x_true: ArrayLike) -> float:
+        r"""
+        Energy Ea of the estimate error (eq. 35) against a true state, at the last sample.
+
+        .. math::
+
+            E_a = ½∫_0^l (ρK \dot{\tilde z}^2 + EI \tilde u''^2) dr
+                + ½ \dot{\tilde θ}^T M(θ) \dot{\tilde θ} + ½ \tilde θ^T k_p \tilde θ
+
+        Discretised, ½∫ρK ż̃² dr + ½ θ̃̇ᵀ M θ̃̇ = ½ ẽ_vᵀ M_full(θ) ẽ_v with the velocity error
+        ẽ_v = (θ̃̇, q̃̇) and ½∫EI ũ''² dr = ½ Σ K_j q̃_j². Needs the true beam state, so it is
+        an evaluation quantity, not part of the online `Estimate`.
+
+        Parameters
+        ----------
+        x_true : array_like
+            True (plant) state [θ, q, θ̇, q̇] in the observer's discretisation.
+
+        Returns
+        -------
+        float
+            Ea [J], with M at the last measured θ.
+        """
+        e = np.asarray(x_true, dtype=float) - self.state
+        n = self._n
+        mass = self.model.mass_matrix(self._theta, np.zeros(self.model.n_modes))
+        ev = e[n:]
+        return float(
+            0.5 * ev @ mass @ ev
+            + 0.5 * self.model.K @ (e[3:n] ** 2)
+            + 0.5 * self.config.kp @ (e[:3] ** 2)
+        )
+
+    # ----------------------------------------------------------------------------- internals
+
+    def _validate(
+        self,
+        t: float,
+        theta: ArrayLike,
+        dtheta: ArrayLike | None,
+        tau: ArrayLike,
+        check_time: bool = True,
+    ) -> tuple[float, FloatArray, FloatArray | None, FloatArray]:
+        try:
+            t = float(t)
+        except (TypeError, ValueError):
+            msg = f'sample time must be a number, got {t!r}'
+            raise MessageError(msg) from None
+        if not math.isfinite(t):
+            msg = f'sample time must be finite, got {t!r}'
+            raise MessageError(msg)
+        if check_time and self._x is not None and not t > self._t:
+            msg = f'sample time {t!r} s is not after the previous sample at {self._t!r} s'
+            raise MessageError(msg)
+        theta_m = _joint_vector('position', theta)
+        tau_m = _joint_vector('effort', tau)
+        dtheta_m = None
+        if dtheta is not None and np.size(dtheta) > 0:
+            dtheta_m = _joint_vector('velocity', dtheta)
+        return t, theta_m, dtheta_m, tau_m
+
+    def _start(self, t: float, theta: FloatArray, dtheta: FloatArray | None) -> None:
+        n = self._n
+        x = np.zeros(2 * n)
+        x[:3] = theta + self.config.initial_offset
+        self._x = x
+        self._t = t
+        self._theta = theta
+        self._dtheta = np.zeros(3) if dtheta is None else dtheta
+        self._filter = VelocityFilter(self.config.velocity_filter_hz, theta)
+
+    def _rhs(
+        self, x: FloatArray, theta_c: FloatArray, dtheta_c: FloatArray, tau: FloatArray
+    ) -> FloatArray:
+        """g(x̂): eqs. 23-24 with coefficients at θ_c, θ̇_c, plus the L injection."""
+        n = self._n
+        theta, q, dtheta, dq = x[:3], x[3:n], x[n : n + 3], x[n + 3 :]
+        injection = self._sign * (
+            self.config.kd * (dtheta - dtheta_c) + self.config.kp * (theta - theta_c)
+        )
+        ddtheta, ddq = self.model.accelerations(
+            theta, q, dtheta, dq, tau, theta_c=theta_c, dtheta_c=dtheta_c, joint_force=injection
+        )
+        g = np.concatenate((dtheta, dq, ddtheta, ddq))
+        if self.config.variant == 'injected':
+            g += self._L @ (np.concatenate((theta_c, dtheta_c)) - self._H @ x)
+        return g
+
+    def _jacobian(
+        self, x: FloatArray, theta_c: FloatArray, dtheta_c: FloatArray, tau: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """J = ∂g/∂x̂ at x (one-sided differences, exact for affine g) and g(x)."""
+        g0 = self._rhs(x, theta_c, dtheta_c, tau)
+        size = x.size
+        jac = np.empty((size, size))
+        for i in range(size):
+            probe = x.copy()
+            probe[i] += _PROBE
+            jac[:, i] = (self._rhs(probe, theta_c, dtheta_c, tau) - g0) / _PROBE
+        return jac, g0
+
+    def _step(
+        self, x: FloatArray, dt: float, theta_c: FloatArray, dtheta_c: FloatArray, tau: FloatArray
+    ) -> FloatArray:
+        """One exponential step x̂ + h φ1(hJ) g(x̂) via the augmented matrix exponential."""
+        jac, g0 = self._jacobian(x, theta_c, dtheta_c, tau)
+        size = x.size
+        augmented = np.zeros((size + 1, size + 1))
+        augmented[:size, :size] = jac * dt
+        augmented[:size, size] = g0 * dt
+        result: FloatArray = x + expm(augmented)[:size, size]
+        return result
+
+    def _estimate(self, velocity_estimated: bool, tau: FloatArray) -> Estimate:
+        assert self._x is not None
+        n = self._n
+        x = self._x
+        theta_c, dtheta_c = self._theta, self._dtheta
+        injection = self._sign * (
+            self.config.kd * (x[n : n + 3] - dtheta_c) + self.config.kp * (x[:3] - theta_c)
+        )
+        ddtheta, ddq = self.model.accelerations(
+            x[:3],
+            x[3:n],
+            x[n : n + 3],
+            x[n + 3 :],
+            tau,
+            theta_c=theta_c,
+            dtheta_c=dtheta_c,
+            joint_force=injection,
+        )
+        # Force summation over the observer's beam: its kinematics at the measured θ.
+        x_loads = x.copy()
+        x_loads[:3] = theta_c
+        moment, shear = self.model.root_loads(x_loads, ddtheta, ddq)
+        joint_load = self.model.F(theta_c, moment / self.model.EI, shear / self.model.EI)
+        return Estimate(
+            t=self._t,
+            theta=x[:3].copy(),
+            dtheta=x[n : n + 3].copy(),
+            q=x[3:n].copy(),
+            dq=x[n + 3 :].copy(),
+            ddtheta=ddtheta,
+            ddq=ddq,
+            root_moment=moment,
+            root_shear=shear,
+            joint_load=np.asarray(joint_load, dtype=float),
+            velocity_estimated=velocity_estimated,
+            model=self.model,
+        )
+
+    def _design_gain(self) -> FloatArray:
+        """LQE gain of the ``injected`` variant at θd, arm at rest (injection_design)."""
+        n = self._n
+        theta_d = self.config.design_positions
+        x_eq = self.model.state(theta_d)
+        paper_error = self._jacobian(x_eq, theta_d, np.zeros(3), np.zeros(3))[0]
+        mass = self.model.mass_matrix(theta_d, np.zeros(self.model.n_modes))
+        noise_input = np.zeros((2 * n, n))
+        noise_input[n:, :] = np.linalg.inv(mass)
+        return design_injection_gain(
+            paper_error,
+            self._H,
+            noise_input,
+            self.config.injected_decay_rate,
+            self.config.injected_measurement_weight,
+        )
+
+
+def _joint_vector(name: str, value: ArrayLike) -> FloatArray:
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        msg = f'{name} must be 3 numbers, got {value!r}'
+        raise MessageError(msg) from None
+    if array.shape != (3,):
+        msg = f'{name} must have 3 values (one per joint), got shape {array.shape}'
+        raise MessageError(msg)
+    if not np.all(np.isfinite(array)):
+        msg = f'{name} must be finite, got {array.tolist()}'
+        raise MessageError(msg)
+    return array.copy()
