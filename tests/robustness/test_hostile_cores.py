@@ -1,0 +1,145 @@
+"""Thousands of hostile samples into the observer (and controller) cores behind the input guard.
+
+The wiring under test is the one every entry point uses (docs/robustness.md): a sample passes
+`InputGuard.admit`; DROP → ignored, RESTART → `Observer.restart`, ACCEPT → `Observer.update`.
+Whatever comes in, nothing may raise and the observer state must stay finite.
+"""
+
+import math
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+import numpy as np
+import pytest
+
+from flexbeam_msgs_py.input_guard import InputGuard, Verdict
+from flexbeam_msgs_py.parameters import load_parameters
+from flexbeam_observer.observer import Observer
+from flexbeam_sim.model import ArmBeamModel, ModelParams
+
+H = 1e-3
+JOINTS = ('joint1', 'joint2', 'joint3')
+THETA0 = np.array([2.2, 1.7, 0.2])
+
+
+@pytest.fixture(scope='module')
+def params():
+    return load_parameters(None, ['beam.modes:=4'])
+
+
+@pytest.fixture(scope='module')
+def model(params):
+    return ArmBeamModel(ModelParams.from_parameters(params, scope='observer'))
+
+
+def make_guard(params) -> InputGuard:
+    return InputGuard(
+        'observer /joint_states',
+        {'position': 3, 'velocity': 3, 'effort': 3},
+        H,
+        optional=frozenset({'velocity'}),
+        gap_periods=params['input.gap_periods'],
+        warn=lambda _: None,
+    )
+
+
+def feed(guard: InputGuard, observer: Observer, t, names, position, velocity, effort):
+    """The entry-point wiring: guard first, then the observer."""
+    admission = guard.admit(
+        t, names=names, joints=JOINTS, position=position, velocity=velocity, effort=effort
+    )
+    if admission.verdict is Verdict.DROP:
+        return None
+    vel = None if np.size(velocity) == 0 else velocity
+    if admission.verdict is Verdict.RESTART and observer.initialised:
+        observer.restart(float(t), position, vel)
+        return None
+    return observer.update(float(t), position, vel, effort)
+
+
+bad_float = st.sampled_from([math.nan, math.inf, -math.inf, 1e300, -1e12, 0.0])
+corruption = st.sampled_from(
+    [
+        'none',
+        'none',
+        'none',
+        'nan_position',
+        'inf_velocity',
+        'huge_effort',
+        'short',
+        'long',
+        'nested',
+        'text',
+        'missing_name',
+        'duplicate_name',
+        'repeat_time',
+        'backwards',
+        'gap',
+        'far_future',
+        'nan_time',
+        'reset',
+        'no_velocity',
+        'big_but_valid',
+    ]
+)
+
+
+@settings(max_examples=300)
+@given(st.lists(st.tuples(corruption, bad_float, st.floats(-0.5, 0.5)), min_size=20, max_size=80))
+def test_hostile_joint_states_never_break_the_observer(params, model, events):
+    guard = make_guard(params)
+    observer = Observer(model, params)
+    t = 0.0
+    for kind, bad, wiggle in events:
+        t += H
+        names: object = list(JOINTS)
+        position: object = THETA0 + 0.01 * wiggle
+        velocity: object = np.full(3, wiggle)
+        effort: object = np.array([100.0, 30.0, 3.0]) * (1 + wiggle)
+        stamp: object = t
+        if kind == 'nan_position':
+            position = [bad if not math.isfinite(bad) else math.nan, 0.0, 0.0]
+        elif kind == 'inf_velocity':
+            velocity = [0.0, math.inf, 0.0]
+        elif kind == 'huge_effort':
+            effort = [bad, 0.0, 0.0]
+        elif kind == 'short':
+            position = [1.0, 2.0]
+        elif kind == 'long':
+            effort = np.zeros(7)
+        elif kind == 'nested':
+            velocity = [[0.0, 0.0, 0.0]]
+        elif kind == 'text':
+            position = ['a', 'b', 'c']
+        elif kind == 'missing_name':
+            names = ['joint1', 'joint3']
+        elif kind == 'duplicate_name':
+            names = ['joint1', 'joint2', 'joint2', 'joint3']
+        elif kind == 'repeat_time':
+            t -= H
+            stamp = t
+        elif kind == 'backwards':
+            stamp = t - 5 * H
+        elif kind == 'gap':
+            t += 0.5
+            stamp = t
+        elif kind == 'far_future':
+            t += 1e6
+            stamp = t
+        elif kind == 'nan_time':
+            stamp = bad if not math.isfinite(bad) else math.nan
+        elif kind == 'reset':
+            t = 0.0
+            stamp = t
+        elif kind == 'no_velocity':
+            velocity = []
+        elif kind == 'big_but_valid':
+            velocity = np.full(3, 50.0 * wiggle)
+        estimate = feed(guard, observer, stamp, names, position, velocity, effort)
+        if observer.initialised:
+            assert np.all(np.isfinite(observer.state))
+        if estimate is not None:
+            assert np.all(np.isfinite(estimate.state))
+            assert np.all(np.isfinite(estimate.joint_load))
+            assert math.isfinite(estimate.root_shear)
+    assert guard.accepted + guard.dropped == len(events)
