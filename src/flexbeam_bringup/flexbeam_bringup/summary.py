@@ -1,0 +1,160 @@
+"""Run summary of the embedded closed loop: the numbers `flexbeam sil` prints at the end.
+
+The tracker is fed one control period at a time and keeps only running values, so the
+memory of a run does not grow with its duration.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+import json
+import math
+
+import numpy as np
+import numpy.typing as npt
+
+FloatArray = npt.NDArray[np.float64]
+
+#: Time at which the paper claims the observer has converged ("within 4 s") [s].
+OBSERVER_CHECK_TIME_S = 4.0
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    """
+    Figures of one closed-loop run.
+
+    Attributes
+    ----------
+    final_error_rad : float
+        ‖θ − θd‖ at the end of the run [rad].
+    max_tip_deflection_m : float
+        max over the run of |u(t, l)| [m].
+    final_tip_deflection_m : float
+        |u(t, l)| at the end [m].
+    observer_error_rad_4s : float or None
+        ‖θ̂ − θ‖ at t = 4 s [rad]; None when the run ended earlier.
+    observer_error_rad_final : float
+        ‖θ̂ − θ‖ at the end [rad].
+    saturation_count : int
+        Number of control periods in which at least one torque hit ``controller.torque_limits``.
+    real_time_factor : float
+        Simulated time over wall-clock time of the loop.
+    interrupted : bool
+        The run was stopped by SIGINT/SIGTERM before its duration.
+    simulated_time_s : float
+        Simulated time reached [s].
+    steps : int
+        Control periods simulated.
+    """
+
+    final_error_rad: float
+    max_tip_deflection_m: float
+    final_tip_deflection_m: float
+    observer_error_rad_4s: float | None
+    observer_error_rad_final: float
+    saturation_count: int
+    real_time_factor: float
+    interrupted: bool
+    simulated_time_s: float
+    steps: int
+
+    def to_json(self) -> str:
+        """Return the summary as a JSON object (keys as the attribute names)."""
+        return json.dumps(asdict(self), indent=2, sort_keys=True) + '\n'
+
+    def table(self) -> str:
+        """Return the summary as an aligned plain-text table."""
+
+        def fmt(value: float | None, unit: str) -> str:
+            return 'n/a (run shorter than 4 s)' if value is None else f'{value:.4g} {unit}'
+
+        rows = [
+            ('simulated time', f'{self.simulated_time_s:.4g} s ({self.steps} steps)'),
+            ('final |e| = |θ − θd|', fmt(self.final_error_rad, 'rad')),
+            ('max |u(t,l)|', fmt(self.max_tip_deflection_m, 'm')),
+            ('final |u(t,l)|', fmt(self.final_tip_deflection_m, 'm')),
+            ('observer |θ̂ − θ| at 4 s', fmt(self.observer_error_rad_4s, 'rad')),
+            ('observer |θ̂ − θ| at end', fmt(self.observer_error_rad_final, 'rad')),
+            ('torque saturations', f'{self.saturation_count} periods'),
+            ('real-time factor', f'{self.real_time_factor:.3g}'),
+            ('interrupted', 'yes' if self.interrupted else 'no'),
+        ]
+        width = max(len(name) for name, _ in rows)
+        return '\n'.join(f'{name:<{width}}  {value}' for name, value in rows) + '\n'
+
+
+class SummaryTracker:
+    """
+    Running figures of a closed-loop run, updated once per control period.
+
+    Parameters
+    ----------
+    theta_d : array_like, shape (3,)
+        Target joint angles θd [rad].
+    """
+
+    def __init__(self, theta_d: FloatArray) -> None:
+        self._theta_d = np.asarray(theta_d, dtype=np.float64)
+        self._max_tip = 0.0
+        self._last_tip = math.nan
+        self._last_error = math.nan
+        self._last_observer_error = math.nan
+        self._observer_error_4s: float | None = None
+        self._t = 0.0
+        self._steps = 0
+
+    def observe(self, t: float, theta: FloatArray, theta_hat: FloatArray, tip: float) -> None:
+        """
+        Record the state at one sampling instant.
+
+        Parameters
+        ----------
+        t : float
+            Simulation time [s].
+        theta : ndarray, shape (3,)
+            True joint angles θ [rad].
+        theta_hat : ndarray, shape (3,)
+            Observer's joint angles θ̂ [rad].
+        tip : float
+            True tip deflection u(t, l) [m].
+        """
+        self._t = t
+        self._last_tip = abs(tip)
+        self._max_tip = max(self._max_tip, self._last_tip)
+        self._last_error = float(np.linalg.norm(theta - self._theta_d))
+        self._last_observer_error = float(np.linalg.norm(theta_hat - theta))
+        # The first sample at or after 4 s (the sampling grid hits 4 s up to round-off).
+        if self._observer_error_4s is None and t >= OBSERVER_CHECK_TIME_S - 1e-9:
+            self._observer_error_4s = self._last_observer_error
+
+    def count_step(self) -> None:
+        """Count one simulated control period."""
+        self._steps += 1
+
+    def finish(self, saturation_count: int, wall_time_s: float, interrupted: bool) -> RunSummary:
+        """
+        Return the summary of the run so far.
+
+        Parameters
+        ----------
+        saturation_count : int
+            Control periods with a saturated torque.
+        wall_time_s : float
+            Wall-clock time spent in the loop [s].
+        interrupted : bool
+            Whether the run was stopped early by a signal.
+        """
+        rtf = self._t / max(wall_time_s, 1e-9)
+        return RunSummary(
+            final_error_rad=self._last_error,
+            max_tip_deflection_m=self._max_tip,
+            final_tip_deflection_m=self._last_tip,
+            observer_error_rad_4s=self._observer_error_4s,
+            observer_error_rad_final=self._last_observer_error,
+            saturation_count=int(saturation_count),
+            real_time_factor=rtf,
+            interrupted=bool(interrupted),
+            simulated_time_s=self._t,
+            steps=self._steps,
+        )

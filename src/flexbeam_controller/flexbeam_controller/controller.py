@@ -1,0 +1,236 @@
+r"""The observer-based independent joint controller of eq. 51, and its `damping` variant.
+
+.. math::
+
+    τ = −k_1 e − k_2 \dot e − k_3 \dot e\, ‖\hat F‖² + G(θ) \;[+ τ_b],
+    \qquad e = θ − θ_d,\; \dot e = \dot θ
+
+with F̂ = F(θ, û''(0), û'''(0)) from the observer (A16-A18, by force summation; model notes 7).
+The paper leaves e undefined; e = θ − θd is the only reading consistent with eqs. 54-57, and
+ė is the measured θ̇ (θd is constant). The k3 term is read as the scalar ‖F̂‖² times k3 ė
+(eq. 51, ``controller.k3_form: norm``); the proof terms N1-N3 use F̂_i² k3_i ė_i instead
+(``componentwise``). τ_b is the beam-damping term of ``controller.variant: damping``
+(:mod:`flexbeam_controller.damping_design`).
+
+``controller.gravity: matched`` adds the beam's weight G_beam(θ) to G (A19-A21 leave it out,
+model notes 4.1/12) and lets k3 act on the dynamic part of F̂ only: F̂ minus the static root
+load of the beam hanging under its weight at the current pose, since at rest F̂ equals that
+static load and the k3 term would otherwise add damping that never vanishes.
+
+References
+----------
+.. [1] Dynamic modeling and infinite-dimensional observer-based control for manipulation of
+   flexible beam by a multi-link robot, Complex & Intelligent Systems 9:3249-3260 (2023).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from flexbeam_sim.model import ArmBeamModel
+
+FloatArray = NDArray[np.float64]
+
+
+class BeamEstimate(Protocol):
+    """What the controller reads from an estimate (``flexbeam_observer.estimate.Estimate``)."""
+
+    @property
+    def t(self) -> float:
+        """Sample time [s]."""
+
+    @property
+    def q(self) -> FloatArray:
+        """Modal coordinates q̂ [m], shape (N,)."""
+
+    @property
+    def dq(self) -> FloatArray:
+        """Modal rates q̂̇ [m/s], shape (N,)."""
+
+    @property
+    def joint_load(self) -> FloatArray:
+        """F̂ [N m], shape (3,)."""
+
+
+def _vector(params: Mapping[str, Any], name: str) -> FloatArray:
+    value = np.asarray(params[name], dtype=np.float64)
+    if value.shape != (3,) or not np.all(np.isfinite(value)):
+        msg = f'parameter {name}: expected 3 finite numbers, got {params[name]!r}'
+        raise ValueError(msg)
+    return value
+
+
+class Controller:
+    """
+    Eq. 51 with torque saturation, optional matched gravity and optional beam damping.
+
+    Parameters
+    ----------
+    model : ArmBeamModel
+        The controller's design model: the observer's (``ModelParams.from_parameters(params,
+        'observer')``), the only model the controller may know.
+    params : Mapping[str, Any]
+        ``controller.*`` parameters: ``target_positions`` θd [rad], ``k1`` [N m/rad], ``k2``
+        [N m s/rad], ``k3`` [s/(N m rad)], ``k3_form``, ``torque_limits`` τ_max [N m],
+        ``gravity``, ``variant``, ``timeout`` [s] and, for the damping variant,
+        ``controller.damping.*``.
+
+    Attributes
+    ----------
+    saturation_count : int
+        Calls of :meth:`torque` in which at least one joint torque was clamped.
+    nonfinite_count : int
+        Calls in which the law gave a non-finite torque (then PD + G alone was used).
+    beam_gain : numpy.ndarray or None
+        K_b of the damping term τ_b = −K_b [q̂; q̂̇], shape (3, 2N); None for ``paper``.
+    """
+
+    def __init__(self, model: ArmBeamModel, params: Mapping[str, Any]) -> None:
+        self.model = model
+        self.theta_d = _vector(params, 'controller.target_positions')
+        self.k1 = _vector(params, 'controller.k1')
+        self.k2 = _vector(params, 'controller.k2')
+        self.k3 = _vector(params, 'controller.k3')
+        self.limits = _vector(params, 'controller.torque_limits')
+        self.k3_form = str(params['controller.k3_form'])
+        self.gravity = str(params['controller.gravity'])
+        self.variant = str(params['controller.variant'])
+        self.timeout = float(params['controller.timeout'])
+        if self.k3_form not in ('norm', 'componentwise'):
+            msg = f'parameter controller.k3_form: norm or componentwise, got {self.k3_form!r}'
+            raise ValueError(msg)
+        if self.gravity not in ('paper', 'matched'):
+            msg = f'parameter controller.gravity: paper or matched, got {self.gravity!r}'
+            raise ValueError(msg)
+        if self.variant not in ('paper', 'damping'):
+            msg = f'parameter controller.variant: paper or damping, got {self.variant!r}'
+            raise ValueError(msg)
+        self.beam_gain: FloatArray | None = None
+        if self.variant == 'damping':
+            # Imported here: damping_design builds a Controller to linearise the loop.
+            from flexbeam_controller.damping_design import design_beam_gain
+
+            self.beam_gain = design_beam_gain(model, params)
+        self.saturation_count = 0
+        self.nonfinite_count = 0
+
+    def gravity_torque(self, theta: FloatArray) -> FloatArray:
+        """
+        Gravity compensation: G(θ) (A19-A21), plus G_beam(θ) with ``gravity: matched``.
+
+        Parameters
+        ----------
+        theta : numpy.ndarray
+            Measured θ [rad], shape (3,).
+
+        Returns
+        -------
+        numpy.ndarray
+            [N m], shape (3,).
+        """
+        g = self.model.G(theta)
+        if self.gravity == 'matched':
+            g = g + self.model.G_beam(theta)
+        return g
+
+    def static_joint_load(self, theta: FloatArray) -> FloatArray:
+        """
+        F at rest: the joint load of the beam hanging under its weight at pose θ.
+
+        Force summation (``ArmBeamModel.root_loads``) with zero velocities and accelerations
+        and the locked static deflection; zero for a weightless design model.
+
+        Parameters
+        ----------
+        theta : numpy.ndarray
+            θ [rad], shape (3,).
+
+        Returns
+        -------
+        numpy.ndarray
+            F_static [N m], shape (3,).
+        """
+        m = self.model
+        x = m.state(theta, m.locked_static_deflection(theta))
+        moment, shear = m.root_loads(x, np.zeros(3), np.zeros(m.n_modes))
+        return m.F(theta, moment / m.EI, shear / m.EI)
+
+    def law(self, theta: FloatArray, dtheta: FloatArray, q: FloatArray, dq: FloatArray,
+            joint_load: FloatArray) -> FloatArray:
+        """
+        Unsaturated torque of eq. 51 (+ τ_b) for given measurement and beam estimate.
+
+        Parameters
+        ----------
+        theta, dtheta : numpy.ndarray
+            Measured θ [rad] and θ̇ = ė [rad/s], shape (3,).
+        q, dq : numpy.ndarray
+            Beam estimate q̂ [m], q̂̇ [m/s], shape (N,) (used by the damping term only).
+        joint_load : numpy.ndarray
+            F̂ [N m], shape (3,).
+
+        Returns
+        -------
+        numpy.ndarray
+            τ [N m], shape (3,), possibly beyond the limits or non-finite.
+        """
+        e = theta - self.theta_d
+        tau = self.gravity_torque(theta) - self.k1 * e - self.k2 * dtheta
+        load = joint_load
+        if self.gravity == 'matched':
+            load = joint_load - self.static_joint_load(theta)
+        if self.k3_form == 'norm':
+            tau = tau - float(load @ load) * self.k3 * dtheta
+        else:
+            tau = tau - self.k3 * dtheta * load**2
+        if self.beam_gain is not None:
+            tau = tau - self.beam_gain @ np.concatenate((q, dq))
+        return tau
+
+    def torque(self, estimate: BeamEstimate, theta: FloatArray, dtheta: FloatArray,
+               t: float | None = None) -> FloatArray:
+        """
+        Joint torque command for the measurement (θ, θ̇) and the observer's estimate.
+
+        Parameters
+        ----------
+        estimate : Estimate
+            The observer's estimate (F̂ = ``joint_load``, q̂, q̂̇).
+        theta, dtheta : numpy.ndarray
+            Measured θ [rad], θ̇ [rad/s], shape (3,).
+        t : float, optional
+            Current time [s]. If given and the estimate is older than ``controller.timeout``,
+            the estimate is not used (PD + G alone, the watchdog of the controller node).
+
+        Returns
+        -------
+        numpy.ndarray
+            τ [N m], shape (3,), finite and within ±``controller.torque_limits``.
+        """
+        theta = np.asarray(theta, dtype=np.float64)
+        dtheta = np.asarray(dtheta, dtype=np.float64)
+        stale = t is not None and t - estimate.t > self.timeout
+        if stale:
+            tau = self._pd_gravity(theta, dtheta)
+        else:
+            tau = self.law(theta, dtheta, estimate.q, estimate.dq, estimate.joint_load)
+        if not np.all(np.isfinite(tau)):
+            # A diverged estimate must not reach the actuators: fall back to the terms that
+            # need no estimate, and to zero torque if even the measurement is not finite.
+            self.nonfinite_count += 1
+            tau = self._pd_gravity(theta, dtheta)
+            if not np.all(np.isfinite(tau)):
+                tau = np.zeros(3)
+        clamped: FloatArray = np.clip(tau, -self.limits, self.limits)
+        if np.any(clamped != tau):
+            self.saturation_count += 1
+        return clamped
+
+    def _pd_gravity(self, theta: FloatArray, dtheta: FloatArray) -> FloatArray:
+        result: FloatArray = (self.gravity_torque(theta) - self.k1 * (theta - self.theta_d)
+                              - self.k2 * dtheta)
+        return result
