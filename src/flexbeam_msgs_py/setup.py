@@ -25,6 +25,8 @@ setup(
         _share('urdf', 'urdf/*'),
     ],
     install_requires=['setuptools'],
+    # colcon test runs pytest for packages whose 'test' extra names it.
+    extras_require={'test': ['pytest']},
     zip_safe=True,
     maintainer='flexbeam developers',
     maintainer_email='flexbeam@example.com',
