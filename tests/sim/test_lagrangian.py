@@ -54,13 +54,13 @@ def beam_points(model: ArmBeamModel, pos, stiffening: bool, nodes):
     th, q = pos[:3], pos[3:]
     phi1, phi2, phi3 = th[0], th[0] + th[1], th[0] + th[1] + th[2]
     L1, L2, L3 = model.params.link_lengths
-    l = model.l
+    ell = model.l
     p3 = (L1 * np.array([np.cos(phi1), np.sin(phi1)]) + L2 * np.array([np.cos(phi2),
                                                                         np.sin(phi2)])
           + L3 * np.array([np.cos(phi3), np.sin(phi3)]))
     e3 = np.array([np.cos(phi3), np.sin(phi3)])
     n3 = np.array([-np.sin(phi3), np.cos(phi3)])
-    r = l * nodes
+    r = ell * nodes
     u = model.modes.shape(nodes) @ q
     s = np.zeros_like(u)
     if stiffening:
@@ -68,7 +68,7 @@ def beam_points(model: ArmBeamModel, pos, stiffening: bool, nodes):
         gx, gw = np.polynomial.legendre.leggauss(60)
         for i, ri in enumerate(r):
             xi = 0.5 * (gx + 1) * ri
-            du = model.modes.shape(xi / l, 1) @ q / l
+            du = model.modes.shape(xi / ell, 1) @ q / ell
             s[i] = 0.5 * np.sum(0.5 * ri * gw * du**2)
     pts = p3[:, None] + (r - s)[None, :] * e3[:, None] + u[None, :] * n3[:, None]
     return pts, p3, e3, n3
@@ -86,8 +86,8 @@ def link_energy(model: ArmBeamModel, pos, vel):
     now = coms(th)
     moved = coms(th + 1j * H * vel[:3])
     t = 0.0
-    for mi, ii, p, pm, w in zip(model.params.masses, model.params.inertias, now, moved,
-                                np.cumsum(vel[:3]), strict=True):
+    for mi, ii, pm, w in zip(model.params.masses, model.params.inertias, moved,
+                             np.cumsum(vel[:3]), strict=True):
         v = pm.imag / H
         t += 0.5 * mi * v @ v + 0.5 * ii * w**2
     u = model.g * sum(mi * p[1] for mi, p in zip(model.params.masses, now, strict=True))
@@ -102,7 +102,7 @@ def test_energies_match_quadrature_of_kinematic_map(floating, paper_kinematics, 
     for _ in range(3):
         x = state_of(model, q_scale=0.05, rate=2.0)
         pos, vel = x[:n], x[n:]
-        pts, p3, e3, n3 = beam_points(model, pos, False, nodes)
+        pts, _p3, e3, n3 = beam_points(model, pos, False, nodes)
         moved = beam_points(model, pos + 1j * H * vel, False, nodes)
         v = moved[0].imag / H
         if paper_kinematics:

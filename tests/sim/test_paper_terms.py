@@ -22,34 +22,34 @@ def appendix_c(model: ArmBeamModel, theta, dtheta, printed: bool) -> np.ndarray:
     L1, L2, L3 = model.params.link_lengths
     _, L2g, L3g = model.params.com_distances
     _, m2, m3 = model.params.masses
-    rho, l = model.params.linear_density, model.params.beam_length
+    rho, ell = model.params.linear_density, model.params.beam_length
     d1, d2, d3 = dtheta
     s2, s3, s23 = np.sin(theta[1]), np.sin(theta[2]), np.sin(theta[1] + theta[2])
     c3, c23 = np.cos(theta[2]), np.cos(theta[1] + theta[2])
     w = d1 + d2 + d3
     k = m2 * L2g + m3 * L2
-    sp = L3 * l + 0.5 * l**2
+    sp = L3 * ell + 0.5 * ell**2
     lever = L1 * (d2 + d3) * c23 + L2 * d3 * c3
     # Typos: (A8) lacks ρ on the S' term, l on ρL2(θ̇1+θ̇2)c3L1s23 and has L2g for L3g;
     # (A10) lacks L1 on the S' term and has L2g; (A11) has L2g, a + sign and no l.
     rho_a8 = 1.0 if printed else rho
-    l_a8 = 1.0 if printed else l
+    l_a8 = 1.0 if printed else ell
     lg = L2g if printed else L3g
     l1_a10 = 1.0 if printed else L1
     c11 = (-k * L1 * d2 * s2 - m3 * L1 * L3g * s23 * (d2 + d3) - m3 * L2 * L3g * d3 * s3
-           + rho * l * (L1 * s23 + L2 * s3) * lever)
+           + rho * ell * (L1 * s23 + L2 * s3) * lever)
     c12 = (-k * (d1 + d2) * L1 * s2 - m3 * w * L1 * L3g * s23 - m3 * L2 * lg * d3 * s3
-           - rho_a8 * sp * w * L1 * s23 + rho * l * L2 * s3 * lever
-           - rho * l_a8 * L2 * (d1 + d2) * c3 * L1 * s23 + rho * l * L1 * L2 * d1 * c23 * s3)
+           - rho_a8 * sp * w * L1 * s23 + rho * ell * L2 * s3 * lever
+           - rho * l_a8 * L2 * (d1 + d2) * c3 * L1 * s23 + rho * ell * L1 * L2 * d1 * c23 * s3)
     c13 = (-m3 * L1 * L3g * w * s23 - m3 * L2 * L3g * w * s3
            - rho * sp * w * (L1 * s23 + L2 * s3))
     c21 = (k * L1 * d1 * s2 + m3 * L1 * L3g * d1 * s23 - m3 * L2 * lg * d3 * s3
-           + rho * sp * w * l1_a10 * s23 + rho * l * L2 * c3 * (L1 * w * s23 + L2 * d3 * s3)
-           - rho * l * L1 * L2 * d1 * c23 * s3)
+           + rho * sp * w * l1_a10 * s23 + rho * ell * L2 * c3 * (L1 * w * s23 + L2 * d3 * s3)
+           - rho * ell * L1 * L2 * d1 * c23 * s3)
     if printed:
         c22 = -(m3 * L2g + rho * L2 * c3) * L2 * d3 * s3
     else:
-        c22 = -(m3 * L3g - rho * l * L2 * c3) * L2 * d3 * s3
+        c22 = -(m3 * L3g - rho * ell * L2 * c3) * L2 * d3 * s3
     c23_ = -m3 * L2 * L3g * w * s3 - rho * sp * w * L2 * s3
     c31 = (m3 * L1 * L3g * d1 * s23 + m3 * (d1 + d2) * L2 * L3g * s3
            + rho * sp * w * (L1 * s23 + L2 * s3))
@@ -159,9 +159,9 @@ def test_modal_f_misses_beam_mass(paper_model):
     np.testing.assert_allclose(np.abs(np.r_[ddth, ddq]).max(), 0.0, atol=1e-10)
     moment, shear = model.root_loads(x, ddth, ddq)
     cphi = np.cos(theta.sum())
-    rho, g, l = 0.5, 9.81, 1.0
-    assert shear == pytest.approx(rho * g * l * cphi, rel=1e-12)
-    assert moment == pytest.approx(-0.5 * rho * g * l**2 * cphi, rel=1e-12)
+    rho, g, ell = 0.5, 9.81, 1.0
+    assert shear == pytest.approx(rho * g * ell * cphi, rel=1e-12)
+    assert moment == pytest.approx(-0.5 * rho * g * ell**2 * cphi, rel=1e-12)
     _, shear_modal = model.root_loads_modal(q)
     captured = np.sum((2 * model.modes.sigma / model.modes.beta) ** 2)
     assert shear_modal == pytest.approx(shear * captured, rel=1e-10)
@@ -199,3 +199,21 @@ def test_g_beam_is_gradient_of_rigid_beam_weight(rng):
                          for e in np.eye(3)])
         np.testing.assert_allclose(grad, model.G(theta) + model.G_beam(theta), rtol=1e-12,
                                    atol=1e-12)
+
+
+def test_schur_fast_path_equals_full_block_solve(paper_model, rng, state_of):
+    # The paper-kinematics path reduces m0, S1, J by the modal p·p, p·h, h·h; the general path
+    # solves the full blocks. Same result to round-off.
+    m = paper_model
+    n = m.n_dof
+    for _ in range(5):
+        x = state_of(m)
+        tau = rng.normal(size=3) * 10
+        args = (x[:3], x[3:n], x[n:n + 3], x[n + 3:], tau)
+        fast = np.r_[m.accelerations(*args)]
+        m_tt, m_tq, r_th, r_q = m.generalized_forces(*args)
+        full = np.zeros((n, n))
+        full[:3, :3], full[:3, 3:], full[3:, :3] = m_tt, m_tq, m_tq.T
+        full[3:, 3:] = m.m_q * np.eye(m.n_modes)
+        np.testing.assert_allclose(fast, np.linalg.solve(full, np.r_[r_th, r_q]), rtol=1e-10,
+                                   atol=1e-10 * np.abs(fast).max())

@@ -17,16 +17,21 @@ def test_defaults_are_paper_tables():
     assert (p.flexural_rigidity, p.linear_density, p.beam_length) == (20.0, 0.5, 1.0)
     assert p.modes == 8
     assert p.preset == 'paper'
-    assert not (p.beam_weight or p.floating_frame or p.geometric_stiffening)
+    assert not (p.beam_weight)
+    assert not (p.floating_frame)
+    assert not (p.geometric_stiffening)
     assert p.damping_ratio == 0.0
 
 
 def test_physical_preset_switches_and_independent_override():
     p = ModelParams.from_parameters({'model.preset': 'physical'})
-    assert p.beam_weight and p.floating_frame and p.geometric_stiffening
+    assert p.beam_weight
+    assert p.floating_frame
+    assert p.geometric_stiffening
     assert p.damping_ratio == 0.005
     q = ModelParams.from_parameters({'model.preset': 'physical', 'model.floating_frame': False})
-    assert q.beam_weight and not q.floating_frame
+    assert q.beam_weight
+    assert not q.floating_frame
 
 
 def test_loader_and_plain_dict_agree():
@@ -44,8 +49,10 @@ def test_observer_scope_reads_mirrors():
     assert plant.flexural_rigidity == 20.0
     assert obs.flexural_rigidity == 22.0
     assert obs.modes == 8
-    assert obs.preset == 'physical' and obs.beam_weight
-    assert plant.preset == 'paper' and not plant.beam_weight
+    assert obs.preset == 'physical'
+    assert obs.beam_weight
+    assert plant.preset == 'paper'
+    assert not plant.beam_weight
 
 
 @pytest.mark.parametrize(('name', 'value', 'match'), [

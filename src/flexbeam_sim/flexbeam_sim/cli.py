@@ -111,8 +111,8 @@ def format_report(report: Mapping[str, Any]) -> str:
     """Render a ``modes_report`` as a text table."""
     lines = [
         f"beam modes; arm locked (clamped) or free (coupled) at θ = {report['pose']} rad",
-        f"{'mode':>4} {'clamped [Hz]':>14} {'analytical [Hz]':>16} {'rel. error':>11} "
-        f"{'coupled free [Hz]':>18}",
+        (f"{'mode':>4} {'clamped [Hz]':>14} {'analytical [Hz]':>16} {'rel. error':>11} "
+         f"{'coupled free [Hz]':>18}"),
     ]
     for j, fc, fa, err, ff in zip(report['modes'], report['clamped_hz'],
                                    report['analytical_hz'], report['relative_error'],

@@ -1,4 +1,4 @@
-"""The arm + beam model: Lagrangian (Galerkin) equations of motion and the paper's terms.
+r"""The arm + beam model: Lagrangian (Galerkin) equations of motion and the paper's terms.
 
 Planar three-link arm in a vertical plane (gravity −g Ŷ) holding a uniform Euler–Bernoulli beam
 clamped at the end of link 3, semi-discretised with N clamped-free assumed modes,
@@ -9,15 +9,15 @@ The equations are those of the Lagrangian of model notes 5.1,
 
 .. math::
 
-    M(x) \\ddot x + \\dot M \\dot x - ½ ∂_x(\\dot x^T M \\dot x) + ∂_x U = [τ; -D \\dot q],
+    M(x) \ddot x + \dot M \dot x - ½ ∂_x(\dot x^T M \dot x) + ∂_x U = [τ; -D \dot q],
 
 regrouped so that the paper's terms of eq. (11) and Appendix A appear:
 
 .. math::
 
     [M(θ) + M_t(θ)] θ̈ + M_{θq}(θ) q̈ + C(θ,θ̇)θ̇ + f(θ,q̇)θ̇
-        + (\\dot{\\tilde α}·θ̇)(m_0 \\tilde α + S_1 1) + G(θ) = τ,
-    M_{θq}^T θ̈ + m_q q̈ + (\\dot{\\tilde α}·θ̇) p + K q = 0,
+        + (\dot{\tilde α}·θ̇)(m_0 \tilde α + S_1 1) + G(θ) = τ,
+    M_{θq}^T θ̈ + m_q q̈ + (\dot{\tilde α}·θ̇) p + K q = 0,
 
 the discretised (11)-(12) with F by force summation. Extra terms (beam weight, floating frame,
 geometric stiffening, modal damping) are switched by ``ModelParams`` (model notes 4.4, 12).
@@ -30,6 +30,9 @@ References
 
 from __future__ import annotations
 
+import cmath
+from collections.abc import Sequence
+import math
 from typing import Any
 
 import numpy as np
@@ -43,8 +46,6 @@ FloatArray = NDArray[np.float64]
 Array = NDArray[Any]
 
 _ONES = np.ones(3)
-# Absolute link angles φ = T θ (φ1 = θ1, φ2 = θ1+θ2, φ3 = θ1+θ2+θ3).
-_T = np.tril(np.ones((3, 3)))
 
 
 def _sym(a: Array, b: Array) -> Array:
@@ -55,19 +56,38 @@ def _sym(a: Array, b: Array) -> Array:
 
 
 class _Trig:
-    """Sines and cosines of θ2, θ3, θ2+θ3 and of the absolute angles φ1, φ2, φ3."""
+    """Sines and cosines of θ2, θ3, θ2+θ3 and of the absolute angles φ1, φ2, φ3 (scalars)."""
 
-    __slots__ = ('c2', 'c23', 'c3', 'cphi', 'phi_c', 'phi_s', 's2', 's23', 's3', 'sphi')
+    __slots__ = ('c2', 'c3', 'c23', 'cphi', 'phi_c', 'phi_s', 's2', 's3', 's23', 'sphi')
 
-    def __init__(self, theta: Array) -> None:
-        t1, t2, t3 = theta[0], theta[1], theta[2]
-        ang = np.array([t2, t3, t2 + t3, t1, t1 + t2, t1 + t2 + t3])
-        s = np.sin(ang)
-        c = np.cos(ang)
-        self.s2, self.s3, self.s23 = s[0], s[1], s[2]
-        self.c2, self.c3, self.c23 = c[0], c[1], c[2]
-        self.phi_s, self.phi_c = s[3:], c[3:]
-        self.sphi, self.cphi = s[5], c[5]
+    def __init__(self, theta: Array | Sequence[float]) -> None:
+        # Python scalars: a 3×3 block is cheaper in scalar arithmetic than in numpy calls.
+        t1, t2, t3 = theta.tolist() if isinstance(theta, np.ndarray) else theta
+        sin, cos = (cmath.sin, cmath.cos) if isinstance(t1 + t2 + t3, complex) else (math.sin,
+                                                                                    math.cos)
+        a1, a2, a3 = t1, t1 + t2, t1 + t2 + t3
+        self.s2, self.s3, self.s23 = sin(t2), sin(t3), sin(t2 + t3)
+        self.c2, self.c3, self.c23 = cos(t2), cos(t3), cos(t2 + t3)
+        self.phi_s = (sin(a1), sin(a2), sin(a3))
+        self.phi_c = (cos(a1), cos(a2), cos(a3))
+        self.sphi, self.cphi = self.phi_s[2], self.phi_c[2]
+
+
+def _sym3(e: Sequence[Any]) -> Array:
+    """Symmetric 3×3 matrix from its entries (11, 12, 13, 22, 23, 33)."""
+    return np.array([[e[0], e[1], e[2]], [e[1], e[3], e[4]], [e[2], e[4], e[5]]])
+
+
+def _solve_sym3(e: Sequence[float], r: Sequence[float]) -> tuple[float, float, float]:
+    """Solve S x = r for a symmetric positive definite 3×3 S by its adjugate."""
+    a, b, c, d, ee, f = e
+    k11, k12, k13 = d * f - ee * ee, c * ee - b * f, b * ee - c * d
+    k22, k23, k33 = a * f - c * c, b * c - a * ee, a * d - b * b
+    inv_det = 1.0 / (a * k11 + b * k12 + c * k13)
+    r1, r2, r3 = r
+    return ((k11 * r1 + k12 * r2 + k13 * r3) * inv_det,
+            (k12 * r1 + k22 * r2 + k23 * r3) * inv_det,
+            (k13 * r1 + k23 * r2 + k33 * r3) * inv_det)
 
 
 class ArmBeamModel:
@@ -110,39 +130,40 @@ class ArmBeamModel:
         self.n_dof = 3 + n
         self.n_state = 2 * self.n_dof
         self.modes = CantileverModes.first(n)
-        rho, l, ei = params.linear_density, params.beam_length, params.flexural_rigidity
-        self.rho, self.l, self.EI, self.g = rho, l, ei, params.gravity
+        rho, ell, ei = params.linear_density, params.beam_length, params.flexural_rigidity
+        self.rho, self.l, self.EI, self.g = rho, ell, ei, params.gravity
         self.L1, self.L2, self.L3 = params.link_lengths
         self.L1g, self.L2g, self.L3g = params.com_distances
         self.m1, self.m2, self.m3 = params.masses
 
-        self.m0 = rho * l
-        self.S1 = 0.5 * rho * l**2
-        self.J = rho * l**3 / 3.0
-        self.m_q = rho * l
-        self.p = rho * l * self.modes.integral()
-        self.h = rho * l**2 * self.modes.first_moment()
-        self.K = ei * self.modes.beta**4 / l**3
+        self.m0 = rho * ell
+        self.S1 = 0.5 * rho * ell**2
+        self.J = rho * ell**3 / 3.0
+        self.m_q = rho * ell
+        self.p = rho * ell * self.modes.integral()
+        self.h = rho * ell**2 * self.modes.first_moment()
+        self.K = ei * self.modes.beta**4 / ell**3
         self.omega_clamped = np.sqrt(self.K / self.m_q)
         self.damping = 2.0 * params.damping_ratio * self.omega_clamped * self.m_q
         self.H0 = rho * self.modes.slope_gram('1-x')
-        self.H1 = rho * l * self.modes.slope_gram('(1-x^2)/2')
+        self.H1 = rho * ell * self.modes.slope_gram('(1-x^2)/2')
         # Mode-derivative root curvature and shear per unit q: φ''(0) = 2β², φ'''(0) = −2σβ³.
-        self.curvature_modal = 2.0 * self.modes.beta**2 / l**2
-        self.shear_modal = -2.0 * self.modes.sigma * self.modes.beta**3 / l**3
+        self.curvature_modal = 2.0 * self.modes.beta**2 / ell**2
+        self.shear_modal = -2.0 * self.modes.sigma * self.modes.beta**3 / ell**3
 
         # Links as point masses on the chain: point i = Σ_k c_ik e(φ_k).
         m = np.array(params.masses)
         chain = np.array([[self.L1g, 0.0, 0.0],
                           [self.L1, self.L2g, 0.0],
                           [self.L1, self.L2, self.L3g]])
-        self._mu = (chain.T * m) @ chain + np.diag(params.inertias)
-        self._mu1 = m @ chain
+        mu = (chain.T * m) @ chain + np.diag(params.inertias)
+        self._mu_s = (mu[0, 0], mu[0, 1], mu[0, 2], mu[1, 1], mu[1, 2], mu[2, 2])
+        self._mu1_s = tuple((m @ chain).tolist())
         # Schur-complement constants of the paper form: M_θq M_θqᵀ / m_q with M_θq = α̃pᵀ + 1hᵀ.
         self._pp = float(self.p @ self.p) / self.m_q
         self._ph = float(self.p @ self.h) / self.m_q
         self._hh = float(self.h @ self.h) / self.m_q
-        self._S_rigid = self.L3 * l + 0.5 * l**2
+        self._S_rigid = self.L3 * ell + 0.5 * ell**2
         self._extras = params.floating_frame or params.geometric_stiffening
         self._damped = params.damping_ratio > 0.0
 
@@ -190,26 +211,46 @@ class ArmBeamModel:
         """
         return self._W(_Trig(theta))
 
+    def _alpha_s(self, tr: _Trig) -> tuple[Any, Any, Any]:
+        a3 = self.L3
+        a2 = self.L2 * tr.c3 + a3
+        return self.L1 * tr.c23 + a2, a2, a3
+
+    def _beta_s(self, tr: _Trig) -> tuple[Any, Any, Any]:
+        b2 = self.L2 * tr.s3
+        return self.L1 * tr.s23 + b2, b2, 0.0 * b2
+
     def _alpha(self, tr: _Trig) -> Array:
-        return np.array([self.L1 * tr.c23 + self.L2 * tr.c3 + self.L3,
-                         self.L2 * tr.c3 + self.L3, self.L3])
+        return np.array(self._alpha_s(tr))
 
     def _beta(self, tr: _Trig) -> Array:
-        return np.array([self.L1 * tr.s23 + self.L2 * tr.s3, self.L2 * tr.s3, 0.0 * tr.s3])
+        return np.array(self._beta_s(tr))
+
+    def _alpha_dot_s(self, tr: _Trig, dth: Sequence[Any] | Array) -> tuple[Any, Any]:
+        # dα̃/dt; its third component is 0.
+        a2 = -self.L2 * tr.s3 * dth[2]
+        return -self.L1 * tr.s23 * (dth[1] + dth[2]) + a2, a2
 
     def _alpha_dot(self, tr: _Trig, dth: Array) -> Array:
-        a = -self.L1 * tr.s23 * (dth[1] + dth[2]) - self.L2 * tr.s3 * dth[2]
-        return np.array([a, -self.L2 * tr.s3 * dth[2], 0.0 * a])
+        a1, a2 = self._alpha_dot_s(tr, dth)
+        return np.array([a1, a2, 0.0 * a1])
 
     def _beta_dot(self, tr: _Trig, dth: Array) -> Array:
-        b = self.L1 * tr.c23 * (dth[1] + dth[2]) + self.L2 * tr.c3 * dth[2]
-        return np.array([b, self.L2 * tr.c3 * dth[2], 0.0 * b])
+        b2 = self.L2 * tr.c3 * dth[2]
+        b1 = self.L1 * tr.c23 * (dth[1] + dth[2]) + b2
+        return np.array([b1, b2, 0.0 * b1])
 
     def _W(self, tr: _Trig) -> Array:
         a = self.L1 * tr.s23
         b = self.L2 * tr.s3
         z = 0.0 * a
         return np.array([[z, -a, -a - b], [a, z, -b], [a + b, b, z]])
+
+    def _W_times_s(self, tr: _Trig, v: Sequence[Any]) -> tuple[Any, Any, Any]:
+        # W(θ) v without forming W.
+        a = self.L1 * tr.s23
+        b = self.L2 * tr.s3
+        return -a * v[1] - (a + b) * v[2], a * v[0] - b * v[2], (a + b) * v[0] + b * v[1]
 
     def _W_beta_times(self, tr: _Trig, dth: Array) -> Array:
         # dβ/dt − ∇_θ(β·θ̇): the β counterpart of W(θ)θ̇.
@@ -223,7 +264,7 @@ class ArmBeamModel:
 
     def M(self, theta: Array) -> Array:
         """
-        The paper's inertia matrix M(θ) (A1-A6, A5 corrected: cos θ3).
+        Return the paper's inertia matrix M(θ) (A1-A6, A5 corrected: cos θ3).
 
         It is the links' inertia plus the clamp's axial-motion term ρK l ββᵀ; the beam's
         transverse inertia is M_t (hidden in F in eq. 11).
@@ -240,16 +281,33 @@ class ArmBeamModel:
         """
         return self._M_paper(_Trig(theta))
 
-    def _M_links(self, tr: _Trig) -> Array:
-        # Absolute-angle inertia μ_kl cos(φ_k − φ_l), then θ coordinates: Tᵀ (·) T.
-        cosd = np.array([[1.0, tr.c2, tr.c23], [tr.c2, 1.0, tr.c3], [tr.c23, tr.c3, 1.0]])
-        result: Array = _T.T @ (self._mu * cosd) @ _T
-        return result
+    def _joint_mass_s(self, tr: _Trig, al: Sequence[Any] | Array, be: Sequence[Any] | Array,
+                      c_aa: float, c_a1: float, c_11: float) -> tuple[Any, ...]:
+        # Entries (11, 12, 13, 22, 23, 33) of
+        # M_links + m0 ββᵀ + c_aa α̃α̃ᵀ + c_a1 (α̃1ᵀ + 1α̃ᵀ) + c_11 11ᵀ.
+        # Links: absolute-angle inertia A_kl = μ_kl cos(φ_k − φ_l); with φ = Tθ (T lower
+        # triangular ones) M_links = TᵀAT, i.e. (M_links)_ij = Σ_{k≥i, l≥j} A_kl.
+        mu = self._mu_s
+        a11, a22, a33 = mu[0], mu[3], mu[5]
+        a12, a13, a23 = mu[1] * tr.c2, mu[2] * tr.c23, mu[4] * tr.c3
+        l33 = a33
+        l23 = a23 + a33
+        l22 = a22 + 2.0 * a23 + a33
+        l13 = a13 + l23
+        l12 = a12 + a13 + l22
+        l11 = a11 + 2.0 * (a12 + a13) + l22
+        m0 = self.m0
+        x1, x2, x3 = al
+        b1, b2, b3 = be
+        return (l11 + m0 * b1 * b1 + c_aa * x1 * x1 + 2.0 * c_a1 * x1 + c_11,
+                l12 + m0 * b1 * b2 + c_aa * x1 * x2 + c_a1 * (x1 + x2) + c_11,
+                l13 + m0 * b1 * b3 + c_aa * x1 * x3 + c_a1 * (x1 + x3) + c_11,
+                l22 + m0 * b2 * b2 + c_aa * x2 * x2 + 2.0 * c_a1 * x2 + c_11,
+                l23 + m0 * b2 * b3 + c_aa * x2 * x3 + c_a1 * (x2 + x3) + c_11,
+                l33 + m0 * b3 * b3 + c_aa * x3 * x3 + 2.0 * c_a1 * x3 + c_11)
 
     def _M_paper(self, tr: _Trig) -> Array:
-        be = self._beta(tr)
-        result: Array = self._M_links(tr) + self.m0 * np.outer(be, be)
-        return result
+        return _sym3(self._joint_mass_s(tr, self._alpha_s(tr), self._beta_s(tr), 0.0, 0.0, 0.0))
 
     def M_t(self, theta: Array) -> Array:
         """
@@ -303,14 +361,18 @@ class ArmBeamModel:
         return self._C(_Trig(theta), dtheta)
 
     def _C(self, tr: _Trig, dth: Array) -> Array:
+        c = self._C_s(tr, dth.tolist())
+        return np.array([c[0:3], c[3:6], c[6:9]])
+
+    def _C_s(self, tr: _Trig, dth: Sequence[float]) -> tuple[Any, ...]:
         L1, L2, L3g, m3 = self.L1, self.L2, self.L3g, self.m3
-        rho, l = self.rho, self.l
-        d1, d2, d3 = dth[0], dth[1], dth[2]
+        rho, ell = self.rho, self.l
+        d1, d2, d3 = dth
         s2, s3, s23, c3, c23 = tr.s2, tr.s3, tr.s23, tr.c3, tr.c23
         wsum = d1 + d2 + d3
         k = self.m2 * self.L2g + m3 * L2
         sp = rho * self._S_rigid
-        rl = rho * l
+        rl = rho * ell
         lever = L1 * (d2 + d3) * c23 + L2 * d3 * c3
         c11 = (-k * L1 * d2 * s2 - m3 * L1 * L3g * s23 * (d2 + d3) - m3 * L2 * L3g * d3 * s3
                + rl * (L1 * s23 + L2 * s3) * lever)
@@ -327,11 +389,11 @@ class ArmBeamModel:
         c31 = m3 * L1 * L3g * d1 * s23 + m3 * (d1 + d2) * L2 * L3g * s3 + sp * wsum * (L1 * s23
                                                                                       + L2 * s3)
         c32 = m3 * L2 * L3g * (d1 + d2) * s3 + sp * wsum * L2 * s3
-        return np.array([[c11, c12, c13], [c21, c22, c23_], [c31, c32, 0.0 * c11]])
+        return c11, c12, c13, c21, c22, c23_, c31, c32, 0.0 * c11
 
     def f(self, theta: Array, dq: Array) -> Array:
         """
-        The paper's f(θ, u̇) = ρK (∫u̇ dr) W(θ) = (p·q̇) W(θ) (A22, zero diagonal).
+        Return the paper's f(θ, u̇) = ρK (∫u̇ dr) W(θ) = (p·q̇) W(θ) (A22, zero diagonal).
 
         Parameters
         ----------
@@ -379,14 +441,20 @@ class ArmBeamModel:
         return self._G_links(_Trig(theta))
 
     def _G_links(self, tr: _Trig) -> Array:
-        g_abs = self.g * self._mu1 * tr.phi_c
-        return np.array([g_abs[0] + g_abs[1] + g_abs[2], g_abs[1] + g_abs[2], g_abs[2]])
+        return np.array(self._G_links_s(tr))
+
+    def _G_links_s(self, tr: _Trig) -> tuple[Any, Any, Any]:
+        # g μ_k cos φ_k in absolute angles, summed down the chain (Tᵀ).
+        g, mu1, c = self.g, self._mu1_s, tr.phi_c
+        g3 = g * mu1[2] * c[2]
+        g2 = g * mu1[1] * c[1] + g3
+        return g * mu1[0] * c[0] + g2, g2, g3
 
     def G_beam(self, theta: Array) -> Array:
-        """
+        r"""
         Gravity torque of the undeformed beam's weight, missing from (A19)-(A21) (notes 4.1).
 
-        .. math:: G_{beam} = ρK g [l (\\tilde α \\cos φ + β \\sin φ) + ½ l² \\cos φ\\, 1]
+        .. math:: G_{beam} = ρK g [l (\tilde α \cos φ + β \sin φ) + ½ l² \cos φ\, 1]
 
         Returns
         -------
@@ -396,10 +464,14 @@ class ArmBeamModel:
         return self._G_beam(_Trig(theta))
 
     def _G_beam(self, tr: _Trig) -> Array:
-        result: Array = self.g * (
-            tr.cphi * (self.m0 * self._alpha(tr) + self.S1 * _ONES)
-            + tr.sphi * self.m0 * self._beta(tr))
-        return result
+        return np.array(self._G_beam_s(tr, self._alpha_s(tr), self._beta_s(tr)))
+
+    def _G_beam_s(self, tr: _Trig, al: Sequence[Any],
+                  be: Sequence[Any]) -> tuple[Any, Any, Any]:
+        gc, gs = self.g * tr.cphi, self.g * tr.sphi * self.m0
+        m0, s1 = self.m0, self.S1
+        return (gc * (m0 * al[0] + s1) + gs * be[0], gc * (m0 * al[1] + s1) + gs * be[1],
+                gc * (m0 * al[2] + s1) + gs * be[2])
 
     # ----------------------------------------------------------------------------- Lagrangian
 
@@ -421,7 +493,7 @@ class ArmBeamModel:
         """
         tr = _Trig(theta)
         al, be = self._alpha(tr), self._beta(tr)
-        m_tt = self._M_paper(tr) + self._M_t(al)
+        m_tt = _sym3(self._joint_mass_s(tr, al, be, self.m0, self.S1, self.J))
         m_tq = np.outer(al, self.p) + np.outer(_ONES, self.h) + 0.0 * q[None, :]
         if self._extras:
             c_bw, c_ww, c_aw, gv = self._q_coefficients(q)
@@ -467,10 +539,11 @@ class ArmBeamModel:
         Returns
         -------
         float
-            U [J] (eq. 8; zero at θ with all links horizontal and q = 0... up to the links' y).
+            U [J] (eq. 8), zero at the height of joint 1.
         """
         tr = _Trig(theta)
-        u = self.g * (self._mu1 @ tr.phi_s) + 0.5 * (self.K @ (q * q))
+        mu1, sp = self._mu1_s, tr.phi_s
+        u = self.g * (mu1[0] * sp[0] + mu1[1] * sp[1] + mu1[2] * sp[2]) + 0.5 * (self.K @ (q * q))
         if self.params.beam_weight:
             p3y = self.L1 * tr.phi_s[0] + self.L2 * tr.phi_s[1] + self.L3 * tr.phi_s[2]
             u = u + self.g * (self.m0 * p3y + self.S1 * tr.sphi + tr.cphi * (self.p @ q))
@@ -512,25 +585,51 @@ class ArmBeamModel:
         tc = theta if theta_c is None else theta_c
         dtc = dtheta if dtheta_c is None else dtheta_c
         tr = _Trig(tc)
-        al, be = self._alpha(tr), self._beta(tr)
-        ald = self._alpha_dot(tr, dtc)
-        ald_v = ald @ dtheta
-        pdq = self.p @ dq
-        # Eq. (11) with F by force summation: C θ̇ + f θ̇ + (α̃̇·θ̇)(m0 α̃ + S1 1) + G.
-        r_th = (tau - self._G_links(tr) - self._C(tr, dtc) @ dtheta
-                - pdq * (self._W(tr) @ dtc) - ald_v * (self.m0 * al + self.S1 * _ONES))
+        al, be, r_th, r_q = self._paper_rhs(tr, dtc, dtheta, q, dq, tau, joint_force)
+        return self._general_blocks(tr, al, be, dtc, q, dtheta, dq, r_th, r_q)
+
+    def _paper_rhs(self, tr: _Trig, dtc: Array, dth: Array, q: Array, dq: Array, tau: Array,
+                   joint_force: Array | None) -> tuple[tuple[Any, ...], tuple[Any, ...],
+                                                        list[Any], Array]:
+        # Right-hand side of the paper form (eq. 11 with F by force summation):
+        # τ − G − Cθ̇ − fθ̇_c − (α̃̇·θ̇)(m0α̃ + S1 1), and −(α̃̇·θ̇)p − Kq for the modes,
+        # plus damping and weight when switched on. Scalars for the 3 joints.
+        d = dth.tolist()
+        dc = dtc.tolist() if dtc is not dth else d
+        al, be = self._alpha_s(tr), self._beta_s(tr)
+        ad1, ad2 = self._alpha_dot_s(tr, dc)
+        ald_v = ad1 * d[0] + ad2 * d[1]
+        pdq = float(self.p @ dq)
+        c = self._C_s(tr, dc)
+        wv = self._W_times_s(tr, dc)
+        g = self._G_links_s(tr)
+        t = tau.tolist()
+        rig_a, rig_1 = ald_v * self.m0, ald_v * self.S1
+        r_th = [t[i] - g[i] - (c[3 * i] * d[0] + c[3 * i + 1] * d[1] + c[3 * i + 2] * d[2])
+                - pdq * wv[i] - (rig_a * al[i] + rig_1) for i in range(3)]
         r_q = -ald_v * self.p - self.K * q
         if self._damped:
-            r_q = r_q - self.damping * dq
+            r_q -= self.damping * dq
         if self.params.beam_weight:
-            r_th = r_th - self._G_beam(tr) + self.g * tr.sphi * (self.p @ q) * _ONES
-            r_q = r_q - self.g * tr.cphi * self.p
+            gb = self._G_beam_s(tr, al, be)
+            axial = self.g * tr.sphi * float(self.p @ q)
+            r_th = [r_th[i] - gb[i] + axial for i in range(3)]
+            r_q -= (self.g * tr.cphi) * self.p
         if joint_force is not None:
-            r_th = r_th - joint_force
-        m_tt = self._M_paper(tr) + self._M_t(al)
+            f = joint_force.tolist()
+            r_th = [r_th[i] - f[i] for i in range(3)]
+        return al, be, r_th, r_q
+
+    def _general_blocks(self, tr: _Trig, al_s: tuple[Any, ...], be_s: tuple[Any, ...],
+                        dtc: Array, q: Array, dth: Array, dq: Array, r_th_s: list[Any],
+                        r_q: Array) -> tuple[Array, Array, Array, Array]:
+        al, be = np.array(al_s), np.array(be_s)
+        m_tt = _sym3(self._joint_mass_s(tr, al_s, be_s, self.m0, self.S1, self.J))
         m_tq = np.outer(al, self.p) + np.outer(_ONES, self.h)
+        r_th = np.array(r_th_s)
         if self._extras:
-            m_tt, m_tq, r_th, r_q = self._add_extras(tr, al, be, ald, dtc, q, dtheta, dq,
+            ald = self._alpha_dot(tr, dtc)
+            m_tt, m_tq, r_th, r_q = self._add_extras(tr, al, be, ald, dtc, q, dth, dq,
                                                      m_tt, m_tq, r_th, r_q)
         return m_tt, m_tq, r_th, r_q
 
@@ -583,16 +682,16 @@ class ArmBeamModel:
         dtheta_c: Array | None = None,
         joint_force: Array | None = None,
     ) -> tuple[FloatArray, FloatArray]:
-        """
+        r"""
         Solve the coupled joint + mode equations for θ̈ and q̈.
 
         .. math::
 
-            \\begin{bmatrix} M(θ_c) + M_t(θ_c) & M_{θq}(θ_c) \\\\ M_{θq}^T & m_q I \\end{bmatrix}
-            \\begin{bmatrix} θ̈ \\\\ q̈ \\end{bmatrix} =
-            \\begin{bmatrix} τ - G(θ_c) - C(θ_c, θ̇_c) θ̇ - (p·q̇) W(θ_c) θ̇_c
-                 - (\\dot{\\tilde α}(θ_c, θ̇_c)·θ̇)(m_0 \\tilde α + S_1 1) - F_{extra}
-            \\\\ -(\\dot{\\tilde α}(θ_c, θ̇_c)·θ̇) p - K q - D q̇ \\end{bmatrix}
+            \begin{bmatrix} M(θ_c) + M_t(θ_c) & M_{θq}(θ_c) \\ M_{θq}^T & m_q I \end{bmatrix}
+            \begin{bmatrix} θ̈ \\ q̈ \end{bmatrix} =
+            \begin{bmatrix} τ - G(θ_c) - C(θ_c, θ̇_c) θ̇ - (p·q̇) W(θ_c) θ̇_c
+                 - (\dot{\tilde α}(θ_c, θ̇_c)·θ̇)(m_0 \tilde α + S_1 1) - F_{extra}
+            \\ -(\dot{\tilde α}(θ_c, θ̇_c)·θ̇) p - K q - D q̇ \end{bmatrix}
 
         With θ_c = θ and θ̇_c = θ̇ (the defaults) this is the plant. The observer (eq. 23,
         model notes 6) passes its own θ̂, q̂, θ̂̇, q̂̇ as the state, the measured θ, θ̇ as θ_c,
@@ -617,15 +716,29 @@ class ArmBeamModel:
         tuple of numpy.ndarray
             θ̈ [rad/s²] (3,) and q̈ [m/s²] (N,).
         """
-        m_tt, m_tq, r_th, r_q = self.generalized_forces(
-            theta, q, dtheta, dq, tau, theta_c=theta_c, dtheta_c=dtheta_c,
-            joint_force=joint_force)
-        return self._solve(m_tt, m_tq, r_th, r_q)
+        tc = theta if theta_c is None else theta_c
+        dtc = dtheta if dtheta_c is None else dtheta_c
+        tr = _Trig(tc)
+        al, be, r_th, r_q = self._paper_rhs(tr, dtc, dtheta, q, dq, tau, joint_force)
+        if self._extras:
+            blocks = self._general_blocks(tr, al, be, dtc, q, dtheta, dq, r_th, r_q)
+            return self._solve(*blocks)
+        # Paper kinematics: M_θq = α̃pᵀ + 1hᵀ, so the Schur complement
+        # M + M_t − M_θq M_θqᵀ/m_q has the form of M + M_t with the beam's rigid moments
+        # m0, S1, J reduced by p·p/m_q, p·h/m_q, h·h/m_q (what the modes carry).
+        schur = self._joint_mass_s(tr, al, be, self.m0 - self._pp, self.S1 - self._ph,
+                                   self.J - self._hh)
+        pr = float(self.p @ r_q) / self.m_q
+        hr = float(self.h @ r_q) / self.m_q
+        dd = _solve_sym3(schur, [r_th[i] - (al[i] * pr + hr) for i in range(3)])
+        ddq: FloatArray = (r_q - (al[0] * dd[0] + al[1] * dd[1] + al[2] * dd[2]) * self.p
+                           - (dd[0] + dd[1] + dd[2]) * self.h) / self.m_q
+        return np.array(dd), ddq
 
     def _solve(self, m_tt: Array, m_tq: Array, r_th: Array,
                r_q: Array) -> tuple[FloatArray, FloatArray]:
         schur = m_tt - (m_tq @ m_tq.T) / self.m_q
-        ddth: FloatArray = np.linalg.solve(schur, r_th - (m_tq @ r_q) / self.m_q)
+        ddth: FloatArray = np.linalg.solve(schur, r_th - (m_tq @ r_q) / self.m_q).astype(float)
         ddq: FloatArray = (r_q - ddth @ m_tq) / self.m_q
         return ddth, ddq
 
@@ -667,7 +780,8 @@ class ArmBeamModel:
         numpy.ndarray
             Φ [m^-k], shape (P, N).
         """
-        result: FloatArray = self.modes.shape(np.asarray(r) / self.l, derivative) / self.l**derivative
+        x = np.asarray(r) / self.l
+        result: FloatArray = self.modes.shape(x, derivative) / self.l**derivative
         return result
 
     def deflection(self, q: FloatArray, r: FloatArray) -> FloatArray:
@@ -693,16 +807,16 @@ class ArmBeamModel:
 
     def root_loads(self, x: FloatArray, ddtheta: FloatArray,
                    ddq: FloatArray) -> tuple[float, float]:
-        """
+        r"""
         Root moment and shear by force summation (integrated inertial load, notes 4.1, 5.3).
 
         .. math::
 
-            EI u'''(0) = ρK∫(a_n + g\\cos φ)dr = m_0 \\tilde α·θ̈ + S_1 Σθ̈
-                + m_0 \\dot{\\tilde α}·θ̇ + p·q̈ \\;[+ m_0 φ̇ A_e − φ̇² p·q] \\;[+ m_0 g \\cos φ]
+            EI u'''(0) = ρK∫(a_n + g\cos φ)dr = m_0 \tilde α·θ̈ + S_1 Σθ̈
+                + m_0 \dot{\tilde α}·θ̇ + p·q̈ \;[+ m_0 φ̇ A_e − φ̇² p·q] \;[+ m_0 g \cos φ]
 
-            −EI u''(0) = S_1 \\tilde α·θ̈ + J Σθ̈ + S_1 \\dot{\\tilde α}·θ̇ + h·q̈
-                \\;[+ S_1 φ̇ A_e − φ̇² h·q] \\;[+ S_1 g \\cos φ] \\;[+ ∫ N u' dr]
+            −EI u''(0) = S_1 \tilde α·θ̈ + J Σθ̈ + S_1 \dot{\tilde α}·θ̇ + h·q̈
+                \;[+ S_1 φ̇ A_e − φ̇² h·q] \;[+ S_1 g \cos φ] \;[+ ∫ N u' dr]
 
         Brackets: floating frame, beam weight, geometric stiffening (axial force N, notes 4.4).
         Converges as fast as the deflection (unlike ``root_loads_modal``).
@@ -762,7 +876,7 @@ class ArmBeamModel:
 
     def locked_static_deflection(self, theta: FloatArray) -> FloatArray:
         """
-        Static modal coordinates q of the beam under its own weight, arm locked at θ.
+        Return the static modal coordinates q under the beam's own weight, arm locked at θ.
 
         Solves (K − [stiffening] g sin φ H0) q = −g cos φ p whether or not ``beam_weight`` is
         on in the dynamics (the controller's matched gravity needs it for the paper model too).
@@ -780,10 +894,10 @@ class ArmBeamModel:
         return result
 
     def beam_weight_torque(self, theta: FloatArray, q: FloatArray | None = None) -> FloatArray:
-        """
+        r"""
         Joint torques of the beam's weight, ∂U_weight/∂θ (static joint load, notes 4.1).
 
-        .. math:: G_{beam}(θ) − g \\sin φ (p·q) 1 \\;[− ½ g \\cos φ\\, qᵀH_0q\\, 1]
+        .. math:: G_{beam}(θ) − g \sin φ (p·q) 1 \;[− ½ g \cos φ\, qᵀH_0q\, 1]
 
         Parameters
         ----------
@@ -803,7 +917,7 @@ class ArmBeamModel:
         extra = -self.g * tr.sphi * (self.p @ q)
         if self.params.geometric_stiffening:
             extra -= 0.5 * self.g * tr.cphi * (q @ (self.H0 @ q))
-        result: FloatArray = self._G_beam(tr) + extra * _ONES
+        result: FloatArray = (self._G_beam(tr) + extra * _ONES).astype(float)
         return result
 
     def clamped_frequencies(self, theta: FloatArray) -> FloatArray:

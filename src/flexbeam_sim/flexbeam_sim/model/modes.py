@@ -55,12 +55,12 @@ def cantilever_betas(n_modes: int) -> FloatArray:
 
 @dataclass(frozen=True)
 class CantileverModes:
-    """
+    r"""
     The first N clamped-free modes φ_j(x) and their modal integrals.
 
     .. math::
 
-        φ^{(k)}(x) = β^k [A e^{-β(1-x)} + (-1)^k B e^{-βx} + \\mathrm{trig}_k(βx)]
+        φ^{(k)}(x) = β^k [A e^{-β(1-x)} + (-1)^k B e^{-βx} + \mathrm{trig}_k(βx)]
 
     with trig_0 = −cos + σ sin, trig_1 = sin + σ cos, trig_2 = cos − σ sin,
     trig_3 = −sin − σ cos (period 4 in k). This form has no cancellation of large cosh/sinh
@@ -157,12 +157,12 @@ class CantileverModes:
         return 0.5 * (nodes + 1.0), 0.5 * weights
 
     def integral(self) -> FloatArray:
-        """Closed form ∫0^1 φ_j dx = 2σ_j/β_j, shape (N,)."""
+        """Return ∫0^1 φ_j dx = 2σ_j/β_j (closed form), shape (N,)."""
         result: FloatArray = 2.0 * self.sigma / self.beta
         return result
 
     def first_moment(self) -> FloatArray:
-        """Closed form ∫0^1 x φ_j dx = 2/β_j², shape (N,)."""
+        """Return ∫0^1 x φ_j dx = 2/β_j² (closed form), shape (N,)."""
         result: FloatArray = 2.0 / self.beta**2
         return result
 
