@@ -1,0 +1,200 @@
+"""Fault and model-mismatch tables of docs/robustness.md, from runs of ``flexbeam sil``.
+
+Each case is one ``flexbeam sil`` run of the paper scenario (10 s by default) with one fault, all
+the faults of ``config/realistic.yaml``, or a wrong design model in the observer and controller.
+It reports the observer error and the final tracking error from the run's summary JSON, and the
+tip-estimate error from its bag. Run from the repository root::
+
+    python benchmarks/robustness_table.py               # print both tables (Markdown)
+    python benchmarks/robustness_table.py --write       # also update docs/robustness.md
+
+The cases run one after another by default (the machine is shared); ``--jobs 2`` runs two at a
+time.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+import json
+from pathlib import Path
+import re
+import subprocess
+import sys
+import tempfile
+
+import numpy as np
+
+from flexbeam_observer.bag_series import read_series
+
+ROOT = Path(__file__).resolve().parents[1]
+REALISTIC = ROOT / 'config' / 'realistic.yaml'
+DOC = ROOT / 'docs' / 'robustness.md'
+STEADY_FROM_S = 5.0
+"""Start of the window over which the steady tip-estimate error is averaged [s]."""
+
+NOISE = 'faults.position_noise_std:=[1.0e-5, 1.0e-5, 1.0e-5]'
+ENCODER = 'faults.encoder_counts_per_rev:=1048576'
+DIFFERENCE = 'faults.velocity_from_difference:=true'
+
+
+@dataclass(frozen=True)
+class Case:
+    """One run: a label, an optional params file and ``-p`` overrides."""
+
+    label: str
+    overrides: tuple[str, ...] = ()
+    params_file: Path | None = None
+
+
+FAULT_CASES = (
+    Case('none (paper preset)'),
+    Case('θ noise σ = 1e-5 rad', (NOISE,)),
+    Case('20-bit quantisation', (ENCODER,)),
+    Case('θ̇ by differencing (of exact θ)', (DIFFERENCE,)),
+    Case('encoder: noise + 20 bit + differenced θ̇', (NOISE, ENCODER, DIFFERENCE)),
+    Case('measurement delay 1 period', ('faults.measurement_delay_periods:=1',)),
+    Case('0.1 % JointStates dropped', ('faults.drop_probability:=0.001',)),
+    Case('torque delay 1 period', ('faults.torque_delay_periods:=1',)),
+    Case('actuator limits 150/60/15 N m', ('faults.actuator_torque_limits:=[150.0, 60.0, 15.0]',)),
+    Case('**all: config/realistic.yaml**', params_file=REALISTIC),
+    Case('stress: σ 1e-4 rad, 16 bit, delays 3 + 3, 5 % drops in bursts of 10', (
+        'faults.position_noise_std:=[1.0e-4, 1.0e-4, 1.0e-4]',
+        'faults.encoder_counts_per_rev:=65536', DIFFERENCE,
+        'faults.measurement_delay_periods:=3', 'faults.torque_delay_periods:=3',
+        'faults.drop_probability:=0.005', 'faults.drop_burst_length:=10',
+    )),
+    Case('stress: actuator limits 110/30/4 N m (bind)', (
+        'faults.actuator_torque_limits:=[110.0, 30.0, 4.0]',)),
+)
+
+_NOMINAL = {'flexural_rigidity': 20.0, 'linear_density': 0.5, 'length': 1.0}
+_SYMBOL = {'flexural_rigidity': 'EI', 'linear_density': 'ρK', 'length': 'l'}
+
+MISMATCH_CASES = (
+    Case('none (design model = plant)'),
+    *(
+        Case(f'{_SYMBOL[name]} {factor - 1:+.0%}',
+             (f'observer.beam.{name}:={factor * value:.6g}',))
+        for name, value in _NOMINAL.items()
+        for factor in (0.7, 0.9, 1.1, 1.3)
+    ),
+    Case('physical plant, paper design model',
+         ('model.preset:=physical', 'observer.model.preset:=paper')),
+    Case('physical plant, physical design model', ('model.preset:=physical',)),
+)
+
+
+@dataclass(frozen=True)
+class Result:
+    """Figures of one run (None where the run failed)."""
+
+    case: Case
+    summary: dict[str, object] | None
+    tip_error_rms_m: float | None
+    tip_error_max_m: float | None
+    error: str = ''
+
+
+def run_case(case: Case, duration: float, workdir: Path) -> Result:
+    """Run ``flexbeam sil`` for one case and collect its figures."""
+    slug = re.sub(r'[^a-z0-9]+', '_', case.label.lower()).strip('_')[:60]
+    bag = workdir / f'bag_{slug}'
+    summary_path = workdir / f'{slug}.json'
+    command = [sys.executable, '-m', 'flexbeam_bringup.cli', 'sil', '--no-progress',
+               '--duration', str(duration), '--bag', str(bag), '--summary-json',
+               str(summary_path)]
+    if case.params_file is not None:
+        command += ['--params-file', str(case.params_file)]
+    for override in case.overrides:
+        command += ['-p', override]
+    done = subprocess.run(command, capture_output=True, text=True, check=False, cwd=ROOT)
+    if done.returncode != 0:
+        last = (done.stderr.strip().splitlines() or ['no message'])[-1]
+        return Result(case, None, None, None, f'exit {done.returncode}: {last}')
+    summary = json.loads(summary_path.read_text())
+    series = read_series(bag)
+    rms = peak = None
+    if series.truth_tip is not None and series.estimate_tip is not None:
+        truth, estimate = series.truth_tip, series.estimate_tip
+        common, i, j = np.intersect1d(truth.t, estimate.t, return_indices=True)
+        error = np.abs(estimate.values[j] - truth.values[i])
+        steady = common >= STEADY_FROM_S
+        if steady.any():
+            rms = float(np.sqrt(np.mean(error[steady] ** 2)))
+        peak = float(error.max()) if error.size else None
+    return Result(case, summary, rms, peak)
+
+
+def _fmt(value: object, scale: float = 1.0, digits: int = 3) -> str:
+    if value is None:
+        return 'n/a'
+    number = float(value) * scale  # type: ignore[arg-type]
+    return f'{number:.{digits}g}'
+
+
+def table(results: Sequence[Result]) -> str:
+    """Markdown table of the results."""
+    head = ('| case | ‖θ̂ − θ‖ at 4 s [rad] | ‖θ̂ − θ‖ at end [rad] | '
+            f'\\|û − u\\|(l) RMS ≥ {STEADY_FROM_S:g} s [mm] | max \\|û − u\\|(l) [mm] | '
+            'max \\|u(l)\\| [mm] | final \\|u(l)\\| [mm] | final ‖θ − θd‖ [rad] | '
+            'dropped | actuator sat. |\n' + '|---' * 10 + '|\n')
+    rows = []
+    for r in results:
+        if r.summary is None:
+            rows.append(f'| {r.case.label} | {r.error} |' + ' |' * 8)
+            continue
+        s = r.summary
+        rows.append(
+            f'| {r.case.label} | {_fmt(s.get("observer_error_rad_4s"))} '
+            f'| {_fmt(s.get("observer_error_rad_final"))} '
+            f'| {_fmt(r.tip_error_rms_m, 1e3)} | {_fmt(r.tip_error_max_m, 1e3)} '
+            f'| {_fmt(s.get("max_tip_deflection_m"), 1e3)} '
+            f'| {_fmt(s.get("final_tip_deflection_m"), 1e3)} '
+            f'| {_fmt(s.get("final_error_rad"))} '
+            f'| {s.get("dropped_samples", "n/a")} | {s.get("actuator_saturation_count", "n/a")} |'
+        )
+    return head + '\n'.join(rows) + '\n'
+
+
+def run_all(cases: Sequence[Case], duration: float, jobs: int) -> list[Result]:
+    """Run the cases (``jobs`` at a time) in a scratch directory."""
+    with tempfile.TemporaryDirectory(prefix='flexbeam_robustness_') as tmp, \
+            ThreadPoolExecutor(max_workers=jobs) as pool:
+        return list(pool.map(lambda case: run_case(case, duration, Path(tmp)), cases))
+
+
+def write_section(text: str, name: str, body: str) -> str:
+    """Replace the block between ``<!-- table:NAME -->`` markers in ``text``."""
+    start, end = f'<!-- table:{name} -->', f'<!-- /table:{name} -->'
+    pattern = re.compile(re.escape(start) + '.*?' + re.escape(end), re.DOTALL)
+    if not pattern.search(text):
+        msg = f'{DOC} has no {start} ... {end} block'
+        raise SystemExit(msg)
+    return pattern.sub(lambda _: f'{start}\n{body}{end}', text)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split('\n', 1)[0])
+    parser.add_argument('--duration', type=float, default=10.0, help='simulated time [s]')
+    parser.add_argument('--jobs', type=int, default=1, help='runs at a time')
+    parser.add_argument('--write', action='store_true', help='update docs/robustness.md')
+    parser.add_argument('--only', choices=('faults', 'mismatch'), help='one table only')
+    args = parser.parse_args(argv)
+    text = DOC.read_text() if args.write else ''
+    for name, cases in (('faults', FAULT_CASES), ('mismatch', MISMATCH_CASES)):
+        if args.only not in (None, name):
+            continue
+        body = table(run_all(cases, args.duration, args.jobs))
+        print(f'## {name}\n\n{body}')
+        if args.write:
+            text = write_section(text, name, body)
+    if args.write:
+        DOC.write_text(text)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
