@@ -72,9 +72,11 @@ def format_report(report: Mapping[str, Any]) -> str:
     """Render a `poles_report` as text: the summary, then one line per pole."""
     time = report['time_to_1pct']
     lines = [
-        f'observer error poles: variant {report["variant"]}, injection sign '
-        f'{report["injection_sign"]}, N = {report["modes"]} modes, arm at rest at '
-        f'θ = {report["pose"]} rad',
+        (
+            f'observer error poles: variant {report["variant"]}, injection sign '
+            f'{report["injection_sign"]}, N = {report["modes"]} modes, arm at rest at '
+            f'θ = {report["pose"]} rad'
+        ),
         f'slowest decay rate {report["slowest_decay_rate"]:.6g} 1/s; time to 1 %: '
         + (f'{time:.4g} s' if time is not None else 'never (unstable)'),
     ]

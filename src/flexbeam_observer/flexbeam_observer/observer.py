@@ -290,14 +290,42 @@ class Observer:
         MessageError
             If the sample is invalid (the state is then unchanged).
         """
+        theta_m = _joint_vector('position', theta)
+        state = self.model.state(
+            theta_m,
+            dtheta=None
+            if dtheta is None or np.size(dtheta) == 0
+            else _joint_vector('velocity', dtheta),
+        )
+        self.reset(t, state, theta_m, dtheta)
+
+    def reset(
+        self, t: float, state: ArrayLike, theta: ArrayLike, dtheta: ArrayLike | None = None
+    ) -> None:
+        """
+        Start from a given observer state x̂ at the sample (t, θ, θ̇) (restarts, studies).
+
+        Parameters
+        ----------
+        t : float
+            Sample time [s].
+        state : array_like, shape (2(3+N),)
+            Observer state x̂ = [θ̂, q̂, dθ̂/dt, q̂̇].
+        theta, dtheta : array_like
+            The measured sample at t (θ̇ None for position-only input).
+
+        Raises
+        ------
+        MessageError
+            If the sample or the state is invalid (the observer is then unchanged).
+        """
         t, theta_m, dtheta_m, tau_m = self._validate(
             t, theta, dtheta, np.zeros(3), check_time=False
         )
-        n = self._n
-        x = np.zeros(2 * n)
-        x[:3] = theta_m
-        if dtheta_m is not None:
-            x[n : n + 3] = dtheta_m
+        x = np.array(state, dtype=float)
+        if x.shape != (2 * self._n,) or not np.all(np.isfinite(x)):
+            msg = f'observer state must be {2 * self._n} finite values, got shape {x.shape}'
+            raise MessageError(msg)
         self._x = x
         self._t = t
         self._theta = theta_m
@@ -398,14 +426,10 @@ class Observer:
         return t, theta_m, dtheta_m, tau_m
 
     def _start(self, t: float, theta: FloatArray, dtheta: FloatArray | None) -> None:
-        n = self._n
-        x = np.zeros(2 * n)
+        # Eq. 22-25 initial conditions: θ̂(0) = θ(0) + offset, dθ̂/dt(0) = 0, û = ∂û/∂t = 0.
+        x = np.zeros(2 * self._n)
         x[:3] = theta + self.config.initial_offset
-        self._x = x
-        self._t = t
-        self._theta = theta
-        self._dtheta = np.zeros(3) if dtheta is None else dtheta
-        self._filter = VelocityFilter(self.config.velocity_filter_hz, theta)
+        self.reset(t, x, theta, dtheta)
 
     def _rhs(
         self, x: FloatArray, theta_c: FloatArray, dtheta_c: FloatArray, tau: FloatArray
