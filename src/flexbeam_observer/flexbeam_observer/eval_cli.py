@@ -22,6 +22,7 @@ import tempfile
 from typing import Any
 
 from flexbeam_msgs_py.bag import BagReader
+from flexbeam_msgs_py.cli_options import add_parameter_options
 from flexbeam_msgs_py.errors import FlexbeamError
 from flexbeam_msgs_py.parameters import (
     Parameters,
@@ -45,15 +46,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         description=__doc__.split('\n', 1)[0] if __doc__ else None,
     )
     ev.add_argument('bag', type=Path, help='bag directory or bare .mcap file')
-    ev.add_argument('--params-file', type=Path, help='ROS 2 params file')
-    ev.add_argument(
-        '-p',
-        dest='overrides',
-        action='append',
-        default=[],
-        metavar='NAME:=VALUE',
-        help='parameter override (repeatable)',
-    )
+    add_parameter_options(ev)
     ev.add_argument('--json', type=Path, help='write the metrics as JSON to this file')
     ev.add_argument('--plots', type=Path, metavar='DIR', help='write Figs. 2-8 (offline)')
     ev.add_argument(
@@ -93,7 +86,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
 
 
 def eval_parameters(
-    stored: str | None, params_file: Path | None, overrides: Sequence[str]
+    stored: str | None, params_file: str | Path | None, overrides: Sequence[str]
 ) -> Parameters:
     """Build the evaluation's parameters: stored in the bag, then the file, then ``-p``.
 
@@ -101,7 +94,7 @@ def eval_parameters(
     ----------
     stored : str | None
         ROS 2 params YAML from the bag's ``custom_data`` (None: schema defaults).
-    params_file : Path | None
+    params_file : str | Path | None
         The user's params file.
     overrides : Sequence[str]
         ``NAME:=VALUE`` overrides, later ones win.
@@ -127,7 +120,7 @@ def eval_parameters(
 
 def _setting_parameters(
     stored: str | None,
-    params_file: Path | None,
+    params_file: str | Path | None,
     overrides: tuple[str, ...],
     setting: Sequence[str],
 ) -> Mapping[str, Any]:
