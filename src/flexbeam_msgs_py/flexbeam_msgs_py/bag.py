@@ -16,6 +16,8 @@ import shutil
 from types import TracebackType
 from typing import TYPE_CHECKING, Any, Self
 
+import yaml
+
 from flexbeam_msgs_py.errors import BagError, FlexbeamError
 from flexbeam_msgs_py.messages import deserialize, serialize, typestore
 from flexbeam_msgs_py.qos import DEFAULT, QosProfile
@@ -45,7 +47,8 @@ class BagWriter:
     overwrite : bool
         Replace an existing bag directory (refused if it holds anything but bag files).
     compress : bool
-        zstd chunk compression (rosbag2's MCAP storage compresses chunks, never messages).
+        zstd chunk compression of MCAP storage (rosbag2 compresses MCAP chunks, never single
+        messages); sqlite3 storage is written uncompressed.
     storage : {'mcap', 'sqlite3'}
         Storage plugin; ``mcap`` is Jazzy's default.
 
@@ -74,7 +77,7 @@ class BagWriter:
             raise BagError(f'bag storage {storage!r}: expected mcap or sqlite3')
         try:
             self._writer: Writer | None = Writer(self.path, version=9, storage_plugin=plugin)
-            if compress:
+            if compress and plugin is StoragePlugin.MCAP:
                 self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
             self._writer.open()
         except (WriterError, OSError) as err:
@@ -232,10 +235,13 @@ class BagReader:
     @property
     def custom_data(self) -> dict[str, str]:
         """``custom_data`` of ``metadata.yaml`` (empty for a bare ``.mcap`` or none stored)."""
-        data: dict[str, str] = {}
-        for reader in self._reader.readers:
-            data.update(getattr(getattr(reader, 'metadata', None), 'custom', None) or {})
-        return data
+        # Read from metadata.yaml itself: rosbags' reader does not expose custom_data.
+        metadata = self.path / 'metadata.yaml'
+        if not metadata.is_file():
+            return {}
+        info = yaml.safe_load(metadata.read_text(encoding='utf-8'))
+        custom = info.get('rosbag2_bagfile_information', {}).get('custom_data')
+        return {str(k): str(v) for k, v in (custom or {}).items()}
 
     def qos(self, topic: str) -> list['Qos']:
         """Offered QoS profiles stored for ``topic``."""
