@@ -75,6 +75,8 @@ def parse_sweep(options: Sequence[str]) -> list[tuple[str, ...]]:
     ParameterError
         An option without ``=`` or with an empty value.
     """
+    if not options:
+        return []
     axes = []
     for option in options:
         name, sep, rest = option.partition('=')
