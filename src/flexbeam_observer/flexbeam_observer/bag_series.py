@@ -39,6 +39,8 @@ TRUTH_TIP = topics.absolute(topics.TRUTH_TIP.name)
 ESTIMATE_TIP = topics.absolute(topics.ESTIMATE_TIP.name)
 TRUTH_WRENCH = topics.absolute(topics.TRUTH_ROOT_WRENCH.name)
 ESTIMATE_WRENCH = topics.absolute(topics.ESTIMATE_ROOT_WRENCH.name)
+# Recorded by flexbeam sil with measurement faults on (docs/design.md, robustness hooks).
+TRUTH_JOINTS = '/flexbeam/truth/joint_states'
 READ_TOPICS = (
     MEASUREMENT,
     COMMAND,
@@ -49,6 +51,7 @@ READ_TOPICS = (
     ESTIMATE_TIP,
     TRUTH_WRENCH,
     ESTIMATE_WRENCH,
+    TRUTH_JOINTS,
 )
 
 
@@ -160,7 +163,9 @@ def read_bag(
         for topic, bag_name in names.items():
             if bag_name not in present:
                 continue
-            expected = topics.by_name(topic).type
+            expected = (
+                topics.JOINT_STATES.type if topic == TRUTH_JOINTS else topics.by_name(topic).type
+            )
             if present[bag_name] != expected:
                 msg = f'{path}: topic {bag_name} has type {present[bag_name]}, expected {expected}'
                 raise BagError(msg)
@@ -181,6 +186,7 @@ class _Accumulator:
         self.measurement: list[conversions.JointSample] = []
         self.command: list[tuple[float, NDArray[np.float64]]] = []
         self.estimate_joints: list[conversions.JointSample] = []
+        self.truth_joints: list[conversions.JointSample] = []
         self.beams: dict[str, list[conversions.BeamField]] = {TRUTH_BEAM: [], ESTIMATE_BEAM: []}
         self.tips: dict[str, list[conversions.TipSample]] = {TRUTH_TIP: [], ESTIMATE_TIP: []}
         self.wrenches: dict[str, list[conversions.RootWrench]] = {
@@ -197,6 +203,8 @@ class _Accumulator:
                 self.command.append((t_ns / NS_PER_S, tau))
         elif topic == ESTIMATE_JOINTS:
             self.estimate_joints.append(conversions.joint_state_arrays(msg, self.joints))
+        elif topic == TRUTH_JOINTS:
+            self.truth_joints.append(conversions.joint_state_arrays(msg, self.joints))
         elif topic in self.beams:
             self.beams[topic].append(conversions.beam_cloud_arrays(msg))
         elif topic in self.tips:
@@ -208,12 +216,13 @@ class _Accumulator:
         sample = self.guard.convert(lambda: conversions.joint_state_arrays(msg, self.joints))
         if sample is None:
             return
-        arrays = {'position': sample.position}
-        if sample.velocity is not None:
-            arrays['velocity'] = sample.velocity
-        if sample.effort is not None:
-            arrays['effort'] = sample.effort
-        admission = self.guard.admit(sample.t, **arrays)
+        empty = np.empty(0)
+        admission = self.guard.admit(
+            sample.t,
+            position=sample.position,
+            velocity=empty if sample.velocity is None else sample.velocity,
+            effort=empty if sample.effort is None else sample.effort,
+        )
         if admission.verdict is Verdict.DROP:
             return
         if admission.verdict is Verdict.RESTART:
@@ -235,6 +244,7 @@ class _Accumulator:
             estimate_tip=_tip_series(self.tips[ESTIMATE_TIP]),
             truth_wrench=_wrench_series(self.wrenches[TRUTH_WRENCH]),
             estimate_wrench=_wrench_series(self.wrenches[ESTIMATE_WRENCH]),
+            truth_joints=_joint_series(self.truth_joints) if self.truth_joints else None,
         )
 
 
@@ -380,5 +390,5 @@ def write_with_estimates(
 def _contract_qos(name: str) -> QosProfile:
     try:
         return topics.by_name(name).qos
-    except KeyError:
+    except KeyError:  # e.g. /flexbeam/truth/joint_states, /rosout
         return DEFAULT

@@ -252,19 +252,24 @@ def compare(series: RunSeries) -> tuple[ErrorMetrics, ...]:
     Returns
     -------
     tuple[ErrorMetrics, ...]
-        θ̃ and dθ̃/dt (against the measured joint states), then, with a reference, ũ(t,l),
+        θ̃ and dθ̃/dt (against the true joint states if recorded, else the measured ones),
+        then, with a reference, ũ(t,l),
         EI ũ''(t,0), EI ũ'''(t,0) and the field error ‖ũ(t,·)‖/√l, each at the reference's
         stamps with the estimate interpolated linearly in time (exact at shared stamps).
     """
     out: list[ErrorMetrics] = []
-    joints, estimate = series.joints, series.estimate_joints
+    estimate = series.estimate_joints
     if estimate is None:
         return ()
-    theta_hat = _interp_rows(joints.t, estimate.t, estimate.position)
-    out.append(error_metrics('θ̃ = θ̂ − θ', 'rad', joints.t, theta_hat - joints.position))
-    if joints.velocity is not None and estimate.velocity is not None:
-        dtheta_hat = _interp_rows(joints.t, estimate.t, estimate.velocity)
-        out.append(error_metrics('dθ̃/dt', 'rad/s', joints.t, dtheta_hat - joints.velocity))
+    # Against the simulator's true joint states when the bag has them (measurement faults),
+    # else against the measurement: the true error in a clean simulation, the residual on a
+    # robot.
+    reference = series.truth_joints if series.truth_joints is not None else series.joints
+    theta_hat = _interp_rows(reference.t, estimate.t, estimate.position)
+    out.append(error_metrics('θ̃ = θ̂ − θ', 'rad', reference.t, theta_hat - reference.position))
+    if reference.velocity is not None and estimate.velocity is not None:
+        dtheta_hat = _interp_rows(reference.t, estimate.t, estimate.velocity)
+        out.append(error_metrics('dθ̃/dt', 'rad/s', reference.t, dtheta_hat - reference.velocity))
     truth_tip = series.truth_tip
     if truth_tip is None and series.truth_beam is not None:
         truth_tip = TimeSeries(series.truth_beam.t, series.truth_beam.u[:, -1])

@@ -116,6 +116,9 @@ class RunSeries:
         u(t,l) and û(t,l), values (n,) [m], /flexbeam/{truth,estimate}/tip.
     truth_wrench, estimate_wrench : WrenchSeries | None
         Root loads, /flexbeam/{truth,estimate}/root_wrench (truth may be a wrist F/T sensor).
+    truth_joints : JointSeries | None
+        True θ, θ̇ of the simulator, /flexbeam/truth/joint_states, recorded by ``flexbeam sil``
+        when measurement faults make /joint_states differ from the truth.
     """
 
     joint_names: tuple[str, ...]
@@ -128,6 +131,7 @@ class RunSeries:
     estimate_tip: TimeSeries | None = None
     truth_wrench: WrenchSeries | None = None
     estimate_wrench: WrenchSeries | None = None
+    truth_joints: JointSeries | None = None
 
     @property
     def duration(self) -> float:
