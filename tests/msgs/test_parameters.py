@@ -14,6 +14,7 @@ from flexbeam_msgs_py.parameters import (
     build_parameters,
     load_parameters,
     parse_override,
+    parse_params_text,
     read_params_file,
     to_ros_yaml,
 )
@@ -212,6 +213,14 @@ def test_bad_params_file(tmp_path: Path, text: str, match: str) -> None:
     path.write_text(text)
     with pytest.raises(ParameterError, match=match):
         load_parameters(path)
+
+
+def test_params_text_as_stored_in_a_bag() -> None:
+    text = to_ros_yaml(load_parameters(None, ['beam.modes:=5']))
+    given = parse_params_text(text, source="bag custom_data 'flexbeam.parameters'")
+    assert build_parameters(given)['beam.modes'] == 5
+    with pytest.raises(ParameterError, match=r"^bag custom_data '[^']*': top level"):
+        parse_params_text('[1]', source="bag custom_data 'flexbeam.parameters'")
 
 
 def test_missing_params_file(tmp_path: Path) -> None:

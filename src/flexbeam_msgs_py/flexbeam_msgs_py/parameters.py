@@ -516,45 +516,55 @@ def parse_override(text: str) -> tuple[str, Any]:
 
 
 def read_params_file(path: str | Path, node_name: str | None = None) -> dict[str, Any]:
-    """Read a ROS 2 params file into dotted names.
+    """Read a ROS 2 params file into dotted names (see :func:`parse_params_text`)."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding='utf-8')
+    except OSError as err:
+        raise ParameterError(f'params file {path}: cannot read ({err.strerror})') from None
+    return parse_params_text(text, node_name, source=f'params file {path}')
+
+
+def parse_params_text(
+    text: str, node_name: str | None = None, source: str = 'params text',
+) -> dict[str, Any]:
+    """Parse the text of a ROS 2 params file into dotted names.
 
     Parameters
     ----------
-    path : str or Path
-        YAML file with top-level node keys (``/**``, ``plant``, ``/ns/plant``), each holding
+    text : str
+        YAML with top-level node keys (``/**``, ``plant``, ``/ns/plant``), each holding
         ``ros__parameters``; nested maps become dotted names.
     node_name : str or None
         If given, ``/**`` sections are merged first, then sections naming this node (with or
         without namespace and leading slash); other nodes' sections are ignored. If None,
         every section is merged (``/**`` first) and two sections that disagree on a value
         are an error.
+    source : str
+        Where the text comes from, for error messages (e.g. a bag's ``custom_data``).
 
     Returns
     -------
     dict
         Values by dotted name, not yet validated.
     """
-    path = Path(path)
     try:
-        document = yaml.safe_load(path.read_text(encoding='utf-8'))
-    except OSError as err:
-        raise ParameterError(f'params file {path}: cannot read ({err.strerror})') from None
+        document = yaml.safe_load(text)
     except yaml.YAMLError as err:
-        raise ParameterError(f'params file {path}: not valid YAML ({err})') from None
+        raise ParameterError(f'{source}: not valid YAML ({err})') from None
     if document is None:
         return {}
     if not isinstance(document, dict):
-        raise ParameterError(f'params file {path}: top level must map node names to sections')
+        raise ParameterError(f'{source}: top level must map node names to sections')
     wildcard: list[tuple[str, dict[str, Any]]] = []
     named: list[tuple[str, dict[str, Any]]] = []
     for key, section in document.items():
         if not isinstance(section, dict) or 'ros__parameters' not in section:
-            raise ParameterError(
-                f'params file {path}: section {key!r} has no ros__parameters map')
+            raise ParameterError(f'{source}: section {key!r} has no ros__parameters map')
         target = wildcard if str(key) in ('/**', '**') else named
         if target is named and node_name is not None and not _names_node(str(key), node_name):
             continue
-        target.append((str(key), _flatten(section['ros__parameters'], '', path)))
+        target.append((str(key), _flatten(section['ros__parameters'], '', source)))
     merged: dict[str, Any] = {}
     for _key, values in wildcard:
         merged.update(values)
@@ -563,7 +573,7 @@ def read_params_file(path: str | Path, node_name: str | None = None) -> dict[str
         for name, value in values.items():
             if node_name is None and name in origin and merged[name] != value:
                 raise ParameterError(
-                    f'params file {path}: parameter {name} differs between sections '
+                    f'{source}: parameter {name} differs between sections '
                     f'{origin[name]!r} and {key!r}; pass the node name')
             merged[name] = value
             origin[name] = key
@@ -575,14 +585,14 @@ def _names_node(key: str, node_name: str) -> bool:
     return key.strip('/').split('/')[-1] == node_name.strip('/').split('/')[-1]
 
 
-def _flatten(tree: Any, prefix: str, path: Path) -> dict[str, Any]:
+def _flatten(tree: Any, prefix: str, source: str) -> dict[str, Any]:
     if not isinstance(tree, dict):
-        raise ParameterError(f'params file {path}: ros__parameters must be a map')
+        raise ParameterError(f'{source}: ros__parameters must be a map')
     flat: dict[str, Any] = {}
     for key, value in tree.items():
         name = f'{prefix}{key}'
         if isinstance(value, dict):
-            flat.update(_flatten(value, name + '.', path))
+            flat.update(_flatten(value, name + '.', source))
         else:
             flat[name] = value
     return flat
