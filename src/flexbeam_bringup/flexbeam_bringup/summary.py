@@ -17,6 +17,8 @@ FloatArray = npt.NDArray[np.float64]
 
 #: Time at which the paper claims the observer has converged ("within 4 s") [s].
 OBSERVER_CHECK_TIME_S = 4.0
+#: Tip deflection threshold of the settling time [m] (issue 4: "stays below 1 mm").
+TIP_SETTLE_THRESHOLD_M = 1e-3
 
 
 @dataclass(frozen=True)
@@ -46,6 +48,15 @@ class RunSummary:
         Simulated time reached [s].
     steps : int
         Control periods simulated.
+    tip_settle_time_s : float
+        Time from which |u(t, l)| stays below 1 mm up to the end [s] (0 if it never exceeds
+        it; the end time if it is still above).
+    max_root_shear_n : float
+        max over the run of |EI u'''(t, 0)| (force summation) [N].
+    dropped_samples : int
+        JointState samples lost to ``faults.*`` (0 without faults).
+    actuator_saturation_count : int
+        Periods in which ``faults.actuator_torque_limits`` clipped the torque.
     """
 
     final_error_rad: float
@@ -58,6 +69,10 @@ class RunSummary:
     interrupted: bool
     simulated_time_s: float
     steps: int
+    tip_settle_time_s: float
+    max_root_shear_n: float
+    dropped_samples: int
+    actuator_saturation_count: int
 
     def to_json(self) -> str:
         """Return the summary as a JSON object (keys as the attribute names)."""
@@ -76,10 +91,15 @@ class RunSummary:
             ('final |u(t,l)|', fmt(self.final_tip_deflection_m, 'm')),
             ('observer |θ̂ − θ| at 4 s', fmt(self.observer_error_rad_4s, 'rad')),
             ('observer |θ̂ − θ| at end', fmt(self.observer_error_rad_final, 'rad')),
+            ('|u(t,l)| < 1 mm from', fmt(self.tip_settle_time_s, 's')),
+            ('max |EI u‴(t,0)|', fmt(self.max_root_shear_n, 'N')),
             ('torque saturations', f'{self.saturation_count} periods'),
             ('real-time factor', f'{self.real_time_factor:.3g}'),
             ('interrupted', 'yes' if self.interrupted else 'no'),
         ]
+        if self.dropped_samples or self.actuator_saturation_count:
+            rows.insert(-2, ('dropped JointStates', f'{self.dropped_samples}'))
+            rows.insert(-2, ('actuator saturations', f'{self.actuator_saturation_count}'))
         width = max(len(name) for name, _ in rows)
         return '\n'.join(f'{name:<{width}}  {value}' for name, value in rows) + '\n'
 
@@ -103,8 +123,12 @@ class SummaryTracker:
         self._observer_error_4s: float | None = None
         self._t = 0.0
         self._steps = 0
+        self._last_above = -math.inf
+        self._max_shear = 0.0
+        self._period = math.nan
 
-    def observe(self, t: float, theta: FloatArray, theta_hat: FloatArray, tip: float) -> None:
+    def observe(self, t: float, theta: FloatArray, theta_hat: FloatArray | None, tip: float,
+                root_shear: float) -> None:
         """
         Record the state at one sampling instant.
 
@@ -114,15 +138,24 @@ class SummaryTracker:
             Simulation time [s].
         theta : ndarray, shape (3,)
             True joint angles θ [rad].
-        theta_hat : ndarray, shape (3,)
-            Observer's joint angles θ̂ [rad].
+        theta_hat : ndarray, shape (3,), or None
+            Observer's joint angles θ̂ [rad]; None before the first estimate.
         tip : float
             True tip deflection u(t, l) [m].
+        root_shear : float
+            True root shear EI u'''(t, 0) [N].
         """
+        if self._steps > 0 and math.isnan(self._period):
+            self._period = t - self._t
         self._t = t
         self._last_tip = abs(tip)
         self._max_tip = max(self._max_tip, self._last_tip)
+        if self._last_tip >= TIP_SETTLE_THRESHOLD_M:
+            self._last_above = t
+        self._max_shear = max(self._max_shear, abs(root_shear))
         self._last_error = float(np.linalg.norm(theta - self._theta_d))
+        if theta_hat is None:
+            return
         self._last_observer_error = float(np.linalg.norm(theta_hat - theta))
         # The first sample at or after 4 s (the sampling grid hits 4 s up to round-off).
         if self._observer_error_4s is None and t >= OBSERVER_CHECK_TIME_S - 1e-9:
@@ -132,7 +165,8 @@ class SummaryTracker:
         """Count one simulated control period."""
         self._steps += 1
 
-    def finish(self, saturation_count: int, wall_time_s: float, interrupted: bool) -> RunSummary:
+    def finish(self, saturation_count: int, wall_time_s: float, interrupted: bool,
+               dropped_samples: int = 0, actuator_saturation_count: int = 0) -> RunSummary:
         """
         Return the summary of the run so far.
 
@@ -144,7 +178,16 @@ class SummaryTracker:
             Wall-clock time spent in the loop [s].
         interrupted : bool
             Whether the run was stopped early by a signal.
+        dropped_samples, actuator_saturation_count : int
+            Counters of the fault pipeline.
         """
+        if self._last_above == -math.inf:
+            settle = 0.0
+        elif self._last_above >= self._t or math.isnan(self._period):
+            settle = self._t
+        else:
+            # Still above at the last sample ≥ 1 mm; below from the next sample on.
+            settle = self._last_above + self._period
         rtf = self._t / max(wall_time_s, 1e-9)
         return RunSummary(
             final_error_rad=self._last_error,
@@ -157,4 +200,8 @@ class SummaryTracker:
             interrupted=bool(interrupted),
             simulated_time_s=self._t,
             steps=self._steps,
+            tip_settle_time_s=settle,
+            max_root_shear_n=self._max_shear,
+            dropped_samples=int(dropped_samples),
+            actuator_saturation_count=int(actuator_saturation_count),
         )

@@ -12,6 +12,16 @@ The paper leaves e undefined; e = θ − θd is the only reading consistent with
 (``componentwise``). τ_b is the beam-damping term of ``controller.variant: damping``
 (:mod:`flexbeam_controller.damping_design`).
 
+The algebraic loop of the k3 term (model notes 7): F̂ comes from the observer's accelerations,
+which depend on the torque, which depends on F̂. The estimate is computed with the torque held
+over the interval ending at its sample time; fed back as it is, a sampled loop iterates
+F̂_k = F̂(τ_{k−1}) with a loop gain 2 k3 |θ̇| ‖F̂‖ ‖∂F̂/∂τ‖ that exceeds 1 in the paper's
+transient (k3 = 10), and the torque chatters and diverges. Given the torque the estimate was
+computed with, :meth:`Controller.torque` removes it: F̂ is affine in τ, F̂(τ) = F̂_est +
+J (τ − τ_est) with J = ∂F̂/∂τ from the design model's mass blocks, and eq. 51 is solved for the
+consistent pair (τ, F̂) at the sample: in closed form for the norm form (the smaller root of
+|v|² s² − (1 + 2a'·v) s + |a'|² = 0, s = ‖F̂‖²) and by Newton's method componentwise.
+
 ``controller.gravity: matched`` adds the beam's weight G_beam(θ) to G (A19-A21 leave it out,
 model notes 4.1/12) and lets k3 act on the dynamic part of F̂ only: F̂ minus the static root
 load of the beam hanging under its weight at the current pose, since at rest F̂ equals that
@@ -159,8 +169,40 @@ class Controller:
         moment, shear = m.root_loads(x, np.zeros(3), np.zeros(m.n_modes))
         return m.F(theta, moment / m.EI, shear / m.EI)
 
+    def load_sensitivity(self, theta: FloatArray, q: FloatArray) -> FloatArray:
+        """
+        J = ∂F̂/∂τ: how the force-summation joint load responds to the joint torque.
+
+        The accelerations are affine in τ (M(x) ẍ = r + [τ; 0]) and the root loads linear in
+        the accelerations, so unit torques give J exactly (no difference step).
+
+        Parameters
+        ----------
+        theta : numpy.ndarray
+            θ where the coefficients are evaluated (the measured θ) [rad], shape (3,).
+        q : numpy.ndarray
+            Modal coordinates [m] (the mass matrix depends on q only with the extra terms).
+
+        Returns
+        -------
+        numpy.ndarray
+            J [1], shape (3, 3).
+        """
+        m = self.model
+        x = m.state(theta, q)
+        zero = np.zeros(3)
+        dq = np.zeros(m.n_modes)
+
+        def load(tau: FloatArray) -> FloatArray:
+            ddth, ddq = m.accelerations(theta, q, zero, dq, tau)
+            moment, shear = m.root_loads(x, ddth, ddq)
+            return m.F(theta, moment / m.EI, shear / m.EI)
+
+        base = load(zero)
+        return np.stack([load(unit) - base for unit in np.eye(3)], axis=1)
+
     def law(self, theta: FloatArray, dtheta: FloatArray, q: FloatArray, dq: FloatArray,
-            joint_load: FloatArray) -> FloatArray:
+            joint_load: FloatArray, load_sensitivity: FloatArray | None = None) -> FloatArray:
         """
         Unsaturated torque of eq. 51 (+ τ_b) for given measurement and beam estimate.
 
@@ -171,7 +213,10 @@ class Controller:
         q, dq : numpy.ndarray
             Beam estimate q̂ [m], q̂̇ [m/s], shape (N,) (used by the damping term only).
         joint_load : numpy.ndarray
-            F̂ [N m], shape (3,).
+            F̂ [N m], shape (3,): at τ = 0 if ``load_sensitivity`` is given (then the loop of
+            the k3 term is solved), else as estimated.
+        load_sensitivity : numpy.ndarray, optional
+            J = ∂F̂/∂τ, shape (3, 3) (:meth:`load_sensitivity`).
 
         Returns
         -------
@@ -180,19 +225,23 @@ class Controller:
         """
         e = theta - self.theta_d
         tau = self.gravity_torque(theta) - self.k1 * e - self.k2 * dtheta
+        if self.beam_gain is not None:
+            tau = tau - self.beam_gain @ np.concatenate((q, dq))
         load = joint_load
         if self.gravity == 'matched':
             load = joint_load - self.static_joint_load(theta)
+        w = self.k3 * dtheta
+        if load_sensitivity is not None:
+            # F̂ = a' − J (w ∘ g(F̂)) with a' the load under the k3-free torque.
+            load = _solve_k3_loop(load + load_sensitivity @ tau, load_sensitivity, w,
+                                  self.k3_form)
         if self.k3_form == 'norm':
-            tau = tau - float(load @ load) * self.k3 * dtheta
-        else:
-            tau = tau - self.k3 * dtheta * load**2
-        if self.beam_gain is not None:
-            tau = tau - self.beam_gain @ np.concatenate((q, dq))
-        return tau
+            return tau - float(load @ load) * w
+        return tau - w * load**2
 
     def torque(self, estimate: BeamEstimate, theta: FloatArray, dtheta: FloatArray,
-               t: float | None = None) -> FloatArray:
+               t: float | None = None,
+               estimate_torque: FloatArray | None = None) -> FloatArray:
         """
         Joint torque command for the measurement (θ, θ̇) and the observer's estimate.
 
@@ -205,6 +254,10 @@ class Controller:
         t : float, optional
             Current time [s]. If given and the estimate is older than ``controller.timeout``,
             the estimate is not used (PD + G alone, the watchdog of the controller node).
+        estimate_torque : numpy.ndarray, optional
+            The torque the estimate's accelerations (hence F̂) were computed with [N m]. If
+            given, the algebraic loop of the k3 term is solved (module docstring); if not,
+            F̂ is used as estimated.
 
         Returns
         -------
@@ -216,8 +269,12 @@ class Controller:
         stale = t is not None and t - estimate.t > self.timeout
         if stale:
             tau = self._pd_gravity(theta, dtheta)
-        else:
+        elif estimate_torque is None:
             tau = self.law(theta, dtheta, estimate.q, estimate.dq, estimate.joint_load)
+        else:
+            sens = self.load_sensitivity(theta, estimate.q)
+            free_load = estimate.joint_load - sens @ np.asarray(estimate_torque, dtype=np.float64)
+            tau = self.law(theta, dtheta, estimate.q, estimate.dq, free_load, sens)
         if not np.all(np.isfinite(tau)):
             # A diverged estimate must not reach the actuators: fall back to the terms that
             # need no estimate, and to zero torque if even the measurement is not finite.
@@ -234,3 +291,28 @@ class Controller:
         result: FloatArray = (self.gravity_torque(theta) - self.k1 * (theta - self.theta_d)
                               - self.k2 * dtheta)
         return result
+
+
+def _solve_k3_loop(load0: FloatArray, sens: FloatArray, w: FloatArray, form: str) -> FloatArray:
+    # Solve F = load0 − J (w ∘ g(F)), g = ‖F‖² 1 (norm) or F ∘ F (componentwise).
+    if form == 'norm':
+        v = sens @ w
+        vv = float(v @ v)
+        aa = float(load0 @ load0)
+        b = 1.0 + 2.0 * float(load0 @ v)
+        disc = b * b - 4.0 * vv * aa
+        if vv == 0.0:
+            return load0
+        # Smaller root in the cancellation-free form; without a real root (weak loops only
+        # are solvable, model notes 7) take the s closest to one, the parabola's vertex.
+        s = 2.0 * aa / (b + np.sqrt(disc)) if disc >= 0.0 and b > 0.0 else max(b, 0.0) / (2 * vv)
+        result: FloatArray = load0 - s * v
+        return result
+    load = load0.copy()
+    for _ in range(20):
+        residual = load - load0 + sens @ (w * load**2)
+        step = np.linalg.solve(np.eye(3) + 2.0 * sens * (w * load)[None, :], residual)
+        load = load - step
+        if np.max(np.abs(step)) <= 1e-12 * (1.0 + np.max(np.abs(load))):
+            break
+    return load

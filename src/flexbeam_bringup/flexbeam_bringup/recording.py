@@ -1,0 +1,125 @@
+"""Recording of the embedded closed loop to a rosbag2 bag, one topic of the contract each.
+
+Every message is built by :mod:`flexbeam_msgs_py.conversions`, the functions the nodes publish
+with, and serialised to CDR once; the bytes written are the bytes a node would put on the wire.
+Full-rate topics (JointState, command, clock, estimated joints) are written every control
+period, the field topics (beam clouds, tips, root wrenches) every ``field_stride`` periods.
+The bag is streamed (:class:`flexbeam_msgs_py.bag.BagWriter`), so memory does not grow with the
+run's duration.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from flexbeam_msgs_py import conversions, topics
+from flexbeam_msgs_py.bag import BagWriter
+from flexbeam_msgs_py.messages import serialize
+
+FloatArray = NDArray[np.float64]
+
+#: Custom-data key of the run's parameters in ``metadata.yaml`` (read by ``flexbeam eval``).
+PARAMETERS_KEY = 'flexbeam.parameters'
+
+
+def field_stride(rate_hz: float, field_rate_hz: float) -> int:
+    """
+    Control periods between two field samples: round(sim.rate_hz / sim.field_rate_hz).
+
+    Parameters
+    ----------
+    rate_hz : float
+        Control rate [Hz].
+    field_rate_hz : float
+        Field topic rate [Hz], at most ``rate_hz``.
+
+    Returns
+    -------
+    int
+        Stride ≥ 1 (the field rate is the nearest integer divisor of the control rate).
+    """
+    return max(1, round(rate_hz / field_rate_hz))
+
+
+class Recorder:
+    """
+    The bag of one ``flexbeam sil`` run.
+
+    Parameters
+    ----------
+    path : str or Path
+        Bag directory (must not exist unless ``overwrite``).
+    overwrite : bool
+        Replace an existing bag directory.
+    joints : sequence of str
+        Joint names of the JointStates (parameter ``joints``).
+    parameters_yaml : str
+        The run's parameters as a ROS 2 params file, stored in ``custom_data``.
+    truth_joint_states : bool
+        Also record ``/flexbeam/truth/joint_states`` (true θ, θ̇, applied τ), for runs whose
+        ``/joint_states`` carries faulty sensor data.
+    """
+
+    #: Recorded topic of the true joint states under measurement faults.
+    TRUTH_JOINT_STATES = '/flexbeam/truth/joint_states'
+
+    def __init__(self, path: str | Path, *, overwrite: bool, joints: Sequence[str],
+                 parameters_yaml: str, truth_joint_states: bool = False) -> None:
+        self.bag = BagWriter(path, overwrite=overwrite)
+        self.joints = tuple(joints)
+        self._names = {topic: topics.absolute(topic.name) for topic in topics.TOPICS}
+        for topic, name in self._names.items():
+            self.bag.add_topic(name, topic.type, topic.qos)
+        self.truth_joint_states = truth_joint_states
+        if truth_joint_states:
+            self.bag.add_topic(self.TRUTH_JOINT_STATES, topics.JOINT_STATES.type,
+                               topics.JOINT_STATES.qos)
+        self.bag.set_custom_data(PARAMETERS_KEY, parameters_yaml)
+
+    @property
+    def path(self) -> Path:
+        """The bag directory."""
+        return self.bag.path
+
+    @property
+    def counts(self) -> dict[str, int]:
+        """Messages written per topic so far."""
+        return dict(self.bag.counts)
+
+    def write(self, topic: topics.Topic, t: float, msg: Any) -> bytes:
+        """
+        Serialise ``msg`` and write it on a contract topic at receive time t.
+
+        Parameters
+        ----------
+        topic : Topic
+            Contract topic.
+        t : float
+            Simulation time [s], the bag's receive time (and the message stamp).
+        msg : message
+            A message of ``topic.type``.
+
+        Returns
+        -------
+        bytes
+            The CDR bytes written (what a subscriber would receive).
+        """
+        data = serialize(msg, topic.type)
+        self.bag.write_raw(self._names[topic], conversions.seconds_to_ns(t), data)
+        return data
+
+    def write_truth_joint_state(self, t: float, theta: FloatArray, dtheta: FloatArray,
+                                tau: FloatArray) -> None:
+        """Write the true joint state on ``/flexbeam/truth/joint_states``."""
+        msg = conversions.joint_state_msg(t, self.joints, theta, dtheta, tau)
+        self.bag.write_raw(self.TRUTH_JOINT_STATES, conversions.seconds_to_ns(t),
+                           serialize(msg, topics.JOINT_STATES.type))
+
+    def close(self) -> None:
+        """Finish the bag (MCAP summary, metadata.yaml); idempotent and signal-safe."""
+        self.bag.close()

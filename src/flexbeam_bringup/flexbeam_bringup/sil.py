@@ -1,0 +1,359 @@
+"""``flexbeam sil``: plant, observer and controller in one process, in lockstep, recorded.
+
+``flexbeam sil [--params-file F] [-p NAME:=VALUE ...] [--duration S] [--bag DIR | --no-bag]
+[--overwrite] [--summary-json FILE] [--no-progress] [--plots DIR]`` runs the paper's scenario
+(section 8 of the model notes; 10 s by default) and leaves a rosbag2 bag (version 9, MCAP,
+zstd) under ``bags/`` (default ``bags/sil_<UTC date-time>``, rosbag2's own naming pattern).
+
+Timing: one period of delay, as a real loop has
+------------------------------------------------
+At step k, t_k = k / sim.rate_hz:
+
+1. the plant's JointState at t_k carries θ(t_k), θ̇(t_k) and, as effort, the torque the plant
+   holds over [t_k, t_{k+1}]: the command computed at t_{k-1} (``sim.no_command_torque``
+   before the first one);
+2. the message is built and serialised by the same conversions the nodes use; the observer
+   gets the arrays decoded from those bytes (eqs. 22-25; its held torque over
+   [t_{k-1}, t_k] is then exactly the plant's);
+3. the controller computes τ_k from the estimate (eq. 51) and publishes it, stamped t_k;
+4. the plant steps over [t_k, t_{k+1}] with the held torque; τ_k is held from t_{k+1} on.
+
+A command thus acts one period after the sample it was computed from, as when the nodes run
+over ROS 2 (the command arrives while the plant is stepping). The run records the samples
+k = 0 … K (K = duration · rate), so the last sample is at t = duration.
+
+Recording: every contract topic (``flexbeam_msgs_py.topics``); the field topics every
+round(sim.rate_hz / sim.field_rate_hz) periods, the rest every period. SIGINT or SIGTERM stops
+the loop between two periods; the bag is then closed with every period simulated so far, the
+summary says ``interrupted`` and the exit code is 130 or 143.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable, Iterator, Mapping
+import contextlib
+from dataclasses import dataclass
+import datetime
+from pathlib import Path
+import signal
+import sys
+import time
+from types import FrameType
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from flexbeam_bringup.progress import ProgressBar
+from flexbeam_bringup.recording import Recorder, field_stride
+from flexbeam_bringup.summary import RunSummary, SummaryTracker
+from flexbeam_controller.controller import Controller
+from flexbeam_msgs_py import conversions, topics
+from flexbeam_msgs_py.cli_options import add_parameter_options, parameters_from_args
+from flexbeam_msgs_py.messages import deserialize, serialize
+from flexbeam_observer.estimate import Estimate
+from flexbeam_observer.observer import Observer
+from flexbeam_sim.faults import FaultPipeline
+from flexbeam_sim.model import ArmBeamModel, ModelParams
+from flexbeam_sim.plant import Plant
+
+FloatArray = NDArray[np.float64]
+
+#: Where bags go when ``--bag`` is not given.
+DEFAULT_BAG_ROOT = Path('bags')
+#: Exit codes of a run stopped by a signal (128 + signal number, as shells report them).
+EXIT_CODES = {signal.SIGINT: 130, signal.SIGTERM: 143}
+
+BeamSource = Literal['observer', 'truth']
+
+
+@dataclass(frozen=True)
+class TruthEstimate:
+    """
+    The plant's true beam state in the shape of an estimate, for (51) fed with the truth.
+
+    Attributes
+    ----------
+    t : float
+        Time [s].
+    theta, q, dq : numpy.ndarray
+        True θ [rad], q [m], q̇ [m/s].
+    joint_load : numpy.ndarray
+        True F = F(θ, u''(0), u'''(0)) by force summation [N m].
+    """
+
+    t: float
+    theta: FloatArray
+    q: FloatArray
+    dq: FloatArray
+    joint_load: FloatArray
+
+
+class ClosedLoop:
+    """
+    Plant, observer and controller of one run, stepped in lockstep (module docstring).
+
+    Parameters
+    ----------
+    params : Mapping[str, Any]
+        Validated parameters (``flexbeam_msgs_py.parameters.load_parameters``).
+    beam_source : {'observer', 'truth'}
+        What the controller's F̂, q̂, q̂̇ come from: the observer (the paper's loop) or the
+        plant's true beam state (for the comparison of docs/controller.md). The observer runs
+        in both cases and is recorded.
+    """
+
+    def __init__(self, params: Mapping[str, Any], beam_source: BeamSource = 'observer') -> None:
+        self.params = params
+        self.plant_model = ArmBeamModel(ModelParams.from_parameters(params))
+        self.design_model = ArmBeamModel(ModelParams.from_parameters(params, 'observer'))
+        self.plant = Plant.from_parameters(params, self.plant_model)
+        self.observer = Observer(self.design_model, params)
+        self.controller = Controller(self.design_model, params)
+        self.faults = FaultPipeline.from_parameters(params)
+        self.beam_source = beam_source
+        self.joints = tuple(params['joints'])
+        self.rate_hz = float(params['sim.rate_hz'])
+        self.stride = field_stride(self.rate_hz, float(params['sim.field_rate_hz']))
+        self.sample_points = np.linspace(0.0, self.plant_model.l,
+                                         int(params['beam.sample_points']))
+        _, theta0, _ = self.plant.measurement()
+        if params['sim.no_command_torque'] == 'gravity':
+            self.held = self.plant_model.G(theta0)
+        else:
+            self.held = np.zeros(3)
+        self.estimate: Estimate | None = None
+        # The torque the observer's accelerations (hence F̂) used: the effort of the
+        # previous sample (of this one at the first); the controller solves the k3 loop with it.
+        self._estimate_torque: FloatArray | None = None
+        self._last_effort: FloatArray | None = None
+        self.command = self.held.copy()
+
+    def steps_for(self, duration: float) -> int:
+        """Return the number K of plant steps of a run of ``duration`` [s] (duration · rate)."""
+        return round(duration * self.rate_hz)
+
+    def run(
+        self,
+        duration: float,
+        recorder: Recorder | None = None,
+        progress: ProgressBar | None = None,
+        should_stop: Callable[[], bool] = lambda: False,
+    ) -> RunSummary:
+        """
+        Run the loop for ``duration`` seconds, or until ``should_stop()`` is true.
+
+        Parameters
+        ----------
+        duration : float
+            Simulated time [s].
+        recorder : Recorder, optional
+            Bag to record to (messages are built and serialised in any case).
+        progress : ProgressBar, optional
+            Progress display.
+        should_stop : callable, optional
+            Polled between two periods (the signal flag of the CLI).
+
+        Returns
+        -------
+        RunSummary
+            The run's figures; ``interrupted`` if ``should_stop`` ended it.
+        """
+        tracker = SummaryTracker(self.controller.theta_d)
+        n_steps = self.steps_for(duration)
+        interrupted = False
+        start = time.perf_counter()
+        for k in range(n_steps + 1):
+            if should_stop():
+                interrupted = True
+                break
+            self._sample(k, recorder, tracker)
+            if progress is not None:
+                progress.update(self.plant.t)
+            if k == n_steps:
+                break
+            self.plant.step(self.held)
+            tracker.count_step()
+            self.held = self.faults.actuation.apply(self.command)
+        wall = time.perf_counter() - start
+        if progress is not None:
+            progress.close(self.plant.t)
+        return tracker.finish(self.controller.saturation_count, wall, interrupted,
+                              dropped_samples=self.faults.measurement.dropped,
+                              actuator_saturation_count=self.faults.actuation.saturated)
+
+    def _sample(self, k: int, recorder: Recorder | None, tracker: SummaryTracker) -> None:
+        # Steps 1-3 of the module docstring at t_k, and the recording of that instant.
+        t, theta, dtheta = self.plant.measurement()
+        sample = self.faults.measurement.sample(t, theta, dtheta, self.held)
+        measured: conversions.JointSample | None = None
+        if sample is not None:
+            msg = conversions.joint_state_msg(sample.t, self.joints, sample.position,
+                                              sample.velocity, sample.effort)
+            data = (recorder.write(topics.JOINT_STATES, sample.t, msg) if recorder is not None
+                    else serialize(msg, topics.JOINT_STATES.type))
+            # The observer reads what a subscriber would: the arrays decoded from the bytes.
+            measured = conversions.joint_state_arrays(
+                deserialize(data, topics.JOINT_STATES.type), self.joints)
+            effort = measured.effort if measured.effort is not None else self.held
+            self.estimate = self.observer.update(measured.t, measured.position,
+                                                 measured.velocity, effort)
+            self._estimate_torque = effort if self._last_effort is None else self._last_effort
+            self._last_effort = effort
+            if recorder is not None:
+                recorder.write(topics.ESTIMATE_JOINT_STATES, measured.t,
+                               conversions.joint_state_msg(measured.t, self.joints,
+                                                           self.estimate.theta,
+                                                           self.estimate.dtheta))
+        truth = self.plant.truth(self.sample_points)
+        if self.estimate is not None and measured is not None:
+            velocity = measured.velocity if measured.velocity is not None else \
+                self.estimate.dtheta
+            if self.beam_source == 'observer':
+                beam: Estimate | TruthEstimate = self.estimate
+                used = self._estimate_torque
+            else:
+                beam = self._truth_estimate(t, theta, truth.root_moment, truth.root_shear)
+                used = self.plant.tau
+            self.command = self.controller.torque(beam, measured.position, velocity, t=t,
+                                                  estimate_torque=used)
+        if recorder is not None:
+            recorder.write(topics.EFFORT_COMMAND, t, conversions.effort_command_msg(self.command))
+            recorder.write(topics.CLOCK_TOPIC, t, conversions.clock_msg(t))
+            if recorder.truth_joint_states:
+                recorder.write_truth_joint_state(t, theta, dtheta, self.held)
+            if k % self.stride == 0:
+                self._record_fields(recorder, t, truth)
+        tracker.observe(t, theta, None if self.estimate is None else self.estimate.theta,
+                        truth.tip, truth.root_shear)
+
+    def _truth_estimate(self, t: float, theta: FloatArray, moment: float,
+                        shear: float) -> TruthEstimate:
+        m, x = self.plant_model, self.plant.state
+        n = m.n_dof
+        load = m.F(theta, moment / m.EI, shear / m.EI)
+        return TruthEstimate(t=t, theta=theta, q=x[3:n].copy(), dq=x[n + 3:].copy(),
+                             joint_load=load)
+
+    def _record_fields(self, recorder: Recorder, t: float, truth: Any) -> None:
+        length = self.plant_model.l
+        recorder.write(topics.TRUTH_BEAM, t,
+                       conversions.beam_cloud_msg(t, self.sample_points, truth.u, truth.u_dot))
+        recorder.write(topics.TRUTH_TIP, t, conversions.tip_msg(t, length, truth.tip))
+        recorder.write(topics.TRUTH_ROOT_WRENCH, t,
+                       conversions.root_wrench_msg(t, truth.root_moment, truth.root_shear))
+        est = self.estimate
+        if est is None:
+            return
+        r = self.sample_points
+        recorder.write(topics.ESTIMATE_BEAM, est.t,
+                       conversions.beam_cloud_msg(est.t, r, est.deflection(r),
+                                                  est.deflection_rate(r)))
+        recorder.write(topics.ESTIMATE_TIP, est.t,
+                       conversions.tip_msg(est.t, length, est.tip_deflection))
+        recorder.write(topics.ESTIMATE_ROOT_WRENCH, est.t,
+                       conversions.root_wrench_msg(est.t, est.root_moment, est.root_shear))
+
+
+def default_bag_path(now: datetime.datetime | None = None) -> Path:
+    """Return ``bags/sil_YYYY_MM_DD-HH_MM_SS`` (UTC), rosbag2's default naming pattern."""
+    now = now or datetime.datetime.now(datetime.UTC)
+    return DEFAULT_BAG_ROOT / now.strftime('sil_%Y_%m_%d-%H_%M_%S')
+
+
+class _StopFlag:
+    """Set by SIGINT/SIGTERM; the loop polls it between two periods."""
+
+    def __init__(self) -> None:
+        self.signal: signal.Signals | None = None
+
+    def __call__(self) -> bool:
+        return self.signal is not None
+
+    def handle(self, signum: int, frame: FrameType | None) -> None:
+        self.signal = signal.Signals(signum)
+
+
+@contextlib.contextmanager
+def _signals_stop(flag: _StopFlag) -> Iterator[None]:
+    previous = {sig: signal.signal(sig, flag.handle) for sig in EXIT_CODES}
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def _duration(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = float('nan')
+    if not value > 0.0 or value == float('inf'):
+        msg = f'must be a positive number of seconds, got {text!r}'
+        raise argparse.ArgumentTypeError(msg)
+    return value
+
+
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Add ``sil`` to the ``flexbeam`` dispatcher."""
+    parser = subparsers.add_parser(
+        'sil', help='run plant, observer and controller in lockstep and record a bag',
+        description='Run the closed loop (plant → observer → controller → plant) in one '
+                    'process and record every contract topic to a rosbag2 bag (MCAP, zstd).')
+    add_parameter_options(parser)
+    parser.add_argument('--duration', type=_duration, default=10.0, metavar='S',
+                        help='simulated time [s] (default 10, the paper scenario)')
+    bag = parser.add_mutually_exclusive_group()
+    bag.add_argument('--bag', type=Path, default=None, metavar='DIR',
+                     help='bag directory (default bags/sil_<UTC date-time>)')
+    bag.add_argument('--no-bag', action='store_true', help='record nothing')
+    parser.add_argument('--overwrite', action='store_true',
+                        help='replace an existing bag directory')
+    parser.add_argument('--summary-json', type=Path, default=None, metavar='FILE',
+                        help='also write the summary as JSON to FILE')
+    parser.add_argument('--no-progress', action='store_true',
+                        help='no progress bar (it is drawn only on a terminal anyway)')
+    parser.add_argument('--plots', type=Path, default=None, metavar='DIR',
+                        help="write the paper's figures of the bag to DIR (needs matplotlib)")
+    parser.set_defaults(func=run_sil)
+
+
+def run_sil(args: argparse.Namespace) -> int:
+    """
+    Run ``flexbeam sil``; return the exit code (0, or 130/143 when interrupted).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The options of :func:`register`.
+    """
+    params = parameters_from_args(args)
+    loop = ClosedLoop(params)
+    recorder = None
+    if not args.no_bag:
+        path = args.bag if args.bag is not None else default_bag_path()
+        recorder = Recorder(path, overwrite=args.overwrite, joints=loop.joints,
+                            parameters_yaml=params.to_ros_yaml(),
+                            truth_joint_states=loop.faults.params.measurement_faults_on)
+    flag = _StopFlag()
+    progress = ProgressBar(args.duration, enabled=not args.no_progress)
+    try:
+        with _signals_stop(flag):
+            summary = loop.run(args.duration, recorder, progress, should_stop=flag)
+    finally:
+        if recorder is not None:
+            recorder.close()
+    print(summary.table(), end='')
+    if recorder is not None:
+        print(f'bag: {recorder.path}')
+    if args.summary_json is not None:
+        args.summary_json.write_text(summary.to_json(), encoding='utf-8')
+    if args.plots is not None and recorder is not None:
+        from flexbeam_observer.figures import write_bag_figures
+
+        for figure in write_bag_figures(recorder.path, args.plots):
+            print(f'figure: {figure}')
+    sys.stdout.flush()
+    return EXIT_CODES[flag.signal] if flag.signal is not None else 0
