@@ -255,7 +255,7 @@ class Observer:
         x = self._x
         started = x is not None
         if x is None:
-            self._start(t, theta_m, dtheta_m)
+            self._start(t, theta_m, dtheta_m, tau_m)
             velocity_estimated = dtheta_m is None
         else:
             dt = t - self._t
@@ -279,11 +279,17 @@ class Observer:
         self._tau = tau_m
         return estimate
 
-    def restart(self, t: float, theta: ArrayLike, dtheta: ArrayLike | None = None) -> None:
+    def restart(
+        self,
+        t: float,
+        theta: ArrayLike,
+        dtheta: ArrayLike | None = None,
+        tau: ArrayLike | None = None,
+    ) -> None:
         """
         Restart after a gap in the input: θ̂ = θ, dθ̂/dt = θ̇ (0 if None), q̂ = q̂̇ = 0.
 
-        No initial offset is applied. The torque is zero until the next `update` gives one.
+        No initial offset is applied. ``tau`` is the torque applied from t on (zero if None).
 
         Raises
         ------
@@ -297,13 +303,18 @@ class Observer:
             if dtheta is None or np.size(dtheta) == 0
             else _joint_vector('velocity', dtheta),
         )
-        self.reset(t, state, theta_m, dtheta)
+        self.reset(t, state, theta_m, dtheta, tau)
 
     def reset(
-        self, t: float, state: ArrayLike, theta: ArrayLike, dtheta: ArrayLike | None = None
+        self,
+        t: float,
+        state: ArrayLike,
+        theta: ArrayLike,
+        dtheta: ArrayLike | None = None,
+        tau: ArrayLike | None = None,
     ) -> None:
         """
-        Start from a given observer state x̂ at the sample (t, θ, θ̇) (restarts, studies).
+        Start from a given observer state x̂ at the sample (t, θ, θ̇, τ) (restarts, studies).
 
         Parameters
         ----------
@@ -313,6 +324,8 @@ class Observer:
             Observer state x̂ = [θ̂, q̂, dθ̂/dt, q̂̇].
         theta, dtheta : array_like
             The measured sample at t (θ̇ None for position-only input).
+        tau : array_like, optional
+            Torque applied from t on [N m] (zero if None).
 
         Raises
         ------
@@ -320,7 +333,7 @@ class Observer:
             If the sample or the state is invalid (the observer is then unchanged).
         """
         t, theta_m, dtheta_m, tau_m = self._validate(
-            t, theta, dtheta, np.zeros(3), check_time=False
+            t, theta, dtheta, np.zeros(3) if tau is None else tau, check_time=False
         )
         x = np.array(state, dtype=float)
         if x.shape != (2 * self._n,) or not np.all(np.isfinite(x)):
@@ -425,16 +438,36 @@ class Observer:
             dtheta_m = _joint_vector('velocity', dtheta)
         return t, theta_m, dtheta_m, tau_m
 
-    def _start(self, t: float, theta: FloatArray, dtheta: FloatArray | None) -> None:
+    def _start(
+        self, t: float, theta: FloatArray, dtheta: FloatArray | None, tau: FloatArray
+    ) -> None:
         # Eq. 22-25 initial conditions: θ̂(0) = θ(0) + offset, dθ̂/dt(0) = 0, û = ∂û/∂t = 0.
         x = np.zeros(2 * self._n)
         x[:3] = theta + self.config.initial_offset
-        self.reset(t, x, theta, dtheta)
+        self.reset(t, x, theta, dtheta, tau)
 
-    def _rhs(
+    def rhs(
         self, x: FloatArray, theta_c: FloatArray, dtheta_c: FloatArray, tau: FloatArray
     ) -> FloatArray:
-        """g(x̂): eqs. 23-24 with coefficients at θ_c, θ̇_c, plus the L injection."""
+        """
+        Right-hand side g(x̂) = dx̂/dt of eqs. 23-25 (and the L injection of ``injected``).
+
+        Parameters
+        ----------
+        x : numpy.ndarray
+            Observer state x̂ = [θ̂, q̂, dθ̂/dt, q̂̇].
+        theta_c, dtheta_c : numpy.ndarray
+            Measured θ [rad] and θ̇ [rad/s], where the coefficient matrices are evaluated and
+            against which the injection acts, shape (3,).
+        tau : numpy.ndarray
+            Joint torques τ [N m], shape (3,).
+
+        Returns
+        -------
+        numpy.ndarray
+            dx̂/dt. With x̂ equal to the plant state and θ_c, θ̇_c its θ, θ̇, this is the
+            plant's ``model.rhs(x, τ)``.
+        """
         n = self._n
         theta, q, dtheta, dq = x[:3], x[3:n], x[n : n + 3], x[n + 3 :]
         injection = self._sign * (
@@ -452,13 +485,13 @@ class Observer:
         self, x: FloatArray, theta_c: FloatArray, dtheta_c: FloatArray, tau: FloatArray
     ) -> tuple[FloatArray, FloatArray]:
         """J = ∂g/∂x̂ at x (one-sided differences, exact for affine g) and g(x)."""
-        g0 = self._rhs(x, theta_c, dtheta_c, tau)
+        g0 = self.rhs(x, theta_c, dtheta_c, tau)
         size = x.size
         jac = np.empty((size, size))
         for i in range(size):
             probe = x.copy()
             probe[i] += _PROBE
-            jac[:, i] = (self._rhs(probe, theta_c, dtheta_c, tau) - g0) / _PROBE
+            jac[:, i] = (self.rhs(probe, theta_c, dtheta_c, tau) - g0) / _PROBE
         return jac, g0
 
     def _step(
