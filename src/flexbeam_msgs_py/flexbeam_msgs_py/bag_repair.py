@@ -84,12 +84,15 @@ class RepairReport:
     def describe(self) -> str:
         """One paragraph for the terminal."""
         lost = self.file_size - self.stopped_at
+        reason = self.reason
+        if lost == 0 and reason == 'EndOfFile':
+            reason = 'the file ends right after a complete record'
         topics = ', '.join(f'{topic} {count}' for topic, count in sorted(self.topics.items()))
         return (
             f'recovered {self.messages} messages in {self.chunks} complete chunks '
             f'({topics or "no topics"}) into {self.output}; '
             f'stopped at byte {self.stopped_at} of {self.file_size} '
-            f'({lost} bytes after it dropped): {self.reason}'
+            f'({lost} bytes after it dropped): {reason}'
         )
 
 
