@@ -93,17 +93,31 @@ def write_series_bag(series: RunSeries, path: Path, storage: str = 'mcap') -> Pa
 
 
 def rewrite_bag(
-    source: Path, target: Path, transform: Transform | None = None, storage: str = 'mcap'
+    source: Path,
+    target: Path,
+    transform: Transform | None = None,
+    storage: str = 'mcap',
+    until_s: float | None = None,
 ) -> Path:
-    """Copy a bag message by message through ``transform`` (e.g. reorder joints)."""
+    """Copy a bag message by message through ``transform`` (e.g. reorder joints).
+
+    Messages logged more than ``until_s`` seconds after the start are left out;
+    ``custom_data`` (the parameters flexbeam sil stored) is copied.
+    """
     with BagReader(source) as reader:
         types = reader.topics
+        custom = reader.custom_data
+        end = None if until_s is None else reader.start_ns + round(until_s * 1e9)
         out = []
         for topic, t_ns, msg in reader.messages(list(types)):
+            if end is not None and t_ns > end:
+                break
             item = (topic, msg) if transform is None else transform(topic, msg)
             if item is not None:
                 out.append((t_ns, item[0], item[1], types[topic]))
     with BagWriter(target, storage=storage, compress=storage == 'mcap') as writer:
+        for key, value in custom.items():
+            writer.set_custom_data(key, value)
         added: set[str] = set()
         for _, topic, _, type_name in out:
             if topic not in added:

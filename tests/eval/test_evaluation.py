@@ -1,0 +1,209 @@
+"""Offline evaluation on a `flexbeam sil` bag: the same Observer, the same inputs, the same
+estimates; bag variants (joint order, extra joint, no velocity, sqlite3, bare .mcap)."""
+
+from dataclasses import replace
+import json
+from pathlib import Path
+import subprocess
+import sys
+from typing import Any
+
+import numpy as np
+import pytest
+
+from flexbeam_msgs_py import conversions
+from flexbeam_msgs_py.bag import BagReader
+from flexbeam_observer.bag_series import OFFLINE_PREFIX, read_bag
+from flexbeam_observer.eval_cli import eval_parameters, stored_parameters
+from flexbeam_observer.evaluation import Evaluation, evaluate, run_observer
+from flexbeam_observer.series import RunSeries
+
+from .bags import rewrite_bag
+
+JOINTS = ('joint1', 'joint2', 'joint3')
+
+
+def _evaluate(bag: Path) -> Evaluation:
+    contents = read_bag(bag)
+    params = eval_parameters(stored_parameters(bag), None, ())
+    return evaluate(contents.series, params, restarts=contents.restarts)
+
+
+@pytest.fixture(scope='module')
+def short_eval(short_bag: Path) -> Evaluation:
+    return _evaluate(short_bag)
+
+
+def test_offline_estimates_equal_the_online_ones(short_bag: Path, short_eval: Evaluation) -> None:
+    online = read_bag(short_bag).series
+    offline = short_eval.series
+    assert online.estimate_joints is not None
+    assert offline.estimate_joints is not None
+    # The same Observer class on the same decoded inputs: equal to round-off (1e-9 asked).
+    np.testing.assert_allclose(
+        offline.estimate_joints.position, online.estimate_joints.position, rtol=0, atol=1e-9
+    )
+    np.testing.assert_allclose(
+        offline.estimate_joints.velocity, online.estimate_joints.velocity, rtol=0, atol=1e-9
+    )
+    assert online.estimate_beam is not None
+    assert offline.estimate_beam is not None
+    np.testing.assert_array_equal(offline.estimate_beam.t, online.estimate_beam.t)
+    np.testing.assert_allclose(offline.estimate_beam.u, online.estimate_beam.u, rtol=0, atol=1e-9)
+    assert set(short_eval.online_difference) >= {'θ̂ [rad]', 'û(t,r) [m]', "EI û'''(t,0) [N]"}
+    assert max(short_eval.online_difference.values()) <= 1e-9
+
+
+def test_metrics_cover_every_quantity(short_eval: Evaluation) -> None:
+    names = [m.name for m in short_eval.metrics]
+    assert names == ['θ̃ = θ̂ − θ', 'dθ̃/dt', 'ũ(t,l)', "EI ũ''(t,0)", "EI ũ'''(t,0)", '‖ũ(t,·)‖/√l']
+    assert short_eval.reference == 'simulator'
+    theta = short_eval.metrics[0]
+    # The observer starts 0.05 rad off on each joint: |θ̃(0)| = 0.05·√3.
+    assert theta.initial == pytest.approx(0.05 * np.sqrt(3.0), rel=1e-9)
+
+
+def _reorder_with_extra_joint(topic: str, msg: Any) -> tuple[str, Any]:
+    if topic != '/joint_states':
+        return topic, msg
+    s = conversions.joint_state_arrays(msg, JOINTS)
+
+    def spread(values: np.ndarray | None) -> np.ndarray | None:
+        return None if values is None else np.array([values[2], 0.25, values[0], values[1]])
+
+    names = ['joint3', 'wrist_camera', 'joint1', 'joint2']
+    return topic, conversions.joint_state_msg(
+        s.t, names, spread(s.position), spread(s.velocity), spread(s.effort)
+    )
+
+
+def _no_velocity(topic: str, msg: Any) -> tuple[str, Any]:
+    if topic != '/joint_states':
+        return topic, msg
+    s = conversions.joint_state_arrays(msg, JOINTS)
+    return topic, conversions.joint_state_msg(s.t, JOINTS, s.position, None, s.effort)
+
+
+def _same_estimates(a: RunSeries, b: RunSeries) -> None:
+    assert a.estimate_joints is not None
+    assert b.estimate_joints is not None
+    np.testing.assert_array_equal(a.estimate_joints.position, b.estimate_joints.position)
+    assert a.estimate_beam is not None
+    assert b.estimate_beam is not None
+    np.testing.assert_array_equal(a.estimate_beam.u, b.estimate_beam.u)
+
+
+def test_joints_in_another_order_plus_an_extra_joint(
+    short_bag: Path, short_eval: Evaluation, tmp_path: Path
+) -> None:
+    bag = rewrite_bag(short_bag, tmp_path / 'reordered', _reorder_with_extra_joint)
+    _same_estimates(_evaluate(bag).series, short_eval.series)
+
+
+def test_sqlite3_bag_and_bare_mcap(
+    short_bag: Path, short_eval: Evaluation, tmp_path: Path
+) -> None:
+    sqlite = rewrite_bag(short_bag, tmp_path / 'sqlite', storage='sqlite3')
+    _same_estimates(_evaluate(sqlite).series, short_eval.series)
+    (mcap,) = short_bag.glob('*.mcap')
+    # A bare .mcap has no metadata.yaml, hence no stored parameters: schema defaults, which
+    # are the paper scenario's.
+    bare = read_bag(mcap)
+    offline = run_observer(bare.series, eval_parameters(None, None, ()))
+    _same_estimates(offline, short_eval.series)
+
+
+def test_empty_velocity_fields(short_bag: Path, short_eval: Evaluation, tmp_path: Path) -> None:
+    bag = rewrite_bag(short_bag, tmp_path / 'novel', _no_velocity)
+    evaluation = _evaluate(bag)
+    assert evaluation.velocity_estimated
+    assert evaluation.series.joints.velocity is None
+    names = [m.name for m in evaluation.metrics]
+    assert 'dθ̃/dt' not in names  # nothing measured to compare the rate with
+    assert all(np.isfinite(m.rms) for m in evaluation.metrics)
+    # The estimated-velocity observer differs from the measured-velocity one, but tracks it.
+    ref = short_eval.series.estimate_joints
+    got = evaluation.series.estimate_joints
+    assert ref is not None
+    assert got is not None
+    assert np.max(np.abs(got.position - ref.position)) < 0.05
+
+
+def test_command_torque_source_gives_the_same_estimates(
+    short_bag: Path, short_eval: Evaluation
+) -> None:
+    # In flexbeam sil the command stamped t_{k-1} is the effort the plant holds from t_k on.
+    contents = read_bag(short_bag)
+    params = eval_parameters(
+        stored_parameters(short_bag), None, ['observer.torque_source:=command']
+    )
+    offline = run_observer(contents.series, params)
+    _same_estimates(offline, short_eval.series)
+
+
+def test_cli_writes_table_json_plots_and_output_bag(short_bag: Path, tmp_path: Path) -> None:
+    out_bag, figs, report = tmp_path / 'with_offline', tmp_path / 'figs', tmp_path / 'm.json'
+    result = subprocess.run(
+        [
+            sys.executable,
+            '-m',
+            'flexbeam_bringup.cli',
+            'eval',
+            str(short_bag),
+            '--json',
+            str(report),
+            '--plots',
+            str(figs),
+            '--output-bag',
+            str(out_bag),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=False,
+    )
+    assert result.returncode == 0, result.stderr
+    assert 'ũ(t,l)' in result.stdout
+    data = json.loads(report.read_text(encoding='utf-8'))
+    assert data['reference'] == 'simulator'
+    assert data['parameters_from_bag'] is True
+    assert set(data['metrics']) >= {'θ̃ = θ̂ − θ', '‖ũ(t,·)‖/√l'}
+    assert max(data['online_offline_max_difference'].values()) <= 1e-9
+    pngs = sorted(figs.glob('*.png'))
+    assert len(pngs) == 7
+    assert all(p.stat().st_size > 5000 for p in pngs)
+    with BagReader(out_bag) as copy, BagReader(short_bag) as original:
+        counts, before = copy.message_counts, original.message_counts
+        for topic, n in before.items():
+            assert counts[topic] == n
+        assert counts[OFFLINE_PREFIX + 'joint_states'] == before['/joint_states']
+        assert counts[OFFLINE_PREFIX + 'beam'] == before['/flexbeam/truth/beam']
+    offline = read_bag(
+        out_bag, remaps={'/flexbeam/estimate/joint_states': OFFLINE_PREFIX + 'joint_states'}
+    ).series
+    online = read_bag(short_bag).series
+    assert offline.estimate_joints is not None
+    assert online.estimate_joints is not None
+    np.testing.assert_allclose(
+        offline.estimate_joints.position, online.estimate_joints.position, rtol=0, atol=1e-9
+    )
+
+
+def test_sweep_rows_in_two_processes(short_bag: Path, short_eval: Evaluation) -> None:
+    import functools
+
+    from flexbeam_observer.eval_cli import _setting_parameters
+    from flexbeam_observer.sweep import run_sweep
+
+    series = replace(read_bag(short_bag).series)
+    build = functools.partial(_setting_parameters, stored_parameters(short_bag), None, ())
+    rows = run_sweep(
+        series, build, [('observer.kp:=[22, 17, 8]',), ('observer.kp:=[44, 34, 16]',)], workers=2
+    )
+    assert [r.setting for r in rows] == [
+        ('observer.kp:=[22, 17, 8]',),
+        ('observer.kp:=[44, 34, 16]',),
+    ]
+    # The paper's kp reproduces the plain evaluation; doubling it changes the errors.
+    assert rows[0].metrics == short_eval.metrics
+    assert rows[1].metrics[0].rms != rows[0].metrics[0].rms
