@@ -45,10 +45,13 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, str]]:
     """Return the parser with every available subcommand and the registrars that failed."""
     from importlib.metadata import PackageNotFoundError, version
 
-    try:
-        release = version('flexbeam')
-    except PackageNotFoundError:  # running from a colcon install or the source tree
-        release = 'unknown'
+    release = 'unknown'
+    for distribution in ('flexbeam', 'flexbeam_bringup'):  # pip install, colcon install
+        try:
+            release = version(distribution)
+            break
+        except PackageNotFoundError:
+            continue
     parser = _Parser(prog='flexbeam', description='flexbeam: arm + flexible beam SIL suite')
     parser.add_argument('--version', action='version', version=f'flexbeam {release}')
     subparsers = parser.add_subparsers(dest='command', metavar='COMMAND')

@@ -1,5 +1,5 @@
 """The flexbeam message contract: parameters, topics, QoS, messages, conversions, bags.
 
-The lowest layer of flexbeam: it imports only numpy, scipy, PyYAML (and rosbags in the
-message and bag modules), never the other flexbeam packages.
+The lowest layer of flexbeam: it imports numpy, scipy and PyYAML (rosbags and mcap only in
+the message and bag modules), never the other flexbeam packages.
 """
