@@ -51,3 +51,13 @@ def test_missing_torque_source_is_named() -> None:
         torque_inputs(no_effort, 'effort')
     with pytest.raises(BagError, match='no torque command topic'):
         torque_inputs(replace(run, command=None), 'command')
+
+
+def test_until_cuts_every_part_at_the_same_time() -> None:
+    part = synthetic_run(duration=1.0).until(0.5)
+    assert part.joints.t.size == 501  # 1 kHz, both ends included
+    assert part.truth_beam is not None
+    assert part.truth_beam.u.shape == (51, 21)  # 100 Hz field topics; r untouched
+    assert part.estimate_wrench is not None
+    assert part.estimate_wrench.moment.size == 51
+    assert part.duration == pytest.approx(0.5)

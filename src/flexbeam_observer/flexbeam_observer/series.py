@@ -9,7 +9,8 @@ seconds, from the message stamps.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
+from typing import TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -139,11 +140,46 @@ class RunSeries:
         t = self.joints.t
         return float(t[-1] - t[0]) if t.size else 0.0
 
+    def until(self, seconds: float) -> RunSeries:
+        """Return the part of the run up to ``seconds`` after its first joint sample."""
+        end = float(self.joints.t[0]) + seconds
+        joints = _cut(self.joints, end)
+        assert joints is not None
+        return replace(
+            self,
+            joints=joints,
+            command=_cut(self.command, end),
+            estimate_joints=_cut(self.estimate_joints, end),
+            truth_beam=_cut(self.truth_beam, end),
+            estimate_beam=_cut(self.estimate_beam, end),
+            truth_tip=_cut(self.truth_tip, end),
+            estimate_tip=_cut(self.estimate_tip, end),
+            truth_wrench=_cut(self.truth_wrench, end),
+            estimate_wrench=_cut(self.estimate_wrench, end),
+            truth_joints=_cut(self.truth_joints, end),
+        )
+
     def applied_torque(self) -> TimeSeries | None:
         """τ for Fig. 8: the applied effort of /joint_states, else the command topic."""
         if self.joints.effort is not None:
             return TimeSeries(self.joints.t, self.joints.effort)
         return self.command
+
+
+_Part = TypeVar('_Part', TimeSeries, JointSeries, BeamSeries, WrenchSeries)
+
+
+def _cut(part: _Part | None, end: float) -> _Part | None:
+    # Every array field whose first axis runs over the part's times is cut at `end`.
+    if part is None:
+        return None
+    keep = part.t <= end
+    changes = {}
+    for f in fields(part):
+        value = getattr(part, f.name)
+        if isinstance(value, np.ndarray) and value.shape[:1] == part.t.shape and f.name != 'r':
+            changes[f.name] = value[keep]
+    return replace(part, **changes)
 
 
 def beam_error(truth: BeamSeries, estimate: BeamSeries) -> NDArray[np.float64]:

@@ -1,0 +1,79 @@
+"""Speed of `flexbeam eval`: simulated seconds evaluated per wall second.
+
+Run: ``python benchmarks/eval.py [--bag bags/paper] [--seconds S]``. Three timings on the same
+recorded run (the paper bag by default, 10 s at 1 kHz):
+
+1. reading the bag into arrays (BagReader + conversions + input guard);
+2. one offline evaluation (the Observer over every joint sample, then the metrics); its
+   estimates are first checked against the online ones in the bag (must agree to 1e-9);
+3. ``--sweep`` of 4 observer settings on 2 worker processes, against 4 sequential evaluations
+   estimated from (2): the ratio is the parallel speed-up (ideal 2 on 2 free cores).
+
+Ratios within one run are what to compare; absolute times depend on the machine's load.
+"""
+
+import argparse
+import functools
+import os
+from pathlib import Path
+import time
+
+from flexbeam_observer.bag_series import read_bag
+from flexbeam_observer.eval_cli import _setting_parameters, eval_parameters, stored_parameters
+from flexbeam_observer.evaluation import evaluate
+from flexbeam_observer.sweep import parse_sweep, run_sweep
+
+SWEEP = ['observer.kp=[22, 17, 8],[44, 34, 16]', 'observer.kd=[37, 10, 7],[74, 20, 14]']
+"""Four settings: the paper's kp, kd (Table 2) and their doubles, in all combinations."""
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split('\n', 1)[0])
+    parser.add_argument('--bag', type=Path, default=Path('bags/paper'))
+    parser.add_argument(
+        '--seconds', type=float, default=None, help='evaluate only the first S seconds of the bag'
+    )
+    parser.add_argument('--workers', type=int, default=2)
+    args = parser.parse_args()
+
+    start = time.perf_counter()
+    contents = read_bag(args.bag)
+    read_s = time.perf_counter() - start
+    series = contents.series
+    if args.seconds is not None:
+        series = series.until(args.seconds)
+    stored = stored_parameters(args.bag)
+    params = eval_parameters(stored, None, ())
+    simulated = series.duration
+
+    start = time.perf_counter()
+    evaluation = evaluate(series, params, restarts=contents.restarts)
+    single_s = time.perf_counter() - start
+    worst = max(evaluation.online_difference.values(), default=float('nan'))
+    if not worst <= 1e-9:
+        raise SystemExit(f'offline estimates differ from the online ones by {worst:.3e}')
+
+    settings = parse_sweep(SWEEP)
+    build = functools.partial(_setting_parameters, stored, None, ())
+    start = time.perf_counter()
+    rows = run_sweep(series, build, settings, workers=args.workers)
+    sweep_s = time.perf_counter() - start
+    assert len(rows) == len(settings)
+
+    print(
+        f'bag {args.bag}: {series.joints.t.size} joint samples, {simulated:.3f} s simulated; '
+        f'{os.cpu_count()} cores; offline vs online max difference {worst:.1e}'
+    )
+    print(f'{"step":44s} {"wall [s]":>9s} {"sim s / wall s":>15s}')
+    print(f'{"read bag -> arrays":44s} {read_s:9.2f} {simulated / read_s:15.2f}')
+    print(f'{"evaluate (1 setting)":44s} {single_s:9.2f} {simulated / single_s:15.3f}')
+    label = f'--sweep {len(settings)} settings, {args.workers} workers'
+    print(f'{label:44s} {sweep_s:9.2f} {len(settings) * simulated / sweep_s:15.3f}')
+    print(
+        f'sweep speed-up over {len(settings)} sequential evaluations: '
+        f'{len(settings) * single_s / sweep_s:.2f}x (ideal {min(args.workers, len(settings))})'
+    )
+
+
+if __name__ == '__main__':
+    main()
