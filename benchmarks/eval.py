@@ -12,14 +12,24 @@ recorded run (the paper bag by default, 10 s at 1 kHz):
 Ratios within one run are what to compare; absolute times depend on the machine's load.
 """
 
+import os
+
+# One BLAS thread per process: the sweep's workers share 2 cores, and threaded BLAS makes the
+# observer's small matrix operations far slower under load (docs/design.md, observer notes).
+os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
+os.environ.setdefault('OMP_NUM_THREADS', '1')
+
 import argparse
 import functools
-import os
 from pathlib import Path
 import time
 
 from flexbeam_observer.bag_series import read_bag
-from flexbeam_observer.eval_cli import _setting_parameters, eval_parameters, stored_parameters
+from flexbeam_observer.eval_cli import (
+    _setting_parameters,
+    eval_parameters,
+    stored_parameters,
+)
 from flexbeam_observer.evaluation import evaluate
 from flexbeam_observer.sweep import parse_sweep, run_sweep
 

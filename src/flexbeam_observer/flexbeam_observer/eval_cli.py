@@ -18,7 +18,6 @@ from collections.abc import Mapping, Sequence
 import functools
 import json
 from pathlib import Path
-import tempfile
 from typing import Any
 
 from flexbeam_msgs_py.bag import BagReader
@@ -28,6 +27,7 @@ from flexbeam_msgs_py.parameters import (
     Parameters,
     build_parameters,
     parse_override,
+    parse_params_text,
     read_params_file,
 )
 from flexbeam_observer.bag_series import parse_remaps, read_bag, write_with_estimates
@@ -106,10 +106,7 @@ def eval_parameters(
     """
     given: dict[str, Any] = {}
     if stored:
-        with tempfile.TemporaryDirectory() as tmp:
-            path = Path(tmp) / 'bag_parameters.yaml'
-            path.write_text(stored, encoding='utf-8')
-            given.update(read_params_file(path))
+        given.update(parse_params_text(stored, source='parameters stored in the bag'))
     if params_file is not None:
         given.update(read_params_file(params_file))
     for text in overrides:
