@@ -1,7 +1,7 @@
 """Session fixtures of the observer tests: one 10 s paper-scenario plant run, replayed."""
 
-import pytest
 from observer_scenario import ObserverRecord, PlantRecord, parameters, replay, simulate_plant
+import pytest
 
 from flexbeam_observer.observer import Observer
 from flexbeam_sim.model import ArmBeamModel, ModelParams

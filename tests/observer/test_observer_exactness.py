@@ -9,8 +9,8 @@
 """
 
 import numpy as np
-import pytest
 from observer_scenario import PlantRecord, decay_rate, parameters, replay, simulate_plant
+import pytest
 from scipy.linalg import expm
 
 from flexbeam_observer.observer import Observer

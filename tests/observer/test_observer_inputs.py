@@ -1,10 +1,11 @@
 """Sample handling: validation, position-only input (velocity filter), non-uniform times."""
 
+import itertools
 import math
 
 import numpy as np
-import pytest
 from observer_scenario import PlantRecord, parameters, replay
+import pytest
 
 from flexbeam_msgs_py.errors import MessageError
 from flexbeam_observer.observer import Observer
@@ -75,7 +76,9 @@ def test_position_only_input_is_announced_once(model: ArmBeamModel) -> None:
     first = observer.update(0.0, THETA, None, TAU)
     assert first.velocity_estimated
     notice = observer.take_notice()
-    assert notice is not None and 'velocity_filter_hz' in notice and '50 Hz' in notice
+    assert notice is not None
+    assert 'velocity_filter_hz' in notice
+    assert '50 Hz' in notice
     second = observer.update(1e-3, THETA, [], TAU)  # an empty JointState.velocity
     assert second.velocity_estimated
     assert observer.take_notice() is None
@@ -123,9 +126,9 @@ def test_velocity_filter_is_exact_for_a_ramp() -> None:
     times = np.linspace(0.0, 1.0, 1001)
     rng = np.random.default_rng(0)
     uneven = np.sort(np.concatenate(([0.0, 1.0], rng.uniform(0.0, 1.0, 300))))
-    for a, b in zip(times[:-1], times[1:], strict=True):
+    for a, b in itertools.pairwise(times):
         rate = uniform.update(b - a, np.full(3, slope * b))
-    for a, b in zip(uneven[:-1], uneven[1:], strict=True):
+    for a, b in itertools.pairwise(uneven):
         other = jittered.update(b - a, np.full(3, slope * b))
     np.testing.assert_allclose(rate, slope, rtol=1e-9)
     np.testing.assert_allclose(other, rate, rtol=1e-12)

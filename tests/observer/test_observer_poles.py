@@ -4,8 +4,8 @@ import json
 import math
 
 import numpy as np
-import pytest
 from observer_scenario import parameters
+import pytest
 
 from flexbeam_bringup.cli import main
 from flexbeam_observer.injection_design import design_injection_gain
@@ -70,7 +70,8 @@ def test_printed_sign_poles(capsys: pytest.CaptureFixture[str]) -> None:
 def test_text_output(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(['observer-poles', '-p', 'observer.variant:=injected']) == 0
     text = capsys.readouterr().out
-    assert 'variant injected' in text and 'time to 1 %' in text
+    assert 'variant injected' in text
+    assert 'time to 1 %' in text
 
 
 @pytest.mark.parametrize('decay_rate', [0.5, 2.0, 4.0])

@@ -4,14 +4,16 @@ The plant has N = 16 modes (the reference); observers with N = 1, 2, 4, 8 modes 
 its measurements, starting from the plant's state (no offset), over 0.5 s of the paper
 scenario, the period with the largest beam motion. Their error is the truncation of their own
 model plus the sampling error of the 1 kHz measurements (midpoint coefficients). Measured
-max_t ‖û − u‖ [m^{3/2}]: N = 1: 1.1e-4, 2: 1.2e-5, 4: 8.4e-7, 8: 6.05e-7, 12: 6.04e-7. From N = 8 on
-the sampling error (≈ 6e-7, second order in the period, see test_observer_exactness) is the
-floor, so the study stops at N = 8.
+max_t ‖û − u‖ [m^{3/2}]: N = 1: 1.1e-4, 2: 1.2e-5, 4: 8.4e-7, 8: 6.05e-7, 12: 6.04e-7. From
+N = 8 on the sampling error (≈ 6e-7, second order in the period, see
+test_observer_exactness) is the floor, so the study stops at N = 8.
 """
 
+import itertools
+
 import numpy as np
-import pytest
 from observer_scenario import parameters, simulate_plant
+import pytest
 
 from flexbeam_observer.observer import Observer
 from flexbeam_sim.model import ArmBeamModel, ModelParams
@@ -51,6 +53,6 @@ def test_field_estimate_converges_with_the_modes(
     # N = 8 by more than a factor 30.
     l2 = [field_errors[m][0] for m in OBSERVER_MODES]
     tip = [field_errors[m][1] for m in OBSERVER_MODES]
-    assert all(a > b for a, b in zip(l2[:-1], l2[1:], strict=True)), l2
-    assert all(a > b for a, b in zip(tip[:-1], tip[1:], strict=True)), tip
+    assert all(a > b for a, b in itertools.pairwise(l2)), l2
+    assert all(a > b for a, b in itertools.pairwise(tip)), tip
     assert l2[0] / l2[-1] > 30.0

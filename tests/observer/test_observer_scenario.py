@@ -5,8 +5,8 @@ true state, the observer starts with θ̂(0) = θ(0) + 0.05 rad per joint, û = 
 """
 
 import numpy as np
-import pytest
 from observer_scenario import ObserverRecord, decay_rate, parameters, settling_time
+import pytest
 
 from flexbeam_observer.observer import Observer
 from flexbeam_sim.model import ArmBeamModel, ModelParams
@@ -33,7 +33,8 @@ def test_every_error_decays(paper_run: ObserverRecord, signal: str) -> None:
     last_second = values[paper_run.t >= paper_run.t[-1] - 1.0]
     assert last_second.max() < (0.1 if signal == 'shear' else 0.01) * values.max()
     # ... and it keeps falling: the last second is below the one before.
-    previous = values[(paper_run.t >= paper_run.t[-1] - 2.0) & (paper_run.t < paper_run.t[-1] - 1.0)]
+    t_end = paper_run.t[-1]
+    previous = values[(paper_run.t >= t_end - 2.0) & (paper_run.t < t_end - 1.0)]
     assert last_second.max() < previous.max()
 
 
