@@ -1,0 +1,150 @@
+"""Eq. 51 term by term, saturation, matched gravity and the k3 algebraic loop."""
+
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from flexbeam_controller.controller import Controller
+from flexbeam_msgs_py.parameters import load_parameters
+from flexbeam_sim.model import ArmBeamModel, ModelParams
+
+
+@dataclass(frozen=True)
+class FakeEstimate:
+    t: float
+    q: np.ndarray
+    dq: np.ndarray
+    joint_load: np.ndarray
+
+
+def make(*overrides: str) -> tuple[ArmBeamModel, Controller]:
+    params = load_parameters(None, list(overrides))
+    model = ArmBeamModel(ModelParams.from_parameters(params, 'observer'))
+    return model, Controller(model, params)
+
+
+def estimate(model: ArmBeamModel, load: np.ndarray, t: float = 0.0) -> FakeEstimate:
+    zero = np.zeros(model.n_modes)
+    return FakeEstimate(t=t, q=zero, dq=zero, joint_load=np.asarray(load, dtype=float))
+
+
+def test_rest_at_target_gives_gravity_only() -> None:
+    # e = 0, ė = 0: eq. 51 reduces to τ = G(θd) (A19-A21), whatever F̂.
+    model, ctl = make()
+    theta_d = ctl.theta_d
+    tau = ctl.torque(estimate(model, [0.3, -0.2, 0.1]), theta_d, np.zeros(3))
+    np.testing.assert_allclose(tau, model.G(theta_d), rtol=0, atol=1e-12)
+
+
+def test_terms_of_eq_51_norm_form() -> None:
+    # τ = −k1 e − k2 ė − ‖F̂‖² k3 ė + G, with Table 2's gains, term by term.
+    model, ctl = make()
+    theta = ctl.theta_d + np.array([0.1, -0.05, 0.02])
+    dtheta = np.array([0.3, -0.2, 0.5])
+    load = np.array([0.4, -0.3, 0.2])
+    k1, k2, k3 = np.array([50, 20, 12.0]), np.array([45, 20, 9.0]), np.array([10, 10, 10.0])
+    expected = (-k1 * (theta - ctl.theta_d) - k2 * dtheta - load @ load * k3 * dtheta
+                + model.G(theta))
+    np.testing.assert_allclose(ctl.torque(estimate(model, load), theta, dtheta), expected,
+                               rtol=1e-14, atol=1e-12)
+
+
+def test_componentwise_form_uses_each_joint_load() -> None:
+    model, ctl = make('controller.k3_form:=componentwise', 'controller.k3:=[1.0, 2.0, 3.0]')
+    theta = ctl.theta_d
+    dtheta = np.array([0.3, -0.2, 0.5])
+    load = np.array([0.4, -0.3, 0.2])
+    tau = ctl.torque(estimate(model, load), theta, dtheta)
+    expected = model.G(theta) - ctl.k2 * dtheta - np.array([1.0, 2.0, 3.0]) * dtheta * load**2
+    np.testing.assert_allclose(tau, expected, rtol=1e-14, atol=1e-12)
+
+
+def test_saturation_is_clamped_and_counted() -> None:
+    model, ctl = make('controller.torque_limits:=[5.0, 5.0, 5.0]')
+    theta = ctl.theta_d + 1.0
+    tau = ctl.torque(estimate(model, np.zeros(3)), theta, np.zeros(3))
+    assert np.all(np.abs(tau) <= 5.0)
+    assert ctl.saturation_count == 1
+    ctl.torque(estimate(model, np.zeros(3)), ctl.theta_d, np.zeros(3))
+    assert ctl.saturation_count == 2  # G(θd) itself exceeds 5 N m on joint 1
+
+
+@pytest.mark.parametrize('bad', [np.nan, np.inf, -np.inf])
+def test_non_finite_estimate_gives_finite_torque(bad: float) -> None:
+    model, ctl = make()
+    theta = ctl.theta_d + 0.1
+    tau = ctl.torque(estimate(model, [bad, 0.0, 0.0]), theta, np.ones(3))
+    assert np.all(np.isfinite(tau))
+    # The estimate-free terms remain: PD + G.
+    expected = model.G(theta) - ctl.k1 * 0.1 - ctl.k2
+    np.testing.assert_allclose(tau, expected, rtol=1e-14)
+    assert ctl.nonfinite_count == 1
+    tau = ctl.torque(estimate(model, np.zeros(3)), np.full(3, np.nan), np.ones(3))
+    np.testing.assert_array_equal(tau, np.zeros(3))
+
+
+def test_stale_estimate_is_ignored() -> None:
+    model, ctl = make()
+    theta, dtheta = ctl.theta_d + 0.1, np.ones(3)
+    old = estimate(model, [5.0, 5.0, 5.0], t=0.0)
+    fresh = ctl.torque(old, theta, dtheta, t=0.01)
+    stale = ctl.torque(old, theta, dtheta, t=1.0)
+    expected = model.G(theta) - ctl.k1 * 0.1 - ctl.k2
+    np.testing.assert_allclose(stale, expected, rtol=1e-14)
+    assert not np.allclose(fresh, stale)
+
+
+def test_matched_gravity_holds_the_hanging_beam_without_k3_action() -> None:
+    # Beam weight on: at rest at θd with the beam's static sag, F̂ equals the static joint
+    # load, so the k3 term must vanish and τ = G + G_beam (model notes 4.1, 12 item 4).
+    model, ctl = make('model.preset:=physical', 'controller.gravity:=matched')
+    theta_d = ctl.theta_d
+    static = ctl.static_joint_load(theta_d)
+    assert np.linalg.norm(static) > 0.1  # the beam's weight is not negligible
+    tau = ctl.torque(estimate(model, static), theta_d, np.array([0.2, 0.1, -0.3]))
+    expected = model.G(theta_d) + model.G_beam(theta_d) - ctl.k2 * np.array([0.2, 0.1, -0.3])
+    np.testing.assert_allclose(tau, expected, rtol=1e-12, atol=1e-12)
+
+
+def test_static_joint_load_is_the_rigid_beam_weight() -> None:
+    # At rest the root loads are the weight's: EI u'''(0) = ρK l g cos φ and
+    # −EI u''(0) = ½ ρK l² g cos φ (notes 4.1), so F_i = ρK g cos φ (l α̃_i + ½ l²) in the
+    # paper's kinematics (no stiffening term without geometric stiffening).
+    model, ctl = make('model.beam_weight:=true')
+    theta = np.array([0.3, 0.7, -0.4])
+    phi = theta.sum()
+    expected = model.rho * model.g * np.cos(phi) * (
+        model.l * model.alpha_tilde(theta) + 0.5 * model.l**2)
+    np.testing.assert_allclose(ctl.static_joint_load(theta), expected, rtol=1e-12)
+
+
+def test_load_sensitivity_equals_paper_form() -> None:
+    # Eq. 11 reads M θ̈ + (...) + F = τ with M the paper's M(θ) (A1-A6), so
+    # ∂F/∂τ = I − M ∂θ̈/∂τ = I − M S⁻¹, S the Schur complement of the Lagrangian mass matrix.
+    model, ctl = make()
+    theta = np.array([2.1, 1.6, 0.3])
+    q = np.zeros(model.n_modes)
+    full = model.mass_matrix(theta, q)
+    schur = full[:3, :3] - full[:3, 3:] @ full[3:, :3] / model.m_q
+    expected = np.eye(3) - model.M(theta) @ np.linalg.inv(schur)
+    np.testing.assert_allclose(ctl.load_sensitivity(theta, q), expected, atol=1e-12)
+
+
+@pytest.mark.parametrize('form', ['norm', 'componentwise'])
+def test_k3_loop_is_solved_consistently(form: str) -> None:
+    # With the estimate's torque given, τ and F̂(τ) = F̂_est + J (τ − τ_est) satisfy eq. 51
+    # simultaneously (model notes 7); a large k3 makes the loop strong.
+    model, ctl = make(f'controller.k3_form:={form}', 'controller.k3:=[40.0, 40.0, 40.0]')
+    theta = ctl.theta_d + np.array([0.05, -0.02, 0.03])
+    dtheta = np.array([0.4, -0.3, 0.6])
+    load_est, tau_est = np.array([0.5, 0.4, -0.2]), np.array([-90.0, -35.0, -4.0])
+    tau = ctl.torque(estimate(model, load_est), theta, dtheta, estimate_torque=tau_est)
+    sens = ctl.load_sensitivity(theta, np.zeros(model.n_modes))
+    load = load_est + sens @ (tau - tau_est)
+    pd = model.G(theta) - ctl.k1 * (theta - ctl.theta_d) - ctl.k2 * dtheta
+    k3_term = (load @ load * ctl.k3 * dtheta if form == 'norm'
+               else ctl.k3 * dtheta * load**2)
+    np.testing.assert_allclose(tau, pd - k3_term, rtol=0, atol=1e-10)
+    # And the loop made a difference: F̂ as estimated gives another torque.
+    assert not np.allclose(tau, ctl.torque(estimate(model, load_est), theta, dtheta))
