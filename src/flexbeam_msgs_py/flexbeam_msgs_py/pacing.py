@@ -12,6 +12,10 @@ import math
 #: Steady time the lockstep plant waits for a command before it steps anyway [s].
 LOCKSTEP_TIMEOUT = 1.0
 
+#: Period of the plant node's steady-clock timer [s]: 200 Hz, below the ~500 Hz at which rclpy
+#: timers start to stall (ros2/rclpy#1223), so at 1 kHz each callback steps about 5 periods.
+TICK_PERIOD = 0.005
+
 #: Periods stepped at most in one timer callback; a plant further behind drops the backlog
 #: (counted in `Pacer.overruns`) instead of bursting, so that it cannot fall behind for ever.
 MAX_BURST = 100

@@ -21,6 +21,7 @@ Semantics copied from Jazzy where the nodes depend on them:
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Callable
 import dataclasses
 from pathlib import Path
 from typing import Any
@@ -122,6 +123,24 @@ def spin_until_idle(max_callbacks: int = 100_000) -> int:
     count = 0
     while count < max_callbacks and spin_once():
         count += 1
+    return count
+
+
+def spin_until(done: Callable[[], bool], step: float = 1e-3, max_callbacks: int = 100_000) -> int:
+    """Run callbacks (advancing fake time by ``step`` when idle) until ``done()``; return count.
+
+    A lockstep loop (plant, observer, controller answering each other) is never idle, so it
+    is run until a condition, not for a fake wall time.
+    """
+    count = 0
+    while not done():
+        if count >= max_callbacks:
+            msg = f'condition not reached after {max_callbacks} callbacks'
+            raise RuntimeError(msg)
+        if spin_once():
+            count += 1
+        else:
+            advance(step)
     return count
 
 

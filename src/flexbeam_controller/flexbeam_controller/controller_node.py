@@ -1,0 +1,176 @@
+"""``ros2 run flexbeam_controller controller``: the controller of eq. 51 as a ROS 2 node.
+
+Wiring only: the control law is `flexbeam_controller.controller.Controller` on the observer's
+design model, the estimate is rebuilt from the estimate messages by
+`flexbeam_controller.estimate_messages`, the staleness test is `flexbeam_msgs_py.pacing.Watchdog`.
+
+For every ``/joint_states`` sample (θ, θ̇ measured) the node publishes one command on
+``/effort_controller/commands`` (Float64MultiArray, joint order, what ros2_control's
+JointGroupEffortController ``effort_controller`` takes): τ of eq. 51 once the estimate messages
+with the same stamp (``/flexbeam/estimate/joint_states``, ``root_wrench``, ``beam``) are in.
+Watchdog: when the newest estimate is older than ``controller.timeout`` (counted from the first
+sample, and on the node clock: simulation time with ``use_sim_time``), each sample gets the
+gravity torque G(θ) only, clamped to ``controller.torque_limits``, with a warning once a second;
+a timer publishes it too when no sample comes either. With θ̇ missing from JointState the
+observer's dθ̂/dt stands in for it. Gains, target, limits, k3 form and timeout may be changed
+at run time (``ros2 param set /controller controller.k1 "[60.0, 20.0, 12.0]"``).
+"""
+
+from typing import Any
+
+import numpy as np
+
+from flexbeam_controller.controller import Controller
+from flexbeam_controller.estimate_messages import StampSync, estimate_from_messages
+from flexbeam_msgs_py.common_node import FlexbeamNode, run
+from flexbeam_msgs_py.conversions import (
+    beam_cloud_arrays,
+    effort_command_msg,
+    joint_state_arrays,
+    root_wrench_values,
+    stamp_to_ns,
+)
+from flexbeam_msgs_py.errors import MessageError
+from flexbeam_msgs_py.pacing import Watchdog
+from flexbeam_msgs_py.parameters import Parameters
+from flexbeam_msgs_py.topics import (
+    EFFORT_COMMAND,
+    ESTIMATE_BEAM,
+    ESTIMATE_JOINT_STATES,
+    ESTIMATE_ROOT_WRENCH,
+    JOINT_STATES,
+)
+from flexbeam_sim.model import ArmBeamModel, ModelParams
+
+#: Parameters the controller node applies while running.
+LIVE_PARAMETERS = (
+    'controller.target_positions',
+    'controller.k1',
+    'controller.k2',
+    'controller.k3',
+    'controller.k3_form',
+    'controller.torque_limits',
+    'controller.timeout',
+)
+
+_MEASURED, _THETA_HAT, _WRENCH, _BEAM = 'measured', 'theta_hat', 'wrench', 'beam'
+
+
+class ControllerNode:
+    """The controller node: one command per measured sample, eq. 51 or the watchdog's G(θ)."""
+
+    def __init__(self) -> None:
+        self.base = FlexbeamNode('controller', LIVE_PARAMETERS, self._on_update)
+        params = self.base.params
+        self.model = ArmBeamModel(ModelParams.from_parameters(params, scope='observer'))
+        self.controller = Controller(self.model, params)
+        self.joints = tuple(params['joints'])
+        self.watchdog = Watchdog(float(params['controller.timeout']))
+        self.sync = StampSync((_MEASURED, _THETA_HAT, _WRENCH, _BEAM))
+        self.answered_ns = -1
+        self.last_theta: np.ndarray | None = None
+        self.last_command_at = -np.inf
+        points = int(params['beam.sample_points'])
+        self.guard = self.base.guard(JOINT_STATES.name, {'position': 3, 'velocity': 3},
+                                     frozenset({'velocity'}))
+        self.guard_theta_hat = self.base.guard(ESTIMATE_JOINT_STATES.name,
+                                               {'position': 3, 'velocity': 3})
+        self.guard_wrench = self.base.guard(ESTIMATE_ROOT_WRENCH.name, {'loads': 2})
+        self.guard_beam = self.base.guard(ESTIMATE_BEAM.name, {'u': points, 'u_dot': points})
+        self.pub_command = self.base.publisher(EFFORT_COMMAND)
+        self.base.subscribe(JOINT_STATES, self._on_joint_states)
+        self.base.subscribe(ESTIMATE_JOINT_STATES, self._on_theta_hat)
+        self.base.subscribe(ESTIMATE_ROOT_WRENCH, self._on_wrench)
+        self.base.subscribe(ESTIMATE_BEAM, self._on_beam)
+        self.timer = self.base.node.create_timer(
+            0.5 * float(params['controller.timeout']), self._on_watchdog_timer)
+
+    def _on_update(self, params: Parameters, changed: frozenset[str]) -> None:
+        counts = (self.controller.saturation_count, self.controller.nonfinite_count)
+        self.controller = Controller(self.model, params)
+        self.controller.saturation_count, self.controller.nonfinite_count = counts
+        self.watchdog.timeout = float(params['controller.timeout'])
+
+    def _on_joint_states(self, msg: Any) -> None:
+        sample = self.guard.convert(lambda: joint_state_arrays(msg, self.joints))
+        if sample is None:
+            return
+        arrays = {'position': sample.position}
+        if sample.velocity is not None:
+            arrays['velocity'] = sample.velocity
+        if not self.guard.admit(sample.t, **arrays).usable:
+            return
+        stamp = stamp_to_ns(msg.header.stamp)
+        self.last_theta = sample.position
+        if self.answered_ns < 0:
+            self.watchdog.feed(sample.t)  # the timeout counts from the first sample
+        if self.watchdog.expired(sample.t):
+            self._publish_gravity(stamp, sample.position)
+            return
+        self._try(stamp, self.sync.add(_MEASURED, stamp, sample))
+
+    def _on_theta_hat(self, msg: Any) -> None:
+        sample = self.guard_theta_hat.convert(lambda: joint_state_arrays(msg, self.joints))
+        if sample is None or sample.velocity is None:
+            if sample is not None:
+                self.guard_theta_hat.reject('malformed', 'estimate has no dθ̂/dt')
+            return
+        if self.guard_theta_hat.admit(sample.t, position=sample.position,
+                                      velocity=sample.velocity).usable:
+            stamp = stamp_to_ns(msg.header.stamp)
+            self._try(stamp, self.sync.add(_THETA_HAT, stamp, sample))
+
+    def _on_wrench(self, msg: Any) -> None:
+        wrench = self.guard_wrench.convert(lambda: root_wrench_values(msg))
+        if wrench is not None and self.guard_wrench.admit(
+                wrench.t, loads=[wrench.moment, wrench.shear]).usable:
+            stamp = stamp_to_ns(msg.header.stamp)
+            self._try(stamp, self.sync.add(_WRENCH, stamp, wrench))
+
+    def _on_beam(self, msg: Any) -> None:
+        field = self.guard_beam.convert(lambda: beam_cloud_arrays(msg))
+        if field is not None and self.guard_beam.admit(field.t, u=field.u,
+                                                       u_dot=field.u_dot).usable:
+            stamp = stamp_to_ns(msg.header.stamp)
+            self._try(stamp, self.sync.add(_BEAM, stamp, field))
+
+    def _try(self, stamp: int, complete: dict[str, Any] | None) -> None:
+        if complete is None or stamp <= self.answered_ns:
+            return
+        measured = complete[_MEASURED]
+        try:
+            estimate = estimate_from_messages(self.model, measured.position, complete[_WRENCH],
+                                              complete[_BEAM])
+        except MessageError as err:
+            self.guard_beam.reject('malformed', str(err))
+            return
+        self.watchdog.feed(estimate.t)
+        rate = (measured.velocity if measured.velocity is not None
+                else complete[_THETA_HAT].velocity)
+        tau = self.controller.torque(estimate, measured.position, rate, t=measured.t)
+        self._publish(stamp, tau)
+
+    def _publish_gravity(self, stamp: int, theta: np.ndarray) -> None:
+        limits = self.controller.limits
+        tau = np.clip(self.controller.gravity_torque(theta), -limits, limits)
+        self.base.logger.warning(
+            f'no estimate newer than controller.timeout = {self.watchdog.timeout} s: '
+            'publishing the gravity torque G(θ) only', throttle_duration_sec=1.0)
+        self._publish(stamp, tau)
+
+    def _publish(self, stamp: int, tau: np.ndarray) -> None:
+        self.answered_ns = max(self.answered_ns, stamp)
+        self.last_command_at = self.base.now_seconds()
+        self.pub_command.publish(effort_command_msg(tau))
+
+    def _on_watchdog_timer(self) -> None:
+        now = self.base.now_seconds()
+        if self.last_theta is None or now - self.last_command_at <= self.watchdog.timeout:
+            return
+        if self.watchdog.expired(now):
+            self._publish_gravity(self.answered_ns, self.last_theta)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the controller node until Ctrl-C (``ros2 run flexbeam_controller controller ...``)."""
+    return run(ControllerNode, args)

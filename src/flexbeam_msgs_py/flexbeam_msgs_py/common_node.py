@@ -1,0 +1,183 @@
+"""The rclpy wiring every flexbeam node shares: parameters, run-time updates, topics, ``main``.
+
+Imports rclpy (hence the ``_node`` suffix); the logic behind it is ROS-free and tested without
+ROS (`flexbeam_msgs_py.ros_parameters`, `flexbeam_msgs_py.pacing`, the conversions and the
+cores). A node module composes one `FlexbeamNode` with its core object and hands its class to
+`run`.
+"""
+
+from collections.abc import Callable, Iterable
+import sys
+from typing import Any, Protocol
+
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+
+from flexbeam_msgs_py.errors import FlexbeamError, ParameterError
+from flexbeam_msgs_py.input_guard import InputGuard
+from flexbeam_msgs_py.messages import message_class
+from flexbeam_msgs_py.parameters import Parameters
+from flexbeam_msgs_py.ros_parameters import DescriptorData, check_update, declare_schema
+from flexbeam_msgs_py.topics import Topic
+
+_TYPED_HINT = ('ROS 2 parameters are typed: write a float with a decimal point '
+               '(1000.0, [0.0, 0.0, 0.0])')
+
+
+class FlexbeamNode:
+    """An rclpy node with every schema parameter declared and run-time updates validated.
+
+    Parameters
+    ----------
+    name : str
+        Node name (``plant``, ``observer``, ``controller``).
+    live : iterable of str
+        Parameters this node applies while running; other changes are rejected with a reason.
+    on_update : Callable[[Parameters, frozenset of str], None], optional
+        Called after accepted run-time changes with the new values and the changed names.
+
+    Attributes
+    ----------
+    node : rclpy.node.Node
+        The node.
+    params : Parameters
+        Current parameter values (as ``load_parameters`` resolves the same params file).
+    steady : rclpy.clock.Clock
+        Steady clock for pacing and warning rate limits (unaffected by ``use_sim_time``).
+    """
+
+    def __init__(
+        self,
+        name: str,
+        live: Iterable[str] = (),
+        on_update: Callable[[Parameters, frozenset[str]], None] | None = None,
+    ) -> None:
+        self.node = Node(name)
+        self.steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.params = declare_schema(self._declare)
+        self._live = frozenset(live)
+        self._on_update = on_update
+        self._pending: Parameters | None = None
+        self.node.add_on_set_parameters_callback(self._validate)
+        self.node.add_post_set_parameters_callback(self._apply)
+
+    @property
+    def logger(self) -> Any:
+        """The node's logger."""
+        return self.node.get_logger()
+
+    def steady_seconds(self) -> float:
+        """Steady time [s]."""
+        return float(self.steady.now().nanoseconds) * 1e-9
+
+    def now_seconds(self) -> float:
+        """Node clock time [s]: simulation time with ``use_sim_time``, else wall time."""
+        return float(self.node.get_clock().now().nanoseconds) * 1e-9
+
+    def publisher(self, topic: Topic, name: str | None = None) -> Any:
+        """Create a publisher of a contract topic (relative name, so remapping applies)."""
+        return self.node.create_publisher(
+            message_class(topic.type), name or topic.name, topic.qos.to_rclpy())
+
+    def subscribe(self, topic: Topic, callback: Callable[[Any], None]) -> Any:
+        """Create a subscription to a contract topic."""
+        return self.node.create_subscription(
+            message_class(topic.type), topic.name, callback, topic.qos.to_rclpy())
+
+    def guard(self, source: str, lengths: dict[str, int],
+              optional: frozenset[str] = frozenset()) -> InputGuard:
+        """Input guard of one subscription: counted, rate-limited warnings on the node logger."""
+        return InputGuard(
+            f'{self.node.get_name()} {source}', lengths, 1.0 / float(self.params['sim.rate_hz']),
+            optional=optional, gap_periods=int(self.params['input.gap_periods']),
+            warn_interval=float(self.params['input.warn_interval']),
+            warn=self.logger.warning, clock=self.steady_seconds)
+
+    def _declare(self, name: str, default: Any, data: DescriptorData) -> Any:
+        descriptor = ParameterDescriptor(
+            name=data.name, type=data.type, description=data.description,
+            additional_constraints=data.additional_constraints, read_only=data.read_only)
+        if data.floating_point_range is not None:
+            low, high, step = data.floating_point_range
+            descriptor.floating_point_range = [
+                FloatingPointRange(from_value=low, to_value=high, step=step)]
+        if data.integer_range is not None:
+            low_i, high_i, step_i = data.integer_range
+            descriptor.integer_range = [
+                IntegerRange(from_value=low_i, to_value=high_i, step=step_i)]
+        try:
+            return self.node.declare_parameter(name, default, descriptor).value
+        except InvalidParameterTypeException as err:
+            msg = f'parameter {name}: {err}; {_TYPED_HINT}'
+            raise ParameterError(msg) from None
+        except InvalidParameterValueException as err:
+            msg = f'parameter {name}: {err}'
+            raise ParameterError(msg) from None
+
+    def _validate(self, parameters: list[Any]) -> Any:
+        updated, reason = check_update(
+            self.params, {p.name: p.value for p in parameters}, self._live)
+        if updated is None:
+            return SetParametersResult(successful=False, reason=reason)
+        self._pending = updated
+        return SetParametersResult(successful=True, reason='')
+
+    def _apply(self, parameters: list[Any]) -> None:
+        if self._pending is None:
+            return
+        self.params, self._pending = self._pending, None
+        changed = frozenset(p.name for p in parameters) - {'use_sim_time'}
+        if changed and self._on_update is not None:
+            self._on_update(self.params, changed)
+        if changed:
+            self.logger.info(f'parameters changed: {", ".join(sorted(changed))}')
+
+
+class NodeWrapper(Protocol):
+    """What `run` needs of a node module's class: its `FlexbeamNode`."""
+
+    base: FlexbeamNode
+
+
+def run(factory: Callable[[], NodeWrapper], args: list[str] | None = None) -> int:
+    """Initialise rclpy, spin one node until shutdown, clean up; the body of every ``main``.
+
+    Parameters
+    ----------
+    factory : Callable[[], NodeWrapper]
+        Builds the node (declares parameters, builds the core); called after ``rclpy.init``.
+    args : list of str, optional
+        Command line (``--ros-args ...``); default ``sys.argv``.
+
+    Returns
+    -------
+    int
+        Exit status: 0 after Ctrl-C or an external shutdown, 1 when the node could not start
+        (bad parameters) or a callback raised a flexbeam error (e.g. the plant blew up); the
+        error is printed as one line.
+    """
+    rclpy.init(args=sys.argv if args is None else args)
+    wrapper: NodeWrapper | None = None
+    status = 0
+    try:
+        wrapper = factory()
+        rclpy.spin(wrapper.base.node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except FlexbeamError as err:
+        print(f'error: {err}', file=sys.stderr)
+        status = 1
+    finally:
+        if wrapper is not None:
+            wrapper.base.node.destroy_node()
+        rclpy.try_shutdown()
+    return status

@@ -1,0 +1,129 @@
+"""``ros2 run flexbeam_observer observer``: the observer of eqs. 22-25 as a ROS 2 node.
+
+Wiring only: the observer is `flexbeam_observer.observer.Observer` on the observer's design
+model (the ``observer.*`` mirrors), the messages `flexbeam_msgs_py.conversions`, the input
+checks `flexbeam_msgs_py.input_guard.InputGuard`.
+
+Input: ``/joint_states``; the joints are picked by name (parameter ``joints``; extra joints and
+any order are fine). τ is ``JointState.effort`` (``observer.torque_source: effort``, what the
+plant or a ros2_control broadcaster reports as applied) or the last
+``/effort_controller/commands`` message (``command``; zero before the first). A bad sample
+(NaN, wrong length, missing or duplicate joint, time not moving forward) is dropped with a
+counted, rate-limited warning; after a gap of more than ``input.gap_periods`` periods the
+observer restarts from the measurement.
+
+Output, stamped with the sample's time: ``/flexbeam/estimate/joint_states`` (θ̂, dθ̂/dt),
+``/flexbeam/estimate/root_wrench`` (EI û''(t,0), EI û'''(t,0)) and ``/flexbeam/estimate/beam``
+(û, ∂û/∂t at the sample points) every sample, because the controller needs F̂ and the beam
+estimate each period; the tip û(t,l) and the ``estimate`` beam marker at the field rate.
+"""
+
+from typing import Any
+
+import numpy as np
+
+from flexbeam_msgs_py.common_node import FlexbeamNode, run
+from flexbeam_msgs_py.conversions import (
+    BeamField,
+    beam_cloud_msg,
+    effort_command_array,
+    joint_state_arrays,
+    joint_state_msg,
+    root_wrench_msg,
+    tip_msg,
+)
+from flexbeam_msgs_py.errors import MessageError
+from flexbeam_msgs_py.input_guard import Verdict
+from flexbeam_msgs_py.markers import BEAM_MARKERS, ESTIMATE, beam_markers
+from flexbeam_msgs_py.topics import (
+    EFFORT_COMMAND,
+    ESTIMATE_BEAM,
+    ESTIMATE_JOINT_STATES,
+    ESTIMATE_ROOT_WRENCH,
+    ESTIMATE_TIP,
+    JOINT_STATES,
+)
+from flexbeam_observer.estimate import Estimate
+from flexbeam_observer.observer import Observer
+from flexbeam_sim.model import ArmBeamModel, ModelParams
+
+
+class ObserverNode:
+    """The observer node: one `Observer` updated by each accepted ``/joint_states`` sample."""
+
+    def __init__(self) -> None:
+        self.base = FlexbeamNode('observer')
+        params = self.base.params
+        model = ArmBeamModel(ModelParams.from_parameters(params, scope='observer'))
+        self.observer = Observer(model, params)
+        self.joints = tuple(params['joints'])
+        self.use_effort = params['observer.torque_source'] == 'effort'
+        self.sample_points = np.linspace(
+            0.0, model.params.beam_length, int(params['beam.sample_points']))
+        rate = float(params['sim.rate_hz'])
+        self.rate = rate
+        self.field_every = max(1, round(rate / float(params['sim.field_rate_hz'])))
+        self.command = np.zeros(3)
+        lengths = {'position': 3, 'velocity': 3, 'effort': 3}
+        self.guard = self.base.guard(JOINT_STATES.name, lengths, frozenset({'velocity'}))
+        self.command_guard = self.base.guard(EFFORT_COMMAND.name, {'effort': 3})
+        self.pub_joints = self.base.publisher(ESTIMATE_JOINT_STATES)
+        self.pub_wrench = self.base.publisher(ESTIMATE_ROOT_WRENCH)
+        self.pub_beam = self.base.publisher(ESTIMATE_BEAM)
+        self.pub_tip = self.base.publisher(ESTIMATE_TIP)
+        self.pub_markers = self.base.publisher(BEAM_MARKERS)
+        self.base.subscribe(JOINT_STATES, self._on_joint_states)
+        if not self.use_effort:
+            self.base.subscribe(EFFORT_COMMAND, self._on_command)
+
+    def _on_command(self, msg: Any) -> None:
+        tau = self.command_guard.convert(lambda: effort_command_array(msg, 3))
+        if tau is not None and self.command_guard.admit(None, effort=tau).usable:
+            self.command = np.asarray(tau, dtype=np.float64)
+
+    def _on_joint_states(self, msg: Any) -> None:
+        sample = self.guard.convert(lambda: joint_state_arrays(msg, self.joints))
+        if sample is None:
+            return
+        arrays = {'position': sample.position}
+        if sample.velocity is not None:
+            arrays['velocity'] = sample.velocity
+        if self.use_effort:
+            if sample.effort is None:
+                self.guard.reject('malformed', 'JointState has no effort; with no effort '
+                                  'interface set observer.torque_source: command')
+                return
+            arrays['effort'] = sample.effort
+        admission = self.guard.admit(sample.t, **arrays)
+        if admission.verdict is Verdict.DROP:
+            return
+        if admission.verdict is Verdict.RESTART:
+            self.observer.restart(sample.t, sample.position, sample.velocity)
+            return
+        tau = sample.effort if self.use_effort else self.command
+        try:
+            estimate = self.observer.update(sample.t, sample.position, sample.velocity, tau)
+        except MessageError as err:
+            self.guard.reject('malformed', str(err))
+            return
+        notice = self.observer.take_notice()
+        if notice is not None:
+            self.base.logger.info(notice)
+        self._publish(estimate)
+
+    def _publish(self, estimate: Estimate) -> None:
+        t = estimate.t
+        self.pub_joints.publish(joint_state_msg(t, self.joints, estimate.theta, estimate.dtheta))
+        self.pub_wrench.publish(root_wrench_msg(t, estimate.root_moment, estimate.root_shear))
+        r = self.sample_points
+        u, u_dot = estimate.deflection(r), estimate.deflection_rate(r)
+        self.pub_beam.publish(beam_cloud_msg(t, r, u, u_dot))
+        if round(t * self.rate) % self.field_every != 0:
+            return
+        self.pub_tip.publish(tip_msg(t, float(r[-1]), estimate.tip_deflection))
+        self.pub_markers.publish(beam_markers(BeamField(t=t, r=r, u=u, u_dot=u_dot), ESTIMATE))
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the observer node until Ctrl-C (``ros2 run flexbeam_observer observer ...``)."""
+    return run(ObserverNode, args)

@@ -1,0 +1,132 @@
+"""``ros2 run flexbeam_sim plant``: the simulated arm + beam as a ROS 2 node.
+
+Wiring only: the dynamics are `flexbeam_sim.plant.Plant`, the sensor and actuator faults
+`flexbeam_sim.faults.FaultPipeline`, the messages `flexbeam_msgs_py.conversions`, the pacing
+`flexbeam_msgs_py.pacing.Pacer`.
+
+Per period k, as the embedded runner does (docs/design.md, "Runner timing"): the torque held
+over [t_k, t_{k+1}] is the last command (before any, ``sim.no_command_torque``: zero or the
+gravity torque G(θ) that holds the arm still) through the actuator faults; the node publishes
+``/clock`` = t_k, ``/joint_states`` (θ, θ̇ as the sensors deliver them, effort = that torque)
+and, every ``sim.rate_hz / sim.field_rate_hz`` periods, the truth topics and the beam marker;
+then it steps the plant. The periods are stepped inside one steady-clock timer callback,
+paced by ``sim.real_time_factor`` (0: lockstep, the next period starts when the controller's
+command for the last state arrives). A numerical blow-up stops the node with the reason.
+"""
+
+from typing import Any
+
+import numpy as np
+
+from flexbeam_msgs_py.common_node import FlexbeamNode, run
+from flexbeam_msgs_py.conversions import (
+    BeamField,
+    beam_cloud_msg,
+    clock_msg,
+    effort_command_array,
+    joint_state_msg,
+    root_wrench_msg,
+    tip_msg,
+)
+from flexbeam_msgs_py.markers import BEAM_MARKERS, TRUTH, beam_markers
+from flexbeam_msgs_py.pacing import TICK_PERIOD, Pacer
+from flexbeam_msgs_py.parameters import Parameters
+from flexbeam_msgs_py.topics import (
+    CLOCK_TOPIC,
+    EFFORT_COMMAND,
+    JOINT_STATES,
+    TRUTH_BEAM,
+    TRUTH_ROOT_WRENCH,
+    TRUTH_TIP,
+    absolute,
+)
+from flexbeam_sim.faults import FaultPipeline
+from flexbeam_sim.model import ArmBeamModel, ModelParams
+from flexbeam_sim.plant import Plant
+
+#: Parameters the plant node applies while running.
+LIVE_PARAMETERS = ('sim.real_time_factor',)
+
+
+class PlantNode:
+    """The plant node: a `Plant` stepped by a paced timer, its state published as messages."""
+
+    def __init__(self) -> None:
+        self.base = FlexbeamNode('plant', LIVE_PARAMETERS, self._on_update)
+        params = self.base.params
+        self.model = ArmBeamModel(ModelParams.from_parameters(params))
+        self.plant = Plant.from_parameters(params, self.model)
+        self.faults = FaultPipeline.from_parameters(params)
+        self.joints = tuple(params['joints'])
+        self.sample_points = np.linspace(
+            0.0, self.model.params.beam_length, int(params['beam.sample_points']))
+        rate = float(params['sim.rate_hz'])
+        self.field_every = max(1, round(rate / float(params['sim.field_rate_hz'])))
+        self.no_command = str(params['sim.no_command_torque'])
+        self.command: np.ndarray | None = None
+        self.pacer = Pacer(1.0 / rate, float(params['sim.real_time_factor']))
+        self.command_guard = self.base.guard(EFFORT_COMMAND.name, {'effort': 3})
+        # /clock is absolute: rclpy's TimeSource subscribes to exactly '/clock'.
+        self.pub_clock = self.base.publisher(CLOCK_TOPIC, absolute(CLOCK_TOPIC.name))
+        self.pub_joints = self.base.publisher(JOINT_STATES)
+        self.pub_beam = self.base.publisher(TRUTH_BEAM)
+        self.pub_tip = self.base.publisher(TRUTH_TIP)
+        self.pub_wrench = self.base.publisher(TRUTH_ROOT_WRENCH)
+        self.pub_markers = self.base.publisher(BEAM_MARKERS)
+        self.base.subscribe(EFFORT_COMMAND, self._on_command)
+        self.timer = self.base.node.create_timer(TICK_PERIOD, self._on_tick,
+                                                 clock=self.base.steady)
+
+    def _on_update(self, params: Parameters, changed: frozenset[str]) -> None:
+        if 'sim.real_time_factor' in changed:
+            self.pacer.set_real_time_factor(float(params['sim.real_time_factor']))
+
+    def _on_command(self, msg: Any) -> None:
+        tau = self.command_guard.convert(lambda: effort_command_array(msg, 3))
+        if tau is None or not self.command_guard.admit(None, effort=tau).usable:
+            return
+        self.command = np.asarray(tau, dtype=np.float64)
+        self.pacer.command_received()
+        if self.pacer.lockstep:
+            self._on_tick()
+
+    def _on_tick(self) -> None:
+        for _ in range(self.pacer.due(self.base.steady_seconds())):
+            self._period()
+
+    def _held_torque(self) -> np.ndarray:
+        if self.command is not None:
+            return self.command
+        if self.no_command == 'gravity':
+            theta = self.plant.measurement()[1]
+            gravity = self.model.G(theta)
+            if self.model.params.beam_weight:
+                gravity = gravity + self.model.beam_weight_torque(theta)
+            return np.asarray(gravity, dtype=np.float64)
+        return np.zeros(3)
+
+    def _period(self) -> None:
+        tau = self.faults.actuation.apply(self._held_torque())
+        t, theta, dtheta = self.plant.measurement()
+        self.pub_clock.publish(clock_msg(t))
+        sample = self.faults.measurement.sample(t, theta, dtheta, tau)
+        if sample is not None:
+            self.pub_joints.publish(joint_state_msg(
+                sample.t, self.joints, sample.position, sample.velocity, sample.effort))
+        if round(t * self.plant.rate_hz) % self.field_every == 0:
+            self._publish_truth()
+        self.plant.step(tau)
+        self.pacer.published(self.base.steady_seconds())
+
+    def _publish_truth(self) -> None:
+        truth = self.plant.truth(self.sample_points)
+        self.pub_beam.publish(beam_cloud_msg(truth.t, self.sample_points, truth.u, truth.u_dot))
+        self.pub_tip.publish(tip_msg(truth.t, float(self.sample_points[-1]), truth.tip))
+        self.pub_wrench.publish(root_wrench_msg(truth.t, truth.root_moment, truth.root_shear))
+        field = BeamField(t=truth.t, r=self.sample_points, u=truth.u, u_dot=truth.u_dot)
+        self.pub_markers.publish(beam_markers(field, TRUTH))
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the plant node until Ctrl-C (``ros2 run flexbeam_sim plant --ros-args ...``)."""
+    return run(PlantNode, args)
