@@ -50,6 +50,7 @@ def main() -> None:
     contents = read_bag(args.bag)
     read_s = time.perf_counter() - start
     series = contents.series
+    recorded = series.duration
     if args.seconds is not None:
         series = series.until(args.seconds)
     stored = stored_parameters(args.bag)
@@ -75,7 +76,8 @@ def main() -> None:
         f'{os.cpu_count()} cores; offline vs online max difference {worst:.1e}'
     )
     print(f'{"step":44s} {"wall [s]":>9s} {"sim s / wall s":>15s}')
-    print(f'{"read bag -> arrays":44s} {read_s:9.2f} {simulated / read_s:15.2f}')
+    label = f'read bag -> arrays (all {recorded:.1f} s)'
+    print(f'{label:44s} {read_s:9.2f} {recorded / read_s:15.2f}')
     print(f'{"evaluate (1 setting)":44s} {single_s:9.2f} {simulated / single_s:15.3f}')
     label = f'--sweep {len(settings)} settings, {args.workers} workers'
     print(f'{label:44s} {sweep_s:9.2f} {len(settings) * simulated / sweep_s:15.3f}')
