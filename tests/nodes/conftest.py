@@ -16,6 +16,7 @@ DOUBLE = Path(__file__).parent / 'rclpy_double'
 if str(DOUBLE) not in sys.path:
     sys.path.insert(0, str(DOUBLE))
 
+from node_helpers import PAPER, ros_args  # noqa: E402
 import ros_double  # noqa: E402
 
 
@@ -24,3 +25,15 @@ def ros_graph() -> Iterator[ros_double.Graph]:
     """A fresh fake ROS graph (time, topics, logs) for every test."""
     yield ros_double.reset()
     ros_double.reset()
+
+
+@pytest.fixture
+def start_ros() -> Iterator[object]:
+    """``rclpy.init`` with the paper params file and the given overrides (shut down after)."""
+    import rclpy
+
+    def start(*overrides: str, params_file: Path = PAPER) -> None:
+        rclpy.init(args=ros_args(*overrides, params_file=params_file))
+
+    yield start
+    rclpy.try_shutdown()

@@ -95,10 +95,8 @@ class ControllerNode:
         sample = self.guard.convert(lambda: joint_state_arrays(msg, self.joints))
         if sample is None:
             return
-        arrays = {'position': sample.position}
-        if sample.velocity is not None:
-            arrays['velocity'] = sample.velocity
-        if not self.guard.admit(sample.t, **arrays).usable:
+        velocity = np.empty(0) if sample.velocity is None else sample.velocity
+        if not self.guard.admit(sample.t, position=sample.position, velocity=velocity).usable:
             return
         stamp = stamp_to_ns(msg.header.stamp)
         self.last_theta = sample.position

@@ -86,7 +86,8 @@ def estimate_from_messages(
     shapes = model.shape_matrix(field.r)
     coeffs, *_ = np.linalg.lstsq(shapes, np.column_stack((field.u, field.u_dot)), rcond=None)
     load = model.F(theta, wrench.moment / model.EI, wrench.shear / model.EI)
-    return MessageEstimate(t=field.t, q=coeffs[:, 0].copy(), dq=coeffs[:, 1].copy(),
+    return MessageEstimate(t=field.t, q=np.array(coeffs[:, 0], dtype=np.float64),
+                           dq=np.array(coeffs[:, 1], dtype=np.float64),
                            joint_load=np.asarray(load, dtype=np.float64))
 
 

@@ -95,7 +95,9 @@ class Pacer:
             self._anchor = (now, self._steps)
             return 1
         start, start_steps = self._anchor
-        target = start_steps + math.floor((now - start) * self._factor / self._period) + 1
+        # A millionth of a period absorbs the round-off of summed clock readings.
+        elapsed = (now - start) * self._factor / self._period
+        target = start_steps + math.floor(elapsed + 1e-6) + 1
         count = target - self._steps
         if count > self._max_burst:
             self.overruns += count - self._max_burst
@@ -137,7 +139,8 @@ class Watchdog:
 
     def expired(self, now: float) -> bool:
         """Tell whether nothing arrived yet or the newest input is older than the timeout."""
-        stale = self._last is None or now - self._last > self.timeout
+        # 1 ns of slack: stamps are float seconds, and 1.05 - 1.0 > 0.05 in binary.
+        stale = self._last is None or now - self._last > self.timeout + 1e-9
         if stale and not self._was_expired:
             self.expiries += 1
         self._was_expired = stale

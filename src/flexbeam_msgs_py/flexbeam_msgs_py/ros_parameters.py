@@ -217,7 +217,8 @@ def check_update(
         if spec.read_only:
             return None, f'parameter {name} is read-only (fixed when the node starts)'
         if name not in live_names:
-            return None, f'parameter {name} has no effect on this node; set it where it is used'
+            return None, (f'parameter {name} is not applied at run time by this node; '
+                          'restart the node with the new value')
         try:
             checked[name] = schema_value(spec, value)
         except ParameterError as err:

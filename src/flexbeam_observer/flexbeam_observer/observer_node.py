@@ -85,22 +85,23 @@ class ObserverNode:
         sample = self.guard.convert(lambda: joint_state_arrays(msg, self.joints))
         if sample is None:
             return
-        arrays = {'position': sample.position}
-        if sample.velocity is not None:
-            arrays['velocity'] = sample.velocity
-        if self.use_effort:
-            if sample.effort is None:
-                self.guard.reject('malformed', 'JointState has no effort; with no effort '
-                                  'interface set observer.torque_source: command')
-                return
-            arrays['effort'] = sample.effort
-        admission = self.guard.admit(sample.t, **arrays)
+        velocity = np.empty(0) if sample.velocity is None else sample.velocity
+        if not self.use_effort:
+            tau = self.command
+            admission = self.guard.admit(sample.t, position=sample.position, velocity=velocity)
+        elif sample.effort is None:
+            self.guard.reject('malformed', 'JointState has no effort; with no effort '
+                              'interface set observer.torque_source: command')
+            return
+        else:
+            tau = sample.effort
+            admission = self.guard.admit(sample.t, position=sample.position, velocity=velocity,
+                                         effort=tau)
         if admission.verdict is Verdict.DROP:
             return
         if admission.verdict is Verdict.RESTART:
             self.observer.restart(sample.t, sample.position, sample.velocity)
             return
-        tau = sample.effort if self.use_effort else self.command
         try:
             estimate = self.observer.update(sample.t, sample.position, sample.velocity, tau)
         except MessageError as err:
