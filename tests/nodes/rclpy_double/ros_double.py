@@ -24,6 +24,7 @@ from collections import deque
 from collections.abc import Callable
 import dataclasses
 from pathlib import Path
+import re
 from typing import Any
 
 import yaml
@@ -203,7 +204,18 @@ def _yaml_value(name: str, text: str) -> Any:
     return _checked_value(name, yaml.safe_load(text))
 
 
+# rcl types a plain scalar itself: '1e-3' is a double there, a string for PyYAML (YAML 1.1).
+_FLOAT_TEXT = re.compile(r'^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$')
+
+
+def _rcl_scalar(value: Any) -> Any:
+    if isinstance(value, str) and _FLOAT_TEXT.match(value):
+        return float(value)
+    return value
+
+
 def _checked_value(name: str, value: Any) -> Any:
+    value = [_rcl_scalar(v) for v in value] if isinstance(value, list) else _rcl_scalar(value)
     # rcl_yaml_param_parser refuses sequences whose items have different types.
     if isinstance(value, list) and len({type(v) for v in value}) > 1:
         msg = f'parameter {name!r}: sequence should be of same type, got {value!r}'
