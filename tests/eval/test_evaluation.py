@@ -13,9 +13,9 @@ import pytest
 
 from flexbeam_msgs_py import conversions
 from flexbeam_msgs_py.bag import BagReader
-from flexbeam_observer.bag_series import OFFLINE_PREFIX, read_bag
+from flexbeam_observer.bag_series import OFFLINE_PREFIX, parse_remaps, read_bag
 from flexbeam_observer.eval_cli import eval_parameters, stored_parameters
-from flexbeam_observer.evaluation import Evaluation, evaluate, run_observer
+from flexbeam_observer.evaluation import Evaluation, evaluate, format_table, run_observer
 from flexbeam_observer.series import RunSeries
 
 from .bags import rewrite_bag
@@ -207,3 +207,35 @@ def test_sweep_rows_in_two_processes(short_bag: Path, short_eval: Evaluation) ->
     # The paper's kp reproduces the plain evaluation; doubling it changes the errors.
     assert rows[0].metrics == short_eval.metrics
     assert rows[1].metrics[0].rms != rows[0].metrics[0].rms
+
+
+def test_bag_without_reference_gives_residuals(short_bag: Path, tmp_path: Path) -> None:
+    bag = rewrite_bag(
+        short_bag, tmp_path / 'robot', lambda t, m: None if t.startswith('/flexbeam/') else (t, m)
+    )
+    evaluation = _evaluate(bag)
+    assert evaluation.reference == 'none'
+    assert [m.name for m in evaluation.metrics] == ['θ̃ = θ̂ − θ', 'dθ̃/dt']
+    assert 'measurement residuals' in format_table(evaluation)
+    # The estimates still cover the beam (û at the default sample points, every joint sample).
+    assert evaluation.series.estimate_beam is not None
+    assert evaluation.series.estimate_beam.u.shape == (evaluation.series.joints.t.size, 21)
+
+
+def test_wrist_force_torque_sensor_as_the_only_reference(short_bag: Path, tmp_path: Path) -> None:
+    # A real F/T sensor publishes WrenchStamped; remapped onto the truth wrench topic.
+    def sensor_only(topic: str, msg: Any) -> tuple[str, Any] | None:
+        if topic == '/flexbeam/truth/root_wrench':
+            return '/wrist_ft/wrench', msg
+        return None if topic.startswith('/flexbeam/') else (topic, msg)
+
+    bag = rewrite_bag(short_bag, tmp_path / 'ft', sensor_only)
+    contents = read_bag(bag, remaps=parse_remaps(['flexbeam/truth/root_wrench:=/wrist_ft/wrench']))
+    evaluation = evaluate(contents.series, eval_parameters(stored_parameters(bag), None, ()))
+    assert evaluation.reference == 'force/torque sensor'
+    assert [m.name for m in evaluation.metrics] == [
+        'θ̃ = θ̂ − θ',
+        'dθ̃/dt',
+        "EI ũ''(t,0)",
+        "EI ũ'''(t,0)",
+    ]

@@ -399,6 +399,8 @@ def format_table(evaluation: Evaluation) -> str:
             f'1 % of the peak error'
         )
     ]
+    if evaluation.reference != 'simulator' and evaluation.series.truth_joints is None:
+        notes.append('θ̃ and dθ̃/dt are measurement residuals (estimate − measured joint state)')
     if evaluation.velocity_estimated:
         notes.append('the bag has no joint velocities: the observer estimated θ̇ itself')
     if evaluation.online_difference:
