@@ -17,8 +17,10 @@ from __future__ import annotations
 import argparse
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
+import dataclasses
 from dataclasses import dataclass
 import json
+import os
 from pathlib import Path
 import re
 import subprocess
@@ -60,14 +62,23 @@ FAULT_CASES = (
     Case('torque delay 1 period', ('faults.torque_delay_periods:=1',)),
     Case('actuator limits 150/60/15 N m', ('faults.actuator_torque_limits:=[150.0, 60.0, 15.0]',)),
     Case('**all: config/realistic.yaml**', params_file=REALISTIC),
-    Case('stress: σ 1e-4 rad, 16 bit, delays 3 + 3, 5 % drops in bursts of 10', (
-        'faults.position_noise_std:=[1.0e-4, 1.0e-4, 1.0e-4]',
-        'faults.encoder_counts_per_rev:=65536', DIFFERENCE,
-        'faults.measurement_delay_periods:=3', 'faults.torque_delay_periods:=3',
-        'faults.drop_probability:=0.005', 'faults.drop_burst_length:=10',
-    )),
-    Case('stress: actuator limits 110/30/4 N m (bind)', (
-        'faults.actuator_torque_limits:=[110.0, 30.0, 4.0]',)),
+    Case('all, with 0.5 % beam damping', ('beam.damping_ratio:=0.005',), REALISTIC),
+    Case(
+        'stress: σ 1e-4 rad, 16 bit, delays 3 + 3, 5 % drops in bursts of 10',
+        (
+            'faults.position_noise_std:=[1.0e-4, 1.0e-4, 1.0e-4]',
+            'faults.encoder_counts_per_rev:=65536',
+            DIFFERENCE,
+            'faults.measurement_delay_periods:=3',
+            'faults.torque_delay_periods:=3',
+            'faults.drop_probability:=0.005',
+            'faults.drop_burst_length:=10',
+        ),
+    ),
+    Case(
+        'stress: actuator limits 110/30/4 N m (bind)',
+        ('faults.actuator_torque_limits:=[110.0, 30.0, 4.0]',),
+    ),
 )
 
 _NOMINAL = {'flexural_rigidity': 20.0, 'linear_density': 0.5, 'length': 1.0}
@@ -76,13 +87,16 @@ _SYMBOL = {'flexural_rigidity': 'EI', 'linear_density': 'ρK', 'length': 'l'}
 MISMATCH_CASES = (
     Case('none (design model = plant)'),
     *(
-        Case(f'{_SYMBOL[name]} {factor - 1:+.0%}',
-             (f'observer.beam.{name}:={factor * value:.6g}',))
+        Case(
+            f'{_SYMBOL[name]} {factor - 1:+.0%}', (f'observer.beam.{name}:={factor * value:.6g}',)
+        )
         for name, value in _NOMINAL.items()
         for factor in (0.7, 0.9, 1.1, 1.3)
     ),
-    Case('physical plant, paper design model',
-         ('model.preset:=physical', 'observer.model.preset:=paper')),
+    Case(
+        'physical plant, paper design model',
+        ('model.preset:=physical', 'observer.model.preset:=paper'),
+    ),
     Case('physical plant, physical design model', ('model.preset:=physical',)),
 )
 
@@ -103,14 +117,26 @@ def run_case(case: Case, duration: float, workdir: Path) -> Result:
     slug = re.sub(r'[^a-z0-9]+', '_', case.label.lower()).strip('_')[:60]
     bag = workdir / f'bag_{slug}'
     summary_path = workdir / f'{slug}.json'
-    command = [sys.executable, '-m', 'flexbeam_bringup.cli', 'sil', '--no-progress',
-               '--duration', str(duration), '--bag', str(bag), '--summary-json',
-               str(summary_path)]
+    command = [
+        sys.executable,
+        '-m',
+        'flexbeam_bringup.cli',
+        'sil',
+        '--no-progress',
+        '--duration',
+        str(duration),
+        '--bag',
+        str(bag),
+        '--summary-json',
+        str(summary_path),
+    ]
     if case.params_file is not None:
         command += ['--params-file', str(case.params_file)]
     for override in case.overrides:
         command += ['-p', override]
-    done = subprocess.run(command, capture_output=True, text=True, check=False, cwd=ROOT)
+    # One BLAS thread per run: the runs themselves are the parallelism (--jobs).
+    env = {**os.environ, 'OMP_NUM_THREADS': '1', 'OPENBLAS_NUM_THREADS': '1'}
+    done = subprocess.run(command, capture_output=True, text=True, check=False, cwd=ROOT, env=env)
     if done.returncode != 0:
         last = (done.stderr.strip().splitlines() or ['no message'])[-1]
         return Result(case, None, None, None, f'exit {done.returncode}: {last}')
@@ -119,9 +145,12 @@ def run_case(case: Case, duration: float, workdir: Path) -> Result:
     rms = peak = None
     if series.truth_tip is not None and series.estimate_tip is not None:
         truth, estimate = series.truth_tip, series.estimate_tip
-        common, i, j = np.intersect1d(truth.t, estimate.t, return_indices=True)
-        error = np.abs(estimate.values[j] - truth.values[i])
-        steady = common >= STEADY_FROM_S
+        # Estimates are stamped with their sample's time, which a measurement delay moves
+        # off the truth's field-rate grid: compare with the truth interpolated there.
+        inside = (estimate.t >= truth.t[0]) & (estimate.t <= truth.t[-1])
+        stamps = estimate.t[inside]
+        error = np.abs(estimate.values[inside] - np.interp(stamps, truth.t, truth.values))
+        steady = stamps >= STEADY_FROM_S
         if steady.any():
             rms = float(np.sqrt(np.mean(error[steady] ** 2)))
         peak = float(error.max()) if error.size else None
@@ -137,10 +166,12 @@ def _fmt(value: object, scale: float = 1.0, digits: int = 3) -> str:
 
 def table(results: Sequence[Result]) -> str:
     """Markdown table of the results."""
-    head = ('| case | ‖θ̂ − θ‖ at 4 s [rad] | ‖θ̂ − θ‖ at end [rad] | '
-            f'\\|û − u\\|(l) RMS ≥ {STEADY_FROM_S:g} s [mm] | max \\|û − u\\|(l) [mm] | '
-            'max \\|u(l)\\| [mm] | final \\|u(l)\\| [mm] | final ‖θ − θd‖ [rad] | '
-            'dropped | actuator sat. |\n' + '|---' * 10 + '|\n')
+    head = (
+        '| case | ‖θ̂ − θ‖ at 4 s [rad] | ‖θ̂ − θ‖ at end [rad] | '
+        f'\\|û − u\\|(l) RMS ≥ {STEADY_FROM_S:g} s [mm] | max \\|û − u\\|(l) [mm] | '
+        'max \\|u(l)\\| [mm] | final \\|u(l)\\| [mm] | final ‖θ − θd‖ [rad] | '
+        'dropped | actuator sat. |\n' + '|---' * 10 + '|\n'
+    )
     rows = []
     for r in results:
         if r.summary is None:
@@ -160,10 +191,22 @@ def table(results: Sequence[Result]) -> str:
 
 
 def run_all(cases: Sequence[Case], duration: float, jobs: int) -> list[Result]:
-    """Run the cases (``jobs`` at a time) in a scratch directory."""
-    with tempfile.TemporaryDirectory(prefix='flexbeam_robustness_') as tmp, \
-            ThreadPoolExecutor(max_workers=jobs) as pool:
-        return list(pool.map(lambda case: run_case(case, duration, Path(tmp)), cases))
+    """Run the cases (``jobs`` at a time) in a scratch directory; equal runs only once."""
+    unique = {(case.overrides, case.params_file): case for case in reversed(cases)}
+    with (
+        tempfile.TemporaryDirectory(prefix='flexbeam_robustness_') as tmp,
+        ThreadPoolExecutor(max_workers=jobs) as pool,
+    ):
+        done = dict(
+            zip(
+                unique,
+                pool.map(lambda case: run_case(case, duration, Path(tmp)), unique.values()),
+                strict=True,
+            )
+        )
+    return [
+        dataclasses.replace(done[(case.overrides, case.params_file)], case=case) for case in cases
+    ]
 
 
 def write_section(text: str, name: str, body: str) -> str:
@@ -184,10 +227,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--only', choices=('faults', 'mismatch'), help='one table only')
     args = parser.parse_args(argv)
     text = DOC.read_text() if args.write else ''
-    for name, cases in (('faults', FAULT_CASES), ('mismatch', MISMATCH_CASES)):
-        if args.only not in (None, name):
-            continue
-        body = table(run_all(cases, args.duration, args.jobs))
+    tables = [
+        (name, cases)
+        for name, cases in (('faults', FAULT_CASES), ('mismatch', MISMATCH_CASES))
+        if args.only in (None, name)
+    ]
+    results = run_all([case for _, cases in tables for case in cases], args.duration, args.jobs)
+    for name, cases in tables:
+        body = table(results[: len(cases)])
+        results = results[len(cases) :]
         print(f'## {name}\n\n{body}')
         if args.write:
             text = write_section(text, name, body)
