@@ -8,8 +8,10 @@ EI û'''(t,0) are then compared with whatever reference the run holds:
 * the simulator's truth topics (u(t,r), u(t,l), root wrench), or
 * a wrist force/torque sensor publishing the root wrench (reference for the root loads only).
 
-θ̃ = θ̂ − θ and dθ̃/dt = dθ̂/dt − θ̇ use the measured joint states; in simulation they are the true
-errors, on a robot they are the measurement residuals, which is all a run without reference has.
+θ̃ = θ̂ − θ and dθ̃/dt = dθ̂/dt − θ̇ use the simulator's true joint states when the bag has them
+(/flexbeam/truth/joint_states, recorded with measurement faults on), else the measured ones: in a
+clean simulation those are the truth, on a robot they give the measurement residuals, which is
+all a run without reference has.
 """
 
 from __future__ import annotations
