@@ -588,6 +588,56 @@ class ArmBeamModel:
         al, be, r_th, r_q = self._paper_rhs(tr, dtc, dtheta, q, dq, tau, joint_force)
         return self._general_blocks(tr, al, be, dtc, q, dtheta, dq, r_th, r_q)
 
+    def force_jacobian(self, theta_c: Array,
+                       dtheta_c: Array) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """
+        Coefficients of the right-hand side r of ``generalized_forces`` in q, θ̇ and q̇.
+
+        For the paper kinematics (no floating frame, no geometric stiffening) r is affine in
+        the state's q, θ̇, q̇ once the coefficients are evaluated at θ_c, θ̇_c, and the mass
+        blocks do not depend on the state: the observer (eq. 23) builds its exact Jacobian from
+        these (added by the observer engineer, docs/design.md "Requests from observer").
+
+        Parameters
+        ----------
+        theta_c, dtheta_c : numpy.ndarray
+            θ_c [rad] and θ̇_c [rad/s], shape (3,).
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            ∂r/∂q (3+N, N), ∂r/∂θ̇ (3+N, 3), ∂r/∂q̇ (3+N, N); rows [r_θ, r_q]. r does not
+            depend on the state's θ (only on θ_c) nor, linearly, on anything else but τ and
+            joint_force, which enter r_θ with +1 and −1.
+
+        Raises
+        ------
+        ValueError
+            With the floating-frame or stiffening terms on (r is not affine in q, θ̇, q̇).
+        """
+        if self._extras:
+            msg = 'force_jacobian: r is affine only without floating frame and stiffening'
+            raise ValueError(msg)
+        tr = _Trig(theta_c)
+        n = self.n_modes
+        al = np.array(self._alpha_s(tr))
+        ald = self._alpha_dot(tr, dtheta_c)
+        d_q = np.zeros((3 + n, n))
+        d_dth = np.zeros((3 + n, 3))
+        d_dq = np.zeros((3 + n, n))
+        # r_θ ∋ −C(θc,θ̇c)θ̇ − (α̃̇(θc,θ̇c)·θ̇)(m0α̃ + S1 1) − (p·q̇) W(θc)θ̇c;
+        # r_q ∋ −(α̃̇·θ̇)p − Kq − Dq̇ (see _paper_rhs).
+        d_dth[:3] = -self.C(theta_c, dtheta_c) - np.outer(self.m0 * al + self.S1, ald)
+        d_dth[3:] = -np.outer(self.p, ald)
+        d_dq[:3] = -np.outer(self._W(tr) @ dtheta_c, self.p)
+        d_q[3:] = -np.diag(self.K)
+        if self._damped:
+            d_dq[3:] = -np.diag(self.damping)
+        if self.params.beam_weight:
+            # Axial part of the weight, g sin φ (p·q) on every joint.
+            d_q[:3] = self.g * tr.sphi * np.outer(_ONES, self.p)
+        return d_q, d_dth, d_dq
+
     def _paper_rhs(self, tr: _Trig, dtc: Array, dth: Array, q: Array, dq: Array, tau: Array,
                    joint_force: Array | None) -> tuple[tuple[Any, ...], tuple[Any, ...],
                                                         list[Any], Array]:
