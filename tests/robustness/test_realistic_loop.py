@@ -1,0 +1,124 @@
+"""The closed loop under config/realistic.yaml: delay margin of the linearised loop, and runs.
+
+The realistic preset delays τ by three periods in all (the runner's own period, one of
+measurement and one of actuation). The linearised, sampled loop about θd (true states,
+k1, k2; the k3 term is of third order there) tells how much delay the beam modes stand:
+`flexbeam_controller.damping_design.sampled_loop_map` is the one-period map with one period of
+delay; further whole periods of delay are a queue of held torques in front of the plant.
+"""
+
+import json
+from pathlib import Path
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from flexbeam_controller.controller import Controller
+from flexbeam_controller.damping_design import sampled_loop_map
+from flexbeam_msgs_py.parameters import load_parameters
+from flexbeam_sim.faults import FaultParams
+from flexbeam_sim.model import ArmBeamModel, ModelParams
+
+ROOT = Path(__file__).resolve().parents[2]
+REALISTIC = ROOT / 'config' / 'realistic.yaml'
+PACKAGES = (
+    'flexbeam_msgs_py',
+    'flexbeam_sim',
+    'flexbeam_observer',
+    'flexbeam_controller',
+    'flexbeam_bringup',
+)
+
+
+def growth_rate(overrides: list[str], delay: int) -> float:
+    """Largest ln|z|·rate [1/s] of the sampled loop with `delay` periods from state to τ."""
+    params = load_parameters(None, overrides)
+    plant = ArmBeamModel(ModelParams.from_parameters(params))
+    controller = Controller(ArmBeamModel(ModelParams.from_parameters(params, 'observer')), params)
+    rate = float(params['sim.rate_hz'])
+    one = sampled_loop_map(plant, controller, rate)
+    ns = one.shape[0] - 3
+    a_d, b_d, gain = one[:ns, :ns], one[:ns, ns:], one[ns:, :ns]
+    # State [δx_k; τ_k, ..., τ_{k+D-1}]: the torques already on their way to the motors.
+    size = ns + 3 * delay
+    loop = np.zeros((size, size))
+    loop[:ns, :ns] = a_d
+    loop[:ns, ns : ns + 3] = b_d
+    for j in range(delay - 1):
+        loop[ns + 3 * j : ns + 3 * j + 3, ns + 3 * j + 3 : ns + 3 * j + 6] = np.eye(3)
+    loop[ns + 3 * (delay - 1) :, :ns] = gain
+    return float(np.log(np.max(np.abs(np.linalg.eigvals(loop)))) * rate)
+
+
+def realistic_delay() -> int:
+    faults = FaultParams.from_parameters(load_parameters(REALISTIC, []))
+    return 1 + faults.measurement_delay_periods + faults.torque_delay_periods
+
+
+def test_one_period_map_is_the_controllers_own():
+    params = load_parameters(None, [])
+    plant = ArmBeamModel(ModelParams.from_parameters(params))
+    controller = Controller(plant, params)
+    one = sampled_loop_map(plant, controller, 1000.0)
+    expected = np.log(np.max(np.abs(np.linalg.eigvals(one)))) * 1000.0
+    assert growth_rate([], 1) == pytest.approx(expected, rel=1e-9)
+
+
+def test_realistic_delay_destabilises_the_undamped_beam_but_not_a_damped_one():
+    delay = realistic_delay()
+    assert delay == 3
+    # The paper's beam has no structural damping: with three periods of delay a beam mode
+    # (about 770 rad/s) grows, slowly (e-folding time about 0.65 s).
+    assert 0.5 < growth_rate([], delay) < 5.0
+    # 0.5 % modal damping (the physical preset's) is enough at three periods, not at four:
+    # the realistic preset sits at the delay margin of a lightly damped beam.
+    damped = ['beam.damping_ratio:=0.005']
+    assert growth_rate(damped, delay) < 0.0
+    assert growth_rate(damped, delay + 1) > 0.0
+
+
+def run_sil(tmp_path: Path, duration: float, *extra: str) -> dict[str, object]:
+    env = {
+        'PYTHONPATH': ':'.join(str(ROOT / 'src' / p) for p in PACKAGES),
+        'PATH': '/usr/bin:/bin',
+        'OMP_NUM_THREADS': '1',
+    }
+    summary = tmp_path / 'summary.json'
+    command = [
+        sys.executable,
+        '-m',
+        'flexbeam_bringup.cli',
+        'sil',
+        '--no-progress',
+        '--params-file',
+        str(REALISTIC),
+        '--duration',
+        str(duration),
+        '--bag',
+        str(tmp_path / 'bag'),
+        '--summary-json',
+        str(summary),
+        *extra,
+    ]
+    done = subprocess.run(command, env=env, cwd=ROOT, capture_output=True, text=True, check=False)
+    assert done.returncode == 0, done.stderr
+    return json.loads(summary.read_text())
+
+
+def test_a_short_realistic_run_stays_finite_and_drops_samples(tmp_path):
+    summary = run_sil(tmp_path, 0.5, '-p', 'beam.modes:=4', '-p', 'faults.drop_probability:=0.02')
+    for key in ('final_error_rad', 'observer_error_rad_final', 'max_tip_deflection_m'):
+        assert np.isfinite(summary[key])
+    assert summary['dropped_samples'] > 0
+    assert summary['final_error_rad'] < 0.5
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('extra', [(), ('-p', 'beam.damping_ratio:=0.005')])
+def test_the_paper_scenario_under_realistic_faults_converges(tmp_path, extra):
+    summary = run_sil(tmp_path, 10.0, *extra)
+    assert summary['final_error_rad'] < 0.01
+    assert summary['observer_error_rad_final'] < 0.01
+    assert summary['final_tip_deflection_m'] < 1e-3
