@@ -68,6 +68,7 @@ class ControllerNode:
         self.watchdog = Watchdog(float(params['controller.timeout']))
         self.sync = StampSync((_MEASURED, _THETA_HAT, _WRENCH, _BEAM))
         self.answered_ns = -1
+        self.armed = False
         self.last_theta: np.ndarray | None = None
         self.last_command_at = -np.inf
         points = int(params['beam.sample_points'])
@@ -100,8 +101,9 @@ class ControllerNode:
             return
         stamp = stamp_to_ns(msg.header.stamp)
         self.last_theta = sample.position
-        if self.answered_ns < 0:
+        if not self.armed:
             self.watchdog.feed(sample.t)  # the timeout counts from the first sample
+            self.armed = True
         if self.watchdog.expired(sample.t):
             self._publish_gravity(stamp, sample.position)
             return

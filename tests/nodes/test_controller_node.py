@@ -1,0 +1,164 @@
+"""The controller node through the rclpy double: eq. 51 from the estimate messages, watchdog."""
+
+from typing import Any
+
+import numpy as np
+import pytest
+import ros_double
+
+from flexbeam_controller.controller import Controller
+from flexbeam_controller.controller_node import ControllerNode
+from flexbeam_controller.estimate_messages import estimate_from_messages
+from flexbeam_msgs_py.conversions import (
+    BeamField,
+    RootWrench,
+    beam_cloud_msg,
+    effort_command_array,
+    joint_state_arrays,
+    joint_state_msg,
+    root_wrench_msg,
+)
+from flexbeam_observer.observer import Observer
+from flexbeam_sim.model import ArmBeamModel, ModelParams
+
+JOINTS = ('joint1', 'joint2', 'joint3')
+THETA = np.array([2.2, 1.7, 0.2])
+R = np.linspace(0.0, 1.0, 21)
+
+
+def _estimates(params: Any, samples: int) -> list[tuple[Any, Any]]:
+    """(JointState, Estimate) pairs from the observer core on a slowly moving arm."""
+    model = ArmBeamModel(ModelParams.from_parameters(params, scope='observer'))
+    observer = Observer(model, params)
+    pairs = []
+    for k in range(samples):
+        t = k * 1e-3
+        theta = THETA + 0.02 * np.sin([3 * t, 5 * t, 7 * t])
+        dtheta = np.array([0.06, 0.1, 0.14]) * np.cos([3 * t, 5 * t, 7 * t])
+        msg = joint_state_msg(t, JOINTS, theta, dtheta, np.array([-100.0, -40.0, -4.0]))
+        sample = joint_state_arrays(msg, JOINTS)
+        pairs.append((msg, observer.update(sample.t, sample.position, sample.velocity,
+                                           sample.effort)))
+    return pairs
+
+
+def _estimate_messages(estimate: Any) -> list[tuple[str, Any]]:
+    t = estimate.t
+    return [
+        ('/flexbeam/estimate/joint_states',
+         joint_state_msg(t, JOINTS, estimate.theta, estimate.dtheta)),
+        ('/flexbeam/estimate/root_wrench',
+         root_wrench_msg(t, estimate.root_moment, estimate.root_shear)),
+        ('/flexbeam/estimate/beam',
+         beam_cloud_msg(t, R, estimate.deflection(R), estimate.deflection_rate(R))),
+    ]
+
+
+def test_estimate_rebuilt_from_messages_is_exact(start_ros: Any) -> None:
+    start_ros('beam.modes:=4')
+    node = ControllerNode()
+    for msg, estimate in _estimates(node.base.params, 6)[1:]:
+        theta = joint_state_arrays(msg, JOINTS).position
+        field = BeamField(t=estimate.t, r=R, u=estimate.deflection(R),
+                          u_dot=estimate.deflection_rate(R))
+        wrench = RootWrench(t=estimate.t, moment=estimate.root_moment,
+                            shear=estimate.root_shear)
+        rebuilt = estimate_from_messages(node.model, theta, wrench, field)
+        np.testing.assert_allclose(rebuilt.q, estimate.q, rtol=1e-9, atol=1e-15)
+        np.testing.assert_allclose(rebuilt.dq, estimate.dq, rtol=1e-9, atol=1e-15)
+        np.testing.assert_allclose(rebuilt.joint_load, estimate.joint_load, rtol=1e-12)
+
+
+@pytest.mark.parametrize('estimate_first', [False, True])
+def test_one_command_per_sample_equal_to_eq_51(estimate_first: bool, start_ros: Any) -> None:
+    start_ros('beam.modes:=4')
+    node = ControllerNode()
+    params = node.base.params
+    reference = Controller(ArmBeamModel(ModelParams.from_parameters(params, 'observer')), params)
+    pairs = _estimates(params, 8)
+    for msg, estimate in pairs:
+        estimate_msgs = _estimate_messages(estimate)
+        ordered = ([*estimate_msgs, ('/joint_states', msg)] if estimate_first
+                   else [('/joint_states', msg), *estimate_msgs])
+        for topic, m in ordered:
+            ros_double.inject(topic, m)
+        ros_double.spin_until_idle()
+    commands = [effort_command_array(m, 3)
+                for m in ros_double.published('/effort_controller/commands')]
+    assert len(commands) == len(pairs)
+    for command, (msg, estimate) in zip(commands, pairs, strict=True):
+        sample = joint_state_arrays(msg, JOINTS)
+        expected = reference.torque(estimate, sample.position, sample.velocity, t=sample.t)
+        np.testing.assert_allclose(command, expected, rtol=1e-9, atol=1e-9)
+    assert ros_double.warnings('controller') == []
+
+
+def test_watchdog_publishes_gravity_only_and_warns_once_a_second(start_ros: Any) -> None:
+    start_ros('beam.modes:=2')
+    node = ControllerNode()
+    # Joint states keep coming, 10 ms apart, stamped with the node clock (wall time here, as
+    # a real driver stamps them); the observer is silent.
+    for _ in range(300):
+        now = ros_double.graph().now_ns * 1e-9
+        ros_double.inject('/joint_states', joint_state_msg(now, JOINTS, THETA, np.zeros(3)))
+        ros_double.spin_until_idle()
+        ros_double.advance(0.01)  # 3 s of wall time in all
+    commands = ros_double.published('/effort_controller/commands')
+    # Within controller.timeout = 0.05 s of the first sample it waits for the estimate (6
+    # samples: 0 to 50 ms), then answers every sample with G(θ) only.
+    assert len(commands) == 300 - 6
+    gravity = node.controller.gravity_torque(THETA)
+    for msg in commands:
+        np.testing.assert_array_equal(effort_command_array(msg, 3), gravity)
+    warnings = ros_double.warnings('controller')
+    assert 3 <= len(warnings) <= 4  # throttled to one a second
+    assert 'gravity torque' in warnings[0]
+    assert node.watchdog.expiries == 1
+
+
+def test_watchdog_timer_publishes_when_nothing_comes(start_ros: Any) -> None:
+    start_ros('beam.modes:=2')
+    node = ControllerNode()
+    now = ros_double.graph().now_ns * 1e-9
+    ros_double.inject('/joint_states', joint_state_msg(now, JOINTS, THETA, np.zeros(3)))
+    ros_double.spin_until_idle()
+    assert ros_double.published('/effort_controller/commands') == []
+    ros_double.run_for(0.2, step=0.005)  # wall time on the node clock (use_sim_time false)
+    commands = ros_double.published('/effort_controller/commands')
+    assert len(commands) >= 2
+    np.testing.assert_array_equal(effort_command_array(commands[-1], 3),
+                                  node.controller.gravity_torque(THETA))
+
+
+def test_gravity_torque_is_clamped_to_the_limits(start_ros: Any) -> None:
+    start_ros('beam.modes:=2', 'controller.torque_limits:=[10.0, 10.0, 1.0]')
+    ControllerNode()
+    for k in range(60):
+        ros_double.inject('/joint_states', joint_state_msg(k * 1e-3, JOINTS, THETA,
+                                                           np.zeros(3)))
+        ros_double.spin_until_idle()
+    command = effort_command_array(ros_double.published('/effort_controller/commands')[-1], 3)
+    assert np.all(np.abs(command) <= [10.0, 10.0, 1.0])
+
+
+def test_bad_estimate_messages_are_dropped(start_ros: Any) -> None:
+    start_ros('beam.modes:=4')
+    node = ControllerNode()
+    msg, estimate = _estimates(node.base.params, 1)[0]
+    wrench = root_wrench_msg(0.0, 1.0, 2.0)
+    wrench.wrench.torque.z = float('nan')
+    short = beam_cloud_msg(0.0, R[:3], np.zeros(3), np.zeros(3))
+    for topic, bad in (('/flexbeam/estimate/root_wrench', wrench),
+                       ('/flexbeam/estimate/beam', short)):
+        ros_double.inject(topic, bad)
+    ros_double.inject('/joint_states', msg)
+    ros_double.spin_until_idle()
+    assert ros_double.published('/effort_controller/commands') == []
+    assert node.guard_wrench.dropped == 1
+    assert node.guard_beam.dropped == 1
+    assert len(ros_double.warnings('controller')) == 2
+    # The good set of the same sample still gives the command.
+    for topic, m in _estimate_messages(estimate):
+        ros_double.inject(topic, m)
+    ros_double.spin_until_idle()
+    assert len(ros_double.published('/effort_controller/commands')) == 1
