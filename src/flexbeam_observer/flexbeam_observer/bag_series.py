@@ -12,6 +12,7 @@ header) at its log time, which ``flexbeam sil`` writes as the simulation time of
 
 from __future__ import annotations
 
+import collections
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,8 +23,9 @@ from numpy.typing import NDArray
 
 from flexbeam_msgs_py import conversions, topics
 from flexbeam_msgs_py.bag import BagReader, BagWriter
-from flexbeam_msgs_py.errors import BagError
+from flexbeam_msgs_py.errors import BagError, MessageError
 from flexbeam_msgs_py.input_guard import InputGuard, Verdict
+from flexbeam_msgs_py.messages import deserialize
 from flexbeam_msgs_py.qos import DEFAULT, QosProfile
 from flexbeam_observer.series import BeamSeries, JointSeries, RunSeries, TimeSeries, WrenchSeries
 
@@ -67,6 +69,9 @@ class BagContents:
         Indices of joint samples after a gap or clock reset (the observer restarts there).
     dropped : dict[str, int]
         Joint samples dropped by the input guard, per reason.
+    bad_messages : dict[str, int]
+        Messages of the other topics left out because they break the contract (NaN,
+        undecodable), per topic; a long recording with a few damaged messages still evaluates.
     custom_data : dict[str, str]
         The bag's ``custom_data`` metadata (``flexbeam sil`` stores its parameters there).
     """
@@ -74,6 +79,7 @@ class BagContents:
     series: RunSeries
     restarts: tuple[int, ...] = ()
     dropped: dict[str, int] = field(default_factory=dict)
+    bad_messages: dict[str, int] = field(default_factory=dict)
     custom_data: dict[str, str] = field(default_factory=dict)
 
 
@@ -170,10 +176,12 @@ def read_bag(
                 msg = f'{path}: topic {bag_name} has type {present[bag_name]}, expected {expected}'
                 raise BagError(msg)
             wanted[bag_name] = topic
-        for bag_name, t_ns, msg in reader.messages(list(wanted)):
-            acc.add(wanted[bag_name], t_ns, msg)
+        for bag_name, t_ns, data in reader.raw_messages(list(wanted)):
+            acc.add(wanted[bag_name], t_ns, data, present[bag_name])
         custom = dict(reader.custom_data)
-    return BagContents(acc.series(path), tuple(acc.restarts), guard.counts, custom)
+    return BagContents(
+        acc.series(path), tuple(acc.restarts), guard.counts, dict(acc.bad_messages), custom
+    )
 
 
 class _Accumulator:
@@ -183,6 +191,7 @@ class _Accumulator:
         self.joints = joints
         self.guard = guard
         self.restarts: list[int] = []
+        self.bad_messages: collections.Counter[str] = collections.Counter()
         self.measurement: list[conversions.JointSample] = []
         self.command: list[tuple[float, NDArray[np.float64]]] = []
         self.estimate_joints: list[conversions.JointSample] = []
@@ -194,10 +203,18 @@ class _Accumulator:
             ESTIMATE_WRENCH: [],
         }
 
-    def add(self, topic: str, t_ns: int, msg: Any) -> None:
+    def add(self, topic: str, t_ns: int, data: bytes, type_name: str) -> None:
+        """Decode and convert one message; a message breaking the contract is counted."""
         if topic == MEASUREMENT:
-            self._add_measurement(msg)
-        elif topic == COMMAND:
+            self._add_measurement(data, type_name)
+            return
+        try:
+            self._add_other(topic, t_ns, deserialize(data, type_name))
+        except MessageError:
+            self.bad_messages[topic] += 1
+
+    def _add_other(self, topic: str, t_ns: int, msg: Any) -> None:
+        if topic == COMMAND:
             tau = conversions.effort_command_array(msg, len(self.joints))
             if tau is not None:
                 self.command.append((t_ns / NS_PER_S, tau))
@@ -212,8 +229,10 @@ class _Accumulator:
         else:
             self.wrenches[topic].append(conversions.root_wrench_values(msg))
 
-    def _add_measurement(self, msg: Any) -> None:
-        sample = self.guard.convert(lambda: conversions.joint_state_arrays(msg, self.joints))
+    def _add_measurement(self, data: bytes, type_name: str) -> None:
+        sample = self.guard.convert(
+            lambda: conversions.joint_state_arrays(deserialize(data, type_name), self.joints)
+        )
         if sample is None:
             return
         empty = np.empty(0)

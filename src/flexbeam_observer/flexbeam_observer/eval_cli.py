@@ -148,9 +148,12 @@ def run_eval(args: argparse.Namespace) -> int:
     dropped = {reason: n for reason, n in contents.dropped.items() if n}
     if dropped:
         print(f'joint samples dropped by the input guard: {dropped}')
+    if contents.bad_messages:
+        print(f'messages left out (break the contract): {contents.bad_messages}')
     if args.json is not None:
         report = evaluation.as_dict()
         report['dropped_samples'] = dropped
+        report['bad_messages'] = contents.bad_messages
         report['parameters_from_bag'] = with_params is not None
         _write_json(args.json, report)
     if args.plots is not None:
