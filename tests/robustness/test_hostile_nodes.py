@@ -218,3 +218,58 @@ def test_the_stream_reaches_the_law_when_nothing_is_broken():
     assert len(commands) == 30
     assert not ros_double.warnings()
     ros_double.reset()
+
+
+COMMAND_KINDS = [
+    'ok',
+    'ok',
+    'ok',
+    'nan',
+    'all_nan',
+    'short',
+    'long',
+    'wrong_type',
+    'none',
+    'huge',
+    'big_but_valid',
+]
+
+
+def command_msg(kind: str, rng: np.random.Generator):
+    tau = np.array([100.0, 30.0, 3.0]) + rng.normal(0.0, 5.0, 3)
+    msg = conversions.effort_command_msg(tau)
+    data = {
+        'nan': np.array([math.nan, 0.0, 0.0]),
+        'all_nan': np.full(3, math.nan),  # "no command yet"
+        'short': np.array([1.0]),
+        'long': np.zeros(5),
+        'wrong_type': ['x', 'y', 'z'],
+        'none': None,
+        'huge': np.array([1e300, 0.0, 0.0]),
+        'big_but_valid': np.array([300.0, -300.0, 50.0]),
+    }.get(kind)
+    return msg if kind == 'ok' else dataclasses.replace(msg, data=data)
+
+
+@settings(max_examples=15)
+@given(st.lists(st.sampled_from(COMMAND_KINDS), min_size=5, max_size=30), st.integers(0, 2**16))
+def test_hostile_commands_never_make_the_plant_publish_garbage(kinds, seed):
+    from flexbeam_sim.blowup import PlantBlowupError
+    from flexbeam_sim.plant_node import PlantNode
+
+    ros_double.reset()
+    rclpy.init(args=[*ARGS, '-p', 'sim.real_time_factor:=1.0'])
+    PlantNode()
+    rng = np.random.default_rng(seed)
+    try:
+        for kind in kinds:
+            ros_double.inject(topic(EFFORT_COMMAND.name), command_msg(kind, rng))
+            ros_double.run_for(0.005)  # five plant periods
+    except PlantBlowupError:
+        pass  # the defined stop: a finite command too large for the integration step
+    states = ros_double.published(topic(JOINT_STATES.name))
+    assert states
+    for msg in states:
+        for values in (msg.position, msg.velocity, msg.effort):
+            assert np.all(np.isfinite(np.asarray(values, dtype=np.float64)))
+    ros_double.reset()
