@@ -67,8 +67,8 @@ INJECTION_SIGNS: Mapping[str, float] = {'corrected': 1.0, 'printed': -1.0}
 DEFAULT_INJECTED_DECAY_RATE = 1.0
 DEFAULT_INJECTED_MEASUREMENT_WEIGHT = 1e-4
 
-# Probe size of the one-sided differences that give J = ∂g/∂x̂. g is affine in x̂ for the
-# paper kinematics, so the differences are exact up to round-off ~eps |g| / probe.
+# Probe size of the one-sided differences that give J = ∂g/∂x̂ when the observer model has
+# floating-frame or stiffening terms (g then mildly nonlinear in q̂) [SI units of each state].
 _PROBE = 1e-4
 
 _POSITION_ONLY_NOTICE = (
@@ -173,6 +173,8 @@ class Observer:
         )
         n = model.n_dof
         self._n = n
+        # g is affine in x̂ (exact Jacobian from the model) unless these terms are on.
+        self._affine = not (model.params.floating_frame or model.params.geometric_stiffening)
         self._sign = INJECTION_SIGNS[self.config.injection_sign]
         # y = H x̂: the measured quantities θ (rows 0-2) and θ̇ (rows 3-5) of the state.
         self._H = np.zeros((6, 2 * n))
@@ -484,7 +486,46 @@ class Observer:
     def _jacobian(
         self, x: FloatArray, theta_c: FloatArray, dtheta_c: FloatArray, tau: FloatArray
     ) -> tuple[FloatArray, FloatArray]:
-        """J = ∂g/∂x̂ at x (one-sided differences, exact for affine g) and g(x)."""
+        """J = ∂g/∂x̂ at x and g(x)."""
+        if not self._affine:
+            return self._jacobian_by_differences(x, theta_c, dtheta_c, tau)
+        # Paper kinematics: M_full(θc) ẍ̂ = r with r affine in x̂; ∂r/∂(q̂, θ̂̇, q̂̇) from the
+        # model, ∂r/∂θ̂ and the kd part of ∂r/∂θ̂̇ from the injection (−s kp, −s kd on r_θ).
+        model, n = self.model, self._n
+        theta, q, dtheta, dq = x[:3], x[3:n], x[n : n + 3], x[n + 3 :]
+        injection = self._sign * (
+            self.config.kd * (dtheta - dtheta_c) + self.config.kp * (theta - theta_c)
+        )
+        m_tt, m_tq, r_th, r_q = model.generalized_forces(
+            theta, q, dtheta, dq, tau, theta_c=theta_c, dtheta_c=dtheta_c, joint_force=injection
+        )
+        mass = np.empty((n, n))
+        mass[:3, :3], mass[:3, 3:], mass[3:, :3] = m_tt, m_tq, m_tq.T
+        mass[3:, 3:] = model.m_q * np.eye(model.n_modes)
+        d_q, d_dth, d_dq = model.force_jacobian(theta_c, dtheta_c)
+        force = np.zeros((n, 2 * n + 1))
+        force[:3, :3] = -self._sign * np.diag(self.config.kp)
+        force[:, 3:n] = d_q
+        force[:, n : n + 3] = d_dth
+        force[:3, n : n + 3] -= self._sign * np.diag(self.config.kd)
+        force[:, n + 3 : 2 * n] = d_dq
+        force[:3, 2 * n] = r_th
+        force[3:, 2 * n] = r_q
+        solved = np.linalg.solve(mass, force)
+        jac = np.zeros((2 * n, 2 * n))
+        jac[:n, n:] = np.eye(n)
+        jac[n:] = solved[:, : 2 * n]
+        g0 = np.concatenate((dtheta, dq, solved[:, 2 * n]))
+        if self.config.variant == 'injected':
+            jac -= self._L @ self._H
+            g0 += self._L @ (np.concatenate((theta_c, dtheta_c)) - self._H @ x)
+        return jac, g0
+
+    def _jacobian_by_differences(
+        self, x: FloatArray, theta_c: FloatArray, dtheta_c: FloatArray, tau: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        # Floating-frame / stiffening terms make g nonlinear in q̂: one-sided differences
+        # (the exponential step is then the exponential Rosenbrock-Euler method).
         g0 = self.rhs(x, theta_c, dtheta_c, tau)
         size = x.size
         jac = np.empty((size, size))

@@ -55,6 +55,8 @@ class VelocityFilter:
         self._position = np.array(initial_position, dtype=float)
         self._y = self._position.copy()
         self._v = np.zeros_like(self._y)
+        self._dt = math.nan
+        self._transition = np.eye(4)
 
     @property
     def rate(self) -> FloatArray:
@@ -77,14 +79,11 @@ class VelocityFilter:
             Rate estimate at the new sample [rad/s].
         """
         position = np.asarray(position, dtype=float)
-        w = self._omega
-        augmented = np.zeros((4, 4))
-        augmented[0, 1] = 1.0
-        augmented[1, 0] = -w * w
-        augmented[1, 1] = -math.sqrt(2.0) * w
-        augmented[1, 2] = w * w
-        augmented[2, 3] = 1.0
-        transition = expm(augmented * dt)
+        if not abs(dt - self._dt) <= 1e-12 * dt:
+            # Uniform sampling reuses the last interval's transition matrix (stamps like
+            # k/rate differ by an ulp or so between intervals; that changes nothing).
+            self._dt, self._transition = dt, self._transition_matrix(dt)
+        transition = self._transition
         slope = (position - self._position) / dt
         # Each joint's augmented state is (y, v, θ at the interval start, slope).
         stacked = np.vstack([self._y, self._v, self._position, slope])
@@ -92,3 +91,14 @@ class VelocityFilter:
         self._y, self._v = advanced[0], advanced[1]
         self._position = position.copy()
         return self._v.copy()
+
+    def _transition_matrix(self, dt: float) -> FloatArray:
+        w = self._omega
+        augmented = np.zeros((4, 4))
+        augmented[0, 1] = 1.0
+        augmented[1, 0] = -w * w
+        augmented[1, 1] = -math.sqrt(2.0) * w
+        augmented[1, 2] = w * w
+        augmented[2, 3] = 1.0
+        result: FloatArray = expm(augmented * dt)
+        return result
