@@ -52,6 +52,9 @@
       gravity: paper
       variant: paper
       timeout: 0.05
+      damping:
+        position_gains: [1285.2, 799.51, 338.09]
+        velocity_gains: [22.453, -34.552, 8.168]
     faults:
       seed: 0
       position_noise_std: [0.0, 0.0, 0.0]
