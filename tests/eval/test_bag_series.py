@@ -1,5 +1,6 @@
 """Bag -> arrays (flexbeam_observer.bag_series) on bags written through the contract."""
 
+import dataclasses
 from pathlib import Path
 from typing import Any
 
@@ -132,3 +133,21 @@ def test_bad_remap_is_rejected() -> None:
         parse_remaps(['joint_states=/x'])
     with pytest.raises(BagError, match='not a topic flexbeam eval reads'):
         parse_remaps(['/foo:=/bar'])
+
+
+def test_a_message_breaking_the_contract_is_counted_not_fatal(
+    run_and_bag: tuple[Any, Path], tmp_path: Path
+) -> None:
+    run, bag = run_and_bag
+    seen = []
+
+    def break_one_beam(topic: str, msg: Any) -> tuple[str, Any]:
+        if topic == '/flexbeam/truth/beam' and not seen:
+            seen.append(msg)
+            return topic, dataclasses.replace(msg, fields=[])  # no r, u, u_dot fields
+        return topic, msg
+
+    contents = read_bag(rewrite_bag(bag, tmp_path / 'onebad', break_one_beam))
+    assert contents.bad_messages == {'/flexbeam/truth/beam': 1}
+    assert contents.series.truth_beam is not None
+    assert contents.series.truth_beam.t.size == run.truth_beam.t.size - 1
