@@ -88,7 +88,9 @@ def test_one_command_per_sample_equal_to_eq_51(estimate_first: bool, start_ros: 
     assert len(commands) == len(pairs)
     for command, (msg, estimate) in zip(commands, pairs, strict=True):
         sample = joint_state_arrays(msg, JOINTS)
-        expected = reference.torque(estimate, sample.position, sample.velocity, t=sample.t)
+        # All samples carry the same effort, so "the previous sample's effort" is that one.
+        expected = reference.torque(estimate, sample.position, sample.velocity, t=sample.t,
+                                    estimate_torque=sample.effort)
         np.testing.assert_allclose(command, expected, rtol=1e-9, atol=1e-9)
     assert ros_double.warnings('controller') == []
 

@@ -7,7 +7,9 @@ design model, the estimate is rebuilt from the estimate messages by
 For every ``/joint_states`` sample (θ, θ̇ measured) the node publishes one command on
 ``/effort_controller/commands`` (Float64MultiArray, joint order, what ros2_control's
 JointGroupEffortController ``effort_controller`` takes): τ of eq. 51 once the estimate messages
-with the same stamp (``/flexbeam/estimate/joint_states``, ``root_wrench``, ``beam``) are in.
+with the same stamp (``/flexbeam/estimate/joint_states``, ``root_wrench``, ``beam``) are in,
+with the k3 algebraic loop solved for the torque the estimate used (the previous sample's
+effort, as in the embedded runner; F̂ as estimated when JointState carries no effort).
 Watchdog: when the newest estimate is older than ``controller.timeout`` (counted from the first
 sample, and on the node clock: simulation time with ``use_sim_time``), each sample gets the
 gravity torque G(θ) only, clamped to ``controller.torque_limits``, with a warning once a second;
@@ -69,6 +71,7 @@ class ControllerNode:
         self.sync = StampSync((_MEASURED, _THETA_HAT, _WRENCH, _BEAM))
         self.answered_ns = -1
         self.armed = False
+        self.last_effort: np.ndarray | None = None
         self.last_theta: np.ndarray | None = None
         self.last_command_at = -np.inf
         points = int(params['beam.sample_points'])
@@ -107,7 +110,11 @@ class ControllerNode:
         if self.watchdog.expired(sample.t):
             self._publish_gravity(stamp, sample.position)
             return
-        self._try(stamp, self.sync.add(_MEASURED, stamp, sample))
+        # F̂ of the estimate of this sample was computed with the torque held before it: the
+        # effort of the previous sample (this one's at the first), as the embedded runner has it.
+        used = sample.effort if self.last_effort is None else self.last_effort
+        self.last_effort = sample.effort
+        self._try(stamp, self.sync.add(_MEASURED, stamp, (sample, used)))
 
     def _on_theta_hat(self, msg: Any) -> None:
         sample = self.guard_theta_hat.convert(lambda: joint_state_arrays(msg, self.joints))
@@ -137,7 +144,7 @@ class ControllerNode:
     def _try(self, stamp: int, complete: dict[str, Any] | None) -> None:
         if complete is None or stamp <= self.answered_ns:
             return
-        measured = complete[_MEASURED]
+        measured, used = complete[_MEASURED]
         try:
             estimate = estimate_from_messages(self.model, measured.position, complete[_WRENCH],
                                               complete[_BEAM])
@@ -147,7 +154,8 @@ class ControllerNode:
         self.watchdog.feed(estimate.t)
         rate = (measured.velocity if measured.velocity is not None
                 else complete[_THETA_HAT].velocity)
-        tau = self.controller.torque(estimate, measured.position, rate, t=measured.t)
+        tau = self.controller.torque(estimate, measured.position, rate, t=measured.t,
+                                     estimate_torque=used)
         self._publish(stamp, tau)
 
     def _publish_gravity(self, stamp: int, theta: np.ndarray) -> None:

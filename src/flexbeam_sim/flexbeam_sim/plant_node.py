@@ -6,7 +6,7 @@ Wiring only: the dynamics are `flexbeam_sim.plant.Plant`, the sensor and actuato
 
 Per period k, as the embedded runner does (docs/design.md, "Runner timing"): the torque held
 over [t_k, t_{k+1}] is the last command (before any, ``sim.no_command_torque``: zero or the
-gravity torque G(θ) that holds the arm still) through the actuator faults; the node publishes
+gravity torque G(θ) of A19-A21 at the current θ) through the actuator faults; the node publishes
 ``/clock`` = t_k, ``/joint_states`` (θ, θ̇ as the sensors deliver them, effort = that torque)
 and, every ``sim.rate_hz / sim.field_rate_hz`` periods, the truth topics and the beam marker;
 then it steps the plant. The periods are stepped inside one steady-clock timer callback,
@@ -98,11 +98,7 @@ class PlantNode:
         if self.command is not None:
             return self.command
         if self.no_command == 'gravity':
-            theta = self.plant.measurement()[1]
-            gravity = self.model.G(theta)
-            if self.model.params.beam_weight:
-                gravity = gravity + self.model.beam_weight_torque(theta)
-            return np.asarray(gravity, dtype=np.float64)
+            return np.asarray(self.model.G(self.plant.measurement()[1]), dtype=np.float64)
         return np.zeros(3)
 
     def _period(self) -> None:
