@@ -55,7 +55,6 @@ FAULT_CASES = (
     Case('none (paper preset)'),
     Case('θ noise σ = 1e-5 rad', (NOISE,)),
     Case('20-bit quantisation', (ENCODER,)),
-    Case('θ̇ by differencing (of exact θ)', (DIFFERENCE,)),
     Case('encoder: noise + 20 bit + differenced θ̇', (NOISE, ENCODER, DIFFERENCE)),
     Case('measurement delay 1 period', ('faults.measurement_delay_periods:=1',)),
     Case('0.1 % JointStates dropped', ('faults.drop_probability:=0.001',)),
@@ -112,8 +111,33 @@ class Result:
     error: str = ''
 
 
-def run_case(case: Case, duration: float, workdir: Path) -> Result:
-    """Run ``flexbeam sil`` for one case and collect its figures."""
+def case_key(case: Case, duration: float) -> str:
+    """File name of a case's cached figures: what was run, not how it is labelled."""
+    text = ' '.join([f'{duration:g}s', str(case.params_file or ''), *case.overrides])
+    return re.sub(r'[^A-Za-z0-9.=_-]+', '_', text).strip('_')[:150]
+
+
+def run_case(
+    case: Case, duration: float, workdir: Path, cache: Path, cached_only: bool = False
+) -> Result:
+    """Run ``flexbeam sil`` for one case and collect its figures (cached in ``cache``)."""
+    cached = cache / f'{case_key(case, duration)}.json'
+    if cached.is_file():
+        return Result(case, **json.loads(cached.read_text()))
+    if cached_only:
+        return Result(case, None, None, None, 'not run')
+    result = _run(case, duration, workdir)
+    if result.summary is not None:
+        fields = {
+            'summary': result.summary,
+            'tip_error_rms_m': result.tip_error_rms_m,
+            'tip_error_max_m': result.tip_error_max_m,
+        }
+        cached.write_text(json.dumps(fields, indent=1))
+    return result
+
+
+def _run(case: Case, duration: float, workdir: Path) -> Result:
     slug = re.sub(r'[^a-z0-9]+', '_', case.label.lower()).strip('_')[:60]
     bag = workdir / f'bag_{slug}'
     summary_path = workdir / f'{slug}.json'
@@ -190,20 +214,20 @@ def table(results: Sequence[Result]) -> str:
     return head + '\n'.join(rows) + '\n'
 
 
-def run_all(cases: Sequence[Case], duration: float, jobs: int) -> list[Result]:
+def run_all(
+    cases: Sequence[Case], duration: float, jobs: int, cache: Path, cached_only: bool = False
+) -> list[Result]:
     """Run the cases (``jobs`` at a time) in a scratch directory; equal runs only once."""
-    unique = {(case.overrides, case.params_file): case for case in reversed(cases)}
+    unique = {(case.overrides, case.params_file): case for case in cases}
+    cache.mkdir(parents=True, exist_ok=True)
     with (
         tempfile.TemporaryDirectory(prefix='flexbeam_robustness_') as tmp,
         ThreadPoolExecutor(max_workers=jobs) as pool,
     ):
-        done = dict(
-            zip(
-                unique,
-                pool.map(lambda case: run_case(case, duration, Path(tmp)), unique.values()),
-                strict=True,
-            )
+        runs = pool.map(
+            lambda case: run_case(case, duration, Path(tmp), cache, cached_only), unique.values()
         )
+        done = dict(zip(unique, runs, strict=True))
     return [
         dataclasses.replace(done[(case.overrides, case.params_file)], case=case) for case in cases
     ]
@@ -225,6 +249,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--jobs', type=int, default=1, help='runs at a time')
     parser.add_argument('--write', action='store_true', help='update docs/robustness.md')
     parser.add_argument('--only', choices=('faults', 'mismatch'), help='one table only')
+    parser.add_argument(
+        '--cache',
+        type=Path,
+        default=Path(tempfile.gettempdir()) / 'flexbeam_robustness_cache',
+        help='figures of finished runs, reused by the next call (delete to rerun)',
+    )
+    parser.add_argument(
+        '--cached-only', action='store_true', help='tabulate the cached runs, run nothing'
+    )
     args = parser.parse_args(argv)
     text = DOC.read_text() if args.write else ''
     tables = [
@@ -232,7 +265,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         for name, cases in (('faults', FAULT_CASES), ('mismatch', MISMATCH_CASES))
         if args.only in (None, name)
     ]
-    results = run_all([case for _, cases in tables for case in cases], args.duration, args.jobs)
+    cases = [case for _, group in tables for case in group]
+    results = run_all(cases, args.duration, args.jobs, args.cache, args.cached_only)
     for name, cases in tables:
         body = table(results[: len(cases)])
         results = results[len(cases) :]
