@@ -1,0 +1,146 @@
+"""The launch files, run against a stand-in of ``launch``/``launch_ros`` (no ROS here).
+
+The stand-in records what the launch file builds; the test checks the nodes (package and
+executable exist as console scripts), their parameters, the robot description and the
+``ros2 bag record`` command.
+"""
+
+from collections.abc import Iterator
+import importlib.util
+from pathlib import Path
+import re
+import sys
+import types
+from typing import Any
+
+import pytest
+
+from flexbeam_msgs_py.markers import BEAM_MARKERS
+from flexbeam_msgs_py.topics import TOPICS, absolute
+
+SRC = Path(__file__).parents[2] / 'src'
+
+
+class _Entity:
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        self.args = args
+        self.kwargs = kwargs
+
+
+class _LaunchConfiguration(_Entity):
+    def perform(self, context: dict[str, str]) -> str:
+        return context[self.args[0]]
+
+
+class _FindPackageShare(_Entity):
+    def perform(self, context: dict[str, str]) -> str:
+        return str(SRC / self.args[0])  # the source tree holds what share/<pkg> gets
+
+
+class _PathJoinSubstitution(_Entity):
+    def perform(self, context: dict[str, str]) -> str:
+        return '/'.join(p if isinstance(p, str) else p.perform(context) for p in self.args[0])
+
+
+@pytest.fixture
+def fake_launch(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
+    names = {
+        'launch': {'LaunchDescription': _Entity},
+        'launch.actions': {'DeclareLaunchArgument': _Entity, 'ExecuteProcess': _Entity,
+                           'OpaqueFunction': _Entity},
+        'launch.conditions': {'IfCondition': _Entity},
+        'launch.substitutions': {'LaunchConfiguration': _LaunchConfiguration,
+                                 'PathJoinSubstitution': _PathJoinSubstitution},
+        'launch_ros': {},
+        'launch_ros.actions': {'Node': _Entity},
+        'launch_ros.substitutions': {'FindPackageShare': _FindPackageShare},
+    }
+    for name, attrs in names.items():
+        module = types.ModuleType(name)
+        for attr, value in attrs.items():
+            setattr(module, attr, value)
+        monkeypatch.setitem(sys.modules, name, module)
+    yield
+
+
+def _load(path: Path) -> Any:
+    spec = importlib.util.spec_from_file_location(path.stem.replace('.', '_'), path)
+    assert spec is not None
+    assert spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.generate_launch_description()
+
+
+def _console_scripts() -> set[tuple[str, str]]:
+    found = set()
+    for setup in SRC.glob('*/setup.py'):
+        for exe in re.findall(r"'(\w+) = [\w.]+:main'", setup.read_text(encoding='utf-8')):
+            found.add((setup.parent.name, exe))
+    return found
+
+
+def _recorded_command(description: Any, context: dict[str, str]) -> list[str]:
+    for entity in description.args[0]:
+        function = entity.kwargs.get('function')
+        if function is None:
+            continue
+        for action in function(context):
+            if 'cmd' in action.kwargs:
+                return list(action.kwargs['cmd'])
+    raise AssertionError('no ExecuteProcess')
+
+
+def _nodes(description: Any) -> list[Any]:
+    return [e for e in description.args[0] if 'package' in e.kwargs]
+
+
+def test_sil_launch_starts_the_three_nodes_on_sim_time(fake_launch: None) -> None:
+    description = _load(SRC / 'flexbeam_sim' / 'launch' / 'sil.launch.py')
+    nodes = _nodes(description)
+    started = {(n.kwargs['package'], n.kwargs['executable']) for n in nodes}
+    assert started == {('flexbeam_sim', 'plant'), ('flexbeam_observer', 'observer'),
+                       ('flexbeam_controller', 'controller')}
+    assert started <= _console_scripts()
+    for node in nodes:
+        params_file, overrides = node.kwargs['parameters']
+        assert params_file.args == ('params_file',)
+        assert overrides == {'use_sim_time': True}
+    arguments = {e.args[0]: e.kwargs['default_value'] for e in description.args[0]
+                 if e.args and isinstance(e.args[0], str)}
+    assert set(arguments) == {'params_file', 'record', 'bag'}
+    default = arguments['params_file'].perform({})
+    assert Path(default).is_file()  # share/flexbeam_sim/config/paper.yaml
+
+
+def test_sil_launch_publishes_the_urdf_and_records_every_contract_topic(
+        fake_launch: None) -> None:
+    description = _load(SRC / 'flexbeam_sim' / 'launch' / 'sil.launch.py')
+    functions = [e.kwargs['function'] for e in description.args[0] if 'function' in e.kwargs]
+    context = {'bag': 'bags/run1', 'record': 'true'}
+    rsp = next(a for f in functions for a in f(context) if 'package' in a.kwargs)
+    assert rsp.kwargs['package'] == 'robot_state_publisher'
+    description_xml = rsp.kwargs['parameters'][0]['robot_description']
+    assert description_xml.lstrip().startswith('<?xml')
+    assert '<robot name="flexbeam">' in description_xml
+    cmd = _recorded_command(description, context)
+    assert cmd[:6] == ['ros2', 'bag', 'record', '-s', 'mcap', '--use-sim-time']
+    assert cmd[6:8] == ['-o', 'bags/run1']
+    assert set(cmd[8:]) == {absolute(t.name) for t in TOPICS} | {absolute(BEAM_MARKERS.name)}
+    assert '-o' not in _recorded_command(description, {'bag': '', 'record': 'true'})
+
+
+def test_hardware_launch_runs_observer_and_controller_on_wall_time(fake_launch: None) -> None:
+    description = _load(SRC / 'flexbeam_observer' / 'launch' / 'hardware.launch.py')
+    nodes = _nodes(description)
+    started = {(n.kwargs['package'], n.kwargs['executable']) for n in nodes}
+    assert started == {('flexbeam_observer', 'observer'), ('flexbeam_controller', 'controller')}
+    assert started <= _console_scripts()
+    for node in nodes:
+        assert node.kwargs['parameters'][1] == {'use_sim_time': False}
+    cmd = _recorded_command(description, {'bag': '', 'record': 'true'})
+    assert cmd[:5] == ['ros2', 'bag', 'record', '-s', 'mcap']
+    assert '/clock' not in cmd
+    assert '/flexbeam/truth/beam' not in cmd
+    assert '/joint_states' in cmd
+    assert '/effort_controller/commands' in cmd
