@@ -5,7 +5,6 @@ executable exist as console scripts), their parameters, the robot description an
 ``ros2 bag record`` command.
 """
 
-from collections.abc import Iterator
 import importlib.util
 from pathlib import Path
 import re
@@ -43,7 +42,7 @@ class _PathJoinSubstitution(_Entity):
 
 
 @pytest.fixture
-def fake_launch(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
+def fake_launch(monkeypatch: pytest.MonkeyPatch) -> None:
     names = {
         'launch': {'LaunchDescription': _Entity},
         'launch.actions': {'DeclareLaunchArgument': _Entity, 'ExecuteProcess': _Entity,
@@ -60,7 +59,6 @@ def fake_launch(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
         for attr, value in attrs.items():
             setattr(module, attr, value)
         monkeypatch.setitem(sys.modules, name, module)
-    yield
 
 
 def _load(path: Path) -> Any:
