@@ -153,7 +153,7 @@ class ClosedLoop:
         progress : ProgressBar, optional
             Progress display.
         should_stop : callable, optional
-            Polled between two periods (the signal flag of the CLI).
+            Polled after each sample, before the next step (the signal flag of the CLI).
 
         Returns
         -------
@@ -165,13 +165,14 @@ class ClosedLoop:
         interrupted = False
         start = time.perf_counter()
         for k in range(n_steps + 1):
-            if should_stop():
-                interrupted = True
-                break
             self._sample(k, recorder, tracker)
             if progress is not None:
                 progress.update(self.plant.t)
             if k == n_steps:
+                break
+            if should_stop():
+                # Stopped between two periods: every simulated state has been sampled.
+                interrupted = True
                 break
             self.plant.step(self.held)
             tracker.count_step()

@@ -1,0 +1,109 @@
+"""`flexbeam sil` as a user runs it: bad command lines, JSON summary, SIGINT/SIGTERM."""
+
+import json
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from flexbeam_msgs_py.bag import BagReader
+
+ROOT = Path(__file__).resolve().parents[2]
+PACKAGES = ('flexbeam_msgs_py', 'flexbeam_sim', 'flexbeam_observer', 'flexbeam_controller',
+            'flexbeam_bringup')
+
+
+def sil(*args: str, cwd: Path) -> subprocess.Popen[str]:
+    env = dict(os.environ)
+    env['PYTHONPATH'] = os.pathsep.join(
+        [str(ROOT / 'src' / p) for p in PACKAGES] + [env.get('PYTHONPATH', '')])
+    env.update(OMP_NUM_THREADS='1', OPENBLAS_NUM_THREADS='1')
+    return subprocess.Popen([sys.executable, '-m', 'flexbeam_bringup.cli', 'sil', *args],
+                            cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+
+
+@pytest.mark.parametrize(('args', 'needle'), [
+    (['-p', 'controller.k9:=1'], 'controller.k9'),
+    (['-p', 'controller.k1:=[1, 2]'], 'controller.k1'),
+    (['-p', 'controller.variant:=fast'], 'controller.variant'),
+    (['--duration', '-1'], '--duration'),
+    (['--duration', 'ten'], '--duration'),
+    (['--params-file', 'missing.yaml'], 'missing.yaml'),
+    (['--frobnicate'], 'frobnicate'),
+])
+def test_bad_command_line_is_one_line(tmp_path: Path, args: list[str], needle: str) -> None:
+    proc = sil(*args, '--bag', str(tmp_path / 'bag'), cwd=tmp_path)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode != 0
+    assert 'Traceback' not in err
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1, err
+    assert needle in lines[0]
+    assert not (tmp_path / 'bag').exists()  # nothing is created on a bad command line
+
+
+def test_existing_bag_needs_overwrite(tmp_path: Path) -> None:
+    bag = tmp_path / 'bag'
+    bag.mkdir()
+    (bag / 'metadata.yaml').write_text('x')
+    proc = sil('--duration', '0.01', '--bag', str(bag), cwd=tmp_path)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode != 0
+    assert 'Traceback' not in err
+    assert len(err.strip().splitlines()) == 1
+    assert '--overwrite' in err
+    proc = sil('--duration', '0.01', '--bag', str(bag), '--overwrite', '--no-progress',
+               cwd=tmp_path)
+    proc.communicate(timeout=120)
+    assert proc.returncode == 0
+    assert BagReader(bag).message_counts['/joint_states'] == 11
+
+
+def test_summary_json_keys(tmp_path: Path) -> None:
+    out_json = tmp_path / 'summary.json'
+    proc = sil('--duration', '0.05', '--bag', str(tmp_path / 'b'), '--summary-json',
+               str(out_json), '-p', 'controller.k3:=[0.0, 0.0, 0.0]', cwd=tmp_path)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 0, err
+    assert 'final |e|' in out
+    summary = json.loads(out_json.read_text())
+    for key in ('final_error_rad', 'max_tip_deflection_m', 'final_tip_deflection_m',
+                'observer_error_rad_4s', 'observer_error_rad_final', 'saturation_count',
+                'real_time_factor', 'interrupted'):
+        assert key in summary
+    assert summary['interrupted'] is False
+    assert summary['observer_error_rad_4s'] is None  # the run is shorter than 4 s
+    assert summary['steps'] == 50
+
+
+@pytest.mark.parametrize(('sig', 'code'), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_signal_closes_the_bag_with_every_step(tmp_path: Path, sig: signal.Signals,
+                                               code: int) -> None:
+    bag = tmp_path / 'bag'
+    out_json = tmp_path / 'summary.json'
+    proc = sil('--duration', '60', '--bag', str(bag), '--summary-json', str(out_json),
+               '-p', 'controller.k3:=[0.0, 0.0, 0.0]', cwd=tmp_path)
+    # Wait until the run is under way: the MCAP file exists once the bag is open.
+    deadline = time.monotonic() + 120
+    while not list(bag.glob('*.mcap')) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    time.sleep(1.5)
+    proc.send_signal(sig)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == code, err
+    assert 'Traceback' not in err
+    summary = json.loads(out_json.read_text())
+    assert summary['interrupted'] is True
+    steps = summary['steps']
+    assert 0 < steps < 60_000
+    counts = BagReader(bag).message_counts
+    # Samples k = 0 … steps were taken (the last one before the stop was noticed).
+    assert counts['/joint_states'] == steps + 1
+    assert counts['/effort_controller/commands'] == steps + 1
+    assert counts['/flexbeam/truth/beam'] == len(range(0, steps + 1, 10))
+    assert list(BagReader(bag).messages(['/joint_states']))[-1][1] == steps * 1_000_000
