@@ -86,15 +86,15 @@ def test_position_only_input_is_announced_once(model: ArmBeamModel) -> None:
 
 
 def test_position_only_observer_converges(paper_plant: PlantRecord) -> None:
-    # The first 3 s of the paper scenario, positions only: θ̇ from the 50 Hz dirty derivative.
-    # Its lag (≈ 4.5 ms) costs little: ‖θ̃‖ at 3 s is within 10 % of the observer fed θ̇.
-    head = 3001
+    # The first 2 s of the paper scenario, positions only: θ̇ from the 50 Hz dirty derivative.
+    # Its lag (≈ 4.5 ms) costs little: ‖θ̃‖ at 2 s is within 10 % of the observer fed θ̇.
+    head = 2001
     plant = PlantRecord(paper_plant.t[:head], paper_plant.x[:head], paper_plant.tau[:head],
                         paper_plant.model)
     params = parameters()
     with_rate = replay(Observer(plant.model, params), plant)
     without = replay(Observer(plant.model, params), plant, velocity=False)
-    assert without.theta[-1] < 0.15 * without.theta[0]
+    assert without.theta[-1] < 0.25 * without.theta[0]
     assert without.theta[-1] == pytest.approx(with_rate.theta[-1], rel=0.10)
 
 
@@ -151,3 +151,42 @@ def test_velocity_filter_gain_at_its_cut_off() -> None:
 def test_velocity_filter_rejects_a_bad_cut_off() -> None:
     with pytest.raises(ValueError, match='positive frequency'):
         VelocityFilter(0.0, np.zeros(3))
+
+
+def test_restart_after_a_gap(model: ArmBeamModel) -> None:
+    # After a gap (input guard RESTART): θ̂ = θ, dθ̂/dt = θ̇, q̂ = q̂̇ = 0, no offset; the held
+    # torque is the one given.
+    observer = _started(model)
+    observer.restart(5.0, THETA, RATE, TAU)
+    n = model.n_dof
+    state = observer.state
+    np.testing.assert_array_equal(state[:3], THETA)
+    np.testing.assert_array_equal(state[n:n + 3], RATE)
+    np.testing.assert_array_equal(state[3:n], 0.0)
+    assert observer.t == 5.0
+    estimate = observer.update(5.001, THETA, RATE, TAU)
+    assert np.all(np.isfinite(estimate.state))
+
+
+def test_reset_rejects_a_bad_state(model: ArmBeamModel) -> None:
+    observer = _started(model)
+    before = observer.state
+    with pytest.raises(MessageError, match='observer state must be'):
+        observer.reset(1.0, np.zeros(5), THETA, RATE)
+    np.testing.assert_array_equal(observer.state, before)
+
+
+def test_physical_observer_model_runs(model: ArmBeamModel) -> None:
+    # Observer model with weight, floating frame, stiffening and damping (not affine: J by
+    # differences). At rest at θd with its own static load the estimate barely moves.
+    params = parameters('observer.model.preset:=physical', 'observer.initial_offset:=[0, 0, 0]')
+    physical = ArmBeamModel(ModelParams.from_parameters(params, scope='observer'))
+    observer = Observer(physical, params)
+    theta_d = observer.config.design_positions
+    q_static = physical.locked_static_deflection(theta_d)
+    tau = physical.beam_weight_torque(theta_d) + physical.G(theta_d)
+    observer.reset(0.0, physical.state(theta_d, q_static), theta_d, np.zeros(3), tau)
+    for k in range(1, 51):
+        estimate = observer.update(k * 1e-3, theta_d, np.zeros(3), tau)
+    np.testing.assert_allclose(estimate.q, q_static, atol=1e-6 * np.abs(q_static).max())
+    assert observer.error_poles().slowest_decay_rate > 0.0

@@ -371,7 +371,10 @@ class Observer:
         """
         theta_c = np.asarray(theta, dtype=float)
         dtheta_c = np.zeros(3) if dtheta is None else np.asarray(dtheta, dtype=float)
-        x_eq = self.model.state(theta_c, dtheta=dtheta_c)
+        # Linearisation point: the beam's static deflection there (zero without weight); it
+        # matters only for the floating-frame / stiffening terms, the rest is affine.
+        q_eq = self.model.locked_static_deflection(theta_c)
+        x_eq = self.model.state(theta_c, q_eq, dtheta=dtheta_c)
         return self._jacobian(x_eq, theta_c, dtheta_c, np.zeros(3))[0]
 
     def error_poles(self, theta: ArrayLike | None = None) -> ErrorPoles:
@@ -589,9 +592,9 @@ class Observer:
         """LQE gain of the ``injected`` variant at θd, arm at rest (injection_design)."""
         n = self._n
         theta_d = self.config.design_positions
-        x_eq = self.model.state(theta_d)
+        x_eq = self.model.state(theta_d, self.model.locked_static_deflection(theta_d))
         paper_error = self._jacobian(x_eq, theta_d, np.zeros(3), np.zeros(3))[0]
-        mass = self.model.mass_matrix(theta_d, np.zeros(self.model.n_modes))
+        mass = self.model.mass_matrix(theta_d, x_eq[3:n])
         noise_input = np.zeros((2 * n, n))
         noise_input[n:, :] = np.linalg.inv(mass)
         return design_injection_gain(
