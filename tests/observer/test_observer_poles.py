@@ -1,5 +1,6 @@
 """Error-system poles, `flexbeam observer-poles`, and the injected design's guarantee."""
 
+import dataclasses
 import json
 import math
 
@@ -79,7 +80,7 @@ def test_injected_design_guarantees_its_decay_rate(model: ArmBeamModel,
                                                    decay_rate: float) -> None:
     # Every pole of the injected error system lies left of −α, beam mode 8 included.
     config = ObserverConfig.from_parameters(parameters('observer.variant:=injected'))
-    config = ObserverConfig(**{**config.__dict__, 'injected_decay_rate': decay_rate})
+    config = dataclasses.replace(config, injected_decay_rate=decay_rate)
     poles = Observer(model, config).error_poles()
     assert poles.slowest_decay_rate > decay_rate
     paper = Observer(model, parameters()).error_poles()

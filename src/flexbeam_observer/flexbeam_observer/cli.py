@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Mapping
+import dataclasses
 import json
 import math
 from typing import Any
@@ -45,7 +46,7 @@ def poles_report(params: Mapping[str, Any]) -> dict[str, Any]:
     config = ObserverConfig.from_parameters(params)
     by_variant: dict[str, ErrorPoles] = {}
     for variant in VARIANTS:
-        observer = Observer(model, _with_variant(config, variant))
+        observer = Observer(model, dataclasses.replace(config, variant=variant))
         by_variant[variant] = observer.error_poles()
     chosen = by_variant[config.variant]
     report = chosen.as_dict()
@@ -60,12 +61,6 @@ def poles_report(params: Mapping[str, Any]) -> dict[str, Any]:
         },
     )
     return report
-
-
-def _with_variant(config: ObserverConfig, variant: str) -> ObserverConfig:
-    fields = dict(config.__dict__)
-    fields['variant'] = variant
-    return ObserverConfig(**fields)
 
 
 def format_report(report: Mapping[str, Any]) -> str:

@@ -12,7 +12,7 @@ from flexbeam_sim.model import ArmBeamModel
 FloatArray = NDArray[np.float64]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Estimate:
     """
     State estimate of the observer (eqs. 22-25) at time t.

@@ -77,7 +77,7 @@ _POSITION_ONLY_NOTICE = (
 )
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ObserverConfig:
     """
     Observer settings (paper Table 2 and the observer parameters of the schema).
