@@ -112,7 +112,7 @@ def exact_start_runs() -> dict[float, float]:
 def test_exact_start_stays_at_the_sampling_error(exact_start_runs: dict[float, float]) -> None:
     # The observer sees θ, θ̇ only at the samples; between them it uses their mean (midpoint),
     # a second-order approximation. The error is not round-off but this sampling error:
-    # ~1e-7 rad against the 0.087 rad of the offset start, and 4× smaller at twice the rate.
+    # 1.0e-6 rad at 1 kHz (0.087 rad for the offset start), 2.5e-7 rad at 2 kHz (ratio 4.2).
     # (The right-hand sides agree to round-off: test_observer_rhs_is_the_plant_rhs_...)
     assert exact_start_runs[1000.0] < 1e-5
     assert exact_start_runs[1000.0] / exact_start_runs[2000.0] == pytest.approx(4.0, rel=0.25)
