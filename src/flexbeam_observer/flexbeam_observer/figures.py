@@ -13,6 +13,7 @@ drawing never touches a display or pyplot's global state.
 from __future__ import annotations
 
 from collections.abc import Callable
+import math
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -234,14 +235,14 @@ def _field_panels(
 ) -> None:
     """Draw a field in mm as a surface (the paper's view) above a t-r colour map of it.
 
-    The beam rings at ≈ 4 Hz for seconds, so a surface alone shows little but its envelope;
-    the map below it shows the oscillation, the mode shapes along r and the decay. Both use
-    one symmetric diverging scale ±``limit`` [m].
+    The beam rings at ≈ 4 Hz for seconds and its error decays over decades, so a surface alone
+    shows little but the first second's envelope. The map below it uses a symmetric
+    logarithmic colour scale (linear within 0.1 % of ``limit``), which shows the oscillation,
+    the mode shape along r and the decay to the end of the run. Both share ±``limit`` [m].
     """
-    from matplotlib.colors import Normalize
+    from matplotlib.colors import Normalize, SymLogNorm
 
     scale = MM_PER_M * max(limit, float(np.finfo(float).tiny))
-    norm = Normalize(-scale, scale)
     stride = max(1, beam_t.size // SURFACE_ROWS)
     tt, rr = np.meshgrid(beam_t[::stride], r, indexing='ij')
     field = MM_PER_M * u[::stride]
@@ -251,7 +252,7 @@ def _field_panels(
         rr,
         field,
         cmap='coolwarm',
-        norm=norm,
+        norm=Normalize(-scale, scale),
         linewidth=0,
         antialiased=False,
         rcount=tt.shape[0],
@@ -264,10 +265,15 @@ def _field_panels(
     ax3.set_title(symbol)
     ax3.view_init(elev=25.0, azim=-60.0)
     ax2 = fig.add_subplot(2, columns, columns + column + 1)
+    norm = SymLogNorm(linthresh=1e-3 * scale, vmin=-scale, vmax=scale, base=10)
     mesh = ax2.pcolormesh(tt, rr, field, cmap='coolwarm', norm=norm, shading='nearest')
     ax2.set_xlabel('t [s]')
     ax2.set_ylabel('r [m]')
-    fig.colorbar(mesh, ax=ax2, label=f'{symbol} [mm]')
+    # Ticks at three decades below the peak and at 0; the labels near 0 would overlap.
+    top = math.floor(math.log10(scale))
+    decades = [10.0**k for k in range(top, top - 3, -1)]
+    ticks = [*decades, 0.0, *(-d for d in reversed(decades))]
+    fig.colorbar(mesh, ax=ax2, ticks=ticks, label=f'{symbol} [mm] (symmetric log scale)')
 
 
 def deformation_figure(series: RunSeries) -> Figure | None:
