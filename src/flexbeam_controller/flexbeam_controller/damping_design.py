@@ -249,22 +249,33 @@ def linear_response(model: ArmBeamModel, controller: Any, rate_hz: float, theta0
         |u(t_k, l)| [m] and ‖θ(t_k) − θd‖ [rad] at t_k = k / rate_hz, k = 0 … K − 1.
     """
     zmap = sampled_loop_map(model, controller, rate_hz)
-    n = model.n_dof
-    ns = 2 * n
-    x_eq = model.state(controller.theta_d)
-    tau_eq = controller.gravity_torque(controller.theta_d)
+    z0 = _initial_deviation(model, controller, theta0, tau0)
+    return _response(model, zmap, z0, round(duration * rate_hz))
+
+
+def _initial_deviation(model: ArmBeamModel, controller: Any, theta0: FloatArray,
+                       tau0: FloatArray | None) -> FloatArray:
+    ns = 2 * model.n_dof
     z = np.zeros(ns + 3)
-    z[:3] = np.asarray(theta0, dtype=np.float64) - x_eq[:3]
-    z[ns:] = (np.zeros(3) if tau0 is None else tau0) - tau_eq
-    tip_row = np.zeros(ns + 3)
+    z[:3] = np.asarray(theta0, dtype=np.float64) - controller.theta_d
+    z[ns:] = (np.zeros(3) if tau0 is None else tau0) - controller.gravity_torque(
+        controller.theta_d)
+    return z
+
+
+def _response(model: ArmBeamModel, zmap: FloatArray, z0: FloatArray,
+              steps: int) -> tuple[FloatArray, FloatArray]:
+    # z_k = V Λ^k V⁻¹ z_0: every sample at once from the eigen-decomposition of the map.
+    n = model.n_dof
+    tip_row = np.zeros(z0.size)
     tip_row[3:n] = model.modes.shape(1.0)[0]
-    steps = round(duration * rate_hz)
-    tip = np.empty(steps)
-    err = np.empty(steps)
-    for k in range(steps):
-        tip[k] = abs(tip_row @ z)
-        err[k] = float(np.linalg.norm(z[:3]))
-        z = zmap @ z
+    lam, vec = np.linalg.eig(zmap)
+    coeff = np.linalg.solve(vec, z0.astype(np.complex128))
+    powers = lam[:, None] ** np.arange(steps)[None, :]
+    rows = np.vstack((tip_row, np.eye(z0.size)[:3])) @ vec
+    out = ((rows * coeff[None, :]) @ powers).real
+    tip: FloatArray = np.abs(out[0])
+    err: FloatArray = np.linalg.norm(out[1:], axis=0)
     return tip, err
 
 
@@ -292,11 +303,15 @@ def optimise_beam_gains(model: ArmBeamModel, params: Mapping[str, Any],
     First-mode gains of the damping term minimising the linear 1 mm settling time.
 
     The cost is the time after which |u(t,l)| of the linearised sampled loop of the scenario
-    (θ(0) = ``sim.initial_positions``, the beam at rest) stays below 1 mm, plus a small
-    multiple of ∫u(t,l)² dt to break ties. Penalties enforce: ∫‖e‖ dt and ‖e‖ at the end no
-    larger than PD + G alone (joint tracking no worse) and no sampled pole moving right of
-    the rightmost sampled pole of PD + G (the delay-limited high modes). Searched by scipy's
-    differential evolution (seeded, so reproducible) within ±3000 N m/m and ±60 N m s/m.
+    (θ(0) = ``sim.initial_positions``, the beam at rest), closed through the observer's
+    estimate (its linear error system from ``observer.initial_offset``), stays below 1 mm,
+    plus a small
+    multiple of ∫u(t,l)² dt to break ties. Penalties enforce ∫‖e‖ dt, ‖e‖ at the end and the
+    peak |u(t,l)| no larger than with PD + G alone (joint tracking no worse); candidates
+    with a sampled pole right of the rightmost sampled pole of PD + G (the delay-limited
+    high modes) are rejected.
+    Searched by scipy's differential evolution (seeded, so reproducible) within ±3000 N m/m
+    and ±60 N m s/m.
 
     Parameters
     ----------
@@ -325,20 +340,39 @@ def optimise_beam_gains(model: ArmBeamModel, params: Mapping[str, Any],
     pd = Controller(model, base)
     rate = float(params['sim.rate_hz'])
     theta0 = np.asarray(params['sim.initial_positions'], dtype=np.float64)
-    tip_pd, err_pd = linear_response(model, pd, rate, theta0, duration)
-    right_pd = float(np.max(sampled_closed_loop_poles(model, pd, rate).real))
-    n = model.n_modes
+    steps = round(duration * rate)
+    ns = 2 * model.n_dof
+    # The loop acts on the estimate x̂ = x − ε; the observer error ε obeys ε̇ = A_ε ε
+    # whatever the torque (same model, eqs. 26-30), from ε(0) = −observer.initial_offset.
+    from flexbeam_observer.observer import Observer
+
+    error = Observer(model, params).error_matrix(pd.theta_d)
+    zmap_pd = np.zeros((2 * ns + 3, 2 * ns + 3))
+    zmap_pd[:ns + 3, :ns + 3] = sampled_loop_map(model, pd, rate)
+    zmap_pd[ns + 3:, ns + 3:] = scipy.linalg.expm(error / rate)
+    z0 = np.concatenate((_initial_deviation(model, pd, theta0, None), np.zeros(ns)))
+    z0[ns + 3:ns + 6] = -np.asarray(params['observer.initial_offset'], dtype=np.float64)
+    tip_pd, err_pd = _response(model, zmap_pd, z0, steps)
+    right_pd = float(np.max(np.log(np.abs(np.linalg.eigvals(zmap_pd))))) * rate
+    q1, dq1 = 3, model.n_dof + 3
 
     def cost(gains: FloatArray) -> float:
-        pd.beam_gain = np.zeros((3, 2 * n))
-        pd.beam_gain[:, 0] = gains[:3]
-        pd.beam_gain[:, n] = gains[3:]
-        zmap = sampled_loop_map(model, pd, rate)
-        right = float(np.max(np.log(np.abs(np.linalg.eigvals(zmap)))) * rate)
-        tip, err = linear_response(model, pd, rate, theta0, duration)
-        penalty = 10.0 * max(0.0, right - right_pd - 0.05)
-        penalty += 10.0 * max(0.0, float(np.sum(err) / np.sum(err_pd)) - 1.0)
+        # τ_b = −K_b [q̂1; q̂̇1] = −K_b [q1; q̇1] + K_b [ε_q1; ε_q̇1]: only the rows of the
+        # held torque change.
+        zmap = zmap_pd.copy()
+        rows = slice(ns, ns + 3)
+        zmap[rows, q1] -= gains[:3]
+        zmap[rows, dq1] -= gains[3:]
+        zmap[rows, ns + 3 + q1] += gains[:3]
+        zmap[rows, ns + 3 + dq1] += gains[3:]
+        right = float(np.max(np.log(np.abs(np.linalg.eigvals(zmap))))) * rate
+        if right > right_pd + 0.05:
+            # Less stable than PD + G: rejected without simulating (the response may overflow).
+            return 100.0 + right
+        tip, err = _response(model, zmap, z0, steps)
+        penalty = 10.0 * max(0.0, float(np.sum(err) / np.sum(err_pd)) - 1.0)
         penalty += 10.0 * max(0.0, float(err[-1] / err_pd[-1]) - 1.0)
+        penalty += 10.0 * max(0.0, float(np.max(tip) / np.max(tip_pd)) - 1.0)
         ties = 1e-3 * float(np.sum(tip**2) / np.sum(tip_pd**2))
         return settling_time(tip, rate) + ties + penalty
 
