@@ -169,3 +169,23 @@ def test_blow_up_stops_the_node_with_the_reason(capsys: pytest.CaptureFixture[st
     stopped_at = float(err.split('t = ')[1].split(' s')[0])
     assert len(ros_double.published('/joint_states')) == round(stopped_at * 1000)
     assert not ros_double.graph().initialized
+
+
+def test_with_measurement_faults_the_truth_joint_states_are_published(start_ros: Any) -> None:
+    start_ros('beam.modes:=2', 'faults.position_noise_std:=[0.001, 0.001, 0.001]')
+    node = PlantNode()
+    ros_double.spin_until(lambda: node.plant.t >= 0.0045)
+    measured = [joint_state_arrays(m, JOINTS) for m in ros_double.published('/joint_states')]
+    true = [joint_state_arrays(m, JOINTS)
+            for m in ros_double.published('/flexbeam/truth/joint_states')]
+    assert len(measured) == len(true) == 5
+    np.testing.assert_array_equal(true[0].position, [2.2, 1.7, 0.2])
+    assert not np.array_equal(measured[0].position, true[0].position)  # noise on θ
+    assert np.max(np.abs(measured[0].position - true[0].position)) < 0.01  # σ = 1 mrad
+
+
+def test_without_faults_there_is_no_truth_joint_states_topic(start_ros: Any) -> None:
+    start_ros('beam.modes:=2')
+    node = PlantNode()
+    ros_double.spin_until(lambda: node.plant.t >= 0.0015)
+    assert ros_double.published('/flexbeam/truth/joint_states') == []

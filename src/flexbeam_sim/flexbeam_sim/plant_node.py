@@ -7,9 +7,10 @@ Wiring only: the dynamics are `flexbeam_sim.plant.Plant`, the sensor and actuato
 Per period k, as the embedded runner does (docs/design.md, "Runner timing"): the torque held
 over [t_k, t_{k+1}] is the last command (before any, ``sim.no_command_torque``: zero or the
 gravity torque G(θ) of A19-A21 at the current θ) through the actuator faults; the node publishes
-``/clock`` = t_k, ``/joint_states`` (θ, θ̇ as the sensors deliver them, effort = that torque)
-and, every ``sim.rate_hz / sim.field_rate_hz`` periods, the truth topics and the beam marker;
-then it steps the plant. The periods are stepped inside one steady-clock timer callback,
+``/clock`` = t_k, ``/joint_states`` (θ, θ̇ as the sensors deliver them, effort = that torque;
+with measurement faults on also the true values on ``/flexbeam/truth/joint_states``) and,
+every ``sim.rate_hz / sim.field_rate_hz`` periods, the truth topics and the beam marker; then
+it steps the plant. The periods are stepped inside one steady-clock timer callback,
 paced by ``sim.real_time_factor`` (0: lockstep, the next period starts when the controller's
 command for the last state arrives). A numerical blow-up stops the node with the reason.
 """
@@ -38,6 +39,7 @@ from flexbeam_msgs_py.topics import (
     TRUTH_BEAM,
     TRUTH_ROOT_WRENCH,
     TRUTH_TIP,
+    Topic,
     absolute,
 )
 from flexbeam_sim.faults import FaultPipeline
@@ -46,6 +48,11 @@ from flexbeam_sim.plant import Plant
 
 #: Parameters the plant node applies while running.
 LIVE_PARAMETERS = ('sim.real_time_factor',)
+
+#: True θ, θ̇ and applied τ, published (as ``flexbeam sil`` records them) only with measurement
+#: faults on, when ``/joint_states`` carries what the sensors deliver instead.
+TRUTH_JOINT_STATES = Topic('flexbeam/truth/joint_states', JOINT_STATES.type, JOINT_STATES.qos,
+                           'full', 'true θ, θ̇ and applied τ (measurement faults on)')
 
 
 class PlantNode:
@@ -73,6 +80,8 @@ class PlantNode:
         self.pub_tip = self.base.publisher(TRUTH_TIP)
         self.pub_wrench = self.base.publisher(TRUTH_ROOT_WRENCH)
         self.pub_markers = self.base.publisher(BEAM_MARKERS)
+        self.pub_true_joints = (self.base.publisher(TRUTH_JOINT_STATES)
+                                if self.faults.params.measurement_faults_on else None)
         self.base.subscribe(EFFORT_COMMAND, self._on_command)
         self.timer = self.base.node.create_timer(TICK_PERIOD, self._on_tick,
                                                  clock=self.base.steady)
@@ -109,6 +118,8 @@ class PlantNode:
         if sample is not None:
             self.pub_joints.publish(joint_state_msg(
                 sample.t, self.joints, sample.position, sample.velocity, sample.effort))
+        if self.pub_true_joints is not None:
+            self.pub_true_joints.publish(joint_state_msg(t, self.joints, theta, dtheta, tau))
         if round(t * self.plant.rate_hz) % self.field_every == 0:
             self._publish_truth()
         self.plant.step(tau)
