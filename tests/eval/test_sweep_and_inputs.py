@@ -1,11 +1,13 @@
 """Sweep option parsing and the observer's torque input (no simulator needed)."""
 
 from dataclasses import replace
+import io
 
 import numpy as np
 import pytest
 
 from flexbeam_msgs_py.errors import BagError, ParameterError
+from flexbeam_observer.eval_cli import TerminalProgress
 from flexbeam_observer.evaluation import torque_inputs
 from flexbeam_observer.series import TimeSeries
 from flexbeam_observer.sweep import parse_sweep, split_values
@@ -61,3 +63,28 @@ def test_until_cuts_every_part_at_the_same_time() -> None:
     assert part.estimate_wrench is not None
     assert part.estimate_wrench.moment.size == 51
     assert part.duration == pytest.approx(0.5)
+
+
+class _Terminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_progress_bar_draws_on_a_terminal_only() -> None:
+    tty = _Terminal()
+    bar = TerminalProgress(10.0, enabled=True, stream=tty)
+    bar(5.0)
+    bar.close()
+    text = tty.getvalue()
+    assert ' 50.0 %  t =   5.000 s' in text
+    assert text.endswith('\n')
+    pipe = io.StringIO()
+    quiet = TerminalProgress(10.0, enabled=True, stream=pipe)
+    quiet(5.0)
+    quiet.close()
+    assert pipe.getvalue() == ''
+    off = _Terminal()
+    disabled = TerminalProgress(10.0, enabled=False, stream=off)
+    disabled(5.0)
+    disabled.close()
+    assert off.getvalue() == ''
