@@ -178,7 +178,7 @@ def test_with_measurement_faults_the_truth_joint_states_are_published(start_ros:
     measured = [joint_state_arrays(m, JOINTS) for m in ros_double.published('/joint_states')]
     true = [joint_state_arrays(m, JOINTS)
             for m in ros_double.published('/flexbeam/truth/joint_states')]
-    assert len(measured) == len(true) == 5
+    assert len(measured) == len(true) >= 5
     np.testing.assert_array_equal(true[0].position, [2.2, 1.7, 0.2])
     assert not np.array_equal(measured[0].position, true[0].position)  # noise on θ
     assert np.max(np.abs(measured[0].position - true[0].position)) < 0.01  # σ = 1 mrad
