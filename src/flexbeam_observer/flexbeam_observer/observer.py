@@ -63,10 +63,6 @@ FloatArray = NDArray[np.float64]
 #: Output-injection sign s of eq. 23: corrected (gives eqs. 26-28) or as printed.
 INJECTION_SIGNS: Mapping[str, float] = {'corrected': 1.0, 'printed': -1.0}
 
-#: Defaults of the ``injected`` design while the schema lacks its parameters (docs/design.md).
-DEFAULT_INJECTED_DECAY_RATE = 1.0
-DEFAULT_INJECTED_MEASUREMENT_WEIGHT = 1e-4
-
 # Probe size of the one-sided differences that give J = ∂g/∂x̂ when the observer model has
 # floating-frame or stiffening terms (g then mildly nonlinear in q̂) [SI units of each state].
 _PROBE = 1e-4
@@ -108,11 +104,11 @@ class ObserverConfig:
     kd: FloatArray
     initial_offset: FloatArray
     design_positions: FloatArray
-    injection_sign: str = 'corrected'
-    variant: str = 'paper'
-    velocity_filter_hz: float = 50.0
-    injected_decay_rate: float = DEFAULT_INJECTED_DECAY_RATE
-    injected_measurement_weight: float = DEFAULT_INJECTED_MEASUREMENT_WEIGHT
+    injection_sign: str
+    variant: str
+    velocity_filter_hz: float
+    injected_decay_rate: float
+    injected_measurement_weight: float
 
     def __post_init__(self) -> None:
         if self.injection_sign not in INJECTION_SIGNS:
@@ -136,14 +132,8 @@ class ObserverConfig:
             variant=str(params['observer.variant']),
             velocity_filter_hz=float(params['observer.velocity_filter_hz']),
             design_positions=np.array(params['controller.target_positions'], dtype=float),
-            injected_decay_rate=float(
-                params.get('observer.injected_decay_rate', DEFAULT_INJECTED_DECAY_RATE)
-            ),
-            injected_measurement_weight=float(
-                params.get(
-                    'observer.injected_measurement_weight', DEFAULT_INJECTED_MEASUREMENT_WEIGHT
-                )
-            ),
+            injected_decay_rate=float(params['observer.injected_decay_rate']),
+            injected_measurement_weight=float(params['observer.injected_measurement_weight']),
         )
 
 
