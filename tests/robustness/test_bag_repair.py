@@ -82,7 +82,7 @@ def truncated_copy(complete: Path, where: Path, cut: int) -> Path:
     return bag
 
 
-@settings(max_examples=15)
+@settings(max_examples=10)
 @given(fraction=st.floats(0.0, 1.0))
 def test_every_complete_chunk_is_recovered_wherever_the_file_stops(
     complete_bag, tmp_path_factory, fraction

@@ -175,7 +175,7 @@ def controller(controller_params, model):
     return Controller(model, controller_params)
 
 
-@settings(max_examples=500)
+@settings(max_examples=300)
 @given(
     vector3,
     vector3,

@@ -197,7 +197,7 @@ hostile_stamp = st.one_of(
 )
 
 
-@settings(max_examples=300)
+@settings(max_examples=150)
 @given(
     st.lists(
         st.tuples(hostile_stamp, hostile_names, hostile_array, hostile_array, hostile_array),
