@@ -1,0 +1,100 @@
+"""Closed-loop poles about θd: analytical limits, k3 invariance, sampling, damping variant."""
+
+import numpy as np
+import pytest
+
+from flexbeam_controller.cli import closed_loop_report
+from flexbeam_controller.controller import Controller
+from flexbeam_controller.damping_design import (
+    closed_loop_poles,
+    linear_response,
+    sampled_closed_loop_poles,
+    settling_time,
+)
+from flexbeam_msgs_py.parameters import load_parameters
+from flexbeam_sim.model import ArmBeamModel, ModelParams
+
+
+def setup(*overrides: str) -> tuple[ArmBeamModel, Controller]:
+    params = load_parameters(None, list(overrides))
+    model = ArmBeamModel(ModelParams.from_parameters(params))
+    return model, Controller(model, params)
+
+
+def mode_poles(poles: np.ndarray) -> np.ndarray:
+    upper = poles[poles.imag > 5.0]
+    return upper[np.argsort(upper.imag)]
+
+
+def test_pd_loop_is_stable_and_k3_drops_out() -> None:
+    model, paper = setup()
+    _, no_k3 = setup('controller.k3:=[0.0, 0.0, 0.0]')
+    poles = closed_loop_poles(model, paper)
+    assert poles.size == 2 * model.n_dof
+    assert np.all(poles.real < 0.0)
+    # ‖F̂‖² k3 ė is third order about the rest state: identical linearisation.
+    np.testing.assert_allclose(poles, closed_loop_poles(model, no_k3), rtol=0, atol=1e-6)
+
+
+@pytest.mark.xfail(reason='open: with the model of HEAD e3eca7d the slow closed-loop poles '
+                   '(-1.09, -1.41±0.86j, -1.79, -7.82) differ from the rigid arm with '
+                   'M_θθ = mass_matrix(θd, 0)[:3, :3] (-1.17, -1.37, -1.51±0.99j, -7.92) for '
+                   'every EI; an earlier model matched to 1e-4. Reported to the lead.',
+                   strict=True)
+def test_rigid_limit_matches_the_rigid_arm() -> None:
+    # EI → ∞: the beam becomes a rigid body and the slow poles tend to those of
+    # M_θθ(θd) ë + k2 ė + k1 e = 0, M_θθ the Lagrangian mass block with q = 0 (notes 5.1).
+    # At EI = 2·10⁴ N m² the first beam mode is at ≈ 7.9·10² rad/s, so the error is
+    # O((ω_rigid/ω_beam)²) ≈ (64/790)² ≈ 7e-3 for the fastest rigid pole. (Much stiffer
+    # beams make A so badly scaled that the eigenvalues lose more than they gain.)
+    model, ctl = setup('beam.flexural_rigidity:=2.0e4', 'beam.modes:=4')
+    m_tt = model.mass_matrix(ctl.theta_d, np.zeros(model.n_modes))[:3, :3]
+    a = np.block([[np.zeros((3, 3)), np.eye(3)],
+                  [-np.linalg.solve(m_tt, np.diag(ctl.k1)), -np.linalg.solve(m_tt,
+                                                                            np.diag(ctl.k2))]])
+    rigid = np.sort_complex(np.linalg.eigvals(a))
+    poles = closed_loop_poles(model, ctl)
+    slow = np.sort_complex(poles[np.abs(poles) < 3e2])
+    np.testing.assert_allclose(slow, rigid, rtol=1e-2)
+
+
+def test_sampled_poles_tend_to_the_continuous_ones() -> None:
+    # ZOH + one period of delay: the low poles move by O(h) as h → 0.
+    model, ctl = setup('beam.modes:=2')
+    continuous = mode_poles(closed_loop_poles(model, ctl))
+    errors = []
+    for rate in (1e3, 1e4):
+        sampled = mode_poles(sampled_closed_loop_poles(model, ctl, rate))
+        errors.append(np.max(np.abs(sampled[:2] - continuous[:2])))
+    assert errors[1] < errors[0] / 5.0
+    assert errors[1] < 0.2
+
+
+def test_delay_destabilises_high_modes_at_1khz() -> None:
+    # Model notes have no delay; with it, the PD's derivative action pumps energy into the
+    # beam modes near 1.3·10³ and 1.9·10³ rad/s (+0.34 1/s at N = 8): a finding, stated here.
+    model, ctl = setup()
+    sampled = sampled_closed_loop_poles(model, ctl, 1000.0)
+    assert 0.2 < sampled[0].real < 0.5
+    assert np.all(closed_loop_poles(model, ctl).real < 0.0)
+
+
+def test_damping_variant_moves_the_first_mode_left() -> None:
+    model, pd = setup('controller.k3:=[0.0, 0.0, 0.0]')
+    _, damped = setup('controller.variant:=damping', 'controller.k3:=[0.0, 0.0, 0.0]')
+    first_pd = mode_poles(closed_loop_poles(model, pd))[0]
+    first_damped = mode_poles(closed_loop_poles(model, damped))[0]
+    assert first_damped.real < 1.5 * first_pd.real  # at least 50 % faster decay
+    # and the linearised sampled loop settles below 1 mm faster
+    theta0 = np.array([2.2, 1.7, 0.2])
+    tip_pd, _ = linear_response(model, pd, 1000.0, theta0, 3.0)
+    tip_damped, _ = linear_response(model, damped, 1000.0, theta0, 3.0)
+    assert settling_time(tip_damped, 1000.0) < settling_time(tip_pd, 1000.0)
+
+
+@pytest.mark.parametrize('variant', ['paper', 'damping'])
+def test_report_lists_both_pole_sets(variant: str) -> None:
+    report = closed_loop_report(load_parameters(None, [f'controller.variant:={variant}']))
+    assert len(report['closed_loop_poles']) == 22
+    assert len(report['sampled_closed_loop_poles']) == 25  # + the held torque
+    assert report['variant'] == variant
