@@ -18,7 +18,7 @@ linearised error system of the observer's own discretisation, all modes included
 The stabilising solution makes ``A + αI − L H`` Hurwitz, so every pole of the error system
 ``A − L H`` has real part below −α: the decay rate α is guaranteed for all modes of the
 model, none is destabilised. Designing on the lowest modes only was tried and rejected: the
-extra joint damping then *slows* the untargeted high modes (mode 8 from 0.13 to 0.08 1/s,
+extra joint damping then *slows* the untargeted high modes (mode 8 from 0.13 to 0.08-0.10 1/s,
 see docs/observer.md).
 """
 
