@@ -38,7 +38,7 @@ def sil(*args: str, cwd: Path) -> subprocess.Popen[str]:
 ])
 def test_bad_command_line_is_one_line(tmp_path: Path, args: list[str], needle: str) -> None:
     proc = sil(*args, '--bag', str(tmp_path / 'bag'), cwd=tmp_path)
-    out, err = proc.communicate(timeout=120)
+    _out, err = proc.communicate(timeout=120)
     assert proc.returncode != 0
     assert 'Traceback' not in err
     lines = [line for line in err.splitlines() if line.strip()]
@@ -94,7 +94,7 @@ def test_signal_closes_the_bag_with_every_step(tmp_path: Path, sig: signal.Signa
         time.sleep(0.1)
     time.sleep(1.5)
     proc.send_signal(sig)
-    out, err = proc.communicate(timeout=120)
+    _out, err = proc.communicate(timeout=120)
     assert proc.returncode == code, err
     assert 'Traceback' not in err
     summary = json.loads(out_json.read_text())
