@@ -1,6 +1,7 @@
 """Error-system poles, `flexbeam observer-poles`, and the injected design's guarantee."""
 
 import dataclasses
+import itertools
 import json
 import math
 
@@ -102,3 +103,19 @@ def test_design_fails_for_an_unobservable_mode() -> None:
     h = np.array([[0.0, 1.0]])
     with pytest.raises(ValueError, match='decay rate'):
         design_injection_gain(a, h, np.eye(2), decay_rate=1.0, measurement_weight=1.0)
+
+
+def test_slowest_rate_falls_with_the_modes() -> None:
+    # Asymptotic, not exponential, convergence: the slowest error pole is the top beam mode's
+    # and its decay rate falls with N (0.71 1/s at N = 2 and 4, where the joint pole −0.713 is
+    # the slowest; 0.131 at 8, 0.044 at 12, 0.021 at 16). The injected design keeps > α = 1.
+    rates, injected = [], []
+    for modes in (4, 8, 12, 16):
+        params = parameters(f'observer.beam.modes:={modes}')
+        model = ArmBeamModel(ModelParams.from_parameters(params, scope='observer'))
+        rates.append(Observer(model, params).error_poles().slowest_decay_rate)
+        params = parameters(f'observer.beam.modes:={modes}', 'observer.variant:=injected')
+        injected.append(Observer(model, params).error_poles().slowest_decay_rate)
+    assert all(a > b for a, b in itertools.pairwise(rates)), rates
+    assert rates[-1] < 0.2 * rates[1]
+    assert min(injected) > 1.0
