@@ -51,32 +51,44 @@ class Case:
     params_file: Path | None = None
 
 
+K3_OFF = 'controller.k3:=[0.0, 0.0, 0.0]'
+"""The base law of the tables: eq. 51 without its k3 term (PD + G), the observer running.
+
+With the paper's k3 = 10 the sampled loop diverges with or without faults (docs/controller.md),
+which would hide every fault's effect; the first two rows show it."""
+
+
+def pd(label: str, *overrides: str, params_file: Path | None = None) -> Case:
+    """Return a case on the base law (k3 = 0)."""
+    return Case(label, (K3_OFF, *overrides), params_file)
+
+
 FAULT_CASES = (
-    Case('none (paper preset)'),
-    Case('θ noise σ = 1e-5 rad', (NOISE,)),
-    Case('20-bit quantisation', (ENCODER,)),
-    Case('encoder: noise + 20 bit + differenced θ̇', (NOISE, ENCODER, DIFFERENCE)),
-    Case('measurement delay 1 period', ('faults.measurement_delay_periods:=1',)),
-    Case('0.1 % JointStates dropped', ('faults.drop_probability:=0.001',)),
-    Case('torque delay 1 period', ('faults.torque_delay_periods:=1',)),
-    Case('actuator limits 150/60/15 N m', ('faults.actuator_torque_limits:=[150.0, 60.0, 15.0]',)),
-    Case('**all: config/realistic.yaml**', params_file=REALISTIC),
-    Case('all, with 0.5 % beam damping', ('beam.damping_ratio:=0.005',), REALISTIC),
-    Case(
+    Case('paper law (k3 = 10), no faults'),
+    Case('paper law (k3 = 10), config/realistic.yaml', params_file=REALISTIC),
+    pd('none'),
+    pd('θ noise σ = 1e-5 rad', NOISE),
+    pd('20-bit quantisation', ENCODER),
+    pd('encoder: noise + 20 bit + differenced θ̇', NOISE, ENCODER, DIFFERENCE),
+    pd('measurement delay 1 period', 'faults.measurement_delay_periods:=1'),
+    pd('0.1 % JointStates dropped', 'faults.drop_probability:=0.001'),
+    pd('torque delay 1 period', 'faults.torque_delay_periods:=1'),
+    pd('actuator limits 150/60/15 N m', 'faults.actuator_torque_limits:=[150.0, 60.0, 15.0]'),
+    pd('**all: config/realistic.yaml**', params_file=REALISTIC),
+    pd('all, with 0.5 % beam damping', 'beam.damping_ratio:=0.005', params_file=REALISTIC),
+    pd(
         'stress: σ 1e-4 rad, 16 bit, delays 3 + 3, 5 % drops in bursts of 10',
-        (
-            'faults.position_noise_std:=[1.0e-4, 1.0e-4, 1.0e-4]',
-            'faults.encoder_counts_per_rev:=65536',
-            DIFFERENCE,
-            'faults.measurement_delay_periods:=3',
-            'faults.torque_delay_periods:=3',
-            'faults.drop_probability:=0.005',
-            'faults.drop_burst_length:=10',
-        ),
+        'faults.position_noise_std:=[1.0e-4, 1.0e-4, 1.0e-4]',
+        'faults.encoder_counts_per_rev:=65536',
+        DIFFERENCE,
+        'faults.measurement_delay_periods:=3',
+        'faults.torque_delay_periods:=3',
+        'faults.drop_probability:=0.005',
+        'faults.drop_burst_length:=10',
     ),
-    Case(
+    pd(
         'stress: actuator limits 110/30/4 N m (bind)',
-        ('faults.actuator_torque_limits:=[110.0, 30.0, 4.0]',),
+        'faults.actuator_torque_limits:=[110.0, 30.0, 4.0]',
     ),
 )
 
@@ -84,19 +96,18 @@ _NOMINAL = {'flexural_rigidity': 20.0, 'linear_density': 0.5, 'length': 1.0}
 _SYMBOL = {'flexural_rigidity': 'EI', 'linear_density': 'ρK', 'length': 'l'}
 
 MISMATCH_CASES = (
-    Case('none (design model = plant)'),
+    pd('none (design model = plant)'),
     *(
-        Case(
-            f'{_SYMBOL[name]} {factor - 1:+.0%}', (f'observer.beam.{name}:={factor * value:.6g}',)
-        )
+        pd(f'{_SYMBOL[name]} {factor - 1:+.0%}', f'observer.beam.{name}:={factor * value:.6g}')
         for name, value in _NOMINAL.items()
         for factor in (0.7, 0.9, 1.1, 1.3)
     ),
-    Case(
+    pd(
         'physical plant, paper design model',
-        ('model.preset:=physical', 'observer.model.preset:=paper'),
+        'model.preset:=physical',
+        'observer.model.preset:=paper',
     ),
-    Case('physical plant, physical design model', ('model.preset:=physical',)),
+    pd('physical plant, physical design model', 'model.preset:=physical'),
 )
 
 
