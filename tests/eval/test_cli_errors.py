@@ -90,3 +90,7 @@ def test_wrong_type(bag: Path, tmp_path: Path) -> None:
 def test_bad_parameter_and_bad_sweep(bag: Path) -> None:
     assert_one_line_error(flexbeam('eval', bag, '-p', 'observer.kp:=[1, 2]'), 'observer.kp')
     assert_one_line_error(flexbeam('eval', bag, '--sweep', 'observer.kp'), '--sweep')
+    assert_one_line_error(
+        flexbeam('eval', bag, '--sweep', 'observer.kp=[1,1,1],[2,2,2]', '--plots', 'x'),
+        'without --sweep',
+    )

@@ -131,6 +131,11 @@ def run_eval(args: argparse.Namespace) -> int:
     """Run ``flexbeam eval``; 0 on success."""
     remaps = parse_remaps(args.remap)
     settings = parse_sweep(args.sweep)
+    if settings and (args.plots is not None or args.output_bag is not None):
+        msg = '--plots and --output-bag belong to one evaluation; run them without --sweep'
+        raise FlexbeamError(msg)
+    if args.workers < 1:
+        raise FlexbeamError(f'--workers {args.workers}: need at least 1')
     # The stored parameters decide the joints and the period before the messages are read.
     with_params = stored_parameters(args.bag)
     params = eval_parameters(with_params, args.params_file, args.overrides)
