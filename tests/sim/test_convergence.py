@@ -7,6 +7,8 @@ RK4 with the fixed integrator's sub-step (ω_max h ≤ 1) and τ(t) evaluated in
 so the input stays smooth; its error (checked below) is far below the spatial errors tested.
 """
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -74,7 +76,7 @@ def test_convergence_rates_force_summation_fast_modal_slow():
     assert err[6][4] > 1e4 * err[6][2]
     for quantity in range(5):
         values = [err[n][quantity] for n in (2, 3, 4, 6)]
-        assert all(a > b for a, b in zip(values, values[1:], strict=False))
+        assert all(a > b for a, b in itertools.pairwise(values))
 
 
 @pytest.mark.slow
