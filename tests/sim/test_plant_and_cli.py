@@ -86,9 +86,12 @@ def test_plant_stops_on_blowup(small_model):
     plant = Plant(small_model)
     plant.integrator.substeps, plant.integrator.h = 1, 1e-3  # beyond RK4's stability limit
     plant.state[3 + 2] = 1e-3                                # excite the top mode
-    with pytest.raises(PlantBlowupError), np.errstate(all='ignore'):
+    def run() -> None:
         for _ in range(1000):
             plant.step(small_model.G(plant.state[:3]))
+
+    with np.errstate(all='ignore'), pytest.raises(PlantBlowupError):
+        run()
 
 
 def parse(argv):
