@@ -42,6 +42,8 @@ def noise() -> dict[str, tuple[float, np.ndarray]]:
         'injected': _noise_rms('observer.variant:=injected'),
         'injected r=1e-2': _noise_rms('observer.variant:=injected',
                                       'observer.injected_measurement_weight:=1e-2'),
+        'injected r=1': _noise_rms('observer.variant:=injected',
+                                   'observer.injected_measurement_weight:=1'),
     }
 
 
@@ -56,9 +58,12 @@ def test_injected_default_amplifies_noise_in_the_beam_estimate(noise: dict) -> N
 
 def test_a_larger_measurement_weight_trades_speed_for_noise(noise: dict) -> None:
     # r = 1e-2: slowest decay 1.63 1/s (still 12× the paper's), tip noise 7.9e-6 m (the
-    # paper's), shear noise 3.1e-2 N (3×).
+    # paper's), shear noise 3.1e-2 N (3×); r = 1: 1.14 1/s, 7.5e-6 m, 2.2e-2 N.
     rate, rms = noise['injected r=1e-2']
     paper_rate, paper = noise['paper']
     assert rate > 10.0 * paper_rate
     assert rms[1] < 1.5 * paper[1]
     assert rms[2] < noise['injected'][1][2]
+    slower, quieter = noise['injected r=1']
+    assert paper_rate < slower < rate
+    assert quieter[2] < rms[2]
