@@ -36,11 +36,6 @@ def test_pd_loop_is_stable_and_k3_drops_out() -> None:
     np.testing.assert_allclose(poles, closed_loop_poles(model, no_k3), rtol=0, atol=1e-6)
 
 
-@pytest.mark.xfail(reason='open: with the model of HEAD e3eca7d the slow closed-loop poles '
-                   '(-1.09, -1.41±0.86j, -1.79, -7.82) differ from the rigid arm with '
-                   'M_θθ = mass_matrix(θd, 0)[:3, :3] (-1.17, -1.37, -1.51±0.99j, -7.92) for '
-                   'every EI; an earlier model matched to 1e-4. Reported to the lead.',
-                   strict=True)
 def test_rigid_limit_matches_the_rigid_arm() -> None:
     # EI → ∞: the beam becomes a rigid body and the slow poles tend to those of
     # M_θθ(θd) ë + k2 ė + k1 e = 0, M_θθ the Lagrangian mass block with q = 0 (notes 5.1).

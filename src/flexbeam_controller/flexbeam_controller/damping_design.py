@@ -88,9 +88,9 @@ def equilibrium(model: ArmBeamModel, tau: Callable[[FloatArray], FloatArray],
         x_eq = [θ, q, 0, 0].
     """
     n = model.n_dof
-    x0 = model.state(theta_d, model.locked_static_deflection(theta_d))
     if not model.params.beam_weight:
-        return x0
+        return model.state(theta_d)
+    x0 = model.state(theta_d, model.locked_static_deflection(theta_d))
 
     def residual(pos: FloatArray) -> FloatArray:
         x = np.concatenate((pos, np.zeros(n)))
