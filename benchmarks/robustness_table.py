@@ -52,31 +52,37 @@ class Case:
 
 
 K3_OFF = 'controller.k3:=[0.0, 0.0, 0.0]'
-"""The base law of the tables: eq. 51 without its k3 term (PD + G), the observer running.
+BASE = ('controller.variant:=damping', K3_OFF)
+"""The base law of the tables: the ``damping`` variant without the k3 term.
 
-With the paper's k3 = 10 the sampled loop diverges with or without faults (docs/controller.md),
-which would hide every fault's effect; the first two rows show it."""
+It puts the observer in the loop (its first-mode estimate q̂1, q̂̇1 feeds the beam damping
+term), so faults and a wrong design model reach the tracking. With the paper's k3 = 10 the
+sampled loop diverges with or without faults (docs/design.md, controller finding), which would
+hide every fault's effect; the reference rows show it, and PD + G (k3 = 0, observer not in the
+loop) for comparison."""
 
 
-def pd(label: str, *overrides: str, params_file: Path | None = None) -> Case:
-    """Return a case on the base law (k3 = 0)."""
-    return Case(label, (K3_OFF, *overrides), params_file)
+def base(label: str, *overrides: str, params_file: Path | None = None) -> Case:
+    """Return a case on the base law."""
+    return Case(label, (*BASE, *overrides), params_file)
 
 
 FAULT_CASES = (
-    Case('paper law (k3 = 10), no faults'),
-    Case('paper law (k3 = 10), config/realistic.yaml', params_file=REALISTIC),
-    pd('none'),
-    pd('θ noise σ = 1e-5 rad', NOISE),
-    pd('20-bit quantisation', ENCODER),
-    pd('encoder: noise + 20 bit + differenced θ̇', NOISE, ENCODER, DIFFERENCE),
-    pd('measurement delay 1 period', 'faults.measurement_delay_periods:=1'),
-    pd('0.1 % JointStates dropped', 'faults.drop_probability:=0.001'),
-    pd('torque delay 1 period', 'faults.torque_delay_periods:=1'),
-    pd('actuator limits 150/60/15 N m', 'faults.actuator_torque_limits:=[150.0, 60.0, 15.0]'),
-    pd('**all: config/realistic.yaml**', params_file=REALISTIC),
-    pd('all, with 0.5 % beam damping', 'beam.damping_ratio:=0.005', params_file=REALISTIC),
-    pd(
+    Case('ref: paper law (k3 = 10), no faults'),
+    Case('ref: paper law (k3 = 10), config/realistic.yaml', params_file=REALISTIC),
+    Case('ref: PD + G (k3 = 0), no faults', (K3_OFF,)),
+    Case('ref: PD + G (k3 = 0), config/realistic.yaml', (K3_OFF,), REALISTIC),
+    base('none'),
+    base('θ noise σ = 1e-5 rad', NOISE),
+    base('20-bit quantisation', ENCODER),
+    base('encoder: noise + 20 bit + differenced θ̇', NOISE, ENCODER, DIFFERENCE),
+    base('measurement delay 1 period', 'faults.measurement_delay_periods:=1'),
+    base('0.1 % JointStates dropped', 'faults.drop_probability:=0.001'),
+    base('torque delay 1 period', 'faults.torque_delay_periods:=1'),
+    base('actuator limits 150/60/15 N m', 'faults.actuator_torque_limits:=[150.0, 60.0, 15.0]'),
+    base('**all: config/realistic.yaml**', params_file=REALISTIC),
+    base('all, with 0.5 % beam damping', 'beam.damping_ratio:=0.005', params_file=REALISTIC),
+    base(
         'stress: σ 1e-4 rad, 16 bit, delays 3 + 3, 5 % drops in bursts of 10',
         'faults.position_noise_std:=[1.0e-4, 1.0e-4, 1.0e-4]',
         'faults.encoder_counts_per_rev:=65536',
@@ -86,7 +92,7 @@ FAULT_CASES = (
         'faults.drop_probability:=0.005',
         'faults.drop_burst_length:=10',
     ),
-    pd(
+    base(
         'stress: actuator limits 110/30/4 N m (bind)',
         'faults.actuator_torque_limits:=[110.0, 30.0, 4.0]',
     ),
@@ -96,18 +102,18 @@ _NOMINAL = {'flexural_rigidity': 20.0, 'linear_density': 0.5, 'length': 1.0}
 _SYMBOL = {'flexural_rigidity': 'EI', 'linear_density': 'ρK', 'length': 'l'}
 
 MISMATCH_CASES = (
-    pd('none (design model = plant)'),
+    base('none (design model = plant)'),
     *(
-        pd(f'{_SYMBOL[name]} {factor - 1:+.0%}', f'observer.beam.{name}:={factor * value:.6g}')
+        base(f'{_SYMBOL[name]} {factor - 1:+.0%}', f'observer.beam.{name}:={factor * value:.6g}')
         for name, value in _NOMINAL.items()
         for factor in (0.7, 0.9, 1.1, 1.3)
     ),
-    pd(
+    base(
         'physical plant, paper design model',
         'model.preset:=physical',
         'observer.model.preset:=paper',
     ),
-    pd('physical plant, physical design model', 'model.preset:=physical'),
+    base('physical plant, physical design model', 'model.preset:=physical'),
 )
 
 
