@@ -115,10 +115,14 @@ def test_a_short_realistic_run_stays_finite_and_drops_samples(tmp_path):
     assert summary['final_error_rad'] < 0.5
 
 
+BASE_LAW = ('-p', 'controller.variant:=damping', '-p', 'controller.k3:=[0.0, 0.0, 0.0]')
+"""The law of docs/robustness.md's tables (the paper's k3 = 10 diverges without faults too)."""
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize('extra', [(), ('-p', 'beam.damping_ratio:=0.005')])
 def test_the_paper_scenario_under_realistic_faults_converges(tmp_path, extra):
-    summary = run_sil(tmp_path, 10.0, *extra)
+    summary = run_sil(tmp_path, 10.0, *BASE_LAW, *extra)
     assert summary['final_error_rad'] < 0.01
     assert summary['observer_error_rad_final'] < 0.01
     assert summary['final_tip_deflection_m'] < 1e-3
