@@ -14,6 +14,7 @@ import pytest
 from scipy.linalg import expm
 
 from flexbeam_observer.observer import Observer
+from flexbeam_sim.integrators import rk4_step
 from flexbeam_sim.model import ArmBeamModel, ModelParams
 
 
@@ -93,6 +94,32 @@ def test_error_at_rest_is_the_matrix_exponential(model: ArmBeamModel) -> None:
     amplitude = np.abs(np.linalg.solve(vectors, np.array(errors).T)[slowest])
     assert decay_rate(times, amplitude, 0.5, 3.0) == pytest.approx(-poles[slowest].real,
                                                                    rel=1e-3)
+
+
+def test_why_not_the_plant_integrator(model: ArmBeamModel) -> None:
+    # The same slowest-eigenvector error at rest, integrated by the sim's RK4 (rk4_step) with
+    # the plant's sub-step rule ω h = 1 (ω = the mode's frequency, 3.5e3 rad/s): RK4 damps
+    # the mode numerically at ≈ 21 1/s, 160× its true decay rate 0.131 1/s. The observer's
+    # exponential step has no such damping (previous test), hence its own time stepping.
+    observer = _observer(model)
+    theta_d = observer.config.design_positions
+    tau = model.G(theta_d)
+    x_eq = model.state(theta_d)
+    matrix = observer.error_matrix(theta_d)
+    poles, vectors = np.linalg.eig(matrix)
+    slowest = int(np.argmax(poles.real))
+    omega = abs(poles[slowest].imag)
+    e0 = 1e-4 * vectors[:, slowest].real / np.abs(vectors[:, slowest]).max()
+    h = 1.0 / omega
+    x = x_eq - e0
+    steps = round(0.1 / h)
+    for _ in range(steps):
+        x = rk4_step(lambda y: observer.rhs(y, theta_d, np.zeros(3), tau), x, h)
+    left = np.linalg.solve(vectors, x_eq - x)[slowest]
+    start = np.linalg.solve(vectors, e0)[slowest]
+    numerical_rate = np.log(abs(start) / abs(left)) / (steps * h)
+    assert numerical_rate == pytest.approx(21.5, rel=0.1)
+    assert numerical_rate > 100.0 * -poles[slowest].real
 
 
 @pytest.fixture(scope='module')
