@@ -186,8 +186,9 @@ def sampled_closed_loop_poles(model: ArmBeamModel, controller: Any,
         above the Nyquist rate π·rate_hz alias.
     """
     zmap = sampled_loop_map(model, controller, rate_hz)
-    z = np.linalg.eigvals(zmap).astype(np.complex128)
-    return _sorted(np.log(z) * rate_hz)
+    z: ComplexArray = np.linalg.eigvals(zmap).astype(np.complex128)
+    rates: ComplexArray = np.log(z).astype(np.complex128) * rate_hz
+    return _sorted(rates)
 
 
 def sampled_loop_map(model: ArmBeamModel, controller: Any, rate_hz: float) -> FloatArray:
