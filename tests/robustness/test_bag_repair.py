@@ -161,6 +161,8 @@ def test_sigkill_at_a_random_moment_loses_at_most_the_last_chunk(tmp_path, seed)
     env = {
         'PYTHONPATH': ':'.join(str(ROOT / 'src' / pkg) for pkg in ('flexbeam_msgs_py',)),
         'PATH': '/usr/bin:/bin',
+        'OMP_NUM_THREADS': '1',
+        'OPENBLAS_NUM_THREADS': '1',
     }
     child = subprocess.Popen(
         [sys.executable, '-c', CHILD, str(bag)], stdout=subprocess.PIPE, text=True, env=env

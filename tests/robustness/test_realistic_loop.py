@@ -84,6 +84,7 @@ def run_sil(tmp_path: Path, duration: float, *extra: str) -> dict[str, object]:
         'PYTHONPATH': ':'.join(str(ROOT / 'src' / p) for p in PACKAGES),
         'PATH': '/usr/bin:/bin',
         'OMP_NUM_THREADS': '1',
+        'OPENBLAS_NUM_THREADS': '1',
     }
     summary = tmp_path / 'summary.json'
     command = [

@@ -42,6 +42,8 @@ def start_sil(bag: Path) -> subprocess.Popen[bytes]:
     env = {
         'PYTHONPATH': ':'.join(str(ROOT / 'src' / p) for p in PACKAGES),
         'PATH': '/usr/bin:/bin',
+        'OMP_NUM_THREADS': '1',
+        'OPENBLAS_NUM_THREADS': '1',
     }
     command = [
         sys.executable,
