@@ -239,3 +239,11 @@ def test_wrist_force_torque_sensor_as_the_only_reference(short_bag: Path, tmp_pa
         "EI ũ''(t,0)",
         "EI ũ'''(t,0)",
     ]
+
+
+@pytest.mark.slow
+def test_offline_equals_online_over_the_whole_paper_bag(paper_bag: Path) -> None:
+    # The full 10 s (10 001 samples): about 10 s of CPU with one BLAS thread.
+    evaluation = _evaluate(paper_bag)
+    assert len(evaluation.online_difference) == 7
+    assert max(evaluation.online_difference.values()) <= 1e-9
