@@ -134,7 +134,8 @@ def format_sweep(rows: Sequence[SweepRow]) -> str:
     """One line per setting: RMS and time to 1 % of each quantity."""
     if not rows:
         return ''
-    names = [m.name for m in rows[0].metrics]
+    # Short names (θ̃, not θ̃ = θ̂ − θ) keep the row of one setting on a terminal line.
+    names = [m.name.split(' = ')[0] for m in rows[0].metrics]
     header = ['setting'] + [f'{n} {col}' for n in names for col in ('RMS', 't1%')]
     table = [header]
     for row in rows:
