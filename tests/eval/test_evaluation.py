@@ -247,3 +247,28 @@ def test_offline_equals_online_over_the_whole_paper_bag(paper_bag: Path) -> None
     evaluation = _evaluate(paper_bag)
     assert len(evaluation.online_difference) == 7
     assert max(evaluation.online_difference.values()) <= 1e-9
+
+
+def test_a_gap_in_the_joint_states_restarts_the_observer(short_bag: Path, tmp_path: Path) -> None:
+    # 30 missing periods (more than input.gap_periods = 20): the node would restart there.
+    def gap(topic: str, msg: Any) -> tuple[str, Any] | None:
+        if topic == '/joint_states':
+            t = conversions.stamp_to_seconds(msg.header.stamp)
+            if 0.05 < t <= 0.08:  # flexbeam sil stamps start at t = 0
+                return None
+        return topic, msg
+
+    bag = rewrite_bag(short_bag, tmp_path / 'gap', gap)
+    contents = read_bag(bag)
+    assert len(contents.restarts) == 1
+    k = contents.restarts[0]
+    evaluation = evaluate(
+        contents.series,
+        eval_parameters(stored_parameters(bag), None, ()),
+        restarts=contents.restarts,
+    )
+    estimate = evaluation.series.estimate_joints
+    assert estimate is not None
+    # At the restart the estimate is the measurement (no initial offset), and stays finite.
+    np.testing.assert_array_equal(estimate.position[k], contents.series.joints.position[k])
+    assert np.all(np.isfinite(estimate.position))
