@@ -201,10 +201,11 @@ def test_g_beam_is_gradient_of_rigid_beam_weight(rng):
                                    atol=1e-12)
 
 
-def test_schur_fast_path_equals_full_block_solve(paper_model, rng, state_of):
-    # The paper-kinematics path reduces m0, S1, J by the modal p·p, p·h, h·h; the general path
-    # solves the full blocks. Same result to round-off.
-    m = paper_model
+@pytest.mark.parametrize('preset', ['paper', 'physical'])
+def test_schur_solve_equals_full_block_solve(preset, rng, state_of):
+    # accelerations() reduces the 3×3 joint block by the modes' share (p·p, p·h, h·h, g terms
+    # over m_q); here the full (3+N)×(3+N) system of generalized_forces is solved instead.
+    m = ArmBeamModel(ModelParams.preset_params(preset))
     n = m.n_dof
     for _ in range(5):
         x = state_of(m)

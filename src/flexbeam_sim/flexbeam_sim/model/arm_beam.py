@@ -282,9 +282,10 @@ class ArmBeamModel:
         return self._M_paper(_Trig(theta))
 
     def _joint_mass_s(self, tr: _Trig, al: Sequence[Any] | Array, be: Sequence[Any] | Array,
-                      c_aa: float, c_a1: float, c_11: float) -> tuple[Any, ...]:
-        # Entries (11, 12, 13, 22, 23, 33) of
-        # M_links + m0 ββᵀ + c_aa α̃α̃ᵀ + c_a1 (α̃1ᵀ + 1α̃ᵀ) + c_11 11ᵀ.
+                      c_aa: Any, c_a1: Any, c_11: Any, c_b1: Any = 0.0, c_ab: Any = 0.0,
+                      c_bb: Any = 0.0) -> tuple[Any, ...]:
+        # Entries (11, 12, 13, 22, 23, 33) of M_links + m0 ββᵀ + c_aa α̃α̃ᵀ + c_a1 (α̃1ᵀ + 1α̃ᵀ)
+        # + c_11 11ᵀ + c_b1 (β1ᵀ + 1βᵀ) + c_ab (α̃βᵀ + βα̃ᵀ) + c_bb ββᵀ.
         # Links: absolute-angle inertia A_kl = μ_kl cos(φ_k − φ_l); with φ = Tθ (T lower
         # triangular ones) M_links = TᵀAT, i.e. (M_links)_ij = Σ_{k≥i, l≥j} A_kl.
         mu = self._mu_s
@@ -296,15 +297,14 @@ class ArmBeamModel:
         l13 = a13 + l23
         l12 = a12 + a13 + l22
         l11 = a11 + 2.0 * (a12 + a13) + l22
-        m0 = self.m0
-        x1, x2, x3 = al
-        b1, b2, b3 = be
-        return (l11 + m0 * b1 * b1 + c_aa * x1 * x1 + 2.0 * c_a1 * x1 + c_11,
-                l12 + m0 * b1 * b2 + c_aa * x1 * x2 + c_a1 * (x1 + x2) + c_11,
-                l13 + m0 * b1 * b3 + c_aa * x1 * x3 + c_a1 * (x1 + x3) + c_11,
-                l22 + m0 * b2 * b2 + c_aa * x2 * x2 + 2.0 * c_a1 * x2 + c_11,
-                l23 + m0 * b2 * b3 + c_aa * x2 * x3 + c_a1 * (x2 + x3) + c_11,
-                l33 + m0 * b3 * b3 + c_aa * x3 * x3 + 2.0 * c_a1 * x3 + c_11)
+        links = (l11, l12, l13, l22, l23, l33)
+        cbb = self.m0 + c_bb
+        out = []
+        for k, (i, j) in enumerate(((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))):
+            ai, aj, bi, bj = al[i], al[j], be[i], be[j]
+            out.append(links[k] + cbb * bi * bj + c_aa * ai * aj + c_a1 * (ai + aj) + c_11
+                       + c_b1 * (bi + bj) + c_ab * (ai * bj + bi * aj))
+        return tuple(out)
 
     def _M_paper(self, tr: _Trig) -> Array:
         return _sym3(self._joint_mass_s(tr, self._alpha_s(tr), self._beta_s(tr), 0.0, 0.0, 0.0))
@@ -493,13 +493,10 @@ class ArmBeamModel:
         """
         tr = _Trig(theta)
         al, be = self._alpha(tr), self._beta(tr)
-        m_tt = _sym3(self._joint_mass_s(tr, al, be, self.m0, self.S1, self.J))
-        m_tq = np.outer(al, self.p) + np.outer(_ONES, self.h) + 0.0 * q[None, :]
-        if self._extras:
-            c_bw, c_ww, c_aw, gv = self._q_coefficients(q)
-            m_tt = m_tt + c_bw * _sym(be, _ONES) + c_ww * np.ones((3, 3)) + c_aw * _sym(al,
-                                                                                         _ONES)
-            m_tq = m_tq + np.outer(be, gv)
+        c_bw, c_ww, c_aw, gv = self._q_coefficients(q)
+        m_tt = _sym3(self._joint_mass_s(tr, al, be, self.m0, self.S1 + c_aw, self.J + c_ww,
+                                        c_bw))
+        m_tq = np.outer(al, self.p) + np.outer(_ONES, self.h) + np.outer(be, gv)
         n = self.n_modes
         out = np.zeros((3 + n, 3 + n), dtype=np.result_type(m_tt, m_tq))
         out[:3, :3] = m_tt
@@ -514,7 +511,7 @@ class ArmBeamModel:
         c_bw: Any = 0.0
         c_ww: Any = 0.0
         c_aw: Any = 0.0
-        gv: Array = np.zeros(self.n_modes)
+        gv: Array = 0.0 * q
         if self.params.floating_frame:
             c_bw = -(self.p @ q)
             c_ww = self.m_q * (q @ q)
@@ -585,8 +582,14 @@ class ArmBeamModel:
         tc = theta if theta_c is None else theta_c
         dtc = dtheta if dtheta_c is None else dtheta_c
         tr = _Trig(tc)
-        al, be, r_th, r_q = self._paper_rhs(tr, dtc, dtheta, q, dq, tau, joint_force)
-        return self._general_blocks(tr, al, be, dtc, q, dtheta, dq, r_th, r_q)
+        al, be, r_th, r_q, coef, gv = self._rhs_terms(tr, dtc, dtheta, q, dq, tau, joint_force)
+        c_bw, c_ww, c_aw = coef
+        m_tt = _sym3(self._joint_mass_s(tr, al, be, self.m0, self.S1 + c_aw, self.J + c_ww,
+                                        c_bw))
+        m_tq = np.outer(al, self.p) + np.outer(_ONES, self.h)
+        if gv is not None:
+            m_tq += np.outer(be, gv)
+        return m_tt, m_tq, np.array(r_th), r_q
 
     def force_jacobian(self, theta_c: Array,
                        dtheta_c: Array) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -626,7 +629,7 @@ class ArmBeamModel:
         d_dth = np.zeros((3 + n, 3))
         d_dq = np.zeros((3 + n, n))
         # r_θ ∋ −C(θc,θ̇c)θ̇ − (α̃̇(θc,θ̇c)·θ̇)(m0α̃ + S1 1) − (p·q̇) W(θc)θ̇c;
-        # r_q ∋ −(α̃̇·θ̇)p − Kq − Dq̇ (see _paper_rhs).
+        # r_q ∋ −(α̃̇·θ̇)p − Kq − Dq̇ (see _rhs_terms).
         d_dth[:3] = -self.C(theta_c, dtheta_c) - np.outer(self.m0 * al + self.S1, ald)
         d_dth[3:] = -np.outer(self.p, ald)
         d_dq[:3] = -np.outer(self._W(tr) @ dtheta_c, self.p)
@@ -638,12 +641,15 @@ class ArmBeamModel:
             d_q[:3] = self.g * tr.sphi * np.outer(_ONES, self.p)
         return d_q, d_dth, d_dq
 
-    def _paper_rhs(self, tr: _Trig, dtc: Array, dth: Array, q: Array, dq: Array, tau: Array,
+    def _rhs_terms(self, tr: _Trig, dtc: Array, dth: Array, q: Array, dq: Array, tau: Array,
                    joint_force: Array | None) -> tuple[tuple[Any, ...], tuple[Any, ...],
-                                                        list[Any], Array]:
-        # Right-hand side of the paper form (eq. 11 with F by force summation):
-        # τ − G − Cθ̇ − fθ̇_c − (α̃̇·θ̇)(m0α̃ + S1 1), and −(α̃̇·θ̇)p − Kq for the modes,
-        # plus damping and weight when switched on. Scalars for the 3 joints.
+                                                        list[Any], Array, tuple[Any, Any, Any],
+                                                        Array | None]:
+        # Right-hand side of M(x)ẍ = r. Paper form (eq. 11 with F by force summation):
+        # τ − G − Cθ̇ − fθ̇_c − (α̃̇·θ̇)(m0α̃ + S1 1), and −(α̃̇·θ̇)p − Kq for the modes; then
+        # damping, weight and the floating-frame/stiffening terms when switched on. The
+        # joints in Python scalars (cheaper than numpy calls on 3-vectors), the modes as arrays.
+        # Also returns the q-dependent mass coefficients (c_bw, c_ww, c_aw) and g(q).
         d = dth.tolist()
         dc = dtc.tolist() if dtc is not dth else d
         al, be = self._alpha_s(tr), self._beta_s(tr)
@@ -668,57 +674,58 @@ class ArmBeamModel:
         if joint_force is not None:
             f = joint_force.tolist()
             r_th = [r_th[i] - f[i] for i in range(3)]
-        return al, be, r_th, r_q
+        if not self._extras:
+            return al, be, r_th, r_q, (0.0, 0.0, 0.0), None
+        return self._extra_terms(tr, al, be, ald_v, dc, d, q, dq, r_th, r_q)
 
-    def _general_blocks(self, tr: _Trig, al_s: tuple[Any, ...], be_s: tuple[Any, ...],
-                        dtc: Array, q: Array, dth: Array, dq: Array, r_th_s: list[Any],
-                        r_q: Array) -> tuple[Array, Array, Array, Array]:
-        al, be = np.array(al_s), np.array(be_s)
-        m_tt = _sym3(self._joint_mass_s(tr, al_s, be_s, self.m0, self.S1, self.J))
-        m_tq = np.outer(al, self.p) + np.outer(_ONES, self.h)
-        r_th = np.array(r_th_s)
-        if self._extras:
-            ald = self._alpha_dot(tr, dtc)
-            m_tt, m_tq, r_th, r_q = self._add_extras(tr, al, be, ald, dtc, q, dth, dq,
-                                                     m_tt, m_tq, r_th, r_q)
-        return m_tt, m_tq, r_th, r_q
-
-    def _add_extras(self, tr: _Trig, al: Array, be: Array, ald: Array, dtc: Array, q: Array,
-                    dth: Array, dq: Array, m_tt: Array, m_tq: Array, r_th: Array,
-                    r_q: Array) -> tuple[Array, Array, Array, Array]:
-        # Floating-frame and geometric-stiffening terms of the Lagrangian (notes 5.1), derived
-        # from T ∋ c_bw(q) b w + ½ c_ww(q) w² + c_aw(q) a w + b g(q)ᵀq̇ (docs/model.md §3).
+    def _extra_terms(self, tr: _Trig, al: tuple[Any, ...], be: tuple[Any, ...], ald_v: float,
+                     dc: list[float], d: list[float], q: Array, dq: Array, r_th: list[Any],
+                     r_q: Array) -> tuple[tuple[Any, ...], tuple[Any, ...], list[Any], Array,
+                                          tuple[Any, Any, Any], Array]:
+        # Floating-frame and geometric-stiffening terms of the Lagrangian (model notes 5.1)
+        # from T ∋ c_bw(q) b w + ½ c_ww(q) w² + c_aw(q) a w + b g(q)ᵀq̇ (docs/model.md §3):
+        # velocity terms α̃ ċ_aw w + β(ċ_bw w + ġ·q̇) + 1(c_aw α̃̇·θ̇ + ċ_ww w + ċ_bw b
+        # + c_bw β̇·θ̇ + ċ_aw a) + c_aw w Wθ̇ + (c_bw w + g·q̇)(β̇ − ∇θ(β·θ̇)) on the joints,
+        # g β̇·θ̇ + b w p − w²(m_q q − H1 q) + a w H0 q on the modes.
         c_bw, c_ww, c_aw, gv = self._q_coefficients(q)
-        a, b, w = al @ dth, be @ dth, dth[0] + dth[1] + dth[2]
-        ald_v = ald @ dth
-        bed_v = self._beta_dot(tr, dtc) @ dth
+        a = al[0] * d[0] + al[1] * d[1] + al[2] * d[2]
+        b = be[0] * d[0] + be[1] * d[1]
+        w = d[0] + d[1] + d[2]
+        bd2 = self.L2 * tr.c3 * dc[2]
+        bed_v = (self.L1 * tr.c23 * (dc[1] + dc[2]) + bd2) * d[0] + bd2 * d[1]
         dc_bw: Any = 0.0
         dc_ww: Any = 0.0
         dc_aw: Any = 0.0
         dg_dq: Any = 0.0
-        if self.params.floating_frame:
-            dc_bw = -(self.p @ dq)
-            dc_ww = 2.0 * self.m_q * (q @ dq)
-        if self.params.geometric_stiffening:
-            h0dq = self.H0 @ dq
-            dc_ww = dc_ww - 2.0 * (q @ (self.H1 @ dq))
-            dc_aw = -(q @ h0dq)
-            dg_dq = -(dq @ h0dq)
-        m_tt = m_tt + c_bw * _sym(be, _ONES) + c_ww * np.ones((3, 3)) + c_aw * _sym(al, _ONES)
-        m_tq = m_tq + np.outer(be, gv)
-        bias_th = (al * (dc_aw * w) + be * (dc_bw * w + dg_dq)
-                   + _ONES * (c_aw * ald_v + dc_ww * w + dc_bw * b + c_bw * bed_v + dc_aw * a)
-                   + (c_aw * w) * (self._W(tr) @ dtc)
-                   + (c_bw * w + gv @ dq) * self._W_beta_times(tr, dtc))
+        gdq = 0.0
         bias_q = gv * bed_v
         if self.params.floating_frame:
+            dc_bw = -float(self.p @ dq)
+            dc_ww = 2.0 * self.m_q * float(q @ dq)
             bias_q = bias_q + (b * w) * self.p - (w * w * self.m_q) * q
         if self.params.geometric_stiffening:
-            bias_q = bias_q + (w * w) * (self.H1 @ q) + (a * w) * (self.H0 @ q)
+            h0q = -gv
+            h0dq = self.H0 @ dq
+            h1q = self.H1 @ q
+            dc_ww -= 2.0 * float(h1q @ dq)
+            dc_aw = -float(q @ h0dq)
+            dg_dq = -float(dq @ h0dq)
+            gdq = float(gv @ dq)
+            bias_q = bias_q + (w * w) * h1q + (a * w) * h0q
             if self.params.beam_weight:
-                r_th = r_th + 0.5 * self.g * tr.cphi * (q @ (self.H0 @ q)) * _ONES
-                r_q = r_q + self.g * tr.sphi * (self.H0 @ q)
-        return m_tt, m_tq, r_th - bias_th, r_q - bias_q
+                hw = 0.5 * self.g * tr.cphi * float(q @ h0q)
+                r_th = [r_th[i] + hw for i in range(3)]
+                r_q = r_q + (self.g * tr.sphi) * h0q
+        wv = self._W_times_s(tr, dc)
+        # (β̇ − ∇θ(β·θ̇)) at θ̇_c, the β counterpart of W θ̇.
+        ca, cb = self.L1 * tr.c23, self.L2 * tr.c3
+        wb = (ca * (dc[1] + dc[2]) + cb * dc[2], cb * dc[2] - ca * dc[0],
+              -ca * dc[0] - cb * (dc[0] + dc[1]))
+        ones = c_aw * ald_v + dc_ww * w + dc_bw * b + c_bw * bed_v + dc_aw * a
+        k_a, k_b, k_w, k_wb = dc_aw * w, dc_bw * w + dg_dq, c_aw * w, c_bw * w + gdq
+        r_th = [r_th[i] - (al[i] * k_a + be[i] * k_b + ones + k_w * wv[i] + k_wb * wb[i])
+                for i in range(3)]
+        return al, be, r_th, r_q - bias_q, (c_bw, c_ww, c_aw), gv
 
     def accelerations(
         self,
@@ -769,28 +776,32 @@ class ArmBeamModel:
         tc = theta if theta_c is None else theta_c
         dtc = dtheta if dtheta_c is None else dtheta_c
         tr = _Trig(tc)
-        al, be, r_th, r_q = self._paper_rhs(tr, dtc, dtheta, q, dq, tau, joint_force)
-        if self._extras:
-            blocks = self._general_blocks(tr, al, be, dtc, q, dtheta, dq, r_th, r_q)
-            return self._solve(*blocks)
-        # Paper kinematics: M_θq = α̃pᵀ + 1hᵀ, so the Schur complement
-        # M + M_t − M_θq M_θqᵀ/m_q has the form of M + M_t with the beam's rigid moments
-        # m0, S1, J reduced by p·p/m_q, p·h/m_q, h·h/m_q (what the modes carry).
-        schur = self._joint_mass_s(tr, al, be, self.m0 - self._pp, self.S1 - self._ph,
-                                   self.J - self._hh)
-        pr = float(self.p @ r_q) / self.m_q
-        hr = float(self.h @ r_q) / self.m_q
-        dd = _solve_sym3(schur, [r_th[i] - (al[i] * pr + hr) for i in range(3)])
+        al, be, r_th, r_q, coef, gv = self._rhs_terms(tr, dtc, dtheta, q, dq, tau, joint_force)
+        c_bw, c_ww, c_aw = coef
+        mq = self.m_q
+        # Schur complement M_θθ − M_θq M_θqᵀ/m_q with M_θq = α̃pᵀ + 1hᵀ + βgᵀ: the same
+        # structure as M_θθ, with the beam's rigid moments m0, S1, J reduced by what the modes
+        # carry (p·p, p·h, h·h over m_q) and β terms from g (zero for the paper kinematics).
+        pr = float(self.p @ r_q) / mq
+        hr = float(self.h @ r_q) / mq
+        if gv is None:
+            schur = self._joint_mass_s(tr, al, be, self.m0 - self._pp, self.S1 - self._ph,
+                                       self.J - self._hh)
+            rhs = [r_th[i] - (al[i] * pr + hr) for i in range(3)]
+        else:
+            pg, hg, gg = (float(self.p @ gv) / mq, float(self.h @ gv) / mq,
+                          float(gv @ gv) / mq)
+            schur = self._joint_mass_s(tr, al, be, self.m0 - self._pp,
+                                       self.S1 + c_aw - self._ph, self.J + c_ww - self._hh,
+                                       c_bw - hg, -pg, -gg)
+            gr = float(gv @ r_q) / mq
+            rhs = [r_th[i] - (al[i] * pr + hr + be[i] * gr) for i in range(3)]
+        dd = _solve_sym3(schur, rhs)
         ddq: FloatArray = (r_q - (al[0] * dd[0] + al[1] * dd[1] + al[2] * dd[2]) * self.p
-                           - (dd[0] + dd[1] + dd[2]) * self.h) / self.m_q
+                           - (dd[0] + dd[1] + dd[2]) * self.h) / mq
+        if gv is not None:
+            ddq -= (be[0] * dd[0] + be[1] * dd[1]) / mq * gv
         return np.array(dd), ddq
-
-    def _solve(self, m_tt: Array, m_tq: Array, r_th: Array,
-               r_q: Array) -> tuple[FloatArray, FloatArray]:
-        schur = m_tt - (m_tq @ m_tq.T) / self.m_q
-        ddth: FloatArray = np.linalg.solve(schur, r_th - (m_tq @ r_q) / self.m_q).astype(float)
-        ddq: FloatArray = (r_q - ddth @ m_tq) / self.m_q
-        return ddth, ddq
 
     def rhs(self, x: FloatArray, tau: FloatArray) -> FloatArray:
         """
