@@ -46,11 +46,19 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     ev = subparsers.add_parser(
         'eval',
         help='run the observer offline on a bag and compare it with the reference',
-        description=__doc__.split('\n', 1)[0] if __doc__ else None,
+        description=(
+            'Run the observer offline (the same Observer class as the node, with these '
+            'parameters) on the /joint_states and torque of a recorded bag, and compare its '
+            'estimates with the reference the bag holds (simulator truth or a wrist F/T '
+            'sensor): RMS, max, final, time to stay within 5 % / 1 % of the peak error '
+            '(docs/evaluation.md).'
+        ),
     )
     ev.add_argument('bag', type=Path, help='bag directory or bare .mcap file')
     add_parameter_options(ev)
-    ev.add_argument('--json', type=Path, help='write the metrics as JSON to this file')
+    ev.add_argument(
+        '--json', type=Path, metavar='FILE', help='write the metrics as JSON to this file'
+    )
     ev.add_argument('--plots', type=Path, metavar='DIR', help='write Figs. 2-8 (offline)')
     ev.add_argument(
         '--output-bag',
@@ -78,7 +86,13 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     ev.set_defaults(func=run_eval)
 
     plot = subparsers.add_parser(
-        'plot', help="draw the paper's Figs. 2-8 from a bag of the contract as PNG files"
+        'plot',
+        help="draw the paper's Figs. 2-8 from a bag of the contract as PNG files",
+        description=(
+            "Draw the paper's Figs. 2-8 (joints, tip deflection, root strain, root shear, "
+            'deformation surfaces, error surface, torques) from the estimates and truth a bag '
+            'holds, as PNG files in DIR.'
+        ),
     )
     plot.add_argument('bag', type=Path, help='bag directory or bare .mcap file')
     plot.add_argument('--out', type=Path, required=True, metavar='DIR', help='output directory')
