@@ -218,3 +218,24 @@ def test_schur_solve_equals_full_block_solve(preset, rng, state_of):
         full[3:, 3:] = m.m_q * np.eye(m.n_modes)
         np.testing.assert_allclose(fast, np.linalg.solve(full, np.r_[r_th, r_q]), rtol=1e-10,
                                    atol=1e-10 * np.abs(fast).max())
+
+
+def test_root_loads_with_observer_coefficients(paper_model, state_of):
+    # Observer F̂ (model notes 6-7): coefficients at measured θ, θ̇, velocities the observer's;
+    # with the observer state equal to the plant state it is the plant's force summation.
+    m = paper_model
+    n = m.n_dof
+    x, xh = state_of(m), state_of(m)
+    tau = np.array([1.0, 2.0, 3.0])
+    th, dth = x[:3], x[n:n + 3]
+    acc = m.accelerations(xh[:3], xh[3:n], xh[n:n + 3], xh[n + 3:], tau, theta_c=th,
+                          dtheta_c=dth)
+    moment, shear = m.root_loads(xh, *acc, theta_c=th, dtheta_c=dth)
+    al, ald = m.alpha_tilde(th), m.alpha_tilde_dot(th, dth) @ xh[n:n + 3]
+    ddth, ddq = acc
+    assert shear == pytest.approx(m.m0 * al @ ddth + m.S1 * ddth.sum() + m.m0 * ald
+                                  + m.p @ ddq, rel=1e-12)
+    assert -moment == pytest.approx(m.S1 * al @ ddth + m.J * ddth.sum() + m.S1 * ald
+                                    + m.h @ ddq, rel=1e-12)
+    plant_acc = m.accelerations(x[:3], x[3:n], dth, x[n + 3:], tau)
+    assert m.root_loads(x, *plant_acc, theta_c=th, dtheta_c=dth) == m.root_loads(x, *plant_acc)

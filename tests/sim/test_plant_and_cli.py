@@ -129,3 +129,16 @@ def test_modes_text_table(capsys, tmp_path):
 def test_modes_rejects_bad_pose():
     with pytest.raises(SystemExit):
         parse(['modes', '--pose', '1,2'])
+
+
+def test_modes_extensions_add_json_key_and_text(capsys, monkeypatch):
+    from flexbeam_sim import cli
+
+    monkeypatch.setattr(cli, 'MODES_EXTENSIONS',
+                        [lambda params: ('extra', params['beam.modes'], 'extra block')])
+    args = parse(['modes', '--json'])
+    args.func(args)
+    assert json.loads(capsys.readouterr().out)['extra'] == 8
+    args = parse(['modes'])
+    args.func(args)
+    assert capsys.readouterr().out.rstrip().endswith('extra block')

@@ -10,7 +10,7 @@ gravity) at the pose (default ``controller.target_positions``).
 from __future__ import annotations
 
 import argparse
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 import json
 from typing import Any
 
@@ -26,6 +26,12 @@ FloatArray = NDArray[np.float64]
 # Mode Shape, table 8-1); beyond n = 4, (2n − 1)π/2 is exact to better than 1e-7 relative.
 TABULATED_BETA = (1.87510407, 4.69409113, 7.85475744, 10.99554073)
 PAPER_TARGET_POSE = (2.3, 1.8, 0.1)
+
+ModesExtension = Callable[[Mapping[str, Any]], tuple[str, Any, str]]
+MODES_EXTENSIONS: list[ModesExtension] = []
+"""Extra results of ``flexbeam modes`` from higher layers (e.g. the controller's closed-loop
+poles): each is called with the loaded parameters and returns (JSON key, JSON-able value,
+text block for the table output). The sim package cannot import them, so they register here."""
 
 
 def analytical_betas(n_modes: int) -> FloatArray:
@@ -165,5 +171,10 @@ def run_modes(args: argparse.Namespace) -> int:
     pose = args.pose if args.pose is not None else params.get('controller.target_positions',
                                                               PAPER_TARGET_POSE)
     report = modes_report(model, pose)
-    print(json.dumps(report) if args.json else format_report(report))
+    blocks = [format_report(report)]
+    for extension in MODES_EXTENSIONS:
+        key, value, text = extension(params)
+        report[key] = value
+        blocks.append(text)
+    print(json.dumps(report) if args.json else '\n\n'.join(blocks))
     return 0

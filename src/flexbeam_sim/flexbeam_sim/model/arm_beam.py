@@ -866,8 +866,9 @@ class ArmBeamModel:
         return (float(self.EI * (self.curvature_modal @ q)),
                 float(self.EI * (self.shear_modal @ q)))
 
-    def root_loads(self, x: FloatArray, ddtheta: FloatArray,
-                   ddq: FloatArray) -> tuple[float, float]:
+    def root_loads(self, x: FloatArray, ddtheta: FloatArray, ddq: FloatArray, *,
+                   theta_c: FloatArray | None = None,
+                   dtheta_c: FloatArray | None = None) -> tuple[float, float]:
         r"""
         Root moment and shear by force summation (integrated inertial load, notes 4.1, 5.3).
 
@@ -888,6 +889,9 @@ class ArmBeamModel:
             State, shape (2(3+N),).
         ddtheta, ddq : numpy.ndarray
             θ̈ [rad/s²] and q̈ [m/s²] from ``accelerations`` at x.
+        theta_c, dtheta_c : numpy.ndarray, optional
+            As in ``accelerations``: coefficients (α̃, β, and α̃̇, β̇ with θ̇_c) at θ_c, θ̇_c,
+            velocities of the state (the observer's F̂, model notes 6-7). Default: the state.
 
         Returns
         -------
@@ -895,10 +899,11 @@ class ArmBeamModel:
             EI u''(t,0) [N m] and EI u'''(t,0) [N].
         """
         n = self.n_dof
-        theta, q, dth = x[:3], x[3:n], x[n:n + 3]
-        tr = _Trig(theta)
+        q, dth = x[3:n], x[n:n + 3]
+        tr = _Trig(x[:3] if theta_c is None else theta_c)
+        dtc = dth if dtheta_c is None else dtheta_c
         al = self._alpha(tr)
-        ald_v = self._alpha_dot(tr, dth) @ dth
+        ald_v = self._alpha_dot(tr, dtc) @ dth
         w_acc = ddtheta[0] + ddtheta[1] + ddtheta[2]
         shear = self.m0 * (al @ ddtheta) + self.S1 * w_acc + self.m0 * ald_v + self.p @ ddq
         moment = self.S1 * (al @ ddtheta) + self.J * w_acc + self.S1 * ald_v + self.h @ ddq
@@ -913,7 +918,7 @@ class ArmBeamModel:
         if self.params.geometric_stiffening:
             # ∫N u' dr with N = ρK[½(l²−r²)φ̇² − (l−r)(a_e + g sin φ)]: ∫½(1−x²)φ' = ∫xφ and
             # ∫(1−x)φ' = ∫φ turn it into h and p.
-            a_e = (self._beta(tr) @ ddtheta + self._beta_dot(tr, dth) @ dth - w * (al @ dth))
+            a_e = (self._beta(tr) @ ddtheta + self._beta_dot(tr, dtc) @ dth - w * (al @ dth))
             if self.params.beam_weight:
                 a_e += self.g * tr.sphi
             moment += w * w * (self.h @ q) / self.l - a_e * (self.p @ q)
