@@ -170,9 +170,20 @@ class Observer:
         self._H = np.zeros((6, 2 * n))
         self._H[:3, :3] = np.eye(3)
         self._H[3:, n : n + 3] = np.eye(3)
+        # Constant parts of the exact Jacobian (paper kinematics), built once: the hot path
+        # then only fills the configuration-dependent blocks (docs/performance.md).
+        self._force_template = np.zeros((n, 2 * n + 1))
+        self._force_template[:3, :3] = -self._sign * np.diag(self.config.kp)
+        self._kd_block = -self._sign * np.diag(self.config.kd)
+        self._mass_template = np.zeros((n, n))
+        self._mass_template[3:, 3:] = model.m_q * np.eye(model.n_modes)
+        self._jac_template = np.zeros((2 * n, 2 * n))
+        self._jac_template[:n, n:] = np.eye(n)
         self._L = np.zeros((2 * n, 6))
+        self._LH = np.zeros((2 * n, 2 * n))
         if self.config.variant == 'injected':
             self._L = self._design_gain()
+            self._LH = self._L @ self._H
         self._x: FloatArray | None = None
         self._t = -math.inf
         self._theta = np.zeros(3)
@@ -492,25 +503,22 @@ class Observer:
         m_tt, m_tq, r_th, r_q = model.generalized_forces(
             theta, q, dtheta, dq, tau, theta_c=theta_c, dtheta_c=dtheta_c, joint_force=injection
         )
-        mass = np.empty((n, n))
+        mass = self._mass_template.copy()
         mass[:3, :3], mass[:3, 3:], mass[3:, :3] = m_tt, m_tq, m_tq.T
-        mass[3:, 3:] = model.m_q * np.eye(model.n_modes)
         d_q, d_dth, d_dq = model.force_jacobian(theta_c, dtheta_c)
-        force = np.zeros((n, 2 * n + 1))
-        force[:3, :3] = -self._sign * np.diag(self.config.kp)
+        force = self._force_template.copy()
         force[:, 3:n] = d_q
         force[:, n : n + 3] = d_dth
-        force[:3, n : n + 3] -= self._sign * np.diag(self.config.kd)
+        force[:3, n : n + 3] += self._kd_block
         force[:, n + 3 : 2 * n] = d_dq
         force[:3, 2 * n] = r_th
         force[3:, 2 * n] = r_q
         solved = np.linalg.solve(mass, force)
-        jac = np.zeros((2 * n, 2 * n))
-        jac[:n, n:] = np.eye(n)
+        jac = self._jac_template.copy()
         jac[n:] = solved[:, : 2 * n]
         g0 = np.concatenate((dtheta, dq, solved[:, 2 * n]))
         if self.config.variant == 'injected':
-            jac -= self._L @ self._H
+            jac -= self._LH
             g0 += self._L @ (np.concatenate((theta_c, dtheta_c)) - self._H @ x)
         return jac, g0
 
@@ -563,12 +571,14 @@ class Observer:
         x_loads[:3] = theta_c
         moment, shear = self.model.root_loads(x_loads, ddtheta, ddq)
         joint_load = self.model.F(theta_c, moment / self.model.EI, shear / self.model.EI)
+        # One copy of the state; the estimate's arrays are views of it (never of x̂ itself).
+        own = x.copy()
         return Estimate(
             t=self._t,
-            theta=x[:3].copy(),
-            dtheta=x[n : n + 3].copy(),
-            q=x[3:n].copy(),
-            dq=x[n + 3 :].copy(),
+            theta=own[:3],
+            dtheta=own[n : n + 3],
+            q=own[3:n],
+            dq=own[n + 3 :],
             ddtheta=ddtheta,
             ddq=ddq,
             root_moment=moment,
