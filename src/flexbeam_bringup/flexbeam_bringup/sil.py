@@ -331,21 +331,23 @@ def run_sil(args: argparse.Namespace) -> int:
         The options of :func:`register`.
     """
     params = parameters_from_args(args)
-    loop = ClosedLoop(params)
-    recorder = None
-    if not args.no_bag:
-        path = args.bag if args.bag is not None else default_bag_path()
-        recorder = Recorder(path, overwrite=args.overwrite, joints=loop.joints,
-                            parameters_yaml=params.to_ros_yaml(),
-                            truth_joint_states=loop.faults.params.measurement_faults_on)
     flag = _StopFlag()
-    progress = ProgressBar(args.duration, enabled=not args.no_progress)
-    try:
-        with _signals_stop(flag):
+    recorder = None
+    # Signals caught from here on: one arriving while the models are built or the bag is
+    # opened stops the run after its first sample, with the bag closed.
+    with _signals_stop(flag):
+        loop = ClosedLoop(params)
+        try:
+            if not args.no_bag:
+                path = args.bag if args.bag is not None else default_bag_path()
+                recorder = Recorder(path, overwrite=args.overwrite, joints=loop.joints,
+                                    parameters_yaml=params.to_ros_yaml(),
+                                    truth_joint_states=loop.faults.params.measurement_faults_on)
+            progress = ProgressBar(args.duration, enabled=not args.no_progress)
             summary = loop.run(args.duration, recorder, progress, should_stop=flag)
-    finally:
-        if recorder is not None:
-            recorder.close()
+        finally:
+            if recorder is not None:
+                recorder.close()
     print(summary.table(), end='')
     if recorder is not None:
         print(f'bag: {recorder.path}')
