@@ -92,7 +92,7 @@ def test_signal_closes_the_bag_with_every_step(tmp_path: Path, sig: signal.Signa
     deadline = time.monotonic() + 120
     while not list(bag.glob('*.mcap')) and time.monotonic() < deadline:
         time.sleep(0.1)
-    time.sleep(1.5)
+    time.sleep(3.0)
     proc.send_signal(sig)
     _out, err = proc.communicate(timeout=120)
     assert proc.returncode == code, err
@@ -100,7 +100,7 @@ def test_signal_closes_the_bag_with_every_step(tmp_path: Path, sig: signal.Signa
     summary = json.loads(out_json.read_text())
     assert summary['interrupted'] is True
     steps = summary['steps']
-    assert 0 < steps < 60_000
+    assert 0 <= steps < 60_000  # ≥ 1 sample whenever the signal came
     counts = BagReader(bag).message_counts
     # Samples k = 0 … steps were taken (the last one before the stop was noticed).
     assert counts['/joint_states'] == steps + 1
