@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from flexbeam_msgs_py.cdr import pack_message
 from flexbeam_msgs_py.errors import FlexbeamError, MessageError
 
 
@@ -83,6 +84,10 @@ def as_float64(field: Sequence[float] | npt.ArrayLike) -> npt.NDArray[np.float64
 def serialize(msg: Any, type_name: str) -> bytes:
     """Serialise ``msg`` of ``type_name`` to CDR bytes (with the 4-byte encapsulation header)."""
     if _is_rosbags(msg):
+        # The full-rate types are packed directly (same bytes, several times faster).
+        packed = pack_message(msg, type_name)
+        if packed is not None:
+            return packed
         return bytes(typestore().serialize_cdr(msg, type_name))
     from rclpy.serialization import serialize_message
 
