@@ -7,7 +7,9 @@ recorded run (the paper bag by default, 10 s at 1 kHz):
 2. one offline evaluation (the Observer over every joint sample, then the metrics); its
    estimates are first checked against the online ones in the bag (must agree to 1e-9);
 3. ``--sweep`` of 4 observer settings on 2 worker processes, against 4 sequential evaluations
-   estimated from (2): the ratio is the parallel speed-up (ideal 2 on 2 free cores).
+   estimated from (2): the ratio is the parallel speed-up (ideal 2 on 2 free cores). The CPU
+   time per setting, workers against this process, shows the overhead of the processes
+   independently of how loaded the machine is.
 
 Ratios within one run are what to compare; absolute times depend on the machine's load.
 """
@@ -22,6 +24,7 @@ os.environ.setdefault('OMP_NUM_THREADS', '1')
 import argparse
 import functools
 from pathlib import Path
+import resource
 import time
 
 from flexbeam_observer.bag_series import read_bag
@@ -57,34 +60,49 @@ def main() -> None:
     params = eval_parameters(stored, None, ())
     simulated = series.duration
 
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     evaluation = evaluate(series, params, restarts=contents.restarts)
     single_s = time.perf_counter() - start
+    single_cpu = time.process_time() - cpu
     worst = max(evaluation.online_difference.values(), default=float('nan'))
     if not worst <= 1e-9:
         raise SystemExit(f'offline estimates differ from the online ones by {worst:.3e}')
 
     settings = parse_sweep(SWEEP)
     build = functools.partial(_setting_parameters, stored, None, ())
-    start = time.perf_counter()
+    start, children = time.perf_counter(), _children_cpu()
     rows = run_sweep(series, build, settings, workers=args.workers)
     sweep_s = time.perf_counter() - start
+    sweep_cpu = _children_cpu() - children  # the workers' CPU, collected when the pool exits
     assert len(rows) == len(settings)
 
     print(
         f'bag {args.bag}: {series.joints.t.size} joint samples, {simulated:.3f} s simulated; '
         f'{os.cpu_count()} cores; offline vs online max difference {worst:.1e}'
     )
-    print(f'{"step":44s} {"wall [s]":>9s} {"sim s / wall s":>15s}')
+    print(f'{"step":44s} {"wall [s]":>9s} {"sim s / wall s":>15s} {"CPU [s]":>8s}')
     label = f'read bag -> arrays (all {recorded:.1f} s)'
     print(f'{label:44s} {read_s:9.2f} {recorded / read_s:15.2f}')
-    print(f'{"evaluate (1 setting)":44s} {single_s:9.2f} {simulated / single_s:15.3f}')
+    print(
+        f'{"evaluate (1 setting)":44s} {single_s:9.2f} {simulated / single_s:15.3f} '
+        f'{single_cpu:8.2f}'
+    )
     label = f'--sweep {len(settings)} settings, {args.workers} workers'
-    print(f'{label:44s} {sweep_s:9.2f} {len(settings) * simulated / sweep_s:15.3f}')
+    print(
+        f'{label:44s} {sweep_s:9.2f} {len(settings) * simulated / sweep_s:15.3f} {sweep_cpu:8.2f}'
+    )
+    ideal = min(args.workers, len(settings))
     print(
         f'sweep speed-up over {len(settings)} sequential evaluations: '
-        f'{len(settings) * single_s / sweep_s:.2f}x (ideal {min(args.workers, len(settings))})'
+        f'{len(settings) * single_s / sweep_s:.2f}x wall (ideal {ideal}); '
+        f'CPU per setting in a worker / in this process: '
+        f'{sweep_cpu / len(settings) / single_cpu:.2f} (1 = no parallel overhead)'
     )
+
+
+def _children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
 
 
 if __name__ == '__main__':
