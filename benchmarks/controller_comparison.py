@@ -6,6 +6,7 @@ shear |EI u'''(t,0)|, the time from which |u(t,l)| stays below 1 mm, final ‖θ
 number of saturated control periods. Usage::
 
     PYTHONPATH=... python benchmarks/controller_comparison.py [--duration 10] [--json FILE]
+        [--only LABEL_PART]
 """
 
 import argparse
@@ -38,12 +39,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split('\n', 1)[0])
     parser.add_argument('--duration', type=float, default=10.0)
     parser.add_argument('--json', type=Path, default=None)
+    parser.add_argument('--only', default='', help='run only the laws whose label contains this')
     args = parser.parse_args()
     rows = []
     print('| control law | peak abs u(t,l) [mm] | final abs u(t,l) [mm] | peak root shear [N] '
           '| abs u(t,l) < 1 mm from [s] | final ‖e‖ [rad] | saturated periods |')
     print('|---|---|---|---|---|---|---|')
     for label, overrides, source in CASES:
+        if args.only not in label:
+            continue
         loop = ClosedLoop(load_parameters(None, overrides), beam_source=source)
         s = loop.run(args.duration)
         rows.append({'law': label, 'overrides': overrides, 'beam_source': source,
