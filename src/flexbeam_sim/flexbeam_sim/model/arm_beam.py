@@ -297,14 +297,21 @@ class ArmBeamModel:
         l13 = a13 + l23
         l12 = a12 + a13 + l22
         l11 = a11 + 2.0 * (a12 + a13) + l22
-        links = (l11, l12, l13, l22, l23, l33)
+        x1, x2, x3 = al
+        b1, b2, b3 = be
         cbb = self.m0 + c_bb
-        out = []
-        for k, (i, j) in enumerate(((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))):
-            ai, aj, bi, bj = al[i], al[j], be[i], be[j]
-            out.append(links[k] + cbb * bi * bj + c_aa * ai * aj + c_a1 * (ai + aj) + c_11
-                       + c_b1 * (bi + bj) + c_ab * (ai * bj + bi * aj))
-        return tuple(out)
+        return (l11 + cbb * b1 * b1 + c_aa * x1 * x1 + 2.0 * (c_a1 * x1 + c_b1 * b1
+                                                             + c_ab * x1 * b1) + c_11,
+                l12 + cbb * b1 * b2 + c_aa * x1 * x2 + c_a1 * (x1 + x2) + c_b1 * (b1 + b2)
+                + c_ab * (x1 * b2 + b1 * x2) + c_11,
+                l13 + cbb * b1 * b3 + c_aa * x1 * x3 + c_a1 * (x1 + x3) + c_b1 * (b1 + b3)
+                + c_ab * (x1 * b3 + b1 * x3) + c_11,
+                l22 + cbb * b2 * b2 + c_aa * x2 * x2 + 2.0 * (c_a1 * x2 + c_b1 * b2
+                                                             + c_ab * x2 * b2) + c_11,
+                l23 + cbb * b2 * b3 + c_aa * x2 * x3 + c_a1 * (x2 + x3) + c_b1 * (b2 + b3)
+                + c_ab * (x2 * b3 + b2 * x3) + c_11,
+                l33 + cbb * b3 * b3 + c_aa * x3 * x3 + 2.0 * (c_a1 * x3 + c_b1 * b3
+                                                             + c_ab * x3 * b3) + c_11)
 
     def _M_paper(self, tr: _Trig) -> Array:
         return _sym3(self._joint_mass_s(tr, self._alpha_s(tr), self._beta_s(tr), 0.0, 0.0, 0.0))
