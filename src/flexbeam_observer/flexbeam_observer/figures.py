@@ -241,6 +241,7 @@ def _field_panels(
     the mode shape along r and the decay to the end of the run. Both share ±``limit`` [m].
     """
     from matplotlib.colors import Normalize, SymLogNorm
+    from matplotlib.ticker import MaxNLocator
 
     scale = MM_PER_M * max(limit, float(np.finfo(float).tiny))
     stride = max(1, beam_t.size // SURFACE_ROWS)
@@ -259,6 +260,7 @@ def _field_panels(
         ccount=r.size,
     )
     ax3.set_zlim(-scale, scale)
+    ax3.xaxis.set_major_locator(MaxNLocator(5))  # tick labels of short runs would overlap
     ax3.set_xlabel('t [s]')
     ax3.set_ylabel('r [m]')
     ax3.set_zlabel(f'{symbol} [mm]')
