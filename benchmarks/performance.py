@@ -1,0 +1,281 @@
+"""Issue 7's performance targets: each figure, its ratio to the target, and its accuracy.
+
+Run: ``python benchmarks/performance.py [--quick]`` (PYTHONPATH as in the README). Times are
+CPU seconds of this process (``time.process_time``), single core, one BLAS thread: on a shared
+machine wall time depends on the other jobs, CPU time much less (docs/performance.md). A
+real-time factor (RTF) is simulated seconds per CPU second.
+
+1. Plant alone, fixed step 1 kHz, default discretisation (N = 8): RTF (target ≥ 100), with the
+   accuracy it runs at: relative errors of the first three coupled free-arm frequencies
+   against a converged N = 32 model, of the clamped frequencies against the analytical
+   Euler–Bernoulli values, the RK4 sub-step's own frequency error, and the energy drift over
+   the run (τ = 0, g = 0, 5 cm initial tip deflection; exact flow: constant energy).
+2. Full embedded loop (plant + observer + controller, 1 kHz, recording the bag): RTF
+   (target ≥ 30), PD + G (k3 = 0, the stable loop of benchmarks/sil.py), and without the bag.
+3. Observer update on the paper bag's joint samples: p50 / p99 / max CPU time (target p99 ≤
+   0.2 ms).
+4. ``flexbeam eval`` of the paper bag (observer over every sample + metrics): RTF (target ≥
+   100), checked against the bag's online estimates (≤ 1e-9).
+5. Cost linear in duration: the loop's CPU time per simulated second at two durations; memory:
+   peak RSS of a child process recording a bag for a short and a 10× longer run.
+6. Cost against the number of modes N = 4, 8, 16, 32: plant period and observer update.
+"""
+
+from __future__ import annotations
+
+import os
+
+# One BLAS thread: threaded BLAS makes the small matrix operations far slower under load.
+os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
+os.environ.setdefault('OMP_NUM_THREADS', '1')
+
+import argparse
+from collections.abc import Callable
+import json
+from pathlib import Path
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+from flexbeam_bringup.recording import Recorder
+from flexbeam_bringup.sil import ClosedLoop
+from flexbeam_msgs_py.parameters import load_parameters
+from flexbeam_observer.bag_series import read_bag
+from flexbeam_observer.eval_cli import eval_parameters, stored_parameters
+from flexbeam_observer.evaluation import evaluate
+from flexbeam_observer.observer import Observer
+from flexbeam_sim.cli import modes_report
+from flexbeam_sim.model import ArmBeamModel, ModelParams
+from flexbeam_sim.plant import Plant
+
+POSE = np.array([2.2, 1.7, 0.2])
+PD_G = 'controller.k3:=[0.0, 0.0, 0.0]'
+TARGETS = {'plant_rtf': 100.0, 'loop_rtf': 30.0, 'observer_p99_ms': 0.2, 'eval_rtf': 100.0}
+
+
+def cpu(function: Callable[[], object]) -> float:
+    """CPU seconds of one call."""
+    start = time.process_time()
+    function()
+    return time.process_time() - start
+
+
+def rk4_frequency_error(omega_h: float) -> float:
+    """Relative frequency error of one RK4 step on ẍ = −ω²x at ω h (arg R(iωh)/(ωh) − 1)."""
+    z = 1j * omega_h
+    amplification = 1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24
+    return float(np.angle(amplification) / omega_h - 1.0)
+
+
+def plant_figures(duration: float) -> dict[str, object]:
+    """Plant alone at N = 8: RTF, energy drift, frequency errors."""
+    model = ArmBeamModel(ModelParams(gravity=0.0))
+    plant = Plant(model, rate_hz=1000.0, theta0=POSE, tip0=0.05)
+    e0 = plant.energy()
+    zero = np.zeros(3)
+    steps = round(duration * plant.rate_hz)
+    drift = 0.0
+    spent = 0.0
+    for k in range(steps):
+        start = time.process_time()
+        plant.step(zero)
+        spent += time.process_time() - start
+        if k % 100 == 99:
+            drift = max(drift, abs(plant.energy() / e0 - 1.0))
+    default = ArmBeamModel(ModelParams())
+    converged = ArmBeamModel(ModelParams(modes=32))
+    report = modes_report(default, POSE)
+    coupled = np.array(report['coupled_free_hz'][:3])
+    reference = np.array(modes_report(converged, POSE)['coupled_free_hz'][:3])
+    h = plant.integrator.h
+    return {
+        'rtf': duration / spent,
+        'us_per_period': 1e6 * spent / steps,
+        'substeps': plant.integrator.substeps,
+        'energy_drift': drift,
+        'duration_s': duration,
+        'coupled_hz': coupled.tolist(),
+        'coupled_error_vs_n32': (coupled / reference - 1.0).tolist(),
+        'clamped_error_vs_analytical': report['relative_error'][:3],
+        'rk4_frequency_error': [rk4_frequency_error(2 * np.pi * f * h) for f in coupled],
+    }
+
+
+def loop_rtf(duration: float, bag: Path | None, modes: int = 8) -> tuple[float, float]:
+    """(RTF, final |e| [rad]) of the embedded loop, PD + G, with or without a bag."""
+    params = load_parameters(None, [f'beam.modes:={modes}', PD_G])
+    loop = ClosedLoop(params)
+    recorder = None
+    if bag is not None:
+        recorder = Recorder(bag, overwrite=True, joints=loop.joints,
+                            parameters_yaml=params.to_ros_yaml())
+    result: dict[str, object] = {}
+    try:
+        spent = cpu(lambda: result.setdefault('summary', loop.run(duration, recorder)))
+    finally:
+        if recorder is not None:
+            recorder.close()
+    summary = result['summary']
+    return duration / spent, float(summary.final_error_rad)  # type: ignore[attr-defined]
+
+
+def observer_update_times(bag: Path, samples: int, modes: int | None = None) -> np.ndarray:
+    """CPU seconds of each `Observer.update` over the bag's first joint samples."""
+    series = read_bag(bag).series.joints
+    overrides = [] if modes is None else [f'observer.beam.modes:={modes}']
+    params = load_parameters(None, overrides)
+    observer = Observer(ArmBeamModel(ModelParams.from_parameters(params, scope='observer')),
+                        params)
+    count = min(samples, series.t.size)
+    times = np.empty(count)
+    velocity, effort = series.velocity, series.effort
+    assert velocity is not None and effort is not None
+    clock = time.thread_time
+    for k in range(count):
+        start = clock()
+        observer.update(series.t[k], series.position[k], velocity[k], effort[k])
+        times[k] = clock() - start
+    return times[1:]  # the first sample only initialises
+
+
+def eval_figures(bag: Path, seconds: float | None) -> dict[str, float]:
+    """RTF of one offline evaluation of the bag and its difference to the online estimates."""
+    contents = read_bag(bag)
+    series = contents.series if seconds is None else contents.series.until(seconds)
+    params = eval_parameters(stored_parameters(bag), None, ())
+    result: dict[str, object] = {}
+    spent = cpu(lambda: result.setdefault(
+        'evaluation', evaluate(series, params, restarts=contents.restarts)))
+    evaluation = result['evaluation']
+    worst = max(evaluation.online_difference.values(),  # type: ignore[attr-defined]
+                default=float('nan'))
+    return {'rtf': series.duration / spent, 'seconds': series.duration,
+            'online_difference': worst}
+
+
+_CHILD = """
+import os, resource, sys, tempfile
+from pathlib import Path
+os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
+from flexbeam_bringup.recording import Recorder
+from flexbeam_bringup.sil import ClosedLoop
+from flexbeam_msgs_py.parameters import load_parameters
+params = load_parameters(None, ['controller.k3:=[0.0, 0.0, 0.0]'])
+loop = ClosedLoop(params)
+with tempfile.TemporaryDirectory() as tmp:
+    recorder = Recorder(Path(tmp) / 'bag', overwrite=True, joints=loop.joints,
+                        parameters_yaml=params.to_ros_yaml())
+    loop.run(float(sys.argv[1]), recorder)
+    recorder.close()
+print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+"""
+
+
+def peak_rss_mb(duration: float) -> float:
+    """Peak RSS [MB] of a fresh process that records a loop of ``duration`` simulated s."""
+    out = subprocess.run([sys.executable, '-c', _CHILD, str(duration)], check=True,
+                         capture_output=True, text=True, env=os.environ.copy())
+    return int(out.stdout.split()[-1]) / 1024.0
+
+
+def plant_period_us(modes: int, periods: int) -> tuple[float, int]:
+    """CPU µs per 1 ms plant period at N modes, and the RK4 sub-steps."""
+    model = ArmBeamModel(ModelParams(modes=modes, gravity=0.0))
+    plant = Plant(model, rate_hz=1000.0, theta0=POSE, tip0=0.02)
+    zero = np.zeros(3)
+
+    def run() -> None:
+        for _ in range(periods):
+            plant.step(zero)
+
+    return 1e6 * cpu(run) / periods, plant.integrator.substeps
+
+
+def ratio_line(name: str, value: float, target: float, unit: str, higher_better: bool,
+               note: str) -> str:
+    ratio = value / target if higher_better else target / value
+    verdict = 'met' if ratio >= 1.0 else 'NOT met'
+    bound = '>=' if higher_better else '<='
+    return (f'{name:34s} {value:10.3g} {unit:6s} target {bound} {target:g}: '
+            f'{ratio:7.3f} of target ({verdict}); {note}')
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split('\n', 1)[0])
+    parser.add_argument('--quick', action='store_true',
+                        help='short runs (about a minute on an idle core)')
+    parser.add_argument('--bag', type=Path, default=Path('bags/paper'))
+    parser.add_argument('--json', type=Path, help='also write the figures as JSON')
+    args = parser.parse_args()
+    plant_s, loop_s, updates, eval_s = (2.0, 1.0, 1000, 1.0) if args.quick else (
+        10.0, 3.0, 5000, None)
+    memory = (1.0, 10.0) if args.quick else (10.0, 100.0)
+    out: dict[str, object] = {'cpu_count': os.cpu_count(), 'quick': args.quick}
+
+    plant = plant_figures(plant_s)
+    out['plant'] = plant
+    with tempfile.TemporaryDirectory() as tmp:
+        loop_bag, loop_e = loop_rtf(loop_s, Path(tmp) / 'bag')
+        loop_bare, _ = loop_rtf(loop_s, None)
+        long_bag, _ = loop_rtf(2 * loop_s, Path(tmp) / 'bag_long')
+    out['loop'] = {'rtf_bag': loop_bag, 'rtf_no_bag': loop_bare, 'final_error_rad': loop_e,
+                   'duration_s': loop_s, 'rtf_bag_double_duration': long_bag}
+    times = observer_update_times(args.bag, updates)
+    observer = {'p50_ms': 1e3 * float(np.percentile(times, 50)),
+                'p99_ms': 1e3 * float(np.percentile(times, 99)),
+                'max_ms': 1e3 * float(times.max()), 'updates': int(times.size)}
+    out['observer'] = observer
+    evaluation = eval_figures(args.bag, eval_s)
+    out['eval'] = evaluation
+    rss = {f'{d:g}s': peak_rss_mb(d) for d in memory}
+    out['memory_peak_rss_mb'] = rss
+    scaling = {}
+    for n in (4, 8, 16, 32):
+        period, substeps = plant_period_us(n, 200 if n < 32 else 50)
+        update = observer_update_times(args.bag, 300, modes=n)
+        scaling[n] = {'plant_us_per_period': period, 'substeps': substeps,
+                      'observer_p50_ms': 1e3 * float(np.median(update)),
+                      'observer_p99_ms': 1e3 * float(np.percentile(update, 99))}
+    out['modes_scaling'] = scaling
+
+    accuracy = (
+        f"N = 8, coupled f1-3 {', '.join(f'{f:.3f}' for f in plant['coupled_hz'])} Hz, "
+        f"error vs N = 32 {', '.join(f'{e:+.1e}' for e in plant['coupled_error_vs_n32'])}, "
+        f"RK4 {', '.join(f'{e:+.0e}' for e in plant['rk4_frequency_error'])}, "
+        f"energy drift {plant['energy_drift']:.1e} over {plant_s:g} s")
+    print(f'CPU time, single core, {os.cpu_count()} cores on the machine'
+          f'{" (--quick)" if args.quick else ""}')
+    print(ratio_line('plant alone, 1 kHz, N = 8 (RTF)', plant['rtf'], TARGETS['plant_rtf'],
+                     '', True, f"{plant['us_per_period']:.0f} us/period, "
+                     f"{plant['substeps']} RK4 sub-steps; {accuracy}"))
+    print(ratio_line('full loop + bag, 1 kHz (RTF)', loop_bag, TARGETS['loop_rtf'], '', True,
+                     f'{loop_s:g} s, PD + G, final |e| {loop_e:.3f} rad; without bag RTF '
+                     f'{loop_bare:.3g}; clamped modes 1-3 error '
+                     f"{max(abs(e) for e in plant['clamped_error_vs_analytical']):.0e}"))
+    print(ratio_line('observer update p99', observer['p99_ms'], TARGETS['observer_p99_ms'],
+                     'ms', False, f"p50 {observer['p50_ms']:.3f} ms, max "
+                     f"{observer['max_ms']:.3f} ms over {observer['updates']} paper-bag samples"))
+    print(ratio_line('flexbeam eval, paper bag (RTF)', evaluation['rtf'], TARGETS['eval_rtf'],
+                     '', True, f"{evaluation['seconds']:.3g} s evaluated, offline - online "
+                     f"{evaluation['online_difference']:.1e}"))
+    print(f'linear in duration: loop RTF {loop_bag:.3g} at {loop_s:g} s, {long_bag:.3g} at '
+          f'{2 * loop_s:g} s (ratio {long_bag / loop_bag:.3f}, 1 = linear)')
+    first, second = rss.values()
+    print(f'memory flat: peak RSS {first:.1f} MB ({memory[0]:g} s), {second:.1f} MB '
+          f'({memory[1]:g} s): ratio {second / first:.3f}')
+    print(f"{'N':>3} {'plant us/period':>16} {'substeps':>9} {'obs p50 ms':>11} "
+          f"{'obs p99 ms':>11} {'plant / N=8':>12} {'obs / N=8':>10}")
+    for n, row in scaling.items():
+        print(f"{n:>3} {row['plant_us_per_period']:>16.0f} {row['substeps']:>9d} "
+              f"{row['observer_p50_ms']:>11.3f} {row['observer_p99_ms']:>11.3f} "
+              f"{row['plant_us_per_period'] / scaling[8]['plant_us_per_period']:>12.2f} "
+              f"{row['observer_p50_ms'] / scaling[8]['observer_p50_ms']:>10.2f}")
+    if args.json is not None:
+        args.json.write_text(json.dumps(out, indent=2, default=str), encoding='utf-8')
+
+
+if __name__ == '__main__':
+    main()
