@@ -134,3 +134,26 @@ def test_missing_effort_with_torque_source_effort_is_explained(start_ros: Any) -
     ros_double.spin_until_idle()
     assert node.guard.dropped == 1
     assert 'observer.torque_source: command' in ros_double.warnings('observer')[0]
+
+
+def test_injection_gains_change_at_run_time_without_a_restart(start_ros: Any) -> None:
+    from rclpy.parameter import Parameter
+
+    start_ros('beam.modes:=2')
+    node = ObserverNode()
+    for k in range(3):
+        t, theta, dtheta, effort = _sample(k)
+        ros_double.inject('/joint_states', joint_state_msg(t, JOINTS, theta, dtheta, effort))
+        ros_double.spin_until_idle()
+    state = node.observer.state
+    result = node.base.node.set_parameters([Parameter('observer.kp', value=[30.0, 20.0, 9.0])])
+    assert result[0].successful, result[0].reason
+    np.testing.assert_array_equal(node.observer.config.kp, [30.0, 20.0, 9.0])
+    np.testing.assert_array_equal(node.observer.state, state)  # continues, no restart
+    rejected = node.base.node.set_parameters([Parameter('observer.kd', value=[-1.0, 1.0, 1.0])])
+    assert not rejected[0].successful
+    assert 'must be >= 0' in rejected[0].reason
+    t, theta, dtheta, effort = _sample(3)
+    ros_double.inject('/joint_states', joint_state_msg(t, JOINTS, theta, dtheta, effort))
+    ros_double.spin_until_idle()
+    assert len(ros_double.published('/flexbeam/estimate/joint_states')) == 4

@@ -10,7 +10,8 @@ plant or a ros2_control broadcaster reports as applied) or the last
 ``/effort_controller/commands`` message (``command``; zero before the first). A bad sample
 (NaN, wrong length, missing or duplicate joint, time not moving forward) is dropped with a
 counted, rate-limited warning; after a gap of more than ``input.gap_periods`` periods the
-observer restarts from the measurement.
+observer restarts from the measurement. The injection gains ``observer.kp``, ``observer.kd``
+may be changed at run time; the observer then continues from its current state.
 
 Output, stamped with the sample's time: ``/flexbeam/estimate/joint_states`` (θ̂, dθ̂/dt),
 ``/flexbeam/estimate/root_wrench`` (EI û''(t,0), EI û'''(t,0)) and ``/flexbeam/estimate/beam``
@@ -35,6 +36,7 @@ from flexbeam_msgs_py.conversions import (
 from flexbeam_msgs_py.errors import MessageError
 from flexbeam_msgs_py.input_guard import Verdict
 from flexbeam_msgs_py.markers import BEAM_MARKERS, ESTIMATE, beam_markers
+from flexbeam_msgs_py.parameters import Parameters
 from flexbeam_msgs_py.topics import (
     EFFORT_COMMAND,
     ESTIMATE_BEAM,
@@ -47,15 +49,20 @@ from flexbeam_observer.estimate import Estimate
 from flexbeam_observer.observer import Observer
 from flexbeam_sim.model import ArmBeamModel, ModelParams
 
+#: Parameters the observer node applies while running.
+LIVE_PARAMETERS = ('observer.kp', 'observer.kd')
+
 
 class ObserverNode:
     """The observer node: one `Observer` updated by each accepted ``/joint_states`` sample."""
 
     def __init__(self) -> None:
-        self.base = FlexbeamNode('observer')
+        self.base = FlexbeamNode('observer', LIVE_PARAMETERS, self._on_update)
         params = self.base.params
         model = ArmBeamModel(ModelParams.from_parameters(params, scope='observer'))
+        self.model = model
         self.observer = Observer(model, params)
+        self.last_sample: tuple[np.ndarray, np.ndarray | None, np.ndarray] | None = None
         self.joints = tuple(params['joints'])
         self.use_effort = params['observer.torque_source'] == 'effort'
         self.sample_points = np.linspace(
@@ -75,6 +82,15 @@ class ObserverNode:
         self.base.subscribe(JOINT_STATES, self._on_joint_states)
         if not self.use_effort:
             self.base.subscribe(EFFORT_COMMAND, self._on_command)
+
+    def _on_update(self, params: Parameters, changed: frozenset[str]) -> None:
+        # New injection gains kp, kd: a new observer that continues from the current state x̂
+        # at the last sample, so the estimate does not restart.
+        observer = Observer(self.model, params)
+        if self.observer.initialised and self.last_sample is not None:
+            theta, dtheta, tau = self.last_sample
+            observer.reset(self.observer.t, self.observer.state, theta, dtheta, tau)
+        self.observer = observer
 
     def _on_command(self, msg: Any) -> None:
         tau = self.command_guard.convert(lambda: effort_command_array(msg, 3))
@@ -99,14 +115,16 @@ class ObserverNode:
                                          effort=tau)
         if admission.verdict is Verdict.DROP:
             return
-        if admission.verdict is Verdict.RESTART:
-            self.observer.restart(sample.t, sample.position, sample.velocity)
-            return
         try:
+            if admission.verdict is Verdict.RESTART:
+                self.observer.restart(sample.t, sample.position, sample.velocity, tau)
+                self.last_sample = (sample.position, sample.velocity, tau)
+                return
             estimate = self.observer.update(sample.t, sample.position, sample.velocity, tau)
         except MessageError as err:
             self.guard.reject('malformed', str(err))
             return
+        self.last_sample = (sample.position, sample.velocity, tau)
         notice = self.observer.take_notice()
         if notice is not None:
             self.base.logger.info(notice)
