@@ -37,6 +37,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from typing import Any
 
 import numpy as np
 
@@ -70,7 +71,7 @@ def rk4_frequency_error(omega_h: float) -> float:
     return float(np.angle(amplification) / omega_h - 1.0)
 
 
-def plant_figures(duration: float) -> dict[str, object]:
+def plant_figures(duration: float) -> dict[str, Any]:
     """Plant alone at N = 8: RTF, energy drift, frequency errors."""
     model = ArmBeamModel(ModelParams(gravity=0.0))
     plant = Plant(model, rate_hz=1000.0, theta0=POSE, tip0=0.05)
@@ -132,7 +133,8 @@ def observer_update_times(bag: Path, samples: int, modes: int | None = None) -> 
     count = min(samples, series.t.size)
     times = np.empty(count)
     velocity, effort = series.velocity, series.effort
-    assert velocity is not None and effort is not None
+    assert velocity is not None
+    assert effort is not None
     clock = time.thread_time
     for k in range(count):
         start = clock()
@@ -213,7 +215,7 @@ def main() -> None:
     plant_s, loop_s, updates, eval_s = (2.0, 1.0, 1000, 1.0) if args.quick else (
         10.0, 3.0, 5000, None)
     memory = (1.0, 10.0) if args.quick else (10.0, 100.0)
-    out: dict[str, object] = {'cpu_count': os.cpu_count(), 'quick': args.quick}
+    out: dict[str, Any] = {'cpu_count': os.cpu_count(), 'quick': args.quick}
 
     plant = plant_figures(plant_s)
     out['plant'] = plant
