@@ -108,6 +108,11 @@ class Plant:
         self.tau = np.zeros(3)
         self.blowup = BlowupMonitor(model.energy) if blowup is None else blowup
         self.blowup.start(self.t, self.state)
+        # truth() is called every period with the same abscissae: Φ(r_k) and the tip row
+        # φ_j(1) are evaluated once, not per call (docs/performance.md).
+        self._shape_key: bytes | None = None
+        self._shape = np.zeros((0, model.n_modes))
+        self._tip_row = model.modes.shape(1.0)[0]
 
     @classmethod
     def from_parameters(cls, params: Mapping[str, Any],
@@ -186,12 +191,15 @@ class Plant:
         n = m.n_dof
         x = self.state
         r = np.asarray(sample_points, dtype=np.float64)
-        shape = m.shape_matrix(r)
+        key = r.tobytes()
+        if key != self._shape_key:
+            self._shape_key, self._shape = key, m.shape_matrix(r)
+        shape = self._shape
         ddth, ddq = m.accelerations(x[:3], x[3:n], x[n:n + 3], x[n + 3:], self.tau)
         moment, shear = m.root_loads(x, ddth, ddq)
         return PlantTruth(t=self.t, u=shape @ x[3:n], u_dot=shape @ x[n + 3:],
-                          tip=m.tip_deflection(x[3:n]), root_moment=moment, root_shear=shear,
-                          energy=m.energy(x))
+                          tip=float(self._tip_row @ x[3:n]), root_moment=moment,
+                          root_shear=shear, energy=m.energy(x))
 
     def energy(self) -> float:
         """Total mechanical energy of the current state [J]."""
