@@ -121,9 +121,21 @@ BASE_LAW = ('-p', 'controller.variant:=damping', '-p', 'controller.k3:=[0.0, 0.0
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize('extra', [(), ('-p', 'beam.damping_ratio:=0.005')])
-def test_the_paper_scenario_under_realistic_faults_converges(tmp_path, extra):
-    summary = run_sil(tmp_path, 10.0, *BASE_LAW, *extra)
-    assert summary['final_error_rad'] < 0.01
-    assert summary['observer_error_rad_final'] < 0.01
-    assert summary['final_tip_deflection_m'] < 1e-3
+def test_realistic_faults_with_a_lightly_damped_beam_converge(tmp_path):
+    # docs/robustness.md, row "all, with 0.5 % beam damping": 4.5e-5 rad, 1e-4 rad, 1.1 µm.
+    summary = run_sil(tmp_path, 10.0, *BASE_LAW, '-p', 'beam.damping_ratio:=0.005')
+    assert summary['final_error_rad'] < 1e-3
+    assert summary['observer_error_rad_final'] < 1e-3
+    assert summary['final_tip_deflection_m'] < 1e-4
+    assert summary['actuator_saturation_count'] == 0
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(
+    strict=True,
+    reason='three periods of delay destabilise a beam mode of the '
+    'undamped paper beam (growth 1.5/s, docs/robustness.md)',
+)
+def test_realistic_faults_on_the_undamped_paper_beam_converge(tmp_path):
+    summary = run_sil(tmp_path, 10.0, *BASE_LAW)
+    assert summary['final_error_rad'] < 1e-3
