@@ -20,8 +20,12 @@
 #   itself, which loses far fewer frames, but a ROS 2 executor on a non-real-time kernel that
 #   now and then misses a 1 ms deadline.
 # * Actuators: peak torques 150, 60 and 15 N m. The paper scenario needs at most about 112, 35
-#   and 5 N m (gravity at θd plus the initial PD step), so the limits do not bind on the paper
-#   scenario, as with drives sized for the arm.
+#   and 5 N m (gravity at θd plus the initial PD step), so the limits do not bind on a
+#   converging loop, as with drives sized for the arm (they do bind once a loop diverges).
+#
+# Measured (docs/robustness.md): each fault alone is harmless, but the three periods of loop
+# delay destabilise a beam mode near 770 rad/s of the paper's undamped beam; with 0.5 % modal
+# damping (-p beam.damping_ratio:=0.005, the physical preset's value) the loop converges.
 /**:
   ros__parameters:
     faults:
