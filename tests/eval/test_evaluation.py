@@ -272,3 +272,40 @@ def test_a_gap_in_the_joint_states_restarts_the_observer(short_bag: Path, tmp_pa
     # At the restart the estimate is the measurement (no initial offset), and stays finite.
     np.testing.assert_array_equal(estimate.position[k], contents.series.joints.position[k])
     assert np.all(np.isfinite(estimate.position))
+
+
+def test_faulty_measurement_compared_with_the_recorded_truth(tmp_path: Path) -> None:
+    # Noise and lost samples: /joint_states is what the sensors deliver, and flexbeam sil
+    # records /flexbeam/truth/joint_states as well; θ̃ is then taken against the truth.
+    bag = tmp_path / 'noisy'
+    subprocess.run(
+        [
+            sys.executable,
+            '-m',
+            'flexbeam_bringup.cli',
+            'sil',
+            '--duration',
+            '0.2',
+            '--bag',
+            str(bag),
+            '--no-progress',
+            '-p',
+            'faults.position_noise_std:=[0.001, 0.001, 0.001]',
+            '-p',
+            'faults.drop_probability:=0.05',
+        ],
+        check=True,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    evaluation = _evaluate(bag)
+    series = evaluation.series
+    assert series.truth_joints is not None
+    assert series.truth_joints.t.size > series.joints.t.size  # samples were lost
+    assert max(evaluation.online_difference.values()) <= 1e-9
+    theta = evaluation.metrics[0]
+    assert theta.samples == series.truth_joints.t.size
+    # At t = 0 the estimate is the noisy measurement + 0.05 rad: the truth differs by the noise.
+    assert theta.initial != pytest.approx(0.05 * np.sqrt(3.0), abs=1e-6)
+    assert theta.initial == pytest.approx(0.05 * np.sqrt(3.0), abs=0.01)
