@@ -93,3 +93,18 @@ def test_report_lists_both_pole_sets(variant: str) -> None:
     assert len(report['closed_loop_poles']) == 22
     assert len(report['sampled_closed_loop_poles']) == 25  # + the held torque
     assert report['variant'] == variant
+
+
+def test_flexbeam_modes_reports_closed_loop_poles(capsys: pytest.CaptureFixture[str]) -> None:
+    # The controller registers its extension with flexbeam_sim.cli.MODES_EXTENSIONS when the
+    # dispatcher is built; `flexbeam modes --json` then carries the same poles.
+    import json
+
+    from flexbeam_bringup.cli import main
+
+    assert main(['modes', '--json']) == 0
+    report = json.loads(capsys.readouterr().out)
+    expected = closed_loop_report(load_parameters(None, []))['closed_loop_poles']
+    np.testing.assert_allclose(report['closed_loop_poles'], expected, rtol=1e-12)
+    assert main(['modes']) == 0
+    assert 'closed-loop poles about θd' in capsys.readouterr().out
