@@ -56,6 +56,7 @@ def test_every_contract_topic_reads_back(run_and_bag: tuple[Any, Path]) -> None:
     np.testing.assert_array_equal(s.command.values, run.command.values)
     assert contents.restarts == ()
     assert sum(contents.dropped.values()) == 0
+    assert s.target is None  # no parameters stored in this bag
 
 
 def test_joints_in_another_order_with_an_extra_joint(

@@ -309,3 +309,8 @@ def test_faulty_measurement_compared_with_the_recorded_truth(tmp_path: Path) -> 
     # At t = 0 the estimate is the noisy measurement + 0.05 rad: the truth differs by the noise.
     assert theta.initial != pytest.approx(0.05 * np.sqrt(3.0), abs=1e-6)
     assert theta.initial == pytest.approx(0.05 * np.sqrt(3.0), abs=0.01)
+
+
+def test_target_from_the_stored_parameters(short_bag: Path) -> None:
+    # flexbeam sil stores its parameters; θd (controller.target_positions) is drawn in Fig. 2.
+    np.testing.assert_array_equal(read_bag(short_bag).series.target, [2.3, 1.8, 0.1])

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import collections
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -23,13 +23,17 @@ from numpy.typing import NDArray
 
 from flexbeam_msgs_py import conversions, topics
 from flexbeam_msgs_py.bag import BagReader, BagWriter
-from flexbeam_msgs_py.errors import BagError, MessageError
+from flexbeam_msgs_py.errors import BagError, MessageError, ParameterError
 from flexbeam_msgs_py.input_guard import InputGuard, Verdict
 from flexbeam_msgs_py.messages import deserialize
+from flexbeam_msgs_py.parameters import parse_params_text
 from flexbeam_msgs_py.qos import DEFAULT, QosProfile
 from flexbeam_observer.series import BeamSeries, JointSeries, RunSeries, TimeSeries, WrenchSeries
 
 NS_PER_S = 1e9
+
+STORED_PARAMETERS_KEY = 'flexbeam.parameters'
+"""``custom_data`` key under which ``flexbeam sil`` stores its parameters (docs/design.md)."""
 
 # Contract topics (absolute default names) this module reads, with the series field they fill.
 MEASUREMENT = topics.absolute(topics.JOINT_STATES.name)
@@ -179,9 +183,27 @@ def read_bag(
         for bag_name, t_ns, data in reader.raw_messages(list(wanted)):
             acc.add(wanted[bag_name], t_ns, data, present[bag_name])
         custom = dict(reader.custom_data)
-    return BagContents(
-        acc.series(path), tuple(acc.restarts), guard.counts, dict(acc.bad_messages), custom
-    )
+    series = replace(acc.series(path), target=stored_target(custom))
+    return BagContents(series, tuple(acc.restarts), guard.counts, dict(acc.bad_messages), custom)
+
+
+def stored_target(custom_data: Mapping[str, str]) -> NDArray[np.float64] | None:
+    """θd (``controller.target_positions``) from the parameters stored in a bag, if any.
+
+    Only for drawing the target in Fig. 2: a value that is not three finite numbers is ignored
+    rather than failing the read.
+    """
+    text = custom_data.get(STORED_PARAMETERS_KEY)
+    if not text:
+        return None
+    try:
+        value = parse_params_text(text).get('controller.target_positions')
+        target = np.asarray(value, dtype=np.float64)
+    except (ParameterError, TypeError, ValueError):
+        return None
+    if target.shape != (3,) or not np.all(np.isfinite(target)):
+        return None
+    return target
 
 
 class _Accumulator:

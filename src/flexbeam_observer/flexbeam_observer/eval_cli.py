@@ -33,12 +33,14 @@ from flexbeam_msgs_py.parameters import (
     parse_params_text,
     read_params_file,
 )
-from flexbeam_observer.bag_series import parse_remaps, read_bag, write_with_estimates
+from flexbeam_observer.bag_series import (
+    STORED_PARAMETERS_KEY,
+    parse_remaps,
+    read_bag,
+    write_with_estimates,
+)
 from flexbeam_observer.evaluation import evaluate, format_table
 from flexbeam_observer.sweep import DEFAULT_WORKERS, format_sweep, parse_sweep, run_sweep
-
-STORED_PARAMETERS_KEY = 'flexbeam.parameters'
-"""``custom_data`` key under which ``flexbeam sil`` stores its parameters (docs/design.md)."""
 
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:

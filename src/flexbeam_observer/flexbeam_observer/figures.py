@@ -102,7 +102,7 @@ def _new_figure(width: float, height: float) -> Figure:
 
 
 def joints_figure(series: RunSeries) -> Figure:
-    """Fig. 2: θ_i and θ̇_i (measured) with θ̂_i and dθ̂_i/dt (estimated)."""
+    """Fig. 2: θ_i and θ̇_i (measured) with θ̂_i and dθ̂_i/dt (estimated), and θd if known."""
     fig = _new_figure(10.0, 7.0)
     axes = fig.subplots(3, 2, sharex=True)
     measured, estimate = series.joints, series.estimate_joints
@@ -125,6 +125,14 @@ def joints_figure(series: RunSeries) -> Figure:
                     label=rf'$\dot{{\hat\theta}}_{j}$',
                     **ESTIMATE_STYLE,
                 )
+        if series.target is not None:
+            ax_pos.axhline(
+                float(series.target[i]),
+                color='0.4',
+                linewidth=0.9,
+                linestyle=':',
+                label=rf'$\theta_{{{j}d}}$',
+            )
         ax_pos.set_ylabel(rf'$\theta_{j}$ [rad]')
         ax_vel.set_ylabel(rf'$\dot\theta_{j}$ [rad/s]')
         for ax in (ax_pos, ax_vel):

@@ -120,6 +120,9 @@ class RunSeries:
     truth_joints : JointSeries | None
         True θ, θ̇ of the simulator, /flexbeam/truth/joint_states, recorded by ``flexbeam sil``
         when measurement faults make /joint_states differ from the truth.
+    target : NDArray[np.float64] | None
+        θd of the run (``controller.target_positions`` stored in the bag), shape (3,) [rad];
+        ``None`` when the bag does not say.
     """
 
     joint_names: tuple[str, ...]
@@ -133,6 +136,7 @@ class RunSeries:
     truth_wrench: WrenchSeries | None = None
     estimate_wrench: WrenchSeries | None = None
     truth_joints: JointSeries | None = None
+    target: NDArray[np.float64] | None = None
 
     @property
     def duration(self) -> float:
