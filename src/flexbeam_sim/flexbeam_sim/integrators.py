@@ -19,6 +19,7 @@ from scipy.integrate import solve_ivp
 from scipy.linalg import eigh
 
 from flexbeam_sim.model import ArmBeamModel
+from flexbeam_sim.model.compiled import period_kernel
 
 FloatArray = NDArray[np.float64]
 
@@ -103,6 +104,9 @@ class FixedStepIntegrator:
     ----------
     substeps : int
         Number n of RK4 sub-steps per period.
+    kernel : callable or None
+        The compiled period (`flexbeam_sim.model.compiled.period_kernel`) used by `step`, or
+        None (numpy path: no numba, ``FLEXBEAM_COMPILED=0``, floating-frame/stiffening terms).
     omega_max : float
         Bound on the highest linearised frequency [rad/s].
     """
@@ -119,6 +123,9 @@ class FixedStepIntegrator:
         self.omega_max = max_linearised_frequency(model)
         self.substeps = max(1, int(np.ceil(self.omega_max * dt / courant)))
         self.h = dt / self.substeps
+        # The same RK4 sub-steps in compiled code when numba is installed (extra ``fast``,
+        # flexbeam_sim.model.compiled); None: the numpy path below.
+        self.kernel = period_kernel(model)
 
     def step(self, x: FloatArray, tau: FloatArray) -> FloatArray:
         """
@@ -136,6 +143,8 @@ class FixedStepIntegrator:
         numpy.ndarray
             State at t + dt.
         """
+        if self.kernel is not None:
+            return self.kernel(x, tau, self.h, self.substeps)
         rhs = self.model.rhs
 
         def f(y: FloatArray) -> FloatArray:
