@@ -211,10 +211,14 @@ def main() -> None:
                         help='short runs (about a minute on an idle core)')
     parser.add_argument('--bag', type=Path, default=Path('bags/paper'))
     parser.add_argument('--json', type=Path, help='also write the figures as JSON')
+    parser.add_argument('--memory', type=float, nargs=2, metavar=('SHORT', 'LONG'),
+                        help='durations [s] of the memory check (default 10 100, '
+                        '--quick 1 10)')
     args = parser.parse_args()
     plant_s, loop_s, updates, eval_s = (2.0, 1.0, 1000, 1.0) if args.quick else (
         10.0, 3.0, 5000, None)
-    memory = (1.0, 10.0) if args.quick else (10.0, 100.0)
+    memory = tuple(args.memory) if args.memory else (1.0, 10.0) if args.quick else (
+        10.0, 100.0)
     out: dict[str, Any] = {'cpu_count': os.cpu_count(), 'quick': args.quick}
 
     plant = plant_figures(plant_s)
