@@ -53,8 +53,8 @@
       variant: paper
       timeout: 0.05
       damping:
-        position_gains: [1285.2, 799.51, 338.09]
-        velocity_gains: [22.453, -34.552, 8.168]
+        position_gains: [-833.29, 573.51, -161.55]
+        velocity_gains: [44.489, 18.086, 7.737]
     faults:
       seed: 0
       position_noise_std: [0.0, 0.0, 0.0]
