@@ -3,11 +3,15 @@
 Runs :func:`flexbeam_controller.damping_design.optimise_beam_gains` on the observer's design
 model (seeded differential evolution on the linearised sampled loop closed through the
 observer, a few minutes) and prints the gains as ``-p`` overrides, with the first-mode pole and
-the linear 1 mm settling time before and after. The defaults of
-``controller.damping.position_gains`` / ``velocity_gains`` are this script's output for the
-paper scenario. Usage::
+the linear 1 mm settling time before and after. ``--refine N`` then polishes them with up to N
+Nelder-Mead evaluations of the nonlinear embedded loop (0.6 s runs of ``flexbeam sil``'s
+ClosedLoop with the observer, k3 = 0): cost = the time |u(t,l)| stays below 1 mm + 0.01 ×
+peak |u(t,l)| / 4.6 mm, +10 per relative excess of ‖e(0.6 s)‖ over PD + G's. The defaults of
+``controller.damping.position_gains`` / ``velocity_gains`` are the paper scenario's output of
+``--iterations 40 --refine 160`` (0.278 s → 0.257 s in the nonlinear loop). Usage::
 
     PYTHONPATH=... python benchmarks/damping_design.py [-p NAME:=VALUE ...] [--iterations 40]
+        [--refine 160]
 """
 
 import argparse
@@ -17,7 +21,10 @@ os.environ.setdefault('OMP_NUM_THREADS', '1')
 os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 
 import numpy as np
+import scipy.optimize
 
+from flexbeam_bringup.sil import ClosedLoop
+from flexbeam_bringup.summary import RunSummary
 from flexbeam_controller.controller import Controller
 from flexbeam_controller.damping_design import (
     closed_loop_poles,
@@ -34,14 +41,45 @@ def first_mode(poles: np.ndarray) -> complex:
     return complex(upper[np.argmin(upper.imag)])
 
 
+def nonlinear_run(overrides: list[str], gains: np.ndarray, duration: float = 0.6) -> RunSummary:
+    params = load_parameters(None, [
+        *overrides, 'controller.k3:=[0.0, 0.0, 0.0]', 'controller.variant:=damping',
+        f'controller.damping.position_gains:={[float(v) for v in gains[:3]]}',
+        f'controller.damping.velocity_gains:={[float(v) for v in gains[3:]]}'])
+    return ClosedLoop(params).run(duration)
+
+
+def refine(overrides: list[str], gains: np.ndarray, evaluations: int) -> np.ndarray:
+    pd = ClosedLoop(load_parameters(None, [*overrides, 'controller.k3:=[0.0, 0.0, 0.0]']))
+    e_pd = pd.run(0.6).final_error_rad
+
+    def cost(g: np.ndarray) -> float:
+        s = nonlinear_run(overrides, g)
+        return (s.tip_settle_time_s + 1e-2 * s.max_tip_deflection_m / 4.6e-3
+                + (10.0 if s.saturation_count else 0.0)
+                + 10.0 * max(0.0, s.final_error_rad / e_pd - 1.0))
+
+    simplex = np.array([gains] + [gains + np.eye(6)[i] * (0.25 * abs(gains[i]) + 5.0)
+                                  for i in range(6)])
+    result = scipy.optimize.minimize(cost, gains, method='Nelder-Mead',
+                                     options={'maxfev': evaluations,
+                                              'initial_simplex': simplex})
+    refined: np.ndarray = result.x
+    return refined
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split('\n', 1)[0])
     parser.add_argument('-p', dest='overrides', action='append', default=[])
     parser.add_argument('--iterations', type=int, default=40)
+    parser.add_argument('--refine', type=int, default=0, metavar='N')
     args = parser.parse_args()
     params = load_parameters(None, args.overrides)
     model = ArmBeamModel(ModelParams.from_parameters(params, 'observer'))
     kq, kv = optimise_beam_gains(model, params, max_iterations=args.iterations)
+    if args.refine:
+        refined = refine(args.overrides, np.concatenate((kq, kv)), args.refine)
+        kq, kv = refined[:3], refined[3:]
     rate = float(params['sim.rate_hz'])
     theta0 = np.asarray(params['sim.initial_positions'])
     for label, variant in (('PD + G', []), ('damping', [

@@ -287,9 +287,9 @@ _SPECS: tuple[ParameterSpec, ...] = (
        'gravity torque only', 's', min=0.0, min_exclusive=True),
     # Damping variant: τ_b = −K_b [q̂1; q̂̇1] on the observer's first mode (damping_design);
     # defaults from benchmarks/damping_design.py for the paper scenario.
-    _P('controller.damping.position_gains', (-833.29, 573.51, -161.55), 'float_list',
+    _P('controller.damping.position_gains', (-817.43, 477.417, -154.272), 'float_list',
        'damping variant: gains on the first-mode coordinate q̂1', 'N m/m', 'K_b,q', length=3),
-    _P('controller.damping.velocity_gains', (44.489, 18.086, 7.737), 'float_list',
+    _P('controller.damping.velocity_gains', (56.961, 17.697, 7.503), 'float_list',
        'damping variant: gains on the first-mode rate dq̂1/dt', 'N m s/m', 'K_b,v', length=3),
     # Faults of a real robot between plant and loop, all off by default (flexbeam_sim.faults,
     # docs/robustness.md; config/realistic.yaml sets typical values).
