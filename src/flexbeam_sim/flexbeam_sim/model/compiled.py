@@ -258,6 +258,8 @@ def period_kernel(model: ArmBeamModel) -> Kernel | None:
     _, period = _compiled()
     consts = _constants(model)
     beam_weight = bool(model.params.beam_weight)
+    # Compile (or load the cache) now, not inside the first real-time period.
+    period(np.zeros(model.n_state), np.zeros(3), 0.0, 0, *consts, beam_weight)
 
     def step(x: FloatArray, tau: FloatArray, h: float, substeps: int) -> FloatArray:
         result: FloatArray = period(np.ascontiguousarray(x, dtype=float),
