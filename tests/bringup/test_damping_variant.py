@@ -16,11 +16,11 @@ def runs() -> tuple[Run, Run]:
 
 
 def test_tip_settles_faster(runs: tuple[Run, Run]) -> None:
-    # Measured: |u(t,l)| < 1 mm from 0.478 s (PD + G) and from 0.284 s (damping): −41 %, short
+    # Measured: |u(t,l)| < 1 mm from 0.478 s (PD + G) and from 0.257 s (damping): −46 %, short
     # of the "at least halved" (docs/controller.md says why).
     pd, damped = runs
     assert pd.summary.tip_settle_time_s == pytest.approx(0.478, abs=0.01)
-    assert damped.summary.tip_settle_time_s < 0.65 * pd.summary.tip_settle_time_s
+    assert damped.summary.tip_settle_time_s < 0.6 * pd.summary.tip_settle_time_s
     assert damped.summary.max_tip_deflection_m <= pd.summary.max_tip_deflection_m
 
 
