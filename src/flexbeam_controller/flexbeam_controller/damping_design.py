@@ -20,9 +20,10 @@ mode only, K_b[:, 0] = ``controller.damping.position_gains`` [N m/m] and
 K_b[:, N] = ``controller.damping.velocity_gains`` [N m s/m]. Feeding back higher modes is
 useless and risky: their amplitudes fall like β_j⁻⁵ and those above the Nyquist rate
 (π · 1000 rad/s) alias. The default gains come from :func:`optimise_beam_gains` (run offline by
-``benchmarks/damping_design.py``): it minimises the time after which |u(t,l)| stays below
-1 mm in the linearised sampled loop of the paper scenario, subject to joint tracking no worse
-than PD + G (integral and final ‖e‖) and no sampled pole moving right of the PD's.
+``benchmarks/damping_design.py``, then refined there on the nonlinear loop): it minimises the
+time after which |u(t,l)| stays below 1 mm in the linearised sampled loop of the paper
+scenario closed through the observer, subject to joint tracking no worse than PD + G
+(integral and final ‖e‖) and no sampled pole moving right of the PD's.
 """
 
 from __future__ import annotations
