@@ -16,6 +16,7 @@ from functools import cache
 import importlib
 import importlib.util
 import os
+import struct
 from typing import Any
 
 import numpy as np
@@ -103,5 +104,17 @@ def deserialize(data: bytes | memoryview, type_name: str) -> Any:
         from rclpy.serialization import deserialize_message
 
         return deserialize_message(bytes(data), cls)
-    except (ValueError, IndexError, UnicodeDecodeError, AssertionError) as err:
+    except _decode_errors() as err:
         raise MessageError(f'cannot deserialise {type_name}: {err}') from err
+
+
+@cache
+def _decode_errors() -> tuple[type[Exception], ...]:
+    """Exceptions that garbled CDR bytes raise (rosbags adds SerdeError and struct.error)."""
+    errors: tuple[type[Exception], ...] = (ValueError, IndexError, UnicodeDecodeError,
+                                           AssertionError, struct.error)
+    try:
+        from rosbags.serde import SerdeError
+    except ImportError:
+        return errors
+    return (*errors, SerdeError)
