@@ -113,7 +113,11 @@ MISMATCH_CASES = (
         'model.preset:=physical',
         'observer.model.preset:=paper',
     ),
-    base('physical plant, physical design model', 'model.preset:=physical'),
+    base(
+        'physical plant, physical design model, G with the beam weight',
+        'model.preset:=physical',
+        'controller.gravity:=matched',
+    ),
 )
 
 
@@ -155,7 +159,7 @@ def run_case(
 
 
 def _run(case: Case, duration: float, workdir: Path) -> Result:
-    slug = re.sub(r'[^a-z0-9]+', '_', case.label.lower()).strip('_')[:60]
+    slug = case_key(case, duration)
     bag = workdir / f'bag_{slug}'
     summary_path = workdir / f'{slug}.json'
     command = [
