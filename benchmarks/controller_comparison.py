@@ -1,7 +1,8 @@
 """The comparison table of docs/controller.md: PD + G, eq. 51 (observer / true beam), damping.
 
 Runs the paper scenario (10 s, paper preset, 1 kHz, one period of delay) through the embedded
-runner for each control law and prints a Markdown table: peak and final |u(t,l)|, peak root
+runner for each control law (eq. 51 raw, ``controller.k3_filter_hz: 0``, and with the k3
+gain's F̂ low-passed) and prints a Markdown table: peak and final |u(t,l)|, peak root
 shear |EI u'''(t,0)|, the time from which |u(t,l)| stays below 1 mm, final ‖θ − θd‖ and the
 number of saturated control periods. Usage::
 
@@ -22,12 +23,21 @@ from flexbeam_bringup.sil import ClosedLoop
 from flexbeam_msgs_py.parameters import load_parameters
 
 NO_K3 = 'controller.k3:=[0.0, 0.0, 0.0]'
+RAW = 'controller.k3_filter_hz:=0.0'
 #: (label, overrides, beam source)
 CASES = (
     ('PD + G alone (k3 = 0)', [NO_K3], 'observer'),
-    ('eq. 51, observer F̂ (k3 = 10, Table 2)', [], 'observer'),
-    ('eq. 51, true beam state (k3 = 10)', [], 'truth'),
-    ('eq. 51, observer F̂ (k3 = 1)', ['controller.k3:=[1.0, 1.0, 1.0]'], 'observer'),
+    ('eq. 51 raw, observer F̂ (k3 = 10, Table 2)', [RAW], 'observer'),
+    ('eq. 51 raw, true beam state (k3 = 10)', [RAW], 'truth'),
+    ('eq. 51 raw, observer F̂ (k3 = 1)', [RAW, 'controller.k3:=[1.0, 1.0, 1.0]'], 'observer'),
+    ('eq. 51 filtered 2 Hz, observer F̂ (k3 = 10)', ['controller.k3_filter_hz:=2.0'],
+     'observer'),
+    ('eq. 51 filtered 2 Hz, true beam state (k3 = 10)', ['controller.k3_filter_hz:=2.0'],
+     'truth'),
+    ('eq. 51 filtered 5 Hz, observer F̂ (k3 = 10)', ['controller.k3_filter_hz:=5.0'],
+     'observer'),
+    ('eq. 51 filtered 5 Hz, true beam state (k3 = 10)', ['controller.k3_filter_hz:=5.0'],
+     'truth'),
     ('damping variant, observer (k3 = 0)', ['controller.variant:=damping', NO_K3], 'observer'),
     ('damping variant, true beam state (k3 = 0)', ['controller.variant:=damping', NO_K3],
      'truth'),

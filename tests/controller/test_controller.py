@@ -135,7 +135,8 @@ def test_load_sensitivity_equals_paper_form() -> None:
 def test_k3_loop_is_solved_consistently(form: str) -> None:
     # With the estimate's torque given, τ and F̂(τ) = F̂_est + J (τ − τ_est) satisfy eq. 51
     # simultaneously (model notes 7); a large k3 makes the loop strong.
-    model, ctl = make(f'controller.k3_form:={form}', 'controller.k3:=[40.0, 40.0, 40.0]')
+    model, ctl = make(f'controller.k3_form:={form}', 'controller.k3:=[40.0, 40.0, 40.0]',
+                      'controller.k3_filter_hz:=0.0')
     theta = ctl.theta_d + np.array([0.05, -0.02, 0.03])
     dtheta = np.array([0.4, -0.3, 0.6])
     load_est, tau_est = np.array([0.5, 0.4, -0.2]), np.array([-90.0, -35.0, -4.0])
@@ -148,3 +149,32 @@ def test_k3_loop_is_solved_consistently(form: str) -> None:
     np.testing.assert_allclose(tau, pd - k3_term, rtol=0, atol=1e-10)
     # And the loop made a difference: F̂ as estimated gives another torque.
     assert not np.allclose(tau, ctl.torque(estimate(model, load_est), theta, dtheta))
+
+
+def test_k3_filter_is_the_exact_first_order_step_response() -> None:
+    # F̂ = 0 at the first sample, then a unit step: the ZOH-exact low-pass gives
+    # F̄_k = 1 − e^{−2π f_c k T} at the samples, and the k3 term uses ‖F̄‖² (eq. 51).
+    model, ctl = make('controller.k3_filter_hz:=5.0', 'sim.rate_hz:=1000.0')
+    theta = ctl.theta_d + np.array([0.05, -0.02, 0.03])
+    dtheta = np.array([0.4, -0.3, 0.6])
+    pd = model.G(theta) - ctl.k1 * (theta - ctl.theta_d) - ctl.k2 * dtheta
+    ctl.torque(estimate(model, np.zeros(3)), theta, dtheta)
+    step = np.array([0.6, -0.8, 0.0])
+    for k in range(1, 400):
+        tau = ctl.torque(estimate(model, step), theta, dtheta)
+        filtered = step * (1.0 - np.exp(-2.0 * np.pi * 5.0 * k / 1000.0))
+        np.testing.assert_allclose(tau, pd - filtered @ filtered * ctl.k3 * dtheta,
+                                   rtol=0, atol=1e-10)
+
+
+def test_k3_filter_ignores_a_non_finite_estimate() -> None:
+    # A diverged F̂ gives PD + G for that period and does not poison the filter state.
+    model, ctl = make('controller.k3_filter_hz:=5.0')
+    theta, dtheta = ctl.theta_d + 0.01, np.array([0.2, 0.1, -0.1])
+    pd = model.G(theta) - ctl.k1 * (theta - ctl.theta_d) - ctl.k2 * dtheta
+    load = np.array([0.3, 0.2, 0.1])
+    first = ctl.torque(estimate(model, load), theta, dtheta)
+    bad = ctl.torque(estimate(model, np.array([np.nan, 0.0, 0.0])), theta, dtheta)
+    np.testing.assert_allclose(bad, pd, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(ctl.torque(estimate(model, load), theta, dtheta), first,
+                               rtol=0, atol=1e-12)

@@ -22,6 +22,14 @@ J (τ − τ_est) with J = ∂F̂/∂τ from the design model's mass blocks, and
 consistent pair (τ, F̂) at the sample: in closed form for the norm form (the smaller root of
 |v|² s² − (1 + 2a'·v) s + |a'|² = 0, s = ‖F̂‖²) and by Newton's method componentwise.
 
+``controller.k3_filter_hz`` > 0 (a discretisation choice beyond the paper, docs/controller.md):
+the F̂ in the k3 term is first passed through a first-order low-pass at that cutoff f_c,
+discretised exactly at ``sim.rate_hz`` (F̄_k = F̄_{k−1} + (1 − e^{−2π f_c T}) (F̂_k − F̄_{k−1}),
+started at the first F̂). Raw, ‖F̂‖² carries the aliased high-mode content of the force
+summation, and at 1 kHz with one period of delay Table 2's k3 = 10 diverges for N ≥ 3; the
+filtered gain varies slowly. The algebraic loop is then not solved: the current F̂ enters with
+weight 1 − e^{−2π f_c T} ≪ 1.
+
 ``controller.gravity: matched`` adds the beam's weight G_beam(θ) to G (A19-A21 leave it out,
 model notes 4.1/12) and lets k3 act on the dynamic part of F̂ only: F̂ minus the static root
 load of the beam hanging under its weight at the current pose, since at rest F̂ equals that
@@ -87,7 +95,8 @@ class Controller:
         ``controller.*`` parameters: ``target_positions`` θd [rad], ``k1`` [N m/rad], ``k2``
         [N m s/rad], ``k3`` [s/(N m rad)], ``k3_form``, ``torque_limits`` τ_max [N m],
         ``gravity``, ``variant``, ``timeout`` [s] and, for the damping variant,
-        ``controller.damping.*``.
+        ``controller.damping.*``; ``sim.rate_hz`` 1/T [Hz], the rate :meth:`torque` is called
+        at (the k3 filter is discretised at it).
 
     Attributes
     ----------
@@ -110,6 +119,11 @@ class Controller:
         self.gravity = str(params['controller.gravity'])
         self.variant = str(params['controller.variant'])
         self.timeout = float(params['controller.timeout'])
+        cutoff = float(params['controller.k3_filter_hz'])
+        period = 1.0 / float(params['sim.rate_hz'])
+        # Exact ZOH discretisation of dF̄/dt = 2π f_c (F̂ − F̄); 0 = raw F̂ (the paper's law).
+        self.k3_filter_gain = 1.0 - float(np.exp(-2.0 * np.pi * cutoff * period))
+        self._filtered_load: FloatArray | None = None
         if self.k3_form not in ('norm', 'componentwise'):
             msg = f'parameter controller.k3_form: norm or componentwise, got {self.k3_form!r}'
             raise ValueError(msg)
@@ -269,6 +283,9 @@ class Controller:
         stale = t is not None and t - estimate.t > self.timeout
         if stale:
             tau = self._pd_gravity(theta, dtheta)
+        elif self.k3_filter_gain > 0.0:
+            tau = self.law(theta, dtheta, estimate.q, estimate.dq,
+                           self.filter_load(np.asarray(estimate.joint_load, dtype=np.float64)))
         elif estimate_torque is None:
             tau = self.law(theta, dtheta, estimate.q, estimate.dq, estimate.joint_load)
         else:
@@ -286,6 +303,30 @@ class Controller:
         if np.any(clamped != tau):
             self.saturation_count += 1
         return clamped
+
+    def filter_load(self, joint_load: FloatArray) -> FloatArray:
+        """
+        One period of the k3 filter: F̄_k = F̄_{k−1} + (1 − e^{−2π f_c T}) (F̂_k − F̄_{k−1}).
+
+        Parameters
+        ----------
+        joint_load : numpy.ndarray
+            F̂_k [N m], shape (3,). A non-finite value is returned as it is and leaves the
+            filter state alone (the torque then falls back to PD + G).
+
+        Returns
+        -------
+        numpy.ndarray
+            F̄_k [N m], shape (3,); F̂ itself at the first call.
+        """
+        if not np.all(np.isfinite(joint_load)):
+            return joint_load
+        if self._filtered_load is None:
+            self._filtered_load = joint_load.copy()
+        else:
+            self._filtered_load = self._filtered_load + self.k3_filter_gain * (
+                joint_load - self._filtered_load)
+        return self._filtered_load
 
     def _pd_gravity(self, theta: FloatArray, dtheta: FloatArray) -> FloatArray:
         result: FloatArray = (self.gravity_torque(theta) - self.k1 * (theta - self.theta_d)
