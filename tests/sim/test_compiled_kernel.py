@@ -4,8 +4,7 @@ import numpy as np
 import pytest
 
 from flexbeam_sim.integrators import FixedStepIntegrator, rk4_step
-from flexbeam_sim.model import ArmBeamModel, ModelParams
-from flexbeam_sim.model import compiled
+from flexbeam_sim.model import ArmBeamModel, ModelParams, compiled
 
 pytest.importorskip('numba')
 
