@@ -7,6 +7,8 @@ from flexbeam_sim.integrators import FixedStepIntegrator, rk4_step
 from flexbeam_sim.model import ArmBeamModel, ModelParams, compiled
 
 pytest.importorskip('numba')
+needs_kernel = pytest.mark.skipif(not compiled.available(),
+                                  reason='compiled kernel switched off (FLEXBEAM_COMPILED=0)')
 
 CASES = [
     {},
@@ -23,6 +25,7 @@ def random_state(model: ArmBeamModel, rng: np.random.Generator) -> np.ndarray:
     return x
 
 
+@needs_kernel
 @pytest.mark.parametrize('kwargs', CASES)
 def test_compiled_rhs_equals_the_model(kwargs, rng):
     model = ArmBeamModel(ModelParams(**kwargs))
@@ -35,6 +38,7 @@ def test_compiled_rhs_equals_the_model(kwargs, rng):
                                    atol=1e-12 * np.abs(expected).max())
 
 
+@needs_kernel
 @pytest.mark.parametrize('kwargs', CASES[:2])
 def test_compiled_period_equals_numpy_rk4_sub_steps(kwargs, rng):
     model = ArmBeamModel(ModelParams(**kwargs))
