@@ -10,8 +10,9 @@ so only compiled code reaches the real-time factors of issue 7.
 It is used by `flexbeam_sim.integrators.FixedStepIntegrator` when numba is installed (extra
 ``fast``) and the model has neither the floating-frame nor the stiffening terms; otherwise the
 integrator runs the numpy path. ``FLEXBEAM_COMPILED=0`` disables it. The kernel is checked
-against ``ArmBeamModel.rhs`` in ``tests/sim/test_compiled_kernel.py``. The first use compiles
-(``cache=True``: once per machine, ≈ 2-5 s here; later start-ups load the cache in ≈ 0.1 s).
+against ``ArmBeamModel.rhs`` in ``tests/sim/test_compiled_kernel.py``. `period_kernel` compiles
+at construction (``cache=True``: once per machine, ≈ 13 s wall / 4 s CPU on the loaded team
+machine; later processes load the cache in ≈ 2 s including ``import numba``).
 """
 
 from __future__ import annotations
