@@ -48,13 +48,14 @@
       k2: [45.0, 20.0, 9.0]
       k3: [10.0, 10.0, 10.0]
       k3_form: norm
+      k3_filter_hz: 2.0
       torque_limits: [200.0, 200.0, 200.0]
       gravity: paper
       variant: paper
       timeout: 0.05
       damping:
-        position_gains: [-833.29, 573.51, -161.55]
-        velocity_gains: [44.489, 18.086, 7.737]
+        position_gains: [-817.43, 477.417, -154.272]
+        velocity_gains: [56.961, 17.697, 7.503]
     faults:
       seed: 0
       position_noise_std: [0.0, 0.0, 0.0]

@@ -95,6 +95,19 @@ def test_first_mode_decays_at_its_closed_loop_pole() -> None:
 def test_paper_k3_diverges_at_1khz() -> None:
     # Finding (docs/controller.md): eq. 51 with Table 2's k3 = 10 in a 1 kHz loop with one
     # period of delay diverges — with the true beam state as well as with the observer's F̂.
-    run = run_loop([], 0.8, beam_source='truth')
+    run = run_loop(['controller.k3_filter_hz:=0.0'], 0.8, beam_source='truth')
     assert run.summary.saturation_count > 100
     assert run.summary.max_tip_deflection_m > 0.02
+
+
+@pytest.mark.parametrize('source', ['observer', 'truth'])
+def test_filtered_k3_converges_at_1khz(source: str) -> None:
+    # The default discretisation (F̂ of the k3 gain low-passed at 2 Hz) keeps Table 2's
+    # k3 = 10 and converges. Measured over 2 s: no saturation, peak |u(t,l)| 4.36 mm
+    # (observer) / 4.75 mm (truth) against PD + G's 4.60 mm, ‖e(2 s)‖ ≈ 1.4e-2 rad.
+    run = run_loop([], 2.0, beam_source=source)
+    assert run.summary.saturation_count == 0
+    assert run.summary.max_tip_deflection_m < 5e-3
+    assert np.max(np.abs(run.tip[1500:])) < 1e-3
+    e = np.linalg.norm(run.x[:, :3] - run.loop.controller.theta_d, axis=1)
+    assert e[-1] < 0.1 * e[0]

@@ -274,7 +274,7 @@ _SPECS: tuple[ParameterSpec, ...] = (
        's/(N m rad)', 'k3', length=3, min=0.0),
     _P('controller.k3_form', 'norm', 'str', 'k3 term: norm (eq. 51, ‖F̂‖² k3 ė) or '
        'componentwise (proof terms N1-N3, F̂_i² k3_i ė_i)', choices=('norm', 'componentwise')),
-    _P('controller.k3_filter_hz', 0.0, 'float', 'cutoff of the low-pass on the F̂ of the k3 '
+    _P('controller.k3_filter_hz', 2.0, 'float', 'cutoff of the low-pass on the F̂ of the k3 '
        'gain (0 = raw F̂, eq. 51)', 'Hz', 'f_c', min=0.0),
     _P('controller.torque_limits', (200.0, 200.0, 200.0), 'float_list', 'joint torque '
        'saturation (the default does not bind in the paper scenario)', 'N m', 'τ_max',
