@@ -41,7 +41,8 @@ CASES = (
     ('damping variant, observer (k3 = 0)', ['controller.variant:=damping', NO_K3], 'observer'),
     ('damping variant, true beam state (k3 = 0)', ['controller.variant:=damping', NO_K3],
      'truth'),
-    ('damping variant, observer (k3 = 10)', ['controller.variant:=damping'], 'observer'),
+    ('damping variant, observer (k3 = 10, F̂ filtered 2 Hz)', ['controller.variant:=damping'],
+     'observer'),
 )
 
 
