@@ -1,8 +1,9 @@
 """The paper's scenario in the embedded loop (paper preset, 1 kHz, one period of delay).
 
 The closed-loop figures are for PD + G (k3 = 0) with the observer running online: the paper's
-k3 = 10 makes this sampled loop diverge (``test_paper_k3_diverges_at_1khz``, docs/controller.md),
-so the convergence claims are checked on the loop that converges.
+raw k3 = 10 makes this sampled loop diverge (``test_paper_k3_diverges_at_1khz``,
+docs/controller.md); with the k3 gain's F̂ low-passed (the default) it converges
+(``test_filtered_k3_converges_at_1khz``).
 """
 
 import numpy as np
