@@ -134,7 +134,8 @@ class Result:
 
 def case_key(case: Case, duration: float) -> str:
     """File name of a case's cached figures: what was run, not how it is labelled."""
-    text = ' '.join([f'{duration:g}s', str(case.params_file or ''), *case.overrides])
+    params_file = '' if case.params_file is None else case.params_file.name
+    text = ' '.join([f'{duration:g}s', params_file, *case.overrides])
     return re.sub(r'[^A-Za-z0-9.=_-]+', '_', text).strip('_')[:150]
 
 
