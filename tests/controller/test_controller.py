@@ -178,3 +178,22 @@ def test_k3_filter_ignores_a_non_finite_estimate() -> None:
     np.testing.assert_allclose(bad, pd, rtol=0, atol=1e-12)
     np.testing.assert_allclose(ctl.torque(estimate(model, load), theta, dtheta), first,
                                rtol=0, atol=1e-12)
+
+
+def test_k3_filter_restarts_when_time_jumps_back() -> None:
+    # A new run (simulation time reset) must not inherit the previous run's F̄.
+    model, ctl = make('controller.k3_filter_hz:=2.0')
+    theta, dtheta = ctl.theta_d + 0.01, np.array([0.2, 0.1, -0.1])
+    load = np.array([0.3, 0.2, 0.1])
+    first = ctl.torque(estimate(model, load, t=0.0), theta, dtheta)
+    for k in range(1, 50):
+        ctl.torque(estimate(model, np.zeros(3), t=k * 1e-3), theta, dtheta)
+    again = ctl.torque(estimate(model, load, t=0.0), theta, dtheta)
+    np.testing.assert_allclose(again, first, rtol=0, atol=1e-12)
+
+
+def test_non_finite_angle_gives_zero_torque() -> None:
+    model, ctl = make()
+    tau = ctl.torque(estimate(model, np.zeros(3)), np.array([0.0, 0.0, np.inf]), np.zeros(3))
+    np.testing.assert_array_equal(tau, np.zeros(3))
+    assert ctl.nonfinite_count == 1

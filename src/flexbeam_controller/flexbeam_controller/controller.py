@@ -124,6 +124,7 @@ class Controller:
         # Exact ZOH discretisation of dF̄/dt = 2π f_c (F̂ − F̄); 0 = raw F̂ (the paper's law).
         self.k3_filter_gain = 1.0 - float(np.exp(-2.0 * np.pi * cutoff * period))
         self._filtered_load: FloatArray | None = None
+        self._filtered_time: float | None = None
         if self.k3_form not in ('norm', 'componentwise'):
             msg = f'parameter controller.k3_form: norm or componentwise, got {self.k3_form!r}'
             raise ValueError(msg)
@@ -281,11 +282,16 @@ class Controller:
         theta = np.asarray(theta, dtype=np.float64)
         dtheta = np.asarray(dtheta, dtype=np.float64)
         stale = t is not None and t - estimate.t > self.timeout
-        if stale:
+        if not np.all(np.isfinite(theta)):
+            # No torque law is defined without a finite angle (G(θ) itself is not).
+            self.nonfinite_count += 1
+            tau = np.zeros(3)
+        elif stale:
             tau = self._pd_gravity(theta, dtheta)
         elif self.k3_filter_gain > 0.0:
             tau = self.law(theta, dtheta, estimate.q, estimate.dq,
-                           self.filter_load(np.asarray(estimate.joint_load, dtype=np.float64)))
+                           self.filter_load(np.asarray(estimate.joint_load, dtype=np.float64),
+                                            estimate.t))
         elif estimate_torque is None:
             tau = self.law(theta, dtheta, estimate.q, estimate.dq, estimate.joint_load)
         else:
@@ -304,7 +310,7 @@ class Controller:
             self.saturation_count += 1
         return clamped
 
-    def filter_load(self, joint_load: FloatArray) -> FloatArray:
+    def filter_load(self, joint_load: FloatArray, t: float) -> FloatArray:
         """
         One period of the k3 filter: F̄_k = F̄_{k−1} + (1 − e^{−2π f_c T}) (F̂_k − F̄_{k−1}).
 
@@ -313,15 +319,20 @@ class Controller:
         joint_load : numpy.ndarray
             F̂_k [N m], shape (3,). A non-finite value is returned as it is and leaves the
             filter state alone (the torque then falls back to PD + G).
+        t : float
+            The estimate's time [s]. An estimate older than the last one filtered means the
+            loop restarted (simulation time jumped back): the filter starts again from F̂_k.
 
         Returns
         -------
         numpy.ndarray
-            F̄_k [N m], shape (3,); F̂ itself at the first call.
+            F̄_k [N m], shape (3,); F̂ itself at the first call and after a restart.
         """
         if not np.all(np.isfinite(joint_load)):
             return joint_load
-        if self._filtered_load is None:
+        restarted = self._filtered_time is not None and t < self._filtered_time
+        self._filtered_time = t
+        if self._filtered_load is None or restarted:
             self._filtered_load = joint_load.copy()
         else:
             self._filtered_load = self._filtered_load + self.k3_filter_gain * (
