@@ -3,6 +3,7 @@
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 import pytest
 
 from flexbeam_controller.controller import Controller
@@ -24,7 +25,7 @@ def make(*overrides: str) -> tuple[ArmBeamModel, Controller]:
     return model, Controller(model, params)
 
 
-def estimate(model: ArmBeamModel, load: np.ndarray, t: float = 0.0) -> FakeEstimate:
+def estimate(model: ArmBeamModel, load: ArrayLike, t: float = 0.0) -> FakeEstimate:
     zero = np.zeros(model.n_modes)
     return FakeEstimate(t=t, q=zero, dq=zero, joint_load=np.asarray(load, dtype=float))
 
@@ -197,3 +198,60 @@ def test_non_finite_angle_gives_zero_torque() -> None:
     tau = ctl.torque(estimate(model, np.zeros(3)), np.array([0.0, 0.0, np.inf]), np.zeros(3))
     np.testing.assert_array_equal(tau, np.zeros(3))
     assert ctl.nonfinite_count == 1
+
+
+def test_damping_term_ignores_the_static_sag() -> None:
+    # Weighted design model: at rest at θd the beam hangs at q_static(θd) (≈ 7 mm in mode 1)
+    # and F̂ is the static load. τ_b = −K_b [q̂ − q_static(θ); q̂̇] must vanish there, leaving
+    # τ = G + G_beam; on the full q̂ it was a bias of several N m (0.325 rad steady error).
+    model, ctl = make('model.preset:=physical', 'controller.gravity:=matched',
+                      'controller.variant:=damping', 'controller.k3:=[0.0, 0.0, 0.0]')
+    assert ctl.beam_gain is not None
+    theta_d = ctl.theta_d
+    sag = model.locked_static_deflection(theta_d)
+    zero = np.zeros(model.n_modes)
+    assert np.linalg.norm(ctl.beam_gain @ np.concatenate((sag, zero))) > 1.0
+    rest = FakeEstimate(t=0.0, q=sag, dq=zero, joint_load=ctl.static_joint_load(theta_d))
+    tau = ctl.torque(rest, theta_d, np.zeros(3))
+    np.testing.assert_allclose(tau, model.G(theta_d) + model.G_beam(theta_d), rtol=0,
+                               atol=1e-12)
+    # Off rest the term acts on the beam's motion about the sag, as K_b [δq; q̂̇].
+    dq = np.full(model.n_modes, 0.01)
+    moving = FakeEstimate(t=1e-3, q=sag + 0.002, dq=dq, joint_load=rest.joint_load)
+    expected = (model.G(theta_d) + model.G_beam(theta_d)
+                - ctl.beam_gain @ np.concatenate((np.full(model.n_modes, 0.002), dq)))
+    np.testing.assert_allclose(ctl.torque(moving, theta_d, np.zeros(3)), expected, rtol=0,
+                               atol=1e-12)
+
+
+def test_k3_filter_acts_on_the_dynamic_load_only() -> None:
+    # Matched gravity, filtered k3: the arm sweeps through poses while F̂ stays the static
+    # load of each pose, so the dynamic part is zero at every sample and the k3 term must be
+    # too (filtering F̂ and subtracting F_static(θ) afterwards left the filter's lag in it).
+    model, ctl = make('model.preset:=physical', 'controller.gravity:=matched')
+    dtheta = np.array([0.5, -0.4, 1.0])
+    for k in range(200):
+        theta = ctl.theta_d + k * 1e-3 * dtheta
+        load = ctl.static_joint_load(theta)
+        tau = ctl.torque(estimate(model, load, t=k * 1e-3), theta, dtheta)
+        expected = (ctl.gravity_torque(theta) - ctl.k1 * (theta - ctl.theta_d)
+                    - ctl.k2 * dtheta)
+        np.testing.assert_allclose(tau, expected, rtol=0, atol=1e-9)
+
+
+def test_physical_matched_filtered_k3_settles_without_saturation() -> None:
+    # flexbeam sil -p model.preset:=physical -p controller.gravity:=matched (filtered k3):
+    # the beam starts undeformed, so F̂ − F_static is ≈ −F_static (≈ 5 N m) at the first
+    # sample. Started there, the filter held k3 ‖F̄‖² ≈ 260 N m s/rad on each joint for ~0.3 s,
+    # beyond what one period of delay tolerates: 549 saturated periods in 3 s, tip 0.146 m.
+    # Started at the dynamic part's rest value 0: none, and the tip swings about its sag only.
+    from flexbeam_bringup.sil import ClosedLoop
+
+    params = load_parameters(None, ['model.preset:=physical', 'controller.gravity:=matched'])
+    loop = ClosedLoop(params)
+    summary = loop.run(1.5)
+    assert summary.saturation_count == 0
+    sag = abs(loop.design_model.tip_deflection(
+        loop.design_model.locked_static_deflection(loop.controller.theta_d)))
+    assert summary.max_tip_deflection_m < 2.2 * sag
+    assert summary.max_root_shear_n < 10.0

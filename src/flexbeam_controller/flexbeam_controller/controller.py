@@ -33,7 +33,12 @@ weight 1 − e^{−2π f_c T} ≪ 1.
 ``controller.gravity: matched`` adds the beam's weight G_beam(θ) to G (A19-A21 leave it out,
 model notes 4.1/12) and lets k3 act on the dynamic part of F̂ only: F̂ minus the static root
 load of the beam hanging under its weight at the current pose, since at rest F̂ equals that
-static load and the k3 term would otherwise add damping that never vanishes.
+static load and the k3 term would otherwise add damping that never vanishes. With the k3
+filter it is this dynamic part that is filtered, started from its rest value 0: the beam
+starts undeformed, so the first F̂ − F_static is ≈ −F_static, a release transient (≈ 5 N m on
+the physical preset, k3 ‖·‖² ≈ 260 N m s/rad, beyond what one period of delay tolerates).
+With a weighted design model the damping term likewise acts on the beam's motion about its
+sag, τ_b = −K_b [q̂ − q_static(θ); q̂̇] with q_static the locked static deflection.
 
 References
 ----------
@@ -105,7 +110,8 @@ class Controller:
     nonfinite_count : int
         Calls in which the law gave a non-finite torque (then PD + G alone was used).
     beam_gain : numpy.ndarray or None
-        K_b of the damping term τ_b = −K_b [q̂; q̂̇], shape (3, 2N); None for ``paper``.
+        K_b of the damping term τ_b = −K_b [q̂ − q_static(θ); q̂̇], shape (3, 2N); None for
+        ``paper``.
     """
 
     def __init__(self, model: ArmBeamModel, params: Mapping[str, Any]) -> None:
@@ -238,13 +244,64 @@ class Controller:
         numpy.ndarray
             τ [N m], shape (3,), possibly beyond the limits or non-finite.
         """
+        return self._law_dynamic(theta, dtheta, q, dq, self.dynamic_joint_load(theta, joint_load),
+                                 load_sensitivity)
+
+    def dynamic_joint_load(self, theta: FloatArray, joint_load: FloatArray) -> FloatArray:
+        """
+        Return the part of F̂ the k3 term acts on: F̂ − F_static(θ) (``gravity: matched``) or F̂.
+
+        Parameters
+        ----------
+        theta : numpy.ndarray
+            Measured θ [rad], shape (3,).
+        joint_load : numpy.ndarray
+            F̂ [N m], shape (3,).
+
+        Returns
+        -------
+        numpy.ndarray
+            [N m], shape (3,).
+        """
+        if self.gravity == 'matched':
+            result: FloatArray = joint_load - self.static_joint_load(theta)
+            return result
+        return joint_load
+
+    def beam_deviation(self, theta: FloatArray, q: FloatArray) -> FloatArray:
+        """
+        Return the part of q̂ the damping term τ_b acts on: q̂ − q_static(θ).
+
+        q_static is the locked static deflection under the beam's weight (the sag q̂ holds at
+        rest); a weightless design model has none, and q̂ is returned as it is.
+
+        Parameters
+        ----------
+        theta : numpy.ndarray
+            Measured θ [rad], shape (3,).
+        q : numpy.ndarray
+            q̂ [m], shape (N,).
+
+        Returns
+        -------
+        numpy.ndarray
+            [m], shape (N,).
+        """
+        if self.model.params.beam_weight:
+            result: FloatArray = q - self.model.locked_static_deflection(theta)
+            return result
+        return q
+
+    def _law_dynamic(self, theta: FloatArray, dtheta: FloatArray, q: FloatArray,
+                     dq: FloatArray, load: FloatArray,
+                     load_sensitivity: FloatArray | None) -> FloatArray:
+        # Eq. 51 (+ τ_b) with the k3 term's load already the dynamic part (see law).
         e = theta - self.theta_d
         tau = self.gravity_torque(theta) - self.k1 * e - self.k2 * dtheta
         if self.beam_gain is not None:
-            tau = tau - self.beam_gain @ np.concatenate((q, dq))
-        load = joint_load
-        if self.gravity == 'matched':
-            load = joint_load - self.static_joint_load(theta)
+            # On the beam's motion about its sag: τ_b = −K_b [q̂ − q_static(θ); q̂̇] vanishes
+            # at rest, as G + G_beam alone holds the hanging beam.
+            tau = tau - self.beam_gain @ np.concatenate((self.beam_deviation(theta, q), dq))
         w = self.k3 * dtheta
         if load_sensitivity is not None:
             # F̂ = a' − J (w ∘ g(F̂)) with a' the load under the k3-free torque.
@@ -289,9 +346,12 @@ class Controller:
         elif stale:
             tau = self._pd_gravity(theta, dtheta)
         elif self.k3_filter_gain > 0.0:
-            tau = self.law(theta, dtheta, estimate.q, estimate.dq,
-                           self.filter_load(np.asarray(estimate.joint_load, dtype=np.float64),
-                                            estimate.t))
+            # The filter runs on the dynamic part: filtering F̂ and subtracting F_static(θ)
+            # afterwards leaves the lag of F̄ behind a pose-dependent static load in the gain.
+            dynamic = self.dynamic_joint_load(
+                theta, np.asarray(estimate.joint_load, dtype=np.float64))
+            tau = self._law_dynamic(theta, dtheta, estimate.q, estimate.dq,
+                                    self.filter_load(dynamic, estimate.t), None)
         elif estimate_torque is None:
             tau = self.law(theta, dtheta, estimate.q, estimate.dq, estimate.joint_load)
         else:
@@ -326,13 +386,19 @@ class Controller:
         Returns
         -------
         numpy.ndarray
-            F̄_k [N m], shape (3,); F̂ itself at the first call and after a restart.
+            F̄_k [N m], shape (3,); F̂ itself at the first call and after a restart, or with
+            ``gravity: matched`` (F̂ is then the dynamic part, whose rest value is 0) the step
+            from F̄ = 0.
         """
         if not np.all(np.isfinite(joint_load)):
             return joint_load
         restarted = self._filtered_time is not None and t < self._filtered_time
         self._filtered_time = t
-        if self._filtered_load is None or restarted:
+        if (self._filtered_load is None or restarted) and self.gravity == 'matched':
+            # The dynamic part starts from its rest value, 0: the first sample of a beam
+            # released from its undeformed shape is −F_static, a transient, not a mean load.
+            self._filtered_load = self.k3_filter_gain * joint_load
+        elif self._filtered_load is None or restarted:
             self._filtered_load = joint_load.copy()
         else:
             self._filtered_load = self._filtered_load + self.k3_filter_gain * (
