@@ -34,9 +34,10 @@ weight 1 − e^{−2π f_c T} ≪ 1.
 model notes 4.1/12) and lets k3 act on the dynamic part of F̂ only: F̂ minus the static root
 load of the beam hanging under its weight at the current pose, since at rest F̂ equals that
 static load and the k3 term would otherwise add damping that never vanishes. With the k3
-filter it is this dynamic part that is filtered, started from its rest value 0: the beam
-starts undeformed, so the first F̂ − F_static is ≈ −F_static, a release transient (≈ 5 N m on
-the physical preset, k3 ‖·‖² ≈ 260 N m s/rad, beyond what one period of delay tolerates).
+filter it is this dynamic part that is filtered and, on a weighted design model, started from
+its rest value 0, not from the first sample: the beam starts undeformed, so the first
+F̂ − F_static is ≈ −F_static, a release transient (≈ 5 N m on the physical preset,
+k3 ‖·‖² ≈ 260 N m s/rad, beyond what one period of delay tolerates).
 With a weighted design model the damping term likewise acts on the beam's motion about its
 sag, τ_b = −K_b [q̂ − q_static(θ); q̂̇] with q_static the locked static deflection.
 
@@ -130,6 +131,9 @@ class Controller:
         # Exact ZOH discretisation of dF̄/dt = 2π f_c (F̂ − F̄); 0 = raw F̂ (the paper's law).
         self.k3_filter_gain = 1.0 - float(np.exp(-2.0 * np.pi * cutoff * period))
         self._filtered_load: FloatArray | None = None
+        # With a static load to remove, the filter runs on F̂ − F_static and starts at rest.
+        self._filter_starts_at_rest = (self.gravity == 'matched'
+                                       and bool(model.params.beam_weight))
         self._filtered_time: float | None = None
         if self.k3_form not in ('norm', 'componentwise'):
             msg = f'parameter controller.k3_form: norm or componentwise, got {self.k3_form!r}'
@@ -386,15 +390,15 @@ class Controller:
         Returns
         -------
         numpy.ndarray
-            F̄_k [N m], shape (3,); F̂ itself at the first call and after a restart, or with
-            ``gravity: matched`` (F̂ is then the dynamic part, whose rest value is 0) the step
-            from F̄ = 0.
+            F̄_k [N m], shape (3,); F̂ itself at the first call and after a restart, or, with
+            ``gravity: matched`` on a weighted design model (F̂ is then the dynamic part,
+            whose rest value is 0), the step from F̄ = 0.
         """
         if not np.all(np.isfinite(joint_load)):
             return joint_load
         restarted = self._filtered_time is not None and t < self._filtered_time
         self._filtered_time = t
-        if (self._filtered_load is None or restarted) and self.gravity == 'matched':
+        if (self._filtered_load is None or restarted) and self._filter_starts_at_rest:
             # The dynamic part starts from its rest value, 0: the first sample of a beam
             # released from its undeformed shape is −F_static, a transient, not a mean load.
             self._filtered_load = self.k3_filter_gain * joint_load
