@@ -29,6 +29,7 @@ from flexbeam_controller.controller import Controller
 from flexbeam_controller.damping_design import (
     closed_loop_poles,
     linear_response,
+    observed_linear_response,
     optimise_beam_gains,
     settling_time,
 )
@@ -49,17 +50,30 @@ def nonlinear_run(overrides: list[str], gains: np.ndarray, duration: float = 0.6
     return ClosedLoop(params).run(duration)
 
 
-def refine(overrides: list[str], gains: np.ndarray, evaluations: int) -> np.ndarray:
-    pd = ClosedLoop(load_parameters(None, [*overrides, 'controller.k3:=[0.0, 0.0, 0.0]']))
-    e_pd = pd.run(0.6).final_error_rad
+def refine(overrides: list[str], gains: np.ndarray, evaluations: int, duration: float = 0.6,
+           scale: float = 0.25, peak_weight: float = 1e-2, error_ratio: float = 1.0,
+           ) -> np.ndarray:
+    params = load_parameters(None, [*overrides, 'controller.k3:=[0.0, 0.0, 0.0]'])
+    e_pd = ClosedLoop(params).run(duration).final_error_rad
+    # The 1 % settling time of ‖e‖ (seconds long, beyond the short runs) from the linear loop
+    # closed through the observer, which tracks the nonlinear loop's to a few ms.
+    model = ArmBeamModel(ModelParams.from_parameters(params, 'observer'))
+    rate = float(params['sim.rate_hz'])
+
+    def error_settling(g: np.ndarray | None) -> float:
+        _, err = observed_linear_response(model, params, g, 5.0)
+        return settling_time(err, rate, 0.01 * float(err[0]))
+
+    t1_pd = error_settling(None)
 
     def cost(g: np.ndarray) -> float:
-        s = nonlinear_run(overrides, g)
-        return (s.tip_settle_time_s + 1e-2 * s.max_tip_deflection_m / 4.6e-3
+        s = nonlinear_run(overrides, g, duration)
+        return (s.tip_settle_time_s + peak_weight * s.max_tip_deflection_m / 4.6e-3
                 + (10.0 if s.saturation_count else 0.0)
-                + 10.0 * max(0.0, s.final_error_rad / e_pd - 1.0))
+                + 10.0 * max(0.0, s.final_error_rad / e_pd - error_ratio)
+                + 10.0 * max(0.0, error_settling(g) - t1_pd))
 
-    simplex = np.array([gains] + [gains + np.eye(6)[i] * (0.25 * abs(gains[i]) + 5.0)
+    simplex = np.array([gains] + [gains + np.eye(6)[i] * (scale * abs(gains[i]) + 5.0)
                                   for i in range(6)])
     result = scipy.optimize.minimize(cost, gains, method='Nelder-Mead',
                                      options={'maxfev': evaluations,
@@ -73,12 +87,23 @@ def main() -> None:
     parser.add_argument('-p', dest='overrides', action='append', default=[])
     parser.add_argument('--iterations', type=int, default=40)
     parser.add_argument('--refine', type=int, default=0, metavar='N')
+    parser.add_argument('--refine-duration', type=float, default=0.6, metavar='S')
+    parser.add_argument('--simplex-scale', type=float, default=0.25)
+    parser.add_argument('--peak-weight', type=float, default=1e-2)
+    parser.add_argument('--error-ratio', type=float, default=1.0)
+    parser.add_argument('--start', type=float, nargs=6, metavar='K',
+                        help='start the refinement here (skips the linear design)')
     args = parser.parse_args()
     params = load_parameters(None, args.overrides)
     model = ArmBeamModel(ModelParams.from_parameters(params, 'observer'))
-    kq, kv = optimise_beam_gains(model, params, max_iterations=args.iterations)
+    if args.start:
+        kq, kv = np.array(args.start[:3]), np.array(args.start[3:])
+    else:
+        kq, kv = optimise_beam_gains(model, params, max_iterations=args.iterations)
     if args.refine:
-        refined = refine(args.overrides, np.concatenate((kq, kv)), args.refine)
+        refined = refine(args.overrides, np.concatenate((kq, kv)), args.refine,
+                         args.refine_duration, args.simplex_scale, args.peak_weight,
+                         args.error_ratio)
         kq, kv = refined[:3], refined[3:]
     rate = float(params['sim.rate_hz'])
     theta0 = np.asarray(params['sim.initial_positions'])

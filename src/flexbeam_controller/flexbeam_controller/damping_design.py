@@ -335,38 +335,14 @@ def optimise_beam_gains(model: ArmBeamModel, params: Mapping[str, Any],
     """
     import scipy.optimize
 
-    from flexbeam_controller.controller import Controller
-
-    base = dict(params)
-    base['controller.variant'] = 'paper'
-    pd = Controller(model, base)
     rate = float(params['sim.rate_hz'])
-    theta0 = np.asarray(params['sim.initial_positions'], dtype=np.float64)
     steps = round(duration * rate)
-    ns = 2 * model.n_dof
-    # The loop acts on the estimate x̂ = x − ε; the observer error ε obeys ε̇ = A_ε ε
-    # whatever the torque (same model, eqs. 26-30), from ε(0) = −observer.initial_offset.
-    from flexbeam_observer.observer import Observer
-
-    error = Observer(model, params).error_matrix(pd.theta_d)
-    zmap_pd = np.zeros((2 * ns + 3, 2 * ns + 3))
-    zmap_pd[:ns + 3, :ns + 3] = sampled_loop_map(model, pd, rate)
-    zmap_pd[ns + 3:, ns + 3:] = scipy.linalg.expm(error / rate)
-    z0 = np.concatenate((_initial_deviation(model, pd, theta0, None), np.zeros(ns)))
-    z0[ns + 3:ns + 6] = -np.asarray(params['observer.initial_offset'], dtype=np.float64)
+    zmap_pd, z0 = _observed_loop(model, params)
     tip_pd, err_pd = _response(model, zmap_pd, z0, steps)
     right_pd = float(np.max(np.log(np.abs(np.linalg.eigvals(zmap_pd))))) * rate
-    q1, dq1 = 3, model.n_dof + 3
 
     def cost(gains: FloatArray) -> float:
-        # τ_b = −K_b [q̂1; q̂̇1] = −K_b [q1; q̇1] + K_b [ε_q1; ε_q̇1]: only the rows of the
-        # held torque change.
-        zmap = zmap_pd.copy()
-        rows = slice(ns, ns + 3)
-        zmap[rows, q1] -= gains[:3]
-        zmap[rows, dq1] -= gains[3:]
-        zmap[rows, ns + 3 + q1] += gains[:3]
-        zmap[rows, ns + 3 + dq1] += gains[3:]
+        zmap = _with_beam_gains(model, zmap_pd, gains)
         right = float(np.max(np.log(np.abs(np.linalg.eigvals(zmap))))) * rate
         if right > right_pd + 0.05:
             # Less stable than PD + G: rejected without simulating (the response may overflow).
@@ -384,3 +360,74 @@ def optimise_beam_gains(model: ArmBeamModel, params: Mapping[str, Any],
                                                    polish=True)
     gains: FloatArray = result.x
     return gains[:3].copy(), gains[3:].copy()
+
+
+def _observed_loop(model: ArmBeamModel,
+                   params: Mapping[str, Any]) -> tuple[FloatArray, FloatArray]:
+    # The sampled map of PD + G closed through the observer's estimate, state
+    # z = [x, τ held, ε], and z(0) of the scenario.
+    import scipy.linalg
+
+    from flexbeam_controller.controller import Controller
+    from flexbeam_observer.observer import Observer
+
+    base = dict(params)
+    base['controller.variant'] = 'paper'
+    pd = Controller(model, base)
+    rate = float(params['sim.rate_hz'])
+    theta0 = np.asarray(params['sim.initial_positions'], dtype=np.float64)
+    ns = 2 * model.n_dof
+    # The loop acts on the estimate x̂ = x − ε; the observer error ε obeys ε̇ = A_ε ε
+    # whatever the torque (same model, eqs. 26-30), from ε(0) = −observer.initial_offset.
+    error = Observer(model, params).error_matrix(pd.theta_d)
+    zmap = np.zeros((2 * ns + 3, 2 * ns + 3))
+    zmap[:ns + 3, :ns + 3] = sampled_loop_map(model, pd, rate)
+    zmap[ns + 3:, ns + 3:] = scipy.linalg.expm(error / rate)
+    z0 = np.concatenate((_initial_deviation(model, pd, theta0, None), np.zeros(ns)))
+    z0[ns + 3:ns + 6] = -np.asarray(params['observer.initial_offset'], dtype=np.float64)
+    return zmap, z0
+
+
+def _with_beam_gains(model: ArmBeamModel, zmap_pd: FloatArray, gains: FloatArray) -> FloatArray:
+    # τ_b = −K_b [q̂1; q̂̇1] = −K_b [q1; q̇1] + K_b [ε_q1; ε_q̇1]: only the rows of the
+    # held torque change.
+    ns = 2 * model.n_dof
+    q1, dq1 = 3, model.n_dof + 3
+    zmap = zmap_pd.copy()
+    rows = slice(ns, ns + 3)
+    zmap[rows, q1] -= gains[:3]
+    zmap[rows, dq1] -= gains[3:]
+    zmap[rows, ns + 3 + q1] += gains[:3]
+    zmap[rows, ns + 3 + dq1] += gains[3:]
+    return zmap
+
+
+def observed_linear_response(model: ArmBeamModel, params: Mapping[str, Any],
+                             gains: FloatArray | None,
+                             duration: float) -> tuple[FloatArray, FloatArray]:
+    """
+    Tip deflection and joint error of the linearised sampled loop closed through the observer.
+
+    The loop of :func:`optimise_beam_gains`: plant + one period of delay + the observer's
+    linear error system from ``observer.initial_offset``, from θ(0) = ``sim.initial_positions``.
+
+    Parameters
+    ----------
+    model : ArmBeamModel
+        The design model.
+    params : Mapping[str, Any]
+        Parameters (gains, θd, θ(0), sim.rate_hz, observer gains).
+    gains : numpy.ndarray or None
+        First-mode position [N m/m] and velocity [N m s/m] gains, shape (6,); None for PD + G.
+    duration : float
+        Simulated time [s].
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        |u(t_k, l)| [m] and ‖θ(t_k) − θd‖ [rad] at t_k = k / sim.rate_hz.
+    """
+    zmap, z0 = _observed_loop(model, params)
+    if gains is not None:
+        zmap = _with_beam_gains(model, zmap, np.asarray(gains, dtype=np.float64))
+    return _response(model, zmap, z0, round(duration * float(params['sim.rate_hz'])))
