@@ -122,7 +122,7 @@ BASE_LAW = ('-p', 'controller.variant:=damping', '-p', 'controller.k3:=[0.0, 0.0
 
 @pytest.mark.slow
 def test_realistic_faults_with_a_lightly_damped_beam_converge(tmp_path):
-    # docs/robustness.md, row "all, with 0.5 % beam damping": 4.5e-5 rad, 1e-4 rad, 1.1 µm.
+    # docs/robustness.md, row "all, with 0.5 % beam damping": 4.6e-5 rad, 1.0e-4 rad, 5.8 µm.
     summary = run_sil(tmp_path, 10.0, *BASE_LAW, '-p', 'beam.damping_ratio:=0.005')
     assert summary['final_error_rad'] < 1e-3
     assert summary['observer_error_rad_final'] < 1e-3
