@@ -6,7 +6,11 @@ observer, a few minutes) and prints the gains as ``-p`` overrides, with the firs
 the linear 1 mm settling time before and after. ``--refine N`` then polishes them with up to N
 Nelder-Mead evaluations of the nonlinear embedded loop (0.6 s runs of ``flexbeam sil``'s
 ClosedLoop with the observer, k3 = 0): cost = the time |u(t,l)| stays below 1 mm + 0.01 ×
-peak |u(t,l)| / 4.6 mm, +10 per relative excess of ‖e(0.6 s)‖ over PD + G's. The defaults of
+peak |u(t,l)| / 4.6 mm, +10 per relative excess of ‖e(0.6 s)‖ over PD + G's, +10 per second
+that ‖e‖ of the linear loop through the observer settles within 1 % of ‖e(0)‖ later than
+PD + G's (``--start``, ``--refine-duration``, ``--simplex-scale``, ``--peak-weight`` and
+``--error-ratio`` set the start, run length, simplex, peak weight and allowed ‖e‖ ratio).
+The defaults of
 ``controller.damping.position_gains`` / ``velocity_gains`` are the paper scenario's output of
 ``--iterations 40 --refine 160`` (0.278 s → 0.257 s in the nonlinear loop). Usage::
 
