@@ -12,7 +12,8 @@ PD + G's (``--start``, ``--refine-duration``, ``--simplex-scale``, ``--peak-weig
 ``--error-ratio`` set the start, run length, simplex, peak weight and allowed ‖e‖ ratio).
 The defaults of
 ``controller.damping.position_gains`` / ``velocity_gains`` are the paper scenario's output of
-``--iterations 40 --refine 160`` (0.278 s → 0.257 s in the nonlinear loop). Usage::
+``--iterations 40 --refine 160`` (0.278 s → 0.257 s in the nonlinear loop), run before the
+1 % penalty existed. Usage::
 
     PYTHONPATH=... python benchmarks/damping_design.py [-p NAME:=VALUE ...] [--iterations 40]
         [--refine 160]
