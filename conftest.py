@@ -1,6 +1,9 @@
 """Root pytest configuration: the opt-in ``slow`` marker (``pytest --runslow``)."""
 
+# Before anything imports numpy: one BLAS thread (see flexbeam_msgs_py/__init__.py).
 import pytest
+
+import flexbeam_msgs_py  # noqa: F401
 
 
 def pytest_addoption(parser: pytest.Parser) -> None:
