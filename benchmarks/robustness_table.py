@@ -69,9 +69,11 @@ def base(label: str, *overrides: str, params_file: Path | None = None) -> Case:
 
 FAULT_CASES = (
     Case('ref: paper law (k3 = 10), no faults'),
-    Case('ref: paper law (k3 = 10), config/realistic.yaml', params_file=REALISTIC),
+    Case('ref: paper law (k3 = 10), config/realistic.yaml, undamped beam',
+         ('beam.damping_ratio:=0.0',), REALISTIC),
     Case('ref: PD + G (k3 = 0), no faults', (K3_OFF,)),
-    Case('ref: PD + G (k3 = 0), config/realistic.yaml', (K3_OFF,), REALISTIC),
+    Case('ref: PD + G (k3 = 0), config/realistic.yaml, undamped beam',
+         (K3_OFF, 'beam.damping_ratio:=0.0'), REALISTIC),
     base('none'),
     base('θ noise σ = 1e-5 rad', NOISE),
     base('20-bit quantisation', ENCODER),
@@ -80,8 +82,9 @@ FAULT_CASES = (
     base('0.1 % JointStates dropped', 'faults.drop_probability:=0.001'),
     base('torque delay 1 period', 'faults.torque_delay_periods:=1'),
     base('actuator limits 150/60/15 N m', 'faults.actuator_torque_limits:=[150.0, 60.0, 15.0]'),
-    base('**all: config/realistic.yaml**', params_file=REALISTIC),
-    base('all, with 0.5 % beam damping', 'beam.damping_ratio:=0.005', params_file=REALISTIC),
+    base('all faults of config/realistic.yaml, undamped paper beam', 'beam.damping_ratio:=0.0',
+         params_file=REALISTIC),
+    base('**all: config/realistic.yaml (0.5 % beam damping)**', params_file=REALISTIC),
     base(
         'stress: σ 1e-4 rad, 16 bit, delays 3 + 3, 5 % drops in bursts of 10',
         'faults.position_noise_std:=[1.0e-4, 1.0e-4, 1.0e-4]',

@@ -23,9 +23,13 @@
 #   and 5 N m (gravity at θd plus the initial PD step), so the limits do not bind on a
 #   converging loop, as with drives sized for the arm (they do bind once a loop diverges).
 #
-# Measured (docs/robustness.md): each fault alone is harmless, but the three periods of loop
-# delay destabilise a beam mode near 770 rad/s of the paper's undamped beam; with 0.5 % modal
-# damping (-p beam.damping_ratio:=0.005, the physical preset's value) the loop converges.
+# * Beam: a real beam has structural damping; 0.5 % modal damping (beam.damping_ratio, the
+#   physical preset's value, low for a bare metal beam). Measured (docs/robustness.md): each
+#   fault alone is harmless, but the three periods of loop delay destabilise a beam mode near
+#   770 rad/s of the paper's undamped beam (linear growth +1.53 1/s; `flexbeam sil` with these
+#   faults and -p beam.damping_ratio:=0.0 ends 0.42 rad off target with 1887 saturated
+#   periods); with the 0.5 % damping the default loop converges (final |e| 2.4e-5 rad,
+#   max |u(t,l)| 3.6 mm, no saturation).
 /**:
   ros__parameters:
     faults:
@@ -39,3 +43,5 @@
       drop_burst_length: 1
       torque_delay_periods: 1
       actuator_torque_limits: [150.0, 60.0, 15.0]
+    beam:
+      damping_ratio: 0.005

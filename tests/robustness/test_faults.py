@@ -153,6 +153,7 @@ def test_realistic_preset_switches_every_fault_on():
     assert pipeline.params.measurement_faults_on
     assert pipeline.params.actuation_faults_on
     assert pipeline.params.encoder_counts_per_rev == 2**20
+    assert params['beam.damping_ratio'] == 0.005  # a real beam; the undamped one diverges
     defaults = FaultPipeline.from_parameters(load_parameters(None, []))
     assert not defaults.params.measurement_faults_on
     assert not defaults.params.actuation_faults_on

@@ -116,6 +116,17 @@ def test_a_short_realistic_run_stays_finite_and_drops_samples(tmp_path):
     assert summary['final_error_rad'] < 0.5
 
 
+def test_the_default_law_converges_under_config_realistic(tmp_path):
+    # Issue 6: noise, delay and drops of config/realistic.yaml (with its 0.5 % beam damping)
+    # on the paper scenario, default law: 10 s end at 2.4e-5 rad (docs/robustness.md); after
+    # 3 s the joints are within 1e-2 rad of θd (‖e(0)‖ = 0.17 rad) and nothing saturated.
+    summary = run_sil(tmp_path, 3.0)
+    assert summary['final_error_rad'] < 1e-2
+    assert summary['saturation_count'] == 0
+    assert summary['actuator_saturation_count'] == 0
+    assert summary['dropped_samples'] > 0
+
+
 BASE_LAW = ('-p', 'controller.variant:=damping', '-p', 'controller.k3:=[0.0, 0.0, 0.0]')
 """The law of docs/robustness.md's tables (the paper's k3 = 10 diverges without faults too)."""
 
@@ -123,7 +134,8 @@ BASE_LAW = ('-p', 'controller.variant:=damping', '-p', 'controller.k3:=[0.0, 0.0
 @pytest.mark.slow
 def test_realistic_faults_with_a_lightly_damped_beam_converge(tmp_path):
     # docs/robustness.md, row "all, with 0.5 % beam damping": 4.6e-5 rad, 1.0e-4 rad, 5.8 µm.
-    summary = run_sil(tmp_path, 10.0, *BASE_LAW, '-p', 'beam.damping_ratio:=0.005')
+    # config/realistic.yaml carries the 0.5 % beam damping itself.
+    summary = run_sil(tmp_path, 10.0, *BASE_LAW)
     assert summary['final_error_rad'] < 1e-3
     assert summary['observer_error_rad_final'] < 1e-3
     assert summary['final_tip_deflection_m'] < 1e-4
@@ -137,5 +149,5 @@ def test_realistic_faults_with_a_lightly_damped_beam_converge(tmp_path):
     'undamped paper beam (growth 1.5/s, docs/robustness.md)',
 )
 def test_realistic_faults_on_the_undamped_paper_beam_converge(tmp_path):
-    summary = run_sil(tmp_path, 10.0, *BASE_LAW)
+    summary = run_sil(tmp_path, 10.0, *BASE_LAW, '-p', 'beam.damping_ratio:=0.0')
     assert summary['final_error_rad'] < 1e-3
