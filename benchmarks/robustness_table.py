@@ -33,7 +33,8 @@ from flexbeam_observer.bag_series import read_series
 
 ROOT = Path(__file__).resolve().parents[1]
 REALISTIC = ROOT / 'config' / 'realistic.yaml'
-DOC = ROOT / 'docs' / 'robustness.md'
+DOCS = (ROOT / 'docs' / 'robustness.md', ROOT / 'README.md')
+"""The files whose ``<!-- table:NAME -->`` blocks ``--write`` updates."""
 STEADY_FROM_S = 5.0
 """Start of the window over which the steady tip-estimate error is averaged [s]."""
 
@@ -258,12 +259,12 @@ def run_all(
     ]
 
 
-def write_section(text: str, name: str, body: str) -> str:
-    """Replace the block between ``<!-- table:NAME -->`` markers in ``text``."""
+def write_section(text: str, name: str, body: str, path: Path) -> str:
+    """Replace the block between ``<!-- table:NAME -->`` markers in ``text`` (of ``path``)."""
     start, end = f'<!-- table:{name} -->', f'<!-- /table:{name} -->'
     pattern = re.compile(re.escape(start) + '.*?' + re.escape(end), re.DOTALL)
     if not pattern.search(text):
-        msg = f'{DOC} has no {start} ... {end} block'
+        msg = f'{path} has no {start} ... {end} block'
         raise SystemExit(msg)
     return pattern.sub(lambda _: f'{start}\n{body}{end}', text)
 
@@ -272,7 +273,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n', 1)[0])
     parser.add_argument('--duration', type=float, default=10.0, help='simulated time [s]')
     parser.add_argument('--jobs', type=int, default=1, help='runs at a time')
-    parser.add_argument('--write', action='store_true', help='update docs/robustness.md')
+    parser.add_argument('--write', action='store_true',
+                        help='update the tables in docs/robustness.md and README.md')
     parser.add_argument('--only', choices=('faults', 'mismatch'), help='one table only')
     parser.add_argument(
         '--cache',
@@ -284,7 +286,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         '--cached-only', action='store_true', help='tabulate the cached runs, run nothing'
     )
     args = parser.parse_args(argv)
-    text = DOC.read_text() if args.write else ''
+    texts = {path: path.read_text() for path in DOCS} if args.write else {}
     tables = [
         (name, cases)
         for name, cases in (('faults', FAULT_CASES), ('mismatch', MISMATCH_CASES))
@@ -296,10 +298,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         body = table(results[: len(cases)])
         results = results[len(cases) :]
         print(f'## {name}\n\n{body}')
-        if args.write:
-            text = write_section(text, name, body)
-    if args.write:
-        DOC.write_text(text)
+        for path, text in texts.items():
+            texts[path] = write_section(text, name, body, path)
+    for path, text in texts.items():
+        path.write_text(text)
     return 0
 
 
