@@ -338,6 +338,8 @@ PRESETS: Mapping[str, Mapping[str, Any]] = {
         'model.geometric_stiffening': False,
         'beam.damping_ratio': 0.0,
     },
+    # ζ = 0.005 is the low end of the 0.2-2 % modal damping measured on bare metal beams: the
+    # high modes decay in seconds, the first mode's response barely changes (1/(ζω1) ≈ 9 s).
     'physical': {
         'model.beam_weight': True,
         'model.floating_frame': True,

@@ -7,41 +7,30 @@ from dataclasses import dataclass
 import math
 from typing import Any
 
-PRESETS = ('paper', 'physical')
+from flexbeam_msgs_py.parameters import PRESETS as _PRESET_VALUES
+from flexbeam_msgs_py.parameters import SCHEMA
 
-# Switches that a preset sets unless they are given explicitly (model notes 12).
-# 'physical': ζ = 0.005 is the low end of the 0.2-2 % modal damping measured on bare metal
-# beams; it makes the high modes decay in seconds without changing the first mode's response
-# visibly (decay time 1/(ζω1) ≈ 9 s).
-PRESET_DEFAULTS: dict[str, dict[str, Any]] = {
-    'paper': {
-        'model.beam_weight': False,
-        'model.floating_frame': False,
-        'model.geometric_stiffening': False,
-        'beam.damping_ratio': 0.0,
-    },
-    'physical': {
-        'model.beam_weight': True,
-        'model.floating_frame': True,
-        'model.geometric_stiffening': True,
-        'beam.damping_ratio': 0.005,
-    },
-}
+#: Model presets; what each sets lives with the parameter schema (flexbeam_msgs_py.parameters).
+PRESETS = tuple(_PRESET_VALUES)
 
-# Defaults: the paper's Tables 1 and 2 (g not given there: 9.81 m/s²). N = 8 modes: the
-# convergence tests (tests/sim/test_convergence.py) show u(t,l) and the force-summation root
-# loads of the 2 s scenario within ~1e-3 of the N = 16 result at N = 8 (docs/model.md).
+#: Switches that a preset sets unless they are given explicitly (model notes 12; the schema's
+#: ``PRESETS``, where ζ = 0.005 of 'physical' is explained).
+PRESET_DEFAULTS: dict[str, dict[str, Any]] = {k: dict(v) for k, v in _PRESET_VALUES.items()}
+
+
+def _default(name: str) -> Any:
+    value = SCHEMA[name].default
+    return tuple(float(v) for v in value) if isinstance(value, list | tuple) else value
+
+
+# Defaults: the schema's (the paper's Tables 1 and 2; g = 9.81 m/s², not given there). N = 8
+# modes: the convergence tests (tests/sim/test_convergence.py) show u(t,l) and the
+# force-summation root loads of the 2 s scenario within ~1e-3 of the N = 16 result at N = 8.
 DEFAULTS: dict[str, Any] = {
-    'model.preset': 'paper',
-    'arm.link_lengths': (0.7, 0.6, 0.2),
-    'arm.com_distances': (0.35, 0.35, 0.17),
-    'arm.masses': (8.0, 8.0, 4.0),
-    'arm.inertias': (37e-5, 37e-5, 37e-5),
-    'beam.flexural_rigidity': 20.0,
-    'beam.linear_density': 0.5,
-    'beam.length': 1.0,
-    'beam.modes': 8,
-    'gravity': 9.81,
+    name: _default(name)
+    for name in ('model.preset', 'arm.link_lengths', 'arm.com_distances', 'arm.masses',
+                 'arm.inertias', 'beam.flexural_rigidity', 'beam.linear_density',
+                 'beam.length', 'beam.modes', 'gravity')
 }
 
 Triple = tuple[float, float, float]
