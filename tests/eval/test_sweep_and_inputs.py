@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from flexbeam_msgs_py.errors import BagError, ParameterError
-from flexbeam_observer.eval_cli import TerminalProgress
+from flexbeam_msgs_py.progress import ProgressBar
 from flexbeam_observer.evaluation import torque_inputs
 from flexbeam_observer.series import TimeSeries
 from flexbeam_observer.sweep import parse_sweep, split_values
@@ -72,19 +72,19 @@ class _Terminal(io.StringIO):
 
 def test_progress_bar_draws_on_a_terminal_only() -> None:
     tty = _Terminal()
-    bar = TerminalProgress(10.0, enabled=True, stream=tty)
-    bar(5.0)
+    bar = ProgressBar(10.0, enabled=True, stream=tty)
+    bar.update(5.0)
     bar.close()
     text = tty.getvalue()
     assert ' 50.0 %  t =   5.000 s' in text
     assert text.endswith('\n')
     pipe = io.StringIO()
-    quiet = TerminalProgress(10.0, enabled=True, stream=pipe)
-    quiet(5.0)
+    quiet = ProgressBar(10.0, enabled=True, stream=pipe)
+    quiet.update(5.0)
     quiet.close()
     assert pipe.getvalue() == ''
     off = _Terminal()
-    disabled = TerminalProgress(10.0, enabled=False, stream=off)
-    disabled(5.0)
+    disabled = ProgressBar(10.0, enabled=False, stream=off)
+    disabled.update(5.0)
     disabled.close()
     assert off.getvalue() == ''

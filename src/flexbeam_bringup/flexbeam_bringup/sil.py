@@ -45,13 +45,13 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from flexbeam_bringup.progress import ProgressBar
 from flexbeam_bringup.recording import Recorder, field_stride
 from flexbeam_bringup.summary import RunSummary, SummaryTracker
 from flexbeam_controller.controller import Controller
 from flexbeam_msgs_py import conversions, topics
 from flexbeam_msgs_py.cli_options import add_parameter_options, parameters_from_args
 from flexbeam_msgs_py.messages import deserialize, serialize
+from flexbeam_msgs_py.progress import ProgressBar
 from flexbeam_observer.estimate import Estimate
 from flexbeam_observer.observer import Observer
 from flexbeam_sim.faults import FaultPipeline

@@ -17,11 +17,8 @@ import argparse
 from collections.abc import Mapping, Sequence
 import functools
 import json
-import math
 from pathlib import Path
-import sys
-import time
-from typing import Any, TextIO
+from typing import Any
 
 from flexbeam_msgs_py.bag import BagReader
 from flexbeam_msgs_py.cli_options import add_parameter_options
@@ -33,6 +30,7 @@ from flexbeam_msgs_py.parameters import (
     parse_params_text,
     read_params_file,
 )
+from flexbeam_msgs_py.progress import ProgressBar
 from flexbeam_observer.bag_series import (
     STORED_PARAMETERS_KEY,
     parse_remaps,
@@ -167,12 +165,12 @@ def run_eval(args: argparse.Namespace) -> int:
         if args.json is not None:
             _write_json(args.json, {'sweep': [row.as_dict() for row in rows]})
         return 0
-    bar = TerminalProgress(contents.series.duration, enabled=not args.no_progress)
+    bar = ProgressBar(contents.series.duration, enabled=not args.no_progress)
     try:
         evaluation = evaluate(
             contents.series,
             params,
-            progress=bar if bar.active else None,
+            progress=bar.update if bar.active else None,
             restarts=contents.restarts,
         )
     finally:
@@ -220,62 +218,6 @@ def run_plot(args: argparse.Namespace) -> int:
     for path in written:
         print(f'wrote {path}')
     return 0
-
-
-class TerminalProgress:
-    """The observer's progress over the bag in simulated seconds, on one terminal line.
-
-    Drawn only on a TTY (never into pipes, logs or tests), at most every 0.2 s of wall time,
-    in the format of ``flexbeam sil``'s bar (flexbeam_bringup.progress, which this package
-    cannot import: it sits above flexbeam_observer).
-
-    Parameters
-    ----------
-    total_s : float
-        Simulated span of the bag [s].
-    enabled : bool
-        False for ``--no-progress``.
-    stream : TextIO | None
-        Where to draw (default ``sys.stderr``).
-    """
-
-    WIDTH = 30
-    REDRAW_S = 0.2
-
-    def __init__(self, total_s: float, enabled: bool, stream: TextIO | None = None) -> None:
-        self._stream = sys.stderr if stream is None else stream
-        self.active = enabled and self._stream.isatty()
-        self._total = max(total_s, 1e-12)
-        self._start = time.monotonic()
-        self._last = -math.inf
-        self._t = 0.0
-
-    def __call__(self, t_s: float) -> None:
-        """Redraw for simulated time ``t_s`` [s] if enough wall time has passed."""
-        self._t = t_s
-        now = time.monotonic()
-        if self.active and now - self._last >= self.REDRAW_S:
-            self._last = now
-            self._draw(now)
-
-    def close(self) -> None:
-        """Draw the final state and end the line."""
-        if self.active:
-            self._draw(time.monotonic())
-            self._stream.write('\n')
-            self._stream.flush()
-            self.active = False
-
-    def _draw(self, now: float) -> None:
-        fraction = min(max(self._t / self._total, 0.0), 1.0)
-        filled = round(fraction * self.WIDTH)
-        wall = now - self._start
-        rate = self._t / wall if wall > 0.0 else 0.0
-        bar = '#' * filled + '-' * (self.WIDTH - filled)
-        self._stream.write(
-            f'\r[{bar}] {100.0 * fraction:5.1f} %  t = {self._t:7.3f} s  {rate:6.2f} sim s/s'
-        )
-        self._stream.flush()
 
 
 def _write_json(path: Path, data: Mapping[str, Any]) -> None:

@@ -1,4 +1,4 @@
-"""Terminal progress bar for the embedded runner (`flexbeam sil`).
+"""Terminal progress bar of long runs (`flexbeam sil`, `flexbeam eval`).
 
 A dependency-free text bar drawn on a terminal only: when the stream is not a TTY (pipes,
 CI logs, tests) nothing is written, so captured output stays the summary alone.
@@ -37,6 +37,7 @@ class ProgressBar:
         self._active = bool(enabled and isatty is not None and isatty())
         self._start = time.monotonic()
         self._last_draw = -float('inf')
+        self._t_s = 0.0
 
     @property
     def active(self) -> bool:
@@ -52,6 +53,7 @@ class ProgressBar:
         t_s : float
             Simulated time reached [s].
         """
+        self._t_s = t_s
         if not self._active:
             return
         now = time.monotonic()
@@ -60,18 +62,18 @@ class ProgressBar:
         self._last_draw = now
         self._draw(t_s, now)
 
-    def close(self, t_s: float) -> None:
+    def close(self, t_s: float | None = None) -> None:
         """
         Draw the final state and end the line.
 
         Parameters
         ----------
-        t_s : float
-            Simulated time reached [s].
+        t_s : float, optional
+            Simulated time reached [s] (default: the last one given to :meth:`update`).
         """
         if not self._active:
             return
-        self._draw(t_s, time.monotonic())
+        self._draw(self._t_s if t_s is None else t_s, time.monotonic())
         self._stream.write('\n')
         self._stream.flush()
         self._active = False
