@@ -97,6 +97,52 @@ def test_bad_joint_state_raises_message_error(edit: Any, match: str) -> None:
         cv.joint_state_arrays(msg, JOINTS)
 
 
+def test_bad_joint_state_bytes_raise_the_same_message_error() -> None:
+    # The runner's direct reader applies the same rules to the same (edited) message.
+    for edit, match in [(lambda m: setattr(m, 'name', ['joint1', 'joint2', 'joint2']),
+                         'not distinct'),
+                        (lambda m: setattr(m, 'position', np.array([1.0, 2.0])),
+                         '3 names but 2 positions'),
+                        (lambda m: setattr(m, 'effort', np.array([1.0, np.nan, 3.0])),
+                         'effort .* not finite')]:
+        msg = cv.joint_state_msg(0.0, JOINTS, [1.0, 2.0, 3.0], [0.0, 0.0, 0.0],
+                                 [0.0, 0.0, 0.0])
+        edit(msg)
+        data = serialize(msg, 'sensor_msgs/msg/JointState')
+        with np.errstate(invalid='ignore'), pytest.raises(MessageError, match=match):
+            cv.joint_state_cdr_arrays(data, JOINTS)
+
+
+@given(t=times, position=vec3, velocity=st.none() | vec3, effort=st.none() | vec3,
+       order=st.permutations(JOINTS + ('extra',)))
+def test_direct_joint_state_bytes_and_reading_equal_the_message_path(
+        t: float, position: np.ndarray, velocity: np.ndarray | None,
+        effort: np.ndarray | None, order: list[str]) -> None:
+    data = cv.joint_state_cdr(t, order, np.append(position, 9.0),
+                              None if velocity is None else np.append(velocity, 9.0),
+                              None if effort is None else np.append(effort, 9.0))
+    msg = cv.joint_state_msg(t, order, np.append(position, 9.0),
+                             None if velocity is None else np.append(velocity, 9.0),
+                             None if effort is None else np.append(effort, 9.0))
+    assert data == serialize(msg, 'sensor_msgs/msg/JointState')
+    direct = cv.joint_state_cdr_arrays(data, JOINTS)
+    generic = cv.joint_state_arrays(deserialize(data, 'sensor_msgs/msg/JointState'), JOINTS)
+    assert direct.t == generic.t
+    for key in ('position', 'velocity', 'effort'):
+        a, b = getattr(direct, key), getattr(generic, key)
+        assert (a is None) == (b is None)
+        if a is not None:
+            np.testing.assert_array_equal(a, b)
+
+
+@given(t=times, tau=vec3)
+def test_direct_command_and_clock_bytes_equal_the_message_path(t: float,
+                                                              tau: np.ndarray) -> None:
+    assert cv.effort_command_cdr(tau) == serialize(cv.effort_command_msg(tau),
+                                                   'std_msgs/msg/Float64MultiArray')
+    assert cv.clock_cdr(t) == serialize(cv.clock_msg(t), 'rosgraph_msgs/msg/Clock')
+
+
 def test_joint_state_builder_rejects_bad_arrays() -> None:
     with pytest.raises(MessageError, match='position needs 3 values, got 2'):
         cv.joint_state_msg(0.0, JOINTS, [1.0, 2.0])

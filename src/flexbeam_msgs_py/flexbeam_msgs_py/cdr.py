@@ -1,14 +1,23 @@
-"""Direct little-endian CDR packing of the full-rate messages, without message objects.
+"""Direct little-endian CDR packing and parsing of the contract's messages, without objects.
 
 The embedded loop writes a ``sensor_msgs/JointState``, a ``std_msgs/Float64MultiArray`` and a
-``rosgraph_msgs/Clock`` every control period. rosbags' generic serialiser walks the message
-definition for each (≈ 13 µs for a JointState here); these packers write the same bytes with
-one ``struct`` call per field group (docs/performance.md). The layout is plain CDR (XCDR1,
+``rosgraph_msgs/Clock`` every control period, and the field topics (``PointCloud2``,
+``PointStamped``, ``WrenchStamped``) at the field rate. rosbags' generic serialiser walks the
+message definition for each (≈ 13 µs for a JointState here); these packers write the same bytes
+with one ``struct`` call per field group (docs/performance.md). The layout is plain CDR (XCDR1,
 little endian, ros2-notes section 4): a 4-byte encapsulation header ``00 01 00 00``, then
 every primitive aligned to its size counted from the end of that header; a string is a uint32
 length including the terminating NUL, then the bytes and the NUL; a sequence is a uint32 count,
 then its elements. ``tests/msgs/test_cdr.py`` checks byte identity with rosbags'
 ``serialize_cdr`` for arbitrary values.
+
+The other direction: :func:`parse_joint_state` reads one JointState, and the ``*_columns``
+functions read many messages of one topic at once. A recorded topic holds messages of one
+layout (same names, frame and array sizes: the same length and the same bytes outside the
+stamps and values), so the values are columns of one ``(messages, bytes)`` array, read with
+numpy views instead of one message object each. They return None when the messages do not
+share one layout (or are not little-endian plain CDR); the caller then decodes them one by one
+with the generic deserialiser, which also names what is wrong with a bad message.
 """
 
 from __future__ import annotations
@@ -16,7 +25,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from functools import lru_cache
 import struct
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -24,6 +33,10 @@ import numpy.typing as npt
 _HEADER = b'\x00\x01\x00\x00'
 _U32 = struct.Struct('<I')
 _STAMP = struct.Struct('<iI')
+_F64X3 = struct.Struct('<3d')
+_F64X6 = struct.Struct('<6d')
+#: A PointField of a PointCloud2: (name, offset [bytes], datatype constant, count).
+PointFieldSpec = tuple[str, int, int, int]
 
 
 class _Writer:
@@ -148,18 +161,354 @@ def clock_cdr(sec: int, nanosec: int) -> bytes:
     return _HEADER + _STAMP.pack(sec, nanosec)
 
 
+def _stamped_prefix(sec: int, nanosec: int, frame_id: str) -> _Writer:
+    # std_msgs/Header: builtin_interfaces/Time stamp, then string frame_id.
+    w = _Writer()
+    w.raw(_STAMP.pack(sec, nanosec), 4)
+    w.string(frame_id)
+    return w
+
+
+def point_stamped_cdr(sec: int, nanosec: int, frame_id: str, x: float, y: float,
+                      z: float) -> bytes:
+    """
+    CDR bytes of a ``geometry_msgs/msg/PointStamped`` (the tip (l, u(t,l), 0) [m]).
+
+    Parameters
+    ----------
+    sec, nanosec : int
+        header.stamp [s], [ns].
+    frame_id : str
+        header.frame_id.
+    x, y, z : float
+        point [m].
+    """
+    w = _stamped_prefix(sec, nanosec, frame_id)
+    w.raw(_F64X3.pack(x, y, z), 8)
+    return w.getvalue()
+
+
+def wrench_stamped_cdr(sec: int, nanosec: int, frame_id: str,
+                       force: Sequence[float], torque: Sequence[float]) -> bytes:
+    """
+    CDR bytes of a ``geometry_msgs/msg/WrenchStamped`` (root shear [N] and moment [N m]).
+
+    Parameters
+    ----------
+    sec, nanosec : int
+        header.stamp [s], [ns].
+    frame_id : str
+        header.frame_id.
+    force, torque : sequence of 3 float
+        wrench.force [N], wrench.torque [N m].
+    """
+    w = _stamped_prefix(sec, nanosec, frame_id)
+    w.raw(_F64X6.pack(*force, *torque), 8)
+    return w.getvalue()
+
+
+@lru_cache(maxsize=64)
+def _cloud_layout(frame_id: str, height: int, width: int, fields: tuple[PointFieldSpec, ...],
+                  is_bigendian: bool, point_step: int, row_step: int, size: int) -> bytes:
+    # Everything between the stamp and the point data (fixed by the cloud's layout).
+    w = _Writer()
+    w.raw(b'\x00' * 8, 4)
+    w.string(frame_id)
+    w.raw(struct.pack('<II', height, width), 4)
+    w.raw(_U32.pack(len(fields)), 4)
+    for name, offset, datatype, count in fields:
+        w.string(name)
+        w.raw(_U32.pack(offset), 4)
+        w.raw(struct.pack('<B', datatype), 1)
+        w.raw(_U32.pack(count), 4)
+    w.raw(struct.pack('<?', is_bigendian), 1)
+    w.raw(struct.pack('<II', point_step, row_step), 4)
+    w.raw(_U32.pack(size), 4)
+    return b''.join(w.parts[2:])
+
+
+def point_cloud2_cdr(sec: int, nanosec: int, frame_id: str, height: int, width: int,
+                     fields: Sequence[PointFieldSpec], is_bigendian: bool, point_step: int,
+                     row_step: int, data: bytes, is_dense: bool) -> bytes:
+    """
+    CDR bytes of a ``sensor_msgs/msg/PointCloud2`` (the beam field u(t, r_k) [m]).
+
+    Parameters
+    ----------
+    sec, nanosec : int
+        header.stamp [s], [ns].
+    frame_id : str
+        header.frame_id.
+    height, width : int
+        Cloud size [points].
+    fields : sequence of (name, offset, datatype, count)
+        The PointFields.
+    is_bigendian : bool
+        Byte order of ``data``.
+    point_step, row_step : int
+        Bytes per point and per row.
+    data : bytes
+        The points.
+    is_dense : bool
+        No invalid points.
+    """
+    mid = _cloud_layout(frame_id, height, width, tuple(fields), is_bigendian, point_step,
+                        row_step, len(data))
+    # uint8[] needs no alignment; the final bool follows the data directly.
+    return b''.join((_HEADER, _STAMP.pack(sec, nanosec), mid, data,
+                     b'\x01' if is_dense else b'\x00'))
+
+
+class JointStateFields(NamedTuple):
+    """The fields of one ``sensor_msgs/msg/JointState`` (arrays are read-only views)."""
+
+    sec: int
+    nanosec: int
+    frame_id: str
+    names: tuple[str, ...]
+    position: npt.NDArray[np.float64]
+    velocity: npt.NDArray[np.float64]
+    effort: npt.NDArray[np.float64]
+
+
+class _TruncatedError(Exception):
+    """The bytes end before the message does (or a string lacks its NUL)."""
+
+
+class _Reader:
+    # Walks a little-endian CDR payload; alignment counts from the end of the header.
+    __slots__ = ('data', 'pos')
+
+    def __init__(self, data: bytes | memoryview) -> None:
+        self.data = data
+        self.pos = 0
+
+    def take(self, n: int, alignment: int) -> int:
+        # Absolute offset of the next n bytes (after alignment padding).
+        start = self.pos + (-self.pos % alignment)
+        end = start + n
+        if end + 4 > len(self.data):
+            raise _TruncatedError
+        self.pos = end
+        return start + 4
+
+    def u32(self) -> int:
+        value: int = _U32.unpack_from(self.data, self.take(4, 4))[0]
+        return value
+
+    def string(self) -> str:
+        size = self.u32()
+        start = self.take(size, 1)
+        if size == 0 or self.data[start + size - 1] != 0:
+            raise _TruncatedError
+        return bytes(self.data[start:start + size - 1]).decode()
+
+    def float64s(self) -> tuple[int, int]:
+        count = self.u32()
+        return (self.take(8 * count, 8) if count else self.pos + 4), count
+
+    def complete(self) -> bool:
+        # rosbags accepts up to 3 bytes of trailing padding and nothing more.
+        return self.pos + 4 + 3 >= len(self.data)
+
+
+_JointStateLayout = tuple[str, tuple[str, ...], list[tuple[int, int]]]
+
+
+def _joint_state_offsets(data: bytes | memoryview) -> _JointStateLayout | None:
+    # (frame_id, names, [(offset, count)] of position, velocity, effort); None if unreadable.
+    if bytes(data[:4]) != _HEADER:
+        return None
+    reader = _Reader(data)
+    try:
+        reader.take(8, 4)
+        frame_id = reader.string()
+        names = tuple(reader.string() for _ in range(reader.u32()))
+        arrays = [reader.float64s() for _ in range(3)]
+    except (_TruncatedError, UnicodeDecodeError):
+        return None
+    if not reader.complete():
+        return None
+    return frame_id, names, arrays
+
+
+def parse_joint_state(data: bytes | memoryview) -> JointStateFields | None:
+    """
+    Read a ``sensor_msgs/msg/JointState`` from CDR bytes without a message object.
+
+    Parameters
+    ----------
+    data : bytes
+        Serialised message with the encapsulation header.
+
+    Returns
+    -------
+    JointStateFields or None
+        The fields (θ [rad], θ̇ [rad/s], τ [N m] as float64 views of ``data``); None when the
+        bytes are not a complete little-endian JointState (the generic deserialiser then says
+        why).
+    """
+    layout = _joint_state_offsets(data)
+    if layout is None:
+        return None
+    frame_id, names, arrays = layout
+    sec, nanosec = _STAMP.unpack_from(data, 4)
+    position, velocity, effort = (np.frombuffer(data, dtype='<f8', count=count, offset=offset)
+                                  for offset, count in arrays)
+    return JointStateFields(sec, nanosec, frame_id, names, position, velocity, effort)
+
+
+class JointStateColumns(NamedTuple):
+    """Many JointStates of one layout: one row per message."""
+
+    stamp_ns: npt.NDArray[np.int64]
+    frame_id: str
+    names: tuple[str, ...]
+    position: npt.NDArray[np.float64]
+    velocity: npt.NDArray[np.float64]
+    effort: npt.NDArray[np.float64]
+
+
+def _uniform_rows(messages: Sequence[bytes | memoryview],
+                  variable: Sequence[tuple[int, int]]) -> npt.NDArray[np.uint8] | None:
+    # The messages as rows of one uint8 array when they have one length and equal bytes
+    # outside the variable (offset, size) regions; else None.
+    size = len(messages[0])
+    if any(len(m) != size for m in messages):
+        return None
+    rows = np.frombuffer(b''.join(messages), dtype=np.uint8).reshape(len(messages), size)
+    fixed = np.ones(size, dtype=bool)
+    for offset, length in variable:
+        fixed[offset:offset + length] = False
+    if not (rows[:, fixed] == rows[0, fixed]).all():
+        return None
+    return rows
+
+
+def _column(rows: npt.NDArray[np.uint8], offset: int, dtype: str,
+            count: int = 1) -> npt.NDArray[Any]:
+    width = np.dtype(dtype).itemsize * count
+    block = np.ascontiguousarray(rows[:, offset:offset + width])
+    return block.view(dtype).reshape(rows.shape[0], count)
+
+
+def _stamps_ns(rows: npt.NDArray[np.uint8]) -> npt.NDArray[np.int64]:
+    sec = _column(rows, 4, '<i4')[:, 0].astype(np.int64)
+    nanosec = _column(rows, 8, '<u4')[:, 0].astype(np.int64)
+    stamps: npt.NDArray[np.int64] = sec * 1_000_000_000 + nanosec
+    return stamps
+
+
+def joint_state_columns(messages: Sequence[bytes | memoryview]) -> JointStateColumns | None:
+    """
+    Read many ``sensor_msgs/msg/JointState`` of one layout at once (module docstring).
+
+    Parameters
+    ----------
+    messages : sequence of bytes
+        CDR messages of one topic, at least one.
+
+    Returns
+    -------
+    JointStateColumns or None
+        Stamps [ns], frame, names and the (messages, joints) arrays θ [rad], θ̇ [rad/s],
+        τ [N m]; None when the messages do not share one layout.
+    """
+    layout = _joint_state_offsets(messages[0])
+    if layout is None:
+        return None
+    frame_id, names, arrays = layout
+    rows = _uniform_rows(messages, [(4, 8)] + [(o, 8 * c) for o, c in arrays])
+    if rows is None:
+        return None
+    position, velocity, effort = (_column(rows, o, '<f8', c) for o, c in arrays)
+    return JointStateColumns(_stamps_ns(rows), frame_id, names, position, velocity, effort)
+
+
+def float64_multi_array_columns(
+    messages: Sequence[bytes | memoryview],
+) -> npt.NDArray[np.float64] | None:
+    """
+    Read the data of many ``std_msgs/msg/Float64MultiArray`` of one layout (e.g. τ [N m]).
+
+    Parameters
+    ----------
+    messages : sequence of bytes
+        CDR messages of one topic, at least one.
+
+    Returns
+    -------
+    numpy.ndarray or None
+        Shape (messages, values); None unless every message has an empty layout (no dims,
+        data_offset 0) and the same number of values.
+    """
+    first = messages[0]
+    if len(first) < 16 or bytes(first[:12]) != _HEADER + bytes(8):
+        return None
+    count = _U32.unpack_from(first, 12)[0]
+    # The doubles start at payload offset 12 rounded up to 8: absolute 20 (none: 16).
+    offset = 20 if count else 16
+    if len(first) != offset + 8 * count:
+        return None
+    rows = _uniform_rows(messages, [(offset, 8 * count)])
+    if rows is None:
+        return None
+    values: npt.NDArray[np.float64] = _column(rows, offset, '<f8', count)
+    return values
+
+
+class StampedColumns(NamedTuple):
+    """Many fixed-layout stamped messages: stamps [ns], frame and the float64 values."""
+
+    stamp_ns: npt.NDArray[np.int64]
+    frame_id: str
+    values: npt.NDArray[np.float64]
+
+
+def _stamped_values_columns(messages: Sequence[bytes | memoryview],
+                            count: int) -> StampedColumns | None:
+    # Header, then ``count`` float64 aligned to 8 (PointStamped: 3, WrenchStamped: 6).
+    first = messages[0]
+    if bytes(first[:4]) != _HEADER:
+        return None
+    reader = _Reader(first)
+    try:
+        reader.take(8, 4)
+        frame_id = reader.string()
+        offset = reader.take(8 * count, 8)
+    except (_TruncatedError, UnicodeDecodeError):
+        return None
+    if len(first) != offset + 8 * count:
+        return None
+    rows = _uniform_rows(messages, [(4, 8), (offset, 8 * count)])
+    if rows is None:
+        return None
+    return StampedColumns(_stamps_ns(rows), frame_id, _column(rows, offset, '<f8', count))
+
+
+def point_stamped_columns(messages: Sequence[bytes | memoryview]) -> StampedColumns | None:
+    """Many ``geometry_msgs/msg/PointStamped`` of one frame: (x, y, z) [m] per row, or None."""
+    return _stamped_values_columns(messages, 3)
+
+
+def wrench_stamped_columns(messages: Sequence[bytes | memoryview]) -> StampedColumns | None:
+    """Many ``geometry_msgs/msg/WrenchStamped``: force [N], torque [N m] per row, or None."""
+    return _stamped_values_columns(messages, 6)
+
+
 def _stamp(stamp: Any) -> tuple[int, int]:
     return int(stamp.sec), int(stamp.nanosec)
 
 
 def pack_message(msg: Any, type_name: str) -> bytes | None:
     """
-    Pack a message object of one of the full-rate types directly, else return None.
+    Pack a message object of one of the contract's types directly, else return None.
 
     Parameters
     ----------
     msg : message
-        A JointState, Float64MultiArray or Clock (rosbags or rosidl class).
+        A JointState, Float64MultiArray, Clock, PointStamped, WrenchStamped or PointCloud2
+        (rosbags or rosidl class).
     type_name : str
         Its type name, e.g. ``sensor_msgs/msg/JointState``.
 
@@ -176,4 +525,20 @@ def pack_message(msg: Any, type_name: str) -> bytes | None:
         return float64_multi_array_cdr(msg.data, dims, int(msg.layout.data_offset))
     if type_name == 'rosgraph_msgs/msg/Clock':
         return clock_cdr(*_stamp(msg.clock))
+    if type_name == 'geometry_msgs/msg/PointStamped':
+        p = msg.point
+        return point_stamped_cdr(*_stamp(msg.header.stamp), msg.header.frame_id,
+                                 float(p.x), float(p.y), float(p.z))
+    if type_name == 'geometry_msgs/msg/WrenchStamped':
+        f, t = msg.wrench.force, msg.wrench.torque
+        return wrench_stamped_cdr(*_stamp(msg.header.stamp), msg.header.frame_id,
+                                  (float(f.x), float(f.y), float(f.z)),
+                                  (float(t.x), float(t.y), float(t.z)))
+    if type_name == 'sensor_msgs/msg/PointCloud2':
+        fields = [(f.name, int(f.offset), int(f.datatype), int(f.count)) for f in msg.fields]
+        return point_cloud2_cdr(*_stamp(msg.header.stamp), msg.header.frame_id,
+                                int(msg.height), int(msg.width), fields,
+                                bool(msg.is_bigendian), int(msg.point_step), int(msg.row_step),
+                                np.asarray(msg.data, dtype=np.uint8).tobytes(),
+                                bool(msg.is_dense))
     return None

@@ -20,13 +20,21 @@ between link 3 and the beam, reporting the load the beam applies to it, reads
 """
 
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
+from flexbeam_msgs_py import cdr
 from flexbeam_msgs_py.errors import MessageError
-from flexbeam_msgs_py.messages import as_float64, float64_array, message_class, uint8_array
+from flexbeam_msgs_py.messages import (
+    as_float64,
+    deserialize,
+    float64_array,
+    message_class,
+    uint8_array,
+)
 from flexbeam_msgs_py.topics import BASE_FRAME, BEAM_FRAME
 
 FloatArray = npt.NDArray[np.float64]
@@ -77,12 +85,19 @@ def stamp_to_seconds(stamp: Any) -> float:
     return stamp_to_ns(stamp) / _NS_PER_S
 
 
+def _sec_nanosec(t: float) -> tuple[int, int]:
+    # (sec, nanosec) of stamp_from_seconds(t), without the message object.
+    sec, nanosec = divmod(seconds_to_ns(t), _NS_PER_S)
+    return sec, nanosec
+
+
 def _header(t: float, frame_id: str) -> Any:
     return message_class('std_msgs/msg/Header')(stamp=stamp_from_seconds(t), frame_id=frame_id)
 
 
 def _finite(values: FloatArray, what: str) -> FloatArray:
-    if not np.all(np.isfinite(values)):
+    # The ndarray method: np.all's dispatch costs more than the check on 3 values.
+    if not np.isfinite(values).all():
         raise MessageError(f'{what} is not finite: {values.tolist()!r}')
     return values
 
@@ -99,6 +114,11 @@ def _vector(values: npt.ArrayLike, what: str, length: int | None = None) -> Floa
 def clock_msg(t: float) -> Any:
     """Return a ``rosgraph_msgs/msg/Clock`` holding simulation time ``t`` [s]."""
     return message_class('rosgraph_msgs/msg/Clock')(clock=stamp_from_seconds(t))
+
+
+def clock_cdr(t: float) -> bytes:
+    """Return the CDR bytes of :func:`clock_msg` (t [s]) without building the message."""
+    return cdr.clock_cdr(*_sec_nanosec(t))
 
 
 def clock_seconds(msg: Any) -> float:
@@ -168,6 +188,29 @@ def joint_state_msg(
     )
 
 
+def joint_state_cdr(
+    t: float,
+    names: tuple[str, ...] | list[str],
+    position: npt.ArrayLike,
+    velocity: npt.ArrayLike | None = None,
+    effort: npt.ArrayLike | None = None,
+    frame_id: str = BASE_FRAME,
+) -> bytes:
+    """Return the CDR bytes of :func:`joint_state_msg` (same arguments, same checks).
+
+    The bytes are packed directly (``flexbeam_msgs_py.cdr``): what the embedded runner writes
+    every period, without a message object.
+    """
+    n = len(names)
+    arrays = [_vector(position, 'JointState position', n)]
+    for key, values in (('velocity', velocity), ('effort', effort)):
+        arrays.append(_EMPTY if values is None else _vector(values, f'JointState {key}', n))
+    return cdr.joint_state_cdr(*_sec_nanosec(t), frame_id, names, *arrays)
+
+
+_EMPTY = np.empty(0)
+
+
 def joint_state_arrays(msg: Any, joints: tuple[str, ...] | list[str]) -> JointSample:
     """Read ``joints`` (by name) from a JointState with any order and extra joints.
 
@@ -181,20 +224,72 @@ def joint_state_arrays(msg: Any, joints: tuple[str, ...] | list[str]) -> JointSa
         Duplicate or missing joint, a field whose length differs from ``name``, NaN position,
         or velocity/effort NaN for only some of the requested joints.
     """
-    names = list(msg.name)
+    return joint_sample(stamp_to_seconds(msg.header.stamp), tuple(msg.name),
+                        as_float64(msg.position), as_float64(msg.velocity),
+                        as_float64(msg.effort), joints)
+
+
+def joint_state_cdr_arrays(data: bytes | memoryview,
+                           joints: tuple[str, ...] | list[str]) -> JointSample:
+    """:func:`joint_state_arrays` of the message serialised in ``data`` (CDR bytes).
+
+    Read without a message object (``flexbeam_msgs_py.cdr.parse_joint_state``); bytes that
+    are not a plain little-endian JointState go through the generic deserialiser, which raises
+    the MessageError.
+    """
+    fields = cdr.parse_joint_state(data)
+    if fields is None:
+        return joint_state_arrays(deserialize(data, 'sensor_msgs/msg/JointState'), joints)
+    stamp_ns = fields.sec * _NS_PER_S + fields.nanosec
+    return joint_sample(stamp_ns / _NS_PER_S, fields.names, fields.position, fields.velocity,
+                        fields.effort, joints)
+
+
+@lru_cache(maxsize=64)
+def _joint_index(names: tuple[str, ...], joints: tuple[str, ...]) -> npt.NDArray[np.intp]:
+    # Where each requested joint is in the message (a recorded topic repeats one name list).
     if len(set(names)) != len(names):
-        raise MessageError(f'JointState names are not distinct: {names!r}')
+        raise MessageError(f'JointState names are not distinct: {list(names)!r}')
     missing = [joint for joint in joints if joint not in names]
     if missing:
         raise MessageError(f'JointState lacks joints {missing!r}: expected {list(joints)!r}, '
-                           f'got {names!r}')
+                           f'got {list(names)!r}')
     index = np.array([names.index(joint) for joint in joints], dtype=np.intp)
-    position = as_float64(msg.position)
+    index.setflags(write=False)
+    return index
+
+
+def joint_sample(
+    t: float,
+    names: tuple[str, ...],
+    position: FloatArray,
+    velocity: FloatArray,
+    effort: FloatArray,
+    joints: tuple[str, ...] | list[str],
+) -> JointSample:
+    """Apply the rules of :func:`joint_state_arrays` to the decoded fields of a JointState.
+
+    Parameters
+    ----------
+    t : float
+        header.stamp [s].
+    names : tuple of str
+        JointState.name.
+    position, velocity, effort : ndarray
+        The message's arrays (θ [rad], θ̇ [rad/s], τ [N m]; velocity and effort may be empty).
+    joints : sequence of str
+        The joints wanted, in model order.
+
+    Raises
+    ------
+    MessageError
+        As :func:`joint_state_arrays`.
+    """
+    index = _joint_index(names, tuple(joints))
     if position.size != len(names):
         raise MessageError(f'JointState has {len(names)} names but {position.size} positions')
     selected: dict[str, FloatArray | None] = {}
-    for key in ('velocity', 'effort'):
-        values = as_float64(getattr(msg, key))
+    for key, values in (('velocity', velocity), ('effort', effort)):
         if values.size == 0:
             selected[key] = None
             continue
@@ -202,13 +297,12 @@ def joint_state_arrays(msg: Any, joints: tuple[str, ...] | list[str]) -> JointSa
             raise MessageError(f'JointState has {len(names)} names but {values.size} {key} '
                                'values')
         picked = values[index]
-        nan = np.isnan(picked)
-        if nan.all():
+        if np.isnan(picked).all():
             selected[key] = None
             continue
         selected[key] = _finite(picked, f'JointState {key} of {list(joints)!r}')
     return JointSample(
-        t=stamp_to_seconds(msg.header.stamp),
+        t=t,
         position=_finite(position[index], f'JointState position of {list(joints)!r}'),
         velocity=selected['velocity'],
         effort=selected['effort'],
@@ -225,6 +319,11 @@ def effort_command_msg(tau: npt.ArrayLike) -> Any:
     cls = message_class('std_msgs/msg/Float64MultiArray')
     layout = message_class('std_msgs/msg/MultiArrayLayout')(dim=[], data_offset=0)
     return cls(layout=layout, data=float64_array(cls, _vector(tau, 'effort command')))
+
+
+def effort_command_cdr(tau: npt.ArrayLike) -> bytes:
+    """Return the CDR bytes of :func:`effort_command_msg` (τ [N m]) without the message."""
+    return cdr.float64_multi_array_cdr(_vector(tau, 'effort command'))
 
 
 def effort_command_array(msg: Any, n_joints: int) -> FloatArray | None:
