@@ -98,13 +98,15 @@ def test_stale_estimate_is_ignored() -> None:
 
 def test_matched_gravity_holds_the_hanging_beam_without_k3_action() -> None:
     # Beam weight on: at rest at θd with the beam's static sag, F̂ equals the static joint
-    # load, so the k3 term must vanish and τ = G + G_beam (model notes 4.1, 12 item 4).
+    # load, so the k3 term must vanish and τ = G + the weight's torque at the sag (model notes
+    # 4.1, 12 item 4).
     model, ctl = make('model.preset:=physical', 'controller.gravity:=matched')
     theta_d = ctl.theta_d
     static = ctl.static_joint_load(theta_d)
     assert np.linalg.norm(static) > 0.1  # the beam's weight is not negligible
     tau = ctl.torque(estimate(model, static), theta_d, np.array([0.2, 0.1, -0.3]))
-    expected = model.G(theta_d) + model.G_beam(theta_d) - ctl.k2 * np.array([0.2, 0.1, -0.3])
+    expected = (model.G(theta_d) + model.beam_weight_torque(theta_d)
+                - ctl.k2 * np.array([0.2, 0.1, -0.3]))
     np.testing.assert_allclose(tau, expected, rtol=1e-12, atol=1e-12)
 
 
@@ -130,6 +132,60 @@ def test_load_sensitivity_equals_paper_form() -> None:
     schur = full[:3, :3] - full[:3, 3:] @ full[3:, :3] / model.m_q
     expected = np.eye(3) - model.M(theta) @ np.linalg.inv(schur)
     np.testing.assert_allclose(ctl.load_sensitivity(theta, q), expected, atol=1e-12)
+
+
+def unit_torque_sensitivity(model: ArmBeamModel, theta: np.ndarray,
+                            q: np.ndarray) -> np.ndarray:
+    # The reference: F̂ at each unit torque through accelerations + root_loads, minus F̂(0).
+    x = model.state(theta, q)
+    zero, dq = np.zeros(3), np.zeros(model.n_modes)
+
+    def load(tau: np.ndarray) -> np.ndarray:
+        ddth, ddq = model.accelerations(theta, q, zero, dq, tau)
+        moment, shear = model.root_loads(x, ddth, ddq)
+        return np.asarray(model.F(theta, moment / model.EI, shear / model.EI))
+
+    return np.stack([load(unit) - load(zero) for unit in np.eye(3)], axis=1)
+
+
+@pytest.mark.parametrize('preset', ['paper', 'physical'])
+def test_load_sensitivity_equals_unit_torques_through_the_accelerations(preset: str) -> None:
+    # One solve with [I; 0] as right-hand sides gives the same J as four acceleration and
+    # root-load evaluations, also with the extra terms (mass matrix depending on q).
+    model, ctl = make(f'model.preset:={preset}')
+    rng = np.random.default_rng(4)
+    for _ in range(5):
+        theta = ctl.theta_d + rng.normal(scale=0.4, size=3)
+        q = rng.normal(scale=2e-3, size=model.n_modes)
+        expected = unit_torque_sensitivity(model, theta, q)
+        np.testing.assert_allclose(ctl.load_sensitivity(theta, q), expected,
+                                   rtol=0, atol=1e-10 * np.max(np.abs(expected)))
+
+
+def test_matched_gravity_rest_state_is_the_target() -> None:
+    # Physical preset, matched gravity, true states: the loop's rest state is θd itself (the
+    # weight's torque at the sag is compensated exactly). With G + G_beam of the undeformed
+    # beam, −g sin φ (p·q_static) [− ½ g cos φ q_staticᵀH0 q_static] ≈ 0.025 N m per joint was
+    # left over and the arm rested 2.5·10⁻³ rad away (measured 2.51·10⁻³).
+    from flexbeam_controller.damping_design import equilibrium
+
+    params = load_parameters(None, ['model.preset:=physical', 'controller.gravity:=matched',
+                                    'controller.k3:=[0.0, 0.0, 0.0]'])
+    model = ArmBeamModel(ModelParams.from_parameters(params, 'observer'))
+    n = model.n_dof
+
+    class UndeformedBeamWeight(Controller):
+        def gravity_torque(self, theta: np.ndarray) -> np.ndarray:
+            return np.asarray(self.model.G(theta) + self.model.G_beam(theta))
+
+    errors = []
+    for cls in (Controller, UndeformedBeamWeight):
+        ctl = cls(model, params)
+        x_eq = equilibrium(model, lambda x, c=ctl: c.law(
+            x[:3], x[n:n + 3], x[3:n], x[n + 3:], c.static_joint_load(x[:3])), ctl.theta_d)
+        errors.append(float(np.linalg.norm(x_eq[:3] - ctl.theta_d)))
+    assert errors[0] < 1e-9
+    assert errors[1] == pytest.approx(2.5e-3, rel=0.1)
 
 
 @pytest.mark.parametrize('form', ['norm', 'componentwise'])
@@ -203,7 +259,8 @@ def test_non_finite_angle_gives_zero_torque() -> None:
 def test_damping_term_ignores_the_static_sag() -> None:
     # Weighted design model: at rest at θd the beam hangs at q_static(θd) (≈ 7 mm in mode 1)
     # and F̂ is the static load. τ_b = −K_b [q̂ − q_static(θ); q̂̇] must vanish there, leaving
-    # τ = G + G_beam; on the full q̂ it was a bias of several N m (0.325 rad steady error).
+    # τ = G + beam_weight_torque; on the full q̂ it was a bias of several N m (0.325 rad
+    # steady error).
     model, ctl = make('model.preset:=physical', 'controller.gravity:=matched',
                       'controller.variant:=damping', 'controller.k3:=[0.0, 0.0, 0.0]')
     assert ctl.beam_gain is not None
@@ -213,12 +270,12 @@ def test_damping_term_ignores_the_static_sag() -> None:
     assert np.linalg.norm(ctl.beam_gain @ np.concatenate((sag, zero))) > 1.0
     rest = FakeEstimate(t=0.0, q=sag, dq=zero, joint_load=ctl.static_joint_load(theta_d))
     tau = ctl.torque(rest, theta_d, np.zeros(3))
-    np.testing.assert_allclose(tau, model.G(theta_d) + model.G_beam(theta_d), rtol=0,
-                               atol=1e-12)
+    np.testing.assert_allclose(tau, model.G(theta_d) + model.beam_weight_torque(theta_d),
+                               rtol=0, atol=1e-12)
     # Off rest the term acts on the beam's motion about the sag, as K_b [δq; q̂̇].
     dq = np.full(model.n_modes, 0.01)
     moving = FakeEstimate(t=1e-3, q=sag + 0.002, dq=dq, joint_load=rest.joint_load)
-    expected = (model.G(theta_d) + model.G_beam(theta_d)
+    expected = (model.G(theta_d) + model.beam_weight_torque(theta_d)
                 - ctl.beam_gain @ np.concatenate((np.full(model.n_modes, 0.002), dq)))
     np.testing.assert_allclose(ctl.torque(moving, theta_d, np.zeros(3)), expected, rtol=0,
                                atol=1e-12)

@@ -58,6 +58,7 @@ from numpy.typing import NDArray
 from flexbeam_sim.model import ArmBeamModel
 
 FloatArray = NDArray[np.float64]
+_ZERO3 = np.zeros(3)
 
 
 class BeamEstimate(Protocol):
@@ -82,7 +83,7 @@ class BeamEstimate(Protocol):
 
 def _vector(params: Mapping[str, Any], name: str) -> FloatArray:
     value = np.asarray(params[name], dtype=np.float64)
-    if value.shape != (3,) or not np.all(np.isfinite(value)):
+    if value.shape != (3,) or not np.isfinite(value).all():
         msg = f'parameter {name}: expected 3 finite numbers, got {params[name]!r}'
         raise ValueError(msg)
     return value
@@ -122,6 +123,7 @@ class Controller:
         self.k2 = _vector(params, 'controller.k2')
         self.k3 = _vector(params, 'controller.k3')
         self.limits = _vector(params, 'controller.torque_limits')
+        self._lower = -self.limits
         self.k3_form = str(params['controller.k3_form'])
         self.gravity = str(params['controller.gravity'])
         self.variant = str(params['controller.variant'])
@@ -152,10 +154,22 @@ class Controller:
             self.beam_gain = design_beam_gain(model, params)
         self.saturation_count = 0
         self.nonfinite_count = 0
+        self._static_key: bytes | None = None
+        self._static_q = np.zeros(model.n_modes)
+        # Right-hand sides [I; 0] of the unit torques (load_sensitivity).
+        self._unit_torques = np.zeros((model.n_dof, 3))
+        self._unit_torques[:3] = np.eye(3)
 
     def gravity_torque(self, theta: FloatArray) -> FloatArray:
         """
-        Gravity compensation: G(θ) (A19-A21), plus G_beam(θ) with ``gravity: matched``.
+        Gravity compensation: G(θ) (A19-A21), plus the beam's weight with ``gravity: matched``.
+
+        The beam's part is ``beam_weight_torque(θ, q_static(θ))`` = ∂U_weight/∂θ at the
+        locked static sag: G_beam(θ) of the undeformed beam − g sin φ (p·q_static) [− ½ g
+        cos φ q_staticᵀH0 q_static with stiffening] (model notes 4.1). At rest at θd in the
+        sag this is exactly what holds the arm still; G_beam alone left ≈ 0.025 N m per joint
+        unbalanced on the physical preset (a 2.5·10⁻³ rad steady error). A weightless design
+        model has no sag (q_static = 0), and the term reduces to G_beam(θ).
 
         Parameters
         ----------
@@ -169,15 +183,41 @@ class Controller:
         """
         g = self.model.G(theta)
         if self.gravity == 'matched':
-            g = g + self.model.G_beam(theta)
+            g = g + self.model.beam_weight_torque(theta, self.static_deflection(theta))
         return g
+
+    def static_deflection(self, theta: FloatArray) -> FloatArray:
+        """
+        q_static(θ): the locked static deflection under the beam's weight, 0 if weightless.
+
+        Several terms of one period need it at the same measured θ (gravity, F_static, the
+        damping term's q̂ − q_static), so the last result is kept and reused for an equal θ.
+
+        Parameters
+        ----------
+        theta : numpy.ndarray
+            θ [rad], shape (3,).
+
+        Returns
+        -------
+        numpy.ndarray
+            q_static [m], shape (N,) (do not modify: it may be returned again).
+        """
+        key = np.asarray(theta, dtype=np.float64).tobytes()
+        if key != self._static_key:
+            m = self.model
+            self._static_q = (m.locked_static_deflection(theta) if m.params.beam_weight
+                              else np.zeros(m.n_modes))
+            self._static_key = key
+        return self._static_q
 
     def static_joint_load(self, theta: FloatArray) -> FloatArray:
         """
         F at rest: the joint load of the beam hanging under its weight at pose θ.
 
         Force summation (``ArmBeamModel.root_loads``) with zero velocities and accelerations
-        and the locked static deflection; zero for a weightless design model.
+        and the locked static deflection; zero for a weightless design model (no weight in
+        the root loads).
 
         Parameters
         ----------
@@ -190,16 +230,21 @@ class Controller:
             F_static [N m], shape (3,).
         """
         m = self.model
-        x = m.state(theta, m.locked_static_deflection(theta))
-        moment, shear = m.root_loads(x, np.zeros(3), np.zeros(m.n_modes))
+        if not m.params.beam_weight:
+            return np.zeros(3)
+        x = m.state(theta, self.static_deflection(theta))
+        moment, shear = m.root_loads(x, _ZERO3, np.zeros(m.n_modes))
         return m.F(theta, moment / m.EI, shear / m.EI)
 
     def load_sensitivity(self, theta: FloatArray, q: FloatArray) -> FloatArray:
         """
         J = ∂F̂/∂τ: how the force-summation joint load responds to the joint torque.
 
-        The accelerations are affine in τ (M(x) ẍ = r + [τ; 0]) and the root loads linear in
-        the accelerations, so unit torques give J exactly (no difference step).
+        The accelerations are affine in τ (M(x) ẍ = r + [τ; 0]), so ∂ẍ/∂τ = M(x)⁻¹ [I; 0]:
+        one solve with the three unit torques as right-hand sides. The root loads are affine
+        in the accelerations and F (A16-A18) linear in them, so J follows exactly from the
+        root loads of those three columns minus the acceleration-free part (no difference
+        step). Evaluated at rest (θ̇ = q̇ = 0): the velocity terms do not depend on τ.
 
         Parameters
         ----------
@@ -215,16 +260,17 @@ class Controller:
         """
         m = self.model
         x = m.state(theta, q)
-        zero = np.zeros(3)
-        dq = np.zeros(m.n_modes)
-
-        def load(tau: FloatArray) -> FloatArray:
-            ddth, ddq = m.accelerations(theta, q, zero, dq, tau)
-            moment, shear = m.root_loads(x, ddth, ddq)
-            return m.F(theta, moment / m.EI, shear / m.EI)
-
-        base = load(zero)
-        return np.stack([load(unit) - base for unit in np.eye(3)], axis=1)
+        acc = np.linalg.solve(m.mass_matrix(theta, q), self._unit_torques).astype(np.float64)
+        base_moment, base_shear = m.root_loads(x, _ZERO3, np.zeros(m.n_modes))
+        loads = np.empty((2, 3))
+        for j in range(3):
+            moment, shear = m.root_loads(x, acc[:3, j], acc[3:, j])
+            loads[0, j] = moment - base_moment
+            loads[1, j] = shear - base_shear
+        # F(θ, u2, u3) is linear in the root curvature u2 and its slope u3: two columns.
+        load_map = np.stack((m.F(theta, 1.0, 0.0), m.F(theta, 0.0, 1.0)), axis=1) / m.EI
+        result: FloatArray = load_map @ loads
+        return result
 
     def law(self, theta: FloatArray, dtheta: FloatArray, q: FloatArray, dq: FloatArray,
             joint_load: FloatArray, load_sensitivity: FloatArray | None = None) -> FloatArray:
@@ -292,7 +338,7 @@ class Controller:
             [m], shape (N,).
         """
         if self.model.params.beam_weight:
-            result: FloatArray = q - self.model.locked_static_deflection(theta)
+            result: FloatArray = q - self.static_deflection(theta)
             return result
         return q
 
@@ -343,7 +389,7 @@ class Controller:
         theta = np.asarray(theta, dtype=np.float64)
         dtheta = np.asarray(dtheta, dtype=np.float64)
         stale = t is not None and t - estimate.t > self.timeout
-        if not np.all(np.isfinite(theta)):
+        if not np.isfinite(theta).all():
             # No torque law is defined without a finite angle (G(θ) itself is not).
             self.nonfinite_count += 1
             tau = np.zeros(3)
@@ -362,15 +408,16 @@ class Controller:
             sens = self.load_sensitivity(theta, estimate.q)
             free_load = estimate.joint_load - sens @ np.asarray(estimate_torque, dtype=np.float64)
             tau = self.law(theta, dtheta, estimate.q, estimate.dq, free_load, sens)
-        if not np.all(np.isfinite(tau)):
+        if not np.isfinite(tau).all():
             # A diverged estimate must not reach the actuators: fall back to the terms that
             # need no estimate, and to zero torque if even the measurement is not finite.
             self.nonfinite_count += 1
             tau = self._pd_gravity(theta, dtheta)
-            if not np.all(np.isfinite(tau)):
+            if not np.isfinite(tau).all():
                 tau = np.zeros(3)
-        clamped: FloatArray = np.clip(tau, -self.limits, self.limits)
-        if np.any(clamped != tau):
+        # minimum/maximum: np.clip's dispatch costs more than the clamp itself (3 values).
+        clamped: FloatArray = np.minimum(np.maximum(tau, self._lower), self.limits)
+        if (clamped != tau).any():
             self.saturation_count += 1
         return clamped
 
@@ -394,7 +441,7 @@ class Controller:
             ``gravity: matched`` on a weighted design model (F̂ is then the dynamic part,
             whose rest value is 0), the step from F̄ = 0.
         """
-        if not np.all(np.isfinite(joint_load)):
+        if not np.isfinite(joint_load).all():
             return joint_load
         restarted = self._filtered_time is not None and t < self._filtered_time
         self._filtered_time = t
