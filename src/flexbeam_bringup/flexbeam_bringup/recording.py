@@ -1,7 +1,8 @@
 """Recording of the embedded closed loop to a rosbag2 bag, one topic of the contract each.
 
 Every message is built by :mod:`flexbeam_msgs_py.conversions`, the functions the nodes publish
-with, and serialised to CDR once; the bytes written are the bytes a node would put on the wire.
+with, and serialised to CDR once (the full-rate ones packed straight to CDR by its ``*_cdr``
+builders, the same bytes); the bytes written are the bytes a node would put on the wire.
 Full-rate topics (JointState, command, clock, estimated joints) are written every control
 period, the field topics (beam clouds, tips, root wrenches) every ``field_stride`` periods.
 The bag is streamed (:class:`flexbeam_msgs_py.bag.BagWriter`), so memory does not grow with the
@@ -113,12 +114,26 @@ class Recorder:
         self.bag.write_raw(self._names[topic], conversions.seconds_to_ns(t), data)
         return data
 
+    def write_cdr(self, topic: topics.Topic, t: float, data: bytes) -> None:
+        """
+        Write already serialised CDR bytes on a contract topic at receive time t.
+
+        Parameters
+        ----------
+        topic : Topic
+            Contract topic.
+        t : float
+            Simulation time [s], the bag's receive time (and the message stamp).
+        data : bytes
+            A CDR message of ``topic.type`` (``flexbeam_msgs_py.conversions.*_cdr``).
+        """
+        self.bag.write_raw(self._names[topic], conversions.seconds_to_ns(t), data)
+
     def write_truth_joint_state(self, t: float, theta: FloatArray, dtheta: FloatArray,
                                 tau: FloatArray) -> None:
         """Write the true joint state on ``/flexbeam/truth/joint_states``."""
-        msg = conversions.joint_state_msg(t, self.joints, theta, dtheta, tau)
         self.bag.write_raw(self.TRUTH_JOINT_STATES, conversions.seconds_to_ns(t),
-                           serialize(msg, topics.JOINT_STATES.type))
+                           conversions.joint_state_cdr(t, self.joints, theta, dtheta, tau))
 
     def close(self) -> None:
         """Finish the bag (MCAP summary, metadata.yaml); idempotent and signal-safe."""

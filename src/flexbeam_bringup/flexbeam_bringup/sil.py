@@ -23,7 +23,11 @@ over ROS 2 (the command arrives while the plant is stepping). The run records th
 k = 0 … K (K = duration · rate), so the last sample is at t = duration.
 
 Recording: every contract topic (``flexbeam_msgs_py.topics``); the field topics every
-round(sim.rate_hz / sim.field_rate_hz) periods, the rest every period. SIGINT or SIGTERM stops
+round(sim.rate_hz / sim.field_rate_hz) periods, the rest every period. The plant's truth
+(``Plant.truth``: accelerations, force-summation root loads, the field) is evaluated at the
+field-rate periods only (every period when the controller is fed with the true beam state):
+the summary's |u(t,l)| is tracked every period, its peak root shear over the field-rate
+samples. SIGINT or SIGTERM stops
 the loop between two periods; the bag is then closed with every period simulated so far, the
 summary says ``interrupted`` and the exit code is 130 or 143.
 """
@@ -50,7 +54,6 @@ from flexbeam_bringup.summary import RunSummary, SummaryTracker
 from flexbeam_controller.controller import Controller
 from flexbeam_msgs_py import conversions, topics
 from flexbeam_msgs_py.cli_options import add_parameter_options, parameters_from_args
-from flexbeam_msgs_py.messages import deserialize, serialize
 from flexbeam_msgs_py.progress import ProgressBar
 from flexbeam_observer.estimate import Estimate
 from flexbeam_observer.observer import Observer
@@ -118,6 +121,9 @@ class ClosedLoop:
         self.stride = field_stride(self.rate_hz, float(params['sim.field_rate_hz']))
         self.sample_points = np.linspace(0.0, self.plant_model.l,
                                          int(params['beam.sample_points']))
+        # φ_j(1), as Plant.truth's tip: u(t, l) from the state every period.
+        self._tip_row = self.plant_model.modes.shape(1.0)[0]
+        self._n_dof = self.plant_model.n_dof
         _, theta0, _ = self.plant.measurement()
         if params['sim.no_command_torque'] == 'gravity':
             self.held = self.plant_model.G(theta0)
@@ -185,33 +191,37 @@ class ClosedLoop:
                               actuator_saturation_count=self.faults.actuation.saturated)
 
     def _sample(self, k: int, recorder: Recorder | None, tracker: SummaryTracker) -> None:
-        # Steps 1-3 of the module docstring at t_k, and the recording of that instant.
+        # Steps 1-3 of the module docstring at t_k, and the recording of that instant. The
+        # full-rate messages are packed straight to CDR (flexbeam_msgs_py.conversions: the
+        # same bytes as the message builders); the plant's truth (accelerations, root loads,
+        # field) is evaluated only at the field rate unless the controller is fed with it.
         t, theta, dtheta = self.plant.measurement()
         sample = self.faults.measurement.sample(t, theta, dtheta, self.held)
         measured: conversions.JointSample | None = None
         if sample is not None:
-            msg = conversions.joint_state_msg(sample.t, self.joints, sample.position,
-                                              sample.velocity, sample.effort)
-            data = (recorder.write(topics.JOINT_STATES, sample.t, msg) if recorder is not None
-                    else serialize(msg, topics.JOINT_STATES.type))
+            data = conversions.joint_state_cdr(sample.t, self.joints, sample.position,
+                                               sample.velocity, sample.effort)
+            if recorder is not None:
+                recorder.write_cdr(topics.JOINT_STATES, sample.t, data)
             # The observer reads what a subscriber would: the arrays decoded from the bytes.
-            measured = conversions.joint_state_arrays(
-                deserialize(data, topics.JOINT_STATES.type), self.joints)
+            measured = conversions.joint_state_cdr_arrays(data, self.joints)
             effort = measured.effort if measured.effort is not None else self.held
             self.estimate = self.observer.update(measured.t, measured.position,
                                                  measured.velocity, effort)
             self._estimate_torque = effort if self._last_effort is None else self._last_effort
             self._last_effort = effort
             if recorder is not None:
-                recorder.write(topics.ESTIMATE_JOINT_STATES, measured.t,
-                               conversions.joint_state_msg(measured.t, self.joints,
-                                                           self.estimate.theta,
-                                                           self.estimate.dtheta))
-        truth = self.plant.truth(self.sample_points)
+                recorder.write_cdr(topics.ESTIMATE_JOINT_STATES, measured.t,
+                                   conversions.joint_state_cdr(measured.t, self.joints,
+                                                               self.estimate.theta,
+                                                               self.estimate.dtheta))
+        at_field = k % self.stride == 0
+        truth = (self.plant.truth(self.sample_points)
+                 if at_field or self.beam_source == 'truth' else None)
         if self.estimate is not None and measured is not None:
             velocity = measured.velocity if measured.velocity is not None else \
                 self.estimate.dtheta
-            if self.beam_source == 'observer':
+            if truth is None or self.beam_source == 'observer':
                 beam: Estimate | TruthEstimate = self.estimate
                 used = self._estimate_torque
             else:
@@ -220,14 +230,20 @@ class ClosedLoop:
             self.command = self.controller.torque(beam, measured.position, velocity, t=t,
                                                   estimate_torque=used)
         if recorder is not None:
-            recorder.write(topics.EFFORT_COMMAND, t, conversions.effort_command_msg(self.command))
-            recorder.write(topics.CLOCK_TOPIC, t, conversions.clock_msg(t))
+            recorder.write_cdr(topics.EFFORT_COMMAND, t,
+                               conversions.effort_command_cdr(self.command))
+            recorder.write_cdr(topics.CLOCK_TOPIC, t, conversions.clock_cdr(t))
             if recorder.truth_joint_states:
                 recorder.write_truth_joint_state(t, theta, dtheta, self.held)
-            if k % self.stride == 0:
+            if truth is not None and at_field:
                 self._record_fields(recorder, t, truth)
-        tracker.observe(t, theta, None if self.estimate is None else self.estimate.theta,
-                        truth.tip, truth.root_shear)
+        theta_hat = None if self.estimate is None else self.estimate.theta
+        if truth is None:
+            # u(t, l) = Σ φ_j(1) q_j every period, without the rest of the truth.
+            tip = float(self._tip_row @ self.plant.state[3:self._n_dof])
+            tracker.observe(t, theta, theta_hat, tip, None)
+        else:
+            tracker.observe(t, theta, theta_hat, truth.tip, truth.root_shear)
 
     def _truth_estimate(self, t: float, theta: FloatArray, moment: float,
                         shear: float) -> TruthEstimate:

@@ -52,7 +52,8 @@ class RunSummary:
         Time from which |u(t, l)| stays below 1 mm up to the end [s] (0 if it never exceeds
         it; the end time if it is still above).
     max_root_shear_n : float
-        max over the run of |EI u'''(t, 0)| (force summation) [N].
+        max of |EI u'''(t, 0)| (force summation) over the samples of the field topics
+        (``sim.field_rate_hz``; every period when the controller is fed with the truth) [N].
     dropped_samples : int
         JointState samples lost to ``faults.*`` (0 without faults).
     actuator_saturation_count : int
@@ -128,7 +129,7 @@ class SummaryTracker:
         self._period = math.nan
 
     def observe(self, t: float, theta: FloatArray, theta_hat: FloatArray | None, tip: float,
-                root_shear: float) -> None:
+                root_shear: float | None) -> None:
         """
         Record the state at one sampling instant.
 
@@ -142,8 +143,8 @@ class SummaryTracker:
             Observer's joint angles θ̂ [rad]; None before the first estimate.
         tip : float
             True tip deflection u(t, l) [m].
-        root_shear : float
-            True root shear EI u'''(t, 0) [N].
+        root_shear : float or None
+            True root shear EI u'''(t, 0) [N]; None when not evaluated at this instant.
         """
         if self._steps > 0 and math.isnan(self._period):
             self._period = t - self._t
@@ -152,11 +153,15 @@ class SummaryTracker:
         self._max_tip = max(self._max_tip, self._last_tip)
         if self._last_tip >= TIP_SETTLE_THRESHOLD_M:
             self._last_above = t
-        self._max_shear = max(self._max_shear, abs(root_shear))
-        self._last_error = float(np.linalg.norm(theta - self._theta_d))
+        if root_shear is not None:
+            self._max_shear = max(self._max_shear, abs(root_shear))
+        # sqrt(d·d) is what numpy.linalg.norm computes for a vector, without its overhead.
+        error = theta - self._theta_d
+        self._last_error = math.sqrt(float(error @ error))
         if theta_hat is None:
             return
-        self._last_observer_error = float(np.linalg.norm(theta_hat - theta))
+        error = theta_hat - theta
+        self._last_observer_error = math.sqrt(float(error @ error))
         # The first sample at or after 4 s (the sampling grid hits 4 s up to round-off).
         if self._observer_error_4s is None and t >= OBSERVER_CHECK_TIME_S - 1e-9:
             self._observer_error_4s = self._last_observer_error

@@ -332,6 +332,33 @@ def _joint_state_offsets(data: bytes | memoryview) -> _JointStateLayout | None:
     return frame_id, names, arrays
 
 
+# Layouts of the JointStates read so far, by message length, with the bytes that fix them
+# (frame, names, array counts): a topic repeats one layout, so a message whose bytes there
+# equal the cached ones has the cached offsets, and only the first one is walked field by field.
+_READ_LAYOUTS: dict[int, tuple[tuple[tuple[int, int, bytes], ...], _JointStateLayout]] = {}
+_MAX_READ_LAYOUTS = 64
+
+
+def _cached_joint_state_offsets(data: bytes | memoryview) -> _JointStateLayout | None:
+    size = len(data)
+    cached = _READ_LAYOUTS.get(size)
+    if cached is not None:
+        checks, layout = cached
+        if all(data[start:end] == fixed for start, end, fixed in checks):
+            return layout
+    layout = _joint_state_offsets(data)
+    if layout is not None and (size in _READ_LAYOUTS or len(_READ_LAYOUTS) < _MAX_READ_LAYOUTS):
+        # Everything but the stamp (bytes 4-12) and the doubles is fixed by the layout.
+        bounds = [12]
+        for offset, count in layout[2]:
+            bounds += [offset, offset + 8 * count]
+        bounds.append(size)
+        checks = tuple((start, end, bytes(data[start:end]))
+                       for start, end in zip(bounds[::2], bounds[1::2], strict=True))
+        _READ_LAYOUTS[size] = (checks, layout)
+    return layout
+
+
 def parse_joint_state(data: bytes | memoryview) -> JointStateFields | None:
     """
     Read a ``sensor_msgs/msg/JointState`` from CDR bytes without a message object.
@@ -348,7 +375,7 @@ def parse_joint_state(data: bytes | memoryview) -> JointStateFields | None:
         bytes are not a complete little-endian JointState (the generic deserialiser then says
         why).
     """
-    layout = _joint_state_offsets(data)
+    layout = _cached_joint_state_offsets(data)
     if layout is None:
         return None
     frame_id, names, arrays = layout

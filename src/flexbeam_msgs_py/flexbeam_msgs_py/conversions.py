@@ -240,9 +240,17 @@ def joint_state_cdr_arrays(data: bytes | memoryview,
     fields = cdr.parse_joint_state(data)
     if fields is None:
         return joint_state_arrays(deserialize(data, 'sensor_msgs/msg/JointState'), joints)
-    stamp_ns = fields.sec * _NS_PER_S + fields.nanosec
-    return joint_sample(stamp_ns / _NS_PER_S, fields.names, fields.position, fields.velocity,
-                        fields.effort, joints)
+    t = (fields.sec * _NS_PER_S + fields.nanosec) / _NS_PER_S
+    n = len(fields.names)
+    if fields.position.size == fields.velocity.size == fields.effort.size == n:
+        # All three arrays present: one selection and one finiteness check for the common
+        # case; anything else takes joint_sample's rules (which name what is wrong).
+        picked = np.array((fields.position, fields.velocity, fields.effort))[
+            :, _joint_index(fields.names, tuple(joints))]
+        if np.isfinite(picked).all():
+            return JointSample(t=t, position=picked[0], velocity=picked[1], effort=picked[2])
+    return joint_sample(t, fields.names, fields.position, fields.velocity, fields.effort,
+                        joints)
 
 
 @lru_cache(maxsize=64)
