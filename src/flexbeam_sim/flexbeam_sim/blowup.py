@@ -13,7 +13,9 @@ Two symptoms are checked after every step:
   long before the state overflows.
 
 The energy check needs one energy evaluation, so it runs every ``energy_every`` steps; the work
-is accumulated every step (one dot product), and the finiteness check runs every step.
+is accumulated every step (one dot product), and the finiteness check runs every step. On the
+plant's compiled path the kernel does the finiteness check, the work and the energy in the
+period's call and hands them to `BlowupMonitor.record` (same balance, same messages).
 """
 
 from __future__ import annotations
@@ -71,6 +73,11 @@ class BlowupMonitor:
         self._theta: FloatArray | None = None
 
     @property
+    def energy_function(self) -> Callable[[FloatArray], float]:
+        """The energy E(x) [J] the balance uses."""
+        return self._energy
+
+    @property
     def work(self) -> float:
         """Work done by the joint torques so far, Σ τ·Δθ [J]."""
         return self._work
@@ -101,13 +108,46 @@ class BlowupMonitor:
         with np.errstate(over='ignore', invalid='ignore'):
             step_work = float(np.dot(np.asarray(tau, dtype=np.float64), theta - self._theta))
         self._theta = theta.copy()
+        self.record(t, x, step_work)
+
+    def record(self, t: float, state: FloatArray, step_work: float,
+               energy: float | None = None) -> None:
+        """Book one step whose state the caller has checked to be finite.
+
+        The plant's fast path: the compiled period (`FixedStepIntegrator.advance`) checks
+        finiteness and computes the work and the energy itself. Use either `check` or this
+        method for one run (`check` tracks θ for the work, this one does not).
+
+        Parameters
+        ----------
+        t : float
+            Time reached [s].
+        state : numpy.ndarray
+            The finite state x(t), for E(x) when it is due and ``energy`` is None.
+        step_work : float
+            Work of the held torque over the step, τ·(θ(t) − θ(t − h)) [J].
+        energy : float, optional
+            E(x(t)) [J] if the caller has it (the monitor's own energy function otherwise).
+
+        Raises
+        ------
+        PlantBlowupError
+            E grew beyond the work of τ and the tolerance.
+        """
         self._work += step_work
         self._abs_work += abs(step_work)
         self._steps += 1
         if self._steps % self._every:
             return
-        with np.errstate(over='ignore', invalid='ignore'):
-            energy = float(self._energy(x))
+        if energy is None:
+            with np.errstate(over='ignore', invalid='ignore'):
+                energy = float(self._energy(state))
+        self._balance(t, energy)
+
+    def _balance(self, t: float, energy: float) -> None:
+        if self._e0 is None:
+            msg = 'BlowupMonitor.start was not called'
+            raise RuntimeError(msg)
         change = energy - self._e0
         excess = change - self._work
         bound = self._atol + self._rtol * (abs(change) + self._abs_work)
@@ -122,12 +162,13 @@ class BlowupMonitor:
 
     @staticmethod
     def _finite(t: float, state: ArrayLike) -> FloatArray:
+        # Raises, naming the entries, when the state is not finite.
         x = np.asarray(state, dtype=np.float64)
+        if np.isfinite(x).all():
+            return x
         bad = np.flatnonzero(~np.isfinite(x))
-        if bad.size:
-            msg = (
-                f'plant blew up at t = {t:.6f} s: state entries {bad[:8].tolist()} are not '
-                f'finite ({x[bad[:8]].tolist()}); stopping instead of publishing them'
-            )
-            raise PlantBlowupError(msg)
-        return x
+        msg = (
+            f'plant blew up at t = {t:.6f} s: state entries {bad[:8].tolist()} are not '
+            f'finite ({x[bad[:8]].tolist()}); stopping instead of publishing them'
+        )
+        raise PlantBlowupError(msg)

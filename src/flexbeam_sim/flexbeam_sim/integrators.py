@@ -104,9 +104,10 @@ class FixedStepIntegrator:
     ----------
     substeps : int
         Number n of RK4 sub-steps per period.
-    kernel : callable or None
-        The compiled period (`flexbeam_sim.model.compiled.period_kernel`) used by `step`, or
-        None (numpy path: no numba, ``FLEXBEAM_COMPILED=0``, floating-frame/stiffening terms).
+    kernel : flexbeam_sim.model.compiled.PeriodKernel or None
+        The compiled period (`flexbeam_sim.model.compiled.period_kernel`) used by `step` and
+        `advance`, or None (numpy path: no numba, ``FLEXBEAM_COMPILED=0``, floating-frame or
+        stiffening terms).
     omega_max : float
         Bound on the highest linearised frequency [rad/s].
     """
@@ -141,10 +142,46 @@ class FixedStepIntegrator:
         Returns
         -------
         numpy.ndarray
-            State at t + dt.
+            State at t + dt (a new array; x is unchanged).
         """
         if self.kernel is not None:
             return self.kernel(x, tau, self.h, self.substeps)
+        return self._numpy_period(x, tau)
+
+    def advance(self, x: FloatArray, tau: FloatArray, info: FloatArray) -> None:
+        """
+        Advance x in place by one period dt with τ held, and report on the new state.
+
+        The plant's hot path: on the compiled path one call does the period and the blow-up
+        bookkeeping (`flexbeam_sim.model.compiled.PeriodKernel.advance`), with no allocation.
+
+        Parameters
+        ----------
+        x : numpy.ndarray
+            State [θ, q, θ̇, q̇], C-contiguous float64, overwritten with x(t + dt).
+        tau : numpy.ndarray
+            Joint torques τ [N m], C-contiguous float64, shape (3,), held over the period.
+        info : numpy.ndarray
+            Output, shape (3,): [status, W, E]. status 1: x(t + dt) finite; 0: not finite;
+            −1: τ not finite (x untouched). W = τ·(θ(t + dt) − θ(t)) [J], the exact work of the
+            held torque. E = E(x(t + dt)) [J] on the compiled path when status is 1, NaN on
+            the numpy path (a full model evaluation; `BlowupMonitor.record` computes it when
+            it is due).
+        """
+        if self.kernel is not None:
+            self.kernel.advance(x, tau, info, self.h, self.substeps)
+            return
+        if not np.isfinite(tau).all():
+            info[0] = -1.0
+            return
+        theta = x[:3].copy()
+        with np.errstate(over='ignore', invalid='ignore'):
+            x[:] = self._numpy_period(x, tau)
+            info[1] = float(tau @ (x[:3] - theta))
+        info[0] = 1.0 if np.isfinite(x).all() else 0.0
+        info[2] = np.nan
+
+    def _numpy_period(self, x: FloatArray, tau: FloatArray) -> FloatArray:
         rhs = self.model.rhs
 
         def f(y: FloatArray) -> FloatArray:

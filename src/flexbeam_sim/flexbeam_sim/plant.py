@@ -16,6 +16,7 @@ from flexbeam_sim.model import ArmBeamModel, ModelParams
 FloatArray = NDArray[np.float64]
 
 PAPER_INITIAL_POSITIONS = (2.2, 1.7, 0.2)
+_FLOAT64 = np.dtype(np.float64)
 
 
 @dataclass(frozen=True)
@@ -78,7 +79,7 @@ class Plant:
     t : float
         Simulated time [s].
     state : numpy.ndarray
-        x = [θ, q, θ̇, q̇].
+        x = [θ, q, θ̇, q̇], updated in place by `step`.
     tau : numpy.ndarray
         The torque held over the last step [N m].
     """
@@ -107,7 +108,13 @@ class Plant:
         self.t = 0.0
         self.tau = np.zeros(3)
         self.blowup = BlowupMonitor(model.energy) if blowup is None else blowup
-        self.blowup.start(self.t, self.state)
+        self.blowup.start(self.t, self._x)
+        # [status, work, energy] of the last period, written by the integrator (no allocation).
+        self._info = np.zeros(3)
+        # The compiled period computes E(x) too; the monitor may take it if it uses this
+        # model's energy (a caller's monitor with another energy function computes its own).
+        self._kernel_energy = (self.integrator.kernel is not None
+                               and self.blowup.energy_function == model.energy)
         # truth() is called every period with the same abscissae: Φ(r_k) and the tip row
         # φ_j(1) are evaluated once, not per call (docs/performance.md).
         self._shape_key: bytes | None = None
@@ -146,26 +153,75 @@ class Plant:
                    tip0=float(params.get('sim.initial_tip_deflection', 0.0)),
                    blowup=monitor)
 
+    @property
+    def state(self) -> FloatArray:
+        """The state x = [θ, q, θ̇, q̇], updated in place by `step` (copy it to keep one)."""
+        return self._x
+
+    @state.setter
+    def state(self, value: ArrayLike) -> None:
+        x = np.array(value, dtype=np.float64)
+        if x.shape != (self.model.n_state,):
+            msg = f'state: expected shape ({self.model.n_state},), got {x.shape}'
+            raise ValueError(msg)
+        # A C-contiguous float64 copy: the compiled period writes into it unchecked.
+        self._x = x
+
     def step(self, tau: ArrayLike) -> None:
         """
         Advance one period 1/rate_hz with τ held.
 
+        One compiled call per period when numba is installed: the RK4 sub-steps, the torque
+        and state finiteness checks, the work of τ and the energy
+        (`FixedStepIntegrator.advance`); `BlowupMonitor.record` books the energy balance.
+
         Parameters
         ----------
         tau : array_like
-            Joint torques τ [N m], shape (3,).
+            Joint torques τ [N m], shape (3,). A C-contiguous float64 array is held as given
+            (`tau` is that array); anything else is converted first.
 
         Raises
         ------
+        ValueError
+            τ is not three finite numbers.
         flexbeam_sim.blowup.PlantBlowupError
             The state became non-finite or gained energy the torques did not supply.
         """
-        self.tau = _vector('tau', tau)
-        self.state = self.integrator.step(self.state, self.tau)
+        if not (type(tau) is np.ndarray and tau.dtype is _FLOAT64 and tau.shape == (3,)
+                and tau.flags.c_contiguous):
+            tau = np.ascontiguousarray(_vector('tau', tau))
+        info = self._info
+        self.integrator.advance(self._x, tau, info)
+        status, work, energy = info.tolist()
+        if status < 0.0:
+            _vector('tau', tau)  # raises, naming the torque
+        self.tau = tau
         self._steps += 1
         # t from the step count, not by summing dt, so stamps stay exact multiples of dt.
         self.t = self._steps * self.dt
-        self.blowup.check(self.t, self.state, self.tau)
+        if status == 0.0:
+            self.blowup.check(self.t, self._x, tau)  # raises, naming the non-finite entries
+        self.blowup.record(self.t, self._x, work, energy if self._kernel_energy else None)
+
+    def tip_deflection(self) -> float:
+        """Return u(t, l) = Σ φ_j(1) q_j [m] of the current state (φ_j(1) cached)."""
+        return float(self._tip_row @ self._x[3:self.model.n_dof])
+
+    def root_loads(self) -> tuple[float, float]:
+        """
+        Return EI u''(t, 0) [N m] and EI u'''(t, 0) [N] of the current state under the held τ.
+
+        Force summation with the accelerations of eq. 11 (`ArmBeamModel.root_loads`; the
+        numbers of `truth` to round-off), compiled when the period is.
+        """
+        kernel = self.integrator.kernel
+        if kernel is not None:
+            return kernel.root_loads(self._x, self.tau)
+        m, x = self.model, self._x
+        n = m.n_dof
+        ddth, ddq = m.accelerations(x[:3], x[3:n], x[n:n + 3], x[n + 3:], self.tau)
+        return m.root_loads(x, ddth, ddq)
 
     def measurement(self) -> tuple[float, FloatArray, FloatArray]:
         """Return (t [s], θ [rad], θ̇ [rad/s]) of the current state (copies)."""

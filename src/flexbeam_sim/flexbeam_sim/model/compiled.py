@@ -18,6 +18,7 @@ machine; later processes load the cache in ≈ 2 s including ``import numba``).
 from __future__ import annotations
 
 from collections.abc import Callable
+import functools
 import os
 from typing import TYPE_CHECKING, Any
 
@@ -28,7 +29,6 @@ if TYPE_CHECKING:
     from flexbeam_sim.model.arm_beam import ArmBeamModel
 
 FloatArray = NDArray[np.float64]
-Kernel = Callable[[FloatArray, FloatArray, float, int], FloatArray]
 
 # Layout of the scalar constants vector handed to the kernel.
 _SCALARS = ('L1', 'L2', 'L3', 'L2g', 'L3g', 'm2', 'm3', 'rho', 'l', 'g', 'm0', 'S1', 'J',
@@ -45,10 +45,13 @@ def _rhs_scalar(x: Any, tau: Any, c: Any, mu: Any, mu1: Any, p: Any, h: Any, k: 
     nd = 3 + nm
     t1, t2, t3 = x[0], x[1], x[2]
     d1, d2, d3 = x[nd], x[nd + 1], x[nd + 2]
-    s2, s3, s23 = np.sin(t2), np.sin(t3), np.sin(t2 + t3)
-    c2, c3, c23 = np.cos(t2), np.cos(t3), np.cos(t2 + t3)
-    pc1, pc2, pc3 = np.cos(t1), np.cos(t1 + t2), np.cos(t1 + t2 + t3)
-    sphi = np.sin(t1 + t2 + t3)
+    # Six sin/cos calls, the sums by the addition theorems: the calls are a fifth of the cost.
+    s1_, pc1 = np.sin(t1), np.cos(t1)
+    s2, s3 = np.sin(t2), np.sin(t3)
+    c2, c3 = np.cos(t2), np.cos(t3)
+    s23, c23 = s2 * c3 + c2 * s3, c2 * c3 - s2 * s3
+    s12, pc2 = s1_ * c2 + pc1 * s2, pc1 * c2 - s1_ * s2
+    sphi, pc3 = s12 * c3 + pc2 * s3, pc2 * c3 - s12 * s3
     # α̃, β
     a3 = l3
     a2 = l2 * c3 + a3
@@ -98,7 +101,8 @@ def _rhs_scalar(x: Any, tau: Any, c: Any, mu: Any, mu1: Any, p: Any, h: Any, k: 
     r1 = (tau[0] - g1 - (c11 * d1 + c12 * d2 + c13 * d3) - pdq * wv1 - (rig_a * a1 + rig_1))
     r2 = (tau[1] - g2 - (c21 * d1 + c22 * d2 + c23_ * d3) - pdq * wv2 - (rig_a * a2 + rig_1))
     r3 = (tau[2] - g3 - (c31 * d1 + c32 * d2 + c33 * d3) - pdq * wv3 - (rig_a * a3 + rig_1))
-    r_q = np.empty(nm)
+    # r_q lives in the q̈ slots of ``out`` (no allocation per call; ``out`` must not alias x).
+    r_q = out[nd + 3:]
     for j in range(nm):
         r_q[j] = -ald_v * p[j] - k[j] * x[3 + j]
         r_q[j] -= damping[j] * x[nd + 3 + j]
@@ -153,16 +157,129 @@ def _rhs_scalar(x: Any, tau: Any, c: Any, mu: Any, mu1: Any, p: Any, h: Any, k: 
     ald = a1 * dd1 + a2 * dd2 + a3 * dd3
     sdd = dd1 + dd2 + dd3
     for j in range(nm):
-        out[nd + 3 + j] = (r_q[j] - ald * p[j] - sdd * h[j]) / mq
+        r_q[j] = (r_q[j] - ald * p[j] - sdd * h[j]) / mq
 
 
-def _rk4_period(x0: Any, tau: Any, h: float, substeps: int, c: Any, mu: Any, mu1: Any, p: Any,
-                hv: Any, k: Any, damping: Any, beam_weight: bool) -> Any:
-    # integrators.rk4_step, n times: x + h/6 (k1 + 2(k2 + k3) + k4).
-    size = x0.shape[0]
-    x = x0.copy()
-    k1, k2, k3, k4 = np.empty(size), np.empty(size), np.empty(size), np.empty(size)
-    y = np.empty(size)
+def _energy_scalar(x: Any, c: Any, mu: Any, mu1: Any, p: Any, h: Any, k: Any,
+                   beam_weight: bool) -> float:
+    # ArmBeamModel.energy for paper kinematics: T = ½ẋᵀM(x)ẋ with M_θθ = M_links + m0 ββᵀ
+    # + m0 α̃α̃ᵀ + S1(α̃1ᵀ + 1α̃ᵀ) + J 11ᵀ, M_θq = α̃pᵀ + 1hᵀ, M_qq = m_q I, written in the
+    # scalars a = α̃·θ̇, b = β·θ̇, w = 1·θ̇; U = link gravity + ½Σ K_j q_j² (+ beam weight).
+    l1, l2, l3, g, m0, s1, jj, mq = c[0], c[1], c[2], c[9], c[10], c[11], c[12], c[13]
+    nm = p.shape[0]
+    nd = 3 + nm
+    t1, t2, t3 = x[0], x[1], x[2]
+    d1, d2, d3 = x[nd], x[nd + 1], x[nd + 2]
+    s1_, pc1 = np.sin(t1), np.cos(t1)
+    s2, s3 = np.sin(t2), np.sin(t3)
+    c2, c3 = np.cos(t2), np.cos(t3)
+    s23, c23 = s2 * c3 + c2 * s3, c2 * c3 - s2 * s3
+    s12, pc2 = s1_ * c2 + pc1 * s2, pc1 * c2 - s1_ * s2
+    sphi, pc3 = s12 * c3 + pc2 * s3, pc2 * c3 - s12 * s3
+    a3 = l3
+    a2 = l2 * c3 + a3
+    a1 = l1 * c23 + a2
+    b2 = l2 * s3
+    b1 = l1 * s23 + b2
+    a12, a13, a23 = mu[1] * c2, mu[2] * c23, mu[4] * c3
+    l33 = mu[5]
+    l23 = a23 + mu[5]
+    l22 = mu[3] + 2.0 * a23 + mu[5]
+    l13 = a13 + l23
+    l12 = a12 + a13 + l22
+    l11 = mu[0] + 2.0 * (a12 + a13) + l22
+    links = (l11 * d1 * d1 + l22 * d2 * d2 + l33 * d3 * d3
+             + 2.0 * (l12 * d1 * d2 + l13 * d1 * d3 + l23 * d2 * d3))
+    a = a1 * d1 + a2 * d2 + a3 * d3
+    b = b1 * d1 + b2 * d2
+    w = d1 + d2 + d3
+    pdq = 0.0
+    hdq = 0.0
+    dqdq = 0.0
+    strain = 0.0
+    pq = 0.0
+    for j in range(nm):
+        qj, dqj = x[3 + j], x[nd + 3 + j]
+        pdq += p[j] * dqj
+        hdq += h[j] * dqj
+        dqdq += dqj * dqj
+        strain += k[j] * qj * qj
+        pq += p[j] * qj
+    kinetic = (0.5 * (links + m0 * (a * a + b * b) + jj * w * w + mq * dqdq) + s1 * a * w
+               + a * pdq + w * hdq)
+    potential = g * (mu1[0] * s1_ + mu1[1] * s12 + mu1[2] * sphi) + 0.5 * strain
+    if beam_weight:
+        p3y = l1 * s1_ + l2 * s12 + l3 * sphi
+        potential += g * (m0 * p3y + s1 * sphi + pc3 * pq)
+    result: float = kinetic + potential
+    return result
+
+
+def _root_loads_scalar(x: Any, tau: Any, c: Any, mu: Any, mu1: Any, p: Any, h: Any, k: Any,
+                       damping: Any, beam_weight: bool, acc: Any) -> tuple[float, float]:
+    # ArmBeamModel.root_loads for paper kinematics, with θ̈, q̈ of ``_rhs`` (into acc):
+    # EI u'''(0) = m0 α̃·θ̈ + S1 Σθ̈ + m0 α̃̇·θ̇ + p·q̈ [+ m0 g cos φ], and
+    # −EI u''(0) = S1 α̃·θ̈ + J Σθ̈ + S1 α̃̇·θ̇ + h·q̈ [+ S1 g cos φ].
+    _rhs(x, tau, c, mu, mu1, p, h, k, damping, beam_weight, acc)
+    l1, l2, l3, g, m0, s1, jj = c[0], c[1], c[2], c[9], c[10], c[11], c[12]
+    nm = p.shape[0]
+    nd = 3 + nm
+    t2, t3 = x[1], x[2]
+    d1, d2, d3 = x[nd], x[nd + 1], x[nd + 2]
+    s3, c3 = np.sin(t3), np.cos(t3)
+    s23, c23 = np.sin(t2 + t3), np.cos(t2 + t3)
+    a3 = l3
+    a2 = l2 * c3 + a3
+    a1 = l1 * c23 + a2
+    ad2 = -l2 * s3 * d3
+    ad1 = -l1 * s23 * (d2 + d3) + ad2
+    ald_v = ad1 * d1 + ad2 * d2
+    dd1, dd2, dd3 = acc[nd], acc[nd + 1], acc[nd + 2]
+    al_acc = a1 * dd1 + a2 * dd2 + a3 * dd3
+    w_acc = dd1 + dd2 + dd3
+    pdd = 0.0
+    hdd = 0.0
+    for j in range(nm):
+        pdd += p[j] * acc[nd + 3 + j]
+        hdd += h[j] * acc[nd + 3 + j]
+    shear = m0 * al_acc + s1 * w_acc + m0 * ald_v + pdd
+    moment = s1 * al_acc + jj * w_acc + s1 * ald_v + hdd
+    if beam_weight:
+        cphi = np.cos(x[0] + t2 + t3)
+        shear += m0 * g * cphi
+        moment += s1 * g * cphi
+    return -moment, shear
+
+
+# Packed constants (one kernel argument): the scalars, μ (6), μ1 (3), the beam-weight switch,
+# then p, h, K and the modal damping, N each.
+_MU = len(_SCALARS)
+_MU1, _WEIGHT, _MODES = _MU + 6, _MU + 9, _MU + 10
+
+
+def _unpack_consts(consts: Any) -> tuple[Any, ...]:
+    nm = (consts.shape[0] - _MODES) // 4
+    m = _MODES
+    return (consts[:_MU], consts[_MU:_MU1], consts[_MU1:_WEIGHT], consts[m:m + nm],
+            consts[m + nm:m + 2 * nm], consts[m + 2 * nm:m + 3 * nm],
+            consts[m + 3 * nm:m + 4 * nm], consts[_WEIGHT] != 0.0)
+
+
+def _advance_period(consts: Any, work: Any, x: Any, tau: Any, info: Any, h: float,
+                    substeps: int) -> None:
+    # One period in place: n RK4 sub-steps (integrators.rk4_step: x + h/6 (k1 + 2(k2 + k3)
+    # + k4)), then the blow-up bookkeeping of BlowupMonitor on the new state, so that the
+    # plant needs a single compiled call per period. info = [status, τ·Δθ, E(x)]: status 1
+    # finite, 0 not finite, −1 τ not finite (x untouched); E only for a finite state.
+    for i in range(3):
+        if not np.isfinite(tau[i]):
+            info[0] = -1.0
+            return
+    c, mu, mu1, p, hv, k, damping, beam_weight = _unpack(consts)
+    size = x.shape[0]
+    k1, k2, k3 = work[:size], work[size:2 * size], work[2 * size:3 * size]
+    k4, y = work[3 * size:4 * size], work[4 * size:5 * size]
+    th1, th2, th3 = x[0], x[1], x[2]
     for _ in range(substeps):
         _rhs(x, tau, c, mu, mu1, p, hv, k, damping, beam_weight, k1)
         for i in range(size):
@@ -176,7 +293,30 @@ def _rk4_period(x0: Any, tau: Any, h: float, substeps: int, c: Any, mu: Any, mu1
         _rhs(y, tau, c, mu, mu1, p, hv, k, damping, beam_weight, k4)
         for i in range(size):
             x[i] = x[i] + (h / 6.0) * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
-    return x
+    finite = True
+    for i in range(size):
+        if not np.isfinite(x[i]):
+            finite = False
+    # The work of the held torque over the period is exact: W = τ·(θ(t+dt) − θ(t)).
+    info[1] = tau[0] * (x[0] - th1) + tau[1] * (x[1] - th2) + tau[2] * (x[2] - th3)
+    if finite:
+        info[0] = 1.0
+        info[2] = _energy(x, c, mu, mu1, p, hv, k, beam_weight)
+    else:
+        info[0] = 0.0
+
+
+def _energy_packed(consts: Any, x: Any) -> float:
+    c, mu, mu1, p, hv, k, _, beam_weight = _unpack(consts)
+    result: float = _energy(x, c, mu, mu1, p, hv, k, beam_weight)
+    return result
+
+
+def _root_loads_packed(consts: Any, work: Any, x: Any, tau: Any) -> tuple[float, float]:
+    c, mu, mu1, p, hv, k, damping, beam_weight = _unpack(consts)
+    result: tuple[float, float] = _root_loads(x, tau, c, mu, mu1, p, hv, k, damping,
+                                              beam_weight, work[:x.shape[0]])
+    return result
 
 
 def available() -> bool:
@@ -192,20 +332,40 @@ def available() -> bool:
 
 _COMPILED: dict[str, Any] = {}
 
+# Explicit signatures: compiled (or loaded from the cache) once, and called through their
+# entry points, which skip numba's per-call type dispatch (≈ 0.5 µs of a ≈ 6 µs period).
+_F64 = 'float64[::1]'
+_SIGNATURES = {
+    'advance': f'void({_F64}, {_F64}, {_F64}, {_F64}, {_F64}, float64, int64)',
+    'energy': f'float64({_F64}, {_F64})',
+    'root_loads': f'UniTuple(float64, 2)({_F64}, {_F64}, {_F64}, {_F64})',
+}
 
-def _compiled() -> tuple[Any, Any]:
+
+def _compiled() -> dict[str, Any]:
     if not _COMPILED:
         from numba import njit
 
-        global _rhs
+        # The compiled callees are bound to these module names before their callers compile.
+        global _rhs, _energy, _unpack, _root_loads
         _rhs = njit(cache=True)(_rhs_scalar)
+        _energy = njit(cache=True)(_energy_scalar)
+        _unpack = njit(cache=True)(_unpack_consts)
+        _root_loads = njit(cache=True)(_root_loads_scalar)
         _COMPILED['rhs'] = _rhs
-        _COMPILED['period'] = njit(cache=True)(_rk4_period)
-    return _COMPILED['rhs'], _COMPILED['period']
+        for name, function in (('advance', _advance_period), ('energy', _energy_packed),
+                               ('root_loads', _root_loads_packed)):
+            dispatcher = njit(_SIGNATURES[name], cache=True)(function)
+            overload = dispatcher.overloads[dispatcher.signatures[0]]
+            _COMPILED[name] = getattr(overload, 'entry_point', dispatcher)
+    return _COMPILED
 
 
-# The name the RK4 loop calls; the compiled function once `_compiled` has run.
+# The names the compiled callers call; the compiled functions once `_compiled` has run.
 _rhs = _rhs_scalar
+_energy = _energy_scalar
+_unpack = _unpack_consts
+_root_loads = _root_loads_scalar
 
 
 def _constants(model: ArmBeamModel) -> tuple[FloatArray, ...]:
@@ -217,6 +377,27 @@ def _constants(model: ArmBeamModel) -> tuple[FloatArray, ...]:
             np.asarray(model.K, dtype=float), damping)
 
 
+def packed_constants(model: ArmBeamModel) -> FloatArray:
+    """
+    Return the model's constants in one array, the layout the packed kernels unpack.
+
+    Parameters
+    ----------
+    model : ArmBeamModel
+        The model (paper kinematics).
+
+    Returns
+    -------
+    numpy.ndarray
+        The 18 scalars (L1 … ρK, l, g, m0, S1, J, m_q, Schur constants), μ (6), μ1 (3), the
+        beam-weight switch (0/1), then p [kg], h [kg m], K [N/m] and the modal damping
+        [kg/s], N each.
+    """
+    c, mu, mu1, p, h, k, damping = _constants(model)
+    weight = np.array([1.0 if model.params.beam_weight else 0.0])
+    return np.ascontiguousarray(np.concatenate([c, mu, mu1, weight, p, h, k, damping]))
+
+
 def supports(model: ArmBeamModel) -> bool:
     """Whether the kernel covers the model (no floating-frame or stiffening terms)."""
     return not (model.params.floating_frame or model.params.geometric_stiffening)
@@ -226,7 +407,7 @@ def rhs_function(model: ArmBeamModel) -> Callable[[FloatArray, FloatArray], Floa
     """Compiled ẋ = f(x, τ) of the model (as ``model.rhs``), or None when not available."""
     if not (available() and supports(model)):
         return None
-    rhs, _ = _compiled()
+    rhs = _compiled()['rhs']
     consts = _constants(model)
     beam_weight = bool(model.params.beam_weight)
 
@@ -239,9 +420,72 @@ def rhs_function(model: ArmBeamModel) -> Callable[[FloatArray, FloatArray], Floa
     return f
 
 
-def period_kernel(model: ArmBeamModel) -> Kernel | None:
+class PeriodKernel:
     """
-    Compiled RK4 period ``step(x, τ, h, n) -> x(t + n h)``, or None when not available.
+    The compiled plant computations of one model: RK4 period, energy, root loads.
+
+    Parameters
+    ----------
+    model : ArmBeamModel
+        The plant model (paper kinematics; beam weight and modal damping allowed).
+
+    Attributes
+    ----------
+    advance : callable
+        ``advance(x, τ, info, h, n)``: n RK4 sub-steps of h [s] with τ [N m] held, x updated
+        in place, then ``info[:] = [status, τ·Δθ [J], E(x) [J]]`` (status 1: x finite; 0: not
+        finite; −1: τ not finite, x untouched; E only when status is 1). x, τ (3,) and info
+        (3,) must be C-contiguous float64 arrays: the compiled entry point does not check
+        (`Plant.step` guarantees it), h a float, n an int.
+    """
+
+    def __init__(self, model: ArmBeamModel) -> None:
+        compiled = _compiled()
+        self.consts = packed_constants(model)
+        self._work = np.zeros(5 * model.n_state)
+        self.advance: Callable[[FloatArray, FloatArray, FloatArray, float, int], None] = (
+            functools.partial(compiled['advance'], self.consts, self._work))
+        self._energy = functools.partial(compiled['energy'], self.consts)
+        self._root_loads = functools.partial(compiled['root_loads'], self.consts, self._work)
+
+    def __call__(self, x: FloatArray, tau: FloatArray, h: float,
+                 substeps: int) -> FloatArray:
+        """
+        Return x(t + n h) after n RK4 sub-steps of h [s] with τ [N m] held (x unchanged).
+
+        Raises
+        ------
+        ValueError
+            τ is not finite.
+        """
+        y = np.array(x, dtype=np.float64)
+        info = np.zeros(3)
+        self.advance(y, np.ascontiguousarray(tau, dtype=np.float64), info, float(h),
+                     int(substeps))
+        if info[0] < 0.0:
+            msg = f'tau: expected 3 finite numbers, got {tau!r}'
+            raise ValueError(msg)
+        return y
+
+    def energy(self, x: FloatArray) -> float:
+        """Total mechanical energy T + U [J] of state x (as ``ArmBeamModel.energy``)."""
+        return float(self._energy(np.ascontiguousarray(x, dtype=np.float64)))
+
+    def root_loads(self, x: FloatArray, tau: FloatArray) -> tuple[float, float]:
+        """
+        EI u''(t, 0) [N m] and EI u'''(t, 0) [N] of state x under τ [N m], force summation.
+
+        The same as ``ArmBeamModel.root_loads(x, *accelerations(x, τ))`` (eq. 11's
+        accelerations; notes 4.1, 5.3).
+        """
+        moment, shear = self._root_loads(np.ascontiguousarray(x, dtype=np.float64),
+                                         np.ascontiguousarray(tau, dtype=np.float64))
+        return float(moment), float(shear)
+
+
+def period_kernel(model: ArmBeamModel) -> PeriodKernel | None:
+    """
+    Return the compiled computations of the model, or None when not available.
 
     Parameters
     ----------
@@ -250,22 +494,11 @@ def period_kernel(model: ArmBeamModel) -> Kernel | None:
 
     Returns
     -------
-    callable or None
-        The kernel, or None without numba, with ``FLEXBEAM_COMPILED=0``, or for a model with
-        floating-frame or stiffening terms.
+    PeriodKernel or None
+        Callable as ``step(x, τ, h, n) -> x(t + n h)``; None without numba, with
+        ``FLEXBEAM_COMPILED=0``, or for a model with floating-frame or stiffening terms.
+        Compiles (or loads the cache) here, not inside the first real-time period.
     """
     if not (available() and supports(model)):
         return None
-    _, period = _compiled()
-    consts = _constants(model)
-    beam_weight = bool(model.params.beam_weight)
-    # Compile (or load the cache) now, not inside the first real-time period.
-    period(np.zeros(model.n_state), np.zeros(3), 0.0, 0, *consts, beam_weight)
-
-    def step(x: FloatArray, tau: FloatArray, h: float, substeps: int) -> FloatArray:
-        result: FloatArray = period(np.ascontiguousarray(x, dtype=float),
-                                    np.ascontiguousarray(tau, dtype=float), float(h),
-                                    int(substeps), *consts, beam_weight)
-        return result
-
-    return step
+    return PeriodKernel(model)
