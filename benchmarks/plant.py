@@ -1,13 +1,21 @@
-"""Real-time factor of the plant alone: fixed step at 1 kHz, N = 4, 8, 16 modes.
+"""Issue 7's plant target: real-time factor of the plant alone, fixed step at 1 kHz.
 
-For each N the plant runs 10 s from the paper's initial pose with an initial tip deflection of
-5 cm, τ = 0 and g = 0 (so the total energy must be conserved), and the script prints the
-real-time factor (simulated seconds per CPU second of this process, single BLAS thread: on a
-shared machine wall time depends on the other jobs, CPU time much less), the CPU time per
-1 ms period, the RK4 sub-steps per period, the ratio of the RTF to that of N = 4, and the
-relative energy drift. The drift is checked (< 1e-3) before the timing is reported.
+The headline figure is measured exactly as ``benchmarks/performance.py`` does (its plant
+part): default discretisation N = 8, 10 s from the paper's pose with a 5 cm initial tip
+deflection, τ = 0 and g = 0 (the exact flow conserves energy), the CPU time of each
+``Plant.step`` summed (``time.process_time``, this process, one BLAS thread: on a shared
+machine wall time depends on the other jobs, CPU time much less). RTF = simulated s / CPU s,
+target ≥ 100 (≤ 10 µs per 1 ms period). Printed with the accuracy it runs at: errors of the
+first three coupled free-arm frequencies against N = 32, the RK4 sub-step's own frequency error,
+the clamped frequencies against the analytical Euler–Bernoulli values, and the energy drift.
 
-Run: ``python benchmarks/plant.py [--duration 10]``.
+Then the cost against the number of modes, N = 4, 8, 16, 32, with the compiled period (numba,
+extra ``fast``) and with the numpy path (``FLEXBEAM_COMPILED=0``, the python3.12 CI): µs per
+period, RTF, RK4 sub-steps, energy drift (checked < 1e-3 before a timing is reported), and
+the largest difference between the two paths' states after the numpy run (same numbers). The
+numpy runs are shorter (``--numpy-periods``): at N = 32 a period costs ≈ 8 ms there.
+
+Run: ``python benchmarks/plant.py [--duration 10] [--numpy-periods 300]``.
 """
 
 from __future__ import annotations
@@ -19,51 +27,139 @@ os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 os.environ.setdefault('OMP_NUM_THREADS', '1')
 
 import argparse
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
 import time
 
 import numpy as np
+from numpy.typing import NDArray
 
-from flexbeam_sim.model import ArmBeamModel, ModelParams
+from flexbeam_sim.cli import modes_report
+from flexbeam_sim.model import ArmBeamModel, ModelParams, compiled
 from flexbeam_sim.plant import Plant
 
+POSE = np.array([2.2, 1.7, 0.2])
+TARGET_RTF = 100.0
+RATE_HZ = 1000.0
 
-def run(n_modes: int, duration: float) -> tuple[float, float, int]:
-    """Return (CPU seconds, max relative energy drift, sub-steps) of one plant run."""
-    model = ArmBeamModel(ModelParams(modes=n_modes, gravity=0.0))
-    plant = Plant(model, rate_hz=1000.0, theta0=(2.2, 1.7, 0.2), tip0=0.05)
+
+@dataclass(frozen=True)
+class Run:
+    """One timed plant run: CPU µs per period, max relative energy drift, final state."""
+
+    us_per_period: float
+    drift: float
+    substeps: int
+    compiled: bool
+    state: NDArray[np.float64]
+
+    @property
+    def rtf(self) -> float:
+        """Simulated seconds per CPU second."""
+        return 1e6 / (RATE_HZ * self.us_per_period)
+
+
+@contextmanager
+def numpy_path(enabled: bool) -> Iterator[None]:
+    """Build plants on the numpy path (``FLEXBEAM_COMPILED=0``) inside the block if enabled."""
+    old = os.environ.get('FLEXBEAM_COMPILED')
+    if enabled:
+        os.environ['FLEXBEAM_COMPILED'] = '0'
+    try:
+        yield
+    finally:
+        if old is None:
+            os.environ.pop('FLEXBEAM_COMPILED', None)
+        else:
+            os.environ['FLEXBEAM_COMPILED'] = old
+
+
+def timed_run(modes: int, periods: int, use_numpy: bool = False) -> Run:
+    """Step the plant ``periods`` times (τ = 0, g = 0), timing each ``Plant.step``."""
+    model = ArmBeamModel(ModelParams(modes=modes, gravity=0.0))
+    with numpy_path(use_numpy):
+        plant = Plant(model, rate_hz=RATE_HZ, theta0=POSE, tip0=0.05)
     e0 = plant.energy()
     zero = np.zeros(3)
-    steps = round(duration * plant.rate_hz)
     drift = 0.0
-    cpu = 0.0
-    for k in range(steps):
+    spent = 0.0
+    for k in range(periods):
         start = time.process_time()
         plant.step(zero)
-        cpu += time.process_time() - start
+        spent += time.process_time() - start
         if k % 100 == 99:
             drift = max(drift, abs(plant.energy() / e0 - 1.0))
-    return cpu, drift, plant.integrator.substeps
+    drift = max(drift, abs(plant.energy() / e0 - 1.0))
+    if drift > 1e-3:
+        msg = f'N = {modes}: energy drift {drift:.2e} exceeds 1e-3, timing not reported'
+        raise SystemExit(msg)
+    return Run(1e6 * spent / periods, drift, plant.integrator.substeps,
+               plant.integrator.kernel is not None, plant.state.copy())
+
+
+def rk4_frequency_error(omega_h: float) -> float:
+    """Relative frequency error of one RK4 step on ẍ = −ω²x at ω h (arg R(iωh)/(ωh) − 1)."""
+    z = 1j * omega_h
+    amplification = 1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24
+    return float(np.angle(amplification) / omega_h - 1.0)
+
+
+def startup_seconds() -> tuple[bool, float, float]:
+    """Whether the kernel is available; CPU and wall s of ``import numba`` + the first kernel."""
+    cpu, wall = time.process_time(), time.perf_counter()
+    kernel = compiled.period_kernel(ArmBeamModel(ModelParams())) is not None
+    return kernel, time.process_time() - cpu, time.perf_counter() - wall
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split('\n', 1)[0])
-    parser.add_argument('--duration', type=float, default=10.0, help='simulated time [s]')
+    parser.add_argument('--duration', type=float, default=10.0,
+                        help='simulated time [s] of the compiled runs')
+    parser.add_argument('--numpy-periods', type=int, default=300,
+                        help='periods of each numpy-path run')
+    parser.add_argument('--modes', type=int, nargs='+', default=[4, 8, 16, 32])
     args = parser.parse_args()
-    rows = []
-    for n in (4, 8, 16):
-        wall, drift, substeps = run(n, args.duration)
-        if drift > 1e-3:
-            msg = f'N = {n}: energy drift {drift:.2e} exceeds 1e-3, timing not reported'
-            raise SystemExit(msg)
-        rows.append((n, args.duration / wall, 1e6 * wall / (args.duration * 1000), substeps,
-                     drift))
-    base = rows[0][1]
-    print(f'plant alone, fixed step 1 kHz, {args.duration:g} s, tau = 0, g = 0 (CPU time)')
-    print(f"{'N':>3} {'RTF':>8} {'us/period':>10} {'substeps':>9} {'RTF/RTF(N=4)':>13} "
-          f"{'energy drift':>13}")
-    for n, rtf, us, substeps, drift in rows:
-        print(f'{n:>3} {rtf:>8.2f} {us:>10.1f} {substeps:>9d} {rtf / base:>13.3f} '
-              f'{drift:>13.2e}')
+    kernel, start_cpu, start_wall = startup_seconds()
+    if kernel:
+        print(f'compiled kernel: numba, start-up {start_cpu:.2f} s CPU / {start_wall:.2f} s '
+              'wall (import numba + compile or cache load, at the first Plant of a process)')
+    else:
+        print('compiled kernel: not available (no numba or FLEXBEAM_COMPILED=0): numpy only')
+    periods = round(args.duration * RATE_HZ)
+    headline = timed_run(8, periods)
+
+    default, converged = ArmBeamModel(ModelParams()), ArmBeamModel(ModelParams(modes=32))
+    report = modes_report(default, POSE)
+    coupled = np.array(report['coupled_free_hz'][:3])
+    reference = np.array(modes_report(converged, POSE)['coupled_free_hz'][:3])
+    h = 1.0 / (RATE_HZ * headline.substeps)
+    rk4 = [rk4_frequency_error(2 * np.pi * f * h) for f in coupled]
+    clamped = max(abs(e) for e in report['relative_error'][:3])
+    ratio = headline.rtf / TARGET_RTF
+    print(f"plant alone, 1 kHz, N = 8 ({'compiled' if headline.compiled else 'numpy'}, CPU "
+          f'time): RTF {headline.rtf:.1f}, target >= {TARGET_RTF:g}: {ratio:.3f} of target '
+          f"({'met' if ratio >= 1.0 else 'NOT met'}); {headline.us_per_period:.2f} us/period, "
+          f'{headline.substeps} RK4 sub-steps')
+    print(f"accuracy: coupled f1-3 {', '.join(f'{f:.3f}' for f in coupled)} Hz, error vs "
+          f"N = 32 {', '.join(f'{e:+.1e}' for e in coupled / reference - 1.0)}; RK4 "
+          f"sub-step {', '.join(f'{e:+.0e}' for e in rk4)}; clamped modes 1-3 vs analytical "
+          f'<= {clamped:.1e}; energy drift {headline.drift:.1e} over {args.duration:g} s')
+
+    print(f"{'N':>3} {'substeps':>9} {'compiled us':>12} {'RTF':>8} {'drift':>9} "
+          f"{'numpy us':>10} {'RTF':>7} {'numpy/compiled':>15} {'max |dx|/|x|':>13}")
+    for n in args.modes:
+        fast = timed_run(n, periods) if kernel else None
+        slow = timed_run(n, args.numpy_periods, use_numpy=True)
+        if fast is None:
+            print(f'{n:>3} {slow.substeps:>9d} {"-":>12} {"-":>8} {"-":>9} '
+                  f'{slow.us_per_period:>10.0f} {slow.rtf:>7.2f}')
+            continue
+        same = timed_run(n, args.numpy_periods)  # the compiled path over the numpy run
+        difference = np.abs(same.state - slow.state).max() / np.abs(slow.state).max()
+        print(f'{n:>3} {fast.substeps:>9d} {fast.us_per_period:>12.2f} {fast.rtf:>8.1f} '
+              f'{fast.drift:>9.1e} {slow.us_per_period:>10.0f} {slow.rtf:>7.2f} '
+              f'{slow.us_per_period / fast.us_per_period:>15.0f} {difference:>13.1e}')
 
 
 if __name__ == '__main__':
