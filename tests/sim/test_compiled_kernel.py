@@ -5,6 +5,7 @@ import pytest
 
 from flexbeam_sim.integrators import FixedStepIntegrator, rk4_step
 from flexbeam_sim.model import ArmBeamModel, ModelParams, compiled
+from flexbeam_sim.plant import Plant
 
 pytest.importorskip('numba')
 needs_kernel = pytest.mark.skipif(not compiled.available(),
@@ -64,3 +65,102 @@ def test_the_kernel_can_be_switched_off(monkeypatch):
     monkeypatch.setenv('FLEXBEAM_COMPILED', '0')
     assert not compiled.available()
     assert FixedStepIntegrator(ArmBeamModel(ModelParams(modes=2)), 1e-3).kernel is None
+
+
+# ---------------------------------------------------------------- the plant's one call per period
+
+
+@needs_kernel
+@pytest.mark.parametrize('kwargs', CASES)
+def test_compiled_energy_and_root_loads_equal_the_model(kwargs, rng):
+    model = ArmBeamModel(ModelParams(**kwargs))
+    kernel = compiled.period_kernel(model)
+    assert kernel is not None
+    n = model.n_dof
+    for _ in range(50):
+        x, tau = random_state(model, rng), 10.0 * rng.normal(size=3)
+        assert kernel.energy(x) == pytest.approx(model.energy(x), rel=1e-12, abs=1e-12)
+        acc = model.accelerations(x[:3], x[3:n], x[n:n + 3], x[n + 3:], tau)
+        expected = np.array(model.root_loads(x, *acc))
+        np.testing.assert_allclose(kernel.root_loads(x, tau), expected, rtol=1e-12,
+                                   atol=1e-12 * np.abs(expected).max())
+
+
+@needs_kernel
+@pytest.mark.parametrize('kwargs', CASES[::2])
+def test_advance_reports_finite_state_exact_work_and_energy(kwargs, rng):
+    model = ArmBeamModel(ModelParams(**kwargs))
+    integ = FixedStepIntegrator(model, 1e-3)
+    assert integ.kernel is not None
+    x, tau = random_state(model, rng), model.G(np.array([2.2, 1.7, 0.2])) + 1.0
+    expected = integ.step(x, tau)  # x unchanged by step
+    info = np.full(3, np.nan)
+    y = x.copy()
+    integ.advance(y, tau, info)
+    np.testing.assert_array_equal(y, expected)
+    assert info[0] == 1.0
+    # W = τ·Δθ, the exact work of the held torque (blowup.py), to round-off.
+    assert info[1] == pytest.approx(float(tau @ (y[:3] - x[:3])), rel=1e-12, abs=1e-15)
+    assert info[2] == pytest.approx(model.energy(y), rel=1e-12)
+
+
+@needs_kernel
+def test_advance_flags_a_non_finite_torque_or_state():
+    model = ArmBeamModel(ModelParams(modes=3))
+    integ = FixedStepIntegrator(model, 1e-3)
+    x = model.state(np.array([2.2, 1.7, 0.2]))
+    info = np.zeros(3)
+    y = x.copy()
+    integ.advance(y, np.array([0.0, np.nan, 0.0]), info)
+    assert info[0] == -1.0
+    np.testing.assert_array_equal(y, x)  # untouched
+    y[4] = np.inf
+    integ.advance(y, np.zeros(3), info)
+    assert info[0] == 0.0
+
+
+def numpy_plant(monkeypatch, model: ArmBeamModel, **kwargs) -> Plant:
+    with monkeypatch.context() as patch:
+        patch.setenv('FLEXBEAM_COMPILED', '0')
+        plant = Plant(model, **kwargs)
+    assert plant.integrator.kernel is None
+    return plant
+
+
+@needs_kernel
+@pytest.mark.parametrize('kwargs', [{}, {'beam_weight': True, 'damping_ratio': 0.01}])
+def test_compiled_plant_gives_the_numbers_of_the_numpy_plant(kwargs, monkeypatch):
+    model = ArmBeamModel(ModelParams(**kwargs))
+    fast = Plant(model, tip0=0.02)
+    slow = numpy_plant(monkeypatch, model, tip0=0.02)
+    assert fast.integrator.kernel is not None
+    for k in range(100):
+        tau = model.G(fast.state[:3]) + np.sin(0.1 * k)
+        fast.step(tau)
+        slow.step(tau.copy())
+    np.testing.assert_allclose(fast.state, slow.state, rtol=1e-9, atol=1e-11)
+    assert fast.blowup.work == pytest.approx(slow.blowup.work, rel=1e-9, abs=1e-12)
+    truth = slow.truth([model.l])
+    assert fast.tip_deflection() == pytest.approx(truth.tip, rel=1e-9)
+    np.testing.assert_allclose(fast.root_loads(), (truth.root_moment, truth.root_shear),
+                               rtol=1e-9)
+    np.testing.assert_allclose(slow.root_loads(), (truth.root_moment, truth.root_shear),
+                               rtol=1e-12)
+
+
+@needs_kernel
+def test_compiled_plant_takes_any_torque_layout():
+    model = ArmBeamModel(ModelParams(modes=3))
+    plants = [Plant(model, tip0=0.01) for _ in range(4)]
+    tau = model.G(plants[0].state[:3])
+    strided = np.zeros(6)
+    strided[::2] = tau
+    for plant, given in zip(plants, [tau, tau.tolist(), strided[::2], tau.astype(np.float32)],
+                            strict=True):
+        for _ in range(5):
+            plant.step(given)
+    for plant in plants[1:3]:
+        np.testing.assert_array_equal(plant.state, plants[0].state)
+    np.testing.assert_allclose(plants[3].state, plants[0].state, rtol=1e-6, atol=1e-9)
+    with pytest.raises(ValueError, match='tau: expected 3 finite numbers'):
+        plants[0].step(np.array([0.0, np.inf, 0.0]))

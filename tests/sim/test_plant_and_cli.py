@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from flexbeam_msgs_py.parameters import load_parameters
-from flexbeam_sim.blowup import PlantBlowupError
+from flexbeam_sim.blowup import BlowupMonitor, PlantBlowupError
 from flexbeam_sim.cli import register
 from flexbeam_sim.model import ArmBeamModel, ModelParams
 from flexbeam_sim.plant import Plant
@@ -54,6 +54,41 @@ def test_truth_root_loads_force_summation(small_model):
     assert abs(truth.u[0]) < 1e-15
     assert truth.u[-1] == pytest.approx(truth.tip)
     assert truth.energy == pytest.approx(plant.energy())
+
+
+def test_tip_deflection_and_root_loads_are_those_of_truth(small_model):
+    plant = Plant(small_model, tip0=0.02)
+    plant.step(small_model.G(plant.state[:3]) + 1.0)
+    truth = plant.truth([small_model.l])
+    assert plant.tip_deflection() == pytest.approx(truth.tip, rel=1e-14)
+    assert plant.tip_deflection() == pytest.approx(small_model.tip_deflection(plant.state[3:6]))
+    # Compiled or numpy, the same force summation (eq. 11's accelerations under the held τ).
+    np.testing.assert_allclose(plant.root_loads(), (truth.root_moment, truth.root_shear),
+                               rtol=1e-12)
+
+
+def test_state_is_updated_in_place_and_assigned_as_a_copy(small_model):
+    plant = Plant(small_model, tip0=0.01)
+    live = plant.state
+    plant.step(np.zeros(3))
+    assert plant.state is live  # no allocation per period: copy the state to keep it
+    given = np.zeros(2 * small_model.n_state)[::2]  # strided: the setter copies it
+    plant.state = given
+    assert plant.state is not given
+    assert plant.state.flags.c_contiguous
+    with pytest.raises(ValueError, match='state: expected shape'):
+        plant.state = np.zeros(3)
+
+
+def test_plant_monitor_books_the_same_work_as_a_check_per_step(small_model):
+    plant = Plant(small_model, tip0=0.01)
+    monitor = BlowupMonitor(small_model.energy)
+    monitor.start(0.0, plant.state)
+    for k in range(30):
+        tau = small_model.G(plant.state[:3]) + np.cos(0.3 * k)
+        plant.step(tau)
+        monitor.check(plant.t, plant.state, tau)
+    assert plant.blowup.work == pytest.approx(monitor.work, rel=1e-12, abs=1e-15)
 
 
 def test_plant_from_parameters():
