@@ -57,6 +57,7 @@ from flexbeam_observer.estimate import Estimate
 from flexbeam_observer.injection_design import design_injection_gain
 from flexbeam_observer.velocity_filter import VelocityFilter
 from flexbeam_sim.model import ArmBeamModel
+from flexbeam_sim.model.compiled_observer import update_kernel
 
 FloatArray = NDArray[np.float64]
 
@@ -184,6 +185,17 @@ class Observer:
         if self.config.variant == 'injected':
             self._L = self._design_gain()
             self._LH = self._L @ self._H
+        # Optional compiled update (numba, paper kinematics): the same step and estimate to
+        # round-off; None (numpy path) without numba, with FLEXBEAM_COMPILED=0 or extra terms.
+        self._kernel = update_kernel(
+            model,
+            self._sign,
+            self.config.kp,
+            self.config.kd,
+            self._L if self.config.variant == 'injected' else None,
+            self.config.design_positions,
+        )
+        self._sample = np.zeros(19)
         self._x: FloatArray | None = None
         self._t = -math.inf
         self._theta = np.zeros(3)
@@ -257,18 +269,21 @@ class Observer:
         t, theta_m, dtheta_m, tau_m = self._validate(t, theta, dtheta, tau)
         x = self._x
         started = x is not None
+        velocity_estimated = dtheta_m is None
+        dt = 0.0
+        previous_theta, previous_dtheta, tau_held = self._theta, self._dtheta, self._tau
         if x is None:
             self._start(t, theta_m, dtheta_m, tau_m)
-            velocity_estimated = dtheta_m is None
         else:
             dt = t - self._t
             assert self._filter is not None
             filtered = self._filter.update(dt, theta_m)
-            velocity_estimated = dtheta_m is None
             rate = filtered if dtheta_m is None else dtheta_m
-            theta_mid = 0.5 * (self._theta + theta_m)
-            dtheta_mid = 0.5 * (self._dtheta + rate)
-            self._x = self._step(x, dt, theta_mid, dtheta_mid, self._tau)
+            if self._kernel is None:
+                # θ, θ̇ at the interval's midpoint (the kernel forms the same means itself).
+                theta_mid = 0.5 * (previous_theta + theta_m)
+                dtheta_mid = 0.5 * (previous_dtheta + rate)
+                self._x = self._step(x, dt, theta_mid, dtheta_mid, tau_held)
             self._t = t
             self._theta, self._dtheta = theta_m, rate
         if velocity_estimated and self._notice is None:
@@ -278,7 +293,15 @@ class Observer:
             )
         # The estimate's accelerations and root loads use the torque held over the interval
         # that ends at t (the plant's truth does the same); the first sample has only τ.
-        estimate = self._estimate(velocity_estimated, self._tau if started else tau_m)
+        estimate_tau = tau_held if started else tau_m
+        if self._kernel is None:
+            estimate = self._estimate(velocity_estimated, estimate_tau)
+        else:
+            sample = self._sample
+            sample[0] = dt
+            sample[1:4], sample[4:7], sample[7:10] = previous_theta, previous_dtheta, tau_held
+            sample[10:13], sample[13:16], sample[16:19] = self._theta, self._dtheta, estimate_tau
+            estimate = self._compiled_update(velocity_estimated)
         self._tau = tau_m
         return estimate
 
@@ -588,6 +611,30 @@ class Observer:
             model=self.model,
         )
 
+    def _compiled_update(self, velocity_estimated: bool) -> Estimate:
+        # Step (h = sample[0] > 0) and estimate in one compiled call; the estimate's arrays are
+        # views of a fresh output vector, the state a copy of it.
+        assert self._x is not None
+        assert self._kernel is not None
+        n, size = self._n, 2 * self._n
+        out = np.empty(size + n + 5)
+        self._kernel(self._sample, self._x, out)
+        self._x = out[:size].copy()
+        return Estimate(
+            t=self._t,
+            theta=out[:3],
+            dtheta=out[n : n + 3],
+            q=out[3:n],
+            dq=out[n + 3 : size],
+            ddtheta=out[size : size + 3],
+            ddq=out[size + 3 : size + n],
+            root_moment=float(out[size + n]),
+            root_shear=float(out[size + n + 1]),
+            joint_load=out[size + n + 2 :],
+            velocity_estimated=velocity_estimated,
+            model=self.model,
+        )
+
     def _design_gain(self) -> FloatArray:
         """LQE gain of the ``injected`` variant at θd, arm at rest (injection_design)."""
         n = self._n
@@ -608,14 +655,17 @@ class Observer:
 
 def _joint_vector(name: str, value: ArrayLike) -> FloatArray:
     try:
-        array = np.asarray(value, dtype=float)
+        # A copy: the observer keeps the samples, the caller may reuse its arrays.
+        array = np.array(value, dtype=float)
     except (TypeError, ValueError):
         msg = f'{name} must be 3 numbers, got {value!r}'
         raise MessageError(msg) from None
     if array.shape != (3,):
         msg = f'{name} must have 3 values (one per joint), got shape {array.shape}'
         raise MessageError(msg)
-    if not np.all(np.isfinite(array)):
-        msg = f'{name} must be finite, got {array.tolist()}'
+    # Three Python scalar checks cost a quarter of np.isfinite on the array (hot path).
+    a, b, c = values = array.tolist()
+    if not (math.isfinite(a) and math.isfinite(b) and math.isfinite(c)):
+        msg = f'{name} must be finite, got {values}'
         raise MessageError(msg)
-    return array.copy()
+    return array

@@ -57,6 +57,7 @@ class VelocityFilter:
         self._v = np.zeros_like(self._y)
         self._dt = math.nan
         self._transition = np.eye(4)
+        self._rows: list[list[float]] = []
 
     @property
     def rate(self) -> FloatArray:
@@ -83,12 +84,23 @@ class VelocityFilter:
             # Uniform sampling reuses the last interval's transition matrix (stamps like
             # k/rate differ by an ulp or so between intervals; that changes nothing).
             self._dt, self._transition = dt, self._transition_matrix(dt)
-        transition = self._transition
-        slope = (position - self._position) / dt
-        # Each joint's augmented state is (y, v, θ at the interval start, slope).
-        stacked = np.vstack([self._y, self._v, self._position, slope])
-        advanced = transition @ stacked
-        self._y, self._v = advanced[0], advanced[1]
+            self._rows = self._transition[:2].tolist()
+        (t00, t01, t02, t03), (t10, t11, t12, t13) = self._rows
+        # Each joint's augmented state is (y, v, θ at the interval start, slope); only the
+        # first two rows of the transition are needed. Python scalars: for three joints they
+        # cost a fraction of the numpy calls (the observer's hot path, docs/observer.md).
+        y_new, v_new = [], []
+        for y, v, start, end in zip(
+            self._y.tolist(),
+            self._v.tolist(),
+            self._position.tolist(),
+            position.tolist(),
+            strict=True,
+        ):
+            slope = (end - start) / dt
+            y_new.append(t00 * y + t01 * v + t02 * start + t03 * slope)
+            v_new.append(t10 * y + t11 * v + t12 * start + t13 * slope)
+        self._y, self._v = np.array(y_new), np.array(v_new)
         self._position = position.copy()
         return self._v.copy()
 

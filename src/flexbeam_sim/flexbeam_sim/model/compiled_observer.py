@@ -1,0 +1,602 @@
+r"""Optional compiled (numba) kernel of one observer update (eqs. 23-25), paper kinematics only.
+
+`flexbeam_observer.observer.Observer` integrates the observer over one sample interval with
+the exponential step x̂ ← x̂ + h φ1(hJ) g(x̂) of the frozen affine system (coefficients at the
+measured θ_c, θ̇_c, torque held) and then evaluates the estimate's accelerations, root loads
+and F̂ at the new sample. Its numpy path builds J = ∂g/∂x̂ from
+``ArmBeamModel.generalized_forces`` and ``force_jacobian`` and exponentiates the
+(2(3+N)+1)-square augmented matrix with ``scipy.linalg.expm``; this module evaluates the same
+model terms in compiled scalar code and the same exponential to round-off:
+
+* the frozen right-hand side r and its coefficients (the terms of
+  ``ArmBeamModel._rhs_terms`` / ``force_jacobian`` with θ_c ≠ θ̂: C(θ_c, θ̇_c), W(θ_c)θ̇_c,
+  α̃̇(θ_c, θ̇_c), G(θ_c), the beam weight and modal damping when switched on), and M_full⁻¹
+  applied by the 3×3 Schur complement of M_qq = m_q I (as ``accelerations``);
+* exp(B) e with B = [[hJ, hg], [0, 0]] by its truncated Taylor series on s sub-intervals
+  (Al-Mohy & Higham's action of the matrix exponential [2]) after an exact power-of-two
+  diagonal balancing of B. Unlike scipy's Padé approximant it needs only matrix-vector
+  products; the truncation is at the unit round-off (2⁻⁵³), so the step is the same exact
+  solution of the frozen problem, not another integrator (degree ≤ 40, see ``_THETA``).
+* the estimate: accelerations at the new sample (θ_c, θ̇_c of that sample, torque held over
+  the interval) and the force-summation root loads EI û''(0), EI û'''(0) and F̂ (A16-A18) as
+  ``ArmBeamModel.root_loads`` and ``F``.
+
+``FLEXBEAM_COMPILED=0`` disables it (`flexbeam_sim.model.compiled.available`); without numba,
+or with the floating-frame / stiffening terms, the observer runs its numpy path. Checked
+against the numpy path in ``tests/observer/test_compiled_observer.py``.
+
+References
+----------
+.. [1] Dynamic modeling and infinite-dimensional observer-based control for manipulation of
+   flexible beam by a multi-link robot, Complex & Intelligent Systems 9:3249-3260 (2023).
+.. [2] A. H. Al-Mohy and N. J. Higham, Computing the action of the matrix exponential, with an
+   application to exponential integrators, SIAM J. Sci. Comput. 33(2):488-511 (2011).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+import math
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from flexbeam_sim.model.compiled import available
+
+if TYPE_CHECKING:
+    from flexbeam_sim.model.arm_beam import ArmBeamModel
+
+FloatArray = NDArray[np.float64]
+UpdateKernel = Callable[[FloatArray, FloatArray, FloatArray], None]
+
+# θ_m of Al-Mohy & Higham [2] (Table A.3 for m ≤ 30, Table 3.1 for 35 and 40) at tolerance
+# 2⁻⁵³: ‖B/s‖₁ ≤ θ_m bounds the backward error of the degree-m Taylor polynomial by the unit
+# round-off. Degrees above 40 are not used: a term of the series may reach
+# max_k θ^k/k! ≈ e^θ/√(2πθ) (66 at θ_40 = 6) times the result, and its rounding with it.
+_DEGREES = np.array([*range(1, 31), 35, 40], dtype=float)
+_THETA = np.array([
+    2.29e-16, 2.58e-8, 1.39e-5, 3.40e-4, 2.40e-3, 9.07e-3, 2.38e-2, 5.00e-2, 8.96e-2, 1.44e-1,
+    2.14e-1, 3.00e-1, 4.00e-1, 5.14e-1, 6.41e-1, 7.81e-1, 9.31e-1, 1.09, 1.26, 1.44,
+    1.62, 1.82, 2.01, 2.22, 2.43, 2.64, 2.86, 3.08, 3.31, 3.54, 4.7, 6.0])
+_TOLERANCE = 2.0**-53
+
+# Layout of the packed constants vector: these model scalars, then EI, s, the beam-weight and
+# injected switches, μ (6), μ1 (3), kp, kd, and p, h, K, D (N each), then the degrees m
+# and their θ_m (32 each).
+_SCALARS = ('L1', 'L2', 'L3', 'L2g', 'L3g', 'm2', 'm3', 'rho', 'l', 'g', 'm0', 'S1', 'J',
+            'm_q', '_pp', '_ph', '_hh', '_S_rigid')
+_HEAD = len(_SCALARS) + 4 + 6 + 3 + 3 + 3
+
+
+def _pack(model: ArmBeamModel, sign: float, kp: FloatArray, kd: FloatArray,
+          injected: bool) -> FloatArray:
+    damping = (np.asarray(model.damping, dtype=float) if model.params.damping_ratio > 0.0
+               else np.zeros(model.n_modes))
+    return np.concatenate((
+        [float(getattr(model, name)) for name in _SCALARS],
+        [model.EI, sign, float(bool(model.params.beam_weight)), float(injected)],
+        model._mu_s, model._mu1_s, kp, kd, model.p, model.h, model.K, damping, _DEGREES, _THETA,
+    )).astype(float)
+
+
+def _frozen_terms(pack: Any, nm: int, x: Any, tc: Any, dc: Any, tau: Any, work: Any) -> None:
+    # Coefficients of the observer's frozen system at θ_c = tc, θ̇_c = dc and its right-hand
+    # side r at x̂ (ArmBeamModel._rhs_terms with joint_force = s(kd(θ̂̇ − θ̇_c) + kp(θ̂ − θ_c))).
+    # work[0:64]: scalars (see the index comments), work[64 + j]: r_q, work[64 + nm + j]: p.
+    l1, l2, l3, l2g, m2, m3, rho, ell, g = (pack[0], pack[1], pack[2], pack[3], pack[5],
+                                            pack[6], pack[7], pack[8], pack[9])
+    l3g, m0, s1, s_rigid = pack[4], pack[10], pack[11], pack[17]
+    sign, beam_weight = pack[19], pack[20] > 0.5
+    mu1 = pack[28:31]
+    kp, kd = pack[31:34], pack[34:37]
+    p = pack[_HEAD:_HEAD + nm]
+    k = pack[_HEAD + 2 * nm:_HEAD + 3 * nm]
+    damping = pack[_HEAD + 3 * nm:_HEAD + 4 * nm]
+    nd = 3 + nm
+    t2, t3 = tc[1], tc[2]
+    s2, s3, s23 = math.sin(t2), math.sin(t3), math.sin(t2 + t3)
+    c2, c3, c23 = math.cos(t2), math.cos(t3), math.cos(t2 + t3)
+    pc1, pc2, pc3 = math.cos(tc[0]), math.cos(tc[0] + t2), math.cos(tc[0] + t2 + t3)
+    sphi = math.sin(tc[0] + t2 + t3)
+    e1, e2, e3 = dc[0], dc[1], dc[2]
+    d1, d2, d3 = x[nd], x[nd + 1], x[nd + 2]
+    # α̃(θ_c), β(θ_c)
+    a3 = l3
+    a2 = l2 * c3 + a3
+    a1 = l1 * c23 + a2
+    b2 = l2 * s3
+    b1 = l1 * s23 + b2
+    # α̃̇(θ_c, θ̇_c) (third component 0)
+    ad2 = -l2 * s3 * e3
+    ad1 = -l1 * s23 * (e2 + e3) + ad2
+    # C(θ_c, θ̇_c) of Appendix A, corrected (ArmBeamModel._C_s)
+    wsum = e1 + e2 + e3
+    kk = m2 * l2g + m3 * l2
+    sp = rho * s_rigid
+    rl = rho * ell
+    lever = l1 * (e2 + e3) * c23 + l2 * e3 * c3
+    c11 = (-kk * l1 * e2 * s2 - m3 * l1 * l3g * s23 * (e2 + e3) - m3 * l2 * l3g * e3 * s3
+           + rl * (l1 * s23 + l2 * s3) * lever)
+    c12 = (-kk * (e1 + e2) * l1 * s2 - m3 * wsum * l1 * l3g * s23 - m3 * l2 * l3g * e3 * s3
+           - sp * wsum * l1 * s23 + rl * l2 * s3 * lever - rl * l2 * (e1 + e2) * c3 * l1 * s23
+           + rl * l1 * l2 * e1 * c23 * s3)
+    c13 = -m3 * l1 * l3g * wsum * s23 - m3 * l2 * l3g * wsum * s3 - sp * wsum * (l1 * s23
+                                                                                + l2 * s3)
+    c21 = (kk * l1 * e1 * s2 + m3 * l1 * l3g * e1 * s23 - m3 * l2 * l3g * e3 * s3
+           + sp * wsum * l1 * s23 + rl * l2 * c3 * (l1 * wsum * s23 + l2 * e3 * s3)
+           - rl * l1 * l2 * e1 * c23 * s3)
+    c22 = -(m3 * l3g - rl * l2 * c3) * l2 * e3 * s3
+    c23_ = -m3 * l2 * l3g * wsum * s3 - sp * wsum * l2 * s3
+    c31 = m3 * l1 * l3g * e1 * s23 + m3 * (e1 + e2) * l2 * l3g * s3 + sp * wsum * (l1 * s23
+                                                                                  + l2 * s3)
+    c32 = m3 * l2 * l3g * (e1 + e2) * s3 + sp * wsum * l2 * s3
+    # W(θ_c) θ̇_c
+    wa = l1 * s23
+    wb = l2 * s3
+    wv1 = -wa * e2 - (wa + wb) * e3
+    wv2 = wa * e1 - wb * e3
+    wv3 = (wa + wb) * e1 + wb * e2
+    # Link gravity G(θ_c)
+    g3 = g * mu1[2] * pc3
+    g2 = g * mu1[1] * pc2 + g3
+    g1 = g * mu1[0] * pc1 + g2
+    ald_v = ad1 * d1 + ad2 * d2
+    pdq = 0.0
+    pq = 0.0
+    for j in range(nm):
+        pdq += p[j] * x[nd + 3 + j]
+        pq += p[j] * x[3 + j]
+    rig_a, rig_1 = ald_v * m0, ald_v * s1
+    r1 = tau[0] - g1 - (c11 * d1 + c12 * d2 + c13 * d3) - pdq * wv1 - (rig_a * a1 + rig_1)
+    r2 = tau[1] - g2 - (c21 * d1 + c22 * d2 + c23_ * d3) - pdq * wv2 - (rig_a * a2 + rig_1)
+    r3 = tau[2] - g3 - (c31 * d1 + c32 * d2 + 0.0 * d3) - pdq * wv3 - (rig_a * a3 + rig_1)
+    for j in range(nm):
+        work[64 + j] = -ald_v * p[j] - k[j] * x[3 + j] - damping[j] * x[nd + 3 + j]
+    axial_coef = 0.0
+    if beam_weight:
+        gc, gs = g * pc3, g * sphi * m0
+        axial_coef = g * sphi
+        axial = axial_coef * pq
+        r1 = r1 - (gc * (m0 * a1 + s1) + gs * b1) + axial
+        r2 = r2 - (gc * (m0 * a2 + s1) + gs * b2) + axial
+        r3 = r3 - (gc * (m0 * a3 + s1) + 0.0) + axial
+        for j in range(nm):
+            work[64 + j] -= (g * pc3) * p[j]
+    # Injection of eq. 23 with the corrected (or printed) sign, on the joint rows.
+    r1 -= sign * (kd[0] * (d1 - e1) + kp[0] * (x[0] - tc[0]))
+    r2 -= sign * (kd[1] * (d2 - e2) + kp[1] * (x[1] - tc[1]))
+    r3 -= sign * (kd[2] * (d3 - e3) + kp[2] * (x[2] - tc[2]))
+    # Scalars for the Jacobian columns and the Schur solve.
+    work[0], work[1], work[2] = a1, a2, a3
+    work[3], work[4] = b1, b2
+    work[5], work[6] = ad1, ad2
+    work[7], work[8], work[9] = c11, c12, c13
+    work[10], work[11], work[12] = c21, c22, c23_
+    work[13], work[14] = c31, c32
+    work[15], work[16], work[17] = wv1, wv2, wv3
+    work[18], work[19], work[20] = r1, r2, r3
+    work[21] = axial_coef
+    work[22], work[23], work[24] = c2, c3, c23
+    work[25] = pc3
+    _schur_inverse(pack, work)
+
+
+def _schur_inverse(pack: Any, work: Any) -> None:
+    # Adjugate of the 3×3 Schur complement M_θθ − M_θq M_θqᵀ/m_q (ArmBeamModel._joint_mass_s
+    # with m0 − p·p/m_q, S1 − p·h/m_q, J − h·h/m_q) into work[30:37]: k11 k12 k13 k22 k23 k33,
+    # 1/det.
+    m0, s1, jj = pack[10], pack[11], pack[12]
+    pp, ph, hh = pack[14], pack[15], pack[16]
+    mu = pack[22:28]
+    a1, a2, a3, b1, b2 = work[0], work[1], work[2], work[3], work[4]
+    c2, c3, c23 = work[22], work[23], work[24]
+    c_aa, c_a1, c_11 = m0 - pp, s1 - ph, jj - hh
+    x12, x13, x23 = mu[1] * c2, mu[2] * c23, mu[4] * c3
+    l33 = mu[5]
+    l23 = x23 + mu[5]
+    l22 = mu[3] + 2.0 * x23 + mu[5]
+    l13 = x13 + l23
+    l12 = x12 + x13 + l22
+    l11 = mu[0] + 2.0 * (x12 + x13) + l22
+    b3 = 0.0
+    e11 = l11 + m0 * b1 * b1 + c_aa * a1 * a1 + c_a1 * (a1 + a1) + c_11
+    e12 = l12 + m0 * b1 * b2 + c_aa * a1 * a2 + c_a1 * (a1 + a2) + c_11
+    e13 = l13 + m0 * b1 * b3 + c_aa * a1 * a3 + c_a1 * (a1 + a3) + c_11
+    e22 = l22 + m0 * b2 * b2 + c_aa * a2 * a2 + c_a1 * (a2 + a2) + c_11
+    e23 = l23 + m0 * b2 * b3 + c_aa * a2 * a3 + c_a1 * (a2 + a3) + c_11
+    e33 = l33 + m0 * b3 * b3 + c_aa * a3 * a3 + c_a1 * (a3 + a3) + c_11
+    k11, k12, k13 = e22 * e33 - e23 * e23, e13 * e23 - e12 * e33, e12 * e23 - e13 * e22
+    k22, k23, k33 = e11 * e33 - e13 * e13, e12 * e13 - e11 * e23, e11 * e22 - e12 * e12
+    work[30], work[31], work[32] = k11, k12, k13
+    work[33], work[34], work[35] = k22, k23, k33
+    work[36] = 1.0 / (e11 * k11 + e12 * k12 + e13 * k13)
+
+
+def _mass_solve(pack: Any, nm: int, work: Any, f1: float, f2: float, f3: float, fq: Any,
+                out: Any, offset: int, stride: int) -> None:
+    # M_full⁻¹ (f_θ, f_q) by the Schur complement (ArmBeamModel.accelerations): writes θ̈ to
+    # out[offset + i stride], q̈ to out[offset + (3 + j) stride].
+    mq = pack[13]
+    p = pack[_HEAD:_HEAD + nm]
+    hv = pack[_HEAD + nm:_HEAD + 2 * nm]
+    a1, a2, a3 = work[0], work[1], work[2]
+    pr = 0.0
+    hr = 0.0
+    for j in range(nm):
+        pr += p[j] * fq[j]
+        hr += hv[j] * fq[j]
+    pr /= mq
+    hr /= mq
+    q1 = f1 - (a1 * pr + hr)
+    q2 = f2 - (a2 * pr + hr)
+    q3 = f3 - (a3 * pr + hr)
+    k11, k12, k13, k22, k23, k33, inv_det = (work[30], work[31], work[32], work[33], work[34],
+                                             work[35], work[36])
+    dd1 = (k11 * q1 + k12 * q2 + k13 * q3) * inv_det
+    dd2 = (k12 * q1 + k22 * q2 + k23 * q3) * inv_det
+    dd3 = (k13 * q1 + k23 * q2 + k33 * q3) * inv_det
+    out[offset] = dd1
+    out[offset + stride] = dd2
+    out[offset + 2 * stride] = dd3
+    ald = a1 * dd1 + a2 * dd2 + a3 * dd3
+    sdd = dd1 + dd2 + dd3
+    for j in range(nm):
+        out[offset + (3 + j) * stride] = (fq[j] - ald * p[j] - sdd * hv[j]) / mq
+
+
+def _augmented(pack: Any, lgain: Any, nm: int, x: Any, dt: float, tc: Any, dc: Any, tau: Any,
+               work: Any, fq: Any, bmat: Any) -> None:
+    # B = [[h J, h g(x̂)], [0, 0]] of Observer._jacobian (paper kinematics), row-major in bmat.
+    nd = 3 + nm
+    size = 2 * nd
+    width = size + 1
+    sign = pack[19]
+    kp, kd = pack[31:34], pack[34:37]
+    p = pack[_HEAD:_HEAD + nm]
+    k = pack[_HEAD + 2 * nm:_HEAD + 3 * nm]
+    damping = pack[_HEAD + 3 * nm:_HEAD + 4 * nm]
+    m0, s1 = pack[10], pack[11]
+    _frozen_terms(pack, nm, x, tc, dc, tau, work)
+    a1, a2, a3 = work[0], work[1], work[2]
+    ad1, ad2 = work[5], work[6]
+    wv = (work[15], work[16], work[17])
+    axial_coef = work[21]
+    for i in range(width * width):
+        bmat[i] = 0.0
+    # Kinematic rows: d/dt (θ̂, q̂) = (θ̂̇, q̂̇).
+    for i in range(nd):
+        bmat[i * width + nd + i] = dt
+        bmat[i * width + size] = dt * x[nd + i]
+    # Dynamic rows: columns of M_full⁻¹ ∂r/∂x̂ (force_jacobian plus the injection).
+    row0 = nd * width
+    for j in range(3):
+        # θ̂_j: −s kp_j on joint row j.
+        f = -sign * kp[j]
+        for i in range(nm):
+            fq[i] = 0.0
+        _mass_solve(pack, nm, work, f if j == 0 else 0.0, f if j == 1 else 0.0,
+                    f if j == 2 else 0.0, fq, bmat, row0 + j, width)
+    for j in range(nm):
+        # q̂_j: −K_j on mode row j, the weight's axial part g sin φ p_j on every joint row.
+        for i in range(nm):
+            fq[i] = 0.0
+        fq[j] = -k[j]
+        f = axial_coef * p[j]
+        _mass_solve(pack, nm, work, f, f, f, fq, bmat, row0 + 3 + j, width)
+    ald = (ad1, ad2, 0.0)
+    crow = ((work[7], work[8], work[9]), (work[10], work[11], work[12]),
+            (work[13], work[14], 0.0))
+    lever = (m0 * a1 + s1, m0 * a2 + s1, m0 * a3 + s1)
+    for j in range(3):
+        # θ̂̇_j: −C_ij − (m0 α̃_i + S1) α̃̇_j − s kd_i δ_ij; modes −p α̃̇_j.
+        f1 = -crow[0][j] - lever[0] * ald[j] - (sign * kd[0] if j == 0 else 0.0)
+        f2 = -crow[1][j] - lever[1] * ald[j] - (sign * kd[1] if j == 1 else 0.0)
+        f3 = -crow[2][j] - lever[2] * ald[j] - (sign * kd[2] if j == 2 else 0.0)
+        for i in range(nm):
+            fq[i] = -p[i] * ald[j]
+        _mass_solve(pack, nm, work, f1, f2, f3, fq, bmat, row0 + nd + j, width)
+    for j in range(nm):
+        # q̂̇_j: −(W θ̇_c) p_j on the joints, −D_j on mode row j.
+        for i in range(nm):
+            fq[i] = 0.0
+        fq[j] = -damping[j]
+        _mass_solve(pack, nm, work, -wv[0] * p[j], -wv[1] * p[j], -wv[2] * p[j], fq, bmat,
+                    row0 + nd + 3 + j, width)
+    # g's dynamic part M_full⁻¹ r(x̂).
+    for i in range(nm):
+        fq[i] = work[64 + i]
+    _mass_solve(pack, nm, work, work[18], work[19], work[20], fq, bmat, row0 + size, width)
+    for i in range(nd, size):
+        for j in range(size + 1):
+            bmat[i * width + j] *= dt
+    if pack[21] > 0.5:
+        # Injected variant: J −= L H, g += L (y − H x̂), y = (θ_c, θ̇_c), H picks θ̂, θ̂̇.
+        for i in range(size):
+            lo = 6 * i
+            for j in range(3):
+                bmat[i * width + j] -= dt * lgain[lo + j]
+                bmat[i * width + nd + j] -= dt * lgain[lo + 3 + j]
+                bmat[i * width + size] += dt * (lgain[lo + j] * (tc[j] - x[j])
+                                                + lgain[lo + 3 + j] * (dc[j] - x[nd + j]))
+
+
+def _balance(bmat: Any, width: int, scale: Any) -> None:
+    # Parlett-Reinsch balancing with powers of two of a row-major B (scale = diag D with
+    # D⁻¹ B D balanced; B is left scaled). The last row of B is zero, so the last coordinate
+    # is never scaled (scale = 1 there).
+    for i in range(width):
+        scale[i] = 1.0
+    for _ in range(30):
+        converged = True
+        for i in range(width):
+            c = 0.0
+            r = 0.0
+            for j in range(width):
+                if j != i:
+                    c += abs(bmat[j * width + i])
+                    r += abs(bmat[i * width + j])
+            if c == 0.0 or r == 0.0:
+                continue
+            total = c + r
+            f = 1.0
+            g = r / 2.0
+            while c < g:
+                f *= 2.0
+                c *= 4.0
+            g = r * 2.0
+            while c > g:
+                f /= 2.0
+                c /= 4.0
+            if (c + r) / f < 0.95 * total:
+                converged = False
+                scale[i] *= f
+                for j in range(width):
+                    bmat[i * width + j] /= f
+                    bmat[j * width + i] *= f
+        if converged:
+            break
+
+
+def _scaling(pack: Any, lgain: Any, x: Any, tc: Any, scale: Any) -> None:
+    # The observer's fixed balancing D: Parlett-Reinsch on B at x̂, θ_c = tc, arm at rest.
+    # Balancing is invariant to the step h, and the structure of J (stiffness, mass, gains)
+    # hardly changes with the pose, so one D serves every step; it only sets the cost (the
+    # number of products), the result is exp(B) e to the round-off whatever D is.
+    size = x.shape[0]
+    nm = size // 2 - 3
+    width = size + 1
+    zero = np.zeros(3)
+    bmat = np.empty(width * width)
+    _augmented(pack, lgain, nm, x, 1e-3, tc, zero, zero, np.empty(64 + nm), np.empty(nm),
+               bmat)
+    _balance(bmat, width, scale)
+
+
+def _exp_action(pack: Any, bmat: Any, width: int, scale: Any, y: Any, bt: Any, term: Any,
+                nxt: Any) -> None:
+    # y = exp(B) e_last by s sub-intervals of the Taylor series of degree ≤ m (Al-Mohy &
+    # Higham [2], Algorithm 3.2 without shift) on the balanced Bz = D⁻¹ B D (D = scale, powers
+    # of two: exact), exp(B) e_last = D exp(Bz) e_last. Bz is stored by columns in bt so the
+    # product is a sequence of independent multiply-adds (vectorised, no reassociation).
+    degrees = pack[pack.shape[0] - 64:pack.shape[0] - 32]
+    theta = pack[pack.shape[0] - 32:]
+    norm = 0.0
+    last = width - 1
+    for j in range(width):
+        col = 0.0
+        base = j * width
+        for i in range(width):
+            v = bmat[i * width + j] * (scale[j] / scale[i])
+            bt[base + i] = v
+            col += abs(v)
+        if j < last:
+            norm = max(norm, col)
+    # The column h g of a large right-hand side (a diverging printed-sign observer) would set
+    # the norm alone: shrink it by a power of two e to the size of the rest,
+    # exp(Bz) e_last = E exp(E⁻¹ Bz E) e_last / e with E = diag(1, …, 1, e).
+    col = 0.0
+    for i in range(width):
+        col += abs(bt[last * width + i])
+    e = 1.0
+    if norm > 0.0 and col > norm:
+        e = 2.0 ** -math.ceil(math.log2(col / norm))
+        for i in range(width):
+            bt[last * width + i] *= e
+    norm = max(norm, col * e)
+    # Fewest matrix-vector products m·s with ‖Bz‖₁/s ≤ θ_m (in floating point: for small m,
+    # s overflows an integer).
+    best_m, best_s = 0, 1.0
+    if not math.isfinite(norm):
+        for i in range(width):
+            y[i] = math.nan
+        return
+    if norm > 0.0:
+        best_cost = math.inf
+        for index in range(degrees.shape[0]):
+            s = max(float(math.ceil(norm / theta[index])), 1.0)
+            if degrees[index] * s < best_cost:
+                best_cost, best_m, best_s = degrees[index] * s, int(degrees[index]), s
+    substeps = int(best_s)
+    for i in range(width):
+        y[i] = 0.0
+    y[width - 1] = 1.0
+    for _ in range(substeps):
+        c1 = 0.0
+        for i in range(width):
+            term[i] = y[i]
+            c1 = max(c1, abs(y[i]))
+        for k in range(1, best_m + 1):
+            factor = 1.0 / (substeps * k)
+            for i in range(width):
+                nxt[i] = 0.0
+            for j in range(width):
+                tj = factor * term[j]
+                base = j * width
+                for i in range(width):
+                    nxt[i] += bt[base + i] * tj
+            c2 = 0.0
+            f_norm = 0.0
+            for i in range(width):
+                term[i] = nxt[i]
+                y[i] += nxt[i]
+                c2 = max(c2, abs(nxt[i]))
+                f_norm = max(f_norm, abs(y[i]))
+            if c1 + c2 <= _TOLERANCE * f_norm:
+                break
+            c1 = c2
+    for i in range(last):
+        y[i] *= scale[i] / e
+
+
+def _estimate_terms(pack: Any, nm: int, x: Any, tc: Any, dc: Any, tau: Any, work: Any,
+                    fq: Any, out: Any, offset: int) -> None:
+    # Estimate at the new sample: θ̂̈, q̂̈ (accelerations with θ_c, θ̇_c and the injection), then
+    # the force-summation root loads over the observer's beam with its kinematics at θ_c and
+    # α̃̇(θ_c, θ̂̇)·θ̂̇ (ArmBeamModel.root_loads of x̂ with θ̂ replaced by θ_c), and F̂ (A16-A18).
+    nd = 3 + nm
+    l1, l2 = pack[0], pack[1]
+    g, m0, s1, jj, ei = pack[9], pack[10], pack[11], pack[12], pack[18]
+    beam_weight = pack[20] > 0.5
+    p = pack[_HEAD:_HEAD + nm]
+    hv = pack[_HEAD + nm:_HEAD + 2 * nm]
+    _frozen_terms(pack, nm, x, tc, dc, tau, work)
+    for i in range(nm):
+        fq[i] = work[64 + i]
+    _mass_solve(pack, nm, work, work[18], work[19], work[20], fq, out, offset, 1)
+    a1, a2, a3 = work[0], work[1], work[2]
+    s3, s23 = math.sin(tc[2]), math.sin(tc[1] + tc[2])
+    d1, d2, d3 = x[nd], x[nd + 1], x[nd + 2]
+    ad2 = -l2 * s3 * d3
+    ad1 = -l1 * s23 * (d2 + d3) + ad2
+    ald_v = ad1 * d1 + ad2 * d2
+    dd1, dd2, dd3 = out[offset], out[offset + 1], out[offset + 2]
+    al_dd = a1 * dd1 + a2 * dd2 + a3 * dd3
+    w_acc = dd1 + dd2 + dd3
+    p_ddq = 0.0
+    h_ddq = 0.0
+    for j in range(nm):
+        p_ddq += p[j] * out[offset + 3 + j]
+        h_ddq += hv[j] * out[offset + 3 + j]
+    shear = m0 * al_dd + s1 * w_acc + m0 * ald_v + p_ddq
+    moment = s1 * al_dd + jj * w_acc + s1 * ald_v + h_ddq
+    if beam_weight:
+        pc3 = work[25]
+        shear += m0 * g * pc3
+        moment += s1 * g * pc3
+    root_moment = -moment
+    out[offset + nd] = root_moment
+    out[offset + nd + 1] = shear
+    u2, u3 = root_moment / ei, shear / ei
+    out[offset + nd + 2] = -ei * u2 + ei * u3 * a1
+    out[offset + nd + 3] = -ei * u2 + ei * u3 * a2
+    out[offset + nd + 4] = -ei * u2 + ei * u3 * a3
+
+
+def _update(pack: Any, lgain: Any, scale: Any, sample: Any, x: Any, out: Any) -> None:
+    # One Observer.update after validation: sample = [h, θ_k(3), θ̇_k(3), τ_held(3),
+    # θ_k+1(3), θ̇_k+1(3), τ_estimate(3)]; h ≤ 0 skips the step (first sample). out = [x̂(2n), θ̂̈(3),
+    # q̂̈(N), EI û''(0), EI û'''(0), F̂(3)].
+    size = x.shape[0]
+    nd = size // 2
+    nm = nd - 3
+    width = size + 1
+    work = np.empty(64 + nm)
+    fq = np.empty(nm)
+    dt = sample[0]
+    # θ, θ̇ at the interval's midpoint: the mean of the two samples (as the numpy path).
+    mid = np.empty(6)
+    for i in range(3):
+        mid[i] = 0.5 * (sample[1 + i] + sample[10 + i])
+        mid[3 + i] = 0.5 * (sample[4 + i] + sample[13 + i])
+    if dt > 0.0:
+        bmat = np.empty(width * width)
+        bt = np.empty(width * width)
+        y = np.empty(width)
+        term = np.empty(width)
+        nxt = np.empty(width)
+        _augmented(pack, lgain, nm, x, dt, mid[:3], mid[3:], sample[7:10], work, fq, bmat)
+        _exp_action(pack, bmat, width, scale, y, bt, term, nxt)
+        for i in range(size):
+            out[i] = x[i] + y[i]
+    else:
+        for i in range(size):
+            out[i] = x[i]
+    _estimate_terms(pack, nm, out[:size], sample[10:13], sample[13:16], sample[16:19], work,
+                    fq, out, size)
+
+
+_COMPILED: dict[str, Any] = {}
+
+
+def _compiled() -> Any:
+    if not _COMPILED:
+        from numba import njit
+
+        # Compile the helpers into the kernel (they are called by their module-level names).
+        global _frozen_terms, _schur_inverse, _mass_solve, _augmented, _balance, _exp_action
+        global _estimate_terms, _scaling
+        _schur_inverse = njit(cache=True)(_schur_inverse)
+        _frozen_terms = njit(cache=True)(_frozen_terms)
+        _mass_solve = njit(cache=True)(_mass_solve)
+        _augmented = njit(cache=True)(_augmented)
+        _balance = njit(cache=True)(_balance)
+        _exp_action = njit(cache=True)(_exp_action)
+        _estimate_terms = njit(cache=True)(_estimate_terms)
+        _scaling = njit(cache=True)(_scaling)
+        _COMPILED['update'] = njit(cache=True)(_update)
+        _COMPILED['scaling'] = _scaling
+    return _COMPILED['update'], _COMPILED['scaling']
+
+
+def update_kernel(model: ArmBeamModel, sign: float, kp: FloatArray, kd: FloatArray,
+                  gain: FloatArray | None,
+                  design_positions: FloatArray) -> UpdateKernel | None:
+    """
+    Compiled observer update ``kernel(sample, x̂, out)``, or None when not available.
+
+    Parameters
+    ----------
+    model : ArmBeamModel
+        The observer's model (paper kinematics; beam weight and damping allowed).
+    sign : float
+        Injection sign s of eq. 23 (+1 corrected, −1 printed).
+    kp, kd : numpy.ndarray
+        Injection gains kp [N m/rad], kd [N m s/rad], shape (3,).
+    gain : numpy.ndarray or None
+        L of the ``injected`` variant, shape (2(3+N), 6), or None for ``paper``.
+    design_positions : numpy.ndarray
+        θd [rad], where the fixed diagonal balancing of the exponential is computed.
+
+    Returns
+    -------
+    callable or None
+        ``kernel(sample, x, out)`` with sample = [h [s], θ_k, θ̇_k, τ_held, θ_k+1, θ̇_k+1,
+        τ_estimate] (19 values; h ≤ 0: no step; the step uses the midpoint means) and
+        out = [x̂ after the step (2(3+N)), θ̂̈ (3), q̂̈ (N), EI û''(0) [N m], EI û'''(0) [N],
+        F̂ (3) [N m]] at the second (θ, θ̇, τ). None
+        without numba, with ``FLEXBEAM_COMPILED=0``, or for a model with floating-frame or
+        stiffening terms.
+    """
+    if not available() or model.params.floating_frame or model.params.geometric_stiffening:
+        return None
+    update, scaling = _compiled()
+    pack = _pack(model, sign, np.asarray(kp, dtype=float), np.asarray(kd, dtype=float),
+                 gain is not None)
+    size = model.n_state
+    lgain = (np.zeros(6 * size) if gain is None
+             else np.ascontiguousarray(gain, dtype=float).reshape(-1))
+    # The fixed balancing at the design pose θd (arm at rest, static sag); compiles (or loads
+    # the cache) now, not inside the first sample.
+    theta_d = np.asarray(design_positions, dtype=float)
+    x_d = model.state(theta_d, model.locked_static_deflection(theta_d))
+    scale = np.empty(size + 1)
+    scaling(pack, lgain, x_d, theta_d, scale)
+    sample = np.zeros(19)
+    sample[0] = 1e-3
+    update(pack, lgain, scale, sample, np.zeros(size), np.empty(size + model.n_dof + 5))
+
+    def kernel(sample: FloatArray, x: FloatArray, out: FloatArray) -> None:
+        update(pack, lgain, scale, sample, x, out)
+
+    return kernel
