@@ -26,11 +26,13 @@ def test_quick_start_is_two_commands_run_and_test() -> None:
     assert len(commands) == 2
     run, test = commands
     assert run.endswith('flexbeam sil')
-    assert "pip install -e '.[test,dev]'" in test
+    assert re.search(r"pip install -e '\.\[test,dev(,fast)?\]'", test)
     assert test.endswith('pytest')
 
 
 def test_ci_installs_and_tests_as_the_readme_says() -> None:
     ci = (ROOT / '.ci' / 'run').read_text(encoding='utf-8')
-    assert re.search(r"pip\"? install -e '\.\[test,dev\]'", ci)
+    extras = re.search(r"pip install -e '(\.\[[a-z,]+\])'", quick_start_commands()[1])
+    assert extras is not None
+    assert re.search(r"pip\"? install -e '" + re.escape(extras.group(1)) + "'", ci)
     assert re.search(r'pytest\b', ci)

@@ -175,6 +175,40 @@ def _remove_bag(path: Path) -> None:
     shutil.rmtree(path)
 
 
+def read_custom_data(path: str | Path) -> dict[str, str]:
+    """
+    Return ``custom_data`` of a bag's ``metadata.yaml`` without opening its storage.
+
+    Parameters
+    ----------
+    path : str or Path
+        Bag directory (a bare ``.mcap`` file has no ``metadata.yaml``).
+
+    Returns
+    -------
+    dict
+        Key → string; empty when there is no (readable) ``metadata.yaml`` or nothing stored
+        (:class:`BagReader` then says what is wrong with the bag).
+    """
+    # rosbags' reader does not expose custom_data, and opening it parses metadata.yaml with a
+    # pure-Python YAML parser (≈ 0.3 s here); libyaml's loader reads the same file directly.
+    metadata = Path(path) / 'metadata.yaml'
+    if not metadata.is_file():
+        return {}
+    loader = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
+    try:
+        info = yaml.load(metadata.read_text(encoding='utf-8'), Loader=loader)
+    except (yaml.YAMLError, UnicodeDecodeError):
+        return {}
+    if not isinstance(info, dict):
+        return {}
+    bag_info = info.get('rosbag2_bagfile_information')
+    custom = bag_info.get('custom_data') if isinstance(bag_info, dict) else None
+    if not isinstance(custom, dict):
+        return {}
+    return {str(k): str(v) for k, v in custom.items()}
+
+
 class BagReader:
     """Read a rosbag2 bag: a directory (MCAP or sqlite3 storage) or a bare ``.mcap`` file.
 
@@ -235,13 +269,7 @@ class BagReader:
     @property
     def custom_data(self) -> dict[str, str]:
         """``custom_data`` of ``metadata.yaml`` (empty for a bare ``.mcap`` or none stored)."""
-        # Read from metadata.yaml itself: rosbags' reader does not expose custom_data.
-        metadata = self.path / 'metadata.yaml'
-        if not metadata.is_file():
-            return {}
-        info = yaml.safe_load(metadata.read_text(encoding='utf-8'))
-        custom = info.get('rosbag2_bagfile_information', {}).get('custom_data')
-        return {str(k): str(v) for k, v in (custom or {}).items()}
+        return read_custom_data(self.path)
 
     def qos(self, topic: str) -> list['Qos']:
         """Offered QoS profiles stored for ``topic``."""

@@ -343,9 +343,9 @@ def _cached_joint_state_offsets(data: bytes | memoryview) -> _JointStateLayout |
     size = len(data)
     cached = _READ_LAYOUTS.get(size)
     if cached is not None:
-        checks, layout = cached
+        checks, known = cached
         if all(data[start:end] == fixed for start, end, fixed in checks):
-            return layout
+            return known
     layout = _joint_state_offsets(data)
     if layout is not None and (size in _READ_LAYOUTS or len(_READ_LAYOUTS) < _MAX_READ_LAYOUTS):
         # Everything but the stamp (bytes 4-12) and the doubles is fixed by the layout.
@@ -396,10 +396,19 @@ class JointStateColumns(NamedTuple):
     effort: npt.NDArray[np.float64]
 
 
-def _uniform_rows(messages: Sequence[bytes | memoryview],
-                  variable: Sequence[tuple[int, int]]) -> npt.NDArray[np.uint8] | None:
-    # The messages as rows of one uint8 array when they have one length and equal bytes
-    # outside the variable (offset, size) regions; else None.
+def uniform_rows(messages: Sequence[bytes | memoryview],
+                 variable: Sequence[tuple[int, int]]) -> npt.NDArray[np.uint8] | None:
+    """
+    Return the messages as rows of one uint8 array if they share one layout, else None.
+
+    Parameters
+    ----------
+    messages : sequence of bytes
+        CDR messages, at least one.
+    variable : sequence of (offset, size)
+        Byte ranges that may differ between messages (stamps, values); every other byte
+        must equal the first message's, and every message must have its length.
+    """
     size = len(messages[0])
     if any(len(m) != size for m in messages):
         return None
@@ -419,7 +428,8 @@ def _column(rows: npt.NDArray[np.uint8], offset: int, dtype: str,
     return block.view(dtype).reshape(rows.shape[0], count)
 
 
-def _stamps_ns(rows: npt.NDArray[np.uint8]) -> npt.NDArray[np.int64]:
+def stamps_ns(rows: npt.NDArray[np.uint8]) -> npt.NDArray[np.int64]:
+    """header.stamp [ns] of rows of stamped messages (:func:`uniform_rows`)."""
     sec = _column(rows, 4, '<i4')[:, 0].astype(np.int64)
     nanosec = _column(rows, 8, '<u4')[:, 0].astype(np.int64)
     stamps: npt.NDArray[np.int64] = sec * 1_000_000_000 + nanosec
@@ -445,11 +455,11 @@ def joint_state_columns(messages: Sequence[bytes | memoryview]) -> JointStateCol
     if layout is None:
         return None
     frame_id, names, arrays = layout
-    rows = _uniform_rows(messages, [(4, 8)] + [(o, 8 * c) for o, c in arrays])
+    rows = uniform_rows(messages, [(4, 8)] + [(o, 8 * c) for o, c in arrays])
     if rows is None:
         return None
     position, velocity, effort = (_column(rows, o, '<f8', c) for o, c in arrays)
-    return JointStateColumns(_stamps_ns(rows), frame_id, names, position, velocity, effort)
+    return JointStateColumns(stamps_ns(rows), frame_id, names, position, velocity, effort)
 
 
 def float64_multi_array_columns(
@@ -477,7 +487,7 @@ def float64_multi_array_columns(
     offset = 20 if count else 16
     if len(first) != offset + 8 * count:
         return None
-    rows = _uniform_rows(messages, [(offset, 8 * count)])
+    rows = uniform_rows(messages, [(offset, 8 * count)])
     if rows is None:
         return None
     values: npt.NDArray[np.float64] = _column(rows, offset, '<f8', count)
@@ -507,10 +517,10 @@ def _stamped_values_columns(messages: Sequence[bytes | memoryview],
         return None
     if len(first) != offset + 8 * count:
         return None
-    rows = _uniform_rows(messages, [(4, 8), (offset, 8 * count)])
+    rows = uniform_rows(messages, [(4, 8), (offset, 8 * count)])
     if rows is None:
         return None
-    return StampedColumns(_stamps_ns(rows), frame_id, _column(rows, offset, '<f8', count))
+    return StampedColumns(stamps_ns(rows), frame_id, _column(rows, offset, '<f8', count))
 
 
 def point_stamped_columns(messages: Sequence[bytes | memoryview]) -> StampedColumns | None:

@@ -19,9 +19,11 @@ between link 3 and the beam, reporting the load the beam applies to it, reads
 ``(force.y, torque.z) = (+P, +P l)``: flip the sign of ``force.y`` to compare.
 """
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+import functools
 from functools import lru_cache
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 import numpy.typing as npt
@@ -38,6 +40,7 @@ from flexbeam_msgs_py.messages import (
 from flexbeam_msgs_py.topics import BASE_FRAME, BEAM_FRAME
 
 FloatArray = npt.NDArray[np.float64]
+T = TypeVar('T')
 
 _NS_PER_S = 1_000_000_000
 
@@ -516,3 +519,145 @@ def root_wrench_values(msg: Any) -> RootWrench:
     moment, shear = _vector([msg.wrench.torque.z, msg.wrench.force.y], 'root wrench', 2)
     return RootWrench(t=stamp_to_seconds(msg.header.stamp), moment=float(moment),
                       shear=float(shear))
+
+
+# --- many messages of one topic at once (flexbeam eval) ---------------------------------------
+
+Decode = Callable[[], T]
+"""A deferred conversion of one message: returns its value or raises MessageError."""
+
+
+def _returns(value: T) -> Decode[T]:
+    return lambda: value
+
+
+def _each(messages: Sequence[bytes | memoryview], type_name: str,
+          reader: Callable[[Any], T]) -> list[Decode[T]]:
+    # One message at a time through the generic deserialiser (any layout, named errors).
+    return [functools.partial(lambda data: reader(deserialize(data, type_name)), data)
+            for data in messages]
+
+
+def _seconds(stamp_ns: npt.NDArray[np.int64]) -> list[float]:
+    # ns / 1e9 as stamp_to_seconds: both are exact in float64 below 2**53 ns (104 days).
+    seconds: list[float] = (stamp_ns / _NS_PER_S).tolist()
+    return seconds
+
+
+def joint_state_decoders(
+    messages: Sequence[bytes | memoryview],
+    joints: tuple[str, ...] | list[str],
+    type_name: str = 'sensor_msgs/msg/JointState',
+) -> list[Decode[JointSample]]:
+    """:func:`joint_state_arrays` of each CDR message, read in bulk where the layout allows.
+
+    Messages of one layout are read as columns (``flexbeam_msgs_py.cdr.joint_state_columns``);
+    a message whose requested values are not all finite, or a topic without one layout, goes
+    through the message-by-message rules, so every result and error is that of
+    :func:`joint_state_arrays` on the deserialised message.
+
+    Returns
+    -------
+    list of callable
+        One per message: returns its JointSample or raises MessageError.
+    """
+    columns = cdr.joint_state_columns(messages) if messages else None
+    if columns is None:
+        return _each(messages, type_name, lambda msg: joint_state_arrays(msg, joints))
+    names, n = columns.names, len(columns.names)
+    arrays = (columns.position, columns.velocity, columns.effort)
+    t = _seconds(columns.stamp_ns)
+
+    def rule(k: int) -> Decode[JointSample]:
+        return lambda: joint_sample(t[k], names, arrays[0][k], arrays[1][k], arrays[2][k],
+                                    joints)
+
+    try:
+        index = _joint_index(names, tuple(joints))
+    except MessageError:
+        return [rule(k) for k in range(len(messages))]
+    if not all(a.shape[1] == n for a in arrays):
+        return [rule(k) for k in range(len(messages))]
+    picked = np.stack([a[:, index] for a in arrays], axis=1)  # (messages, 3 fields, joints)
+    finite = np.all(np.isfinite(picked), axis=(1, 2)).tolist()
+    return [_returns(JointSample(t[k], picked[k, 0], picked[k, 1], picked[k, 2]))
+            if finite[k] else rule(k) for k in range(len(messages))]
+
+
+def effort_command_decoders(messages: Sequence[bytes | memoryview],
+                            n_joints: int) -> list[Decode[FloatArray | None]]:
+    """:func:`effort_command_array` of each CDR message, read in bulk where the layout allows."""
+    generic = _each(messages, 'std_msgs/msg/Float64MultiArray',
+                    lambda msg: effort_command_array(msg, n_joints))
+    data = cdr.float64_multi_array_columns(messages) if messages else None
+    if data is None or data.shape[1] != n_joints:
+        return generic
+    # Finite rows are commands; NaN rows (no command, or a broken one) take the rules.
+    finite = np.all(np.isfinite(data), axis=1).tolist()
+    return [_returns(data[k]) if finite[k] else generic[k] for k in range(len(messages))]
+
+
+def tip_decoders(messages: Sequence[bytes | memoryview]) -> list[Decode[TipSample]]:
+    """:func:`tip_values` of each CDR PointStamped, read in bulk where the layout allows."""
+    columns = cdr.point_stamped_columns(messages) if messages else None
+    if columns is None:
+        return _each(messages, 'geometry_msgs/msg/PointStamped', tip_values)
+    t = _seconds(columns.stamp_ns)
+    x, y = columns.values[:, 0].tolist(), columns.values[:, 1].tolist()
+    return [functools.partial(_tip_sample, t[k], x[k], y[k]) for k in range(len(messages))]
+
+
+def _tip_sample(t: float, x: float, y: float) -> TipSample:
+    length, deflection = _vector([x, y], 'beam tip', 2)
+    return TipSample(t=t, length=float(length), deflection=float(deflection))
+
+
+def root_wrench_decoders(messages: Sequence[bytes | memoryview]) -> list[Decode[RootWrench]]:
+    """:func:`root_wrench_values` of each CDR WrenchStamped, in bulk where the layout allows."""
+    columns = cdr.wrench_stamped_columns(messages) if messages else None
+    if columns is None:
+        return _each(messages, 'geometry_msgs/msg/WrenchStamped', root_wrench_values)
+    t = _seconds(columns.stamp_ns)
+    # Row layout: force x, y, z, torque x, y, z.
+    moment, shear = columns.values[:, 5].tolist(), columns.values[:, 1].tolist()
+    return [functools.partial(_root_wrench, t[k], moment[k], shear[k])
+            for k in range(len(messages))]
+
+
+def _root_wrench(t: float, moment: float, shear: float) -> RootWrench:
+    moment_, shear_ = _vector([moment, shear], 'root wrench', 2)
+    return RootWrench(t=t, moment=float(moment_), shear=float(shear_))
+
+
+def beam_cloud_decoders(messages: Sequence[bytes | memoryview]) -> list[Decode[BeamField]]:
+    """:func:`beam_cloud_arrays` of each CDR PointCloud2, read in bulk where the layout allows.
+
+    The first message is deserialised and read by the rules of :func:`beam_cloud_arrays`;
+    the others must share its layout (same fields, width and frame: only the stamp and the
+    point data differ), and then r, u, ∂u/∂t are strided views of one array.
+    """
+    type_name = 'sensor_msgs/msg/PointCloud2'
+    generic = _each(messages, type_name, beam_cloud_arrays)
+    if not messages:
+        return generic
+    try:
+        first = deserialize(messages[0], type_name)
+        beam_cloud_arrays(first)
+    except MessageError:
+        return generic
+    size = np.asarray(first.data, dtype=np.uint8).size
+    start = len(messages[0]) - 1 - size  # the point data, then the bool is_dense
+    rows = cdr.uniform_rows(messages, [(4, 8), (start, size)])
+    if rows is None or bytes(messages[0][start:start + size]) != bytes(
+            np.asarray(first.data, dtype=np.uint8)):
+        return generic
+    t = _seconds(cdr.stamps_ns(rows))
+    n, step = int(first.width) * int(first.height), int(first.point_step)
+    offsets = {field.name: int(field.offset) for field in first.fields}
+    points = np.ascontiguousarray(rows[:, start:start + size])
+    values = [np.ndarray((len(messages), n), dtype='<f8', buffer=points, offset=offsets[name],
+                         strides=(size, step)).astype(np.float64)
+              for name in ('r', 'u', 'u_dot')]
+    finite: list[bool] = np.all([np.isfinite(v).all(axis=1) for v in values], axis=0).tolist()
+    return [_returns(BeamField(t[k], values[0][k], values[1][k], values[2][k]))
+            if finite[k] else generic[k] for k in range(len(messages))]

@@ -16,7 +16,7 @@ import collections
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -25,12 +25,12 @@ from flexbeam_msgs_py import conversions, topics
 from flexbeam_msgs_py.bag import BagReader, BagWriter
 from flexbeam_msgs_py.errors import BagError, MessageError, ParameterError
 from flexbeam_msgs_py.input_guard import InputGuard, Verdict
-from flexbeam_msgs_py.messages import deserialize
 from flexbeam_msgs_py.parameters import parse_params_text
 from flexbeam_msgs_py.qos import DEFAULT, QosProfile
 from flexbeam_observer.series import BeamSeries, JointSeries, RunSeries, TimeSeries, WrenchSeries
 
 NS_PER_S = 1e9
+T = TypeVar('T')
 
 STORED_PARAMETERS_KEY = 'flexbeam.parameters'
 """``custom_data`` key under which ``flexbeam sil`` stores its parameters (docs/design.md)."""
@@ -207,85 +207,95 @@ def stored_target(custom_data: Mapping[str, str]) -> NDArray[np.float64] | None:
 
 
 class _Accumulator:
-    """Collects converted samples per topic, then stacks them into arrays."""
+    """Collects the raw messages per topic, then decodes each topic at once into arrays."""
 
     def __init__(self, joints: tuple[str, ...], guard: InputGuard) -> None:
         self.joints = joints
         self.guard = guard
         self.restarts: list[int] = []
         self.bad_messages: collections.Counter[str] = collections.Counter()
-        self.measurement: list[conversions.JointSample] = []
-        self.command: list[tuple[float, NDArray[np.float64]]] = []
-        self.estimate_joints: list[conversions.JointSample] = []
-        self.truth_joints: list[conversions.JointSample] = []
-        self.beams: dict[str, list[conversions.BeamField]] = {TRUTH_BEAM: [], ESTIMATE_BEAM: []}
-        self.tips: dict[str, list[conversions.TipSample]] = {TRUTH_TIP: [], ESTIMATE_TIP: []}
-        self.wrenches: dict[str, list[conversions.RootWrench]] = {
-            TRUTH_WRENCH: [],
-            ESTIMATE_WRENCH: [],
-        }
+        self._raw: dict[str, list[bytes | memoryview]] = collections.defaultdict(list)
+        self._command_ns: list[int] = []
 
-    def add(self, topic: str, t_ns: int, data: bytes, type_name: str) -> None:
-        """Decode and convert one message; a message breaking the contract is counted."""
-        if topic == MEASUREMENT:
-            self._add_measurement(data, type_name)
-            return
-        try:
-            self._add_other(topic, t_ns, deserialize(data, type_name))
-        except MessageError:
-            self.bad_messages[topic] += 1
-
-    def _add_other(self, topic: str, t_ns: int, msg: Any) -> None:
+    def add(self, topic: str, t_ns: int, data: bytes | memoryview, type_name: str) -> None:
+        """Keep one message of a contract topic (its type checked by :func:`read_bag`)."""
+        self._raw[topic].append(data)
         if topic == COMMAND:
-            tau = conversions.effort_command_array(msg, len(self.joints))
-            if tau is not None:
-                self.command.append((t_ns / NS_PER_S, tau))
-        elif topic == ESTIMATE_JOINTS:
-            self.estimate_joints.append(conversions.joint_state_arrays(msg, self.joints))
-        elif topic == TRUTH_JOINTS:
-            self.truth_joints.append(conversions.joint_state_arrays(msg, self.joints))
-        elif topic in self.beams:
-            self.beams[topic].append(conversions.beam_cloud_arrays(msg))
-        elif topic in self.tips:
-            self.tips[topic].append(conversions.tip_values(msg))
-        else:
-            self.wrenches[topic].append(conversions.root_wrench_values(msg))
+            # The command has no header: its log time is its time.
+            self._command_ns.append(t_ns)
 
-    def _add_measurement(self, data: bytes, type_name: str) -> None:
-        sample = self.guard.convert(
-            lambda: conversions.joint_state_arrays(deserialize(data, type_name), self.joints)
-        )
-        if sample is None:
-            return
+    def _good(self, topic: str, decoders: list[conversions.Decode[T]]) -> list[T]:
+        # The values of the messages that keep the contract; the others are counted.
+        out = []
+        for decode in decoders:
+            try:
+                out.append(decode())
+            except MessageError:
+                self.bad_messages[topic] += 1
+        return out
+
+    def _measurement(self) -> list[conversions.JointSample]:
+        # In bag order through the same input guard as the observer node.
+        samples: list[conversions.JointSample] = []
         empty = np.empty(0)
-        admission = self.guard.admit(
-            sample.t,
-            position=sample.position,
-            velocity=empty if sample.velocity is None else sample.velocity,
-            effort=empty if sample.effort is None else sample.effort,
-        )
-        if admission.verdict is Verdict.DROP:
-            return
-        if admission.verdict is Verdict.RESTART:
-            self.restarts.append(len(self.measurement))
-        self.measurement.append(sample)
+        for decode in conversions.joint_state_decoders(self._raw[MEASUREMENT], self.joints):
+            sample = self.guard.convert(decode)
+            if sample is None:
+                continue
+            admission = self.guard.admit(
+                sample.t,
+                position=sample.position,
+                velocity=empty if sample.velocity is None else sample.velocity,
+                effort=empty if sample.effort is None else sample.effort,
+            )
+            if admission.verdict is Verdict.DROP:
+                continue
+            if admission.verdict is Verdict.RESTART:
+                self.restarts.append(len(samples))
+            samples.append(sample)
+        return samples
+
+    def _command(self) -> list[tuple[float, NDArray[np.float64]]]:
+        out = []
+        decoders = conversions.effort_command_decoders(self._raw[COMMAND], len(self.joints))
+        for t_ns, decode in zip(self._command_ns, decoders, strict=True):
+            try:
+                tau = decode()
+            except MessageError:
+                self.bad_messages[COMMAND] += 1
+                continue
+            if tau is not None:
+                out.append((t_ns / NS_PER_S, tau))
+        return out
+
+    def _joints(self, topic: str) -> JointSeries | None:
+        samples = self._good(topic, conversions.joint_state_decoders(self._raw[topic],
+                                                                     self.joints))
+        return _joint_series(samples) if samples else None
 
     def series(self, path: str | Path) -> RunSeries:
-        if not self.measurement:
+        measurement = self._measurement()
+        if not measurement:
             msg = f'{path}: no usable {MEASUREMENT} sample'
             raise BagError(msg)
+        beams = {topic: _beam_series(self._good(topic, conversions.beam_cloud_decoders(
+            self._raw[topic]))) for topic in (TRUTH_BEAM, ESTIMATE_BEAM)}
+        tips = {topic: _tip_series(self._good(topic, conversions.tip_decoders(
+            self._raw[topic]))) for topic in (TRUTH_TIP, ESTIMATE_TIP)}
+        wrenches = {topic: _wrench_series(self._good(topic, conversions.root_wrench_decoders(
+            self._raw[topic]))) for topic in (TRUTH_WRENCH, ESTIMATE_WRENCH)}
         return RunSeries(
             joint_names=self.joints,
-            joints=_joint_series(self.measurement),
-            command=_command_series(self.command),
-            estimate_joints=_joint_series(self.estimate_joints) if self.estimate_joints else None,
-            truth_beam=_beam_series(self.beams[TRUTH_BEAM]),
-            estimate_beam=_beam_series(self.beams[ESTIMATE_BEAM]),
-            truth_tip=_tip_series(self.tips[TRUTH_TIP]),
-            estimate_tip=_tip_series(self.tips[ESTIMATE_TIP]),
-            truth_wrench=_wrench_series(self.wrenches[TRUTH_WRENCH]),
-            estimate_wrench=_wrench_series(self.wrenches[ESTIMATE_WRENCH]),
-            truth_joints=_joint_series(self.truth_joints) if self.truth_joints else None,
+            joints=_joint_series(measurement),
+            command=_command_series(self._command()),
+            estimate_joints=self._joints(ESTIMATE_JOINTS),
+            truth_beam=beams[TRUTH_BEAM],
+            estimate_beam=beams[ESTIMATE_BEAM],
+            truth_tip=tips[TRUTH_TIP],
+            estimate_tip=tips[ESTIMATE_TIP],
+            truth_wrench=wrenches[TRUTH_WRENCH],
+            estimate_wrench=wrenches[ESTIMATE_WRENCH],
+            truth_joints=self._joints(TRUTH_JOINTS),
         )
 
 
