@@ -346,16 +346,19 @@ def _compiled() -> dict[str, Any]:
     if not _COMPILED:
         from numba import njit
 
+        # numpy's error model: a division by zero gives inf/NaN (reported as a blow-up by
+        # the finiteness check) instead of a Python exception, and the divisions lose their
+        # zero tests: the right-hand side is ≈ 25 % faster, bit for bit the same numbers.
         # The compiled callees are bound to these module names before their callers compile.
         global _rhs, _energy, _unpack, _root_loads
-        _rhs = njit(cache=True)(_rhs_scalar)
-        _energy = njit(cache=True)(_energy_scalar)
-        _unpack = njit(cache=True)(_unpack_consts)
-        _root_loads = njit(cache=True)(_root_loads_scalar)
+        _rhs = njit(cache=True, error_model='numpy')(_rhs_scalar)
+        _energy = njit(cache=True, error_model='numpy')(_energy_scalar)
+        _unpack = njit(cache=True, error_model='numpy')(_unpack_consts)
+        _root_loads = njit(cache=True, error_model='numpy')(_root_loads_scalar)
         _COMPILED['rhs'] = _rhs
         for name, function in (('advance', _advance_period), ('energy', _energy_packed),
                                ('root_loads', _root_loads_packed)):
-            dispatcher = njit(_SIGNATURES[name], cache=True)(function)
+            dispatcher = njit(_SIGNATURES[name], cache=True, error_model='numpy')(function)
             overload = dispatcher.overloads[dispatcher.signatures[0]]
             _COMPILED[name] = getattr(overload, 'entry_point', dispatcher)
     return _COMPILED
