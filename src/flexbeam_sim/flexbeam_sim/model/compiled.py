@@ -7,12 +7,25 @@ on) in compiled scalar code, and runs the n RK4 sub-steps of one period in one c
 call of ``rhs`` costs ≈ 28 µs; at N = 8 one period needs 16 of them (docs/performance.md),
 so only compiled code reaches the real-time factors of issue 7.
 
+The plant's hot path is `PeriodKernel.advance`: one call per period does the sub-steps in
+place on the plant's state, checks τ and the new state for finiteness, and returns the work of
+the held torque τ·Δθ and the energy E(x) (``ArmBeamModel.energy``) for the blow-up monitor,
+with no allocation. It is called through the entry point of its one explicit signature, which
+skips numba's type dispatch; the caller guarantees the types (`flexbeam_sim.plant.Plant.step`).
+`PeriodKernel.root_loads` gives EI u''(t, 0) and EI u'''(t, 0) (``ArmBeamModel.root_loads``)
+for the runner's per-period summary.
+
 It is used by `flexbeam_sim.integrators.FixedStepIntegrator` when numba is installed (extra
 ``fast``) and the model has neither the floating-frame nor the stiffening terms; otherwise the
 integrator runs the numpy path. ``FLEXBEAM_COMPILED=0`` disables it. The kernel is checked
-against ``ArmBeamModel.rhs`` in ``tests/sim/test_compiled_kernel.py``. `period_kernel` compiles
-at construction (``cache=True``: once per machine, ≈ 13 s wall / 4 s CPU on the loaded team
-machine; later processes load the cache in ≈ 2 s including ``import numba``).
+against ``ArmBeamModel.rhs``, ``energy`` and ``root_loads`` in
+``tests/sim/test_compiled_kernel.py``. `period_kernel` compiles at construction
+(``cache=True``: once per machine, ≈ 13 s wall / 4-7 s CPU on the loaded team machine; later
+processes load the cache in ≈ 0.3-2 s including ``import numba``).
+
+`_rhs_scalar(x, τ, c, μ, μ1, p, h, K, damping, beam_weight, out)` keeps its signature for
+other compiled modules (the observer's); ``out`` must not alias x (the joint right-hand side
+is kept in its q̈ slots).
 """
 
 from __future__ import annotations
