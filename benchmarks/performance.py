@@ -11,11 +11,12 @@ real-time factor (RTF) is simulated seconds per CPU second.
    Euler–Bernoulli values, the RK4 sub-step's own frequency error, and the energy drift over
    the run (τ = 0, g = 0, 5 cm initial tip deflection; exact flow: constant energy).
 2. Full embedded loop (plant + observer + controller, 1 kHz, recording the bag): RTF
-   (target ≥ 30), PD + G (k3 = 0, the stable loop of benchmarks/sil.py), and without the bag.
+   (target ≥ 30) with the defaults of ``flexbeam sil`` (eq. 51 with the filtered k3), without
+   the bag, with PD + G (k3 = 0), and the CPU µs per period of each part of the loop.
 3. Observer update on the paper bag's joint samples: p50 / p99 / max CPU time (target p99 ≤
    0.2 ms).
-4. ``flexbeam eval`` of the paper bag (observer over every sample + metrics): RTF (target ≥
-   100), checked against the bag's online estimates (≤ 1e-9).
+4. ``flexbeam eval`` of the paper bag (reading the bag, the observer over every sample, the
+   metrics): RTF (target ≥ 100), its parts, checked against the bag's online estimates.
 5. Cost linear in duration: the loop's CPU time per simulated second at two durations; memory:
    peak RSS of a child process recording a bag for a short and a 10× longer run.
 6. Cost against the number of modes N = 4, 8, 16, 32: plant period and observer update.
@@ -105,9 +106,9 @@ def plant_figures(duration: float) -> dict[str, Any]:
     }
 
 
-def loop_rtf(duration: float, bag: Path | None, modes: int = 8) -> tuple[float, float]:
-    """(RTF, final |e| [rad]) of the embedded loop, PD + G, with or without a bag."""
-    params = load_parameters(None, [f'beam.modes:={modes}', PD_G])
+def loop_rtf(duration: float, bag: Path | None, law: tuple[str, ...] = ()) -> tuple[float, float]:
+    """(RTF, final |e| [rad]) of the embedded loop (default law, or ``law`` overrides)."""
+    params = load_parameters(None, list(law))
     loop = ClosedLoop(params)
     recorder = None
     if bag is not None:
@@ -121,6 +122,57 @@ def loop_rtf(duration: float, bag: Path | None, modes: int = 8) -> tuple[float, 
             recorder.close()
     summary = result['summary']
     return duration / spent, float(summary.final_error_rad)  # type: ignore[attr-defined]
+
+
+class _Timed:
+    # Wraps a bound method and sums the CPU time of its calls.
+    def __init__(self, method: Callable[..., Any]) -> None:
+        self.method = method
+        self.seconds = 0.0
+        self.calls = 0
+
+    def __call__(self, *args: Any, **kwargs: Any) -> Any:
+        start = time.thread_time()
+        try:
+            return self.method(*args, **kwargs)
+        finally:
+            self.seconds += time.thread_time() - start
+            self.calls += 1
+
+
+def loop_breakdown(duration: float, bag: Path) -> dict[str, float]:
+    """CPU µs per 1 ms period of each part of the loop with the bag (default law, N = 8).
+
+    The parts are the calls the runner makes (``ClosedLoop._sample`` and ``run``): the plant
+    step, the plant's truth (field-rate periods only), the observer update, the controller,
+    the bag writes (rosbags' MCAP writer), and the rest (message packing and reading, the
+    fault pipeline, the summary, the loop itself). The wrappers add ≈ 0.5 µs per call.
+    """
+    params = load_parameters(None, [])
+    loop = ClosedLoop(params)
+    recorder = Recorder(bag, overwrite=True, joints=loop.joints,
+                        parameters_yaml=params.to_ros_yaml())
+    parts = {
+        'plant.step': (loop.plant, 'step'),
+        'plant.truth': (loop.plant, 'truth'),
+        'observer.update': (loop.observer, 'update'),
+        'controller.torque': (loop.controller, 'torque'),
+        'bag write_raw': (recorder.bag, 'write_raw'),
+    }
+    timers = {}
+    for name, (owner, attribute) in parts.items():
+        timers[name] = _Timed(getattr(owner, attribute))
+        setattr(owner, attribute, timers[name])
+    try:
+        total = cpu(lambda: loop.run(duration, recorder))
+    finally:
+        recorder.close()
+    periods = round(duration * 1000.0)
+    out = {name: 1e6 * timer.seconds / periods for name, timer in timers.items()}
+    out['rest (messages, faults, summary, loop)'] = 1e6 * total / periods - sum(out.values())
+    out['total'] = 1e6 * total / periods
+    out['bag messages per period'] = timers['bag write_raw'].calls / periods
+    return out
 
 
 def observer_update_times(bag: Path, samples: int, modes: int | None = None) -> np.ndarray:
@@ -144,17 +196,29 @@ def observer_update_times(bag: Path, samples: int, modes: int | None = None) -> 
 
 
 def eval_figures(bag: Path, seconds: float | None) -> dict[str, float]:
-    """RTF of one offline evaluation of the bag and its difference to the online estimates."""
-    contents = read_bag(bag)
+    """RTF of ``flexbeam eval BAG`` (bag read + one offline evaluation) and its parts.
+
+    Also the largest difference of the offline estimates to the online ones in the bag.
+    What the command does after its imports: the stored parameters, the bag read into arrays
+    (``read_bag``), the observer over every joint sample with the metrics (``evaluate``).
+    ``seconds`` evaluates only the first seconds (the bag is read whole either way).
+    """
+    result: dict[str, Any] = {}
+
+    def read() -> None:
+        result['params'] = eval_parameters(stored_parameters(bag), None, ())
+        result['contents'] = read_bag(bag)
+
+    read_s = cpu(read)
+    contents = result['contents']
     series = contents.series if seconds is None else contents.series.until(seconds)
-    params = eval_parameters(stored_parameters(bag), None, ())
-    result: dict[str, object] = {}
     spent = cpu(lambda: result.setdefault(
-        'evaluation', evaluate(series, params, restarts=contents.restarts)))
+        'evaluation', evaluate(series, result['params'], restarts=contents.restarts)))
     evaluation = result['evaluation']
-    worst = max(evaluation.online_difference.values(),  # type: ignore[attr-defined]
-                default=float('nan'))
-    return {'rtf': series.duration / spent, 'seconds': series.duration,
+    worst = max(evaluation.online_difference.values(), default=float('nan'))
+    whole = read_s * series.duration / contents.series.duration + spent
+    return {'rtf': series.duration / whole, 'seconds': series.duration,
+            'read_s': read_s, 'evaluate_s': spent, 'rtf_evaluate_only': series.duration / spent,
             'online_difference': worst}
 
 
@@ -226,9 +290,12 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         loop_bag, loop_e = loop_rtf(loop_s, Path(tmp) / 'bag')
         loop_bare, _ = loop_rtf(loop_s, None)
+        loop_pd, _ = loop_rtf(loop_s, Path(tmp) / 'bag_pd', (PD_G,))
         long_bag, _ = loop_rtf(2 * loop_s, Path(tmp) / 'bag_long')
+        breakdown = loop_breakdown(loop_s, Path(tmp) / 'bag_parts')
     out['loop'] = {'rtf_bag': loop_bag, 'rtf_no_bag': loop_bare, 'final_error_rad': loop_e,
-                   'duration_s': loop_s, 'rtf_bag_double_duration': long_bag}
+                   'rtf_bag_pd_g': loop_pd, 'duration_s': loop_s,
+                   'rtf_bag_double_duration': long_bag, 'us_per_period': breakdown}
     times = observer_update_times(args.bag, updates)
     observer = {'p50_ms': 1e3 * float(np.percentile(times, 50)),
                 'p99_ms': 1e3 * float(np.percentile(times, 99)),
@@ -258,15 +325,19 @@ def main() -> None:
                      '', True, f"{plant['us_per_period']:.0f} us/period, "
                      f"{plant['substeps']} RK4 sub-steps; {accuracy}"))
     print(ratio_line('full loop + bag, 1 kHz (RTF)', loop_bag, TARGETS['loop_rtf'], '', True,
-                     f'{loop_s:g} s, PD + G, final |e| {loop_e:.3f} rad; without bag RTF '
-                     f'{loop_bare:.3g}; clamped modes 1-3 error '
+                     f'{loop_s:g} s, default law, final |e| {loop_e:.3f} rad; without bag RTF '
+                     f'{loop_bare:.3g}; PD + G with bag {loop_pd:.3g}; clamped modes 1-3 error '
                      f"{max(abs(e) for e in plant['clamped_error_vs_analytical']):.0e}"))
+    print('  loop with bag, CPU us per 1 ms period: ' + ', '.join(
+        f'{name} {value:.1f}' for name, value in breakdown.items()))
     print(ratio_line('observer update p99', observer['p99_ms'], TARGETS['observer_p99_ms'],
                      'ms', False, f"p50 {observer['p50_ms']:.3f} ms, max "
                      f"{observer['max_ms']:.3f} ms over {observer['updates']} paper-bag samples"))
     print(ratio_line('flexbeam eval, paper bag (RTF)', evaluation['rtf'], TARGETS['eval_rtf'],
                      '', True, f"{evaluation['seconds']:.3g} s evaluated, offline - online "
-                     f"{evaluation['online_difference']:.1e}"))
+                     f"{evaluation['online_difference']:.1e}; read bag {evaluation['read_s']:.2f}"
+                     f" CPU s (whole bag), evaluate {evaluation['evaluate_s']:.2f} CPU s "
+                     f"(RTF {evaluation['rtf_evaluate_only']:.3g} without reading)"))
     print(f'linear in duration: loop RTF {loop_bag:.3g} at {loop_s:g} s, {long_bag:.3g} at '
           f'{2 * loop_s:g} s (ratio {long_bag / loop_bag:.3f}, 1 = linear)')
     first, second = rss.values()

@@ -25,11 +25,12 @@ k = 0 … K (K = duration · rate), so the last sample is at t = duration.
 Recording: every contract topic (``flexbeam_msgs_py.topics``); the field topics every
 round(sim.rate_hz / sim.field_rate_hz) periods, the rest every period. The plant's truth
 (``Plant.truth``: accelerations, force-summation root loads, the field) is evaluated at the
-field-rate periods only (every period when the controller is fed with the true beam state):
-the summary's |u(t,l)| is tracked every period, its peak root shear over the field-rate
-samples. SIGINT or SIGTERM stops
-the loop between two periods; the bag is then closed with every period simulated so far, the
-summary says ``interrupted`` and the exit code is 130 or 143.
+field-rate periods only (every period when the controller is fed with the true beam state);
+the summary tracks |u(t,l)| and EI u'''(t,0) every period through ``Plant.tip_deflection`` and
+``Plant.root_loads`` (the truth's numbers to round-off, without the field or the energy).
+
+SIGINT or SIGTERM stops the loop between two periods; the bag is then closed with every period
+simulated so far, the summary says ``interrupted`` and the exit code is 130 or 143.
 """
 
 from __future__ import annotations
@@ -121,9 +122,8 @@ class ClosedLoop:
         self.stride = field_stride(self.rate_hz, float(params['sim.field_rate_hz']))
         self.sample_points = np.linspace(0.0, self.plant_model.l,
                                          int(params['beam.sample_points']))
-        # φ_j(1), as Plant.truth's tip: u(t, l) from the state every period.
-        self._tip_row = self.plant_model.modes.shape(1.0)[0]
-        self._n_dof = self.plant_model.n_dof
+        self._estimate_shapes = self.design_model.shape_matrix(self.sample_points)
+        self._estimate_tip = self.design_model.modes.shape(1.0)[0]
         _, theta0, _ = self.plant.measurement()
         if params['sim.no_command_torque'] == 'gravity':
             self.held = self.plant_model.G(theta0)
@@ -239,9 +239,9 @@ class ClosedLoop:
                 self._record_fields(recorder, t, truth)
         theta_hat = None if self.estimate is None else self.estimate.theta
         if truth is None:
-            # u(t, l) = Σ φ_j(1) q_j every period, without the rest of the truth.
-            tip = float(self._tip_row @ self.plant.state[3:self._n_dof])
-            tracker.observe(t, theta, theta_hat, tip, None)
+            # u(t, l) and EI u'''(t, 0) every period from the plant's cheap calls.
+            tracker.observe(t, theta, theta_hat, self.plant.tip_deflection(),
+                            self.plant.root_loads()[1])
         else:
             tracker.observe(t, theta, theta_hat, truth.tip, truth.root_shear)
 
@@ -263,12 +263,14 @@ class ClosedLoop:
         est = self.estimate
         if est is None:
             return
-        r = self.sample_points
+        # û = Φ(r_k) q̂ and û(t, l) = Σ φ_j(1) q̂_j (Estimate.deflection, .tip_deflection) with
+        # the design model's shapes evaluated once: the same products, the same numbers.
         recorder.write(topics.ESTIMATE_BEAM, est.t,
-                       conversions.beam_cloud_msg(est.t, r, est.deflection(r),
-                                                  est.deflection_rate(r)))
+                       conversions.beam_cloud_msg(est.t, self.sample_points,
+                                                  self._estimate_shapes @ est.q,
+                                                  self._estimate_shapes @ est.dq))
         recorder.write(topics.ESTIMATE_TIP, est.t,
-                       conversions.tip_msg(est.t, length, est.tip_deflection))
+                       conversions.tip_msg(est.t, length, float(self._estimate_tip @ est.q)))
         recorder.write(topics.ESTIMATE_ROOT_WRENCH, est.t,
                        conversions.root_wrench_msg(est.t, est.root_moment, est.root_shear))
 

@@ -52,8 +52,7 @@ class RunSummary:
         Time from which |u(t, l)| stays below 1 mm up to the end [s] (0 if it never exceeds
         it; the end time if it is still above).
     max_root_shear_n : float
-        max of |EI u'''(t, 0)| (force summation) over the samples of the field topics
-        (``sim.field_rate_hz``; every period when the controller is fed with the truth) [N].
+        max over the run of |EI u'''(t, 0)| (force summation) [N].
     dropped_samples : int
         JointState samples lost to ``faults.*`` (0 without faults).
     actuator_saturation_count : int
@@ -144,7 +143,8 @@ class SummaryTracker:
         tip : float
             True tip deflection u(t, l) [m].
         root_shear : float or None
-            True root shear EI u'''(t, 0) [N]; None when not evaluated at this instant.
+            True root shear EI u'''(t, 0) [N]; None when not evaluated at this instant
+            (the peak is then over the instants given).
         """
         if self._steps > 0 and math.isnan(self._period):
             self._period = t - self._t

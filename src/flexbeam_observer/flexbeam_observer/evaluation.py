@@ -164,10 +164,15 @@ def run_observer(
         every joint sample, beam, tip and root wrench at :func:`field_times`.
     """
     model_params = ModelParams.from_parameters(params, scope='observer')
-    observer = Observer(ArmBeamModel(model_params), params)
+    model = ArmBeamModel(model_params)
+    observer = Observer(model, params)
     joints = series.joints
     torque = torque_inputs(series, str(params['observer.torque_source']))
     r = _sample_points(series, params, model_params, sample_points)
+    # Estimate.deflection / .tip_deflection compute Φ(r) q̂ and Σ φ_j(1) q̂_j; the shapes are
+    # evaluated once here (the same products, the same numbers).
+    shapes = model.shape_matrix(np.atleast_1d(np.asarray(r, dtype=float)))
+    tip_row = model.modes.shape(1.0)[0]
     wanted = field_times(series)
     n = joints.t.size
     theta_hat = np.empty((n, 3))
@@ -196,9 +201,9 @@ def run_observer(
             dtheta_hat[k] = estimate.dtheta
             if at_field[k]:
                 beam_rows[k] = (
-                    np.asarray(estimate.deflection(r), dtype=np.float64),
-                    np.asarray(estimate.deflection_rate(r), dtype=np.float64),
-                    float(estimate.tip_deflection),
+                    shapes @ estimate.q,
+                    shapes @ estimate.dq,
+                    float(tip_row @ estimate.q),
                     float(estimate.root_moment),
                     float(estimate.root_shear),
                 )
