@@ -414,7 +414,7 @@ def _exp_action(pack: Any, bmat: Any, width: int, scale: Any, y: Any, bt: Any, t
     if norm > 0.0:
         best_cost = math.inf
         for index in range(degrees.shape[0]):
-            s = max(float(math.ceil(norm / theta[index])), 1.0)
+            s = max(np.ceil(norm / theta[index]), 1.0)
             if degrees[index] * s < best_cost:
                 best_cost, best_m, best_s = degrees[index] * s, int(degrees[index]), s
     substeps = int(best_s)

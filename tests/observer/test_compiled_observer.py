@@ -1,0 +1,161 @@
+"""The optional compiled observer update gives the numbers of the numpy path.
+
+The numpy path (``FLEXBEAM_COMPILED=0``, or no numba) is the reference: J from
+``ArmBeamModel.generalized_forces`` / ``force_jacobian`` and a dense solve, the step by
+``scipy.linalg.expm`` of the augmented matrix, the estimate from ``accelerations`` and
+``root_loads``. The kernel (``flexbeam_sim.model.compiled_observer``) evaluates the same terms
+in compiled scalar code and the exponential by a Taylor action; they agree to round-off.
+"""
+
+from pathlib import Path
+
+import numpy as np
+from observer_scenario import parameters
+import pytest
+from scipy.linalg import expm
+
+from flexbeam_msgs_py.bag import BagReader
+from flexbeam_msgs_py.conversions import joint_state_cdr_arrays
+from flexbeam_msgs_py.topics import JOINT_NAMES
+from flexbeam_observer.observer import Observer
+from flexbeam_sim.model import ArmBeamModel, ModelParams, compiled
+from flexbeam_sim.model.compiled_observer import update_kernel
+
+pytest.importorskip('numba')
+pytestmark = pytest.mark.skipif(
+    not compiled.available(), reason='compiled kernel switched off (FLEXBEAM_COMPILED=0)'
+)
+
+PAPER_BAG = Path(__file__).resolve().parents[2] / 'bags' / 'paper'
+
+CASES = {
+    'paper': (),
+    'injected': ('observer.variant:=injected',),
+    'N = 3': ('beam.modes:=3',),
+    'N = 16': ('beam.modes:=16',),
+    'weight and damping': ('model.beam_weight:=true', 'beam.damping_ratio:=0.01'),
+    'injected, weight': ('observer.variant:=injected', 'model.beam_weight:=true'),
+}
+
+
+@pytest.fixture(scope='module')
+def samples() -> list[tuple[float, np.ndarray, np.ndarray, np.ndarray]]:
+    """The first 1001 recorded /joint_states of bags/paper (t, θ, θ̇, effort)."""
+    out = []
+    with BagReader(PAPER_BAG) as reader:
+        for _topic, _t_ns, data in reader.raw_messages(['/joint_states']):
+            sample = joint_state_cdr_arrays(data, JOINT_NAMES)
+            assert sample.velocity is not None
+            assert sample.effort is not None
+            out.append((sample.t, sample.position, sample.velocity, sample.effort))
+            if len(out) == 1001:
+                break
+    return out
+
+
+def _pair(*overrides: str) -> tuple[Observer, Observer]:
+    params = parameters(*overrides)
+    model = ArmBeamModel(ModelParams.from_parameters(params, scope='observer'))
+    fast, reference = Observer(model, params), Observer(model, params)
+    reference._kernel = None
+    assert fast._kernel is not None
+    return fast, reference
+
+
+def _relative(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.abs(a - b).max() / np.abs(b).max())
+
+
+@pytest.mark.parametrize('overrides', CASES.values(), ids=CASES.keys())
+def test_compiled_update_equals_the_numpy_path_over_1000_updates(samples, overrides) -> None:
+    fast, reference = _pair(*overrides)
+    runs: tuple[list[np.ndarray], list[np.ndarray]] = ([], [])
+    for t, theta, dtheta, tau in samples:
+        for run, observer in zip(runs, (fast, reference), strict=True):
+            e = observer.update(t, theta, dtheta, tau)
+            assert e.t == t
+            assert not e.velocity_estimated
+            run.append(
+                np.concatenate(
+                    (e.state, e.ddtheta, e.ddq, [e.root_moment, e.root_shear], e.joint_load)
+                )
+            )
+    a, b = np.array(runs[0]), np.array(runs[1])
+    # Each quantity relative to its largest value over the run (the loads cross zero).
+    worst = (np.abs(a - b).max(axis=0) / np.abs(b).max(axis=0)).max()
+    # Measured: ≤ 1e-15 on the final state, ≤ 2e-12 on every output.
+    assert _relative(fast.state, reference.state) <= 1e-9
+    assert worst <= 1e-9
+
+
+def test_position_only_and_printed_sign(samples) -> None:
+    # Position-only input (the velocity filter feeds θ̇) and the diverging printed sign,
+    # whose right-hand side column dominates the exponential's norm after ~0.07 s.
+    for overrides, velocity in (((), False), (('observer.injection_sign:=printed',), True)):
+        fast, reference = _pair(*overrides)
+        for t, theta, dtheta, tau in samples[:151]:
+            rate = dtheta if velocity else None
+            a = fast.update(t, theta, rate, tau)
+            b = reference.update(t, theta, rate, tau)
+            assert _relative(a.state, b.state) <= 1e-9
+            assert a.velocity_estimated is (not velocity)
+    assert np.abs(reference.state).max() > 1e3  # it did diverge
+
+
+@pytest.mark.parametrize('modes', [4, 8, 16, 32])
+@pytest.mark.parametrize('variant', ['paper', 'injected'])
+def test_one_step_equals_scipy_expm(modes: int, variant: str, rng: np.random.Generator) -> None:
+    # One exponential step from random states against x̂ + [expm(B)]_{:, last} built from the
+    # numpy Jacobian, B = [[hJ, hg], [0, 0]]; non-uniform h up to 10 ms (ω h = 35 at N = 8).
+    fast, reference = _pair(f'beam.modes:={modes}', f'observer.variant:={variant}')
+    n = fast.model.n_dof
+    worst = 0.0
+    for h in (2.5e-4, 1e-3, 1e-2):
+        for _ in range(3):
+            x = np.concatenate(
+                (
+                    rng.uniform(-np.pi, np.pi, 3),
+                    0.01 * rng.normal(size=n - 3),
+                    rng.normal(size=3),
+                    0.1 * rng.normal(size=n - 3),
+                )
+            )
+            theta0, theta1 = x[:3] + 0.05 * rng.normal(size=3), x[:3] + 0.05 * rng.normal(size=3)
+            dtheta0, dtheta1 = x[n : n + 3] + rng.normal(size=3), rng.normal(size=3)
+            tau0 = 20.0 * rng.normal(size=3)
+            fast.reset(0.0, x, theta0, dtheta0, tau0)
+            fast.update(h, theta1, dtheta1, np.zeros(3))
+            jac, g0 = reference._jacobian(
+                x, 0.5 * (theta0 + theta1), 0.5 * (dtheta0 + dtheta1), tau0
+            )
+            augmented = np.zeros((2 * n + 1, 2 * n + 1))
+            augmented[:-1, :-1] = h * jac
+            augmented[:-1, -1] = h * g0
+            step = expm(augmented)[:-1, -1]
+            worst = max(worst, _relative(fast.state - x, step))
+    # Measured: ≤ 1e-14 (the Jacobians differ by round-off: Schur vs dense solve).
+    assert worst <= 1e-12
+
+
+def test_kernel_is_optional(monkeypatch: pytest.MonkeyPatch) -> None:
+    params = parameters()
+    model = ArmBeamModel(ModelParams.from_parameters(params))
+    monkeypatch.setenv('FLEXBEAM_COMPILED', '0')
+    assert Observer(model, params)._kernel is None
+    monkeypatch.delenv('FLEXBEAM_COMPILED')
+    # Floating-frame / stiffening terms: g is not affine, the numpy path differences it.
+    physical = ArmBeamModel(
+        ModelParams.from_parameters(parameters('model.preset:=physical'), scope='observer')
+    )
+    assert update_kernel(physical, 1.0, np.ones(3), np.ones(3), None, np.zeros(3)) is None
+    assert Observer(physical, parameters('model.preset:=physical'))._kernel is None
+
+
+def test_estimates_do_not_share_memory(samples) -> None:
+    fast, _ = _pair()
+    first = fast.update(*samples[0])
+    kept = first.state.copy()
+    second = fast.update(*samples[1])
+    np.testing.assert_array_equal(first.state, kept)
+    assert not np.shares_memory(first.theta, second.theta)
+    assert not np.shares_memory(second.theta, fast._x)
