@@ -143,11 +143,14 @@ def test_direct_command_and_clock_bytes_equal_the_message_path(t: float,
     assert cv.clock_cdr(t) == serialize(cv.clock_msg(t), 'rosgraph_msgs/msg/Clock')
 
 
-def test_joint_state_builder_rejects_bad_arrays() -> None:
+@pytest.mark.parametrize('build', [cv.joint_state_msg, cv.joint_state_cdr])
+def test_joint_state_builder_rejects_bad_arrays(build: Any) -> None:
     with pytest.raises(MessageError, match='position needs 3 values, got 2'):
-        cv.joint_state_msg(0.0, JOINTS, [1.0, 2.0])
+        build(0.0, JOINTS, [1.0, 2.0])
     with pytest.raises(MessageError, match='velocity is not finite'):
-        cv.joint_state_msg(0.0, JOINTS, [1.0, 2.0, 3.0], [np.nan, 0.0, 0.0])
+        build(0.0, JOINTS, [1.0, 2.0, 3.0], [np.nan, 0.0, 0.0])
+    with pytest.raises(MessageError, match='effort needs 3 values, got 2'):
+        build(0.0, JOINTS, [1.0, 2.0, 3.0], None, [1.0, 2.0])
 
 
 @given(tau=vec3)

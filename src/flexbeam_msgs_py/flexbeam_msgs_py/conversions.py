@@ -205,9 +205,21 @@ def joint_state_cdr(
     every period, without a message object.
     """
     n = len(names)
-    arrays = [_vector(position, 'JointState position', n)]
-    for key, values in (('velocity', velocity), ('effort', effort)):
-        arrays.append(_EMPTY if values is None else _vector(values, f'JointState {key}', n))
+    given = [values for values in (position, velocity, effort) if values is not None]
+    # The runner's case, n finite values in each given array, checked at once; anything else
+    # takes the checks of joint_state_msg (which name the array at fault).
+    try:
+        block = np.asarray(given, dtype=np.float64)
+    except ValueError:  # arrays of different lengths
+        block = _EMPTY
+    if block.shape == (len(given), n) and np.isfinite(block).all():
+        rows = iter(block)
+        arrays = [next(rows) if values is not None else _EMPTY
+                  for values in (position, velocity, effort)]
+    else:
+        arrays = [_vector(position, 'JointState position', n)]
+        for key, values in (('velocity', velocity), ('effort', effort)):
+            arrays.append(_EMPTY if values is None else _vector(values, f'JointState {key}', n))
     return cdr.joint_state_cdr(*_sec_nanosec(t), frame_id, names, *arrays)
 
 
