@@ -126,6 +126,18 @@ def joint_state_cdr(sec: int, nanosec: int, frame_id: str, names: Sequence[str],
                      gaps[1], arrays[1].tobytes(), gaps[2], arrays[2].tobytes()))
 
 
+@lru_cache(maxsize=16)
+def _plain_multi_array_prefix(count: int) -> bytes:
+    # Header, no dims, data_offset 0, the count, and the padding before the first double.
+    w = _Writer()
+    w.raw(_U32.pack(0), 4)
+    w.raw(_U32.pack(0), 4)
+    w.raw(_U32.pack(count), 4)
+    if count:
+        w.raw(b'', 8)
+    return w.getvalue()
+
+
 def float64_multi_array_cdr(data: npt.ArrayLike,
                             dims: Sequence[tuple[str, int, int]] = (),
                             data_offset: int = 0) -> bytes:
@@ -146,6 +158,10 @@ def float64_multi_array_cdr(data: npt.ArrayLike,
     bytes
         Serialised message with the encapsulation header.
     """
+    if not dims and data_offset == 0:
+        # The effort command's layout: only the count (and its padding) depend on the data.
+        values = np.ascontiguousarray(data, dtype='<f8').reshape(-1)
+        return _plain_multi_array_prefix(values.size) + values.tobytes()
     w = _Writer()
     w.raw(_U32.pack(len(dims)), 4)
     for label, size, stride in dims:
