@@ -147,7 +147,8 @@ def test_point_cloud2_bytes_equal_rosbags(stamp, frame, height, width, fields, b
 def test_the_field_messages_pack_like_rosbags():
     r = np.linspace(0.0, 1.0, 21)
     cases = [
-        (conversions.beam_cloud_msg(0.25, r, 1e-3 * r**2, -2e-3 * r), 'sensor_msgs/msg/PointCloud2'),
+        (conversions.beam_cloud_msg(0.25, r, 1e-3 * r**2, -2e-3 * r),
+         'sensor_msgs/msg/PointCloud2'),
         (conversions.tip_msg(0.25, 1.0, 4.4e-3), 'geometry_msgs/msg/PointStamped'),
         (conversions.root_wrench_msg(0.25, 0.1, -0.4), 'geometry_msgs/msg/WrenchStamped'),
     ]

@@ -114,7 +114,7 @@ def test_bad_joint_state_bytes_raise_the_same_message_error() -> None:
 
 
 @given(t=times, position=vec3, velocity=st.none() | vec3, effort=st.none() | vec3,
-       order=st.permutations(JOINTS + ('extra',)))
+       order=st.permutations((*JOINTS, 'extra')))
 def test_direct_joint_state_bytes_and_reading_equal_the_message_path(
         t: float, position: np.ndarray, velocity: np.ndarray | None,
         effort: np.ndarray | None, order: list[str]) -> None:
@@ -261,3 +261,86 @@ def test_every_contract_type_has_a_builder() -> None:
     assert {topic.type for topic in TOPICS} == set(built)
     for type_name, msg in built.items():
         assert serialize(msg, type_name)[:4] == b'\x00\x01\x00\x00'  # plain CDR, little endian
+
+
+def _outcome(decode: Any) -> Any:
+    try:
+        return decode()
+    except MessageError as err:
+        return str(err)
+
+
+def _same_outcome(a: Any, b: Any) -> None:
+    if isinstance(a, str) or isinstance(b, str):
+        assert a == b
+        return
+    if isinstance(a, cv.JointSample | cv.BeamField):
+        assert type(a) is type(b)
+        for key in a.__dataclass_fields__:
+            _same_outcome(getattr(a, key), getattr(b, key))
+        return
+    if a is None or b is None:
+        assert a is None
+        assert b is None
+        return
+    np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+
+
+nan_or_finite = st.one_of(finite, st.just(float('nan')))
+
+
+@given(order=st.permutations((*JOINTS, 'extra')), velocity=st.booleans(), effort=st.booleans(),
+       rows=st.lists(st.lists(nan_or_finite, min_size=12, max_size=12), min_size=1,
+                     max_size=6))
+def test_bulk_joint_state_decoding_equals_message_by_message(
+        order: list[str], velocity: bool, effort: bool, rows: list[list[float]]) -> None:
+    messages = [serialize(_raw_joint_state(0.001 * k, order, v[:4], v[4:8] if velocity else [],
+                                           v[8:] if effort else []),
+                          'sensor_msgs/msg/JointState') for k, v in enumerate(rows)]
+    bulk = cv.joint_state_decoders(messages, JOINTS)
+    for data, decode in zip(messages, bulk, strict=True):
+        generic = _outcome(lambda d=data: cv.joint_state_arrays(
+            deserialize(d, 'sensor_msgs/msg/JointState'), JOINTS))
+        with np.errstate(invalid='ignore'):
+            _same_outcome(_outcome(decode), generic)
+
+
+def _raw_joint_state(t: float, names: list[str], position: list[float], velocity: list[float],
+                     effort: list[float]) -> Any:
+    # A JointState with NaNs allowed (the builder refuses them; a recorded robot may not).
+    msg = cv.joint_state_msg(t, names, np.zeros(len(names)))
+    msg.position = np.array(position, dtype=np.float64)
+    msg.velocity = np.array(velocity, dtype=np.float64)
+    msg.effort = np.array(effort, dtype=np.float64)
+    return msg
+
+
+@given(t=times, tau=st.lists(nan_or_finite, min_size=3, max_size=3),
+       tip=st.lists(nan_or_finite, min_size=2, max_size=2))
+def test_bulk_command_tip_wrench_beam_decoding_equal_message_by_message(
+        t: float, tau: list[float], tip: list[float]) -> None:
+    command = cv.effort_command_msg(np.zeros(3))
+    command.data = np.array(tau, dtype=np.float64)
+    point = cv.tip_msg(t, 1.0, 0.0)
+    point.point.x, point.point.y = tip
+    wrench = cv.root_wrench_msg(t, 0.0, 0.0)
+    wrench.wrench.torque.z, wrench.wrench.force.y = tip
+    r = np.linspace(0.0, 1.0, 5)
+    cases = [
+        (cv.effort_command_decoders, 'std_msgs/msg/Float64MultiArray', [command, command],
+         lambda msg: cv.effort_command_array(msg, 3)),
+        (cv.tip_decoders, 'geometry_msgs/msg/PointStamped', [point, point], cv.tip_values),
+        (cv.root_wrench_decoders, 'geometry_msgs/msg/WrenchStamped', [wrench],
+         cv.root_wrench_values),
+        (cv.beam_cloud_decoders, 'sensor_msgs/msg/PointCloud2',
+         [cv.beam_cloud_msg(t, r, r * tip[1] if np.isfinite(tip[1]) else r, -r),
+          cv.beam_cloud_msg(t + 1.0, r, 2 * r, r)], cv.beam_cloud_arrays),
+    ]
+    for decoders, type_name, msgs, read in cases:
+        messages = [serialize(msg, type_name) for msg in msgs]
+        extra = () if decoders is not cv.effort_command_decoders else (3,)
+        for data, decode in zip(messages, decoders(messages, *extra), strict=True):
+            with np.errstate(invalid='ignore'):
+                _same_outcome(_outcome(decode),
+                              _outcome(lambda d=data, f=read, tn=type_name:
+                                       f(deserialize(d, tn))))

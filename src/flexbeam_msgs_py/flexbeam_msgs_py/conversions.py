@@ -588,12 +588,21 @@ def joint_state_decoders(
         index = _joint_index(names, tuple(joints))
     except MessageError:
         return [rule(k) for k in range(len(messages))]
-    if not all(a.shape[1] == n for a in arrays):
+    # Position always, velocity and effort either full (n values) or empty (read as None).
+    present = [a.shape[1] == n for a in arrays]
+    if not present[0] or not all(p or a.shape[1] == 0 for p, a in zip(present, arrays,
+                                                                        strict=True)):
         return [rule(k) for k in range(len(messages))]
-    picked = np.stack([a[:, index] for a in arrays], axis=1)  # (messages, 3 fields, joints)
+    picked = np.stack([a[:, index] for a, p in zip(arrays, present, strict=True) if p], axis=1)
     finite = np.all(np.isfinite(picked), axis=(1, 2)).tolist()
-    return [_returns(JointSample(t[k], picked[k, 0], picked[k, 1], picked[k, 2]))
-            if finite[k] else rule(k) for k in range(len(messages))]
+
+    def fast(k: int) -> JointSample:
+        row = picked[k]  # the present fields in order: position, [velocity], [effort]
+        velocity = row[1] if present[1] else None
+        effort = row[1 + present[1]] if present[2] else None
+        return JointSample(t[k], row[0], velocity, effort)
+
+    return [_returns(fast(k)) if finite[k] else rule(k) for k in range(len(messages))]
 
 
 def effort_command_decoders(messages: Sequence[bytes | memoryview],
