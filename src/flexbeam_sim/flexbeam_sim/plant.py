@@ -206,7 +206,8 @@ class Plant:
 
     def tip_deflection(self) -> float:
         """Return u(t, l) = Σ φ_j(1) q_j [m] of the current state (φ_j(1) cached)."""
-        return float(self._tip_row @ self._x[3:self.model.n_dof])
+        # ndarray.dot: half the call overhead of @ for this 1-D product (same ddot).
+        return float(self._tip_row.dot(self._x[3:self.model.n_dof]))
 
     def root_loads(self) -> tuple[float, float]:
         """
