@@ -60,6 +60,9 @@ _THETA = np.array([
     2.14e-1, 3.00e-1, 4.00e-1, 5.14e-1, 6.41e-1, 7.81e-1, 9.31e-1, 1.09, 1.26, 1.44,
     1.62, 1.82, 2.01, 2.22, 2.43, 2.64, 2.86, 3.08, 3.31, 3.54, 4.7, 6.0])
 _TOLERANCE = 2.0**-53
+# Up to this many modes the exponential's products use the dense balanced matrix (faster for
+# small matrices, vectorised), above it the O(N) structured product (4× faster at N = 32).
+_DENSE_MODES = 12
 
 # Layout of the packed constants vector: these model scalars, then EI, s, the beam-weight and
 # injected switches, μ (6), μ1 (3), kp, kd, and p, h, K, D (N each), then the degrees m
@@ -373,44 +376,135 @@ def _scaling(pack: Any, lgain: Any, x: Any, tc: Any, scale: Any) -> None:
     _balance(bmat, width, scale)
 
 
-def _exp_action(pack: Any, bmat: Any, width: int, scale: Any, y: Any, bt: Any, term: Any,
-                nxt: Any) -> None:
-    # y = exp(B) e_last by s sub-intervals of the Taylor series of degree ≤ m (Al-Mohy &
-    # Higham [2], Algorithm 3.2 without shift) on the balanced Bz = D⁻¹ B D (D = scale, powers
-    # of two: exact), exp(B) e_last = D exp(Bz) e_last. Bz is stored by columns in bt so the
-    # product is a sequence of independent multiply-adds (vectorised, no reassociation).
-    degrees = pack[pack.shape[0] - 64:pack.shape[0] - 32]
-    theta = pack[pack.shape[0] - 32:]
-    norm = 0.0
-    last = width - 1
+def _operator(pack: Any, work: Any, coef: Any) -> None:
+    # Per-step coefficients of the joint rows of ∂r/∂x̂ for ``_apply`` (the columns of
+    # ``_augmented`` in structured form): coef[0:9] = −C − (m0 α̃ + S1) α̃̇ᵀ − s kd (row-major),
+    # coef[9:12] = −s kp, coef[12:15] = W θ̇_c, coef[15] = g sin φ (weight), coef[16:18] = α̃̇.
+    sign = pack[19]
+    kp, kd = pack[31:34], pack[34:37]
+    m0, s1 = pack[10], pack[11]
+    ald = (work[5], work[6], 0.0)
+    for i in range(3):
+        lever = m0 * work[i] + s1
+        for j in range(3):
+            c_ij = work[7 + 3 * i + j] if 3 * i + j < 8 else 0.0
+            coef[3 * i + j] = -c_ij - lever * ald[j] - (sign * kd[i] if i == j else 0.0)
+        coef[9 + i] = -sign * kp[i]
+        coef[12 + i] = work[15 + i]
+    coef[15] = work[21]
+    coef[16], coef[17] = work[5], work[6]
+
+
+def _apply(pack: Any, lgain: Any, nm: int, x: Any, work: Any, coef: Any, ginj: Any,
+           tscale: Any, inv: Any, v: Any, u: Any, fq: Any, out: Any) -> None:
+    # out = T⁻¹ B T v without forming B: M_full⁻¹ (∂r/∂x̂ u + r u_l) by one Schur solve, O(N)
+    # per product instead of the dense O(N²). T = tscale (powers of two), u = T v,
+    # inv = h / T; the frozen terms are those left in ``work`` and ``coef``.
+    nd = 3 + nm
+    size = 2 * nd
+    p = pack[_HEAD:_HEAD + nm]
+    k = pack[_HEAD + 2 * nm:_HEAD + 3 * nm]
+    damping = pack[_HEAD + 3 * nm:_HEAD + 4 * nm]
+    for i in range(size + 1):
+        u[i] = tscale[i] * v[i]
+    ul = u[size]
+    ud1, ud2, ud3 = u[nd], u[nd + 1], u[nd + 2]
+    pq = 0.0
+    pdq = 0.0
+    for j in range(nm):
+        pq += p[j] * u[3 + j]
+        pdq += p[j] * u[nd + 3 + j]
+    ald_u = coef[16] * ud1 + coef[17] * ud2
+    axial = coef[15] * pq
+    f1 = (coef[9] * u[0] + axial + coef[0] * ud1 + coef[1] * ud2 + coef[2] * ud3
+          - coef[12] * pdq + work[18] * ul)
+    f2 = (coef[10] * u[1] + axial + coef[3] * ud1 + coef[4] * ud2 + coef[5] * ud3
+          - coef[13] * pdq + work[19] * ul)
+    f3 = (coef[11] * u[2] + axial + coef[6] * ud1 + coef[7] * ud2 + coef[8] * ud3
+          - coef[14] * pdq + work[20] * ul)
+    for j in range(nm):
+        fq[j] = (-k[j] * u[3 + j] - p[j] * ald_u - damping[j] * u[nd + 3 + j]
+                 + work[64 + j] * ul)
+    _mass_solve(pack, nm, work, f1, f2, f3, fq, out, nd, 1)
+    for i in range(nd):
+        out[i] = u[nd + i] + x[nd + i] * ul
+    if pack[21] > 0.5:
+        # Injected variant: −L H u + L (y − H x̂) u_l.
+        for i in range(size):
+            lo = 6 * i
+            out[i] -= (lgain[lo] * u[0] + lgain[lo + 1] * u[1] + lgain[lo + 2] * u[2]
+                       + lgain[lo + 3] * ud1 + lgain[lo + 4] * ud2 + lgain[lo + 5] * ud3
+                       - ginj[i] * ul)
+    for i in range(size):
+        out[i] *= inv[i]
+    out[size] = 0.0
+
+
+def _apply_dense(bt: Any, width: int, v: Any, out: Any) -> None:
+    # out = T⁻¹ B T v with T⁻¹ B T stored by columns in bt: independent multiply-adds that the
+    # compiler vectorises (no reassociation), cheaper than ``_apply`` up to ≈ 12 modes.
+    for i in range(width):
+        out[i] = 0.0
     for j in range(width):
-        col = 0.0
+        vj = v[j]
         base = j * width
         for i in range(width):
-            v = bmat[i * width + j] * (scale[j] / scale[i])
-            bt[base + i] = v
-            col += abs(v)
-        if j < last:
-            norm = max(norm, col)
+            out[i] += bt[base + i] * vj
+
+
+def _exp_action(pack: Any, lgain: Any, nm: int, x: Any, dt: float, tc: Any, dc: Any,
+                work: Any, bmat: Any, scale: Any, y: Any, scratch: Any, bt: Any) -> None:
+    # y = exp(B) e_last by s sub-intervals of the Taylor series of degree ≤ m (Al-Mohy &
+    # Higham [2], Algorithm 3.2 without shift) on the balanced T⁻¹ B T (T = D E, powers of
+    # two: exact), exp(B) e_last = T exp(T⁻¹ B T) e_last / e. The explicit B (``bmat``, from
+    # ``_augmented``) gives the norm; the products are dense (``_apply_dense``, T⁻¹ B T in bt)
+    # up to _DENSE_MODES modes and structured (``_apply``, O(N)) above.
+    degrees = pack[pack.shape[0] - 64:pack.shape[0] - 32]
+    theta = pack[pack.shape[0] - 32:]
+    size = 2 * (3 + nm)
+    width = size + 1
+    last = size
+    tscale, term, nxt, u, ginj, inv = (scratch[:width], scratch[width:2 * width],
+                                       scratch[2 * width:3 * width],
+                                       scratch[3 * width:4 * width],
+                                       scratch[4 * width:5 * width],
+                                       scratch[5 * width:6 * width])
+    fq = scratch[6 * width:6 * width + nm]
+    coef = scratch[6 * width + nm:6 * width + nm + 18]
+    norm = 0.0
+    for j in range(last):
+        col = 0.0
+        for i in range(width):
+            col += abs(bmat[i * width + j]) * (scale[j] / scale[i])
+        norm = max(norm, col)
     # The column h g of a large right-hand side (a diverging printed-sign observer) would set
-    # the norm alone: shrink it by a power of two e to the size of the rest,
-    # exp(Bz) e_last = E exp(E⁻¹ Bz E) e_last / e with E = diag(1, …, 1, e).
+    # the norm alone: shrink it by a power of two e to the size of the rest (E = diag(1, …,
+    # 1, e)).
     col = 0.0
     for i in range(width):
-        col += abs(bt[last * width + i])
+        col += abs(bmat[i * width + last]) / scale[i]
     e = 1.0
     if norm > 0.0 and col > norm:
         e = 2.0 ** -math.ceil(math.log2(col / norm))
-        for i in range(width):
-            bt[last * width + i] *= e
     norm = max(norm, col * e)
-    # Fewest matrix-vector products m·s with ‖Bz‖₁/s ≤ θ_m (in floating point: for small m,
-    # s overflows an integer).
-    best_m, best_s = 0, 1.0
+    for i in range(last):
+        tscale[i] = scale[i]
+        inv[i] = dt / scale[i]
+    tscale[last] = e
+    dense = nm <= _DENSE_MODES
+    if dense:
+        for j in range(width):
+            for i in range(width):
+                bt[j * width + i] = bmat[i * width + j] * (tscale[j] / tscale[i])
+    else:
+        _operator(pack, work, coef)
     if not math.isfinite(norm):
         for i in range(width):
             y[i] = math.nan
         return
+    # Fewest matrix-vector products m·s with ‖T⁻¹BT‖₁/s ≤ θ_m (in floating point: for small
+    # m, s overflows an integer).
+    best_m, best_s = 0, 1.0
     if norm > 0.0:
         best_cost = math.inf
         for index in range(degrees.shape[0]):
@@ -418,29 +512,36 @@ def _exp_action(pack: Any, bmat: Any, width: int, scale: Any, y: Any, bt: Any, t
             if degrees[index] * s < best_cost:
                 best_cost, best_m, best_s = degrees[index] * s, int(degrees[index]), s
     substeps = int(best_s)
+    if pack[21] > 0.5 and not dense:
+        # L (y − H x̂), y = (θ_c, θ̇_c): the injected variant's affine part.
+        nd = 3 + nm
+        for i in range(size):
+            lo = 6 * i
+            acc = 0.0
+            for j in range(3):
+                acc += lgain[lo + j] * (tc[j] - x[j]) + lgain[lo + 3 + j] * (dc[j] - x[nd + j])
+            ginj[i] = acc
     for i in range(width):
         y[i] = 0.0
-    y[width - 1] = 1.0
+    y[last] = 1.0
     for _ in range(substeps):
         c1 = 0.0
         for i in range(width):
             term[i] = y[i]
             c1 = max(c1, abs(y[i]))
         for k in range(1, best_m + 1):
+            if dense:
+                _apply_dense(bt, width, term, nxt)
+            else:
+                _apply(pack, lgain, nm, x, work, coef, ginj, tscale, inv, term, u, fq, nxt)
             factor = 1.0 / (substeps * k)
-            for i in range(width):
-                nxt[i] = 0.0
-            for j in range(width):
-                tj = factor * term[j]
-                base = j * width
-                for i in range(width):
-                    nxt[i] += bt[base + i] * tj
             c2 = 0.0
             f_norm = 0.0
             for i in range(width):
-                term[i] = nxt[i]
-                y[i] += nxt[i]
-                c2 = max(c2, abs(nxt[i]))
+                value = factor * nxt[i]
+                term[i] = value
+                y[i] += value
+                c2 = max(c2, abs(value))
                 f_norm = max(f_norm, abs(y[i]))
             if c1 + c2 <= _TOLERANCE * f_norm:
                 break
@@ -511,12 +612,12 @@ def _update(pack: Any, lgain: Any, scale: Any, sample: Any, x: Any, out: Any) ->
         mid[3 + i] = 0.5 * (sample[4 + i] + sample[13 + i])
     if dt > 0.0:
         bmat = np.empty(width * width)
-        bt = np.empty(width * width)
         y = np.empty(width)
-        term = np.empty(width)
-        nxt = np.empty(width)
+        scratch = np.empty(6 * width + nm + 18)
+        bt = np.empty(width * width if nm <= _DENSE_MODES else 0)
         _augmented(pack, lgain, nm, x, dt, mid[:3], mid[3:], sample[7:10], work, fq, bmat)
-        _exp_action(pack, bmat, width, scale, y, bt, term, nxt)
+        _exp_action(pack, lgain, nm, x, dt, mid[:3], mid[3:], work, bmat, scale, y, scratch,
+                    bt)
         for i in range(size):
             out[i] = x[i] + y[i]
     else:
@@ -535,12 +636,15 @@ def _compiled() -> Any:
 
         # Compile the helpers into the kernel (they are called by their module-level names).
         global _frozen_terms, _schur_inverse, _mass_solve, _augmented, _balance, _exp_action
-        global _estimate_terms, _scaling
+        global _estimate_terms, _scaling, _apply, _operator, _apply_dense
         _schur_inverse = njit(cache=True)(_schur_inverse)
         _frozen_terms = njit(cache=True)(_frozen_terms)
         _mass_solve = njit(cache=True)(_mass_solve)
         _augmented = njit(cache=True)(_augmented)
         _balance = njit(cache=True)(_balance)
+        _operator = njit(cache=True)(_operator)
+        _apply = njit(cache=True)(_apply)
+        _apply_dense = njit(cache=True)(_apply_dense)
         _exp_action = njit(cache=True)(_exp_action)
         _estimate_terms = njit(cache=True)(_estimate_terms)
         _scaling = njit(cache=True)(_scaling)
