@@ -238,15 +238,16 @@ def test_writer_errors(tmp_path: Path) -> None:
     bag.close()  # idempotent
 
 
-def test_close_from_a_signal_handler_during_a_write(tmp_path: Path) -> None:
+@pytest.mark.parametrize('direct', [True, False])
+def test_close_from_a_signal_handler_during_a_write(tmp_path: Path, direct: bool) -> None:
     # A handler that closes the bag while write() runs defers the close to the write's end:
     # the bag is complete, holds that message, and reads back.
-    bag = BagWriter(tmp_path / 'sig')
+    bag = BagWriter(tmp_path / 'sig', direct=direct)
     bag.add_topic('/clock', 'rosgraph_msgs/msg/Clock')
     data = serialize(cv.clock_msg(0.0), 'rosgraph_msgs/msg/Clock')
     previous = signal.signal(signal.SIGUSR1, lambda *_: bag.close())
     try:
-        writer = bag._writer
+        writer = bag._appender if direct else bag._writer
         assert writer is not None
         original = writer.write
 
@@ -254,7 +255,7 @@ def test_close_from_a_signal_handler_during_a_write(tmp_path: Path) -> None:
             signal.raise_signal(signal.SIGUSR1)
             original(*args)  # type: ignore[arg-type]
 
-        writer.write = write_and_signal  # type: ignore[method-assign]
+        writer.write = write_and_signal  # type: ignore[method-assign,assignment]
         bag.write_raw('/clock', 0, data)
     finally:
         signal.signal(signal.SIGUSR1, previous)
@@ -277,3 +278,28 @@ def test_streaming_flushes_chunks_before_close(tmp_path: Path) -> None:
 
 def test_typestore_is_jazzy() -> None:
     assert 'sensor_msgs/msg/JointState' in typestore().types
+
+
+def test_direct_mcap_append_writes_the_bytes_of_rosbags_writer(tmp_path: Path) -> None:
+    # Enough messages over several topics to close chunks on the way (> 1 MiB).
+    rng = np.random.default_rng(7)
+    messages = [(topic, k, serialize(cv.joint_state_msg(k * 1e-3, ('a', 'b'), rng.normal(size=2)),
+                                     'sensor_msgs/msg/JointState'))
+                for k in range(6000) for topic in ('/x', '/y', '/z')]
+    files = {}
+    for direct in (True, False):
+        path = tmp_path / str(direct) / 'bag'
+        with BagWriter(path, direct=direct) as bag:
+            assert (bag._appender is not None) == direct
+            for topic in ('/x', '/y', '/z'):
+                bag.add_topic(topic, 'sensor_msgs/msg/JointState')
+            for topic, k, data in messages:
+                bag.write_raw(topic, 1_000_000 * k + 7, data)
+        files[direct] = {p.name: p.read_bytes() for p in sorted(path.iterdir())}
+    assert files[True] == files[False]
+    from mcap.reader import make_reader
+
+    with (tmp_path / 'True' / 'bag' / 'bag.mcap').open('rb') as stream:
+        summary = make_reader(stream).get_summary()
+    assert summary is not None
+    assert len(summary.chunk_indexes) >= 2

@@ -13,6 +13,7 @@ Needs the ``bag`` extra (rosbags).
 from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 import shutil
+import struct
 from types import TracebackType
 from typing import TYPE_CHECKING, Any, Self
 
@@ -28,6 +29,75 @@ if TYPE_CHECKING:
 
 #: Files a bag directory may hold; ``overwrite`` deletes a directory only if it holds no others.
 _BAG_FILE_SUFFIXES = ('.mcap', '.db3', '.yaml', '.damaged', '.zstd')
+
+
+#: An MCAP Message record's opcode, length and fields (channel id, sequence 0, log time,
+#: publish time), as rosbags' MCAP storage writes them field by field.
+_MCAP_MESSAGE = struct.Struct('<BQHIQQ')
+_MCAP_MESSAGE_FIELDS = 22
+#: rosbags closes a chunk once its uncompressed size passes this many bytes.
+_MCAP_CHUNK_BYTES = 2**20
+
+
+class _McapAppender:
+    """rosbags' ``Writer.write`` + ``McapWriter.write`` of one message, in fewer Python calls.
+
+    Writes the same bytes and keeps the same books (message times, per-channel statistics,
+    chunk index, the writer's counts and time range), with the record header packed by one
+    ``struct`` call instead of six: ≈ 5 → 1.5 µs per message (docs/performance.md). Built only
+    when the writer is rosbags' MCAP writer with the attributes this relies on (rosbags
+    0.11); ``tests/msgs/test_bag.py`` checks that the bag files are byte-identical to those of
+    rosbags' own path.
+    """
+
+    def __init__(self, writer: 'Writer', storage: Any) -> None:
+        self._writer = writer
+        self._storage = storage
+
+    @classmethod
+    def attach(cls, writer: 'Writer') -> '_McapAppender | None':
+        """Return an appender for ``writer``'s open storage, or None to use ``writer.write``."""
+        from rosbags.rosbag2.enums import CompressionMode
+
+        try:
+            from rosbags.rosbag2.storage_mcap import McapWriter
+        except ImportError:
+            return None
+        storage = getattr(writer, 'storage', None)
+        if type(storage) is not McapWriter:
+            return None
+        if getattr(writer, 'compression_mode', None) is CompressionMode.MESSAGE:
+            return None
+        needed = {writer: ('counts', 'min_timestamp', 'max_timestamp'),
+                  storage: ('chunk', 'channel_stats', 'message_start_time', 'message_end_time',
+                            'close_chunk')}
+        if not all(hasattr(obj, name) for obj, names in needed.items() for name in names):
+            return None
+        chunk = storage.chunk
+        if not all(hasattr(chunk, name) for name in ('bio', 'msgs', 'message_start_time',
+                                                     'message_end_time')):
+            return None
+        return cls(writer, storage)
+
+    def write(self, connection: 'Connection', timestamp: int, data: bytes | memoryview) -> None:
+        """Append one message to the pending chunk (closing it when full)."""
+        storage, writer, cid = self._storage, self._writer, connection.id
+        storage.message_start_time = min(timestamp, storage.message_start_time)
+        storage.message_end_time = max(timestamp, storage.message_end_time)
+        storage.channel_stats[cid] += 1
+        chunk = storage.chunk
+        chunk.message_start_time = min(timestamp, chunk.message_start_time)
+        chunk.message_end_time = max(timestamp, chunk.message_end_time)
+        bio = chunk.bio
+        chunk.msgs[cid].append((timestamp, bio.tell()))
+        bio.write(_MCAP_MESSAGE.pack(0x05, _MCAP_MESSAGE_FIELDS + len(data), cid, 0, timestamp,
+                                     timestamp))
+        bio.write(data)
+        if bio.tell() > _MCAP_CHUNK_BYTES:
+            storage.close_chunk()
+        writer.counts[cid] += 1
+        writer.min_timestamp = min(timestamp, writer.min_timestamp)
+        writer.max_timestamp = max(timestamp, writer.max_timestamp)
 
 
 def _import_rosbags() -> None:
@@ -51,6 +121,9 @@ class BagWriter:
         messages); sqlite3 storage is written uncompressed.
     storage : {'mcap', 'sqlite3'}
         Storage plugin; ``mcap`` is Jazzy's default.
+    direct : bool
+        Append MCAP messages with :class:`_McapAppender` (same bytes, fewer calls); False
+        leaves every write to rosbags' ``Writer.write``.
 
     Examples
     --------
@@ -61,7 +134,7 @@ class BagWriter:
 
     def __init__(
         self, path: str | Path, *, overwrite: bool = False, compress: bool = True,
-        storage: str = 'mcap',
+        storage: str = 'mcap', direct: bool = True,
     ) -> None:
         _import_rosbags()
         from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
@@ -82,6 +155,7 @@ class BagWriter:
             self._writer.open()
         except (WriterError, OSError) as err:
             raise BagError(f'bag {self.path}: cannot create ({err})') from None
+        self._appender = _McapAppender.attach(self._writer) if direct else None
         self._connections: dict[str, Connection] = {}
         self._types: dict[str, str] = {}
         self.counts: dict[str, int] = {}
@@ -121,7 +195,10 @@ class BagWriter:
             raise BagError(f'bag {self.path}: topic {topic} was not added')
         self._writing = True
         try:
-            writer.write(connection, t_ns, data)
+            if self._appender is not None:
+                self._appender.write(connection, t_ns, data)
+            else:
+                writer.write(connection, t_ns, data)
             self.counts[topic] += 1
         finally:
             self._writing = False
