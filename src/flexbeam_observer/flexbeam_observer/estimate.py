@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -52,6 +53,18 @@ class Estimate:
     joint_load: FloatArray
     velocity_estimated: bool
     model: ArmBeamModel = field(repr=False, compare=False)
+
+    @classmethod
+    def from_trusted(cls, **fields: Any) -> Estimate:
+        """
+        Build from all fields without the frozen dataclass's per-field ``__setattr__``.
+
+        The observer's hot path (≈ 3 µs of a ≈ 20 µs compiled update); for values the
+        observer has computed itself. Same object as ``Estimate(**fields)``.
+        """
+        estimate = object.__new__(cls)
+        estimate.__dict__.update(fields)
+        return estimate
 
     @property
     def state(self) -> FloatArray:

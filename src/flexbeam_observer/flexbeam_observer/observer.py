@@ -596,7 +596,7 @@ class Observer:
         joint_load = self.model.F(theta_c, moment / self.model.EI, shear / self.model.EI)
         # One copy of the state; the estimate's arrays are views of it (never of x̂ itself).
         own = x.copy()
-        return Estimate(
+        return Estimate.from_trusted(
             t=self._t,
             theta=own[:3],
             dtheta=own[n : n + 3],
@@ -620,7 +620,7 @@ class Observer:
         out = np.empty(size + n + 5)
         self._kernel(self._sample, self._x, out)
         self._x = out[:size].copy()
-        return Estimate(
+        return Estimate.from_trusted(
             t=self._t,
             theta=out[:3],
             dtheta=out[n : n + 3],
