@@ -9,8 +9,9 @@ percentiles include the clock's ≈ 0.1 µs) as p50 / p99 / max in µs, for the 
 (``FLEXBEAM_COMPILED=0``), the ratio of the p99 to the 0.2 ms target (≤ 1 meets it) and the
 speed-up of the kernel. Also the injected variant at N = 8, and an observer model with the
 floating-frame and stiffening terms (numpy only: its Jacobian by differences of
-``accelerations``). ``--startup`` measures, in fresh processes, the kernel's first compilation
-(empty numba cache) and a later process's cache load (both include ``import numba``).
+``accelerations``). ``--startup`` measures instead, in fresh processes, the kernel's first
+compilation (empty numba cache) and a later process's cache load (both include
+``import numba``).
 CPU time, because wall time on the shared machine depends on the load.
 """
 
@@ -46,7 +47,8 @@ _STARTUP = (
     'from flexbeam_msgs_py.parameters import load_parameters; '
     'm = ArmBeamModel(ModelParams.from_parameters(load_parameters(None, []))); '
     't1 = time.process_time(); w1 = time.perf_counter(); '
-    'k = update_kernel(m, 1.0, np.ones(3), np.ones(3), None); assert k is not None; '
+    'k = update_kernel(m, 1.0, np.ones(3), np.ones(3), None, np.zeros(3)); '
+    'assert k is not None; '
     'print(time.process_time() - t1, time.perf_counter() - w1)'
 )
 
@@ -104,8 +106,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split('\n', 1)[0])
     parser.add_argument('--updates', type=int, default=5000, help='updates per case')
     parser.add_argument('--modes', type=int, nargs='+', default=[4, 8, 16, 32])
-    parser.add_argument('--startup', action='store_true', help='also measure the start-up')
+    parser.add_argument('--startup', action='store_true', help='measure the start-up only')
     args = parser.parse_args()
+    if args.startup:
+        _startup()
+        return
     samples = _samples(args.updates)
     print(f'{len(samples) - 1} updates from {BAG} /joint_states, CPU time per update')
     cases = [(f'N = {n}', [f'beam.modes:={n}']) for n in args.modes]
@@ -126,8 +131,6 @@ def main() -> None:
     physical = ['observer.model.preset:=physical']
     print(_line('physical observer model, numpy',
                 _costs_us(_observer(physical, compiled=True), samples[: len(samples) // 10])))
-    if args.startup:
-        _startup()
 
 
 if __name__ == '__main__':
