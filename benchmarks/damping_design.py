@@ -1,26 +1,35 @@
-"""Design the first-mode gains of ``controller.variant: damping`` for a scenario.
+"""Design the gains of ``controller.variant: damping`` (modes 1 … M) for a scenario.
 
-Runs :func:`flexbeam_controller.damping_design.optimise_beam_gains` on the observer's design
-model (seeded differential evolution on the linearised sampled loop closed through the
-observer, a few minutes) and prints the gains as ``-p`` overrides, with the first-mode pole and
-the linear 1 mm settling time before and after. ``--refine N`` then polishes them with up to N
-Nelder-Mead evaluations of the nonlinear embedded loop (0.6 s runs of ``flexbeam sil``'s
-ClosedLoop with the observer, k3 = 0): cost = the time |u(t,l)| stays below 1 mm + 0.01 ×
-peak |u(t,l)| / 4.6 mm, +10 per relative excess of ‖e(0.6 s)‖ over PD + G's, +10 per second
-that ‖e‖ of the linear loop through the observer settles within 1 % of ‖e(0)‖ later than
-PD + G's (``--start``, ``--refine-duration``, ``--simplex-scale``, ``--peak-weight`` and
-``--error-ratio`` set the start, run length, simplex, peak weight and allowed ‖e‖ ratio).
-The defaults of
-``controller.damping.position_gains`` / ``velocity_gains`` are the paper scenario's output of
-``--iterations 40 --refine 160`` (0.278 s → 0.257 s in the nonlinear loop), run before the
-1 % penalty existed. Usage::
+Two stages, both seeded/deterministic, printing the gains as ``-p`` overrides:
 
-    PYTHONPATH=... python benchmarks/damping_design.py [-p NAME:=VALUE ...] [--iterations 40]
-        [--refine 160]
+1. :func:`flexbeam_controller.damping_design.optimise_beam_gains` on the observer's design
+   model: differential evolution + Nelder-Mead on the linearised sampled loop closed through
+   the observer, minimising the time |u(t,l)| stays below 1 mm subject to tracking no worse
+   than PD + G (the 1 % settling of ‖e‖ earlier, the final ‖e‖ smaller, the peak |u(t,l)| no
+   larger) (``--iterations``, ``--modes``; a few minutes).
+2. ``--refine N``: up to N Nelder-Mead evaluations on the loop as it is run: the embedded
+   loop of ``flexbeam sil`` (observer online, k3 = 0) for ``--refine-duration`` seconds
+   (nonlinear plant and observer, where the first-mode swing and the tip's 1 mm crossing
+   happen), continued by the linearised loop through the observer from the run's final plant
+   state, held torque and observer error up to 10 s (:func:`observed_loop_state`; the loop is
+   near θd by then: this "hybrid" 1 % settling time of ‖e‖ is within 3 ms of a full 10 s
+   nonlinear run for PD + G and the old defaults, where the purely linear one is off by up to
+   30 ms for two-mode gains). Cost: 1 mm time + ``--peak-weight`` × peak |u(t,l)| / 4.6 mm,
+   + 10 per second that the 1 % settling of ‖e‖ exceeds PD + G's minus ``--margin``, + 10 if
+   any torque saturates, + 0.2 per relative excess of the peak over 4.6 mm.
+
+``--start`` skips stage 1. ``--check`` runs the final gains and PD + G 10 s through the
+nonlinear loop and prints the criteria of docs/controller.md. The defaults of
+``controller.damping.*`` are the paper scenario's output of the command given in
+docs/controller.md. Usage::
+
+    PYTHONPATH=... python benchmarks/damping_design.py [-p NAME:=VALUE ...] [--modes 2]
+        [--iterations 60] [--refine 400] [--start K ...] [--check]
 """
 
 import argparse
 import os
+import time
 
 os.environ.setdefault('OMP_NUM_THREADS', '1')
 os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
@@ -28,100 +37,162 @@ os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 import numpy as np
 import scipy.optimize
 
-from flexbeam_bringup.sil import ClosedLoop
-from flexbeam_bringup.summary import RunSummary
+from flexbeam_bringup.recording import Recorder
+from flexbeam_bringup.sil import BeamSource, ClosedLoop
+from flexbeam_bringup.summary import SummaryTracker
 from flexbeam_controller.controller import Controller
 from flexbeam_controller.damping_design import (
     closed_loop_poles,
-    linear_response,
-    observed_linear_response,
+    design_beam_gain,
+    loop_response,
+    observed_loop_map,
+    observed_loop_state,
     optimise_beam_gains,
     settling_time,
 )
-from flexbeam_msgs_py.parameters import load_parameters
+from flexbeam_msgs_py.parameters import Parameters, load_parameters
 from flexbeam_sim.model import ArmBeamModel, ModelParams
 
-
-def first_mode(poles: np.ndarray) -> complex:
-    upper = poles[poles.imag > 5.0]
-    return complex(upper[np.argmin(upper.imag)])
+NO_K3 = 'controller.k3:=[0.0, 0.0, 0.0]'
 
 
-def nonlinear_run(overrides: list[str], gains: np.ndarray, duration: float = 0.6) -> RunSummary:
-    params = load_parameters(None, [
-        *overrides, 'controller.k3:=[0.0, 0.0, 0.0]', 'controller.variant:=damping',
-        f'controller.damping.position_gains:={[float(v) for v in gains[:3]]}',
-        f'controller.damping.velocity_gains:={[float(v) for v in gains[3:]]}'])
-    return ClosedLoop(params).run(duration)
+class TracedLoop(ClosedLoop):
+    """The embedded loop keeping ‖θ − θd‖ and |u(t,l)| of every sample."""
+
+    def __init__(self, params: Parameters, beam_source: BeamSource = 'observer') -> None:
+        super().__init__(params, beam_source)
+        self.error: list[float] = []
+        self.tip: list[float] = []
+
+    def _sample(self, k: int, recorder: Recorder | None, tracker: SummaryTracker) -> None:
+        super()._sample(k, recorder, tracker)
+        x = self.plant.state
+        self.error.append(float(np.linalg.norm(x[:3] - self.controller.theta_d)))
+        self.tip.append(abs(self.plant_model.tip_deflection(x[3:self.plant_model.n_dof])))
 
 
-def refine(overrides: list[str], gains: np.ndarray, evaluations: int, duration: float = 0.6,
-           scale: float = 0.25, peak_weight: float = 1e-2, error_ratio: float = 1.0,
-           ) -> np.ndarray:
-    params = load_parameters(None, [*overrides, 'controller.k3:=[0.0, 0.0, 0.0]'])
-    e_pd = ClosedLoop(params).run(duration).final_error_rad
-    # The 1 % settling time of ‖e‖ (seconds long, beyond the short runs) from the linear loop
-    # closed through the observer, which tracks the nonlinear loop's to a few ms.
-    model = ArmBeamModel(ModelParams.from_parameters(params, 'observer'))
+def gain_overrides(modes: int, gains: np.ndarray | None) -> list[str]:
+    """``-p`` overrides of the damping variant (k3 = 0), or PD + G for ``gains`` None."""
+    if gains is None:
+        return [NO_K3]
+    half = 3 * modes
+    return [NO_K3, 'controller.variant:=damping', f'controller.damping.modes:={modes}',
+            f'controller.damping.position_gains:={[round(float(v), 3) for v in gains[:half]]}',
+            f'controller.damping.velocity_gains:={[round(float(v), 3) for v in gains[half:]]}']
+
+
+def criteria(tip: np.ndarray, error: np.ndarray, rate: float) -> dict[str, float]:
+    """Return the figures of docs/controller.md from |u(t_k,l)| [m] and ‖e(t_k)‖ [rad]."""
+    return {'tip_settle_s': settling_time(tip, rate),
+            'error_settle_1pct_s': settling_time(error, rate, 0.01 * float(error[0])),
+            'final_error_rad': float(error[-1]), 'peak_tip_mm': 1e3 * float(np.max(tip)),
+            'error_integral_rad_s': float(np.sum(error)) / rate}
+
+
+def hybrid_run(overrides: list[str], modes: int, gains: np.ndarray | None,
+               nonlinear_duration: float, total: float = 10.0) -> tuple[dict[str, float], int]:
+    """Nonlinear embedded loop, then its linearised continuation; criteria and saturations."""
+    params = load_parameters(None, [*overrides, *gain_overrides(modes, gains)])
+    loop = TracedLoop(params)
+    summary = loop.run(nonlinear_duration)
+    model = loop.controller.model
     rate = float(params['sim.rate_hz'])
+    est = loop.estimate
+    assert est is not None
+    x_hat = np.concatenate((est.theta, est.q, est.dtheta, est.dq))
+    ctl = loop.controller
+    gain = None if gains is None else design_beam_gain(model, params)
+    zmap, _ = observed_loop_map(model, params, gain)
+    z = observed_loop_state(model, ctl.theta_d, loop.plant.state, loop.held, x_hat,
+                            ctl.gravity_torque(ctl.theta_d),
+                            ctl.washout_state if gain is not None and ctl.washout_gain else None)
+    tip, err = loop_response(model, zmap, z, round((total - nonlinear_duration) * rate) + 1)
+    return (criteria(np.concatenate((loop.tip, tip[1:])),
+                     np.concatenate((loop.error, err[1:])), rate), summary.saturation_count)
 
-    def error_settling(g: np.ndarray | None) -> float:
-        _, err = observed_linear_response(model, params, g, 5.0)
-        return settling_time(err, rate, 0.01 * float(err[0]))
 
-    t1_pd = error_settling(None)
+def refine(overrides: list[str], modes: int, gains: np.ndarray, evaluations: int,
+           duration: float, margin: float, peak_weight: float) -> np.ndarray:
+    """Nelder-Mead on the hybrid run's cost (module docstring) from ``gains``."""
+    pd, _ = hybrid_run(overrides, modes, None, duration)
+    target = pd['error_settle_1pct_s'] - margin
+    best = [np.inf]
 
     def cost(g: np.ndarray) -> float:
-        s = nonlinear_run(overrides, g, duration)
-        return (s.tip_settle_time_s + peak_weight * s.max_tip_deflection_m / 4.6e-3
-                + (10.0 if s.saturation_count else 0.0)
-                + 10.0 * max(0.0, s.final_error_rad / e_pd - error_ratio)
-                + 10.0 * max(0.0, error_settling(g) - t1_pd))
+        c, saturated = hybrid_run(overrides, modes, g, duration)
+        value = (c['tip_settle_s'] + peak_weight * c['peak_tip_mm'] / 4.6
+                 + (10.0 if saturated else 0.0)
+                 + 10.0 * max(0.0, c['error_settle_1pct_s'] - target)
+                 + 0.2 * max(0.0, c['peak_tip_mm'] / 4.6 - 1.0))
+        if value < best[0]:
+            best[0] = value
+            print(f'{time.strftime("%H:%M:%S")} cost {value:.4f} {c} '
+                  f'{",".join(f"{v:.3f}" for v in g)}', flush=True)
+        return value
 
-    simplex = np.array([gains] + [gains + np.eye(6)[i] * (scale * abs(gains[i]) + 5.0)
-                                  for i in range(6)])
+    # Relative steps on set gains, absolute ones on zero gains (a mode not fed back yet).
+    position = np.arange(gains.size) < 3 * modes
+    steps = 0.3 * np.abs(gains) + np.where(gains == 0.0, np.where(position, 100.0, 5.0), 5.0)
+    simplex = np.vstack((gains, gains + np.diag(steps)))
     result = scipy.optimize.minimize(cost, gains, method='Nelder-Mead',
-                                     options={'maxfev': evaluations,
-                                              'initial_simplex': simplex})
+                                     options={'maxfev': evaluations, 'initial_simplex': simplex,
+                                              'xatol': 1e-2, 'fatol': 1e-5})
     refined: np.ndarray = result.x
     return refined
+
+
+def check(overrides: list[str], modes: int, gains: np.ndarray) -> None:
+    """Print the criteria of 10 s nonlinear runs of PD + G and of the gains."""
+    for label, g in (('PD + G', None), ('damping', gains)):
+        params = load_parameters(None, [*overrides, *gain_overrides(modes, g)])
+        loop = TracedLoop(params)
+        summary = loop.run(10.0)
+        c = criteria(np.array(loop.tip), np.array(loop.error), float(params['sim.rate_hz']))
+        print(f'{label:8s} 10 s nonlinear: ' + ', '.join(f'{k} {v:.4g}' for k, v in c.items())
+              + f', saturated {summary.saturation_count}')
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split('\n', 1)[0])
     parser.add_argument('-p', dest='overrides', action='append', default=[])
-    parser.add_argument('--iterations', type=int, default=40)
+    parser.add_argument('--modes', type=int, default=2)
+    parser.add_argument('--iterations', type=int, default=60)
     parser.add_argument('--refine', type=int, default=0, metavar='N')
-    parser.add_argument('--refine-duration', type=float, default=0.6, metavar='S')
-    parser.add_argument('--simplex-scale', type=float, default=0.25)
-    parser.add_argument('--peak-weight', type=float, default=1e-2)
-    parser.add_argument('--error-ratio', type=float, default=1.0)
-    parser.add_argument('--start', type=float, nargs=6, metavar='K',
-                        help='start the refinement here (skips the linear design)')
+    parser.add_argument('--refine-duration', type=float, default=1.0, metavar='S')
+    parser.add_argument('--margin', type=float, default=0.01, metavar='S')
+    parser.add_argument('--peak-weight', type=float, default=1e-3)
+    parser.add_argument('--start', type=float, nargs='+', metavar='K',
+                        help='start the refinement here (6 M values: position gains mode by '
+                             'mode, then velocity gains; skips stage 1)')
+    parser.add_argument('--check', action='store_true')
     args = parser.parse_args()
-    params = load_parameters(None, args.overrides)
+    params = load_parameters(None, [*args.overrides, NO_K3])
     model = ArmBeamModel(ModelParams.from_parameters(params, 'observer'))
     if args.start:
-        kq, kv = np.array(args.start[:3]), np.array(args.start[3:])
+        gains = np.array(args.start)
+        if gains.size != 6 * args.modes:
+            parser.error(f'--start needs {6 * args.modes} values for --modes {args.modes}')
     else:
-        kq, kv = optimise_beam_gains(model, params, max_iterations=args.iterations)
+        kq, kv = optimise_beam_gains(model, params, modes=args.modes,
+                                     max_iterations=args.iterations)
+        gains = np.concatenate((kq, kv))
     if args.refine:
-        refined = refine(args.overrides, np.concatenate((kq, kv)), args.refine,
-                         args.refine_duration, args.simplex_scale, args.peak_weight,
-                         args.error_ratio)
-        kq, kv = refined[:3], refined[3:]
-    rate = float(params['sim.rate_hz'])
-    theta0 = np.asarray(params['sim.initial_positions'])
-    for label, variant in (('PD + G', []), ('damping', [
-            'controller.variant:=damping',
-            f'controller.damping.position_gains:={[round(float(v), 2) for v in kq]}',
-            f'controller.damping.velocity_gains:={[round(float(v), 3) for v in kv]}'])):
-        ctl = Controller(model, load_parameters(None, [*args.overrides, *variant]))
-        tip, _ = linear_response(model, ctl, rate, theta0, 3.0)
-        print(f'{label:8s} first beam pole {first_mode(closed_loop_poles(model, ctl)):.3f} 1/s, '
-              f'linear |u(t,l)| < 1 mm from {settling_time(tip, rate):.3f} s (no observer)')
-        if variant:
-            print(' '.join(f"-p '{v}'" for v in variant[1:]))
+        gains = refine(args.overrides, args.modes, gains, args.refine, args.refine_duration,
+                       args.margin, args.peak_weight)
+    overrides = gain_overrides(args.modes, gains)
+    for label, extra in (('PD + G', [NO_K3]), ('damping', overrides)):
+        p = load_parameters(None, [*args.overrides, *extra])
+        gain = design_beam_gain(model, p) if label == 'damping' else None
+        poles = closed_loop_poles(model, Controller(model, p))
+        beam = poles[poles.imag > 5.0]
+        tip, err = loop_response(model, *observed_loop_map(model, p, gain), 10_000)
+        c = criteria(tip, err, float(p['sim.rate_hz']))
+        print(f'{label:8s} first two beam poles {beam[np.argsort(beam.imag)][:2].round(2)} 1/s, '
+              f'slowest rigid {poles[np.abs(poles.imag) < 5.0][0].real:.3f} 1/s; linear loop '
+              f'through the observer: ' + ', '.join(f'{k} {v:.4g}' for k, v in c.items()))
+    print(' '.join(f"-p '{v}'" for v in overrides[1:]))
+    if args.check:
+        check(args.overrides, args.modes, gains)
 
 
 if __name__ == '__main__':

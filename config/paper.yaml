@@ -54,8 +54,10 @@
       variant: paper
       timeout: 0.05
       damping:
+        modes: 1
         position_gains: [-817.43, 477.417, -154.272]
         velocity_gains: [56.961, 17.697, 7.503]
+        washout_hz: 0.0
     faults:
       seed: 0
       position_noise_std: [0.0, 0.0, 0.0]

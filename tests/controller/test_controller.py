@@ -312,3 +312,25 @@ def test_physical_matched_filtered_k3_settles_without_saturation() -> None:
         loop.design_model.locked_static_deflection(loop.controller.theta_d)))
     assert summary.max_tip_deflection_m < 2.2 * sag
     assert summary.max_root_shear_n < 10.0
+
+
+def test_washout_is_the_exact_high_pass_of_a_held_beam_torque() -> None:
+    # A constant τ_b (beam held off rest): the washout passes τ_b a^k, a = e^{−2π f_w T},
+    # the samples of the continuous high-pass's step response; its state w is the rest.
+    model, ctl = make('controller.variant:=damping', 'controller.k3:=[0.0, 0.0, 0.0]',
+                      'controller.damping.washout_hz:=0.5', 'sim.rate_hz:=1000.0')
+    assert ctl.beam_gain is not None
+    a = np.exp(-2.0 * np.pi * 0.5e-3)
+    q = np.zeros(model.n_modes)
+    q[0] = 1e-3
+    est = FakeEstimate(t=0.0, q=q, dq=np.zeros(model.n_modes), joint_load=np.zeros(3))
+    tau_b = ctl.beam_torque(ctl.theta_d, q, est.dq)
+    for k in range(5):
+        step = FakeEstimate(t=k * 1e-3, q=q, dq=est.dq, joint_load=est.joint_load)
+        tau = ctl.torque(step, ctl.theta_d, np.zeros(3))
+        np.testing.assert_allclose(tau - model.G(ctl.theta_d), a**k * tau_b, rtol=1e-12,
+                                   atol=1e-12)
+    np.testing.assert_allclose(ctl.washout_state, (1.0 - a**5) * tau_b, rtol=1e-12)
+    # A restarted loop (time back to 0) starts the washout at rest again.
+    tau = ctl.torque(est, ctl.theta_d, np.zeros(3))
+    np.testing.assert_allclose(tau - model.G(ctl.theta_d), tau_b, rtol=1e-12, atol=1e-12)

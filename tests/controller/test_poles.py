@@ -7,7 +7,11 @@ from flexbeam_controller.cli import closed_loop_report
 from flexbeam_controller.controller import Controller
 from flexbeam_controller.damping_design import (
     closed_loop_poles,
+    design_beam_gain,
     linear_response,
+    observed_linear_response,
+    observed_loop_map,
+    observed_loop_state,
     sampled_closed_loop_poles,
     settling_time,
 )
@@ -108,3 +112,64 @@ def test_flexbeam_modes_reports_closed_loop_poles(capsys: pytest.CaptureFixture[
     np.testing.assert_allclose(report['closed_loop_poles'], expected, rtol=1e-12)
     assert main(['modes']) == 0
     assert 'closed-loop poles about θd' in capsys.readouterr().out
+
+
+def test_beam_gain_is_laid_out_mode_by_mode() -> None:
+    params = load_parameters(None, ['controller.damping.modes:=2',
+                                    'controller.damping.position_gains:=[1, 2, 3, 4, 5, 6]',
+                                    'controller.damping.velocity_gains:=[7, 8, 9, 10, 11, 12]'])
+    model = ArmBeamModel(ModelParams.from_parameters(params))
+    gain = design_beam_gain(model, params)
+    n = model.n_modes
+    np.testing.assert_array_equal(gain[:, :2], [[1, 4], [2, 5], [3, 6]])
+    np.testing.assert_array_equal(gain[:, n:n + 2], [[7, 10], [8, 11], [9, 12]])
+    assert not np.any(gain[:, 2:n])
+    assert not np.any(gain[:, n + 2:])
+
+
+@pytest.mark.parametrize('overrides', [
+    ['controller.damping.modes:=2'],  # the default lists hold one mode's gains
+    ['controller.damping.modes:=9'],  # more than beam.modes = 8
+])
+def test_beam_gain_rejects_inconsistent_shapes(overrides: list[str]) -> None:
+    params = load_parameters(None, ['controller.damping.modes:=1',
+                                    'controller.damping.position_gains:=[1, 2, 3]',
+                                    'controller.damping.velocity_gains:=[4, 5, 6]', *overrides])
+    model = ArmBeamModel(ModelParams.from_parameters(params))
+    with pytest.raises(ValueError, match=r'controller\.damping'):
+        design_beam_gain(model, params)
+
+
+def test_observed_loop_state_reproduces_the_scenario_start() -> None:
+    # The state a nonlinear run is continued from uses the map's conventions: at the start
+    # (θ(0), beam at rest, zero torque held, x̂ = x + observer.initial_offset) it is z(0).
+    params = load_parameters(None, ['controller.variant:=damping'])
+    model = ArmBeamModel(ModelParams.from_parameters(params, 'observer'))
+    ctl = Controller(model, params)
+    zmap, z0 = observed_loop_map(model, params, ctl.beam_gain)
+    x = model.state(np.asarray(params['sim.initial_positions']))
+    x_hat = x.copy()
+    x_hat[:3] += np.asarray(params['observer.initial_offset'])
+    z = observed_loop_state(model, ctl.theta_d, x, np.zeros(3), x_hat,
+                            ctl.gravity_torque(ctl.theta_d))
+    np.testing.assert_allclose(z, z0, rtol=0, atol=1e-15)
+    # and the response from it is observed_linear_response's
+    tip, err = observed_linear_response(model, params, ctl.beam_gain, 0.5)
+    n = model.n_dof
+    step = zmap @ z0
+    assert err[1] == pytest.approx(np.linalg.norm(step[:3]), rel=1e-9)
+    assert tip[1] == pytest.approx(abs(model.tip_deflection(step[3:n])), rel=1e-6, abs=1e-11)
+
+
+def test_washout_adds_its_poles_and_the_linear_loop_matches_the_controller() -> None:
+    # With the washout the continuous loop gains three poles, and the sampled map's held
+    # torque row reproduces Controller.torque's washout (a step of q1 held off rest).
+    on = ('controller.variant:=damping', 'controller.damping.washout_hz:=0.3',
+          'controller.k3:=[0.0, 0.0, 0.0]')
+    model, ctl = setup(*on)
+    _, plain = setup(*on[:1], 'controller.k3:=[0.0, 0.0, 0.0]')
+    assert len(closed_loop_poles(model, ctl)) == len(closed_loop_poles(model, plain)) + 3
+    sampled = sampled_closed_loop_poles(model, ctl, 1000.0)
+    assert len(sampled) == len(sampled_closed_loop_poles(model, plain, 1000.0)) + 3
+    # a pole near −2π·0.3 1/s (the washout, barely coupled)
+    assert np.min(np.abs(sampled - (-2.0 * np.pi * 0.3))) < 0.2

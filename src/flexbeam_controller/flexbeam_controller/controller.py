@@ -41,6 +41,14 @@ k3 ‖·‖² ≈ 260 N m s/rad, beyond what one period of delay tolerates).
 With a weighted design model the damping term likewise acts on the beam's motion about its
 sag, τ_b = −K_b [q̂ − q_static(θ); q̂̇] with q_static the locked static deflection.
 
+``controller.damping.washout_hz`` f_w > 0: τ_b passes a first-order high-pass (washout)
+before it is added, τ_b,hp = τ_b − w, ẇ = 2π f_w (τ_b − w), discretised exactly for a τ_b
+held over each period (w_{k+1} = a w_k + (1 − a) τ_b,k, a = e^{−2π f_w T}; w starts at 0 and
+again when the estimate's time jumps back). The damping acts at the beam's frequencies
+(≥ 25 rad/s against 2π f_w ≈ 2 rad/s) and leaves the slow rigid motion, which sets the
+joint tracking's settling, to PD + G: the beam's slow quasi-static deflection and the
+observer's slow error no longer reach the joints (docs/controller.md).
+
 References
 ----------
 .. [1] Dynamic modeling and infinite-dimensional observer-based control for manipulation of
@@ -147,6 +155,12 @@ class Controller:
             msg = f'parameter controller.variant: paper or damping, got {self.variant!r}'
             raise ValueError(msg)
         self.beam_gain: FloatArray | None = None
+        # Washout of τ_b: 1 − a of w_{k+1} = a w_k + (1 − a) τ_b,k, and 2π f_w [1/s].
+        washout = float(params['controller.damping.washout_hz'])
+        self.washout_rate = 2.0 * np.pi * washout
+        self.washout_gain = 1.0 - float(np.exp(-self.washout_rate * period))
+        self._washout_state = np.zeros(3)
+        self._washout_time: float | None = None
         if self.variant == 'damping':
             # Imported here: damping_design builds a Controller to linearise the loop.
             from flexbeam_controller.damping_design import design_beam_gain
@@ -277,6 +291,10 @@ class Controller:
         """
         Unsaturated torque of eq. 51 (+ τ_b) for given measurement and beam estimate.
 
+        Stateless: τ_b enters before the washout and the k3 filter is not applied (the
+        linearisation of :mod:`flexbeam_controller.damping_design` differentiates this and
+        adds the washout's own state).
+
         Parameters
         ----------
         theta, dtheta : numpy.ndarray
@@ -294,8 +312,8 @@ class Controller:
         numpy.ndarray
             τ [N m], shape (3,), possibly beyond the limits or non-finite.
         """
-        return self._law_dynamic(theta, dtheta, q, dq, self.dynamic_joint_load(theta, joint_load),
-                                 load_sensitivity)
+        return self._law_dynamic(theta, dtheta, self.dynamic_joint_load(theta, joint_load),
+                                 load_sensitivity, self.beam_torque(theta, q, dq))
 
     def dynamic_joint_load(self, theta: FloatArray, joint_load: FloatArray) -> FloatArray:
         """
@@ -342,16 +360,69 @@ class Controller:
             return result
         return q
 
-    def _law_dynamic(self, theta: FloatArray, dtheta: FloatArray, q: FloatArray,
-                     dq: FloatArray, load: FloatArray,
-                     load_sensitivity: FloatArray | None) -> FloatArray:
-        # Eq. 51 (+ τ_b) with the k3 term's load already the dynamic part (see law).
+    def beam_torque(self, theta: FloatArray, q: FloatArray, dq: FloatArray) -> FloatArray:
+        """
+        Return the damping variant's term before the washout, τ_b = −K_b [q̂ − q_s(θ); q̂̇].
+
+        On the beam's motion about its sag: it vanishes at rest, where gravity compensation
+        alone holds the hanging beam. Zero for ``variant: paper``.
+
+        Parameters
+        ----------
+        theta : numpy.ndarray
+            Measured θ [rad], shape (3,).
+        q, dq : numpy.ndarray
+            q̂ [m], q̂̇ [m/s], shape (N,).
+
+        Returns
+        -------
+        numpy.ndarray
+            τ_b [N m], shape (3,).
+        """
+        if self.beam_gain is None:
+            return _ZERO3
+        result: FloatArray = -(self.beam_gain @ np.concatenate(
+            (self.beam_deviation(theta, q), dq)))
+        return result
+
+    @property
+    def washout_state(self) -> FloatArray:
+        """W [N m], shape (3,): the low-passed τ_b the washout subtracts next period."""
+        return self._washout_state
+
+    def washout(self, beam_torque: FloatArray, t: float) -> FloatArray:
+        """
+        One period of the washout of τ_b: τ_b − w_k, then w_{k+1} = a w_k + (1 − a) τ_b.
+
+        Parameters
+        ----------
+        beam_torque : numpy.ndarray
+            τ_b,k [N m], shape (3,). A non-finite value is returned as it is and leaves the
+            state alone (the torque then falls back to PD + G).
+        t : float
+            The estimate's time [s]; earlier than the last one: the loop restarted, w = 0.
+
+        Returns
+        -------
+        numpy.ndarray
+            τ_b,hp,k [N m], shape (3,); τ_b itself with ``washout_hz: 0``.
+        """
+        if self.washout_gain == 0.0 or not np.isfinite(beam_torque).all():
+            return beam_torque
+        if self._washout_time is not None and t < self._washout_time:
+            self._washout_state = np.zeros(3)
+        self._washout_time = t
+        result: FloatArray = beam_torque - self._washout_state
+        self._washout_state = self._washout_state + self.washout_gain * (
+            beam_torque - self._washout_state)
+        return result
+
+    def _law_dynamic(self, theta: FloatArray, dtheta: FloatArray, load: FloatArray,
+                     load_sensitivity: FloatArray | None,
+                     beam_torque: FloatArray) -> FloatArray:
+        # Eq. 51 + τ_b with the k3 term's load already the dynamic part (see law).
         e = theta - self.theta_d
-        tau = self.gravity_torque(theta) - self.k1 * e - self.k2 * dtheta
-        if self.beam_gain is not None:
-            # On the beam's motion about its sag: τ_b = −K_b [q̂ − q_static(θ); q̂̇] vanishes
-            # at rest, as G + G_beam alone holds the hanging beam.
-            tau = tau - self.beam_gain @ np.concatenate((self.beam_deviation(theta, q), dq))
+        tau = self.gravity_torque(theta) - self.k1 * e - self.k2 * dtheta + beam_torque
         w = self.k3 * dtheta
         if load_sensitivity is not None:
             # F̂ = a' − J (w ∘ g(F̂)) with a' the load under the k3-free torque.
@@ -400,14 +471,17 @@ class Controller:
             # afterwards leaves the lag of F̄ behind a pose-dependent static load in the gain.
             dynamic = self.dynamic_joint_load(
                 theta, np.asarray(estimate.joint_load, dtype=np.float64))
-            tau = self._law_dynamic(theta, dtheta, estimate.q, estimate.dq,
-                                    self.filter_load(dynamic, estimate.t), None)
+            tau = self._law_dynamic(theta, dtheta, self.filter_load(dynamic, estimate.t), None,
+                                    self._washed_beam_torque(theta, estimate))
         elif estimate_torque is None:
-            tau = self.law(theta, dtheta, estimate.q, estimate.dq, estimate.joint_load)
+            tau = self._law_dynamic(theta, dtheta,
+                                    self.dynamic_joint_load(theta, estimate.joint_load), None,
+                                    self._washed_beam_torque(theta, estimate))
         else:
             sens = self.load_sensitivity(theta, estimate.q)
             free_load = estimate.joint_load - sens @ np.asarray(estimate_torque, dtype=np.float64)
-            tau = self.law(theta, dtheta, estimate.q, estimate.dq, free_load, sens)
+            tau = self._law_dynamic(theta, dtheta, self.dynamic_joint_load(theta, free_load),
+                                    sens, self._washed_beam_torque(theta, estimate))
         if not np.isfinite(tau).all():
             # A diverged estimate must not reach the actuators: fall back to the terms that
             # need no estimate, and to zero torque if even the measurement is not finite.
@@ -455,6 +529,11 @@ class Controller:
             self._filtered_load = self._filtered_load + self.k3_filter_gain * (
                 joint_load - self._filtered_load)
         return self._filtered_load
+
+    def _washed_beam_torque(self, theta: FloatArray, estimate: BeamEstimate) -> FloatArray:
+        if self.beam_gain is None:
+            return _ZERO3
+        return self.washout(self.beam_torque(theta, estimate.q, estimate.dq), estimate.t)
 
     def _pd_gravity(self, theta: FloatArray, dtheta: FloatArray) -> FloatArray:
         result: FloatArray = (self.gravity_torque(theta) - self.k1 * (theta - self.theta_d)

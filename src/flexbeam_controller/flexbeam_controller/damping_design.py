@@ -44,24 +44,42 @@ ComplexArray = NDArray[np.complex128]
 
 def design_beam_gain(model: ArmBeamModel, params: Mapping[str, Any]) -> FloatArray:
     """
-    K_b of the damping term τ_b = −K_b [q̂; q̂̇]: the first-mode gains from the parameters.
+    K_b of the damping term τ_b = −K_b [q̂; q̂̇]: the gains on modes 1 … M from the parameters.
+
+    ``controller.damping.modes`` M; ``position_gains`` [N m/m] and ``velocity_gains``
+    [N m s/m] hold 3 M values each, mode by mode (mode 1 on joints 1-3, then mode 2, …):
+    K_b[i, j] = position_gains[3 j + i], K_b[i, N + j] = velocity_gains[3 j + i].
 
     Parameters
     ----------
     model : ArmBeamModel
-        The design model (sets N).
+        The design model (sets N ≥ M).
     params : Mapping[str, Any]
-        ``controller.damping.position_gains`` [N m/m] and ``velocity_gains`` [N m s/m].
+        ``controller.damping.modes``, ``position_gains`` and ``velocity_gains``.
 
     Returns
     -------
     numpy.ndarray
         K_b, shape (3, 2N).
+
+    Raises
+    ------
+    ValueError
+        If M exceeds N or a gain list does not hold 3 M values.
     """
     n = model.n_modes
+    modes = int(params['controller.damping.modes'])
+    if modes > n:
+        msg = f'parameter controller.damping.modes: at most beam.modes = {n}, got {modes}'
+        raise ValueError(msg)
     gain = np.zeros((3, 2 * n))
-    gain[:, 0] = np.asarray(params['controller.damping.position_gains'], dtype=np.float64)
-    gain[:, n] = np.asarray(params['controller.damping.velocity_gains'], dtype=np.float64)
+    for name, offset in (('position_gains', 0), ('velocity_gains', n)):
+        values = np.asarray(params[f'controller.damping.{name}'], dtype=np.float64)
+        if values.shape != (3 * modes,):
+            msg = (f'parameter controller.damping.{name}: {3 * modes} values for '
+                   f'controller.damping.modes = {modes}, got {values.size}')
+            raise ValueError(msg)
+        gain[:, offset:offset + modes] = values.reshape(modes, 3).T
     return gain
 
 
@@ -102,10 +120,13 @@ def equilibrium(model: ArmBeamModel, tau: Callable[[FloatArray], FloatArray],
     return np.concatenate((pos, np.zeros(n)))
 
 
-def closed_loop_matrices(model: ArmBeamModel, controller: Any,
-                         rel_step: float = 1e-6) -> tuple[FloatArray, FloatArray, FloatArray]:
+def closed_loop_matrices(model: ArmBeamModel, controller: Any, rel_step: float = 1e-6,
+                         ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """
     Linearisation of plant and control law about θd with true states.
+
+    The law is :meth:`Controller.law` (τ_b before the washout); its beam term's own Jacobian
+    K_b' = ∂τ_b/∂x is returned too, for the washout's state (``controller.damping.washout_hz``).
 
     Parameters
     ----------
@@ -119,7 +140,8 @@ def closed_loop_matrices(model: ArmBeamModel, controller: Any,
     Returns
     -------
     tuple of numpy.ndarray
-        A (2n × 2n), B (2n × 3) of the plant and K_τ = ∂τ/∂x (3 × 2n), n = 3 + N.
+        A (2n × 2n), B (2n × 3) of the plant, K_τ = ∂τ/∂x and K_b' = ∂τ_b/∂x (3 × 2n each),
+        n = 3 + N.
     """
     n = model.n_dof
     load_eq = (controller.static_joint_load(controller.theta_d) if model.params.beam_weight
@@ -132,13 +154,24 @@ def closed_loop_matrices(model: ArmBeamModel, controller: Any,
     x_eq = equilibrium(model, tau, controller.theta_d)
     tau_eq = tau(x_eq)
     a, b = linearise(model, x_eq, tau_eq)
+    def beam(x: FloatArray) -> FloatArray:
+        result: FloatArray = controller.beam_torque(x[:3], x[3:n], x[n + 3:])
+        return result
+
     k = np.empty((3, x_eq.size))
+    k_beam = np.empty((3, x_eq.size))
     for i in range(x_eq.size):
         step = rel_step * max(1.0, abs(x_eq[i]))
         dx = np.zeros(x_eq.size)
         dx[i] = step
         k[:, i] = (tau(x_eq + dx) - tau(x_eq - dx)) / (2.0 * step)
-    return a, b, k
+        k_beam[:, i] = (beam(x_eq + dx) - beam(x_eq - dx)) / (2.0 * step)
+    return a, b, k, k_beam
+
+
+def _washes_out(controller: Any) -> bool:
+    # The washout adds a state only where there is a beam term to filter.
+    return controller.beam_gain is not None and controller.washout_gain > 0.0
 
 
 def closed_loop_poles(model: ArmBeamModel, controller: Any) -> ComplexArray:
@@ -155,10 +188,15 @@ def closed_loop_poles(model: ArmBeamModel, controller: Any) -> ComplexArray:
     Returns
     -------
     numpy.ndarray
-        Eigenvalues of A + B K_τ [1/s], slowest (largest real part) first.
+        Eigenvalues of A + B K_τ [1/s], slowest (largest real part) first; with the washout
+        (state w, ẇ = ω_w (K_b' x − w), τ = K_τ x − w) those of the loop augmented by w.
     """
-    a, b, k = closed_loop_matrices(model, controller)
-    poles = np.linalg.eigvals(a + b @ k).astype(np.complex128)
+    a, b, k, k_beam = closed_loop_matrices(model, controller)
+    loop = a + b @ k
+    if _washes_out(controller):
+        rate = controller.washout_rate
+        loop = np.block([[loop, -b], [rate * k_beam, -rate * np.eye(3)]])
+    poles = np.linalg.eigvals(loop).astype(np.complex128)
     return _sorted(poles)
 
 
@@ -168,8 +206,9 @@ def sampled_closed_loop_poles(model: ArmBeamModel, controller: Any,
     Poles of the loop as the runner closes it: ZOH at ``rate_hz``, one period of delay.
 
     The state z_k = [δx_k; τ_held,k] evolves as δx_{k+1} = A_d δx_k + B_d τ_held,k,
-    τ_held,k+1 = K_τ δx_k (the command computed at t_k is held from t_{k+1}); the eigenvalues
-    z of that map are returned as equivalent continuous rates ln(z)/h.
+    τ_held,k+1 = K_τ δx_k (the command computed at t_k is held from t_{k+1}); with the washout
+    z_k ends with its state w_k: τ_held,k+1 = K_τ δx_k − w_k, w_{k+1} = a w_k + (1 − a) K_b' δx_k.
+    The eigenvalues z of that map are returned as equivalent continuous rates ln(z)/h.
 
     Parameters
     ----------
@@ -194,16 +233,16 @@ def sampled_closed_loop_poles(model: ArmBeamModel, controller: Any,
 
 def sampled_loop_map(model: ArmBeamModel, controller: Any, rate_hz: float) -> FloatArray:
     """
-    One-period map of [δx; τ_held] of the sampled, delayed loop.
+    One-period map of [δx; τ_held] (and the washout's w) of the sampled, delayed loop.
 
     See :func:`sampled_closed_loop_poles`.
 
     Returns
     -------
     numpy.ndarray
-        Shape (2n + 3, 2n + 3), n = 3 + N.
+        Shape (2n + 3, 2n + 3), n = 3 + N; (2n + 6, 2n + 6) with the washout.
     """
-    a, b, k = closed_loop_matrices(model, controller)
+    a, b, k, k_beam = closed_loop_matrices(model, controller)
     ns = a.shape[0]
     h = 1.0 / rate_hz
     block = np.zeros((ns + 3, ns + 3))
@@ -211,10 +250,17 @@ def sampled_loop_map(model: ArmBeamModel, controller: Any, rate_hz: float) -> Fl
     block[:ns, ns:] = b * h
     # ZOH discretisation: exp([[A, B], [0, 0]] h) = [[A_d, B_d], [0, I]].
     expo = scipy.linalg.expm(block)
-    zmap = np.zeros((ns + 3, ns + 3))
+    washes = _washes_out(controller)
+    size = ns + (6 if washes else 3)
+    zmap = np.zeros((size, size))
     zmap[:ns, :ns] = expo[:ns, :ns]
-    zmap[:ns, ns:] = expo[:ns, ns:]
-    zmap[ns:, :ns] = k
+    zmap[:ns, ns:ns + 3] = expo[:ns, ns:]
+    zmap[ns:ns + 3, :ns] = k
+    if washes:
+        gain = controller.washout_gain
+        zmap[ns:ns + 3, ns + 3:] = -np.eye(3)
+        zmap[ns + 3:, :ns] = gain * k_beam
+        zmap[ns + 3:, ns + 3:] = (1.0 - gain) * np.eye(3)
     return zmap
 
 
@@ -251,12 +297,14 @@ def linear_response(model: ArmBeamModel, controller: Any, rate_hz: float, theta0
         |u(t_k, l)| [m] and ‖θ(t_k) − θd‖ [rad] at t_k = k / rate_hz, k = 0 … K − 1.
     """
     zmap = sampled_loop_map(model, controller, rate_hz)
-    z0 = _initial_deviation(model, controller, theta0, tau0)
+    z0 = np.zeros(zmap.shape[0])
+    z0[:2 * model.n_dof + 3] = _initial_deviation(model, controller, theta0, tau0)
     return _response(model, zmap, z0, round(duration * rate_hz))
 
 
 def _initial_deviation(model: ArmBeamModel, controller: Any, theta0: FloatArray,
                        tau0: FloatArray | None) -> FloatArray:
+    # [δx; τ_held − G(θd)] of a start at θ(0), the beam at rest and undeformed.
     ns = 2 * model.n_dof
     z = np.zeros(ns + 3)
     z[:3] = np.asarray(theta0, dtype=np.float64) - controller.theta_d
@@ -273,7 +321,11 @@ def _response(model: ArmBeamModel, zmap: FloatArray, z0: FloatArray,
     tip_row[3:n] = model.modes.shape(1.0)[0]
     lam, vec = np.linalg.eig(zmap)
     coeff = np.linalg.solve(vec, z0.astype(np.complex128))
-    powers = lam[:, None] ** np.arange(steps)[None, :]
+    # λ^k by a running product: 10× cheaper than complex powers, error ~k·eps (1e-12 here).
+    powers = np.empty((lam.size, steps), dtype=np.complex128)
+    powers[:, :1] = 1.0
+    powers[:, 1:] = lam[:, None]
+    np.cumprod(powers, axis=1, out=powers)
     rows = np.vstack((tip_row, np.eye(z0.size)[:3])) @ vec
     out = ((rows * coeff[None, :]) @ powers).real
     tip: FloatArray = np.abs(out[0])
@@ -298,76 +350,116 @@ def settling_time(tip: FloatArray, rate_hz: float, threshold: float = 1e-3) -> f
     return 0.0 if above.size == 0 else float(above[-1] + 1) / rate_hz
 
 
-def optimise_beam_gains(model: ArmBeamModel, params: Mapping[str, Any],
-                        duration: float = 3.0, max_iterations: int = 60,
-                        seed: int = 1) -> tuple[FloatArray, FloatArray]:
+def optimise_beam_gains(model: ArmBeamModel, params: Mapping[str, Any], modes: int = 2,
+                        duration: float = 6.0, max_iterations: int = 60, seed: int = 1,
+                        settling_margin: float = 0.015) -> tuple[FloatArray, FloatArray]:
     """
-    First-mode gains of the damping term minimising the linear 1 mm settling time.
+    Gains on modes 1 … M of the damping term minimising the linear 1 mm settling time.
 
     The cost is the time after which |u(t,l)| of the linearised sampled loop of the scenario
     (θ(0) = ``sim.initial_positions``, the beam at rest), closed through the observer's
     estimate (its linear error system from ``observer.initial_offset``), stays below 1 mm,
-    plus a small
-    multiple of ∫u(t,l)² dt to break ties. Penalties enforce ∫‖e‖ dt, ‖e‖ at the end and the
-    peak |u(t,l)| no larger than with PD + G alone (joint tracking no worse); candidates
-    with a sampled pole right of the rightmost sampled pole of PD + G (the delay-limited
-    high modes) are rejected.
-    Searched by scipy's differential evolution (seeded, so reproducible) within ±3000 N m/m
-    and ±60 N m s/m.
+    plus 10⁻³ × its peak over PD + G's. Tracking-aware penalties (10 per unit of excess):
+    the time from which ‖e‖ stays below 1 % of ‖e(0)‖ must be ``settling_margin`` earlier
+    than PD + G's, ‖e‖ at the end of the horizon at most 0.9 × PD + G's, the peak |u(t,l)|
+    no larger (weight 1). Candidates with a sampled pole right of the rightmost sampled pole
+    of PD + G (the delay-limited high modes) are rejected. Searched by scipy's differential
+    evolution (seeded, Sobol start including the zero gain), within ±4000 N m/m and
+    ±200 N m s/m on mode 1 and ±3000 N m/m, ±60 N m s/m on higher modes, then polished by
+    Nelder-Mead.
 
     Parameters
     ----------
     model : ArmBeamModel
         The design model.
     params : Mapping[str, Any]
-        Parameters (gains, θd, θ(0), sim.rate_hz).
+        Parameters (gains, θd, θ(0), sim.rate_hz, observer gains).
+    modes : int
+        M, the number of modes fed back.
     duration : float
-        Horizon of the linear response [s].
+        Horizon of the linear response [s] (beyond PD + G's 1 % settling, 3.65 s).
     max_iterations : int
         Generations of the differential evolution.
     seed : int
         Its seed.
+    settling_margin : float
+        Required lead of the 1 % settling of ‖e‖ over PD + G's [s] (the nonlinear loop's
+        differs from the linear one by a few ms).
 
     Returns
     -------
     tuple of numpy.ndarray
-        Position gains [N m/m] and velocity gains [N m s/m] of mode 1, shape (3,) each.
+        ``controller.damping.position_gains`` [N m/m] and ``velocity_gains`` [N m s/m],
+        3 M values each, mode by mode.
     """
-    import scipy.optimize
-
     rate = float(params['sim.rate_hz'])
     steps = round(duration * rate)
-    zmap_pd, z0 = _observed_loop(model, params)
-    tip_pd, err_pd = _response(model, zmap_pd, z0, steps)
+    zmap_pd, z0 = observed_loop_map(model, params)
+    tip_pd, err_pd = loop_response(model, zmap_pd, z0, steps)
+    settle_pd = settling_time(err_pd, rate, 0.01 * float(err_pd[0]))
     right_pd = float(np.max(np.log(np.abs(np.linalg.eigvals(zmap_pd))))) * rate
+    n = model.n_modes
 
-    def cost(gains: FloatArray) -> float:
-        zmap = _with_beam_gains(model, zmap_pd, gains)
+    def gain(x: FloatArray) -> FloatArray:
+        k = np.zeros((3, 2 * n))
+        k[:, :modes] = x[:3 * modes].reshape(modes, 3).T
+        k[:, n:n + modes] = x[3 * modes:].reshape(modes, 3).T
+        return k
+
+    def cost(x: FloatArray) -> float:
+        zmap = observed_loop_map(model, params, gain(x))[0]
         right = float(np.max(np.log(np.abs(np.linalg.eigvals(zmap))))) * rate
         if right > right_pd + 0.05:
             # Less stable than PD + G: rejected without simulating (the response may overflow).
             return 100.0 + right
-        tip, err = _response(model, zmap, z0, steps)
-        penalty = 10.0 * max(0.0, float(np.sum(err) / np.sum(err_pd)) - 1.0)
-        penalty += 10.0 * max(0.0, float(err[-1] / err_pd[-1]) - 1.0)
-        penalty += 10.0 * max(0.0, float(np.max(tip) / np.max(tip_pd)) - 1.0)
-        ties = 1e-3 * float(np.sum(tip**2) / np.sum(tip_pd**2))
-        return settling_time(tip, rate) + ties + penalty
+        tip, err = loop_response(model, zmap, z0, steps)
+        peak = float(np.max(tip) / np.max(tip_pd))
+        penalty = 10.0 * max(0.0, settling_time(err, rate, 0.01 * float(err[0]))
+                             - (settle_pd - settling_margin))
+        penalty += 10.0 * max(0.0, float(err[-1] / err_pd[-1]) - 0.9)
+        penalty += max(0.0, peak - 1.0)
+        return settling_time(tip, rate) + 1e-3 * peak + penalty
 
-    bounds = [(-3000.0, 3000.0)] * 3 + [(-60.0, 60.0)] * 3
-    result = scipy.optimize.differential_evolution(cost, bounds, maxiter=max_iterations,
-                                                   popsize=12, seed=seed, tol=1e-7,
-                                                   polish=True)
-    gains: FloatArray = result.x
-    return gains[:3].copy(), gains[3:].copy()
+    position = [(-4000.0, 4000.0)] * 3 + [(-3000.0, 3000.0)] * 3 * (modes - 1)
+    velocity = [(-200.0, 200.0)] * 3 + [(-60.0, 60.0)] * 3 * (modes - 1)
+    result = scipy.optimize.differential_evolution(
+        cost, position + velocity, maxiter=max_iterations, popsize=15, seed=seed, tol=1e-8,
+        polish=False, init='sobol', x0=np.zeros(6 * modes))
+    polished = scipy.optimize.minimize(cost, result.x, method='Nelder-Mead',
+                                       options={'maxfev': 3000, 'xatol': 1e-3, 'fatol': 1e-6})
+    x: FloatArray = polished.x if polished.fun <= result.fun else result.x
+    return x[:3 * modes].copy(), x[3 * modes:].copy()
 
 
-def _observed_loop(model: ArmBeamModel,
-                   params: Mapping[str, Any]) -> tuple[FloatArray, FloatArray]:
-    # The sampled map of PD + G closed through the observer's estimate, state
-    # z = [x, τ held, ε], and z(0) of the scenario.
-    import scipy.linalg
+def observed_loop_map(model: ArmBeamModel, params: Mapping[str, Any],
+                      beam_gain: FloatArray | None = None) -> tuple[FloatArray, FloatArray]:
+    """
+    One-period map of the sampled loop closed through the observer, and the scenario's z(0).
 
+    State z = [δx, τ_held − G(θd), ε], ε = x − x̂ the observer error: PD + G (k3 = 0 at the
+    linearisation) plus one period of delay, and the observer's own linear error system
+    ε̇ = A_ε ε (same model, eqs. 26-30), which evolves whatever the torque. The damping term
+    acts on the estimate, τ_b = −K_b x̂_beam = −K_b x_beam + K_b ε_beam; with
+    ``controller.damping.washout_hz`` > 0 it passes the washout, whose state w ends z
+    (τ_held,k+1 ∋ τ_b,k − w_k, w_{k+1} = a w_k + (1 − a) τ_b,k).
+
+    Parameters
+    ----------
+    model : ArmBeamModel
+        The design model.
+    params : Mapping[str, Any]
+        Parameters (θd, θ(0) = ``sim.initial_positions``, sim.rate_hz, observer gains,
+        ``observer.initial_offset``).
+    beam_gain : numpy.ndarray, optional
+        K_b, shape (3, 2N) (:func:`design_beam_gain`); None for PD + G.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        The map, shape (2 ns + 3,)², ns = 2 (3 + N) (+ 3 with the washout), and z(0) of the
+        scenario (θ(0), the beam at rest and undeformed, zero torque held,
+        ε(0) = −``observer.initial_offset``, w = 0).
+    """
     from flexbeam_controller.controller import Controller
     from flexbeam_observer.observer import Observer
 
@@ -377,39 +469,97 @@ def _observed_loop(model: ArmBeamModel,
     rate = float(params['sim.rate_hz'])
     theta0 = np.asarray(params['sim.initial_positions'], dtype=np.float64)
     ns = 2 * model.n_dof
-    # The loop acts on the estimate x̂ = x − ε; the observer error ε obeys ε̇ = A_ε ε
-    # whatever the torque (same model, eqs. 26-30), from ε(0) = −observer.initial_offset.
     error = Observer(model, params).error_matrix(pd.theta_d)
-    zmap = np.zeros((2 * ns + 3, 2 * ns + 3))
+    washout = 0.0 if beam_gain is None else pd.washout_gain
+    size = 2 * ns + (6 if washout > 0.0 else 3)
+    zmap = np.zeros((size, size))
     zmap[:ns + 3, :ns + 3] = sampled_loop_map(model, pd, rate)
-    zmap[ns + 3:, ns + 3:] = scipy.linalg.expm(error / rate)
-    z0 = np.concatenate((_initial_deviation(model, pd, theta0, None), np.zeros(ns)))
+    zmap[ns + 3:2 * ns + 3, ns + 3:2 * ns + 3] = scipy.linalg.expm(error / rate)
+    if beam_gain is not None:
+        n, n_modes = model.n_dof, model.n_modes
+        beam = np.r_[3:n, n + 3:n + 3 + n_modes]
+        # τ_b,k = U z_k
+        u = np.zeros((3, size))
+        u[:, beam] = -beam_gain
+        u[:, ns + 3 + beam] = beam_gain
+        zmap[ns:ns + 3] += u
+        if washout > 0.0:
+            w = slice(2 * ns + 3, size)
+            zmap[ns:ns + 3, w] -= np.eye(3)
+            zmap[w] = washout * u
+            zmap[w, w] += (1.0 - washout) * np.eye(3)
+    z0 = np.zeros(size)
+    z0[:ns + 3] = _initial_deviation(model, pd, theta0, None)
     z0[ns + 3:ns + 6] = -np.asarray(params['observer.initial_offset'], dtype=np.float64)
     return zmap, z0
 
 
-def _with_beam_gains(model: ArmBeamModel, zmap_pd: FloatArray, gains: FloatArray) -> FloatArray:
-    # τ_b = −K_b [q̂1; q̂̇1] = −K_b [q1; q̇1] + K_b [ε_q1; ε_q̇1]: only the rows of the
-    # held torque change.
-    ns = 2 * model.n_dof
-    q1, dq1 = 3, model.n_dof + 3
-    zmap = zmap_pd.copy()
-    rows = slice(ns, ns + 3)
-    zmap[rows, q1] -= gains[:3]
-    zmap[rows, dq1] -= gains[3:]
-    zmap[rows, ns + 3 + q1] += gains[:3]
-    zmap[rows, ns + 3 + dq1] += gains[3:]
-    return zmap
+def observed_loop_state(model: ArmBeamModel, theta_d: FloatArray, x: FloatArray,
+                        held: FloatArray, x_hat: FloatArray, gravity_d: FloatArray,
+                        washout_state: FloatArray | None = None) -> FloatArray:
+    """
+    State z of :func:`observed_loop_map` for a loop at plant state x with estimate x̂.
+
+    Lets a nonlinear run be continued linearly once it is near θd.
+
+    Parameters
+    ----------
+    model : ArmBeamModel
+        The design model.
+    theta_d : numpy.ndarray
+        θd [rad], shape (3,).
+    x, x_hat : numpy.ndarray
+        Plant state and the observer's estimate [θ, q, θ̇, q̇], shape (2(3+N),).
+    held : numpy.ndarray
+        Torque held over the next period [N m], shape (3,).
+    gravity_d : numpy.ndarray
+        The controller's gravity torque at θd [N m], shape (3,).
+    washout_state : numpy.ndarray, optional
+        The washout's w [N m] (``Controller.washout_state``), for a map with the washout.
+
+    Returns
+    -------
+    numpy.ndarray
+        z, shape (4(3+N) + 3,) (+ 3 with ``washout_state``).
+    """
+    parts = [x - model.state(theta_d), held - gravity_d, x - x_hat]
+    if washout_state is not None:
+        parts.append(washout_state)
+    return np.concatenate(parts)
+
+
+def loop_response(model: ArmBeamModel, zmap: FloatArray, z0: FloatArray,
+                  steps: int) -> tuple[FloatArray, FloatArray]:
+    """
+    |u(t_k, l)| [m] and ‖θ(t_k) − θd‖ [rad] of z_{k+1} = Φ z_k, k = 0 … steps − 1.
+
+    Parameters
+    ----------
+    model : ArmBeamModel
+        The model (tip row).
+    zmap : numpy.ndarray
+        Φ, whose first 2(3+N) state entries are δx.
+    z0 : numpy.ndarray
+        z_0.
+    steps : int
+        Number of samples.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        Shape (steps,) each.
+    """
+    return _response(model, zmap, z0, steps)
 
 
 def observed_linear_response(model: ArmBeamModel, params: Mapping[str, Any],
-                             gains: FloatArray | None,
+                             beam_gain: FloatArray | None,
                              duration: float) -> tuple[FloatArray, FloatArray]:
     """
     Tip deflection and joint error of the linearised sampled loop closed through the observer.
 
-    The loop of :func:`optimise_beam_gains`: plant + one period of delay + the observer's
-    linear error system from ``observer.initial_offset``, from θ(0) = ``sim.initial_positions``.
+    The loop of :func:`optimise_beam_gains` (:func:`observed_loop_map`) from the scenario's
+    start.
 
     Parameters
     ----------
@@ -417,8 +567,8 @@ def observed_linear_response(model: ArmBeamModel, params: Mapping[str, Any],
         The design model.
     params : Mapping[str, Any]
         Parameters (gains, θd, θ(0), sim.rate_hz, observer gains).
-    gains : numpy.ndarray or None
-        First-mode position [N m/m] and velocity [N m s/m] gains, shape (6,); None for PD + G.
+    beam_gain : numpy.ndarray or None
+        K_b, shape (3, 2N); None for PD + G.
     duration : float
         Simulated time [s].
 
@@ -427,7 +577,5 @@ def observed_linear_response(model: ArmBeamModel, params: Mapping[str, Any],
     tuple of numpy.ndarray
         |u(t_k, l)| [m] and ‖θ(t_k) − θd‖ [rad] at t_k = k / sim.rate_hz.
     """
-    zmap, z0 = _observed_loop(model, params)
-    if gains is not None:
-        zmap = _with_beam_gains(model, zmap, np.asarray(gains, dtype=np.float64))
+    zmap, z0 = observed_loop_map(model, params, beam_gain)
     return _response(model, zmap, z0, round(duration * float(params['sim.rate_hz'])))

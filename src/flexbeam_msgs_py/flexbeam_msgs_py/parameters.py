@@ -287,12 +287,19 @@ _SPECS: tuple[ParameterSpec, ...] = (
        read_only=True),
     _P('controller.timeout', 0.05, 'float', 'watchdog: estimates older than this give the '
        'gravity torque only', 's', min=0.0, min_exclusive=True),
-    # Damping variant: τ_b = −K_b [q̂1; q̂̇1] on the observer's first mode (damping_design);
-    # defaults from benchmarks/damping_design.py for the paper scenario.
+    # Damping variant: τ_b = −K_b [q̂ − q_static; q̂̇] on the observer's first M modes
+    # (damping_design); defaults from benchmarks/damping_design.py for the paper scenario.
+    _P('controller.damping.modes', 1, 'int', 'damping variant: number M of beam modes fed '
+       'back (1 … beam.modes)', '', 'M', min=1, read_only=True),
     _P('controller.damping.position_gains', (-817.43, 477.417, -154.272), 'float_list',
-       'damping variant: gains on the first-mode coordinate q̂1', 'N m/m', 'K_b,q', length=3),
+       'damping variant: gains on the modal coordinates q̂1 … q̂M, 3 per mode (joints 1-3 '
+       'of mode 1, then mode 2, …)', 'N m/m', 'K_b,q'),
     _P('controller.damping.velocity_gains', (56.961, 17.697, 7.503), 'float_list',
-       'damping variant: gains on the first-mode rate dq̂1/dt', 'N m s/m', 'K_b,v', length=3),
+       'damping variant: gains on the modal rates dq̂1/dt … dq̂M/dt, 3 per mode (as the '
+       'position gains)', 'N m s/m', 'K_b,v'),
+    _P('controller.damping.washout_hz', 0.0, 'float', 'damping variant: corner frequency '
+       'of the first-order high-pass on τ_b (0 = none), keeping it off the slow rigid motion',
+       'Hz', 'f_w', min=0.0),
     # Faults of a real robot between plant and loop, all off by default (flexbeam_sim.faults,
     # docs/robustness.md; config/realistic.yaml sets typical values).
     _P('faults.seed', 0, 'int', 'seed of the fault random streams', min=0, read_only=True),
