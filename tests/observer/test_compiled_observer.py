@@ -83,7 +83,7 @@ def test_compiled_update_equals_the_numpy_path_over_1000_updates(samples, overri
     a, b = np.array(runs[0]), np.array(runs[1])
     # Each quantity relative to its largest value over the run (the loads cross zero).
     worst = (np.abs(a - b).max(axis=0) / np.abs(b).max(axis=0)).max()
-    # Measured: ≤ 1e-15 on the final state, ≤ 2e-12 on every output.
+    # Measured: ≤ 8e-16 on the final state; every output ≤ 4.6e-12 (N = 8), 9.6e-11 (N = 16).
     assert _relative(fast.state, reference.state) <= 1e-9
     assert worst <= 1e-9
 
@@ -133,7 +133,8 @@ def test_one_step_equals_scipy_expm(modes: int, variant: str, rng: np.random.Gen
             augmented[:-1, -1] = h * g0
             step = expm(augmented)[:-1, -1]
             worst = max(worst, _relative(fast.state - x, step))
-    # Measured: ≤ 1e-14 (the Jacobians differ by round-off: Schur vs dense solve).
+    # Measured: 2.7e-15 (N = 4) to 7.3e-13 (N = 32): the exponential's conditioning on the
+    # round-off differences of J (Schur vs dense solve) and the Taylor sums.
     assert worst <= 1e-12
 
 
