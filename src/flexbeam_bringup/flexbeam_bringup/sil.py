@@ -58,7 +58,7 @@ from flexbeam_msgs_py.cli_options import add_parameter_options, parameters_from_
 from flexbeam_msgs_py.progress import ProgressBar
 from flexbeam_observer.estimate import Estimate
 from flexbeam_observer.observer import Observer
-from flexbeam_sim.faults import FaultPipeline
+from flexbeam_sim.faults import FaultPipeline, JointSample
 from flexbeam_sim.model import ArmBeamModel, ModelParams
 from flexbeam_sim.plant import Plant
 
@@ -116,6 +116,8 @@ class ClosedLoop:
         self.observer = Observer(self.design_model, params)
         self.controller = Controller(self.design_model, params)
         self.faults = FaultPipeline.from_parameters(params)
+        self._measurement_faults = self.faults.params.measurement_faults_on
+        self._actuation_faults = self.faults.params.actuation_faults_on
         self.beam_source = beam_source
         self.joints = tuple(params['joints'])
         self.rate_hz = float(params['sim.rate_hz'])
@@ -182,7 +184,9 @@ class ClosedLoop:
                 break
             self.plant.step(self.held)
             tracker.count_step()
-            self.held = self.faults.actuation.apply(self.command)
+            # Without actuation faults the motors apply the command (a fresh array each period).
+            self.held = (self.faults.actuation.apply(self.command) if self._actuation_faults
+                         else self.command)
         wall = time.perf_counter() - start
         if progress is not None:
             progress.close(self.plant.t)
@@ -196,7 +200,9 @@ class ClosedLoop:
         # same bytes as the message builders); the plant's truth (accelerations, root loads,
         # field) is evaluated only at the field rate unless the controller is fed with it.
         t, theta, dtheta = self.plant.measurement()
-        sample = self.faults.measurement.sample(t, theta, dtheta, self.held)
+        # With every measurement fault off the pipeline returns its inputs (copied): skip it.
+        sample = (self.faults.measurement.sample(t, theta, dtheta, self.held)
+                  if self._measurement_faults else JointSample(t, theta, dtheta, self.held))
         measured: conversions.JointSample | None = None
         if sample is not None:
             data = conversions.joint_state_cdr(sample.t, self.joints, sample.position,
