@@ -164,3 +164,17 @@ def test_compiled_plant_takes_any_torque_layout():
     np.testing.assert_allclose(plants[3].state, plants[0].state, rtol=1e-6, atol=1e-9)
     with pytest.raises(ValueError, match='tau: expected 3 finite numbers'):
         plants[0].step(np.array([0.0, np.inf, 0.0]))
+
+
+@needs_kernel
+def test_advance_follows_sub_steps_set_on_the_integrator(rng):
+    model = ArmBeamModel(ModelParams(modes=3))
+    integ = FixedStepIntegrator(model, 1e-3)
+    integ.substeps, integ.h = 2 * integ.substeps, 0.5 * integ.h
+    x, tau = random_state(model, rng), np.ones(3)
+    slow = x
+    for _ in range(integ.substeps):
+        slow = rk4_step(lambda y: model.rhs(y, tau), slow, integ.h)
+    info = np.zeros(3)
+    integ.advance(x, tau, info)
+    np.testing.assert_allclose(x, slow, rtol=1e-12, atol=1e-14)

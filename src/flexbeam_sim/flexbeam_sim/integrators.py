@@ -103,7 +103,19 @@ class FixedStepIntegrator:
     Attributes
     ----------
     substeps : int
-        Number n of RK4 sub-steps per period.
+        Number n of RK4 sub-steps per period (settable, with `h`, e.g. by tests).
+    h : float
+        RK4 sub-step [s], dt/n.
+    advance : callable
+        ``advance(x, τ, info)``: advance x in place by one period dt with τ held, and report
+        on the new state; the plant's hot path. x: state [θ, q, θ̇, q̇], C-contiguous
+        float64, overwritten with x(t + dt); τ [N m]: float64, shape (3,); info: output,
+        C-contiguous float64, shape (3,), [status, W, E]. status 1: x(t + dt) finite; 0: not
+        finite; −1: τ not finite (x untouched). W = τ·(θ(t + dt) − θ(t)) [J], the exact work
+        of the held torque. E = E(x(t + dt)) [J] on the compiled path when status is 1, NaN
+        on the numpy path (a full model evaluation; `BlowupMonitor.record` computes it when
+        due). Compiled: `PeriodKernel.advance` itself (one call per period, no allocation,
+        no Python frame); numpy: the RK4 sub-steps of `step`.
     kernel : flexbeam_sim.model.compiled.PeriodKernel or None
         The compiled period (`flexbeam_sim.model.compiled.period_kernel`) used by `step` and
         `advance`, or None (numpy path: no numba, ``FLEXBEAM_COMPILED=0``, floating-frame or
@@ -122,11 +134,39 @@ class FixedStepIntegrator:
         self.model = model
         self.dt = dt
         self.omega_max = max_linearised_frequency(model)
-        self.substeps = max(1, int(np.ceil(self.omega_max * dt / courant)))
-        self.h = dt / self.substeps
         # The same RK4 sub-steps in compiled code when numba is installed (extra ``fast``,
         # flexbeam_sim.model.compiled); None: the numpy path below.
         self.kernel = period_kernel(model)
+        self.advance: Callable[[FloatArray, FloatArray, FloatArray], None] = (
+            self._advance_numpy if self.kernel is None else self.kernel.advance)
+        self._substeps = max(1, int(np.ceil(self.omega_max * dt / courant)))
+        self._h = dt / self._substeps
+        self._sync_kernel()
+
+    @property
+    def substeps(self) -> int:
+        """Number n of RK4 sub-steps per period."""
+        return self._substeps
+
+    @substeps.setter
+    def substeps(self, value: int) -> None:
+        self._substeps = int(value)
+        self._sync_kernel()
+
+    @property
+    def h(self) -> float:
+        """RK4 sub-step [s]."""
+        return self._h
+
+    @h.setter
+    def h(self, value: float) -> None:
+        self._h = float(value)
+        self._sync_kernel()
+
+    def _sync_kernel(self) -> None:
+        # The compiled advance reads n and h from its own buffer, not from these attributes.
+        if self.kernel is not None:
+            self.kernel.set_substeps(self._h, self._substeps)
 
     def step(self, x: FloatArray, tau: FloatArray) -> FloatArray:
         """
@@ -145,32 +185,11 @@ class FixedStepIntegrator:
             State at t + dt (a new array; x is unchanged).
         """
         if self.kernel is not None:
-            return self.kernel(x, tau, self.h, self.substeps)
+            return self.kernel(x, tau, self._h, self._substeps)
         return self._numpy_period(x, tau)
 
-    def advance(self, x: FloatArray, tau: FloatArray, info: FloatArray) -> None:
-        """
-        Advance x in place by one period dt with τ held, and report on the new state.
-
-        The plant's hot path: on the compiled path one call does the period and the blow-up
-        bookkeeping (`flexbeam_sim.model.compiled.PeriodKernel.advance`), with no allocation.
-
-        Parameters
-        ----------
-        x : numpy.ndarray
-            State [θ, q, θ̇, q̇], C-contiguous float64, overwritten with x(t + dt).
-        tau : numpy.ndarray
-            Joint torques τ [N m], C-contiguous float64, shape (3,), held over the period.
-        info : numpy.ndarray
-            Output, shape (3,): [status, W, E]. status 1: x(t + dt) finite; 0: not finite;
-            −1: τ not finite (x untouched). W = τ·(θ(t + dt) − θ(t)) [J], the exact work of the
-            held torque. E = E(x(t + dt)) [J] on the compiled path when status is 1, NaN on
-            the numpy path (a full model evaluation; `BlowupMonitor.record` computes it when
-            it is due).
-        """
-        if self.kernel is not None:
-            self.kernel.advance(x, tau, info, self.h, self.substeps)
-            return
+    def _advance_numpy(self, x: FloatArray, tau: FloatArray, info: FloatArray) -> None:
+        # `advance` on the numpy path (see the class docstring).
         if not np.isfinite(tau).all():
             info[0] = -1.0
             return

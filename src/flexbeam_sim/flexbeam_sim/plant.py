@@ -178,7 +178,7 @@ class Plant:
         Parameters
         ----------
         tau : array_like
-            Joint torques τ [N m], shape (3,). A C-contiguous float64 array is held as given
+            Joint torques τ [N m], shape (3,). A float64 array of that shape is held as given
             (`tau` is that array); anything else is converted first.
 
         Raises
@@ -188,9 +188,8 @@ class Plant:
         flexbeam_sim.blowup.PlantBlowupError
             The state became non-finite or gained energy the torques did not supply.
         """
-        if not (type(tau) is np.ndarray and tau.dtype is _FLOAT64 and tau.shape == (3,)
-                and tau.flags.c_contiguous):
-            tau = np.ascontiguousarray(_vector('tau', tau))
+        if not (type(tau) is np.ndarray and tau.dtype is _FLOAT64 and tau.shape == (3,)):
+            tau = _vector('tau', tau)
         info = self._info
         self.integrator.advance(self._x, tau, info)
         status, work, energy = info.tolist()

@@ -278,8 +278,7 @@ def _unpack_consts(consts: Any) -> tuple[Any, ...]:
             consts[m + 3 * nm:m + 4 * nm], consts[_WEIGHT] != 0.0)
 
 
-def _advance_period(consts: Any, work: Any, x: Any, tau: Any, info: Any, h: float,
-                    substeps: int) -> None:
+def _advance_period(consts: Any, work: Any, x: Any, tau: Any, info: Any) -> None:
     # One period in place: n RK4 sub-steps (integrators.rk4_step: x + h/6 (k1 + 2(k2 + k3)
     # + k4)), then the blow-up bookkeeping of BlowupMonitor on the new state, so that the
     # plant needs a single compiled call per period. info = [status, τ·Δθ, E(x)]: status 1
@@ -289,9 +288,11 @@ def _advance_period(consts: Any, work: Any, x: Any, tau: Any, info: Any, h: floa
             info[0] = -1.0
             return
     c, mu, mu1, p, hv, k, damping, beam_weight = _unpack(consts)
+    # work = [h, n, k1, k2, k3, k4, y]: the sub-step set by PeriodKernel.set_substeps.
+    h, substeps = work[0], int(work[1])
     size = x.shape[0]
-    k1, k2, k3 = work[:size], work[size:2 * size], work[2 * size:3 * size]
-    k4, y = work[3 * size:4 * size], work[4 * size:5 * size]
+    k1, k2, k3 = work[2:2 + size], work[2 + size:2 + 2 * size], work[2 + 2 * size:2 + 3 * size]
+    k4, y = work[2 + 3 * size:2 + 4 * size], work[2 + 4 * size:2 + 5 * size]
     th1, th2, th3 = x[0], x[1], x[2]
     for _ in range(substeps):
         _rhs(x, tau, c, mu, mu1, p, hv, k, damping, beam_weight, k1)
@@ -328,7 +329,7 @@ def _energy_packed(consts: Any, x: Any) -> float:
 def _root_loads_packed(consts: Any, work: Any, x: Any, tau: Any) -> tuple[float, float]:
     c, mu, mu1, p, hv, k, damping, beam_weight = _unpack(consts)
     result: tuple[float, float] = _root_loads(x, tau, c, mu, mu1, p, hv, k, damping,
-                                              beam_weight, work[:x.shape[0]])
+                                              beam_weight, work[2:2 + x.shape[0]])
     return result
 
 
@@ -349,7 +350,7 @@ _COMPILED: dict[str, Any] = {}
 # entry points, which skip numba's per-call type dispatch (≈ 0.5 µs of a ≈ 6 µs period).
 _F64 = 'float64[::1]'
 _SIGNATURES = {
-    'advance': f'void({_F64}, {_F64}, {_F64}, {_F64}, {_F64}, float64, int64)',
+    'advance': f'void({_F64}, {_F64}, {_F64}, float64[:], {_F64})',
     'energy': f'float64({_F64}, {_F64})',
     'root_loads': f'UniTuple(float64, 2)({_F64}, {_F64}, {_F64}, {_F64})',
 }
@@ -448,26 +449,34 @@ class PeriodKernel:
     Attributes
     ----------
     advance : callable
-        ``advance(x, τ, info, h, n)``: n RK4 sub-steps of h [s] with τ [N m] held, x updated
-        in place, then ``info[:] = [status, τ·Δθ [J], E(x) [J]]`` (status 1: x finite; 0: not
-        finite; −1: τ not finite, x untouched; E only when status is 1). x, τ (3,) and info
-        (3,) must be C-contiguous float64 arrays: the compiled entry point does not check
-        (`Plant.step` guarantees it), h a float, n an int.
+        ``advance(x, τ, info)``: n RK4 sub-steps of h [s] (`set_substeps`) with τ [N m] held,
+        x updated in place, then ``info[:] = [status, τ·Δθ [J], E(x) [J]]`` (status 1: x
+        finite; 0: not finite; −1: τ not finite, x untouched; E only when status is 1). x and
+        info (3,) must be C-contiguous float64 arrays, τ a float64 array of shape (3,): the
+        compiled entry point does not check (`Plant.step` guarantees it). A C-level partial
+        of the entry point: no Python frame per period.
     """
 
     def __init__(self, model: ArmBeamModel) -> None:
         compiled = _compiled()
         self.consts = packed_constants(model)
-        self._work = np.zeros(5 * model.n_state)
-        self.advance: Callable[[FloatArray, FloatArray, FloatArray, float, int], None] = (
+        # [h, n, k1, k2, k3, k4, y]: the sub-step and the RK4 stages, reused every period.
+        self._work = np.zeros(2 + 5 * model.n_state)
+        self.advance: Callable[[FloatArray, FloatArray, FloatArray], None] = (
             functools.partial(compiled['advance'], self.consts, self._work))
         self._energy = functools.partial(compiled['energy'], self.consts)
         self._root_loads = functools.partial(compiled['root_loads'], self.consts, self._work)
+
+    def set_substeps(self, h: float, substeps: int) -> None:
+        """Set the RK4 sub-step h [s] and the number n of sub-steps of `advance`."""
+        self._work[0], self._work[1] = float(h), float(int(substeps))
 
     def __call__(self, x: FloatArray, tau: FloatArray, h: float,
                  substeps: int) -> FloatArray:
         """
         Return x(t + n h) after n RK4 sub-steps of h [s] with τ [N m] held (x unchanged).
+
+        Sets the sub-steps of `advance` to h, n.
 
         Raises
         ------
@@ -476,8 +485,8 @@ class PeriodKernel:
         """
         y = np.array(x, dtype=np.float64)
         info = np.zeros(3)
-        self.advance(y, np.ascontiguousarray(tau, dtype=np.float64), info, float(h),
-                     int(substeps))
+        self.set_substeps(h, substeps)
+        self.advance(y, np.ascontiguousarray(tau, dtype=np.float64), info)
         if info[0] < 0.0:
             msg = f'tau: expected 3 finite numbers, got {tau!r}'
             raise ValueError(msg)
