@@ -138,6 +138,20 @@ def test_one_step_equals_scipy_expm(modes: int, variant: str, rng: np.random.Gen
     assert worst <= 1e-12
 
 
+def test_a_long_interval_takes_the_numpy_path(samples) -> None:
+    # Beyond 0.1 s the Taylor products would grow with h; the numpy path takes that step (the
+    # same code in both observers: equal bit for bit), the kernel the next 1 ms one.
+    fast, reference = _pair()
+    (t0, *first), (t1, *second), (_, *third) = samples[:3]
+    for observer in (fast, reference):
+        observer.update(t0, *first)
+        observer.update(t1 + 5.0, *second)
+    np.testing.assert_array_equal(fast.state, reference.state)
+    for observer in (fast, reference):
+        observer.update(t1 + 5.001, *third)
+    assert _relative(fast.state, reference.state) <= 1e-9
+
+
 def test_kernel_is_optional(monkeypatch: pytest.MonkeyPatch) -> None:
     params = parameters()
     model = ArmBeamModel(ModelParams.from_parameters(params))

@@ -68,6 +68,11 @@ INJECTION_SIGNS: Mapping[str, float] = {'corrected': 1.0, 'printed': -1.0}
 # floating-frame or stiffening terms (g then mildly nonlinear in q̂) [SI units of each state].
 _PROBE = 1e-4
 
+# Longest interval the compiled update integrates [s]: its Taylor products grow linearly with
+# h (≈ 1.4e3 at N = 8 for 0.1 s), scipy's scaling and squaring only like log h, so a longer
+# interval (a gap the input guard did not turn into a restart) takes the numpy path.
+_KERNEL_MAX_STEP = 0.1
+
 _POSITION_ONLY_NOTICE = (
     'observer: JointState carries no velocity; θ̇ is estimated by a second-order low-pass '
     'differentiator at observer.velocity_filter_hz = {hz:g} Hz (lag ≈ {lag:.2g} ms)'
@@ -272,6 +277,7 @@ class Observer:
         velocity_estimated = dtheta_m is None
         dt = 0.0
         previous_theta, previous_dtheta, tau_held = self._theta, self._dtheta, self._tau
+        compiled = self._kernel is not None and (x is None or t - self._t <= _KERNEL_MAX_STEP)
         if x is None:
             self._start(t, theta_m, dtheta_m, tau_m)
         else:
@@ -279,7 +285,7 @@ class Observer:
             assert self._filter is not None
             filtered = self._filter.update(dt, theta_m)
             rate = filtered if dtheta_m is None else dtheta_m
-            if self._kernel is None:
+            if not compiled:
                 # θ, θ̇ at the interval's midpoint (the kernel forms the same means itself).
                 theta_mid = 0.5 * (previous_theta + theta_m)
                 dtheta_mid = 0.5 * (previous_dtheta + rate)
@@ -294,7 +300,7 @@ class Observer:
         # The estimate's accelerations and root loads use the torque held over the interval
         # that ends at t (the plant's truth does the same); the first sample has only τ.
         estimate_tau = tau_held if started else tau_m
-        if self._kernel is None:
+        if not compiled:
             estimate = self._estimate(velocity_estimated, estimate_tau)
         else:
             sample = self._sample
