@@ -19,7 +19,8 @@ real-time factor (RTF) is simulated seconds per CPU second.
    metrics): RTF (target ≥ 100), its parts, checked against the bag's online estimates.
 5. Cost linear in duration: the loop's CPU time per simulated second at two durations; memory:
    peak RSS of a child process recording a bag for a short and a 10× longer run.
-6. Cost against the number of modes N = 4, 8, 16, 32: plant period and observer update.
+6. Cost against the number of modes N = 4, 8, 16, 32: plant period, observer update, and the
+   loop with the bag (PD + G, plant and observer at N modes).
 """
 
 from __future__ import annotations
@@ -306,12 +307,17 @@ def main() -> None:
     rss = {f'{d:g}s': peak_rss_mb(d) for d in memory}
     out['memory_peak_rss_mb'] = rss
     scaling = {}
-    for n in (4, 8, 16, 32):
-        period, substeps = plant_period_us(n, 200 if n < 32 else 50)
-        update = observer_update_times(args.bag, 300, modes=n)
-        scaling[n] = {'plant_us_per_period': period, 'substeps': substeps,
-                      'observer_p50_ms': 1e3 * float(np.median(update)),
-                      'observer_p99_ms': 1e3 * float(np.percentile(update, 99))}
+    scaling_s = 0.2 if args.quick else 1.0
+    with tempfile.TemporaryDirectory() as tmp:
+        for n in (4, 8, 16, 32):
+            period, substeps = plant_period_us(n, 200 if n < 32 else 50)
+            update = observer_update_times(args.bag, 300, modes=n)
+            # PD + G: the same stable loop at every N (as benchmarks/sil.py).
+            loop_n, _ = loop_rtf(scaling_s, Path(tmp) / f'bag_{n}', (f'beam.modes:={n}', PD_G))
+            scaling[n] = {'plant_us_per_period': period, 'substeps': substeps,
+                          'observer_p50_ms': 1e3 * float(np.median(update)),
+                          'observer_p99_ms': 1e3 * float(np.percentile(update, 99)),
+                          'loop_bag_us_per_period': 1e3 / loop_n}
     out['modes_scaling'] = scaling
 
     accuracy = (
@@ -344,10 +350,11 @@ def main() -> None:
     print(f'memory flat: peak RSS {first:.1f} MB ({memory[0]:g} s), {second:.1f} MB '
           f'({memory[1]:g} s): ratio {second / first:.3f}')
     print(f"{'N':>3} {'plant us/period':>16} {'substeps':>9} {'obs p50 ms':>11} "
-          f"{'obs p99 ms':>11} {'plant / N=8':>12} {'obs / N=8':>10}")
+          f"{'obs p99 ms':>11} {'loop+bag us':>12} {'plant / N=8':>12} {'obs / N=8':>10}")
     for n, row in scaling.items():
         print(f"{n:>3} {row['plant_us_per_period']:>16.0f} {row['substeps']:>9d} "
               f"{row['observer_p50_ms']:>11.3f} {row['observer_p99_ms']:>11.3f} "
+              f"{row['loop_bag_us_per_period']:>12.0f} "
               f"{row['plant_us_per_period'] / scaling[8]['plant_us_per_period']:>12.2f} "
               f"{row['observer_p50_ms'] / scaling[8]['observer_p50_ms']:>10.2f}")
     if args.json is not None:

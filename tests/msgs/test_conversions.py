@@ -344,3 +344,16 @@ def test_bulk_command_tip_wrench_beam_decoding_equal_message_by_message(
                 _same_outcome(_outcome(decode),
                               _outcome(lambda d=data, f=read, tn=type_name:
                                        f(deserialize(d, tn))))
+
+
+@given(t=times, length=finite, deflection=finite, r=hnp.arrays(np.float64, 5, elements=finite))
+def test_direct_field_bytes_equal_the_message_path(t: float, length: float, deflection: float,
+                                                    r: np.ndarray) -> None:
+    assert cv.tip_cdr(t, length, deflection) == serialize(
+        cv.tip_msg(t, length, deflection), 'geometry_msgs/msg/PointStamped')
+    assert cv.root_wrench_cdr(t, length, deflection) == serialize(
+        cv.root_wrench_msg(t, length, deflection), 'geometry_msgs/msg/WrenchStamped')
+    assert cv.beam_cloud_cdr(t, r, 2 * r, -r) == serialize(
+        cv.beam_cloud_msg(t, r, 2 * r, -r), 'sensor_msgs/msg/PointCloud2')
+    with pytest.raises(MessageError, match='beam tip is not finite'):
+        cv.tip_cdr(t, length, np.nan)

@@ -1,8 +1,8 @@
 """Recording of the embedded closed loop to a rosbag2 bag, one topic of the contract each.
 
-Every message is built by :mod:`flexbeam_msgs_py.conversions`, the functions the nodes publish
-with, and serialised to CDR once (the full-rate ones packed straight to CDR by its ``*_cdr``
-builders, the same bytes); the bytes written are the bytes a node would put on the wire.
+Every message is packed to CDR by the ``*_cdr`` builders of :mod:`flexbeam_msgs_py.conversions`:
+the bytes of the message builders the nodes publish with (same checks, no message objects), so
+the bytes written are the bytes a node would put on the wire.
 Full-rate topics (JointState, command, clock, estimated joints) are written every control
 period, the field topics (beam clouds, tips, root wrenches) every ``field_stride`` periods.
 The bag is streamed (:class:`flexbeam_msgs_py.bag.BagWriter`), so memory does not grow with the
@@ -13,14 +13,12 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from flexbeam_msgs_py import conversions, topics
 from flexbeam_msgs_py.bag import BagWriter
-from flexbeam_msgs_py.messages import serialize
 
 FloatArray = NDArray[np.float64]
 
@@ -73,8 +71,10 @@ class Recorder:
                  parameters_yaml: str, truth_joint_states: bool = False) -> None:
         self.bag = BagWriter(path, overwrite=overwrite)
         self.joints = tuple(joints)
-        self._names = {topic: topics.absolute(topic.name) for topic in topics.TOPICS}
-        for topic, name in self._names.items():
+        # Keyed by the (relative) name: a str caches its hash, a frozen Topic recomputes it.
+        self._names = {topic.name: topics.absolute(topic.name) for topic in topics.TOPICS}
+        for topic in topics.TOPICS:
+            name = self._names[topic.name]
             self.bag.add_topic(name, topic.type, topic.qos)
         self.truth_joint_states = truth_joint_states
         if truth_joint_states:
@@ -92,28 +92,6 @@ class Recorder:
         """Messages written per topic so far."""
         return dict(self.bag.counts)
 
-    def write(self, topic: topics.Topic, t: float, msg: Any) -> bytes:
-        """
-        Serialise ``msg`` and write it on a contract topic at receive time t.
-
-        Parameters
-        ----------
-        topic : Topic
-            Contract topic.
-        t : float
-            Simulation time [s], the bag's receive time (and the message stamp).
-        msg : message
-            A message of ``topic.type``.
-
-        Returns
-        -------
-        bytes
-            The CDR bytes written (what a subscriber would receive).
-        """
-        data = serialize(msg, topic.type)
-        self.bag.write_raw(self._names[topic], conversions.seconds_to_ns(t), data)
-        return data
-
     def write_cdr(self, topic: topics.Topic, t: float, data: bytes) -> None:
         """
         Write already serialised CDR bytes on a contract topic at receive time t.
@@ -127,7 +105,7 @@ class Recorder:
         data : bytes
             A CDR message of ``topic.type`` (``flexbeam_msgs_py.conversions.*_cdr``).
         """
-        self.bag.write_raw(self._names[topic], conversions.seconds_to_ns(t), data)
+        self.bag.write_raw(self._names[topic.name], conversions.seconds_to_ns(t), data)
 
     def write_truth_joint_state(self, t: float, theta: FloatArray, dtheta: FloatArray,
                                 tau: FloatArray) -> None:

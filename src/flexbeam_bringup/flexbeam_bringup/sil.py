@@ -261,24 +261,23 @@ class ClosedLoop:
 
     def _record_fields(self, recorder: Recorder, t: float, truth: Any) -> None:
         length = self.plant_model.l
-        recorder.write(topics.TRUTH_BEAM, t,
-                       conversions.beam_cloud_msg(t, self.sample_points, truth.u, truth.u_dot))
-        recorder.write(topics.TRUTH_TIP, t, conversions.tip_msg(t, length, truth.tip))
-        recorder.write(topics.TRUTH_ROOT_WRENCH, t,
-                       conversions.root_wrench_msg(t, truth.root_moment, truth.root_shear))
+        recorder.write_cdr(topics.TRUTH_BEAM, t, conversions.beam_cloud_cdr(
+            t, self.sample_points, truth.u, truth.u_dot))
+        recorder.write_cdr(topics.TRUTH_TIP, t, conversions.tip_cdr(t, length, truth.tip))
+        recorder.write_cdr(topics.TRUTH_ROOT_WRENCH, t, conversions.root_wrench_cdr(
+            t, truth.root_moment, truth.root_shear))
         est = self.estimate
         if est is None:
             return
         # û = Φ(r_k) q̂ and û(t, l) = Σ φ_j(1) q̂_j (Estimate.deflection, .tip_deflection) with
         # the design model's shapes evaluated once: the same products, the same numbers.
-        recorder.write(topics.ESTIMATE_BEAM, est.t,
-                       conversions.beam_cloud_msg(est.t, self.sample_points,
-                                                  self._estimate_shapes @ est.q,
-                                                  self._estimate_shapes @ est.dq))
-        recorder.write(topics.ESTIMATE_TIP, est.t,
-                       conversions.tip_msg(est.t, length, float(self._estimate_tip @ est.q)))
-        recorder.write(topics.ESTIMATE_ROOT_WRENCH, est.t,
-                       conversions.root_wrench_msg(est.t, est.root_moment, est.root_shear))
+        recorder.write_cdr(topics.ESTIMATE_BEAM, est.t, conversions.beam_cloud_cdr(
+            est.t, self.sample_points, self._estimate_shapes @ est.q,
+            self._estimate_shapes @ est.dq))
+        recorder.write_cdr(topics.ESTIMATE_TIP, est.t, conversions.tip_cdr(
+            est.t, length, float(self._estimate_tip @ est.q)))
+        recorder.write_cdr(topics.ESTIMATE_ROOT_WRENCH, est.t, conversions.root_wrench_cdr(
+            est.t, est.root_moment, est.root_shear))
 
 
 def default_bag_path(now: datetime.datetime | None = None) -> Path:

@@ -398,14 +398,8 @@ def beam_cloud_msg(
     Each point has float32 ``x, y, z`` = (r_k, u(t,r_k), 0) for viewers and float64 ``r``,
     ``u``, ``u_dot`` (exact values) in frame ``beam_root``.
     """
-    r_k = _vector(r, 'beam r')
-    n = r_k.size
-    points = np.zeros(n, dtype=_CLOUD_DTYPE)
-    points['r'] = r_k
-    points['u'] = _vector(u, 'beam u', n)
-    points['u_dot'] = _vector(u_dot, 'beam u_dot', n)
-    points['x'] = points['r']
-    points['y'] = points['u']
+    points = _cloud_points(r, u, u_dot)
+    n = points.size
     cls = message_class('sensor_msgs/msg/PointCloud2')
     field_cls = message_class('sensor_msgs/msg/PointField')
     fields = [field_cls(name=name, offset=offset, datatype=kind, count=1)
@@ -415,6 +409,32 @@ def beam_cloud_msg(
         point_step=_CLOUD_DTYPE.itemsize, row_step=_CLOUD_DTYPE.itemsize * n,
         data=uint8_array(cls, points.tobytes()), is_dense=True,
     )
+
+
+def _cloud_points(r: npt.ArrayLike, u: npt.ArrayLike,
+                  u_dot: npt.ArrayLike) -> npt.NDArray[np.void]:
+    r_k = _vector(r, 'beam r')
+    n = r_k.size
+    points = np.zeros(n, dtype=_CLOUD_DTYPE)
+    points['r'] = r_k
+    points['u'] = _vector(u, 'beam u', n)
+    points['u_dot'] = _vector(u_dot, 'beam u_dot', n)
+    points['x'] = points['r']
+    points['y'] = points['u']
+    return points
+
+
+_CLOUD_FIELD_SPECS = tuple((name, offset, kind, 1) for name, offset, kind in _CLOUD_FIELDS)
+
+
+def beam_cloud_cdr(t: float, r: npt.ArrayLike, u: npt.ArrayLike, u_dot: npt.ArrayLike,
+                   frame_id: str = BEAM_FRAME) -> bytes:
+    """Return the CDR bytes of :func:`beam_cloud_msg` (same checks) without the message."""
+    points = _cloud_points(r, u, u_dot)
+    n = points.size
+    return cdr.point_cloud2_cdr(*_sec_nanosec(t), frame_id, 1, n, _CLOUD_FIELD_SPECS, False,
+                                _CLOUD_DTYPE.itemsize, _CLOUD_DTYPE.itemsize * n,
+                                points.tobytes(), True)
 
 
 def beam_cloud_arrays(msg: Any) -> BeamField:
@@ -474,6 +494,13 @@ def tip_msg(t: float, length: float, deflection: float, frame_id: str = BEAM_FRA
                                                            point=point)
 
 
+def tip_cdr(t: float, length: float, deflection: float, frame_id: str = BEAM_FRAME) -> bytes:
+    """Return the CDR bytes of :func:`tip_msg` (l, u(t,l) [m]) without the message."""
+    length_, deflection_ = _vector([length, deflection], 'beam tip', 2)
+    return cdr.point_stamped_cdr(*_sec_nanosec(t), frame_id, float(length_), float(deflection_),
+                                 0.0)
+
+
 def tip_values(msg: Any) -> TipSample:
     """Read the tip (l, u(t,l)) from a PointStamped; MessageError on NaN."""
     length, deflection = _vector([msg.point.x, msg.point.y], 'beam tip', 2)
@@ -524,6 +551,13 @@ def root_wrench_msg(t: float, moment: float, shear: float, frame_id: str = BEAM_
     )
     return message_class('geometry_msgs/msg/WrenchStamped')(header=_header(t, frame_id),
                                                             wrench=wrench)
+
+
+def root_wrench_cdr(t: float, moment: float, shear: float, frame_id: str = BEAM_FRAME) -> bytes:
+    """Return the CDR bytes of :func:`root_wrench_msg` (root moment [N m], shear [N])."""
+    moment_, shear_ = _vector([moment, shear], 'root wrench', 2)
+    return cdr.wrench_stamped_cdr(*_sec_nanosec(t), frame_id, (0.0, float(shear_), 0.0),
+                                  (0.0, 0.0, float(moment_)))
 
 
 def root_wrench_values(msg: Any) -> RootWrench:
