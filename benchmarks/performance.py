@@ -144,35 +144,57 @@ class _Timed:
 def loop_breakdown(duration: float, bag: Path) -> dict[str, float]:
     """CPU µs per 1 ms period of each part of the loop with the bag (default law, N = 8).
 
-    The parts are the calls the runner makes (``ClosedLoop._sample`` and ``run``): the plant
-    step, the plant's truth (field-rate periods only), the observer update, the controller,
-    the bag writes (rosbags' MCAP writer), and the rest (message packing and reading, the
-    fault pipeline, the summary, the loop itself). The wrappers add ≈ 0.5 µs per call.
+    The parts are the calls the runner makes (``ClosedLoop.run`` and ``_sample``), each wrapped
+    with a CPU timer: the plant step, the plant's truth (field-rate periods only), its tip and
+    root loads for the summary, the observer update, the controller, the CDR packing and
+    reading of the messages (``flexbeam_msgs_py.conversions``), the bag writes (BagWriter),
+    the summary tracker; ``loop`` is the rest (the runner's own lines). Each wrapper adds
+    ≈ 0.3 µs per call, counted in its part.
     """
+    from flexbeam_bringup.summary import SummaryTracker
+    from flexbeam_msgs_py import conversions
+
     params = load_parameters(None, [])
     loop = ClosedLoop(params)
     recorder = Recorder(bag, overwrite=True, joints=loop.joints,
                         parameters_yaml=params.to_ros_yaml())
-    parts = {
-        'plant.step': (loop.plant, 'step'),
-        'plant.truth': (loop.plant, 'truth'),
-        'observer.update': (loop.observer, 'update'),
-        'controller.torque': (loop.controller, 'torque'),
-        'bag write_raw': (recorder.bag, 'write_raw'),
+    owners: dict[str, tuple[Any, tuple[str, ...]]] = {
+        'plant.step': (loop.plant, ('step',)),
+        'plant.truth (field rate)': (loop.plant, ('truth',)),
+        'plant tip + root loads (summary)': (loop.plant, ('tip_deflection', 'root_loads')),
+        'observer.update': (loop.observer, ('update',)),
+        'controller.torque': (loop.controller, ('torque',)),
+        'pack + read CDR (conversions)': (conversions, (
+            'joint_state_cdr', 'joint_state_cdr_arrays', 'effort_command_cdr', 'clock_cdr',
+            'beam_cloud_cdr', 'tip_cdr', 'root_wrench_cdr')),
+        'bag writes (BagWriter.write_raw)': (recorder.bag, ('write_raw',)),
+        'summary (SummaryTracker.observe)': (SummaryTracker, ('observe',)),
     }
-    timers = {}
-    for name, (owner, attribute) in parts.items():
-        timers[name] = _Timed(getattr(owner, attribute))
-        setattr(owner, attribute, timers[name])
+    timers: dict[str, list[_Timed]] = {}
+    originals: list[tuple[Any, str, Any]] = []
+    for name, (owner, attributes) in owners.items():
+        timers[name] = []
+        for attribute in attributes:
+            original = getattr(owner, attribute)
+            originals.append((owner, attribute, original))
+            timer = _Timed(original)
+            timers[name].append(timer)
+            if isinstance(owner, type):
+                # An unbound method: the wrapper must bind like a function.
+                setattr(owner, attribute, lambda self, *a, _t=timer, **k: _t(self, *a, **k))
+            else:
+                setattr(owner, attribute, timer)
     try:
         total = cpu(lambda: loop.run(duration, recorder))
     finally:
         recorder.close()
+        for owner, attribute, original in originals:
+            setattr(owner, attribute, original)
     periods = round(duration * 1000.0)
-    out = {name: 1e6 * timer.seconds / periods for name, timer in timers.items()}
-    out['rest (messages, faults, summary, loop)'] = 1e6 * total / periods - sum(out.values())
+    out = {name: 1e6 * sum(t.seconds for t in group) / periods for name, group in timers.items()}
+    out['loop (the runner itself)'] = 1e6 * total / periods - sum(out.values())
     out['total'] = 1e6 * total / periods
-    out['bag messages per period'] = timers['bag write_raw'].calls / periods
+    out['bag messages per period'] = timers['bag writes (BagWriter.write_raw)'][0].calls / periods
     return out
 
 

@@ -138,6 +138,27 @@ def _plain_multi_array_prefix(count: int) -> bytes:
     return w.getvalue()
 
 
+def joint_state_values_cdr(sec: int, nanosec: int, frame_id: str, names: Sequence[str],
+                           sizes: tuple[int, int, int], values: bytes) -> bytes:
+    """
+    :func:`joint_state_cdr` with the doubles given as one little-endian block.
+
+    Parameters
+    ----------
+    sec, nanosec, frame_id, names
+        As :func:`joint_state_cdr`.
+    sizes : (int, int, int)
+        Lengths of position, velocity and effort.
+    values : bytes
+        Their float64 values one after the other ('<f8', 8 · sum(sizes) bytes), e.g. the
+        ``tobytes()`` of a (fields, joints) array.
+    """
+    mid, gaps = _joint_state_layout(frame_id, tuple(names), sizes)
+    a, b = 8 * sizes[0], 8 * (sizes[0] + sizes[1])
+    return b''.join((_HEADER, _STAMP.pack(sec, nanosec), mid, gaps[0], values[:a], gaps[1],
+                     values[a:b], gaps[2], values[b:]))
+
+
 def float64_multi_array_cdr(data: npt.ArrayLike,
                             dims: Sequence[tuple[str, int, int]] = (),
                             data_offset: int = 0) -> bytes:
@@ -399,6 +420,32 @@ def parse_joint_state(data: bytes | memoryview) -> JointStateFields | None:
     position, velocity, effort = (np.frombuffer(data, dtype='<f8', count=count, offset=offset)
                                   for offset, count in arrays)
     return JointStateFields(sec, nanosec, frame_id, names, position, velocity, effort)
+
+
+def parse_joint_state_block(
+    data: bytes | memoryview,
+) -> tuple[int, int, tuple[str, ...], npt.NDArray[np.float64]] | None:
+    """
+    Read a JointState whose position, velocity and effort all have one value per name.
+
+    Returns
+    -------
+    tuple or None
+        (sec, nanosec, names, values) with values the (3, joints) float64 view of the three
+        arrays (they lie 8 · joints + 8 bytes apart: the doubles, then the next count and its
+        padding); None for any other JointState (use :func:`parse_joint_state`).
+    """
+    layout = _cached_joint_state_offsets(data)
+    if layout is None:
+        return None
+    _, names, arrays = layout
+    n = len(names)
+    if n == 0 or any(count != n for _, count in arrays):
+        return None
+    sec, nanosec = _STAMP.unpack_from(data, 4)
+    values: npt.NDArray[np.float64] = np.ndarray((3, n), dtype='<f8', buffer=data,
+                                                  offset=arrays[0][0], strides=(8 * n + 8, 8))
+    return sec, nanosec, names, values
 
 
 class JointStateColumns(NamedTuple):

@@ -209,17 +209,16 @@ def joint_state_cdr(
     # The runner's case, n finite values in each given array, checked at once; anything else
     # takes the checks of joint_state_msg (which name the array at fault).
     try:
-        block = np.asarray(given, dtype=np.float64)
+        block = np.asarray(given, dtype='<f8')
     except ValueError:  # arrays of different lengths
         block = _EMPTY
     if block.shape == (len(given), n) and np.isfinite(block).all():
-        rows = iter(block)
-        arrays = [next(rows) if values is not None else _EMPTY
-                  for values in (position, velocity, effort)]
-    else:
-        arrays = [_vector(position, 'JointState position', n)]
-        for key, values in (('velocity', velocity), ('effort', effort)):
-            arrays.append(_EMPTY if values is None else _vector(values, f'JointState {key}', n))
+        sizes = (n, 0 if velocity is None else n, 0 if effort is None else n)
+        return cdr.joint_state_values_cdr(*_sec_nanosec(t), frame_id, names, sizes,
+                                          block.tobytes())
+    arrays = [_vector(position, 'JointState position', n)]
+    for key, values in (('velocity', velocity), ('effort', effort)):
+        arrays.append(_EMPTY if values is None else _vector(values, f'JointState {key}', n))
     return cdr.joint_state_cdr(*_sec_nanosec(t), frame_id, names, *arrays)
 
 
@@ -252,18 +251,19 @@ def joint_state_cdr_arrays(data: bytes | memoryview,
     are not a plain little-endian JointState go through the generic deserialiser, which raises
     the MessageError.
     """
+    block = cdr.parse_joint_state_block(data)
+    if block is not None:
+        # All three arrays present: one selection and one finiteness check for the common
+        # case; anything else takes joint_sample's rules (which name what is wrong).
+        sec, nanosec, names, values = block
+        picked = values[:, _joint_index(names, tuple(joints))]
+        if np.isfinite(picked).all():
+            return JointSample(t=(sec * _NS_PER_S + nanosec) / _NS_PER_S, position=picked[0],
+                               velocity=picked[1], effort=picked[2])
     fields = cdr.parse_joint_state(data)
     if fields is None:
         return joint_state_arrays(deserialize(data, 'sensor_msgs/msg/JointState'), joints)
     t = (fields.sec * _NS_PER_S + fields.nanosec) / _NS_PER_S
-    n = len(fields.names)
-    if fields.position.size == fields.velocity.size == fields.effort.size == n:
-        # All three arrays present: one selection and one finiteness check for the common
-        # case; anything else takes joint_sample's rules (which name what is wrong).
-        picked = np.array((fields.position, fields.velocity, fields.effort))[
-            :, _joint_index(fields.names, tuple(joints))]
-        if np.isfinite(picked).all():
-            return JointSample(t=t, position=picked[0], velocity=picked[1], effort=picked[2])
     return joint_sample(t, fields.names, fields.position, fields.velocity, fields.effort,
                         joints)
 
