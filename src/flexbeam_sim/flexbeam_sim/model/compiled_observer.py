@@ -14,9 +14,11 @@ model terms in compiled scalar code and the same exponential to round-off:
   applied by the 3×3 Schur complement of M_qq = m_q I (as ``accelerations``);
 * exp(B) e with B = [[hJ, hg], [0, 0]] by its truncated Taylor series on s sub-intervals
   (Al-Mohy & Higham's action of the matrix exponential [2]) after an exact power-of-two
-  diagonal balancing of B. Unlike scipy's Padé approximant it needs only matrix-vector
-  products; the truncation is at the unit round-off (2⁻⁵³), so the step is the same exact
-  solution of the frozen problem, not another integrator (degree ≤ 40, see ``_THETA``).
+  diagonal balancing of B (Parlett-Reinsch, once per observer at θd, plus a power of two on
+  the hg column when it dominates). Unlike scipy's Padé approximant it needs only
+  matrix-vector products (dense up to ``_DENSE_MODES`` modes, O(N) structured above); the
+  truncation is at the unit round-off (2⁻⁵³), so the step is the same exact solution of the
+  frozen problem, not another integrator (degree ≤ 40, see ``_THETA``).
 * the estimate: accelerations at the new sample (θ_c, θ̇_c of that sample, torque held over
   the interval) and the force-summation root loads EI û''(0), EI û'''(0) and F̂ (A16-A18) as
   ``ArmBeamModel.root_loads`` and ``F``.
@@ -50,7 +52,8 @@ if TYPE_CHECKING:
 FloatArray = NDArray[np.float64]
 UpdateKernel = Callable[[FloatArray, FloatArray, FloatArray], None]
 
-# θ_m of Al-Mohy & Higham [2] (Table A.3 for m ≤ 30, Table 3.1 for 35 and 40) at tolerance
+# θ_m of Al-Mohy & Higham [2] (Table A.3 for m ≤ 30, Table 3.1 for 35 and 40; the values of
+# scipy.sparse.linalg's expm_multiply) at tolerance
 # 2⁻⁵³: ‖B/s‖₁ ≤ θ_m bounds the backward error of the degree-m Taylor polynomial by the unit
 # round-off. Degrees above 40 are not used: a term of the series may reach
 # max_k θ^k/k! ≈ e^θ/√(2πθ) (66 at θ_40 = 6) times the result, and its rounding with it.
