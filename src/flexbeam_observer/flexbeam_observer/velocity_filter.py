@@ -52,9 +52,11 @@ class VelocityFilter:
             msg = f'velocity filter cut-off must be a positive frequency, got {cutoff_hz!r} Hz'
             raise ValueError(msg)
         self._omega = 2.0 * math.pi * cutoff_hz
-        self._position = np.array(initial_position, dtype=float)
-        self._y = self._position.copy()
-        self._v = np.zeros_like(self._y)
+        # The per-joint state as Python floats: for three joints scalar arithmetic costs a
+        # fraction of the numpy calls (the observer's hot path, docs/observer.md "Speed").
+        self._position: list[float] = np.array(initial_position, dtype=float).tolist()
+        self._y = list(self._position)
+        self._v = [0.0] * len(self._y)
         self._dt = math.nan
         self._transition = np.eye(4)
         self._rows: list[list[float]] = []
@@ -62,7 +64,7 @@ class VelocityFilter:
     @property
     def rate(self) -> FloatArray:
         """The current rate estimate dθ/dt [rad/s], shape (n,)."""
-        return self._v.copy()
+        return np.array(self._v)
 
     def update(self, dt: float, position: NDArray[np.float64]) -> FloatArray:
         """Advance by ``dt`` to the new sample ``position`` and return the rate estimate.
@@ -79,7 +81,7 @@ class VelocityFilter:
         numpy.ndarray, shape (n,)
             Rate estimate at the new sample [rad/s].
         """
-        position = np.asarray(position, dtype=float)
+        end_positions = np.asarray(position, dtype=float).tolist()
         if not abs(dt - self._dt) <= 1e-12 * dt:
             # Uniform sampling reuses the last interval's transition matrix (stamps like
             # k/rate differ by an ulp or so between intervals; that changes nothing).
@@ -87,22 +89,14 @@ class VelocityFilter:
             self._rows = self._transition[:2].tolist()
         (t00, t01, t02, t03), (t10, t11, t12, t13) = self._rows
         # Each joint's augmented state is (y, v, θ at the interval start, slope); only the
-        # first two rows of the transition are needed. Python scalars: for three joints they
-        # cost a fraction of the numpy calls (the observer's hot path, docs/observer.md).
+        # first two rows of the transition are needed.
         y_new, v_new = [], []
-        for y, v, start, end in zip(
-            self._y.tolist(),
-            self._v.tolist(),
-            self._position.tolist(),
-            position.tolist(),
-            strict=True,
-        ):
+        for y, v, start, end in zip(self._y, self._v, self._position, end_positions, strict=True):
             slope = (end - start) / dt
             y_new.append(t00 * y + t01 * v + t02 * start + t03 * slope)
             v_new.append(t10 * y + t11 * v + t12 * start + t13 * slope)
-        self._y, self._v = np.array(y_new), np.array(v_new)
-        self._position = position.copy()
-        return self._v.copy()
+        self._y, self._v, self._position = y_new, v_new, end_positions
+        return np.array(v_new)
 
     def _transition_matrix(self, dt: float) -> FloatArray:
         w = self._omega
