@@ -13,8 +13,10 @@ header) at its log time, which ``flexbeam sil`` writes as the simulation time of
 from __future__ import annotations
 
 import collections
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
+import contextlib
 from dataclasses import dataclass, field, replace
+import gc
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -180,11 +182,27 @@ def read_bag(
                 msg = f'{path}: topic {bag_name} has type {present[bag_name]}, expected {expected}'
                 raise BagError(msg)
             wanted[bag_name] = topic
-        for bag_name, t_ns, data in reader.raw_messages(list(wanted)):
-            acc.add(wanted[bag_name], t_ns, data, present[bag_name])
+        with _collector_paused():
+            for bag_name, t_ns, data in reader.raw_messages(list(wanted)):
+                acc.add(wanted[bag_name], t_ns, data, present[bag_name])
         custom = dict(reader.custom_data)
-    series = replace(acc.series(path), target=stored_target(custom))
+    with _collector_paused():
+        series = replace(acc.series(path), target=stored_target(custom))
     return BagContents(series, tuple(acc.restarts), guard.counts, dict(acc.bad_messages), custom)
+
+
+@contextlib.contextmanager
+def _collector_paused() -> Iterator[None]:
+    # Reading a bag creates tens of thousands of small objects that all stay alive (messages,
+    # samples); the cyclic garbage collector would rescan them again and again, for ≈ 15 % of
+    # the read (measured on bags/paper), and find no cycle. Paused, then restored as it was.
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
 
 
 def stored_target(custom_data: Mapping[str, str]) -> NDArray[np.float64] | None:
