@@ -46,7 +46,7 @@ import numpy as np
 from flexbeam_bringup.recording import Recorder
 from flexbeam_bringup.sil import ClosedLoop
 from flexbeam_msgs_py.parameters import load_parameters
-from flexbeam_observer.bag_series import read_bag
+from flexbeam_observer.bag_series import READ_TOPICS, read_bag
 from flexbeam_observer.eval_cli import eval_parameters, stored_parameters
 from flexbeam_observer.evaluation import evaluate
 from flexbeam_observer.observer import Observer
@@ -232,7 +232,21 @@ def eval_figures(bag: Path, seconds: float | None) -> dict[str, float]:
         result['params'] = eval_parameters(stored_parameters(bag), None, ())
         result['contents'] = read_bag(bag)
 
-    read_s = cpu(read)
+    from flexbeam_msgs_py.bag import BagReader
+    from flexbeam_msgs_py.input_guard import InputGuard
+
+    def iterate() -> None:
+        with BagReader(bag) as reader:
+            for _ in reader.raw_messages([t for t in READ_TOPICS if t in reader.topics]):
+                pass
+
+    storage_s = cpu(iterate)
+    admit = _Timed(InputGuard.admit)
+    InputGuard.admit = lambda self, *a, **k: admit(self, *a, **k)  # type: ignore[method-assign]
+    try:
+        read_s = cpu(read)
+    finally:
+        InputGuard.admit = admit.method  # type: ignore[method-assign]
     contents = result['contents']
     series = contents.series if seconds is None else contents.series.until(seconds)
     spent = cpu(lambda: result.setdefault(
@@ -241,8 +255,9 @@ def eval_figures(bag: Path, seconds: float | None) -> dict[str, float]:
     worst = max(evaluation.online_difference.values(), default=float('nan'))
     whole = read_s * series.duration / contents.series.duration + spent
     return {'rtf': series.duration / whole, 'seconds': series.duration,
-            'read_s': read_s, 'evaluate_s': spent, 'rtf_evaluate_only': series.duration / spent,
-            'online_difference': worst}
+            'read_s': read_s, 'read_storage_s': storage_s, 'read_guard_s': admit.seconds,
+            'read_decode_s': read_s - storage_s - admit.seconds, 'evaluate_s': spent,
+            'rtf_evaluate_only': series.duration / spent, 'online_difference': worst}
 
 
 _CHILD = """
@@ -292,6 +307,18 @@ def ratio_line(name: str, value: float, target: float, unit: str, higher_better:
             f'{ratio:7.3f} of target ({verdict}); {note}')
 
 
+def _commit() -> str:
+    # The measured code: the git commit of the checkout, '+' when it has local changes.
+    try:
+        head = subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], capture_output=True,
+                              text=True, check=True).stdout.strip()
+        dirty = subprocess.run(['git', 'status', '--porcelain', '--untracked-files=no'],
+                               capture_output=True, text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return 'unknown'
+    return head + ('+' if dirty else '')
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split('\n', 1)[0])
     parser.add_argument('--quick', action='store_true',
@@ -306,7 +333,9 @@ def main() -> None:
         10.0, 3.0, 5000, None)
     memory = tuple(args.memory) if args.memory else (1.0, 10.0) if args.quick else (
         10.0, 100.0)
-    out: dict[str, Any] = {'cpu_count': os.cpu_count(), 'quick': args.quick}
+    out: dict[str, Any] = {'cpu_count': os.cpu_count(), 'quick': args.quick,
+                           'utc': time.strftime('%Y-%m-%d %H:%M', time.gmtime()),
+                           'load_average_start': os.getloadavg()[0], 'commit': _commit()}
 
     plant = plant_figures(plant_s)
     out['plant'] = plant
@@ -364,8 +393,11 @@ def main() -> None:
     print(ratio_line('flexbeam eval, paper bag (RTF)', evaluation['rtf'], TARGETS['eval_rtf'],
                      '', True, f"{evaluation['seconds']:.3g} s evaluated, offline - online "
                      f"{evaluation['online_difference']:.1e}; read bag {evaluation['read_s']:.2f}"
-                     f" CPU s (whole bag), evaluate {evaluation['evaluate_s']:.2f} CPU s "
-                     f"(RTF {evaluation['rtf_evaluate_only']:.3g} without reading)"))
+                     f" CPU s (whole bag: rosbags open + iterate "
+                     f"{evaluation['read_storage_s']:.2f}"
+                     f", input guard {evaluation['read_guard_s']:.2f}, decode + arrays "
+                     f"{evaluation['read_decode_s']:.2f}), evaluate {evaluation['evaluate_s']:.2f}"
+                     f" CPU s (RTF {evaluation['rtf_evaluate_only']:.3g} without reading)"))
     print(f'linear in duration: loop RTF {loop_bag:.3g} at {loop_s:g} s, {long_bag:.3g} at '
           f'{2 * loop_s:g} s (ratio {long_bag / loop_bag:.3f}, 1 = linear)')
     first, second = rss.values()
@@ -379,6 +411,9 @@ def main() -> None:
               f"{row['loop_bag_us_per_period']:>12.0f} "
               f"{row['plant_us_per_period'] / scaling[8]['plant_us_per_period']:>12.2f} "
               f"{row['observer_p50_ms'] / scaling[8]['observer_p50_ms']:>10.2f}")
+    out['load_average_end'] = os.getloadavg()[0]
+    print(f"commit {out['commit']}, {out['utc']} UTC, load average "
+          f"{out['load_average_start']:.1f} -> {out['load_average_end']:.1f}")
     if args.json is not None:
         args.json.write_text(json.dumps(out, indent=2, default=str), encoding='utf-8')
 
