@@ -4,8 +4,9 @@ Run: ``python benchmarks/eval.py [--bag bags/paper] [--seconds S]``. Three timin
 recorded run (the paper bag by default, 10 s at 1 kHz):
 
 1. reading the bag into arrays (BagReader + conversions + input guard);
-2. one offline evaluation (the Observer over every joint sample, then the metrics); its
-   estimates are first checked against the online ones in the bag (must agree to 1e-9);
+2. one offline evaluation (the Observer over every joint sample, then the metrics), after a
+   short warm-up that loads the compiled observer kernel; its estimates are checked against
+   the online ones in the bag (must agree to 1e-9);
 3. ``--sweep`` of 4 observer settings on 2 worker processes, against 4 sequential evaluations
    estimated from (2): the ratio is the parallel speed-up (ideal 2 on 2 free cores). The CPU
    time per setting, workers against this process, shows the overhead of the processes
@@ -60,6 +61,8 @@ def main() -> None:
     params = eval_parameters(stored, None, ())
     simulated = series.duration
 
+    # Warm-up: the compiled observer kernel (numba, if installed) loads its cache on first use.
+    evaluate(series.until(0.01), params)
     start, cpu = time.perf_counter(), time.process_time()
     evaluation = evaluate(series, params, restarts=contents.restarts)
     single_s = time.perf_counter() - start
