@@ -44,7 +44,7 @@ class _McapAppender:
 
     Writes the same bytes and keeps the same books (message times, per-channel statistics,
     chunk index, the writer's counts and time range), with the record header packed by one
-    ``struct`` call instead of six: ≈ 5 → 1.5 µs per message (docs/performance.md). Built only
+    ``struct`` call instead of six: ≈ 8 → 4 µs per message here (docs/performance.md). Built only
     when the writer is rosbags' MCAP writer with the attributes this relies on (rosbags
     0.11); ``tests/msgs/test_bag.py`` checks that the bag files are byte-identical to those of
     rosbags' own path.
