@@ -381,7 +381,10 @@ def _cached_joint_state_offsets(data: bytes | memoryview) -> _JointStateLayout |
     cached = _READ_LAYOUTS.get(size)
     if cached is not None:
         checks, known = cached
-        if all(data[start:end] == fixed for start, end, fixed in checks):
+        for start, end, fixed in checks:  # a plain loop: all(generator) costs more here
+            if data[start:end] != fixed:
+                break
+        else:
             return known
     layout = _joint_state_offsets(data)
     if layout is not None and (size in _READ_LAYOUTS or len(_READ_LAYOUTS) < _MAX_READ_LAYOUTS):
@@ -440,7 +443,7 @@ def parse_joint_state_block(
         return None
     _, names, arrays = layout
     n = len(names)
-    if n == 0 or any(count != n for _, count in arrays):
+    if n == 0 or arrays[0][1] != n or arrays[1][1] != n or arrays[2][1] != n:
         return None
     sec, nanosec = _STAMP.unpack_from(data, 4)
     values: npt.NDArray[np.float64] = np.ndarray((3, n), dtype='<f8', buffer=data,
