@@ -16,7 +16,8 @@ Two stages, both seeded/deterministic, printing the gains as ``-p`` overrides:
    nonlinear run for PD + G and the old defaults, where the purely linear one is off by up to
    30 ms for two-mode gains). Cost: 1 mm time + ``--peak-weight`` × peak |u(t,l)| / 4.6 mm,
    + 10 per second that the 1 % settling of ‖e‖ exceeds PD + G's minus ``--margin``, + 10 if
-   any torque saturates, + 0.2 per relative excess of the peak over 4.6 mm.
+   any torque saturates, + 0.2 per relative excess of the peak over ``--peak-limit`` (4.6 mm,
+   PD + G's peak).
 
 ``--start`` skips stage 1. ``--check`` runs the final gains and PD + G 10 s through the
 nonlinear loop and prints the criteria of docs/controller.md. The defaults of
@@ -112,7 +113,8 @@ def hybrid_run(overrides: list[str], modes: int, gains: np.ndarray | None,
 
 
 def refine(overrides: list[str], modes: int, gains: np.ndarray, evaluations: int,
-           duration: float, margin: float, peak_weight: float) -> np.ndarray:
+           duration: float, margin: float, peak_weight: float,
+           peak_limit: float = 4.6) -> np.ndarray:
     """Nelder-Mead on the hybrid run's cost (module docstring) from ``gains``."""
     pd, _ = hybrid_run(overrides, modes, None, duration)
     target = pd['error_settle_1pct_s'] - margin
@@ -123,7 +125,7 @@ def refine(overrides: list[str], modes: int, gains: np.ndarray, evaluations: int
         value = (c['tip_settle_s'] + peak_weight * c['peak_tip_mm'] / 4.6
                  + (10.0 if saturated else 0.0)
                  + 10.0 * max(0.0, c['error_settle_1pct_s'] - target)
-                 + 0.2 * max(0.0, c['peak_tip_mm'] / 4.6 - 1.0))
+                 + 0.2 * max(0.0, c['peak_tip_mm'] / peak_limit - 1.0))
         if value < best[0]:
             best[0] = value
             print(f'{time.strftime("%H:%M:%S")} cost {value:.4f} {c} '
@@ -161,6 +163,7 @@ def main() -> None:
     parser.add_argument('--refine-duration', type=float, default=1.0, metavar='S')
     parser.add_argument('--margin', type=float, default=0.01, metavar='S')
     parser.add_argument('--peak-weight', type=float, default=1e-3)
+    parser.add_argument('--peak-limit', type=float, default=4.6, metavar='MM')
     parser.add_argument('--start', type=float, nargs='+', metavar='K',
                         help='start the refinement here (6 M values: position gains mode by '
                              'mode, then velocity gains; skips stage 1)')
@@ -178,7 +181,7 @@ def main() -> None:
         gains = np.concatenate((kq, kv))
     if args.refine:
         gains = refine(args.overrides, args.modes, gains, args.refine, args.refine_duration,
-                       args.margin, args.peak_weight)
+                       args.margin, args.peak_weight, args.peak_limit)
     overrides = gain_overrides(args.modes, gains)
     for label, extra in (('PD + G', [NO_K3]), ('damping', overrides)):
         p = load_parameters(None, [*args.overrides, *extra])

@@ -55,9 +55,9 @@
       timeout: 0.05
       damping:
         modes: 1
-        position_gains: [-817.43, 477.417, -154.272]
-        velocity_gains: [56.961, 17.697, 7.503]
-        washout_hz: 0.0
+        position_gains: [-4664.039, 80.55, 39.418]
+        velocity_gains: [26.354, -30.419, 3.391]
+        washout_hz: 0.318
     faults:
       seed: 0
       position_noise_std: [0.0, 0.0, 0.0]

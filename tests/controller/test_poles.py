@@ -94,8 +94,9 @@ def test_damping_variant_moves_the_first_mode_left() -> None:
 @pytest.mark.parametrize('variant', ['paper', 'damping'])
 def test_report_lists_both_pole_sets(variant: str) -> None:
     report = closed_loop_report(load_parameters(None, [f'controller.variant:={variant}']))
-    assert len(report['closed_loop_poles']) == 22
-    assert len(report['sampled_closed_loop_poles']) == 25  # + the held torque
+    washout = 3 if variant == 'damping' else 0  # the default damping law's washout state
+    assert len(report['closed_loop_poles']) == 22 + washout
+    assert len(report['sampled_closed_loop_poles']) == 25 + washout  # + the held torque
     assert report['variant'] == variant
 
 
@@ -142,7 +143,8 @@ def test_beam_gain_rejects_inconsistent_shapes(overrides: list[str]) -> None:
 
 def test_observed_loop_state_reproduces_the_scenario_start() -> None:
     # The state a nonlinear run is continued from uses the map's conventions: at the start
-    # (θ(0), beam at rest, zero torque held, x̂ = x + observer.initial_offset) it is z(0).
+    # (θ(0), beam at rest, zero torque held, x̂ = x + observer.initial_offset, the washout at
+    # rest) it is z(0).
     params = load_parameters(None, ['controller.variant:=damping'])
     model = ArmBeamModel(ModelParams.from_parameters(params, 'observer'))
     ctl = Controller(model, params)
@@ -151,7 +153,7 @@ def test_observed_loop_state_reproduces_the_scenario_start() -> None:
     x_hat = x.copy()
     x_hat[:3] += np.asarray(params['observer.initial_offset'])
     z = observed_loop_state(model, ctl.theta_d, x, np.zeros(3), x_hat,
-                            ctl.gravity_torque(ctl.theta_d))
+                            ctl.gravity_torque(ctl.theta_d), ctl.washout_state)
     np.testing.assert_allclose(z, z0, rtol=0, atol=1e-15)
     # and the response from it is observed_linear_response's
     tip, err = observed_linear_response(model, params, ctl.beam_gain, 0.5)
@@ -161,15 +163,13 @@ def test_observed_loop_state_reproduces_the_scenario_start() -> None:
     assert tip[1] == pytest.approx(abs(model.tip_deflection(step[3:n])), rel=1e-6, abs=1e-11)
 
 
-def test_washout_adds_its_poles_and_the_linear_loop_matches_the_controller() -> None:
-    # With the washout the continuous loop gains three poles, and the sampled map's held
-    # torque row reproduces Controller.torque's washout (a step of q1 held off rest).
-    on = ('controller.variant:=damping', 'controller.damping.washout_hz:=0.3',
-          'controller.k3:=[0.0, 0.0, 0.0]')
-    model, ctl = setup(*on)
-    _, plain = setup(*on[:1], 'controller.k3:=[0.0, 0.0, 0.0]')
+def test_washout_adds_its_poles() -> None:
+    # With the washout the continuous and the sampled loop gain three poles each, one of
+    # them near −2π f_w (the washout itself, weakly coupled at f_w = 0.3 Hz).
+    on = ('controller.variant:=damping', 'controller.k3:=[0.0, 0.0, 0.0]')
+    model, ctl = setup(*on, 'controller.damping.washout_hz:=0.3')
+    _, plain = setup(*on, 'controller.damping.washout_hz:=0.0')
     assert len(closed_loop_poles(model, ctl)) == len(closed_loop_poles(model, plain)) + 3
     sampled = sampled_closed_loop_poles(model, ctl, 1000.0)
     assert len(sampled) == len(sampled_closed_loop_poles(model, plain, 1000.0)) + 3
-    # a pole near −2π·0.3 1/s (the washout, barely coupled)
     assert np.min(np.abs(sampled - (-2.0 * np.pi * 0.3))) < 0.2

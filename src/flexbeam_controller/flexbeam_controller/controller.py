@@ -30,9 +30,11 @@ summation, and at 1 kHz with one period of delay Table 2's k3 = 10 diverges for 
 filtered gain varies slowly. The algebraic loop is then not solved: the current F̂ enters with
 weight 1 − e^{−2π f_c T} ≪ 1.
 
-``controller.gravity: matched`` adds the beam's weight G_beam(θ) to G (A19-A21 leave it out,
-model notes 4.1/12) and lets k3 act on the dynamic part of F̂ only: F̂ minus the static root
-load of the beam hanging under its weight at the current pose, since at rest F̂ equals that
+``controller.gravity: matched`` adds the beam's weight to G (A19-A21 leave it out, model
+notes 4.1/12): the model's ``beam_weight_torque`` at the locked static sag, G_beam(θ) of the
+undeformed beam plus the sag's own weight moment. It lets k3 act on the dynamic part of F̂
+only: F̂ minus the static root load of the beam hanging under its weight at the current pose,
+since at rest F̂ equals that
 static load and the k3 term would otherwise add damping that never vanishes. With the k3
 filter it is this dynamic part that is filtered and, on a weighted design model, started from
 its rest value 0, not from the first sample: the beam starts undeformed, so the first

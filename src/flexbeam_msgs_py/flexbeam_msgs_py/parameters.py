@@ -280,7 +280,8 @@ _SPECS: tuple[ParameterSpec, ...] = (
        'saturation (the default does not bind in the paper scenario)', 'N m', 'τ_max',
        length=3, min=0.0, min_exclusive=True),
     _P('controller.gravity', 'paper', 'str', 'gravity term: paper (G of the rigid links, '
-       'A19-A21) or matched (G + G_beam; k3 then acts on the dynamic part of F̂)',
+       'A19-A21) or matched (G + the beam weight torque at the static sag; k3 then acts on the '
+       'dynamic part of F̂)',
        choices=('paper', 'matched'), read_only=True),
     _P('controller.variant', 'paper', 'str', 'control law: paper (eq. 51) or damping '
        '(eq. 51 plus beam damping through the joints)', choices=('paper', 'damping'),
@@ -289,15 +290,17 @@ _SPECS: tuple[ParameterSpec, ...] = (
        'gravity torque only', 's', min=0.0, min_exclusive=True),
     # Damping variant: τ_b = −K_b [q̂ − q_static; q̂̇] on the observer's first M modes
     # (damping_design); defaults from benchmarks/damping_design.py for the paper scenario.
+    # The gain lists are read-only: their length must match controller.damping.modes, which
+    # a live update of one list at a time could not keep.
     _P('controller.damping.modes', 1, 'int', 'damping variant: number M of beam modes fed '
        'back (1 … beam.modes)', '', 'M', min=1, read_only=True),
-    _P('controller.damping.position_gains', (-817.43, 477.417, -154.272), 'float_list',
+    _P('controller.damping.position_gains', (-4664.039, 80.55, 39.418), 'float_list',
        'damping variant: gains on the modal coordinates q̂1 … q̂M, 3 per mode (joints 1-3 '
-       'of mode 1, then mode 2, …)', 'N m/m', 'K_b,q'),
-    _P('controller.damping.velocity_gains', (56.961, 17.697, 7.503), 'float_list',
+       'of mode 1, then mode 2, …)', 'N m/m', 'K_b,q', read_only=True),
+    _P('controller.damping.velocity_gains', (26.354, -30.419, 3.391), 'float_list',
        'damping variant: gains on the modal rates dq̂1/dt … dq̂M/dt, 3 per mode (as the '
-       'position gains)', 'N m s/m', 'K_b,v'),
-    _P('controller.damping.washout_hz', 0.0, 'float', 'damping variant: corner frequency '
+       'position gains)', 'N m s/m', 'K_b,v', read_only=True),
+    _P('controller.damping.washout_hz', 0.318, 'float', 'damping variant: corner frequency '
        'of the first-order high-pass on τ_b (0 = none), keeping it off the slow rigid motion',
        'Hz', 'f_w', min=0.0),
     # Faults of a real robot between plant and loop, all off by default (flexbeam_sim.faults,
