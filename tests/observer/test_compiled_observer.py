@@ -16,6 +16,7 @@ from scipy.linalg import expm
 
 from flexbeam_msgs_py.bag import BagReader
 from flexbeam_msgs_py.conversions import joint_state_cdr_arrays
+from flexbeam_msgs_py.errors import MessageError
 from flexbeam_msgs_py.topics import JOINT_NAMES
 from flexbeam_observer.observer import Observer
 from flexbeam_sim.model import ArmBeamModel, ModelParams, compiled
@@ -174,3 +175,74 @@ def test_estimates_do_not_share_memory(samples) -> None:
     np.testing.assert_array_equal(first.state, kept)
     assert not np.shares_memory(first.theta, second.theta)
     assert not np.shares_memory(second.theta, fast._x)
+
+
+def _sequential(observer: Observer, samples, restarts, velocity: bool) -> np.ndarray:
+    rows = []
+    for k, (t, theta, dtheta, tau) in enumerate(samples):
+        rate = dtheta if velocity else None
+        if k in restarts:
+            observer.restart(t, theta, rate)
+            rows.append(np.concatenate((observer.state, [0.0, 0.0])))
+        else:
+            e = observer.update(t, theta, rate, tau)
+            rows.append(np.concatenate((e.state, [e.root_moment, e.root_shear])))
+    return np.array(rows)
+
+
+@pytest.mark.parametrize('velocity', [True, False], ids=['velocity', 'position only'])
+@pytest.mark.parametrize('compiled_path', [True, False], ids=['compiled', 'numpy'])
+def test_update_many_equals_update_sample_by_sample(samples, velocity, compiled_path) -> None:
+    # 300 samples in two calls, a restart in each, the beam at every 10th sample: the same
+    # estimates and the same final state bit for bit as one update (or restart) per sample.
+    batch, single = _pair()
+    if compiled_path:
+        single, _ = _pair()
+    else:
+        batch._kernel = None
+    part = samples[:300]
+    restarts = {0, 57, 210}
+    expected = _sequential(single, part, restarts, velocity)
+    n, size = batch._n, 2 * batch._n
+    t, theta, dtheta, tau = (np.array(column) for column in zip(*part, strict=True))
+    mask = np.arange(300) % 10 == 3
+    got = []
+    for lo, hi in ((0, 150), (150, 300)):
+        result = batch.update_many(
+            t[lo:hi],
+            theta[lo:hi],
+            dtheta[lo:hi] if velocity else None,
+            tau[lo:hi],
+            restarts=[k - lo for k in restarts if lo <= k < hi],
+            field_mask=mask[lo:hi],
+        )
+        got.append(result)
+        np.testing.assert_array_equal(result.field_index, np.flatnonzero(mask[lo:hi]))
+    np.testing.assert_array_equal(batch.state, single.state)
+    for (lo, hi), result in zip(((0, 150), (150, 300)), got, strict=True):
+        rows = expected[lo:hi]
+        np.testing.assert_array_equal(result.theta, rows[:, :3])
+        np.testing.assert_array_equal(result.dtheta, rows[:, n : n + 3])
+        flagged = rows[mask[lo:hi]]
+        np.testing.assert_array_equal(result.q, flagged[:, 3:n])
+        np.testing.assert_array_equal(result.dq, flagged[:, n + 3 : size])
+        np.testing.assert_array_equal(result.root_moment, flagged[:, size])
+        np.testing.assert_array_equal(result.root_shear, flagged[:, size + 1])
+    assert (batch.take_notice() is None) == velocity
+
+
+def test_update_many_rejects_a_bad_sample_and_changes_nothing(samples) -> None:
+    observer, _ = _pair()
+    observer.update(*samples[0])
+    before = observer.state
+    t, theta, dtheta, tau = (np.array(column) for column in zip(*samples[1:6], strict=True))
+    theta[3, 1] = np.nan
+    with pytest.raises(MessageError, match='sample 3: position must be finite'):
+        observer.update_many(t, theta, dtheta, tau)
+    theta[3, 1] = 0.0
+    t[2] = t[1]
+    with pytest.raises(MessageError, match='sample 2: time'):
+        observer.update_many(t, theta, dtheta, tau)
+    with pytest.raises(MessageError, match=r'effort must have shape \(5, 3\)'):
+        observer.update_many(t, theta, dtheta, tau[:4])
+    np.testing.assert_array_equal(observer.state, before)

@@ -93,3 +93,33 @@ class Estimate:
     def deflection_rate(self, r: ArrayLike) -> FloatArray:
         """Return ∂û/∂t(t, r) [m/s] at abscissae r ∈ [0, l] [m]."""
         return self.model.deflection(self.dq, np.atleast_1d(np.asarray(r, dtype=float)))
+
+
+@dataclass(frozen=True, eq=False)
+class BatchEstimates:
+    """
+    Estimates of `Observer.update_many` at K samples, the beam at the flagged ones.
+
+    Attributes
+    ----------
+    t : numpy.ndarray
+        Sample times [s], shape (K,).
+    theta, dtheta : numpy.ndarray
+        θ̂ [rad] and dθ̂/dt [rad/s] after each sample, shape (K, 3).
+    field_index : numpy.ndarray
+        Indices of the samples flagged in ``field_mask`` (ascending), shape (M,).
+    q, dq : numpy.ndarray
+        q̂ [m] and q̂̇ [m/s] at those samples, shape (M, N).
+    root_moment, root_shear : numpy.ndarray
+        EI û''(t, 0) [N m] and EI û'''(t, 0) [N] at those samples (force summation, as
+        `Estimate`; 0 at a restart sample), shape (M,).
+    """
+
+    t: FloatArray
+    theta: FloatArray
+    dtheta: FloatArray
+    field_index: NDArray[np.intp]
+    q: FloatArray
+    dq: FloatArray
+    root_moment: FloatArray
+    root_shear: FloatArray

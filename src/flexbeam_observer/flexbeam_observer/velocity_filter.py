@@ -82,9 +82,10 @@ class VelocityFilter:
             Rate estimate at the new sample [rad/s].
         """
         end_positions = np.asarray(position, dtype=float).tolist()
-        if not abs(dt - self._dt) <= 1e-12 * dt:
-            # Uniform sampling reuses the last interval's transition matrix (stamps like
-            # k/rate differ by an ulp or so between intervals; that changes nothing).
+        if not abs(dt - self._dt) <= 1e-9 * dt:
+            # Uniform sampling reuses the last interval's transition matrix: differences of
+            # stamps like k/rate vary by a few ulps of t (3.6e-12 relative at t = 10 s, and
+            # growing with t); a relative change of 1e-9 in h changes the rate by ~1e-9 of it.
             self._dt, self._transition = dt, self._transition_matrix(dt)
             self._rows = self._transition[:2].tolist()
         (t00, t01, t02, t03), (t10, t11, t12, t13) = self._rows

@@ -37,7 +37,6 @@ References
 
 from __future__ import annotations
 
-from collections.abc import Callable
 import math
 from typing import TYPE_CHECKING, Any
 
@@ -50,7 +49,6 @@ if TYPE_CHECKING:
     from flexbeam_sim.model.arm_beam import ArmBeamModel
 
 FloatArray = NDArray[np.float64]
-UpdateKernel = Callable[[FloatArray, FloatArray, FloatArray], None]
 
 # θ_m of Al-Mohy & Higham [2] (Table A.3 for m ≤ 30, Table 3.1 for 35 and 40; the values of
 # scipy.sparse.linalg's expm_multiply) at tolerance
@@ -630,6 +628,21 @@ def _update(pack: Any, lgain: Any, scale: Any, sample: Any, x: Any, out: Any) ->
                     fq, out, size)
 
 
+def _update_many(pack: Any, lgain: Any, scale: Any, samples: Any, x: Any, outs: Any) -> None:
+    # ``_update`` for each row of samples in turn, each from the state the previous one left.
+    # One call site, used for single updates too (K = 1): the compiler may optimise a callee
+    # differently at different call sites, and the batch must equal the single updates bit
+    # for bit.
+    size = x.shape[0]
+    state = np.empty(size)
+    for i in range(size):
+        state[i] = x[i]
+    for k in range(samples.shape[0]):
+        _update(pack, lgain, scale, samples[k], state, outs[k])
+        for i in range(size):
+            state[i] = outs[k, i]
+
+
 _COMPILED: dict[str, Any] = {}
 
 
@@ -651,14 +664,38 @@ def _compiled() -> Any:
         _exp_action = njit(cache=True)(_exp_action)
         _estimate_terms = njit(cache=True)(_estimate_terms)
         _scaling = njit(cache=True)(_scaling)
-        _COMPILED['update'] = njit(cache=True)(_update)
+        global _update
+        _update = njit(cache=True)(_update)
+        _COMPILED['many'] = njit(cache=True)(_update_many)
         _COMPILED['scaling'] = _scaling
-    return _COMPILED['update'], _COMPILED['scaling']
+    return _COMPILED['many'], _COMPILED['scaling']
+
+
+class ObserverKernel:
+    """
+    The compiled observer update of one model and gain set (see `update_kernel`).
+
+    ``kernel(sample, x, out)`` is one update; ``kernel.many(samples, x, outs)`` runs the rows
+    of ``samples`` (K, 19) in turn in one call, row k starting from the state row k − 1 left
+    in ``outs`` (K, 3(3+N)+5): the same numbers as K single calls, bit for bit.
+    """
+
+    def __init__(self, many: Any, constants: tuple[FloatArray, ...]) -> None:
+        self._many = many
+        self._pack, self._lgain, self._scale = constants
+
+    def __call__(self, sample: FloatArray, x: FloatArray, out: FloatArray) -> None:
+        """One update: out = [x̂, θ̂̈, q̂̈, EI û''(0), EI û'''(0), F̂] from sample and x̂."""
+        self._many(self._pack, self._lgain, self._scale, sample[None, :], x, out[None, :])
+
+    def many(self, samples: FloatArray, x: FloatArray, outs: FloatArray) -> None:
+        """Rows of ``samples`` in turn from x̂ into the rows of ``outs`` (C-contiguous)."""
+        self._many(self._pack, self._lgain, self._scale, samples, x, outs)
 
 
 def update_kernel(model: ArmBeamModel, sign: float, kp: FloatArray, kd: FloatArray,
                   gain: FloatArray | None,
-                  design_positions: FloatArray) -> UpdateKernel | None:
+                  design_positions: FloatArray) -> ObserverKernel | None:
     """
     Compiled observer update ``kernel(sample, x̂, out)``, or None when not available.
 
@@ -677,7 +714,7 @@ def update_kernel(model: ArmBeamModel, sign: float, kp: FloatArray, kd: FloatArr
 
     Returns
     -------
-    callable or None
+    ObserverKernel or None
         ``kernel(sample, x, out)`` with sample = [h [s], θ_k, θ̇_k, τ_held, θ_k+1, θ̇_k+1,
         τ_estimate] (19 values; h ≤ 0: no step; the step uses the midpoint means) and
         out = [x̂ after the step (2(3+N)), θ̂̈ (3), q̂̈ (N), EI û''(0) [N m], EI û'''(0) [N],
@@ -687,7 +724,7 @@ def update_kernel(model: ArmBeamModel, sign: float, kp: FloatArray, kd: FloatArr
     """
     if not available() or model.params.floating_frame or model.params.geometric_stiffening:
         return None
-    update, scaling = _compiled()
+    many, scaling = _compiled()
     pack = _pack(model, sign, np.asarray(kp, dtype=float), np.asarray(kd, dtype=float),
                  gain is not None)
     size = model.n_state
@@ -699,11 +736,9 @@ def update_kernel(model: ArmBeamModel, sign: float, kp: FloatArray, kd: FloatArr
     x_d = model.state(theta_d, model.locked_static_deflection(theta_d))
     scale = np.empty(size + 1)
     scaling(pack, lgain, x_d, theta_d, scale)
-    sample = np.zeros(19)
-    sample[0] = 1e-3
-    update(pack, lgain, scale, sample, np.zeros(size), np.empty(size + model.n_dof + 5))
-
-    def kernel(sample: FloatArray, x: FloatArray, out: FloatArray) -> None:
-        update(pack, lgain, scale, sample, x, out)
-
+    samples = np.zeros((2, 19))
+    samples[:, 0] = 1e-3
+    kernel = ObserverKernel(many, (pack, lgain, scale))
+    kernel.many(samples, np.zeros(size), np.empty((2, size + model.n_dof + 5)))
+    kernel(samples[0], np.zeros(size), np.empty(size + model.n_dof + 5))
     return kernel
