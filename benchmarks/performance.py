@@ -278,6 +278,25 @@ print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
 """
 
 
+_NUMPY_LOOP = """
+import os, sys, tempfile
+from pathlib import Path
+sys.path.insert(0, sys.argv[2])
+import performance
+with tempfile.TemporaryDirectory() as tmp:
+    print(performance.loop_rtf(float(sys.argv[1]), Path(tmp) / 'bag')[0])
+"""
+
+
+def numpy_loop_rtf(duration: float) -> float:
+    """Loop + bag RTF without the compiled kernels (``FLEXBEAM_COMPILED=0``, a fresh process)."""
+    env = dict(os.environ, FLEXBEAM_COMPILED='0')
+    out = subprocess.run([sys.executable, '-c', _NUMPY_LOOP, str(duration),
+                          str(Path(__file__).resolve().parent)], check=True,
+                         capture_output=True, text=True, env=env)
+    return float(out.stdout.split()[-1])
+
+
 def peak_rss_mb(duration: float) -> float:
     """Peak RSS [MB] of a fresh process that records a loop of ``duration`` simulated s."""
     out = subprocess.run([sys.executable, '-c', _CHILD, str(duration)], check=True,
@@ -347,7 +366,8 @@ def main() -> None:
         breakdown = loop_breakdown(loop_s, Path(tmp) / 'bag_parts')
     out['loop'] = {'rtf_bag': loop_bag, 'rtf_no_bag': loop_bare, 'final_error_rad': loop_e,
                    'rtf_bag_pd_g': loop_pd, 'duration_s': loop_s,
-                   'rtf_bag_double_duration': long_bag, 'us_per_period': breakdown}
+                   'rtf_bag_double_duration': long_bag, 'us_per_period': breakdown,
+                   'rtf_bag_numpy': numpy_loop_rtf(0.3 if args.quick else 1.0)}
     times = observer_update_times(args.bag, updates)
     observer = {'p50_ms': 1e3 * float(np.percentile(times, 50)),
                 'p99_ms': 1e3 * float(np.percentile(times, 99)),
@@ -383,7 +403,9 @@ def main() -> None:
                      f"{plant['substeps']} RK4 sub-steps; {accuracy}"))
     print(ratio_line('full loop + bag, 1 kHz (RTF)', loop_bag, TARGETS['loop_rtf'], '', True,
                      f'{loop_s:g} s, default law, final |e| {loop_e:.3f} rad; without bag RTF '
-                     f'{loop_bare:.3g}; PD + G with bag {loop_pd:.3g}; clamped modes 1-3 error '
+                     f"{loop_bare:.3g}; PD + G with bag {loop_pd:.3g}; numpy only "
+                     f"(FLEXBEAM_COMPILED=0) {out['loop']['rtf_bag_numpy']:.3g}; "
+                     f"clamped modes 1-3 error "
                      f"{max(abs(e) for e in plant['clamped_error_vs_analytical']):.0e}"))
     print('  loop with bag, CPU us per 1 ms period: ' + ', '.join(
         f'{name} {value:.1f}' for name, value in breakdown.items()))
