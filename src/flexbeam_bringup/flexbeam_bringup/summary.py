@@ -128,7 +128,7 @@ class SummaryTracker:
         self._period = math.nan
 
     def observe(self, t: float, theta: FloatArray, theta_hat: FloatArray | None, tip: float,
-                root_shear: float | None) -> None:
+                root_shear: float) -> None:
         """
         Record the state at one sampling instant.
 
@@ -142,9 +142,8 @@ class SummaryTracker:
             Observer's joint angles θ̂ [rad]; None before the first estimate.
         tip : float
             True tip deflection u(t, l) [m].
-        root_shear : float or None
-            True root shear EI u'''(t, 0) [N]; None when not evaluated at this instant
-            (the peak is then over the instants given).
+        root_shear : float
+            True root shear EI u'''(t, 0) [N].
         """
         if self._steps > 0 and math.isnan(self._period):
             self._period = t - self._t
@@ -153,15 +152,14 @@ class SummaryTracker:
         self._max_tip = max(self._max_tip, self._last_tip)
         if self._last_tip >= TIP_SETTLE_THRESHOLD_M:
             self._last_above = t
-        if root_shear is not None:
-            self._max_shear = max(self._max_shear, abs(root_shear))
-        # sqrt(d·d) is what numpy.linalg.norm computes for a vector, without its overhead.
+        self._max_shear = max(self._max_shear, abs(root_shear))
+        # sqrt(d.dot(d)) is what numpy.linalg.norm computes for a vector, without its overhead.
         error = theta - self._theta_d
-        self._last_error = math.sqrt(float(error @ error))
+        self._last_error = math.sqrt(float(error.dot(error)))
         if theta_hat is None:
             return
         error = theta_hat - theta
-        self._last_observer_error = math.sqrt(float(error @ error))
+        self._last_observer_error = math.sqrt(float(error.dot(error)))
         # The first sample at or after 4 s (the sampling grid hits 4 s up to round-off).
         if self._observer_error_4s is None and t >= OBSERVER_CHECK_TIME_S - 1e-9:
             self._observer_error_4s = self._last_observer_error
