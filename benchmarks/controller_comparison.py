@@ -32,8 +32,8 @@ ROOT = Path(__file__).resolve().parents[1]
 DOCS = (ROOT / 'README.md', ROOT / 'docs' / 'controller.md')
 NO_K3 = 'controller.k3:=[0.0, 0.0, 0.0]'
 RAW = 'controller.k3_filter_hz:=0.0'
-#: The first-mode gains that were the defaults before modes 1-2 (docs/controller.md).
-FIRST_MODE = ['controller.damping.modes:=1',
+#: The defaults before the washout (session 1: first mode, no washout; docs/controller.md).
+FIRST_MODE = ['controller.damping.modes:=1', 'controller.damping.washout_hz:=0.0',
               'controller.damping.position_gains:=[-817.43, 477.417, -154.272]',
               'controller.damping.velocity_gains:=[56.961, 17.697, 7.503]']
 #: (label, overrides, beam source)
@@ -56,7 +56,7 @@ CASES = (
      'truth'),
     ('damping variant, observer (k3 = 10, F̂ filtered 2 Hz)', ['controller.variant:=damping'],
      'observer'),
-    ('damping variant, first mode only (previous gains), observer (k3 = 0)',
+    ('damping variant, session-1 gains (no washout), observer (k3 = 0)',
      ['controller.variant:=damping', NO_K3, *FIRST_MODE], 'observer'),
 )
 HEADER = ('| control law | peak abs u(t,l) [mm] | final abs u(t,l) [mm] | peak root shear [N] '
@@ -96,10 +96,12 @@ def main() -> None:
         rows.append({'law': label, 'overrides': overrides, 'beam_source': source,
                      'error_settle_1pct_s': settle, **asdict(s)})
         never = ' (never)' if s.tip_settle_time_s >= args.duration else ''
+        # Still above 1 % at the last sample: settling_time points past the run.
+        settled = 'never' if settle > args.duration else f'{settle:.3f}'
         lines.append(f'| {label} | {1e3 * s.max_tip_deflection_m:.3f} | '
                      f'{1e3 * s.final_tip_deflection_m:.2e} | {s.max_root_shear_n:.3g} | '
                      f'{s.tip_settle_time_s:.3f}{never} | {s.final_error_rad:.2e} | '
-                     f'{settle:.3f} | {s.saturation_count} |')
+                     f'{settled} | {s.saturation_count} |')
         print(lines[-1], flush=True)
     if args.json is not None:
         args.json.write_text(json.dumps(rows, indent=2) + '\n', encoding='utf-8')
