@@ -15,15 +15,17 @@ nodes run it: ZOH at sim.rate_hz and one period of delay (``flexbeam_bringup.sil
 ln(z)/h. The delay costs phase at the high beam modes: at 1 kHz the PD's derivative action
 makes modes 6-7 (≈1.3·10³ and 1.9·10³ rad/s at N = 8) grow slowly (≈ +0.3 1/s).
 
-Beam damping. The damping variant adds τ_b = −K_b [q̂; q̂̇] with gains on the observer's first
-mode only, K_b[:, 0] = ``controller.damping.position_gains`` [N m/m] and
-K_b[:, N] = ``controller.damping.velocity_gains`` [N m s/m]. Feeding back higher modes is
-useless and risky: their amplitudes fall like β_j⁻⁵ and those above the Nyquist rate
-(π · 1000 rad/s) alias. The default gains come from :func:`optimise_beam_gains` (run offline by
-``benchmarks/damping_design.py``, then refined there on the nonlinear loop): it minimises the
-time after which |u(t,l)| stays below 1 mm in the linearised sampled loop of the paper
-scenario closed through the observer, subject to joint tracking no worse than PD + G
-(integral and final ‖e‖) and no sampled pole moving right of the PD's.
+Beam damping. The damping variant adds τ_b = −K_b [q̂; q̂̇] with gains on the observer's
+modes 1 … M (``controller.damping.modes``; :func:`design_beam_gain`), high-passed by the
+washout of ``controller.damping.washout_hz`` (its state w is part of the linearised loops
+here). The defaults feed back mode 1 only: higher modes carry little of the tip deflection
+(their amplitudes fall like β_j⁻⁵), mode 2 did not help in the design, and modes above the
+Nyquist rate (π · 1000 rad/s) alias. :func:`optimise_beam_gains` is the linear design stage
+(run offline by ``benchmarks/damping_design.py``): it minimises the time after which |u(t,l)|
+stays below 1 mm in the linearised sampled loop of the paper scenario closed through the
+observer (:func:`observed_loop_map`), subject to joint tracking no worse than PD + G (1 %
+settling time and final ‖e‖) and no sampled pole moving right of the PD's; the benchmark
+then refines on the nonlinear loop continued linearly (:func:`observed_loop_state`).
 """
 
 from __future__ import annotations
