@@ -408,13 +408,17 @@ def optimise_beam_gains(model: ArmBeamModel, params: Mapping[str, Any], modes: i
         k[:, n:n + modes] = x[3 * modes:].reshape(modes, 3).T
         return k
 
+    from flexbeam_controller.controller import Controller
+
+    washout = Controller(model, params).washout_gain
+
     def cost(x: FloatArray) -> float:
-        zmap = observed_loop_map(model, params, gain(x))[0]
+        zmap, z0_b = _with_beam_gain(model, zmap_pd, z0, gain(x), washout)
         right = float(np.max(np.log(np.abs(np.linalg.eigvals(zmap))))) * rate
         if right > right_pd + 0.05:
             # Less stable than PD + G: rejected without simulating (the response may overflow).
             return 100.0 + right
-        tip, err = loop_response(model, zmap, z0, steps)
+        tip, err = loop_response(model, zmap, z0_b, steps)
         peak = float(np.max(tip) / np.max(tip_pd))
         penalty = 10.0 * max(0.0, settling_time(err, rate, 0.01 * float(err[0]))
                              - (settle_pd - settling_margin))
@@ -472,27 +476,38 @@ def observed_loop_map(model: ArmBeamModel, params: Mapping[str, Any],
     theta0 = np.asarray(params['sim.initial_positions'], dtype=np.float64)
     ns = 2 * model.n_dof
     error = Observer(model, params).error_matrix(pd.theta_d)
-    washout = 0.0 if beam_gain is None else pd.washout_gain
-    size = 2 * ns + (6 if washout > 0.0 else 3)
-    zmap = np.zeros((size, size))
+    zmap = np.zeros((2 * ns + 3, 2 * ns + 3))
     zmap[:ns + 3, :ns + 3] = sampled_loop_map(model, pd, rate)
-    zmap[ns + 3:2 * ns + 3, ns + 3:2 * ns + 3] = scipy.linalg.expm(error / rate)
-    if beam_gain is not None:
-        n, n_modes = model.n_dof, model.n_modes
-        beam = np.r_[3:n, n + 3:n + 3 + n_modes]
-        # τ_b,k = U z_k
-        u = np.zeros((3, size))
-        u[:, beam] = -beam_gain
-        u[:, ns + 3 + beam] = beam_gain
-        zmap[ns:ns + 3] += u
-        if washout > 0.0:
-            w = slice(2 * ns + 3, size)
-            zmap[ns:ns + 3, w] -= np.eye(3)
-            zmap[w] = washout * u
-            zmap[w, w] += (1.0 - washout) * np.eye(3)
-    z0 = np.zeros(size)
+    zmap[ns + 3:, ns + 3:] = scipy.linalg.expm(error / rate)
+    z0 = np.zeros(2 * ns + 3)
     z0[:ns + 3] = _initial_deviation(model, pd, theta0, None)
     z0[ns + 3:ns + 6] = -np.asarray(params['observer.initial_offset'], dtype=np.float64)
+    if beam_gain is None:
+        return zmap, z0
+    return _with_beam_gain(model, zmap, z0, beam_gain, pd.washout_gain)
+
+
+def _with_beam_gain(model: ArmBeamModel, zmap_pd: FloatArray, z0_pd: FloatArray,
+                    beam_gain: FloatArray, washout: float) -> tuple[FloatArray, FloatArray]:
+    # The PD + G map through the observer with τ_b (and its washout state w) added.
+    ns = 2 * model.n_dof
+    size = 2 * ns + (6 if washout > 0.0 else 3)
+    zmap = np.zeros((size, size))
+    zmap[:2 * ns + 3, :2 * ns + 3] = zmap_pd
+    z0 = np.zeros(size)
+    z0[:2 * ns + 3] = z0_pd
+    n, n_modes = model.n_dof, model.n_modes
+    beam = np.r_[3:n, n + 3:n + 3 + n_modes]
+    # τ_b,k = U z_k on the estimate x − ε.
+    u = np.zeros((3, size))
+    u[:, beam] = -beam_gain
+    u[:, ns + 3 + beam] = beam_gain
+    zmap[ns:ns + 3] += u
+    if washout > 0.0:
+        w = slice(2 * ns + 3, size)
+        zmap[ns:ns + 3, w] -= np.eye(3)
+        zmap[w] = washout * u
+        zmap[w, w] += (1.0 - washout) * np.eye(3)
     return zmap, z0
 
 
