@@ -184,31 +184,38 @@ def run_observer(
     at_field[field_index] = True
     beam_rows: dict[int, tuple[NDArray[np.float64], NDArray[np.float64], float, float, float]]
     beam_rows = {}
-    stride = max(1, n // 200)
     restart_at = set(restarts)
     zeros = np.zeros(r.size)
-    for k in range(n):
-        velocity = None if joints.velocity is None else joints.velocity[k]
-        if k in restart_at:
-            observer.restart(float(joints.t[k]), joints.position[k], velocity)
-            theta_hat[k] = joints.position[k]
-            dtheta_hat[k] = 0.0 if velocity is None else velocity
-            if at_field[k]:
+    # update_many runs the samples between restarts in one compiled call, bit for bit the
+    # per-sample updates; in about 200 batches so that the progress display moves.
+    batch_size = max(1, n // 200)
+    for start in range(0, n, batch_size):
+        stop = min(n, start + batch_size)
+        batch = observer.update_many(
+            joints.t[start:stop],
+            joints.position[start:stop],
+            None if joints.velocity is None else joints.velocity[start:stop],
+            torque[start:stop],
+            restarts=[k - start for k in restarts if start <= k < stop],
+            field_mask=at_field[start:stop],
+        )
+        theta_hat[start:stop] = batch.theta
+        dtheta_hat[start:stop] = batch.dtheta
+        for row, k in enumerate((batch.field_index + start).tolist()):
+            if k in restart_at:
+                # The restart state: û = 0 and no root loads, as Observer.restart leaves it.
                 beam_rows[k] = (zeros, zeros, 0.0, 0.0, 0.0)
-        else:
-            estimate = observer.update(float(joints.t[k]), joints.position[k], velocity, torque[k])
-            theta_hat[k] = estimate.theta
-            dtheta_hat[k] = estimate.dtheta
-            if at_field[k]:
-                beam_rows[k] = (
-                    shapes @ estimate.q,
-                    shapes @ estimate.dq,
-                    float(tip_row @ estimate.q),
-                    float(estimate.root_moment),
-                    float(estimate.root_shear),
-                )
-        if progress is not None and k % stride == 0:
-            progress(float(joints.t[k] - joints.t[0]))
+                continue
+            q, dq = batch.q[row], batch.dq[row]
+            beam_rows[k] = (
+                shapes @ q,
+                shapes @ dq,
+                float(tip_row @ q),
+                float(batch.root_moment[row]),
+                float(batch.root_shear[row]),
+            )
+        if progress is not None:
+            progress(float(joints.t[stop - 1] - joints.t[0]))
     if progress is not None:
         progress(series.duration)
     rows = [beam_rows[int(k)] for k in field_index]
