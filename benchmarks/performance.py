@@ -359,6 +359,8 @@ def main() -> None:
     plant = plant_figures(plant_s)
     out['plant'] = plant
     with tempfile.TemporaryDirectory() as tmp:
+        # Warm-up: first calls load the compiled kernels' caches and fill the code paths.
+        loop_rtf(0.2, Path(tmp) / 'bag_warm_up')
         loop_bag, loop_e = loop_rtf(loop_s, Path(tmp) / 'bag')
         loop_bare, _ = loop_rtf(loop_s, None)
         loop_pd, _ = loop_rtf(loop_s, Path(tmp) / 'bag_pd', (PD_G,))
