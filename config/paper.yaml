@@ -55,8 +55,8 @@
       timeout: 0.05
       damping:
         modes: 1
-        position_gains: [-4664.039, 80.55, 39.418]
-        velocity_gains: [26.354, -30.419, 3.391]
+        position_gains: [-4735.132, 86.226, 40.579]
+        velocity_gains: [20.047, -31.236, 4.0]
         washout_hz: 0.318
     faults:
       seed: 0

@@ -59,7 +59,7 @@ def continued_error(run: Run, total: float = 10.0) -> np.ndarray:
 
 
 def test_tip_settles_at_least_twice_as_fast(runs: tuple[Run, Run]) -> None:
-    # Measured: |u(t,l)| < 1 mm from 0.478 s (PD + G) and from 0.220 s (damping): −54 %.
+    # Measured: |u(t,l)| < 1 mm from 0.478 s (PD + G) and from 0.214 s (damping): −55 %.
     pd, damped = runs
     assert pd.summary.tip_settle_time_s == pytest.approx(0.478, abs=0.01)
     assert damped.summary.tip_settle_time_s <= 0.5 * pd.summary.tip_settle_time_s

@@ -294,10 +294,10 @@ _SPECS: tuple[ParameterSpec, ...] = (
     # a live update of one list at a time could not keep.
     _P('controller.damping.modes', 1, 'int', 'damping variant: number M of beam modes fed '
        'back (1 … beam.modes)', '', 'M', min=1, read_only=True),
-    _P('controller.damping.position_gains', (-4664.039, 80.55, 39.418), 'float_list',
+    _P('controller.damping.position_gains', (-4735.132, 86.226, 40.579), 'float_list',
        'damping variant: gains on the modal coordinates q̂1 … q̂M, 3 per mode (joints 1-3 '
        'of mode 1, then mode 2, …)', 'N m/m', 'K_b,q', read_only=True),
-    _P('controller.damping.velocity_gains', (26.354, -30.419, 3.391), 'float_list',
+    _P('controller.damping.velocity_gains', (20.047, -31.236, 4.0), 'float_list',
        'damping variant: gains on the modal rates dq̂1/dt … dq̂M/dt, 3 per mode (as the '
        'position gains)', 'N m s/m', 'K_b,v', read_only=True),
     _P('controller.damping.washout_hz', 0.318, 'float', 'damping variant: corner frequency '
