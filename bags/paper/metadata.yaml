@@ -20,14 +20,14 @@ rosbag2_bagfile_information:
       20.0, 12.0]\n      k2: [45.0, 20.0, 9.0]\n      k3: [10.0, 10.0, 10.0]\n   \
       \   k3_form: norm\n      k3_filter_hz: 2.0\n      torque_limits: [200.0, 200.0,
       200.0]\n      gravity: paper\n      variant: paper\n      timeout: 0.05\n  \
-      \    damping:\n        position_gains: [-817.43, 477.417, -154.272]\n      \
-      \  velocity_gains: [56.961, 17.697, 7.503]\n    faults:\n      seed: 0\n   \
-      \   position_noise_std: [0.0, 0.0, 0.0]\n      velocity_noise_std: [0.0, 0.0,
-      0.0]\n      encoder_counts_per_rev: 0\n      velocity_from_difference: false\n\
-      \      measurement_delay_periods: 0\n      drop_probability: 0.0\n      drop_burst_length:
-      1\n      torque_delay_periods: 0\n      actuator_torque_limits: [0.0, 0.0, 0.0]\n\
-      \    input:\n      gap_periods: 20\n      warn_interval: 1.0\n    joints: [joint1,
-      joint2, joint3]\n"
+      \    damping:\n        modes: 1\n        position_gains: [-4735.132, 86.226,
+      40.579]\n        velocity_gains: [20.047, -31.236, 4.0]\n        washout_hz:
+      0.318\n    faults:\n      seed: 0\n      position_noise_std: [0.0, 0.0, 0.0]\n\
+      \      velocity_noise_std: [0.0, 0.0, 0.0]\n      encoder_counts_per_rev: 0\n\
+      \      velocity_from_difference: false\n      measurement_delay_periods: 0\n\
+      \      drop_probability: 0.0\n      drop_burst_length: 1\n      torque_delay_periods:
+      0\n      actuator_torque_limits: [0.0, 0.0, 0.0]\n    input:\n      gap_periods:
+      20\n      warn_interval: 1.0\n    joints: [joint1, joint2, joint3]\n"
   duration:
     nanoseconds: 10000000000
   files:
