@@ -23,9 +23,13 @@ against ``ArmBeamModel.rhs``, ``energy`` and ``root_loads`` in
 (``cache=True``: once per machine, ≈ 13 s wall / 4-7 s CPU on the loaded team machine; later
 processes load the cache in ≈ 0.3-2 s including ``import numba``).
 
-`_rhs_scalar(x, τ, c, μ, μ1, p, h, K, damping, beam_weight, out)` keeps its signature for
-other compiled modules (the observer's); ``out`` must not alias x (the joint right-hand side
-is kept in its q̈ slots).
+The scalar model terms of both compiled kernels live here, once (`model_terms`, inlined into
+each caller): the trigonometric set-up, α̃(θ) and β(θ), α̃̇, C(θ, θ̇) of Appendix A (corrected),
+W(θ)θ̇, G(θ), the joint rows of the right-hand side and the beam weight on them, the links'
+mass matrix, the adjugate of the 3×3 Schur complement and its solve, and the force summation
+at the root. `flexbeam_sim.model.compiled_observer` imports them from this module.
+`_rhs_scalar(x, τ, c, μ, μ1, p, h, K, damping, beam_weight, out)`: ``out`` must not alias x
+(the joint right-hand side is kept in its q̈ slots).
 """
 
 from __future__ import annotations
@@ -48,99 +52,106 @@ _SCALARS = ('L1', 'L2', 'L3', 'L2g', 'L3g', 'm2', 'm3', 'rho', 'l', 'g', 'm0', '
             'm_q', '_pp', '_ph', '_hh', '_S_rigid')
 
 
-def _rhs_scalar(x: Any, tau: Any, c: Any, mu: Any, mu1: Any, p: Any, h: Any, k: Any,
-                damping: Any, beam_weight: bool, out: Any) -> None:
-    # Same terms, same order as ArmBeamModel._rhs_terms / accelerations (gv is None path).
-    l1, l2, l3, l2g, l3g, m2, m3, rho, ell, g, m0, s1, jj, mq, pp, ph, hh, s_rigid = (
-        c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[9], c[10], c[11], c[12],
-        c[13], c[14], c[15], c[16], c[17])
-    nm = p.shape[0]
-    nd = 3 + nm
-    t1, t2, t3 = x[0], x[1], x[2]
-    d1, d2, d3 = x[nd], x[nd + 1], x[nd + 2]
-    # Six sin/cos calls, the sums by the addition theorems: the calls are a fifth of the cost.
+# Model terms shared by the compiled kernels (this module's and the observer's,
+# `flexbeam_sim.model.compiled_observer`), in the operation order of ArmBeamModel: each is
+# written once here and compiled inline into its callers (`_helpers`), so the callers' numbers
+# are those of the scalar code they replace, bit for bit.
+
+def _trig_scalar(t1: Any, t2: Any, t3: Any) -> tuple[float, ...]:
+    # sin/cos of θ1, θ2, θ3 and of θ2+θ3, θ1+θ2, φ = θ1+θ2+θ3: six calls, the sums by the
+    # addition theorems (the calls are a fifth of the cost of the right-hand side).
     s1_, pc1 = np.sin(t1), np.cos(t1)
     s2, s3 = np.sin(t2), np.sin(t3)
     c2, c3 = np.cos(t2), np.cos(t3)
     s23, c23 = s2 * c3 + c2 * s3, c2 * c3 - s2 * s3
     s12, pc2 = s1_ * c2 + pc1 * s2, pc1 * c2 - s1_ * s2
     sphi, pc3 = s12 * c3 + pc2 * s3, pc2 * c3 - s12 * s3
-    # α̃, β
+    return s1_, pc1, s2, c2, s3, c3, s23, c23, s12, pc2, sphi, pc3
+
+
+def _alpha_scalar(l1: Any, l2: Any, l3: Any, s3: Any, c3: Any, s23: Any,
+                  c23: Any) -> tuple[float, ...]:
+    # α̃(θ) (components 1-3) and β(θ) (components 1-2; the third is 0) [m].
     a3 = l3
     a2 = l2 * c3 + a3
     a1 = l1 * c23 + a2
     b2 = l2 * s3
     b1 = l1 * s23 + b2
-    # dα̃/dt · θ̇
-    ad2 = -l2 * s3 * d3
-    ad1 = -l1 * s23 * (d2 + d3) + ad2
-    ald_v = ad1 * d1 + ad2 * d2
-    pdq = 0.0
-    for j in range(nm):
-        pdq += p[j] * x[nd + 3 + j]
-    # C(θ, θ̇) θ̇
-    wsum = d1 + d2 + d3
+    return a1, a2, a3, b1, b2
+
+
+def _alpha_dot_scalar(l1: Any, l2: Any, s3: Any, s23: Any, w2: Any,
+                      w3: Any) -> tuple[float, float]:
+    # dα̃/dt at θ with the rates w (components 1-2; the third is 0) [m/s].
+    ad2 = -l2 * s3 * w3
+    ad1 = -l1 * s23 * (w2 + w3) + ad2
+    return ad1, ad2
+
+
+def _coriolis_scalar(c: Any, s2: Any, s3: Any, c3: Any, s23: Any, c23: Any, e1: Any, e2: Any,
+                     e3: Any) -> tuple[float, ...]:
+    # C(θ, θ̇) of Appendix A, corrected (ArmBeamModel._C_s), at the rates e: C11 … C32 (C33
+    # is 0).
+    l1, l2, l2g, l3g, m2, m3, rho, ell, s_rigid = (c[0], c[1], c[3], c[4], c[5], c[6], c[7],
+                                                   c[8], c[17])
+    wsum = e1 + e2 + e3
     kk = m2 * l2g + m3 * l2
     sp = rho * s_rigid
     rl = rho * ell
-    lever = l1 * (d2 + d3) * c23 + l2 * d3 * c3
-    c11 = (-kk * l1 * d2 * s2 - m3 * l1 * l3g * s23 * (d2 + d3) - m3 * l2 * l3g * d3 * s3
+    lever = l1 * (e2 + e3) * c23 + l2 * e3 * c3
+    c11 = (-kk * l1 * e2 * s2 - m3 * l1 * l3g * s23 * (e2 + e3) - m3 * l2 * l3g * e3 * s3
            + rl * (l1 * s23 + l2 * s3) * lever)
-    c12 = (-kk * (d1 + d2) * l1 * s2 - m3 * wsum * l1 * l3g * s23 - m3 * l2 * l3g * d3 * s3
-           - sp * wsum * l1 * s23 + rl * l2 * s3 * lever - rl * l2 * (d1 + d2) * c3 * l1 * s23
-           + rl * l1 * l2 * d1 * c23 * s3)
+    c12 = (-kk * (e1 + e2) * l1 * s2 - m3 * wsum * l1 * l3g * s23 - m3 * l2 * l3g * e3 * s3
+           - sp * wsum * l1 * s23 + rl * l2 * s3 * lever - rl * l2 * (e1 + e2) * c3 * l1 * s23
+           + rl * l1 * l2 * e1 * c23 * s3)
     c13 = -m3 * l1 * l3g * wsum * s23 - m3 * l2 * l3g * wsum * s3 - sp * wsum * (l1 * s23
                                                                                 + l2 * s3)
-    c21 = (kk * l1 * d1 * s2 + m3 * l1 * l3g * d1 * s23 - m3 * l2 * l3g * d3 * s3
-           + sp * wsum * l1 * s23 + rl * l2 * c3 * (l1 * wsum * s23 + l2 * d3 * s3)
-           - rl * l1 * l2 * d1 * c23 * s3)
-    c22 = -(m3 * l3g - rl * l2 * c3) * l2 * d3 * s3
+    c21 = (kk * l1 * e1 * s2 + m3 * l1 * l3g * e1 * s23 - m3 * l2 * l3g * e3 * s3
+           + sp * wsum * l1 * s23 + rl * l2 * c3 * (l1 * wsum * s23 + l2 * e3 * s3)
+           - rl * l1 * l2 * e1 * c23 * s3)
+    c22 = -(m3 * l3g - rl * l2 * c3) * l2 * e3 * s3
     c23_ = -m3 * l2 * l3g * wsum * s3 - sp * wsum * l2 * s3
-    c31 = m3 * l1 * l3g * d1 * s23 + m3 * (d1 + d2) * l2 * l3g * s3 + sp * wsum * (l1 * s23
+    c31 = m3 * l1 * l3g * e1 * s23 + m3 * (e1 + e2) * l2 * l3g * s3 + sp * wsum * (l1 * s23
                                                                                   + l2 * s3)
-    c32 = m3 * l2 * l3g * (d1 + d2) * s3 + sp * wsum * l2 * s3
-    c33 = 0.0 * c11
-    # W(θ) θ̇
+    c32 = m3 * l2 * l3g * (e1 + e2) * s3 + sp * wsum * l2 * s3
+    return c11, c12, c13, c21, c22, c23_, c31, c32
+
+
+def _w_rate_scalar(l1: Any, l2: Any, s3: Any, s23: Any, e1: Any, e2: Any,
+                   e3: Any) -> tuple[float, float, float]:
+    # W(θ) θ̇ at the rates e [m/s].
     wa = l1 * s23
     wb = l2 * s3
-    wv1 = -wa * d2 - (wa + wb) * d3
-    wv2 = wa * d1 - wb * d3
-    wv3 = (wa + wb) * d1 + wb * d2
-    # Link gravity
+    return -wa * e2 - (wa + wb) * e3, wa * e1 - wb * e3, (wa + wb) * e1 + wb * e2
+
+
+def _gravity_scalar(g: Any, mu1: Any, pc1: Any, pc2: Any,
+                    pc3: Any) -> tuple[float, float, float]:
+    # Link gravity G(θ) [N m] from cos θ1, cos(θ1+θ2), cos φ.
     g3 = g * mu1[2] * pc3
     g2 = g * mu1[1] * pc2 + g3
     g1 = g * mu1[0] * pc1 + g2
-    rig_a, rig_1 = ald_v * m0, ald_v * s1
-    r1 = (tau[0] - g1 - (c11 * d1 + c12 * d2 + c13 * d3) - pdq * wv1 - (rig_a * a1 + rig_1))
-    r2 = (tau[1] - g2 - (c21 * d1 + c22 * d2 + c23_ * d3) - pdq * wv2 - (rig_a * a2 + rig_1))
-    r3 = (tau[2] - g3 - (c31 * d1 + c32 * d2 + c33 * d3) - pdq * wv3 - (rig_a * a3 + rig_1))
-    # r_q lives in the q̈ slots of ``out`` (no allocation per call; ``out`` must not alias x).
-    r_q = out[nd + 3:]
-    for j in range(nm):
-        r_q[j] = -ald_v * p[j] - k[j] * x[3 + j]
-        r_q[j] -= damping[j] * x[nd + 3 + j]
-    if beam_weight:
-        b3 = 0.0 * b2
-        gc, gs = g * pc3, g * sphi * m0
-        pq = 0.0
-        for j in range(nm):
-            pq += p[j] * x[3 + j]
-        axial = g * sphi * pq
-        r1 = r1 - (gc * (m0 * a1 + s1) + gs * b1) + axial
-        r2 = r2 - (gc * (m0 * a2 + s1) + gs * b2) + axial
-        r3 = r3 - (gc * (m0 * a3 + s1) + gs * b3) + axial
-        for j in range(nm):
-            r_q[j] -= (g * pc3) * p[j]
-    # Schur complement (ArmBeamModel._joint_mass_s with c_aa, c_a1, c_11 = m0 − pp, S1 − ph,
-    # J − hh) and its adjugate solve (_solve_sym3).
-    pr = 0.0
-    hr = 0.0
-    for j in range(nm):
-        pr += p[j] * r_q[j]
-        hr += h[j] * r_q[j]
-    pr /= mq
-    hr /= mq
-    c_aa, c_a1, c_11 = m0 - pp, s1 - ph, jj - hh
+    return g1, g2, g3
+
+
+def _residual_scalar(tau_i: Any, g_i: Any, ci1: Any, ci2: Any, ci3: Any, d1: Any, d2: Any,
+                     d3: Any, pdq: Any, wv_i: Any, rig_a: Any, a_i: Any, rig_1: Any) -> float:
+    # Joint row i of the right-hand side [N m]: τ_i − G_i − (C θ̇)_i − (p·q̇)(W θ̇)_i
+    # − (m0 α̃_i + S1) α̃̇·θ̇ (rig_a = m0 α̃̇·θ̇, rig_1 = S1 α̃̇·θ̇).
+    result: float = (tau_i - g_i - (ci1 * d1 + ci2 * d2 + ci3 * d3) - pdq * wv_i
+                     - (rig_a * a_i + rig_1))
+    return result
+
+
+def _weight_scalar(gc: Any, gs: Any, m0: Any, s1: Any, a_i: Any, b_i: Any) -> float:
+    # Beam weight on joint row i without its axial part [N m]: gc (m0 α̃_i + S1) + gs β_i
+    # with gc = g cos φ, gs = g m0 sin φ.
+    result: float = gc * (m0 * a_i + s1) + gs * b_i
+    return result
+
+
+def _link_mass_scalar(mu: Any, c2: Any, c3: Any, c23: Any) -> tuple[float, ...]:
+    # The links' mass matrix from μ [kg m²]: L11, L12, L13, L22, L23, L33.
     a12, a13, a23 = mu[1] * c2, mu[2] * c23, mu[4] * c3
     l33 = mu[5]
     l23 = a23 + mu[5]
@@ -148,22 +159,97 @@ def _rhs_scalar(x: Any, tau: Any, c: Any, mu: Any, mu1: Any, p: Any, h: Any, k: 
     l13 = a13 + l23
     l12 = a12 + a13 + l22
     l11 = mu[0] + 2.0 * (a12 + a13) + l22
-    b3 = 0.0 * b2
+    return l11, l12, l13, l22, l23, l33
+
+
+def _schur_adjugate_scalar(c: Any, mu: Any, c2: Any, c3: Any, c23: Any, a1: Any, a2: Any,
+                           a3: Any, b1: Any, b2: Any) -> tuple[float, ...]:
+    # Adjugate k11 k12 k13 k22 k23 k33 and 1/det of the 3×3 Schur complement M_θθ − M_θq
+    # M_θqᵀ/m_q (ArmBeamModel._joint_mass_s with m0 − p·p/m_q, S1 − p·h/m_q, J − h·h/m_q).
+    m0, s1, jj, pp, ph, hh = c[10], c[11], c[12], c[14], c[15], c[16]
+    c_aa, c_a1, c_11 = m0 - pp, s1 - ph, jj - hh
+    l11, l12, l13, l22, l23, l33 = _link_mass(mu, c2, c3, c23)
+    b3 = 0.0
     e11 = l11 + m0 * b1 * b1 + c_aa * a1 * a1 + c_a1 * (a1 + a1) + c_11
     e12 = l12 + m0 * b1 * b2 + c_aa * a1 * a2 + c_a1 * (a1 + a2) + c_11
     e13 = l13 + m0 * b1 * b3 + c_aa * a1 * a3 + c_a1 * (a1 + a3) + c_11
     e22 = l22 + m0 * b2 * b2 + c_aa * a2 * a2 + c_a1 * (a2 + a2) + c_11
     e23 = l23 + m0 * b2 * b3 + c_aa * a2 * a3 + c_a1 * (a2 + a3) + c_11
     e33 = l33 + m0 * b3 * b3 + c_aa * a3 * a3 + c_a1 * (a3 + a3) + c_11
+    k11, k12, k13 = e22 * e33 - e23 * e23, e13 * e23 - e12 * e33, e12 * e23 - e13 * e22
+    k22, k23, k33 = e11 * e33 - e13 * e13, e12 * e13 - e11 * e23, e11 * e22 - e12 * e12
+    return k11, k12, k13, k22, k23, k33, 1.0 / (e11 * k11 + e12 * k12 + e13 * k13)
+
+
+def _solve3_scalar(k11: Any, k12: Any, k13: Any, k22: Any, k23: Any, k33: Any, inv_det: Any,
+                   q1: Any, q2: Any, q3: Any) -> tuple[float, float, float]:
+    # θ̈ [rad/s²] from the Schur complement's adjugate and the reduced joint forces q [N m].
+    return ((k11 * q1 + k12 * q2 + k13 * q3) * inv_det,
+            (k12 * q1 + k22 * q2 + k23 * q3) * inv_det,
+            (k13 * q1 + k23 * q2 + k33 * q3) * inv_det)
+
+
+def _root_scalar(c: Any, al_acc: Any, w_acc: Any, ald_v: Any, pdd: Any,
+                 hdd: Any) -> tuple[float, float]:
+    # Force summation at the root without the weight (notes 4.1, 5.3): EI u'''(0) [N]
+    # = m0 α̃·θ̈ + S1 Σθ̈ + m0 α̃̇·θ̇ + p·q̈ and −EI u''(0) [N m] = S1 α̃·θ̈ + J Σθ̈ + S1 α̃̇·θ̇ + h·q̈.
+    m0, s1, jj = c[10], c[11], c[12]
+    return (m0 * al_acc + s1 * w_acc + m0 * ald_v + pdd,
+            s1 * al_acc + jj * w_acc + s1 * ald_v + hdd)
+
+
+def _rhs_scalar(x: Any, tau: Any, c: Any, mu: Any, mu1: Any, p: Any, h: Any, k: Any,
+                damping: Any, beam_weight: bool, out: Any) -> None:
+    # Same terms, same order as ArmBeamModel._rhs_terms / accelerations (gv is None path).
+    l1, l2, l3, g, m0, s1, mq = c[0], c[1], c[2], c[9], c[10], c[11], c[13]
+    nm = p.shape[0]
+    nd = 3 + nm
+    t1, t2, t3 = x[0], x[1], x[2]
+    d1, d2, d3 = x[nd], x[nd + 1], x[nd + 2]
+    _, pc1, s2, c2, s3, c3, s23, c23, _, pc2, sphi, pc3 = _trig(t1, t2, t3)
+    a1, a2, a3, b1, b2 = _alpha(l1, l2, l3, s3, c3, s23, c23)
+    ad1, ad2 = _alpha_dot(l1, l2, s3, s23, d2, d3)
+    ald_v = ad1 * d1 + ad2 * d2
+    pdq = 0.0
+    for j in range(nm):
+        pdq += p[j] * x[nd + 3 + j]
+    c11, c12, c13, c21, c22, c23_, c31, c32 = _coriolis(c, s2, s3, c3, s23, c23, d1, d2, d3)
+    wv1, wv2, wv3 = _w_rate(l1, l2, s3, s23, d1, d2, d3)
+    g1, g2, g3 = _gravity(g, mu1, pc1, pc2, pc3)
+    rig_a, rig_1 = ald_v * m0, ald_v * s1
+    r1 = _residual(tau[0], g1, c11, c12, c13, d1, d2, d3, pdq, wv1, rig_a, a1, rig_1)
+    r2 = _residual(tau[1], g2, c21, c22, c23_, d1, d2, d3, pdq, wv2, rig_a, a2, rig_1)
+    r3 = _residual(tau[2], g3, c31, c32, 0.0, d1, d2, d3, pdq, wv3, rig_a, a3, rig_1)
+    # r_q lives in the q̈ slots of ``out`` (no allocation per call; ``out`` must not alias x).
+    r_q = out[nd + 3:]
+    for j in range(nm):
+        r_q[j] = -ald_v * p[j] - k[j] * x[3 + j]
+        r_q[j] -= damping[j] * x[nd + 3 + j]
+    if beam_weight:
+        gc, gs = g * pc3, g * sphi * m0
+        pq = 0.0
+        for j in range(nm):
+            pq += p[j] * x[3 + j]
+        axial = g * sphi * pq
+        r1 = r1 - _weight(gc, gs, m0, s1, a1, b1) + axial
+        r2 = r2 - _weight(gc, gs, m0, s1, a2, b2) + axial
+        r3 = r3 - _weight(gc, gs, m0, s1, a3, 0.0) + axial
+        for j in range(nm):
+            r_q[j] -= (g * pc3) * p[j]
+    # Schur complement (ArmBeamModel._joint_mass_s) and its adjugate solve (_solve_sym3).
+    pr = 0.0
+    hr = 0.0
+    for j in range(nm):
+        pr += p[j] * r_q[j]
+        hr += h[j] * r_q[j]
+    pr /= mq
+    hr /= mq
+    k11, k12, k13, k22, k23, k33, inv_det = _schur_adjugate(c, mu, c2, c3, c23, a1, a2, a3,
+                                                            b1, b2)
     q1 = r1 - (a1 * pr + hr)
     q2 = r2 - (a2 * pr + hr)
     q3 = r3 - (a3 * pr + hr)
-    k11, k12, k13 = e22 * e33 - e23 * e23, e13 * e23 - e12 * e33, e12 * e23 - e13 * e22
-    k22, k23, k33 = e11 * e33 - e13 * e13, e12 * e13 - e11 * e23, e11 * e22 - e12 * e12
-    inv_det = 1.0 / (e11 * k11 + e12 * k12 + e13 * k13)
-    dd1 = (k11 * q1 + k12 * q2 + k13 * q3) * inv_det
-    dd2 = (k12 * q1 + k22 * q2 + k23 * q3) * inv_det
-    dd3 = (k13 * q1 + k23 * q2 + k33 * q3) * inv_det
+    dd1, dd2, dd3 = _solve3(k11, k12, k13, k22, k23, k33, inv_det, q1, q2, q3)
     for i in range(nd):
         out[i] = x[nd + i]
     out[nd], out[nd + 1], out[nd + 2] = dd1, dd2, dd3
@@ -183,24 +269,9 @@ def _energy_scalar(x: Any, c: Any, mu: Any, mu1: Any, p: Any, h: Any, k: Any,
     nd = 3 + nm
     t1, t2, t3 = x[0], x[1], x[2]
     d1, d2, d3 = x[nd], x[nd + 1], x[nd + 2]
-    s1_, pc1 = np.sin(t1), np.cos(t1)
-    s2, s3 = np.sin(t2), np.sin(t3)
-    c2, c3 = np.cos(t2), np.cos(t3)
-    s23, c23 = s2 * c3 + c2 * s3, c2 * c3 - s2 * s3
-    s12, pc2 = s1_ * c2 + pc1 * s2, pc1 * c2 - s1_ * s2
-    sphi, pc3 = s12 * c3 + pc2 * s3, pc2 * c3 - s12 * s3
-    a3 = l3
-    a2 = l2 * c3 + a3
-    a1 = l1 * c23 + a2
-    b2 = l2 * s3
-    b1 = l1 * s23 + b2
-    a12, a13, a23 = mu[1] * c2, mu[2] * c23, mu[4] * c3
-    l33 = mu[5]
-    l23 = a23 + mu[5]
-    l22 = mu[3] + 2.0 * a23 + mu[5]
-    l13 = a13 + l23
-    l12 = a12 + a13 + l22
-    l11 = mu[0] + 2.0 * (a12 + a13) + l22
+    s1_, _, _, c2, s3, c3, s23, c23, s12, _, sphi, pc3 = _trig(t1, t2, t3)
+    a1, a2, a3, b1, b2 = _alpha(l1, l2, l3, s3, c3, s23, c23)
+    l11, l12, l13, l22, l23, l33 = _link_mass(mu, c2, c3, c23)
     links = (l11 * d1 * d1 + l22 * d2 * d2 + l33 * d3 * d3
              + 2.0 * (l12 * d1 * d2 + l13 * d1 * d3 + l23 * d2 * d3))
     a = a1 * d1 + a2 * d2 + a3 * d3
@@ -234,18 +305,15 @@ def _root_loads_scalar(x: Any, tau: Any, c: Any, mu: Any, mu1: Any, p: Any, h: A
     # EI u'''(0) = m0 α̃·θ̈ + S1 Σθ̈ + m0 α̃̇·θ̇ + p·q̈ [+ m0 g cos φ], and
     # −EI u''(0) = S1 α̃·θ̈ + J Σθ̈ + S1 α̃̇·θ̇ + h·q̈ [+ S1 g cos φ].
     _rhs(x, tau, c, mu, mu1, p, h, k, damping, beam_weight, acc)
-    l1, l2, l3, g, m0, s1, jj = c[0], c[1], c[2], c[9], c[10], c[11], c[12]
+    l1, l2, l3, g, m0, s1 = c[0], c[1], c[2], c[9], c[10], c[11]
     nm = p.shape[0]
     nd = 3 + nm
     t2, t3 = x[1], x[2]
     d1, d2, d3 = x[nd], x[nd + 1], x[nd + 2]
     s3, c3 = np.sin(t3), np.cos(t3)
     s23, c23 = np.sin(t2 + t3), np.cos(t2 + t3)
-    a3 = l3
-    a2 = l2 * c3 + a3
-    a1 = l1 * c23 + a2
-    ad2 = -l2 * s3 * d3
-    ad1 = -l1 * s23 * (d2 + d3) + ad2
+    a1, a2, a3, _, _ = _alpha(l1, l2, l3, s3, c3, s23, c23)
+    ad1, ad2 = _alpha_dot(l1, l2, s3, s23, d2, d3)
     ald_v = ad1 * d1 + ad2 * d2
     dd1, dd2, dd3 = acc[nd], acc[nd + 1], acc[nd + 2]
     al_acc = a1 * dd1 + a2 * dd2 + a3 * dd3
@@ -255,8 +323,7 @@ def _root_loads_scalar(x: Any, tau: Any, c: Any, mu: Any, mu1: Any, p: Any, h: A
     for j in range(nm):
         pdd += p[j] * acc[nd + 3 + j]
         hdd += h[j] * acc[nd + 3 + j]
-    shear = m0 * al_acc + s1 * w_acc + m0 * ald_v + pdd
-    moment = s1 * al_acc + jj * w_acc + s1 * ald_v + hdd
+    shear, moment = _root(c, al_acc, w_acc, ald_v, pdd, hdd)
     if beam_weight:
         cphi = np.cos(x[0] + t2 + t3)
         shear += m0 * g * cphi
@@ -344,6 +411,34 @@ def available() -> bool:
     return True
 
 
+# The shared model terms, compiled inline into their callers: name in `model_terms`, function.
+_TERMS = {'trig': _trig_scalar, 'alpha': _alpha_scalar, 'alpha_dot': _alpha_dot_scalar,
+          'coriolis': _coriolis_scalar, 'w_rate': _w_rate_scalar, 'gravity': _gravity_scalar,
+          'residual': _residual_scalar, 'weight': _weight_scalar,
+          'link_mass': _link_mass_scalar, 'schur_adjugate': _schur_adjugate_scalar,
+          'solve3': _solve3_scalar, 'root': _root_scalar}
+_COMPILED_TERMS: dict[str, Any] = {}
+
+
+def model_terms() -> dict[str, Any]:
+    """
+    Return the compiled shared model terms by name (the keys of ``_TERMS``); needs numba.
+
+    ``inline='always'``: numba inlines them into each compiled caller (this module's kernel
+    and `flexbeam_sim.model.compiled_observer`'s), which keeps its own error model and its
+    numbers. numba's cache of a caller in another file does not see edits of these terms:
+    after changing one, touch that file (or clear its ``__pycache__``) to recompile it.
+    """
+    if not _COMPILED_TERMS:
+        from numba import njit
+
+        # Bound to this module's names before any caller (or term calling a term) compiles.
+        for name, function in _TERMS.items():
+            _COMPILED_TERMS[name] = njit(inline='always', cache=True)(function)
+            globals()[f'_{name}'] = _COMPILED_TERMS[name]
+    return _COMPILED_TERMS
+
+
 _COMPILED: dict[str, Any] = {}
 
 # Explicit signatures: compiled (or loaded from the cache) once, and called through their
@@ -360,6 +455,7 @@ def _compiled() -> dict[str, Any]:
     if not _COMPILED:
         from numba import njit
 
+        model_terms()
         # numpy's error model: a division by zero gives inf/NaN (reported as a blow-up by
         # the finiteness check) instead of a Python exception, and the divisions lose their
         # zero tests: the right-hand side is ≈ 25 % faster, bit for bit the same numbers.
@@ -383,6 +479,18 @@ _rhs = _rhs_scalar
 _energy = _energy_scalar
 _unpack = _unpack_consts
 _root_loads = _root_loads_scalar
+_trig = _trig_scalar
+_alpha = _alpha_scalar
+_alpha_dot = _alpha_dot_scalar
+_coriolis = _coriolis_scalar
+_w_rate = _w_rate_scalar
+_gravity = _gravity_scalar
+_residual = _residual_scalar
+_weight = _weight_scalar
+_link_mass = _link_mass_scalar
+_schur_adjugate = _schur_adjugate_scalar
+_solve3 = _solve3_scalar
+_root = _root_scalar
 
 
 def _constants(model: ArmBeamModel) -> tuple[FloatArray, ...]:

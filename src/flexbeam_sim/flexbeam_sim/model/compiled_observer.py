@@ -11,7 +11,8 @@ model terms in compiled scalar code and the same exponential to round-off:
 * the frozen right-hand side r and its coefficients (the terms of
   ``ArmBeamModel._rhs_terms`` / ``force_jacobian`` with θ_c ≠ θ̂: C(θ_c, θ̇_c), W(θ_c)θ̇_c,
   α̃̇(θ_c, θ̇_c), G(θ_c), the beam weight and modal damping when switched on), and M_full⁻¹
-  applied by the 3×3 Schur complement of M_qq = m_q I (as ``accelerations``);
+  applied by the 3×3 Schur complement of M_qq = m_q I (as ``accelerations``); the scalar
+  model terms are the plant kernel's (`flexbeam_sim.model.compiled.model_terms`, inlined);
 * exp(B) e with B = [[hJ, hg], [0, 0]] by its truncated Taylor series on s sub-intervals
   (Al-Mohy & Higham's action of the matrix exponential [2]) after an exact power-of-two
   diagonal balancing of B (Parlett-Reinsch, once per observer at θd, plus a power of two on
@@ -43,7 +44,17 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from flexbeam_sim.model.compiled import available
+from flexbeam_sim.model.compiled import _alpha_dot_scalar as _alpha_dot
+from flexbeam_sim.model.compiled import _alpha_scalar as _alpha
+from flexbeam_sim.model.compiled import _coriolis_scalar as _coriolis
+from flexbeam_sim.model.compiled import _gravity_scalar as _gravity
+from flexbeam_sim.model.compiled import _residual_scalar as _residual
+from flexbeam_sim.model.compiled import _root_scalar as _root
+from flexbeam_sim.model.compiled import _schur_adjugate_scalar as _schur_adjugate
+from flexbeam_sim.model.compiled import _solve3_scalar as _solve3
+from flexbeam_sim.model.compiled import _w_rate_scalar as _w_rate
+from flexbeam_sim.model.compiled import _weight_scalar as _weight
+from flexbeam_sim.model.compiled import available, model_terms
 
 if TYPE_CHECKING:
     from flexbeam_sim.model.arm_beam import ArmBeamModel
@@ -88,9 +99,7 @@ def _frozen_terms(pack: Any, nm: int, x: Any, tc: Any, dc: Any, tau: Any, work: 
     # Coefficients of the observer's frozen system at θ_c = tc, θ̇_c = dc and its right-hand
     # side r at x̂ (ArmBeamModel._rhs_terms with joint_force = s(kd(θ̂̇ − θ̇_c) + kp(θ̂ − θ_c))).
     # work[0:64]: scalars (see the index comments), work[64 + j]: r_q, work[64 + nm + j]: p.
-    l1, l2, l3, l2g, m2, m3, rho, ell, g = (pack[0], pack[1], pack[2], pack[3], pack[5],
-                                            pack[6], pack[7], pack[8], pack[9])
-    l3g, m0, s1, s_rigid = pack[4], pack[10], pack[11], pack[17]
+    l1, l2, l3, g, m0, s1 = pack[0], pack[1], pack[2], pack[9], pack[10], pack[11]
     sign, beam_weight = pack[19], pack[20] > 0.5
     mu1 = pack[28:31]
     kp, kd = pack[31:34], pack[34:37]
@@ -105,46 +114,12 @@ def _frozen_terms(pack: Any, nm: int, x: Any, tc: Any, dc: Any, tau: Any, work: 
     sphi = math.sin(tc[0] + t2 + t3)
     e1, e2, e3 = dc[0], dc[1], dc[2]
     d1, d2, d3 = x[nd], x[nd + 1], x[nd + 2]
-    # α̃(θ_c), β(θ_c)
-    a3 = l3
-    a2 = l2 * c3 + a3
-    a1 = l1 * c23 + a2
-    b2 = l2 * s3
-    b1 = l1 * s23 + b2
-    # α̃̇(θ_c, θ̇_c) (third component 0)
-    ad2 = -l2 * s3 * e3
-    ad1 = -l1 * s23 * (e2 + e3) + ad2
-    # C(θ_c, θ̇_c) of Appendix A, corrected (ArmBeamModel._C_s)
-    wsum = e1 + e2 + e3
-    kk = m2 * l2g + m3 * l2
-    sp = rho * s_rigid
-    rl = rho * ell
-    lever = l1 * (e2 + e3) * c23 + l2 * e3 * c3
-    c11 = (-kk * l1 * e2 * s2 - m3 * l1 * l3g * s23 * (e2 + e3) - m3 * l2 * l3g * e3 * s3
-           + rl * (l1 * s23 + l2 * s3) * lever)
-    c12 = (-kk * (e1 + e2) * l1 * s2 - m3 * wsum * l1 * l3g * s23 - m3 * l2 * l3g * e3 * s3
-           - sp * wsum * l1 * s23 + rl * l2 * s3 * lever - rl * l2 * (e1 + e2) * c3 * l1 * s23
-           + rl * l1 * l2 * e1 * c23 * s3)
-    c13 = -m3 * l1 * l3g * wsum * s23 - m3 * l2 * l3g * wsum * s3 - sp * wsum * (l1 * s23
-                                                                                + l2 * s3)
-    c21 = (kk * l1 * e1 * s2 + m3 * l1 * l3g * e1 * s23 - m3 * l2 * l3g * e3 * s3
-           + sp * wsum * l1 * s23 + rl * l2 * c3 * (l1 * wsum * s23 + l2 * e3 * s3)
-           - rl * l1 * l2 * e1 * c23 * s3)
-    c22 = -(m3 * l3g - rl * l2 * c3) * l2 * e3 * s3
-    c23_ = -m3 * l2 * l3g * wsum * s3 - sp * wsum * l2 * s3
-    c31 = m3 * l1 * l3g * e1 * s23 + m3 * (e1 + e2) * l2 * l3g * s3 + sp * wsum * (l1 * s23
-                                                                                  + l2 * s3)
-    c32 = m3 * l2 * l3g * (e1 + e2) * s3 + sp * wsum * l2 * s3
-    # W(θ_c) θ̇_c
-    wa = l1 * s23
-    wb = l2 * s3
-    wv1 = -wa * e2 - (wa + wb) * e3
-    wv2 = wa * e1 - wb * e3
-    wv3 = (wa + wb) * e1 + wb * e2
-    # Link gravity G(θ_c)
-    g3 = g * mu1[2] * pc3
-    g2 = g * mu1[1] * pc2 + g3
-    g1 = g * mu1[0] * pc1 + g2
+    # α̃(θ_c), β(θ_c), α̃̇(θ_c, θ̇_c), C(θ_c, θ̇_c), W(θ_c) θ̇_c, G(θ_c): `flexbeam_sim.model.compiled`.
+    a1, a2, a3, b1, b2 = _alpha(l1, l2, l3, s3, c3, s23, c23)
+    ad1, ad2 = _alpha_dot(l1, l2, s3, s23, e2, e3)
+    c11, c12, c13, c21, c22, c23_, c31, c32 = _coriolis(pack, s2, s3, c3, s23, c23, e1, e2, e3)
+    wv1, wv2, wv3 = _w_rate(l1, l2, s3, s23, e1, e2, e3)
+    g1, g2, g3 = _gravity(g, mu1, pc1, pc2, pc3)
     ald_v = ad1 * d1 + ad2 * d2
     pdq = 0.0
     pq = 0.0
@@ -152,9 +127,9 @@ def _frozen_terms(pack: Any, nm: int, x: Any, tc: Any, dc: Any, tau: Any, work: 
         pdq += p[j] * x[nd + 3 + j]
         pq += p[j] * x[3 + j]
     rig_a, rig_1 = ald_v * m0, ald_v * s1
-    r1 = tau[0] - g1 - (c11 * d1 + c12 * d2 + c13 * d3) - pdq * wv1 - (rig_a * a1 + rig_1)
-    r2 = tau[1] - g2 - (c21 * d1 + c22 * d2 + c23_ * d3) - pdq * wv2 - (rig_a * a2 + rig_1)
-    r3 = tau[2] - g3 - (c31 * d1 + c32 * d2 + 0.0 * d3) - pdq * wv3 - (rig_a * a3 + rig_1)
+    r1 = _residual(tau[0], g1, c11, c12, c13, d1, d2, d3, pdq, wv1, rig_a, a1, rig_1)
+    r2 = _residual(tau[1], g2, c21, c22, c23_, d1, d2, d3, pdq, wv2, rig_a, a2, rig_1)
+    r3 = _residual(tau[2], g3, c31, c32, 0.0, d1, d2, d3, pdq, wv3, rig_a, a3, rig_1)
     for j in range(nm):
         work[64 + j] = -ald_v * p[j] - k[j] * x[3 + j] - damping[j] * x[nd + 3 + j]
     axial_coef = 0.0
@@ -162,9 +137,9 @@ def _frozen_terms(pack: Any, nm: int, x: Any, tc: Any, dc: Any, tau: Any, work: 
         gc, gs = g * pc3, g * sphi * m0
         axial_coef = g * sphi
         axial = axial_coef * pq
-        r1 = r1 - (gc * (m0 * a1 + s1) + gs * b1) + axial
-        r2 = r2 - (gc * (m0 * a2 + s1) + gs * b2) + axial
-        r3 = r3 - (gc * (m0 * a3 + s1) + 0.0) + axial
+        r1 = r1 - _weight(gc, gs, m0, s1, a1, b1) + axial
+        r2 = r2 - _weight(gc, gs, m0, s1, a2, b2) + axial
+        r3 = r3 - _weight(gc, gs, m0, s1, a3, 0.0) + axial
         for j in range(nm):
             work[64 + j] -= (g * pc3) * p[j]
     # Injection of eq. 23 with the corrected (or printed) sign, on the joint rows.
@@ -190,31 +165,12 @@ def _schur_inverse(pack: Any, work: Any) -> None:
     # Adjugate of the 3×3 Schur complement M_θθ − M_θq M_θqᵀ/m_q (ArmBeamModel._joint_mass_s
     # with m0 − p·p/m_q, S1 − p·h/m_q, J − h·h/m_q) into work[30:37]: k11 k12 k13 k22 k23 k33,
     # 1/det.
-    m0, s1, jj = pack[10], pack[11], pack[12]
-    pp, ph, hh = pack[14], pack[15], pack[16]
-    mu = pack[22:28]
-    a1, a2, a3, b1, b2 = work[0], work[1], work[2], work[3], work[4]
-    c2, c3, c23 = work[22], work[23], work[24]
-    c_aa, c_a1, c_11 = m0 - pp, s1 - ph, jj - hh
-    x12, x13, x23 = mu[1] * c2, mu[2] * c23, mu[4] * c3
-    l33 = mu[5]
-    l23 = x23 + mu[5]
-    l22 = mu[3] + 2.0 * x23 + mu[5]
-    l13 = x13 + l23
-    l12 = x12 + x13 + l22
-    l11 = mu[0] + 2.0 * (x12 + x13) + l22
-    b3 = 0.0
-    e11 = l11 + m0 * b1 * b1 + c_aa * a1 * a1 + c_a1 * (a1 + a1) + c_11
-    e12 = l12 + m0 * b1 * b2 + c_aa * a1 * a2 + c_a1 * (a1 + a2) + c_11
-    e13 = l13 + m0 * b1 * b3 + c_aa * a1 * a3 + c_a1 * (a1 + a3) + c_11
-    e22 = l22 + m0 * b2 * b2 + c_aa * a2 * a2 + c_a1 * (a2 + a2) + c_11
-    e23 = l23 + m0 * b2 * b3 + c_aa * a2 * a3 + c_a1 * (a2 + a3) + c_11
-    e33 = l33 + m0 * b3 * b3 + c_aa * a3 * a3 + c_a1 * (a3 + a3) + c_11
-    k11, k12, k13 = e22 * e33 - e23 * e23, e13 * e23 - e12 * e33, e12 * e23 - e13 * e22
-    k22, k23, k33 = e11 * e33 - e13 * e13, e12 * e13 - e11 * e23, e11 * e22 - e12 * e12
+    k11, k12, k13, k22, k23, k33, inv_det = _schur_adjugate(
+        pack, pack[22:28], work[22], work[23], work[24], work[0], work[1], work[2], work[3],
+        work[4])
     work[30], work[31], work[32] = k11, k12, k13
     work[33], work[34], work[35] = k22, k23, k33
-    work[36] = 1.0 / (e11 * k11 + e12 * k12 + e13 * k13)
+    work[36] = inv_det
 
 
 def _mass_solve(pack: Any, nm: int, work: Any, f1: float, f2: float, f3: float, fq: Any,
@@ -237,9 +193,7 @@ def _mass_solve(pack: Any, nm: int, work: Any, f1: float, f2: float, f3: float, 
     q3 = f3 - (a3 * pr + hr)
     k11, k12, k13, k22, k23, k33, inv_det = (work[30], work[31], work[32], work[33], work[34],
                                              work[35], work[36])
-    dd1 = (k11 * q1 + k12 * q2 + k13 * q3) * inv_det
-    dd2 = (k12 * q1 + k22 * q2 + k23 * q3) * inv_det
-    dd3 = (k13 * q1 + k23 * q2 + k33 * q3) * inv_det
+    dd1, dd2, dd3 = _solve3(k11, k12, k13, k22, k23, k33, inv_det, q1, q2, q3)
     out[offset] = dd1
     out[offset + stride] = dd2
     out[offset + 2 * stride] = dd3
@@ -558,7 +512,7 @@ def _estimate_terms(pack: Any, nm: int, x: Any, tc: Any, dc: Any, tau: Any, work
     # α̃̇(θ_c, θ̂̇)·θ̂̇ (ArmBeamModel.root_loads of x̂ with θ̂ replaced by θ_c), and F̂ (A16-A18).
     nd = 3 + nm
     l1, l2 = pack[0], pack[1]
-    g, m0, s1, jj, ei = pack[9], pack[10], pack[11], pack[12], pack[18]
+    g, m0, s1, ei = pack[9], pack[10], pack[11], pack[18]
     beam_weight = pack[20] > 0.5
     p = pack[_HEAD:_HEAD + nm]
     hv = pack[_HEAD + nm:_HEAD + 2 * nm]
@@ -569,8 +523,7 @@ def _estimate_terms(pack: Any, nm: int, x: Any, tc: Any, dc: Any, tau: Any, work
     a1, a2, a3 = work[0], work[1], work[2]
     s3, s23 = math.sin(tc[2]), math.sin(tc[1] + tc[2])
     d1, d2, d3 = x[nd], x[nd + 1], x[nd + 2]
-    ad2 = -l2 * s3 * d3
-    ad1 = -l1 * s23 * (d2 + d3) + ad2
+    ad1, ad2 = _alpha_dot(l1, l2, s3, s23, d2, d3)
     ald_v = ad1 * d1 + ad2 * d2
     dd1, dd2, dd3 = out[offset], out[offset + 1], out[offset + 2]
     al_dd = a1 * dd1 + a2 * dd2 + a3 * dd3
@@ -580,8 +533,7 @@ def _estimate_terms(pack: Any, nm: int, x: Any, tc: Any, dc: Any, tau: Any, work
     for j in range(nm):
         p_ddq += p[j] * out[offset + 3 + j]
         h_ddq += hv[j] * out[offset + 3 + j]
-    shear = m0 * al_dd + s1 * w_acc + m0 * ald_v + p_ddq
-    moment = s1 * al_dd + jj * w_acc + s1 * ald_v + h_ddq
+    shear, moment = _root(pack, al_dd, w_acc, ald_v, p_ddq, h_ddq)
     if beam_weight:
         pc3 = work[25]
         shear += m0 * g * pc3
@@ -650,7 +602,15 @@ def _compiled() -> Any:
     if not _COMPILED:
         from numba import njit
 
-        # Compile the helpers into the kernel (they are called by their module-level names).
+        # Compile the helpers into the kernel (they are called by their module-level names);
+        # the model terms are those of `flexbeam_sim.model.compiled`, inlined.
+        global _alpha, _alpha_dot, _coriolis, _gravity, _residual, _root, _schur_adjugate
+        global _solve3, _w_rate, _weight
+        terms = model_terms()
+        _alpha, _alpha_dot, _coriolis = terms['alpha'], terms['alpha_dot'], terms['coriolis']
+        _gravity, _residual, _root = terms['gravity'], terms['residual'], terms['root']
+        _schur_adjugate, _solve3 = terms['schur_adjugate'], terms['solve3']
+        _w_rate, _weight = terms['w_rate'], terms['weight']
         global _frozen_terms, _schur_inverse, _mass_solve, _augmented, _balance, _exp_action
         global _estimate_terms, _scaling, _apply, _operator, _apply_dense
         _schur_inverse = njit(cache=True)(_schur_inverse)
