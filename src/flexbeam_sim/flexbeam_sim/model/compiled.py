@@ -189,11 +189,25 @@ def _solve3_scalar(k11: Any, k12: Any, k13: Any, k22: Any, k23: Any, k33: Any, i
             (k13 * q1 + k23 * q2 + k33 * q3) * inv_det)
 
 
-def _root_scalar(c: Any, al_acc: Any, w_acc: Any, ald_v: Any, pdd: Any,
-                 hdd: Any) -> tuple[float, float]:
-    # Force summation at the root without the weight (notes 4.1, 5.3): EI u'''(0) [N]
-    # = m0 α̃·θ̈ + S1 Σθ̈ + m0 α̃̇·θ̇ + p·q̈ and −EI u''(0) [N m] = S1 α̃·θ̈ + J Σθ̈ + S1 α̃̇·θ̇ + h·q̈.
+def _projections_scalar(p: Any, h: Any, v: Any, start: Any) -> tuple[float, float]:
+    # p·v and h·v over the N entries of v from ``start`` (modal forces or accelerations).
+    pv = 0.0
+    hv = 0.0
+    for j in range(p.shape[0]):
+        pv += p[j] * v[start + j]
+        hv += h[j] * v[start + j]
+    return pv, hv
+
+
+def _root_scalar(c: Any, p: Any, h: Any, a1: Any, a2: Any, a3: Any, dd1: Any, dd2: Any,
+                 dd3: Any, ald_v: Any, acc: Any, start: Any) -> tuple[float, float]:
+    # Force summation at the root without the weight (notes 4.1, 5.3), θ̈ = dd, q̈ = acc from
+    # ``start``: EI u'''(0) [N] = m0 α̃·θ̈ + S1 Σθ̈ + m0 α̃̇·θ̇ + p·q̈ and −EI u''(0) [N m]
+    # = S1 α̃·θ̈ + J Σθ̈ + S1 α̃̇·θ̇ + h·q̈.
     m0, s1, jj = c[10], c[11], c[12]
+    al_acc = a1 * dd1 + a2 * dd2 + a3 * dd3
+    w_acc = dd1 + dd2 + dd3
+    pdd, hdd = _projections(p, h, acc, start)
     return (m0 * al_acc + s1 * w_acc + m0 * ald_v + pdd,
             s1 * al_acc + jj * w_acc + s1 * ald_v + hdd)
 
@@ -237,11 +251,7 @@ def _rhs_scalar(x: Any, tau: Any, c: Any, mu: Any, mu1: Any, p: Any, h: Any, k: 
         for j in range(nm):
             r_q[j] -= (g * pc3) * p[j]
     # Schur complement (ArmBeamModel._joint_mass_s) and its adjugate solve (_solve_sym3).
-    pr = 0.0
-    hr = 0.0
-    for j in range(nm):
-        pr += p[j] * r_q[j]
-        hr += h[j] * r_q[j]
+    pr, hr = _projections(p, h, r_q, 0)
     pr /= mq
     hr /= mq
     k11, k12, k13, k22, k23, k33, inv_det = _schur_adjugate(c, mu, c2, c3, c23, a1, a2, a3,
@@ -315,15 +325,8 @@ def _root_loads_scalar(x: Any, tau: Any, c: Any, mu: Any, mu1: Any, p: Any, h: A
     a1, a2, a3, _, _ = _alpha(l1, l2, l3, s3, c3, s23, c23)
     ad1, ad2 = _alpha_dot(l1, l2, s3, s23, d2, d3)
     ald_v = ad1 * d1 + ad2 * d2
-    dd1, dd2, dd3 = acc[nd], acc[nd + 1], acc[nd + 2]
-    al_acc = a1 * dd1 + a2 * dd2 + a3 * dd3
-    w_acc = dd1 + dd2 + dd3
-    pdd = 0.0
-    hdd = 0.0
-    for j in range(nm):
-        pdd += p[j] * acc[nd + 3 + j]
-        hdd += h[j] * acc[nd + 3 + j]
-    shear, moment = _root(c, al_acc, w_acc, ald_v, pdd, hdd)
+    shear, moment = _root(c, p, h, a1, a2, a3, acc[nd], acc[nd + 1], acc[nd + 2], ald_v, acc,
+                          nd + 3)
     if beam_weight:
         cphi = np.cos(x[0] + t2 + t3)
         shear += m0 * g * cphi
@@ -416,7 +419,8 @@ _TERMS = {'trig': _trig_scalar, 'alpha': _alpha_scalar, 'alpha_dot': _alpha_dot_
           'coriolis': _coriolis_scalar, 'w_rate': _w_rate_scalar, 'gravity': _gravity_scalar,
           'residual': _residual_scalar, 'weight': _weight_scalar,
           'link_mass': _link_mass_scalar, 'schur_adjugate': _schur_adjugate_scalar,
-          'solve3': _solve3_scalar, 'root': _root_scalar}
+          'solve3': _solve3_scalar, 'projections': _projections_scalar,
+          'root': _root_scalar}
 _COMPILED_TERMS: dict[str, Any] = {}
 
 
@@ -490,6 +494,7 @@ _weight = _weight_scalar
 _link_mass = _link_mass_scalar
 _schur_adjugate = _schur_adjugate_scalar
 _solve3 = _solve3_scalar
+_projections = _projections_scalar
 _root = _root_scalar
 
 

@@ -48,6 +48,7 @@ from flexbeam_sim.model.compiled import _alpha_dot_scalar as _alpha_dot
 from flexbeam_sim.model.compiled import _alpha_scalar as _alpha
 from flexbeam_sim.model.compiled import _coriolis_scalar as _coriolis
 from flexbeam_sim.model.compiled import _gravity_scalar as _gravity
+from flexbeam_sim.model.compiled import _projections_scalar as _projections
 from flexbeam_sim.model.compiled import _residual_scalar as _residual
 from flexbeam_sim.model.compiled import _root_scalar as _root
 from flexbeam_sim.model.compiled import _schur_adjugate_scalar as _schur_adjugate
@@ -181,11 +182,7 @@ def _mass_solve(pack: Any, nm: int, work: Any, f1: float, f2: float, f3: float, 
     p = pack[_HEAD:_HEAD + nm]
     hv = pack[_HEAD + nm:_HEAD + 2 * nm]
     a1, a2, a3 = work[0], work[1], work[2]
-    pr = 0.0
-    hr = 0.0
-    for j in range(nm):
-        pr += p[j] * fq[j]
-        hr += hv[j] * fq[j]
+    pr, hr = _projections(p, hv, fq, 0)
     pr /= mq
     hr /= mq
     q1 = f1 - (a1 * pr + hr)
@@ -525,15 +522,8 @@ def _estimate_terms(pack: Any, nm: int, x: Any, tc: Any, dc: Any, tau: Any, work
     d1, d2, d3 = x[nd], x[nd + 1], x[nd + 2]
     ad1, ad2 = _alpha_dot(l1, l2, s3, s23, d2, d3)
     ald_v = ad1 * d1 + ad2 * d2
-    dd1, dd2, dd3 = out[offset], out[offset + 1], out[offset + 2]
-    al_dd = a1 * dd1 + a2 * dd2 + a3 * dd3
-    w_acc = dd1 + dd2 + dd3
-    p_ddq = 0.0
-    h_ddq = 0.0
-    for j in range(nm):
-        p_ddq += p[j] * out[offset + 3 + j]
-        h_ddq += hv[j] * out[offset + 3 + j]
-    shear, moment = _root(pack, al_dd, w_acc, ald_v, p_ddq, h_ddq)
+    shear, moment = _root(pack, p, hv, a1, a2, a3, out[offset], out[offset + 1],
+                          out[offset + 2], ald_v, out, offset + 3)
     if beam_weight:
         pc3 = work[25]
         shear += m0 * g * pc3
@@ -604,11 +594,12 @@ def _compiled() -> Any:
 
         # Compile the helpers into the kernel (they are called by their module-level names);
         # the model terms are those of `flexbeam_sim.model.compiled`, inlined.
-        global _alpha, _alpha_dot, _coriolis, _gravity, _residual, _root, _schur_adjugate
-        global _solve3, _w_rate, _weight
+        global _alpha, _alpha_dot, _coriolis, _gravity, _projections, _residual, _root
+        global _schur_adjugate, _solve3, _w_rate, _weight
         terms = model_terms()
         _alpha, _alpha_dot, _coriolis = terms['alpha'], terms['alpha_dot'], terms['coriolis']
         _gravity, _residual, _root = terms['gravity'], terms['residual'], terms['root']
+        _projections = terms['projections']
         _schur_adjugate, _solve3 = terms['schur_adjugate'], terms['solve3']
         _w_rate, _weight = terms['w_rate'], terms['weight']
         global _frozen_terms, _schur_inverse, _mass_solve, _augmented, _balance, _exp_action
