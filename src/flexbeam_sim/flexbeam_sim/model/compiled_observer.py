@@ -44,6 +44,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from flexbeam_sim.model.compiled import _SCALARS, available, model_terms
 from flexbeam_sim.model.compiled import _alpha_dot_scalar as _alpha_dot
 from flexbeam_sim.model.compiled import _alpha_scalar as _alpha
 from flexbeam_sim.model.compiled import _coriolis_scalar as _coriolis
@@ -55,7 +56,6 @@ from flexbeam_sim.model.compiled import _schur_adjugate_scalar as _schur_adjugat
 from flexbeam_sim.model.compiled import _solve3_scalar as _solve3
 from flexbeam_sim.model.compiled import _w_rate_scalar as _w_rate
 from flexbeam_sim.model.compiled import _weight_scalar as _weight
-from flexbeam_sim.model.compiled import available, model_terms
 
 if TYPE_CHECKING:
     from flexbeam_sim.model.arm_beam import ArmBeamModel
@@ -77,11 +77,9 @@ _TOLERANCE = 2.0**-53
 # small matrices, vectorised), above it the O(N) structured product (4× faster at N = 32).
 _DENSE_MODES = 12
 
-# Layout of the packed constants vector: these model scalars, then EI, s, the beam-weight and
-# injected switches, μ (6), μ1 (3), kp, kd, and p, h, K, D (N each), then the degrees m
-# and their θ_m (32 each).
-_SCALARS = ('L1', 'L2', 'L3', 'L2g', 'L3g', 'm2', 'm3', 'rho', 'l', 'g', 'm0', 'S1', 'J',
-            'm_q', '_pp', '_ph', '_hh', '_S_rigid')
+# Layout of the packed constants vector: the plant kernel's model scalars (its layout, which
+# the shared model terms index), then EI, s, the beam-weight and injected switches, μ (6),
+# μ1 (3), kp, kd, and p, h, K, D (N each), then the degrees m and their θ_m (32 each).
 _HEAD = len(_SCALARS) + 4 + 6 + 3 + 3 + 3
 
 
