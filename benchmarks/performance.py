@@ -42,6 +42,7 @@ import time
 from typing import Any
 
 import numpy as np
+import plant as plant_benchmark  # benchmarks/plant.py, beside this script
 
 from flexbeam_bringup.recording import Recorder
 from flexbeam_bringup.sil import ClosedLoop
@@ -50,7 +51,6 @@ from flexbeam_observer.bag_series import READ_TOPICS, read_bag
 from flexbeam_observer.eval_cli import eval_parameters, stored_parameters
 from flexbeam_observer.evaluation import evaluate
 from flexbeam_observer.observer import Observer
-from flexbeam_sim.cli import modes_report
 from flexbeam_sim.model import ArmBeamModel, ModelParams
 from flexbeam_sim.plant import Plant
 
@@ -66,44 +66,16 @@ def cpu(function: Callable[[], object]) -> float:
     return time.process_time() - start
 
 
-def rk4_frequency_error(omega_h: float) -> float:
-    """Relative frequency error of one RK4 step on ẍ = −ω²x at ω h (arg R(iωh)/(ωh) − 1)."""
-    z = 1j * omega_h
-    amplification = 1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24
-    return float(np.angle(amplification) / omega_h - 1.0)
-
-
 def plant_figures(duration: float) -> dict[str, Any]:
-    """Plant alone at N = 8: RTF, energy drift, frequency errors."""
-    model = ArmBeamModel(ModelParams(gravity=0.0))
-    plant = Plant(model, rate_hz=1000.0, theta0=POSE, tip0=0.05)
-    e0 = plant.energy()
-    zero = np.zeros(3)
-    steps = round(duration * plant.rate_hz)
-    drift = 0.0
-    spent = 0.0
-    for k in range(steps):
-        start = time.process_time()
-        plant.step(zero)
-        spent += time.process_time() - start
-        if k % 100 == 99:
-            drift = max(drift, abs(plant.energy() / e0 - 1.0))
-    default = ArmBeamModel(ModelParams())
-    converged = ArmBeamModel(ModelParams(modes=32))
-    report = modes_report(default, POSE)
-    coupled = np.array(report['coupled_free_hz'][:3])
-    reference = np.array(modes_report(converged, POSE)['coupled_free_hz'][:3])
-    h = plant.integrator.h
+    """Plant alone at N = 8 (``benchmarks/plant.py``'s headline run): RTF, drift, accuracy."""
+    run = plant_benchmark.timed_run(8, round(duration * plant_benchmark.RATE_HZ))
     return {
-        'rtf': duration / spent,
-        'us_per_period': 1e6 * spent / steps,
-        'substeps': plant.integrator.substeps,
-        'energy_drift': drift,
+        'rtf': run.rtf,
+        'us_per_period': run.us_per_period,
+        'substeps': run.substeps,
+        'energy_drift': run.drift,
         'duration_s': duration,
-        'coupled_hz': coupled.tolist(),
-        'coupled_error_vs_n32': (coupled / reference - 1.0).tolist(),
-        'clamped_error_vs_analytical': report['relative_error'][:3],
-        'rk4_frequency_error': [rk4_frequency_error(2 * np.pi * f * h) for f in coupled],
+        **plant_benchmark.accuracy(run.substeps),
     }
 
 

@@ -105,6 +105,30 @@ def rk4_frequency_error(omega_h: float) -> float:
     return float(np.angle(amplification) / omega_h - 1.0)
 
 
+def accuracy(substeps: int) -> dict[str, list[float]]:
+    """
+    Accuracy of the default discretisation N = 8 at the pose, with ``substeps`` RK4 sub-steps.
+
+    Returns
+    -------
+    dict
+        ``coupled_hz`` (first three coupled free-arm frequencies [Hz]), ``coupled_error_vs_n32``
+        (relative, against N = 32), ``clamped_error_vs_analytical`` (clamped modes 1-3 against
+        the Euler–Bernoulli values) and ``rk4_frequency_error`` (the sub-step's own error).
+    """
+    report = modes_report(ArmBeamModel(ModelParams()), POSE)
+    coupled = np.array(report['coupled_free_hz'][:3])
+    reference = np.array(modes_report(ArmBeamModel(ModelParams(modes=32)), POSE)
+                         ['coupled_free_hz'][:3])
+    h = 1.0 / (RATE_HZ * substeps)
+    return {
+        'coupled_hz': coupled.tolist(),
+        'coupled_error_vs_n32': (coupled / reference - 1.0).tolist(),
+        'clamped_error_vs_analytical': list(report['relative_error'][:3]),
+        'rk4_frequency_error': [rk4_frequency_error(2 * np.pi * f * h) for f in coupled],
+    }
+
+
 def startup_seconds() -> tuple[bool, float, float]:
     """Whether the kernel is available; CPU and wall s of ``import numba`` + the first kernel."""
     cpu, wall = time.process_time(), time.perf_counter()
@@ -129,21 +153,17 @@ def main() -> None:
     periods = round(args.duration * RATE_HZ)
     headline = timed_run(8, periods)
 
-    default, converged = ArmBeamModel(ModelParams()), ArmBeamModel(ModelParams(modes=32))
-    report = modes_report(default, POSE)
-    coupled = np.array(report['coupled_free_hz'][:3])
-    reference = np.array(modes_report(converged, POSE)['coupled_free_hz'][:3])
-    h = 1.0 / (RATE_HZ * headline.substeps)
-    rk4 = [rk4_frequency_error(2 * np.pi * f * h) for f in coupled]
-    clamped = max(abs(e) for e in report['relative_error'][:3])
+    acc = accuracy(headline.substeps)
+    clamped = max(abs(e) for e in acc['clamped_error_vs_analytical'])
     ratio = headline.rtf / TARGET_RTF
     print(f"plant alone, 1 kHz, N = 8 ({'compiled' if headline.compiled else 'numpy'}, CPU "
           f'time): RTF {headline.rtf:.1f}, target >= {TARGET_RTF:g}: {ratio:.3f} of target '
           f"({'met' if ratio >= 1.0 else 'NOT met'}); {headline.us_per_period:.2f} us/period, "
           f'{headline.substeps} RK4 sub-steps')
-    print(f"accuracy: coupled f1-3 {', '.join(f'{f:.3f}' for f in coupled)} Hz, error vs "
-          f"N = 32 {', '.join(f'{e:+.1e}' for e in coupled / reference - 1.0)}; RK4 "
-          f"sub-step {', '.join(f'{e:+.0e}' for e in rk4)}; clamped modes 1-3 vs analytical "
+    print(f"accuracy: coupled f1-3 {', '.join(f'{f:.3f}' for f in acc['coupled_hz'])} Hz, "
+          f"error vs N = 32 {', '.join(f'{e:+.1e}' for e in acc['coupled_error_vs_n32'])}; "
+          f"RK4 sub-step {', '.join(f'{e:+.0e}' for e in acc['rk4_frequency_error'])}; "
+          'clamped modes 1-3 vs analytical '
           f'<= {clamped:.1e}; energy drift {headline.drift:.1e} over {args.duration:g} s')
 
     print(f"{'N':>3} {'substeps':>9} {'compiled us':>12} {'RTF':>8} {'drift':>9} "
