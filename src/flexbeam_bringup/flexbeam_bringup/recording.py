@@ -21,6 +21,7 @@ from flexbeam_msgs_py import conversions, topics
 from flexbeam_msgs_py.bag import BagWriter
 
 FloatArray = NDArray[np.float64]
+ByteRows = NDArray[np.uint8]
 
 #: Custom-data key of the run's parameters in ``metadata.yaml`` (read by ``flexbeam eval``).
 PARAMETERS_KEY = 'flexbeam.parameters'
@@ -43,6 +44,13 @@ def field_stride(rate_hz: float, field_rate_hz: float) -> int:
         Stride ≥ 1 (the field rate is the nearest integer divisor of the control rate).
     """
     return max(1, round(rate_hz / field_rate_hz))
+
+
+#: ``/flexbeam/truth/joint_states`` as a topic for :meth:`Recorder.write_block` (recorded only
+#: with ``truth_joint_states``; not in the contract's ``topics.TOPICS``).
+TRUTH_JOINT_STATES_TOPIC = topics.Topic(
+    'flexbeam/truth/joint_states', topics.JOINT_STATES.type, topics.JOINT_STATES.qos, 'full',
+    'true θ as position, θ̇ as velocity, τ applied as effort (runs with measurement faults)')
 
 
 class Recorder:
@@ -78,6 +86,7 @@ class Recorder:
             self.bag.add_topic(name, topic.type, topic.qos)
         self.truth_joint_states = truth_joint_states
         if truth_joint_states:
+            self._names[TRUTH_JOINT_STATES_TOPIC.name] = self.TRUTH_JOINT_STATES
             self.bag.add_topic(self.TRUTH_JOINT_STATES, topics.JOINT_STATES.type,
                                topics.JOINT_STATES.qos)
         self.bag.set_custom_data(PARAMETERS_KEY, parameters_yaml)
@@ -106,6 +115,27 @@ class Recorder:
             A CDR message of ``topic.type`` (``flexbeam_msgs_py.conversions.*_cdr``).
         """
         self.bag.write_raw(self._names[topic.name], conversions.seconds_to_ns(t), data)
+
+    def write_block(self, entries: Sequence[tuple[topics.Topic, FloatArray, ByteRows]]) -> None:
+        """
+        Write the messages of many periods at once, in time order.
+
+        Parameters
+        ----------
+        entries : sequence of (topic, t, rows)
+            Contract topic (or :data:`TRUTH_JOINT_STATES_TOPIC`), stamps t [s] (shape (K,),
+            the receive times as in :meth:`write_cdr`) and the K CDR messages as the rows of
+            a uint8 array (K, L) (``flexbeam_msgs_py.conversions.*_cdr_rows``).
+
+        Notes
+        -----
+        A stable merge by time, ties in the order of ``entries``: listed in the per-period
+        order of the runner (joint states, estimated joint states, command, clock, [truth
+        joint states], truth beam, tip, root wrench, estimated beam, tip, root wrench) the bag
+        holds exactly the messages :meth:`write_cdr` period by period writes, in that order.
+        """
+        self.bag.write_block([(self._names[topic.name], conversions.seconds_to_ns_array(t),
+                               rows) for topic, t, rows in entries])
 
     def write_truth_joint_state(self, t: float, theta: FloatArray, dtheta: FloatArray,
                                 tau: FloatArray) -> None:

@@ -10,13 +10,15 @@ and yields messages in time order, decoded into the classes of
 Needs the ``bag`` extra (rosbags).
 """
 
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
 import shutil
 import struct
 from types import TracebackType
 from typing import TYPE_CHECKING, Any, Self
 
+import numpy as np
+import numpy.typing as npt
 import yaml
 
 from flexbeam_msgs_py.errors import BagError, FlexbeamError
@@ -26,6 +28,10 @@ from flexbeam_msgs_py.qos import DEFAULT, QosProfile
 if TYPE_CHECKING:
     from rosbags.interfaces import Connection, Qos
     from rosbags.rosbag2 import Writer
+
+#: One topic's part of :meth:`BagWriter.write_block`: absolute topic name, receive times [ns]
+#: (K,) and the K CDR messages as the rows of a uint8 array (K, L).
+BlockEntry = tuple[str, npt.ArrayLike, npt.NDArray[np.uint8]]
 
 #: Files a bag directory may hold; ``overwrite`` deletes a directory only if it holds no others.
 _BAG_FILE_SUFFIXES = ('.mcap', '.db3', '.yaml', '.damaged', '.zstd')
@@ -200,6 +206,48 @@ class BagWriter:
             else:
                 writer.write(connection, t_ns, data)
             self.counts[topic] += 1
+        finally:
+            self._writing = False
+        if self._close_requested:
+            self.close()
+
+    def write_block(self, entries: Sequence[BlockEntry]) -> None:
+        """
+        Append many messages of several topics, merged in time order.
+
+        Parameters
+        ----------
+        entries : sequence of (topic, t_ns, rows)
+            Absolute topic name, receive times [ns] (int, shape (K,)) and the K CDR messages
+            as the rows of a uint8 array (K, L). Every message is written; the order is that
+            of the times, ties in the order of ``entries`` (and of the rows): a stable merge,
+            so the bag is the one :meth:`write_raw` message by message in that order gives.
+        """
+        writer = self._open_writer()
+        for topic, _, _ in entries:
+            if topic not in self._connections:
+                raise BagError(f'bag {self.path}: topic {topic} was not added')
+        if not entries:
+            return
+        times = [np.asarray(t_ns, dtype=np.int64).reshape(-1) for _, t_ns, _ in entries]
+        for (topic, _, rows), t_ns in zip(entries, times, strict=True):
+            if np.ndim(rows) != 2 or np.shape(rows)[0] != t_ns.size:
+                raise BagError(f'bag {self.path}: topic {topic}: {t_ns.size} times for rows '
+                               f'of shape {np.shape(rows)}')
+        order = np.argsort(np.concatenate(times), kind='stable')
+        which = np.concatenate([np.full(t.size, i) for i, t in enumerate(times)])[order]
+        row = np.concatenate([np.arange(t.size) for t in times])[order]
+        stamps = np.concatenate(times)[order]
+        self._writing = True
+        try:
+            for i, k, t_ns in zip(which.tolist(), row.tolist(), stamps.tolist(), strict=True):
+                topic, _, rows = entries[i]
+                data = np.asarray(rows[k], dtype=np.uint8).tobytes()
+                if self._appender is not None:
+                    self._appender.write(self._connections[topic], t_ns, data)
+                else:
+                    writer.write(self._connections[topic], t_ns, data)
+                self.counts[topic] += 1
         finally:
             self._writing = False
         if self._close_requested:

@@ -67,6 +67,27 @@ def seconds_to_ns(t: float) -> int:
     return round(t * _NS_PER_S)
 
 
+def seconds_to_ns_array(t: npt.ArrayLike) -> npt.NDArray[np.int64]:
+    """Return times ``t`` [s] (shape (K,)) as int64 nanoseconds, each :func:`seconds_to_ns`.
+
+    Raises
+    ------
+    ValueError, OverflowError
+        As :func:`seconds_to_ns` for the first non-finite time; OverflowError beyond int64.
+    """
+    seconds = np.asarray(t, dtype=np.float64).reshape(-1)
+    # np.rint rounds half to even, as round() does, on the same float64 product.
+    with np.errstate(over='ignore', invalid='ignore'):  # huge and non-finite: raised below
+        ns = np.rint(seconds * _NS_PER_S)
+        inside = np.abs(ns) < 2.0**63
+    if not inside.all():
+        bad = float(seconds[np.argmin(inside)])
+        seconds_to_ns(bad)  # raises for NaN and inf
+        raise OverflowError(f'time {bad!r} s does not fit int64 nanoseconds')
+    stamps: npt.NDArray[np.int64] = ns.astype(np.int64)
+    return stamps
+
+
 def stamp_from_ns(ns: int) -> Any:
     """Return a ``builtin_interfaces/msg/Time`` for ``ns`` [ns] (nanosec in [0, 1e9))."""
     sec, nanosec = divmod(int(ns), _NS_PER_S)
@@ -716,3 +737,120 @@ def beam_cloud_decoders(messages: Sequence[bytes | memoryview]) -> list[Decode[B
     finite: list[bool] = np.all([np.isfinite(v).all(axis=1) for v in values], axis=0).tolist()
     return [_returns(BeamField(t[k], values[0][k], values[1][k], values[2][k]))
             if finite[k] else generic[k] for k in range(len(messages))]
+
+
+# --- many messages of one topic at once (the compiled runner) ---------------------------------
+#
+# The ``*_cdr_rows`` builders pack K messages of one topic: row k of the returned (K, L) uint8
+# array is byte for byte the ``*_cdr`` of sample k (same stamp rounding, same checks, the
+# same MessageError for the first bad sample). The runner hands them to
+# ``flexbeam_bringup.recording.Recorder.write_block``.
+
+ByteRows = npt.NDArray[np.uint8]
+
+
+def _stack_rows(messages: list[bytes]) -> ByteRows:
+    rows: ByteRows = np.frombuffer(b''.join(messages), dtype=np.uint8).reshape(
+        len(messages), -1 if messages else 0).copy()
+    return rows
+
+
+def _optional_rows(values: npt.ArrayLike | None, k: int) -> Any:
+    return None if values is None else np.asarray(values, dtype=np.float64)[k]
+
+
+def joint_state_cdr_rows(
+    t: npt.ArrayLike,
+    joints: tuple[str, ...] | list[str],
+    position: npt.ArrayLike,
+    velocity: npt.ArrayLike | None = None,
+    effort: npt.ArrayLike | None = None,
+    frame_id: str = BASE_FRAME,
+) -> ByteRows:
+    """Return K :func:`joint_state_cdr` messages as the rows of one uint8 array.
+
+    Parameters
+    ----------
+    t : array_like, shape (K,)
+        Stamps [s].
+    joints : sequence of str
+        Joint names (n of them).
+    position : array_like, shape (K, n)
+        θ [rad] (or θ̂).
+    velocity, effort : array_like, shape (K, n), or None
+        θ̇ [rad/s], τ [N m]; None leaves the field empty in every message.
+    frame_id : str
+        Header frame.
+
+    Returns
+    -------
+    ndarray, shape (K, L), uint8
+        Row k is ``joint_state_cdr(t[k], joints, position[k], velocity[k], effort[k])``.
+
+    Raises
+    ------
+    MessageError
+        The error of the first sample the single builder rejects.
+    """
+    stamps = np.asarray(t, dtype=np.float64).reshape(-1)
+    pos = np.asarray(position, dtype=np.float64)
+    return _stack_rows([joint_state_cdr(float(stamps[k]), joints, pos[k],
+                                        _optional_rows(velocity, k), _optional_rows(effort, k),
+                                        frame_id)
+                        for k in range(stamps.size)])
+
+
+def effort_command_cdr_rows(tau: npt.ArrayLike) -> ByteRows:
+    """Return K :func:`effort_command_cdr` messages (τ [N m], shape (K, n)) as uint8 rows."""
+    values = np.asarray(tau, dtype=np.float64)
+    return _stack_rows([effort_command_cdr(values[k]) for k in range(values.shape[0])])
+
+
+def clock_cdr_rows(t: npt.ArrayLike) -> ByteRows:
+    """Return K :func:`clock_cdr` messages (t [s], shape (K,)) as uint8 rows (K, 12)."""
+    stamps = np.asarray(t, dtype=np.float64).reshape(-1)
+    return _stack_rows([clock_cdr(float(s)) for s in stamps])
+
+
+def beam_cloud_cdr_rows(t: npt.ArrayLike, r: npt.ArrayLike, u: npt.ArrayLike,
+                        u_dot: npt.ArrayLike, frame_id: str = BEAM_FRAME) -> ByteRows:
+    """Return K :func:`beam_cloud_cdr` messages as uint8 rows.
+
+    Parameters
+    ----------
+    t : array_like, shape (K,)
+        Stamps [s].
+    r : array_like, shape (P,) or (K, P)
+        Sample points r_k [m] (the same for every message, or one row each).
+    u, u_dot : array_like, shape (K, P)
+        u(t, r_k) [m], ∂u/∂t(t, r_k) [m/s].
+    frame_id : str
+        Header frame (``beam_root``).
+    """
+    stamps = np.asarray(t, dtype=np.float64).reshape(-1)
+    k_count = stamps.size
+    points = np.broadcast_to(np.asarray(r, dtype=np.float64),
+                             (k_count, np.shape(r)[-1]))
+    return _stack_rows([beam_cloud_cdr(float(stamps[k]), points[k], np.asarray(u)[k],
+                                       np.asarray(u_dot)[k], frame_id)
+                        for k in range(k_count)])
+
+
+def tip_cdr_rows(t: npt.ArrayLike, length: npt.ArrayLike, deflection: npt.ArrayLike,
+                 frame_id: str = BEAM_FRAME) -> ByteRows:
+    """Return K :func:`tip_cdr` messages (l [m] scalar or (K,), u(t,l) [m] (K,)) as rows."""
+    stamps = np.asarray(t, dtype=np.float64).reshape(-1)
+    lengths = np.broadcast_to(np.asarray(length, dtype=np.float64), stamps.shape)
+    tips = np.asarray(deflection, dtype=np.float64).reshape(-1)
+    return _stack_rows([tip_cdr(float(stamps[k]), lengths[k], tips[k], frame_id)
+                        for k in range(stamps.size)])
+
+
+def root_wrench_cdr_rows(t: npt.ArrayLike, moment: npt.ArrayLike, shear: npt.ArrayLike,
+                         frame_id: str = BEAM_FRAME) -> ByteRows:
+    """Return K :func:`root_wrench_cdr` messages (EI u''(t,0) [N m], EI u'''(t,0) [N]) as rows."""
+    stamps = np.asarray(t, dtype=np.float64).reshape(-1)
+    moments = np.asarray(moment, dtype=np.float64).reshape(-1)
+    shears = np.asarray(shear, dtype=np.float64).reshape(-1)
+    return _stack_rows([root_wrench_cdr(float(stamps[k]), moments[k], shears[k], frame_id)
+                        for k in range(stamps.size)])
