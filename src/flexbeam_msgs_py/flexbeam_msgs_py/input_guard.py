@@ -47,7 +47,7 @@ import time
 from typing import TypeVar
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from flexbeam_msgs_py.errors import MessageError
 
@@ -114,6 +114,48 @@ class Admission:
     def usable(self) -> bool:
         """True when the sample may be used (ACCEPT or RESTART)."""
         return self.verdict is not Verdict.DROP
+
+
+_ACCEPT = Admission(Verdict.ACCEPT)
+_REASONS = DROP_REASONS + RESTART_REASONS
+_ACCEPT_CODE, _DROP_CODE, _RESTART_CODE = 0, 1, 2
+_VERDICTS = (Verdict.ACCEPT, Verdict.DROP, Verdict.RESTART)
+
+
+@dataclass(frozen=True, eq=False)
+class Admissions:
+    """The guard's decisions on K samples (`InputGuard.admit_many`), as arrays.
+
+    Attributes
+    ----------
+    codes : numpy.ndarray of int8, shape (K,)
+        0 ACCEPT, 1 DROP, 2 RESTART.
+    reasons : numpy.ndarray of int8, shape (K,)
+        Index into ``DROP_REASONS + RESTART_REASONS``; −1 for a plain accept.
+    """
+
+    codes: NDArray[np.int8]
+    reasons: NDArray[np.int8]
+
+    def __len__(self) -> int:
+        return int(self.codes.size)
+
+    def __getitem__(self, k: int) -> Admission:
+        """Sample k's decision as `InputGuard.admit` returns it."""
+        reason = int(self.reasons[k])
+        return Admission(_VERDICTS[self.codes[k]], None if reason < 0 else _REASONS[reason])
+
+    @property
+    def usable(self) -> NDArray[np.bool_]:
+        """Mask of the samples to use (ACCEPT or RESTART)."""
+        usable: NDArray[np.bool_] = self.codes != _DROP_CODE
+        return usable
+
+    @property
+    def restarts(self) -> NDArray[np.bool_]:
+        """Mask of the samples with the verdict RESTART."""
+        restarts: NDArray[np.bool_] = self.codes == _RESTART_CODE
+        return restarts
 
 
 class InputGuard:
@@ -239,8 +281,142 @@ class InputGuard:
             return self.reject(*problem)
         if t is None:
             self.accepted += 1
-            return Admission(Verdict.ACCEPT)
+            return _ACCEPT
         return self._admit_time(t)
+
+    def admit_many(
+        self,
+        t: ArrayLike | None,
+        *,
+        names: object = None,
+        joints: tuple[str, ...] = (),
+        **arrays: ArrayLike,
+    ) -> Admissions:
+        """Check K samples at once: the same as `admit` called on each sample in order.
+
+        Verdicts, reasons, counts, warnings (with their rate limit) and the guard's state
+        (`last_time`, `accepted`) end up as after the K calls; the array checks are vectorised
+        and the time rules run on whole runs of increasing stamps, so a clean stream costs
+        about the same for 10 000 samples as `admit` for a few (``flexbeam eval``).
+
+        Parameters
+        ----------
+        t : array_like, shape (K,), or None
+            Stamps [s]; None for unstamped messages (no time checks).
+        names : sequence of str, optional
+            JointState.name shared by every sample (one layout), checked against ``joints``.
+        joints : tuple of str, optional
+            The joints the consumer needs.
+        **arrays : array_like, shape (K, L)
+            Row k is sample k's array of that name (L = 0: empty, as a missing velocity).
+
+        Returns
+        -------
+        Admissions
+            The verdict and reason of every sample.
+
+        Raises
+        ------
+        ValueError
+            If ``t`` or an array does not have one entry (row) per sample.
+        """
+        stamps = None if t is None else np.asarray(t, dtype=np.float64).reshape(-1)
+        blocks = {key: np.asarray(value, dtype=np.float64) for key, value in arrays.items()}
+        sizes = {block.shape[0] for block in blocks.values() if block.ndim == 2}
+        if stamps is not None:
+            sizes.add(stamps.size)
+        if len(sizes) != 1 or any(block.ndim != 2 for block in blocks.values()):
+            msg = f'admit_many needs (K,) stamps and (K, L) arrays, got {len(sizes)} sizes'
+            raise ValueError(msg)
+        count = sizes.pop()
+        # First problem of each sample in the order `admit` checks: the arrays in keyword
+        # order (shape, finiteness, range), then the names; -1 = none.
+        problem = np.full(count, -1, dtype=np.int64)
+        culprit = np.full(count, -1, dtype=np.int64)
+        for index, (key, block) in enumerate(blocks.items()):
+            for reason, bad in self._block_problems(key, block):
+                first = (problem < 0) & bad
+                problem[first], culprit[first] = _REASONS.index(reason), index
+        name_problem = _name_problem(names, joints)
+        if name_problem is not None:
+            problem[problem < 0] = _REASONS.index(name_problem[0])
+        events: list[tuple[int, str, str]] = []
+        keys = list(blocks)
+        for k in np.flatnonzero(problem >= 0).tolist():
+            reason = _REASONS[problem[k]]
+            if culprit[k] < 0:
+                assert name_problem is not None
+                events.append((k, reason, name_problem[1]))
+            else:
+                key = keys[culprit[k]]
+                events.append((k, reason, self._row_detail(reason, key, blocks[key][k])))
+        valid = np.flatnonzero(problem < 0)
+        if stamps is None:
+            self.accepted += valid.size
+        else:
+            events += self._time_events(stamps[valid], valid)
+        events.sort(key=lambda event: event[0])
+        codes = np.zeros(count, dtype=np.int8)
+        reasons = np.full(count, -1, dtype=np.int8)
+        for k, reason, detail in events:
+            restart = reason in RESTART_REASONS
+            codes[k] = _RESTART_CODE if restart else _DROP_CODE
+            reasons[k] = _REASONS.index(reason)
+            self._record(reason, detail)
+        return Admissions(codes, reasons)
+
+    def _block_problems(
+        self, key: str, block: NDArray[np.float64]
+    ) -> list[tuple[str, NDArray[np.bool_]]]:
+        # The checks of `_array_problem` on every row at once, in its order.
+        count, width = block.shape
+        if width != self._lengths[key] and not (key in self._optional and width == 0):
+            return [('wrong_length', np.ones(count, dtype=bool))]
+        finite: NDArray[np.bool_] = np.logical_and.reduce(np.isfinite(block), axis=1)
+        if not width:
+            return [('non_finite', ~finite)]
+        magnitude = np.where(finite[:, None], np.abs(block), 0.0).max(axis=1)
+        beyond: NDArray[np.bool_] = finite & (magnitude > self._limits.get(key, math.inf))
+        return [('non_finite', ~finite), ('out_of_range', beyond)]
+
+    def _row_detail(self, reason: str, key: str, row: NDArray[np.float64]) -> str:
+        # The warning text `_array_problem` gives for this row.
+        if reason == 'wrong_length':
+            return f'{key} has shape {row.shape}, expected ({self._lengths[key]},)'
+        if reason == 'non_finite':
+            return f'{key} = {row.tolist()} is not finite'
+        bound = self._limits.get(key, math.inf)
+        return f'{key} = {row.tolist()} beyond ±{bound:g}'
+
+    def _time_events(
+        self, times: NDArray[np.float64], samples: NDArray[np.intp]
+    ) -> list[tuple[int, str, str]]:
+        # `_time_rule` on each of ``times`` (the stamps of ``samples``) in order, skipping the
+        # samples whose verdict is known: right after a usable sample, a finite stamp at most
+        # the gap later is a plain accept. Only the others (first, dropped, restarts, the
+        # sample after a drop) take the rule one by one.
+        events: list[tuple[int, str, str]] = []
+        with np.errstate(invalid='ignore'):  # inf − inf: not plain, the rule says why
+            steps = np.diff(times)
+            plain = np.isfinite(times[1:]) & (steps > 0.0) & (steps <= self._gap)
+        # The samples that are not plain accepts even after a usable one.
+        others = np.flatnonzero(~plain) + 1
+        i, size = 0, times.size
+        while i < size:
+            rule = self._time_rule(float(times[i]))
+            usable = rule is None or rule[0] in RESTART_REASONS
+            if rule is not None:
+                events.append((int(samples[i]), *rule))
+            i += 1
+            if usable:
+                self.accepted += 1
+                position = int(np.searchsorted(others, i))
+                j = int(others[position]) if position < others.size else size
+                if j > i:
+                    self.accepted += j - i
+                    self._last_t = float(times[j - 1])
+                    i = j
+        return events
 
     def reject(self, reason: str, detail: str) -> Admission:
         """Count a dropped sample and warn (rate-limited); return the DROP admission."""
@@ -252,27 +428,36 @@ class InputGuard:
             stamp = float(t)  # type: ignore[arg-type]
         except (TypeError, ValueError):
             return self.reject('bad_stamp', f'stamp {t!r} is not a number')
+        rule = self._time_rule(stamp)
+        if rule is None:
+            self.accepted += 1
+            return _ACCEPT
+        reason, detail = rule
+        self._record(reason, detail)
+        if reason in RESTART_REASONS:
+            self.accepted += 1
+            return Admission(Verdict.RESTART, reason)
+        return Admission(Verdict.DROP, reason)
+
+    def _time_rule(self, stamp: float) -> tuple[str, str] | None:
+        # The time rules: None for a plain accept, else the reason and the warning text. A
+        # usable stamp (accept or restart) becomes the last one; nothing is counted here.
         if not math.isfinite(stamp):
-            return self.reject('bad_stamp', f'stamp {stamp} is not finite')
+            return 'bad_stamp', f'stamp {stamp} is not finite'
         last = self._last_t
-        admission = Admission(Verdict.ACCEPT)
+        rule = None
         if last is not None:
             step = stamp - last
             if step == 0.0:
-                return self.reject('time_repeated', f'stamp {stamp:.9f} s repeated')
+                return 'time_repeated', f'stamp {stamp:.9f} s repeated'
             if -step > self._gap:
-                admission = Admission(Verdict.RESTART, 'clock_reset')
-                self._record('clock_reset', f'time jumped back from {last:.6f} s to {stamp:.6f} s')
+                rule = 'clock_reset', f'time jumped back from {last:.6f} s to {stamp:.6f} s'
             elif step < 0.0:
-                return self.reject(
-                    'time_backwards', f'stamp {stamp:.9f} s older than last {last:.9f} s'
-                )
+                return 'time_backwards', f'stamp {stamp:.9f} s older than last {last:.9f} s'
             elif step > self._gap:
-                admission = Admission(Verdict.RESTART, 'gap')
-                self._record('gap', f'{step:.6f} s without a sample (from {last:.6f} s)')
+                rule = 'gap', f'{step:.6f} s without a sample (from {last:.6f} s)'
         self._last_t = stamp
-        self.accepted += 1
-        return admission
+        return rule
 
     def _array_problem(self, arrays: Mapping[str, object]) -> tuple[str, str] | None:
         for key, value in arrays.items():
