@@ -70,6 +70,8 @@ DEFAULT_BAG_ROOT = Path('bags')
 EXIT_CODES = {signal.SIGINT: 130, signal.SIGTERM: 143}
 
 BeamSource = Literal['observer', 'truth']
+#: Periods per call of the compiled loop (a multiple of the field stride at the defaults).
+COMPILED_CHUNK = 100
 
 
 @dataclass(frozen=True)
@@ -126,6 +128,8 @@ class ClosedLoop:
                                          int(params['beam.sample_points']))
         self._estimate_shapes = self.design_model.shape_matrix(self.sample_points)
         self._estimate_tip = self.design_model.modes.shape(1.0)[0]
+        # Plant.truth's Φ(r_k) (the same call), for the compiled loop's field rows.
+        self._truth_shapes = self.plant_model.shape_matrix(self.sample_points)
         _, theta0, _ = self.plant.measurement()
         if params['sim.no_command_torque'] == 'gravity':
             self.held = self.plant_model.G(theta0)
@@ -170,8 +174,38 @@ class ClosedLoop:
         """
         tracker = SummaryTracker(self.controller.theta_d)
         n_steps = self.steps_for(duration)
-        interrupted = False
         start = time.perf_counter()
+        if self.compiled_loop_used():
+            interrupted = self._run_compiled(n_steps, recorder, progress, should_stop, tracker)
+        else:
+            interrupted = self._run_python(n_steps, recorder, progress, should_stop, tracker)
+        wall = time.perf_counter() - start
+        if progress is not None:
+            progress.close(self.plant.t)
+        return tracker.finish(self.controller.saturation_count, wall, interrupted,
+                              dropped_samples=self.faults.measurement.dropped,
+                              actuator_saturation_count=self.faults.actuation.saturated)
+
+    def compiled_loop_used(self) -> bool:
+        """
+        Whether `run` takes the compiled loop (module docstring, "Compiled loop").
+
+        numba available and not disabled (``FLEXBEAM_COMPILED=0``), the plant's, observer's and
+        law's compiled paths in use (`flexbeam_bringup.compiled_loop.supports`), every fault
+        off, the controller fed by the observer, and `_sample` not overridden (a subclass that
+        hooks every sample gets every sample in Python).
+        """
+        if (self.beam_source != 'observer' or self._measurement_faults
+                or self._actuation_faults or type(self)._sample is not ClosedLoop._sample):
+            return False
+        from flexbeam_bringup import compiled_loop
+
+        return compiled_loop.supports(self.plant, self.observer, self.controller)
+
+    def _run_python(self, n_steps: int, recorder: Recorder | None,
+                    progress: ProgressBar | None, should_stop: Callable[[], bool],
+                    tracker: SummaryTracker) -> bool:
+        # The reference loop: one sample and one step per iteration; True if stopped.
         for k in range(n_steps + 1):
             self._sample(k, recorder, tracker)
             if progress is not None:
@@ -180,19 +214,110 @@ class ClosedLoop:
                 break
             if should_stop():
                 # Stopped between two periods: every simulated state has been sampled.
-                interrupted = True
-                break
-            self.plant.step(self.held)
-            tracker.count_step()
-            # Without actuation faults the motors apply the command (a fresh array each period).
-            self.held = (self.faults.actuation.apply(self.command) if self._actuation_faults
-                         else self.command)
-        wall = time.perf_counter() - start
-        if progress is not None:
-            progress.close(self.plant.t)
-        return tracker.finish(self.controller.saturation_count, wall, interrupted,
-                              dropped_samples=self.faults.measurement.dropped,
-                              actuator_saturation_count=self.faults.actuation.saturated)
+                return True
+            self._step(tracker)
+        return False
+
+    def _step(self, tracker: SummaryTracker) -> None:
+        # Step 4 of the module docstring: the plant over [t_k, t_{k+1}], then τ_k is held.
+        self.plant.step(self.held)
+        tracker.count_step()
+        # Without actuation faults the motors apply the command (a fresh array each period).
+        self.held = (self.faults.actuation.apply(self.command) if self._actuation_faults
+                     else self.command)
+
+    def _run_compiled(self, n_steps: int, recorder: Recorder | None,
+                      progress: ProgressBar | None, should_stop: Callable[[], bool],
+                      tracker: SummaryTracker) -> bool:
+        # The same periods in chunks of compiled calls (compiled_loop.PeriodRunner); the
+        # first sample, and any period the kernel hands over, by the Python path.
+        from flexbeam_bringup import compiled_loop
+
+        runner = compiled_loop.PeriodRunner(self.plant, self.observer, self.controller,
+                                            self.stride, COMPILED_CHUNK)
+        self._sample(0, recorder, tracker)
+        k = 0
+        while True:
+            if progress is not None:
+                progress.update(self.plant.t)
+            if k == n_steps:
+                return False
+            if should_stop():
+                return True
+            held, command = self.held.copy(), self.command.copy()
+            samples, reason = runner.run(k, min(COMPILED_CHUNK, n_steps - k), held, command)
+            self.held, self.command = held, command
+            if samples:
+                self._take_rows(runner, k, samples, recorder, tracker)
+                k += samples
+            if reason == compiled_loop.BEFORE_STEP:
+                self._step(tracker)
+            elif reason == compiled_loop.BEFORE_SAMPLE:
+                tracker.count_step()
+            if reason != compiled_loop.DONE:
+                k += 1
+                self._sample(k, recorder, tracker)
+
+    def _take_rows(self, runner: Any, k0: int, samples: int, recorder: Recorder | None,
+                   tracker: SummaryTracker) -> None:
+        # The samples k0 + 1 … k0 + samples of a compiled call: the runner's state after the
+        # last one, its summary rows and, with a recorder, its messages in bulk.
+        effort = runner.joint[:samples, 6:9]
+        previous = self._last_effort if samples == 1 else effort[samples - 2].copy()
+        self._estimate_torque = previous
+        self._last_effort = effort[samples - 1].copy()
+        self.estimate = runner.estimate_at(samples - 1)
+        n = self.observer.model.n_dof
+        t, tm = runner.t[:samples], runner.tm[:samples]
+        joint, loads = runner.joint[:samples], runner.loads[:samples]
+        estimate = runner.estimate[:samples]
+        tracker.observe_many(t, joint[:, 0:3], estimate[:, 0:3], loads[:, 0], loads[:, 2],
+                             stepped=True)
+        if recorder is None:
+            return
+        commands = runner.command[:samples]
+        entries = [
+            (topics.JOINT_STATES, t, conversions.joint_state_cdr_rows(
+                t, self.joints, joint[:, 0:3], joint[:, 3:6], joint[:, 6:9])),
+            (topics.ESTIMATE_JOINT_STATES, tm, conversions.joint_state_cdr_rows(
+                tm, self.joints, estimate[:, 0:3], estimate[:, n:n + 3])),
+            (topics.EFFORT_COMMAND, t, conversions.effort_command_cdr_rows(commands)),
+            (topics.CLOCK_TOPIC, t, conversions.clock_cdr_rows(t)),
+        ]
+        first = (-(k0 + 1)) % self.stride
+        field = slice(first, samples, self.stride)
+        if first < samples:
+            entries.extend(self._field_entries(runner, field))
+        recorder.write_block(entries)
+
+    def _field_entries(self, runner: Any, rows: slice) -> list[tuple[topics.Topic, FloatArray,
+                                                                      Any]]:
+        # The six field topics of the field-rate rows, with the products of _record_fields
+        # (Plant.truth's Φ(r_k) q, the design model's shapes times q̂) row by row.
+        m, d = self.plant_model, self.observer.model
+        n, nd, length = m.n_dof, d.n_dof, m.l
+        t, tm = runner.t[rows], runner.tm[rows]
+        x, est, loads = runner.x[rows], runner.estimate[rows], runner.loads[rows]
+        shape, est_shapes = self._truth_shapes, self._estimate_shapes
+        u = np.array([shape @ row[3:n] for row in x])
+        u_dot = np.array([shape @ row[n + 3:] for row in x])
+        q_hat = [row[3:nd] for row in est]
+        u_hat = np.array([est_shapes @ q for q in q_hat])
+        u_hat_dot = np.array([est_shapes @ row[nd + 3:2 * nd] for row in est])
+        tip_hat = np.array([float(self._estimate_tip @ q) for q in q_hat])
+        size = 2 * nd
+        return [
+            (topics.TRUTH_BEAM, t, conversions.beam_cloud_cdr_rows(t, self.sample_points, u,
+                                                                   u_dot)),
+            (topics.TRUTH_TIP, t, conversions.tip_cdr_rows(t, length, loads[:, 0])),
+            (topics.TRUTH_ROOT_WRENCH, t, conversions.root_wrench_cdr_rows(t, loads[:, 1],
+                                                                           loads[:, 2])),
+            (topics.ESTIMATE_BEAM, tm, conversions.beam_cloud_cdr_rows(tm, self.sample_points,
+                                                                       u_hat, u_hat_dot)),
+            (topics.ESTIMATE_TIP, tm, conversions.tip_cdr_rows(tm, length, tip_hat)),
+            (topics.ESTIMATE_ROOT_WRENCH, tm, conversions.root_wrench_cdr_rows(
+                tm, est[:, size + nd], est[:, size + nd + 1])),
+        ]
 
     def _sample(self, k: int, recorder: Recorder | None, tracker: SummaryTracker) -> None:
         # Steps 1-3 of the module docstring at t_k, and the recording of that instant. The

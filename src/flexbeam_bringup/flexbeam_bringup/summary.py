@@ -164,6 +164,53 @@ class SummaryTracker:
         if self._observer_error_4s is None and t >= OBSERVER_CHECK_TIME_S - 1e-9:
             self._observer_error_4s = self._last_observer_error
 
+    def observe_many(self, t: FloatArray, theta: FloatArray, theta_hat: FloatArray,
+                     tip: FloatArray, root_shear: FloatArray, stepped: bool = False) -> None:
+        """
+        Record K sampling instants at once: the same figures as K calls of `observe`.
+
+        Parameters
+        ----------
+        t : ndarray, shape (K,)
+            Simulation times [s], increasing.
+        theta, theta_hat : ndarray, shape (K, 3)
+            True θ and the observer's θ̂ [rad].
+        tip, root_shear : ndarray, shape (K,)
+            True u(t, l) [m] and EI u'''(t, 0) [N].
+        stepped : bool
+            Each sample follows a simulated period: as `count_step` then `observe`, row by
+            row (the compiled loop's periods).
+        """
+        count = len(t)
+        if count == 0:
+            return
+        for k in range(count):
+            # The period is the first gap between two samples with a step between them.
+            if not math.isnan(self._period):
+                break
+            if self._steps + (k + 1 if stepped else 0) > 0:
+                self._period = float(t[k]) - (self._t if k == 0 else float(t[k - 1]))
+        if stepped:
+            self._steps += count
+        self._t = float(t[-1])
+        tips = np.abs(tip)
+        self._last_tip = float(tips[-1])
+        # max() of observe skips NaN (a NaN never compares greater): fmax does the same.
+        self._max_tip = float(np.fmax.reduce(tips, initial=self._max_tip))
+        above = np.flatnonzero(tips >= TIP_SETTLE_THRESHOLD_M)
+        if above.size:
+            self._last_above = float(t[above[-1]])
+        self._max_shear = float(np.fmax.reduce(np.abs(root_shear), initial=self._max_shear))
+        error = theta[-1] - self._theta_d
+        self._last_error = math.sqrt(float(error.dot(error)))
+        error = theta_hat[-1] - theta[-1]
+        self._last_observer_error = math.sqrt(float(error.dot(error)))
+        if self._observer_error_4s is None:
+            late = np.flatnonzero(t >= OBSERVER_CHECK_TIME_S - 1e-9)
+            if late.size:
+                error = theta_hat[late[0]] - theta[late[0]]
+                self._observer_error_4s = math.sqrt(float(error.dot(error)))
+
     def count_step(self) -> None:
         """Count one simulated control period."""
         self._steps += 1
