@@ -23,10 +23,11 @@ from typing import Any, TypeVar
 import numpy as np
 from numpy.typing import NDArray
 
-from flexbeam_msgs_py import conversions, topics
-from flexbeam_msgs_py.bag import BagReader, BagWriter
+from flexbeam_msgs_py import cdr, conversions, topics
+from flexbeam_msgs_py.bag import BagReader, BagWriter, read_custom_data
 from flexbeam_msgs_py.errors import BagError, MessageError, ParameterError
 from flexbeam_msgs_py.input_guard import InputGuard, Verdict
+from flexbeam_msgs_py.mcap_read import open_mcap_bag
 from flexbeam_msgs_py.parameters import parse_params_text
 from flexbeam_msgs_py.qos import DEFAULT, QosProfile
 from flexbeam_observer.series import BeamSeries, JointSeries, RunSeries, TimeSeries, WrenchSeries
@@ -162,33 +163,54 @@ def read_bag(
         optional=frozenset({'velocity', 'effort'}),
     )
     acc = _Accumulator(joints, guard)
-    with BagReader(path) as reader:
-        present = dict(reader.topics)
-        if names[MEASUREMENT] not in present:
-            msg = (
-                f'{path}: no {names[MEASUREMENT]} topic (has: '
-                f'{", ".join(sorted(present)) or "none"}); remap with --remap '
-                f'joint_states:=NAME'
-            )
-            raise BagError(msg)
-        wanted = {}
-        for topic, bag_name in names.items():
-            if bag_name not in present:
-                continue
-            expected = (
-                topics.JOINT_STATES.type if topic == TRUTH_JOINTS else topics.by_name(topic).type
-            )
-            if present[bag_name] != expected:
-                msg = f'{path}: topic {bag_name} has type {present[bag_name]}, expected {expected}'
-                raise BagError(msg)
-            wanted[bag_name] = topic
-        with _collector_paused():
-            for bag_name, t_ns, data in reader.raw_messages(list(wanted)):
-                acc.add(wanted[bag_name], t_ns, data, present[bag_name])
-        custom = dict(reader.custom_data)
+    fast = open_mcap_bag(path)
+    read = None
+    if fast is not None:
+        wanted = _wanted(path, names, fast.topics)
+        read = fast.read(list(wanted))
+    if fast is not None and read is not None:
+        for bag_name, messages in read.items():
+            acc.add_topic(wanted[bag_name], messages.log_ns.tolist(), messages.payloads())
+        custom = read_custom_data(path)
+    else:
+        with BagReader(path) as reader:
+            present = dict(reader.topics)
+            wanted = _wanted(path, names, present)
+            raw: dict[str, tuple[list[int], list[bytes]]] = {name: ([], []) for name in wanted}
+            with _collector_paused():
+                for bag_name, t_ns, data in reader.raw_messages(list(wanted)):
+                    times, payloads = raw[bag_name]
+                    times.append(t_ns)
+                    payloads.append(data)
+            for bag_name, (times, payloads) in raw.items():
+                acc.add_topic(wanted[bag_name], times, payloads)
+            custom = dict(reader.custom_data)
     with _collector_paused():
         series = replace(acc.series(path), target=stored_target(custom))
     return BagContents(series, tuple(acc.restarts), guard.counts, dict(acc.bad_messages), custom)
+
+
+def _wanted(path: str | Path, names: Mapping[str, str], present: Mapping[str, str]
+            ) -> dict[str, str]:
+    # Bag name -> contract topic of every contract topic the bag has, types checked.
+    if names[MEASUREMENT] not in present:
+        msg = (
+            f'{path}: no {names[MEASUREMENT]} topic (has: '
+            f'{", ".join(sorted(present)) or "none"}); remap with --remap '
+            f'joint_states:=NAME'
+        )
+        raise BagError(msg)
+    wanted = {}
+    for topic, bag_name in names.items():
+        if bag_name not in present:
+            continue
+        contract = topics.JOINT_STATES if topic == TRUTH_JOINTS else topics.by_name(topic)
+        expected = contract.type
+        if present[bag_name] != expected:
+            msg = f'{path}: topic {bag_name} has type {present[bag_name]}, expected {expected}'
+            raise BagError(msg)
+        wanted[bag_name] = topic
+    return wanted
 
 
 @contextlib.contextmanager
@@ -232,15 +254,15 @@ class _Accumulator:
         self.guard = guard
         self.restarts: list[int] = []
         self.bad_messages: collections.Counter[str] = collections.Counter()
-        self._raw: dict[str, list[bytes | memoryview]] = collections.defaultdict(list)
+        self._raw: dict[str, list[bytes]] = collections.defaultdict(list)
         self._command_ns: list[int] = []
 
-    def add(self, topic: str, t_ns: int, data: bytes | memoryview, type_name: str) -> None:
-        """Keep one message of a contract topic (its type checked by :func:`read_bag`)."""
-        self._raw[topic].append(data)
+    def add_topic(self, topic: str, t_ns: list[int], payloads: list[bytes]) -> None:
+        """Keep a contract topic's messages (log times [ns], CDR; type checked by read_bag)."""
+        self._raw[topic] = payloads
         if topic == COMMAND:
             # The command has no header: its log time is its time.
-            self._command_ns.append(t_ns)
+            self._command_ns = t_ns
 
     def _good(self, topic: str, decoders: list[conversions.Decode[T]]) -> list[T]:
         # The values of the messages that keep the contract; the others are counted.
@@ -252,48 +274,93 @@ class _Accumulator:
                 self.bad_messages[topic] += 1
         return out
 
-    def _measurement(self) -> list[conversions.JointSample]:
-        # In bag order through the same input guard as the observer node.
-        samples: list[conversions.JointSample] = []
-        empty = np.empty(0)
-        for decode in conversions.joint_state_decoders(self._raw[MEASUREMENT], self.joints):
+    def _measurement(self) -> JointSeries | None:
+        # In bag order through the same input guard as the observer node: the clean rows of
+        # a one-layout topic in runs through `admit_many`, every other message by the
+        # message-by-message rules and `admit`, in order (the guard's state carries over).
+        raw = self._raw[MEASUREMENT]
+        rows = _JointRows.read(raw, self.joints)
+        special = rows.special.tolist()
+        decoders = conversions.joint_state_decoders([raw[k] for k in special], self.joints)
+        usable = np.zeros(rows.count, dtype=bool)
+        restart = np.zeros(rows.count, dtype=bool)
+        start = 0
+        for k, decode in [*zip(special, decoders, strict=True), (rows.count, None)]:
+            if k > start:
+                batch = self.guard.admit_many(
+                    rows.t[start:k],
+                    position=rows.position[start:k],
+                    velocity=rows.velocity[start:k],
+                    effort=rows.effort[start:k],
+                )
+                usable[start:k], restart[start:k] = batch.usable, batch.restarts
+            start = k + 1
+            if decode is None:
+                break
             sample = self.guard.convert(decode)
             if sample is None:
                 continue
             admission = self.guard.admit(
                 sample.t,
                 position=sample.position,
-                velocity=empty if sample.velocity is None else sample.velocity,
-                effort=empty if sample.effort is None else sample.effort,
+                velocity=_EMPTY if sample.velocity is None else sample.velocity,
+                effort=_EMPTY if sample.effort is None else sample.effort,
             )
-            if admission.verdict is Verdict.DROP:
-                continue
-            if admission.verdict is Verdict.RESTART:
-                self.restarts.append(len(samples))
-            samples.append(sample)
-        return samples
+            usable[k] = admission.verdict is not Verdict.DROP
+            restart[k] = admission.verdict is Verdict.RESTART
+            rows.take(k, sample)
+        self.restarts = np.flatnonzero(restart[usable]).tolist()
+        return rows.series(usable) if usable.any() else None
 
-    def _command(self) -> list[tuple[float, NDArray[np.float64]]]:
-        out = []
-        decoders = conversions.effort_command_decoders(self._raw[COMMAND], len(self.joints))
-        for t_ns, decode in zip(self._command_ns, decoders, strict=True):
+    def _command(self) -> TimeSeries | None:
+        raw = self._raw[COMMAND]
+        if not raw:
+            return None
+        n = len(self.joints)
+        data = cdr.float64_multi_array_columns(raw)
+        if data is None or data.shape[1] != n:
+            data, special = np.zeros((len(raw), n)), np.arange(len(raw))
+        else:
+            special = np.flatnonzero(~np.isfinite(data).all(axis=1))
+        # Finite rows are commands; the others take the rules (all NaN: no command).
+        keep = np.ones(len(raw), dtype=bool)
+        decoders = conversions.effort_command_decoders([raw[k] for k in special], n)
+        for k, decode in zip(special.tolist(), decoders, strict=True):
             try:
                 tau = decode()
             except MessageError:
                 self.bad_messages[COMMAND] += 1
-                continue
-            if tau is not None:
-                out.append((t_ns / NS_PER_S, tau))
-        return out
+                tau = None
+            if tau is None:
+                keep[k] = False
+            else:
+                data[k] = tau
+        if not keep.any():
+            return None
+        t = np.array(self._command_ns, dtype=np.int64) / NS_PER_S
+        return TimeSeries(t[keep], data[keep])
 
     def _joints(self, topic: str) -> JointSeries | None:
-        samples = self._good(topic, conversions.joint_state_decoders(self._raw[topic],
-                                                                     self.joints))
-        return _joint_series(samples) if samples else None
+        # A recorded joint-state topic without the guard: messages breaking the contract
+        # are counted and left out.
+        raw = self._raw[topic]
+        if not raw:
+            return None
+        rows = _JointRows.read(raw, self.joints)
+        keep = np.ones(rows.count, dtype=bool)
+        special = rows.special.tolist()
+        decoders = conversions.joint_state_decoders([raw[k] for k in special], self.joints)
+        for k, decode in zip(special, decoders, strict=True):
+            try:
+                rows.take(k, decode())
+            except MessageError:
+                self.bad_messages[topic] += 1
+                keep[k] = False
+        return rows.series(keep) if keep.any() else None
 
     def series(self, path: str | Path) -> RunSeries:
         measurement = self._measurement()
-        if not measurement:
+        if measurement is None:
             msg = f'{path}: no usable {MEASUREMENT} sample'
             raise BagError(msg)
         beams = {topic: _beam_series(self._good(topic, conversions.beam_cloud_decoders(
@@ -304,8 +371,8 @@ class _Accumulator:
             self._raw[topic]))) for topic in (TRUTH_WRENCH, ESTIMATE_WRENCH)}
         return RunSeries(
             joint_names=self.joints,
-            joints=_joint_series(measurement),
-            command=_command_series(self._command()),
+            joints=measurement,
+            command=self._command(),
             estimate_joints=self._joints(ESTIMATE_JOINTS),
             truth_beam=beams[TRUTH_BEAM],
             estimate_beam=beams[ESTIMATE_BEAM],
@@ -317,27 +384,81 @@ class _Accumulator:
         )
 
 
-def _optional_rows(rows: list[NDArray[np.float64] | None]) -> NDArray[np.float64] | None:
-    # A field counts only if every sample has it (a velocity missing in some messages
-    # cannot be filled in honestly; the observer then estimates θ̇ throughout).
-    if any(row is None for row in rows):
+_EMPTY = np.empty(0)
+
+
+class _JointRows:
+    """A JointState topic as columns in model joint order (bulk-read where the layout allows).
+
+    Row k is message k. The rows in ``special`` (a topic without one layout: all of them)
+    are not filled in yet: they take the message-by-message rules of
+    `conversions.joint_state_decoders`, and `take` stores what those give.
+    """
+
+    def __init__(self, t: NDArray[np.float64], position: NDArray[np.float64],
+                 velocity: NDArray[np.float64], effort: NDArray[np.float64],
+                 special: NDArray[np.intp]) -> None:
+        self.count = t.size
+        self.t, self.position, self.velocity, self.effort = t, position, velocity, effort
+        self.special = special
+        # Rows whose velocity / effort came out None (empty, or all NaN by the rules).
+        self._missing = {name: np.full(self.count, block.shape[1] == 0)
+                         for name, block in (('velocity', velocity), ('effort', effort))}
+
+    @classmethod
+    def read(cls, raw: list[bytes], joints: tuple[str, ...]) -> _JointRows:
+        count, n = len(raw), len(joints)
+        columns = cdr.joint_state_columns(raw) if raw else None
+        index = None if columns is None else _joint_order(columns.names, joints)
+        if columns is None or index is None:
+            # No single layout, or the names break the rules: every message by the rules.
+            full = np.zeros((count, n))
+            return cls(np.zeros(count), full, full.copy(), full.copy(), np.arange(count))
+        width = len(columns.names)
+        fields = []
+        for values in (columns.velocity, columns.effort):
+            # Full (a value per name) or empty (None); anything else takes the rules.
+            fields.append(values[:, index] if values.shape[1] == width else np.zeros((count, 0)))
+        velocity, effort = fields
+        clean = (columns.velocity.shape[1] in (0, width)
+                 and columns.effort.shape[1] in (0, width) and columns.position.shape[1] == width)
+        position = columns.position[:, index] if clean else np.zeros((count, n))
+        if not clean:
+            return cls(np.zeros(count), position, np.zeros((count, n)), np.zeros((count, n)),
+                       np.arange(count))
+        finite = (np.isfinite(position).all(axis=1) & np.isfinite(velocity).all(axis=1)
+                  & np.isfinite(effort).all(axis=1))
+        return cls(columns.stamp_ns / NS_PER_S, position, velocity, effort,
+                   np.flatnonzero(~finite))
+
+    def take(self, k: int, sample: conversions.JointSample) -> None:
+        """Store the sample the rules gave for message k."""
+        self.t[k] = sample.t
+        self.position[k] = sample.position
+        for name, values in (('velocity', sample.velocity), ('effort', sample.effort)):
+            block = getattr(self, name)
+            if values is None or block.shape[1] == 0:
+                self._missing[name][k] = True
+            else:
+                block[k] = values
+
+    def series(self, keep: NDArray[np.bool_]) -> JointSeries:
+        """Return the kept rows; a field missing in any kept row is None for the whole series.
+
+        (A velocity missing in some messages cannot be filled in honestly; the observer then
+        estimates θ̇ throughout.)
+        """
+        velocity = None if self._missing['velocity'][keep].any() else self.velocity[keep]
+        effort = None if self._missing['effort'][keep].any() else self.effort[keep]
+        return JointSeries(self.t[keep], self.position[keep], velocity, effort)
+
+
+def _joint_order(names: tuple[str, ...], joints: tuple[str, ...]) -> NDArray[np.intp] | None:
+    # Column of each model joint when every joint is named exactly once (extras allowed);
+    # None otherwise (the rules then say which joint is missing or repeated).
+    if len(set(names)) != len(names) or not set(joints) <= set(names):
         return None
-    return np.array(rows, dtype=np.float64)
-
-
-def _joint_series(samples: list[conversions.JointSample]) -> JointSeries:
-    return JointSeries(
-        t=np.array([s.t for s in samples]),
-        position=np.array([s.position for s in samples], dtype=np.float64),
-        velocity=_optional_rows([s.velocity for s in samples]),
-        effort=_optional_rows([s.effort for s in samples]),
-    )
-
-
-def _command_series(samples: list[tuple[float, NDArray[np.float64]]]) -> TimeSeries | None:
-    if not samples:
-        return None
-    return TimeSeries(np.array([t for t, _ in samples]), np.array([v for _, v in samples]))
+    return np.array([names.index(joint) for joint in joints], dtype=np.intp)
 
 
 def _beam_series(fields: list[conversions.BeamField]) -> BeamSeries | None:

@@ -1,0 +1,386 @@
+"""Fast read of a rosbag2 MCAP bag's raw messages per topic, as numpy arrays (flexbeam eval).
+
+rosbags' reader (`flexbeam_msgs_py.bag.BagReader`) parses ``metadata.yaml`` with a pure-Python
+YAML parser and walks every record of every chunk in Python, then merges the chunks message by
+message: ≈ 40 µs per message of the paper bag. This reader takes the same bytes from the MCAP
+summary instead: the chunk index gives each chunk and its message index records, which list
+every message's log time and offset in the decompressed chunk, so one chunk's messages of a
+topic are found with a few numpy operations and no Python call per message. The result is that
+of rosbags' ``messages``: per topic, the payloads in the order rosbags yields them (by log
+time; equal times in file order, as its per-chunk stable sort and its merge of the chunks by
+(time, chunk offset) give), only messages inside their chunk's time range.
+
+Everything the fast path relies on is checked (records, index and chunk tile each other, chunk
+size and CRC, one MCAP channel per topic with the type ``metadata.yaml`` gives); anything else
+(sqlite3 storage, several storage files, compressed files, no summary or chunk index, a damaged
+file) returns None, and the caller reads the bag with rosbags, which then also reports what is
+wrong exactly as before. rosbags also checks the RIHS01 type hashes against the message
+definitions in the file; this reader does not (the contract's decoders check the layouts).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import itertools
+from pathlib import Path
+import struct
+from typing import Any
+import zlib
+
+import numpy as np
+from numpy.typing import NDArray
+import yaml
+
+MAGIC = b'\x89MCAP0\r\n'
+_FOOTER_SIZE = 37  # opcode, length (u64), summary start, summary offset start, CRC, magic
+_OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK, _OP_MESSAGE_INDEX = 0x03, 0x04, 0x05, 0x06, 0x07
+_OP_CHUNK_INDEX = 0x08
+_OP_FOOTER = 0x02
+_MESSAGE_HEAD = 1 + 8 + 2 + 4 + 8 + 8  # opcode, length, channel, sequence, log and publish time
+_U16, _U32, _U64 = struct.Struct('<H'), struct.Struct('<I'), struct.Struct('<Q')
+_CHUNK_INDEX = struct.Struct('<QQQQ')  # message start/end time, chunk start offset, length
+
+
+class _UnhandledError(Exception):
+    """The fast path does not apply; the caller reads the bag with rosbags."""
+
+
+@dataclass(frozen=True)
+class TopicMessages:
+    """One topic's messages: log times and the CDR payloads back to back.
+
+    Attributes
+    ----------
+    log_ns : numpy.ndarray of int64, shape (K,)
+        Log time of each message [ns].
+    data : numpy.ndarray of uint8
+        The payloads, concatenated in message order.
+    starts : numpy.ndarray of int64, shape (K + 1,)
+        Message k is ``data[starts[k]:starts[k + 1]]``.
+    """
+
+    log_ns: NDArray[np.int64]
+    data: NDArray[np.uint8]
+    starts: NDArray[np.int64]
+
+    def __len__(self) -> int:
+        return int(self.log_ns.size)
+
+    def rows(self) -> NDArray[np.uint8] | None:
+        """Return the payloads as a (K, L) array when they all have one size L (else None)."""
+        sizes = np.diff(self.starts)
+        if sizes.size == 0 or not (sizes == sizes[0]).all():
+            return None
+        return self.data.reshape(sizes.size, int(sizes[0]))
+
+    def payloads(self) -> list[bytes]:
+        """Return the payloads as bytes, one per message (rosbags' ``messages`` data)."""
+        data, bounds = self.data.tobytes(), self.starts.tolist()
+        return [data[a:b] for a, b in itertools.pairwise(bounds)]
+
+
+@dataclass(frozen=True)
+class McapBag:
+    """A rosbag2 bag with one MCAP storage file whose summary this module can use.
+
+    Attributes
+    ----------
+    path : Path
+        The bag directory or bare ``.mcap`` file.
+    topics : dict[str, str]
+        Topic → message type (as `BagReader.topics`).
+    """
+
+    path: Path
+    topics: dict[str, str]
+    _file: Path
+    _channels: dict[str, int]
+    _chunks: tuple[tuple[int, int, int, int, str, dict[int, int], int], ...]
+
+    def read(self, topics: list[str]) -> dict[str, TopicMessages] | None:
+        """Every message of ``topics`` (each a key of `topics`), or None if not readable here.
+
+        None means that a check failed (damaged or unusual file): read the bag with rosbags,
+        which says what is wrong.
+        """
+        try:
+            return self._read(topics)
+        except (_UnhandledError, OSError, ValueError, IndexError, struct.error, zlib.error):
+            return None
+
+    def _read(self, topics: list[str]) -> dict[str, TopicMessages]:
+        wanted = {self._channels[topic]: topic for topic in topics}
+        parts: dict[int, list[_Part]] = {cid: [] for cid in wanted}
+        content = self._file.read_bytes()
+        for start_time, end_time, offset, length, compression, index_offsets, index_end in (
+                self._chunks):
+            if not any(index_offsets.get(cid) for cid in wanted):
+                continue  # rosbags skips a chunk whose index lists none of the channels
+            chunk = _decompress_chunk(content, offset, length, compression)
+            indexes = _message_indexes(content, index_offsets, index_end)
+            _check_tiling(chunk, indexes)
+            for cid in wanted:
+                entries = indexes.get(cid)
+                if entries is not None and entries.size:
+                    parts[cid].append(_part(chunk, offset, cid, entries, start_time, end_time))
+        return {topic: _topic_messages(parts[cid]) for cid, topic in wanted.items()}
+
+
+_Part = tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.uint8]]
+# One chunk's messages of one channel: log times, file positions, payload bounds, payloads.
+
+
+def _part(chunk: NDArray[np.uint8], offset: int, cid: int, entries: NDArray[np.int64],
+          start_time: int, end_time: int) -> _Part:
+    times, positions = entries[:, 0], entries[:, 1]
+    # rosbags keeps a chunk's messages within its declared time range only.
+    keep = (times >= start_time) & (times <= end_time)
+    times, positions = times[keep], positions[keep]
+    head = chunk[positions[:, None] + np.arange(_MESSAGE_HEAD)[None, :]]
+    record = head[:, 1:9].copy().view('<u8')[:, 0].astype(np.int64)
+    channel = head[:, 9:11].copy().view('<u2')[:, 0]
+    log_time = head[:, 15:23].copy().view('<u8')[:, 0].astype(np.int64)
+    if not ((channel == cid).all() and (log_time == times).all()):
+        raise _UnhandledError
+    sizes = record - (_MESSAGE_HEAD - 9)
+    bounds, payloads = _gather(chunk, positions + _MESSAGE_HEAD, sizes)
+    # The absolute file position orders equal log times as rosbags does.
+    return times, positions + offset, bounds, payloads
+
+
+def _gather(data: NDArray[np.uint8], starts: NDArray[np.int64],
+            sizes: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.uint8]]:
+    # data[starts[k]:starts[k] + sizes[k]] for every k, back to back, with their bounds.
+    if (sizes < 0).any() or (starts + sizes > data.size).any():
+        raise _UnhandledError
+    bounds = np.concatenate(([0], np.cumsum(sizes))).astype(np.int64)
+    if sizes.size and sizes[0] > 0 and (sizes == sizes[0]).all():
+        # One size L (a fixed-layout topic): rows of the (zero-copy) L-byte windows.
+        windows = np.lib.stride_tricks.sliding_window_view(data, int(sizes[0]))
+        return bounds, windows[starts].reshape(-1)
+    index = np.arange(int(bounds[-1])) + np.repeat(starts - bounds[:-1], sizes)
+    return bounds, data[index]
+
+
+def open_mcap_bag(path: str | Path) -> McapBag | None:
+    """Open a bag for `McapBag.read` if its layout allows (module docstring), else None.
+
+    Parameters
+    ----------
+    path : str or Path
+        Bag directory (``metadata.yaml`` and one ``.mcap`` file) or bare ``.mcap`` file.
+    """
+    try:
+        return _open(Path(path))
+    except (_UnhandledError, OSError, ValueError, KeyError, TypeError, IndexError, AttributeError,
+            UnicodeDecodeError, struct.error, yaml.YAMLError):
+        return None
+
+
+def _open(path: Path) -> McapBag:
+    types: dict[str, str] | None = None
+    if path.is_dir():
+        file, types = _metadata(path)
+    elif path.is_file() and path.suffix == '.mcap':
+        file = path
+    else:
+        raise _UnhandledError
+    with file.open('rb') as stream:
+        head = stream.read(len(MAGIC))
+        size = stream.seek(0, 2)
+        if head != MAGIC or size < len(MAGIC) + _FOOTER_SIZE:
+            raise _UnhandledError
+        stream.seek(size - _FOOTER_SIZE)
+        footer = stream.read(_FOOTER_SIZE)
+        if footer[-8:] != MAGIC or footer[:9] != bytes([_OP_FOOTER, 20, 0, 0, 0, 0, 0, 0, 0]):
+            raise _UnhandledError
+        summary_start = _U64.unpack_from(footer, 9)[0]
+        if not len(MAGIC) < summary_start <= size - _FOOTER_SIZE:
+            raise _UnhandledError
+        stream.seek(summary_start)
+        summary = stream.read(size - _FOOTER_SIZE - summary_start)
+    schemas, channels, chunks = _summary(summary)
+    if not chunks:
+        raise _UnhandledError
+    by_topic: dict[str, int] = {}
+    channel_types: dict[str, str] = {}
+    for cid, (topic, schema_id, encoding) in channels.items():
+        if topic in by_topic or encoding != 'cdr':
+            raise _UnhandledError  # two channels on one topic, or not CDR: rosbags decides
+        by_topic[topic] = cid
+        channel_types[topic] = schemas.get(schema_id, '__schemaless__')
+    if types is None:
+        types = channel_types
+    elif types != channel_types:
+        raise _UnhandledError
+    return McapBag(path, types, file, by_topic, tuple(chunks))
+
+
+def _metadata(path: Path) -> tuple[Path, dict[str, str]]:
+    # The checks of rosbags' Reader.open that matter here, on metadata.yaml read by libyaml.
+    loader = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
+    info = yaml.load((path / 'metadata.yaml').read_text(encoding='utf-8'), Loader=loader)
+    meta = info['rosbag2_bagfile_information']
+    files = meta['relative_file_paths']
+    if (meta['version'] > 9 or meta['storage_identifier'] != 'mcap' or len(files) != 1
+            or str(meta.get('compression_mode', '') or '').lower() not in ('', 'none')):
+        raise _UnhandledError
+    types = {}
+    for entry in meta['topics_with_message_count']:
+        topic = entry['topic_metadata']
+        if topic['serialization_format'] != 'cdr' or topic['name'] in types:
+            raise _UnhandledError
+        types[str(topic['name'])] = str(topic['type'])
+    file = path / Path(files[0]).name
+    if not file.is_file():
+        raise _UnhandledError
+    return file, types
+
+
+def _summary(summary: bytes) -> tuple[dict[int, str], dict[int, tuple[str, int, str]],
+                                      list[tuple[int, int, int, int, str, dict[int, int], int]]]:
+    schemas: dict[int, str] = {}
+    channels: dict[int, tuple[str, int, str]] = {}
+    chunks = []
+    position = 0
+    while position < len(summary):
+        op = summary[position]
+        length = _U64.unpack_from(summary, position + 1)[0]
+        body = summary[position + 9:position + 9 + length]
+        if len(body) != length:
+            raise _UnhandledError
+        position += 9 + length
+        if op == _OP_SCHEMA:
+            schemas[_U16.unpack_from(body)[0]] = _string(body, 2)[0]
+        elif op == _OP_CHANNEL:
+            cid, schema_id = struct.unpack_from('<HH', body)
+            topic, at = _string(body, 4)
+            encoding, _ = _string(body, at)
+            channels[cid] = (topic, schema_id, encoding)
+        elif op == _OP_CHUNK_INDEX:
+            start_time, end_time, offset, length = _CHUNK_INDEX.unpack_from(body)
+            size = _U32.unpack_from(body, 32)[0]
+            pairs = struct.iter_unpack('<HQ', body[36:36 + size])
+            index_offsets = dict(pairs)
+            index_length = _U64.unpack_from(body, 36 + size)[0]
+            compression, at = _string(body, 36 + size + 8)
+            chunks.append((start_time, end_time, offset, length, compression, index_offsets,
+                           offset + length + index_length))
+    return schemas, channels, chunks
+
+
+def _string(body: bytes, at: int) -> tuple[str, int]:
+    size = _U32.unpack_from(body, at)[0]
+    end = at + 4 + size
+    if end > len(body):
+        raise _UnhandledError
+    return body[at + 4:end].decode(), end
+
+
+def _decompress_chunk(content: bytes, offset: int, length: int,
+                      compression: str) -> NDArray[np.uint8]:
+    # The chunk record: opcode, length, start/end time, uncompressed size, CRC, compression,
+    # compressed size, records (the checks of rosbags' decompress).
+    if content[offset] != _OP_CHUNK or _U64.unpack_from(content, offset + 1)[0] + 9 != length:
+        raise _UnhandledError
+    uncompressed_size, crc = struct.unpack_from('<QI', content, offset + 25)
+    name, at = _string(content, offset + 37)
+    if name != compression:
+        raise _UnhandledError
+    compressed_size = _U64.unpack_from(content, at)[0]
+    if at + 8 + compressed_size > offset + length:
+        raise _UnhandledError
+    decompress = _DECOMPRESS.get(compression)
+    if decompress is None:
+        raise _UnhandledError
+    try:
+        raw = decompress(content[at + 8:at + 8 + compressed_size])
+    except Exception as err:  # each decompressor has its own error types for a bad frame
+        raise _UnhandledError from err
+    if len(raw) != uncompressed_size or (crc and zlib.crc32(raw) != crc):
+        raise _UnhandledError
+    return np.frombuffer(raw, dtype=np.uint8)
+
+
+def _message_indexes(content: bytes, index_offsets: dict[int, int],
+                     index_end: int) -> dict[int, NDArray[np.int64]]:
+    # Each channel's message index record: (log time, offset in the chunk) per message.
+    out = {}
+    for cid, at in index_offsets.items():
+        if content[at] != _OP_MESSAGE_INDEX:
+            raise _UnhandledError
+        length = _U64.unpack_from(content, at + 1)[0]
+        channel, size = struct.unpack_from('<HI', content, at + 9)
+        if channel != cid or size + 6 != length or at + 9 + length > index_end:
+            raise _UnhandledError
+        entries = np.frombuffer(content, dtype='<u8', count=size // 8, offset=at + 15)
+        out[cid] = entries.reshape(-1, 2).astype(np.int64)
+    return out
+
+
+def _check_tiling(chunk: NDArray[np.uint8], indexes: dict[int, NDArray[np.int64]]) -> None:
+    # The indexed message records and the other records must tile the chunk exactly, so that
+    # its messages are the indexed ones (rosbags walks every record instead).
+    positions = np.sort(np.concatenate([e[:, 1] for e in indexes.values()] + [np.empty(0, int)]))
+    if positions.size and (positions[0] < 0 or positions[-1] + 9 > chunk.size):
+        raise _UnhandledError
+    heads = positions[:, None] + np.arange(9)[None, :]
+    head = chunk[heads]
+    if not (head[:, 0] == _OP_MESSAGE).all():
+        raise _UnhandledError
+    ends = positions + 9 + head[:, 1:9].copy().view('<u8')[:, 0].astype(np.int64)
+    # Between the messages (and before the first, after the last) only other records.
+    gaps = np.flatnonzero(np.concatenate(([positions[0] if positions.size else chunk.size],
+                                          positions[1:] - ends[:-1],
+                                          [chunk.size - (ends[-1] if ends.size else 0)])))
+    starts = np.concatenate(([0], ends))
+    stops = np.concatenate((positions, [chunk.size]))
+    raw = chunk.data
+    for g in gaps.tolist():
+        at, stop = int(starts[g]), int(stops[g])
+        while at < stop:
+            if raw[at] == _OP_MESSAGE:
+                raise _UnhandledError
+            at += 9 + _U64.unpack_from(raw, at + 1)[0]
+        if at != stop:
+            raise _UnhandledError
+
+
+def _topic_messages(parts: list[_Part]) -> TopicMessages:
+    if not parts:
+        empty = np.empty(0, dtype=np.int64)
+        return TopicMessages(empty, np.empty(0, dtype=np.uint8), np.zeros(1, dtype=np.int64))
+    times = np.concatenate([part[0] for part in parts])
+    positions = np.concatenate([part[1] for part in parts])
+    sizes = np.concatenate([np.diff(part[2]) for part in parts])
+    data = np.concatenate([part[3] for part in parts])
+    order = np.lexsort((positions, times))
+    bounds = np.concatenate(([0], np.cumsum(sizes))).astype(np.int64)
+    if (order == np.arange(order.size)).all():
+        return TopicMessages(times, data, bounds)
+    bounds, data = _gather(data, bounds[:-1][order], sizes[order])
+    return TopicMessages(times[order], data, bounds)
+
+
+def _zstd() -> Any:
+    # rosbags' own choice (Python 3.14's compression.zstd, else backports.zstd), else zstandard.
+    try:
+        from compression import zstd  # type: ignore[import-not-found]
+    except ImportError:
+        try:
+            from backports import zstd  # type: ignore[no-redef, unused-ignore]
+        except ImportError:
+            import zstandard
+
+            return zstandard.ZstdDecompressor().decompress
+    return zstd.decompress
+
+
+def _lz4(data: bytes) -> bytes:
+    from lz4.frame import decompress  # type: ignore[import-untyped]
+
+    result: bytes = decompress(data)
+    return result
+
+
+_DECOMPRESS: dict[str, Any] = {'': bytes, 'zstd': _zstd(), 'lz4': _lz4}

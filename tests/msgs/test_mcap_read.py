@@ -1,0 +1,87 @@
+"""The fast MCAP reader gives rosbags' messages per topic, or None where rosbags must decide."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from flexbeam_msgs_py import conversions
+from flexbeam_msgs_py.bag import BagReader, BagWriter
+from flexbeam_msgs_py.mcap_read import open_mcap_bag
+
+PAPER = Path(__file__).resolve().parents[2] / 'bags' / 'paper'
+JOINTS = ('joint1', 'joint2', 'joint3')
+
+
+def rosbags_messages(path: Path) -> tuple[dict[str, str], dict[str, tuple[list, list]]]:
+    with BagReader(path) as reader:
+        types = reader.topics
+        out: dict[str, tuple[list, list]] = {topic: ([], []) for topic in types}
+        for topic, t_ns, data in reader.raw_messages(list(types)):
+            out[topic][0].append(t_ns)
+            out[topic][1].append(bytes(data))
+    return types, out
+
+
+def assert_same_as_rosbags(path: Path) -> None:
+    types, expected = rosbags_messages(path)
+    bag = open_mcap_bag(path)
+    assert bag is not None
+    assert bag.topics == types
+    got = bag.read(list(types))
+    assert got is not None
+    for topic, (times, payloads) in expected.items():
+        assert got[topic].log_ns.tolist() == times
+        assert got[topic].payloads() == payloads
+        rows = got[topic].rows()
+        if rows is not None:
+            assert [row.tobytes() for row in rows] == payloads
+
+
+def write_bag(path: Path, stamps_ns: list[int], *, compress: bool = True,
+              storage: str = 'mcap') -> Path:
+    # JointStates (and every other one a command) in the given log-time order, with ties.
+    with BagWriter(path, compress=compress, storage=storage) as writer:
+        writer.add_topic('/joint_states', 'sensor_msgs/msg/JointState')
+        writer.add_topic('/effort_controller/commands', 'std_msgs/msg/Float64MultiArray')
+        for k, t_ns in enumerate(stamps_ns):
+            msg = conversions.joint_state_msg(t_ns / 1e9, JOINTS, [k, 0.5, -1.0], [0.0] * 3,
+                                              None if k % 3 else [1.0, 2.0, 3.0])
+            writer.write('/joint_states', t_ns, msg)
+            if k % 2:
+                writer.write('/effort_controller/commands', t_ns,
+                             conversions.effort_command_msg([0.1 * k, 0.0, 0.0]))
+    return path
+
+
+def test_paper_bag_equals_rosbags() -> None:
+    assert_same_as_rosbags(PAPER)
+    assert_same_as_rosbags(PAPER / 'paper.mcap')  # bare .mcap: types from the channels
+
+
+@pytest.mark.parametrize('compress', [True, False])
+def test_out_of_order_and_equal_log_times_come_in_rosbags_order(tmp_path: Path,
+                                                                 compress: bool) -> None:
+    rng = np.random.default_rng(3)
+    stamps = (rng.integers(0, 50, 300) * 1_000_000).tolist()  # many ties, any order
+    assert_same_as_rosbags(write_bag(tmp_path / 'bag', stamps, compress=compress))
+
+
+def test_sqlite3_truncated_and_corrupt_bags_are_left_to_rosbags(tmp_path: Path) -> None:
+    stamps = list(range(0, 200_000_000, 1_000_000))
+    assert open_mcap_bag(write_bag(tmp_path / 'sqlite', stamps, storage='sqlite3')) is None
+    good = write_bag(tmp_path / 'good', stamps)
+    (mcap,) = good.glob('*.mcap')
+    data = mcap.read_bytes()
+    cut = tmp_path / 'cut.mcap'
+    cut.write_bytes(data[: len(data) // 2])
+    assert open_mcap_bag(cut) is None
+    corrupt = bytearray(data)
+    start = corrupt.index(bytes.fromhex('28b52ffd'))  # the first chunk's zstd frame
+    corrupt[start:start + 4] = bytes(4)
+    broken = tmp_path / 'broken.mcap'
+    broken.write_bytes(bytes(corrupt))
+    bag = open_mcap_bag(broken)
+    assert bag is not None  # the summary is intact ...
+    assert bag.read(['/joint_states']) is None  # ... the chunk is not
+    assert open_mcap_bag(tmp_path / 'missing') is None
