@@ -245,7 +245,10 @@ class ClosedLoop:
             if should_stop():
                 return True
             held, command = self.held.copy(), self.command.copy()
-            samples, reason = runner.run(k, min(COMPILED_CHUNK, n_steps - k), held, command)
+            # Chunks end at multiples of COMPILED_CHUNK periods (the stop polls, whatever
+            # the hand-overs before them did).
+            count = min(COMPILED_CHUNK - k % COMPILED_CHUNK, n_steps - k)
+            samples, reason = runner.run(k, count, held, command)
             self.held, self.command = held, command
             if samples:
                 self._take_rows(runner, k, samples, recorder, tracker)
