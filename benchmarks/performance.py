@@ -116,13 +116,16 @@ class _Timed:
 def loop_breakdown(duration: float, bag: Path) -> dict[str, float]:
     """CPU µs per 1 ms period of each part of the loop with the bag (default law, N = 8).
 
-    The parts are the calls the runner makes (``ClosedLoop.run`` and ``_sample``), each wrapped
-    with a CPU timer: the plant step, the plant's truth (field-rate periods only), its tip and
-    root loads for the summary, the observer update, the controller, the CDR packing and
-    reading of the messages (``flexbeam_msgs_py.conversions``), the bag writes (BagWriter),
-    the summary tracker; ``loop`` is the rest (the runner's own lines). Each wrapper adds
-    ≈ 0.3 µs per call, counted in its part.
+    The parts of the compiled loop (``ClosedLoop.run`` → ``_run_compiled``), each wrapped with
+    a CPU timer: the compiled call (plant step, observer update, controller law and the
+    outputs of 100 periods, `compiled_loop.kernel`), the runner's state sync around it
+    (`PeriodRunner.run` minus the call), the bulk CDR packing (``conversions.*_cdr_rows``),
+    the bag writes (``Recorder.write_block``), the summary (``SummaryTracker.observe_many``);
+    ``loop`` is the rest (the chunk loop's lines, the field products Φ q and Φ̂ q̂, the
+    Python-path samples: the first one and the hand-overs). Each wrapper adds ≈ 0.3 µs per
+    call, counted in its part (a few calls per 100 periods).
     """
+    from flexbeam_bringup import compiled_loop
     from flexbeam_bringup.summary import SummaryTracker
     from flexbeam_msgs_py import conversions
 
@@ -130,20 +133,18 @@ def loop_breakdown(duration: float, bag: Path) -> dict[str, float]:
     loop = ClosedLoop(params)
     recorder = Recorder(bag, overwrite=True, joints=loop.joints,
                         parameters_yaml=params.to_ros_yaml())
+    kernel = _Timed(compiled_loop.kernel())
     owners: dict[str, tuple[Any, tuple[str, ...]]] = {
-        'plant.step': (loop.plant, ('step',)),
-        'plant.truth (field rate)': (loop.plant, ('truth',)),
-        'plant tip + root loads (summary)': (loop.plant, ('tip_deflection', 'root_loads')),
-        'observer.update': (loop.observer, ('update',)),
-        'controller.torque': (loop.controller, ('torque',)),
-        'pack + read CDR (conversions)': (conversions, (
-            'joint_state_cdr', 'joint_state_cdr_arrays', 'effort_command_cdr', 'clock_cdr',
-            'beam_cloud_cdr', 'tip_cdr', 'root_wrench_cdr')),
-        'bag writes (BagWriter.write_raw)': (recorder.bag, ('write_raw',)),
-        'summary (SummaryTracker.observe)': (SummaryTracker, ('observe',)),
+        'runner (PeriodRunner.run)': (compiled_loop.PeriodRunner, ('run',)),
+        'pack CDR rows (conversions)': (conversions, (
+            'joint_state_cdr_rows', 'effort_command_cdr_rows', 'clock_cdr_rows',
+            'beam_cloud_cdr_rows', 'tip_cdr_rows', 'root_wrench_cdr_rows')),
+        'bag writes (Recorder.write_block)': (recorder, ('write_block',)),
+        'summary (SummaryTracker.observe_many)': (SummaryTracker, ('observe_many',)),
     }
     timers: dict[str, list[_Timed]] = {}
-    originals: list[tuple[Any, str, Any]] = []
+    originals: list[tuple[Any, str, Any]] = [(compiled_loop, 'kernel', compiled_loop.kernel)]
+    compiled_loop.kernel = lambda: kernel  # type: ignore[assignment]
     for name, (owner, attributes) in owners.items():
         timers[name] = []
         for attribute in attributes:
@@ -164,10 +165,15 @@ def loop_breakdown(duration: float, bag: Path) -> dict[str, float]:
             setattr(owner, attribute, original)
     periods = round(duration * 1000.0)
     out = {name: 1e6 * sum(t.seconds for t in group) / periods for name, group in timers.items()}
-    out['loop (the runner itself)'] = 1e6 * total / periods - sum(out.values())
-    out['total'] = 1e6 * total / periods
-    out['bag messages per period'] = timers['bag writes (BagWriter.write_raw)'][0].calls / periods
-    return out
+    runner = out.pop('runner (PeriodRunner.run)')
+    parts = {'compiled periods (kernel: plant, observer, law)': 1e6 * kernel.seconds / periods,
+             'state sync (PeriodRunner.run around the kernel)': runner
+             - 1e6 * kernel.seconds / periods}
+    parts.update(out)
+    parts['loop (the runner itself)'] = 1e6 * total / periods - sum(parts.values())
+    parts['total'] = 1e6 * total / periods
+    parts['kernel calls per 1000 periods'] = 1e3 * kernel.calls / periods
+    return parts
 
 
 def observer_update_times(bag: Path, samples: int, modes: int | None = None) -> np.ndarray:
