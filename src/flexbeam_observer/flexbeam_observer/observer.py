@@ -415,12 +415,11 @@ class Observer:
                 sample = self._sample_at(j, times, positions, rates, torques)
                 self._store(j, self.update(*sample), outs)
             return
-        # The rates the updates would use (the filter runs at every sample, as in `update`).
+        # The rates the updates would use (the filter runs at every sample, as in `update`,
+        # so that a later position-only sample finds it where the per-sample loop leaves it).
         assert self._filter is not None
-        used = np.empty((stop - k, 3))
-        for j in range(k, stop):
-            filtered = self._filter.update(float(steps[j - k]), positions[j])
-            used[j - k] = filtered if rates is None else rates[j]
+        filtered = self._filter.update_many(steps, positions[k:stop])
+        used = filtered if rates is None else rates[k:stop]
         samples = np.empty((stop - k, 19))
         samples[:, 0] = steps
         samples[0, 1:4], samples[0, 4:7], samples[0, 7:10] = self._theta, self._dtheta, self._tau

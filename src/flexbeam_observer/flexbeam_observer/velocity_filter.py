@@ -20,10 +20,13 @@ discretised exactly for each interval, so non-uniform sample times need no speci
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg import expm
+
+from flexbeam_sim.model.compiled import available
 
 FloatArray = NDArray[np.float64]
 
@@ -99,6 +102,45 @@ class VelocityFilter:
         self._y, self._v, self._position = y_new, v_new, end_positions
         return np.array(v_new)
 
+    def update_many(self, dts: FloatArray, positions: FloatArray) -> FloatArray:
+        """K updates in one call: row k is ``update(dts[k], positions[k])``, bit for bit.
+
+        With numba (extra ``fast``) the samples run in one compiled loop, which stops only
+        where `update` would compute a new transition matrix; without it, `update` per sample.
+
+        Parameters
+        ----------
+        dts : numpy.ndarray, shape (K,)
+            Time since the previous sample of each [s], > 0.
+        positions : numpy.ndarray, shape (K, n)
+            Joint angles θ at the samples [rad].
+
+        Returns
+        -------
+        numpy.ndarray, shape (K, n)
+            Rate estimate after each sample [rad/s].
+        """
+        count = dts.shape[0]
+        rates = np.empty((count, len(self._v)))
+        run = _compiled_run()
+        if run is None:
+            for k in range(count):
+                rates[k] = self.update(float(dts[k]), positions[k])
+            return rates
+        # The per-joint state (y, v, θ at the interval start) as the kernel's rows.
+        state = np.array([self._y, self._v, self._position], dtype=np.float64)
+        steps = np.ascontiguousarray(dts, dtype=np.float64)
+        ends = np.ascontiguousarray(positions, dtype=np.float64)
+        k = 0
+        while k < count:
+            dt = float(steps[k])
+            if not abs(dt - self._dt) <= 1e-9 * dt:
+                self._dt, self._transition = dt, self._transition_matrix(dt)
+                self._rows = self._transition[:2].tolist()
+            k = run(np.array(self._rows), self._dt, steps, ends, k, state, rates)
+        self._y, self._v, self._position = (row.tolist() for row in state)
+        return rates
+
     def _transition_matrix(self, dt: float) -> FloatArray:
         w = self._omega
         augmented = np.zeros((4, 4))
@@ -109,3 +151,43 @@ class VelocityFilter:
         augmented[2, 3] = 1.0
         result: FloatArray = expm(augmented * dt)
         return result
+
+
+def _run(rows: FloatArray, dt_ref: float, dts: FloatArray, positions: FloatArray, start: int,
+         state: FloatArray, rates: FloatArray) -> int:
+    """`VelocityFilter.update`'s arithmetic from sample ``start`` on, while its matrix holds.
+
+    ``rows`` are the transition's first two rows for the interval ``dt_ref``; ``state`` is
+    (y, v, θ at the interval start) per joint, updated in place; the rate after sample k goes
+    to ``rates[k]``. Returns the first sample that needs a new matrix (K: none). The same
+    operations in the same order as the Python loop (no fast-math), so the same numbers.
+    """
+    t00, t01, t02, t03 = rows[0, 0], rows[0, 1], rows[0, 2], rows[0, 3]
+    t10, t11, t12, t13 = rows[1, 0], rows[1, 1], rows[1, 2], rows[1, 3]
+    for k in range(start, dts.shape[0]):
+        dt = dts[k]
+        if not abs(dt - dt_ref) <= 1e-9 * dt:
+            return k
+        for j in range(state.shape[1]):
+            y, v, begin, end = state[0, j], state[1, j], state[2, j], positions[k, j]
+            slope = (end - begin) / dt
+            state[0, j] = t00 * y + t01 * v + t02 * begin + t03 * slope
+            state[1, j] = t10 * y + t11 * v + t12 * begin + t13 * slope
+            state[2, j] = end
+            rates[k, j] = state[1, j]
+    return int(dts.shape[0])
+
+
+_COMPILED: list[Any] = []
+
+
+def _compiled_run() -> Any:
+    # `_run` compiled with numba (cached on disk), or None without numba / FLEXBEAM_COMPILED=0.
+    if not _COMPILED:
+        if available():
+            from numba import njit
+
+            _COMPILED.append(njit(cache=True)(_run))
+        else:
+            _COMPILED.append(None)
+    return _COMPILED[0]
