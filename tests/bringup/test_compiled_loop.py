@@ -23,6 +23,7 @@ from flexbeam_bringup.summary import RunSummary
 from flexbeam_controller import compiled_law
 from flexbeam_msgs_py import conversions, topics
 from flexbeam_msgs_py.bag import BagReader
+from flexbeam_msgs_py.messages import deserialize
 from flexbeam_msgs_py.parameters import load_parameters
 from flexbeam_sim.blowup import PlantBlowupError
 from flexbeam_sim.model import compiled
@@ -87,7 +88,7 @@ def assert_same_bags(ours: Path, theirs: Path) -> None:
         if topic != ROOT_WRENCH:
             assert a[topic] == b[topic], topic
             continue
-        wrench = [[conversions.root_wrench_values(conversions.deserialize(
+        wrench = [[conversions.root_wrench_values(deserialize(
             data, topics.TRUTH_ROOT_WRENCH.type)) for _, data in rows] for rows in (a[topic],
                                                                                    b[topic])]
         for mine, reference in zip(*wrench, strict=True):

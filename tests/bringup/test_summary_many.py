@@ -41,7 +41,7 @@ def test_observe_many_equals_observe(split: list[int]) -> None:
 
 def test_settling_and_period_from_blocks() -> None:
     tracker = SummaryTracker(np.zeros(3))
-    t = np.arange(5) * 1e-3
+    t: np.ndarray = np.arange(5) * 1e-3
     tip = np.array([2e-3, 2e-3, 1.5e-3, 1e-4, 0.0])
     zeros = np.zeros((5, 3))
     tracker.observe_many(t[:1], zeros[:1], zeros[:1], tip[:1], np.zeros(1))

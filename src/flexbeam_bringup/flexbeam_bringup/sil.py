@@ -29,8 +29,24 @@ field-rate periods only (every period when the controller is fed with the true b
 the summary tracks |u(t,l)| and EI u'''(t,0) every period through ``Plant.tip_deflection`` and
 ``Plant.root_loads`` (the truth's numbers to round-off, without the field or the energy).
 
-SIGINT or SIGTERM stops the loop between two periods; the bag is then closed with every period
-simulated so far, the summary says ``interrupted`` and the exit code is 130 or 143.
+Compiled loop
+-------------
+`ClosedLoop.run` runs the same periods in compiled chunks (`flexbeam_bringup.compiled_loop`:
+plant step, observer update, controller law, 100 periods per numba call, messages packed and
+recorded in bulk between the calls) when it supports the run: numba available and not disabled
+(``FLEXBEAM_COMPILED=0``), the plant's and the observer's compiled kernels in use, every fault
+off, ``beam_source`` 'observer', a controller configuration of
+`flexbeam_controller.compiled_law.supports` (gravity ``paper``, the k3 filter on, the
+``damping`` variant on a weightless design model) and `_sample` not overridden. Otherwise, and
+for the first sample and any period the kernel hands over (a plant blow-up, raised by
+`Plant.step` as on the Python path; a velocity filter interval change; a non-finite observer
+output), the Python path runs. Both give the same run: the same messages byte for byte except
+the truth root wrench (compiled force summation against `Plant.truth`'s numpy one, equal to
+round-off), the same final states (tests/bringup/test_compiled_loop.py).
+
+SIGINT or SIGTERM stops the loop between two periods (on the compiled loop between two chunks,
+at a multiple of 100 periods); the bag is then closed with every period simulated so far, the
+summary says ``interrupted`` and the exit code is 130 or 143.
 """
 
 from __future__ import annotations
@@ -165,7 +181,8 @@ class ClosedLoop:
         progress : ProgressBar, optional
             Progress display.
         should_stop : callable, optional
-            Polled after each sample, before the next step (the signal flag of the CLI).
+            Polled after each sample, before the next step (the signal flag of the CLI); on
+            the compiled loop after each chunk of periods.
 
         Returns
         -------
