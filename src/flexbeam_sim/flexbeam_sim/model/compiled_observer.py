@@ -173,9 +173,9 @@ def _schur_inverse(pack: Any, work: Any) -> None:
 
 
 def _mass_solve(pack: Any, nm: int, work: Any, f1: float, f2: float, f3: float, fq: Any,
-                out: Any, offset: int, stride: int) -> None:
+                out: Any, offset: int) -> None:
     # M_full⁻¹ (f_θ, f_q) by the Schur complement (ArmBeamModel.accelerations): writes θ̈ to
-    # out[offset + i stride], q̈ to out[offset + (3 + j) stride].
+    # out[offset + i], q̈ to out[offset + 3 + j].
     mq = pack[13]
     p = pack[_HEAD:_HEAD + nm]
     hv = pack[_HEAD + nm:_HEAD + 2 * nm]
@@ -190,53 +190,99 @@ def _mass_solve(pack: Any, nm: int, work: Any, f1: float, f2: float, f3: float, 
                                              work[35], work[36])
     dd1, dd2, dd3 = _solve3(k11, k12, k13, k22, k23, k33, inv_det, q1, q2, q3)
     out[offset] = dd1
-    out[offset + stride] = dd2
-    out[offset + 2 * stride] = dd3
+    out[offset + 1] = dd2
+    out[offset + 2] = dd3
     ald = a1 * dd1 + a2 * dd2 + a3 * dd3
     sdd = dd1 + dd2 + dd3
     for j in range(nm):
-        out[offset + (3 + j) * stride] = (fq[j] - ald * p[j] - sdd * hv[j]) / mq
+        out[offset + 3 + j] = (fq[j] - ald * p[j] - sdd * hv[j]) / mq
+
+
+def _layout(nm: int, injected: bool) -> tuple[int, int]:
+    # Rows of B held dense, r0 … 2(3+N) − 1, and their column stride (padded to a multiple of
+    # four: whole vector lanes in ``_product``). Paper: the 3+N dynamic rows (the kinematic rows
+    # d/dt (θ̂, q̂) = (θ̂̇, q̂̇) have two entries each, kept in ``kin``); injected: every row
+    # (L H fills the kinematic rows too).
+    nd = 3 + nm
+    r0 = 0 if injected else nd
+    return r0, 4 * ((2 * nd - r0 + 3) // 4)
+
+
+def _work_size(nm: int) -> int:
+    # Length of the work array of ``_update_into`` (the largest layout: injected).
+    nd = 3 + nm
+    width = 2 * nd + 1
+    _, stride = _layout(nm, True)
+    return 64 + 3 * nm + 24 + stride * width + 4 * nd + 2 * (stride + width) + 5 * width
+
+
+def _column(pack: Any, nm: int, work: Any, f1: float, f2: float, f3: float, pr: float,
+            hr: float, extra: float, block: Any, base: int) -> None:
+    # One column of M_full⁻¹ f by the Schur complement (``_mass_solve``) for the columns of B
+    # whose mode part is f_q = c e_j or −p α̃̇_j: the caller gives pr = p·f_q/m_q,
+    # hr = h·f_q/m_q and extra (q̈ = −((α̃·θ̈ + extra) p + (Σθ̈) h)/m_q) and adds c/m_q on
+    # row j. Writes θ̈ to block[base + i], q̈ to block[base + 3 + j].
+    mq = pack[13]
+    p = pack[_HEAD:_HEAD + nm]
+    hv = pack[_HEAD + nm:_HEAD + 2 * nm]
+    a1, a2, a3 = work[0], work[1], work[2]
+    dd1, dd2, dd3 = _solve3(work[30], work[31], work[32], work[33], work[34], work[35],
+                            work[36], f1 - (a1 * pr + hr), f2 - (a2 * pr + hr),
+                            f3 - (a3 * pr + hr))
+    block[base] = dd1
+    block[base + 1] = dd2
+    block[base + 2] = dd3
+    ald = a1 * dd1 + a2 * dd2 + a3 * dd3 + extra
+    sdd = dd1 + dd2 + dd3
+    for j in range(nm):
+        block[base + 3 + j] = -(ald * p[j] + sdd * hv[j]) / mq
 
 
 def _augmented(pack: Any, lgain: Any, nm: int, x: Any, dt: float, tc: Any, dc: Any, tau: Any,
-               work: Any, fq: Any, bmat: Any) -> None:
-    # B = [[h J, h g(x̂)], [0, 0]] of Observer._jacobian (paper kinematics), row-major in bmat.
+               scale: Any, work: Any, fq: Any, block: Any, kin: Any, rinv: Any) -> None:
+    # T⁻¹ B T of B = [[h J, h g(x̂)], [0, 0]] (Observer._jacobian, paper kinematics),
+    # T = diag(scale, 1): rows r0 … 2(3+N) − 1 (``_layout``) column-major in block
+    # (block[c stride + i] = row r0 + i, column c; the padding rows zero) and, for r0 = 3+N,
+    # the kinematic rows' entries in kin (kin[i] at column 3+N+i, kin[3+N+i] at the last).
     nd = 3 + nm
     size = 2 * nd
     width = size + 1
+    injected = pack[21] > 0.5
+    r0, stride = _layout(nm, injected)
     sign = pack[19]
     kp, kd = pack[31:34], pack[34:37]
     p = pack[_HEAD:_HEAD + nm]
+    hv = pack[_HEAD + nm:_HEAD + 2 * nm]
     k = pack[_HEAD + 2 * nm:_HEAD + 3 * nm]
     damping = pack[_HEAD + 3 * nm:_HEAD + 4 * nm]
-    m0, s1 = pack[10], pack[11]
+    # p·p/m_q, p·h/m_q: the model's constants.
+    m0, s1, mq, pp, ph = pack[10], pack[11], pack[13], pack[14], pack[15]
     _frozen_terms(pack, nm, x, tc, dc, tau, work)
     a1, a2, a3 = work[0], work[1], work[2]
     ad1, ad2 = work[5], work[6]
-    wv = (work[15], work[16], work[17])
     axial_coef = work[21]
-    for i in range(width * width):
-        bmat[i] = 0.0
-    # Kinematic rows: d/dt (θ̂, q̂) = (θ̂̇, q̂̇).
-    for i in range(nd):
-        bmat[i * width + nd + i] = dt
-        bmat[i * width + size] = dt * x[nd + i]
-    # Dynamic rows: columns of M_full⁻¹ ∂r/∂x̂ (force_jacobian plus the injection).
-    row0 = nd * width
+    for i in range(stride * width):
+        block[i] = 0.0
+    # Kinematic rows: d/dt (θ̂, q̂) = (θ̂̇, q̂̇) (unscaled here, as the dynamic rows).
+    if r0 == 0:
+        for i in range(nd):
+            block[(nd + i) * stride + i] = 1.0
+            block[size * stride + i] = x[nd + i]
+    # Dynamic rows (offset o in a column): columns of M_full⁻¹ ∂r/∂x̂ (force_jacobian plus
+    # the injection).
+    o = nd - r0
     for j in range(3):
         # θ̂_j: −s kp_j on joint row j.
         f = -sign * kp[j]
-        for i in range(nm):
-            fq[i] = 0.0
-        _mass_solve(pack, nm, work, f if j == 0 else 0.0, f if j == 1 else 0.0,
-                    f if j == 2 else 0.0, fq, bmat, row0 + j, width)
+        _column(pack, nm, work, f if j == 0 else 0.0, f if j == 1 else 0.0,
+                f if j == 2 else 0.0, 0.0, 0.0, 0.0, block, j * stride + o)
     for j in range(nm):
         # q̂_j: −K_j on mode row j, the weight's axial part g sin φ p_j on every joint row.
-        for i in range(nm):
-            fq[i] = 0.0
-        fq[j] = -k[j]
         f = axial_coef * p[j]
-        _mass_solve(pack, nm, work, f, f, f, fq, bmat, row0 + 3 + j, width)
+        base = (3 + j) * stride + o
+        _column(pack, nm, work, f, f, f, -k[j] * p[j] / mq, -k[j] * hv[j] / mq, 0.0, block,
+                base)
+        block[base + 3 + j] -= k[j] / mq
     ald = (ad1, ad2, 0.0)
     crow = ((work[7], work[8], work[9]), (work[10], work[11], work[12]),
             (work[13], work[14], 0.0))
@@ -246,32 +292,40 @@ def _augmented(pack: Any, lgain: Any, nm: int, x: Any, dt: float, tc: Any, dc: A
         f1 = -crow[0][j] - lever[0] * ald[j] - (sign * kd[0] if j == 0 else 0.0)
         f2 = -crow[1][j] - lever[1] * ald[j] - (sign * kd[1] if j == 1 else 0.0)
         f3 = -crow[2][j] - lever[2] * ald[j] - (sign * kd[2] if j == 2 else 0.0)
-        for i in range(nm):
-            fq[i] = -p[i] * ald[j]
-        _mass_solve(pack, nm, work, f1, f2, f3, fq, bmat, row0 + nd + j, width)
+        _column(pack, nm, work, f1, f2, f3, -pp * ald[j], -ph * ald[j], ald[j],
+                block, (nd + j) * stride + o)
     for j in range(nm):
         # q̂̇_j: −(W θ̇_c) p_j on the joints, −D_j on mode row j.
-        for i in range(nm):
-            fq[i] = 0.0
-        fq[j] = -damping[j]
-        _mass_solve(pack, nm, work, -wv[0] * p[j], -wv[1] * p[j], -wv[2] * p[j], fq, bmat,
-                    row0 + nd + 3 + j, width)
+        base = (nd + 3 + j) * stride + o
+        _column(pack, nm, work, -work[15] * p[j], -work[16] * p[j], -work[17] * p[j],
+                -damping[j] * p[j] / mq, -damping[j] * hv[j] / mq, 0.0, block, base)
+        block[base + 3 + j] -= damping[j] / mq
     # g's dynamic part M_full⁻¹ r(x̂).
     for i in range(nm):
         fq[i] = work[64 + i]
-    _mass_solve(pack, nm, work, work[18], work[19], work[20], fq, bmat, row0 + size, width)
-    for i in range(nd, size):
-        for j in range(size + 1):
-            bmat[i * width + j] *= dt
-    if pack[21] > 0.5:
+    _mass_solve(pack, nm, work, work[18], work[19], work[20], fq, block, size * stride + o)
+    if injected:
         # Injected variant: J −= L H, g += L (y − H x̂), y = (θ_c, θ̇_c), H picks θ̂, θ̂̇.
         for i in range(size):
             lo = 6 * i
+            acc = 0.0
             for j in range(3):
-                bmat[i * width + j] -= dt * lgain[lo + j]
-                bmat[i * width + nd + j] -= dt * lgain[lo + 3 + j]
-                bmat[i * width + size] += dt * (lgain[lo + j] * (tc[j] - x[j])
-                                                + lgain[lo + 3 + j] * (dc[j] - x[nd + j]))
+                block[j * stride + i] -= lgain[lo + j]
+                block[(nd + j) * stride + i] -= lgain[lo + 3 + j]
+                acc += lgain[lo + j] * (tc[j] - x[j]) + lgain[lo + 3 + j] * (dc[j] - x[nd + j])
+            block[size * stride + i] += acc
+    # h and the balancing h T_c / T_i (powers of two: the reciprocals and products exact).
+    for i in range(size):
+        rinv[i] = 1.0 / scale[i]
+    for c in range(width):
+        factor = dt * (scale[c] if c < size else 1.0)
+        base = c * stride
+        for i in range(size - r0):
+            block[base + i] *= factor * rinv[r0 + i]
+    if r0 > 0:
+        for i in range(nd):
+            kin[i] = dt * (scale[nd + i] * rinv[i])
+            kin[nd + i] = dt * x[nd + i] * rinv[i]
 
 
 def _balance(bmat: Any, width: int, scale: Any) -> None:
@@ -317,12 +371,26 @@ def _scaling(pack: Any, lgain: Any, x: Any, tc: Any, scale: Any) -> None:
     # hardly changes with the pose, so one D serves every step; it only sets the cost (the
     # number of products), the result is exp(B) e to the round-off whatever D is.
     size = x.shape[0]
-    nm = size // 2 - 3
+    nd = size // 2
+    nm = nd - 3
     width = size + 1
+    r0, stride = _layout(nm, pack[21] > 0.5)
     zero = np.zeros(3)
-    bmat = np.empty(width * width)
-    _augmented(pack, lgain, nm, x, 1e-3, tc, zero, zero, np.empty(64 + nm), np.empty(nm),
-               bmat)
+    for i in range(width):
+        scale[i] = 1.0
+    block = np.empty(stride * width)
+    kin = np.empty(size)
+    _augmented(pack, lgain, nm, x, 1e-3, tc, zero, zero, scale, np.empty(64 + nm),
+               np.empty(nm), block, kin, np.empty(size))
+    # The row-major B of ``_balance``.
+    bmat = np.zeros(width * width)
+    for c in range(width):
+        for i in range(size - r0):
+            bmat[(r0 + i) * width + c] = block[c * stride + i]
+    if r0 > 0:
+        for i in range(nd):
+            bmat[i * width + nd + i] = kin[i]
+            bmat[i * width + size] = kin[nd + i]
     _balance(bmat, width, scale)
 
 
@@ -346,9 +414,9 @@ def _operator(pack: Any, work: Any, coef: Any) -> None:
 
 
 def _apply(pack: Any, lgain: Any, nm: int, x: Any, work: Any, coef: Any, ginj: Any,
-           tscale: Any, inv: Any, v: Any, u: Any, fq: Any, out: Any) -> None:
-    # out = T⁻¹ B T v without forming B: M_full⁻¹ (∂r/∂x̂ u + r u_l) by one Schur solve, O(N)
-    # per product instead of the dense O(N²). T = tscale (powers of two), u = T v,
+           tscale: Any, inv: Any, v: Any, factor: float, u: Any, fq: Any, out: Any) -> None:
+    # out = factor T⁻¹ B T v without forming B: M_full⁻¹ (∂r/∂x̂ u + r u_l) by one Schur
+    # solve, O(N) per product instead of the dense O(N²). T = tscale (powers of two), u = T v,
     # inv = h / T; the frozen terms are those left in ``work`` and ``coef``.
     nd = 3 + nm
     size = 2 * nd
@@ -375,7 +443,7 @@ def _apply(pack: Any, lgain: Any, nm: int, x: Any, work: Any, coef: Any, ginj: A
     for j in range(nm):
         fq[j] = (-k[j] * u[3 + j] - p[j] * ald_u - damping[j] * u[nd + 3 + j]
                  + work[64 + j] * ul)
-    _mass_solve(pack, nm, work, f1, f2, f3, fq, out, nd, 1)
+    _mass_solve(pack, nm, work, f1, f2, f3, fq, out, nd)
     for i in range(nd):
         out[i] = u[nd + i] + x[nd + i] * ul
     if pack[21] > 0.5:
@@ -386,72 +454,104 @@ def _apply(pack: Any, lgain: Any, nm: int, x: Any, work: Any, coef: Any, ginj: A
                        + lgain[lo + 3] * ud1 + lgain[lo + 4] * ud2 + lgain[lo + 5] * ud3
                        - ginj[i] * ul)
     for i in range(size):
-        out[i] *= inv[i]
+        out[i] *= inv[i] * factor
     out[size] = 0.0
 
 
-def _apply_dense(bt: Any, width: int, v: Any, out: Any) -> None:
-    # out = T⁻¹ B T v with T⁻¹ B T stored by columns in bt: independent multiply-adds that the
-    # compiler vectorises (no reassociation), cheaper than ``_apply`` up to ≈ 12 modes.
-    for i in range(width):
-        out[i] = 0.0
-    for j in range(width):
-        vj = v[j]
-        base = j * width
-        for i in range(width):
-            out[i] += bt[base + i] * vj
+def _product(columns: Any, count: int, kin: Any, r0: int, nd: int, v: Any, factor: float,
+             rows: Any, out: Any) -> None:
+    # out = factor T⁻¹ B T v from ``_augmented``'s block, here ``columns`` (2-D view, one row
+    # per column of B; only the first ``count``: the last one only while v's last coordinate
+    # is not 0), into its rows r0 … (rows: the view out[r0:r0 + stride]), and from the
+    # kinematic entries kin when r0 = 3+N > 0. Column by column: independent multiply-adds over
+    # a padded column, which the compiler vectorises (no reassociation; every index a loop
+    # counter, which numba knows to be non-negative: an offset index costs a wrap-around test
+    # per element and defeats the vectoriser). B's last row is zero: out[2(3+N)] = 0.
+    size = 2 * nd
+    stride = rows.shape[0]
+    for i in range(stride):
+        rows[i] = 0.0
+    for c in range(count):
+        vc = v[c] * factor
+        for i in range(stride):
+            rows[i] += columns[c, i] * vc
+    if r0 > 0:
+        last = v[size] * factor if count > size else 0.0
+        for i in range(nd):
+            out[i] = kin[i] * (v[nd + i] * factor) + kin[nd + i] * last
+    out[size] = 0.0
 
 
 def _exp_action(pack: Any, lgain: Any, nm: int, x: Any, dt: float, tc: Any, dc: Any,
-                work: Any, bmat: Any, scale: Any, y: Any, scratch: Any, bt: Any) -> None:
+                work: Any, block: Any, kin: Any, scale: Any, y: Any, scratch: Any) -> None:
     # y = exp(B) e_last by s sub-intervals of the Taylor series of degree ≤ m (Al-Mohy &
     # Higham [2], Algorithm 3.2 without shift) on the balanced T⁻¹ B T (T = D E, powers of
-    # two: exact), exp(B) e_last = T exp(T⁻¹ B T) e_last / e. The explicit B (``bmat``, from
-    # ``_augmented``) gives the norm; the products are dense (``_apply_dense``, T⁻¹ B T in bt)
-    # up to _DENSE_MODES modes and structured (``_apply``, O(N)) above.
+    # two: exact), exp(B) e_last = T exp(T⁻¹ B T) e_last / e. ``_augmented``'s T⁻¹ B T (E = 1)
+    # gives the norm; the products are dense (``_product``) up to _DENSE_MODES modes and
+    # structured (``_apply``, O(N)) above.
     degrees = pack[pack.shape[0] - 64:pack.shape[0] - 32]
     theta = pack[pack.shape[0] - 32:]
-    size = 2 * (3 + nm)
+    nd = 3 + nm
+    size = 2 * nd
     width = size + 1
     last = size
-    tscale, term, nxt, u, ginj, inv = (scratch[:width], scratch[width:2 * width],
-                                       scratch[2 * width:3 * width],
-                                       scratch[3 * width:4 * width],
-                                       scratch[4 * width:5 * width],
-                                       scratch[5 * width:6 * width])
-    fq = scratch[6 * width:6 * width + nm]
-    coef = scratch[6 * width + nm:6 * width + nm + 18]
+    r0, stride = _layout(nm, pack[21] > 0.5)
+    rows = size - r0
+    vector = stride + width
+    term, nxt = scratch[:vector], scratch[vector:2 * vector]
+    lo = 2 * vector
+    tscale, u, ginj, inv = (scratch[lo:lo + width], scratch[lo + width:lo + 2 * width],
+                            scratch[lo + 2 * width:lo + 3 * width],
+                            scratch[lo + 3 * width:lo + 4 * width])
+    fq = scratch[lo + 4 * width:lo + 4 * width + nm]
+    coef = scratch[lo + 4 * width + nm:lo + 4 * width + nm + 18]
+    # ‖T⁻¹ B T‖₁ over the columns of J; the kinematic entry of column 3+N+i is kin[i].
     norm = 0.0
-    for j in range(last):
-        col = 0.0
-        for i in range(width):
-            col += abs(bmat[i * width + j]) * (scale[j] / scale[i])
+    for c in range(size):
+        col = kin[c - nd] if r0 > 0 and c >= nd else 0.0
+        base = c * stride
+        for i in range(rows):
+            col += abs(block[base + i])
         norm = max(norm, col)
     # The column h g of a large right-hand side (a diverging printed-sign observer) would set
     # the norm alone: shrink it by a power of two e to the size of the rest (E = diag(1, …,
     # 1, e)).
     col = 0.0
-    for i in range(width):
-        col += abs(bmat[i * width + last]) / scale[i]
+    base = size * stride
+    for i in range(rows):
+        col += abs(block[base + i])
+    if r0 > 0:
+        for i in range(nd):
+            col += abs(kin[nd + i])
     e = 1.0
     if norm > 0.0 and col > norm:
         e = 2.0 ** -math.ceil(math.log2(col / norm))
+        for i in range(rows):
+            block[base + i] *= e
+        if r0 > 0:
+            for i in range(nd):
+                kin[nd + i] *= e
     norm = max(norm, col * e)
-    for i in range(last):
-        tscale[i] = scale[i]
-        inv[i] = dt / scale[i]
-    tscale[last] = e
-    dense = nm <= _DENSE_MODES
-    if dense:
-        for j in range(width):
-            for i in range(width):
-                bt[j * width + i] = bmat[i * width + j] * (tscale[j] / tscale[i])
-    else:
-        _operator(pack, work, coef)
     if not math.isfinite(norm):
         for i in range(width):
             y[i] = math.nan
         return
+    dense = nm <= _DENSE_MODES
+    if not dense:
+        for i in range(last):
+            tscale[i] = scale[i]
+            inv[i] = dt / scale[i]
+        tscale[last] = e
+        _operator(pack, work, coef)
+        if pack[21] > 0.5:
+            # L (y − H x̂), y = (θ_c, θ̇_c): the injected variant's affine part.
+            for i in range(size):
+                lo = 6 * i
+                acc = 0.0
+                for j in range(3):
+                    acc += (lgain[lo + j] * (tc[j] - x[j])
+                            + lgain[lo + 3 + j] * (dc[j] - x[nd + j]))
+                ginj[i] = acc
     # Fewest matrix-vector products m·s with ‖T⁻¹BT‖₁/s ≤ θ_m (in floating point: for small
     # m, s overflows an integer).
     best_m, best_s = 0, 1.0
@@ -462,39 +562,51 @@ def _exp_action(pack: Any, lgain: Any, nm: int, x: Any, dt: float, tc: Any, dc: 
             if degrees[index] * s < best_cost:
                 best_cost, best_m, best_s = degrees[index] * s, int(degrees[index]), s
     substeps = int(best_s)
-    if pack[21] > 0.5 and not dense:
-        # L (y − H x̂), y = (θ_c, θ̇_c): the injected variant's affine part.
-        nd = 3 + nm
-        for i in range(size):
-            lo = 6 * i
-            acc = 0.0
-            for j in range(3):
-                acc += lgain[lo + j] * (tc[j] - x[j]) + lgain[lo + 3 + j] * (dc[j] - x[nd + j])
-            ginj[i] = acc
     for i in range(width):
         y[i] = 0.0
     y[last] = 1.0
+    columns = block[:width * stride].reshape((width, stride))
+    rows = nxt[r0:r0 + stride]
     for _ in range(substeps):
+        # Each term's last coordinate is 0 after the first product (B's last row is zero).
         c1 = 0.0
         for i in range(width):
             term[i] = y[i]
             c1 = max(c1, abs(y[i]))
+        # AMH's test c1 + c2 ≤ u ‖y‖∞ with ‖y‖∞ evaluated only once the bound ‖y‖∞ ≤ bound
+        # (the sum of the terms' norms, widened for its rounding) lets it pass: the same
+        # decisions at a fraction of the passes over y.
+        bound = c1
+        count = width
         for k in range(1, best_m + 1):
-            if dense:
-                _apply_dense(bt, width, term, nxt)
-            else:
-                _apply(pack, lgain, nm, x, work, coef, ginj, tscale, inv, term, u, fq, nxt)
             factor = 1.0 / (substeps * k)
+            if dense:
+                _product(columns, count, kin, r0, nd, term, factor, rows, nxt)
+            else:
+                _apply(pack, lgain, nm, x, work, coef, ginj, tscale, inv, term, factor, u, fq,
+                       nxt)
+            count = size
+            # max over two interleaved halves: two short dependency chains, the same maximum.
             c2 = 0.0
-            f_norm = 0.0
-            for i in range(width):
-                value = factor * nxt[i]
+            c2_odd = 0.0
+            for i in range(0, size, 2):
+                value = nxt[i]
+                odd = nxt[i + 1]
                 term[i] = value
+                term[i + 1] = odd
                 y[i] += value
+                y[i + 1] += odd
                 c2 = max(c2, abs(value))
-                f_norm = max(f_norm, abs(y[i]))
-            if c1 + c2 <= _TOLERANCE * f_norm:
-                break
+                c2_odd = max(c2_odd, abs(odd))
+            term[size] = 0.0
+            c2 = max(c2, c2_odd)
+            bound += c2
+            if c1 + c2 <= _TOLERANCE * bound * (1.0 + 1e-12):
+                f_norm = abs(y[last])
+                for i in range(size):
+                    f_norm = max(f_norm, abs(y[i]))
+                if c1 + c2 <= _TOLERANCE * f_norm:
+                    break
             c1 = c2
     for i in range(last):
         y[i] *= scale[i] / e
@@ -514,7 +626,7 @@ def _estimate_terms(pack: Any, nm: int, x: Any, tc: Any, dc: Any, tau: Any, work
     _frozen_terms(pack, nm, x, tc, dc, tau, work)
     for i in range(nm):
         fq[i] = work[64 + i]
-    _mass_solve(pack, nm, work, work[18], work[19], work[20], fq, out, offset, 1)
+    _mass_solve(pack, nm, work, work[18], work[19], work[20], fq, out, offset)
     a1, a2, a3 = work[0], work[1], work[2]
     s3, s23 = math.sin(tc[2]), math.sin(tc[1] + tc[2])
     d1, d2, d3 = x[nd], x[nd + 1], x[nd + 2]
@@ -535,50 +647,62 @@ def _estimate_terms(pack: Any, nm: int, x: Any, tc: Any, dc: Any, tau: Any, work
     out[offset + nd + 4] = -ei * u2 + ei * u3 * a3
 
 
-def _update(pack: Any, lgain: Any, scale: Any, sample: Any, x: Any, out: Any) -> None:
-    # One Observer.update after validation: sample = [h, θ_k(3), θ̇_k(3), τ_held(3),
-    # θ_k+1(3), θ̇_k+1(3), τ_estimate(3)]; h ≤ 0 skips the step (first sample). out = [x̂(2n), θ̂̈(3),
-    # q̂̈(N), EI û''(0), EI û'''(0), F̂(3)].
+def _update_into(pack: Any, lgain: Any, scale: Any, sample: Any, x: Any, out: Any,
+                 work: Any) -> None:
+    # ``_update`` with its scratch in work (length ``_work_size(N)``, any contents): no
+    # allocation.
     size = x.shape[0]
     nd = size // 2
     nm = nd - 3
     width = size + 1
-    work = np.empty(64 + nm)
-    fq = np.empty(nm)
+    _, stride = _layout(nm, True)
+    frozen = work[:64 + nm]
+    lo = 64 + nm
+    fq, mid = work[lo:lo + nm], work[lo + nm:lo + nm + 6]
+    lo += nm + 6
+    block = work[lo:lo + stride * width]
+    lo += stride * width
+    kin, rinv = work[lo:lo + size], work[lo + size:lo + 2 * size]
+    y = work[lo + 2 * size:lo + 2 * size + width]
+    scratch = work[lo + 2 * size + width:]
     dt = sample[0]
     # θ, θ̇ at the interval's midpoint: the mean of the two samples (as the numpy path).
-    mid = np.empty(6)
     for i in range(3):
         mid[i] = 0.5 * (sample[1 + i] + sample[10 + i])
         mid[3 + i] = 0.5 * (sample[4 + i] + sample[13 + i])
     if dt > 0.0:
-        bmat = np.empty(width * width)
-        y = np.empty(width)
-        scratch = np.empty(6 * width + nm + 18)
-        bt = np.empty(width * width if nm <= _DENSE_MODES else 0)
-        _augmented(pack, lgain, nm, x, dt, mid[:3], mid[3:], sample[7:10], work, fq, bmat)
-        _exp_action(pack, lgain, nm, x, dt, mid[:3], mid[3:], work, bmat, scale, y, scratch,
-                    bt)
+        _augmented(pack, lgain, nm, x, dt, mid[:3], mid[3:], sample[7:10], scale, frozen, fq,
+                   block, kin, rinv)
+        _exp_action(pack, lgain, nm, x, dt, mid[:3], mid[3:], frozen, block, kin, scale, y,
+                    scratch)
         for i in range(size):
             out[i] = x[i] + y[i]
     else:
         for i in range(size):
             out[i] = x[i]
-    _estimate_terms(pack, nm, out[:size], sample[10:13], sample[13:16], sample[16:19], work,
+    _estimate_terms(pack, nm, out[:size], sample[10:13], sample[13:16], sample[16:19], frozen,
                     fq, out, size)
 
 
+def _update(pack: Any, lgain: Any, scale: Any, sample: Any, x: Any, out: Any) -> None:
+    # One Observer.update after validation: sample = [h, θ_k(3), θ̇_k(3), τ_held(3),
+    # θ_k+1(3), θ̇_k+1(3), τ_estimate(3)]; h ≤ 0 skips the step (first sample). out = [x̂(2n), θ̂̈(3),
+    # q̂̈(N), EI û''(0), EI û'''(0), F̂(3)]. ``_update_into`` with a work array of its own.
+    _update_into(pack, lgain, scale, sample, x, out, np.empty(_work_size(x.shape[0] // 2 - 3)))
+
+
 def _update_many(pack: Any, lgain: Any, scale: Any, samples: Any, x: Any, outs: Any) -> None:
-    # ``_update`` for each row of samples in turn, each from the state the previous one left.
-    # One call site, used for single updates too (K = 1): the compiler may optimise a callee
-    # differently at different call sites, and the batch must equal the single updates bit
-    # for bit.
+    # ``_update`` for each row of samples in turn, each from the state the previous one left,
+    # with one work array. One call site, used for single updates too (K = 1): the compiler
+    # may optimise a callee differently at different call sites, and the batch must equal the
+    # single updates bit for bit.
     size = x.shape[0]
+    work = np.empty(_work_size(size // 2 - 3))
     state = np.empty(size)
     for i in range(size):
         state[i] = x[i]
     for k in range(samples.shape[0]):
-        _update(pack, lgain, scale, samples[k], state, outs[k])
+        _update_into(pack, lgain, scale, samples[k], state, outs[k], work)
         for i in range(size):
             state[i] = outs[k, i]
 
@@ -601,7 +725,11 @@ def _compiled() -> Any:
         _schur_adjugate, _solve3 = terms['schur_adjugate'], terms['solve3']
         _w_rate, _weight = terms['w_rate'], terms['weight']
         global _frozen_terms, _schur_inverse, _mass_solve, _augmented, _balance, _exp_action
-        global _estimate_terms, _scaling, _apply, _operator, _apply_dense
+        global _estimate_terms, _scaling, _apply, _operator, _product, _layout, _work_size
+        global _column, _update_into
+        _layout = njit(cache=True)(_layout)
+        _work_size = njit(cache=True)(_work_size)
+        _column = njit(cache=True)(_column)
         _schur_inverse = njit(cache=True)(_schur_inverse)
         _frozen_terms = njit(cache=True)(_frozen_terms)
         _mass_solve = njit(cache=True)(_mass_solve)
@@ -609,11 +737,12 @@ def _compiled() -> Any:
         _balance = njit(cache=True)(_balance)
         _operator = njit(cache=True)(_operator)
         _apply = njit(cache=True)(_apply)
-        _apply_dense = njit(cache=True)(_apply_dense)
+        _product = njit(cache=True)(_product)
         _exp_action = njit(cache=True)(_exp_action)
         _estimate_terms = njit(cache=True)(_estimate_terms)
         _scaling = njit(cache=True)(_scaling)
         global _update
+        _update_into = njit(cache=True)(_update_into)
         _update = njit(cache=True)(_update)
         _COMPILED['many'] = njit(cache=True)(_update_many)
         _COMPILED['scaling'] = _scaling
