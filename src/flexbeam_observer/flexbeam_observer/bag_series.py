@@ -15,7 +15,9 @@ from __future__ import annotations
 import collections
 from collections.abc import Iterator, Mapping
 import contextlib
+import copy
 from dataclasses import dataclass, field, replace
+import functools
 import gc
 from pathlib import Path
 from typing import Any, TypeVar
@@ -227,6 +229,26 @@ def _collector_paused() -> Iterator[None]:
             gc.enable()
 
 
+def parse_stored_parameters(text: str) -> dict[str, Any]:
+    """Dotted names → values of the params YAML stored in a bag (`parse_params_text`).
+
+    ``flexbeam eval`` needs them twice (its parameters and θd for Fig. 2), and the YAML parse
+    costs ≈ 9 ms (pure-Python loader): the text is parsed once per process, each caller gets
+    its own copy.
+
+    Raises
+    ------
+    ParameterError
+        The text is not a valid params file.
+    """
+    return copy.deepcopy(_parsed_parameters(text))
+
+
+@functools.lru_cache(maxsize=4)
+def _parsed_parameters(text: str) -> dict[str, Any]:
+    return parse_params_text(text, source='parameters stored in the bag')
+
+
 def stored_target(custom_data: Mapping[str, str]) -> NDArray[np.float64] | None:
     """θd (``controller.target_positions``) from the parameters stored in a bag, if any.
 
@@ -237,7 +259,7 @@ def stored_target(custom_data: Mapping[str, str]) -> NDArray[np.float64] | None:
     if not text:
         return None
     try:
-        value = parse_params_text(text).get('controller.target_positions')
+        value = parse_stored_parameters(text).get('controller.target_positions')
         target = np.asarray(value, dtype=np.float64)
     except (ParameterError, TypeError, ValueError):
         return None
@@ -358,6 +380,57 @@ class _Accumulator:
                 keep[k] = False
         return rows.series(keep) if keep.any() else None
 
+    def _by_rules(self, topic: str, special: NDArray[np.intp],
+                  decoders: list[conversions.Decode[T]]) -> list[tuple[int, T]]:
+        # The rows in ``special`` by the message-by-message rules: (row, value) of those that
+        # keep the contract, the others counted.
+        out = []
+        for k, decode in zip(special.tolist(), decoders, strict=True):
+            try:
+                out.append((k, decode()))
+            except MessageError:
+                self.bad_messages[topic] += 1
+        return out
+
+    def _stamped(self, topic: str, columns: cdr.StampedColumns | None, picked: tuple[int, int]
+                 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.intp]]:
+        # Stamps [s] and the two values the contract reads of fixed-layout stamped messages;
+        # rows where either is not finite (or all, without one layout) are left to the rules.
+        count = len(self._raw[topic])
+        if columns is None:
+            return np.zeros(count), np.zeros((count, 2)), np.arange(count)
+        values = columns.values[:, list(picked)]
+        return (columns.stamp_ns / NS_PER_S, values,
+                np.flatnonzero(~np.isfinite(values).all(axis=1)))
+
+    def _tip(self, topic: str) -> TimeSeries | None:
+        raw = self._raw[topic]
+        if not raw:
+            return None
+        # PointStamped: point.x = l, point.y = u(t, l) (conversions.tip_values).
+        t, values, special = self._stamped(topic, cdr.point_stamped_columns(raw), (0, 1))
+        keep = np.ones(t.size, dtype=bool)
+        keep[special] = False
+        decoders = conversions.tip_decoders([raw[k] for k in special])
+        for k, sample in self._by_rules(topic, special, decoders):
+            t[k], values[k, 1], keep[k] = sample.t, sample.deflection, True
+        return TimeSeries(t[keep], values[keep, 1]) if keep.any() else None
+
+    def _wrench(self, topic: str) -> WrenchSeries | None:
+        raw = self._raw[topic]
+        if not raw:
+            return None
+        # WrenchStamped: torque.z = EI u''(t,0), force.y = EI u'''(t,0) (root_wrench_values).
+        t, values, special = self._stamped(topic, cdr.wrench_stamped_columns(raw), (5, 1))
+        keep = np.ones(t.size, dtype=bool)
+        keep[special] = False
+        decoders = conversions.root_wrench_decoders([raw[k] for k in special])
+        for k, sample in self._by_rules(topic, special, decoders):
+            t[k], values[k], keep[k] = sample.t, (sample.moment, sample.shear), True
+        if not keep.any():
+            return None
+        return WrenchSeries(t=t[keep], moment=values[keep, 0], shear=values[keep, 1])
+
     def series(self, path: str | Path) -> RunSeries:
         measurement = self._measurement()
         if measurement is None:
@@ -365,10 +438,8 @@ class _Accumulator:
             raise BagError(msg)
         beams = {topic: _beam_series(self._good(topic, conversions.beam_cloud_decoders(
             self._raw[topic]))) for topic in (TRUTH_BEAM, ESTIMATE_BEAM)}
-        tips = {topic: _tip_series(self._good(topic, conversions.tip_decoders(
-            self._raw[topic]))) for topic in (TRUTH_TIP, ESTIMATE_TIP)}
-        wrenches = {topic: _wrench_series(self._good(topic, conversions.root_wrench_decoders(
-            self._raw[topic]))) for topic in (TRUTH_WRENCH, ESTIMATE_WRENCH)}
+        tips = {topic: self._tip(topic) for topic in (TRUTH_TIP, ESTIMATE_TIP)}
+        wrenches = {topic: self._wrench(topic) for topic in (TRUTH_WRENCH, ESTIMATE_WRENCH)}
         return RunSeries(
             joint_names=self.joints,
             joints=measurement,
@@ -465,31 +536,18 @@ def _beam_series(fields: list[conversions.BeamField]) -> BeamSeries | None:
     if not fields:
         return None
     r = fields[0].r
-    for f in fields:
-        if f.r.shape != r.shape or not np.array_equal(f.r, r):
-            msg = f'beam sample points change within the bag (at t = {f.t:.6f} s)'
-            raise BagError(msg)
+    same = [f.r.shape == r.shape for f in fields]
+    if all(same):
+        same = (np.array([f.r for f in fields]) == r).all(axis=1).tolist()
+    if not all(same):
+        f = fields[same.index(False)]
+        msg = f'beam sample points change within the bag (at t = {f.t:.6f} s)'
+        raise BagError(msg)
     return BeamSeries(
         t=np.array([f.t for f in fields]),
         r=np.asarray(r, dtype=np.float64),
         u=np.array([f.u for f in fields], dtype=np.float64),
         u_dot=np.array([f.u_dot for f in fields], dtype=np.float64),
-    )
-
-
-def _tip_series(samples: list[conversions.TipSample]) -> TimeSeries | None:
-    if not samples:
-        return None
-    return TimeSeries(np.array([s.t for s in samples]), np.array([s.deflection for s in samples]))
-
-
-def _wrench_series(samples: list[conversions.RootWrench]) -> WrenchSeries | None:
-    if not samples:
-        return None
-    return WrenchSeries(
-        t=np.array([s.t for s in samples]),
-        moment=np.array([s.moment for s in samples]),
-        shear=np.array([s.shear for s in samples]),
     )
 
 

@@ -27,13 +27,13 @@ from flexbeam_msgs_py.parameters import (
     Parameters,
     build_parameters,
     parse_override,
-    parse_params_text,
     read_params_file,
 )
 from flexbeam_msgs_py.progress import ProgressBar
 from flexbeam_observer.bag_series import (
     STORED_PARAMETERS_KEY,
     parse_remaps,
+    parse_stored_parameters,
     read_bag,
     write_with_estimates,
 )
@@ -123,7 +123,7 @@ def eval_parameters(
     """
     given: dict[str, Any] = {}
     if stored:
-        given.update(parse_params_text(stored, source='parameters stored in the bag'))
+        given.update(parse_stored_parameters(stored))
     if params_file is not None:
         given.update(read_params_file(params_file))
     for text in overrides:

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
+import itertools
 from typing import Any
 import unicodedata
 
@@ -182,15 +183,14 @@ def run_observer(
     field_index = np.clip(np.searchsorted(joints.t, wanted, side='right') - 1, 0, n - 1)
     at_field = np.zeros(n, dtype=bool)
     at_field[field_index] = True
-    beam_rows: dict[int, tuple[NDArray[np.float64], NDArray[np.float64], float, float, float]]
-    beam_rows = {}
-    restart_at = set(restarts)
-    zeros = np.zeros(r.size)
     # update_many runs the samples between restarts in one compiled call, bit for bit the
-    # per-sample updates; in about 200 batches so that the progress display moves.
-    batch_size = max(1, n // 200)
-    for start in range(0, n, batch_size):
-        stop = min(n, start + batch_size)
+    # per-sample updates: the whole run at once, or in 50 batches so that a progress display
+    # moves (each batch costs ≈ 0.1 ms of Python).
+    bounds = [0, n] if progress is None else np.linspace(0, n, 51).astype(int).tolist()
+    beam = []
+    for start, stop in itertools.pairwise(bounds):
+        if stop <= start:
+            continue
         batch = observer.update_many(
             joints.t[start:stop],
             joints.position[start:stop],
@@ -201,34 +201,29 @@ def run_observer(
         )
         theta_hat[start:stop] = batch.theta
         dtheta_hat[start:stop] = batch.dtheta
-        for row, k in enumerate((batch.field_index + start).tolist()):
-            if k in restart_at:
-                # The restart state: û = 0 and no root loads, as Observer.restart leaves it.
-                beam_rows[k] = (zeros, zeros, 0.0, 0.0, 0.0)
-                continue
-            q, dq = batch.q[row], batch.dq[row]
-            beam_rows[k] = (
-                shapes @ q,
-                shapes @ dq,
-                float(tip_row @ q),
-                float(batch.root_moment[row]),
-                float(batch.root_shear[row]),
-            )
+        beam.append((batch.field_index + start, batch.q, batch.dq, batch.root_moment,
+                     batch.root_shear))
         if progress is not None:
             progress(float(joints.t[stop - 1] - joints.t[0]))
     if progress is not None:
         progress(series.duration)
-    rows = [beam_rows[int(k)] for k in field_index]
-    u = np.array([row[0] for row in rows]).reshape(len(rows), r.size)
-    u_dot = np.array([row[1] for row in rows]).reshape(len(rows), r.size)
+    index, q, dq, moment, shear = (np.concatenate(parts) for parts in zip(*beam, strict=True))
+    # Φ(r) q̂ row by row: the matrix-vector products the runner records (same numbers).
+    u_rows = np.array([shapes @ row for row in q]).reshape(index.size, r.size)
+    u_dot_rows = np.array([shapes @ row for row in dq]).reshape(index.size, r.size)
+    tip_rows = np.array([float(tip_row @ row) for row in q])
+    # The restart state: û = 0 and no root loads, as Observer.restart leaves it.
+    restart_rows = np.isin(index, np.asarray(restarts, dtype=np.intp))
+    for values in (u_rows, u_dot_rows, tip_rows, moment, shear):
+        values[restart_rows] = 0.0
+    row = np.searchsorted(index, field_index)
+    u, u_dot, tip = u_rows[row], u_dot_rows[row], tip_rows[row]
     return replace(
         series,
         estimate_joints=JointSeries(joints.t, theta_hat, dtheta_hat, None),
         estimate_beam=BeamSeries(wanted, r, u, u_dot),
-        estimate_tip=TimeSeries(wanted, np.array([row[2] for row in rows])),
-        estimate_wrench=WrenchSeries(
-            wanted, np.array([row[3] for row in rows]), np.array([row[4] for row in rows])
-        ),
+        estimate_tip=TimeSeries(wanted, tip),
+        estimate_wrench=WrenchSeries(wanted, moment[row], shear[row]),
     )
 
 
