@@ -1,7 +1,11 @@
 """``BagWriter.write_block``: the bag of writing the same messages one by one, byte for byte."""
 
 from pathlib import Path
+import tempfile
 
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
 import numpy as np
 import pytest
 
@@ -132,3 +136,86 @@ def test_block_errors(tmp_path: Path) -> None:
     bag.close()
     with pytest.raises(BagError, match='closed'):
         bag.write_block([('/clock', np.array([0, 1]), rows)])
+
+
+def test_one_block_over_several_chunks(tmp_path: Path) -> None:
+    # 6000 periods in one block (about 4 MB: several chunks closed inside it), then a block
+    # of one topic alone (one group, no merge) over a chunk boundary.
+    big = period_blocks(0, 6000)
+    clocks = [(NAMES['clock'], np.arange(90_000) + 7, cv.clock_cdr_rows(np.arange(90_000)))]
+    paths = {mode: tmp_path / mode / 'bag' for mode in ('single', 'block')}
+    with open_bag(paths['single']) as single, open_bag(paths['block']) as block:
+        for topic, ns, data in merged(big):
+            single.write_raw(topic, ns, data)
+        for (topic, t_ns, rows) in clocks:
+            for ns, row in zip(t_ns.tolist(), rows, strict=True):
+                single.write_raw(topic, ns, row.tobytes())
+        block.write_block(blocks_in_ns(big))
+        block.write_block(clocks)
+    assert bag_files(paths['block']) == bag_files(paths['single'])
+    from mcap.reader import make_reader
+
+    with (paths['block'] / 'bag.mcap').open('rb') as stream:
+        summary = make_reader(stream).get_summary()
+    assert summary is not None
+    assert len(summary.chunk_indexes) >= 5
+
+
+@st.composite
+def blocks(draw: st.DrawFn) -> list[list[tuple[str, np.ndarray, np.ndarray]]]:
+    """Blocks of entries on three topics: shared, tied, unsorted times, empty entries."""
+    out = []
+    for _ in range(draw(st.integers(min_value=1, max_value=3))):
+        entries: list[tuple[str, np.ndarray, np.ndarray]] = []
+        for _ in range(draw(st.integers(min_value=1, max_value=5))):
+            topic = draw(st.sampled_from(['/a', '/b', '/c']))
+            if entries and draw(st.booleans()):
+                times = entries[-1][1]  # the same array: a group when strictly increasing
+            elif draw(st.booleans()):
+                times = np.cumsum(draw(hnp.arrays(np.int64, draw(st.integers(0, 40)),
+                                                  elements=st.integers(1, 3))))
+            else:
+                times = draw(hnp.arrays(np.int64, draw(st.integers(0, 40)),
+                                        elements=st.integers(0, 30)))
+            width = draw(st.integers(min_value=1, max_value=300))
+            rows = draw(hnp.arrays(np.uint8, (times.shape[0], width)))
+            entries.append((topic, times, rows))
+        out.append(entries)
+    return out
+
+
+def merged_ns(entries: list[tuple[str, np.ndarray, np.ndarray]]) -> list[tuple[str, int, bytes]]:
+    out = [(int(t), i, j, topic, rows[j].tobytes())
+           for i, (topic, times, rows) in enumerate(entries) for j, t in enumerate(times)]
+    out.sort(key=lambda m: m[:3])
+    return [(topic, ns, data) for ns, _, _, topic, data in out]
+
+
+@given(block_list=blocks(), singles=st.lists(st.integers(0, 30), max_size=3))
+@settings(max_examples=30)
+def test_random_blocks_with_small_chunks(block_list: list[list[tuple[str, np.ndarray,
+                                                                     np.ndarray]]],
+                                         singles: list[int]) -> None:
+    # With chunks of a few kB every block closes chunks at arbitrary records; the block
+    # path must write the bytes of the appender's message-by-message path.
+    import flexbeam_msgs_py.bag as bag_module
+
+    with tempfile.TemporaryDirectory() as tmp, \
+            pytest.MonkeyPatch.context() as patch:
+        patch.setattr(bag_module, '_MCAP_CHUNK_BYTES', 3000)
+        paths = {mode: Path(tmp) / mode / 'bag' for mode in ('single', 'block')}
+        bags = {mode: BagWriter(path) for mode, path in paths.items()}
+        for bag in bags.values():
+            for topic in ('/a', '/b', '/c'):
+                bag.add_topic(topic, 'std_msgs/msg/String')
+        for entries in block_list:
+            for topic, ns, data in merged_ns(entries):
+                bags['single'].write_raw(topic, ns, data)
+            bags['block'].write_block(entries)
+            for ns in singles:
+                for bag in bags.values():
+                    bag.write_raw('/b', ns, b'\x00\x01\x00\x00' + bytes(ns))
+        assert bags['block'].counts == bags['single'].counts
+        for bag in bags.values():
+            bag.close()
+        assert bag_files(paths['block']) == bag_files(paths['single'])

@@ -134,8 +134,14 @@ class Recorder:
         joint states], truth beam, tip, root wrench, estimated beam, tip, root wrench) the bag
         holds exactly the messages :meth:`write_cdr` period by period writes, in that order.
         """
-        self.bag.write_block([(self._names[topic.name], conversions.seconds_to_ns_array(t),
-                               rows) for topic, t, rows in entries])
+        converted: list[tuple[str, NDArray[np.int64], ByteRows]] = []
+        previous: tuple[object, NDArray[np.int64]] | None = None
+        for topic, t, rows in entries:
+            # Entries given one stamps array share one converted array (the bag groups them).
+            if previous is None or previous[0] is not t:
+                previous = (t, conversions.seconds_to_ns_array(t))
+            converted.append((self._names[topic.name], previous[1], rows))
+        self.bag.write_block(converted)
 
     def write_truth_joint_state(self, t: float, theta: FloatArray, dtheta: FloatArray,
                                 tau: FloatArray) -> None:

@@ -10,7 +10,11 @@ and yields messages in time order, decoded into the classes of
 Needs the ``bag`` extra (rosbags).
 """
 
+from collections import defaultdict
 from collections.abc import Iterable, Iterator, Mapping, Sequence
+from functools import lru_cache
+from io import BytesIO
+import itertools
 from pathlib import Path
 import shutil
 import struct
@@ -41,19 +45,105 @@ _BAG_FILE_SUFFIXES = ('.mcap', '.db3', '.yaml', '.damaged', '.zstd')
 #: publish time), as rosbags' MCAP storage writes them field by field.
 _MCAP_MESSAGE = struct.Struct('<BQHIQQ')
 _MCAP_MESSAGE_FIELDS = 22
+#: A Message record's bytes before the data: opcode, length and the fields; of them, the
+#: bytes before the two times.
+_MCAP_RECORD_HEAD = 31
+_MCAP_RECORD_FIXED = 15
 #: rosbags closes a chunk once its uncompressed size passes this many bytes.
 _MCAP_CHUNK_BYTES = 2**20
+_U64 = struct.Struct('<Q')
+_INDEX_HEAD = struct.Struct('<BQHI')  # Message Index: opcode, length, channel id, bytes
+_CHUNK_HEAD = struct.Struct('<QQQI')  # Chunk: start, end, uncompressed size, crc (0)
+#: A block entry for the appender: channel id, receive times [ns] (K,), message rows (K, L).
+_ChannelRows = tuple[int, npt.NDArray[np.int64], npt.NDArray[np.uint8]]
+#: An entry's messages in a block: channel id, times [ns], start of each in the block's bytes.
+_EntryStarts = tuple[int, npt.NDArray[np.int64], npt.NDArray[np.int64]]
+
+
+class _IndexRun:
+    """Message index entries of one entry of a block: log times and offsets in the chunk."""
+
+    __slots__ = ('offsets', 'times')
+
+    def __init__(self, times: npt.NDArray[np.int64], offsets: npt.NDArray[np.int64]) -> None:
+        self.times = times
+        self.offsets = offsets
+
+
+class _BlockGroup:
+    """Consecutive block entries with the same strictly increasing times, side by side.
+
+    Row k of ``data`` holds the k-th message record of each entry, one after the other: the
+    order of a stable merge (by time, ties in entry order). ``inner`` [bytes] is where each
+    entry's record starts in a row, ``widths`` its record size.
+    """
+
+    __slots__ = ('cids', 'data', 'inner', 'times', 'widths')
+
+    def __init__(self, times: npt.NDArray[np.int64],
+                 entries: list[tuple[int, npt.NDArray[np.uint8]]]) -> None:
+        self.times = times
+        self.cids = [cid for cid, _ in entries]
+        self.widths = [_MCAP_RECORD_HEAD + rows.shape[1] for _, rows in entries]
+        self.inner = np.cumsum([0, *self.widths[:-1]]).tolist()
+        count = times.shape[0]
+        self.data = np.repeat(_group_template(tuple(self.cids), tuple(self.widths)), count,
+                              axis=0)
+        # Log time = publish time = the receive time, as rosbags writes them.
+        stamps = np.repeat(times.astype('<u8').reshape(count, 1), 2, axis=1)
+        stamp_bytes = stamps.view(np.uint8).reshape(count, 16)
+        for (_, rows), start, width in zip(entries, self.inner, self.widths, strict=True):
+            self.data[:, start + _MCAP_RECORD_FIXED:start + _MCAP_RECORD_HEAD] = stamp_bytes
+            self.data[:, start + _MCAP_RECORD_HEAD:start + width] = rows
+
+
+@lru_cache(maxsize=64)
+def _group_template(cids: tuple[int, ...], widths: tuple[int, ...]) -> npt.NDArray[np.uint8]:
+    # One row of a group with the fixed part of each record's header (opcode, length,
+    # channel, sequence 0) in place, the times and the data zero.
+    parts = [_MCAP_MESSAGE.pack(0x05, width - 9, cid, 0, 0, 0) + bytes(width - _MCAP_RECORD_HEAD)
+             for cid, width in zip(cids, widths, strict=True)]
+    return np.frombuffer(b''.join(parts), dtype=np.uint8).reshape(1, -1)
+
+
+def _block_groups(entries: Sequence[_ChannelRows]) -> list[_BlockGroup]:
+    # Runs of consecutive entries whose times are the same strictly increasing array share a
+    # group (the runner's full-rate topics, and its field topics); any other entry is alone.
+    groups: list[_BlockGroup] = []
+    times: npt.NDArray[np.int64] | None = None
+    members: list[tuple[int, npt.NDArray[np.uint8]]] = []
+    increasing: bool | None = None
+    for cid, entry_times, rows in entries:
+        if not entry_times.shape[0]:
+            continue
+        if times is not None and (entry_times is times or (
+                entry_times.shape == times.shape and bool((entry_times == times).all()))):
+            if increasing is None:
+                increasing = bool((times[1:] > times[:-1]).all())
+            if increasing:
+                members.append((cid, rows))
+                continue
+        if times is not None:
+            groups.append(_BlockGroup(times, members))
+        times, members, increasing = entry_times, [(cid, rows)], None
+    if times is not None:
+        groups.append(_BlockGroup(times, members))
+    return groups
 
 
 class _McapAppender:
-    """rosbags' ``Writer.write`` + ``McapWriter.write`` of one message, in fewer Python calls.
+    """rosbags' ``Writer.write`` + ``McapWriter.write`` (one message or a block), fewer calls.
 
     Writes the same bytes and keeps the same books (message times, per-channel statistics,
     chunk index, the writer's counts and time range), with the record header packed by one
-    ``struct`` call instead of six: ≈ 8 → 4 µs per message here (docs/performance.md). Built only
-    when the writer is rosbags' MCAP writer with the attributes this relies on (rosbags
-    0.11); ``tests/msgs/test_bag.py`` checks that the bag files are byte-identical to those of
-    rosbags' own path.
+    ``struct`` call instead of six: ≈ 8 → 4 µs per message here (docs/performance.md). A block
+    of many messages (:meth:`write_block`) is laid out with numpy and appended in a few
+    writes. The pending chunk's message index holds the (time, offset) tuples of single
+    writes and the :class:`_IndexRun` arrays of blocks, so this class closes the chunks itself
+    (:meth:`close_chunk`: the bytes of rosbags' ``McapWriter.close_chunk``). Built only when
+    the writer is rosbags' MCAP writer with the attributes this relies on (rosbags 0.11);
+    ``tests/msgs/test_bag.py`` and ``test_bag_block.py`` check that the bag files are
+    byte-identical to those of rosbags' own path.
     """
 
     def __init__(self, writer: 'Writer', storage: Any) -> None:
@@ -75,8 +165,8 @@ class _McapAppender:
         if getattr(writer, 'compression_mode', None) is CompressionMode.MESSAGE:
             return None
         needed = {writer: ('counts', 'min_timestamp', 'max_timestamp'),
-                  storage: ('chunk', 'channel_stats', 'message_start_time', 'message_end_time',
-                            'close_chunk')}
+                  storage: ('chunk', 'chunks', 'bio', 'channel_stats', 'message_start_time',
+                            'message_end_time', 'compressor', 'compression')}
         if not all(hasattr(obj, name) for obj, names in needed.items() for name in names):
             return None
         chunk = storage.chunk
@@ -100,10 +190,187 @@ class _McapAppender:
                                      timestamp))
         bio.write(data)
         if bio.tell() > _MCAP_CHUNK_BYTES:
-            storage.close_chunk()
+            self.close_chunk()
         writer.counts[cid] += 1
         writer.min_timestamp = min(timestamp, writer.min_timestamp)
         writer.max_timestamp = max(timestamp, writer.max_timestamp)
+
+    def write_block(self, entries: Sequence[_ChannelRows]) -> None:
+        """
+        Append the messages of many entries, merged by time (stable), closing full chunks.
+
+        Parameters
+        ----------
+        entries : sequence of (channel id, times [ns] (K,), rows uint8 (K, L))
+            Non-negative int64 times; each row is one message's CDR bytes.
+
+        Notes
+        -----
+        The merge orders rows of groups (:class:`_BlockGroup`), so the block's bytes are a
+        few slices of a few arrays: the bytes, in order, of :meth:`write` message by message.
+        A chunk closes after the first message that takes it past 1 MiB, as in ``write``.
+        """
+        groups = _block_groups(entries)
+        if not groups:
+            return
+        counts = [g.times.shape[0] for g in groups]
+        times = groups[0].times if len(groups) == 1 else np.concatenate([g.times
+                                                                         for g in groups])
+        in_order = len(groups) == 1 and bool((times[1:] >= times[:-1]).all())
+        order = None if in_order else np.argsort(times, kind='stable')
+        sizes = np.repeat([g.data.shape[1] for g in groups], counts)
+        if order is not None:
+            sizes = sizes[order]
+        ends = np.cumsum(sizes)  # of the rows in merged order, in the block's byte stream
+        starts = ends - sizes
+        if order is None:
+            stream = groups[0].data.reshape(-1)
+            row_starts = starts
+        else:
+            stream = _merged_stream(groups, counts, order)
+            row_starts = np.empty_like(starts)
+            row_starts[order] = starts
+        # Where each entry's messages start in the stream (rows in group order).
+        first_rows = np.cumsum([0, *counts[:-1]]).tolist()
+        messages = [(cid, g.times, row_starts[r0:r0 + g.times.shape[0]] + inner)
+                    for g, r0 in zip(groups, first_rows, strict=True)
+                    for cid, inner in zip(g.cids, g.inner, strict=True)]
+        span = (int(times.min()), int(times.max()))
+        self._append_stream(stream, messages, span, ends, order, groups, counts)
+        self._count(messages, span)
+
+    def _append_stream(self, stream: npt.NDArray[np.uint8], messages: list[_EntryStarts],
+                       span: tuple[int, int], ends: npt.NDArray[np.int64],
+                       order: npt.NDArray[np.intp] | None, groups: list[_BlockGroup],
+                       counts: list[int]) -> None:
+        # Write the stream into chunks: up to the first message that ends past the 1 MiB
+        # mark, close the chunk, go on with the rest in a fresh one.
+        total = int(ends[-1])
+        base = 0
+        while True:
+            chunk = self._storage.chunk
+            offset = chunk.bio.tell()
+            limit = base + _MCAP_CHUNK_BYTES - offset  # a message ending past it closes
+            full = total > limit
+            cut = self._cut(limit, ends, order, groups, counts) if full else total
+            chunk.bio.write(stream[base:cut].data)
+            low, high = chunk.message_start_time, chunk.message_end_time
+            if base == 0 and cut == total:  # the whole block in this chunk (the usual case)
+                for cid, times, starts in messages:
+                    chunk.msgs[cid].append(_IndexRun(times, starts + offset))
+                low, high = min(low, span[0]), max(high, span[1])
+            else:
+                for cid, times, starts in messages:
+                    inside = (starts >= base) & (starts < cut)
+                    if inside.any():
+                        chunk.msgs[cid].append(_IndexRun(times[inside],
+                                                         starts[inside] + (offset - base)))
+                        low = min(low, int(times[inside].min()))
+                        high = max(high, int(times[inside].max()))
+            chunk.message_start_time, chunk.message_end_time = low, high
+            if not full:
+                return
+            self.close_chunk()
+            if cut == total:
+                return
+            base = cut
+
+    @staticmethod
+    def _cut(limit: int, ends: npt.NDArray[np.int64], order: npt.NDArray[np.intp] | None,
+             groups: list[_BlockGroup], counts: list[int]) -> int:
+        # End of the first message that ends past ``limit``: in the first row (merged order)
+        # that does, the first of its records that does.
+        m = int(np.searchsorted(ends, limit, side='right'))
+        row = m if order is None else int(order[m])
+        group = groups[int(np.searchsorted(np.cumsum(counts), row, side='right'))]
+        row_start = int(ends[m]) - group.data.shape[1]
+        for inner, width in zip(group.inner, group.widths, strict=True):
+            if row_start + inner + width > limit:
+                return int(row_start + inner + width)
+        raise AssertionError('the row that ends past the limit has no record that does')
+
+    def _count(self, messages: list[_EntryStarts], span: tuple[int, int]) -> None:
+        storage, writer = self._storage, self._writer
+        low, high = span
+        storage.message_start_time = min(low, storage.message_start_time)
+        storage.message_end_time = max(high, storage.message_end_time)
+        writer.min_timestamp = min(low, writer.min_timestamp)
+        writer.max_timestamp = max(high, writer.max_timestamp)
+        for cid, entry_times, _ in messages:
+            storage.channel_stats[cid] += entry_times.shape[0]
+            writer.counts[cid] += entry_times.shape[0]
+
+    def flush(self) -> None:
+        """Close the pending chunk if it holds anything (as rosbags' close does first)."""
+        if self._storage.chunk.bio.tell():
+            self.close_chunk()
+
+    def close_chunk(self) -> None:
+        """Compress and write the pending chunk, its message indexes and its chunk index.
+
+        The records of rosbags' ``McapWriter.close_chunk``, with the message index written
+        from arrays: channels in the order of their first message in the chunk, each
+        channel's entries in write order.
+        """
+        storage = self._storage
+        chunk = storage.chunk
+        data = chunk.bio.getvalue()
+        compressed = storage.compressor(data)
+        compression = storage.compression.encode()
+        head = b''.join((_CHUNK_HEAD.pack(chunk.message_start_time, chunk.message_end_time,
+                                          len(data), 0),
+                         struct.pack('<I', len(compression)), compression,
+                         _U64.pack(len(compressed))))
+        bio = storage.bio
+        chunk_start = bio.tell()
+        bio.write(b'\x06' + _U64.pack(len(head) + len(compressed)) + head)
+        bio.write(compressed)
+        chunk_end = bio.tell()
+        indexes = sorted(((*_index_pairs(items), cid) for cid, items in chunk.msgs.items()),
+                         key=lambda index: index[0])
+        offsets = []
+        for _, pairs, cid in indexes:
+            offsets.append(struct.pack('<HQ', cid, bio.tell()))
+            size = pairs.nbytes
+            bio.write(_INDEX_HEAD.pack(0x07, 6 + size, cid, size))
+            bio.write(pairs.data)
+        summary = BytesIO()
+        summary.write(b''.join((
+            struct.pack('<QQQQI', chunk.message_start_time, chunk.message_end_time, chunk_start,
+                        chunk_end - chunk_start, 10 * len(offsets)),
+            *offsets, _U64.pack(bio.tell() - chunk_end), struct.pack('<I', len(compression)),
+            compression, _U64.pack(len(compressed)), _U64.pack(len(data)))))
+        storage.chunks.append(summary)
+        storage.chunk = type(chunk)(2**63 - 1, 0, BytesIO(), defaultdict(list))
+
+
+def _index_pairs(items: list[Any]) -> tuple[int, npt.NDArray[np.uint64]]:
+    # (first offset, (n, 2) '<u8' array of (log time, offset) in write order) of one
+    # channel's message index: single writes' tuples and blocks' _IndexRun arrays.
+    singles = [item for item in items if type(item) is tuple]
+    runs = [item for item in items if type(item) is _IndexRun]
+    times = [np.array([t for t, _ in singles], dtype=np.int64), *(r.times for r in runs)]
+    offsets = [np.array([o for _, o in singles], dtype=np.int64), *(r.offsets for r in runs)]
+    pairs = np.empty((sum(t.shape[0] for t in times), 2), dtype='<u8')
+    pairs[:, 0] = np.concatenate(times)
+    pairs[:, 1] = np.concatenate(offsets)
+    if runs:  # a block entry's rows are written in time order, not necessarily row order
+        pairs = pairs[np.argsort(pairs[:, 1], kind='stable')]
+    return int(pairs[0, 1]), pairs
+
+
+def _merged_stream(groups: list[_BlockGroup], counts: list[int],
+                   order: npt.NDArray[np.intp]) -> npt.NDArray[np.uint8]:
+    # The block's bytes in merged order: runs of consecutive rows of one group, joined.
+    group_of = np.repeat(np.arange(len(groups)), counts)[order]
+    row_of = order - np.repeat(np.cumsum([0, *counts[:-1]]), counts)[order]
+    breaks = np.flatnonzero((group_of[1:] != group_of[:-1])
+                            | (row_of[1:] != row_of[:-1] + 1)) + 1
+    bounds = [0, *breaks.tolist(), order.shape[0]]
+    which, rows = group_of.tolist(), row_of.tolist()
+    joined = b''.join([groups[which[a]].data[rows[a]:rows[a] + b - a].data
+                       for a, b in itertools.pairwise(bounds)])
+    return np.frombuffer(joined, dtype=np.uint8)
 
 
 def _import_rosbags() -> None:
@@ -223,35 +490,45 @@ class BagWriter:
             of the times, ties in the order of ``entries`` (and of the rows): a stable merge,
             so the bag is the one :meth:`write_raw` message by message in that order gives.
         """
-        writer = self._open_writer()
+        self._open_writer()
         for topic, _, _ in entries:
             if topic not in self._connections:
                 raise BagError(f'bag {self.path}: topic {topic} was not added')
         if not entries:
             return
-        times = [np.asarray(t_ns, dtype=np.int64).reshape(-1) for _, t_ns, _ in entries]
+        times = [_block_times(t_ns) for _, t_ns, _ in entries]
         for (topic, _, rows), t_ns in zip(entries, times, strict=True):
-            if np.ndim(rows) != 2 or np.shape(rows)[0] != t_ns.size:
-                raise BagError(f'bag {self.path}: topic {topic}: {t_ns.size} times for rows '
-                               f'of shape {np.shape(rows)}')
-        order = np.argsort(np.concatenate(times), kind='stable')
-        which = np.concatenate([np.full(t.size, i) for i, t in enumerate(times)])[order]
-        row = np.concatenate([np.arange(t.size) for t in times])[order]
-        stamps = np.concatenate(times)[order]
+            if not (isinstance(rows, np.ndarray) and rows.dtype == np.uint8 and rows.ndim == 2
+                    and rows.shape[0] == t_ns.shape[0]):
+                raise BagError(f'bag {self.path}: topic {topic}: {t_ns.shape[0]} times for '
+                               f'rows of shape {np.shape(rows)} (needs uint8 rows, one each)')
+            if t_ns.shape[0] and t_ns.min() < 0:
+                raise BagError(f'bag {self.path}: topic {topic}: negative receive time')
         self._writing = True
         try:
-            for i, k, t_ns in zip(which.tolist(), row.tolist(), stamps.tolist(), strict=True):
-                topic, _, rows = entries[i]
-                data = np.asarray(rows[k], dtype=np.uint8).tobytes()
-                if self._appender is not None:
-                    self._appender.write(self._connections[topic], t_ns, data)
-                else:
-                    writer.write(self._connections[topic], t_ns, data)
-                self.counts[topic] += 1
+            if self._appender is not None:
+                self._appender.write_block([(self._connections[topic].id, t_ns, rows)
+                                            for (topic, _, rows), t_ns in zip(entries, times,
+                                                                              strict=True)])
+            else:
+                self._write_one_by_one(entries, times)
+            for (topic, _, _), t_ns in zip(entries, times, strict=True):
+                self.counts[topic] += t_ns.shape[0]
         finally:
             self._writing = False
         if self._close_requested:
             self.close()
+
+    def _write_one_by_one(self, entries: Sequence[BlockEntry],
+                          times: list[npt.NDArray[np.int64]]) -> None:
+        # rosbags' own Writer.write per message, in the merged order (no appender).
+        writer = self._open_writer()
+        order = np.argsort(np.concatenate(times), kind='stable')
+        which = np.repeat(np.arange(len(entries)), [t.shape[0] for t in times])[order]
+        row = np.concatenate([np.arange(t.shape[0]) for t in times])[order]
+        for i, k in zip(which.tolist(), row.tolist(), strict=True):
+            topic, _, rows = entries[i]
+            writer.write(self._connections[topic], int(times[i][k]), rows[k].tobytes())
 
     def close(self) -> None:
         """Finish the bag (MCAP summary, ``metadata.yaml``). Idempotent.
@@ -266,6 +543,8 @@ class BagWriter:
             return
         writer, self._writer = self._writer, None
         try:
+            if self._appender is not None:
+                self._appender.flush()
             writer.close()
         except OSError as err:
             raise BagError(f'bag {self.path}: cannot finish ({err})') from None
@@ -289,6 +568,13 @@ class BagWriter:
             return self._types[topic]
         except KeyError:
             raise BagError(f'bag {self.path}: topic {topic} was not added') from None
+
+
+def _block_times(t_ns: npt.ArrayLike) -> npt.NDArray[np.int64]:
+    # int64 (K,) times; an int64 array of one dimension is kept as it is (the appender groups
+    # entries that share one times array).
+    times = np.asarray(t_ns, dtype=np.int64)
+    return times if times.ndim == 1 else times.reshape(-1)
 
 
 def _remove_bag(path: Path) -> None:

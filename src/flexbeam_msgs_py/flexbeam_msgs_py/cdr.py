@@ -645,3 +645,171 @@ def pack_message(msg: Any, type_name: str) -> bytes | None:
                                 np.asarray(msg.data, dtype=np.uint8).tobytes(),
                                 bool(msg.is_dense))
     return None
+
+
+# --- many messages of one layout at once -------------------------------------------------------
+#
+# A topic's messages share one layout (module docstring), so K of them are K copies of one
+# template message with the stamps and the values assigned as fields of a structured numpy
+# dtype laid over the bytes: a few numpy assignments instead of K calls. Row k equals the
+# single packer's bytes for sample k (tests/msgs/test_cdr_rows.py).
+
+ByteRows = npt.NDArray[np.uint8]
+#: A field of a row layout: (name, byte offset, little-endian dtype, count of values; 0 for a
+#: scalar field such as the stamp's).
+_RowField = tuple[str, int, str, int]
+
+
+class _RowLayout(NamedTuple):
+    template: ByteRows  # shape (1, L): the message with zero stamp and values
+    dtype: np.dtype[np.void]  # its fields laid over the L bytes
+
+
+def _row_layout(template: bytes, fields: Sequence[_RowField]) -> _RowLayout:
+    # The stamp (int32 sec, uint32 nanosec) follows the encapsulation header of every
+    # stamped message; the other fields are where the caller found them in the template.
+    dtype = np.dtype({
+        'names': [name for name, _, _, _ in fields],
+        'formats': [(kind, (count,)) if count else kind for _, _, kind, count in fields],
+        'offsets': [offset for _, offset, _, _ in fields],
+        'itemsize': len(template),
+    })
+    return _RowLayout(np.frombuffer(template, dtype=np.uint8).reshape(1, -1), dtype)
+
+
+_STAMP_FIELDS: tuple[_RowField, ...] = (('sec', 4, '<i4', 0), ('nanosec', 8, '<u4', 0))
+
+
+def _fill_rows(layout: _RowLayout, count: int,
+               columns: Sequence[tuple[str, npt.ArrayLike]]) -> ByteRows:
+    # Copies of the template's bytes (the bytes between the fields included), then the
+    # fields assigned through a structured view of the same memory.
+    rows: ByteRows = np.repeat(layout.template, count, axis=0)
+    records = rows.view(layout.dtype).reshape(count)
+    for name, values in columns:
+        records[name] = values
+    return rows
+
+
+@lru_cache(maxsize=64)
+def _joint_state_row_layout(frame_id: str, names: tuple[str, ...],
+                            sizes: tuple[int, int, int]) -> _RowLayout:
+    mid, gaps = _joint_state_layout(frame_id, names, sizes)
+    fields = list(_STAMP_FIELDS)
+    offset = 12 + len(mid)
+    for key, gap, size in zip(('position', 'velocity', 'effort'), gaps, sizes, strict=True):
+        offset += len(gap)
+        if size:
+            fields.append((key, offset, '<f8', size))
+        offset += 8 * size
+    return _row_layout(joint_state_values_cdr(0, 0, frame_id, names, sizes,
+                                              bytes(8 * sum(sizes))), fields)
+
+
+def joint_state_rows(sec: npt.NDArray[np.int64], nanosec: npt.NDArray[np.int64], frame_id: str,
+                     names: Sequence[str],
+                     arrays: Sequence[npt.NDArray[np.float64] | None]) -> ByteRows:
+    """
+    K ``sensor_msgs/msg/JointState`` of one layout as the rows of a uint8 array.
+
+    Parameters
+    ----------
+    sec, nanosec : ndarray of int, shape (K,)
+        header.stamp [s], [ns] (sec within int32, nanosec within uint32).
+    frame_id : str
+        header.frame_id.
+    names : sequence of str
+        Joint names (n of them).
+    arrays : (position, velocity, effort)
+        θ [rad], θ̇ [rad/s], τ [N m], each (K, n), or None for a field empty in every message.
+
+    Returns
+    -------
+    ndarray, shape (K, L), uint8
+        Row k is :func:`joint_state_cdr` of sample k.
+    """
+    n = len(names)
+    position, velocity, effort = arrays
+    sizes = (0 if position is None else n, 0 if velocity is None else n,
+             0 if effort is None else n)
+    layout = _joint_state_row_layout(frame_id, tuple(names), sizes)
+    columns: list[tuple[str, npt.ArrayLike]] = [('sec', sec), ('nanosec', nanosec)]
+    columns += [(key, values) for key, values, size in zip(('position', 'velocity', 'effort'),
+                                                           arrays, sizes, strict=True)
+                if values is not None and size]
+    return _fill_rows(layout, sec.shape[0], columns)
+
+
+@lru_cache(maxsize=16)
+def _multi_array_row_layout(count: int) -> _RowLayout:
+    prefix = _plain_multi_array_prefix(count)
+    fields = [('data', len(prefix), '<f8', count)] if count else []
+    return _row_layout(prefix + bytes(8 * count), fields)
+
+
+def float64_multi_array_rows(data: npt.NDArray[np.float64]) -> ByteRows:
+    """K plain ``std_msgs/msg/Float64MultiArray`` (no dims, data (K, n)) as uint8 rows."""
+    count, n = data.shape
+    layout = _multi_array_row_layout(n)
+    return _fill_rows(layout, count, [('data', data)] if n else [])
+
+
+_CLOCK_ROW_LAYOUT = _row_layout(clock_cdr(0, 0), _STAMP_FIELDS)
+
+
+def clock_rows(sec: npt.NDArray[np.int64], nanosec: npt.NDArray[np.int64]) -> ByteRows:
+    """K ``rosgraph_msgs/msg/Clock`` as uint8 rows (K, 12)."""
+    return _fill_rows(_CLOCK_ROW_LAYOUT, sec.shape[0], [('sec', sec), ('nanosec', nanosec)])
+
+
+@lru_cache(maxsize=16)
+def _stamped_values_row_layout(frame_id: str, count: int) -> _RowLayout:
+    # Header, then ``count`` float64 aligned to 8 (PointStamped: 3, WrenchStamped: 6).
+    w = _stamped_prefix(0, 0, frame_id)
+    w.raw(bytes(8 * count), 8)
+    template = w.getvalue()
+    return _row_layout(template, [*_STAMP_FIELDS,
+                                  ('values', len(template) - 8 * count, '<f8', count)])
+
+
+def point_stamped_rows(sec: npt.NDArray[np.int64], nanosec: npt.NDArray[np.int64],
+                       frame_id: str, points: npt.NDArray[np.float64]) -> ByteRows:
+    """K ``geometry_msgs/msg/PointStamped``, points (K, 3) [m], as uint8 rows."""
+    layout = _stamped_values_row_layout(frame_id, 3)
+    return _fill_rows(layout, sec.shape[0], [('sec', sec), ('nanosec', nanosec),
+                                             ('values', points)])
+
+
+def wrench_stamped_rows(sec: npt.NDArray[np.int64], nanosec: npt.NDArray[np.int64],
+                        frame_id: str, wrenches: npt.NDArray[np.float64]) -> ByteRows:
+    """K ``geometry_msgs/msg/WrenchStamped``, (force [N], torque [N m]) (K, 6), as rows."""
+    layout = _stamped_values_row_layout(frame_id, 6)
+    return _fill_rows(layout, sec.shape[0], [('sec', sec), ('nanosec', nanosec),
+                                             ('values', wrenches)])
+
+
+@lru_cache(maxsize=16)
+def _cloud_row_layout(frame_id: str, height: int, width: int,
+                      fields: tuple[PointFieldSpec, ...], is_bigendian: bool, point_step: int,
+                      row_step: int, size: int, is_dense: bool) -> _RowLayout:
+    template = point_cloud2_cdr(0, 0, frame_id, height, width, fields, is_bigendian,
+                                point_step, row_step, bytes(size), is_dense)
+    start = len(template) - 1 - size  # the points, then the bool is_dense
+    return _row_layout(template, [*_STAMP_FIELDS, ('data', start, 'u1', size)])
+
+
+def point_cloud2_rows(sec: npt.NDArray[np.int64], nanosec: npt.NDArray[np.int64],
+                      frame_id: str, height: int, width: int, fields: Sequence[PointFieldSpec],
+                      is_bigendian: bool, point_step: int, row_step: int, data: ByteRows,
+                      is_dense: bool) -> ByteRows:
+    """
+    K ``sensor_msgs/msg/PointCloud2`` of one layout as uint8 rows (:func:`point_cloud2_cdr`).
+
+    ``data`` holds the points of each message, shape (K, bytes) (uint8, or any array viewed
+    as such, e.g. structured points); the other arguments are those of
+    :func:`point_cloud2_cdr`, the same for every message.
+    """
+    count, size = data.shape
+    layout = _cloud_row_layout(frame_id, height, width, tuple(fields), is_bigendian,
+                               point_step, row_step, size, is_dense)
+    return _fill_rows(layout, count, [('sec', sec), ('nanosec', nanosec), ('data', data)])

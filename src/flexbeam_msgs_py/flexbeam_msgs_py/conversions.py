@@ -742,21 +742,57 @@ def beam_cloud_decoders(messages: Sequence[bytes | memoryview]) -> list[Decode[B
 # --- many messages of one topic at once (the compiled runner) ---------------------------------
 #
 # The ``*_cdr_rows`` builders pack K messages of one topic: row k of the returned (K, L) uint8
-# array is byte for byte the ``*_cdr`` of sample k (same stamp rounding, same checks, the
-# same MessageError for the first bad sample). The runner hands them to
+# array is byte for byte the ``*_cdr`` of sample k, packed with numpy from one template
+# message (``flexbeam_msgs_py.cdr``'s ``*_rows``). The checks are those of the single
+# builders, made on all rows at once; the first sample that fails is handed to the single
+# builder, which raises its own error. The runner passes the rows to
 # ``flexbeam_bringup.recording.Recorder.write_block``.
 
 ByteRows = npt.NDArray[np.uint8]
+#: |t| below this [s] is a valid stamp for sure (sec fits the int32 of builtin_interfaces/Time).
+_SAFE_SECONDS = 2.0**31 - 1.0
+#: Nanoseconds of the int32 sec range's end, 2**31 s (exact in float64).
+_STAMP_END_NS = 2.0**31 * _NS_PER_S
 
 
-def _stack_rows(messages: list[bytes]) -> ByteRows:
-    rows: ByteRows = np.frombuffer(b''.join(messages), dtype=np.uint8).reshape(
-        len(messages), -1 if messages else 0).copy()
-    return rows
+def _times(t: npt.ArrayLike) -> FloatArray:
+    return np.asarray(t, dtype=np.float64).reshape(-1)
 
 
-def _optional_rows(values: npt.ArrayLike | None, k: int) -> Any:
-    return None if values is None else np.asarray(values, dtype=np.float64)[k]
+def _samples(values: npt.ArrayLike, count: int) -> FloatArray:
+    # (K, m) float64 rows of one sample each (a (K,) array is one value per sample).
+    array = np.asarray(values, dtype=np.float64)
+    if array.ndim == 0 or array.shape[0] != count:
+        raise ValueError(f'{count} stamps but values of shape {array.shape}')
+    return array.reshape(count, int(np.prod(array.shape[1:])))
+
+
+def _check_rows(count: int, seconds: FloatArray | None, arrays: Sequence[FloatArray],
+                single: Callable[[int], object]) -> None:
+    # Stamps valid and values finite, checked at once; otherwise the first failing sample
+    # goes to the single builder, which raises its error (value checks, then the stamp).
+    stamps_safe = (seconds is None or not count
+                   or (seconds.min() > -_SAFE_SECONDS and seconds.max() < _SAFE_SECONDS))
+    if stamps_safe and all(np.isfinite(a).all() for a in arrays):
+        return
+    bad = np.zeros(count, dtype=bool)
+    if seconds is not None:
+        with np.errstate(over='ignore', invalid='ignore'):
+            ns = np.rint(seconds * _NS_PER_S)
+            bad |= ~((ns >= -_STAMP_END_NS) & (ns < _STAMP_END_NS))
+    for array in arrays:
+        bad |= ~np.isfinite(array).all(axis=1)
+    if bad.any():
+        k = int(np.argmax(bad))
+        single(k)
+        raise AssertionError(f'sample {k} failed the bulk checks but not the single builder')
+
+
+def _stamp_columns(seconds: FloatArray) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:
+    # (sec, nanosec) of _sec_nanosec(t) for each (checked) stamp: rint rounds half to even,
+    # as round() does, on the same float64 product; divmod floors as Python's does.
+    sec, nanosec = np.divmod(np.rint(seconds * _NS_PER_S).astype(np.int64), _NS_PER_S)
+    return sec, nanosec
 
 
 def joint_state_cdr_rows(
@@ -790,26 +826,39 @@ def joint_state_cdr_rows(
     Raises
     ------
     MessageError
-        The error of the first sample the single builder rejects.
+        The error of the first sample the single builder rejects (ValueError when the
+        arrays do not hold K samples).
     """
-    stamps = np.asarray(t, dtype=np.float64).reshape(-1)
-    pos = np.asarray(position, dtype=np.float64)
-    return _stack_rows([joint_state_cdr(float(stamps[k]), joints, pos[k],
-                                        _optional_rows(velocity, k), _optional_rows(effort, k),
-                                        frame_id)
-                        for k in range(stamps.size)])
+    seconds = _times(t)
+    count, n = seconds.size, len(joints)
+    pos = _samples(position, count)
+    vel, eff = (None if a is None else _samples(a, count) for a in (velocity, effort))
+
+    def single(k: int) -> bytes:
+        return joint_state_cdr(float(seconds[k]), joints, pos[k],
+                               None if vel is None else vel[k], None if eff is None else eff[k],
+                               frame_id)
+
+    given = [a for a in (pos, vel, eff) if a is not None]
+    if count and any(a.shape[1] != n for a in given):
+        single(0)  # a field of the wrong length: its MessageError
+    _check_rows(count, seconds, given, single)
+    return cdr.joint_state_rows(*_stamp_columns(seconds), frame_id, joints, (pos, vel, eff))
 
 
 def effort_command_cdr_rows(tau: npt.ArrayLike) -> ByteRows:
     """Return K :func:`effort_command_cdr` messages (τ [N m], shape (K, n)) as uint8 rows."""
     values = np.asarray(tau, dtype=np.float64)
-    return _stack_rows([effort_command_cdr(values[k]) for k in range(values.shape[0])])
+    values = _samples(values, values.shape[0] if values.ndim else 1)
+    _check_rows(values.shape[0], None, [values], lambda k: effort_command_cdr(values[k]))
+    return cdr.float64_multi_array_rows(values)
 
 
 def clock_cdr_rows(t: npt.ArrayLike) -> ByteRows:
     """Return K :func:`clock_cdr` messages (t [s], shape (K,)) as uint8 rows (K, 12)."""
-    stamps = np.asarray(t, dtype=np.float64).reshape(-1)
-    return _stack_rows([clock_cdr(float(s)) for s in stamps])
+    seconds = _times(t)
+    _check_rows(seconds.size, seconds, [], lambda k: clock_cdr(float(seconds[k])))
+    return cdr.clock_rows(*_stamp_columns(seconds))
 
 
 def beam_cloud_cdr_rows(t: npt.ArrayLike, r: npt.ArrayLike, u: npt.ArrayLike,
@@ -827,30 +876,65 @@ def beam_cloud_cdr_rows(t: npt.ArrayLike, r: npt.ArrayLike, u: npt.ArrayLike,
     frame_id : str
         Header frame (``beam_root``).
     """
-    stamps = np.asarray(t, dtype=np.float64).reshape(-1)
-    k_count = stamps.size
-    points = np.broadcast_to(np.asarray(r, dtype=np.float64),
-                             (k_count, np.shape(r)[-1]))
-    return _stack_rows([beam_cloud_cdr(float(stamps[k]), points[k], np.asarray(u)[k],
-                                       np.asarray(u_dot)[k], frame_id)
-                        for k in range(k_count)])
+    seconds = _times(t)
+    count = seconds.size
+    points_r = np.asarray(r, dtype=np.float64)
+    r_rows = (_samples(points_r, count) if points_r.ndim == 2
+              else np.broadcast_to(points_r.reshape(-1), (count, points_r.size)))
+    u_rows, u_dot_rows = _samples(u, count), _samples(u_dot, count)
+
+    def single(k: int) -> bytes:
+        return beam_cloud_cdr(float(seconds[k]), r_rows[k], u_rows[k], u_dot_rows[k],
+                              frame_id)
+
+    p = r_rows.shape[1]
+    if count and (u_rows.shape[1] != p or u_dot_rows.shape[1] != p):
+        single(0)  # its MessageError names the field of the wrong length
+    _check_rows(count, seconds, [r_rows, u_rows, u_dot_rows], single)
+    points = np.zeros((count, p), dtype=_CLOUD_DTYPE)
+    points['r'], points['u'], points['u_dot'] = r_rows, u_rows, u_dot_rows
+    points['x'] = points['r']
+    points['y'] = points['u']
+    size = _CLOUD_DTYPE.itemsize * p
+    return cdr.point_cloud2_rows(*_stamp_columns(seconds), frame_id, 1, p, _CLOUD_FIELD_SPECS,
+                                 False, _CLOUD_DTYPE.itemsize, size,
+                                 points.view(np.uint8).reshape(count, size), True)
+
+
+def _stamped_pairs(seconds: FloatArray, first: npt.ArrayLike, second: npt.ArrayLike,
+                   single: Callable[[float, float, float], bytes], width: int,
+                   columns: tuple[int, int]) -> tuple[
+                       npt.NDArray[np.int64], npt.NDArray[np.int64], FloatArray]:
+    # Stamps and the (K, width) doubles of tip / root-wrench rows, ``first`` and ``second``
+    # (checked as the singles check them) in the given columns, zeros elsewhere.
+    count = seconds.size
+    values = np.zeros((count, width))
+    values[:, columns[0]] = first
+    values[:, columns[1]] = np.asarray(second, dtype=np.float64).reshape(count)
+    pairs = values[:, columns]
+    _check_rows(count, seconds, [pairs],
+                lambda k: single(float(seconds[k]), pairs[k, 0], pairs[k, 1]))
+    sec, nanosec = _stamp_columns(seconds)
+    return sec, nanosec, values
 
 
 def tip_cdr_rows(t: npt.ArrayLike, length: npt.ArrayLike, deflection: npt.ArrayLike,
                  frame_id: str = BEAM_FRAME) -> ByteRows:
     """Return K :func:`tip_cdr` messages (l [m] scalar or (K,), u(t,l) [m] (K,)) as rows."""
-    stamps = np.asarray(t, dtype=np.float64).reshape(-1)
-    lengths = np.broadcast_to(np.asarray(length, dtype=np.float64), stamps.shape)
-    tips = np.asarray(deflection, dtype=np.float64).reshape(-1)
-    return _stack_rows([tip_cdr(float(stamps[k]), lengths[k], tips[k], frame_id)
-                        for k in range(stamps.size)])
+    sec, nanosec, points = _stamped_pairs(
+        _times(t), length, deflection,
+        lambda t_k, length_k, tip_k: tip_cdr(t_k, length_k, tip_k, frame_id), 3, (0, 1))
+    return cdr.point_stamped_rows(sec, nanosec, frame_id, points)
 
 
 def root_wrench_cdr_rows(t: npt.ArrayLike, moment: npt.ArrayLike, shear: npt.ArrayLike,
                          frame_id: str = BEAM_FRAME) -> ByteRows:
-    """Return K :func:`root_wrench_cdr` messages (EI u''(t,0) [N m], EI u'''(t,0) [N]) as rows."""
-    stamps = np.asarray(t, dtype=np.float64).reshape(-1)
-    moments = np.asarray(moment, dtype=np.float64).reshape(-1)
-    shears = np.asarray(shear, dtype=np.float64).reshape(-1)
-    return _stack_rows([root_wrench_cdr(float(stamps[k]), moments[k], shears[k], frame_id)
-                        for k in range(stamps.size)])
+    """Return K :func:`root_wrench_cdr` messages (EI u''(t,0) [N m], EI u'''(t,0) [N]) as rows.
+
+    The doubles of each row: force (0, EI u'''(t,0), 0), torque (0, 0, EI u''(t,0)).
+    """
+    sec, nanosec, wrenches = _stamped_pairs(
+        _times(t), moment, shear,
+        lambda t_k, moment_k, shear_k: root_wrench_cdr(t_k, moment_k, shear_k, frame_id),
+        6, (5, 1))
+    return cdr.wrench_stamped_rows(sec, nanosec, frame_id, wrenches)
