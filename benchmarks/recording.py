@@ -127,7 +127,7 @@ class CompressorClock:
         storage = recorder.bag._writer.storage  # type: ignore[union-attr]
         self.compress = storage.compressor
         self.level = level
-        self.seconds = 0.0
+        self.seconds = self.during_writes = 0.0
         self.bytes_in = self.bytes_out = 0
         storage.compressor = self
 
@@ -153,6 +153,8 @@ def record(path: Path, write: Callable[[Recorder], None], compress: bool = True,
             recorder.bag.add_topic(topics.absolute(topic.name), topic.type, topic.qos)
     clock = CompressorClock(recorder, level) if compress else None
     seconds, _ = cpu(lambda: write(recorder))
+    if clock is not None:
+        clock.during_writes = clock.seconds
     # The close compresses the last chunk and writes the summary and metadata.yaml: a cost
     # per bag, not per period.
     closing, _ = cpu(recorder.close)
@@ -195,7 +197,7 @@ def main() -> None:
             keep('write_block', seconds)
             keep('close_block', closing * n)
             assert clock is not None
-            keep('zstd_block', clock.seconds)
+            keep('zstd_block', clock.during_writes)
             seconds, _, clock1 = record(root / 'level1' / 'bag', bulk, level=1)
             keep('write_block_level1', seconds)
             seconds, _, _ = record(root / 'plain' / 'bag', bulk, compress=False)
@@ -205,6 +207,7 @@ def main() -> None:
             if files[0] != files[1]:
                 raise SystemExit('the block bag differs from the per-message bag')
         ratio_in = clock.bytes_in / clock.bytes_out
+        bytes_per_period = clock.bytes_in / n
         ratio_1 = clock1.bytes_in / clock1.bytes_out if clock1 else float('nan')
 
     per_message = best['pack_single'] + best['write_single']
@@ -216,9 +219,9 @@ def main() -> None:
           f' = {per_message:6.2f}')
     print(f'  in blocks   : pack {best["pack_block"]:6.2f} + write {best["write_block"]:6.2f}'
           f' = {per_block:6.2f}   (ratio {per_message / per_block:.1f}x; bags byte-identical)')
-    print(f'  zstd (default level), all chunks: {best["zstd_block"]:.2f} µs per period '
-          f'({best["zstd_block"] / best["write_block"]:.0%} of the block write), compression '
-          f'ratio {ratio_in:.2f}')
+    print(f'  of the block write, zstd (default level 3) of the chunks: '
+          f'{best["zstd_block"]:.2f} µs ({best["zstd_block"] / best["write_block"]:.0%}); '
+          f'{bytes_per_period:.0f} bytes per period before compression, ratio {ratio_in:.2f}')
     print(f'  block write with zstd level 1: {best["write_block_level1"]:.2f} µs (ratio '
           f'{ratio_1:.2f}); uncompressed: {best["write_block_plain"]:.2f} µs')
     print(f'  closing the bag (last chunk, summary, metadata.yaml): '

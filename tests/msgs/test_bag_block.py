@@ -2,6 +2,7 @@
 
 from pathlib import Path
 import tempfile
+from typing import Any
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -57,7 +58,7 @@ def bag_files(path: Path) -> dict[str, bytes]:
     return {p.name: p.read_bytes() for p in sorted(path.iterdir())}
 
 
-def open_bag(path: Path, **options: bool) -> BagWriter:
+def open_bag(path: Path, **options: Any) -> BagWriter:
     bag = BagWriter(path, **options)
     for topic in TOPICS:
         bag.add_topic(absolute(topic.name), topic.type, topic.qos)
@@ -70,9 +71,10 @@ def blocks_in_ns(entries: list[tuple[str, np.ndarray, np.ndarray]],
     return [(topic, cv.seconds_to_ns_array(t), rows) for topic, t, rows in entries]
 
 
-@pytest.mark.parametrize('options', [{}, {'compress': False}, {'direct': False}],
-                         ids=['zstd', 'plain', 'rosbags-write'])
-def test_blocks_write_the_bag_of_single_writes(tmp_path: Path, options: dict[str, bool]) -> None:
+@pytest.mark.parametrize('options', [{}, {'compress': False}, {'direct': False},
+                                     {'storage': 'sqlite3'}],
+                         ids=['zstd', 'plain', 'rosbags-write', 'sqlite3'])
+def test_blocks_write_the_bag_of_single_writes(tmp_path: Path, options: dict[str, Any]) -> None:
     # 2000 periods of 100: about 2.6 MB, so chunks close inside blocks (and between them); a
     # few single writes in between, and a block with out-of-order and tied times.
     blocks = [period_blocks(first, 100) for first in range(0, 2000, 100)]
@@ -219,3 +221,29 @@ def test_random_blocks_with_small_chunks(block_list: list[list[tuple[str, np.nda
         for bag in bags.values():
             bag.close()
         assert bag_files(paths['block']) == bag_files(paths['single'])
+
+
+@pytest.mark.parametrize('direct', [True, False])
+def test_close_from_a_signal_handler_during_a_block(tmp_path: Path, direct: bool) -> None:
+    # As for write_raw: the close waits for the end of the block, which is then in the bag.
+    import signal
+
+    bag = BagWriter(tmp_path / 'sig', direct=direct)
+    bag.add_topic('/clock', 'rosgraph_msgs/msg/Clock')
+    previous = signal.signal(signal.SIGUSR1, lambda *_: bag.close())
+    try:
+        target = bag._appender if direct else bag
+        name = 'write_block' if direct else '_write_one_by_one'
+        original = getattr(target, name)
+
+        def write_and_signal(*args: object) -> None:
+            signal.raise_signal(signal.SIGUSR1)
+            original(*args)
+
+        setattr(target, name, write_and_signal)
+        bag.write_block([('/clock', np.arange(5), cv.clock_cdr_rows(np.arange(5) * 1e-9))])
+    finally:
+        signal.signal(signal.SIGUSR1, previous)
+    assert bag.closed
+    with BagReader(tmp_path / 'sig') as reader:
+        assert reader.message_counts == {'/clock': 5}

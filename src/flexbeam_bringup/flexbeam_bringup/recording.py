@@ -134,14 +134,16 @@ class Recorder:
         joint states], truth beam, tip, root wrench, estimated beam, tip, root wrench) the bag
         holds exactly the messages :meth:`write_cdr` period by period writes, in that order.
         """
-        converted: list[tuple[str, NDArray[np.int64], ByteRows]] = []
-        previous: tuple[object, NDArray[np.int64]] | None = None
+        # Entries given one stamps array share one converted array (the bag groups entries
+        # with equal times; the same array is the cheapest check).
+        converted: dict[int, NDArray[np.int64]] = {}
+        block = []
         for topic, t, rows in entries:
-            # Entries given one stamps array share one converted array (the bag groups them).
-            if previous is None or previous[0] is not t:
-                previous = (t, conversions.seconds_to_ns_array(t))
-            converted.append((self._names[topic.name], previous[1], rows))
-        self.bag.write_block(converted)
+            t_ns = converted.get(id(t))
+            if t_ns is None:
+                t_ns = converted[id(t)] = conversions.seconds_to_ns_array(t)
+            block.append((self._names[topic.name], t_ns, rows))
+        self.bag.write_block(block)
 
     def write_truth_joint_state(self, t: float, theta: FloatArray, dtheta: FloatArray,
                                 tau: FloatArray) -> None:

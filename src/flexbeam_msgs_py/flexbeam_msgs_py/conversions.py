@@ -23,6 +23,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 import functools
 from functools import lru_cache
+import math
 from typing import Any, TypeVar
 
 import numpy as np
@@ -43,6 +44,8 @@ FloatArray = npt.NDArray[np.float64]
 T = TypeVar('T')
 
 _NS_PER_S = 1_000_000_000
+#: |t| below this [s] is within int64 nanoseconds for sure (2**63 ns ≈ 292 years).
+_INT64_SECONDS = 9.2e9
 
 # sensor_msgs/msg/PointField datatype constants.
 _FLOAT32, _FLOAT64 = 7, 8
@@ -76,15 +79,16 @@ def seconds_to_ns_array(t: npt.ArrayLike) -> npt.NDArray[np.int64]:
         As :func:`seconds_to_ns` for the first non-finite time; OverflowError beyond int64.
     """
     seconds = np.asarray(t, dtype=np.float64).reshape(-1)
+    if seconds.size and not (seconds.min() > -_INT64_SECONDS
+                             and seconds.max() < _INT64_SECONDS):
+        with np.errstate(over='ignore', invalid='ignore'):  # huge or not finite
+            inside = np.abs(np.rint(seconds * _NS_PER_S)) < 2.0**63
+        if not inside.all():
+            bad = float(seconds[np.argmin(inside)])
+            seconds_to_ns(bad)  # raises for NaN and inf
+            raise OverflowError(f'time {bad!r} s does not fit int64 nanoseconds')
     # np.rint rounds half to even, as round() does, on the same float64 product.
-    with np.errstate(over='ignore', invalid='ignore'):  # huge and non-finite: raised below
-        ns = np.rint(seconds * _NS_PER_S)
-        inside = np.abs(ns) < 2.0**63
-    if not inside.all():
-        bad = float(seconds[np.argmin(inside)])
-        seconds_to_ns(bad)  # raises for NaN and inf
-        raise OverflowError(f'time {bad!r} s does not fit int64 nanoseconds')
-    stamps: npt.NDArray[np.int64] = ns.astype(np.int64)
+    stamps: npt.NDArray[np.int64] = np.rint(seconds * _NS_PER_S).astype(np.int64)
     return stamps
 
 
@@ -764,7 +768,7 @@ def _samples(values: npt.ArrayLike, count: int) -> FloatArray:
     array = np.asarray(values, dtype=np.float64)
     if array.ndim == 0 or array.shape[0] != count:
         raise ValueError(f'{count} stamps but values of shape {array.shape}')
-    return array.reshape(count, int(np.prod(array.shape[1:])))
+    return array.reshape(count, math.prod(array.shape[1:]))
 
 
 def _check_rows(count: int, seconds: FloatArray | None, arrays: Sequence[FloatArray],
