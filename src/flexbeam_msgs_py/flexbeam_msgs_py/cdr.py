@@ -684,7 +684,7 @@ def _fill_rows(layout: _RowLayout, count: int,
                columns: Sequence[tuple[str, npt.ArrayLike]]) -> ByteRows:
     # Copies of the template's bytes (the bytes between the fields included), then the
     # fields assigned through a structured view of the same memory.
-    rows: ByteRows = np.repeat(layout.template, count, axis=0)
+    rows: ByteRows = layout.template.repeat(count, axis=0)
     records = rows.view(layout.dtype).reshape(count)
     for name, values in columns:
         records[name] = values
