@@ -1,14 +1,22 @@
-"""Speed of `flexbeam eval`: simulated seconds evaluated per wall second.
+"""Speed of `flexbeam eval`: simulated seconds evaluated per CPU second, and where it goes.
 
-Run: ``python benchmarks/eval.py [--bag bags/paper] [--seconds S]``. Three timings on the same
+Run: ``python benchmarks/eval.py [--bag bags/paper] [--seconds S] [--repeat R]``. On the same
 recorded run (the paper bag by default, 10 s at 1 kHz):
 
-1. reading the bag into arrays (BagReader + conversions + input guard);
-2. one offline evaluation (the Observer over every joint sample, then the metrics), after a
-   short warm-up that loads the compiled observer kernel; its estimates are checked against
-   the online ones in the bag (must agree to 1e-9);
+1. ``flexbeam eval``'s work after start-up, the issue 7 figure (target ≥ 100× real time):
+   CPU time of the read (stored parameters, the bag into arrays: `read_bag`) plus one offline
+   evaluation (the Observer over every joint sample, then the metrics: `evaluate`), median of
+   ``--repeat`` runs in this process, one BLAS thread; its parts: the MCAP storage read
+   (`flexbeam_msgs_py.mcap_read`, or rosbags where that does not apply), the input guard
+   (`InputGuard.admit_many`), decoding and arrays (the rest of the read), the compiled
+   observer kernel (`ObserverKernel.many`) and the rest of the evaluation. The offline
+   estimates are checked against the online ones in the bag (must agree to 1e-9).
+2. Start-up of a fresh ``flexbeam eval`` process, separately: CPU time of a child process
+   until flexbeam eval's modules are imported (numpy, scipy, numba, the flexbeam packages),
+   and until the compiled kernels are loaded from numba's on-disk cache (the first
+   evaluation of 10 ms of the bag, minus its own work).
 3. ``--sweep`` of 4 observer settings on 2 worker processes, against 4 sequential evaluations
-   estimated from (2): the ratio is the parallel speed-up (ideal 2 on 2 free cores). The CPU
+   estimated from (1): the ratio is the parallel speed-up (ideal 2 on 2 free cores). The CPU
    time per setting, workers against this process, shows the overhead of the processes
    independently of how loaded the machine is.
 
@@ -24,10 +32,18 @@ os.environ.setdefault('OMP_NUM_THREADS', '1')
 
 import argparse
 import functools
+import json
 from pathlib import Path
 import resource
+import statistics
+import subprocess
+import sys
 import time
+from typing import Any
 
+from flexbeam_msgs_py import mcap_read
+from flexbeam_msgs_py.input_guard import InputGuard
+from flexbeam_observer import bag_series
 from flexbeam_observer.bag_series import read_bag
 from flexbeam_observer.eval_cli import (
     _setting_parameters,
@@ -41,36 +57,186 @@ SWEEP = ['observer.kp=[22, 17, 8],[44, 34, 16]', 'observer.kd=[37, 10, 7],[74, 2
 """Four settings: the paper's kp, kd (Table 2) and their doubles, in all combinations."""
 
 
+class _Timed:
+    # Replaces a class attribute (a method) with a wrapper that sums its calls' CPU time.
+    def __init__(self, owner: Any, name: str) -> None:
+        self.owner, self.name = owner, name
+        self.method = getattr(owner, name)
+        self.seconds = 0.0
+
+    def __enter__(self) -> '_Timed':
+        method = self.method
+
+        def timed(*args: Any, **kwargs: Any) -> Any:
+            start = time.process_time()
+            try:
+                return method(*args, **kwargs)
+            finally:
+                self.seconds += time.process_time() - start
+
+        setattr(self.owner, self.name, timed)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        setattr(self.owner, self.name, self.method)
+
+
+def _kernel_class() -> Any:
+    # The compiled observer kernel's class (None without numba: no kernel part then).
+    from flexbeam_sim.model import compiled_observer
+
+    return getattr(compiled_observer, 'ObserverKernel', None)
+
+
+def eval_breakdown(bag: Path, seconds: float | None = None, repeat: int = 5) -> dict[str, Any]:
+    """CPU seconds of ``flexbeam eval BAG``'s read and evaluation, and of their parts.
+
+    Each figure is the median over ``repeat`` runs (after one warm-up run that loads the
+    kernels); ``rtf`` is simulated seconds per CPU second of read + evaluate (the bag is read
+    whole; with ``seconds`` only the first seconds are evaluated and the read is prorated).
+    """
+    kernel = _kernel_class()
+    runs: list[dict[str, float]] = []
+    worst = float('nan')
+    duration = simulated = 0.0
+    for attempt in range(repeat + 1):
+        with (_Timed(mcap_read.McapBag, 'read') as storage,
+              _Timed(mcap_read, 'open_mcap_bag') as opening,
+              _Timed(InputGuard, 'admit_many') as guard):
+            # A fresh process parses the stored parameters once: no cached parse across runs.
+            bag_series._parsed_parameters.cache_clear()
+            start = time.process_time()
+            params = eval_parameters(stored_parameters(bag), None, ())
+            contents = read_bag(bag, tuple(params['joints']), None,
+                                1.0 / float(params['sim.rate_hz']))
+            read_s = time.process_time() - start
+        series = contents.series
+        duration = series.duration
+        if seconds is not None:
+            series = series.until(seconds)
+        simulated = series.duration
+        kernel_timer = _Timed(kernel, 'many') if kernel is not None else None
+        if kernel_timer is not None:
+            kernel_timer.__enter__()
+        try:
+            start = time.process_time()
+            evaluation = evaluate(series, params, restarts=contents.restarts)
+            evaluate_s = time.process_time() - start
+        finally:
+            if kernel_timer is not None:
+                kernel_timer.__exit__()
+        worst = max(evaluation.online_difference.values(), default=float('nan'))
+        if attempt == 0:
+            continue  # warm-up: first calls load the compiled kernels' caches
+        kernel_s = kernel_timer.seconds if kernel_timer is not None else float('nan')
+        read_part = read_s * simulated / duration
+        runs.append({
+            'read_s': read_s, 'read_storage_s': storage.seconds + opening.seconds,
+            'read_guard_s': guard.seconds,
+            'read_decode_s': read_s - storage.seconds - opening.seconds - guard.seconds,
+            'evaluate_s': evaluate_s, 'evaluate_kernel_s': kernel_s,
+            'evaluate_rest_s': evaluate_s - kernel_s, 'total_s': read_part + evaluate_s})
+    out: dict[str, Any] = {key: statistics.median(run[key] for run in runs) for key in runs[0]}
+    out.update(seconds=simulated, joint_samples=int(contents.series.joints.t.size),
+               rtf=simulated / out['total_s'], rtf_evaluate_only=simulated / out['evaluate_s'],
+               online_difference=worst, repeat=repeat,
+               fast_reader=mcap_read.open_mcap_bag(bag) is not None)
+    return out
+
+
+_STARTUP = """
+import json, os, sys, time
+os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
+os.environ.setdefault('OMP_NUM_THREADS', '1')
+from pathlib import Path
+import flexbeam_bringup.cli  # the entry point: dispatcher and every registrar module
+from flexbeam_observer import bag_series
+from flexbeam_observer.bag_series import read_bag
+from flexbeam_observer.eval_cli import eval_parameters, stored_parameters
+from flexbeam_observer.evaluation import evaluate
+imported = time.process_time()
+bag = Path(sys.argv[1])
+params = eval_parameters(stored_parameters(bag), None, ())
+series = read_bag(bag).series.until(0.01)
+start = time.process_time()
+evaluate(series, params)
+first = time.process_time() - start
+start = time.process_time()
+evaluate(series, params)
+second = time.process_time() - start
+print(json.dumps({'imports_s': imported, 'kernel_load_s': first - second}))
+"""
+
+
+def startup(bag: Path) -> dict[str, float]:
+    """Start-up of a fresh process (CPU s): interpreter and imports; compiled kernels' load.
+
+    ``imports_s`` is the child's CPU time when ``flexbeam eval``'s modules are imported (the
+    interpreter's own start included); ``kernel_load_s`` the first evaluation of 10 ms of the
+    bag minus a second one: loading the compiled observer kernel (and velocity filter) from
+    numba's cache, or compiling them when there is none.
+    """
+    result = subprocess.run([sys.executable, '-c', _STARTUP, str(bag)], capture_output=True,
+                            text=True, check=True)
+    figures: dict[str, float] = json.loads(result.stdout.strip().splitlines()[-1])
+    return figures
+
+
+def _print_breakdown(figures: dict[str, Any], boot: dict[str, float]) -> None:
+    rows: list[tuple[str, float]] = [
+        ('storage read (mcap_read; rosbags where it does not apply)', figures['read_storage_s']),
+        ('input guard (InputGuard.admit_many)', figures['read_guard_s']),
+        ('decode, arrays, stored parameters (rest of the read)', figures['read_decode_s']),
+        ('observer kernel (ObserverKernel.many)', figures['evaluate_kernel_s']),
+        ('rest of evaluate (observer batch, estimates, metrics)', figures['evaluate_rest_s']),
+    ]
+    samples = figures['joint_samples']
+    print(f'flexbeam eval after start-up, median of {figures["repeat"]} runs '
+          f'({samples} joint samples; fast MCAP reader: {figures["fast_reader"]}):')
+    print(f'  {"part":58s} {"CPU [s]":>8s} {"us/sample":>10s}')
+    for label, value in rows:
+        print(f'  {label:58s} {value:8.4f} {1e6 * value / samples:10.2f}')
+    total = figures['read_s'] + figures['evaluate_s']
+    print(f'  {"read + evaluate":58s} {total:8.4f} {1e6 * total / samples:10.2f}')
+    print(f'  RTF {figures["rtf"]:.1f} (target 100: ratio {figures["rtf"] / 100.0:.2f}); '
+          f'evaluate alone {figures["rtf_evaluate_only"]:.1f}; offline - online '
+          f'{figures["online_difference"]:.1e}')
+    print(f'start-up of a fresh process (CPU s, not in the RTF): imports {boot["imports_s"]:.2f}'
+          f' (interpreter, numpy, scipy, numba, flexbeam), compiled kernels loaded '
+          f'{boot["kernel_load_s"]:.2f}')
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split('\n', 1)[0])
     parser.add_argument('--bag', type=Path, default=Path('bags/paper'))
     parser.add_argument(
         '--seconds', type=float, default=None, help='evaluate only the first S seconds of the bag'
     )
+    parser.add_argument('--repeat', type=int, default=5, help='timed runs (median)')
     parser.add_argument('--workers', type=int, default=2)
+    parser.add_argument('--no-sweep', action='store_true', help='skip the --sweep timing')
     args = parser.parse_args()
 
-    start = time.perf_counter()
+    figures = eval_breakdown(args.bag, args.seconds, args.repeat)
+    if not figures['online_difference'] <= 1e-9:
+        raise SystemExit(
+            f'offline estimates differ from the online ones by {figures["online_difference"]:.3e}'
+        )
+    print(f'bag {args.bag}: {figures["seconds"]:.3f} s simulated; {os.cpu_count()} cores, '
+          f'load average {os.getloadavg()[0]:.2f}')
+    _print_breakdown(figures, startup(args.bag))
+    if args.no_sweep:
+        return
+
     contents = read_bag(args.bag)
-    read_s = time.perf_counter() - start
-    series = contents.series
-    recorded = series.duration
-    if args.seconds is not None:
-        series = series.until(args.seconds)
+    series = contents.series if args.seconds is None else contents.series.until(args.seconds)
     stored = stored_parameters(args.bag)
     params = eval_parameters(stored, None, ())
     simulated = series.duration
-
-    # Warm-up: the compiled observer kernel (numba, if installed) loads its cache on first use.
-    evaluate(series.until(0.01), params)
     start, cpu = time.perf_counter(), time.process_time()
-    evaluation = evaluate(series, params, restarts=contents.restarts)
+    evaluate(series, params, restarts=contents.restarts)
     single_s = time.perf_counter() - start
     single_cpu = time.process_time() - cpu
-    worst = max(evaluation.online_difference.values(), default=float('nan'))
-    if not worst <= 1e-9:
-        raise SystemExit(f'offline estimates differ from the online ones by {worst:.3e}')
-
     settings = parse_sweep(SWEEP)
     build = functools.partial(_setting_parameters, stored, None, ())
     start, children = time.perf_counter(), _children_cpu()
@@ -78,14 +244,7 @@ def main() -> None:
     sweep_s = time.perf_counter() - start
     sweep_cpu = _children_cpu() - children  # the workers' CPU, collected when the pool exits
     assert len(rows) == len(settings)
-
-    print(
-        f'bag {args.bag}: {series.joints.t.size} joint samples, {simulated:.3f} s simulated; '
-        f'{os.cpu_count()} cores; offline vs online max difference {worst:.1e}'
-    )
     print(f'{"step":44s} {"wall [s]":>9s} {"sim s / wall s":>15s} {"CPU [s]":>8s}')
-    label = f'read bag -> arrays (all {recorded:.1f} s)'
-    print(f'{label:44s} {read_s:9.2f} {recorded / read_s:15.2f}')
     print(
         f'{"evaluate (1 setting)":44s} {single_s:9.2f} {simulated / single_s:15.3f} '
         f'{single_cpu:8.2f}'

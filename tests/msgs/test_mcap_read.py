@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from flexbeam_msgs_py import conversions
-from flexbeam_msgs_py.bag import BagReader, BagWriter
-from flexbeam_msgs_py.mcap_read import open_mcap_bag
+from flexbeam_msgs_py.bag import BagReader, BagWriter, read_custom_data
+from flexbeam_msgs_py.mcap_read import custom_data, open_mcap_bag
 
 PAPER = Path(__file__).resolve().parents[2] / 'bags' / 'paper'
 JOINTS = ('joint1', 'joint2', 'joint3')
@@ -85,3 +85,19 @@ def test_sqlite3_truncated_and_corrupt_bags_are_left_to_rosbags(tmp_path: Path) 
     assert bag is not None  # the summary is intact ...
     assert bag.read(['/joint_states']) is None  # ... the chunk is not
     assert open_mcap_bag(tmp_path / 'missing') is None
+
+
+def test_custom_data_is_read_custom_data_and_follows_the_file(tmp_path: Path) -> None:
+    bag = open_mcap_bag(PAPER)
+    assert bag is not None
+    assert bag.custom_data == read_custom_data(PAPER) == custom_data(PAPER)
+    assert 'flexbeam.parameters' in bag.custom_data
+    path = write_bag(tmp_path / 'bag', [0, 1_000_000])
+    assert custom_data(path) == read_custom_data(path) == {}
+    metadata = path / 'metadata.yaml'
+    text = metadata.read_text(encoding='utf-8')
+    metadata.write_text(text.replace('custom_data:', 'custom_data:\n    key: 1.5\n    other:'),
+                        encoding='utf-8')
+    assert custom_data(path) == read_custom_data(path)
+    assert custom_data(path)['key'] == '1.5'
+    assert custom_data(tmp_path / 'missing') == {}

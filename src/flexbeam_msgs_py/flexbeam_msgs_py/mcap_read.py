@@ -21,6 +21,7 @@ definitions in the file; this reader does not (the contract's decoders check the
 from __future__ import annotations
 
 from dataclasses import dataclass
+import functools
 import itertools
 from pathlib import Path
 import struct
@@ -89,10 +90,13 @@ class McapBag:
         The bag directory or bare ``.mcap`` file.
     topics : dict[str, str]
         Topic → message type (as `BagReader.topics`).
+    custom_data : dict[str, str]
+        ``metadata.yaml``'s ``custom_data`` (as `flexbeam_msgs_py.bag.read_custom_data`).
     """
 
     path: Path
     topics: dict[str, str]
+    custom_data: dict[str, str]
     _file: Path
     _channels: dict[str, int]
     _chunks: tuple[tuple[int, int, int, int, str, dict[int, int], int], ...]
@@ -179,8 +183,10 @@ def open_mcap_bag(path: str | Path) -> McapBag | None:
 
 def _open(path: Path) -> McapBag:
     types: dict[str, str] | None = None
+    custom: dict[str, str] = {}
     if path.is_dir():
         file, types = _metadata(path)
+        custom = custom_data(path)
     elif path.is_file() and path.suffix == '.mcap':
         file = path
     else:
@@ -213,13 +219,42 @@ def _open(path: Path) -> McapBag:
         types = channel_types
     elif types != channel_types:
         raise _UnhandledError
-    return McapBag(path, types, file, by_topic, tuple(chunks))
+    return McapBag(path, types, custom, file, by_topic, tuple(chunks))
+
+
+def custom_data(path: str | Path) -> dict[str, str]:
+    """``custom_data`` of a bag directory's ``metadata.yaml``: `bag.read_custom_data`, cached.
+
+    The same values (empty when there is no readable ``metadata.yaml`` or nothing stored);
+    the file is parsed once per process for `open_mcap_bag` and this together (≈ 3.5 ms a
+    parse of the paper bag's, which ``flexbeam eval`` needed three times).
+    """
+    try:
+        info = _parsed_metadata(Path(path) / 'metadata.yaml')
+    except (OSError, UnicodeDecodeError, yaml.YAMLError):
+        return {}
+    bag_info = info.get('rosbag2_bagfile_information') if isinstance(info, dict) else None
+    custom = bag_info.get('custom_data') if isinstance(bag_info, dict) else None
+    if not isinstance(custom, dict):
+        return {}
+    return {str(k): str(v) for k, v in custom.items()}
+
+
+def _parsed_metadata(file: Path) -> Any:
+    # libyaml's parse of metadata.yaml, cached while the file's size and mtime are unchanged.
+    status = file.stat()
+    return _parse_yaml(str(file), status.st_mtime_ns, status.st_size, status.st_ino)
+
+
+@functools.lru_cache(maxsize=8)
+def _parse_yaml(file: str, mtime_ns: int, size: int, inode: int) -> Any:
+    loader = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
+    return yaml.load(Path(file).read_text(encoding='utf-8'), Loader=loader)
 
 
 def _metadata(path: Path) -> tuple[Path, dict[str, str]]:
     # The checks of rosbags' Reader.open that matter here, on metadata.yaml read by libyaml.
-    loader = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
-    info = yaml.load((path / 'metadata.yaml').read_text(encoding='utf-8'), Loader=loader)
+    info = _parsed_metadata(path / 'metadata.yaml')
     meta = info['rosbag2_bagfile_information']
     files = meta['relative_file_paths']
     if (meta['version'] > 9 or meta['storage_identifier'] != 'mcap' or len(files) != 1

@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from flexbeam_msgs_py import cdr, conversions, topics
-from flexbeam_msgs_py.bag import BagReader, BagWriter, read_custom_data
+from flexbeam_msgs_py.bag import BagReader, BagWriter
 from flexbeam_msgs_py.errors import BagError, MessageError, ParameterError
 from flexbeam_msgs_py.input_guard import InputGuard, Verdict
 from flexbeam_msgs_py.mcap_read import open_mcap_bag
@@ -173,7 +173,7 @@ def read_bag(
     if fast is not None and read is not None:
         for bag_name, messages in read.items():
             acc.add_topic(wanted[bag_name], messages.log_ns.tolist(), messages.payloads())
-        custom = read_custom_data(path)
+        custom = fast.custom_data
     else:
         with BagReader(path) as reader:
             present = dict(reader.topics)

@@ -20,9 +20,9 @@ import json
 from pathlib import Path
 from typing import Any
 
-from flexbeam_msgs_py.bag import read_custom_data
 from flexbeam_msgs_py.cli_options import add_parameter_options
 from flexbeam_msgs_py.errors import FlexbeamError
+from flexbeam_msgs_py.mcap_read import custom_data
 from flexbeam_msgs_py.parameters import (
     Parameters,
     build_parameters,
@@ -203,7 +203,7 @@ def run_eval(args: argparse.Namespace) -> int:
 def stored_parameters(bag: Path) -> str | None:
     """Return the params YAML ``flexbeam sil`` stored in the bag, None if there is none."""
     # metadata.yaml only: read_bag opens the storage afterwards (and names any problem).
-    return read_custom_data(bag).get(STORED_PARAMETERS_KEY)
+    return custom_data(bag).get(STORED_PARAMETERS_KEY)
 
 
 def run_plot(args: argparse.Namespace) -> int:
