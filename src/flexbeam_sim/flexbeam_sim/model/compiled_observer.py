@@ -75,7 +75,7 @@ _THETA = np.array([
 _TOLERANCE = 2.0**-53
 # Up to this many modes the exponential's products use the dense balanced matrix (faster for
 # small matrices, vectorised), above it the O(N) structured product (4× faster at N = 32).
-_DENSE_MODES = 12
+_DENSE_MODES = 16
 
 # Layout of the packed constants vector: the plant kernel's model scalars (its layout, which
 # the shared model terms index), then EI, s, the beam-weight and injected switches, μ (6),
@@ -194,8 +194,9 @@ def _mass_solve(pack: Any, nm: int, work: Any, f1: float, f2: float, f3: float, 
     out[offset + 2] = dd3
     ald = a1 * dd1 + a2 * dd2 + a3 * dd3
     sdd = dd1 + dd2 + dd3
+    ddq = out[offset + 3:offset + 3 + nm]
     for j in range(nm):
-        out[offset + 3 + j] = (fq[j] - ald * p[j] - sdd * hv[j]) / mq
+        ddq[j] = (fq[j] - ald * p[j] - sdd * hv[j]) / mq
 
 
 def _layout(nm: int, injected: bool) -> tuple[int, int]:
@@ -234,12 +235,15 @@ def _column(pack: Any, nm: int, work: Any, f1: float, f2: float, f3: float, pr: 
     block[base + 2] = dd3
     ald = a1 * dd1 + a2 * dd2 + a3 * dd3 + extra
     sdd = dd1 + dd2 + dd3
+    ddq = block[base + 3:base + 3 + nm]
+    inv_mq = 1.0 / mq
     for j in range(nm):
-        block[base + 3 + j] = -(ald * p[j] + sdd * hv[j]) / mq
+        ddq[j] = -(ald * p[j] + sdd * hv[j]) * inv_mq
 
 
 def _augmented(pack: Any, lgain: Any, nm: int, x: Any, dt: float, tc: Any, dc: Any, tau: Any,
-               scale: Any, work: Any, fq: Any, block: Any, kin: Any, rinv: Any) -> None:
+               scale: Any, work: Any, fq: Any, block: Any, kin: Any,
+               rinv: Any) -> tuple[float, float]:
     # T⁻¹ B T of B = [[h J, h g(x̂)], [0, 0]] (Observer._jacobian, paper kinematics),
     # T = diag(scale, 1): rows r0 … 2(3+N) − 1 (``_layout``) column-major in block
     # (block[c stride + i] = row r0 + i, column c; the padding rows zero) and, for r0 = 3+N,
@@ -314,18 +318,35 @@ def _augmented(pack: Any, lgain: Any, nm: int, x: Any, dt: float, tc: Any, dc: A
                 block[(nd + j) * stride + i] -= lgain[lo + 3 + j]
                 acc += lgain[lo + j] * (tc[j] - x[j]) + lgain[lo + 3 + j] * (dc[j] - x[nd + j])
             block[size * stride + i] += acc
-    # h and the balancing h T_c / T_i (powers of two: the reciprocals and products exact).
+    # h and the balancing h T_c / T_i (powers of two: the reciprocals and products exact),
+    # and the 1-norms of T⁻¹ B T's columns on the way (the kinematic entry of column 3+N+i is
+    # kin[i]): ‖·‖₁ over the columns of J and the last column's (see ``_exp_action``).
     for i in range(size):
         rinv[i] = 1.0 / scale[i]
-    for c in range(width):
-        factor = dt * (scale[c] if c < size else 1.0)
-        base = c * stride
-        for i in range(size - r0):
-            block[base + i] *= factor * rinv[r0 + i]
     if r0 > 0:
         for i in range(nd):
             kin[i] = dt * (scale[nd + i] * rinv[i])
             kin[nd + i] = dt * x[nd + i] * rinv[i]
+    columns = block[:width * stride].reshape((width, stride))
+    row_inv = rinv[r0:size]
+    norm = 0.0
+    col = 0.0
+    for c in range(width):
+        factor = dt * (scale[c] if c < size else 1.0)
+        entries = columns[c]
+        col = 0.0
+        for i in range(size - r0):
+            value = entries[i] * (factor * row_inv[i])
+            entries[i] = value
+            col += abs(value)
+        if c < size:
+            if r0 > 0 and c >= nd:
+                col += kin[c - nd]
+            norm = max(norm, col)
+    if r0 > 0:
+        for i in range(nd):
+            col += abs(kin[nd + i])
+    return norm, col
 
 
 def _balance(bmat: Any, width: int, scale: Any) -> None:
@@ -427,11 +448,13 @@ def _apply(pack: Any, lgain: Any, nm: int, x: Any, work: Any, coef: Any, ginj: A
         u[i] = tscale[i] * v[i]
     ul = u[size]
     ud1, ud2, ud3 = u[nd], u[nd + 1], u[nd + 2]
+    # Views indexed by the loop counter (no wrap-around tests, see ``_product``).
+    uq, udq, rq = u[3:nd], u[nd + 3:size], work[64:64 + nm]
     pq = 0.0
     pdq = 0.0
     for j in range(nm):
-        pq += p[j] * u[3 + j]
-        pdq += p[j] * u[nd + 3 + j]
+        pq += p[j] * uq[j]
+        pdq += p[j] * udq[j]
     ald_u = coef[16] * ud1 + coef[17] * ud2
     axial = coef[15] * pq
     f1 = (coef[9] * u[0] + axial + coef[0] * ud1 + coef[1] * ud2 + coef[2] * ud3
@@ -441,11 +464,11 @@ def _apply(pack: Any, lgain: Any, nm: int, x: Any, work: Any, coef: Any, ginj: A
     f3 = (coef[11] * u[2] + axial + coef[6] * ud1 + coef[7] * ud2 + coef[8] * ud3
           - coef[14] * pdq + work[20] * ul)
     for j in range(nm):
-        fq[j] = (-k[j] * u[3 + j] - p[j] * ald_u - damping[j] * u[nd + 3 + j]
-                 + work[64 + j] * ul)
+        fq[j] = -k[j] * uq[j] - p[j] * ald_u - damping[j] * udq[j] + rq[j] * ul
     _mass_solve(pack, nm, work, f1, f2, f3, fq, out, nd)
+    ud, xd = u[nd:size], x[nd:size]
     for i in range(nd):
-        out[i] = u[nd + i] + x[nd + i] * ul
+        out[i] = ud[i] + xd[i] * ul
     if pack[21] > 0.5:
         # Injected variant: −L H u + L (y − H x̂) u_l.
         for i in range(size):
@@ -471,7 +494,17 @@ def _product(columns: Any, count: int, kin: Any, r0: int, nd: int, v: Any, facto
     stride = rows.shape[0]
     for i in range(stride):
         rows[i] = 0.0
-    for c in range(count):
+    # Four columns per pass over the rows: a quarter of the loads and stores of rows.
+    top = count - count % 4
+    for c in range(0, top, 4):
+        v0 = v[c] * factor
+        v1 = v[c + 1] * factor
+        v2 = v[c + 2] * factor
+        v3 = v[c + 3] * factor
+        for i in range(stride):
+            rows[i] += ((columns[c, i] * v0 + columns[c + 1, i] * v1)
+                        + (columns[c + 2, i] * v2 + columns[c + 3, i] * v3))
+    for c in range(top, count):
         vc = v[c] * factor
         for i in range(stride):
             rows[i] += columns[c, i] * vc
@@ -483,11 +516,13 @@ def _product(columns: Any, count: int, kin: Any, r0: int, nd: int, v: Any, facto
 
 
 def _exp_action(pack: Any, lgain: Any, nm: int, x: Any, dt: float, tc: Any, dc: Any,
-                work: Any, block: Any, kin: Any, scale: Any, y: Any, scratch: Any) -> None:
+                work: Any, block: Any, kin: Any, norm: float, col: float, scale: Any, y: Any,
+                scratch: Any) -> None:
     # y = exp(B) e_last by s sub-intervals of the Taylor series of degree ≤ m (Al-Mohy &
     # Higham [2], Algorithm 3.2 without shift) on the balanced T⁻¹ B T (T = D E, powers of
     # two: exact), exp(B) e_last = T exp(T⁻¹ B T) e_last / e. ``_augmented``'s T⁻¹ B T (E = 1)
-    # gives the norm; the products are dense (``_product``) up to _DENSE_MODES modes and
+    # and its column norms (norm over the columns of J, col the last one's) give the norm; the
+    # products are dense (``_product``) up to _DENSE_MODES modes and
     # structured (``_apply``, O(N)) above.
     degrees = pack[pack.shape[0] - 64:pack.shape[0] - 32]
     theta = pack[pack.shape[0] - 32:]
@@ -505,24 +540,10 @@ def _exp_action(pack: Any, lgain: Any, nm: int, x: Any, dt: float, tc: Any, dc: 
                             scratch[lo + 3 * width:lo + 4 * width])
     fq = scratch[lo + 4 * width:lo + 4 * width + nm]
     coef = scratch[lo + 4 * width + nm:lo + 4 * width + nm + 18]
-    # ‖T⁻¹ B T‖₁ over the columns of J; the kinematic entry of column 3+N+i is kin[i].
-    norm = 0.0
-    for c in range(size):
-        col = kin[c - nd] if r0 > 0 and c >= nd else 0.0
-        base = c * stride
-        for i in range(rows):
-            col += abs(block[base + i])
-        norm = max(norm, col)
     # The column h g of a large right-hand side (a diverging printed-sign observer) would set
     # the norm alone: shrink it by a power of two e to the size of the rest (E = diag(1, …,
     # 1, e)).
-    col = 0.0
     base = size * stride
-    for i in range(rows):
-        col += abs(block[base + i])
-    if r0 > 0:
-        for i in range(nd):
-            col += abs(kin[nd + i])
     e = 1.0
     if norm > 0.0 and col > norm:
         e = 2.0 ** -math.ceil(math.log2(col / norm))
@@ -671,10 +692,10 @@ def _update_into(pack: Any, lgain: Any, scale: Any, sample: Any, x: Any, out: An
         mid[i] = 0.5 * (sample[1 + i] + sample[10 + i])
         mid[3 + i] = 0.5 * (sample[4 + i] + sample[13 + i])
     if dt > 0.0:
-        _augmented(pack, lgain, nm, x, dt, mid[:3], mid[3:], sample[7:10], scale, frozen, fq,
-                   block, kin, rinv)
-        _exp_action(pack, lgain, nm, x, dt, mid[:3], mid[3:], frozen, block, kin, scale, y,
-                    scratch)
+        norm, col = _augmented(pack, lgain, nm, x, dt, mid[:3], mid[3:], sample[7:10], scale,
+                               frozen, fq, block, kin, rinv)
+        _exp_action(pack, lgain, nm, x, dt, mid[:3], mid[3:], frozen, block, kin, norm, col,
+                    scale, y, scratch)
         for i in range(size):
             out[i] = x[i] + y[i]
     else:
