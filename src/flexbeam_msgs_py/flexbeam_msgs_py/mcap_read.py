@@ -116,6 +116,7 @@ class McapBag:
         wanted = {self._channels[topic]: topic for topic in topics}
         parts: dict[int, list[_Part]] = {cid: [] for cid in wanted}
         content = self._file.read_bytes()
+        chunks, base = [], 0
         for start_time, end_time, offset, length, compression, index_offsets, index_end in (
                 self._chunks):
             if not any(index_offsets.get(cid) for cid in wanted):
@@ -126,30 +127,46 @@ class McapBag:
             for cid in wanted:
                 entries = indexes.get(cid)
                 if entries is not None and entries.size:
-                    parts[cid].append(_part(chunk, offset, cid, entries, start_time, end_time))
-        return {topic: _topic_messages(parts[cid]) for cid, topic in wanted.items()}
+                    parts[cid].append(_part(chunk, base, offset, cid, entries, start_time,
+                                            end_time))
+            chunks.append(chunk)
+            base += chunk.size
+        # The decompressed chunks back to back: each topic's payloads are copied out once.
+        data = np.concatenate(chunks) if chunks else np.empty(0, dtype=np.uint8)
+        return {topic: _topic_messages(data, parts[cid]) for cid, topic in wanted.items()}
 
 
-_Part = tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.uint8]]
-# One chunk's messages of one channel: log times, file positions, payload bounds, payloads.
+_Part = tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]
+# One chunk's messages of one channel: log times, file positions, where the payloads start
+# in the chunks laid back to back, their sizes.
 
 
-def _part(chunk: NDArray[np.uint8], offset: int, cid: int, entries: NDArray[np.int64],
-          start_time: int, end_time: int) -> _Part:
+def _part(chunk: NDArray[np.uint8], base: int, offset: int, cid: int,
+          entries: NDArray[np.int64], start_time: int, end_time: int) -> _Part:
     times, positions = entries[:, 0], entries[:, 1]
     # rosbags keeps a chunk's messages within its declared time range only.
     keep = (times >= start_time) & (times <= end_time)
     times, positions = times[keep], positions[keep]
-    head = chunk[positions[:, None] + np.arange(_MESSAGE_HEAD)[None, :]]
+    head = _rows(chunk, positions, _MESSAGE_HEAD)
     record = head[:, 1:9].copy().view('<u8')[:, 0].astype(np.int64)
     channel = head[:, 9:11].copy().view('<u2')[:, 0]
     log_time = head[:, 15:23].copy().view('<u8')[:, 0].astype(np.int64)
-    if not ((channel == cid).all() and (log_time == times).all()):
-        raise _UnhandledError
     sizes = record - (_MESSAGE_HEAD - 9)
-    bounds, payloads = _gather(chunk, positions + _MESSAGE_HEAD, sizes)
+    starts = positions + _MESSAGE_HEAD
+    if not ((channel == cid).all() and (log_time == times).all() and (sizes >= 0).all()
+            and (starts + sizes <= chunk.size).all()):
+        raise _UnhandledError
     # The absolute file position orders equal log times as rosbags does.
-    return times, positions + offset, bounds, payloads
+    return times, positions + offset, starts + base, sizes
+
+
+def _rows(data: NDArray[np.uint8], starts: NDArray[np.int64], size: int) -> NDArray[np.uint8]:
+    # data[starts[k]:starts[k] + size] as row k: rows of the (zero-copy) size-byte windows,
+    # one copy of K rows instead of a gather through a (K, size) index array.
+    if starts.size and (starts.min() < 0 or starts.max() + size > data.size):
+        raise _UnhandledError
+    rows: NDArray[np.uint8] = np.lib.stride_tricks.sliding_window_view(data, size)[starts]
+    return rows
 
 
 def _gather(data: NDArray[np.uint8], starts: NDArray[np.int64],
@@ -159,9 +176,7 @@ def _gather(data: NDArray[np.uint8], starts: NDArray[np.int64],
         raise _UnhandledError
     bounds = np.concatenate(([0], np.cumsum(sizes))).astype(np.int64)
     if sizes.size and sizes[0] > 0 and (sizes == sizes[0]).all():
-        # One size L (a fixed-layout topic): rows of the (zero-copy) L-byte windows.
-        windows = np.lib.stride_tricks.sliding_window_view(data, int(sizes[0]))
-        return bounds, windows[starts].reshape(-1)
+        return bounds, _rows(data, starts, int(sizes[0])).reshape(-1)  # a fixed-layout topic
     index = np.arange(int(bounds[-1])) + np.repeat(starts - bounds[:-1], sizes)
     return bounds, data[index]
 
@@ -359,8 +374,7 @@ def _check_tiling(chunk: NDArray[np.uint8], indexes: dict[int, NDArray[np.int64]
     positions = np.sort(np.concatenate([e[:, 1] for e in indexes.values()] + [np.empty(0, int)]))
     if positions.size and (positions[0] < 0 or positions[-1] + 9 > chunk.size):
         raise _UnhandledError
-    heads = positions[:, None] + np.arange(9)[None, :]
-    head = chunk[heads]
+    head = _rows(chunk, positions, 9)
     if not (head[:, 0] == _OP_MESSAGE).all():
         raise _UnhandledError
     ends = positions + 9 + head[:, 1:9].copy().view('<u8')[:, 0].astype(np.int64)
@@ -381,20 +395,15 @@ def _check_tiling(chunk: NDArray[np.uint8], indexes: dict[int, NDArray[np.int64]
             raise _UnhandledError
 
 
-def _topic_messages(parts: list[_Part]) -> TopicMessages:
+def _topic_messages(data: NDArray[np.uint8], parts: list[_Part]) -> TopicMessages:
     if not parts:
         empty = np.empty(0, dtype=np.int64)
         return TopicMessages(empty, np.empty(0, dtype=np.uint8), np.zeros(1, dtype=np.int64))
-    times = np.concatenate([part[0] for part in parts])
-    positions = np.concatenate([part[1] for part in parts])
-    sizes = np.concatenate([np.diff(part[2]) for part in parts])
-    data = np.concatenate([part[3] for part in parts])
+    times, positions, starts, sizes = (np.concatenate(column) for column in zip(*parts,
+                                                                               strict=True))
     order = np.lexsort((positions, times))
-    bounds = np.concatenate(([0], np.cumsum(sizes))).astype(np.int64)
-    if (order == np.arange(order.size)).all():
-        return TopicMessages(times, data, bounds)
-    bounds, data = _gather(data, bounds[:-1][order], sizes[order])
-    return TopicMessages(times[order], data, bounds)
+    bounds, payloads = _gather(data, starts[order], sizes[order])
+    return TopicMessages(times[order], payloads, bounds)
 
 
 def _zstd() -> Any:
