@@ -41,15 +41,14 @@ import tempfile
 import time
 from typing import Any
 
+import eval as eval_benchmark  # benchmarks/eval.py, beside this script
 import numpy as np
 import plant as plant_benchmark  # benchmarks/plant.py, beside this script
 
 from flexbeam_bringup.recording import Recorder
 from flexbeam_bringup.sil import ClosedLoop
 from flexbeam_msgs_py.parameters import load_parameters
-from flexbeam_observer.bag_series import READ_TOPICS, read_bag
-from flexbeam_observer.eval_cli import eval_parameters, stored_parameters
-from flexbeam_observer.evaluation import evaluate
+from flexbeam_observer.bag_series import read_bag
 from flexbeam_observer.observer import Observer
 from flexbeam_sim.model import ArmBeamModel, ModelParams
 from flexbeam_sim.plant import Plant
@@ -196,46 +195,20 @@ def observer_update_times(bag: Path, samples: int, modes: int | None = None) -> 
     return times[1:]  # the first sample only initialises
 
 
-def eval_figures(bag: Path, seconds: float | None) -> dict[str, float]:
+def eval_figures(bag: Path, seconds: float | None) -> dict[str, Any]:
     """RTF of ``flexbeam eval BAG`` (bag read + one offline evaluation) and its parts.
 
-    Also the largest difference of the offline estimates to the online ones in the bag.
-    What the command does after its imports: the stored parameters, the bag read into arrays
-    (``read_bag``), the observer over every joint sample with the metrics (``evaluate``).
-    ``seconds`` evaluates only the first seconds (the bag is read whole either way).
+    benchmarks/eval.py's figures: CPU time of what the command does after start-up (stored
+    parameters, the bag read into arrays with ``read_bag``, the observer over every joint
+    sample with the metrics: ``evaluate``), median of 5 runs, with the storage read, input
+    guard, decoding, observer kernel and the rest; the largest difference of the offline
+    estimates to the online ones in the bag; and, apart, the start-up of a fresh process
+    (imports, the compiled kernels' cache load). ``seconds`` evaluates only the first seconds
+    (the bag is read whole, its time prorated).
     """
-    result: dict[str, Any] = {}
-
-    def read() -> None:
-        result['params'] = eval_parameters(stored_parameters(bag), None, ())
-        result['contents'] = read_bag(bag)
-
-    from flexbeam_msgs_py.bag import BagReader
-    from flexbeam_msgs_py.input_guard import InputGuard
-
-    def iterate() -> None:
-        with BagReader(bag) as reader:
-            for _ in reader.raw_messages([t for t in READ_TOPICS if t in reader.topics]):
-                pass
-
-    storage_s = cpu(iterate)
-    admit = _Timed(InputGuard.admit)
-    InputGuard.admit = lambda self, *a, **k: admit(self, *a, **k)  # type: ignore[method-assign]
-    try:
-        read_s = cpu(read)
-    finally:
-        InputGuard.admit = admit.method  # type: ignore[method-assign]
-    contents = result['contents']
-    series = contents.series if seconds is None else contents.series.until(seconds)
-    spent = cpu(lambda: result.setdefault(
-        'evaluation', evaluate(series, result['params'], restarts=contents.restarts)))
-    evaluation = result['evaluation']
-    worst = max(evaluation.online_difference.values(), default=float('nan'))
-    whole = read_s * series.duration / contents.series.duration + spent
-    return {'rtf': series.duration / whole, 'seconds': series.duration,
-            'read_s': read_s, 'read_storage_s': storage_s, 'read_guard_s': admit.seconds,
-            'read_decode_s': read_s - storage_s - admit.seconds, 'evaluate_s': spent,
-            'rtf_evaluate_only': series.duration / spent, 'online_difference': worst}
+    figures = eval_benchmark.eval_breakdown(bag, seconds)
+    figures['startup'] = eval_benchmark.startup(bag)
+    return figures
 
 
 _CHILD = """
@@ -394,12 +367,15 @@ def main() -> None:
                      f"{observer['max_ms']:.3f} ms over {observer['updates']} paper-bag samples"))
     print(ratio_line('flexbeam eval, paper bag (RTF)', evaluation['rtf'], TARGETS['eval_rtf'],
                      '', True, f"{evaluation['seconds']:.3g} s evaluated, offline - online "
-                     f"{evaluation['online_difference']:.1e}; read bag {evaluation['read_s']:.2f}"
-                     f" CPU s (whole bag: rosbags open + iterate "
-                     f"{evaluation['read_storage_s']:.2f}"
-                     f", input guard {evaluation['read_guard_s']:.2f}, decode + arrays "
-                     f"{evaluation['read_decode_s']:.2f}), evaluate {evaluation['evaluate_s']:.2f}"
-                     f" CPU s (RTF {evaluation['rtf_evaluate_only']:.3g} without reading)"))
+                     f"{evaluation['online_difference']:.1e}; read bag {evaluation['read_s']:.3f}"
+                     f" CPU s (storage {evaluation['read_storage_s']:.3f}"
+                     f", input guard {evaluation['read_guard_s']:.4f}, decode + arrays "
+                     f"{evaluation['read_decode_s']:.3f}), evaluate {evaluation['evaluate_s']:.3f}"
+                     f" CPU s (observer kernel {evaluation['evaluate_kernel_s']:.3f}; RTF "
+                     f"{evaluation['rtf_evaluate_only']:.3g} without reading); median of "
+                     f"{evaluation['repeat']}; start-up of a process apart: imports "
+                     f"{evaluation['startup']['imports_s']:.2f}, kernels loaded "
+                     f"{evaluation['startup']['kernel_load_s']:.2f} CPU s"))
     print(f'linear in duration: loop RTF {loop_bag:.3g} at {loop_s:g} s, {long_bag:.3g} at '
           f'{2 * loop_s:g} s (ratio {long_bag / loop_bag:.3f}, 1 = linear)')
     first, second = rss.values()
