@@ -326,8 +326,16 @@ def online_difference(online: RunSeries, offline: RunSeries) -> dict[str, float]
             continue
         va = np.asarray(get(a))
         vb = np.asarray(get(b))
-        common, ia, ib = np.intersect1d(a.t, b.t, assume_unique=True, return_indices=True)
-        if common.size == 0 or va.shape[1:] != vb.shape[1:]:
+        ia: NDArray[np.intp] | slice
+        ib: NDArray[np.intp] | slice
+        if a.t.shape == b.t.shape and np.array_equal(a.t, b.t):
+            # The same stamps (a clean bag: every sample on both sides): no search needed.
+            ia = ib = slice(None)
+            shared = a.t.size
+        else:
+            common, ia, ib = np.intersect1d(a.t, b.t, assume_unique=True, return_indices=True)
+            shared = common.size
+        if shared == 0 or va.shape[1:] != vb.shape[1:]:
             continue
         out[name] = float(np.max(np.abs(vb[ib] - va[ia])))
     return out
