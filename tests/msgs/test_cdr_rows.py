@@ -172,3 +172,13 @@ def test_runner_stamps_are_exact_milliseconds() -> None:
     np.testing.assert_array_equal(ns, k * 1_000_000)
     assert ns.dtype == np.int64
     assert [cv.seconds_to_ns(s) for s in (k / 1000.0).tolist()] == ns.tolist()
+
+
+def test_reused_stamp_buffers_give_each_calls_stamps() -> None:
+    # A runner refills one preallocated stamps array per block: every call packs the stamps
+    # the array holds then (stamps are cached by value, not by array).
+    t = np.arange(10) / 1000.0
+    for block in range(3):
+        t[:] = (np.arange(10) + 10 * block) / 1000.0
+        for rows in (cv.clock_cdr_rows(t), cv.joint_state_cdr_rows(t, JOINTS, np.ones((10, 3)))):
+            assert [cv.clock_cdr(float(s))[4:12] for s in t] == [r[4:12].tobytes() for r in rows]

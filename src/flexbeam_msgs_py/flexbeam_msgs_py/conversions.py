@@ -771,18 +771,17 @@ def _samples(values: npt.ArrayLike, count: int) -> FloatArray:
     return array.reshape(count, math.prod(array.shape[1:]))
 
 
-def _check_rows(count: int, seconds: FloatArray | None, arrays: Sequence[FloatArray],
+def _check_rows(count: int, unchecked: FloatArray | None, arrays: Sequence[FloatArray],
                 single: Callable[[int], object]) -> None:
-    # Stamps valid and values finite, checked at once; otherwise the first failing sample
-    # goes to the single builder, which raises its error (value checks, then the stamp).
-    stamps_safe = (seconds is None or not count
-                   or (seconds.min() > -_SAFE_SECONDS and seconds.max() < _SAFE_SECONDS))
-    if stamps_safe and all(np.isfinite(a).all() for a in arrays):
+    # Values finite and the ``unchecked`` stamps valid (None: none to check), all rows at
+    # once; otherwise the first failing sample goes to the single builder, which raises its
+    # error (value checks, then the stamp).
+    if unchecked is None and all(np.isfinite(a).all() for a in arrays):
         return
     bad = np.zeros(count, dtype=bool)
-    if seconds is not None:
+    if unchecked is not None:
         with np.errstate(over='ignore', invalid='ignore'):
-            ns = np.rint(seconds * _NS_PER_S)
+            ns = np.rint(unchecked * _NS_PER_S)
             bad |= ~((ns >= -_STAMP_END_NS) & (ns < _STAMP_END_NS))
     for array in arrays:
         bad |= ~np.isfinite(array).all(axis=1)
@@ -792,11 +791,44 @@ def _check_rows(count: int, seconds: FloatArray | None, arrays: Sequence[FloatAr
         raise AssertionError(f'sample {k} failed the bulk checks but not the single builder')
 
 
-def _stamp_columns(seconds: FloatArray) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:
+StampColumns = tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]
+#: Stamp columns of recently packed stamp arrays, by their bytes: the runner packs several
+#: topics with the same stamps per block (read-only arrays; bounded).
+_STAMPS: dict[bytes, StampColumns] = {}
+_MAX_STAMPS = 8
+
+
+def _stamp_columns(seconds: FloatArray) -> StampColumns:
     # (sec, nanosec) of _sec_nanosec(t) for each (checked) stamp: rint rounds half to even,
     # as round() does, on the same float64 product; divmod floors as Python's does.
     sec, nanosec = np.divmod(np.rint(seconds * _NS_PER_S).astype(np.int64), _NS_PER_S)
     return sec, nanosec
+
+
+def _safe_stamps(seconds: FloatArray) -> StampColumns | None:
+    # The stamp columns when every stamp is safely inside builtin_interfaces/Time's range,
+    # else None (the rows are then checked one by one).
+    key = seconds.tobytes()
+    cached = _STAMPS.get(key)
+    if cached is not None:
+        return cached
+    if seconds.size and not (seconds.min() > -_SAFE_SECONDS and seconds.max() < _SAFE_SECONDS):
+        return None
+    columns = _stamp_columns(seconds)
+    for column in columns:
+        column.setflags(write=False)
+    if len(_STAMPS) >= _MAX_STAMPS:
+        _STAMPS.clear()
+    _STAMPS[key] = columns
+    return columns
+
+
+def _checked_stamps(seconds: FloatArray, arrays: Sequence[FloatArray],
+                    single: Callable[[int], object]) -> StampColumns:
+    # The stamp columns of rows whose stamps and values pass the single builder's checks.
+    stamps = _safe_stamps(seconds)
+    _check_rows(seconds.size, seconds if stamps is None else None, arrays, single)
+    return _stamp_columns(seconds) if stamps is None else stamps
 
 
 def joint_state_cdr_rows(
@@ -846,8 +878,8 @@ def joint_state_cdr_rows(
     given = [a for a in (pos, vel, eff) if a is not None]
     if count and any(a.shape[1] != n for a in given):
         single(0)  # a field of the wrong length: its MessageError
-    _check_rows(count, seconds, given, single)
-    return cdr.joint_state_rows(*_stamp_columns(seconds), frame_id, joints, (pos, vel, eff))
+    stamps = _checked_stamps(seconds, given, single)
+    return cdr.joint_state_rows(*stamps, frame_id, joints, (pos, vel, eff))
 
 
 def effort_command_cdr_rows(tau: npt.ArrayLike) -> ByteRows:
@@ -861,8 +893,8 @@ def effort_command_cdr_rows(tau: npt.ArrayLike) -> ByteRows:
 def clock_cdr_rows(t: npt.ArrayLike) -> ByteRows:
     """Return K :func:`clock_cdr` messages (t [s], shape (K,)) as uint8 rows (K, 12)."""
     seconds = _times(t)
-    _check_rows(seconds.size, seconds, [], lambda k: clock_cdr(float(seconds[k])))
-    return cdr.clock_rows(*_stamp_columns(seconds))
+    stamps = _checked_stamps(seconds, [], lambda k: clock_cdr(float(seconds[k])))
+    return cdr.clock_rows(*stamps)
 
 
 def beam_cloud_cdr_rows(t: npt.ArrayLike, r: npt.ArrayLike, u: npt.ArrayLike,
@@ -894,14 +926,14 @@ def beam_cloud_cdr_rows(t: npt.ArrayLike, r: npt.ArrayLike, u: npt.ArrayLike,
     p = r_rows.shape[1]
     if count and (u_rows.shape[1] != p or u_dot_rows.shape[1] != p):
         single(0)  # its MessageError names the field of the wrong length
-    _check_rows(count, seconds, [r_rows, u_rows, u_dot_rows], single)
+    stamps = _checked_stamps(seconds, [r_rows, u_rows, u_dot_rows], single)
     points = np.zeros((count, p), dtype=_CLOUD_DTYPE)
     points['r'], points['u'], points['u_dot'] = r_rows, u_rows, u_dot_rows
     points['x'] = points['r']
     points['y'] = points['u']
     size = _CLOUD_DTYPE.itemsize * p
-    return cdr.point_cloud2_rows(*_stamp_columns(seconds), frame_id, 1, p, _CLOUD_FIELD_SPECS,
-                                 False, _CLOUD_DTYPE.itemsize, size,
+    return cdr.point_cloud2_rows(*stamps, frame_id, 1, p, _CLOUD_FIELD_SPECS, False,
+                                 _CLOUD_DTYPE.itemsize, size,
                                  points.view(np.uint8).reshape(count, size), True)
 
 
@@ -916,9 +948,8 @@ def _stamped_pairs(seconds: FloatArray, first: npt.ArrayLike, second: npt.ArrayL
     values[:, columns[0]] = first
     values[:, columns[1]] = np.asarray(second, dtype=np.float64).reshape(count)
     pairs = values[:, columns]
-    _check_rows(count, seconds, [pairs],
-                lambda k: single(float(seconds[k]), pairs[k, 0], pairs[k, 1]))
-    sec, nanosec = _stamp_columns(seconds)
+    sec, nanosec = _checked_stamps(seconds, [pairs], lambda k: single(float(seconds[k]),
+                                                                      pairs[k, 0], pairs[k, 1]))
     return sec, nanosec, values
 
 
