@@ -134,8 +134,9 @@ def test_one_step_equals_scipy_expm(modes: int, variant: str, rng: np.random.Gen
             augmented[:-1, -1] = h * g0
             step = expm(augmented)[:-1, -1]
             worst = max(worst, _relative(fast.state - x, step))
-    # Measured: 2.7e-15 (N = 4) to 7.3e-13 (N = 32): the exponential's conditioning on the
-    # round-off differences of J (Schur vs dense solve) and the Taylor sums.
+    # Measured: 3.7e-15 (N = 4) to 7.4e-13 (N = 32) (the session-2 kernel: 2.7e-15 to
+    # 7.3e-13): the exponential's conditioning on the round-off differences of J (Schur vs
+    # dense solve) and the Taylor sums.
     assert worst <= 1e-12
 
 
@@ -246,3 +247,117 @@ def test_update_many_rejects_a_bad_sample_and_changes_nothing(samples) -> None:
     with pytest.raises(MessageError, match=r'effort must have shape \(5, 3\)'):
         observer.update_many(t, theta, dtheta, tau[:4])
     np.testing.assert_array_equal(observer.state, before)
+
+
+def _kernel_samples(observer: Observer, samples, count: int) -> tuple[np.ndarray, np.ndarray]:
+    # The kernel's (count, 19) sample rows and the state they start from, as `update` builds
+    # them (bags/paper gives θ̇, so the rows are the recorded samples).
+    observer.update(*samples[0])
+    x0 = observer.state
+    rows = []
+    for t, theta, dtheta, tau in samples[1 : count + 1]:
+        observer.update(t, theta, dtheta, tau)
+        rows.append(observer._sample.copy())
+    return np.array(rows), x0
+
+
+@pytest.mark.parametrize(
+    'overrides',
+    [(), ('observer.variant:=injected',), ('beam.modes:=32',)],
+    ids=['paper', 'injected', 'N = 32'],
+)
+def test_single_update_and_work_array_equal_the_batch(samples, overrides) -> None:
+    # compiled-loop inlines `_update(pack, lgain, scale, sample, x, out)` (its own work
+    # array) or `_update_into(…, work)`: the same numbers as `ObserverKernel.many` bit for
+    # bit, whatever the work array held before (it is scratch only).
+    from numba import njit
+
+    from flexbeam_sim.model import compiled_observer
+
+    fast, _ = _pair(*overrides)
+    kernel = fast._kernel
+    assert kernel is not None
+    rows, x0 = _kernel_samples(fast, samples, 60)
+    n = fast.model.n_dof
+    outs = np.empty((len(rows), 3 * n + 5))
+    kernel.many(rows, x0, outs)
+    update, update_into = compiled_observer._update, compiled_observer._update_into
+
+    @njit
+    def loop(pack, lgain, scale, rows, x, outs, work):  # type: ignore[no-untyped-def]
+        state = x.copy()
+        for k in range(rows.shape[0]):
+            if work.shape[0] == 0:
+                update(pack, lgain, scale, rows[k], state, outs[k])
+            else:
+                work[:] = np.nan
+                update_into(pack, lgain, scale, rows[k], state, outs[k], work)
+            state[:] = outs[k, : state.shape[0]]
+
+    size = compiled_observer._work_size(n - 3)
+    for work in (np.empty(0), np.empty(size)):
+        got = np.empty_like(outs)
+        loop(kernel._pack, kernel._lgain, kernel._scale, rows, x0, got, work)
+        np.testing.assert_array_equal(got, outs)
+
+
+@pytest.mark.parametrize('modes', [4, 8, 32])
+@pytest.mark.parametrize('variant', ['paper', 'injected'])
+def test_augmented_block_is_the_balanced_augmented_matrix(modes, variant, rng) -> None:
+    # `_augmented` keeps the dense rows of T⁻¹ B T column by column (the dynamic rows, or all
+    # rows for the injected variant) and the kinematic rows' two entries apart; assembled, they
+    # are the numpy path's B = [[hJ, hg], [0, 0]] balanced by the kernel's fixed T, and the
+    # column norms it returns are that matrix's.
+    from flexbeam_sim.model import compiled_observer
+
+    fast, reference = _pair(f'beam.modes:={modes}', f'observer.variant:={variant}')
+    kernel = fast._kernel
+    assert kernel is not None
+    n, nm = fast.model.n_dof, fast.model.n_modes
+    size, width = 2 * n, 2 * n + 1
+    x = np.concatenate(
+        (
+            rng.uniform(-np.pi, np.pi, 3),
+            0.01 * rng.normal(size=nm),
+            rng.normal(size=3),
+            0.1 * rng.normal(size=nm),
+        )
+    )
+    theta, dtheta, tau = x[:3] + 0.05 * rng.normal(size=3), rng.normal(size=3), rng.normal(size=3)
+    h = 1e-3
+    r0, stride = compiled_observer._layout(nm, variant == 'injected')
+    block = np.full(stride * width, np.nan)
+    kin = np.full(size, np.nan)
+    norm, last = compiled_observer._augmented(
+        kernel._pack,
+        kernel._lgain,
+        nm,
+        x,
+        h,
+        theta,
+        dtheta,
+        tau,
+        kernel._scale,
+        np.empty(64 + nm),
+        np.empty(nm),
+        block,
+        kin,
+        np.empty(size),
+    )
+    got = np.zeros((width, width))
+    columns = block.reshape(width, stride)
+    got[r0:size] = columns[:, : size - r0].T
+    assert not np.any(columns[:, size - r0 :])  # the padding rows are zero
+    if r0:
+        got[np.arange(n), n + np.arange(n)] = kin[:n]
+        got[:n, size] = kin[n:]
+    jac, g0 = reference._jacobian(x, theta, dtheta, tau)
+    expected = np.zeros((width, width))
+    expected[:size, :size] = h * jac
+    expected[:size, size] = h * g0
+    t = kernel._scale
+    expected = expected * t[None, :] / t[:, None]
+    assert _relative(got, expected) <= 1e-13
+    sums = np.abs(got).sum(axis=0)
+    assert norm == pytest.approx(sums[:size].max(), rel=1e-13)
+    assert last == pytest.approx(sums[size], rel=1e-13)
