@@ -132,6 +132,10 @@ def test_block_errors(tmp_path: Path) -> None:
         bag.write_block([('/nope', np.array([0, 1]), rows)])
     with pytest.raises(BagError, match='1 times for rows of shape'):
         bag.write_block([('/clock', np.array([0]), rows)])
+    with pytest.raises(BagError, match='needs uint8 rows'):
+        bag.write_block([('/clock', np.array([0, 1]), rows.astype(np.int16))])
+    with pytest.raises(BagError, match='negative receive time'):
+        bag.write_block([('/clock', np.array([-1, 1]), rows)])
     bag.write_block([])
     bag.write_block([('/clock', np.array([0, 1]), rows)])
     assert bag.counts == {'/clock': 2}

@@ -497,13 +497,15 @@ class BagWriter:
         if not entries:
             return
         times = [_block_times(t_ns) for _, t_ns, _ in entries]
+        checked: set[int] = set()  # entries often share one times array: check it once
         for (topic, _, rows), t_ns in zip(entries, times, strict=True):
             if not (isinstance(rows, np.ndarray) and rows.dtype == np.uint8 and rows.ndim == 2
                     and rows.shape[0] == t_ns.shape[0]):
                 raise BagError(f'bag {self.path}: topic {topic}: {t_ns.shape[0]} times for '
                                f'rows of shape {np.shape(rows)} (needs uint8 rows, one each)')
-            if t_ns.shape[0] and t_ns.min() < 0:
+            if id(t_ns) not in checked and t_ns.shape[0] and t_ns.min() < 0:
                 raise BagError(f'bag {self.path}: topic {topic}: negative receive time')
+            checked.add(id(t_ns))
         self._writing = True
         try:
             if self._appender is not None:
