@@ -143,6 +143,7 @@ def assert_same_run(ours: Result, theirs: Result) -> None:
     ([], 0.6),
     (['controller.variant:=damping'], 0.4),
     (['observer.variant:=injected', 'controller.k3_form:=componentwise'], 0.3),
+    (['observer.beam.modes:=4', 'controller.k3:=[0.0, 0.0, 0.0]'], 0.3),
 ])
 def test_compiled_loop_records_the_python_run(tmp_path: Path, overrides: list[str],
                                               duration: float) -> None:

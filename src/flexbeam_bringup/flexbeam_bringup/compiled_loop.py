@@ -72,6 +72,9 @@ def _run_periods(pconsts: Any, pwork: Any, x: Any, held: Any, command: Any, plan
     # plant state at the field periods (k % stride == 0). status = [samples done, reason].
     size = x.shape[0]
     nd = size // 2
+    # The observer's own discretisation (observer.beam.modes may differ from the plant's).
+    osize = xhat.shape[0]
+    ond = osize // 2
     info = np.zeros(3)
     backup = np.empty(size)
     sample = np.empty(19)
@@ -133,7 +136,7 @@ def _run_periods(pconsts: Any, pwork: Any, x: Any, held: Any, command: Any, plan
             if not np.isfinite(row[i]):
                 status[0], status[1] = j, BEFORE_SAMPLE
                 return
-        for i in range(size):
+        for i in range(osize):
             xhat[i] = row[i]
         previous[0] = tm
         for i in range(3):
@@ -142,8 +145,8 @@ def _run_periods(pconsts: Any, pwork: Any, x: Any, held: Any, command: Any, plan
             previous[7 + i] = held[i]
             velocity[8 + i], velocity[11 + i], velocity[14 + i] = y_new[i], v_new[i], x[i]
         # Controller.torque(estimate, θ, θ̇, t = t_k): the command held from t_{k+1} on.
-        _torque(law, gain, lstate, x[0:3], x[nd:nd + 3], row[3:nd], row[nd + 3:size],
-                row[size + nd + 2:size + nd + 5], tm, t, command)
+        _torque(law, gain, lstate, x[0:3], x[nd:nd + 3], row[3:ond], row[ond + 3:osize],
+                row[osize + ond + 2:osize + ond + 5], tm, t, command)
         # What the messages and the summary need.
         out_t[j], out_tm[j] = t, tm
         for i in range(3):
