@@ -251,3 +251,19 @@ def test_close_from_a_signal_handler_during_a_block(tmp_path: Path, direct: bool
     assert bag.closed
     with BagReader(tmp_path / 'sig') as reader:
         assert reader.message_counts == {'/clock': 5}
+
+
+def test_refilled_input_arrays_do_not_change_what_was_written(tmp_path: Path) -> None:
+    # A caller may refill its times and rows buffers for the next block.
+    t_ns, rows = np.empty(50, dtype=np.int64), np.empty((50, 12), dtype=np.uint8)
+    paths = {mode: tmp_path / mode / 'bag' for mode in ('single', 'block')}
+    with BagWriter(paths['single']) as single, BagWriter(paths['block']) as block:
+        for bag in (single, block):
+            bag.add_topic('/clock', 'rosgraph_msgs/msg/Clock')
+        for first in range(0, 1000, 50):
+            t_ns[:] = np.arange(first, first + 50) * 1_000_000
+            rows[:] = cv.clock_cdr_rows(t_ns / 1e9)
+            block.write_block([('/clock', t_ns, rows)])
+            for ns, row in zip(t_ns.tolist(), rows, strict=True):
+                single.write_raw('/clock', ns, row.tobytes())
+    assert bag_files(paths['block']) == bag_files(paths['single'])

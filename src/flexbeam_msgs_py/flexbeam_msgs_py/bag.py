@@ -496,16 +496,21 @@ class BagWriter:
                 raise BagError(f'bag {self.path}: topic {topic} was not added')
         if not entries:
             return
-        times = [_block_times(t_ns) for _, t_ns, _ in entries]
-        checked: set[int] = set()  # entries often share one times array: check it once
-        for (topic, _, rows), t_ns in zip(entries, times, strict=True):
+        # Our own copy of each times array (the pending chunk's index keeps them), one per
+        # array given: entries that share one keep sharing it (the appender's cheap check).
+        copies: dict[int, npt.NDArray[np.int64]] = {}
+        times = []
+        for (topic, t_ns, rows) in entries:
+            copy = copies.get(id(t_ns))
+            if copy is None:
+                copy = copies[id(t_ns)] = np.array(t_ns, dtype=np.int64).reshape(-1)
+                if copy.shape[0] and copy.min() < 0:
+                    raise BagError(f'bag {self.path}: topic {topic}: negative receive time')
             if not (isinstance(rows, np.ndarray) and rows.dtype == np.uint8 and rows.ndim == 2
-                    and rows.shape[0] == t_ns.shape[0]):
-                raise BagError(f'bag {self.path}: topic {topic}: {t_ns.shape[0]} times for '
+                    and rows.shape[0] == copy.shape[0]):
+                raise BagError(f'bag {self.path}: topic {topic}: {copy.shape[0]} times for '
                                f'rows of shape {np.shape(rows)} (needs uint8 rows, one each)')
-            if id(t_ns) not in checked and t_ns.shape[0] and t_ns.min() < 0:
-                raise BagError(f'bag {self.path}: topic {topic}: negative receive time')
-            checked.add(id(t_ns))
+            times.append(copy)
         self._writing = True
         try:
             if self._appender is not None:
@@ -570,13 +575,6 @@ class BagWriter:
             return self._types[topic]
         except KeyError:
             raise BagError(f'bag {self.path}: topic {topic} was not added') from None
-
-
-def _block_times(t_ns: npt.ArrayLike) -> npt.NDArray[np.int64]:
-    # int64 (K,) times; an int64 array of one dimension is kept as it is (the appender groups
-    # entries that share one times array).
-    times = np.asarray(t_ns, dtype=np.int64)
-    return times if times.ndim == 1 else times.reshape(-1)
 
 
 def _remove_bag(path: Path) -> None:
