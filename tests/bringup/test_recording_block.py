@@ -8,6 +8,7 @@ import pytest
 from flexbeam_bringup.recording import TRUTH_JOINT_STATES_TOPIC, Recorder
 from flexbeam_msgs_py import conversions as cv
 from flexbeam_msgs_py import topics
+from flexbeam_msgs_py.errors import BagError
 
 JOINTS = ('joint1', 'joint2', 'joint3')
 POINTS = np.linspace(0.0, 1.0, 21)
@@ -93,3 +94,13 @@ def test_blocks_record_the_bag_of_the_per_period_writes(tmp_path: Path, truth: b
     files = [{p.name: p.read_bytes() for p in sorted((tmp_path / mode / 'run').iterdir())}
              for mode in ('single', 'block')]
     assert files[0] == files[1]
+
+
+def test_truth_joint_states_need_the_truth_recorder(tmp_path: Path) -> None:
+    recorder = Recorder(tmp_path / 'run', overwrite=False, joints=JOINTS,
+                        parameters_yaml='/**:\n  ros__parameters: {}\n')
+    t = np.array([0.0])
+    with pytest.raises(BagError, match='truth_joint_states=True'):
+        recorder.write_block([(TRUTH_JOINT_STATES_TOPIC, t,
+                               cv.joint_state_cdr_rows(t, JOINTS, np.zeros((1, 3))))])
+    recorder.close()

@@ -4,7 +4,9 @@ Every message is packed to CDR by the ``*_cdr`` builders of :mod:`flexbeam_msgs_
 the bytes of the message builders the nodes publish with (same checks, no message objects), so
 the bytes written are the bytes a node would put on the wire.
 Full-rate topics (JointState, command, clock, estimated joints) are written every control
-period, the field topics (beam clouds, tips, root wrenches) every ``field_stride`` periods.
+period, the field topics (beam clouds, tips, root wrenches) every ``field_stride`` periods:
+one message at a time (:meth:`Recorder.write_cdr`), or the messages of many periods at once
+(:meth:`Recorder.write_block` with the ``*_cdr_rows`` builders; the same bag, byte for byte).
 The bag is streamed (:class:`flexbeam_msgs_py.bag.BagWriter`), so memory does not grow with the
 run's duration.
 """
@@ -19,6 +21,7 @@ from numpy.typing import NDArray
 
 from flexbeam_msgs_py import conversions, topics
 from flexbeam_msgs_py.bag import BagWriter
+from flexbeam_msgs_py.errors import BagError
 
 FloatArray = NDArray[np.float64]
 ByteRows = NDArray[np.uint8]
@@ -139,6 +142,9 @@ class Recorder:
         converted: dict[int, NDArray[np.int64]] = {}
         block = []
         for topic, t, rows in entries:
+            if topic.name not in self._names:
+                raise BagError(f'bag {self.path}: topic {topic.name} is not recorded '
+                               '(truth joint states need truth_joint_states=True)')
             t_ns = converted.get(id(t))
             if t_ns is None:
                 t_ns = converted[id(t)] = conversions.seconds_to_ns_array(t)

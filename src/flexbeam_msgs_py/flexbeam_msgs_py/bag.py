@@ -3,7 +3,9 @@
 :class:`BagWriter` streams messages to disk through rosbags' ``Writer`` (chunks of about
 1 MiB are flushed as they fill, so memory stays flat in the run's length); each topic carries
 its offered QoS profile (in ``metadata.yaml`` and in the MCAP channel metadata) and its RIHS01
-type hash. :class:`BagReader` reads a bag directory (MCAP or sqlite3) or a bare ``.mcap`` file
+type hash. :meth:`BagWriter.write_block` appends many messages of several topics at once
+(merged by time; the file is the one the same messages written one by one give, byte for
+byte). :class:`BagReader` reads a bag directory (MCAP or sqlite3) or a bare ``.mcap`` file
 and yields messages in time order, decoded into the classes of
 :mod:`flexbeam_msgs_py.messages`. Problems raise :class:`~flexbeam_msgs_py.errors.BagError`.
 
