@@ -1,10 +1,14 @@
 """Read a rosbag2 bag of the message contract into a `RunSeries`; write a copy with estimates.
 
-Messages come through flexbeam_msgs_py's `BagReader` (MCAP or sqlite3, a bag directory or a
-bare ``.mcap`` file) and its conversions, the same ones the nodes use, so nothing here knows a
-message layout. The /joint_states samples pass the same `InputGuard` as in the observer node:
-a sample the node would drop (NaN, missing joint, repeated stamp, ...) is dropped and counted
-here too, and a sample after a gap is marked as a restart of the observer.
+Messages come through `flexbeam_msgs_py.mcap_read` (an MCAP bag's messages per topic from its
+indexes, with numpy) or, for anything it does not handle (sqlite3, a damaged file, ...),
+flexbeam_msgs_py's `BagReader`, and are decoded by flexbeam_msgs_py's CDR column readers and
+conversions, the same rules the nodes use, so nothing here knows a message layout: whole
+topics at once, and only the messages a column reader cannot take (another layout, a
+non-finite value) one by one. The /joint_states samples pass the same `InputGuard` as in the
+observer node (`admit_many` over the clean rows, in order with the others): a sample the node
+would drop (NaN, missing joint, repeated stamp, ...) is dropped and counted here too, and a
+sample after a gap is marked as a restart of the observer.
 
 Stamped messages are placed at their header stamp; the torque command (Float64MultiArray, no
 header) at its log time, which ``flexbeam sil`` writes as the simulation time of the step.
