@@ -54,6 +54,7 @@ from flexbeam_sim.model.compiled import _residual_scalar as _residual
 from flexbeam_sim.model.compiled import _root_scalar as _root
 from flexbeam_sim.model.compiled import _schur_adjugate_scalar as _schur_adjugate
 from flexbeam_sim.model.compiled import _solve3_scalar as _solve3
+from flexbeam_sim.model.compiled import _trig_scalar as _trig
 from flexbeam_sim.model.compiled import _w_rate_scalar as _w_rate
 from flexbeam_sim.model.compiled import _weight_scalar as _weight
 
@@ -97,7 +98,7 @@ def _pack(model: ArmBeamModel, sign: float, kp: FloatArray, kd: FloatArray,
 def _frozen_terms(pack: Any, nm: int, x: Any, tc: Any, dc: Any, tau: Any, work: Any) -> None:
     # Coefficients of the observer's frozen system at θ_c = tc, θ̇_c = dc and its right-hand
     # side r at x̂ (ArmBeamModel._rhs_terms with joint_force = s(kd(θ̂̇ − θ̇_c) + kp(θ̂ − θ_c))).
-    # work[0:64]: scalars (see the index comments), work[64 + j]: r_q, work[64 + nm + j]: p.
+    # work[0:64]: scalars (see the index comments), work[64 + j]: r_q.
     l1, l2, l3, g, m0, s1 = pack[0], pack[1], pack[2], pack[9], pack[10], pack[11]
     sign, beam_weight = pack[19], pack[20] > 0.5
     mu1 = pack[28:31]
@@ -106,11 +107,8 @@ def _frozen_terms(pack: Any, nm: int, x: Any, tc: Any, dc: Any, tau: Any, work: 
     k = pack[_HEAD + 2 * nm:_HEAD + 3 * nm]
     damping = pack[_HEAD + 3 * nm:_HEAD + 4 * nm]
     nd = 3 + nm
-    t2, t3 = tc[1], tc[2]
-    s2, s3, s23 = math.sin(t2), math.sin(t3), math.sin(t2 + t3)
-    c2, c3, c23 = math.cos(t2), math.cos(t3), math.cos(t2 + t3)
-    pc1, pc2, pc3 = math.cos(tc[0]), math.cos(tc[0] + t2), math.cos(tc[0] + t2 + t3)
-    sphi = math.sin(tc[0] + t2 + t3)
+    # Six calls and the addition theorems (the plant kernel's set-up).
+    _, pc1, s2, c2, s3, c3, s23, c23, _, pc2, sphi, pc3 = _trig(tc[0], tc[1], tc[2])
     e1, e2, e3 = dc[0], dc[1], dc[2]
     d1, d2, d3 = x[nd], x[nd + 1], x[nd + 2]
     # α̃(θ_c), β(θ_c), α̃̇(θ_c, θ̇_c), C(θ_c, θ̇_c), W(θ_c) θ̇_c, G(θ_c): `flexbeam_sim.model.compiled`.
@@ -157,6 +155,7 @@ def _frozen_terms(pack: Any, nm: int, x: Any, tc: Any, dc: Any, tau: Any, work: 
     work[21] = axial_coef
     work[22], work[23], work[24] = c2, c3, c23
     work[25] = pc3
+    work[26], work[27] = s3, s23
     _schur_inverse(pack, work)
 
 
@@ -649,9 +648,8 @@ def _estimate_terms(pack: Any, nm: int, x: Any, tc: Any, dc: Any, tau: Any, work
         fq[i] = work[64 + i]
     _mass_solve(pack, nm, work, work[18], work[19], work[20], fq, out, offset)
     a1, a2, a3 = work[0], work[1], work[2]
-    s3, s23 = math.sin(tc[2]), math.sin(tc[1] + tc[2])
     d1, d2, d3 = x[nd], x[nd + 1], x[nd + 2]
-    ad1, ad2 = _alpha_dot(l1, l2, s3, s23, d2, d3)
+    ad1, ad2 = _alpha_dot(l1, l2, work[26], work[27], d2, d3)
     ald_v = ad1 * d1 + ad2 * d2
     shear, moment = _root(pack, p, hv, a1, a2, a3, out[offset], out[offset + 1],
                           out[offset + 2], ald_v, out, offset + 3)
@@ -738,12 +736,13 @@ def _compiled() -> Any:
         # Compile the helpers into the kernel (they are called by their module-level names);
         # the model terms are those of `flexbeam_sim.model.compiled`, inlined.
         global _alpha, _alpha_dot, _coriolis, _gravity, _projections, _residual, _root
-        global _schur_adjugate, _solve3, _w_rate, _weight
+        global _schur_adjugate, _solve3, _trig, _w_rate, _weight
         terms = model_terms()
         _alpha, _alpha_dot, _coriolis = terms['alpha'], terms['alpha_dot'], terms['coriolis']
         _gravity, _residual, _root = terms['gravity'], terms['residual'], terms['root']
         _projections = terms['projections']
-        _schur_adjugate, _solve3 = terms['schur_adjugate'], terms['solve3']
+        _schur_adjugate, _solve3, _trig = (terms['schur_adjugate'], terms['solve3'],
+                                           terms['trig'])
         _w_rate, _weight = terms['w_rate'], terms['weight']
         global _frozen_terms, _schur_inverse, _mass_solve, _augmented, _balance, _exp_action
         global _estimate_terms, _scaling, _apply, _operator, _product, _layout, _work_size
