@@ -327,8 +327,9 @@ class Observer:
         ``restart(t[k], theta[k], dtheta[k])`` (as `flexbeam eval` after a gap; the estimate
         there is the restart state and zero root loads). The observer ends in the state K such
         calls leave, bit for bit; with the compiled kernel the updates between restarts run in
-        one compiled call (bags/paper, N = 8: ≈ 21-25 µs per sample against ≈ 26-36 µs for
-        `update`; the kernel ≈ 16 µs of it, the velocity filter, run per sample in Python, ≈ 3).
+        one compiled call, and so does the velocity filter (`VelocityFilter.update_many`): on
+        bags/paper at N = 8 the batch costs the kernel's ≈ 6-9 µs per sample and ≈ 0.1 µs
+        more (session 3), against ≈ 26-36 µs for `update`.
 
         Parameters
         ----------
