@@ -12,11 +12,11 @@ and yields messages in time order, decoded into the classes of
 Needs the ``bag`` extra (rosbags).
 """
 
+import bisect
 from collections import defaultdict
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from functools import lru_cache
 from io import BytesIO
-import itertools
 from pathlib import Path
 import shutil
 import struct
@@ -363,16 +363,20 @@ def _index_pairs(items: list[Any]) -> tuple[int, npt.NDArray[np.uint64]]:
 
 def _merged_stream(groups: list[_BlockGroup], counts: list[int],
                    order: npt.NDArray[np.intp]) -> npt.NDArray[np.uint8]:
-    # The block's bytes in merged order: runs of consecutive rows of one group, joined.
-    group_of = np.repeat(np.arange(len(groups)), counts)[order]
-    row_of = order - np.repeat(np.cumsum([0, *counts[:-1]]), counts)[order]
-    breaks = np.flatnonzero((group_of[1:] != group_of[:-1])
-                            | (row_of[1:] != row_of[:-1] + 1)) + 1
-    bounds = [0, *breaks.tolist(), order.shape[0]]
-    which, rows = group_of.tolist(), row_of.tolist()
-    joined = b''.join([groups[which[a]].data[rows[a]:rows[a] + b - a].data
-                       for a, b in itertools.pairwise(bounds)])
-    return np.frombuffer(joined, dtype=np.uint8)
+    # The block's bytes in merged order: runs of rows consecutive in the concatenation of
+    # the groups (split where a run crosses into the next group), joined.
+    group_starts = np.cumsum([0, *counts]).tolist()
+    bounds = [0, *(np.flatnonzero(np.diff(order) != 1) + 1).tolist(), order.shape[0]]
+    pieces = []
+    for a, b, row in zip(bounds[:-1], bounds[1:], order[bounds[:-1]].tolist(), strict=True):
+        left = b - a
+        while left:
+            g = bisect.bisect_right(group_starts, row) - 1
+            local = row - group_starts[g]
+            take = min(left, counts[g] - local)
+            pieces.append(groups[g].data[local:local + take].data)
+            row, left = row + take, left - take
+    return np.frombuffer(b''.join(pieces), dtype=np.uint8)
 
 
 def _import_rosbags() -> None:
