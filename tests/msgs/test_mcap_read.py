@@ -101,3 +101,40 @@ def test_custom_data_is_read_custom_data_and_follows_the_file(tmp_path: Path) ->
     assert custom_data(path) == read_custom_data(path)
     assert custom_data(path)['key'] == '1.5'
     assert custom_data(tmp_path / 'missing') == {}
+
+
+@pytest.mark.parametrize('compression', ['LZ4', 'NONE', 'ZSTD'])
+def test_other_writers_small_chunks_and_ties_across_chunks(tmp_path: Path,
+                                                           compression: str) -> None:
+    # A bare .mcap of the `mcap` package's writer (not rosbags'): lz4 / uncompressed / zstd
+    # chunks of ~2 kB, so equal log times fall in different chunks and out of order.
+    mcap_writer = pytest.importorskip('mcap.writer')
+    from mcap.reader import make_reader
+
+    (source,) = write_bag(tmp_path / 'source', [0]).glob('*.mcap')
+    with source.open('rb') as stream:
+        summary = make_reader(stream).get_summary()
+    assert summary is not None
+    schemas = {s.name: s for s in summary.schemas.values()}
+    rng = np.random.default_rng(5)
+    path = tmp_path / 'other.mcap'
+    with path.open('wb') as stream:
+        writer = mcap_writer.Writer(stream, chunk_size=2048,
+                                    compression=getattr(mcap_writer.CompressionType, compression))
+        writer.start(profile='ros2', library='test')
+        channels = {}
+        for topic, type_name in (('/joint_states', 'sensor_msgs/msg/JointState'),
+                                 ('/effort_controller/commands',
+                                  'std_msgs/msg/Float64MultiArray')):
+            schema = schemas[type_name]
+            schema_id = writer.register_schema(type_name, schema.encoding, schema.data)
+            channels[topic] = writer.register_channel(topic, 'cdr', schema_id)
+        for k, t_ns in enumerate((rng.integers(0, 40, 400) * 1_000_000).tolist()):
+            if k % 3:
+                data = conversions.joint_state_cdr(t_ns / 1e9, JOINTS, [k, 0.0, 1.0])
+                writer.add_message(channels['/joint_states'], t_ns, data, t_ns, k)
+            else:
+                data = conversions.effort_command_cdr([0.1 * k, 0.0, 0.0])
+                writer.add_message(channels['/effort_controller/commands'], t_ns, data, t_ns, k)
+        writer.finish()
+    assert_same_as_rosbags(path)

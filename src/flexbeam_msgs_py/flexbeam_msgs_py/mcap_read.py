@@ -136,9 +136,10 @@ class McapBag:
         return {topic: _topic_messages(data, parts[cid]) for cid, topic in wanted.items()}
 
 
-_Part = tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]
-# One chunk's messages of one channel: log times, file positions, where the payloads start
-# in the chunks laid back to back, their sizes.
+_Part = tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64],
+              NDArray[np.int64]]
+# One chunk's messages of one channel: log times, the chunk's file offset, the records'
+# offsets in the chunk, where the payloads start in the chunks laid back to back, their sizes.
 
 
 def _part(chunk: NDArray[np.uint8], base: int, offset: int, cid: int,
@@ -156,8 +157,7 @@ def _part(chunk: NDArray[np.uint8], base: int, offset: int, cid: int,
     if not ((channel == cid).all() and (log_time == times).all() and (sizes >= 0).all()
             and (starts + sizes <= chunk.size).all()):
         raise _UnhandledError
-    # The absolute file position orders equal log times as rosbags does.
-    return times, positions + offset, starts + base, sizes
+    return times, np.full(times.size, offset, dtype=np.int64), positions, starts + base, sizes
 
 
 def _rows(data: NDArray[np.uint8], starts: NDArray[np.int64], size: int) -> NDArray[np.uint8]:
@@ -399,9 +399,11 @@ def _topic_messages(data: NDArray[np.uint8], parts: list[_Part]) -> TopicMessage
     if not parts:
         empty = np.empty(0, dtype=np.int64)
         return TopicMessages(empty, np.empty(0, dtype=np.uint8), np.zeros(1, dtype=np.int64))
-    times, positions, starts, sizes = (np.concatenate(column) for column in zip(*parts,
-                                                                               strict=True))
-    order = np.lexsort((positions, times))
+    times, chunk, positions, starts, sizes = (np.concatenate(column)
+                                              for column in zip(*parts, strict=True))
+    # rosbags: each chunk's messages sorted by log time (stable: equal times in record order),
+    # the chunks merged by (log time, chunk offset).
+    order = np.lexsort((positions, chunk, times))
     bounds, payloads = _gather(data, starts[order], sizes[order])
     return TopicMessages(times[order], payloads, bounds)
 
