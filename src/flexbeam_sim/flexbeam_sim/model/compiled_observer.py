@@ -587,7 +587,7 @@ def _exp_action(pack: Any, lgain: Any, nm: int, x: Any, dt: float, tc: Any, dc: 
     y[last] = 1.0
     columns = block[:width * stride].reshape((width, stride))
     rows = nxt[r0:r0 + stride]
-    for _ in range(substeps):
+    for step in range(substeps):
         # Each term's last coordinate is 0 after the first product (B's last row is zero).
         c1 = 0.0
         for i in range(width):
@@ -600,7 +600,15 @@ def _exp_action(pack: Any, lgain: Any, nm: int, x: Any, dt: float, tc: Any, dc: 
         count = width
         for k in range(1, best_m + 1):
             factor = 1.0 / (substeps * k)
-            if dense:
+            if dense and step == 0 and k == 1:
+                # B e_last: the last column (what ``_product`` gives, without the zeros).
+                for i in range(stride):
+                    rows[i] = columns[size, i] * factor
+                if r0 > 0:
+                    for i in range(nd):
+                        nxt[i] = kin[nd + i] * factor
+                nxt[size] = 0.0
+            elif dense:
                 _product(columns, count, kin, r0, nd, term, factor, rows, nxt)
             else:
                 _apply(pack, lgain, nm, x, work, coef, ginj, tscale, inv, term, factor, u, fq,
