@@ -17,12 +17,20 @@ model terms in compiled scalar code and the same exponential to round-off:
   (Al-Mohy & Higham's action of the matrix exponential [2]) after an exact power-of-two
   diagonal balancing of B (Parlett-Reinsch, once per observer at θd, plus a power of two on
   the hg column when it dominates). Unlike scipy's Padé approximant it needs only
-  matrix-vector products (dense up to ``_DENSE_MODES`` modes, O(N) structured above); the
-  truncation is at the unit round-off (2⁻⁵³), so the step is the same exact solution of the
-  frozen problem, not another integrator (degree ≤ 40, see ``_THETA``).
+  matrix-vector products: dense up to ``_DENSE_MODES`` modes over the rows of B that are
+  not trivial (the 3+N dynamic rows, column by column; the kinematic rows d/dt (θ̂, q̂) =
+  (θ̂̇, q̂̇) are two entries each; the injected variant's L H fills every row), O(N)
+  structured above. The truncation is at the unit round-off (2⁻⁵³), so the step is the same
+  exact solution of the frozen problem, not another integrator (degree ≤ 40, see
+  ``_THETA``).
 * the estimate: accelerations at the new sample (θ_c, θ̇_c of that sample, torque held over
   the interval) and the force-summation root loads EI û''(0), EI û'''(0) and F̂ (A16-A18) as
   ``ArmBeamModel.root_loads`` and ``F``.
+
+Entry points for compiled callers: ``_update(pack, lgain, scale, sample, x, out)`` (one update,
+its own scratch) and ``_update_into(…, out, work)`` with a caller's work array of
+``_work_size(N)`` values (any contents; no allocation), the same numbers bit for bit as
+``ObserverKernel`` (whose batch runs ``_update_into`` with one work array).
 
 ``FLEXBEAM_COMPILED=0`` disables it (`flexbeam_sim.model.compiled.available`); without numba,
 or with the floating-frame / stiffening terms, the observer runs its numpy path. Checked
@@ -74,8 +82,9 @@ _THETA = np.array([
     2.14e-1, 3.00e-1, 4.00e-1, 5.14e-1, 6.41e-1, 7.81e-1, 9.31e-1, 1.09, 1.26, 1.44,
     1.62, 1.82, 2.01, 2.22, 2.43, 2.64, 2.86, 3.08, 3.31, 3.54, 4.7, 6.0])
 _TOLERANCE = 2.0**-53
-# Up to this many modes the exponential's products use the dense balanced matrix (faster for
-# small matrices, vectorised), above it the O(N) structured product (4× faster at N = 32).
+# Up to this many modes the exponential's products use the dense rows of the balanced matrix
+# (vectorised; 21 against 38 µs per update at N = 16), above it the O(N) structured product
+# (as fast at N = 32, and less memory traffic as N grows).
 _DENSE_MODES = 16
 
 # Layout of the packed constants vector: the plant kernel's model scalars (its layout, which
