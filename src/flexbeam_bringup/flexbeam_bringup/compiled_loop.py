@@ -28,12 +28,19 @@ call the kernel again afterwards):
   matrix (the sample interval changed, e.g. the first update), or the observer's output is
   not finite (what `Observer.update` and `Controller.torque` then do is theirs).
 
-The numba cache (``cache=True``) of this module does not see edits of the kernels it inlines
-from other modules: clear ``src/**/__pycache__`` after changing them.
+numba's cache (``cache=True``) of a function watches only the function's own file, and this
+kernel (like the law's) inlines the plant's, the observer's and the law's compiled code from
+other files: `kernel` therefore drops this module's and `compiled_law`'s cache files when any
+of those sources changed since they were written (a digest kept beside them in
+``__pycache__``), so a changed kernel is recompiled, not loaded stale. With
+``NUMBA_CACHE_DIR`` set the cache lives elsewhere: clear it after changing those files.
 """
 
 from __future__ import annotations
 
+import hashlib
+from pathlib import Path
+import sys
 from typing import Any
 
 import numpy as np
@@ -170,6 +177,30 @@ _torque = compiled_law._torque
 _KERNEL: dict[str, Any] = {}
 
 
+def _drop_stale_cache() -> None:
+    # The compiled sources this kernel and the law inline, as one digest; their cache files
+    # (numba's <module>.<function>-<line>.pyXY.nbi/.nbc) go when it changed.
+    modules = (compiled, compiled_observer, compiled_law, sys.modules[__name__])
+    files = [Path(str(module.__file__)) for module in modules]
+    digest = hashlib.sha256(b''.join(path.read_bytes() for path in files)).hexdigest()
+    cache = files[-1].parent / '__pycache__'
+    stamp = cache / 'compiled_loop.sources.sha256'
+    try:
+        if stamp.read_text(encoding='ascii') == digest:
+            return
+    except OSError:
+        pass
+    for path in (files[2], files[3]):
+        for cached in (path.parent / '__pycache__').glob(f'{path.stem}.*.nb[ic]'):
+            cached.unlink(missing_ok=True)
+    try:
+        cache.mkdir(exist_ok=True)
+        stamp.write_text(digest, encoding='ascii')
+    except OSError:
+        # A read-only install: numba cannot cache there either.
+        pass
+
+
 def kernel() -> Any:
     """
     Return the compiled `_run_periods` (needs numba; compiles or loads the cache once).
@@ -188,6 +219,7 @@ def kernel() -> Any:
     if not _KERNEL:
         from numba import njit
 
+        _drop_stale_cache()
         global _advance, _root_loads, _observer_update, _torque
         compiled._compiled()
         compiled_observer._compiled()
