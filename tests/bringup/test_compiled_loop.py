@@ -12,6 +12,7 @@ to round-off (relative 1e-12 here).
 from collections.abc import Callable
 import dataclasses
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -174,6 +175,19 @@ def test_faults_take_the_python_path(monkeypatch: pytest.MonkeyPatch) -> None:
     assert not ClosedLoop(load_parameters(None, []), beam_source='truth').compiled_loop_used()
     assert not ClosedLoop(load_parameters(None, ['controller.gravity:=matched'])
                           ).compiled_loop_used()
+    # A spy on the controller (benchmarks/controller_torque.py) sees every call.
+    spied = ClosedLoop(load_parameters(None, []))
+    calls = []
+    original = spied.controller.torque
+
+    def spy(*args: Any, **kwargs: Any) -> np.ndarray:
+        calls.append(kwargs['t'])
+        return original(*args, **kwargs)
+
+    spied.controller.torque = spy  # type: ignore[method-assign]
+    assert not spied.compiled_loop_used()
+    spied.run(0.01)
+    assert len(calls) == 11
     monkeypatch.setenv('FLEXBEAM_COMPILED', '0')
     loop = ClosedLoop(load_parameters(None, []))
     assert not loop.compiled_loop_used()

@@ -37,7 +37,9 @@ recorded in bulk between the calls) when it supports the run: numba available an
 (``FLEXBEAM_COMPILED=0``), the plant's and the observer's compiled kernels in use, every fault
 off, ``beam_source`` 'observer', a controller configuration of
 `flexbeam_controller.compiled_law.supports` (gravity ``paper``, the k3 filter on, the
-``damping`` variant on a weightless design model) and `_sample` not overridden. Otherwise, and
+``damping`` variant on a weightless design model) and no per-period hook (`_sample`
+overridden, or `step` / `update` / `torque` replaced on the plant / observer / controller
+instance). Otherwise, and
 for the first sample and any period the kernel hands over (a plant blow-up, raised by
 `Plant.step` as on the Python path; a velocity filter interval change; a non-finite observer
 output), the Python path runs. Both give the same run: the same messages byte for byte except
@@ -209,11 +211,16 @@ class ClosedLoop:
 
         numba available and not disabled (``FLEXBEAM_COMPILED=0``), the plant's, observer's and
         law's compiled paths in use (`flexbeam_bringup.compiled_loop.supports`), every fault
-        off, the controller fed by the observer, and `_sample` not overridden (a subclass that
-        hooks every sample gets every sample in Python).
+        off, the controller fed by the observer, and no per-period hook: `_sample` not
+        overridden, `Plant.step`, `Observer.update` and `Controller.torque` not replaced on
+        the instance (a subclass or a spy that sees every call gets every call in Python).
         """
+        hooked = (type(self)._sample is not ClosedLoop._sample
+                  or any(name in vars(owner) for owner, name in (
+                      (self.plant, 'step'), (self.observer, 'update'),
+                      (self.controller, 'torque'))))
         if (self.beam_source != 'observer' or self._measurement_faults
-                or self._actuation_faults or type(self)._sample is not ClosedLoop._sample):
+                or self._actuation_faults or hooked):
             return False
         from flexbeam_bringup import compiled_loop
 
