@@ -65,7 +65,7 @@ def test_command_and_clock_rows_are_the_single_messages(data: st.DataObject, k: 
     assert_rows(cv.clock_cdr_rows(t), [cv.clock_cdr(t[i]) for i in range(k)])
 
 
-@given(data=st.data(), k=counts, p=st.integers(min_value=1, max_value=7),
+@given(data=st.data(), k=counts, p=st.integers(min_value=0, max_value=7),
        per_row_r=st.booleans())
 def test_field_rows_are_the_single_messages(data: st.DataObject, k: int, p: int,
                                             per_row_r: bool) -> None:

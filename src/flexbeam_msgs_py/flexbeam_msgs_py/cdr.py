@@ -795,7 +795,8 @@ def _cloud_row_layout(frame_id: str, height: int, width: int,
     template = point_cloud2_cdr(0, 0, frame_id, height, width, fields, is_bigendian,
                                 point_step, row_step, bytes(size), is_dense)
     start = len(template) - 1 - size  # the points, then the bool is_dense
-    return _row_layout(template, [*_STAMP_FIELDS, ('data', start, 'u1', size)])
+    points = [('data', start, 'u1', size)] if size else []
+    return _row_layout(template, [*_STAMP_FIELDS, *points])
 
 
 def point_cloud2_rows(sec: npt.NDArray[np.int64], nanosec: npt.NDArray[np.int64],
@@ -812,4 +813,5 @@ def point_cloud2_rows(sec: npt.NDArray[np.int64], nanosec: npt.NDArray[np.int64]
     count, size = data.shape
     layout = _cloud_row_layout(frame_id, height, width, tuple(fields), is_bigendian,
                                point_step, row_step, size, is_dense)
-    return _fill_rows(layout, count, [('sec', sec), ('nanosec', nanosec), ('data', data)])
+    points = [('data', data)] if size else []
+    return _fill_rows(layout, count, [('sec', sec), ('nanosec', nanosec), *points])
