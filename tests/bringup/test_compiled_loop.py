@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from flexbeam_bringup import compiled_loop
+from flexbeam_bringup import compiled_loop, sil
 from flexbeam_bringup.recording import Recorder
 from flexbeam_bringup.sil import ClosedLoop
 from flexbeam_bringup.summary import RunSummary
@@ -152,6 +152,14 @@ def test_compiled_loop_records_the_python_run(tmp_path: Path, overrides: list[st
     assert_same_run(ours, theirs)
     assert ours.summary.steps == round(duration * 1000)
     assert not ours.summary.interrupted
+
+
+def test_several_record_blocks(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # Blocks of 250 periods (1000 by default): recorded after 200, 400, 600 periods and at
+    # the end; the same bag.
+    monkeypatch.setattr(sil, 'RECORD_BLOCK', 250)
+    ours, theirs = both(tmp_path, [], 0.65)
+    assert_same_run(ours, theirs)
 
 
 def test_stopped_between_chunks(tmp_path: Path) -> None:

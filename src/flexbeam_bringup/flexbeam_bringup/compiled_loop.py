@@ -293,8 +293,8 @@ class PeriodRunner:
         self._previous = np.zeros(PREVIOUS_SIZE)
         self._velocity = np.zeros(VELOCITY_SIZE)
 
-    def run(self, k0: int, count: int, held: FloatArray,
-            command: FloatArray) -> tuple[int, int]:
+    def run(self, k0: int, count: int, held: FloatArray, command: FloatArray,
+            row: int = 0) -> tuple[int, int]:
         """
         Run up to ``count`` periods after the sample k0 (step, then sample k0 + 1, …).
 
@@ -303,9 +303,11 @@ class PeriodRunner:
         k0 : int
             Index of the last sample taken (the loop's k; field samples at k % stride == 0).
         count : int
-            Periods to run, at most ``capacity``.
+            Periods to run; ``row + count`` at most ``capacity``.
         held, command : numpy.ndarray
             The torque held over the next step and the last command [N m]; updated in place.
+        row : int
+            Output row of the first sample (the rows before it are kept).
 
         Returns
         -------
@@ -334,11 +336,14 @@ class PeriodRunner:
         plant_tau = np.array(plant.tau, dtype=np.float64)
         status = self._status
         steps0 = plant._steps
+        if row + count > self.capacity:
+            msg = f'{row} + {count} periods exceed the capacity {self.capacity}'
+            raise ValueError(msg)
         self._run(self._pconsts, self._pwork, plant._x, held, command, plant_tau, monitor,
                   self._pack, self._lgain, self._scale, xhat, previous, velocity, self._law,
                   self._gain, lstate, self._tip_row, plant.dt, steps0, k0, count, self.stride,
-                  self.t, self.tm, self.joint, self.command, self.estimate, self.x, self.loads,
-                  status)
+                  self.t[row:], self.tm[row:], self.joint[row:], self.command[row:],
+                  self.estimate[row:], self.x[row:], self.loads[row:], status)
         samples, reason = int(status[0]), int(status[1])
         stepped = samples + (reason == BEFORE_SAMPLE)
         # Plant.step's bookkeeping, the monitor's sums, the observer's and the law's states.

@@ -88,8 +88,12 @@ DEFAULT_BAG_ROOT = Path('bags')
 EXIT_CODES = {signal.SIGINT: 130, signal.SIGTERM: 143}
 
 BeamSource = Literal['observer', 'truth']
-#: Periods per call of the compiled loop (a multiple of the field stride at the defaults).
+#: Periods per call of the compiled loop (a multiple of the field stride at the defaults): the
+#: stop flag and the progress bar are polled between two calls.
 COMPILED_CHUNK = 100
+#: Periods whose messages the compiled loop packs and records at once (the bag writer's cost
+#: per message falls with the block: docs/design.md "bulk-recording").
+RECORD_BLOCK = 1000
 
 
 @dataclass(frozen=True)
@@ -254,46 +258,65 @@ class ClosedLoop:
                       progress: ProgressBar | None, should_stop: Callable[[], bool],
                       tracker: SummaryTracker) -> bool:
         # The same periods in chunks of compiled calls (compiled_loop.PeriodRunner); the
-        # first sample, and any period the kernel hands over, by the Python path.
+        # first sample, and any period the kernel hands over, by the Python path. The rows of
+        # up to RECORD_BLOCK periods are kept in the runner and recorded at once (and before
+        # any Python-path period, so that the messages stay in time order).
         from flexbeam_bringup import compiled_loop
 
         runner = compiled_loop.PeriodRunner(self.plant, self.observer, self.controller,
-                                            self.stride, COMPILED_CHUNK)
+                                            self.stride, RECORD_BLOCK)
         self._sample(0, recorder, tracker)
         k = 0
-        while True:
-            if progress is not None:
-                progress.update(self.plant.t)
-            if k == n_steps:
-                return False
-            if should_stop():
-                return True
-            held, command = self.held.copy(), self.command.copy()
-            # Chunks end at multiples of COMPILED_CHUNK periods (the stop polls, whatever
-            # the hand-overs before them did).
-            count = min(COMPILED_CHUNK - k % COMPILED_CHUNK, n_steps - k)
-            samples, reason = runner.run(k, count, held, command)
-            self.held, self.command = held, command
-            if samples:
-                self._take_rows(runner, k, samples, recorder, tracker)
-                k += samples
-            if reason == compiled_loop.BEFORE_STEP:
-                self._step(tracker)
-            elif reason == compiled_loop.BEFORE_SAMPLE:
-                tracker.count_step()
-            if reason != compiled_loop.DONE:
+        rows = 0
+        try:
+            while True:
+                if progress is not None:
+                    progress.update(self.plant.t)
+                if k == n_steps:
+                    return False
+                if should_stop():
+                    return True
+                # Chunks end at multiples of COMPILED_CHUNK periods (the stop polls, whatever
+                # the hand-overs before them did).
+                count = min(COMPILED_CHUNK - k % COMPILED_CHUNK, n_steps - k)
+                if rows + count > RECORD_BLOCK:
+                    pending, rows = rows, 0
+                    self._record_rows(runner, k - pending, pending, recorder, tracker)
+                held, command = self.held.copy(), self.command.copy()
+                samples, reason = runner.run(k, count, held, command, rows)
+                self.held, self.command = held, command
+                if samples:
+                    rows += samples
+                    k += samples
+                    self._hold_rows(runner, rows)
+                if reason == compiled_loop.DONE:
+                    continue
+                pending, rows = rows, 0
+                self._record_rows(runner, k - pending, pending, recorder, tracker)
+                if reason == compiled_loop.BEFORE_STEP:
+                    self._step(tracker)
+                else:
+                    tracker.count_step()
                 k += 1
                 self._sample(k, recorder, tracker)
+        finally:
+            # Every period simulated is recorded, also when a stop or an error ends the run.
+            self._record_rows(runner, k - rows, rows, recorder, tracker)
 
-    def _take_rows(self, runner: Any, k0: int, samples: int, recorder: Recorder | None,
-                   tracker: SummaryTracker) -> None:
-        # The samples k0 + 1 … k0 + samples of a compiled call: the runner's state after the
-        # last one, its summary rows and, with a recorder, its messages in bulk.
-        effort = runner.joint[:samples, 6:9]
-        previous = self._last_effort if samples == 1 else effort[samples - 2].copy()
-        self._estimate_torque = previous
-        self._last_effort = effort[samples - 1].copy()
-        self.estimate = runner.estimate_at(samples - 1)
+    def _hold_rows(self, runner: Any, rows: int) -> None:
+        # The runner's last sample as the Python path leaves it: the effort of the last two
+        # samples and the estimate (what _sample reads at the next Python-path period).
+        effort = runner.joint[:rows, 6:9]
+        self._estimate_torque = self._last_effort if rows == 1 else effort[rows - 2].copy()
+        self._last_effort = effort[rows - 1].copy()
+        self.estimate = runner.estimate_at(rows - 1)
+
+    def _record_rows(self, runner: Any, k0: int, samples: int, recorder: Recorder | None,
+                     tracker: SummaryTracker) -> None:
+        # The samples k0 + 1 … k0 + samples kept in the runner's first rows: the summary and,
+        # with a recorder, the messages in bulk.
+        if not samples:
+            return
         n = self.observer.model.n_dof
         t, tm = runner.t[:samples], runner.tm[:samples]
         joint, loads = runner.joint[:samples], runner.loads[:samples]
@@ -312,9 +335,8 @@ class ClosedLoop:
             (topics.CLOCK_TOPIC, t, conversions.clock_cdr_rows(t)),
         ]
         first = (-(k0 + 1)) % self.stride
-        field = slice(first, samples, self.stride)
         if first < samples:
-            entries.extend(self._field_entries(runner, field))
+            entries.extend(self._field_entries(runner, slice(first, samples, self.stride)))
         recorder.write_block(entries)
 
     def _field_entries(self, runner: Any, rows: slice) -> list[tuple[topics.Topic, FloatArray,
