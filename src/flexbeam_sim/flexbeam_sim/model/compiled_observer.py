@@ -512,10 +512,16 @@ def _product(columns: Any, count: int, kin: Any, r0: int, nd: int, v: Any, facto
         for i in range(stride):
             rows[i] += ((columns[c, i] * v0 + columns[c + 1, i] * v1)
                         + (columns[c + 2, i] * v2 + columns[c + 3, i] * v3))
-    for c in range(top, count):
-        vc = v[c] * factor
+    if count - top >= 2:
+        v0 = v[top] * factor
+        v1 = v[top + 1] * factor
         for i in range(stride):
-            rows[i] += columns[c, i] * vc
+            rows[i] += columns[top, i] * v0 + columns[top + 1, i] * v1
+        top += 2
+    if top < count:
+        vc = v[top] * factor
+        for i in range(stride):
+            rows[i] += columns[top, i] * vc
     if r0 > 0:
         last = v[size] * factor if count > size else 0.0
         for i in range(nd):
