@@ -83,7 +83,7 @@ _THETA = np.array([
     1.62, 1.82, 2.01, 2.22, 2.43, 2.64, 2.86, 3.08, 3.31, 3.54, 4.7, 6.0])
 _TOLERANCE = 2.0**-53
 # Up to this many modes the exponential's products use the dense rows of the balanced matrix
-# (vectorised; 21 against 38 µs per update at N = 16), above it the O(N) structured product
+# (vectorised; 24 against 38 µs per update at N = 16), above it the O(N) structured product
 # (as fast at N = 32, and less memory traffic as N grows).
 _DENSE_MODES = 16
 
