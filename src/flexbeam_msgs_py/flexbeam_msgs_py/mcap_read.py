@@ -272,6 +272,11 @@ def _metadata(path: Path) -> tuple[Path, dict[str, str]]:
     info = _parsed_metadata(path / 'metadata.yaml')
     meta = info['rosbag2_bagfile_information']
     files = meta['relative_file_paths']
+    # Values rosbags requires (it reports a missing key or a non-number).
+    required = (meta['duration']['nanoseconds'],
+                meta['starting_time']['nanoseconds_since_epoch'], meta['message_count'])
+    if not all(isinstance(value, int) for value in required):
+        raise _UnhandledError
     if (meta['version'] > 9 or meta['storage_identifier'] != 'mcap' or len(files) != 1
             or str(meta.get('compression_mode', '') or '').lower() not in ('', 'none')):
         raise _UnhandledError
