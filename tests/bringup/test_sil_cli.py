@@ -86,7 +86,9 @@ def test_signal_closes_the_bag_with_every_step(tmp_path: Path, sig: signal.Signa
                                                code: int) -> None:
     bag = tmp_path / 'bag'
     out_json = tmp_path / 'summary.json'
-    proc = sil('--duration', '60', '--bag', str(bag), '--summary-json', str(out_json),
+    # An hour of simulated time: still running after the wait below even at the compiled
+    # loop's real-time factor (≈ 50, i.e. ≈ 70 s of wall time).
+    proc = sil('--duration', '3600', '--bag', str(bag), '--summary-json', str(out_json),
                '-p', 'controller.k3:=[0.0, 0.0, 0.0]', cwd=tmp_path)
     # Wait until the run is under way: the MCAP file exists once the bag is open.
     deadline = time.monotonic() + 120
@@ -100,7 +102,7 @@ def test_signal_closes_the_bag_with_every_step(tmp_path: Path, sig: signal.Signa
     summary = json.loads(out_json.read_text())
     assert summary['interrupted'] is True
     steps = summary['steps']
-    assert 0 <= steps < 60_000  # ≥ 1 sample whenever the signal came
+    assert 0 <= steps < 3_600_000  # ≥ 1 sample whenever the signal came
     counts = BagReader(bag).message_counts
     # Samples k = 0 … steps were taken (the last one before the stop was noticed).
     assert counts['/joint_states'] == steps + 1

@@ -11,7 +11,8 @@ caller, which packs and records them in bulk (``conversions.*_cdr_rows``,
 It calls the existing compiled pieces, it does not re-derive them: the plant's period
 ``flexbeam_sim.model.compiled._advance_period`` (RK4 sub-steps, finiteness, work τ·Δθ, energy)
 and its force-summation root loads, the observer's
-``flexbeam_sim.model.compiled_observer._update`` (one `Observer.update`), and the law of
+``flexbeam_sim.model.compiled_observer._update_into`` (one `Observer.update`, with one
+scratch array per call), and the law of
 `flexbeam_controller.compiled_law` (one `Controller.torque`). Around them it repeats, in the
 same arithmetic, the bookkeeping of the Python objects: `BlowupMonitor.record`'s energy balance,
 the sample stamps (t_k = k·dt, the observer's time decoded from the JointState's integer
@@ -88,6 +89,8 @@ def _run_periods(pconsts: Any, pwork: Any, x: Any, held: Any, command: Any, plan
     q = np.empty(nd - 3)
     y_new = np.empty(3)
     v_new = np.empty(3)
+    # The observer update's scratch, once per call (any contents: _update_into's contract).
+    scratch = np.empty(_observer_work_size(ond - 3))
     every = int(monitor[3])
     for j in range(count):
         # --- Plant.step(held): the compiled period, then BlowupMonitor.record.
@@ -138,7 +141,7 @@ def _run_periods(pconsts: Any, pwork: Any, x: Any, held: Any, command: Any, plan
             sample[13 + i] = x[nd + i]
             sample[16 + i] = previous[7 + i]
         row = out_estimate[j]
-        _observer_update(pack, lgain, scale, sample, xhat, row)
+        _observer_update(pack, lgain, scale, sample, xhat, row, scratch)
         for i in range(row.shape[0]):
             if not np.isfinite(row[i]):
                 status[0], status[1] = j, BEFORE_SAMPLE
@@ -172,7 +175,8 @@ def _run_periods(pconsts: Any, pwork: Any, x: Any, held: Any, command: Any, plan
 # The names the kernel calls; bound to the compiled functions by `kernel`.
 _advance = compiled._advance_period
 _root_loads = compiled._root_loads_packed
-_observer_update = compiled_observer._update
+_observer_update = compiled_observer._update_into
+_observer_work_size = compiled_observer._work_size
 _torque = compiled_law._torque
 _KERNEL: dict[str, Any] = {}
 
@@ -220,14 +224,15 @@ def kernel() -> Any:
         from numba import njit
 
         _drop_stale_cache()
-        global _advance, _root_loads, _observer_update, _torque
+        global _advance, _root_loads, _observer_update, _observer_work_size, _torque
         compiled._compiled()
         compiled_observer._compiled()
         # The plant's period and root loads as PeriodKernel compiles them (same flags), called
         # here from compiled code: their explicit-signature entry points are Python-only.
         _advance = njit(cache=True, error_model='numpy')(compiled._advance_period)
         _root_loads = njit(cache=True, error_model='numpy')(compiled._root_loads_packed)
-        _observer_update = compiled_observer._update
+        _observer_update = compiled_observer._update_into
+        _observer_work_size = compiled_observer._work_size
         _torque = compiled_law.compiled_torque()
         _KERNEL['run'] = njit(cache=True)(_run_periods)
     return _KERNEL['run']
