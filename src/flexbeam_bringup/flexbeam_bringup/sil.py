@@ -32,8 +32,9 @@ the summary tracks |u(t,l)| and EI u'''(t,0) every period through ``Plant.tip_de
 Compiled loop
 -------------
 `ClosedLoop.run` runs the same periods in compiled chunks (`flexbeam_bringup.compiled_loop`:
-plant step, observer update, controller law, 100 periods per numba call, messages packed and
-recorded in bulk between the calls) when it supports the run: numba available and not disabled
+plant step, observer update, controller law, 100 periods per numba call; the messages of up
+to 1000 periods packed and recorded in bulk between the calls) when it supports the run: numba
+available and not disabled
 (``FLEXBEAM_COMPILED=0``), the plant's and the observer's compiled kernels in use, every fault
 off, ``beam_source`` 'observer', a controller configuration of
 `flexbeam_controller.compiled_law.supports` (gravity ``paper``, the k3 filter on, the
