@@ -32,20 +32,18 @@ the summary tracks |u(t,l)| and EI u'''(t,0) every period through ``Plant.tip_de
 Compiled loop
 -------------
 `ClosedLoop.run` runs the same periods in compiled chunks (`flexbeam_bringup.compiled_loop`:
-plant step, observer update, controller law, 100 periods per numba call; the messages of up
-to 1000 periods packed and recorded in bulk between the calls) when it supports the run: numba
-available and not disabled
-(``FLEXBEAM_COMPILED=0``), the plant's and the observer's compiled kernels in use, every fault
-off, ``beam_source`` 'observer', a controller configuration of
+plant step, observer update, controller law, 100 periods per numba call; the messages of up to
+1000 periods packed and recorded in bulk between the calls) when it supports the run: numba
+available and not disabled (``FLEXBEAM_COMPILED=0``), the plant's and the observer's compiled
+kernels in use, every fault off, ``beam_source`` 'observer', a controller configuration of
 `flexbeam_controller.compiled_law.supports` (gravity ``paper``, the k3 filter on, the
-``damping`` variant on a weightless design model) and no per-period hook (`_sample`
-overridden, or `step` / `update` / `torque` replaced on the plant / observer / controller
-instance). Otherwise, and
-for the first sample and any period the kernel hands over (a plant blow-up, raised by
-`Plant.step` as on the Python path; a velocity filter interval change; a non-finite observer
-output), the Python path runs. Both give the same run: the same messages byte for byte except
-the truth root wrench (compiled force summation against `Plant.truth`'s numpy one, equal to
-round-off), the same final states (tests/bringup/test_compiled_loop.py).
+``damping`` variant on a weightless design model) and no per-period hook (`_sample` overridden,
+or `step` / `update` / `torque` replaced on the plant / observer / controller instance).
+Otherwise, and for the first sample and any period the kernel hands over (a plant blow-up,
+raised by `Plant.step` as on the Python path; a velocity filter interval change; a non-finite
+observer output), the Python path runs. Both give the same run: the same messages byte for byte
+except the truth root wrench (compiled force summation against `Plant.truth`'s numpy one, equal
+to round-off), the same final states (tests/bringup/test_compiled_loop.py).
 
 SIGINT or SIGTERM stops the loop between two periods (on the compiled loop between two chunks,
 at a multiple of 100 periods); the bag is then closed with every period simulated so far, the
