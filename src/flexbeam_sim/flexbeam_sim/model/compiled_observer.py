@@ -83,8 +83,12 @@ _THETA = np.array([
     1.62, 1.82, 2.01, 2.22, 2.43, 2.64, 2.86, 3.08, 3.31, 3.54, 4.7, 6.0])
 _TOLERANCE = 2.0**-53
 # Up to this many modes the exponential's products use the dense rows of the balanced matrix
-# (vectorised; 24 against 38 µs per update at N = 16), above it the O(N) structured product
-# (as fast at N = 32, and less memory traffic as N grows).
+# (vectorised): the paper variant up to _PAPER_DENSE_MODES, the modal product above (six
+# dense joint columns and three lifted ones, O(N): 5.0 against 6.0 µs per update at N = 8,
+# 19 against 21 µs at N = 16, 88 against 137 µs at N = 32); the injected variant up to
+# _DENSE_MODES (24 against 38 µs at N = 16), the O(N) structured product above (as fast at
+# N = 32).
+_PAPER_DENSE_MODES = 12
 _DENSE_MODES = 16
 
 # Layout of the packed constants vector: the plant kernel's model scalars (its layout, which
@@ -222,7 +226,8 @@ def _work_size(nm: int) -> int:
     nd = 3 + nm
     width = 2 * nd + 1
     _, stride = _layout(nm, True)
-    return 64 + 3 * nm + 24 + stride * width + 4 * nd + 2 * (stride + width) + 5 * width
+    return (64 + 3 * nm + 24 + stride * width + 4 * nd + 2 * (stride + width) + 5 * width
+            + 10 * stride + 7 * nm + 8)
 
 
 def _column(pack: Any, nm: int, work: Any, f1: float, f2: float, f3: float, pr: float,
@@ -529,6 +534,103 @@ def _product(columns: Any, count: int, kin: Any, r0: int, nd: int, v: Any, facto
     out[size] = 0.0
 
 
+def _modal_operator(pack: Any, nm: int, dt: float, work: Any, block: Any, scale: Any,
+                    stride: int, joint: Any, lift: Any, modal: Any) -> None:
+    # The paper layout's operator for ``_modal_product``: J's mode columns (q̂, q̂̇) are
+    # M_full⁻¹ [f_θ; f_q] with f_θ = g sin φ (p·q̂) 1 − (W θ̇_c)(p·q̂̇) and f_q = −K q̂ − D q̂̇
+    # (force_jacobian), so J u = [0; f_q/m_q] + L S⁻¹ (f_θ − α̃ p·f_q/m_q − 1 h·f_q/m_q) with
+    # the Schur complement S and the lift L(θ̈) = [θ̈; −((α̃·θ̈) p + (Σθ̈) h)/m_q]
+    # (``_mass_solve``): three columns L S⁻¹ e_i (lift, scaled h/T_i like B's rows) instead
+    # of 2N. joint: B's columns θ̂, θ̂̇ and the last (after E). modal: −K_j T_j/m_q,
+    # −D_j T_j/m_q, p_j T_j (q̂ and q̂̇ columns), h/T of the mode rows, φ, then g sin φ, W θ̇_c,
+    # α̃ (7).
+    nd = 3 + nm
+    size = 2 * nd
+    mq = pack[13]
+    p = pack[_HEAD:_HEAD + nm]
+    hv = pack[_HEAD + nm:_HEAD + 2 * nm]
+    k = pack[_HEAD + 2 * nm:_HEAD + 3 * nm]
+    damping = pack[_HEAD + 3 * nm:_HEAD + 4 * nm]
+    columns = block[:(size + 1) * stride].reshape((size + 1, stride))
+    for c in range(3):
+        joint[c] = columns[c]
+        joint[3 + c] = columns[nd + c]
+    joint[6] = columns[size]
+    inv_mq = 1.0 / mq
+    a1, a2, a3 = work[0], work[1], work[2]
+    for c in range(3):
+        dd1, dd2, dd3 = _solve3(work[30], work[31], work[32], work[33], work[34], work[35],
+                                work[36], 1.0 if c == 0 else 0.0, 1.0 if c == 1 else 0.0,
+                                1.0 if c == 2 else 0.0)
+        ald = a1 * dd1 + a2 * dd2 + a3 * dd3
+        sdd = dd1 + dd2 + dd3
+        lift[c, 0] = dd1 * (dt / scale[nd])
+        lift[c, 1] = dd2 * (dt / scale[nd + 1])
+        lift[c, 2] = dd3 * (dt / scale[nd + 2])
+        for j in range(nm):
+            lift[c, 3 + j] = -(ald * p[j] + sdd * hv[j]) * inv_mq * (dt / scale[nd + 3 + j])
+        for i in range(nd, stride):
+            lift[c, i] = 0.0
+    for j in range(nm):
+        modal[j] = -k[j] * scale[3 + j] * inv_mq
+        modal[nm + j] = -damping[j] * scale[nd + 3 + j] * inv_mq
+        modal[2 * nm + j] = p[j] * scale[3 + j]
+        modal[3 * nm + j] = p[j] * scale[nd + 3 + j]
+        modal[4 * nm + j] = dt / scale[nd + 3 + j]
+    tail = 6 * nm
+    modal[tail] = work[21]
+    modal[tail + 1], modal[tail + 2], modal[tail + 3] = work[15], work[16], work[17]
+    modal[tail + 4], modal[tail + 5], modal[tail + 6] = a1, a2, a3
+
+
+def _modal_product(joint: Any, lift: Any, modal: Any, p: Any, hv: Any, kq: Any, dq: Any,
+                   pq: Any, pdq: Any, hq: Any, phi: Any, kin: Any, first: bool, v: Any,
+                   vq: Any, vdq: Any, factor: float, rows: Any, modes: Any, out: Any) -> None:
+    # out = factor T⁻¹ B T v in the paper layout by ``_modal_operator``'s form: the six joint
+    # columns (and the last while v's last coordinate is not 0) dense, the 2N mode columns by
+    # four projections and the three lifted columns, the kinematic rows from kin. O(N). The
+    # views (vq, vdq = v's q̂, q̂̇; modes = rows' mode rows; the parts of modal) are made once
+    # by the caller: a view costs a reference count.
+    nm = kq.shape[0]
+    nd = 3 + nm
+    size = 2 * nd
+    stride = rows.shape[0]
+    tail = 6 * nm
+    v0, v1, v2 = v[0] * factor, v[1] * factor, v[2] * factor
+    v3, v4, v5 = v[nd] * factor, v[nd + 1] * factor, v[nd + 2] * factor
+    pr = 0.0
+    hr = 0.0
+    sq = 0.0
+    sdq = 0.0
+    for j in range(nm):
+        f = (kq[j] * vq[j] + dq[j] * vdq[j]) * factor
+        phi[j] = f
+        pr += p[j] * f
+        hr += hv[j] * f
+        sq += pq[j] * vq[j]
+        sdq += pdq[j] * vdq[j]
+    sq *= factor
+    sdq *= factor
+    axial = modal[tail] * sq
+    q1 = axial - modal[tail + 1] * sdq - modal[tail + 4] * pr - hr
+    q2 = axial - modal[tail + 2] * sdq - modal[tail + 5] * pr - hr
+    q3 = axial - modal[tail + 3] * sdq - modal[tail + 6] * pr - hr
+    for i in range(stride):
+        rows[i] = (((joint[0, i] * v0 + joint[1, i] * v1) + (joint[2, i] * v2 + joint[3, i] * v3))
+                   + ((joint[4, i] * v4 + joint[5, i] * v5)
+                      + ((lift[0, i] * q1 + lift[1, i] * q2) + lift[2, i] * q3)))
+    last = 0.0
+    if first:
+        last = v[size] * factor
+        for i in range(stride):
+            rows[i] += joint[6, i] * last
+    for j in range(nm):
+        modes[j] += hq[j] * phi[j]
+    for i in range(nd):
+        out[i] = kin[i] * (v[nd + i] * factor) + kin[nd + i] * last
+    out[size] = 0.0
+
+
 def _exp_action(pack: Any, lgain: Any, nm: int, x: Any, dt: float, tc: Any, dc: Any,
                 work: Any, block: Any, kin: Any, norm: float, col: float, scale: Any, y: Any,
                 scratch: Any) -> None:
@@ -554,6 +656,10 @@ def _exp_action(pack: Any, lgain: Any, nm: int, x: Any, dt: float, tc: Any, dc: 
                             scratch[lo + 3 * width:lo + 4 * width])
     fq = scratch[lo + 4 * width:lo + 4 * width + nm]
     coef = scratch[lo + 4 * width + nm:lo + 4 * width + nm + 18]
+    lo += 4 * width + nm + 18
+    joint = scratch[lo:lo + 7 * stride].reshape((7, stride))
+    lift = scratch[lo + 7 * stride:lo + 10 * stride].reshape((3, stride))
+    modal = scratch[lo + 10 * stride:lo + 10 * stride + 6 * nm + 7]
     # The column h g of a large right-hand side (a diverging printed-sign observer) would set
     # the norm alone: shrink it by a power of two e to the size of the rest (E = diag(1, …,
     # 1, e)).
@@ -571,8 +677,11 @@ def _exp_action(pack: Any, lgain: Any, nm: int, x: Any, dt: float, tc: Any, dc: 
         for i in range(width):
             y[i] = math.nan
         return
-    dense = nm <= _DENSE_MODES
-    if not dense:
+    lifted = r0 > 0 and nm > _PAPER_DENSE_MODES
+    dense = not lifted and nm <= (_PAPER_DENSE_MODES if r0 > 0 else _DENSE_MODES)
+    if lifted:
+        _modal_operator(pack, nm, dt, work, block, scale, stride, joint, lift, modal)
+    elif not dense:
         for i in range(last):
             tscale[i] = scale[i]
             inv[i] = dt / scale[i]
@@ -602,6 +711,12 @@ def _exp_action(pack: Any, lgain: Any, nm: int, x: Any, dt: float, tc: Any, dc: 
     y[last] = 1.0
     columns = block[:width * stride].reshape((width, stride))
     rows = nxt[r0:r0 + stride]
+    p = pack[_HEAD:_HEAD + nm]
+    hv = pack[_HEAD + nm:_HEAD + 2 * nm]
+    kq, dq = modal[:nm], modal[nm:2 * nm]
+    pq, pdq, hq = modal[2 * nm:3 * nm], modal[3 * nm:4 * nm], modal[4 * nm:5 * nm]
+    phi = modal[5 * nm:6 * nm]
+    vq, vdq, modes = term[3:nd], term[nd + 3:size], rows[3:nd]
     for step in range(substeps):
         # Each term's last coordinate is 0 after the first product (B's last row is zero).
         c1 = 0.0
@@ -615,7 +730,7 @@ def _exp_action(pack: Any, lgain: Any, nm: int, x: Any, dt: float, tc: Any, dc: 
         count = width
         for k in range(1, best_m + 1):
             factor = 1.0 / (substeps * k)
-            if dense and step == 0 and k == 1:
+            if (lifted or dense) and step == 0 and k == 1:
                 # B e_last: the last column (what ``_product`` gives, without the zeros).
                 for i in range(stride):
                     rows[i] = columns[size, i] * factor
@@ -623,6 +738,9 @@ def _exp_action(pack: Any, lgain: Any, nm: int, x: Any, dt: float, tc: Any, dc: 
                     for i in range(nd):
                         nxt[i] = kin[nd + i] * factor
                 nxt[size] = 0.0
+            elif lifted:
+                _modal_product(joint, lift, modal, p, hv, kq, dq, pq, pdq, hq, phi, kin, k == 1,
+                               term, vq, vdq, factor, rows, modes, nxt)
             elif dense:
                 _product(columns, count, kin, r0, nd, term, factor, rows, nxt)
             else:
@@ -769,8 +887,10 @@ def _compiled() -> Any:
         _w_rate, _weight = terms['w_rate'], terms['weight']
         global _frozen_terms, _schur_inverse, _mass_solve, _augmented, _balance, _exp_action
         global _estimate_terms, _scaling, _apply, _operator, _product, _layout, _work_size
-        global _column, _update_into
+        global _column, _update_into, _modal_operator, _modal_product
         _layout = njit(cache=True)(_layout)
+        _modal_operator = njit(cache=True)(_modal_operator)
+        _modal_product = njit(cache=True)(_modal_product)
         _work_size = njit(cache=True)(_work_size)
         _column = njit(cache=True)(_column)
         _schur_inverse = njit(cache=True)(_schur_inverse)
