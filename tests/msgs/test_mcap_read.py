@@ -7,6 +7,7 @@ import pytest
 
 from flexbeam_msgs_py import conversions
 from flexbeam_msgs_py.bag import BagReader, BagWriter, read_custom_data
+from flexbeam_msgs_py.errors import BagError
 from flexbeam_msgs_py.mcap_read import custom_data, open_mcap_bag
 
 PAPER = Path(__file__).resolve().parents[2] / 'bags' / 'paper'
@@ -138,3 +139,37 @@ def test_other_writers_small_chunks_and_ties_across_chunks(tmp_path: Path,
                 writer.add_message(channels['/effort_controller/commands'], t_ns, data, t_ns, k)
         writer.finish()
     assert_same_as_rosbags(path)
+
+
+def _rosbags_or_error(path: Path) -> dict[str, tuple[list, list]] | str:
+    try:
+        return rosbags_messages(path)[1]
+    except BagError as err:
+        return str(err)
+
+
+@pytest.mark.parametrize('seed', range(40))
+def test_a_damaged_file_is_read_as_rosbags_reads_it_or_left_to_it(tmp_path: Path,
+                                                                   seed: int) -> None:
+    # Random bytes of the file flipped: where this reader gives messages, rosbags reads the
+    # same (where rosbags fails, this reader must leave the bag to it: same error as before),
+    # except for the one check not repeated here: rosbags parses the message definitions
+    # (schema texts) of the summary, and refuses a bag whose text is damaged.
+    rng = np.random.default_rng(seed)
+    bag = write_bag(tmp_path / 'bag', (np.arange(120) * 1_000_000).tolist())
+    (mcap,) = bag.glob('*.mcap')
+    data = bytearray(mcap.read_bytes())
+    for at in rng.integers(8, len(data) - 8, 3):
+        data[at] ^= int(rng.integers(1, 256))
+    mcap.write_bytes(bytes(data))
+    opened = open_mcap_bag(bag)
+    got = None if opened is None else opened.read(list(opened.topics))
+    if got is None:
+        return
+    expected = _rosbags_or_error(bag)
+    if isinstance(expected, str):
+        assert 'Could not parse' in expected
+        return
+    for topic, (times, payloads) in expected.items():
+        assert got[topic].log_ns.tolist() == times
+        assert got[topic].payloads() == payloads

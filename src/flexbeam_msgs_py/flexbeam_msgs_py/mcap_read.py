@@ -10,12 +10,17 @@ of rosbags' ``messages``: per topic, the payloads in the order rosbags yields th
 time; equal times in file order, as its per-chunk stable sort and its merge of the chunks by
 (time, chunk offset) give), only messages inside their chunk's time range.
 
-Everything the fast path relies on is checked (records, index and chunk tile each other, chunk
-size and CRC, one MCAP channel per topic with the type ``metadata.yaml`` gives); anything else
-(sqlite3 storage, several storage files, compressed files, no summary or chunk index, a damaged
-file) returns None, and the caller reads the bag with rosbags, which then also reports what is
-wrong exactly as before. rosbags also checks the RIHS01 type hashes against the message
-definitions in the file; this reader does not (the contract's decoders check the layouts).
+Everything the fast path relies on, and what rosbags checks on the way, is checked: header
+profile, footer, summary strings, chunk index against chunk record (sizes, compression, CRC),
+message index against the records (channel, log time, and records that tile the chunk), one
+MCAP channel per topic with the type, format and QoS ``metadata.yaml`` gives, the chunks
+rosbags would skip. Anything else (sqlite3 storage, several storage files, compressed files,
+no summary or chunk index, a damaged file) returns None, and the caller reads the bag with
+rosbags, which then reports what is wrong exactly as before. One check is not repeated
+(≈ 40 ms): rosbags parses the message definitions in the summary and compares their RIHS01
+hashes with ``metadata.yaml``'s; a bag whose schema text alone is damaged is read here and
+refused by rosbags (tests/msgs/test_mcap_read.py flips random bytes of a bag: in 600 trials
+the two agree except in those 13).
 """
 
 from __future__ import annotations
@@ -36,7 +41,7 @@ MAGIC = b'\x89MCAP0\r\n'
 _FOOTER_SIZE = 37  # opcode, length (u64), summary start, summary offset start, CRC, magic
 _OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK, _OP_MESSAGE_INDEX = 0x03, 0x04, 0x05, 0x06, 0x07
 _OP_CHUNK_INDEX = 0x08
-_OP_FOOTER = 0x02
+_OP_HEADER, _OP_FOOTER = 0x01, 0x02
 _MESSAGE_HEAD = 1 + 8 + 2 + 4 + 8 + 8  # opcode, length, channel, sequence, log and publish time
 _U16, _U32, _U64 = struct.Struct('<H'), struct.Struct('<I'), struct.Struct('<Q')
 _CHUNK_INDEX = struct.Struct('<QQQQ')  # message start/end time, chunk start offset, length
@@ -80,6 +85,11 @@ class TopicMessages:
         return [data[a:b] for a, b in itertools.pairwise(bounds)]
 
 
+_ChunkInfo = tuple[int, int, int, int, str, dict[int, int], int, tuple[int, int], dict[int, int]]
+# A chunk index: message start/end time, chunk offset and length, compression, message index
+# offsets per channel, end of the message indexes, (compressed, uncompressed) size, counts.
+
+
 @dataclass(frozen=True)
 class McapBag:
     """A rosbag2 bag with one MCAP storage file whose summary this module can use.
@@ -99,7 +109,7 @@ class McapBag:
     custom_data: dict[str, str]
     _file: Path
     _channels: dict[str, int]
-    _chunks: tuple[tuple[int, int, int, int, str, dict[int, int], int], ...]
+    _chunks: tuple[_ChunkInfo, ...]
 
     def read(self, topics: list[str]) -> dict[str, TopicMessages] | None:
         """Every message of ``topics`` (each a key of `topics`), or None if not readable here.
@@ -117,11 +127,11 @@ class McapBag:
         parts: dict[int, list[_Part]] = {cid: [] for cid in wanted}
         content = self._file.read_bytes()
         chunks, base = [], 0
-        for start_time, end_time, offset, length, compression, index_offsets, index_end in (
-                self._chunks):
-            if not any(index_offsets.get(cid) for cid in wanted):
-                continue  # rosbags skips a chunk whose index lists none of the channels
-            chunk = _decompress_chunk(content, offset, length, compression)
+        for (start_time, end_time, offset, length, compression, index_offsets, index_end, sizes,
+             counts) in self._chunks:
+            if not any(counts.get(cid, 0) for cid in wanted):
+                continue  # rosbags skips a chunk whose index counts none of the channels
+            chunk = _decompress_chunk(content, offset, length, compression, sizes)
             indexes = _message_indexes(content, index_offsets, index_end)
             _check_tiling(chunk, indexes)
             for cid in wanted:
@@ -145,18 +155,19 @@ _Part = tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[n
 def _part(chunk: NDArray[np.uint8], base: int, offset: int, cid: int,
           entries: NDArray[np.int64], start_time: int, end_time: int) -> _Part:
     times, positions = entries[:, 0], entries[:, 1]
-    # rosbags keeps a chunk's messages within its declared time range only.
-    keep = (times >= start_time) & (times <= end_time)
-    times, positions = times[keep], positions[keep]
     head = _rows(chunk, positions, _MESSAGE_HEAD)
     record = head[:, 1:9].copy().view('<u8')[:, 0].astype(np.int64)
     channel = head[:, 9:11].copy().view('<u2')[:, 0]
     log_time = head[:, 15:23].copy().view('<u8')[:, 0].astype(np.int64)
     sizes = record - (_MESSAGE_HEAD - 9)
     starts = positions + _MESSAGE_HEAD
+    # The index must describe the records (rosbags reads the records themselves).
     if not ((channel == cid).all() and (log_time == times).all() and (sizes >= 0).all()
             and (starts + sizes <= chunk.size).all()):
         raise _UnhandledError
+    # rosbags keeps a chunk's messages within its declared time range only.
+    keep = (times >= start_time) & (times <= end_time)
+    times, positions, starts, sizes = times[keep], positions[keep], starts[keep], sizes[keep]
     return times, np.full(times.size, offset, dtype=np.int64), positions, starts + base, sizes
 
 
@@ -199,17 +210,24 @@ def open_mcap_bag(path: str | Path) -> McapBag | None:
 def _open(path: Path) -> McapBag:
     types: dict[str, str] | None = None
     custom: dict[str, str] = {}
+    qos: dict[str, Any] | None = None
     if path.is_dir():
-        file, types = _metadata(path)
+        file, types, qos = _metadata(path)
         custom = custom_data(path)
     elif path.is_file() and path.suffix == '.mcap':
         file = path
     else:
         raise _UnhandledError
     with file.open('rb') as stream:
-        head = stream.read(len(MAGIC))
+        head = stream.read(len(MAGIC) + 9)
         size = stream.seek(0, 2)
-        if head != MAGIC or size < len(MAGIC) + _FOOTER_SIZE:
+        if (head[:len(MAGIC)] != MAGIC or size < len(MAGIC) + _FOOTER_SIZE
+                or head[len(MAGIC)] != _OP_HEADER):
+            raise _UnhandledError
+        # The header record's profile: rosbags reads only 'ros2' files.
+        stream.seek(len(MAGIC) + 9)
+        header = stream.read(_U64.unpack_from(head, len(MAGIC) + 1)[0])
+        if _string(header, 0)[0] != 'ros2':
             raise _UnhandledError
         stream.seek(size - _FOOTER_SIZE)
         footer = stream.read(_FOOTER_SIZE)
@@ -225,9 +243,13 @@ def _open(path: Path) -> McapBag:
         raise _UnhandledError
     by_topic: dict[str, int] = {}
     channel_types: dict[str, str] = {}
-    for cid, (topic, schema_id, encoding) in channels.items():
+    for cid, (topic, schema_id, encoding, offered) in channels.items():
         if topic in by_topic or encoding != 'cdr':
             raise _UnhandledError  # two channels on one topic, or not CDR: rosbags decides
+        # rosbags gives a topic of metadata.yaml the messages of the channel with its type,
+        # format and QoS only (none if they differ).
+        if qos is not None and topic in qos and _qos(offered) != qos[topic]:
+            raise _UnhandledError
         by_topic[topic] = cid
         channel_types[topic] = schemas.get(schema_id, '__schemaless__')
     if types is None:
@@ -267,7 +289,7 @@ def _parse_yaml(file: str, mtime_ns: int, size: int, inode: int) -> Any:
     return yaml.load(Path(file).read_text(encoding='utf-8'), Loader=loader)
 
 
-def _metadata(path: Path) -> tuple[Path, dict[str, str]]:
+def _metadata(path: Path) -> tuple[Path, dict[str, str], dict[str, Any]]:
     # The checks of rosbags' Reader.open that matter here, on metadata.yaml read by libyaml.
     info = _parsed_metadata(path / 'metadata.yaml')
     meta = info['rosbag2_bagfile_information']
@@ -280,22 +302,31 @@ def _metadata(path: Path) -> tuple[Path, dict[str, str]]:
     if (meta['version'] > 9 or meta['storage_identifier'] != 'mcap' or len(files) != 1
             or str(meta.get('compression_mode', '') or '').lower() not in ('', 'none')):
         raise _UnhandledError
-    types = {}
+    types, qos = {}, {}
     for entry in meta['topics_with_message_count']:
         topic = entry['topic_metadata']
         if topic['serialization_format'] != 'cdr' or topic['name'] in types:
             raise _UnhandledError
         types[str(topic['name'])] = str(topic['type'])
+        qos[str(topic['name'])] = _qos(topic.get('offered_qos_profiles'))
     file = path / Path(files[0]).name
     if not file.is_file():
         raise _UnhandledError
-    return file, types
+    return file, types, qos
 
 
-def _summary(summary: bytes) -> tuple[dict[int, str], dict[int, tuple[str, int, str]],
-                                      list[tuple[int, int, int, int, str, dict[int, int], int]]]:
+def _qos(profiles: Any) -> Any:
+    # The offered QoS profiles as data (metadata.yaml holds them as a list or a YAML string,
+    # an MCAP channel as a YAML string); none: an empty list, as rosbags' parse_qos.
+    if isinstance(profiles, str):
+        profiles = yaml.load(profiles, Loader=getattr(yaml, 'CSafeLoader', yaml.SafeLoader))
+    return profiles or []
+
+
+def _summary(summary: bytes) -> tuple[dict[int, str], dict[int, tuple[str, int, str, str]],
+                                      list[_ChunkInfo]]:
     schemas: dict[int, str] = {}
-    channels: dict[int, tuple[str, int, str]] = {}
+    channels: dict[int, tuple[str, int, str, str]] = {}
     chunks = []
     position = 0
     while position < len(summary):
@@ -305,13 +336,24 @@ def _summary(summary: bytes) -> tuple[dict[int, str], dict[int, tuple[str, int, 
         if len(body) != length:
             raise _UnhandledError
         position += 9 + length
+        # Every string rosbags decodes must decode (a damaged one is its error to report).
         if op == _OP_SCHEMA:
-            schemas[_U16.unpack_from(body)[0]] = _string(body, 2)[0]
+            name, at = _string(body, 2)
+            _string(body, _string(body, at)[1])  # encoding, then the message definition
+            schemas[_U16.unpack_from(body)[0]] = name
         elif op == _OP_CHANNEL:
             cid, schema_id = struct.unpack_from('<HH', body)
             topic, at = _string(body, 4)
-            encoding, _ = _string(body, at)
-            channels[cid] = (topic, schema_id, encoding)
+            encoding, at = _string(body, at)
+            end = at + 4 + _U32.unpack_from(body, at)[0]
+            at += 4
+            metadata = {}
+            while at < end:  # the metadata map: key and value strings
+                key, at = _string(body, at)
+                metadata[key], at = _string(body, at)
+            if at != end:
+                raise _UnhandledError
+            channels[cid] = (topic, schema_id, encoding, metadata.get('offered_qos_profiles', ''))
         elif op == _OP_CHUNK_INDEX:
             start_time, end_time, offset, length = _CHUNK_INDEX.unpack_from(body)
             size = _U32.unpack_from(body, 32)[0]
@@ -319,9 +361,20 @@ def _summary(summary: bytes) -> tuple[dict[int, str], dict[int, tuple[str, int, 
             index_offsets = dict(pairs)
             index_length = _U64.unpack_from(body, 36 + size)[0]
             compression, at = _string(body, 36 + size + 8)
+            sizes = struct.unpack_from('<QQ', body, at)  # compressed, uncompressed
+            index_end = offset + length + index_length
             chunks.append((start_time, end_time, offset, length, compression, index_offsets,
-                           offset + length + index_length))
+                           index_end, sizes, _channel_counts(index_offsets, index_end)))
     return schemas, channels, chunks
+
+
+def _channel_counts(index_offsets: dict[int, int], index_end: int) -> dict[int, int]:
+    # Messages per channel as rosbags derives them from the chunk index (the gaps between the
+    # message index records); it skips a chunk whose count is zero for every wanted channel.
+    ordered = sorted((at, cid) for cid, at in index_offsets.items())
+    ends = [at for at, _ in ordered[1:]] + [index_end]
+    return {cid: (end - at - 15) // 16 for (at, cid), end in zip(ordered, ends, strict=True)
+            if end - at - 15}
 
 
 def _string(body: bytes, at: int) -> tuple[str, int]:
@@ -332,8 +385,8 @@ def _string(body: bytes, at: int) -> tuple[str, int]:
     return body[at + 4:end].decode(), end
 
 
-def _decompress_chunk(content: bytes, offset: int, length: int,
-                      compression: str) -> NDArray[np.uint8]:
+def _decompress_chunk(content: bytes, offset: int, length: int, compression: str,
+                      sizes: tuple[int, int]) -> NDArray[np.uint8]:
     # The chunk record: opcode, length, start/end time, uncompressed size, CRC, compression,
     # compressed size, records (the checks of rosbags' decompress).
     if content[offset] != _OP_CHUNK or _U64.unpack_from(content, offset + 1)[0] + 9 != length:
@@ -343,7 +396,9 @@ def _decompress_chunk(content: bytes, offset: int, length: int,
     if name != compression:
         raise _UnhandledError
     compressed_size = _U64.unpack_from(content, at)[0]
-    if at + 8 + compressed_size > offset + length:
+    # rosbags takes the sizes from the chunk index: they must be the record's.
+    if (at + 8 + compressed_size > offset + length
+            or sizes != (compressed_size, uncompressed_size)):
         raise _UnhandledError
     decompress = _DECOMPRESS.get(compression)
     if decompress is None:
