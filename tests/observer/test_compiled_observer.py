@@ -36,11 +36,16 @@ CASES = {
     'N = 16': ('beam.modes:=16',),
     'weight and damping': ('model.beam_weight:=true', 'beam.damping_ratio:=0.01'),
     'injected, weight': ('observer.variant:=injected', 'model.beam_weight:=true'),
-    # Above 12 modes the paper variant's products take the mode columns in lifted form.
+    # Above 12 modes the products take the mode columns in lifted form.
     'N = 16, weight and damping': (
         'beam.modes:=16',
         'model.beam_weight:=true',
         'beam.damping_ratio:=0.01',
+    ),
+    'N = 16, injected, weight': (
+        'beam.modes:=16',
+        'observer.variant:=injected',
+        'model.beam_weight:=true',
     ),
 }
 

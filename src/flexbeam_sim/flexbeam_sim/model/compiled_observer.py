@@ -19,10 +19,11 @@ model terms in compiled scalar code and the same exponential to round-off:
   the hg column when it dominates). Unlike scipy's Padé approximant it needs only
   matrix-vector products: dense up to ``_DENSE_MODES`` modes over the rows of B that are
   not trivial (the 3+N dynamic rows, column by column; the kinematic rows d/dt (θ̂, q̂) =
-  (θ̂̇, q̂̇) are two entries each; the injected variant's L H fills every row), O(N)
-  structured above. The truncation is at the unit round-off (2⁻⁵³), so the step is the same
-  exact solution of the frozen problem, not another integrator (degree ≤ 40, see
-  ``_THETA``).
+  (θ̂̇, q̂̇) are two entries each; the injected variant's L H fills every row), O(N) above
+  (the 2N mode columns of J are M_full⁻¹ of diagonal and rank-one force columns: three
+  lifted columns L S⁻¹ e_i and four projections, ``_modal_product``). The truncation is at
+  the unit round-off (2⁻⁵³), so the step is the same exact solution of the frozen problem,
+  not another integrator (degree ≤ 40, see ``_THETA``).
 * the estimate: accelerations at the new sample (θ_c, θ̇_c of that sample, torque held over
   the interval) and the force-summation root loads EI û''(0), EI û'''(0) and F̂ (A16-A18) as
   ``ArmBeamModel.root_loads`` and ``F``.
@@ -83,13 +84,10 @@ _THETA = np.array([
     1.62, 1.82, 2.01, 2.22, 2.43, 2.64, 2.86, 3.08, 3.31, 3.54, 4.7, 6.0])
 _TOLERANCE = 2.0**-53
 # Up to this many modes the exponential's products use the dense rows of the balanced matrix
-# (vectorised): the paper variant up to _PAPER_DENSE_MODES, the modal product above (six
-# dense joint columns and three lifted ones, O(N): 5.0 against 6.0 µs per update at N = 8,
-# 19 against 21 µs at N = 16, 88 against 137 µs at N = 32); the injected variant up to
-# _DENSE_MODES (24 against 38 µs at N = 16), the O(N) structured product above (as fast at
-# N = 32).
-_PAPER_DENSE_MODES = 12
-_DENSE_MODES = 16
+# (vectorised), above it ``_modal_product`` (six dense joint columns and three lifted ones,
+# O(N)): 5.0 against 6.0 µs per update at N = 8, 19 against 21 µs at N = 16, 88 against
+# 137 µs at N = 32 (paper variant).
+_DENSE_MODES = 12
 
 # Layout of the packed constants vector: the plant kernel's model scalars (its layout, which
 # the shared model terms index), then EI, s, the beam-weight and injected switches, μ (6),
@@ -226,8 +224,8 @@ def _work_size(nm: int) -> int:
     nd = 3 + nm
     width = 2 * nd + 1
     _, stride = _layout(nm, True)
-    return (64 + 3 * nm + 24 + stride * width + 4 * nd + 2 * (stride + width) + 5 * width
-            + 10 * stride + 7 * nm + 8)
+    return 64 + 3 * nm + 6 + stride * width + 4 * nd + width + 2 * (stride + width) + (
+        10 * stride + 9 * nm + 7)
 
 
 def _column(pack: Any, nm: int, work: Any, f1: float, f2: float, f3: float, pr: float,
@@ -428,72 +426,6 @@ def _scaling(pack: Any, lgain: Any, x: Any, tc: Any, scale: Any) -> None:
     _balance(bmat, width, scale)
 
 
-def _operator(pack: Any, work: Any, coef: Any) -> None:
-    # Per-step coefficients of the joint rows of ∂r/∂x̂ for ``_apply`` (the columns of
-    # ``_augmented`` in structured form): coef[0:9] = −C − (m0 α̃ + S1) α̃̇ᵀ − s kd (row-major),
-    # coef[9:12] = −s kp, coef[12:15] = W θ̇_c, coef[15] = g sin φ (weight), coef[16:18] = α̃̇.
-    sign = pack[19]
-    kp, kd = pack[31:34], pack[34:37]
-    m0, s1 = pack[10], pack[11]
-    ald = (work[5], work[6], 0.0)
-    for i in range(3):
-        lever = m0 * work[i] + s1
-        for j in range(3):
-            c_ij = work[7 + 3 * i + j] if 3 * i + j < 8 else 0.0
-            coef[3 * i + j] = -c_ij - lever * ald[j] - (sign * kd[i] if i == j else 0.0)
-        coef[9 + i] = -sign * kp[i]
-        coef[12 + i] = work[15 + i]
-    coef[15] = work[21]
-    coef[16], coef[17] = work[5], work[6]
-
-
-def _apply(pack: Any, lgain: Any, nm: int, x: Any, work: Any, coef: Any, ginj: Any,
-           tscale: Any, inv: Any, v: Any, factor: float, u: Any, fq: Any, out: Any) -> None:
-    # out = factor T⁻¹ B T v without forming B: M_full⁻¹ (∂r/∂x̂ u + r u_l) by one Schur
-    # solve, O(N) per product instead of the dense O(N²). T = tscale (powers of two), u = T v,
-    # inv = h / T; the frozen terms are those left in ``work`` and ``coef``.
-    nd = 3 + nm
-    size = 2 * nd
-    p = pack[_HEAD:_HEAD + nm]
-    k = pack[_HEAD + 2 * nm:_HEAD + 3 * nm]
-    damping = pack[_HEAD + 3 * nm:_HEAD + 4 * nm]
-    for i in range(size + 1):
-        u[i] = tscale[i] * v[i]
-    ul = u[size]
-    ud1, ud2, ud3 = u[nd], u[nd + 1], u[nd + 2]
-    # Views indexed by the loop counter (no wrap-around tests, see ``_product``).
-    uq, udq, rq = u[3:nd], u[nd + 3:size], work[64:64 + nm]
-    pq = 0.0
-    pdq = 0.0
-    for j in range(nm):
-        pq += p[j] * uq[j]
-        pdq += p[j] * udq[j]
-    ald_u = coef[16] * ud1 + coef[17] * ud2
-    axial = coef[15] * pq
-    f1 = (coef[9] * u[0] + axial + coef[0] * ud1 + coef[1] * ud2 + coef[2] * ud3
-          - coef[12] * pdq + work[18] * ul)
-    f2 = (coef[10] * u[1] + axial + coef[3] * ud1 + coef[4] * ud2 + coef[5] * ud3
-          - coef[13] * pdq + work[19] * ul)
-    f3 = (coef[11] * u[2] + axial + coef[6] * ud1 + coef[7] * ud2 + coef[8] * ud3
-          - coef[14] * pdq + work[20] * ul)
-    for j in range(nm):
-        fq[j] = -k[j] * uq[j] - p[j] * ald_u - damping[j] * udq[j] + rq[j] * ul
-    _mass_solve(pack, nm, work, f1, f2, f3, fq, out, nd)
-    ud, xd = u[nd:size], x[nd:size]
-    for i in range(nd):
-        out[i] = ud[i] + xd[i] * ul
-    if pack[21] > 0.5:
-        # Injected variant: −L H u + L (y − H x̂) u_l.
-        for i in range(size):
-            lo = 6 * i
-            out[i] -= (lgain[lo] * u[0] + lgain[lo + 1] * u[1] + lgain[lo + 2] * u[2]
-                       + lgain[lo + 3] * ud1 + lgain[lo + 4] * ud2 + lgain[lo + 5] * ud3
-                       - ginj[i] * ul)
-    for i in range(size):
-        out[i] *= inv[i] * factor
-    out[size] = 0.0
-
-
 def _product(columns: Any, count: int, kin: Any, r0: int, nd: int, v: Any, factor: float,
              rows: Any, out: Any) -> None:
     # out = factor T⁻¹ B T v from ``_augmented``'s block, here ``columns`` (2-D view, one row
@@ -535,15 +467,18 @@ def _product(columns: Any, count: int, kin: Any, r0: int, nd: int, v: Any, facto
 
 
 def _modal_operator(pack: Any, nm: int, dt: float, work: Any, block: Any, scale: Any,
-                    stride: int, joint: Any, lift: Any, modal: Any) -> None:
-    # The paper layout's operator for ``_modal_product``: J's mode columns (q̂, q̂̇) are
-    # M_full⁻¹ [f_θ; f_q] with f_θ = g sin φ (p·q̂) 1 − (W θ̇_c)(p·q̂̇) and f_q = −K q̂ − D q̂̇
-    # (force_jacobian), so J u = [0; f_q/m_q] + L S⁻¹ (f_θ − α̃ p·f_q/m_q − 1 h·f_q/m_q) with
-    # the Schur complement S and the lift L(θ̈) = [θ̈; −((α̃·θ̈) p + (Σθ̈) h)/m_q]
-    # (``_mass_solve``): three columns L S⁻¹ e_i (lift, scaled h/T_i like B's rows) instead
-    # of 2N. joint: B's columns θ̂, θ̂̇ and the last (after E). modal: −K_j T_j/m_q,
-    # −D_j T_j/m_q, p_j T_j (q̂ and q̂̇ columns), h/T of the mode rows, φ, then g sin φ, W θ̇_c,
-    # α̃ (7).
+                    r0: int, stride: int, joint: Any, lift: Any, modal: Any,
+                    coefs: Any) -> None:
+    # The operator of ``_modal_product`` (either layout, block rows r0 …): J's mode columns
+    # (q̂, q̂̇) are M_full⁻¹ [f_θ; f_q] with f_θ = g sin φ (p·q̂) 1 − (W θ̇_c)(p·q̂̇) and
+    # f_q = −K q̂ − D q̂̇ (force_jacobian), so
+    # J u = [0; f_q/m_q] + L S⁻¹ (f_θ − α̃ p·f_q/m_q − 1 h·f_q/m_q) with the Schur complement S
+    # and the lift L(θ̈) = [θ̈; −((α̃·θ̈) p + (Σθ̈) h)/m_q] (``_mass_solve``): three columns
+    # L S⁻¹ e_i (lift, scaled h/T_i like B's rows) instead
+    # of 2N, by block row (zero outside the dynamic rows). joint: B's columns θ̂, θ̂̇ and the
+    # last (after E; the injected variant's L H lives in these columns only). modal (rows):
+    # −K_j T_j/m_q, −D_j T_j/m_q, p_j T_j (q̂ and q̂̇ columns), h/T of the mode rows, φ, the
+    # kinematic entries h T_{q̂̇ j}/T_{q̂ j} (for r0 = 0), p, h; coefs: g sin φ, W θ̇_c, α̃.
     nd = 3 + nm
     size = 2 * nd
     mq = pack[13]
@@ -558,44 +493,46 @@ def _modal_operator(pack: Any, nm: int, dt: float, work: Any, block: Any, scale:
     joint[6] = columns[size]
     inv_mq = 1.0 / mq
     a1, a2, a3 = work[0], work[1], work[2]
+    o = nd - r0
     for c in range(3):
         dd1, dd2, dd3 = _solve3(work[30], work[31], work[32], work[33], work[34], work[35],
                                 work[36], 1.0 if c == 0 else 0.0, 1.0 if c == 1 else 0.0,
                                 1.0 if c == 2 else 0.0)
         ald = a1 * dd1 + a2 * dd2 + a3 * dd3
         sdd = dd1 + dd2 + dd3
-        lift[c, 0] = dd1 * (dt / scale[nd])
-        lift[c, 1] = dd2 * (dt / scale[nd + 1])
-        lift[c, 2] = dd3 * (dt / scale[nd + 2])
-        for j in range(nm):
-            lift[c, 3 + j] = -(ald * p[j] + sdd * hv[j]) * inv_mq * (dt / scale[nd + 3 + j])
-        for i in range(nd, stride):
+        for i in range(stride):
             lift[c, i] = 0.0
+        lift[c, o] = dd1 * (dt / scale[nd])
+        lift[c, o + 1] = dd2 * (dt / scale[nd + 1])
+        lift[c, o + 2] = dd3 * (dt / scale[nd + 2])
+        for j in range(nm):
+            lift[c, o + 3 + j] = (-(ald * p[j] + sdd * hv[j]) * inv_mq
+                                  * (dt / scale[nd + 3 + j]))
     for j in range(nm):
-        modal[j] = -k[j] * scale[3 + j] * inv_mq
-        modal[nm + j] = -damping[j] * scale[nd + 3 + j] * inv_mq
-        modal[2 * nm + j] = p[j] * scale[3 + j]
-        modal[3 * nm + j] = p[j] * scale[nd + 3 + j]
-        modal[4 * nm + j] = dt / scale[nd + 3 + j]
-    tail = 6 * nm
-    modal[tail] = work[21]
-    modal[tail + 1], modal[tail + 2], modal[tail + 3] = work[15], work[16], work[17]
-    modal[tail + 4], modal[tail + 5], modal[tail + 6] = a1, a2, a3
+        modal[0, j] = -k[j] * scale[3 + j] * inv_mq
+        modal[1, j] = -damping[j] * scale[nd + 3 + j] * inv_mq
+        modal[2, j] = p[j] * scale[3 + j]
+        modal[3, j] = p[j] * scale[nd + 3 + j]
+        modal[4, j] = dt / scale[nd + 3 + j]
+        modal[6, j] = dt * (scale[nd + 3 + j] / scale[3 + j])
+        modal[7, j] = p[j]
+        modal[8, j] = hv[j]
+    coefs[0] = work[21]
+    coefs[1], coefs[2], coefs[3] = work[15], work[16], work[17]
+    coefs[4], coefs[5], coefs[6] = a1, a2, a3
 
 
-def _modal_product(joint: Any, lift: Any, modal: Any, p: Any, hv: Any, kq: Any, dq: Any,
-                   pq: Any, pdq: Any, hq: Any, phi: Any, kin: Any, first: bool, v: Any,
-                   vq: Any, vdq: Any, factor: float, rows: Any, modes: Any, out: Any) -> None:
-    # out = factor T⁻¹ B T v in the paper layout by ``_modal_operator``'s form: the six joint
-    # columns (and the last while v's last coordinate is not 0) dense, the 2N mode columns by
-    # four projections and the three lifted columns, the kinematic rows from kin. O(N). The
-    # views (vq, vdq = v's q̂, q̂̇; modes = rows' mode rows; the parts of modal) are made once
-    # by the caller: a view costs a reference count.
-    nm = kq.shape[0]
+def _modal_product(joint: Any, lift: Any, modal: Any, coefs: Any, kin: Any, r0: int,
+                   first: bool, v: Any, factor: float, rows: Any, out: Any) -> None:
+    # out = factor T⁻¹ B T v by ``_modal_operator``'s form: the six joint columns (and the
+    # last while v's last coordinate is not 0) dense over the block rows (rows = out[r0:…]),
+    # the 2N mode columns by four projections and the three lifted columns, the kinematic
+    # rows from kin (r0 > 0) or, for r0 = 0, the q̂ rows' entries h T/T. O(N). Few arguments
+    # (the per-mode vectors are the rows of modal): the compiler inlines the call.
+    nm = modal.shape[1]
     nd = 3 + nm
     size = 2 * nd
     stride = rows.shape[0]
-    tail = 6 * nm
     v0, v1, v2 = v[0] * factor, v[1] * factor, v[2] * factor
     v3, v4, v5 = v[nd] * factor, v[nd + 1] * factor, v[nd + 2] * factor
     pr = 0.0
@@ -603,18 +540,20 @@ def _modal_product(joint: Any, lift: Any, modal: Any, p: Any, hv: Any, kq: Any, 
     sq = 0.0
     sdq = 0.0
     for j in range(nm):
-        f = (kq[j] * vq[j] + dq[j] * vdq[j]) * factor
-        phi[j] = f
-        pr += p[j] * f
-        hr += hv[j] * f
-        sq += pq[j] * vq[j]
-        sdq += pdq[j] * vdq[j]
+        vq = v[3 + j]
+        vdq = v[nd + 3 + j]
+        f = (modal[0, j] * vq + modal[1, j] * vdq) * factor
+        modal[5, j] = f
+        pr += modal[7, j] * f
+        hr += modal[8, j] * f
+        sq += modal[2, j] * vq
+        sdq += modal[3, j] * vdq
     sq *= factor
     sdq *= factor
-    axial = modal[tail] * sq
-    q1 = axial - modal[tail + 1] * sdq - modal[tail + 4] * pr - hr
-    q2 = axial - modal[tail + 2] * sdq - modal[tail + 5] * pr - hr
-    q3 = axial - modal[tail + 3] * sdq - modal[tail + 6] * pr - hr
+    axial = coefs[0] * sq
+    q1 = axial - coefs[1] * sdq - coefs[4] * pr - hr
+    q2 = axial - coefs[2] * sdq - coefs[5] * pr - hr
+    q3 = axial - coefs[3] * sdq - coefs[6] * pr - hr
     for i in range(stride):
         rows[i] = (((joint[0, i] * v0 + joint[1, i] * v1) + (joint[2, i] * v2 + joint[3, i] * v3))
                    + ((joint[4, i] * v4 + joint[5, i] * v5)
@@ -625,21 +564,24 @@ def _modal_product(joint: Any, lift: Any, modal: Any, p: Any, hv: Any, kq: Any, 
         for i in range(stride):
             rows[i] += joint[6, i] * last
     for j in range(nm):
-        modes[j] += hq[j] * phi[j]
-    for i in range(nd):
-        out[i] = kin[i] * (v[nd + i] * factor) + kin[nd + i] * last
+        out[nd + 3 + j] += modal[4, j] * modal[5, j]
+    if r0 > 0:
+        for i in range(nd):
+            out[i] = kin[i] * (v[nd + i] * factor) + kin[nd + i] * last
+    else:
+        for j in range(nm):
+            out[3 + j] += modal[6, j] * (v[nd + 3 + j] * factor)
     out[size] = 0.0
 
 
-def _exp_action(pack: Any, lgain: Any, nm: int, x: Any, dt: float, tc: Any, dc: Any,
-                work: Any, block: Any, kin: Any, norm: float, col: float, scale: Any, y: Any,
-                scratch: Any) -> None:
+def _exp_action(pack: Any, nm: int, dt: float, work: Any, block: Any, kin: Any, norm: float,
+                col: float, scale: Any, y: Any, scratch: Any) -> None:
     # y = exp(B) e_last by s sub-intervals of the Taylor series of degree ≤ m (Al-Mohy &
     # Higham [2], Algorithm 3.2 without shift) on the balanced T⁻¹ B T (T = D E, powers of
     # two: exact), exp(B) e_last = T exp(T⁻¹ B T) e_last / e. ``_augmented``'s T⁻¹ B T (E = 1)
     # and its column norms (norm over the columns of J, col the last one's) give the norm; the
-    # products are dense (``_product``) up to _DENSE_MODES modes and
-    # structured (``_apply``, O(N)) above.
+    # products are dense (``_product``) up to _DENSE_MODES modes, O(N) (``_modal_product``)
+    # above.
     degrees = pack[pack.shape[0] - 64:pack.shape[0] - 32]
     theta = pack[pack.shape[0] - 32:]
     nd = 3 + nm
@@ -651,15 +593,10 @@ def _exp_action(pack: Any, lgain: Any, nm: int, x: Any, dt: float, tc: Any, dc: 
     vector = stride + width
     term, nxt = scratch[:vector], scratch[vector:2 * vector]
     lo = 2 * vector
-    tscale, u, ginj, inv = (scratch[lo:lo + width], scratch[lo + width:lo + 2 * width],
-                            scratch[lo + 2 * width:lo + 3 * width],
-                            scratch[lo + 3 * width:lo + 4 * width])
-    fq = scratch[lo + 4 * width:lo + 4 * width + nm]
-    coef = scratch[lo + 4 * width + nm:lo + 4 * width + nm + 18]
-    lo += 4 * width + nm + 18
     joint = scratch[lo:lo + 7 * stride].reshape((7, stride))
     lift = scratch[lo + 7 * stride:lo + 10 * stride].reshape((3, stride))
-    modal = scratch[lo + 10 * stride:lo + 10 * stride + 6 * nm + 7]
+    modal = scratch[lo + 10 * stride:lo + 10 * stride + 9 * nm].reshape((9, nm))
+    coefs = scratch[lo + 10 * stride + 9 * nm:lo + 10 * stride + 9 * nm + 7]
     # The column h g of a large right-hand side (a diverging printed-sign observer) would set
     # the norm alone: shrink it by a power of two e to the size of the rest (E = diag(1, …,
     # 1, e)).
@@ -677,25 +614,10 @@ def _exp_action(pack: Any, lgain: Any, nm: int, x: Any, dt: float, tc: Any, dc: 
         for i in range(width):
             y[i] = math.nan
         return
-    lifted = r0 > 0 and nm > _PAPER_DENSE_MODES
-    dense = not lifted and nm <= (_PAPER_DENSE_MODES if r0 > 0 else _DENSE_MODES)
+    lifted = nm > _DENSE_MODES
     if lifted:
-        _modal_operator(pack, nm, dt, work, block, scale, stride, joint, lift, modal)
-    elif not dense:
-        for i in range(last):
-            tscale[i] = scale[i]
-            inv[i] = dt / scale[i]
-        tscale[last] = e
-        _operator(pack, work, coef)
-        if pack[21] > 0.5:
-            # L (y − H x̂), y = (θ_c, θ̇_c): the injected variant's affine part.
-            for i in range(size):
-                lo = 6 * i
-                acc = 0.0
-                for j in range(3):
-                    acc += (lgain[lo + j] * (tc[j] - x[j])
-                            + lgain[lo + 3 + j] * (dc[j] - x[nd + j]))
-                ginj[i] = acc
+        _modal_operator(pack, nm, dt, work, block, scale, r0, stride, joint, lift, modal,
+                        coefs)
     # Fewest matrix-vector products m·s with ‖T⁻¹BT‖₁/s ≤ θ_m (in floating point: for small
     # m, s overflows an integer).
     best_m, best_s = 0, 1.0
@@ -711,12 +633,6 @@ def _exp_action(pack: Any, lgain: Any, nm: int, x: Any, dt: float, tc: Any, dc: 
     y[last] = 1.0
     columns = block[:width * stride].reshape((width, stride))
     rows = nxt[r0:r0 + stride]
-    p = pack[_HEAD:_HEAD + nm]
-    hv = pack[_HEAD + nm:_HEAD + 2 * nm]
-    kq, dq = modal[:nm], modal[nm:2 * nm]
-    pq, pdq, hq = modal[2 * nm:3 * nm], modal[3 * nm:4 * nm], modal[4 * nm:5 * nm]
-    phi = modal[5 * nm:6 * nm]
-    vq, vdq, modes = term[3:nd], term[nd + 3:size], rows[3:nd]
     for step in range(substeps):
         # Each term's last coordinate is 0 after the first product (B's last row is zero).
         c1 = 0.0
@@ -730,7 +646,7 @@ def _exp_action(pack: Any, lgain: Any, nm: int, x: Any, dt: float, tc: Any, dc: 
         count = width
         for k in range(1, best_m + 1):
             factor = 1.0 / (substeps * k)
-            if (lifted or dense) and step == 0 and k == 1:
+            if step == 0 and k == 1:
                 # B e_last: the last column (what ``_product`` gives, without the zeros).
                 for i in range(stride):
                     rows[i] = columns[size, i] * factor
@@ -739,13 +655,10 @@ def _exp_action(pack: Any, lgain: Any, nm: int, x: Any, dt: float, tc: Any, dc: 
                         nxt[i] = kin[nd + i] * factor
                 nxt[size] = 0.0
             elif lifted:
-                _modal_product(joint, lift, modal, p, hv, kq, dq, pq, pdq, hq, phi, kin, k == 1,
-                               term, vq, vdq, factor, rows, modes, nxt)
-            elif dense:
-                _product(columns, count, kin, r0, nd, term, factor, rows, nxt)
+                _modal_product(joint, lift, modal, coefs, kin, r0, k == 1, term, factor, rows,
+                               nxt)
             else:
-                _apply(pack, lgain, nm, x, work, coef, ginj, tscale, inv, term, factor, u, fq,
-                       nxt)
+                _product(columns, count, kin, r0, nd, term, factor, rows, nxt)
             count = size
             # max over two interleaved halves: two short dependency chains, the same maximum.
             c2 = 0.0
@@ -833,8 +746,7 @@ def _update_into(pack: Any, lgain: Any, scale: Any, sample: Any, x: Any, out: An
     if dt > 0.0:
         norm, col = _augmented(pack, lgain, nm, x, dt, mid[:3], mid[3:], sample[7:10], scale,
                                frozen, fq, block, kin, rinv)
-        _exp_action(pack, lgain, nm, x, dt, mid[:3], mid[3:], frozen, block, kin, norm, col,
-                    scale, y, scratch)
+        _exp_action(pack, nm, dt, frozen, block, kin, norm, col, scale, y, scratch)
         for i in range(size):
             out[i] = x[i] + y[i]
     else:
@@ -886,7 +798,7 @@ def _compiled() -> Any:
                                            terms['trig'])
         _w_rate, _weight = terms['w_rate'], terms['weight']
         global _frozen_terms, _schur_inverse, _mass_solve, _augmented, _balance, _exp_action
-        global _estimate_terms, _scaling, _apply, _operator, _product, _layout, _work_size
+        global _estimate_terms, _scaling, _product, _layout, _work_size
         global _column, _update_into, _modal_operator, _modal_product
         _layout = njit(cache=True)(_layout)
         _modal_operator = njit(cache=True)(_modal_operator)
@@ -898,8 +810,6 @@ def _compiled() -> Any:
         _mass_solve = njit(cache=True)(_mass_solve)
         _augmented = njit(cache=True)(_augmented)
         _balance = njit(cache=True)(_balance)
-        _operator = njit(cache=True)(_operator)
-        _apply = njit(cache=True)(_apply)
         _product = njit(cache=True)(_product)
         _exp_action = njit(cache=True)(_exp_action)
         _estimate_terms = njit(cache=True)(_estimate_terms)
