@@ -297,3 +297,19 @@ def test_describe_names_symbol_unit_and_rule() -> None:
     assert '[N m²]' in text
     assert '> 0' in text
     assert 'one of paper, physical' in SCHEMA['model.preset'].describe()
+
+
+@pytest.mark.parametrize('name', ['paper.yaml', 'realistic.yaml'])
+def test_params_text_same_document_with_either_yaml_loader(name, monkeypatch):
+    # parse_params_text uses libyaml's loader where available: the same values as PyYAML's
+    # pure-Python SafeLoader (the only difference is a syntax error's wording).
+    from flexbeam_msgs_py import parameters
+
+    text = (ROOT / 'config' / name).read_text()
+    fast = parse_params_text(text)
+    monkeypatch.setattr(parameters, '_SAFE_LOADER', yaml.SafeLoader)
+    slow = parse_params_text(text)
+    assert fast == slow
+    assert {k: type(v) for k, v in fast.items()} == {k: type(v) for k, v in slow.items()}
+    with pytest.raises(ParameterError, match='not valid YAML'):
+        parse_params_text('/**:\n  ros__parameters: {beam: [}\n')

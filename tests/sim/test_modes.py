@@ -79,3 +79,18 @@ def test_invalid_mode_request():
         CantileverModes.first(0)
     with pytest.raises(ValueError, match='derivative'):
         CantileverModes.first(2).shape(0.5, 5)
+
+
+def test_gauss_legendre_nodes_shared_read_only_and_numpys():
+    # The nodes are computed once per node count (model construction) and cannot be altered
+    # through one model's arrays; they are numpy's leggauss mapped to [0, 1], bit for bit.
+    x, w = CantileverModes.first(8).gauss_legendre()
+    again = CantileverModes.first(8).gauss_legendre()
+    assert again[0] is x
+    assert again[1] is w
+    assert not x.flags.writeable
+    assert not w.flags.writeable
+    nodes, weights = np.polynomial.legendre.leggauss(x.size)
+    np.testing.assert_array_equal(x, 0.5 * (nodes + 1.0))
+    np.testing.assert_array_equal(w, 0.5 * weights)
+    assert CantileverModes.first(32).gauss_legendre()[0].size == 16 * 32

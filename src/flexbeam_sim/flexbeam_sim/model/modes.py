@@ -8,6 +8,7 @@ Their eigenvalues β_j solve 1 + cos β cosh β = 0.
 from __future__ import annotations
 
 from dataclasses import dataclass
+import functools
 
 import numpy as np
 from numpy.typing import NDArray
@@ -19,6 +20,17 @@ FloatArray = NDArray[np.float64]
 # wavenumber ≤ 2β_N ≈ 2πN, so a fixed number of nodes per mode keeps them exact to round-off.
 _GAUSS_NODES_PER_MODE = 16
 _GAUSS_NODES_MIN = 96
+
+
+@functools.cache
+def _unit_gauss_legendre(n_nodes: int) -> tuple[FloatArray, FloatArray]:
+    # numpy's leggauss costs ≈ 3 ms at 96 nodes (most of a model's construction) and its
+    # result depends on the node count only: computed once per count, shared read-only.
+    nodes, weights = np.polynomial.legendre.leggauss(n_nodes)
+    unit = 0.5 * (nodes + 1.0), 0.5 * weights
+    for array in unit:
+        array.flags.writeable = False
+    return unit
 
 
 def _frequency_equation(beta: float) -> float:
@@ -150,11 +162,10 @@ class CantileverModes:
         Returns
         -------
         tuple of numpy.ndarray
-            Nodes x_k and weights w_k, each shape (K,).
+            Nodes x_k and weights w_k, each shape (K,), read-only (shared by every
+            `CantileverModes` with the same node count).
         """
-        n_nodes = max(_GAUSS_NODES_MIN, _GAUSS_NODES_PER_MODE * self.n)
-        nodes, weights = np.polynomial.legendre.leggauss(n_nodes)
-        return 0.5 * (nodes + 1.0), 0.5 * weights
+        return _unit_gauss_legendre(max(_GAUSS_NODES_MIN, _GAUSS_NODES_PER_MODE * self.n))
 
     def integral(self) -> FloatArray:
         """Return ∫0^1 φ_j dx = 2σ_j/β_j (closed form), shape (N,)."""
