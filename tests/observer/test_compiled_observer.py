@@ -95,7 +95,8 @@ def test_compiled_update_equals_the_numpy_path_over_1000_updates(samples, overri
     a, b = np.array(runs[0]), np.array(runs[1])
     # Each quantity relative to its largest value over the run (the loads cross zero).
     worst = (np.abs(a - b).max(axis=0) / np.abs(b).max(axis=0)).max()
-    # Measured: ≤ 8e-16 on the final state; every output ≤ 4.6e-12 (N = 8), 9.6e-11 (N = 16).
+    # Measured: ≤ 8e-16 on the final state; every output ≤ 4.6e-12 (N = 8), 9.6e-11 (N = 16;
+    # 2.0e-12 with weight and damping, 2.8e-12 injected with weight).
     assert _relative(fast.state, reference.state) <= 1e-9
     assert worst <= 1e-9
 
@@ -145,7 +146,7 @@ def test_one_step_equals_scipy_expm(modes: int, variant: str, rng: np.random.Gen
             augmented[:-1, -1] = h * g0
             step = expm(augmented)[:-1, -1]
             worst = max(worst, _relative(fast.state - x, step))
-    # Measured: 3.7e-15 (N = 4) to 7.4e-13 (N = 32) (the session-2 kernel: 2.7e-15 to
+    # Measured: 2.0e-15 (N = 4) to 7.0e-13 (N = 32) (the session-2 kernel: 2.7e-15 to
     # 7.3e-13): the exponential's conditioning on the round-off differences of J (Schur vs
     # dense solve) and the Taylor sums.
     assert worst <= 1e-12
