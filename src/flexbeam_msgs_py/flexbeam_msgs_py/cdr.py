@@ -17,7 +17,10 @@ layout (same names, frame and array sizes: the same length and the same bytes ou
 stamps and values), so the values are columns of one ``(messages, bytes)`` array, read with
 numpy views instead of one message object each. They return None when the messages do not
 share one layout (or are not little-endian plain CDR); the caller then decodes them one by one
-with the generic deserialiser, which also names what is wrong with a bad message.
+with the generic deserialiser, which also names what is wrong with a bad message. The messages
+are a sequence of bytes, or already the rows of one (messages, bytes) uint8 array
+(:data:`Messages`; ``flexbeam_msgs_py.mcap_read.TopicMessages.rows``), which skips making one
+bytes object per message and joining them again.
 """
 
 from __future__ import annotations
@@ -37,6 +40,8 @@ _F64X3 = struct.Struct('<3d')
 _F64X6 = struct.Struct('<6d')
 #: A PointField of a PointCloud2: (name, offset [bytes], datatype constant, count).
 PointFieldSpec = tuple[str, int, int, int]
+#: Many CDR messages of one topic: one bytes object each, or the rows of a 2-D uint8 array.
+Messages = Sequence[bytes | memoryview] | npt.NDArray[np.uint8]
 
 
 class _Writer:
@@ -462,28 +467,57 @@ class JointStateColumns(NamedTuple):
     effort: npt.NDArray[np.float64]
 
 
-def uniform_rows(messages: Sequence[bytes | memoryview],
+def first_message(messages: Messages) -> bytes | memoryview:
+    """Return the first of ``messages`` (at least one) as bytes (a row of an array copied)."""
+    first: bytes | memoryview = (messages[0].tobytes() if isinstance(messages, np.ndarray)
+                                 else messages[0])
+    return first
+
+
+def message_list(messages: Messages) -> list[bytes | memoryview]:
+    """Return ``messages`` as a list of bytes objects (an array's rows copied)."""
+    if isinstance(messages, np.ndarray):
+        data = messages.tobytes()
+        size = messages.shape[1] if messages.ndim == 2 else 0
+        return [data[k:k + size] for k in range(0, size * len(messages), size)]
+    return list(messages)
+
+
+def uniform_rows(messages: Messages,
                  variable: Sequence[tuple[int, int]]) -> npt.NDArray[np.uint8] | None:
     """
     Return the messages as rows of one uint8 array if they share one layout, else None.
 
     Parameters
     ----------
-    messages : sequence of bytes
-        CDR messages, at least one.
+    messages : sequence of bytes, or numpy.ndarray of uint8, shape (K, L)
+        CDR messages, at least one; an array is taken as the rows (row k is message k).
     variable : sequence of (offset, size)
         Byte ranges that may differ between messages (stamps, values); every other byte
         must equal the first message's, and every message must have its length.
+
+    Raises
+    ------
+    ValueError
+        ``messages`` is an array that is not 2-D uint8.
     """
-    size = len(messages[0])
-    if any(len(m) != size for m in messages):
-        return None
-    rows = np.frombuffer(b''.join(messages), dtype=np.uint8).reshape(len(messages), size)
-    fixed = np.ones(size, dtype=bool)
-    for offset, length in variable:
-        fixed[offset:offset + length] = False
-    if not (rows[:, fixed] == rows[0, fixed]).all():
-        return None
+    if isinstance(messages, np.ndarray):
+        if messages.ndim != 2 or messages.dtype != np.uint8:
+            msg = f'message rows must be a 2-D uint8 array, got {messages.ndim}-D {messages.dtype}'
+            raise ValueError(msg)
+        rows = np.ascontiguousarray(messages)
+        size = rows.shape[1]
+    else:
+        size = len(messages[0])
+        if any(len(m) != size for m in messages):
+            return None
+        rows = np.frombuffer(b''.join(messages), dtype=np.uint8).reshape(len(messages), size)
+    # The fixed bytes range by range: slices instead of a boolean mask (no gathered copy).
+    start = 0
+    for offset, length in [*sorted(variable), (size, 0)]:
+        if offset > start and not (rows[:, start:offset] == rows[0, start:offset]).all():
+            return None
+        start = max(start, offset + length)
     return rows
 
 
@@ -502,14 +536,14 @@ def stamps_ns(rows: npt.NDArray[np.uint8]) -> npt.NDArray[np.int64]:
     return stamps
 
 
-def joint_state_columns(messages: Sequence[bytes | memoryview]) -> JointStateColumns | None:
+def joint_state_columns(messages: Messages) -> JointStateColumns | None:
     """
     Read many ``sensor_msgs/msg/JointState`` of one layout at once (module docstring).
 
     Parameters
     ----------
-    messages : sequence of bytes
-        CDR messages of one topic, at least one.
+    messages : sequence of bytes, or numpy.ndarray of uint8, shape (K, L)
+        CDR messages of one topic, at least one (an array: the rows, :func:`uniform_rows`).
 
     Returns
     -------
@@ -517,7 +551,7 @@ def joint_state_columns(messages: Sequence[bytes | memoryview]) -> JointStateCol
         Stamps [ns], frame, names and the (messages, joints) arrays θ [rad], θ̇ [rad/s],
         τ [N m]; None when the messages do not share one layout.
     """
-    layout = _joint_state_offsets(messages[0])
+    layout = _joint_state_offsets(first_message(messages))
     if layout is None:
         return None
     frame_id, names, arrays = layout
@@ -528,16 +562,14 @@ def joint_state_columns(messages: Sequence[bytes | memoryview]) -> JointStateCol
     return JointStateColumns(stamps_ns(rows), frame_id, names, position, velocity, effort)
 
 
-def float64_multi_array_columns(
-    messages: Sequence[bytes | memoryview],
-) -> npt.NDArray[np.float64] | None:
+def float64_multi_array_columns(messages: Messages) -> npt.NDArray[np.float64] | None:
     """
     Read the data of many ``std_msgs/msg/Float64MultiArray`` of one layout (e.g. τ [N m]).
 
     Parameters
     ----------
-    messages : sequence of bytes
-        CDR messages of one topic, at least one.
+    messages : sequence of bytes, or numpy.ndarray of uint8, shape (K, L)
+        CDR messages of one topic, at least one (an array: the rows, :func:`uniform_rows`).
 
     Returns
     -------
@@ -545,7 +577,7 @@ def float64_multi_array_columns(
         Shape (messages, values); None unless every message has an empty layout (no dims,
         data_offset 0) and the same number of values.
     """
-    first = messages[0]
+    first = first_message(messages)
     if len(first) < 16 or bytes(first[:12]) != _HEADER + bytes(8):
         return None
     count = _U32.unpack_from(first, 12)[0]
@@ -568,10 +600,9 @@ class StampedColumns(NamedTuple):
     values: npt.NDArray[np.float64]
 
 
-def _stamped_values_columns(messages: Sequence[bytes | memoryview],
-                            count: int) -> StampedColumns | None:
+def _stamped_values_columns(messages: Messages, count: int) -> StampedColumns | None:
     # Header, then ``count`` float64 aligned to 8 (PointStamped: 3, WrenchStamped: 6).
-    first = messages[0]
+    first = first_message(messages)
     if bytes(first[:4]) != _HEADER:
         return None
     reader = _Reader(first)
@@ -589,12 +620,12 @@ def _stamped_values_columns(messages: Sequence[bytes | memoryview],
     return StampedColumns(stamps_ns(rows), frame_id, _column(rows, offset, '<f8', count))
 
 
-def point_stamped_columns(messages: Sequence[bytes | memoryview]) -> StampedColumns | None:
+def point_stamped_columns(messages: Messages) -> StampedColumns | None:
     """Many ``geometry_msgs/msg/PointStamped`` of one frame: (x, y, z) [m] per row, or None."""
     return _stamped_values_columns(messages, 3)
 
 
-def wrench_stamped_columns(messages: Sequence[bytes | memoryview]) -> StampedColumns | None:
+def wrench_stamped_columns(messages: Messages) -> StampedColumns | None:
     """Many ``geometry_msgs/msg/WrenchStamped``: force [N], torque [N m] per row, or None."""
     return _stamped_values_columns(messages, 6)
 

@@ -602,11 +602,11 @@ def _returns(value: T) -> Decode[T]:
     return lambda: value
 
 
-def _each(messages: Sequence[bytes | memoryview], type_name: str,
+def _each(messages: cdr.Messages, type_name: str,
           reader: Callable[[Any], T]) -> list[Decode[T]]:
     # One message at a time through the generic deserialiser (any layout, named errors).
     return [functools.partial(lambda data: reader(deserialize(data, type_name)), data)
-            for data in messages]
+            for data in cdr.message_list(messages)]
 
 
 def _seconds(stamp_ns: npt.NDArray[np.int64]) -> list[float]:
@@ -616,7 +616,7 @@ def _seconds(stamp_ns: npt.NDArray[np.int64]) -> list[float]:
 
 
 def joint_state_decoders(
-    messages: Sequence[bytes | memoryview],
+    messages: cdr.Messages,
     joints: tuple[str, ...] | list[str],
     type_name: str = 'sensor_msgs/msg/JointState',
 ) -> list[Decode[JointSample]]:
@@ -632,7 +632,7 @@ def joint_state_decoders(
     list of callable
         One per message: returns its JointSample or raises MessageError.
     """
-    columns = cdr.joint_state_columns(messages) if messages else None
+    columns = cdr.joint_state_columns(messages) if len(messages) else None
     if columns is None:
         return _each(messages, type_name, lambda msg: joint_state_arrays(msg, joints))
     names, n = columns.names, len(columns.names)
@@ -664,12 +664,12 @@ def joint_state_decoders(
     return [_returns(fast(k)) if finite[k] else rule(k) for k in range(len(messages))]
 
 
-def effort_command_decoders(messages: Sequence[bytes | memoryview],
+def effort_command_decoders(messages: cdr.Messages,
                             n_joints: int) -> list[Decode[FloatArray | None]]:
     """:func:`effort_command_array` of each CDR message, read in bulk where the layout allows."""
     generic = _each(messages, 'std_msgs/msg/Float64MultiArray',
                     lambda msg: effort_command_array(msg, n_joints))
-    data = cdr.float64_multi_array_columns(messages) if messages else None
+    data = cdr.float64_multi_array_columns(messages) if len(messages) else None
     if data is None or data.shape[1] != n_joints:
         return generic
     # Finite rows are commands; NaN rows (no command, or a broken one) take the rules.
@@ -677,9 +677,9 @@ def effort_command_decoders(messages: Sequence[bytes | memoryview],
     return [_returns(data[k]) if finite[k] else generic[k] for k in range(len(messages))]
 
 
-def tip_decoders(messages: Sequence[bytes | memoryview]) -> list[Decode[TipSample]]:
+def tip_decoders(messages: cdr.Messages) -> list[Decode[TipSample]]:
     """:func:`tip_values` of each CDR PointStamped, read in bulk where the layout allows."""
-    columns = cdr.point_stamped_columns(messages) if messages else None
+    columns = cdr.point_stamped_columns(messages) if len(messages) else None
     if columns is None:
         return _each(messages, 'geometry_msgs/msg/PointStamped', tip_values)
     t = _seconds(columns.stamp_ns)
@@ -692,9 +692,9 @@ def _tip_sample(t: float, x: float, y: float) -> TipSample:
     return TipSample(t=t, length=float(length), deflection=float(deflection))
 
 
-def root_wrench_decoders(messages: Sequence[bytes | memoryview]) -> list[Decode[RootWrench]]:
+def root_wrench_decoders(messages: cdr.Messages) -> list[Decode[RootWrench]]:
     """:func:`root_wrench_values` of each CDR WrenchStamped, in bulk where the layout allows."""
-    columns = cdr.wrench_stamped_columns(messages) if messages else None
+    columns = cdr.wrench_stamped_columns(messages) if len(messages) else None
     if columns is None:
         return _each(messages, 'geometry_msgs/msg/WrenchStamped', root_wrench_values)
     t = _seconds(columns.stamp_ns)
@@ -709,37 +709,79 @@ def _root_wrench(t: float, moment: float, shear: float) -> RootWrench:
     return RootWrench(t=t, moment=float(moment_), shear=float(shear_))
 
 
-def beam_cloud_decoders(messages: Sequence[bytes | memoryview]) -> list[Decode[BeamField]]:
-    """:func:`beam_cloud_arrays` of each CDR PointCloud2, read in bulk where the layout allows.
+@dataclass(frozen=True)
+class BeamColumns:
+    """Beam PointCloud2 messages of one layout as columns (:func:`beam_cloud_columns`).
+
+    Parameters
+    ----------
+    t : ndarray, shape (K,)
+        Header stamps [s].
+    r, u, u_dot : ndarray, shape (K, n)
+        Sample points r_k [m], deflection u(t, r_k) [m], rate ∂u/∂t(t, r_k) [m/s] per message.
+    finite : ndarray of bool, shape (K,)
+        Rows whose r, u and ∂u/∂t are all finite: exactly what :func:`beam_cloud_arrays`
+        returns for that message; the other rows break its rules (NaN).
+    """
+
+    t: FloatArray
+    r: FloatArray
+    u: FloatArray
+    u_dot: FloatArray
+    finite: npt.NDArray[np.bool_]
+
+
+def beam_cloud_columns(messages: cdr.Messages) -> BeamColumns | None:
+    """Read many beam PointCloud2 CDR messages of one layout at once.
 
     The first message is deserialised and read by the rules of :func:`beam_cloud_arrays`;
     the others must share its layout (same fields, width and frame: only the stamp and the
     point data differ), and then r, u, ∂u/∂t are strided views of one array.
+
+    Returns
+    -------
+    BeamColumns or None
+        None when there is no message, the first one breaks the rules or the others do not
+        share its layout (decode them one by one: :func:`beam_cloud_decoders`).
     """
-    type_name = 'sensor_msgs/msg/PointCloud2'
-    generic = _each(messages, type_name, beam_cloud_arrays)
-    if not messages:
-        return generic
+    if not len(messages):
+        return None
+    head = cdr.first_message(messages)
     try:
-        first = deserialize(messages[0], type_name)
+        first = deserialize(head, 'sensor_msgs/msg/PointCloud2')
         beam_cloud_arrays(first)
     except MessageError:
-        return generic
-    size = np.asarray(first.data, dtype=np.uint8).size
-    start = len(messages[0]) - 1 - size  # the point data, then the bool is_dense
+        return None
+    points_0 = np.asarray(first.data, dtype=np.uint8)
+    size = points_0.size
+    start = len(head) - 1 - size  # the point data, then the bool is_dense
     rows = cdr.uniform_rows(messages, [(4, 8), (start, size)])
-    if rows is None or bytes(messages[0][start:start + size]) != bytes(
-            np.asarray(first.data, dtype=np.uint8)):
-        return generic
-    t = _seconds(cdr.stamps_ns(rows))
+    if rows is None or bytes(head[start:start + size]) != points_0.tobytes():
+        return None
     n, step = int(first.width) * int(first.height), int(first.point_step)
     offsets = {field.name: int(field.offset) for field in first.fields}
     points = np.ascontiguousarray(rows[:, start:start + size])
-    values = [np.ndarray((len(messages), n), dtype='<f8', buffer=points, offset=offsets[name],
-                         strides=(size, step)).astype(np.float64)
-              for name in ('r', 'u', 'u_dot')]
-    finite: list[bool] = np.all([np.isfinite(v).all(axis=1) for v in values], axis=0).tolist()
-    return [_returns(BeamField(t[k], values[0][k], values[1][k], values[2][k]))
+    r, u, u_dot = (np.ndarray((rows.shape[0], n), dtype='<f8', buffer=points,
+                              offset=offsets[name], strides=(size, step)).astype(np.float64)
+                   for name in ('r', 'u', 'u_dot'))
+    finite = np.ones(rows.shape[0], dtype=bool)
+    for values in (r, u, u_dot):
+        finite &= np.isfinite(values).all(axis=1)
+    return BeamColumns(cdr.stamps_ns(rows) / _NS_PER_S, r, u, u_dot, finite)
+
+
+def beam_cloud_decoders(messages: cdr.Messages) -> list[Decode[BeamField]]:
+    """:func:`beam_cloud_arrays` of each CDR PointCloud2, read in bulk where the layout allows.
+
+    The messages are read as :func:`beam_cloud_columns`; a row that is not finite, or every
+    message when they do not share one layout, goes through the message-by-message rules.
+    """
+    generic = _each(messages, 'sensor_msgs/msg/PointCloud2', beam_cloud_arrays)
+    columns = beam_cloud_columns(messages)
+    if columns is None:
+        return generic
+    t, finite = columns.t.tolist(), columns.finite.tolist()
+    return [_returns(BeamField(t[k], columns.r[k], columns.u[k], columns.u_dot[k]))
             if finite[k] else generic[k] for k in range(len(messages))]
 
 

@@ -176,7 +176,11 @@ def read_bag(
         read = fast.read(list(wanted))
     if fast is not None and read is not None:
         for bag_name, messages in read.items():
-            acc.add_topic(wanted[bag_name], messages.log_ns.tolist(), messages.payloads())
+            # One (messages, bytes) array when the topic has one message size (a recorded
+            # topic does): no bytes object per message.
+            rows = messages.rows()
+            acc.add_topic(wanted[bag_name], messages.log_ns,
+                          messages.payloads() if rows is None else rows)
         custom = fast.custom_data
     else:
         with BagReader(path) as reader:
@@ -280,11 +284,15 @@ class _Accumulator:
         self.guard = guard
         self.restarts: list[int] = []
         self.bad_messages: collections.Counter[str] = collections.Counter()
-        self._raw: dict[str, list[bytes]] = collections.defaultdict(list)
-        self._command_ns: list[int] = []
+        self._raw: dict[str, cdr.Messages] = collections.defaultdict(list)
+        self._command_ns: list[int] | NDArray[np.int64] = []
 
-    def add_topic(self, topic: str, t_ns: list[int], payloads: list[bytes]) -> None:
-        """Keep a contract topic's messages (log times [ns], CDR; type checked by read_bag)."""
+    def add_topic(self, topic: str, t_ns: list[int] | NDArray[np.int64],
+                  payloads: cdr.Messages) -> None:
+        """Keep a contract topic's messages (log times [ns], CDR; type checked by read_bag).
+
+        ``payloads`` is one bytes object per message, or the (messages, bytes) uint8 rows.
+        """
         self._raw[topic] = payloads
         if topic == COMMAND:
             # The command has no header: its log time is its time.
@@ -307,7 +315,7 @@ class _Accumulator:
         raw = self._raw[MEASUREMENT]
         rows = _JointRows.read(raw, self.joints)
         special = rows.special.tolist()
-        decoders = conversions.joint_state_decoders([raw[k] for k in special], self.joints)
+        decoders = conversions.joint_state_decoders(_picked(raw, special), self.joints)
         usable = np.zeros(rows.count, dtype=bool)
         restart = np.zeros(rows.count, dtype=bool)
         start = 0
@@ -340,7 +348,7 @@ class _Accumulator:
 
     def _command(self) -> TimeSeries | None:
         raw = self._raw[COMMAND]
-        if not raw:
+        if not len(raw):
             return None
         n = len(self.joints)
         data = cdr.float64_multi_array_columns(raw)
@@ -350,7 +358,7 @@ class _Accumulator:
             special = np.flatnonzero(~np.isfinite(data).all(axis=1))
         # Finite rows are commands; the others take the rules (all NaN: no command).
         keep = np.ones(len(raw), dtype=bool)
-        decoders = conversions.effort_command_decoders([raw[k] for k in special], n)
+        decoders = conversions.effort_command_decoders(_picked(raw, special), n)
         for k, decode in zip(special.tolist(), decoders, strict=True):
             try:
                 tau = decode()
@@ -370,12 +378,12 @@ class _Accumulator:
         # A recorded joint-state topic without the guard: messages breaking the contract
         # are counted and left out.
         raw = self._raw[topic]
-        if not raw:
+        if not len(raw):
             return None
         rows = _JointRows.read(raw, self.joints)
         keep = np.ones(rows.count, dtype=bool)
         special = rows.special.tolist()
-        decoders = conversions.joint_state_decoders([raw[k] for k in special], self.joints)
+        decoders = conversions.joint_state_decoders(_picked(raw, special), self.joints)
         for k, decode in zip(special, decoders, strict=True):
             try:
                 rows.take(k, decode())
@@ -409,39 +417,58 @@ class _Accumulator:
 
     def _tip(self, topic: str) -> TimeSeries | None:
         raw = self._raw[topic]
-        if not raw:
+        if not len(raw):
             return None
         # PointStamped: point.x = l, point.y = u(t, l) (conversions.tip_values).
         t, values, special = self._stamped(topic, cdr.point_stamped_columns(raw), (0, 1))
         keep = np.ones(t.size, dtype=bool)
         keep[special] = False
-        decoders = conversions.tip_decoders([raw[k] for k in special])
+        decoders = conversions.tip_decoders(_picked(raw, special))
         for k, sample in self._by_rules(topic, special, decoders):
             t[k], values[k, 1], keep[k] = sample.t, sample.deflection, True
         return TimeSeries(t[keep], values[keep, 1]) if keep.any() else None
 
     def _wrench(self, topic: str) -> WrenchSeries | None:
         raw = self._raw[topic]
-        if not raw:
+        if not len(raw):
             return None
         # WrenchStamped: torque.z = EI u''(t,0), force.y = EI u'''(t,0) (root_wrench_values).
         t, values, special = self._stamped(topic, cdr.wrench_stamped_columns(raw), (5, 1))
         keep = np.ones(t.size, dtype=bool)
         keep[special] = False
-        decoders = conversions.root_wrench_decoders([raw[k] for k in special])
+        decoders = conversions.root_wrench_decoders(_picked(raw, special))
         for k, sample in self._by_rules(topic, special, decoders):
             t[k], values[k], keep[k] = sample.t, (sample.moment, sample.shear), True
         if not keep.any():
             return None
         return WrenchSeries(t=t[keep], moment=values[keep, 0], shear=values[keep, 1])
 
+    def _beam(self, topic: str) -> BeamSeries | None:
+        # A one-layout topic as columns (without one layout: message by message). Its rows
+        # that are not finite break the rules of `beam_cloud_arrays` (NaN): counted.
+        raw = self._raw[topic]
+        columns = conversions.beam_cloud_columns(raw)
+        if columns is None:
+            return _beam_series(self._good(topic, conversions.beam_cloud_decoders(raw)))
+        keep = columns.finite
+        if not keep.all():
+            self.bad_messages[topic] += int(keep.size - np.count_nonzero(keep))
+        if not keep.any():
+            return None
+        # The checks of `_beam_series` on the columns: r must not change within the bag.
+        t, r = columns.t[keep], columns.r[keep]
+        moved = np.flatnonzero((r != r[0]).any(axis=1))
+        if moved.size:
+            msg = f'beam sample points change within the bag (at t = {t[moved[0]]:.6f} s)'
+            raise BagError(msg)
+        return BeamSeries(t=t, r=r[0].copy(), u=columns.u[keep], u_dot=columns.u_dot[keep])
+
     def series(self, path: str | Path) -> RunSeries:
         measurement = self._measurement()
         if measurement is None:
             msg = f'{path}: no usable {MEASUREMENT} sample'
             raise BagError(msg)
-        beams = {topic: _beam_series(self._good(topic, conversions.beam_cloud_decoders(
-            self._raw[topic]))) for topic in (TRUTH_BEAM, ESTIMATE_BEAM)}
+        beams = {topic: self._beam(topic) for topic in (TRUTH_BEAM, ESTIMATE_BEAM)}
         tips = {topic: self._tip(topic) for topic in (TRUTH_TIP, ESTIMATE_TIP)}
         wrenches = {topic: self._wrench(topic) for topic in (TRUTH_WRENCH, ESTIMATE_WRENCH)}
         return RunSeries(
@@ -481,9 +508,9 @@ class _JointRows:
                          for name, block in (('velocity', velocity), ('effort', effort))}
 
     @classmethod
-    def read(cls, raw: list[bytes], joints: tuple[str, ...]) -> _JointRows:
+    def read(cls, raw: cdr.Messages, joints: tuple[str, ...]) -> _JointRows:
         count, n = len(raw), len(joints)
-        columns = cdr.joint_state_columns(raw) if raw else None
+        columns = cdr.joint_state_columns(raw) if count else None
         index = None if columns is None else _joint_order(columns.names, joints)
         if columns is None or index is None:
             # No single layout, or the names break the rules: every message by the rules.
@@ -526,6 +553,14 @@ class _JointRows:
         velocity = None if self._missing['velocity'][keep].any() else self.velocity[keep]
         effort = None if self._missing['effort'][keep].any() else self.effort[keep]
         return JointSeries(self.t[keep], self.position[keep], velocity, effort)
+
+
+def _picked(raw: cdr.Messages, rows: list[int] | NDArray[np.intp]) -> cdr.Messages:
+    # The messages ``rows`` of a topic (an array's rows as an array).
+    if isinstance(raw, np.ndarray):
+        picked: cdr.Messages = raw[np.asarray(rows, dtype=np.intp)]
+        return picked
+    return [raw[k] for k in rows]
 
 
 def _joint_order(names: tuple[str, ...], joints: tuple[str, ...]) -> NDArray[np.intp] | None:
