@@ -141,6 +141,12 @@ class Damage:
             wrench = dataclasses.replace(msg.wrench, force=dataclasses.replace(
                 msg.wrench.force, y=math.inf))
             msg = dataclasses.replace(msg, wrench=wrench)
+        elif topic == '/flexbeam/truth/beam' and k == 3:
+            # One deflection u(t, r_3) NaN in the point data: the message breaks the rules.
+            data = np.array(msg.data, dtype=np.uint8)
+            at = data.tobytes().index(conversions.beam_cloud_arrays(msg).u[3].tobytes())
+            data[at:at + 8] = np.frombuffer(np.float64(math.nan).tobytes(), dtype=np.uint8)
+            msg = dataclasses.replace(msg, data=data)
         elif topic == '/flexbeam/estimate/joint_states' and k == 6:
             msg = dataclasses.replace(msg, position=np.array(msg.position) * math.nan)
         return topic, msg
@@ -181,6 +187,7 @@ def test_damaged_bag_reads_as_message_by_message(clean_bag: Path, tmp_path: Path
         'non_finite', 'time_repeated', 'time_backwards', 'out_of_range', 'gap'}
     assert contents.bad_messages == expected['bad']
     assert contents.bad_messages['/effort_controller/commands'] == 1
+    assert contents.bad_messages['/flexbeam/truth/beam'] == 1
     for got, want in ((s.command, 'command'), (s.truth_tip, 'tip'),
                       (s.truth_wrench, 'wrench'), (s.truth_beam, 'beam'),
                       (s.estimate_joints, 'estimate')):

@@ -319,8 +319,15 @@ def _qos(profiles: Any) -> Any:
     # The offered QoS profiles as data (metadata.yaml holds them as a list or a YAML string,
     # an MCAP channel as a YAML string); none: an empty list, as rosbags' parse_qos.
     if isinstance(profiles, str):
-        profiles = yaml.load(profiles, Loader=getattr(yaml, 'CSafeLoader', yaml.SafeLoader))
+        profiles = _parsed_qos(profiles)
     return profiles or []
+
+
+@functools.lru_cache(maxsize=64)
+def _parsed_qos(text: str) -> Any:
+    # A bag's channels repeat a few QoS texts (the paper bag: 2 for 10 channels, 0.24 ms a
+    # parse): each text parsed once per process. The result is only compared, never changed.
+    return yaml.load(text, Loader=getattr(yaml, 'CSafeLoader', yaml.SafeLoader))
 
 
 def _summary(summary: bytes) -> tuple[dict[int, str], dict[int, tuple[str, int, str, str]],
