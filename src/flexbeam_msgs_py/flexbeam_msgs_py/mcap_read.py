@@ -134,11 +134,10 @@ class McapBag:
             chunk = _decompress_chunk(content, offset, length, compression, sizes)
             indexes = _message_indexes(content, index_offsets, index_end)
             _check_tiling(chunk, indexes)
-            for cid in wanted:
-                entries = indexes.get(cid)
-                if entries is not None and entries.size:
-                    parts[cid].append(_part(chunk, base, offset, cid, entries, start_time,
-                                            end_time))
+            found = {cid: entries for cid in wanted
+                     if (entries := indexes.get(cid)) is not None and entries.size}
+            for cid, part in _parts(chunk, base, offset, found, start_time, end_time).items():
+                parts[cid].append(part)
             chunks.append(chunk)
             base += chunk.size
         # The decompressed chunks back to back: each topic's payloads are copied out once.
@@ -152,8 +151,16 @@ _Part = tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[n
 # offsets in the chunk, where the payloads start in the chunks laid back to back, their sizes.
 
 
-def _part(chunk: NDArray[np.uint8], base: int, offset: int, cid: int,
-          entries: NDArray[np.int64], start_time: int, end_time: int) -> _Part:
+def _parts(chunk: NDArray[np.uint8], base: int, offset: int,
+           found: dict[int, NDArray[np.int64]], start_time: int, end_time: int
+           ) -> dict[int, _Part]:
+    # One chunk's messages of each channel in ``found`` (its index entries), all channels'
+    # record heads read and checked at once (numpy's per-call cost is most of it per channel).
+    if not found:
+        return {}
+    entries = np.concatenate(list(found.values()))
+    counts = [e.shape[0] for e in found.values()]
+    cids = np.repeat(np.fromiter(found, dtype=np.int64, count=len(found)), counts)
     times, positions = entries[:, 0], entries[:, 1]
     head = _rows(chunk, positions, _MESSAGE_HEAD)
     record = head[:, 1:9].copy().view('<u8')[:, 0].astype(np.int64)
@@ -162,13 +169,20 @@ def _part(chunk: NDArray[np.uint8], base: int, offset: int, cid: int,
     sizes = record - (_MESSAGE_HEAD - 9)
     starts = positions + _MESSAGE_HEAD
     # The index must describe the records (rosbags reads the records themselves).
-    if not ((channel == cid).all() and (log_time == times).all() and (sizes >= 0).all()
+    if not ((channel == cids).all() and (log_time == times).all() and (sizes >= 0).all()
             and (starts + sizes <= chunk.size).all()):
         raise _UnhandledError
     # rosbags keeps a chunk's messages within its declared time range only.
     keep = (times >= start_time) & (times <= end_time)
-    times, positions, starts, sizes = times[keep], positions[keep], starts[keep], sizes[keep]
-    return times, np.full(times.size, offset, dtype=np.int64), positions, starts + base, sizes
+    if not keep.all():
+        times, positions, starts, sizes = (times[keep], positions[keep], starts[keep],
+                                           sizes[keep])
+    # Each channel's kept entries: bounds of its run in the kept ones.
+    bounds = np.concatenate(([0], np.cumsum(keep)))[np.cumsum(counts)[:-1]]
+    columns = (times, np.full(times.size, offset, dtype=np.int64), positions, starts + base,
+               sizes)
+    split = zip(*(np.split(column, bounds) for column in columns), strict=True)
+    return dict(zip(found, split, strict=True))
 
 
 def _rows(data: NDArray[np.uint8], starts: NDArray[np.int64], size: int) -> NDArray[np.uint8]:
@@ -470,9 +484,24 @@ def _topic_messages(data: NDArray[np.uint8], parts: list[_Part]) -> TopicMessage
                                               for column in zip(*parts, strict=True))
     # rosbags: each chunk's messages sorted by log time (stable: equal times in record order),
     # the chunks merged by (log time, chunk offset).
+    if _in_order(times, chunk, positions):
+        bounds, payloads = _gather(data, starts, sizes)  # as recorded: no sort, no copy
+        return TopicMessages(times, payloads, bounds)
     order = np.lexsort((positions, chunk, times))
     bounds, payloads = _gather(data, starts[order], sizes[order])
     return TopicMessages(times[order], payloads, bounds)
+
+
+def _in_order(*keys: NDArray[np.int64]) -> bool:
+    # Whether the rows are already sorted by the keys (first key first): then the lexsort's
+    # order is the identity (a recorded topic's messages usually are).
+    ahead = np.ones(keys[0].size - 1 if keys[0].size else 0, dtype=bool)  # undecided pairs
+    ordered = np.zeros_like(ahead)
+    for key in keys:
+        step = np.diff(key)
+        ordered |= ahead & (step > 0)
+        ahead &= step == 0
+    return bool(ordered.all())
 
 
 def _zstd() -> Any:
