@@ -103,8 +103,11 @@ def eval_breakdown(bag: Path, seconds: float | None = None, repeat: int = 5) -> 
         with (_Timed(mcap_read.McapBag, 'read') as storage,
               _Timed(mcap_read, 'open_mcap_bag') as opening,
               _Timed(InputGuard, 'admit_many') as guard):
-            # A fresh process parses the stored parameters once: no cached parse across runs.
+            # A fresh process parses metadata.yaml, the QoS texts and the stored parameters
+            # once each: no cached parse across runs.
             bag_series._parsed_parameters.cache_clear()
+            mcap_read._parse_yaml.cache_clear()
+            mcap_read._parsed_qos.cache_clear()
             start = time.process_time()
             params = eval_parameters(stored_parameters(bag), None, ())
             contents = read_bag(bag, tuple(params['joints']), None,
