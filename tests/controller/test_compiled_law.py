@@ -1,7 +1,5 @@
 """The compiled law (flexbeam_controller.compiled_law) equals Controller.torque bit for bit."""
 
-from dataclasses import dataclass
-
 import numpy as np
 import pytest
 
@@ -10,15 +8,9 @@ from flexbeam_controller.controller import Controller
 from flexbeam_msgs_py.parameters import load_parameters
 from flexbeam_sim.model import ArmBeamModel, ModelParams, compiled
 
+from .estimates import FakeEstimate
+
 pytestmark = pytest.mark.skipif(not compiled.available(), reason='numba not available')
-
-
-@dataclass(frozen=True)
-class FakeEstimate:
-    t: float
-    q: np.ndarray
-    dq: np.ndarray
-    joint_load: np.ndarray
 
 
 def make(*overrides: str) -> tuple[Controller, Controller]:

@@ -1,7 +1,5 @@
 """Eq. 51 term by term, saturation, matched gravity and the k3 algebraic loop."""
 
-from dataclasses import dataclass
-
 import numpy as np
 from numpy.typing import ArrayLike
 import pytest
@@ -10,13 +8,7 @@ from flexbeam_controller.controller import Controller
 from flexbeam_msgs_py.parameters import load_parameters
 from flexbeam_sim.model import ArmBeamModel, ModelParams
 
-
-@dataclass(frozen=True)
-class FakeEstimate:
-    t: float
-    q: np.ndarray
-    dq: np.ndarray
-    joint_load: np.ndarray
+from .estimates import FakeEstimate
 
 
 def make(*overrides: str) -> tuple[ArmBeamModel, Controller]:

@@ -9,33 +9,13 @@ import pytest
 
 from flexbeam_msgs_py.input_guard import InputGuard, Verdict
 
-H = 1e-3
-JOINTS = ('joint1', 'joint2', 'joint3')
-LENGTHS = {'position': 3, 'velocity': 3, 'effort': 3}
-
-
-class TickingClock:
-    """Advances 0.3 s per reading: the 1 s warning rate limit suppresses some warnings."""
-
-    def __init__(self) -> None:
-        self.now = 0.0
-
-    def __call__(self) -> float:
-        self.now += 0.3
-        return self.now
+from .guard_cases import JOINTS, LENGTHS, FakeClock, H
+from .guard_cases import make_guard as make_gate
 
 
 def make_guard(warnings: list[str]) -> InputGuard:
-    return InputGuard(
-        'test /joint_states',
-        LENGTHS,
-        H,
-        optional=frozenset({'velocity'}),
-        gap_periods=20,
-        warn_interval=1.0,
-        warn=warnings.append,
-        clock=TickingClock(),
-    )
+    # 0.3 s of wall time per clock reading: the 1 s warning rate limit suppresses some warnings.
+    return make_gate(warnings, FakeClock(step=0.3))
 
 
 # Stamp steps: regular, jittered, repeated, small and large steps back, gaps, non-finite.

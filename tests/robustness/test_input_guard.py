@@ -10,31 +10,7 @@ import pytest
 from flexbeam_msgs_py.errors import MessageError
 from flexbeam_msgs_py.input_guard import DROP_REASONS, InputGuard, Verdict
 
-H = 1e-3
-JOINTS = ('joint1', 'joint2', 'joint3')
-LENGTHS = {'position': 3, 'velocity': 3, 'effort': 3}
-
-
-class FakeClock:
-    def __init__(self) -> None:
-        self.now = 0.0
-
-    def __call__(self) -> float:
-        return self.now
-
-
-def make_guard(warnings: list[str] | None = None, clock: FakeClock | None = None) -> InputGuard:
-    sink = [] if warnings is None else warnings
-    return InputGuard(
-        'test /joint_states',
-        LENGTHS,
-        H,
-        optional=frozenset({'velocity'}),
-        gap_periods=20,
-        warn_interval=1.0,
-        warn=sink.append,
-        clock=clock or FakeClock(),
-    )
+from .guard_cases import JOINTS, FakeClock, H, make_guard
 
 
 def good(guard: InputGuard, t: float):
