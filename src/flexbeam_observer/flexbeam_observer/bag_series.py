@@ -17,7 +17,7 @@ header) at its log time, which ``flexbeam sil`` writes as the simulation time of
 from __future__ import annotations
 
 import collections
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 import contextlib
 import copy
 from dataclasses import dataclass, field, replace
@@ -415,33 +415,46 @@ class _Accumulator:
         return (columns.stamp_ns / NS_PER_S, values,
                 np.flatnonzero(~np.isfinite(values).all(axis=1)))
 
+    def _stamped_rows(
+        self, topic: str, columns: cdr.StampedColumns | None, picked: tuple[int, int],
+        decoders: Callable[[cdr.Messages], list[conversions.Decode[T]]],
+        stamped_values: Callable[[T], tuple[float, float, float]],
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
+        # Stamps and two values per message of a stamped topic: the columns where they keep
+        # the contract, the message-by-message rules (``decoders``, then ``stamped_values``:
+        # t and the two values of a decoded sample) for the other rows; None when no row is
+        # usable.
+        raw = self._raw[topic]
+        t, values, special = self._stamped(topic, columns, picked)
+        keep = np.ones(t.size, dtype=bool)
+        keep[special] = False
+        for k, sample in self._by_rules(topic, special, decoders(_picked(raw, special))):
+            t[k], values[k, 0], values[k, 1] = stamped_values(sample)
+            keep[k] = True
+        return (t[keep], values[keep]) if keep.any() else None
+
     def _tip(self, topic: str) -> TimeSeries | None:
         raw = self._raw[topic]
         if not len(raw):
             return None
         # PointStamped: point.x = l, point.y = u(t, l) (conversions.tip_values).
-        t, values, special = self._stamped(topic, cdr.point_stamped_columns(raw), (0, 1))
-        keep = np.ones(t.size, dtype=bool)
-        keep[special] = False
-        decoders = conversions.tip_decoders(_picked(raw, special))
-        for k, sample in self._by_rules(topic, special, decoders):
-            t[k], values[k, 1], keep[k] = sample.t, sample.deflection, True
-        return TimeSeries(t[keep], values[keep, 1]) if keep.any() else None
+        rows = self._stamped_rows(topic, cdr.point_stamped_columns(raw), (0, 1),
+                                  conversions.tip_decoders,
+                                  lambda tip: (tip.t, tip.length, tip.deflection))
+        return None if rows is None else TimeSeries(rows[0], rows[1][:, 1])
 
     def _wrench(self, topic: str) -> WrenchSeries | None:
         raw = self._raw[topic]
         if not len(raw):
             return None
         # WrenchStamped: torque.z = EI u''(t,0), force.y = EI u'''(t,0) (root_wrench_values).
-        t, values, special = self._stamped(topic, cdr.wrench_stamped_columns(raw), (5, 1))
-        keep = np.ones(t.size, dtype=bool)
-        keep[special] = False
-        decoders = conversions.root_wrench_decoders(_picked(raw, special))
-        for k, sample in self._by_rules(topic, special, decoders):
-            t[k], values[k], keep[k] = sample.t, (sample.moment, sample.shear), True
-        if not keep.any():
+        rows = self._stamped_rows(topic, cdr.wrench_stamped_columns(raw), (5, 1),
+                                  conversions.root_wrench_decoders,
+                                  lambda wrench: (wrench.t, wrench.moment, wrench.shear))
+        if rows is None:
             return None
-        return WrenchSeries(t=t[keep], moment=values[keep, 0], shear=values[keep, 1])
+        t, values = rows
+        return WrenchSeries(t=t, moment=values[:, 0], shear=values[:, 1])
 
     def _beam(self, topic: str) -> BeamSeries | None:
         # A one-layout topic as columns (without one layout: message by message). Its rows
