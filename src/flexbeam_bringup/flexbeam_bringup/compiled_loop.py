@@ -30,11 +30,12 @@ call the kernel again afterwards):
   not finite (what `Observer.update` and `Controller.torque` then do is theirs).
 
 numba's cache (``cache=True``) of a function watches only the function's own file, and this
-kernel (like the law's) inlines the plant's, the observer's and the law's compiled code from
-other files: `kernel` therefore drops this module's and `compiled_law`'s cache files when any
-of those sources changed since they were written (a digest kept beside them in
-``__pycache__``), so a changed kernel is recompiled, not loaded stale. With
-``NUMBA_CACHE_DIR`` set the cache lives elsewhere: clear it after changing those files.
+kernel (like the law's) inlines the plant's, the observer's (and its velocity filter's) and
+the law's compiled code from other files: `kernel` therefore drops this module's and
+`compiled_law`'s cache files when any of those sources changed since they were written (a
+digest kept beside them in ``__pycache__``), so a changed kernel is recompiled, not loaded
+stale. With ``NUMBA_CACHE_DIR`` set the cache lives elsewhere: clear it after changing those
+files.
 """
 
 from __future__ import annotations
@@ -49,6 +50,7 @@ from numpy.typing import NDArray
 
 from flexbeam_controller import compiled_law
 from flexbeam_controller.controller import Controller
+from flexbeam_observer import velocity_filter
 from flexbeam_observer.estimate import Estimate
 from flexbeam_observer.observer import Observer
 from flexbeam_sim.blowup import BlowupMonitor
@@ -124,13 +126,8 @@ def _run_periods(pconsts: Any, pwork: Any, x: Any, held: Any, command: Any, plan
             return
         # VelocityFilter.update (run at every sample; the measured θ̇ is used).
         for i in range(3):
-            start = velocity[14 + i]
-            slope = (x[i] - start) / h
-            y, v = velocity[8 + i], velocity[11 + i]
-            y_new[i] = (velocity[0] * y + velocity[1] * v + velocity[2] * start
-                        + velocity[3] * slope)
-            v_new[i] = (velocity[4] * y + velocity[5] * v + velocity[6] * start
-                        + velocity[7] * slope)
+            y_new[i], v_new[i] = _filter_step(velocity[0:8], velocity[8 + i], velocity[11 + i],
+                                              velocity[14 + i], x[i], h)
         # Observer.update: [h, θ_prev, θ̇_prev, τ_held, θ, θ̇, τ_estimate = τ_held].
         sample[0] = h
         for i in range(3):
@@ -178,13 +175,14 @@ _root_loads = compiled._root_loads_packed
 _observer_update = compiled_observer._update_into
 _observer_work_size = compiled_observer._work_size
 _torque = compiled_law._torque
+_filter_step = velocity_filter.filter_step
 _KERNEL: dict[str, Any] = {}
 
 
 def _drop_stale_cache() -> None:
     # The compiled sources this kernel and the law inline, as one digest; their cache files
     # (numba's <module>.<function>-<line>.pyXY.nbi/.nbc) go when it changed.
-    modules = (compiled, compiled_observer, compiled_law, sys.modules[__name__])
+    modules = (compiled, compiled_observer, velocity_filter, compiled_law, sys.modules[__name__])
     files = [Path(str(module.__file__)) for module in modules]
     digest = hashlib.sha256(b''.join(path.read_bytes() for path in files)).hexdigest()
     cache = files[-1].parent / '__pycache__'
@@ -194,7 +192,7 @@ def _drop_stale_cache() -> None:
             return
     except OSError:
         pass
-    for path in (files[2], files[3]):
+    for path in files[-2:]:
         for cached in (path.parent / '__pycache__').glob(f'{path.stem}.*.nb[ic]'):
             cached.unlink(missing_ok=True)
     try:
@@ -225,6 +223,7 @@ def kernel() -> Any:
 
         _drop_stale_cache()
         global _advance, _root_loads, _observer_update, _observer_work_size, _torque
+        global _filter_step
         compiled._compiled()
         compiled_observer._compiled()
         # The plant's period and root loads as PeriodKernel compiles them (same flags), called
@@ -234,6 +233,8 @@ def kernel() -> Any:
         _observer_update = compiled_observer._update_into
         _observer_work_size = compiled_observer._work_size
         _torque = compiled_law.compiled_torque()
+        velocity_filter._compiled_run()
+        _filter_step = velocity_filter._step
         _KERNEL['run'] = njit(cache=True)(_run_periods)
     return _KERNEL['run']
 
@@ -334,7 +335,7 @@ class PeriodRunner:
                                                         observer._tau)
         filt = observer._filter
         assert filt is not None
-        velocity[:8] = filt._rows[0] + filt._rows[1] if filt._rows else np.nan
+        velocity[:8] = filt._rows if filt._rows else np.nan
         velocity[8:11], velocity[11:14], velocity[14:17] = filt._y, filt._v, filt._position
         velocity[17] = filt._dt
         lstate = compiled_law.law_state(controller)

@@ -19,6 +19,7 @@ discretised exactly for each interval, so non-uniform sample times need no speci
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 import math
 from typing import Any
 
@@ -62,7 +63,7 @@ class VelocityFilter:
         self._v = [0.0] * len(self._y)
         self._dt = math.nan
         self._transition = np.eye(4)
-        self._rows: list[list[float]] = []
+        self._rows: list[float] = []
 
     @property
     def rate(self) -> FloatArray:
@@ -90,15 +91,14 @@ class VelocityFilter:
             # stamps like k/rate vary by a few ulps of t (3.6e-12 relative at t = 10 s, and
             # growing with t); a relative change of 1e-9 in h changes the rate by ~1e-9 of it.
             self._dt, self._transition = dt, self._transition_matrix(dt)
-            self._rows = self._transition[:2].tolist()
-        (t00, t01, t02, t03), (t10, t11, t12, t13) = self._rows
+            self._rows = self._transition[:2].ravel().tolist()
         # Each joint's augmented state is (y, v, θ at the interval start, slope); only the
         # first two rows of the transition are needed.
         y_new, v_new = [], []
         for y, v, start, end in zip(self._y, self._v, self._position, end_positions, strict=True):
-            slope = (end - start) / dt
-            y_new.append(t00 * y + t01 * v + t02 * start + t03 * slope)
-            v_new.append(t10 * y + t11 * v + t12 * start + t13 * slope)
+            y_next, v_next = filter_step(self._rows, y, v, start, end, dt)
+            y_new.append(y_next)
+            v_new.append(v_next)
         self._y, self._v, self._position = y_new, v_new, end_positions
         return np.array(v_new)
 
@@ -136,7 +136,7 @@ class VelocityFilter:
             dt = float(steps[k])
             if not abs(dt - self._dt) <= 1e-9 * dt:
                 self._dt, self._transition = dt, self._transition_matrix(dt)
-                self._rows = self._transition[:2].tolist()
+                self._rows = self._transition[:2].ravel().tolist()
             k = run(np.array(self._rows), self._dt, steps, ends, k, state, rates)
         self._y, self._v, self._position = (row.tolist() for row in state)
         return rates
@@ -153,26 +153,42 @@ class VelocityFilter:
         return result
 
 
+def filter_step(rows: Sequence[float] | FloatArray, y: float, v: float, begin: float, end: float,
+                dt: float) -> tuple[float, float]:
+    """One joint's filter over one interval: (y, v) at its end (`VelocityFilter.update`).
+
+    ``rows`` are the first two rows of the transition matrix for the interval, flattened (8
+    values); (y, v) the filter state, θ from ``begin`` to ``end`` [rad] over ``dt`` [s] (the
+    slope held over the interval). The one home of the filter's arithmetic: `update`, the
+    compiled batch `_run` and the compiled loop (flexbeam_bringup.compiled_loop) call it.
+    """
+    slope = (end - begin) / dt
+    return (rows[0] * y + rows[1] * v + rows[2] * begin + rows[3] * slope,
+            rows[4] * y + rows[5] * v + rows[6] * begin + rows[7] * slope)
+
+
+# The step `_run` calls: `filter_step`, compiled by `_compiled_run` (compiled_loop inlines it).
+_step = filter_step
+
+
 def _run(rows: FloatArray, dt_ref: float, dts: FloatArray, positions: FloatArray, start: int,
          state: FloatArray, rates: FloatArray) -> int:
     """`VelocityFilter.update`'s arithmetic from sample ``start`` on, while its matrix holds.
 
-    ``rows`` are the transition's first two rows for the interval ``dt_ref``; ``state`` is
+    ``rows`` are the transition's first two rows for the interval ``dt_ref``, flattened
+    (`filter_step`, compiled as ``_step``); ``state`` is
     (y, v, θ at the interval start) per joint, updated in place; the rate after sample k goes
     to ``rates[k]``. Returns the first sample that needs a new matrix (K: none). The same
     operations in the same order as the Python loop (no fast-math), so the same numbers.
     """
-    t00, t01, t02, t03 = rows[0, 0], rows[0, 1], rows[0, 2], rows[0, 3]
-    t10, t11, t12, t13 = rows[1, 0], rows[1, 1], rows[1, 2], rows[1, 3]
     for k in range(start, dts.shape[0]):
         dt = dts[k]
         if not abs(dt - dt_ref) <= 1e-9 * dt:
             return k
         for j in range(state.shape[1]):
-            y, v, begin, end = state[0, j], state[1, j], state[2, j], positions[k, j]
-            slope = (end - begin) / dt
-            state[0, j] = t00 * y + t01 * v + t02 * begin + t03 * slope
-            state[1, j] = t10 * y + t11 * v + t12 * begin + t13 * slope
+            end = positions[k, j]
+            state[0, j], state[1, j] = _step(rows, state[0, j], state[1, j], state[2, j], end,
+                                             dt)
             state[2, j] = end
             rates[k, j] = state[1, j]
     return int(dts.shape[0])
@@ -187,6 +203,8 @@ def _compiled_run() -> Any:
         if available():
             from numba import njit
 
+            global _step
+            _step = njit(cache=True)(filter_step)
             _COMPILED.append(njit(cache=True)(_run))
         else:
             _COMPILED.append(None)
