@@ -53,7 +53,7 @@ from flexbeam_controller.controller import Controller
 from flexbeam_observer import velocity_filter
 from flexbeam_observer.estimate import Estimate
 from flexbeam_observer.observer import Observer
-from flexbeam_sim.blowup import BlowupMonitor
+from flexbeam_sim import blowup
 from flexbeam_sim.model import compiled, compiled_observer
 from flexbeam_sim.plant import Plant
 
@@ -104,9 +104,8 @@ def _run_periods(pconsts: Any, pwork: Any, x: Any, held: Any, command: Any, plan
         abs_work = monitor[5] + abs(info[1])
         steps = int(monitor[6]) + 1
         if ok and steps % every == 0:
-            change = info[2] - monitor[0]
-            excess = change - work
-            bound = monitor[2] + monitor[1] * (abs(change) + abs_work)
+            _, excess, bound = _energy_balance(info[2], monitor[0], work, abs_work, monitor[1],
+                                               monitor[2])
             ok = np.isfinite(info[2]) and excess <= bound
         if not ok:
             for i in range(size):
@@ -176,13 +175,15 @@ _observer_update = compiled_observer._update_into
 _observer_work_size = compiled_observer._work_size
 _torque = compiled_law._torque
 _filter_step = velocity_filter.filter_step
+_energy_balance = blowup.energy_balance
 _KERNEL: dict[str, Any] = {}
 
 
 def _drop_stale_cache() -> None:
     # The compiled sources this kernel and the law inline, as one digest; their cache files
     # (numba's <module>.<function>-<line>.pyXY.nbi/.nbc) go when it changed.
-    modules = (compiled, compiled_observer, velocity_filter, compiled_law, sys.modules[__name__])
+    modules = (compiled, compiled_observer, velocity_filter, blowup, compiled_law,
+               sys.modules[__name__])
     files = [Path(str(module.__file__)) for module in modules]
     digest = hashlib.sha256(b''.join(path.read_bytes() for path in files)).hexdigest()
     cache = files[-1].parent / '__pycache__'
@@ -223,7 +224,7 @@ def kernel() -> Any:
 
         _drop_stale_cache()
         global _advance, _root_loads, _observer_update, _observer_work_size, _torque
-        global _filter_step
+        global _filter_step, _energy_balance
         compiled._compiled()
         compiled_observer._compiled()
         # The plant's period and root loads as PeriodKernel compiles them (same flags), called
@@ -235,6 +236,7 @@ def kernel() -> Any:
         _torque = compiled_law.compiled_torque()
         velocity_filter._compiled_run()
         _filter_step = velocity_filter._step
+        _energy_balance = njit(cache=True)(blowup.energy_balance)
         _KERNEL['run'] = njit(cache=True)(_run_periods)
     return _KERNEL['run']
 
@@ -249,7 +251,7 @@ def supports(plant: Plant, observer: Observer, controller: Controller) -> bool:
     """
     kernel_ = plant.integrator.kernel
     return (compiled.available() and kernel_ is not None
-            and type(plant.blowup) is BlowupMonitor
+            and type(plant.blowup) is blowup.BlowupMonitor
             and plant.blowup.energy_function == plant.model.energy
             and observer._kernel is not None and compiled_law.supports(controller))
 

@@ -30,6 +30,18 @@ from flexbeam_msgs_py.errors import FlexbeamError
 FloatArray = NDArray[np.float64]
 
 
+def energy_balance(energy: float, e0: float, work: float, abs_work: float, rtol: float,
+                   atol: float) -> tuple[float, float, float]:
+    """
+    Return the energy balance: ΔE, the excess ΔE − W, its bound atol + rtol (|ΔE| + Σ|W|) [J].
+
+    The state has blown up when E is not finite or the excess exceeds the bound. The one home
+    of the test: `BlowupMonitor` and the compiled loop (flexbeam_bringup.compiled_loop) call it.
+    """
+    change = energy - e0
+    return change, change - work, atol + rtol * (abs(change) + abs_work)
+
+
 class PlantBlowupError(FlexbeamError, RuntimeError):
     """The plant's state is no longer a valid simulation: non-finite or gaining energy."""
 
@@ -148,9 +160,8 @@ class BlowupMonitor:
         if self._e0 is None:
             msg = 'BlowupMonitor.start was not called'
             raise RuntimeError(msg)
-        change = energy - self._e0
-        excess = change - self._work
-        bound = self._atol + self._rtol * (abs(change) + self._abs_work)
+        change, excess, bound = energy_balance(energy, self._e0, self._work, self._abs_work,
+                                               self._rtol, self._atol)
         if not (np.isfinite(energy) and excess <= bound):
             msg = (
                 f'plant blew up at t = {t:.6f} s: energy grew by {change:.6g} J while the joint '
