@@ -326,10 +326,10 @@ class PeriodRunner:
         """
         plant, observer, controller = self.plant, self.observer, self.controller
         monitor, previous, velocity = self._monitor, self._previous, self._velocity
-        blowup = plant.blowup
-        assert blowup._e0 is not None
-        monitor[:] = (blowup._e0, blowup._rtol, blowup._atol, blowup._every, blowup._work,
-                      blowup._abs_work, blowup._steps)
+        energy = plant.blowup
+        assert energy._e0 is not None
+        monitor[:] = (energy._e0, energy._rtol, energy._atol, energy._every, energy._work,
+                      energy._abs_work, energy._steps)
         assert observer._x is not None
         xhat = observer._x.copy()
         previous[0] = observer._t
@@ -359,7 +359,7 @@ class PeriodRunner:
             plant._steps = steps0 + stepped
             plant.t = plant._steps * plant.dt
             plant.tau = plant_tau
-        blowup._work, blowup._abs_work, blowup._steps = (float(monitor[4]), float(monitor[5]),
+        energy._work, energy._abs_work, energy._steps = (float(monitor[4]), float(monitor[5]),
                                                          int(monitor[6]))
         if samples:
             observer._x = xhat
