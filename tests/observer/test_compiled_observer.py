@@ -219,6 +219,7 @@ def test_update_many_equals_update_sample_by_sample(samples, velocity, compiled_
     n, size = batch._n, 2 * batch._n
     t, theta, dtheta, tau = (np.array(column) for column in zip(*part, strict=True))
     mask = np.arange(300) % 10 == 3
+    mask[[57, 210]] = True  # restart samples too: their root loads are 0
     got = []
     for lo, hi in ((0, 150), (150, 300)):
         result = batch.update_many(
@@ -242,6 +243,21 @@ def test_update_many_equals_update_sample_by_sample(samples, velocity, compiled_
         np.testing.assert_array_equal(result.root_moment, flagged[:, size])
         np.testing.assert_array_equal(result.root_shear, flagged[:, size + 1])
     assert (batch.take_notice() is None) == velocity
+
+
+def test_update_many_takes_any_array_layout(samples) -> None:
+    # Column-major inputs (the layout bag_series' columns may have) and row-major ones: the
+    # same estimates bit for bit.
+    t, theta, dtheta, tau = (np.array(column) for column in zip(*samples[:120], strict=True))
+    mask = np.arange(120) % 7 == 2
+    results = []
+    for layout in (np.ascontiguousarray, np.asfortranarray):
+        observer, _ = _pair()
+        results.append(observer.update_many(
+            t, layout(theta), layout(dtheta), layout(tau), restarts=[40], field_mask=mask
+        ))
+    for name in ('theta', 'dtheta', 'q', 'dq', 'root_moment', 'root_shear'):
+        np.testing.assert_array_equal(getattr(results[0], name), getattr(results[1], name))
 
 
 def test_update_many_rejects_a_bad_sample_and_changes_nothing(samples) -> None:
@@ -373,3 +389,82 @@ def test_augmented_block_is_the_balanced_augmented_matrix(modes, variant, rng) -
     sums = np.abs(got).sum(axis=0)
     assert norm == pytest.approx(sums[:size].max(), rel=1e-13)
     assert last == pytest.approx(sums[size], rel=1e-13)
+
+
+def _reference_module():  # type: ignore[no-untyped-def]
+    # A fresh copy of compiled_observer, never compiled: its `_dense_rows` and `_accumulate`
+    # are the plain-Python references (the compiled module's are the LLVM intrinsics).
+    import importlib.util
+
+    from flexbeam_sim.model import compiled_observer
+
+    spec = importlib.util.spec_from_file_location('reference_observer', compiled_observer.__file__)
+    assert spec is not None
+    assert spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_vector_intrinsics_equal_their_references(rng) -> None:
+    # `_dense_rows` (rows of a column-major block times v·factor, four columns per addition),
+    # `_accumulate` (y += t, max |t|) and `_kinematic_rows` as vector intrinsics: bit for bit
+    # their Python references for every stride, column count and length remainder, offsets
+    # in the arrays, the entries outside left alone; the product is the matrix-vector product
+    # (numpy) to round-off, and a NaN in t reaches y but not the maximum.
+    from numba import njit
+
+    from flexbeam_sim.model import compiled_observer
+
+    compiled_observer._compiled()
+    dense_rows, accumulate = compiled_observer._dense_rows, compiled_observer._accumulate
+    kinematic_rows = compiled_observer._kinematic_rows
+    reference = _reference_module()
+
+    @njit
+    def dense(block, stride, count, v, voff, factor, rows, roff):  # type: ignore[no-untyped-def]
+        dense_rows(block, stride, count, v, voff, factor, rows, roff)
+
+    @njit
+    def acc(y, t, toff, n):  # type: ignore[no-untyped-def]
+        return accumulate(y, t, toff, n)
+
+    @njit
+    def kinematic(kin, nd, v, voff, factor, tail, out, ooff):  # type: ignore[no-untyped-def]
+        kinematic_rows(kin, nd, v, voff, factor, tail, out, ooff)
+
+    for stride in (4, 8, 12, 16, 20, 24, 28):
+        for count in range(1, 32):
+            block = rng.normal(size=count * stride + 3)
+            v = rng.normal(size=count + 5)
+            factor = float(rng.uniform(0.01, 1.0))
+            got = np.full(stride + 9, np.nan)
+            want = got.copy()
+            dense(block, stride, count, v, 2, factor, got, 5)
+            reference._dense_rows(block, stride, count, v, 2, factor, want, 5)
+            np.testing.assert_array_equal(got, want)
+            matrix = block[: count * stride].reshape(count, stride).T
+            product = matrix @ (v[2 : 2 + count] * factor)
+            np.testing.assert_allclose(got[5 : 5 + stride], product, rtol=1e-13, atol=1e-13)
+    for n in range(12):
+        t = rng.normal(size=n + 3)
+        if n > 4:
+            t[n - 2] = np.nan
+        y = rng.normal(size=n + 1)
+        y_ref = y.copy()
+        peak = acc(y, t, 3, n)
+        assert peak == reference._accumulate(y_ref, t, 3, n)
+        np.testing.assert_array_equal(y, y_ref)
+        finite = np.abs(t[3 : 3 + n])
+        assert peak == (np.nanmax(finite) if n > 0 and not np.isnan(finite).all() else 0.0)
+    for nd in range(1, 20):
+        kin = rng.normal(size=2 * nd)
+        v = rng.normal(size=2 * nd + 4)
+        factor, tail = float(rng.uniform(0.01, 1.0)), float(rng.normal())
+        got = np.full(nd + 6, np.nan)
+        want = got.copy()
+        kinematic(kin, nd, v, 3, factor, tail, got, 4)
+        reference._kinematic_rows(kin, nd, v, 3, factor, tail, want, 4)
+        np.testing.assert_array_equal(got, want)
+        expected = kin[:nd] * v[3 + nd : 3 + 2 * nd] * factor + kin[nd:] * tail
+        np.testing.assert_allclose(got[4 : 4 + nd], expected, rtol=1e-14, atol=1e-14)

@@ -18,12 +18,13 @@ model terms in compiled scalar code and the same exponential to round-off:
   diagonal balancing of B (Parlett-Reinsch, once per observer at θd, plus a power of two on
   the hg column when it dominates). Unlike scipy's Padé approximant it needs only
   matrix-vector products: dense up to ``_DENSE_MODES`` modes over the rows of B that are
-  not trivial (the 3+N dynamic rows, column by column; the kinematic rows d/dt (θ̂, q̂) =
-  (θ̂̇, q̂̇) are two entries each; the injected variant's L H fills every row), O(N) above
-  (the 2N mode columns of J are M_full⁻¹ of diagonal and rank-one force columns: three
-  lifted columns L S⁻¹ e_i and four projections, ``_modal_product``). The truncation is at
-  the unit round-off (2⁻⁵³), so the step is the same exact solution of the frozen problem,
-  not another integrator (degree ≤ 40, see ``_THETA``).
+  not trivial (the 3+N dynamic rows, in LLVM vectors of four rows, ``_intrinsics``; the
+  kinematic rows d/dt (θ̂, q̂) = (θ̂̇, q̂̇) are two entries each; the injected variant's L H
+  fills every row), O(N) above (the 2N mode columns of J are M_full⁻¹ of diagonal and
+  rank-one force columns: three lifted columns L S⁻¹ e_i and four projections,
+  ``_modal_product``). The truncation is at the unit round-off (2⁻⁵³), so the step is the
+  same exact solution of the frozen problem, not another integrator (degree ≤ 40, see
+  ``_THETA``).
 * the estimate: accelerations at the new sample (θ_c, θ̇_c of that sample, torque held over
   the interval) and the force-summation root loads EI û''(0), EI û'''(0) and F̂ (A16-A18) as
   ``ArmBeamModel.root_loads`` and ``F``.
@@ -86,7 +87,9 @@ _TOLERANCE = 2.0**-53
 # Up to this many modes the exponential's products use the dense rows of the balanced matrix
 # (vectorised), above it ``_modal_product`` (six dense joint columns and three lifted ones,
 # O(N)): 5.0 against 6.0 µs per update at N = 8, 19 against 21 µs at N = 16, 88 against
-# 137 µs at N = 32 (paper variant).
+# 137 µs at N = 32 (paper variant, session 3). With session 4's vector intrinsics dense is
+# 11.7 against 12.7 µs at N = 16 but 95 against 62 µs at N = 32; kept at 12, since the two
+# products round differently (states 1.7e-12 of their scale apart over bags/paper at N = 16).
 _DENSE_MODES = 12
 
 # Layout of the packed constants vector: the plant kernel's model scalars (its layout, which
@@ -211,7 +214,7 @@ def _mass_solve(pack: Any, nm: int, work: Any, f1: float, f2: float, f3: float, 
 
 def _layout(nm: int, injected: bool) -> tuple[int, int]:
     # Rows of B held dense, r0 … 2(3+N) − 1, and their column stride (padded to a multiple of
-    # four: whole vector lanes in ``_product``). Paper: the 3+N dynamic rows (the kinematic rows
+    # four: whole vectors in ``_dense_rows``). Paper: the 3+N dynamic rows (the kinematic rows
     # d/dt (θ̂, q̂) = (θ̂̇, q̂̇) have two entries each, kept in ``kin``); injected: every row
     # (L H fills the kinematic rows too).
     nd = 3 + nm
@@ -426,44 +429,238 @@ def _scaling(pack: Any, lgain: Any, x: Any, tc: Any, scale: Any) -> None:
     _balance(bmat, width, scale)
 
 
-def _product(columns: Any, count: int, kin: Any, r0: int, nd: int, v: Any, factor: float,
-             rows: Any, out: Any) -> None:
-    # out = factor T⁻¹ B T v from ``_augmented``'s block, here ``columns`` (2-D view, one row
-    # per column of B; only the first ``count``: the last one only while v's last coordinate
-    # is not 0), into its rows r0 … (rows: the view out[r0:r0 + stride]), and from the
-    # kinematic entries kin when r0 = 3+N > 0. Column by column: independent multiply-adds over
-    # a padded column, which the compiler vectorises (no reassociation; every index a loop
-    # counter, which numba knows to be non-negative: an offset index costs a wrap-around test
-    # per element and defeats the vectoriser). B's last row is zero: out[2(3+N)] = 0.
-    size = 2 * nd
-    stride = rows.shape[0]
-    for i in range(stride):
-        rows[i] = 0.0
-    # Four columns per pass over the rows: a quarter of the loads and stores of rows.
+def _dense_rows(block: Any, stride: int, count: int, v: Any, voff: int, factor: float,
+                rows: Any, roff: int) -> None:
+    # rows[roff + i] = Σ_c block[c stride + i] (v[voff + c] factor) over the first ``count``
+    # columns of the column-major block, for i < stride (a multiple of four): four columns
+    # at a time, ((b0 v0 + b1 v1) + (b2 v2 + b3 v3)) added to the sum in column order, then
+    # a pair and a single column for the rest. The reference of the compiled intrinsic
+    # (``_intrinsics``), which gives the same numbers bit for bit.
     top = count - count % 4
-    for c in range(0, top, 4):
-        v0 = v[c] * factor
-        v1 = v[c + 1] * factor
-        v2 = v[c + 2] * factor
-        v3 = v[c + 3] * factor
-        for i in range(stride):
-            rows[i] += ((columns[c, i] * v0 + columns[c + 1, i] * v1)
-                        + (columns[c + 2, i] * v2 + columns[c + 3, i] * v3))
-    if count - top >= 2:
-        v0 = v[top] * factor
-        v1 = v[top + 1] * factor
-        for i in range(stride):
-            rows[i] += columns[top, i] * v0 + columns[top + 1, i] * v1
-        top += 2
-    if top < count:
-        vc = v[top] * factor
-        for i in range(stride):
-            rows[i] += columns[top, i] * vc
-    if r0 > 0:
-        last = v[size] * factor if count > size else 0.0
-        for i in range(nd):
-            out[i] = kin[i] * (v[nd + i] * factor) + kin[nd + i] * last
-    out[size] = 0.0
+    for i in range(stride):
+        acc = 0.0
+        for c in range(0, top, 4):
+            acc += ((block[c * stride + i] * (v[voff + c] * factor)
+                     + block[(c + 1) * stride + i] * (v[voff + c + 1] * factor))
+                    + (block[(c + 2) * stride + i] * (v[voff + c + 2] * factor)
+                       + block[(c + 3) * stride + i] * (v[voff + c + 3] * factor)))
+        c = top
+        if count - c >= 2:
+            acc += (block[c * stride + i] * (v[voff + c] * factor)
+                    + block[(c + 1) * stride + i] * (v[voff + c + 1] * factor))
+            c += 2
+        if c < count:
+            acc += block[c * stride + i] * (v[voff + c] * factor)
+        rows[roff + i] = acc
+
+
+def _accumulate(y: Any, t: Any, toff: int, n: int) -> float:
+    # y[:n] += t[toff:toff + n] and the largest |t_i| (the next term's norm ‖·‖∞ for AMH's
+    # test; a NaN is passed over, as max(c, |t_i|) does). The reference of the compiled
+    # intrinsic (``_intrinsics``, vectors of four): the same numbers.
+    peak = 0.0
+    for i in range(n):
+        y[i] += t[toff + i]
+        peak = max(peak, abs(t[toff + i]))
+    return peak
+
+
+def _kinematic_rows(kin: Any, nd: int, v: Any, voff: int, factor: float, tail: float,
+                    out: Any, ooff: int) -> None:
+    # The kinematic rows d/dt (θ̂, q̂) = (θ̂̇, q̂̇) of factor T⁻¹ B T v: out[ooff + i] =
+    # kin[i] (v[voff + 3+N + i] factor) + kin[3+N + i] tail (tail = v's last coordinate times
+    # factor, or 0), i < 3+N. The reference of the compiled intrinsic (``_intrinsics``).
+    for i in range(nd):
+        out[ooff + i] = kin[i] * (v[voff + nd + i] * factor) + kin[nd + i] * tail
+
+
+def _intrinsics() -> tuple[Any, Any, Any]:
+    # ``_dense_rows``, ``_accumulate`` and ``_kinematic_rows`` as numba intrinsics in LLVM
+    # vectors of four rows (the same operations in the same order as the references: the same
+    # numbers): numba does not SLP-vectorise, and its loop vectoriser on these 8-24-row
+    # loops spends more on run-time alias and trip-count checks and scalar remainders than
+    # on the arithmetic (≈ 70 of ≈ 100 ns per product at N = 8). dense_rows: the row blocks
+    # four at a time, each block's sum in a register across the columns (v_c factor
+    # broadcast once per column for the four); accumulate: lane maxima by compare and select
+    # (numba's max); accumulate and kinematic: the last n mod 4 entries one by one. No
+    # bounds checks: the caller (``_dense_series``) checks the extents, block ≥ count·stride,
+    # v ≥ voff + count, rows ≥ roff + stride, y ≥ n, t ≥ toff + n values (kinematic: kin ≥
+    # 2(3+N), v ≥ voff + 2(3+N), out ≥ ooff + 3+N).
+    from llvmlite import ir  # type: ignore[import-untyped]
+    from numba import types
+    from numba.core import cgutils as numba_cgutils
+    from numba.extending import intrinsic
+
+    cgutils: Any = numba_cgutils  # numba's code-generation helpers (untyped)
+    f64, i64 = ir.DoubleType(), ir.IntType(64)
+    vec = ir.VectorType(f64, 4)
+    lanes = ir.Constant(ir.VectorType(ir.IntType(32), 4), [0, 0, 0, 0])
+
+    def const(n: int) -> Any:
+        return ir.Constant(i64, n)
+
+    @intrinsic
+    def dense_rows(typingctx: Any, block: Any, stride: Any, count: Any, v: Any, voff: Any,
+                   factor: Any, rows: Any, roff: Any) -> Any:
+        sig = types.void(block, stride, count, v, voff, factor, rows, roff)
+
+        def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+            blk, strd, cnt, vv, voff, fac, rws, roff = args
+            pb = context.make_array(signature.args[0])(context, builder, blk).data
+            pv = builder.gep(context.make_array(signature.args[3])(context, builder, vv).data,
+                             [voff])
+            pr = builder.gep(context.make_array(signature.args[6])(context, builder, rws).data,
+                             [roff])
+            sums = [cgutils.alloca_once(builder, vec) for _ in range(4)]
+
+            def weight(c: Any) -> Any:
+                # v_c factor in every lane.
+                x = builder.fmul(builder.load(builder.gep(pv, [c])), fac)
+                one = builder.insert_element(ir.Constant(vec, ir.Undefined), x,
+                                             ir.Constant(ir.IntType(32), 0))
+                return builder.shuffle_vector(one, ir.Constant(vec, ir.Undefined), lanes)
+
+            def entries(c: Any, off: Any) -> Any:
+                # Rows off … off + 3 of column c.
+                addr = builder.gep(pb, [builder.add(builder.mul(c, strd), off)])
+                return builder.load(builder.bitcast(addr, vec.as_pointer()), align=8)
+
+            def add(j: int, value: Any) -> None:
+                builder.store(builder.fadd(builder.load(sums[j]), value), sums[j])
+
+            groups = builder.lshr(cnt, const(2))
+            top = builder.shl(groups, const(2))
+            pair = builder.icmp_signed('>=', builder.sub(cnt, top), const(2))
+
+            def blocks(k: int, first: Any) -> None:
+                # Row blocks first … first + 4(k − 1) (k ≤ 4 sums in registers).
+                offs = [builder.add(first, const(4 * j)) for j in range(k)]
+                for j in range(k):
+                    builder.store(ir.Constant(vec, [0.0] * 4), sums[j])
+                with cgutils.for_range(builder, groups) as loop:
+                    c = builder.shl(loop.index, const(2))
+                    cs = [builder.add(c, const(i)) for i in range(4)]
+                    ws = [weight(ci) for ci in cs]
+                    for j in range(k):
+                        t = [builder.fmul(entries(cs[i], offs[j]), ws[i]) for i in range(4)]
+                        add(j, builder.fadd(builder.fadd(t[0], t[1]), builder.fadd(t[2], t[3])))
+                with builder.if_then(pair):
+                    c1 = builder.add(top, const(1))
+                    w0, w1 = weight(top), weight(c1)
+                    for j in range(k):
+                        add(j, builder.fadd(builder.fmul(entries(top, offs[j]), w0),
+                                            builder.fmul(entries(c1, offs[j]), w1)))
+                single = builder.select(pair, builder.add(top, const(2)), top)
+                with builder.if_then(builder.icmp_signed('<', single, cnt)):
+                    w = weight(single)
+                    for j in range(k):
+                        add(j, builder.fmul(entries(single, offs[j]), w))
+                for j in range(k):
+                    out = builder.bitcast(builder.gep(pr, [offs[j]]), vec.as_pointer())
+                    builder.store(builder.load(sums[j]), out, align=8)
+
+            nb = builder.lshr(strd, const(2))
+            full = builder.lshr(nb, const(2))
+            with cgutils.for_range(builder, full) as loop:
+                blocks(4, builder.shl(loop.index, const(4)))
+            left = builder.and_(nb, const(3))
+            for k in (1, 2, 3):
+                with builder.if_then(builder.icmp_signed('==', left, const(k))):
+                    blocks(k, builder.shl(full, const(4)))
+            return context.get_dummy_value()
+
+        return sig, codegen
+
+    @intrinsic
+    def accumulate(typingctx: Any, y: Any, t: Any, toff: Any, n: Any) -> Any:
+        sig = types.float64(y, t, toff, n)
+
+        def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+            py = context.make_array(signature.args[0])(context, builder, args[0]).data
+            pt = builder.gep(context.make_array(signature.args[1])(context, builder,
+                                                                   args[1]).data, [args[2]])
+            n = args[3]
+            module = builder.module
+            fabs4 = cgutils.get_or_insert_function(module, ir.FunctionType(vec, [vec]),
+                                                   'llvm.fabs.v4f64')
+            fabs1 = cgutils.get_or_insert_function(module, ir.FunctionType(f64, [f64]),
+                                                   'llvm.fabs.f64')
+            peak4 = cgutils.alloca_once_value(builder, ir.Constant(vec, [0.0] * 4))
+            peak = cgutils.alloca_once_value(builder, ir.Constant(f64, 0.0))
+            groups = builder.lshr(n, const(2))
+            with cgutils.for_range(builder, groups) as loop:
+                i = builder.shl(loop.index, const(2))
+                ay = builder.bitcast(builder.gep(py, [i]), vec.as_pointer())
+                at = builder.bitcast(builder.gep(pt, [i]), vec.as_pointer())
+                value = builder.load(at, align=8)
+                builder.store(builder.fadd(builder.load(ay, align=8), value), ay, align=8)
+                mag = builder.call(fabs4, [value])
+                old = builder.load(peak4)
+                builder.store(builder.select(builder.fcmp_ordered('>', mag, old), mag, old),
+                              peak4)
+            lanes = builder.load(peak4)
+            for lane in range(4):
+                x = builder.extract_element(lanes, ir.Constant(ir.IntType(32), lane))
+                old = builder.load(peak)
+                builder.store(builder.select(builder.fcmp_ordered('>', x, old), x, old), peak)
+            start = builder.shl(groups, const(2))
+            with cgutils.for_range_slice(builder, start, n, const(1)) as (i, _):
+                ay = builder.gep(py, [i])
+                value = builder.load(builder.gep(pt, [i]))
+                builder.store(builder.fadd(builder.load(ay), value), ay)
+                mag = builder.call(fabs1, [value])
+                old = builder.load(peak)
+                builder.store(builder.select(builder.fcmp_ordered('>', mag, old), mag, old),
+                              peak)
+            return builder.load(peak)
+
+        return sig, codegen
+
+
+    @intrinsic
+    def kinematic(typingctx: Any, kin: Any, nd: Any, v: Any, voff: Any, factor: Any,
+                  tail: Any, out: Any, ooff: Any) -> Any:
+        sig = types.void(kin, nd, v, voff, factor, tail, out, ooff)
+
+        def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+            kv, n, vv, voff, fac, tl, ov, ooff = args
+            pk = context.make_array(signature.args[0])(context, builder, kv).data
+            pv = builder.gep(context.make_array(signature.args[2])(context, builder, vv).data,
+                             [builder.add(voff, n)])
+            po = builder.gep(context.make_array(signature.args[6])(context, builder, ov).data,
+                             [ooff])
+            pt = builder.gep(pk, [n])
+
+            def splat(x: Any) -> Any:
+                one = builder.insert_element(ir.Constant(vec, ir.Undefined), x,
+                                             ir.Constant(ir.IntType(32), 0))
+                return builder.shuffle_vector(one, ir.Constant(vec, ir.Undefined), lanes)
+
+            f4, t4 = splat(fac), splat(tl)
+
+            def load4(p: Any, i: Any) -> Any:
+                return builder.load(builder.bitcast(builder.gep(p, [i]), vec.as_pointer()),
+                                    align=8)
+
+            groups = builder.lshr(n, const(2))
+            with cgutils.for_range(builder, groups) as loop:
+                i = builder.shl(loop.index, const(2))
+                value = builder.fadd(builder.fmul(load4(pk, i), builder.fmul(load4(pv, i), f4)),
+                                     builder.fmul(load4(pt, i), t4))
+                builder.store(value, builder.bitcast(builder.gep(po, [i]), vec.as_pointer()),
+                              align=8)
+            start = builder.shl(groups, const(2))
+            with cgutils.for_range_slice(builder, start, n, const(1)) as (i, _):
+                value = builder.fadd(
+                    builder.fmul(builder.load(builder.gep(pk, [i])),
+                                 builder.fmul(builder.load(builder.gep(pv, [i])), fac)),
+                    builder.fmul(builder.load(builder.gep(pt, [i])), tl))
+                builder.store(value, builder.gep(po, [i]))
+            return context.get_dummy_value()
+
+        return sig, codegen
+
+    return dense_rows, accumulate, kinematic
 
 
 def _modal_operator(pack: Any, nm: int, dt: float, work: Any, block: Any, scale: Any,
@@ -580,8 +777,8 @@ def _exp_action(pack: Any, nm: int, dt: float, work: Any, block: Any, kin: Any, 
     # Higham [2], Algorithm 3.2 without shift) on the balanced T⁻¹ B T (T = D E, powers of
     # two: exact), exp(B) e_last = T exp(T⁻¹ B T) e_last / e. ``_augmented``'s T⁻¹ B T (E = 1)
     # and its column norms (norm over the columns of J, col the last one's) give the norm; the
-    # products are dense (``_product``) up to _DENSE_MODES modes, O(N) (``_modal_product``)
-    # above.
+    # products are dense (``_dense_series``) up to _DENSE_MODES modes, O(N)
+    # (``_lifted_series``) above.
     degrees = pack[pack.shape[0] - 64:pack.shape[0] - 32]
     theta = pack[pack.shape[0] - 32:]
     nd = 3 + nm
@@ -590,13 +787,6 @@ def _exp_action(pack: Any, nm: int, dt: float, work: Any, block: Any, kin: Any, 
     last = size
     r0, stride = _layout(nm, pack[21] > 0.5)
     rows = size - r0
-    vector = stride + width
-    term, nxt = scratch[:vector], scratch[vector:2 * vector]
-    lo = 2 * vector
-    joint = scratch[lo:lo + 7 * stride].reshape((7, stride))
-    lift = scratch[lo + 7 * stride:lo + 10 * stride].reshape((3, stride))
-    modal = scratch[lo + 10 * stride:lo + 10 * stride + 9 * nm].reshape((9, nm))
-    coefs = scratch[lo + 10 * stride + 9 * nm:lo + 10 * stride + 9 * nm + 7]
     # The column h g of a large right-hand side (a diverging printed-sign observer) would set
     # the norm alone: shrink it by a power of two e to the size of the rest (E = diag(1, …,
     # 1, e)).
@@ -614,10 +804,6 @@ def _exp_action(pack: Any, nm: int, dt: float, work: Any, block: Any, kin: Any, 
         for i in range(width):
             y[i] = math.nan
         return
-    lifted = nm > _DENSE_MODES
-    if lifted:
-        _modal_operator(pack, nm, dt, work, block, scale, r0, stride, joint, lift, modal,
-                        coefs)
     # Fewest matrix-vector products m·s with ‖T⁻¹BT‖₁/s ≤ θ_m (in floating point: for small
     # m, s overflows an integer).
     best_m, best_s = 0, 1.0
@@ -631,59 +817,123 @@ def _exp_action(pack: Any, nm: int, dt: float, work: Any, block: Any, kin: Any, 
     for i in range(width):
         y[i] = 0.0
     y[last] = 1.0
-    columns = block[:width * stride].reshape((width, stride))
-    rows = nxt[r0:r0 + stride]
+    if nm > _DENSE_MODES:
+        # The lifted operator's views only here: each costs numba reference counting (and a
+        # reshape call), ≈ 0.17 µs per update at N = 8 when made on the dense path too.
+        vector = stride + width
+        lo = 2 * vector
+        joint = scratch[lo:lo + 7 * stride].reshape((7, stride))
+        lift = scratch[lo + 7 * stride:lo + 10 * stride].reshape((3, stride))
+        modal = scratch[lo + 10 * stride:lo + 10 * stride + 9 * nm].reshape((9, nm))
+        coefs = scratch[lo + 10 * stride + 9 * nm:lo + 10 * stride + 9 * nm + 7]
+        _modal_operator(pack, nm, dt, work, block, scale, r0, stride, joint, lift, modal,
+                        coefs)
+        _lifted_series(joint, lift, modal, coefs, block, kin, r0, stride, best_m, substeps, y,
+                       scratch[:vector], scratch[vector:2 * vector])
+    else:
+        _dense_series(block, kin, r0, stride, best_m, substeps, y, scratch)
+    for i in range(last):
+        y[i] *= scale[i] / e
+
+
+def _converged(c1: float, c2: float, bound: float, y: Any) -> bool:
+    # AMH's test c1 + c2 ≤ u ‖y‖∞ on two successive terms' norms, ‖y‖∞ evaluated only once
+    # the bound ‖y‖∞ ≤ bound (the sum of the terms' norms, widened for its rounding) lets it
+    # pass: the same decisions at a fraction of the passes over y.
+    if c1 + c2 > _TOLERANCE * bound * (1.0 + 1e-12):
+        return False
+    f_norm = 0.0
+    for i in range(y.shape[0]):
+        f_norm = max(f_norm, abs(y[i]))
+    return c1 + c2 <= _TOLERANCE * f_norm
+
+
+def _dense_series(block: Any, kin: Any, r0: int, stride: int, best_m: int, substeps: int,
+                  y: Any, scratch: Any) -> None:
+    # y ← exp(T⁻¹ B T) y by ``substeps`` Taylor series of degree ≤ best_m (``_exp_action``)
+    # with the dense products: ``_dense_rows`` over the block rows, ``_kinematic_rows`` from
+    # the kinematic rows' entries kin when r0 = 3+N > 0. The terms in the two halves of
+    # scratch[:2 (stride + width)], by offsets (cur, nxt) swapped after each product:
+    # integers, not array views, which numba would count references of at every term.
+    width = y.shape[0]
+    size = width - 1
+    nd = size // 2
+    vector = stride + width
+    base = size * stride
+    if (block.shape[0] < width * stride or scratch.shape[0] < 2 * vector
+            or (r0 > 0 and kin.shape[0] < size)):
+        raise IndexError('observer kernel: work array too short')
+    cur, nxt = 0, vector
     for step in range(substeps):
-        # Each term's last coordinate is 0 after the first product (B's last row is zero).
         c1 = 0.0
         for i in range(width):
-            term[i] = y[i]
+            scratch[cur + i] = y[i]
             c1 = max(c1, abs(y[i]))
-        # AMH's test c1 + c2 ≤ u ‖y‖∞ with ‖y‖∞ evaluated only once the bound ‖y‖∞ ≤ bound
-        # (the sum of the terms' norms, widened for its rounding) lets it pass: the same
-        # decisions at a fraction of the passes over y.
         bound = c1
+        # Each term's last coordinate is 0 after the first product (B's last row is zero):
+        # the last column only in the first.
         count = width
         for k in range(1, best_m + 1):
             factor = 1.0 / (substeps * k)
             if step == 0 and k == 1:
-                # B e_last: the last column (what ``_product`` gives, without the zeros).
+                # B e_last: the last column (what ``_dense_rows`` gives, without the zeros).
                 for i in range(stride):
-                    rows[i] = columns[size, i] * factor
+                    scratch[nxt + r0 + i] = block[base + i] * factor
+                if r0 > 0:
+                    for i in range(nd):
+                        scratch[nxt + i] = kin[nd + i] * factor
+            else:
+                _dense_rows(block, stride, count, scratch, cur, factor, scratch, nxt + r0)
+                if r0 > 0:
+                    # The kinematic rows d/dt (θ̂, q̂) = (θ̂̇, q̂̇): two entries each.
+                    tail = scratch[cur + size] * factor if count > size else 0.0
+                    _kinematic_rows(kin, nd, scratch, cur, factor, tail, scratch, nxt)
+            scratch[nxt + size] = 0.0
+            count = size
+            c2 = _accumulate(y, scratch, nxt, size)
+            cur, nxt = nxt, cur
+            bound += c2
+            if _converged(c1, c2, bound, y):
+                break
+            c1 = c2
+
+
+def _lifted_series(joint: Any, lift: Any, modal: Any, coefs: Any, block: Any, kin: Any,
+                   r0: int, stride: int, best_m: int, substeps: int, y: Any, term: Any,
+                   nxt: Any) -> None:
+    # ``_dense_series`` with ``_modal_product``'s O(N) products (``_modal_operator``'s form),
+    # the terms in term and nxt (copied: the product's views of nxt are made once).
+    width = y.shape[0]
+    size = width - 1
+    nd = size // 2
+    base = size * stride
+    rows = nxt[r0:r0 + stride]
+    for step in range(substeps):
+        c1 = 0.0
+        for i in range(width):
+            term[i] = y[i]
+            c1 = max(c1, abs(y[i]))
+        bound = c1
+        for k in range(1, best_m + 1):
+            factor = 1.0 / (substeps * k)
+            if step == 0 and k == 1:
+                for i in range(stride):
+                    rows[i] = block[base + i] * factor
                 if r0 > 0:
                     for i in range(nd):
                         nxt[i] = kin[nd + i] * factor
                 nxt[size] = 0.0
-            elif lifted:
+            else:
                 _modal_product(joint, lift, modal, coefs, kin, r0, k == 1, term, factor, rows,
                                nxt)
-            else:
-                _product(columns, count, kin, r0, nd, term, factor, rows, nxt)
-            count = size
-            # max over two interleaved halves: two short dependency chains, the same maximum.
-            c2 = 0.0
-            c2_odd = 0.0
-            for i in range(0, size, 2):
-                value = nxt[i]
-                odd = nxt[i + 1]
-                term[i] = value
-                term[i + 1] = odd
-                y[i] += value
-                y[i + 1] += odd
-                c2 = max(c2, abs(value))
-                c2_odd = max(c2_odd, abs(odd))
+            for i in range(size):
+                term[i] = nxt[i]
             term[size] = 0.0
-            c2 = max(c2, c2_odd)
+            c2 = _accumulate(y, nxt, 0, size)
             bound += c2
-            if c1 + c2 <= _TOLERANCE * bound * (1.0 + 1e-12):
-                f_norm = abs(y[last])
-                for i in range(size):
-                    f_norm = max(f_norm, abs(y[i]))
-                if c1 + c2 <= _TOLERANCE * f_norm:
-                    break
+            if _converged(c1, c2, bound, y):
+                break
             c1 = c2
-    for i in range(last):
-        y[i] *= scale[i] / e
 
 
 def _estimate_terms(pack: Any, nm: int, x: Any, tc: Any, dc: Any, tau: Any, work: Any,
@@ -798,8 +1048,10 @@ def _compiled() -> Any:
                                            terms['trig'])
         _w_rate, _weight = terms['w_rate'], terms['weight']
         global _frozen_terms, _schur_inverse, _mass_solve, _augmented, _balance, _exp_action
-        global _estimate_terms, _scaling, _product, _layout, _work_size
-        global _column, _update_into, _modal_operator, _modal_product
+        global _estimate_terms, _scaling, _layout, _work_size
+        global _column, _update_into, _modal_operator, _modal_product, _dense_rows, _accumulate
+        global _converged, _dense_series, _lifted_series, _kinematic_rows
+        _dense_rows, _accumulate, _kinematic_rows = _intrinsics()
         _layout = njit(cache=True)(_layout)
         _modal_operator = njit(cache=True)(_modal_operator)
         _modal_product = njit(cache=True)(_modal_product)
@@ -810,8 +1062,10 @@ def _compiled() -> Any:
         _mass_solve = njit(cache=True)(_mass_solve)
         _augmented = njit(cache=True)(_augmented)
         _balance = njit(cache=True)(_balance)
-        _product = njit(cache=True)(_product)
         _exp_action = njit(cache=True)(_exp_action)
+        _converged = njit(cache=True)(_converged)
+        _dense_series = njit(cache=True)(_dense_series)
+        _lifted_series = njit(cache=True)(_lifted_series)
         _estimate_terms = njit(cache=True)(_estimate_terms)
         _scaling = njit(cache=True)(_scaling)
         global _update
