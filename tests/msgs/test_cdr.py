@@ -9,13 +9,18 @@ import pytest
 from flexbeam_msgs_py import conversions
 from flexbeam_msgs_py.cdr import (
     clock_cdr,
+    finite_rows,
     float64_multi_array_cdr,
     float64_multi_array_columns,
     joint_state_cdr,
     joint_state_columns,
     pack_message,
     parse_joint_state,
+    parse_point_cloud2,
+    point_cloud2_cdr,
     point_stamped_columns,
+    rows_all,
+    uniform_rows,
     wrench_stamped_columns,
 )
 from flexbeam_msgs_py.errors import MessageError
@@ -188,6 +193,52 @@ def test_parse_joint_state_refuses_what_rosbags_refuses(data):
     _same(fields.position, msg.position)
 
 
+def _cloud_as_rosbags_reads_it(msg):
+    stamp = msg.header.stamp
+    return (stamp.sec, stamp.nanosec, msg.header.frame_id, msg.height, msg.width,
+            tuple((f.name, f.offset, f.datatype, f.count) for f in msg.fields),
+            bool(msg.is_bigendian), msg.point_step, msg.row_step,
+            np.asarray(msg.data, dtype=np.uint8).tobytes(), bool(msg.is_dense))
+
+
+@given(stamps, texts, st.integers(0, 2**32 - 1), st.integers(0, 2**32 - 1),
+       st.lists(st.tuples(texts, st.integers(0, 2**32 - 1), st.integers(0, 255),
+                          st.integers(0, 2**32 - 1)), max_size=4),
+       st.booleans(), st.integers(0, 2**32 - 1), st.integers(0, 2**32 - 1),
+       st.binary(max_size=50), st.booleans())
+def test_parse_point_cloud2_reads_what_rosbags_reads(stamp, frame, height, width, fields, big,
+                                                     step, row, data, dense):
+    packed = point_cloud2_cdr(*stamp, frame, height, width, fields, big, step, row, data, dense)
+    read = parse_point_cloud2(packed)
+    assert read is not None
+    assert (*read[:9], read.data.tobytes(), read.is_dense) == _cloud_as_rosbags_reads_it(
+        deserialize(packed, 'sensor_msgs/msg/PointCloud2'))
+
+
+def test_parse_point_cloud2_refuses_damaged_clouds():
+    # Every single-byte change of a beam cloud: the direct reader answers only where rosbags
+    # reads the same message, and refuses (None) truncated or padded bytes.
+    r = np.linspace(0.0, 1.0, 5)
+    msg = conversions.beam_cloud_msg(0.25, r, 1e-3 * r**2, -2e-3 * r)
+    data = pack_message(msg, 'sensor_msgs/msg/PointCloud2')
+    assert data is not None
+    assert parse_point_cloud2(data[:-1]) is None
+    assert parse_point_cloud2(data + b'\x00') is None
+    answered = 0
+    for at in range(len(data)):
+        for value in (0x00, 0x07, 0xff, data[at] ^ 0x01):
+            damaged = bytearray(data)
+            damaged[at] = value
+            read = parse_point_cloud2(bytes(damaged))
+            if read is None:
+                continue
+            answered += 1
+            expected = _cloud_as_rosbags_reads_it(
+                deserialize(bytes(damaged), 'sensor_msgs/msg/PointCloud2'))
+            assert (*read[:9], read.data.tobytes(), read.is_dense) == expected
+    assert answered > len(data)  # the stamp, names and point bytes change freely
+
+
 def test_truncated_joint_state_goes_to_the_generic_deserialiser():
     data = joint_state_cdr(1, 2, 'base_link', ['a', 'b'], [1.0, 2.0], [], [])
     assert parse_joint_state(data[:-3]) is None
@@ -261,3 +312,32 @@ def test_stamped_columns_equal_message_by_message(rows, frame):
         assert p.stamp_ns[k] == w.stamp_ns[k] == stamp[0] * 1_000_000_000 + stamp[1]
         _same(p.values[k], v[:3])
         _same(w.values[k], v)
+
+
+def test_uniform_rows_find_any_changed_fixed_byte() -> None:
+    # Every byte outside the stamp and the values is compared (as wide words: each one).
+    message = joint_state_cdr(1, 2, 'base', ['a', 'bb', 'ccc'], [1.0, 2.0, 3.0], [4.0] * 3,
+                              [5.0] * 3)
+    layout = [(4, 8), (60, 24), (92, 24), (124, 24)]  # stamp, position, velocity, effort
+    rows = np.frombuffer(message * 3, dtype=np.uint8).reshape(3, -1).copy()
+    assert uniform_rows(rows, layout) is not None
+    variable = np.zeros(len(message), dtype=bool)
+    for offset, size in layout:
+        variable[offset:offset + size] = True
+    for at in range(len(message)):
+        changed = rows.copy()
+        changed[2, at] ^= 0x40
+        assert (uniform_rows(changed, layout) is None) == (not variable[at]), at
+
+
+@given(st.lists(st.lists(st.sampled_from([0.0, 1.5, np.nan, np.inf, -np.inf]), min_size=3,
+                         max_size=3), max_size=6),
+       st.integers(0, 4))
+def test_finite_rows_are_numpys_all_of_isfinite(values: list[list[float]], width: int) -> None:
+    a = np.array(values, dtype=np.float64).reshape(-1, 3)
+    b = np.ones((a.shape[0], width))
+    if a.shape[0]:
+        b[0, :] = np.nan
+    assert finite_rows(a, b).tolist() == (np.isfinite(a).all(axis=1)
+                                          & np.isfinite(b).all(axis=1)).tolist()
+    assert rows_all(np.isfinite(a)).tolist() == np.isfinite(a).all(axis=1).tolist()

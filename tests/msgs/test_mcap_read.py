@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flexbeam_msgs_py import conversions
+from flexbeam_msgs_py import conversions, mcap_read
 from flexbeam_msgs_py.bag import BagReader, BagWriter, read_custom_data
 from flexbeam_msgs_py.errors import BagError
 from flexbeam_msgs_py.mcap_read import custom_data, open_mcap_bag
@@ -55,14 +55,25 @@ def write_bag(path: Path, stamps_ns: list[int], *, compress: bool = True,
     return path
 
 
-def test_paper_bag_equals_rosbags() -> None:
+@pytest.fixture(params=['stream reader', 'rosbags decompress'])
+def zstd_path(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> str:
+    # Each zstd chunk through zstandard's stream reader into the buffer (where installed),
+    # and through rosbags' own decompress (a bytes object, copied): the same results.
+    if request.param == 'rosbags decompress':
+        monkeypatch.setattr(mcap_read, '_ZSTD_READER', None)
+    elif mcap_read._ZSTD_READER is None:
+        pytest.skip('zstandard is not installed')
+    return str(request.param)
+
+
+def test_paper_bag_equals_rosbags(zstd_path: str) -> None:
     assert_same_as_rosbags(PAPER)
     assert_same_as_rosbags(PAPER / 'paper.mcap')  # bare .mcap: types from the channels
 
 
 @pytest.mark.parametrize('compress', [True, False])
-def test_out_of_order_and_equal_log_times_come_in_rosbags_order(tmp_path: Path,
-                                                                 compress: bool) -> None:
+def test_out_of_order_and_equal_log_times_come_in_rosbags_order(tmp_path: Path, compress: bool,
+                                                                 zstd_path: str) -> None:
     rng = np.random.default_rng(3)
     stamps = (rng.integers(0, 50, 300) * 1_000_000).tolist()  # many ties, any order
     assert_same_as_rosbags(write_bag(tmp_path / 'bag', stamps, compress=compress))
@@ -149,8 +160,8 @@ def _rosbags_or_error(path: Path) -> dict[str, tuple[list, list]] | str:
 
 
 @pytest.mark.parametrize('seed', range(40))
-def test_a_damaged_file_is_read_as_rosbags_reads_it_or_left_to_it(tmp_path: Path,
-                                                                   seed: int) -> None:
+def test_a_damaged_file_is_read_as_rosbags_reads_it_or_left_to_it(tmp_path: Path, seed: int,
+                                                                   zstd_path: str) -> None:
     # Random bytes of the file flipped: where this reader gives messages, rosbags reads the
     # same (where rosbags fails, this reader must leave the bag to it: same error as before),
     # except for the one check not repeated here: rosbags parses the message definitions
@@ -173,3 +184,50 @@ def test_a_damaged_file_is_read_as_rosbags_reads_it_or_left_to_it(tmp_path: Path
     for topic, (times, payloads) in expected.items():
         assert got[topic].log_ns.tolist() == times
         assert got[topic].payloads() == payloads
+
+
+def test_a_zstd_chunk_decompresses_as_rosbags_decompresses_it() -> None:
+    # The stream reader takes one frame; rosbags' decompress several, and no trailing bytes.
+    zstd = mcap_read._ZSTD
+    if zstd is None:
+        pytest.skip('no zstd module of rosbags')
+    payload = bytes(range(256)) * 40
+    one = zstd.compress(payload)
+    out = np.empty(len(payload), dtype=np.uint8)
+    assert mcap_read._decompress_into('zstd', memoryview(one), out) == len(payload)
+    assert out.tobytes() == payload
+    two = np.empty(2 * len(payload), dtype=np.uint8)
+    assert mcap_read._decompress_into('zstd', memoryview(one + one), two) == two.size
+    assert two.tobytes() == 2 * payload
+    short = np.empty(len(payload) - 1, dtype=np.uint8)  # a frame larger than declared
+    assert mcap_read._decompress_into('zstd', memoryview(one), short) != short.size
+    with pytest.raises(Exception, match='frame'):
+        mcap_read._decompress_into('zstd', memoryview(one + b'xx'), out)
+
+
+def _record(op: int, body: bytes) -> bytes:
+    return bytes([op]) + len(body).to_bytes(8, 'little') + body
+
+
+def test_the_indexed_messages_and_other_records_must_tile_the_chunk() -> None:
+    message = _record(0x05, bytes(22 + 4))  # 35 bytes: channel, sequence, times, payload
+    other = _record(0x03, bytes(10))  # a schema record, 19 bytes
+    chunk = np.frombuffer(message + other + message, dtype=np.uint8)
+    check = mcap_read._check_tiling
+    check(chunk, np.array([54, 0]), np.array([89, 35]))  # any order of the index entries
+    for positions, ends in (([0], [35]),  # the second message is not indexed
+                            ([0, 20], [35, 55]),  # overlapping records
+                            ([0, 0], [35, 35]),  # one record indexed twice
+                            ([0, 54], [35, 90])):  # past the chunk's end
+        with pytest.raises(mcap_read._UnhandledError):
+            check(chunk, np.array(positions), np.array(ends))
+
+
+def test_a_damaged_header_length_is_left_to_rosbags(tmp_path: Path) -> None:
+    # A header record claiming more bytes than the file has: rosbags' "truncated record"
+    # (here a MemoryError before).
+    (mcap,) = write_bag(tmp_path / 'bag', [0, 1_000_000]).glob('*.mcap')
+    data = bytearray(mcap.read_bytes())
+    data[len(mcap_read.MAGIC) + 1:len(mcap_read.MAGIC) + 9] = bytes([0xFF] * 7 + [0x7F])
+    mcap.write_bytes(bytes(data))
+    assert open_mcap_bag(mcap) is None

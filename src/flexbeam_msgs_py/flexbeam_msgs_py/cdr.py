@@ -301,6 +301,69 @@ def point_cloud2_cdr(sec: int, nanosec: int, frame_id: str, height: int, width: 
                      b'\x01' if is_dense else b'\x00'))
 
 
+class PointCloud2Fields(NamedTuple):
+    """The fields of one ``sensor_msgs/msg/PointCloud2`` (data is a uint8 view)."""
+
+    sec: int
+    nanosec: int
+    frame_id: str
+    height: int
+    width: int
+    fields: tuple[PointFieldSpec, ...]
+    is_bigendian: bool
+    point_step: int
+    row_step: int
+    data: npt.NDArray[np.uint8]
+    is_dense: bool
+
+
+def parse_point_cloud2(data: bytes | memoryview) -> PointCloud2Fields | None:
+    """
+    Read a ``sensor_msgs/msg/PointCloud2`` from CDR bytes without a message object.
+
+    The fields read are packed again with :func:`point_cloud2_cdr` (byte-identical to rosbags'
+    serialiser, tests/msgs/test_cdr.py) and must give ``data`` back exactly, so what this
+    returns is what the generic deserialiser would. It spares a process rosbags' type store
+    (≈ 0.1 s to build) when a beam topic is read in bulk.
+
+    Returns
+    -------
+    PointCloud2Fields or None
+        None when the bytes are not exactly one little-endian plain-CDR PointCloud2 as the
+        packer writes it (trailing padding included): the generic deserialiser then reads it,
+        or says why it cannot.
+    """
+    if bytes(data[:4]) != _HEADER:
+        return None
+    reader = _Reader(data)
+    try:
+        sec, nanosec = _STAMP.unpack_from(data, reader.take(8, 4))
+        frame_id = reader.string()
+        height, width = reader.u32(), reader.u32()
+        fields = []
+        for _ in range(reader.u32()):
+            name = reader.string()
+            offset = reader.u32()
+            datatype = data[reader.take(1, 1)]
+            fields.append((name, offset, datatype, reader.u32()))
+        is_bigendian = data[reader.take(1, 1)]
+        point_step, row_step = reader.u32(), reader.u32()
+        size = reader.u32()
+        start = reader.take(size, 1)
+        is_dense = data[reader.take(1, 1)]
+    except (_TruncatedError, UnicodeDecodeError):
+        return None
+    if is_bigendian > 1 or is_dense > 1:
+        return None
+    points = np.frombuffer(data, dtype=np.uint8, count=size, offset=start)
+    parsed = PointCloud2Fields(sec, nanosec, frame_id, height, width, tuple(fields),
+                               bool(is_bigendian), point_step, row_step, points, bool(is_dense))
+    packed = point_cloud2_cdr(sec, nanosec, frame_id, height, width, parsed.fields,
+                              parsed.is_bigendian, point_step, row_step, points.tobytes(),
+                              parsed.is_dense)
+    return parsed if packed == bytes(data) else None
+
+
 class JointStateFields(NamedTuple):
     """The fields of one ``sensor_msgs/msg/JointState`` (arrays are read-only views)."""
 
@@ -515,10 +578,38 @@ def uniform_rows(messages: Messages,
     # The fixed bytes range by range: slices instead of a boolean mask (no gathered copy).
     start = 0
     for offset, length in [*sorted(variable), (size, 0)]:
-        if offset > start and not (rows[:, start:offset] == rows[0, start:offset]).all():
+        if offset > start and not _same_rows(rows[:, start:offset]):
             return None
         start = max(start, offset + length)
     return rows
+
+
+def _same_rows(block: npt.NDArray[np.uint8]) -> bool:
+    # Whether every row of block equals its first, compared as the widest unsigned integers
+    # its width allows (a view: 8 bytes at a time is 2-3x the byte-wise comparison).
+    width = block.shape[1]
+    item = next(n for n in (8, 4, 2, 1) if width % n == 0)
+    words = block.view(f'<u{item}')
+    return bool((words == words[0]).all())
+
+
+def rows_all(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.bool_]:
+    """Return ``mask.all(axis=1)`` of a (K, n) boolean array, quickly for short rows.
+
+    numpy reduces the short rows of a C-ordered array one inner loop per row (≈ 20 ns a row:
+    0.2 ms for 10 k rows of 3 values); a Fortran-ordered copy runs down the columns instead,
+    ≈ 10x faster for n = 3 and 3x for n = 21 (numpy 2.4).
+    """
+    out: npt.NDArray[np.bool_] = np.all(np.asfortranarray(mask), axis=1)
+    return out
+
+
+def finite_rows(*arrays: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
+    """Rows k where every value of every (K, n) array is finite (n = 0: every row)."""
+    finite = rows_all(np.isfinite(arrays[0]))
+    for values in arrays[1:]:
+        finite &= rows_all(np.isfinite(values))
+    return finite
 
 
 def _column(rows: npt.NDArray[np.uint8], offset: int, dtype: str,
@@ -530,8 +621,10 @@ def _column(rows: npt.NDArray[np.uint8], offset: int, dtype: str,
 
 def stamps_ns(rows: npt.NDArray[np.uint8]) -> npt.NDArray[np.int64]:
     """header.stamp [ns] of rows of stamped messages (:func:`uniform_rows`)."""
-    sec = _column(rows, 4, '<i4')[:, 0].astype(np.int64)
-    nanosec = _column(rows, 8, '<u4')[:, 0].astype(np.int64)
+    # Views of the two fields, converted once in the arithmetic (no contiguous copy first).
+    rows = np.ascontiguousarray(rows)
+    sec = rows[:, 4:8].view('<i4')[:, 0].astype(np.int64)
+    nanosec = rows[:, 8:12].view('<u4')[:, 0]
     stamps: npt.NDArray[np.int64] = sec * 1_000_000_000 + nanosec
     return stamps
 

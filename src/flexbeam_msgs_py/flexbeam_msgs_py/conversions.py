@@ -470,23 +470,29 @@ def beam_cloud_arrays(msg: Any) -> BeamField:
     MessageError
         Missing or non-float64 field, big-endian data, size mismatch, NaN.
     """
-    if msg.is_bigendian:
+    fields = tuple((f.name, int(f.offset), int(f.datatype), int(f.count)) for f in msg.fields)
+    values = _beam_values(bool(msg.is_bigendian), fields, int(msg.width) * int(msg.height),
+                          int(msg.point_step), np.asarray(msg.data, dtype=np.uint8))
+    return BeamField(t=stamp_to_seconds(msg.header.stamp), **values)
+
+
+def _beam_values(is_bigendian: bool, fields: tuple[cdr.PointFieldSpec, ...], n: int, step: int,
+                 data: npt.NDArray[np.uint8]) -> dict[str, FloatArray]:
+    # The rules of `beam_cloud_arrays` on a cloud's fields: r, u, u_dot by name.
+    if is_bigendian:
         raise MessageError('beam PointCloud2 is big-endian; expected little-endian')
-    offsets = {field.name: (int(field.offset), int(field.datatype)) for field in msg.fields}
-    n = int(msg.width) * int(msg.height)
-    step = int(msg.point_step)
-    data = np.asarray(msg.data, dtype=np.uint8)
+    offsets = {name: (offset, datatype) for name, offset, datatype, _ in fields}
     if data.size != n * step:
         raise MessageError(f'beam PointCloud2 has {data.size} bytes, expected '
                            f'{n} points x {step} bytes')
-    values = {}
+    values: dict[str, FloatArray] = {}
     for name in ('r', 'u', 'u_dot'):
         if name not in offsets or offsets[name][1] != _FLOAT64:
             raise MessageError(f'beam PointCloud2 needs a float64 field {name!r}; has '
                                f'{sorted(offsets)!r}')
         view = np.ndarray(n, dtype='<f8', buffer=data, offset=offsets[name][0], strides=(step,))
         values[name] = _finite(view.astype(np.float64), f'beam {name}')
-    return BeamField(t=stamp_to_seconds(msg.header.stamp), **values)
+    return values
 
 
 # --- tip (PointStamped) -----------------------------------------------------------------------
@@ -734,9 +740,10 @@ class BeamColumns:
 def beam_cloud_columns(messages: cdr.Messages) -> BeamColumns | None:
     """Read many beam PointCloud2 CDR messages of one layout at once.
 
-    The first message is deserialised and read by the rules of :func:`beam_cloud_arrays`;
-    the others must share its layout (same fields, width and frame: only the stamp and the
-    point data differ), and then r, u, ∂u/∂t are strided views of one array.
+    The first message is read (`cdr.parse_point_cloud2`, else deserialised) by the rules of
+    :func:`beam_cloud_arrays`; the others must share its layout (same fields, width and frame:
+    only the stamp and the point data differ), and then r, u, ∂u/∂t are strided views of one
+    array.
 
     Returns
     -------
@@ -747,27 +754,46 @@ def beam_cloud_columns(messages: cdr.Messages) -> BeamColumns | None:
     if not len(messages):
         return None
     head = cdr.first_message(messages)
+    first = _cloud_fields(head)
+    if first is None:
+        return None
+    n, step = first.width * first.height, first.point_step
     try:
-        first = deserialize(head, 'sensor_msgs/msg/PointCloud2')
-        beam_cloud_arrays(first)
+        _beam_values(first.is_bigendian, first.fields, n, step, first.data)
     except MessageError:
         return None
-    points_0 = np.asarray(first.data, dtype=np.uint8)
-    size = points_0.size
+    size = first.data.size
     start = len(head) - 1 - size  # the point data, then the bool is_dense
     rows = cdr.uniform_rows(messages, [(4, 8), (start, size)])
-    if rows is None or bytes(head[start:start + size]) != points_0.tobytes():
+    if rows is None or bytes(head[start:start + size]) != first.data.tobytes():
         return None
-    n, step = int(first.width) * int(first.height), int(first.point_step)
-    offsets = {field.name: int(field.offset) for field in first.fields}
-    points = np.ascontiguousarray(rows[:, start:start + size])
-    r, u, u_dot = (np.ndarray((rows.shape[0], n), dtype='<f8', buffer=points,
-                              offset=offsets[name], strides=(size, step)).astype(np.float64)
+    offsets = {name: offset for name, offset, _, _ in first.fields}
+    # Strided views of the (C-contiguous) rows themselves, copied once each: every field lies
+    # inside the point data (`beam_cloud_arrays` read the first message with these offsets).
+    r, u, u_dot = (np.ndarray((rows.shape[0], n), dtype='<f8', buffer=rows,
+                              offset=start + offsets[name], strides=(rows.shape[1], step)
+                              ).astype(np.float64)
                    for name in ('r', 'u', 'u_dot'))
-    finite = np.ones(rows.shape[0], dtype=bool)
-    for values in (r, u, u_dot):
-        finite &= np.isfinite(values).all(axis=1)
+    finite = cdr.finite_rows(r, u, u_dot)
     return BeamColumns(cdr.stamps_ns(rows) / _NS_PER_S, r, u, u_dot, finite)
+
+
+def _cloud_fields(data: bytes | memoryview) -> cdr.PointCloud2Fields | None:
+    # The first cloud's fields: read directly where the bytes allow (`cdr.parse_point_cloud2`),
+    # else by the generic deserialiser (None when it cannot read them either).
+    parsed = cdr.parse_point_cloud2(data)
+    if parsed is not None:
+        return parsed
+    try:
+        msg = deserialize(data, 'sensor_msgs/msg/PointCloud2')
+    except MessageError:
+        return None
+    return cdr.PointCloud2Fields(
+        int(msg.header.stamp.sec), int(msg.header.stamp.nanosec), str(msg.header.frame_id),
+        int(msg.height), int(msg.width),
+        tuple((f.name, int(f.offset), int(f.datatype), int(f.count)) for f in msg.fields),
+        bool(msg.is_bigendian), int(msg.point_step), int(msg.row_step),
+        np.asarray(msg.data, dtype=np.uint8), bool(msg.is_dense))
 
 
 def beam_cloud_decoders(messages: cdr.Messages) -> list[Decode[BeamField]]:

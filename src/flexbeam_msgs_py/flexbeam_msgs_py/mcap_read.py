@@ -8,15 +8,21 @@ every message's log time and offset in the decompressed chunk, so one chunk's me
 topic are found with a few numpy operations and no Python call per message. The result is that
 of rosbags' ``messages``: per topic, the payloads in the order rosbags yields them (by log
 time; equal times in file order, as its per-chunk stable sort and its merge of the chunks by
-(time, chunk offset) give), only messages inside their chunk's time range.
+(time, chunk offset) give), only messages inside their chunk's time range. The file and its
+decompressed chunks share one buffer (one allocation: few page faults); a zstd chunk is
+decompressed into it by zstandard's stream reader where that is installed (else rosbags'
+decompressor's bytes are copied in); each chunk's index entries of all channels are checked
+against their records at once; each topic's payloads are then copied out of the chunks laid
+back to back with one gather (docs/design.md, eval-read).
 
 Everything the fast path relies on, and what rosbags checks on the way, is checked: header
-profile, footer, summary strings, chunk index against chunk record (sizes, compression, CRC),
-message index against the records (channel, log time, and records that tile the chunk), one
-MCAP channel per topic with the type, format and QoS ``metadata.yaml`` gives, the chunks
-rosbags would skip. Anything else (sqlite3 storage, several storage files, compressed files,
-no summary or chunk index, a damaged file) returns None, and the caller reads the bag with
-rosbags, which then reports what is wrong exactly as before. One check is not repeated
+profile (a header inside the file), footer, summary strings, chunk index against chunk record
+(sizes, compression, CRC), message index against the records (channel, log time, complete
+message heads, and records that tile the chunk), one MCAP channel per topic with the type,
+format and QoS ``metadata.yaml`` gives, the chunks rosbags would skip. Anything else (sqlite3
+storage, several storage files, compressed files, no summary or chunk index, a damaged file)
+returns None, and the caller reads the bag with rosbags, which then reports what is wrong
+exactly as before. One check is not repeated
 (≈ 40 ms): rosbags parses the message definitions in the summary and compares their RIHS01
 hashes with ``metadata.yaml``'s; a bag whose schema text alone is damaged is read here and
 refused by rosbags (tests/msgs/test_mcap_read.py flips random bytes of a bag: in 600 trials
@@ -25,7 +31,8 @@ the two agree except in those 13).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
 import functools
 import itertools
 from pathlib import Path
@@ -68,12 +75,16 @@ class TopicMessages:
     log_ns: NDArray[np.int64]
     data: NDArray[np.uint8]
     starts: NDArray[np.int64]
+    # The one payload size when the reader knows it (so `rows` need not find it out).
+    _row_size: int | None = field(default=None, repr=False, compare=False)
 
     def __len__(self) -> int:
         return int(self.log_ns.size)
 
     def rows(self) -> NDArray[np.uint8] | None:
         """Return the payloads as a (K, L) array when they all have one size L (else None)."""
+        if self._row_size is not None:
+            return self.data.reshape(len(self), self._row_size)
         sizes = np.diff(self.starts)
         if sizes.size == 0 or not (sizes == sizes[0]).all():
             return None
@@ -124,89 +135,130 @@ class McapBag:
 
     def _read(self, topics: list[str]) -> dict[str, TopicMessages]:
         wanted = {self._channels[topic]: topic for topic in topics}
+        # rosbags skips a chunk whose index counts none of the channels.
+        needed = [info for info in self._chunks if any(info[8].get(cid, 0) for cid in wanted)]
+        # The decompressed chunks go back to back into ``data``: each topic's payloads are
+        # then copied out of it with one gather.
+        content, data = _read_file(self._file, sum(info[7][1] for info in needed))
         parts: dict[int, list[_Part]] = {cid: [] for cid in wanted}
-        content = self._file.read_bytes()
-        chunks, base = [], 0
+        base = 0
         for (start_time, end_time, offset, length, compression, index_offsets, index_end, sizes,
-             counts) in self._chunks:
-            if not any(counts.get(cid, 0) for cid in wanted):
-                continue  # rosbags skips a chunk whose index counts none of the channels
-            chunk = _decompress_chunk(content, offset, length, compression, sizes)
-            indexes = _message_indexes(content, index_offsets, index_end)
-            _check_tiling(chunk, indexes)
-            found = {cid: entries for cid in wanted
-                     if (entries := indexes.get(cid)) is not None and entries.size}
-            for cid, part in _parts(chunk, base, offset, found, start_time, end_time).items():
+             _) in needed:
+            chunk = data[base:base + sizes[1]]
+            _decompress_chunk(content, offset, length, compression, sizes, chunk)
+            indexed = _indexed_messages(chunk, _message_indexes(content, index_offsets,
+                                                                index_end))
+            for cid, part in _parts(indexed, base, offset, wanted, start_time,
+                                    end_time).items():
                 parts[cid].append(part)
-            chunks.append(chunk)
             base += chunk.size
-        # The decompressed chunks back to back: each topic's payloads are copied out once.
-        data = np.concatenate(chunks) if chunks else np.empty(0, dtype=np.uint8)
         return {topic: _topic_messages(data, parts[cid]) for cid, topic in wanted.items()}
 
 
-_Part = tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64],
-              NDArray[np.int64]]
-# One chunk's messages of one channel: log times, the chunk's file offset, the records'
-# offsets in the chunk, where the payloads start in the chunks laid back to back, their sizes.
+def _read_file(file: Path, extra: int) -> tuple[memoryview, NDArray[np.uint8]]:
+    # The file's bytes, and ``extra`` bytes after them for the decompressed chunks: one
+    # allocation, which numpy backs with huge pages where the kernel allows (≥ 4 MiB): a few
+    # page faults instead of one per 4 kB page. On this machine (a VM) those faults cost as
+    # much as the decompression itself (docs/design.md, eval-read).
+    with file.open('rb') as stream:
+        size = stream.seek(0, 2)
+        stream.seek(0)
+        try:  # extra comes from the chunk index, checked against the chunk records later
+            buffer = np.empty(size + extra, dtype=np.uint8)
+        except MemoryError as err:  # a damaged size (untouched memory is only reserved)
+            raise _UnhandledError from err
+        content = buffer.data[:size]
+        if stream.readinto(content) != size:
+            raise _UnhandledError
+    return content, buffer[size:]
 
 
-def _parts(chunk: NDArray[np.uint8], base: int, offset: int,
-           found: dict[int, NDArray[np.int64]], start_time: int, end_time: int
-           ) -> dict[int, _Part]:
-    # One chunk's messages of each channel in ``found`` (its index entries), all channels'
-    # record heads read and checked at once (numpy's per-call cost is most of it per channel).
-    if not found:
-        return {}
-    entries = np.concatenate(list(found.values()))
-    counts = [e.shape[0] for e in found.values()]
-    cids = np.repeat(np.fromiter(found, dtype=np.int64, count=len(found)), counts)
+# The head of a message record: opcode, record length, channel, sequence, log time (and then
+# the publish time), read as fields of one unaligned structured item.
+_HEAD = np.dtype({'names': ['op', 'length', 'channel', 'log_time'],
+                  'formats': ['u1', '<u8', '<u2', '<u8'], 'offsets': [0, 1, 9, 15],
+                  'itemsize': _MESSAGE_HEAD})
+
+
+@dataclass(frozen=True)
+class _Indexed:
+    # One chunk's indexed messages, channel by channel in the message indexes' order: the
+    # channel's entries are ``[bounds[cid][0]:bounds[cid][1]]`` of log time, record offset
+    # in the chunk and payload size.
+    bounds: dict[int, tuple[int, int]]
+    times: NDArray[np.int64]
+    positions: NDArray[np.int64]
+    sizes: NDArray[np.int64]
+
+
+def _indexed_messages(chunk: NDArray[np.uint8],
+                      indexes: dict[int, NDArray[np.uint64]]) -> _Indexed:
+    # Every channel's index entries at once, checked against the records they point to (rosbags
+    # reads the records themselves): a message record with the entry's channel and log time,
+    # a complete head, and all records tiling the chunk (`_check_tiling`).
+    counts = [entries.shape[0] for entries in indexes.values()]
+    ends = np.cumsum(counts).tolist()
+    bounds = dict(zip(indexes, zip([0, *ends[:-1]], ends, strict=True), strict=True))
+    entries = (np.concatenate(list(indexes.values())) if indexes
+               else np.empty((0, 2), dtype=np.uint64)).astype(np.int64)
     times, positions = entries[:, 0], entries[:, 1]
-    head = _rows(chunk, positions, _MESSAGE_HEAD)
-    record = head[:, 1:9].copy().view('<u8')[:, 0].astype(np.int64)
-    channel = head[:, 9:11].copy().view('<u2')[:, 0]
-    log_time = head[:, 15:23].copy().view('<u8')[:, 0].astype(np.int64)
-    sizes = record - (_MESSAGE_HEAD - 9)
-    starts = positions + _MESSAGE_HEAD
-    # The index must describe the records (rosbags reads the records themselves).
-    if not ((channel == cids).all() and (log_time == times).all() and (sizes >= 0).all()
-            and (starts + sizes <= chunk.size).all()):
+    head = _rows(chunk, positions, _MESSAGE_HEAD).view(_HEAD)[:, 0]
+    channels = np.repeat(np.fromiter(indexes, dtype=np.int64, count=len(indexes)), counts)
+    record = head['length']
+    if not ((head['op'] == _OP_MESSAGE).all() and (head['channel'] == channels).all()
+            and (head['log_time'] == times).all()
+            and ((record >= _MESSAGE_HEAD - 9) & (record <= chunk.size)).all()):
         raise _UnhandledError
-    # rosbags keeps a chunk's messages within its declared time range only.
-    keep = (times >= start_time) & (times <= end_time)
-    if not keep.all():
-        times, positions, starts, sizes = (times[keep], positions[keep], starts[keep],
-                                           sizes[keep])
-    # Each channel's kept entries: bounds of its run in the kept ones.
-    bounds = np.concatenate(([0], np.cumsum(keep)))[np.cumsum(counts)[:-1]]
-    columns = (times, np.full(times.size, offset, dtype=np.int64), positions, starts + base,
-               sizes)
-    split = zip(*(np.split(column, bounds) for column in columns), strict=True)
-    return dict(zip(found, split, strict=True))
+    sizes = record.astype(np.int64) - (_MESSAGE_HEAD - 9)
+    _check_tiling(chunk, positions, positions + _MESSAGE_HEAD + sizes)
+    return _Indexed(bounds, times, positions, sizes)
+
+
+def _parts(indexed: _Indexed, base: int, offset: int, wanted: dict[int, str],
+           start_time: int, end_time: int) -> dict[int, _Part]:
+    # One chunk's messages of each wanted channel; rosbags keeps a chunk's messages within
+    # its declared time range only (checked for all channels at once: usually all are).
+    inside = (indexed.times >= start_time) & (indexed.times <= end_time)
+    everything = bool(inside.all())
+    out = {}
+    for cid in wanted:
+        begin, end = indexed.bounds.get(cid, (0, 0))
+        times = indexed.times[begin:end]
+        positions, sizes = indexed.positions[begin:end], indexed.sizes[begin:end]
+        if not everything:
+            keep = inside[begin:end]
+            times, positions, sizes = times[keep], positions[keep], sizes[keep]
+        if times.size:
+            out[cid] = _Part(offset, times, positions + (base + _MESSAGE_HEAD), sizes)
+    return out
+
+
+@dataclass(frozen=True)
+class _Part:
+    # One chunk's messages of one channel: the chunk's file offset, log times, where the
+    # payloads start in the decompressed chunks laid back to back, and their sizes.
+    offset: int
+    times: NDArray[np.int64]
+    starts: NDArray[np.int64]
+    sizes: NDArray[np.int64]
 
 
 def _rows(data: NDArray[np.uint8], starts: NDArray[np.int64], size: int) -> NDArray[np.uint8]:
     # data[starts[k]:starts[k] + size] as row k: the (zero-copy) size-byte windows as items
     # of one void dtype, so that the gather copies whole rows (2-4x a uint8 window view's
-    # byte-wise copy) instead of going through a (K, size) index array.
+    # byte-wise copy, 5x a structured dtype's) instead of going through a (K, size) index
+    # array.
     if starts.size and (starts.min() < 0 or starts.max() + size > data.size):
         raise _UnhandledError
-    windows = np.ndarray((data.size - size + 1,), dtype=np.dtype((np.void, size)),
-                         buffer=np.ascontiguousarray(data), strides=(1,))
-    rows: NDArray[np.uint8] = windows[starts].view(np.uint8).reshape(starts.size, size)
+    rows: NDArray[np.uint8] = _windows(data, size)[starts].view(np.uint8).reshape(starts.size,
+                                                                                  size)
     return rows
 
 
-def _gather(data: NDArray[np.uint8], starts: NDArray[np.int64],
-            sizes: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.uint8]]:
-    # data[starts[k]:starts[k] + sizes[k]] for every k, back to back, with their bounds.
-    if (sizes < 0).any() or (starts + sizes > data.size).any():
-        raise _UnhandledError
-    bounds = np.concatenate(([0], np.cumsum(sizes))).astype(np.int64)
-    if sizes.size and sizes[0] > 0 and (sizes == sizes[0]).all():
-        return bounds, _rows(data, starts, int(sizes[0])).reshape(-1)  # a fixed-layout topic
-    index = np.arange(int(bounds[-1])) + np.repeat(starts - bounds[:-1], sizes)
-    return bounds, data[index]
+def _windows(data: NDArray[np.uint8], size: int) -> NDArray[np.void]:
+    # Every size-byte window of data, as one void item each (a view: no copy).
+    return np.ndarray((max(data.size - size + 1, 0),), dtype=np.dtype((np.void, size)),
+                      buffer=np.ascontiguousarray(data), strides=(1,))
 
 
 def open_mcap_bag(path: str | Path) -> McapBag | None:
@@ -243,7 +295,12 @@ def _open(path: Path) -> McapBag:
             raise _UnhandledError
         # The header record's profile: rosbags reads only 'ros2' files.
         stream.seek(len(MAGIC) + 9)
-        header = stream.read(_U64.unpack_from(head, len(MAGIC) + 1)[0])
+        # A header longer than the file is rosbags' "truncated record" (and reading it would
+        # be a MemoryError for a damaged length).
+        header_size = _U64.unpack_from(head, len(MAGIC) + 1)[0]
+        if header_size > size - len(MAGIC) - 9:
+            raise _UnhandledError
+        header = stream.read(header_size)
         if _string(header, 0)[0] != 'ros2':
             raise _UnhandledError
         stream.seek(size - _FOOTER_SIZE)
@@ -401,18 +458,19 @@ def _channel_counts(index_offsets: dict[int, int], index_end: int) -> dict[int, 
             if end - at - 15}
 
 
-def _string(body: bytes, at: int) -> tuple[str, int]:
+def _string(body: bytes | memoryview, at: int) -> tuple[str, int]:
     size = _U32.unpack_from(body, at)[0]
     end = at + 4 + size
     if end > len(body):
         raise _UnhandledError
-    return body[at + 4:end].decode(), end
+    return bytes(body[at + 4:end]).decode(), end
 
 
-def _decompress_chunk(content: bytes, offset: int, length: int, compression: str,
-                      sizes: tuple[int, int]) -> NDArray[np.uint8]:
-    # The chunk record: opcode, length, start/end time, uncompressed size, CRC, compression,
-    # compressed size, records (the checks of rosbags' decompress).
+def _decompress_chunk(content: memoryview, offset: int, length: int, compression: str,
+                      sizes: tuple[int, int], out: NDArray[np.uint8]) -> None:
+    # The chunk record (opcode, length, start/end time, uncompressed size, CRC, compression,
+    # compressed size, records) decompressed into ``out`` (its uncompressed size), with the
+    # checks of rosbags' decompress.
     if content[offset] != _OP_CHUNK or _U64.unpack_from(content, offset + 1)[0] + 9 != length:
         raise _UnhandledError
     uncompressed_size, crc = struct.unpack_from('<QI', content, offset + 25)
@@ -424,21 +482,34 @@ def _decompress_chunk(content: bytes, offset: int, length: int, compression: str
     if (at + 8 + compressed_size > offset + length
             or sizes != (compressed_size, uncompressed_size)):
         raise _UnhandledError
-    decompress = _DECOMPRESS.get(compression)
-    if decompress is None:
+    if compression not in _DECOMPRESS:
         raise _UnhandledError
     try:
-        raw = decompress(content[at + 8:at + 8 + compressed_size])
+        filled = _decompress_into(compression, content[at + 8:at + 8 + compressed_size], out)
     except Exception as err:  # each decompressor has its own error types for a bad frame
         raise _UnhandledError from err
-    if len(raw) != uncompressed_size or (crc and zlib.crc32(raw) != crc):
+    if filled != uncompressed_size or (crc and zlib.crc32(out.data) != crc):
         raise _UnhandledError
-    return np.frombuffer(raw, dtype=np.uint8)
 
 
-def _message_indexes(content: bytes, index_offsets: dict[int, int],
-                     index_end: int) -> dict[int, NDArray[np.int64]]:
-    # Each channel's message index record: (log time, offset in the chunk) per message.
+def _decompress_into(compression: str, data: memoryview, out: NDArray[np.uint8]) -> int:
+    # Decompress data into out; return the size of the decompressed data (out is filled when
+    # that is its size). zstandard's stream reader writes into out itself, where rosbags'
+    # decompressor would return a new bytes object (fresh pages, ≈ 2.5 ms of page faults
+    # for the paper bag's 7 MB); it reads one frame only, so only a chunk that is exactly one
+    # frame goes there (rosbags' decompress also takes several and refuses trailing bytes).
+    if compression == 'zstd' and _ZSTD_READER is not None and _one_frame(data):
+        return _ZSTD_READER(data, out)
+    raw = _DECOMPRESS[compression](data)
+    if len(raw) == out.size:
+        out[:] = np.frombuffer(raw, dtype=np.uint8)
+    return len(raw)
+
+
+def _message_indexes(content: memoryview, index_offsets: dict[int, int],
+                     index_end: int) -> dict[int, NDArray[np.uint64]]:
+    # Each channel's message index record: (log time, offset in the chunk) per message (a
+    # view of the file's bytes, uint64).
     out = {}
     for cid, at in index_offsets.items():
         if content[at] != _OP_MESSAGE_INDEX:
@@ -448,20 +519,19 @@ def _message_indexes(content: bytes, index_offsets: dict[int, int],
         if channel != cid or size + 6 != length or at + 9 + length > index_end:
             raise _UnhandledError
         entries = np.frombuffer(content, dtype='<u8', count=size // 8, offset=at + 15)
-        out[cid] = entries.reshape(-1, 2).astype(np.int64)
+        out[cid] = entries.reshape(-1, 2)
     return out
 
 
-def _check_tiling(chunk: NDArray[np.uint8], indexes: dict[int, NDArray[np.int64]]) -> None:
-    # The indexed message records and the other records must tile the chunk exactly, so that
-    # its messages are the indexed ones (rosbags walks every record instead).
-    positions = np.sort(np.concatenate([e[:, 1] for e in indexes.values()] + [np.empty(0, int)]))
-    if positions.size and (positions[0] < 0 or positions[-1] + 9 > chunk.size):
-        raise _UnhandledError
-    head = _rows(chunk, positions, 9)
-    if not (head[:, 0] == _OP_MESSAGE).all():
-        raise _UnhandledError
-    ends = positions + 9 + head[:, 1:9].copy().view('<u8')[:, 0].astype(np.int64)
+def _check_tiling(chunk: NDArray[np.uint8], positions: NDArray[np.int64],
+                  ends: NDArray[np.int64]) -> None:
+    # The indexed message records [positions, ends) and the other records must tile the chunk
+    # exactly, so that its messages are the indexed ones (rosbags walks every record instead).
+    # Starts and ends are sorted each on its own: when every gap between an end and the next
+    # start holds whole records, the k-th end is the k-th record's (each has a positive
+    # length), so pairing them by rank is their true pairing. (A stable sort: it merges the
+    # channels' increasing runs, 3x numpy's default here.)
+    positions, ends = np.sort(positions, kind='stable'), np.sort(ends, kind='stable')
     # Between the messages (and before the first, after the last) only other records.
     gaps = np.flatnonzero(np.concatenate(([positions[0] if positions.size else chunk.size],
                                           positions[1:] - ends[:-1],
@@ -483,16 +553,28 @@ def _topic_messages(data: NDArray[np.uint8], parts: list[_Part]) -> TopicMessage
     if not parts:
         empty = np.empty(0, dtype=np.int64)
         return TopicMessages(empty, np.empty(0, dtype=np.uint8), np.zeros(1, dtype=np.int64))
-    times, chunk, positions, starts, sizes = (np.concatenate(column)
-                                              for column in zip(*parts, strict=True))
-    # rosbags: each chunk's messages sorted by log time (stable: equal times in record order),
-    # the chunks merged by (log time, chunk offset).
-    if _in_order(times, chunk, positions):
-        bounds, payloads = _gather(data, starts, sizes)  # as recorded: no sort, no copy
-        return TopicMessages(times, payloads, bounds)
-    order = np.lexsort((positions, chunk, times))
-    bounds, payloads = _gather(data, starts[order], sizes[order])
-    return TopicMessages(times[order], payloads, bounds)
+    times, starts, sizes = (np.concatenate([getattr(part, name) for part in parts])
+                            for name in ('times', 'starts', 'sizes'))
+    offsets = np.repeat([part.offset for part in parts], [part.times.size for part in parts])
+    # rosbags: each chunk's messages sorted by log time (stable: equal times in record order,
+    # which within one chunk is the order of the starts), the chunks merged by (log time,
+    # chunk offset).
+    if not _in_order(times, offsets, starts):  # (a recorded topic's messages usually are)
+        order = np.lexsort((starts, offsets, times))
+        times, starts, sizes = times[order], starts[order], sizes[order]
+    bounds = np.concatenate(([0], np.cumsum(sizes))).astype(np.int64)
+    size = int(sizes[0])
+    if size and (sizes == size).all():  # one payload size (a recorded topic): row copies
+        return TopicMessages(times, _rows(data, starts, size).reshape(-1), bounds, size)
+    return TopicMessages(times, data[_ranges(starts, sizes)], bounds)
+
+
+def _ranges(starts: NDArray[np.int64], sizes: NDArray[np.int64]) -> NDArray[np.int64]:
+    # The indices starts[k], ..., starts[k] + sizes[k] - 1 of every k, in order.
+    ends = np.cumsum(sizes)
+    total = int(ends[-1]) if ends.size else 0
+    indices: NDArray[np.int64] = np.arange(total) + np.repeat(starts - ends + sizes, sizes)
+    return indices
 
 
 def _in_order(*keys: NDArray[np.int64]) -> bool:
@@ -504,21 +586,60 @@ def _in_order(*keys: NDArray[np.int64]) -> bool:
         step = np.diff(key)
         ordered |= ahead & (step > 0)
         ahead &= step == 0
+        if not ahead.any():
+            break  # every pair decided (strictly increasing log times: by the first key)
     return bool(ordered.all())
 
 
-def _zstd() -> Any:
-    # rosbags' own choice (Python 3.14's compression.zstd, else backports.zstd), else zstandard.
+def _rosbags_zstd() -> Any:
+    # rosbags' own choice: Python 3.14's compression.zstd, else backports.zstd (None: neither).
     try:
         from compression import zstd  # type: ignore[import-not-found]
     except ImportError:
         try:
             from backports import zstd  # type: ignore[no-redef, unused-ignore]
         except ImportError:
-            import zstandard
+            return None
+    return zstd
 
-            return zstandard.ZstdDecompressor().decompress
-    return zstd.decompress
+
+def _zstandard_reader() -> Callable[[memoryview, NDArray[np.uint8]], int] | None:
+    # zstandard's stream reader (the mcap package's dependency) into a given buffer: the size
+    # of the frame's content (one more than the buffer's when it has more), None without it.
+    try:
+        import zstandard
+    except ImportError:
+        return None
+
+    def read_into(data: memoryview, out: NDArray[np.uint8]) -> int:
+        view, filled = out.data, 0
+        with zstandard.ZstdDecompressor().stream_reader(data) as reader:
+            while filled < out.size and (count := reader.readinto(view[filled:])):
+                filled += count
+            if filled == out.size and reader.readinto(bytearray(1)):
+                filled += 1  # the frame holds more than the chunk's declared size
+        return filled
+
+    return read_into
+
+
+_ZSTD = _rosbags_zstd()
+# The stream reader needs rosbags' module to tell that a chunk is exactly one frame.
+_ZSTD_READER = _zstandard_reader() if hasattr(_ZSTD, 'get_frame_size') else None
+
+
+def _one_frame(data: memoryview) -> bool:
+    # Whether data is exactly one zstd frame (raises for a damaged frame header).
+    return bool(_ZSTD.get_frame_size(data) == len(data))
+
+
+def _zstd() -> Any:
+    # rosbags' zstd decompress, else zstandard's.
+    if _ZSTD is not None:
+        return _ZSTD.decompress
+    import zstandard
+
+    return zstandard.ZstdDecompressor().decompress
 
 
 def _lz4(data: bytes) -> bytes:
