@@ -1,7 +1,7 @@
 """Speed of `flexbeam eval`: simulated seconds evaluated per CPU second, and where it goes.
 
-Run: ``python benchmarks/eval.py [--bag bags/paper] [--seconds S] [--repeat R]``. On the same
-recorded run (the paper bag by default, 10 s at 1 kHz):
+Run: ``python benchmarks/eval.py [--bag bags/paper] [--seconds S] [--repeat R] [--processes P]
+[--no-sweep]``. On the same recorded run (the paper bag by default, 10 s at 1 kHz):
 
 1. ``flexbeam eval``'s work after start-up, the issue 7 figure (target ≥ 100× real time):
    CPU time of the read (stored parameters, the bag into arrays: `read_bag`) plus one offline
@@ -15,7 +15,12 @@ recorded run (the paper bag by default, 10 s at 1 kHz):
    until flexbeam eval's modules are imported (numpy, scipy, numba, the flexbeam packages),
    and until the compiled kernels are loaded from numba's on-disk cache (the first
    evaluation of 10 ms of the bag, minus its own work).
-3. ``--sweep`` of 4 observer settings on 2 worker processes, against 4 sequential evaluations
+3. The whole command a user waits for: fresh ``flexbeam eval BAG`` processes (the entry
+   point's code, ``python -m flexbeam_bringup.cli``; output to a pipe, so no progress bar),
+   numba's cache warm (one unmeasured run first), start-up included: median CPU time (user +
+   system) and wall time of ``--processes`` runs, and the real-time factors they give, beside
+   the figure of (1), which leaves the start-up out.
+4. ``--sweep`` of 4 observer settings on 2 worker processes, against 4 sequential evaluations
    estimated from (1): the ratio is the parallel speed-up (ideal 2 on 2 free cores). The CPU
    time per setting, workers against this process, shows the overhead of the processes
    independently of how loaded the machine is.
@@ -185,6 +190,32 @@ def startup(bag: Path) -> dict[str, float]:
     return figures
 
 
+def whole_command(bag: Path, processes: int = 5) -> dict[str, float]:
+    """CPU and wall seconds of a fresh ``flexbeam eval BAG`` process, start-up included.
+
+    Median (and least) over ``processes`` runs, after one unmeasured run that leaves numba's
+    on-disk cache warm; CPU is the child's user + system time. ``rtf_cpu`` / ``rtf_wall``
+    divide the bag's duration by them.
+    """
+    command = [sys.executable, '-m', 'flexbeam_bringup.cli', 'eval', str(bag)]
+    cpu: list[float] = []
+    wall: list[float] = []
+    for attempt in range(processes + 1):
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        start = time.perf_counter()
+        subprocess.run(command, capture_output=True, check=True)
+        elapsed = time.perf_counter() - start
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        if attempt:
+            wall.append(elapsed)
+            cpu.append(after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
+    duration = read_bag(bag).series.duration
+    cpu_s, wall_s = statistics.median(cpu), statistics.median(wall)
+    return {'cpu_s': cpu_s, 'wall_s': wall_s, 'cpu_min_s': min(cpu), 'wall_min_s': min(wall),
+            'rtf_cpu': duration / cpu_s, 'rtf_wall': duration / wall_s,
+            'processes': processes, 'seconds': duration}
+
+
 def _print_breakdown(figures: dict[str, Any], boot: dict[str, float]) -> None:
     rows: list[tuple[str, float]] = [
         ('storage read (mcap_read; rosbags where it does not apply)', figures['read_storage_s']),
@@ -209,6 +240,15 @@ def _print_breakdown(figures: dict[str, Any], boot: dict[str, float]) -> None:
           f'{boot["kernel_load_s"]:.2f}')
 
 
+def whole_command_line(whole: dict[str, float], figures: dict[str, Any]) -> str:
+    """Format the whole-command figure beside the after-start-up one (the issue's)."""
+    return (f'whole command, fresh `flexbeam eval` processes (start-up included, numba cache '
+            f'warm), median of {whole["processes"]}: CPU {whole["cpu_s"]:.2f} s (least '
+            f'{whole["cpu_min_s"]:.2f}), RTF {whole["rtf_cpu"]:.1f}; wall {whole["wall_s"]:.2f} s '
+            f'(least {whole["wall_min_s"]:.2f}), RTF {whole["rtf_wall"]:.1f}; after start-up '
+            f'(the issue\'s figure) RTF {figures["rtf"]:.1f}')
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split('\n', 1)[0])
     parser.add_argument('--bag', type=Path, default=Path('bags/paper'))
@@ -216,6 +256,8 @@ def main() -> None:
         '--seconds', type=float, default=None, help='evaluate only the first S seconds of the bag'
     )
     parser.add_argument('--repeat', type=int, default=5, help='timed runs (median)')
+    parser.add_argument('--processes', type=int, default=5,
+                        help='fresh `flexbeam eval` processes timed (median)')
     parser.add_argument('--workers', type=int, default=2)
     parser.add_argument('--no-sweep', action='store_true', help='skip the --sweep timing')
     args = parser.parse_args()
@@ -228,6 +270,7 @@ def main() -> None:
     print(f'bag {args.bag}: {figures["seconds"]:.3f} s simulated; {os.cpu_count()} cores, '
           f'load average {os.getloadavg()[0]:.2f}')
     _print_breakdown(figures, startup(args.bag))
+    print(whole_command_line(whole_command(args.bag, args.processes), figures))
     if args.no_sweep:
         return
 

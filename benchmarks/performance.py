@@ -203,11 +203,13 @@ def eval_figures(bag: Path, seconds: float | None) -> dict[str, Any]:
     sample with the metrics: ``evaluate``), median of 5 runs, with the storage read, input
     guard, decoding, observer kernel and the rest; the largest difference of the offline
     estimates to the online ones in the bag; and, apart, the start-up of a fresh process
-    (imports, the compiled kernels' cache load). ``seconds`` evaluates only the first seconds
-    (the bag is read whole, its time prorated).
+    (imports, the compiled kernels' cache load) and the whole command a user waits for (fresh
+    ``flexbeam eval BAG`` processes, start-up included: CPU, wall, their RTF; the whole bag).
+    ``seconds`` evaluates only the first seconds (the bag is read whole, its time prorated).
     """
     figures = eval_benchmark.eval_breakdown(bag, seconds)
     figures['startup'] = eval_benchmark.startup(bag)
+    figures['whole_command'] = eval_benchmark.whole_command(bag)
     return figures
 
 
@@ -376,6 +378,7 @@ def main() -> None:
                      f"{evaluation['repeat']}; start-up of a process apart: imports "
                      f"{evaluation['startup']['imports_s']:.2f}, kernels loaded "
                      f"{evaluation['startup']['kernel_load_s']:.2f} CPU s"))
+    print('  ' + eval_benchmark.whole_command_line(evaluation['whole_command'], evaluation))
     print(f'linear in duration: loop RTF {loop_bag:.3g} at {loop_s:g} s, {long_bag:.3g} at '
           f'{2 * loop_s:g} s (ratio {long_bag / loop_bag:.3f}, 1 = linear)')
     first, second = rss.values()

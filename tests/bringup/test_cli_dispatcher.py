@@ -126,3 +126,31 @@ def test_parameter_error_from_options_names_the_file() -> None:
     args = argparse.Namespace(params_file='/nonexistent/p.yaml', overrides=[])
     with pytest.raises(ParameterError, match=r'nonexistent/p\.yaml: cannot read'):
         parameters_from_args(args)
+
+
+def test_a_command_imports_only_its_registrar() -> None:
+    # `flexbeam eval` loads neither the simulator's loop nor the bag repair (start-up time);
+    # `--version` still answers without a command.
+    code = ('import sys; from flexbeam_bringup import cli; code = cli.main(["eval", "--help"]); '
+            'print(sorted(m for m in ("flexbeam_bringup.sil", "flexbeam_msgs_py.bag_repair", '
+            '"flexbeam_observer.eval_cli") if m in sys.modules))')
+    result = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                            check=False)
+    assert result.stdout.splitlines()[-1] == "['flexbeam_observer.eval_cli']"
+    version = subprocess.run([sys.executable, '-m', 'flexbeam_bringup.cli', '--version'],
+                             capture_output=True, text=True, check=True)
+    assert version.stdout.startswith('flexbeam ')
+
+
+def test_command_map_is_what_the_registrars_register() -> None:
+    # cli.COMMANDS picks the one registrar a command needs: it must list every command of
+    # every registrar, each under the registrar that registers it.
+    def commands(registrars: list[str]) -> set[str]:
+        parser, failed = cli.build_parser(registrars)
+        assert not failed
+        actions = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+        return set(actions[0].choices)
+
+    assert commands(list(cli.REGISTRARS)) == set(cli.COMMANDS)
+    for module_name in cli.REGISTRARS:
+        assert commands([module_name]) == {c for c, m in cli.COMMANDS.items() if m == module_name}

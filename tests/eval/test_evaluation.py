@@ -15,8 +15,16 @@ from flexbeam_msgs_py import conversions
 from flexbeam_msgs_py.bag import BagReader
 from flexbeam_observer.bag_series import OFFLINE_PREFIX, parse_remaps, read_bag
 from flexbeam_observer.eval_cli import eval_parameters, stored_parameters
-from flexbeam_observer.evaluation import Evaluation, evaluate, format_table, run_observer
+from flexbeam_observer.evaluation import (
+    Evaluation,
+    evaluate,
+    format_table,
+    run_observer,
+    torque_inputs,
+)
+from flexbeam_observer.observer import Observer
 from flexbeam_observer.series import RunSeries
+from flexbeam_sim.model import ArmBeamModel, ModelParams
 
 from .bags import rewrite_bag
 
@@ -52,6 +60,35 @@ def test_offline_estimates_equal_the_online_ones(short_bag: Path, short_eval: Ev
     np.testing.assert_allclose(offline.estimate_beam.u, online.estimate_beam.u, rtol=0, atol=1e-9)
     assert set(short_eval.online_difference) >= {'θ̂ [rad]', 'û(t,r) [m]', "EI û'''(t,0) [N]"}
     assert max(short_eval.online_difference.values()) <= 1e-9
+
+
+def test_beam_estimates_are_the_per_sample_products_bit_for_bit(
+    short_bag: Path, short_eval: Evaluation
+) -> None:
+    # run_observer forms û = Φ(r) q̂, ∂û/∂t and û(t,l) for every field row at once; they must
+    # be the numbers of Estimate.deflection / .tip_deflection (what the runner records), from
+    # one Observer.update per sample.
+    contents = read_bag(short_bag)
+    params = eval_parameters(stored_parameters(short_bag), None, ())
+    joints, beam = contents.series.joints, short_eval.series.estimate_beam
+    assert beam is not None
+    assert short_eval.series.estimate_tip is not None
+    model = ArmBeamModel(ModelParams.from_parameters(params, scope='observer'))
+    observer = Observer(model, params)
+    torque = torque_inputs(contents.series, str(params['observer.torque_source']))
+    assert joints.velocity is not None
+    estimates = {
+        float(t): observer.update(t, theta, dtheta, tau)
+        for t, theta, dtheta, tau in zip(
+            joints.t, joints.position, joints.velocity, torque, strict=True
+        )
+    }
+    at_fields = [estimates[float(t)] for t in beam.t]
+    np.testing.assert_array_equal(beam.u, [e.deflection(beam.r) for e in at_fields])
+    np.testing.assert_array_equal(beam.u_dot, [e.deflection_rate(beam.r) for e in at_fields])
+    np.testing.assert_array_equal(
+        short_eval.series.estimate_tip.values, [e.tip_deflection for e in at_fields]
+    )
 
 
 def test_metrics_cover_every_quantity(short_eval: Evaluation) -> None:

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from flexbeam_observer.metrics import beam_rms, error_metrics, settling_time
+from flexbeam_observer.metrics import beam_rms, error_metrics, magnitude, settling_time
 
 
 def test_exponential_decay_matches_closed_forms() -> None:
@@ -61,4 +61,23 @@ def test_beam_rms_of_a_polynomial_shape() -> None:
     u = np.stack([2e-3 * r**2, -1e-3 * r**2])
     assert beam_rms(r, u) == pytest.approx(
         [2e-3 / math.sqrt(5.0), 1e-3 / math.sqrt(5.0)], rel=1e-4
+    )
+
+
+def test_norm_and_trapezoid_are_numpy_and_scipy_bit_for_bit() -> None:
+    # metrics computes ‖e‖ and the trapezoidal rule itself (no scipy.integrate import): the
+    # same numbers as np.linalg.norm and scipy.integrate.trapezoid, on uneven sample times.
+    from scipy.integrate import trapezoid
+
+    rng = np.random.default_rng(7)
+    t = np.cumsum(rng.uniform(0.5e-3, 1.5e-3, 10_001))
+    e = rng.standard_normal((t.size, 3)) * np.exp(-t)[:, None]
+    mag = np.linalg.norm(e, axis=1)
+    np.testing.assert_array_equal(magnitude(e), mag)
+    m = error_metrics('θ̃', 'rad', t, e)
+    assert m.rms == math.sqrt(trapezoid(mag**2, t) / (t[-1] - t[0]))
+    r = np.sort(rng.uniform(0.0, 0.6, 21))
+    u = rng.standard_normal((50, r.size)) * 1e-3
+    np.testing.assert_array_equal(
+        beam_rms(r, u), np.sqrt(trapezoid(u**2, r, axis=-1) / (r[-1] - r[0]))
     )

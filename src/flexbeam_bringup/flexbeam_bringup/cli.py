@@ -30,6 +30,19 @@ REGISTRARS = (
     'flexbeam_bringup.sil',            # sil
 )
 
+#: The subcommands of each registrar, so that ``flexbeam COMMAND ...`` imports that module
+#: only (``flexbeam eval`` then loads neither the simulator, the controller nor rosbags' bag
+#: repair); no command, an option first or a name not listed here imports every registrar.
+COMMANDS = {
+    'bag': 'flexbeam_msgs_py.bag_repair',
+    'modes': 'flexbeam_sim.cli',
+    'observer-poles': 'flexbeam_observer.cli',
+    'eval': 'flexbeam_observer.eval_cli',
+    'plot': 'flexbeam_observer.eval_cli',
+    'closed-loop-poles': 'flexbeam_controller.cli',
+    'sil': 'flexbeam_bringup.sil',
+}
+
 #: Exit code for usage and user errors (argparse's).
 USAGE_ERROR = 2
 
@@ -41,22 +54,37 @@ class _Parser(argparse.ArgumentParser):
         self.exit(USAGE_ERROR, f'{self.prog}: error: {message} (see {self.prog} --help)\n')
 
 
-def build_parser() -> tuple[argparse.ArgumentParser, dict[str, str]]:
-    """Return the parser with every available subcommand and the registrars that failed."""
-    from importlib.metadata import PackageNotFoundError, version
+class _Version(argparse.Action):
+    """``--version``: the release is looked up when asked (importlib.metadata costs ≈ 0.04 s)."""
 
-    release = 'unknown'
-    for distribution in ('flexbeam', 'flexbeam_bringup'):  # pip install, colcon install
-        try:
-            release = version(distribution)
-            break
-        except PackageNotFoundError:
-            continue
+    def __init__(self, option_strings: Sequence[str], dest: str, **kwargs: object) -> None:
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS,
+                         help="show program's version number and exit")
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace,
+                 values: object, option_string: str | None = None) -> None:
+        from importlib.metadata import PackageNotFoundError, version
+
+        release = 'unknown'
+        for distribution in ('flexbeam', 'flexbeam_bringup'):  # pip install, colcon install
+            try:
+                release = version(distribution)
+                break
+            except PackageNotFoundError:
+                continue
+        print(f'flexbeam {release}')
+        parser.exit()
+
+
+def build_parser(
+    registrars: Sequence[str] | None = None,
+) -> tuple[argparse.ArgumentParser, dict[str, str]]:
+    """Return the parser with the commands of ``registrars`` (default all), and the failed ones."""
     parser = _Parser(prog='flexbeam', description='flexbeam: arm + flexible beam SIL suite')
-    parser.add_argument('--version', action='version', version=f'flexbeam {release}')
+    parser.add_argument('--version', action=_Version)
     subparsers = parser.add_subparsers(dest='command', metavar='COMMAND')
     failed: dict[str, str] = {}
-    for module_name in REGISTRARS:
+    for module_name in REGISTRARS if registrars is None else registrars:
         try:
             module = importlib.import_module(module_name)
         except ModuleNotFoundError as err:
@@ -73,7 +101,9 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, str]]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``flexbeam``; return the exit code."""
-    parser, failed = build_parser()
+    words = list(sys.argv[1:] if argv is None else argv)
+    module = COMMANDS.get(words[0]) if words else None
+    parser, failed = build_parser([module] if module in REGISTRARS else None)
     try:
         args = parser.parse_args(argv)
     except SystemExit as stop:

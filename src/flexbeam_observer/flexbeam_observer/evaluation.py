@@ -208,10 +208,13 @@ def run_observer(
     if progress is not None:
         progress(series.duration)
     index, q, dq, moment, shear = (np.concatenate(parts) for parts in zip(*beam, strict=True))
-    # Φ(r) q̂ row by row: the matrix-vector products the runner records (same numbers).
-    u_rows = np.array([shapes @ row for row in q]).reshape(index.size, r.size)
-    u_dot_rows = np.array([shapes @ row for row in dq]).reshape(index.size, r.size)
-    tip_rows = np.array([float(tip_row @ row) for row in q])
+    # Φ(r) q̂ for every row in one stacked matmul: numpy runs the same matrix-vector kernel
+    # per row as `shapes @ row` (which the runner records), so the same numbers, without a
+    # Python loop (≈ 4.5 ms for the 10 s bag); a (M, N) @ (N, p) product would differ at
+    # round-off. The tip the same way, Σ φ_j(1) q̂_j as one (1, N) @ (N, 1) per row.
+    u_rows = _row_products(shapes, q)
+    u_dot_rows = _row_products(shapes, dq)
+    tip_rows = _row_products(tip_row[None, :], q)[:, 0]
     # The restart state: û = 0 and no root loads, as Observer.restart leaves it.
     restart_rows = np.isin(index, np.asarray(restarts, dtype=np.intp))
     for values in (u_rows, u_dot_rows, tip_rows, moment, shear):
@@ -225,6 +228,12 @@ def run_observer(
         estimate_tip=TimeSeries(wanted, tip),
         estimate_wrench=WrenchSeries(wanted, moment[row], shear[row]),
     )
+
+
+def _row_products(matrix: NDArray[np.float64], rows: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``matrix @ rows[k]`` for every row k, shape (M, p), the numbers of one call per row."""
+    products: NDArray[np.float64] = np.matmul(matrix, rows[:, :, None])[:, :, 0]
+    return products
 
 
 def _sample_points(

@@ -363,7 +363,9 @@ class Observer:
         if mask.shape != (count,):
             msg = f'field_mask must have {count} values, got shape {mask.shape}'
             raise MessageError(msg)
-        outs = np.zeros((count, size + n + 5))
+        # Every row is written before it is read: the kernel fills whole rows, `_store` and the
+        # restarts below the columns read back (x̂ and the root loads).
+        outs = np.empty((count, size + n + 5))
         restart_at = sorted({int(k) for k in restarts})
         bounds = [k for k in restart_at if 0 <= k < count]
         start = 0
@@ -375,13 +377,14 @@ class Observer:
                 self.restart(times[stop], positions[stop], rate)
                 assert self._x is not None
                 outs[stop, :size] = self._x
+                outs[stop, size + n : size + n + 2] = 0.0
             start = stop + 1
         index = np.flatnonzero(mask)
         rows = outs[index]
         return BatchEstimates(
             t=times,
-            theta=outs[:, :3].copy(),
-            dtheta=outs[:, n : n + 3].copy(),
+            theta=_rows_copy(outs[:, :3]),
+            dtheta=_rows_copy(outs[:, n : n + 3]),
             field_index=index,
             q=rows[:, 3:n].copy(),
             dq=rows[:, n + 3 : size].copy(),
@@ -424,11 +427,16 @@ class Observer:
         samples = np.empty((stop - k, 19))
         samples[:, 0] = steps
         samples[0, 1:4], samples[0, 4:7], samples[0, 7:10] = self._theta, self._dtheta, self._tau
-        samples[1:, 1:4] = positions[k : stop - 1]
-        samples[1:, 4:7] = used[:-1]
-        samples[1:, 7:10] = torques[k : stop - 1]
-        samples[:, 10:13], samples[:, 13:16] = positions[k:stop], used
-        samples[:, 16:19] = samples[:, 7:10]
+        # Row k: [h, θ_k−1, θ̇_k−1, τ held, θ_k, θ̇_k, τ held] (`update`'s sample).
+        for columns, block in (
+            (slice(1, 4), positions[k : stop - 1]),
+            (slice(4, 7), used[:-1]),
+            (slice(7, 10), torques[k : stop - 1]),
+        ):
+            _assign_rows(samples[1:, columns], block)
+        _assign_rows(samples[:, 10:13], positions[k:stop])
+        _assign_rows(samples[:, 13:16], used)
+        _assign_rows(samples[:, 16:19], samples[:, 7:10])
         assert self._x is not None
         self._kernel.many(samples, self._x, outs[k:stop])
         self._x = outs[stop - 1, :size].copy()
@@ -464,8 +472,10 @@ class Observer:
         # The checks of `_validate` on whole arrays; the first bad sample is named.
         try:
             times = np.array(t, dtype=float).reshape(-1)
+            # C order whatever the input's layout: `_run_segment` copies whole rows.
             arrays = [
-                None if a is None else np.array(a, dtype=float) for a in (theta, dtheta, tau)
+                None if a is None else np.array(a, dtype=float, order='C')
+                for a in (theta, dtheta, tau)
             ]
         except (TypeError, ValueError) as err:
             msg = f'samples must be numbers: {err}'
@@ -732,7 +742,7 @@ class Observer:
         solved = np.linalg.solve(mass, force)
         jac = self._jac_template.copy()
         jac[n:] = solved[:, : 2 * n]
-        g0 = np.concatenate((dtheta, dq, solved[:, 2 * n]))
+        g0: FloatArray = np.concatenate((dtheta, dq, solved[:, 2 * n]))
         if self.config.variant == 'injected':
             jac -= self._LH
             g0 += self._L @ (np.concatenate((theta_c, dtheta_c)) - self._H @ x)
@@ -844,6 +854,24 @@ class Observer:
             self.config.injected_decay_rate,
             self.config.injected_measurement_weight,
         )
+
+
+def _assign_rows(target: FloatArray, source: FloatArray) -> None:
+    """``target[...] = source`` for (K, m) float blocks whose rows are contiguous.
+
+    Each row is copied as one item of m values: numpy copies a (K, 3) block of a wider array
+    value by value, with a per-row cost that makes it ≈ 4× slower (0.16 against 0.04 ms for
+    K = 10 001, the joint columns of `update_many`). The same bytes.
+    """
+    row = np.dtype((np.void, target.shape[1] * target.itemsize))
+    target.view(row)[:, 0] = source.view(row)[:, 0]
+
+
+def _rows_copy(source: FloatArray) -> FloatArray:
+    """Return a C-contiguous copy of a (K, m) block with contiguous rows (`_assign_rows`)."""
+    copy = np.empty(source.shape)
+    _assign_rows(copy, source)
+    return copy
 
 
 def _joint_vector(name: str, value: ArrayLike) -> FloatArray:

@@ -9,7 +9,6 @@ of the evaluation's own, run by `flexbeam_observer.evaluation.evaluate` in a wor
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 import itertools
 from typing import Any
@@ -125,6 +124,10 @@ def run_sweep(
         build(setting)
     if workers <= 1:
         return [_evaluate_setting(series, build, s) for s in settings]
+    # Imported here: concurrent.futures' process pool costs ≈ 15 ms of every `flexbeam eval`
+    # start-up, and only --sweep uses it.
+    from concurrent.futures import ProcessPoolExecutor
+
     with ProcessPoolExecutor(max_workers=workers) as pool:
         futures = [pool.submit(_evaluate_setting, series, build, s) for s in settings]
         return [future.result() for future in futures]
