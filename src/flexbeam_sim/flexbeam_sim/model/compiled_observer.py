@@ -499,31 +499,42 @@ def _intrinsics() -> tuple[Any, Any, Any]:
     def const(n: int) -> Any:
         return ir.Constant(i64, n)
 
+    def data(context: Any, builder: Any, signature: Any, args: Any, k: int,
+             offset: Any = None) -> Any:
+        # Pointer to element ``offset`` (default 0) of array argument k.
+        start = context.make_array(signature.args[k])(context, builder, args[k]).data
+        return start if offset is None else builder.gep(start, [offset])
+
+    def splat(builder: Any, x: Any) -> Any:
+        # x in every lane.
+        one = builder.insert_element(ir.Constant(vec, ir.Undefined), x,
+                                     ir.Constant(ir.IntType(32), 0))
+        return builder.shuffle_vector(one, ir.Constant(vec, ir.Undefined), lanes)
+
+    def vector_at(builder: Any, pointer: Any, i: Any) -> Any:
+        # Pointer to the four doubles pointer[i] … pointer[i + 3].
+        return builder.bitcast(builder.gep(pointer, [i]), vec.as_pointer())
+
     @intrinsic
     def dense_rows(typingctx: Any, block: Any, stride: Any, count: Any, v: Any, voff: Any,
                    factor: Any, rows: Any, roff: Any) -> Any:
         sig = types.void(block, stride, count, v, voff, factor, rows, roff)
 
         def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
-            blk, strd, cnt, vv, voff, fac, rws, roff = args
-            pb = context.make_array(signature.args[0])(context, builder, blk).data
-            pv = builder.gep(context.make_array(signature.args[3])(context, builder, vv).data,
-                             [voff])
-            pr = builder.gep(context.make_array(signature.args[6])(context, builder, rws).data,
-                             [roff])
+            _, strd, cnt, _, voff, fac, _, roff = args
+            pb = data(context, builder, signature, args, 0)
+            pv = data(context, builder, signature, args, 3, voff)
+            pr = data(context, builder, signature, args, 6, roff)
             sums = [cgutils.alloca_once(builder, vec) for _ in range(4)]
 
             def weight(c: Any) -> Any:
                 # v_c factor in every lane.
-                x = builder.fmul(builder.load(builder.gep(pv, [c])), fac)
-                one = builder.insert_element(ir.Constant(vec, ir.Undefined), x,
-                                             ir.Constant(ir.IntType(32), 0))
-                return builder.shuffle_vector(one, ir.Constant(vec, ir.Undefined), lanes)
+                return splat(builder, builder.fmul(builder.load(builder.gep(pv, [c])), fac))
 
             def entries(c: Any, off: Any) -> Any:
                 # Rows off … off + 3 of column c.
-                addr = builder.gep(pb, [builder.add(builder.mul(c, strd), off)])
-                return builder.load(builder.bitcast(addr, vec.as_pointer()), align=8)
+                return builder.load(vector_at(builder, pb, builder.add(builder.mul(c, strd), off)),
+                                    align=8)
 
             def add(j: int, value: Any) -> None:
                 builder.store(builder.fadd(builder.load(sums[j]), value), sums[j])
@@ -556,8 +567,8 @@ def _intrinsics() -> tuple[Any, Any, Any]:
                     for j in range(k):
                         add(j, builder.fmul(entries(single, offs[j]), w))
                 for j in range(k):
-                    out = builder.bitcast(builder.gep(pr, [offs[j]]), vec.as_pointer())
-                    builder.store(builder.load(sums[j]), out, align=8)
+                    builder.store(builder.load(sums[j]), vector_at(builder, pr, offs[j]),
+                                  align=8)
 
             nb = builder.lshr(strd, const(2))
             full = builder.lshr(nb, const(2))
@@ -576,9 +587,8 @@ def _intrinsics() -> tuple[Any, Any, Any]:
         sig = types.float64(y, t, toff, n)
 
         def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
-            py = context.make_array(signature.args[0])(context, builder, args[0]).data
-            pt = builder.gep(context.make_array(signature.args[1])(context, builder,
-                                                                   args[1]).data, [args[2]])
+            py = data(context, builder, signature, args, 0)
+            pt = data(context, builder, signature, args, 1, args[2])
             n = args[3]
             module = builder.module
             fabs4 = cgutils.get_or_insert_function(module, ir.FunctionType(vec, [vec]),
@@ -590,17 +600,16 @@ def _intrinsics() -> tuple[Any, Any, Any]:
             groups = builder.lshr(n, const(2))
             with cgutils.for_range(builder, groups) as loop:
                 i = builder.shl(loop.index, const(2))
-                ay = builder.bitcast(builder.gep(py, [i]), vec.as_pointer())
-                at = builder.bitcast(builder.gep(pt, [i]), vec.as_pointer())
-                value = builder.load(at, align=8)
+                ay = vector_at(builder, py, i)
+                value = builder.load(vector_at(builder, pt, i), align=8)
                 builder.store(builder.fadd(builder.load(ay, align=8), value), ay, align=8)
                 mag = builder.call(fabs4, [value])
                 old = builder.load(peak4)
                 builder.store(builder.select(builder.fcmp_ordered('>', mag, old), mag, old),
                               peak4)
-            lanes = builder.load(peak4)
+            peaks = builder.load(peak4)
             for lane in range(4):
-                x = builder.extract_element(lanes, ir.Constant(ir.IntType(32), lane))
+                x = builder.extract_element(peaks, ir.Constant(ir.IntType(32), lane))
                 old = builder.load(peak)
                 builder.store(builder.select(builder.fcmp_ordered('>', x, old), x, old), peak)
             start = builder.shl(groups, const(2))
@@ -616,39 +625,28 @@ def _intrinsics() -> tuple[Any, Any, Any]:
 
         return sig, codegen
 
-
     @intrinsic
     def kinematic(typingctx: Any, kin: Any, nd: Any, v: Any, voff: Any, factor: Any,
                   tail: Any, out: Any, ooff: Any) -> Any:
         sig = types.void(kin, nd, v, voff, factor, tail, out, ooff)
 
         def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
-            kv, n, vv, voff, fac, tl, ov, ooff = args
-            pk = context.make_array(signature.args[0])(context, builder, kv).data
-            pv = builder.gep(context.make_array(signature.args[2])(context, builder, vv).data,
-                             [builder.add(voff, n)])
-            po = builder.gep(context.make_array(signature.args[6])(context, builder, ov).data,
-                             [ooff])
+            _, n, _, voff, fac, tl, _, ooff = args
+            pk = data(context, builder, signature, args, 0)
+            pv = data(context, builder, signature, args, 2, builder.add(voff, n))
+            po = data(context, builder, signature, args, 6, ooff)
             pt = builder.gep(pk, [n])
-
-            def splat(x: Any) -> Any:
-                one = builder.insert_element(ir.Constant(vec, ir.Undefined), x,
-                                             ir.Constant(ir.IntType(32), 0))
-                return builder.shuffle_vector(one, ir.Constant(vec, ir.Undefined), lanes)
-
-            f4, t4 = splat(fac), splat(tl)
+            f4, t4 = splat(builder, fac), splat(builder, tl)
 
             def load4(p: Any, i: Any) -> Any:
-                return builder.load(builder.bitcast(builder.gep(p, [i]), vec.as_pointer()),
-                                    align=8)
+                return builder.load(vector_at(builder, p, i), align=8)
 
             groups = builder.lshr(n, const(2))
             with cgutils.for_range(builder, groups) as loop:
                 i = builder.shl(loop.index, const(2))
                 value = builder.fadd(builder.fmul(load4(pk, i), builder.fmul(load4(pv, i), f4)),
                                      builder.fmul(load4(pt, i), t4))
-                builder.store(value, builder.bitcast(builder.gep(po, [i]), vec.as_pointer()),
-                              align=8)
+                builder.store(value, vector_at(builder, po, i), align=8)
             start = builder.shl(groups, const(2))
             with cgutils.for_range_slice(builder, start, n, const(1)) as (i, _):
                 value = builder.fadd(
