@@ -791,7 +791,8 @@ def _exp_action(pack: Any, nm: int, dt: float, work: Any, block: Any, kin: Any, 
     base = size * stride
     e = 1.0
     if norm > 0.0 and col > norm:
-        e = 2.0 ** -math.ceil(math.log2(col / norm))
+        # np.log2: numba < 0.60 has no math.log2.
+        e = 2.0 ** -math.ceil(np.log2(col / norm))
         for i in range(rows):
             block[base + i] *= e
         if r0 > 0:
