@@ -94,3 +94,21 @@ def test_bad_parameter_and_bad_sweep(bag: Path) -> None:
         flexbeam('eval', bag, '--sweep', 'observer.kp=[1,1,1],[2,2,2]', '--plots', 'x'),
         'without --sweep',
     )
+
+
+@pytest.mark.parametrize('command', ['plot', 'eval', 'sil'])
+def test_missing_matplotlib_is_one_line_before_the_work(command: str, bag: Path,
+                                                        tmp_path: Path) -> None:
+    # Without the plot extra every command that draws says so first (no traceback, no run).
+    args = {'plot': ['plot', bag, '--out', tmp_path / 'figs'],
+            'eval': ['eval', bag, '--plots', tmp_path / 'figs'],
+            'sil': ['sil', '--duration', '0.01', '--no-bag', '--plots', tmp_path / 'figs']}
+    hide = ('import importlib.util, sys; find = importlib.util.find_spec; '
+            'importlib.util.find_spec = lambda name, *a: None if name == "matplotlib" '
+            'else find(name, *a); from flexbeam_bringup.cli import main; '
+            'sys.exit(main(sys.argv[1:]))')
+    result = subprocess.run([sys.executable, '-c', hide, *map(str, args[command])],
+                            capture_output=True, text=True, timeout=300, check=False)
+    assert_one_line_error(result, "pip install 'flexbeam[plot]'")
+    assert result.stdout == ''
+    assert not (tmp_path / 'figs').exists()

@@ -527,6 +527,10 @@ def run_sil(args: argparse.Namespace) -> int:
         The options of :func:`register`.
     """
     params = parameters_from_args(args)
+    if args.plots is not None:
+        from flexbeam_observer.figures import require_matplotlib
+
+        require_matplotlib()
     flag = _StopFlag()
     recorder = None
     # Signals caught from here on: one arriving while the models are built or the bag is

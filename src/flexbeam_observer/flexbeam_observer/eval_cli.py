@@ -150,6 +150,10 @@ def run_eval(args: argparse.Namespace) -> int:
         raise FlexbeamError(msg)
     if args.workers < 1:
         raise FlexbeamError(f'--workers {args.workers}: need at least 1')
+    if args.plots is not None:
+        from flexbeam_observer.figures import require_matplotlib
+
+        require_matplotlib()
     # The stored parameters decide the joints and the period before the messages are read.
     with_params = stored_parameters(args.bag)
     params = eval_parameters(with_params, args.params_file, args.overrides)
@@ -208,8 +212,9 @@ def stored_parameters(bag: Path) -> str | None:
 
 def run_plot(args: argparse.Namespace) -> int:
     """Run ``flexbeam plot``; 0 on success."""
-    from flexbeam_observer.figures import write_figures
+    from flexbeam_observer.figures import require_matplotlib, write_figures
 
+    require_matplotlib()
     params = eval_parameters(stored_parameters(args.bag), None, ())
     contents = read_bag(args.bag, tuple(params['joints']), parse_remaps(args.remap))
     written = write_figures(contents.series, args.out)

@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from flexbeam_msgs_py.errors import FlexbeamError
 from flexbeam_observer.series import BeamSeries, RunSeries, TimeSeries, WrenchSeries, beam_error
 
 if TYPE_CHECKING:
@@ -35,6 +36,19 @@ SURFACE_ROWS = 500
 TRUTH_STYLE: dict[str, Any] = {'color': 'C0', 'linewidth': 1.4}
 ESTIMATE_STYLE: dict[str, Any] = {'color': 'C3', 'linewidth': 1.1, 'linestyle': '--'}
 MM_PER_M = 1e3
+
+
+def require_matplotlib() -> None:
+    """Raise a one-line `FlexbeamError` when matplotlib (the ``plot`` extra) is missing.
+
+    The commands that draw call it before their work, so a missing extra does not cost a run.
+    """
+    import importlib.util
+
+    if importlib.util.find_spec('matplotlib') is None:
+        msg = ("figures need matplotlib: pip install 'flexbeam[plot]' (or the distribution's "
+               'python3-matplotlib)')
+        raise FlexbeamError(msg)
 
 
 def write_bag_figures(bag: str | Path, out_dir: str | Path) -> list[Path]:
@@ -72,7 +86,13 @@ def write_figures(series: RunSeries, out_dir: str | Path) -> list[Path]:
     list[Path]
         The files written, in figure order. A figure whose data the series lacks (e.g. Fig. 7
         without a true beam) is left out.
+
+    Raises
+    ------
+    FlexbeamError
+        matplotlib is not installed (`require_matplotlib`).
     """
+    require_matplotlib()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     drawers: list[tuple[str, Callable[[RunSeries], Figure | None]]] = [
