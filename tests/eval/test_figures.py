@@ -3,6 +3,7 @@
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from flexbeam_msgs_py.errors import MessageError
@@ -47,3 +48,21 @@ def test_mismatched_sample_points_are_reported() -> None:
     assert beam is not None
     with pytest.raises(MessageError, match='different sample points'):
         beam_error(truth, replace(beam, r=beam.r[:-1], u=beam.u[:, :-1]))
+
+
+def test_beam_error_at_equal_stamps_is_the_interpolated_error() -> None:
+    # The shortcut at equal stamps must give the numbers of the interpolation it skips.
+    run = synthetic_run(duration=0.5)
+    truth, beam = run.truth_beam, run.estimate_beam
+    assert truth is not None
+    assert beam is not None
+    assert np.array_equal(truth.t, beam.t)
+    interpolated = np.column_stack(
+        [np.interp(truth.t, beam.t, beam.u[:, k]) for k in range(truth.r.size)]) - truth.u
+    np.testing.assert_array_equal(beam_error(truth, beam), interpolated)
+    # Shifted by half a step, the estimate is interpolated linearly between its samples.
+    shifted = replace(beam, t=beam.t + 0.5 * (beam.t[1] - beam.t[0]))
+    error = beam_error(truth, shifted)
+    k = 3
+    middle = 0.5 * (beam.u[k - 1] + beam.u[k])
+    np.testing.assert_allclose(error[k], middle - truth.u[k], rtol=0.0, atol=1e-15)

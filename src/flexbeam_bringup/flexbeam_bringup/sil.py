@@ -95,6 +95,11 @@ COMPILED_CHUNK = 100
 RECORD_BLOCK = 1000
 
 
+def _rows_product(matrix: FloatArray, rows: FloatArray) -> FloatArray:
+    """Return A v_k for every row v_k of ``rows`` (K, N): (K, p) for A (p, N), (K,) for A (N,)."""
+    return np.asarray(np.matmul(matrix, rows[:, :, None])[..., 0])
+
+
 @dataclass(frozen=True)
 class TruthEstimate:
     """
@@ -341,18 +346,20 @@ class ClosedLoop:
     def _field_entries(self, runner: Any, rows: slice) -> list[tuple[topics.Topic, FloatArray,
                                                                       Any]]:
         # The six field topics of the field-rate rows, with the products of _record_fields
-        # (Plant.truth's Φ(r_k) q, the design model's shapes times q̂) row by row.
+        # (Plant.truth's Φ(r_k) q, the design model's shapes times q̂). Stacked matmuls: numpy
+        # takes the matrix-vector product of each row, so the numbers are those of one
+        # `shape @ q` per row, bit for bit (a (K, N) @ (N, p) product is not).
         m, d = self.plant_model, self.observer.model
         n, nd, length = m.n_dof, d.n_dof, m.l
         t, tm = runner.t[rows], runner.tm[rows]
         x, est, loads = runner.x[rows], runner.estimate[rows], runner.loads[rows]
         shape, est_shapes = self._truth_shapes, self._estimate_shapes
-        u = np.array([shape @ row[3:n] for row in x])
-        u_dot = np.array([shape @ row[n + 3:] for row in x])
-        q_hat = [row[3:nd] for row in est]
-        u_hat = np.array([est_shapes @ q for q in q_hat])
-        u_hat_dot = np.array([est_shapes @ row[nd + 3:2 * nd] for row in est])
-        tip_hat = np.array([float(self._estimate_tip @ q) for q in q_hat])
+        u = _rows_product(shape, x[:, 3:n])
+        u_dot = _rows_product(shape, x[:, n + 3:])
+        q_hat = est[:, 3:nd]
+        u_hat = _rows_product(est_shapes, q_hat)
+        u_hat_dot = _rows_product(est_shapes, est[:, nd + 3:2 * nd])
+        tip_hat = _rows_product(self._estimate_tip, q_hat)
         size = 2 * nd
         return [
             (topics.TRUTH_BEAM, t, conversions.beam_cloud_cdr_rows(t, self.sample_points, u,

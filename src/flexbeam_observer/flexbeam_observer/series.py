@@ -198,6 +198,9 @@ def beam_error(truth: BeamSeries, estimate: BeamSeries) -> NDArray[np.float64]:
             f'({truth.r.size} and {estimate.r.size} points)'
         )
         raise MessageError(msg)
+    if np.array_equal(truth.t, estimate.t):
+        # np.interp at its own nodes returns the node values: the same numbers, no copies.
+        return np.asarray(estimate.u - truth.u)
     hat = np.column_stack(
         [np.interp(truth.t, estimate.t, estimate.u[:, k]) for k in range(truth.r.size)]
     )
