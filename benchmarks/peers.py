@@ -1,10 +1,19 @@
-"""Issue 7's peer simulators (Exudyn, MuJoCo) on our beam and arm, next to our plant.
+"""Issue 7's peer simulators (Exudyn, MuJoCo, Drake, PyBullet) on our beam and arm, with ours.
 
-Optional: needs ``exudyn`` and ``mujoco``, which the project does not depend on; install them
-into a separate venv (``python3 -m venv /work/peers-venv && /work/peers-venv/bin/pip install
-exudyn mujoco numpy scipy pyyaml numba && /work/peers-venv/bin/pip install -e . --no-deps``)
-and run ``/work/peers-venv/bin/python benchmarks/peers.py``. Without them it prints why and
-exits 0. Never imported by the tests or the package; not in CI.
+Optional: needs ``exudyn``, ``mujoco``, ``drake`` and ``pybullet``, which the project does not
+depend on; install them into a separate venv (``python3 -m venv /work/peers-venv &&
+/work/peers-venv/bin/pip install exudyn mujoco drake pybullet numpy scipy pyyaml numba &&
+/work/peers-venv/bin/pip install -e . --no-deps``) and run ``/work/peers-venv/bin/python
+benchmarks/peers.py``. A peer that is not installed is skipped with a line saying so; with
+none it exits 0. Never imported by the tests or the package; not in CI.
+
+Drake and PyBullet have no beam element: there the beam is a chain of n rigid segments
+joined by revolute joints with rotational springs (``Chain``), in the rigid finite element
+method's division: n elements of h = l/n, each element's flexibility lumped at its middle as
+a spring EI/h, so the joints sit at (k − ½) h; the half element at the root is rigid on link
+3, the tip segment is h/2 long; segments carry ρK × length and the centroidal inertia
+ρK length³/12. Chosen because it converges as h² (f1-3 from above); the chain with its first
+joint at the clamp (n segments of h) converges as h, from below (section 1 prints both).
 
 The beam (l, EI, ρK) and the arm (L_i, L_ig, m_i, I_i) come from config/paper.yaml through
 ``ModelParams``; the clamp is rigid at the end P3 of link 3, along the link axis (model notes 1).
@@ -30,6 +39,12 @@ The beam (l, EI, ρK) and the arm (L_i, L_ig, m_i, I_i) come from config/paper.y
      ``qfrc_passive``) over the in-plane transverse slide DOFs: the rod has no stretching
      stiffness (edge equality constraints keep it inextensible), and at the straight beam the
      axial and out-of-plane DOFs decouple from in-plane bending.
+   * Drake: the chain block of the ``MultibodyPlant``'s ``CalcMassMatrix`` at θ0 (arm
+     locked) and K by central differences of the ``RevoluteSpring`` generalized forces;
+   * PyBullet: the chain block of ``calculateMassMatrix`` and K = EI/h I, exact: PyBullet has
+     no joint springs, the moves apply the spring torques themselves;
+   * the chain's M from its geometry alone (``chain_mass_numpy``), a check of both tools'
+     mass matrices, also for the variant with the first joint at the clamp.
 
 2. Arm + beam move, fixed step 1 ms, g = 0 (as ``benchmarks/plant.py``): from the paper's
    pose θ0 = (2.2, 1.7, 0.2) rad to (2.3, 1.8, 0.1) rad along a quintic in 2 s, then held, 5 s
@@ -46,7 +61,17 @@ The beam (l, EI, ρK) and the arm (L_i, L_ig, m_i, I_i) come from config/paper.y
    joints, ``position`` actuators (k_p, k_v) with ctrl = θ_ref per step, ``mj_step``; MuJoCo's
    default integrator (semi-implicit Euler) and ``discrete`` (implicit in the rod's
    stiffness, what MuJoCo recommends for rods), edges ``<edge equality="true"
-   solref="0.003 1"/>``; ``discrete`` also at 0.25 ms. RTF = simulated s / CPU s
+   solref="0.003 1"/>``; ``discrete`` also at 0.25 ms.
+   Drake: the chain's ``MultibodyPlant`` with the PD torque into its actuation input port
+   (``FixValue``) and ``Simulator.AdvanceTo`` per step; continuous time with RK3, Radau3 or
+   implicit Euler in fixed-step mode at 1 ms, or discrete (time_step = 1 ms) with TAMSI or
+   SAP, whose force elements (the ``RevoluteSpring``) are explicit; SAP also with each
+   spring as a PD-controlled actuator (gains EI/h, 0 about q_d = 0), which SAP solves
+   implicitly. PyBullet: DIRECT, a URDF written to a temp dir, velocity motors off, link
+   damping off, PD and spring torques by ``TORQUE_CONTROL`` before each ``stepSimulation``
+   (semi-implicit Euler, explicit in the torques: stable for ω_max Δt < 2, ω_max the chain's
+   highest frequency), at 1 ms and at the sub-step that keeps ω_max Δt ≤ 1.8 (PD held per
+   1 ms, springs per sub-step). RTF = simulated s / CPU s
    (``time.process_time`` of this process, which counts every thread; one BLAS thread,
    Exudyn's default one thread), the median of ``--repeat`` runs, set-up excluded. The
    accuracy of a run: its u(t, l) (tip deflection in the beam frame) every 10 ms against our
@@ -57,7 +82,8 @@ The beam (l, EI, ρK) and the arm (L_i, L_ig, m_i, I_i) come from config/paper.y
    isolates a MuJoCo step-size error that section 2 shows: the rod bends against a clamp
    that turns, by ≈ 1.5 ω h l whatever the integrator and the edge count.
 
-Run: ``python benchmarks/peers.py [--repeat 3] [--duration 5]``.
+Run: ``python benchmarks/peers.py [--repeat 3] [--duration 5] [--peers exudyn,mujoco,pydrake,
+pybullet] [--sections 1,2,3]`` (peers by module name; ours always runs).
 """
 
 from __future__ import annotations
@@ -73,10 +99,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
 import importlib
+import importlib.metadata
 import importlib.util
 from pathlib import Path
 import statistics
 import sys
+import tempfile
 import time
 from typing import Any
 
@@ -113,7 +141,15 @@ REFERENCE_MODES = 16
 ROTATION_RATE = 0.1
 #: MuJoCo's finer step for the runs that show its step-size error [s].
 FINE_STEP = 2.5e-4
-SKIP = 'skipped: pip install exudyn mujoco into a separate venv (see the docstring)'
+#: Segments of the Drake and PyBullet chains: clamped frequencies and moves.
+CHAIN_SEGMENTS = (5, 10, 11, 12, 20, 40, 80)
+CHAIN_MOVES = (5, 12, 20)
+#: ω_max Δt the sub-stepped PyBullet runs keep (semi-implicit Euler is stable below 2).
+STABLE_RATE_STEP = 1.8
+#: Peers: module name and distribution name.
+PEERS = {'exudyn': 'exudyn', 'mujoco': 'mujoco', 'pydrake': 'drake', 'pybullet': 'pybullet'}
+SKIP = ('skipped a peer: pip install exudyn mujoco drake pybullet into a separate venv '
+        '(see the docstring)')
 
 
 def peer(name: str) -> Any:
@@ -497,6 +533,368 @@ def ours_rotation(setup: Setup, modes: int, full_model: bool) -> float:
     return float(np.mean(samples))
 
 
+# --- chains of rigid segments (Drake, PyBullet) --------------------------------------------
+
+@dataclass(frozen=True)
+class Chain:
+    """
+    The beam as n rigid segments joined by revolute joints with rotational springs EI/h.
+
+    ``half`` (the rigid finite element method's division, default): the flexibility of each
+    of the n elements of length h = l/n is lumped at its middle, so the joints sit at
+    (k − ½) h, k = 1..n; the half element [0, h/2] is rigid on link 3 and the tip segment is
+    h/2 long. Its frequencies converge as h² (from above). Without ``half``: joints at
+    (k − 1) h, n segments of length h, the first joint at the clamp; its root spring EI/h
+    lumps the curvature of [0, h] at x = 0, a first-order error (from below).
+    Segments: mass ρK × length, centroidal inertia ρK length³ / 12.
+    """
+
+    n: int
+    half: bool = True
+
+    def step(self, length: float) -> float:
+        """Element length h = l / n [m]."""
+        return length / self.n
+
+    def joints(self, length: float) -> FloatArray:
+        """Joint positions x_k along the beam from the clamp [m]."""
+        h = self.step(length)
+        offset = 0.5 if self.half else 0.0
+        joints: FloatArray = (np.arange(self.n) + offset) * h
+        return joints
+
+    def segments(self, length: float) -> FloatArray:
+        """Lengths of the n moving segments, root to tip [m]."""
+        segments: FloatArray = np.diff(np.append(self.joints(length), length))
+        return segments
+
+    def stiffness(self, p: ModelParams) -> float:
+        """Rotational stiffness EI/h of every joint [N m/rad]."""
+        return p.flexural_rigidity / self.step(p.beam_length)
+
+
+def clamped_link(p: ModelParams, chain: Chain) -> tuple[float, float, float]:
+    """
+    Link 3 with the rigid root piece [0, x_1] of the beam on it.
+
+    Returns its mass [kg], centre of mass from joint 3 [m] and centroidal inertia [kg m²]
+    (parallel-axis sums of m3, L3g, I3 and the piece ρK x_1 at L3 + x_1 / 2).
+    """
+    piece = float(chain.joints(p.beam_length)[0])
+    m3, c3, i3 = p.masses[2], p.com_distances[2], p.inertias[2]
+    m_piece, c_piece = p.linear_density * piece, p.link_lengths[2] + 0.5 * piece
+    mass = m3 + m_piece
+    com = (m3 * c3 + m_piece * c_piece) / mass
+    inertia = (i3 + m3 * (c3 - com)**2 + m_piece * piece**2 / 12
+               + m_piece * (c_piece - com)**2)
+    return mass, com, inertia
+
+
+@dataclass(frozen=True)
+class ChainBody:
+    """One rigid body of the arm + chain: joint at ``joint`` [m] along its parent's axis."""
+
+    name: str
+    joint: float
+    mass: float
+    com: float
+    inertia: float
+
+
+def chain_bodies(p: ModelParams, chain: Chain) -> list[ChainBody]:
+    """Links 1-3 (link 3 with the rigid root piece) and the n segments, parent to child."""
+    mass3, com3, inertia3 = clamped_link(p, chain)
+    bodies = [ChainBody(f'link{i + 1}', 0.0 if i == 0 else p.link_lengths[i - 1],
+                        p.masses[i], p.com_distances[i], p.inertias[i]) for i in range(2)]
+    bodies.append(ChainBody('link3', p.link_lengths[1], mass3, com3, inertia3))
+    parent_end = p.link_lengths[2] + float(chain.joints(p.beam_length)[0])
+    for k, length in enumerate(chain.segments(p.beam_length)):
+        mass = p.linear_density * float(length)
+        bodies.append(ChainBody(f'segment{k + 1}', parent_end, mass, 0.5 * float(length),
+                                mass * float(length)**2 / 12))
+        parent_end = float(length)
+    return bodies
+
+
+def chain_mass_numpy(p: ModelParams, chain: Chain) -> FloatArray:
+    """
+    M of the clamped chain's joint angles at the straight beam, from its geometry alone.
+
+    Turning joint j by δ_j moves a point at x > x_j by (x − x_j) δ_j across the beam and turns
+    the bodies beyond it by δ_j: M_jk = Σ over bodies b beyond j and k of
+    m_b (c_b − x_j)(c_b − x_k) + I_b, c_b the body's centre of mass.
+    """
+    joints = chain.joints(p.beam_length)
+    segments = chain.segments(p.beam_length)
+    mass = np.zeros((chain.n, chain.n))
+    for b, length in enumerate(segments):
+        m_b = p.linear_density * length
+        arm = joints[b] + 0.5 * length - joints[:b + 1]
+        mass[:b + 1, :b + 1] += m_b * np.outer(arm, arm) + m_b * length**2 / 12
+    return mass
+
+
+def chain_hz(mass: FloatArray, stiffness: FloatArray) -> FloatArray:
+    """f_1..3 [Hz] of M q̈ + K q = 0."""
+    omega2 = np.sort(np.linalg.eigvals(np.linalg.solve(mass, stiffness)).real)
+    hz: FloatArray = np.sqrt(omega2[:3]) / (2 * np.pi)
+    return hz
+
+
+def chain_numpy_clamped(setup: Setup, chain: Chain) -> FloatArray:
+    """Clamped f_1..3 of the chain [Hz] from ``chain_mass_numpy`` and K = EI/h I."""
+    p = setup.params
+    return chain_hz(chain_mass_numpy(p, chain), chain.stiffness(p) * np.eye(chain.n))
+
+
+def chain_highest_rate(setup: Setup, chain: Chain) -> float:
+    """Highest clamped chain frequency ω_max [rad/s]: explicit steps need ω_max Δt < 2 or less."""
+    p = setup.params
+    omega2 = np.linalg.eigvals(np.linalg.solve(chain_mass_numpy(p, chain),
+                                               chain.stiffness(p) * np.eye(chain.n))).real
+    return float(np.sqrt(omega2.max()))
+
+
+# Drake
+
+def drake_plant(setup: Setup, chain: Chain, time_step: float = 0.0,
+                approximation: str = 'kSap', pd_springs: bool = False) -> tuple[Any, Any, Any]:
+    """
+    MultibodyPlant of the arm + chain, g = 0 (returns plant, context at θ0, tip body).
+
+    Revolute joints about z, actuators on joints 1-3, ``RevoluteSpring`` EI/h at the chain's
+    joints. ``time_step`` 0 is a continuous-time plant; otherwise discrete with the contact
+    approximation ``approximation`` (a ``DiscreteContactApproximation`` name: its solver).
+    ``pd_springs`` (discrete only): each spring as an actuator with PD gains (EI/h, 0) about
+    q_d = 0 instead, which SAP treats implicitly where it takes force elements explicitly.
+    """
+    pd = peer('pydrake.all')
+    plant = pd.MultibodyPlant(time_step)
+    if time_step:
+        plant.set_discrete_contact_approximation(
+            getattr(pd.DiscreteContactApproximation, approximation))
+    parent = plant.world_body()
+    body = parent
+    z = np.array([0.0, 0.0, 1.0])
+    k_spring = chain.stiffness(setup.params)
+    for i, spec in enumerate(chain_bodies(setup.params, chain)):
+        inertia = pd.RotationalInertia(spec.inertia, spec.inertia, spec.inertia)
+        body = plant.AddRigidBody(spec.name, pd.SpatialInertia.MakeFromCentralInertia(
+            spec.mass, [spec.com, 0.0, 0.0], inertia))
+        frame = plant.AddFrame(pd.FixedOffsetFrame(
+            f'{spec.name}_joint', parent.body_frame(), pd.RigidTransform([spec.joint, 0, 0])))
+        joint = plant.AddJoint(pd.RevoluteJoint(f'{spec.name}_joint', frame,
+                                                body.body_frame(), z))
+        if i < 3:
+            plant.AddJointActuator(f'{spec.name}_motor', joint)
+        elif pd_springs:
+            plant.AddJointActuator(f'{spec.name}_spring', joint).set_controller_gains(
+                pd.PdControllerGains(p=k_spring, d=0.0))
+        else:
+            plant.AddForceElement(pd.RevoluteSpring(joint, 0.0, k_spring))
+        parent = body
+    plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, 0.0])
+    plant.Finalize()
+    context = plant.CreateDefaultContext()
+    q0 = np.zeros(plant.num_positions())
+    q0[:3] = THETA0
+    plant.SetPositions(context, q0)
+    return plant, context, body
+
+
+def drake_clamped(setup: Setup, chain: Chain) -> FloatArray:
+    """
+    Clamped f_1..3 of the Drake chain [Hz].
+
+    M: the chain block of ``CalcMassMatrix`` at θ0 (arm locked, beam straight); K: central
+    differences (1e-6 rad) of the force elements' generalized forces
+    (``CalcForceElementsContribution``, the ``RevoluteSpring`` torques).
+    """
+    pd = peer('pydrake.all')
+    plant, context, _ = drake_plant(setup, chain)
+    mass = plant.CalcMassMatrix(context)[3:, 3:]
+    forces = pd.MultibodyForces(plant)
+    q0 = plant.GetPositions(context)
+    stiffness = np.zeros((chain.n, chain.n))
+    step = 1e-6
+    for k in range(chain.n):
+        for sign in (1.0, -1.0):
+            q = q0.copy()
+            q[3 + k] += sign * step
+            plant.SetPositions(context, q)
+            plant.CalcForceElementsContribution(context, forces)
+            stiffness[:, k] -= sign * forces.generalized_forces()[3:] / (2 * step)
+    return chain_hz(mass, stiffness)
+
+
+def drake_move(setup: Setup, chain: Chain, duration: float, scheme: str = 'implicit_euler',
+               time_step: float = 0.0, approximation: str = 'kSap',
+               pd_springs: bool = False) -> Run:
+    """
+    Drake arm + chain on the move, PD torque per 1 ms step by the actuation input port.
+
+    Continuous plant (``time_step`` 0): ``Simulator`` with the integrator ``scheme`` (a name
+    of ``ResetIntegratorFromFlags``) in fixed-step mode at DT. Discrete plant: its own step
+    (``drake_plant`` for ``approximation`` and ``pd_springs``).
+    """
+    pd = peer('pydrake.all')
+    plant, context, tip_body = drake_plant(setup, chain, time_step, approximation, pd_springs)
+    simulator = pd.Simulator(plant, context)
+    if not time_step:
+        integrator = pd.ResetIntegratorFromFlags(simulator, scheme, DT)
+        integrator.set_fixed_step_mode(True)
+    context = simulator.get_mutable_context()
+    actuation = plant.get_actuation_input_port()
+    # The chain's PD "springs" (if any) get no feed-forward and aim at q_d = 0, v_d = 0.
+    torque = np.zeros(plant.num_actuators())
+    plant.get_desired_state_input_port(pd.default_model_instance()).FixValue(
+        context, np.zeros(2 * plant.num_actuators()))
+    kp, kd = setup.kp, setup.kd
+    tip_point = np.array([tip_body_length(setup, chain), 0.0, 0.0])
+    actuation.FixValue(context, torque)
+    simulator.Initialize()
+    steps = round(duration / DT)
+    tip = np.zeros(steps // SAMPLE_STEPS)
+    start = time.process_time()
+    for k in range(steps):
+        q = plant.GetPositions(context)
+        v = plant.GetVelocities(context)
+        torque[:3] = kp * (reference(k * DT) - q[:3]) - kd * v[:3]
+        actuation.FixValue(context, torque)
+        simulator.AdvanceTo((k + 1) * DT)
+        if (k + 1) % SAMPLE_STEPS == 0:
+            tip_position = plant.EvalBodyPoseInWorld(context, tip_body).multiply(tip_point)
+            tip[(k + 1) // SAMPLE_STEPS - 1] = tip_deflection(
+                setup.params, plant.GetPositions(context)[:3], tip_position)
+    spent = time.process_time() - start
+    q_end = plant.GetPositions(context)
+    if not np.all(np.isfinite(q_end)):
+        tip[:] = np.nan
+    return Run(spent, duration, tip, float(q_end[2]))
+
+
+def tip_body_length(setup: Setup, chain: Chain) -> float:
+    """Length of the tip segment [m]: the tip is at its distal end."""
+    return float(chain.segments(setup.params.beam_length)[-1])
+
+
+# PyBullet
+
+def chain_urdf(setup: Setup, chain: Chain) -> str:
+    """URDF of the arm + chain: fixed base, revolute joints about z at zero angle, no geometry."""
+    # The fixed base with an explicit zero mass: without <inertial> PyBullet warns and
+    # substitutes 1 kg (unused for a fixed base).
+    base = ('<link name="base"><inertial><mass value="0"/><inertia ixx="0" iyy="0" izz="0" '
+            'ixy="0" ixz="0" iyz="0"/></inertial></link>')
+    links = [base]
+    joints = []
+    parent = 'base'
+    for spec in chain_bodies(setup.params, chain):
+        i = spec.inertia
+        links.append(
+            f'<link name="{spec.name}"><inertial><origin xyz="{spec.com!r} 0 0"/>'
+            f'<mass value="{spec.mass!r}"/><inertia ixx="{i!r}" iyy="{i!r}" izz="{i!r}" '
+            'ixy="0" ixz="0" iyz="0"/></inertial></link>')
+        joints.append(
+            f'<joint name="{spec.name}_joint" type="continuous"><parent link="{parent}"/>'
+            f'<child link="{spec.name}"/><origin xyz="{spec.joint!r} 0 0"/>'
+            '<axis xyz="0 0 1"/><dynamics damping="0" friction="0"/></joint>')
+        parent = spec.name
+    # One element a line: PyBullet's URDF reader fails on very long lines (80 segments).
+    return '\n'.join(['<robot name="arm_chain">', *links, *joints, '</robot>'])
+
+
+def pybullet_body(setup: Setup, chain: Chain, timestep: float) -> tuple[Any, int, int]:
+    """
+    Connect a DIRECT PyBullet client and load the arm + chain from a URDF in a temp dir.
+
+    At θ0, g = 0, link and joint damping off, velocity motors off (forces 0), inertias from
+    the file. Returns (pybullet module, client id, body id).
+    """
+    pb = peer('pybullet')
+    client = pb.connect(pb.DIRECT)
+    pb.setGravity(0, 0, 0, physicsClientId=client)
+    pb.setTimeStep(timestep, physicsClientId=client)
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / 'arm_chain.urdf'
+        path.write_text(chain_urdf(setup, chain))
+        body = pb.loadURDF(str(path), useFixedBase=True, flags=pb.URDF_USE_INERTIA_FROM_FILE,
+                           physicsClientId=client)
+    joints = list(range(pb.getNumJoints(body, physicsClientId=client)))
+    for j in joints:
+        # PyBullet's default linear and angular damping of 0.04 would damp the beam.
+        pb.changeDynamics(body, j, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0,
+                          physicsClientId=client)
+        pb.resetJointState(body, j, float(THETA0[j]) if j < 3 else 0.0,
+                           physicsClientId=client)
+    pb.setJointMotorControlArray(body, joints, pb.VELOCITY_CONTROL, forces=[0.0] * len(joints),
+                                 physicsClientId=client)
+    return pb, client, body
+
+
+def pybullet_clamped(setup: Setup, chain: Chain) -> FloatArray:
+    """
+    Clamped f_1..3 of the PyBullet chain [Hz].
+
+    M: the chain block of ``calculateMassMatrix`` at θ0; K = EI/h I exactly, since PyBullet
+    has no joint springs: ``pybullet_move`` applies them as joint torques itself.
+    """
+    pb, client, body = pybullet_body(setup, chain, DT)
+    q0 = [*THETA0.tolist(), *[0.0] * chain.n]
+    mass = np.array(pb.calculateMassMatrix(body, q0, physicsClientId=client))[3:, 3:]
+    pb.disconnect(physicsClientId=client)
+    return chain_hz(mass, chain.stiffness(setup.params) * np.eye(chain.n))
+
+
+def pybullet_move(setup: Setup, chain: Chain, duration: float, timestep: float = DT) -> Run:
+    """
+    PyBullet arm + chain on the move, ``stepSimulation`` at ``timestep``.
+
+    Before each step ``TORQUE_CONTROL`` sets the PD torques on joints 1-3 (computed at the
+    start of each 1 ms period and held over it, as ours) and the spring torques −EI/h q_k at
+    the chain's joints (from the state at that step: the springs are explicit, so the step
+    must keep ω_max Δt < 2).
+    """
+    pb, client, body = pybullet_body(setup, chain, timestep)
+    joints = list(range(3 + chain.n))
+    k_spring = chain.stiffness(setup.params)
+    kp, kd = setup.kp, setup.kd
+    steps = round(duration / timestep)
+    every = round(SAMPLE_STEPS * DT / timestep)
+    per_period = round(DT / timestep)
+    tip = np.zeros(steps // every)
+    pd_torque = np.zeros(3)
+    start = time.process_time()
+    for k in range(steps):
+        states = pb.getJointStates(body, joints, physicsClientId=client)
+        q = np.array([s[0] for s in states])
+        if k % per_period == 0:  # the PD torque is held over the 1 ms period, as ours
+            pd_torque = kp * (reference(k * timestep) - q[:3]) - kd * np.array(
+                [s[1] for s in states[:3]])
+        torque = np.concatenate((pd_torque, -k_spring * q[3:]))
+        pb.setJointMotorControlArray(body, joints, pb.TORQUE_CONTROL, forces=torque.tolist(),
+                                     physicsClientId=client)
+        pb.stepSimulation(physicsClientId=client)
+        if (k + 1) % every == 0:
+            tip[(k + 1) // every - 1] = pybullet_tip(setup, pb, client, body, chain)
+    spent = time.process_time() - start
+    theta3_end = pb.getJointState(body, 2, physicsClientId=client)[0]
+    pb.disconnect(physicsClientId=client)
+    if not np.all(np.isfinite(tip)):
+        tip[:] = np.nan
+    return Run(spent, duration, tip, float(theta3_end))
+
+
+def pybullet_tip(setup: Setup, pb: Any, client: int, body: int, chain: Chain) -> float:
+    """u(t, l) [m]: the tip segment's frame (at its joint) plus its length along it."""
+    joints = list(range(3 + chain.n))
+    angles = np.array([s[0] for s in pb.getJointStates(body, joints, physicsClientId=client)])
+    frame = pb.getLinkState(body, joints[-1], computeForwardKinematics=True,
+                            physicsClientId=client)[4]
+    tip = np.array(frame) + tip_body_length(setup, chain) * unit(float(np.sum(angles)))
+    return tip_deflection(setup.params, angles[:3], tip)
+
+
 # --- report --------------------------------------------------------------------------------
 
 def errors(hz: FloatArray, analytical: FloatArray) -> str:
@@ -504,25 +902,105 @@ def errors(hz: FloatArray, analytical: FloatArray) -> str:
     return ' '.join(f'{100 * (f / a - 1):+9.2e}' for f, a in zip(hz, analytical, strict=True))
 
 
-def frequency_table(setup: Setup) -> None:
+def frequency_table(setup: Setup, peers: set[str]) -> None:
     analytical = setup.analytical_hz()
     print('1. clamped beam, arm locked, no gravity: f1-3 and errors vs the analytical cantilever '
           f"({', '.join(f'{f:.4f}' for f in analytical)} Hz); eigenvalues of each linearised "
           'system (exact for the discretisation, no time-step error)')
     print(f"{'simulator':<34} {'elements':>8} {'f1 [Hz]':>9} {'f2 [Hz]':>9} {'f3 [Hz]':>9} "
           f"{'err1 %':>9} {'err2 %':>9} {'err3 %':>9}")
-    rows: list[tuple[str, int, FloatArray]] = [
-        ('ours (Galerkin, clamped modes)', n, ours_clamped(setup, n)) for n in OUR_MODES]
-    rows += [('Exudyn ANCFCable2D', n, exudyn_clamped(setup, n)) for n in EXUDYN_ELEMENTS]
-    rows += [('MuJoCo flexcomp rod, lumped mass', n, mujoco_clamped(setup, n))
-             for n in MUJOCO_EDGES]
-    rows += [('MuJoCo flexcomp rod, flexcomp mass', n, mujoco_clamped(setup, n, lumped=False))
-             for n in MUJOCO_EDGES]
-    for name, n, hz in rows:
+    rows: list[tuple[str, int, Callable[[], FloatArray]]] = [
+        ('ours (Galerkin, clamped modes)', n, partial(ours_clamped, setup, n))
+        for n in OUR_MODES]
+    if 'exudyn' in peers:
+        rows += [('Exudyn ANCFCable2D', n, partial(exudyn_clamped, setup, n))
+                 for n in EXUDYN_ELEMENTS]
+    if 'mujoco' in peers:
+        rows += [('MuJoCo flexcomp rod, lumped mass', n, partial(mujoco_clamped, setup, n))
+                 for n in MUJOCO_EDGES]
+        rows += [('MuJoCo flexcomp rod, flexcomp mass', n,
+                  partial(mujoco_clamped, setup, n, lumped=False)) for n in MUJOCO_EDGES]
+    if peers & {'pydrake', 'pybullet'}:
+        rows += [('chain, numpy M (check)', n, partial(chain_numpy_clamped, setup, Chain(n)))
+                 for n in CHAIN_SEGMENTS]
+        rows += [('chain, joint at clamp, numpy M', n,
+                  partial(chain_numpy_clamped, setup, Chain(n, half=False)))
+                 for n in CHAIN_SEGMENTS]
+    if 'pydrake' in peers:
+        rows += [('Drake chain (MultibodyPlant)', n, partial(drake_clamped, setup, Chain(n)))
+                 for n in CHAIN_SEGMENTS]
+    if 'pybullet' in peers:
+        rows += [('PyBullet chain', n, partial(pybullet_clamped, setup, Chain(n)))
+                 for n in CHAIN_SEGMENTS]
+    for name, n, run in rows:
+        hz = run()
         print(f"{name:<34} {n:>8d} {' '.join(f'{f:9.4f}' for f in hz)} {errors(hz, analytical)}")
+    if peers & {'pydrake', 'pybullet'}:
+        first = next(n for n in range(3, 200) if chain_numpy_clamped(setup, Chain(n))[2]
+                     < 1.01 * analytical[2])
+        print(f'chain (joints at (k - 1/2) h): mode 3 within 1 % from n = {first}; highest '
+              'chain frequency omega_max and omega_max * 1 ms (stable below 2 for '
+              'semi-implicit Euler, 1.73 for RK3, never for RK2): '
+              + ', '.join(f'n = {n}: {chain_highest_rate(setup, Chain(n)):.0f} rad/s, '
+                          f'{chain_highest_rate(setup, Chain(n)) * DT:.2f}'
+                          for n in CHAIN_MOVES))
 
 
-def move_table(setup: Setup, duration: float, repeat: int) -> None:
+def substeps(setup: Setup, chain: Chain) -> int:
+    """Return the steps per 1 ms that keep ω_max Δt ≤ STABLE_RATE_STEP (explicit springs)."""
+    return max(1, int(np.ceil(chain_highest_rate(setup, chain) * DT / STABLE_RATE_STEP)))
+
+
+def move_cases(setup: Setup, peers: set[str], duration: float,
+               repeat: int) -> list[tuple[str, int, Callable[[], Run], int]]:
+    """(name, elements, run, repeats) of section 2 for the selected peers."""
+    # Ours with the full model runs on the numpy path (no compiled kernel for those terms),
+    # 0.5-2x real time: timed once.
+    cases: list[tuple[str, int, Callable[[], Run], int]] = [
+        ('ours (RK4, compiled if numba)', n, partial(ours_move, setup, n, duration), repeat)
+        for n in OUR_MODES]
+    cases += [('ours, floating frame + stiffening', n,
+               partial(ours_move, setup, n, duration, full_model=True), 1)
+              for n in OUR_MODES]
+    if 'exudyn' in peers:
+        exudyn_solvers = (('TrapezoidalIndex2', 'trapezoidal'),
+                          ('GeneralizedAlpha', 'gen.-alpha'))
+        for solver, label in exudyn_solvers:
+            cases += [(f'Exudyn ANCF, {label}', n,
+                       partial(exudyn_move, setup, n, duration, solver), repeat)
+                      for n in EXUDYN_ELEMENTS]
+    if 'mujoco' in peers:
+        for integrator in ('Euler', 'discrete'):
+            cases += [(f'MuJoCo rod, {integrator}', n,
+                       partial(mujoco_move, setup, n, integrator, duration), repeat)
+                      for n in MUJOCO_EDGES]
+        cases += [(f'MuJoCo rod, discrete, {FINE_STEP * 1e3:g} ms', n,
+                   partial(mujoco_move, setup, n, 'discrete', duration, FINE_STEP), repeat)
+                  for n in (10, 20)]
+    if 'pydrake' in peers:
+        cases += [(f'Drake, {label}', n, partial(drake_move, setup, Chain(n), duration,
+                                                 scheme), repeat)
+                  for scheme, label in (('runge_kutta3', 'RK3'), ('radau3', 'Radau3'),
+                                        ('implicit_euler', 'implicit Euler'))
+                  for n in CHAIN_MOVES]
+        cases += [(f'Drake, discrete {solver}', n,
+                   partial(drake_move, setup, Chain(n), duration, time_step=DT,
+                           approximation=f'k{solver}'), repeat)
+                  for solver in ('Tamsi', 'Sap') for n in CHAIN_MOVES[:2]]
+        cases += [('Drake, discrete Sap, PD springs', n,
+                   partial(drake_move, setup, Chain(n), duration, time_step=DT,
+                           pd_springs=True), repeat) for n in CHAIN_MOVES]
+    if 'pybullet' in peers:
+        cases += [('PyBullet, 1 ms', n, partial(pybullet_move, setup, Chain(n), duration),
+                   repeat) for n in CHAIN_MOVES[:2]]
+        for n in CHAIN_MOVES[1:]:
+            m = substeps(setup, Chain(n))
+            cases.append((f'PyBullet, {DT * 1e3 / m:.3g} ms ({m} per ms)', n,
+                          partial(pybullet_move, setup, Chain(n), duration, DT / m), repeat))
+    return cases
+
+
+def move_table(setup: Setup, peers: set[str], duration: float, repeat: int) -> None:
     reference_run = ours_move(setup, REFERENCE_MODES, duration, full_model=True)
     u_ref = reference_run.tip
     scale = float(np.abs(u_ref).max())
@@ -533,31 +1011,12 @@ def move_table(setup: Setup, duration: float, repeat: int) -> None:
           'dev = max over t_k = 10 ms, 20 ms, ... of |u - u_ref| / max |u_ref|')
     print(f"{'simulator':<34} {'elements':>8} {'RTF':>8} {'CPU s':>8} {'max|u| [mm]':>12} "
           f"{'dev %':>8} {'theta3(end)':>12}")
-    # (name, elements, run, repeats): ours with the full model runs on the numpy path (no
-    # compiled kernel for those terms), 0.5-2x real time: timed once.
-    cases: list[tuple[str, int, Callable[[], Run], int]] = [
-        ('ours (RK4, compiled if numba)', n, partial(ours_move, setup, n, duration), repeat)
-        for n in OUR_MODES]
-    cases += [('ours, floating frame + stiffening', n,
-               partial(ours_move, setup, n, duration, full_model=True), 1)
-              for n in OUR_MODES]
-    exudyn_solvers = (('TrapezoidalIndex2', 'trapezoidal'), ('GeneralizedAlpha', 'gen.-alpha'))
-    for solver, label in exudyn_solvers:
-        cases += [(f'Exudyn ANCF, {label}', n,
-                   partial(exudyn_move, setup, n, duration, solver), repeat)
-                  for n in EXUDYN_ELEMENTS]
-    for integrator in ('Euler', 'discrete'):
-        cases += [(f'MuJoCo rod, {integrator}', n,
-                   partial(mujoco_move, setup, n, integrator, duration), repeat)
-                  for n in MUJOCO_EDGES]
-    cases += [(f'MuJoCo rod, discrete, {FINE_STEP * 1e3:g} ms', n,
-               partial(mujoco_move, setup, n, 'discrete', duration, FINE_STEP), repeat)
-              for n in (10, 20)]
-    for name, n, make, repeats in cases:
+    for name, n, make, repeats in move_cases(setup, peers, duration, repeat):
         try:
             first, rtf = median_run(make, repeats)
         except Exception as error:  # a peer's solver failure is a result, not a crash
-            print(f'{name:<34} {n:>8d} failed: {type(error).__name__}: {error}')
+            message = str(error).strip().split('\n')[0]
+            print(f'{name:<34} {n:>8d} failed: {type(error).__name__}: {message}')
             continue
         deviation = float(np.abs(first.tip - u_ref).max()) / scale
         print(f'{name:<34} {n:>8d} {rtf:>8.1f} {first.cpu_s:>8.3f} '
@@ -565,17 +1024,18 @@ def move_table(setup: Setup, duration: float, repeat: int) -> None:
               f'{first.theta3_end:>12.6f}')
 
 
-def rotation_table(setup: Setup) -> None:
+def rotation_table(setup: Setup, peers: set[str]) -> None:
     print(f'\n3. rigid rotation: arm free (tau = 0, no PD), theta1_dot(0) = {ROTATION_RATE:g} '
           'rad/s, beam undeformed and turning with it; mean u(t, l) over 0.2-1 s (a beam '
           'turning at constant rate stays nearly straight: only the small Coriolis and '
           'centrifugal terms bend it)')
     rows = [(f'ours, N = 8{label}', DT, partial(ours_rotation, setup, 8, full))
             for full, label in ((False, ''), (True, ', floating frame + stiffening'))]
-    rows += [(f'MuJoCo rod, {integrator}, {n} edges', step,
-              partial(mujoco_rotation, setup, n, integrator, step))
-             for integrator, n in (('discrete', 10), ('discrete', 20), ('Euler', 5))
-             for step in (DT, FINE_STEP)]
+    if 'mujoco' in peers:
+        rows += [(f'MuJoCo rod, {integrator}, {n} edges', step,
+                  partial(mujoco_rotation, setup, n, integrator, step))
+                 for integrator, n in (('discrete', 10), ('discrete', 20), ('Euler', 5))
+                 for step in (DT, FINE_STEP)]
     print(f"{'simulator':<48} {'step [ms]':>9} {'mean u(l) [mm]':>15}")
     for name, step, run in rows:
         print(f'{name:<48} {step * 1e3:>9g} {1e3 * run():>15.4f}')
@@ -585,17 +1045,32 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split('\n', 1)[0])
     parser.add_argument('--duration', type=float, default=5.0, help='simulated s of a move')
     parser.add_argument('--repeat', type=int, default=3, help='timed runs per case')
+    parser.add_argument('--peers', default=','.join(PEERS),
+                        help=f"comma-separated peers to run (default {','.join(PEERS)})")
+    parser.add_argument('--sections', default='1,2,3',
+                        help='comma-separated sections to run (default 1,2,3)')
     args = parser.parse_args()
-    missing = [name for name in ('exudyn', 'mujoco') if importlib.util.find_spec(name) is None]
+    wanted = [name for name in args.peers.split(',') if name]
+    unknown = sorted(set(wanted) - set(PEERS))
+    if unknown:
+        parser.error(f"unknown peer(s) {', '.join(unknown)}: choose from {', '.join(PEERS)}")
+    missing = [name for name in wanted if importlib.util.find_spec(name) is None]
     if missing:
         print(f"{SKIP} (missing: {', '.join(missing)})")
+    peers = set(wanted) - set(missing)
+    if not peers:
         sys.exit(0)
-    print(f"exudyn {peer('exudyn').__version__}, mujoco {peer('mujoco').__version__}, "
-          f'numpy {np.__version__}')
+    versions = [f'{dist} {importlib.metadata.version(dist)}' for name, dist in PEERS.items()
+                if name in peers]
+    print(', '.join([*versions, f'numpy {np.__version__}']))
+    sections = set(args.sections.split(','))
     setup = load_setup()
-    frequency_table(setup)
-    move_table(setup, args.duration, args.repeat)
-    rotation_table(setup)
+    if '1' in sections:
+        frequency_table(setup, peers)
+    if '2' in sections:
+        move_table(setup, peers, args.duration, args.repeat)
+    if '3' in sections:
+        rotation_table(setup, peers)
 
 
 if __name__ == '__main__':
