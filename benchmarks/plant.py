@@ -15,7 +15,12 @@ period, RTF, RK4 sub-steps, energy drift (checked < 1e-3 before a timing is repo
 the largest difference between the two paths' states after the numpy run (same numbers). The
 numpy runs are shorter (``--numpy-periods``): at N = 32 a period costs ≈ 8 ms there.
 
-Run: ``python benchmarks/plant.py [--duration 10] [--numpy-periods 300]``.
+Last the same figures for the full model, floating frame and geometric stiffening on (the
+model that agrees with Exudyn's ANCF beam, docs/performance.md "peers"; g = 0 as above, so
+the beam weight is moot), N = 4, 8, 16 (``--full-modes``), with its cost against the paper
+model's compiled period at the same N in this run (full/paper).
+
+Run: ``python benchmarks/plant.py [--duration 10] [--numpy-periods 300] [--full-modes 4 8 16]``.
 """
 
 from __future__ import annotations
@@ -75,9 +80,14 @@ def numpy_path(enabled: bool) -> Iterator[None]:
             os.environ['FLEXBEAM_COMPILED'] = old
 
 
-def timed_run(modes: int, periods: int, use_numpy: bool = False) -> Run:
-    """Step the plant ``periods`` times (τ = 0, g = 0), timing each ``Plant.step``."""
-    model = ArmBeamModel(ModelParams(modes=modes, gravity=0.0))
+def timed_run(modes: int, periods: int, use_numpy: bool = False, full: bool = False) -> Run:
+    """
+    Step the plant ``periods`` times (τ = 0, g = 0), timing each ``Plant.step``.
+
+    ``full``: the floating-frame and geometric-stiffening terms on (else the paper model).
+    """
+    model = ArmBeamModel(ModelParams(modes=modes, gravity=0.0, floating_frame=full,
+                                     geometric_stiffening=full))
     with numpy_path(use_numpy):
         plant = Plant(model, rate_hz=RATE_HZ, theta0=POSE, tip0=0.05)
     e0 = plant.energy()
@@ -143,6 +153,8 @@ def main() -> None:
     parser.add_argument('--numpy-periods', type=int, default=300,
                         help='periods of each numpy-path run')
     parser.add_argument('--modes', type=int, nargs='+', default=[4, 8, 16, 32])
+    parser.add_argument('--full-modes', type=int, nargs='+', default=[4, 8, 16],
+                        help='N of the full-model (floating frame + stiffening) runs')
     args = parser.parse_args()
     kernel, start_cpu, start_wall = startup_seconds()
     if kernel:
@@ -168,6 +180,7 @@ def main() -> None:
 
     print(f"{'N':>3} {'substeps':>9} {'compiled us':>12} {'RTF':>8} {'drift':>9} "
           f"{'numpy us':>10} {'RTF':>7} {'numpy/compiled':>15} {'max |dx|/|x|':>13}")
+    paper_us = {}
     for n in args.modes:
         fast = timed_run(n, periods) if kernel else None
         slow = timed_run(n, args.numpy_periods, use_numpy=True)
@@ -175,11 +188,32 @@ def main() -> None:
             print(f'{n:>3} {slow.substeps:>9d} {"-":>12} {"-":>8} {"-":>9} '
                   f'{slow.us_per_period:>10.0f} {slow.rtf:>7.2f}')
             continue
+        paper_us[n] = fast.us_per_period
         same = timed_run(n, args.numpy_periods)  # the compiled path over the numpy run
         difference = np.abs(same.state - slow.state).max() / np.abs(slow.state).max()
         print(f'{n:>3} {fast.substeps:>9d} {fast.us_per_period:>12.2f} {fast.rtf:>8.1f} '
               f'{fast.drift:>9.1e} {slow.us_per_period:>10.0f} {slow.rtf:>7.2f} '
               f'{slow.us_per_period / fast.us_per_period:>15.0f} {difference:>13.1e}')
+
+    print('full model (floating frame + geometric stiffening):')
+    print(f"{'N':>3} {'substeps':>9} {'compiled us':>12} {'RTF':>8} {'drift':>9} "
+          f"{'numpy us':>10} {'RTF':>7} {'numpy/compiled':>15} {'max |dx|/|x|':>13} "
+          f"{'full/paper':>11}")
+    for n in args.full_modes:
+        fast = timed_run(n, periods, full=True) if kernel else None
+        slow = timed_run(n, args.numpy_periods, use_numpy=True, full=True)
+        if fast is None:
+            print(f'{n:>3} {slow.substeps:>9d} {"-":>12} {"-":>8} {"-":>9} '
+                  f'{slow.us_per_period:>10.0f} {slow.rtf:>7.2f}')
+            continue
+        same = timed_run(n, args.numpy_periods, full=True)
+        difference = np.abs(same.state - slow.state).max() / np.abs(slow.state).max()
+        # The paper model's compiled period at this N, from the table above or timed now.
+        paper = paper_us[n] if n in paper_us else timed_run(n, periods).us_per_period
+        print(f'{n:>3} {fast.substeps:>9d} {fast.us_per_period:>12.2f} {fast.rtf:>8.1f} '
+              f'{fast.drift:>9.1e} {slow.us_per_period:>10.0f} {slow.rtf:>7.2f} '
+              f'{slow.us_per_period / fast.us_per_period:>15.0f} {difference:>13.1e} '
+              f'{fast.us_per_period / paper:>11.2f}')
 
 
 if __name__ == '__main__':

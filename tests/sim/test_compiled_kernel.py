@@ -54,11 +54,11 @@ def test_compiled_period_equals_numpy_rk4_sub_steps(kwargs, rng):
     np.testing.assert_allclose(fast, slow, rtol=1e-9, atol=1e-11)
 
 
-def test_models_with_floating_frame_or_stiffening_use_the_numpy_path():
+def test_models_with_floating_frame_or_stiffening_are_compiled_too():
     model = ArmBeamModel(ModelParams.preset_params('physical', modes=2))
-    assert not compiled.supports(model)
-    assert compiled.period_kernel(model) is None
-    assert FixedStepIntegrator(model, 1e-3).kernel is None
+    assert compiled.supports(model)
+    assert (compiled.period_kernel(model) is not None) == compiled.available()
+    assert (FixedStepIntegrator(model, 1e-3).kernel is not None) == compiled.available()
 
 
 def test_the_kernel_can_be_switched_off(monkeypatch):

@@ -246,7 +246,9 @@ def supports(plant: Plant, observer: Observer, controller: Controller) -> bool:
     Whether the kernel covers these objects: numba on, each one's compiled path in use.
 
     The plant's compiled period with its monitor on the plant model's own energy (the
-    kernel's E(x)); the observer's compiled update (paper kinematics); a configuration of
+    kernel's E(x)), for every plant model (the floating-frame and stiffening terms too, e.g.
+    ``model.preset:=physical`` with ``observer.model.preset:=paper``); the observer's compiled
+    update (paper kinematics only); a configuration of
     `flexbeam_controller.compiled_law.supports`.
     """
     kernel_ = plant.integrator.kernel

@@ -118,8 +118,7 @@ class FixedStepIntegrator:
         no Python frame); numpy: the RK4 sub-steps of `step`.
     kernel : flexbeam_sim.model.compiled.PeriodKernel or None
         The compiled period (`flexbeam_sim.model.compiled.period_kernel`) used by `step` and
-        `advance`, or None (numpy path: no numba, ``FLEXBEAM_COMPILED=0``, floating-frame or
-        stiffening terms).
+        `advance`, or None (numpy path: no numba or ``FLEXBEAM_COMPILED=0``).
     omega_max : float
         Bound on the highest linearised frequency [rad/s].
     """

@@ -1,4 +1,4 @@
-"""Optional compiled (numba) kernel of the plant's RK4 period, paper kinematics only.
+"""Optional compiled (numba) kernel of the plant's RK4 period, every model switch.
 
 `ArmBeamModel.rhs` is the reference; this module evaluates the same right-hand side
 (``accelerations`` with θ_c = θ, θ̇_c = θ̇: eq. 11 with F by force summation, the 3×3 Schur
@@ -6,6 +6,17 @@ complement of M_qq = m_q I, link gravity, and the beam weight and modal damping 
 on) in compiled scalar code, and runs the n RK4 sub-steps of one period in one call. A Python
 call of ``rhs`` costs ≈ 28 µs; at N = 8 one period needs 16 of them (docs/performance.md),
 so only compiled code reaches the real-time factors of issue 7.
+
+The floating-frame terms (the φ̇ A_e forcing and −φ̇² u softening the paper drops, eq. 12) and
+geometric stiffening (H0, H1), alone or together, with or without weight and damping, have a
+right-hand side of their own, `_rhs_full_scalar` (``_extra_terms`` and the g(q) = −H0q path of
+``accelerations``: the Schur complement gains β terms), with the energy's extra terms
+(`_energy_full_scalar`) and the root loads' brackets (`_root_loads_full_scalar`). They cost
+3 N² multiply-adds more per right-hand side (H0q, H1q, H0q̇). The packed constants select
+it: their switches word (1 weight + 2 floating frame + 4 stiffening) and, for these models,
+H0 and H1 after the modal vectors. `_advance_period` enters `_advance_full_period` at its top
+when the switches ask for it, so its own code (the paper model's, whose numbers are unchanged
+bit for bit) and every caller of it (the compiled closed loop too) need no other change.
 
 The plant's hot path is `PeriodKernel.advance`: one call per period does the sub-steps in
 place on the plant's state, checks τ and the new state for finiteness, and returns the work of
@@ -15,13 +26,16 @@ skips numba's type dispatch; the caller guarantees the types (`flexbeam_sim.plan
 `PeriodKernel.root_loads` gives EI u''(t, 0) and EI u'''(t, 0) (``ArmBeamModel.root_loads``)
 for the runner's per-period summary.
 
-It is used by `flexbeam_sim.integrators.FixedStepIntegrator` when numba is installed (extra
-``fast``) and the model has neither the floating-frame nor the stiffening terms; otherwise the
-integrator runs the numpy path. ``FLEXBEAM_COMPILED=0`` disables it. The kernel is checked
-against ``ArmBeamModel.rhs``, ``energy`` and ``root_loads`` in
-``tests/sim/test_compiled_kernel.py``. `period_kernel` compiles at construction
-(``cache=True``: once per machine, ≈ 13 s wall / 4-7 s CPU on the loaded team machine; later
-processes load the cache in ≈ 0.3-2 s including ``import numba``).
+It is used by `flexbeam_sim.integrators.FixedStepIntegrator` whenever numba is installed
+(extra ``fast``); otherwise the integrator runs the numpy path. ``FLEXBEAM_COMPILED=0``
+disables it. The kernel is checked against ``ArmBeamModel.rhs``, ``energy`` and
+``root_loads`` in ``tests/sim/test_compiled_kernel.py`` (paper kinematics) and
+``tests/sim/test_compiled_full_model.py`` (floating frame, stiffening). `period_kernel`
+compiles at construction (``cache=True``: once per machine; later processes load the cache
+in ≈ 1-1.5 s CPU including ``import numba``), the paper and the full model's code together,
+one compiled set for every model: ≈ 41 s CPU / 52-65 s wall on the loaded team machine,
+where the paper-only kernel took ≈ 17 s CPU (the full right-hand side is compiled into
+`_advance_period`, `_root_loads_packed` and `_rhs_packed`).
 
 The scalar model terms of both compiled kernels live here, once (`model_terms`, inlined into
 each caller): the trigonometric set-up, α̃(θ) and β(θ), α̃̇, C(θ, θ̇) of Appendix A (corrected),
@@ -29,7 +43,9 @@ W(θ)θ̇, G(θ), the joint rows of the right-hand side and the beam weight on t
 mass matrix, the adjugate of the 3×3 Schur complement and its solve, and the force summation
 at the root. `flexbeam_sim.model.compiled_observer` imports them from this module.
 `_rhs_scalar(x, τ, c, μ, μ1, p, h, K, damping, beam_weight, out)`: ``out`` must not alias x
-(the joint right-hand side is kept in its q̈ slots).
+(the joint right-hand side is kept in its q̈ slots); the same for `_rhs_full_scalar`, whose
+extra arguments are the floating-frame and stiffening switches, H0, H1 and a scratch of 3N
+floats (the tail of `PeriodKernel`'s work buffer).
 """
 
 from __future__ import annotations
@@ -334,18 +350,323 @@ def _root_loads_scalar(x: Any, tau: Any, c: Any, mu: Any, mu1: Any, p: Any, h: A
     return -moment, shear
 
 
-# Packed constants (one kernel argument): the scalars, μ (6), μ1 (3), the beam-weight switch,
-# then p, h, K and the modal damping, N each.
+# The floating-frame and geometric-stiffening model (ArmBeamModel._extra_terms): the paper's
+# terms above plus those of T ∋ c_bw(q) b w + ½ c_ww(q) w² + c_aw(q) a w + b g(q)ᵀq̇ in the
+# scalars a = α̃·θ̇, b = β·θ̇, w = 1·θ̇ (model notes 5.1, docs/model.md §3), with
+# c_bw = −p·q, c_ww = m_q q·q (floating frame), c_ww −= qᵀH1q, c_aw = −½ qᵀH0q, g = −H0q
+# (stiffening). Separate functions: the paper model's kernel keeps its own code and numbers.
+
+def _rhs_full_scalar(x: Any, tau: Any, c: Any, mu: Any, mu1: Any, p: Any, h: Any, k: Any,
+                     damping: Any, beam_weight: bool, floating: bool, stiffening: bool,
+                     h0: Any, h1: Any, scratch: Any, out: Any) -> None:
+    # ArmBeamModel._rhs_terms, _extra_terms and accelerations (the g(q) path) at θ_c = θ,
+    # θ̇_c = θ̇; h0, h1: H0 and H1 column-major (N² each); scratch: 3N floats (H0q, H1q,
+    # H0q̇). ``out`` must not alias x: r_q is kept in its q̈ slots until the end.
+    l1, l2, l3, g, m0, s1, jj, mq = c[0], c[1], c[2], c[9], c[10], c[11], c[12], c[13]
+    nm = p.shape[0]
+    nd = 3 + nm
+    t1, t2, t3 = x[0], x[1], x[2]
+    d1, d2, d3 = x[nd], x[nd + 1], x[nd + 2]
+    _, pc1, s2, c2, s3, c3, s23, c23, _, pc2, sphi, pc3 = _trig(t1, t2, t3)
+    a1, a2, a3, b1, b2 = _alpha(l1, l2, l3, s3, c3, s23, c23)
+    ad1, ad2 = _alpha_dot(l1, l2, s3, s23, d2, d3)
+    ald_v = ad1 * d1 + ad2 * d2
+    a = a1 * d1 + a2 * d2 + a3 * d3
+    b = b1 * d1 + b2 * d2
+    w = d1 + d2 + d3
+    # β̇·θ̇ (ArmBeamModel._beta_dot).
+    bd2 = l2 * c3 * d3
+    bed_v = (l1 * c23 * (d2 + d3) + bd2) * d1 + bd2 * d2
+    # H0q, H1q, H0q̇ by columns: the inner loop runs over independent sums, each in the
+    # order of a row-by-row sum (the same numbers); at N = 16 the period took 70 µs against
+    # 84 µs by rows (loaded machine). g = −H0q.
+    h0q, h1q, h0dq = scratch[:nm], scratch[nm:2 * nm], scratch[2 * nm:3 * nm]
+    for i in range(nm):
+        h0q[i] = 0.0
+        h1q[i] = 0.0
+        h0dq[i] = 0.0
+    if stiffening:
+        for j in range(nm):
+            qj, dqj = x[3 + j], x[nd + 3 + j]
+            col = nm * j
+            for i in range(nm):
+                h0q[i] += h0[col + i] * qj
+                h1q[i] += h1[col + i] * qj
+                h0dq[i] += h0[col + i] * dqj
+    # The modal right-hand side and the quadratic forms in one pass over the modes.
+    r_q = out[nd + 3:]
+    pdq = 0.0
+    pq = 0.0
+    qq = 0.0
+    qdq = 0.0
+    qh0q = 0.0
+    qh1q = 0.0
+    dqh1q = 0.0
+    qh0dq = 0.0
+    dqh0dq = 0.0
+    gdq = 0.0
+    for i in range(nm):
+        qi, dqi = x[3 + i], x[nd + 3 + i]
+        pdq += p[i] * dqi
+        pq += p[i] * qi
+        qq += qi * qi
+        qdq += qi * dqi
+        r_q[i] = -ald_v * p[i] - k[i] * qi
+        r_q[i] -= damping[i] * dqi
+        if beam_weight:
+            r_q[i] -= (g * pc3) * p[i]
+        bias = 0.0
+        if floating:
+            bias = (b * w) * p[i] - (w * w * mq) * qi
+        if stiffening:
+            qh0q += qi * h0q[i]
+            qh1q += qi * h1q[i]
+            dqh1q += dqi * h1q[i]
+            qh0dq += qi * h0dq[i]
+            dqh0dq += dqi * h0dq[i]
+            gdq += -h0q[i] * dqi
+            if beam_weight:
+                r_q[i] += (g * sphi) * h0q[i]
+            bias = -h0q[i] * bed_v + bias + (w * w) * h1q[i] + (a * w) * h0q[i]
+        r_q[i] -= bias
+    c11, c12, c13, c21, c22, c23_, c31, c32 = _coriolis(c, s2, s3, c3, s23, c23, d1, d2, d3)
+    wv1, wv2, wv3 = _w_rate(l1, l2, s3, s23, d1, d2, d3)
+    g1, g2, g3 = _gravity(g, mu1, pc1, pc2, pc3)
+    rig_a, rig_1 = ald_v * m0, ald_v * s1
+    r1 = _residual(tau[0], g1, c11, c12, c13, d1, d2, d3, pdq, wv1, rig_a, a1, rig_1)
+    r2 = _residual(tau[1], g2, c21, c22, c23_, d1, d2, d3, pdq, wv2, rig_a, a2, rig_1)
+    r3 = _residual(tau[2], g3, c31, c32, 0.0, d1, d2, d3, pdq, wv3, rig_a, a3, rig_1)
+    if beam_weight:
+        gc, gs = g * pc3, g * sphi * m0
+        axial = g * sphi * pq
+        r1 = r1 - _weight(gc, gs, m0, s1, a1, b1) + axial
+        r2 = r2 - _weight(gc, gs, m0, s1, a2, b2) + axial
+        r3 = r3 - _weight(gc, gs, m0, s1, a3, 0.0) + axial
+    # Mass coefficients and their time derivatives (ċ_bw, ċ_ww, ċ_aw, ġ·q̇).
+    c_bw = 0.0
+    c_ww = 0.0
+    c_aw = 0.0
+    dc_bw = 0.0
+    dc_ww = 0.0
+    dc_aw = 0.0
+    dg_dq = 0.0
+    if floating:
+        c_bw = -pq
+        c_ww = mq * qq
+        dc_bw = -pdq
+        dc_ww = 2.0 * mq * qdq
+    if stiffening:
+        c_ww = c_ww - qh1q
+        c_aw = -0.5 * qh0q
+        dc_ww -= 2.0 * dqh1q
+        dc_aw = -qh0dq
+        dg_dq = -dqh0dq
+        if beam_weight:
+            hw = 0.5 * g * pc3 * qh0q
+            r1, r2, r3 = r1 + hw, r2 + hw, r3 + hw
+    # Velocity terms on the joints: α̃ ċ_aw w + β(ċ_bw w + ġ·q̇) + 1(…) + c_aw w Wθ̇
+    # + (c_bw w + g·q̇)(β̇ − ∇θ(β·θ̇)).
+    ca, cb = l1 * c23, l2 * c3
+    wb1, wb2, wb3 = ca * (d2 + d3) + cb * d3, cb * d3 - ca * d1, -ca * d1 - cb * (d1 + d2)
+    ones = c_aw * ald_v + dc_ww * w + dc_bw * b + c_bw * bed_v + dc_aw * a
+    k_a, k_b, k_w, k_wb = dc_aw * w, dc_bw * w + dg_dq, c_aw * w, c_bw * w + gdq
+    r1 = r1 - (a1 * k_a + b1 * k_b + ones + k_w * wv1 + k_wb * wb1)
+    r2 = r2 - (a2 * k_a + b2 * k_b + ones + k_w * wv2 + k_wb * wb2)
+    r3 = r3 - (a3 * k_a + ones + k_w * wv3 + k_wb * wb3)
+    # Schur complement M_θθ − M_θq M_θqᵀ/m_q with M_θq = α̃pᵀ + 1hᵀ + βgᵀ
+    # (ArmBeamModel._joint_mass_s with its c_b1, c_ab, c_bb terms; β3 = 0).
+    pr, hr = _projections(p, h, r_q, 0)
+    pg, hg = _projections(p, h, h0q, 0)
+    pg, hg = -pg, -hg
+    gr = 0.0
+    gg = 0.0
+    for i in range(nm):
+        gr += -h0q[i] * r_q[i]
+        gg += h0q[i] * h0q[i]
+    pr, hr, gr = pr / mq, hr / mq, gr / mq
+    c_aa, c_a1, c_11 = m0 - c[14], s1 + c_aw - c[15], jj + c_ww - c[16]
+    c_b1, c_ab, cbb = c_bw - hg / mq, -pg / mq, m0 - gg / mq
+    l11, l12, l13, l22, l23, l33 = _link_mass(mu, c2, c3, c23)
+    e11 = l11 + cbb * b1 * b1 + c_aa * a1 * a1 + 2.0 * (c_a1 * a1 + c_b1 * b1
+                                                       + c_ab * a1 * b1) + c_11
+    e12 = (l12 + cbb * b1 * b2 + c_aa * a1 * a2 + c_a1 * (a1 + a2) + c_b1 * (b1 + b2)
+           + c_ab * (a1 * b2 + b1 * a2) + c_11)
+    e13 = l13 + c_aa * a1 * a3 + c_a1 * (a1 + a3) + c_b1 * b1 + c_ab * (b1 * a3) + c_11
+    e22 = l22 + cbb * b2 * b2 + c_aa * a2 * a2 + 2.0 * (c_a1 * a2 + c_b1 * b2
+                                                       + c_ab * a2 * b2) + c_11
+    e23 = l23 + c_aa * a2 * a3 + c_a1 * (a2 + a3) + c_b1 * b2 + c_ab * (b2 * a3) + c_11
+    e33 = l33 + c_aa * a3 * a3 + 2.0 * (c_a1 * a3) + c_11
+    k11, k12, k13 = e22 * e33 - e23 * e23, e13 * e23 - e12 * e33, e12 * e23 - e13 * e22
+    k22, k23, k33 = e11 * e33 - e13 * e13, e12 * e13 - e11 * e23, e11 * e22 - e12 * e12
+    inv_det = 1.0 / (e11 * k11 + e12 * k12 + e13 * k13)
+    q1 = r1 - (a1 * pr + hr + b1 * gr)
+    q2 = r2 - (a2 * pr + hr + b2 * gr)
+    q3 = r3 - (a3 * pr + hr)
+    dd1, dd2, dd3 = _solve3(k11, k12, k13, k22, k23, k33, inv_det, q1, q2, q3)
+    ald = a1 * dd1 + a2 * dd2 + a3 * dd3
+    sdd = dd1 + dd2 + dd3
+    bdd = (b1 * dd1 + b2 * dd2) / mq
+    for j in range(nm):
+        r_q[j] = (r_q[j] - ald * p[j] - sdd * h[j]) / mq + bdd * h0q[j]
+    for i in range(nd):
+        out[i] = x[nd + i]
+    out[nd], out[nd + 1], out[nd + 2] = dd1, dd2, dd3
+
+
+def _energy_full_scalar(x: Any, c: Any, p: Any, beam_weight: bool, floating: bool,
+                        stiffening: bool, h0: Any, h1: Any) -> float:
+    # What the floating-frame and stiffening terms add to ArmBeamModel.energy (``_energy`` has
+    # the rest): T ∋ c_bw b w + ½ c_ww w² + c_aw a w + b g·q̇, U ∋ −½ g sin φ qᵀH0q (weight
+    # and stiffening).
+    l1, l2, l3, g, mq = c[0], c[1], c[2], c[9], c[13]
+    nm = p.shape[0]
+    nd = 3 + nm
+    d1, d2, d3 = x[nd], x[nd + 1], x[nd + 2]
+    _, _, _, _, s3, c3, s23, c23, _, _, sphi, _ = _trig(x[0], x[1], x[2])
+    a1, a2, a3, b1, b2 = _alpha(l1, l2, l3, s3, c3, s23, c23)
+    a = a1 * d1 + a2 * d2 + a3 * d3
+    b = b1 * d1 + b2 * d2
+    w = d1 + d2 + d3
+    c_bw = 0.0
+    c_ww = 0.0
+    c_aw = 0.0
+    gdq = 0.0
+    qh0q = 0.0
+    if floating:
+        pq = 0.0
+        qq = 0.0
+        for i in range(nm):
+            pq += p[i] * x[3 + i]
+            qq += x[3 + i] * x[3 + i]
+        c_bw = -pq
+        c_ww = mq * qq
+    if stiffening:
+        qh1q = 0.0
+        for i in range(nm):
+            h0q = 0.0
+            h1q = 0.0
+            for j in range(nm):
+                h0q += h0[i + nm * j] * x[3 + j]
+                h1q += h1[i + nm * j] * x[3 + j]
+            qh0q += x[3 + i] * h0q
+            qh1q += x[3 + i] * h1q
+            gdq -= h0q * x[nd + 3 + i]
+        c_ww -= qh1q
+        c_aw = -0.5 * qh0q
+    result: float = c_bw * b * w + 0.5 * c_ww * w * w + c_aw * a * w + b * gdq
+    if beam_weight and stiffening:
+        result -= 0.5 * g * sphi * qh0q
+    return result
+
+
+def _root_loads_full_scalar(x: Any, tau: Any, c: Any, mu: Any, mu1: Any, p: Any, h: Any,
+                            k: Any, damping: Any, beam_weight: bool, floating: bool,
+                            stiffening: bool, h0: Any, h1: Any, scratch: Any,
+                            acc: Any) -> tuple[float, float]:
+    # ArmBeamModel.root_loads with the floating-frame and stiffening brackets, θ̈, q̈ of
+    # ``_rhs_full`` (into acc): EI u'''(0) += m0 φ̇ A_e − φ̇² p·q [floating frame], −EI u''(0)
+    # += S1 φ̇ A_e − φ̇² h·q [floating frame] + ∫N u' dr = φ̇² h·q / l − a_e p·q [stiffening],
+    # a_e = β·θ̈ + β̇·θ̇ − φ̇ α̃·θ̇ [+ g sin φ].
+    _rhs_full(x, tau, c, mu, mu1, p, h, k, damping, beam_weight, floating, stiffening, h0, h1,
+              scratch, acc)
+    l1, l2, l3, g, m0, s1, ell = c[0], c[1], c[2], c[9], c[10], c[11], c[8]
+    nm = p.shape[0]
+    nd = 3 + nm
+    d1, d2, d3 = x[nd], x[nd + 1], x[nd + 2]
+    dd1, dd2, dd3 = acc[nd], acc[nd + 1], acc[nd + 2]
+    _, _, _, _, s3, c3, s23, c23, _, _, sphi, pc3 = _trig(x[0], x[1], x[2])
+    a1, a2, a3, b1, b2 = _alpha(l1, l2, l3, s3, c3, s23, c23)
+    ad1, ad2 = _alpha_dot(l1, l2, s3, s23, d2, d3)
+    ald_v = ad1 * d1 + ad2 * d2
+    shear, moment = _root(c, p, h, a1, a2, a3, dd1, dd2, dd3, ald_v, acc, nd + 3)
+    pq, hq = _projections(p, h, x, 3)
+    w = d1 + d2 + d3
+    if floating:
+        b = b1 * d1 + b2 * d2
+        shear += m0 * w * b - w * w * pq
+        moment += s1 * w * b - w * w * hq
+    if beam_weight:
+        shear += m0 * g * pc3
+        moment += s1 * g * pc3
+    if stiffening:
+        bd2 = l2 * c3 * d3
+        bed_v = (l1 * c23 * (d2 + d3) + bd2) * d1 + bd2 * d2
+        a_e = b1 * dd1 + b2 * dd2 + bed_v - w * (a1 * d1 + a2 * d2 + a3 * d3)
+        if beam_weight:
+            a_e += g * sphi
+        moment += w * w * hq / ell - a_e * pq
+    return -moment, shear
+
+
+# Packed constants (one kernel argument): the scalars, μ (6), μ1 (3), the switches (1 beam
+# weight + 2 floating frame + 4 stiffening: 0 or 1 for the paper model), then p, h, K and the
+# modal damping, N each, and with floating frame or stiffening H0 and H1 (N² each,
+# column-major).
 _MU = len(_SCALARS)
 _MU1, _WEIGHT, _MODES = _MU + 6, _MU + 9, _MU + 10
+_FLOATING, _STIFFENING = 2, 4
 
 
 def _unpack_consts(consts: Any) -> tuple[Any, ...]:
-    nm = (consts.shape[0] - _MODES) // 4
+    # The model as one tuple: c, μ, μ1, p, h, K, damping, beam weight, floating frame,
+    # stiffening, H0, H1 (H0 and H1 empty for the paper model).
+    switches = int(consts[_WEIGHT])
+    rest = consts.shape[0] - _MODES
+    # 4N entries, or 4N + 2N² with H0 and H1: then (N + 1)² = 1 + rest/2.
+    nm = rest // 4 if switches < _FLOATING else int(np.sqrt(1.0 + 0.5 * rest) + 0.5) - 1
     m = _MODES
+    e = m + 4 * nm
     return (consts[:_MU], consts[_MU:_MU1], consts[_MU1:_WEIGHT], consts[m:m + nm],
             consts[m + nm:m + 2 * nm], consts[m + 2 * nm:m + 3 * nm],
-            consts[m + 3 * nm:m + 4 * nm], consts[_WEIGHT] != 0.0)
+            consts[m + 3 * nm:e], (switches & 1) != 0, (switches & _FLOATING) != 0,
+            (switches & _STIFFENING) != 0, consts[e:e + nm * nm],
+            consts[e + nm * nm:e + 2 * nm * nm])
+
+
+def _advance_full_period(consts: Any, work: Any, x: Any, tau: Any, info: Any) -> None:
+    # `_advance_period` for the floating-frame/stiffening model (the same bookkeeping, with
+    # `_rhs_full` and E(x) with its extra terms). A function of its own, entered at the top of
+    # `_advance_period`: the paper model's loop with a branch to this one in it ran 4-19 %
+    # slower, with a per-call dispatcher of the two right-hand sides 1.7-2× slower.
+    for i in range(3):
+        if not np.isfinite(tau[i]):
+            info[0] = -1.0
+            return
+    c, mu, mu1, p, hv, k, damping, beam_weight, floating, stiffening, h0, h1 = _unpack(consts)
+    h, substeps = work[0], int(work[1])
+    size = x.shape[0]
+    k1, k2, k3 = work[2:2 + size], work[2 + size:2 + 2 * size], work[2 + 2 * size:2 + 3 * size]
+    k4, y = work[2 + 3 * size:2 + 4 * size], work[2 + 4 * size:2 + 5 * size]
+    scratch = work[2 + 5 * size:]
+    th1, th2, th3 = x[0], x[1], x[2]
+    for _ in range(substeps):
+        _rhs_full(x, tau, c, mu, mu1, p, hv, k, damping, beam_weight, floating, stiffening,
+                  h0, h1, scratch, k1)
+        for i in range(size):
+            y[i] = x[i] + (0.5 * h) * k1[i]
+        _rhs_full(y, tau, c, mu, mu1, p, hv, k, damping, beam_weight, floating, stiffening,
+                  h0, h1, scratch, k2)
+        for i in range(size):
+            y[i] = x[i] + (0.5 * h) * k2[i]
+        _rhs_full(y, tau, c, mu, mu1, p, hv, k, damping, beam_weight, floating, stiffening,
+                  h0, h1, scratch, k3)
+        for i in range(size):
+            y[i] = x[i] + h * k3[i]
+        _rhs_full(y, tau, c, mu, mu1, p, hv, k, damping, beam_weight, floating, stiffening,
+                  h0, h1, scratch, k4)
+        for i in range(size):
+            x[i] = x[i] + (h / 6.0) * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
+    finite = True
+    for i in range(size):
+        if not np.isfinite(x[i]):
+            finite = False
+    info[1] = tau[0] * (x[0] - th1) + tau[1] * (x[1] - th2) + tau[2] * (x[2] - th3)
+    if finite:
+        info[0] = 1.0
+        info[2] = (_energy(x, c, mu, mu1, p, hv, k, beam_weight)
+                   + _energy_full(x, c, p, beam_weight, floating, stiffening, h0, h1))
+    else:
+        info[0] = 0.0
 
 
 def _advance_period(consts: Any, work: Any, x: Any, tau: Any, info: Any) -> None:
@@ -353,11 +674,14 @@ def _advance_period(consts: Any, work: Any, x: Any, tau: Any, info: Any) -> None
     # + k4)), then the blow-up bookkeeping of BlowupMonitor on the new state, so that the
     # plant needs a single compiled call per period. info = [status, τ·Δθ, E(x)]: status 1
     # finite, 0 not finite, −1 τ not finite (x untouched); E only for a finite state.
+    if consts[_WEIGHT] >= _FLOATING:
+        _advance_full(consts, work, x, tau, info)
+        return
     for i in range(3):
         if not np.isfinite(tau[i]):
             info[0] = -1.0
             return
-    c, mu, mu1, p, hv, k, damping, beam_weight = _unpack(consts)
+    c, mu, mu1, p, hv, k, damping, beam_weight, _, _, _, _ = _unpack(consts)
     # work = [h, n, k1, k2, k3, k4, y]: the sub-step set by PeriodKernel.set_substeps.
     h, substeps = work[0], int(work[1])
     size = x.shape[0]
@@ -391,16 +715,33 @@ def _advance_period(consts: Any, work: Any, x: Any, tau: Any, info: Any) -> None
 
 
 def _energy_packed(consts: Any, x: Any) -> float:
-    c, mu, mu1, p, hv, k, _, beam_weight = _unpack(consts)
+    c, mu, mu1, p, hv, k, _, beam_weight, floating, stiffening, h0, h1 = _unpack(consts)
     result: float = _energy(x, c, mu, mu1, p, hv, k, beam_weight)
+    if floating or stiffening:
+        result += _energy_full(x, c, p, beam_weight, floating, stiffening, h0, h1)
     return result
 
 
 def _root_loads_packed(consts: Any, work: Any, x: Any, tau: Any) -> tuple[float, float]:
-    c, mu, mu1, p, hv, k, damping, beam_weight = _unpack(consts)
+    c, mu, mu1, p, hv, k, damping, beam_weight, floating, stiffening, h0, h1 = _unpack(consts)
+    acc = work[2:2 + x.shape[0]]
+    if floating or stiffening:
+        full: tuple[float, float] = _root_loads_full(x, tau, c, mu, mu1, p, hv, k, damping,
+                                                     beam_weight, floating, stiffening, h0,
+                                                     h1, work[2 + 5 * x.shape[0]:], acc)
+        return full
     result: tuple[float, float] = _root_loads(x, tau, c, mu, mu1, p, hv, k, damping,
-                                              beam_weight, work[2:2 + x.shape[0]])
+                                              beam_weight, acc)
     return result
+
+
+def _rhs_packed(consts: Any, x: Any, tau: Any, scratch: Any, out: Any) -> None:
+    c, mu, mu1, p, hv, k, damping, beam_weight, floating, stiffening, h0, h1 = _unpack(consts)
+    if floating or stiffening:
+        _rhs_full(x, tau, c, mu, mu1, p, hv, k, damping, beam_weight, floating, stiffening, h0,
+                  h1, scratch, out)
+    else:
+        _rhs(x, tau, c, mu, mu1, p, hv, k, damping, beam_weight, out)
 
 
 def available() -> bool:
@@ -464,12 +805,18 @@ def _compiled() -> dict[str, Any]:
         # the finiteness check) instead of a Python exception, and the divisions lose their
         # zero tests: the right-hand side is ≈ 25 % faster, bit for bit the same numbers.
         # The compiled callees are bound to these module names before their callers compile.
-        global _rhs, _energy, _unpack, _root_loads
-        _rhs = njit(cache=True, error_model='numpy')(_rhs_scalar)
-        _energy = njit(cache=True, error_model='numpy')(_energy_scalar)
-        _unpack = njit(cache=True, error_model='numpy')(_unpack_consts)
-        _root_loads = njit(cache=True, error_model='numpy')(_root_loads_scalar)
-        _COMPILED['rhs'] = _rhs
+        global _rhs, _energy, _unpack, _root_loads, _rhs_full, _energy_full, _root_loads_full
+        global _advance_full
+        jit = njit(cache=True, error_model='numpy')
+        _rhs = jit(_rhs_scalar)
+        _energy = jit(_energy_scalar)
+        _unpack = jit(_unpack_consts)
+        _root_loads = jit(_root_loads_scalar)
+        _rhs_full = jit(_rhs_full_scalar)
+        _energy_full = jit(_energy_full_scalar)
+        _root_loads_full = jit(_root_loads_full_scalar)
+        _advance_full = jit(_advance_full_period)
+        _COMPILED['rhs'] = jit(_rhs_packed)
         for name, function in (('advance', _advance_period), ('energy', _energy_packed),
                                ('root_loads', _root_loads_packed)):
             dispatcher = njit(_SIGNATURES[name], cache=True, error_model='numpy')(function)
@@ -483,6 +830,10 @@ _rhs = _rhs_scalar
 _energy = _energy_scalar
 _unpack = _unpack_consts
 _root_loads = _root_loads_scalar
+_rhs_full = _rhs_full_scalar
+_energy_full = _energy_full_scalar
+_root_loads_full = _root_loads_full_scalar
+_advance_full = _advance_full_period
 _trig = _trig_scalar
 _alpha = _alpha_scalar
 _alpha_dot = _alpha_dot_scalar
@@ -498,15 +849,6 @@ _projections = _projections_scalar
 _root = _root_scalar
 
 
-def _constants(model: ArmBeamModel) -> tuple[FloatArray, ...]:
-    c = np.array([float(getattr(model, name)) for name in _SCALARS])
-    damping = (np.asarray(model.damping, dtype=float) if model.params.damping_ratio > 0.0
-               else np.zeros(model.n_modes))
-    return (c, np.array(model._mu_s, dtype=float), np.array(model._mu1_s, dtype=float),
-            np.asarray(model.p, dtype=float), np.asarray(model.h, dtype=float),
-            np.asarray(model.K, dtype=float), damping)
-
-
 def packed_constants(model: ArmBeamModel) -> FloatArray:
     """
     Return the model's constants in one array, the layout the packed kernels unpack.
@@ -514,23 +856,43 @@ def packed_constants(model: ArmBeamModel) -> FloatArray:
     Parameters
     ----------
     model : ArmBeamModel
-        The model (paper kinematics).
+        The model.
 
     Returns
     -------
     numpy.ndarray
         The 18 scalars (L1 … ρK, l, g, m0, S1, J, m_q, Schur constants), μ (6), μ1 (3), the
-        beam-weight switch (0/1), then p [kg], h [kg m], K [N/m] and the modal damping
-        [kg/s], N each.
+        switches (1 beam weight + 2 floating frame + 4 geometric stiffening; 0 or 1 for the
+        paper kinematics), then p [kg], h [kg m], K [N/m] and the modal damping [kg/s], N
+        each, and with the floating-frame or stiffening terms on H0 [kg/m] and H1 [kg], N²
+        each, column-major (read by columns in `_rhs_full_scalar`).
     """
-    c, mu, mu1, p, h, k, damping = _constants(model)
-    weight = np.array([1.0 if model.params.beam_weight else 0.0])
-    return np.ascontiguousarray(np.concatenate([c, mu, mu1, weight, p, h, k, damping]))
+    params = model.params
+    c = np.array([float(getattr(model, name)) for name in _SCALARS])
+    damping = (np.asarray(model.damping, dtype=float) if params.damping_ratio > 0.0
+               else np.zeros(model.n_modes))
+    switches = ((1 if params.beam_weight else 0) + (_FLOATING if params.floating_frame else 0)
+                + (_STIFFENING if params.geometric_stiffening else 0))
+    parts = [c, np.array(model._mu_s, dtype=float), np.array(model._mu1_s, dtype=float),
+             np.array([float(switches)]), np.asarray(model.p, dtype=float),
+             np.asarray(model.h, dtype=float), np.asarray(model.K, dtype=float), damping]
+    if switches >= _FLOATING:
+        parts += [np.asarray(model.H0, dtype=float).ravel(order='F'),
+                  np.asarray(model.H1, dtype=float).ravel(order='F')]
+    return np.ascontiguousarray(np.concatenate(parts))
 
 
 def supports(model: ArmBeamModel) -> bool:
-    """Whether the kernel covers the model (no floating-frame or stiffening terms)."""
-    return not (model.params.floating_frame or model.params.geometric_stiffening)
+    """
+    Whether the kernel covers the model: every configuration of ``ModelParams``.
+
+    The paper kinematics (eq. 11) and, in any combination, the floating-frame terms (the
+    φ̇ A_e forcing and −φ̇² u softening of eq. 12), geometric stiffening by the axial force
+    (H0, H1), beam weight and modal damping. Kept as the one place to say no should a model
+    term be added that the kernel lacks.
+    """
+    del model  # every model the switches of ModelParams can build
+    return True
 
 
 def rhs_function(model: ArmBeamModel) -> Callable[[FloatArray, FloatArray], FloatArray] | None:
@@ -538,13 +900,12 @@ def rhs_function(model: ArmBeamModel) -> Callable[[FloatArray, FloatArray], Floa
     if not (available() and supports(model)):
         return None
     rhs = _compiled()['rhs']
-    consts = _constants(model)
-    beam_weight = bool(model.params.beam_weight)
+    consts = packed_constants(model)
 
     def f(x: FloatArray, tau: FloatArray) -> FloatArray:
         out = np.empty(x.shape[0])
-        rhs(np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(tau, dtype=float),
-            *consts, beam_weight, out)
+        rhs(consts, np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(tau, dtype=float),
+            np.empty(3 * model.n_modes), out)
         return out
 
     return f
@@ -557,7 +918,8 @@ class PeriodKernel:
     Parameters
     ----------
     model : ArmBeamModel
-        The plant model (paper kinematics; beam weight and modal damping allowed).
+        The plant model: any switches (paper kinematics or floating frame and/or stiffening,
+        beam weight, modal damping).
 
     Attributes
     ----------
@@ -573,8 +935,9 @@ class PeriodKernel:
     def __init__(self, model: ArmBeamModel) -> None:
         compiled = _compiled()
         self.consts = packed_constants(model)
-        # [h, n, k1, k2, k3, k4, y]: the sub-step and the RK4 stages, reused every period.
-        self._work = np.zeros(2 + 5 * model.n_state)
+        # [h, n, k1, k2, k3, k4, y, scratch]: the sub-step, the RK4 stages and the full
+        # model's H0q, H1q, H0q̇ (3N), reused every period.
+        self._work = np.zeros(2 + 5 * model.n_state + 3 * model.n_modes)
         self.advance: Callable[[FloatArray, FloatArray, FloatArray], None] = (
             functools.partial(compiled['advance'], self.consts, self._work))
         self._energy = functools.partial(compiled['energy'], self.consts)
@@ -628,14 +991,17 @@ def period_kernel(model: ArmBeamModel) -> PeriodKernel | None:
     Parameters
     ----------
     model : ArmBeamModel
-        The plant model (paper kinematics; beam weight and damping allowed).
+        The plant model: any switches (`supports`). With the floating-frame and/or
+        stiffening terms the period runs `_advance_full_period`: 1.2× the paper model's
+        period at N = 4, 1.7-1.8× at N = 8, 1.4-2.5× at N = 16 (``benchmarks/plant.py``),
+        120-190× faster than the numpy path.
 
     Returns
     -------
     PeriodKernel or None
-        Callable as ``step(x, τ, h, n) -> x(t + n h)``; None without numba, with
-        ``FLEXBEAM_COMPILED=0``, or for a model with floating-frame or stiffening terms.
-        Compiles (or loads the cache) here, not inside the first real-time period.
+        Callable as ``step(x, τ, h, n) -> x(t + n h)``; None without numba or with
+        ``FLEXBEAM_COMPILED=0``. Compiles (or loads the cache) here, not inside the first
+        real-time period.
     """
     if not (available() and supports(model)):
         return None

@@ -1,0 +1,193 @@
+"""The compiled kernel of the floating-frame / stiffening model gives the numpy path's numbers.
+
+The reference is ``ArmBeamModel`` (``rhs``, ``energy``, ``root_loads``: ``_extra_terms`` and
+the g(q) path of ``accelerations``), for the floating frame only, stiffening only and both, with
+beam weight and modal damping off and on, N = 4 and 8.
+"""
+
+import itertools
+
+import numpy as np
+import pytest
+
+from flexbeam_sim.integrators import FixedStepIntegrator
+from flexbeam_sim.model import ArmBeamModel, ModelParams, compiled
+from flexbeam_sim.plant import Plant
+
+pytest.importorskip('numba')
+needs_kernel = pytest.mark.skipif(not compiled.available(),
+                                  reason='compiled kernel switched off (FLEXBEAM_COMPILED=0)')
+
+TERMS = [
+    {'floating_frame': True},
+    {'geometric_stiffening': True},
+    {'floating_frame': True, 'geometric_stiffening': True},
+]
+LOADS = [{}, {'beam_weight': True}, {'damping_ratio': 0.01},
+         {'beam_weight': True, 'damping_ratio': 0.01}]
+CASES = [{**terms, **loads, 'modes': modes}
+         for terms, loads, modes in itertools.product(TERMS, LOADS, (4, 8))]
+POSE = np.array([2.2, 1.7, 0.2])
+
+
+def case_id(kwargs: dict) -> str:
+    return '-'.join(f'{k}={v}' for k, v in kwargs.items())
+
+
+def random_state(model: ArmBeamModel, rng: np.random.Generator) -> np.ndarray:
+    x = rng.normal(size=model.n_state)
+    x[3:model.n_dof] *= 0.01  # centimetre modal coordinates
+    return x
+
+
+@needs_kernel
+@pytest.mark.parametrize('kwargs', CASES, ids=case_id)
+def test_compiled_rhs_energy_and_root_loads_equal_the_model(kwargs, rng):
+    model = ArmBeamModel(ModelParams(**kwargs))
+    f = compiled.rhs_function(model)
+    kernel = compiled.period_kernel(model)
+    assert f is not None
+    assert kernel is not None
+    n = model.n_dof
+    for _ in range(30):
+        x, tau = random_state(model, rng), 10.0 * rng.normal(size=3)
+        expected = model.rhs(x, tau)
+        np.testing.assert_allclose(f(x, tau), expected, rtol=1e-12,
+                                   atol=1e-12 * np.abs(expected).max())
+        assert kernel.energy(x) == pytest.approx(model.energy(x), rel=1e-12, abs=1e-12)
+        acc = model.accelerations(x[:3], x[3:n], x[n:n + 3], x[n + 3:], tau)
+        loads = np.array(model.root_loads(x, *acc))
+        np.testing.assert_allclose(kernel.root_loads(x, tau), loads, rtol=1e-12,
+                                   atol=1e-12 * np.abs(loads).max())
+
+
+@needs_kernel
+@pytest.mark.parametrize('kwargs', CASES, ids=case_id)
+def test_the_extra_terms_change_the_rhs(kwargs, rng):
+    # The terms are really in the compiled rhs: it differs from the paper model's (the same
+    # model with both switches off) by what the numpy path's extra terms add.
+    model = ArmBeamModel(ModelParams(**kwargs))
+    paper = ArmBeamModel(ModelParams(**{**kwargs, 'floating_frame': False,
+                                        'geometric_stiffening': False}))
+    f, f_paper = compiled.rhs_function(model), compiled.rhs_function(paper)
+    assert f is not None
+    assert f_paper is not None
+    x, tau = random_state(model, rng), 10.0 * rng.normal(size=3)
+    extra = model.rhs(x, tau) - paper.rhs(x, tau)
+    assert np.abs(extra).max() > 1e-6 * np.abs(paper.rhs(x, tau)).max()
+    np.testing.assert_allclose(f(x, tau) - f_paper(x, tau), extra, rtol=1e-8,
+                               atol=1e-11 * np.abs(paper.rhs(x, tau)).max())
+
+
+def test_packed_constants_unpack_to_the_model():
+    # The mode count of the packed layout (4N + 2N² entries with H0, H1) and the switches.
+    for modes in (1, 2, 3, 8, 17, 40):
+        model = ArmBeamModel(ModelParams.preset_params('physical', modes=modes))
+        c, mu, mu1, p, h, k, damping, weight, floating, stiffening, h0, h1 = (
+            compiled._unpack_consts(compiled.packed_constants(model)))
+        assert (weight, floating, stiffening) == (True, True, True)
+        assert c.tolist() == [getattr(model, name) for name in compiled._SCALARS]
+        assert (tuple(mu), tuple(mu1)) == (model._mu_s, model._mu1_s)
+        column_major = (modes, modes)
+        for got, expected in ((p, model.p), (h, model.h), (k, model.K),
+                              (damping, model.damping),
+                              (h0.reshape(column_major, order='F'), model.H0),
+                              (h1.reshape(column_major, order='F'), model.H1)):
+            np.testing.assert_array_equal(got, expected)
+    paper = ArmBeamModel(ModelParams(modes=5, beam_weight=True))
+    unpacked = compiled._unpack_consts(compiled.packed_constants(paper))
+    assert unpacked[7:10] == (True, False, False)
+    assert unpacked[10].size == unpacked[11].size == 0
+    np.testing.assert_array_equal(unpacked[5], paper.K)
+
+
+@needs_kernel
+def test_full_models_take_the_compiled_path():
+    model = ArmBeamModel(ModelParams.preset_params('physical', modes=4))
+    assert compiled.supports(model)
+    assert FixedStepIntegrator(model, 1e-3).kernel is not None
+
+
+def numpy_plant(monkeypatch, model: ArmBeamModel, **kwargs) -> Plant:
+    with monkeypatch.context() as patch:
+        patch.setenv('FLEXBEAM_COMPILED', '0')
+        plant = Plant(model, **kwargs)
+    assert plant.integrator.kernel is None
+    return plant
+
+
+RUNS = ([{**terms, **loads, 'modes': 4} for terms, loads in itertools.product(TERMS, LOADS[::3])]
+        + [{**TERMS[2], **loads, 'modes': 8} for loads in LOADS[::3]])
+
+
+@needs_kernel
+@pytest.mark.parametrize('kwargs', RUNS, ids=case_id)
+def test_one_second_compiled_run_equals_the_numpy_plant(kwargs, monkeypatch):
+    # 1000 periods of 1 ms, the arm driven around the pose (τ = G(θ) + sin), period by period.
+    model = ArmBeamModel(ModelParams(**kwargs))
+    fast = Plant(model, theta0=POSE, tip0=0.03)
+    slow = numpy_plant(monkeypatch, model, theta0=POSE, tip0=0.03)
+    assert fast.integrator.kernel is not None
+    assert fast.integrator.substeps == slow.integrator.substeps
+    worst = 0.0
+    for k in range(1000):
+        tau = model.G(slow.state[:3]) + 2.0 * np.sin(0.01 * k + np.arange(3))
+        fast.step(tau)
+        slow.step(tau.copy())
+        worst = max(worst, float(np.abs(fast.state - slow.state).max()
+                                 / np.abs(slow.state).max()))
+    assert worst <= 1e-10
+    assert abs(fast.state[3:model.n_dof]).max() > 1e-3  # the beam moved
+    assert fast.blowup.work == pytest.approx(slow.blowup.work, rel=1e-10, abs=1e-12)
+    assert fast._info[2] == pytest.approx(model.energy(fast.state), rel=1e-12)
+    truth = slow.truth([model.l])
+    np.testing.assert_allclose(fast.root_loads(), (truth.root_moment, truth.root_shear),
+                               rtol=1e-9)
+
+
+@needs_kernel
+@pytest.mark.parametrize('modes', [4, 8])
+def test_undamped_unforced_full_model_conserves_energy(modes, monkeypatch):
+    # Weight, floating frame and stiffening on, ζ = 0, τ = 0: E(x) is a first integral of the
+    # exact flow; RK4's drift over 0.3 s is small, and the numpy path's.
+    params = ModelParams.preset_params('physical', modes=modes, damping_ratio=0.0)
+    model = ArmBeamModel(params)
+    fast = Plant(model, theta0=POSE, tip0=0.05)
+    slow = numpy_plant(monkeypatch, model, theta0=POSE, tip0=0.05)
+    e0 = model.energy(fast.state)
+    zero = np.zeros(3)
+    drift_fast = drift_slow = kinetic = 0.0
+    for _ in range(300):
+        fast.step(zero)
+        slow.step(zero)
+        drift_fast = max(drift_fast, abs(fast._info[2] - e0))
+        drift_slow = max(drift_slow, abs(model.energy(slow.state) - e0))
+        kinetic = max(kinetic, float(model.kinetic_energy(slow.state)))
+    assert kinetic > 10.0  # the arm fell under gravity (E is measured from joint 1's height)
+    # Measured: 1.6e-6 J (N = 4, one sub-step) and 7.3e-8 J (N = 8, four), the paper model
+    # with weight 1.5e-6 and 6.8e-8 J, of 68 J of kinetic energy.
+    assert drift_fast < 1e-7 * kinetic
+    assert drift_fast == pytest.approx(drift_slow, rel=1e-3, abs=1e-12)
+
+
+@needs_kernel
+def test_compiled_closed_loop_runs_a_full_model_plant():
+    # A full-model plant with the paper observer: `compiled_loop.supports` holds (it asks only
+    # that the plant's period be compiled), and its `_advance_period` enters the full model's
+    # period from the packed switches: the Python loop's run, bit for bit.
+    from flexbeam_bringup.sil import ClosedLoop
+    from flexbeam_msgs_py.parameters import load_parameters
+
+    overrides = ['model.preset:=physical', 'observer.model.preset:=paper']
+    ours, theirs = (ClosedLoop(load_parameters(None, overrides)) for _ in range(2))
+    assert ours.plant.model.params.floating_frame
+    assert not ours.observer.model.params.floating_frame
+    assert ours.compiled_loop_used()
+    theirs.compiled_loop_used = lambda: False  # type: ignore[method-assign]
+    summaries = [loop.run(0.3) for loop in (ours, theirs)]
+    assert summaries[0].steps == summaries[1].steps == 300
+    assert abs(ours.plant.state[3:ours.plant.model.n_dof]).max() > 1e-4  # the beam moved
+    np.testing.assert_array_equal(ours.plant.state, theirs.plant.state)
+    np.testing.assert_array_equal(ours.observer._x, theirs.observer._x)
+    np.testing.assert_array_equal(ours.held, theirs.held)
+    assert ours.plant.blowup._work == theirs.plant.blowup._work
