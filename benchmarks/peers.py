@@ -51,7 +51,7 @@ The beam (l, EI, ρK) and the arm (L_i, L_ig, m_i, I_i) come from config/paper.y
    in all; joints driven by PD torques τ = k_p (θ_ref − θ) − k_d θ̇ (``PD_GAINS``). Ours:
    ``Plant.step`` (compiled RK4 period where numba is installed) with τ computed per period
    in Python and held, the paper model (config/paper.yaml) and, for the comparison, the
-   floating-frame + geometric-stiffening model (numpy path). Exudyn: 2D rigid bodies with
+   floating-frame + geometric-stiffening model (compiled too). Exudyn: 2D rigid bodies with
    ``RevoluteJoint2D``, the cable clamped with a ``GenericJoint`` (x, y, rotation z), the PD as
    ``CoordinateSpringDamper`` on the relative angles with the offset set by a pre-step
    function, ``SolveDynamic`` with its implicit trapezoidal rule (Newmark β = ¼, γ = ½,
@@ -954,13 +954,11 @@ def substeps(setup: Setup, chain: Chain) -> int:
 def move_cases(setup: Setup, peers: set[str], duration: float,
                repeat: int) -> list[tuple[str, int, Callable[[], Run], int]]:
     """(name, elements, run, repeats) of section 2 for the selected peers."""
-    # Ours with the full model runs on the numpy path (no compiled kernel for those terms),
-    # 0.5-2x real time: timed once.
     cases: list[tuple[str, int, Callable[[], Run], int]] = [
         ('ours (RK4, compiled if numba)', n, partial(ours_move, setup, n, duration), repeat)
         for n in OUR_MODES]
     cases += [('ours, floating frame + stiffening', n,
-               partial(ours_move, setup, n, duration, full_model=True), 1)
+               partial(ours_move, setup, n, duration, full_model=True), repeat)
               for n in OUR_MODES]
     if 'exudyn' in peers:
         exudyn_solvers = (('TrapezoidalIndex2', 'trapezoidal'),
