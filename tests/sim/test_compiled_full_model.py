@@ -10,7 +10,6 @@ import itertools
 import numpy as np
 import pytest
 
-from flexbeam_sim.integrators import FixedStepIntegrator
 from flexbeam_sim.model import ArmBeamModel, ModelParams, compiled
 from flexbeam_sim.plant import Plant
 
@@ -99,13 +98,6 @@ def test_packed_constants_unpack_to_the_model():
     assert unpacked[7:10] == (True, False, False)
     assert unpacked[10].size == unpacked[11].size == 0
     np.testing.assert_array_equal(unpacked[5], paper.K)
-
-
-@needs_kernel
-def test_full_models_take_the_compiled_path():
-    model = ArmBeamModel(ModelParams.preset_params('physical', modes=4))
-    assert compiled.supports(model)
-    assert FixedStepIntegrator(model, 1e-3).kernel is not None
 
 
 def numpy_plant(monkeypatch, model: ArmBeamModel, **kwargs) -> Plant:

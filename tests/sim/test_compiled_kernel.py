@@ -56,7 +56,6 @@ def test_compiled_period_equals_numpy_rk4_sub_steps(kwargs, rng):
 
 def test_models_with_floating_frame_or_stiffening_are_compiled_too():
     model = ArmBeamModel(ModelParams.preset_params('physical', modes=2))
-    assert compiled.supports(model)
     assert (compiled.period_kernel(model) is not None) == compiled.available()
     assert (FixedStepIntegrator(model, 1e-3).kernel is not None) == compiled.available()
 

@@ -623,6 +623,19 @@ def _unpack_consts(consts: Any) -> tuple[Any, ...]:
             consts[e + nm * nm:e + 2 * nm * nm])
 
 
+def _finish_period(x: Any, tau: Any, th1: Any, th2: Any, th3: Any, info: Any) -> bool:
+    # The blow-up bookkeeping of both periods after the sub-steps: info[0] = 1 if x is finite
+    # (else 0), info[1] = the work of the held torque over the period, exact:
+    # W = τ·(θ(t+dt) − θ(t)). Returns whether x is finite (the caller then sets info[2] = E).
+    finite = True
+    for i in range(x.shape[0]):
+        if not np.isfinite(x[i]):
+            finite = False
+    info[1] = tau[0] * (x[0] - th1) + tau[1] * (x[1] - th2) + tau[2] * (x[2] - th3)
+    info[0] = 1.0 if finite else 0.0
+    return finite
+
+
 def _advance_full_period(consts: Any, work: Any, x: Any, tau: Any, info: Any) -> None:
     # `_advance_period` for the floating-frame/stiffening model (the same bookkeeping, with
     # `_rhs_full` and E(x) with its extra terms). A function of its own, entered at the top of
@@ -656,17 +669,9 @@ def _advance_full_period(consts: Any, work: Any, x: Any, tau: Any, info: Any) ->
                   h0, h1, scratch, k4)
         for i in range(size):
             x[i] = x[i] + (h / 6.0) * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
-    finite = True
-    for i in range(size):
-        if not np.isfinite(x[i]):
-            finite = False
-    info[1] = tau[0] * (x[0] - th1) + tau[1] * (x[1] - th2) + tau[2] * (x[2] - th3)
-    if finite:
-        info[0] = 1.0
+    if _finish(x, tau, th1, th2, th3, info):
         info[2] = (_energy(x, c, mu, mu1, p, hv, k, beam_weight)
                    + _energy_full(x, c, p, beam_weight, floating, stiffening, h0, h1))
-    else:
-        info[0] = 0.0
 
 
 def _advance_period(consts: Any, work: Any, x: Any, tau: Any, info: Any) -> None:
@@ -701,17 +706,8 @@ def _advance_period(consts: Any, work: Any, x: Any, tau: Any, info: Any) -> None
         _rhs(y, tau, c, mu, mu1, p, hv, k, damping, beam_weight, k4)
         for i in range(size):
             x[i] = x[i] + (h / 6.0) * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
-    finite = True
-    for i in range(size):
-        if not np.isfinite(x[i]):
-            finite = False
-    # The work of the held torque over the period is exact: W = τ·(θ(t+dt) − θ(t)).
-    info[1] = tau[0] * (x[0] - th1) + tau[1] * (x[1] - th2) + tau[2] * (x[2] - th3)
-    if finite:
-        info[0] = 1.0
+    if _finish(x, tau, th1, th2, th3, info):
         info[2] = _energy(x, c, mu, mu1, p, hv, k, beam_weight)
-    else:
-        info[0] = 0.0
 
 
 def _energy_packed(consts: Any, x: Any) -> float:
@@ -806,7 +802,7 @@ def _compiled() -> dict[str, Any]:
         # zero tests: the right-hand side is ≈ 25 % faster, bit for bit the same numbers.
         # The compiled callees are bound to these module names before their callers compile.
         global _rhs, _energy, _unpack, _root_loads, _rhs_full, _energy_full, _root_loads_full
-        global _advance_full
+        global _advance_full, _finish
         jit = njit(cache=True, error_model='numpy')
         _rhs = jit(_rhs_scalar)
         _energy = jit(_energy_scalar)
@@ -815,6 +811,7 @@ def _compiled() -> dict[str, Any]:
         _rhs_full = jit(_rhs_full_scalar)
         _energy_full = jit(_energy_full_scalar)
         _root_loads_full = jit(_root_loads_full_scalar)
+        _finish = jit(_finish_period)
         _advance_full = jit(_advance_full_period)
         _COMPILED['rhs'] = jit(_rhs_packed)
         for name, function in (('advance', _advance_period), ('energy', _energy_packed),
@@ -833,6 +830,7 @@ _root_loads = _root_loads_scalar
 _rhs_full = _rhs_full_scalar
 _energy_full = _energy_full_scalar
 _root_loads_full = _root_loads_full_scalar
+_finish = _finish_period
 _advance_full = _advance_full_period
 _trig = _trig_scalar
 _alpha = _alpha_scalar
@@ -882,22 +880,9 @@ def packed_constants(model: ArmBeamModel) -> FloatArray:
     return np.ascontiguousarray(np.concatenate(parts))
 
 
-def supports(model: ArmBeamModel) -> bool:
-    """
-    Whether the kernel covers the model: every configuration of ``ModelParams``.
-
-    The paper kinematics (eq. 11) and, in any combination, the floating-frame terms (the
-    φ̇ A_e forcing and −φ̇² u softening of eq. 12), geometric stiffening by the axial force
-    (H0, H1), beam weight and modal damping. Kept as the one place to say no should a model
-    term be added that the kernel lacks.
-    """
-    del model  # every model the switches of ModelParams can build
-    return True
-
-
 def rhs_function(model: ArmBeamModel) -> Callable[[FloatArray, FloatArray], FloatArray] | None:
     """Compiled ẋ = f(x, τ) of the model (as ``model.rhs``), or None when not available."""
-    if not (available() and supports(model)):
+    if not available():
         return None
     rhs = _compiled()['rhs']
     consts = packed_constants(model)
@@ -991,7 +976,7 @@ def period_kernel(model: ArmBeamModel) -> PeriodKernel | None:
     Parameters
     ----------
     model : ArmBeamModel
-        The plant model: any switches (`supports`). With the floating-frame and/or
+        The plant model: any switches of ``ModelParams``. With the floating-frame and/or
         stiffening terms the period runs `_advance_full_period`: 1.2× the paper model's
         period at N = 4, 1.7-1.8× at N = 8, 1.4-2.5× at N = 16 (``benchmarks/plant.py``),
         120-190× faster than the numpy path.
@@ -1003,6 +988,6 @@ def period_kernel(model: ArmBeamModel) -> PeriodKernel | None:
         ``FLEXBEAM_COMPILED=0``. Compiles (or loads the cache) here, not inside the first
         real-time period.
     """
-    if not (available() and supports(model)):
+    if not available():
         return None
     return PeriodKernel(model)
