@@ -13,6 +13,8 @@ import pytest
 from flexbeam_sim.model import ArmBeamModel, ModelParams, compiled
 from flexbeam_sim.plant import Plant
 
+from .kernel_checks import assert_energy_and_root_loads_match, random_state
+
 pytest.importorskip('numba')
 needs_kernel = pytest.mark.skipif(not compiled.available(),
                                   reason='compiled kernel switched off (FLEXBEAM_COMPILED=0)')
@@ -33,12 +35,6 @@ def case_id(kwargs: dict) -> str:
     return '-'.join(f'{k}={v}' for k, v in kwargs.items())
 
 
-def random_state(model: ArmBeamModel, rng: np.random.Generator) -> np.ndarray:
-    x = rng.normal(size=model.n_state)
-    x[3:model.n_dof] *= 0.01  # centimetre modal coordinates
-    return x
-
-
 @needs_kernel
 @pytest.mark.parametrize('kwargs', CASES, ids=case_id)
 def test_compiled_rhs_energy_and_root_loads_equal_the_model(kwargs, rng):
@@ -47,17 +43,12 @@ def test_compiled_rhs_energy_and_root_loads_equal_the_model(kwargs, rng):
     kernel = compiled.period_kernel(model)
     assert f is not None
     assert kernel is not None
-    n = model.n_dof
     for _ in range(30):
         x, tau = random_state(model, rng), 10.0 * rng.normal(size=3)
         expected = model.rhs(x, tau)
         np.testing.assert_allclose(f(x, tau), expected, rtol=1e-12,
                                    atol=1e-12 * np.abs(expected).max())
-        assert kernel.energy(x) == pytest.approx(model.energy(x), rel=1e-12, abs=1e-12)
-        acc = model.accelerations(x[:3], x[3:n], x[n:n + 3], x[n + 3:], tau)
-        loads = np.array(model.root_loads(x, *acc))
-        np.testing.assert_allclose(kernel.root_loads(x, tau), loads, rtol=1e-12,
-                                   atol=1e-12 * np.abs(loads).max())
+        assert_energy_and_root_loads_match(kernel, model, x, tau)
 
 
 @needs_kernel

@@ -7,6 +7,8 @@ from flexbeam_sim.integrators import FixedStepIntegrator, rk4_step
 from flexbeam_sim.model import ArmBeamModel, ModelParams, compiled
 from flexbeam_sim.plant import Plant
 
+from .kernel_checks import assert_energy_and_root_loads_match, random_state
+
 pytest.importorskip('numba')
 needs_kernel = pytest.mark.skipif(not compiled.available(),
                                   reason='compiled kernel switched off (FLEXBEAM_COMPILED=0)')
@@ -18,12 +20,6 @@ CASES = [
     {'beam_weight': True},
     {'beam_weight': True, 'damping_ratio': 0.01},
 ]
-
-
-def random_state(model: ArmBeamModel, rng: np.random.Generator) -> np.ndarray:
-    x = rng.normal(size=model.n_state)
-    x[3:model.n_dof] *= 0.01  # centimetre modal coordinates
-    return x
 
 
 @needs_kernel
@@ -75,14 +71,9 @@ def test_compiled_energy_and_root_loads_equal_the_model(kwargs, rng):
     model = ArmBeamModel(ModelParams(**kwargs))
     kernel = compiled.period_kernel(model)
     assert kernel is not None
-    n = model.n_dof
     for _ in range(50):
         x, tau = random_state(model, rng), 10.0 * rng.normal(size=3)
-        assert kernel.energy(x) == pytest.approx(model.energy(x), rel=1e-12, abs=1e-12)
-        acc = model.accelerations(x[:3], x[3:n], x[n:n + 3], x[n + 3:], tau)
-        expected = np.array(model.root_loads(x, *acc))
-        np.testing.assert_allclose(kernel.root_loads(x, tau), expected, rtol=1e-12,
-                                   atol=1e-12 * np.abs(expected).max())
+        assert_energy_and_root_loads_match(kernel, model, x, tau)
 
 
 @needs_kernel
