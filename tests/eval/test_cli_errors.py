@@ -112,3 +112,20 @@ def test_missing_matplotlib_is_one_line_before_the_work(command: str, bag: Path,
     assert_one_line_error(result, "pip install 'flexbeam[plot]'")
     assert result.stdout == ''
     assert not (tmp_path / 'figs').exists()
+
+
+def test_a_bag_without_stored_parameters_is_evaluated_with_a_warning_naming_them(
+    bag: Path,
+) -> None:
+    # No custom_data (a ros2 bag record bag, or one repaired without its parameters): eval
+    # runs, and says loudly which parameters it took instead of the run's.
+    for extra, values in (((), ('beam.modes=8', 'observer.kp=[22.0, 17.0, 8.0]')),
+                          (('-p', 'beam.modes:=4'), ('beam.modes=4', '-p given'))):
+        result = flexbeam('eval', bag, '--no-progress', *extra)
+        assert result.returncode == 0, result.stderr
+        warnings = [line for line in result.stderr.splitlines() if 'warning' in line]
+        assert len(warnings) == 1, result.stderr
+        assert 'stores no parameters' in warnings[0]
+        assert 'sim.rate_hz=1000.0' in warnings[0]
+        for value in values:
+            assert value in warnings[0]

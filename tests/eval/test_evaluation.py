@@ -201,6 +201,7 @@ def test_cli_writes_table_json_plots_and_output_bag(short_bag: Path, tmp_path: P
     )
     assert result.returncode == 0, result.stderr
     assert 'ũ(t,l)' in result.stdout
+    assert 'stores no parameters' not in result.stderr
     data = json.loads(report.read_text(encoding='utf-8'))
     assert data['reference'] == 'simulator'
     assert data['parameters_from_bag'] is True

@@ -276,8 +276,49 @@ def test_streaming_flushes_chunks_before_close(tmp_path: Path) -> None:
     bag.close()
 
 
+def _jazzy_definitions(store: object) -> bool:
+    # rosbags' Jazzy store defines exactly these types, field by field (neighbouring
+    # distributions add, drop or change some: VelocityStamped, Marker, Log, nav_msgs Goals).
+    from rosbags.typesys import Stores, get_typestore
+
+    return getattr(store, 'fielddefs', None) == get_typestore(Stores.ROS2_JAZZY).fielddefs
+
+
 def test_typestore_is_jazzy() -> None:
-    assert 'sensor_msgs/msg/JointState' in typestore().types
+    from rosbags.typesys import Stores, get_typestore
+
+    assert _jazzy_definitions(typestore())
+    # The check tells Jazzy from its neighbours, so it fails if the store is another one.
+    for other in (Stores.ROS2_HUMBLE, Stores.ROS2_IRON, Stores.ROS2_KILTED):
+        assert not _jazzy_definitions(get_typestore(other)), other
+    assert 'geometry_msgs/msg/VelocityStamped' in typestore().types  # new in Jazzy
+    # A hash a real Jazzy system reports (docs: ros2-notes §4), from the store's definitions.
+    assert typestore().hash_rihs01('sensor_msgs/msg/JointState') == (
+        'RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e')
+
+
+def test_bag_says_jazzy_and_holds_custom_data_from_the_start(bag_dir: Path) -> None:
+    from mcap.records import Chunk, Metadata
+    from mcap.stream_reader import StreamReader
+
+    from flexbeam_msgs_py.bag import CUSTOM_DATA_RECORD
+
+    info = yaml.safe_load((bag_dir / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert info['ros_distro'] == 'jazzy'
+    with (bag_dir / 'run.mcap').open('rb') as f:
+        records = list(StreamReader(f, emit_chunks=True, validate_crcs=True).records)
+    kinds = [type(record).__name__ for record in records]
+    metadata = [record for record in records if isinstance(record, Metadata)]
+    # The parameters before the first chunk (a killed run keeps them), rosbag2's record at
+    # the end, and the statistics count both.
+    assert [m.name for m in metadata] == [CUSTOM_DATA_RECORD, 'rosbag2']
+    assert kinds.index('Metadata') < kinds.index('Chunk')
+    assert metadata[0].metadata == {'flexbeam.parameters': 'beam:\n  modes: 8\n'}
+    stored = yaml.safe_load(metadata[1].metadata['serialized_metadata'])
+    assert stored['ros_distro'] == 'jazzy'
+    statistics = next(r for r in records if type(r).__name__ == 'Statistics')
+    assert statistics.metadata_count == len(metadata)
+    assert any(isinstance(r, Chunk) for r in records)
 
 
 def test_direct_mcap_append_writes_the_bytes_of_rosbags_writer(tmp_path: Path) -> None:

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 import yaml
 
-from flexbeam_msgs_py.bag import BagReader, BagWriter
+from flexbeam_msgs_py.bag import BagReader, BagWriter, read_custom_data
 from flexbeam_msgs_py.bag_repair import needs_repair, register, repair_bag
 from flexbeam_msgs_py.conversions import joint_state_arrays, joint_state_msg
 from flexbeam_msgs_py.errors import BagError
@@ -26,11 +26,15 @@ TOPIC = '/joint_states'
 ROOT = Path(__file__).resolve().parents[2]
 
 
+PARAMETERS = '/**:\n  ros__parameters:\n    beam:\n      modes: 4\n'
+
+
 def write_bag(path: Path, n: int) -> None:
     """A bag of n JointStates; message i carries i in effort[0] and is stamped i ms."""
     with BagWriter(path) as bag:
         bag.add_topic(TOPIC, 'sensor_msgs/msg/JointState')
         bag.add_topic('/clock', 'rosgraph_msgs/msg/Clock')
+        bag.set_custom_data('flexbeam.parameters', PARAMETERS)
         rng = np.random.default_rng(0)
         for i in range(n):
             msg = joint_state_msg(
@@ -103,6 +107,10 @@ def test_every_complete_chunk_is_recovered_wherever_the_file_stops(
     assert recovered_sequence(bag) == list(range(complete))
     assert not needs_repair(bag)
     assert (bag / 'killed.mcap.damaged').is_file()
+    # The parameters were written before the first chunk: they come back with it.
+    assert read_custom_data(bag) == report.custom_data == {'flexbeam.parameters': PARAMETERS}
+    meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert meta['ros_distro'] == 'jazzy'
 
 
 def test_the_repaired_bag_keeps_types_hashes_qos_and_compression(complete_bag, tmp_path):
@@ -121,10 +129,37 @@ def test_the_repaired_bag_keeps_types_hashes_qos_and_compression(complete_bag, t
     meta = yaml.safe_load((out / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     assert meta['version'] == 9
     assert meta['storage_identifier'] == 'mcap'
+    assert meta['custom_data'] == {'flexbeam.parameters': PARAMETERS}
     with (out / 'repaired.mcap').open('rb') as f:
         chunks = [r for r in StreamReader(f, emit_chunks=True).records if isinstance(r, Chunk)]
     assert chunks
     assert {chunk.compression for chunk in chunks} == {'zstd'}
+
+
+def test_output_is_staged_at_the_output_not_beside_the_source(complete_bag, tmp_path,
+                                                              monkeypatch):
+    # The source's disk is full (ENOSPC after a disk-full stop): nothing may be created there.
+    size = (complete_bag / 'complete.mcap').stat().st_size
+    source_disk, other_disk = tmp_path / 'full', tmp_path / 'other'
+    source_disk.mkdir()
+    bag = truncated_copy(complete_bag, source_disk, size // 2)
+    made = []
+    real_mkdir = Path.mkdir
+
+    def mkdir(self: Path, *args, **kwargs) -> None:
+        if source_disk in self.parents or self == source_disk:
+            raise OSError(28, 'No space left on device', str(self))
+        made.append(self)
+        real_mkdir(self, *args, **kwargs)
+
+    monkeypatch.setattr(Path, 'mkdir', mkdir)
+    report = repair_bag(bag, other_disk / 'repaired')
+    monkeypatch.undo()
+    assert report.messages > 0
+    assert any(other_disk in path.parents for path in made)
+    assert sorted(p.name for p in source_disk.iterdir()) == ['killed']
+    assert recovered_sequence(other_disk / 'repaired') == list(range(report.messages))
+    assert not any(p.name.startswith('.') for p in other_disk.iterdir())  # staging removed
 
 
 def test_a_closed_bag_needs_no_repair_and_bad_input_is_a_clear_error(complete_bag, tmp_path):

@@ -16,8 +16,9 @@ from mcap_ros2.decoder import DecoderFactory
 import numpy as np
 import pytest
 
-from flexbeam_msgs_py.bag import BagReader
+from flexbeam_msgs_py.bag import BagReader, read_custom_data
 from flexbeam_msgs_py.bag_repair import needs_repair, repair_bag
+from flexbeam_msgs_py.parameters import parse_params_text
 
 ROOT = Path(__file__).resolve().parents[2]
 PACKAGES = (
@@ -87,6 +88,11 @@ def test_sil_killed_at_a_random_moment_is_recovered_up_to_the_last_chunk(tmp_pat
     # What was on disk but not recovered is less than one chunk: a chunk cut off mid-write.
     assert report.file_size - report.stopped_at < CHUNK_BYTES + 2**16
     assert report.chunks >= 1
+    # The run's parameters come back (written at open), so flexbeam eval evaluates this run.
+    stored = parse_params_text(read_custom_data(bag)['flexbeam.parameters'], source='bag')
+    assert stored['beam.modes'] == 2
+    assert stored['beam.sample_points'] == 1000
+    assert stored['sim.field_rate_hz'] == 1000.0
 
     h_ns = 1_000_000
     with BagReader(bag) as reader:

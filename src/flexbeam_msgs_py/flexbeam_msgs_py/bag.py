@@ -9,6 +9,13 @@ byte). :class:`BagReader` reads a bag directory (MCAP or sqlite3) or a bare ``.m
 and yields messages in time order, decoded into the classes of
 :mod:`flexbeam_msgs_py.messages`. Problems raise :class:`~flexbeam_msgs_py.errors.BagError`.
 
+``custom_data`` (the run's parameters) goes into ``metadata.yaml`` and the MCAP ``rosbag2``
+record at close, as rosbags writes them, and, in an MCAP bag, also at once into a Metadata
+record of its own (:data:`CUSTOM_DATA_RECORD`) in the data section, before the first chunk:
+a killed run writes neither ``metadata.yaml`` nor the summary, and ``flexbeam bag repair``
+restores ``custom_data`` from that record. The bag says ``ros_distro: jazzy`` (rosbags
+writes ``rosbags``), the distribution whose format it is.
+
 Needs the ``bag`` extra (rosbags).
 """
 
@@ -17,11 +24,13 @@ from collections import defaultdict
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from functools import lru_cache
 from io import BytesIO
+import os
 from pathlib import Path
+import re
 import shutil
 import struct
 from types import TracebackType
-from typing import TYPE_CHECKING, Any, Self
+from typing import TYPE_CHECKING, Any, BinaryIO, Self
 
 import numpy as np
 import numpy.typing as npt
@@ -39,6 +48,13 @@ if TYPE_CHECKING:
 #: (K,) and the K CDR messages as the rows of a uint8 array (K, L).
 BlockEntry = tuple[str, npt.ArrayLike, npt.NDArray[np.uint8]]
 
+#: Name of the MCAP Metadata record (data section, written when the value is set) that holds
+#: a ``custom_data`` entry; its map is key → value. ``bag_repair`` reads it back.
+CUSTOM_DATA_RECORD = 'flexbeam.custom_data'
+
+#: ``ros_distro`` of the bags written here: the format is Jazzy's rosbag2 (metadata version 9).
+ROS_DISTRO = 'jazzy'
+
 #: Files a bag directory may hold; ``overwrite`` deletes a directory only if it holds no others.
 _BAG_FILE_SUFFIXES = ('.mcap', '.db3', '.yaml', '.damaged', '.zstd')
 
@@ -54,6 +70,8 @@ _MCAP_RECORD_FIXED = 15
 #: rosbags closes a chunk once its uncompressed size passes this many bytes.
 _MCAP_CHUNK_BYTES = 2**20
 _U64 = struct.Struct('<Q')
+_U32 = struct.Struct('<I')
+_MCAP_FOOTER = 37  # opcode, length, summary start, summary offset start, CRC, magic
 _INDEX_HEAD = struct.Struct('<BQHI')  # Message Index: opcode, length, channel id, bytes
 _CHUNK_HEAD = struct.Struct('<QQQI')  # Chunk: start, end, uncompressed size, crc (0)
 #: A block entry for the appender: channel id, receive times [ns] (K,), message rows (K, L).
@@ -379,6 +397,86 @@ def _merged_stream(groups: list[_BlockGroup], counts: list[int],
     return np.frombuffer(b''.join(pieces), dtype=np.uint8)
 
 
+def open_writer(writer: 'Writer') -> None:
+    """Open a rosbags ``Writer`` whose storage records ``ros_distro`` as :data:`ROS_DISTRO`.
+
+    rosbags writes ``ros_distro: rosbags`` into the storage's copy of the metadata (the MCAP
+    ``rosbag2`` record, the sqlite3 metadata table); the storage's close gets the text with
+    the distribution replaced. :func:`close_writer` does the same for ``metadata.yaml``.
+    """
+    writer.open()
+    storage = writer.storage
+    close = storage.close  # type: ignore[union-attr]
+
+    def close_as_distro(version: int, metadata: str) -> None:
+        close(version, _with_distro(metadata))
+
+    setattr(storage, 'close', close_as_distro)  # noqa: B010 (an instance's method replaced)
+
+
+def close_writer(writer: 'Writer', extra_metadata_records: int = 0) -> None:
+    """Close a writer opened by :func:`open_writer`; ``metadata.yaml`` says :data:`ROS_DISTRO`.
+
+    Parameters
+    ----------
+    writer : rosbags.rosbag2.Writer
+        The open writer.
+    extra_metadata_records : int
+        Metadata records written into its MCAP file besides rosbags' own ``rosbag2`` record
+        (:data:`CUSTOM_DATA_RECORD`): the summary's statistics then count them too.
+    """
+    mcap = getattr(writer.storage, 'path', None)
+    writer.close()
+    text = writer.metapath.read_text(encoding='utf-8')
+    temporary = writer.metapath.with_suffix('.yaml.tmp')
+    temporary.write_text(_with_distro(text), encoding='utf-8')
+    os.replace(temporary, writer.metapath)
+    if extra_metadata_records and isinstance(mcap, Path) and mcap.suffix == '.mcap':
+        _count_metadata_records(mcap, 1 + extra_metadata_records)
+
+
+def _with_distro(metadata: str) -> str:
+    # The one line of rosbags' metadata YAML (indented in metadata.yaml, not in the record).
+    return _DISTRO_LINE.sub(rf'\g<1>ros_distro: {ROS_DISTRO}', metadata, count=1)
+
+
+_DISTRO_LINE = re.compile(r'^( *)ros_distro: rosbags$', re.MULTILINE)
+
+
+def _write_custom_data_record(bio: BinaryIO, key: str, value: str) -> None:
+    # An MCAP Metadata record (opcode 0x0C: name, then the map's byte length and its key and
+    # value strings), appended to the file between chunks, where the data section allows it.
+    entry = _mcap_string(key) + _mcap_string(value)
+    body = _mcap_string(CUSTOM_DATA_RECORD) + _U32.pack(len(entry)) + entry
+    bio.write(b'\x0c' + _U64.pack(len(body)) + body)
+
+
+def _mcap_string(text: str) -> bytes:
+    data = text.encode()
+    return _U32.pack(len(data)) + data
+
+
+def _count_metadata_records(mcap: Path, count: int) -> None:
+    # rosbags' statistics record counts one Metadata record (its own): set the file's count.
+    # Footer (its summary CRC is 0: not checked) → summary offset records → the statistics
+    # group; metadata_count is the u32 after message_count (u64), schema_count (u16),
+    # channel_count and attachment_count (u32).
+    with mcap.open('r+b') as stream:
+        size = stream.seek(0, 2)
+        stream.seek(size - _MCAP_FOOTER + 17)  # opcode, length, summary start
+        offsets_start = _U64.unpack(stream.read(8))[0]
+        stream.seek(offsets_start)
+        offsets = stream.read(size - _MCAP_FOOTER - offsets_start)
+        at = 0
+        while at + 26 <= len(offsets) and offsets[at] == 0x0E:
+            group, start = offsets[at + 9], _U64.unpack_from(offsets, at + 10)[0]
+            if group == 0x0B:
+                stream.seek(start + 9 + 8 + 2 + 4 + 4)
+                stream.write(_U32.pack(count))
+                return
+            at += 9 + _U64.unpack_from(offsets, at + 1)[0]
+
+
 def _import_rosbags() -> None:
     try:
         import rosbags  # noqa: F401
@@ -427,17 +525,19 @@ class BagWriter:
         plugin = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}.get(storage)
         if plugin is None:
             raise BagError(f'bag storage {storage!r}: expected mcap or sqlite3')
+        self._storage_plugin = storage
         try:
             self._writer: Writer | None = Writer(self.path, version=9, storage_plugin=plugin)
             if compress and plugin is StoragePlugin.MCAP:
                 self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
-            self._writer.open()
+            open_writer(self._writer)
         except (WriterError, OSError) as err:
             raise BagError(f'bag {self.path}: cannot create ({err})') from None
         self._appender = _McapAppender.attach(self._writer) if direct else None
         self._connections: dict[str, Connection] = {}
         self._types: dict[str, str] = {}
         self.counts: dict[str, int] = {}
+        self._custom_records = 0  # CUSTOM_DATA_RECORD records in the MCAP file
         # close() may be reached from a signal handler that interrupted write(): then the
         # close is deferred to the end of that write, so no chunk is cut in half.
         self._writing = False
@@ -459,8 +559,23 @@ class BagWriter:
         self.counts[topic] = 0
 
     def set_custom_data(self, key: str, value: str) -> None:
-        """Store a string in ``metadata.yaml``'s ``custom_data`` (e.g. the run's parameters)."""
-        self._open_writer().set_custom_data(key, value)
+        """Store a string in ``metadata.yaml``'s ``custom_data`` (e.g. the run's parameters).
+
+        In an MCAP bag it is also written to the file at once (a :data:`CUSTOM_DATA_RECORD`
+        record, flushed), where it survives a killed run for ``flexbeam bag repair``.
+        """
+        from rosbags.rosbag2.errors import WriterError
+
+        writer = self._open_writer()
+        try:
+            writer.set_custom_data(key, value)
+        except WriterError as err:
+            raise BagError(f'bag {self.path}: custom_data {key!r}: {err}') from None
+        bio = getattr(writer.storage, 'bio', None)
+        if self._storage_plugin == 'mcap' and bio is not None:
+            _write_custom_data_record(bio, key, value)
+            bio.flush()
+            self._custom_records += 1
 
     def write(self, topic: str, t_ns: int, msg: Any) -> None:
         """Serialise ``msg`` to CDR and append it to ``topic`` at receive time ``t_ns`` [ns]."""
@@ -558,7 +673,7 @@ class BagWriter:
         try:
             if self._appender is not None:
                 self._appender.flush()
-            writer.close()
+            close_writer(writer, self._custom_records)
         except OSError as err:
             raise BagError(f'bag {self.path}: cannot finish ({err})') from None
 

@@ -13,10 +13,15 @@ or undecodable record, and writes a new, closed bag with rosbags' writer: rosbag
 version 9, MCAP storage, the original chunk compression, each topic's QoS profiles from the
 channel metadata (``offered_qos_profiles``) and its RIHS01 type hash. Message payloads are
 copied byte for byte with their original log times. Only what was in the unfinished last chunk
-is lost; that chunk was still in the writer's memory when it died.
+is lost; that chunk was still in the writer's memory when it died. ``custom_data`` (the run's
+parameters, which ``flexbeam eval`` reads) comes back from the Metadata records that
+`flexbeam_msgs_py.bag.BagWriter` writes when it is set, before the first chunk
+(`flexbeam_msgs_py.bag.CUSTOM_DATA_RECORD`), and from a ``rosbag2`` record if the file has one.
 
 The command line is ``flexbeam bag repair BAG [--output DIR]``: in place by default (the
 damaged file is kept beside the new one as ``<name>.mcap.damaged``), or into a new directory.
+The new bag is built next to where it goes (a hidden ``.<name>.repair`` directory beside it),
+so that ``--output`` on another disk works when the source's disk is full.
 """
 
 from __future__ import annotations
@@ -28,17 +33,19 @@ from pathlib import Path
 import shutil
 from typing import TYPE_CHECKING, BinaryIO
 
-from mcap.records import Channel, Chunk, Footer, McapRecord, Message, Schema
+from mcap.records import Channel, Chunk, Footer, McapRecord, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
 from rosbags.rosbag2 import Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode, StoragePlugin
 from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+import yaml
 
 if TYPE_CHECKING:
     from rosbags.interfaces import Connection, Qos
     from rosbags.typesys.store import Typestore
 
+from flexbeam_msgs_py.bag import CUSTOM_DATA_RECORD, close_writer, open_writer
 from flexbeam_msgs_py.errors import BagError
 
 MCAP_MAGIC = b'\x89MCAP0\r\n'
@@ -70,6 +77,8 @@ class RepairReport:
         Size of the damaged file [bytes].
     reason : str
         Why reading stopped: ``'complete'`` (the file has its footer), or the error.
+    custom_data : dict of str to str
+        ``custom_data`` restored into the repaired bag (empty: the file held none).
     """
 
     source: Path
@@ -80,6 +89,7 @@ class RepairReport:
     stopped_at: int = 0
     file_size: int = 0
     reason: str = ''
+    custom_data: dict[str, str] = field(default_factory=dict)
 
     def describe(self) -> str:
         """One paragraph for the terminal."""
@@ -88,11 +98,14 @@ class RepairReport:
         if lost == 0 and reason == 'EndOfFile':
             reason = 'the file ends right after a complete record'
         topics = ', '.join(f'{topic} {count}' for topic, count in sorted(self.topics.items()))
+        custom = (f'custom_data restored: {", ".join(sorted(self.custom_data))}'
+                  if self.custom_data else
+                  'no custom_data in the file (flexbeam eval will need --params-file)')
         return (
             f'recovered {self.messages} messages in {self.chunks} complete chunks '
             f'({topics or "no topics"}) into {self.output}; '
             f'stopped at byte {self.stopped_at} of {self.file_size} '
-            f'({lost} bytes after it dropped): {reason}'
+            f'({lost} bytes after it dropped): {reason}; {custom}'
         )
 
 
@@ -138,10 +151,12 @@ def repair_bag(bag: str | Path, output: str | Path | None = None) -> RepairRepor
     if not in_place and target.exists():
         msg = f'{target} exists already; choose a new --output directory'
         raise BagError(msg)
-    staging_root = source.parent / f'.{source.name}.repair'
+    # Staged beside the target (the source itself in place): the same file system, so the
+    # final move is a rename, and nothing is written to the source's disk for --output.
+    staging_root = target.parent / f'.{target.name}.repair'
     if staging_root.exists():
         shutil.rmtree(staging_root)
-    staging_root.mkdir()
+    staging_root.mkdir(parents=True)
     # The writer names its file after its directory; stage under the final name.
     staging = staging_root / target.name
     try:
@@ -163,7 +178,9 @@ def _rewrite(damaged: Path, staging: Path) -> RepairReport:
     writer = Writer(staging, version=9, storage_plugin=StoragePlugin.MCAP)
     with damaged.open('rb') as stream:
         for compression, record in _complete_records(stream, report):
-            if isinstance(record, Schema):
+            if isinstance(record, Metadata):
+                report.custom_data.update(_custom_data(record))
+            elif isinstance(record, Schema):
                 schemas[record.id] = record
             elif isinstance(record, Channel):
                 channels[record.id] = record
@@ -172,7 +189,7 @@ def _rewrite(damaged: Path, staging: Path) -> RepairReport:
                     # Same chunk compression as the original; must be set before open().
                     writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
                 if not connections:
-                    writer.open()
+                    open_writer(writer)
                 if record.channel_id not in connections:
                     channel = channels[record.channel_id]
                     connections[record.channel_id] = _connect(
@@ -185,8 +202,24 @@ def _rewrite(damaged: Path, staging: Path) -> RepairReport:
     if report.messages == 0:
         msg = f'{damaged}: no complete chunk to recover ({report.reason})'
         raise BagError(msg)
-    writer.close()
+    for key, value in report.custom_data.items():
+        writer.set_custom_data(key, value)
+    close_writer(writer)
     return report
+
+
+def _custom_data(record: Metadata) -> dict[str, str]:
+    """``custom_data`` entries of a Metadata record: ours, or those of rosbag2's (if a map)."""
+    if record.name == CUSTOM_DATA_RECORD:
+        return dict(record.metadata)
+    if record.name != 'rosbag2':
+        return {}
+    try:
+        info = yaml.safe_load(record.metadata.get('serialized_metadata', ''))
+    except yaml.YAMLError:
+        return {}
+    custom = info.get('custom_data') if isinstance(info, dict) else None
+    return {str(k): str(v) for k, v in custom.items()} if isinstance(custom, dict) else {}
 
 
 def _connect(

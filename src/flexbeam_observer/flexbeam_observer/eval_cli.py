@@ -6,7 +6,8 @@ on the bag's /joint_states and torque source and prints the error metrics; ``fle
 --out DIR`` draws the paper's Figs. 2-8 from the bag as it is.
 
 Parameters: those stored in the bag by ``flexbeam sil`` (``custom_data``), then the params file,
-then ``-p``; a bag without stored parameters starts from the schema defaults. Every error a user
+then ``-p``; a bag without stored parameters starts from the schema defaults, and eval says so
+in a warning line on stderr that names the values it assumed. Every error a user
 can cause (bag, topic, type, parameter) is a `FlexbeamError`, which the dispatcher prints as one
 line with a non-zero exit code.
 """
@@ -18,6 +19,7 @@ from collections.abc import Mapping, Sequence
 import functools
 import json
 from pathlib import Path
+import sys
 from typing import Any
 
 from flexbeam_msgs_py.cli_options import add_parameter_options
@@ -132,6 +134,41 @@ def eval_parameters(
     return build_parameters(given)
 
 
+#: Parameters a bag without stored ones is evaluated with, named in eval's warning: the model,
+#: the rate and the observer, on which the offline estimates depend.
+ASSUMED_NAMES = (
+    'model.preset', 'joints', 'sim.rate_hz', 'beam.modes', 'beam.flexural_rigidity',
+    'beam.linear_density', 'beam.length', 'beam.damping_ratio', 'observer.variant',
+    'observer.kp', 'observer.kd', 'observer.initial_offset', 'observer.torque_source',
+)
+
+
+def assumed_parameters_warning(bag: Path, params: Parameters, given: bool) -> str:
+    """Return the warning line for a bag without stored parameters: what eval assumed.
+
+    Parameters
+    ----------
+    bag : Path
+        The bag.
+    params : Parameters
+        The parameters eval uses.
+    given : bool
+        Whether ``--params-file`` or ``-p`` set any.
+    """
+    source = 'schema defaults with the --params-file / -p given' if given else 'schema defaults'
+    values = ', '.join(f'{name}={_text(params[name])}' for name in ASSUMED_NAMES)
+    return (f'flexbeam eval: warning: {bag} stores no parameters (custom_data '
+            f"'{STORED_PARAMETERS_KEY}'); the metrics hold only if the run used these "
+            f"{source}: {values}; pass the run's own with --params-file")
+
+
+def _text(value: Any) -> str:
+    # A value as -p takes it: lists in brackets.
+    if isinstance(value, list | tuple):
+        return '[' + ', '.join(map(str, value)) + ']'
+    return str(value)
+
+
 def _setting_parameters(
     stored: str | None,
     params_file: str | Path | None,
@@ -160,6 +197,9 @@ def run_eval(args: argparse.Namespace) -> int:
     contents = read_bag(
         args.bag, tuple(params['joints']), remaps, 1.0 / float(params['sim.rate_hz'])
     )
+    if with_params is None:
+        given = args.params_file is not None or bool(args.overrides)
+        print(assumed_parameters_warning(args.bag, params, given), file=sys.stderr)
     if settings:
         build = functools.partial(
             _setting_parameters, with_params, args.params_file, tuple(args.overrides)
