@@ -42,9 +42,18 @@ def reference(path: Path) -> dict[str, Any]:
         for topic, t_ns, msg in reader.messages(list(reader.topics)):
             by_topic[topic].append((t_ns, msg))
     samples, restarts = [], []
-    for _, msg in by_topic['/joint_states']:
-        sample = guard.convert(lambda m=msg: conversions.joint_state_arrays(m, JOINTS))
+    decoded = [guard.convert(lambda m=msg: conversions.joint_state_arrays(m, JOINTS))
+               for _, msg in by_topic['/joint_states']]
+    # A velocity or effort at least half the decodable samples carry is required.
+    usable = [sample for sample in decoded if sample is not None]
+    carried = [name for name in ('velocity', 'effort')
+               if 2 * sum(getattr(s, name) is not None for s in usable) >= len(usable)
+               and any(getattr(s, name) is not None for s in usable)]
+    for sample in decoded:
         if sample is None:
+            continue
+        if any(getattr(sample, name) is None for name in carried):
+            guard.reject('malformed', 'a field most samples carry is missing')
             continue
         empty = np.empty(0)
         admission = guard.admit(sample.t, position=sample.position,
@@ -125,7 +134,7 @@ class Damage:
             elif k == 20:
                 msg.velocity[0] = 5e3  # beyond the physical bound
             elif k == 30 and self.velocity_all_nan:
-                msg.velocity[:] = math.nan  # read as no velocity: the whole series has none
+                msg.velocity[:] = math.nan  # read as no velocity: this sample is dropped
             elif k >= 100:
                 msg = _stamp(msg, 150_000_000 + k * 1_000_000)  # a gap: restart
         elif topic == '/effort_controller/commands':
@@ -180,11 +189,13 @@ def test_damaged_bag_reads_as_message_by_message(clean_bag: Path, tmp_path: Path
     contents = read_bag(bag)
     s = contents.series
     assert_equal(s.joints, expected['joints'])
-    assert (s.joints.velocity is None) == velocity_all_nan
+    assert s.joints.velocity is not None  # one sample without velocity costs only itself
     assert contents.restarts == expected['restarts'] == (s.joints.t.size - 201,)
     assert contents.dropped == expected['dropped']
+    assert contents.dropped['malformed'] == int(velocity_all_nan)
     assert {reason for reason, n in contents.dropped.items() if n} == {
-        'non_finite', 'time_repeated', 'time_backwards', 'out_of_range', 'gap'}
+        'non_finite', 'time_repeated', 'time_backwards', 'out_of_range', 'gap',
+        *(['malformed'] if velocity_all_nan else [])}
     assert contents.bad_messages == expected['bad']
     assert contents.bad_messages['/effort_controller/commands'] == 1
     assert contents.bad_messages['/flexbeam/truth/beam'] == 1

@@ -9,6 +9,7 @@ import pytest
 
 from flexbeam_msgs_py import conversions
 from flexbeam_msgs_py.errors import BagError
+from flexbeam_observer import bag_series
 from flexbeam_observer.bag_series import parse_remaps, read_bag
 
 from .bags import rewrite_bag, write_series_bag
@@ -42,6 +43,45 @@ def _no_velocity(topic: str, msg: Any) -> tuple[str, Any]:
     return topic, conversions.joint_state_msg(
         sample.t, ('joint1', 'joint2', 'joint3'), sample.position, None, sample.effort
     )
+
+
+def _one_without(k_effort: int, k_velocity: int) -> Any:
+    # Sample k_effort loses its effort, sample k_velocity its velocity (a driver's glitch).
+    seen = {'k': -1}
+
+    def transform(topic: str, msg: Any) -> tuple[str, Any]:
+        if topic != '/joint_states':
+            return topic, msg
+        seen['k'] += 1
+        sample = conversions.joint_state_arrays(msg, ('joint1', 'joint2', 'joint3'))
+        return topic, conversions.joint_state_msg(
+            sample.t, ('joint1', 'joint2', 'joint3'), sample.position,
+            None if seen['k'] == k_velocity else sample.velocity,
+            None if seen['k'] == k_effort else sample.effort,
+        )
+
+    return transform
+
+
+@pytest.mark.parametrize('reader', ['fast', 'rosbags'])
+def test_one_sample_without_effort_or_velocity_is_dropped_and_counted(
+    run_and_bag: tuple[Any, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch, reader: str
+) -> None:
+    run, bag = run_and_bag
+    damaged = rewrite_bag(bag, tmp_path / 'glitch', _one_without(7, 11))
+    if reader == 'rosbags':
+        monkeypatch.setattr(bag_series, 'open_mcap_bag', lambda path: None)
+    contents = read_bag(damaged)
+    joints = contents.series.joints
+    keep = np.ones(run.joints.t.size, dtype=bool)
+    keep[[7, 11]] = False
+    assert contents.dropped['malformed'] == 2
+    assert sum(contents.dropped.values()) == 2
+    assert joints.effort is not None  # so eval with torque_source effort runs
+    assert joints.velocity is not None  # the measured velocities are all kept
+    np.testing.assert_array_equal(joints.position, run.joints.position[keep])
+    np.testing.assert_array_equal(joints.velocity, run.joints.velocity[keep])
+    np.testing.assert_array_equal(joints.effort, run.joints.effort[keep])
 
 
 def test_every_contract_topic_reads_back(run_and_bag: tuple[Any, Path]) -> None:

@@ -314,27 +314,40 @@ class _Accumulator:
         # In bag order through the same input guard as the observer node: the clean rows of
         # a one-layout topic in runs through `admit_many`, every other message by the
         # message-by-message rules and `admit`, in order (the guard's state carries over).
+        # A sample without a velocity or effort that most samples carry is dropped and
+        # counted (`_carried`), before the guard sees its stamp, as the observer node drops a
+        # JointState without effort: one such sample does not cost the topic that field.
         raw = self._raw[MEASUREMENT]
         rows = _JointRows.read(raw, self.joints)
         special = rows.special.tolist()
         decoders = conversions.joint_state_decoders(_picked(raw, special), self.joints)
+        samples = [self.guard.convert(decode) for decode in decoders]
+        carried = _carried(rows, samples)
         usable = np.zeros(rows.count, dtype=bool)
         restart = np.zeros(rows.count, dtype=bool)
         start = 0
-        for k, decode in [*zip(special, decoders, strict=True), (rows.count, None)]:
+        for k, sample in [*zip(special, samples, strict=True), (rows.count, None)]:
             if k > start:
-                batch = self.guard.admit_many(
-                    rows.t[start:k],
-                    position=rows.position[start:k],
-                    velocity=rows.velocity[start:k],
-                    effort=rows.effort[start:k],
-                )
-                usable[start:k], restart[start:k] = batch.usable, batch.restarts
+                missing = rows.missing_block(carried)
+                if missing is not None:
+                    for _ in range(k - start):
+                        self.guard.reject('malformed', missing)
+                else:
+                    batch = self.guard.admit_many(
+                        rows.t[start:k],
+                        position=rows.position[start:k],
+                        velocity=rows.velocity[start:k],
+                        effort=rows.effort[start:k],
+                    )
+                    usable[start:k], restart[start:k] = batch.usable, batch.restarts
             start = k + 1
-            if decode is None:
+            if k == rows.count:
                 break
-            sample = self.guard.convert(decode)
             if sample is None:
+                continue
+            absent = [name for name in carried if getattr(sample, name) is None]
+            if absent:
+                self.guard.reject('malformed', _missing_text(absent[0]))
                 continue
             admission = self.guard.admit(
                 sample.t,
@@ -551,6 +564,13 @@ class _JointRows:
         return cls(columns.stamp_ns / NS_PER_S, position, velocity, effort,
                    np.flatnonzero(~finite))
 
+    def missing_block(self, carried: tuple[str, ...]) -> str | None:
+        """Why the bulk-read rows break the rule of `_carried` (None: they carry them all)."""
+        for name in carried:
+            if getattr(self, name).shape[1] == 0:
+                return _missing_text(name)
+        return None
+
     def take(self, k: int, sample: conversions.JointSample) -> None:
         """Store the sample the rules gave for message k."""
         self.t[k] = sample.t
@@ -573,6 +593,27 @@ class _JointRows:
                     else _kept(self.velocity, kept))
         effort = None if _kept(self._missing['effort'], kept).any() else _kept(self.effort, kept)
         return JointSeries(_kept(self.t, kept), _kept(self.position, kept), velocity, effort)
+
+
+def _carried(rows: _JointRows, samples: list[conversions.JointSample | None]
+             ) -> tuple[str, ...]:
+    # The optional fields (velocity, effort) that at least half of the decodable samples
+    # carry: the topic has them, and a sample without one is a bad sample. A field most
+    # samples lack (a driver without velocities) is no field of the topic's.
+    bulk = rows.count - len(samples)
+    decoded = [sample for sample in samples if sample is not None]
+    voters = bulk + len(decoded)
+    carried = []
+    for name in ('velocity', 'effort'):
+        present = (bulk if getattr(rows, name).shape[1] else 0) + sum(
+            getattr(sample, name) is not None for sample in decoded)
+        if present and 2 * present >= voters:
+            carried.append(name)
+    return tuple(carried)
+
+
+def _missing_text(name: str) -> str:
+    return f'no {name} (empty or all NaN) where most samples have one'
 
 
 def _kept(values: NDArray[G], keep: NDArray[np.bool_] | None) -> NDArray[G]:
