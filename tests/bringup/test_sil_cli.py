@@ -47,6 +47,20 @@ def test_bad_command_line_is_one_line(tmp_path: Path, args: list[str], needle: s
     assert not (tmp_path / 'bag').exists()  # nothing is created on a bad command line
 
 
+def test_plots_without_a_bag_are_refused(tmp_path: Path) -> None:
+    proc = sil('--no-bag', '--plots', str(tmp_path / 'figs'), '--duration', '0.01',
+               cwd=tmp_path)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 2
+    assert 'Traceback' not in err
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1, err
+    assert '--plots' in lines[0]
+    assert '--no-bag' in lines[0]
+    assert not out  # no run, no summary
+    assert not (tmp_path / 'figs').exists()
+
+
 def test_existing_bag_needs_overwrite(tmp_path: Path) -> None:
     bag = tmp_path / 'bag'
     bag.mkdir()

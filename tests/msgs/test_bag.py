@@ -207,12 +207,25 @@ def test_missing_or_corrupt_bag(tmp_path: Path, make: object, match: str) -> Non
         BagReader(path)
 
 
-def test_truncated_mcap_is_a_bag_error(bag_dir: Path, tmp_path: Path) -> None:
+def test_truncated_mcap_is_a_bag_error_that_points_to_repair(bag_dir: Path,
+                                                             tmp_path: Path) -> None:
     data = (bag_dir / 'run.mcap').read_bytes()
     broken = tmp_path / 'cut.mcap'
     broken.write_bytes(data[: len(data) // 2])
-    with pytest.raises(BagError, match=r'cut\.mcap'), BagReader(broken) as bag:
+    with pytest.raises(BagError, match=rf'cut\.mcap.*try: flexbeam bag repair {tmp_path}\)$'
+                       ), BagReader(broken) as bag:
         list(bag.raw_messages())
+    # A directory with its metadata.yaml but an unclosed file, too; a closed one is not.
+    directory = tmp_path / 'run'
+    directory.mkdir()
+    (directory / 'metadata.yaml').write_bytes((bag_dir / 'metadata.yaml').read_bytes())
+    (directory / 'run.mcap').write_bytes(data[: len(data) // 2])
+    with pytest.raises(BagError, match=rf'try: flexbeam bag repair {directory}\)$'):
+        BagReader(directory)
+    (directory / 'run.mcap').write_bytes(data[:-100] + data[-8:])
+    with pytest.raises(BagError) as closed:
+        BagReader(directory)
+    assert 'repair' not in str(closed.value)
 
 
 def test_missing_topic_and_wrong_type(bag_dir: Path) -> None:

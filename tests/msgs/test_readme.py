@@ -36,3 +36,17 @@ def test_ci_installs_and_tests_as_the_readme_says() -> None:
     assert extras is not None
     assert re.search(r"pip\"? install -e '" + re.escape(extras.group(1)) + "'", ci)
     assert re.search(r'pytest\b', ci)
+
+
+def test_topic_table_says_which_topics_a_flexbeam_sil_bag_lacks() -> None:
+    # Every topic of the README's contract table is in a `flexbeam sil` bag (the recorder
+    # records topics.TOPICS), or its row says that it is not.
+    from flexbeam_msgs_py.topics import TOPICS, absolute
+
+    recorded = {absolute(topic.name) for topic in TOPICS}
+    rows = [line for line in README.splitlines() if re.match(r'\| `/[a-z_/]', line)]
+    assert rows
+    for row in rows:
+        names = set(re.findall(r'`(/[a-z_/]+)`', row.split('|')[1]))
+        if not names <= recorded:
+            assert 'not in `flexbeam sil` bags' in row, row

@@ -72,6 +72,7 @@ from flexbeam_bringup.summary import RunSummary, SummaryTracker
 from flexbeam_controller.controller import Controller
 from flexbeam_msgs_py import conversions, topics
 from flexbeam_msgs_py.cli_options import add_parameter_options, parameters_from_args
+from flexbeam_msgs_py.errors import FlexbeamError
 from flexbeam_msgs_py.progress import ProgressBar
 from flexbeam_observer.estimate import Estimate
 from flexbeam_observer.observer import Observer
@@ -533,6 +534,10 @@ def run_sil(args: argparse.Namespace) -> int:
     args : argparse.Namespace
         The options of :func:`register`.
     """
+    if args.plots is not None and args.no_bag:
+        # The figures are drawn from the bag: without one there is nothing to draw.
+        raise FlexbeamError('--plots DIR draws the figures from the bag; it cannot be used '
+                            'with --no-bag')
     params = parameters_from_args(args)
     if args.plots is not None:
         from flexbeam_observer.figures import require_matplotlib

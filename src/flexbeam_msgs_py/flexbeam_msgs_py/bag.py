@@ -741,6 +741,28 @@ def read_custom_data(path: str | Path) -> dict[str, str]:
     return {str(k): str(v) for k, v in custom.items()}
 
 
+def _repair_hint(path: Path) -> str:
+    # A bag whose MCAP file does not end with the magic was never closed (a killed run):
+    # name the command that recovers it (on its directory, which a bare file names too).
+    directory = path if path.is_dir() else path.parent
+    files = sorted(directory.glob('*.mcap')) if path.is_dir() else [path]
+    for file in files:
+        try:
+            with file.open('rb') as stream:
+                size = stream.seek(0, 2)
+                stream.seek(max(size - len(_MAGIC), 0))
+                unclosed = stream.read() != _MAGIC
+        except OSError:
+            continue
+        if file.suffix == '.mcap' and unclosed:
+            return (f' (unclosed MCAP file: interrupted recording? try: flexbeam bag repair '
+                    f'{directory})')
+    return ''
+
+
+_MAGIC = b'\x89MCAP0\r\n'
+
+
 class BagReader:
     """Read a rosbag2 bag: a directory (MCAP or sqlite3 storage) or a bare ``.mcap`` file.
 
@@ -770,7 +792,8 @@ class BagReader:
             self._reader: AnyReader = AnyReader([self.path])
             self._reader.open()
         except Exception as err:  # rosbags raises many types for a damaged file
-            raise BagError(f'bag {self.path} cannot be read: {err}') from None
+            raise BagError(f'bag {self.path} cannot be read: {err}{_repair_hint(self.path)}'
+                           ) from None
         self._by_topic = {c.topic: c for c in self._reader.connections}
 
     @property
