@@ -102,7 +102,8 @@ def test_missing_matplotlib_is_one_line_before_the_work(command: str, bag: Path,
     # Without the plot extra every command that draws says so first (no traceback, no run).
     args = {'plot': ['plot', bag, '--out', tmp_path / 'figs'],
             'eval': ['eval', bag, '--plots', tmp_path / 'figs'],
-            'sil': ['sil', '--duration', '0.01', '--no-bag', '--plots', tmp_path / 'figs']}
+            'sil': ['sil', '--duration', '0.01', '--bag', tmp_path / 'bag', '--plots',
+                    tmp_path / 'figs']}
     hide = ('import importlib.util, sys; find = importlib.util.find_spec; '
             'importlib.util.find_spec = lambda name, *a: None if name == "matplotlib" '
             'else find(name, *a); from flexbeam_bringup.cli import main; '
@@ -112,6 +113,7 @@ def test_missing_matplotlib_is_one_line_before_the_work(command: str, bag: Path,
     assert_one_line_error(result, "pip install 'flexbeam[plot]'")
     assert result.stdout == ''
     assert not (tmp_path / 'figs').exists()
+    assert not (tmp_path / 'bag').exists()
 
 
 def test_a_bag_without_stored_parameters_is_evaluated_with_a_warning_naming_them(
