@@ -211,6 +211,8 @@ def test_cli_writes_table_json_plots_and_output_bag(short_bag: Path, tmp_path: P
     assert len(pngs) == 7
     assert all(p.stat().st_size > 5000 for p in pngs)
     with BagReader(out_bag) as copy, BagReader(short_bag) as original:
+        assert copy.custom_data == original.custom_data  # the run's parameters go along
+        assert 'flexbeam.parameters' in copy.custom_data
         counts, before = copy.message_counts, original.message_counts
         for topic, n in before.items():
             assert counts[topic] == n

@@ -727,11 +727,14 @@ def write_with_estimates(
 
     Notes
     -----
-    Every message of the source is copied byte for byte at its log time. Topics of the
-    contract keep the contract's QoS; other topics get the ROS default profile.
+    Every message of the source is copied byte for byte at its log time, and its
+    ``custom_data`` (the run's parameters). Topics of the contract keep the contract's QoS;
+    other topics get the ROS default profile.
     """
     added = _offline_messages(offline)
     with BagReader(source) as reader, BagWriter(target, overwrite=overwrite) as writer:
+        for key, value in reader.custom_data.items():
+            writer.set_custom_data(key, value)
         present = reader.topics
         for topic, type_name in present.items():
             writer.add_topic(topic, type_name, _contract_qos(topic))
