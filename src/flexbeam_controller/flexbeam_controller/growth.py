@@ -1,0 +1,226 @@
+"""Detection of sustained growth in a closed loop: the loop losing stability, said once.
+
+Different from `flexbeam_sim.blowup`, which stops the plant when its *integrator* creates
+energy (the energy balance fails): here the simulation is correct and the *closed loop* is
+unstable, e.g. the paper scenario's beam modes 6-7, which the one period of delay of the
+sampled PD makes grow at +0.34 1/s (docs/controller.md, "Long runs"). The energy balance of
+such a run closes; only the amplitudes keep growing.
+
+The detector watches the envelope of a non-negative signal s(t) (the tip deflection
+|u(t, l)| in `flexbeam sil`, |û(t, l)| in a node): the maximum of s over consecutive windows
+of ``window_s`` seconds, aligned at the first sample. Growth is *sustained* when
+
+* the envelope has risen in each of the last ``windows`` windows (each window's envelope
+  larger than the one before it): a decaying transient, a steady oscillation or stationary
+  noise breaks such a rise within a window or two;
+* it is not slowing down: over the last ``windows // 2`` of those windows it grew (in log)
+  at least half as much as over the first ``windows // 2``. An exponential grows by the same
+  ratio every window; a transient settling to a new level rises by shrinking ratios;
+* over that rise it has grown at least by ``factor``: slow drifts of a few per cent do not
+  count;
+* it has reached ``floor`` (in the signal's unit): growth of amplitudes nobody would notice
+  (the paper scenario's 10 s run ends with the unstable modes at 3·10⁻⁵ m) is not reported.
+
+The onset is the start of the window at which the rise began (the envelope's last minimum), so
+the report says when the growth started, not only when it became large. The envelope grows
+there at the fitted rate ln(envelope / envelope at the onset) / elapsed time [1/s].
+
+Pure numpy and O(1) memory; `GrowthDetector.update` costs a few comparisons per sample (for
+a node), `GrowthDetector.update_many` one reduction per window (for the runner's blocks).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+import itertools
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+#: Window of the envelope [s].
+DEFAULT_WINDOW_S = 1.0
+#: Consecutive rising windows that make growth sustained.
+DEFAULT_WINDOWS = 5
+#: Least growth of the envelope over the rise.
+DEFAULT_FACTOR = 2.0
+# Slack of the window index: t_k = k/rate is a window edge up to round-off.
+_EDGE_SLACK = 1e-9
+
+
+@dataclass(frozen=True)
+class GrowthEvent:
+    """
+    Sustained growth, as detected.
+
+    Attributes
+    ----------
+    onset_s : float
+        Start of the window at which the rise began [s].
+    detected_s : float
+        End of the window that confirmed it [s].
+    rate_per_s : float
+        Growth rate of the envelope since the onset, ln(envelope / envelope at onset) /
+        elapsed [1/s] (inf if the envelope rose from 0).
+    envelope : float
+        Envelope of the confirming window (the signal's unit).
+    """
+
+    onset_s: float
+    detected_s: float
+    rate_per_s: float
+    envelope: float
+
+    def message(self, signal: str, unit: str) -> str:
+        """
+        Return the one-line report, e.g. for ``signal='|u(t,l)|'``, ``unit='m'``.
+
+        Parameters
+        ----------
+        signal : str
+            Name of the watched signal.
+        unit : str
+            Its unit.
+        """
+        return (f'sustained growth of {signal} from t = {self.onset_s:.4g} s: its envelope '
+                f'grows ×{math.exp(self.rate_per_s):.3g} per second ({self.envelope:.3g} '
+                f'{unit} at t = {self.detected_s:.4g} s); the closed loop is unstable')
+
+
+class GrowthDetector:
+    """
+    Watches the envelope of a non-negative signal and reports sustained growth once.
+
+    Parameters
+    ----------
+    floor : float
+        Envelope the growth must reach to count (the signal's unit; e.g. 1e-3 m of tip).
+    window_s : float, optional
+        Window of the envelope [s].
+    windows : int, optional
+        Consecutive rising windows required.
+    factor : float, optional
+        Least growth of the envelope over the rise (> 1).
+
+    Notes
+    -----
+    Samples must come in time order. NaN values are ignored; +inf counts as growth (a
+    diverged signal). The last, incomplete window is not judged.
+    """
+
+    def __init__(self, floor: float, window_s: float = DEFAULT_WINDOW_S,
+                 windows: int = DEFAULT_WINDOWS, factor: float = DEFAULT_FACTOR) -> None:
+        if not (window_s > 0.0 and windows >= 1 and factor > 1.0 and floor >= 0.0):
+            msg = (f'growth detector: window_s > 0, windows >= 1, factor > 1 and floor >= 0, '
+                   f'got {window_s}, {windows}, {factor}, {floor}')
+            raise ValueError(msg)
+        self.floor = float(floor)
+        self.window_s = float(window_s)
+        self.windows = int(windows)
+        self.factor = float(factor)
+        self._t0: float | None = None
+        self._index = 0                # the open window
+        self._envelope = -math.inf     # its running maximum
+        self._previous = math.nan      # the last closed window's envelope
+        self._rise_start = math.nan    # start time of the rise
+        self._rise_envelope = math.nan  # the envelope it rose from
+        self._rises = 0
+        self._log_ratios: deque[float] = deque(maxlen=self.windows)  # of the last rises
+        self._event: GrowthEvent | None = None
+
+    @property
+    def event(self) -> GrowthEvent | None:
+        """The growth detected so far (None until it is)."""
+        return self._event
+
+    def update(self, t: float, value: float) -> GrowthEvent | None:
+        """
+        Feed one sample; return the event at the sample that detects it, else None.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        value : float
+            s(t), non-negative (pass an absolute value).
+        """
+        index = self._window_of(t)
+        event = None
+        if index != self._index:
+            event = self._close(index)
+        if value > self._envelope:  # False for NaN: ignored
+            self._envelope = value
+        return event
+
+    def update_many(self, t: ArrayLike, values: ArrayLike) -> GrowthEvent | None:
+        """
+        Feed K samples at once: the same result as K calls of `update`.
+
+        Parameters
+        ----------
+        t : array_like, shape (K,)
+            Times [s], increasing.
+        values : array_like, shape (K,)
+            s(t), non-negative.
+
+        Returns
+        -------
+        GrowthEvent or None
+            The event if one of these samples detected it.
+        """
+        times = np.asarray(t, dtype=np.float64)
+        signal = np.asarray(values, dtype=np.float64)
+        if times.size == 0:
+            return None
+        if self._t0 is None:
+            self._t0 = float(times[0])
+        index = np.floor((times - self._t0) / self.window_s + _EDGE_SLACK).astype(np.int64)
+        # Runs of samples in one window: [starts[j], starts[j + 1]).
+        starts = np.concatenate(([0], np.flatnonzero(np.diff(index)) + 1, [index.size]))
+        event = None
+        for begin, end in itertools.pairwise(starts):
+            window = int(index[begin])
+            if window != self._index:
+                event = self._close(window) or event
+            peak = float(np.fmax.reduce(signal[begin:end], initial=-math.inf))
+            if peak > self._envelope:
+                self._envelope = peak
+        return event
+
+    def _slowing(self) -> bool:
+        # The rise's last half grew (in log) less than half as much as its first half.
+        half = self.windows // 2
+        ratios = list(self._log_ratios)
+        return sum(ratios[-half:]) < 0.5 * sum(ratios[:half]) if half else False
+
+    def _window_of(self, t: float) -> int:
+        if self._t0 is None:
+            self._t0 = t
+        return math.floor((t - self._t0) / self.window_s + _EDGE_SLACK)
+
+    def _close(self, next_index: int) -> GrowthEvent | None:
+        # Judge the open window, then open window ``next_index``.
+        t0 = 0.0 if self._t0 is None else self._t0
+        envelope, start = self._envelope, t0 + self._index * self.window_s
+        self._index, self._envelope = next_index, -math.inf
+        if envelope == -math.inf:
+            return None  # a window without a (non-NaN) sample
+        if envelope > self._previous:
+            self._rises += 1
+            self._log_ratios.append(math.log(envelope / self._previous)
+                                    if self._previous > 0.0 else math.inf)
+        else:
+            # First window, or not higher than the last: a rise may start here.
+            self._rise_start, self._rise_envelope, self._rises = start, envelope, 0
+            self._log_ratios.clear()
+        self._previous = envelope
+        if (self._event is not None or self._rises < self.windows or envelope < self.floor
+                or envelope < self.factor * self._rise_envelope or self._slowing()):
+            return None
+        elapsed = start - self._rise_start
+        rate = (math.log(envelope / self._rise_envelope) if self._rise_envelope > 0.0
+                else math.inf) / elapsed
+        self._event = GrowthEvent(onset_s=self._rise_start, detected_s=start + self.window_s,
+                                  rate_per_s=rate, envelope=envelope)
+        return self._event
