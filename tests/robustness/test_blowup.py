@@ -45,10 +45,18 @@ def test_a_driven_conservative_system_never_trips():
 def test_a_damped_system_loses_energy_and_never_trips():
     monitor = BlowupMonitor(energy, n_joints=1, energy_every=1)
     x = np.array([0.2, 0.0])
+    monitor.start(0.0, x)
+    energies = [energy(x)]
     for k in range(3000):
         x = exact_step(x, 0.0, H)
         x[1] *= 0.999  # dissipation only removes energy
-        monitor.check(k * H, x, [0.0])
+        monitor.check((k + 1) * H, x, [0.0])  # raises if the balance E − E(0) − W ≤ 0 fails
+        energies.append(energy(x))
+    # The loss the monitor's balance sees (no torque, W = 0): E falls at every step, and by
+    # about e^{−3} in 3 s (the kinetic half of E loses 0.2 % per step).
+    assert monitor.work == 0.0
+    assert np.all(np.diff(energies) <= 0.0)
+    assert energies[-1] < 0.1 * energies[0]
 
 
 def test_energy_created_by_an_unstable_integrator_stops_the_plant_early():
