@@ -1,9 +1,10 @@
 """``flexbeam sil``: plant, observer and controller in one process, in lockstep, recorded.
 
 ``flexbeam sil [--params-file F] [-p NAME:=VALUE ...] [--duration S] [--bag DIR | --no-bag]
-[--overwrite] [--summary-json FILE] [--no-progress] [--plots DIR]`` runs the paper's scenario
-(section 8 of the model notes; 10 s by default) and leaves a rosbag2 bag (version 9, MCAP,
-zstd) under ``bags/`` (default ``bags/sil_<UTC date-time>``, rosbag2's own naming pattern).
+[--overwrite] [--summary-json FILE] [--no-progress] [--plots DIR] [--stop-on-growth]`` runs
+the paper's scenario (section 8 of the model notes; 10 s by default) and leaves a rosbag2 bag
+(version 9, MCAP, zstd) under ``bags/`` (default ``bags/sil_<UTC date-time>``, rosbag2's own
+naming pattern).
 
 Timing: one period of delay, as a real loop has
 ------------------------------------------------
@@ -48,6 +49,14 @@ to round-off), the same final states (tests/bringup/test_compiled_loop.py).
 SIGINT or SIGTERM stops the loop between two periods (on the compiled loop between two chunks,
 at a multiple of 100 periods); the bag is then closed with every period simulated so far, the
 summary says ``interrupted`` and the exit code is 130 or 143.
+
+Sustained growth
+----------------
+The summary tracker watches the envelope of |u(t, l)| (`flexbeam_controller.growth`, on the
+rows both paths record, so the compiled loop's blocks too): when the closed loop is losing
+stability (docs/controller.md, "Long runs"), one warning on stderr says when the growth began,
+and the summary has a line for it. The run goes on; with ``--stop-on-growth`` it stops at the
+detection (as after a signal: the bag closed with every period simulated, exit code 1).
 """
 
 from __future__ import annotations
@@ -70,6 +79,7 @@ from numpy.typing import NDArray
 from flexbeam_bringup.recording import Recorder, field_stride
 from flexbeam_bringup.summary import RunSummary, SummaryTracker
 from flexbeam_controller.controller import Controller
+from flexbeam_controller.growth import GrowthEvent
 from flexbeam_msgs_py import conversions, topics
 from flexbeam_msgs_py.cli_options import add_parameter_options, parameters_from_args
 from flexbeam_msgs_py.progress import ProgressBar
@@ -85,6 +95,8 @@ FloatArray = NDArray[np.float64]
 DEFAULT_BAG_ROOT = Path('bags')
 #: Exit codes of a run stopped by a signal (128 + signal number, as shells report them).
 EXIT_CODES = {signal.SIGINT: 130, signal.SIGTERM: 143}
+#: Exit code of a run stopped by ``--stop-on-growth``.
+EXIT_GROWTH = 1
 
 BeamSource = Literal['observer', 'truth']
 #: Periods per call of the compiled loop (a multiple of the field stride at the defaults): the
@@ -178,6 +190,9 @@ class ClosedLoop:
         recorder: Recorder | None = None,
         progress: ProgressBar | None = None,
         should_stop: Callable[[], bool] = lambda: False,
+        on_growth: Callable[[GrowthEvent], None] | None = None,
+        stop_on_growth: bool = False,
+        tracker: SummaryTracker | None = None,
     ) -> RunSummary:
         """
         Run the loop for ``duration`` seconds, or until ``should_stop()`` is true.
@@ -193,25 +208,44 @@ class ClosedLoop:
         should_stop : callable, optional
             Polled after each sample, before the next step (the signal flag of the CLI); on
             the compiled loop after each chunk of periods.
+        on_growth : callable, optional
+            Called once with the event when sustained growth of |u(t, l)| is detected (module
+            docstring, "Sustained growth").
+        stop_on_growth : bool, optional
+            End the run at that detection (polled as ``should_stop``).
+        tracker : SummaryTracker, optional
+            The tracker to feed (default a new one; a subclass sees every sample's figures,
+            e.g. benchmarks/long_run_stability.py); ``on_growth`` is then the tracker's own.
 
         Returns
         -------
         RunSummary
-            The run's figures; ``interrupted`` if ``should_stop`` ended it.
+            The run's figures; ``interrupted`` if ``should_stop`` ended it,
+            ``stopped_on_growth`` if the growth did.
         """
-        tracker = SummaryTracker(self.controller.theta_d)
+        if tracker is None:
+            tracker = SummaryTracker(self.controller.theta_d, on_growth)
+        watched = tracker
+
+        def stop() -> bool:
+            return should_stop() or (stop_on_growth and watched.growth is not None)
+
         n_steps = self.steps_for(duration)
         start = time.perf_counter()
         if self.compiled_loop_used():
-            interrupted = self._run_compiled(n_steps, recorder, progress, should_stop, tracker)
+            stopped = self._run_compiled(n_steps, recorder, progress, stop, tracker)
         else:
-            interrupted = self._run_python(n_steps, recorder, progress, should_stop, tracker)
+            stopped = self._run_python(n_steps, recorder, progress, stop, tracker)
         wall = time.perf_counter() - start
         if progress is not None:
             progress.close(self.plant.t)
-        return tracker.finish(self.controller.saturation_count, wall, interrupted,
+        # A signal (should_stop stays true once set) takes precedence over the growth.
+        signalled = stopped and should_stop()
+        on_growth_stop = stopped and not signalled
+        return tracker.finish(self.controller.saturation_count, wall, signalled,
                               dropped_samples=self.faults.measurement.dropped,
-                              actuator_saturation_count=self.faults.actuation.saturated)
+                              actuator_saturation_count=self.faults.actuation.saturated,
+                              stopped_on_growth=on_growth_stop)
 
     def compiled_loop_used(self) -> bool:
         """
@@ -521,12 +555,17 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
                         help='no progress bar (it is drawn only on a terminal anyway)')
     parser.add_argument('--plots', type=Path, default=None, metavar='DIR',
                         help="write the paper's figures of the bag to DIR (needs matplotlib)")
+    parser.add_argument('--stop-on-growth', action='store_true',
+                        help='stop the run (exit code 1) when sustained growth of the tip '
+                             'deflection is detected; by default it is only reported')
     parser.set_defaults(func=run_sil)
 
 
 def run_sil(args: argparse.Namespace) -> int:
     """
-    Run ``flexbeam sil``; return the exit code (0, or 130/143 when interrupted).
+    Run ``flexbeam sil``; return the exit code.
+
+    0; 130/143 when interrupted; 1 when ``--stop-on-growth`` stopped it.
 
     Parameters
     ----------
@@ -551,7 +590,15 @@ def run_sil(args: argparse.Namespace) -> int:
                                     parameters_yaml=params.to_ros_yaml(),
                                     truth_joint_states=loop.faults.params.measurement_faults_on)
             progress = ProgressBar(args.duration, enabled=not args.no_progress)
-            summary = loop.run(args.duration, recorder, progress, should_stop=flag)
+
+            def warn(event: GrowthEvent) -> None:
+                # On its own line, also when the progress bar is drawn on stderr.
+                start = '\n' if progress.active else ''
+                print(f'{start}flexbeam sil: warning: {event.message("|u(t,l)|", "m")}',
+                      file=sys.stderr, flush=True)
+
+            summary = loop.run(args.duration, recorder, progress, should_stop=flag,
+                               on_growth=warn, stop_on_growth=args.stop_on_growth)
         finally:
             if recorder is not None:
                 recorder.close()
@@ -566,4 +613,6 @@ def run_sil(args: argparse.Namespace) -> int:
         for figure in write_bag_figures(recorder.path, args.plots):
             print(f'figure: {figure}')
     sys.stdout.flush()
-    return EXIT_CODES[flag.signal] if flag.signal is not None else 0
+    if flag.signal is not None:
+        return EXIT_CODES[flag.signal]
+    return EXIT_GROWTH if summary.stopped_on_growth else 0

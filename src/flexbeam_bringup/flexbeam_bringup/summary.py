@@ -1,17 +1,22 @@
 """Run summary of the embedded closed loop: the numbers `flexbeam sil` prints at the end.
 
 The tracker is fed one control period at a time and keeps only running values, so the
-memory of a run does not grow with its duration.
+memory of a run does not grow with its duration. It also watches the tip deflection's envelope
+for sustained growth (`flexbeam_controller.growth`): the closed loop losing stability, which
+the summary then reports with the time it began (docs/controller.md, "Long runs").
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 import json
 import math
 
 import numpy as np
 import numpy.typing as npt
+
+from flexbeam_controller.growth import GrowthDetector, GrowthEvent
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -57,6 +62,13 @@ class RunSummary:
         JointState samples lost to ``faults.*`` (0 without faults).
     actuator_saturation_count : int
         Periods in which ``faults.actuator_torque_limits`` clipped the torque.
+    growth_onset_s, growth_detected_s : float or None
+        Sustained growth of |u(t, l)| (`flexbeam_controller.growth`, 1 s windows, reaching
+        1 mm): when it began and when it was detected [s]; None if none was.
+    growth_rate_per_s : float or None
+        Its envelope's growth rate since the onset [1/s].
+    stopped_on_growth : bool
+        The run ended at the detection because ``--stop-on-growth`` asked so.
     """
 
     final_error_rad: float
@@ -73,6 +85,10 @@ class RunSummary:
     max_root_shear_n: float
     dropped_samples: int
     actuator_saturation_count: int
+    growth_onset_s: float | None = None
+    growth_detected_s: float | None = None
+    growth_rate_per_s: float | None = None
+    stopped_on_growth: bool = False
 
     def to_json(self) -> str:
         """Return the summary as a JSON object (keys as the attribute names)."""
@@ -94,6 +110,7 @@ class RunSummary:
             ('|u(t,l)| < 1 mm from', fmt(self.tip_settle_time_s, 's')),
             ('max |EI u‴(t,0)|', fmt(self.max_root_shear_n, 'N')),
             ('torque saturations', f'{self.saturation_count} periods'),
+            ('sustained growth', self._growth_text()),
             ('real-time factor', f'{self.real_time_factor:.3g}'),
             ('interrupted', 'yes' if self.interrupted else 'no'),
         ]
@@ -102,6 +119,14 @@ class RunSummary:
             rows.insert(-2, ('actuator saturations', f'{self.actuator_saturation_count}'))
         width = max(len(name) for name, _ in rows)
         return '\n'.join(f'{name:<{width}}  {value}' for name, value in rows) + '\n'
+
+    def _growth_text(self) -> str:
+        if self.growth_onset_s is None or self.growth_rate_per_s is None:
+            return 'none'
+        stopped = ', run stopped there' if self.stopped_on_growth else ''
+        ratio = math.exp(self.growth_rate_per_s)
+        return (f'of |u(t,l)| from {self.growth_onset_s:.4g} s (×{ratio:.3g} per second, '
+                f'detected at {self.growth_detected_s:.4g} s{stopped})')
 
 
 class SummaryTracker:
@@ -112,10 +137,17 @@ class SummaryTracker:
     ----------
     theta_d : array_like, shape (3,)
         Target joint angles θd [rad].
+    on_growth : callable, optional
+        Called once with the `GrowthEvent` when sustained growth of |u(t, l)| is detected.
     """
 
-    def __init__(self, theta_d: FloatArray) -> None:
+    def __init__(self, theta_d: FloatArray,
+                 on_growth: Callable[[GrowthEvent], None] | None = None) -> None:
         self._theta_d = np.asarray(theta_d, dtype=np.float64)
+        # 1 s windows of |u(t, l)|, counted from 1 mm: the settling threshold, well above the
+        # 10 s paper run's unstable high modes (3e-5 m) and well below a diverged beam.
+        self._growth = GrowthDetector(TIP_SETTLE_THRESHOLD_M)
+        self._on_growth = on_growth
         self._max_tip = 0.0
         self._last_tip = math.nan
         self._last_error = math.nan
@@ -149,6 +181,7 @@ class SummaryTracker:
             self._period = t - self._t
         self._t = t
         self._last_tip = abs(tip)
+        self._report(self._growth.update(t, self._last_tip))
         self._max_tip = max(self._max_tip, self._last_tip)
         if self._last_tip >= TIP_SETTLE_THRESHOLD_M:
             self._last_above = t
@@ -195,6 +228,7 @@ class SummaryTracker:
         self._t = float(t[-1])
         tips = np.abs(tip)
         self._last_tip = float(tips[-1])
+        self._report(self._growth.update_many(t, tips))
         # max() of observe skips NaN (a NaN never compares greater): fmax does the same.
         self._max_tip = float(np.fmax.reduce(tips, initial=self._max_tip))
         above = np.flatnonzero(tips >= TIP_SETTLE_THRESHOLD_M)
@@ -211,12 +245,22 @@ class SummaryTracker:
                 error = theta_hat[late[0]] - theta[late[0]]
                 self._observer_error_4s = math.sqrt(float(error.dot(error)))
 
+    @property
+    def growth(self) -> GrowthEvent | None:
+        """The sustained growth detected so far (None until it is)."""
+        return self._growth.event
+
+    def _report(self, event: GrowthEvent | None) -> None:
+        if event is not None and self._on_growth is not None:
+            self._on_growth(event)
+
     def count_step(self) -> None:
         """Count one simulated control period."""
         self._steps += 1
 
     def finish(self, saturation_count: int, wall_time_s: float, interrupted: bool,
-               dropped_samples: int = 0, actuator_saturation_count: int = 0) -> RunSummary:
+               dropped_samples: int = 0, actuator_saturation_count: int = 0,
+               stopped_on_growth: bool = False) -> RunSummary:
         """
         Return the summary of the run so far.
 
@@ -230,6 +274,8 @@ class SummaryTracker:
             Whether the run was stopped early by a signal.
         dropped_samples, actuator_saturation_count : int
             Counters of the fault pipeline.
+        stopped_on_growth : bool
+            Whether the run was stopped at the growth's detection.
         """
         if self._last_above == -math.inf:
             settle = 0.0
@@ -239,6 +285,7 @@ class SummaryTracker:
             # Still above at the last sample ≥ 1 mm; below from the next sample on.
             settle = self._last_above + self._period
         rtf = self._t / max(wall_time_s, 1e-9)
+        growth = self._growth.event
         return RunSummary(
             final_error_rad=self._last_error,
             max_tip_deflection_m=self._max_tip,
@@ -254,4 +301,8 @@ class SummaryTracker:
             max_root_shear_n=self._max_shear,
             dropped_samples=int(dropped_samples),
             actuator_saturation_count=int(actuator_saturation_count),
+            growth_onset_s=None if growth is None else growth.onset_s,
+            growth_detected_s=None if growth is None else growth.detected_s,
+            growth_rate_per_s=None if growth is None else growth.rate_per_s,
+            stopped_on_growth=bool(stopped_on_growth),
         )
