@@ -1,9 +1,10 @@
 """`flexbeam sil` says when the closed loop grows (issue 14 item 2), once, and goes on.
 
-The default scenario's beam modes 6-7 grow at +0.31 1/s in the 1 kHz loop with one period of
-delay (docs/controller.md, "Long runs"): |u(t, l)| rises from 1.2e-5 m at 5 s to 1.1 mm at 20 s
-and the k3 term then collapses the loop at ≈ 24 s. The runs here use the compiled loop where
-numba is available (≈ 1 s for 22 s of simulated time), the Python path otherwise.
+The default scenario's beam modes 5-6 (201, 301 Hz) grow at +0.31 1/s in the 1 kHz loop
+with one period of delay (docs/controller.md, "Long runs"): |u(t, l)| rises from 1.2e-5 m at
+5 s to 1.1 mm at 20 s and the k3 term then collapses the loop at ≈ 24 s. The runs here use
+the compiled loop where numba is available (≈ 1 s for 22 s of simulated time), the Python
+path otherwise.
 """
 
 import json

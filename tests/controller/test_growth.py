@@ -12,7 +12,7 @@ FLOOR = 1e-3
 
 
 def _signal(duration: float, amplitude) -> tuple[np.ndarray, np.ndarray]:
-    # |a(t) sin(2π 200 t)|: a 200 Hz mode (as the paper's mode 6) with envelope a(t).
+    # |a(t) sin(2π 200 t)|: a 200 Hz mode (as the paper scenario's beam mode 5), envelope a(t).
     t = np.arange(round(duration * RATE_HZ) + 1) / RATE_HZ
     return t, np.abs(amplitude(t) * np.sin(2 * np.pi * 200.0 * t + 0.3))
 

@@ -13,7 +13,7 @@ exact because ∂(‖F̂‖² ė)/∂F̂ = 0 at ė = 0). :func:`closed_loop_pole
 :func:`sampled_closed_loop_poles` gives the poles of the loop as the embedded runner and the
 nodes run it: ZOH at sim.rate_hz and one period of delay (``flexbeam_bringup.sil``), as rates
 ln(z)/h. The delay costs phase at the high beam modes: at 1 kHz the PD's derivative action
-makes modes 6-7 (≈1.3·10³ and 1.9·10³ rad/s at N = 8) grow slowly (≈ +0.3 1/s).
+makes modes 5-6 (≈1.3·10³ and 1.9·10³ rad/s at N = 8) grow slowly (≈ +0.3 1/s).
 
 Beam damping. The damping variant adds τ_b = −K_b [q̂; q̂̇] with gains on the observer's
 modes 1 … M (``controller.damping.modes``; :func:`design_beam_gain`), high-passed by the

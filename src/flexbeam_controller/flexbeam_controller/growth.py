@@ -2,9 +2,9 @@
 
 Different from `flexbeam_sim.blowup`, which stops the plant when its *integrator* creates
 energy (the energy balance fails): here the simulation is correct and the *closed loop* is
-unstable, e.g. the paper scenario's beam modes 6-7, which the one period of delay of the
-sampled PD makes grow at +0.34 1/s (docs/controller.md, "Long runs"). The energy balance of
-such a run closes; only the amplitudes keep growing.
+unstable, e.g. the paper scenario's beam modes 5-6 (201 and 301 Hz), which the one period
+of delay of the sampled PD makes grow at +0.34 1/s (docs/controller.md, "Long runs"). The
+energy balance of such a run closes; only the amplitudes keep growing.
 
 The detector watches the envelope of a non-negative signal s(t) (the tip deflection
 |u(t, l)| in `flexbeam sil`, |û(t, l)| in a node): the maximum of s over consecutive windows
