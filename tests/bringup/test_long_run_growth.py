@@ -17,6 +17,8 @@ from flexbeam_bringup.cli import main
 from flexbeam_bringup.summary import SummaryTracker
 from flexbeam_controller.growth import GrowthEvent
 
+ROOT = Path(__file__).resolve().parents[2]
+
 
 def _sil(capsys: pytest.CaptureFixture[str], tmp_path: Path,
          *args: str) -> tuple[int, str, str, dict[str, object]]:
@@ -55,6 +57,19 @@ def test_stop_on_growth_ends_the_run_at_the_detection(
     assert 21.0 <= float(summary['simulated_time_s']) <= 21.1  # type: ignore[arg-type]
     assert summary['saturation_count'] == 0  # stopped before the k3 term's collapse
     assert 'run stopped there' in out
+
+
+def test_a_fast_divergence_is_reported_within_seconds(capsys: pytest.CaptureFixture[str],
+                                                     tmp_path: Path) -> None:
+    # config/realistic.yaml without its beam damping: three periods of loop delay make a mode
+    # near 770 rad/s grow at +1.53 1/s (docs/robustness.md); |u(t,l)| passes 3 cm by 3 s, the
+    # torques saturate and the envelope stops rising after 5 s. Python path (faults on).
+    code, _out, err, summary = _sil(capsys, tmp_path, '--duration', '3.5', '--params-file',
+                                    str(ROOT / 'config' / 'realistic.yaml'),
+                                    '-p', 'beam.damping_ratio:=0.0')
+    assert code == 0
+    assert 'sustained growth of |u(t,l)| from t = 0 s' in err
+    assert (summary['growth_onset_s'], summary['growth_detected_s']) == (0.0, 3.0)
 
 
 @pytest.mark.parametrize('overrides', [

@@ -91,6 +91,17 @@ def test_a_slow_growth_is_reported_once_it_has_doubled() -> None:
     assert event.detected_s == pytest.approx(15.0)
 
 
+def test_a_loop_that_diverges_into_saturation_within_seconds_is_reported() -> None:
+    # The envelope of config/realistic.yaml with an undamped beam (three periods of loop
+    # delay: a mode near 770 rad/s grows at +1.53 1/s, then the torques saturate), per 1 s
+    # window [mm]: it rises only four windows in a row, and slows down.
+    windows = [3.6, 13.6, 24.9, 29.6, 31.8, 29.1, 28.4]
+    t, s = _signal(6.999, lambda t: 1e-3 * np.take(windows, np.floor(t).astype(int)))
+    event = _run(t, s)[0].event
+    assert event is not None
+    assert (event.onset_s, event.detected_s) == (0.0, 3.0)
+
+
 def test_update_many_equals_update() -> None:
     t, s = _signal(30.0, _paper_like)
     s[1234] = np.nan  # ignored by both

@@ -8,7 +8,10 @@ energy balance of such a run closes; only the amplitudes keep growing.
 
 The detector watches the envelope of a non-negative signal s(t) (the tip deflection
 |u(t, l)| in `flexbeam sil`, |û(t, l)| in a node): the maximum of s over consecutive windows
-of ``window_s`` seconds, aligned at the first sample. Growth is *sustained* when
+of ``window_s`` seconds, aligned at the first sample. Growth is *sustained* when the envelope
+has reached ``floor`` (in the signal's unit: growth of amplitudes nobody would notice, like the
+paper scenario's unstable modes at 3·10⁻⁵ m after 10 s, is not reported) and either grows
+exponentially:
 
 * the envelope has risen in each of the last ``windows`` windows (each window's envelope
   larger than the one before it): a decaying transient, a steady oscillation or stationary
@@ -18,8 +21,11 @@ of ``window_s`` seconds, aligned at the first sample. Growth is *sustained* when
   ratio every window; a transient settling to a new level rises by shrinking ratios;
 * over that rise it has grown at least by ``factor``: slow drifts of a few per cent do not
   count;
-* it has reached ``floor`` (in the signal's unit): growth of amplitudes nobody would notice
-  (the paper scenario's 10 s run ends with the unstable modes at 3·10⁻⁵ m) is not reported.
+
+or fast, beyond what a transient does: it has risen in at least two consecutive windows, by
+``fast_factor`` or more since the rise began, slowing down or not. A loop that diverges within
+seconds saturates (torque limits, large deflections) before five windows have passed; a
+transient peaks in the window of its excitation and then falls.
 
 The onset is the start of the window at which the rise began (the envelope's last minimum), so
 the report says when the growth started, not only when it became large. The envelope grows
@@ -45,6 +51,8 @@ DEFAULT_WINDOW_S = 1.0
 DEFAULT_WINDOWS = 5
 #: Least growth of the envelope over the rise.
 DEFAULT_FACTOR = 2.0
+#: Least growth over two or more rising windows that counts whatever the shape of the rise.
+DEFAULT_FAST_FACTOR = 5.0
 # Slack of the window index: t_k = k/rate is a window edge up to round-off.
 _EDGE_SLACK = 1e-9
 
@@ -102,6 +110,8 @@ class GrowthDetector:
         Consecutive rising windows required.
     factor : float, optional
         Least growth of the envelope over the rise (> 1).
+    fast_factor : float, optional
+        Least growth over two or more rising windows that counts at once (> 1).
 
     Notes
     -----
@@ -110,15 +120,18 @@ class GrowthDetector:
     """
 
     def __init__(self, floor: float, window_s: float = DEFAULT_WINDOW_S,
-                 windows: int = DEFAULT_WINDOWS, factor: float = DEFAULT_FACTOR) -> None:
-        if not (window_s > 0.0 and windows >= 1 and factor > 1.0 and floor >= 0.0):
-            msg = (f'growth detector: window_s > 0, windows >= 1, factor > 1 and floor >= 0, '
-                   f'got {window_s}, {windows}, {factor}, {floor}')
+                 windows: int = DEFAULT_WINDOWS, factor: float = DEFAULT_FACTOR,
+                 fast_factor: float = DEFAULT_FAST_FACTOR) -> None:
+        if not (window_s > 0.0 and windows >= 1 and factor > 1.0 and fast_factor > 1.0
+                and floor >= 0.0):
+            msg = (f'growth detector: window_s > 0, windows >= 1, factor > 1, fast_factor > 1 '
+                   f'and floor >= 0, got {window_s}, {windows}, {factor}, {fast_factor}, {floor}')
             raise ValueError(msg)
         self.floor = float(floor)
         self.window_s = float(window_s)
         self.windows = int(windows)
         self.factor = float(factor)
+        self.fast_factor = float(fast_factor)
         self._t0: float | None = None
         self._index = 0                # the open window
         self._envelope = -math.inf     # its running maximum
@@ -215,8 +228,13 @@ class GrowthDetector:
             self._rise_start, self._rise_envelope, self._rises = start, envelope, 0
             self._log_ratios.clear()
         self._previous = envelope
-        if (self._event is not None or self._rises < self.windows or envelope < self.floor
-                or envelope < self.factor * self._rise_envelope or self._slowing()):
+        if self._event is not None or envelope < self.floor:
+            return None
+        exponential = (self._rises >= self.windows
+                       and envelope >= self.factor * self._rise_envelope
+                       and not self._slowing())
+        fast = self._rises >= 2 and envelope >= self.fast_factor * self._rise_envelope
+        if not (exponential or fast):
             return None
         elapsed = start - self._rise_start
         rate = (math.log(envelope / self._rise_envelope) if self._rise_envelope > 0.0
