@@ -226,9 +226,13 @@ class ClosedLoop:
         if tracker is None:
             tracker = SummaryTracker(self.controller.theta_d, on_growth)
         watched = tracker
+        signalled = False
 
         def stop() -> bool:
-            return should_stop() or (stop_on_growth and watched.growth is not None)
+            # A stop asked by should_stop (a signal) takes precedence over the growth.
+            nonlocal signalled
+            signalled = signalled or should_stop()
+            return signalled or (stop_on_growth and watched.growth is not None)
 
         n_steps = self.steps_for(duration)
         start = time.perf_counter()
@@ -239,8 +243,6 @@ class ClosedLoop:
         wall = time.perf_counter() - start
         if progress is not None:
             progress.close(self.plant.t)
-        # A signal (should_stop stays true once set) takes precedence over the growth.
-        signalled = stopped and should_stop()
         on_growth_stop = stopped and not signalled
         return tracker.finish(self.controller.saturation_count, wall, signalled,
                               dropped_samples=self.faults.measurement.dropped,
