@@ -47,10 +47,10 @@ os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 import numpy as np
 
 from flexbeam_bringup.sil import BeamSource, ClosedLoop
-from flexbeam_bringup.summary import TIP_SETTLE_THRESHOLD_M, RunSummary, SummaryTracker
+from flexbeam_bringup.summary import RunSummary, SummaryTracker
 from flexbeam_controller.controller import Controller
 from flexbeam_controller.damping_design import sampled_closed_loop_poles
-from flexbeam_controller.growth import GrowthDetector
+from flexbeam_controller.growth import TIP_FLOOR_M, GrowthDetector
 from flexbeam_msgs_py.parameters import load_parameters
 
 NO_K3 = 'controller.k3:=[0.0, 0.0, 0.0]'
@@ -142,7 +142,7 @@ class _TorqueProbe:
     _torque: Callable[..., Any] = field(init=False)
     # What a controller node sees: the estimate's tip |û(t, l)|, watched as the runner does.
     estimate_growth: GrowthDetector = field(
-        default_factory=lambda: GrowthDetector(TIP_SETTLE_THRESHOLD_M))
+        default_factory=lambda: GrowthDetector(TIP_FLOOR_M))
 
     def __post_init__(self) -> None:
         self._torque = self.controller.torque

@@ -16,7 +16,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from flexbeam_controller.growth import GrowthDetector, GrowthEvent
+from flexbeam_controller.growth import TIP_FLOOR_M, GrowthDetector, GrowthEvent
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -144,9 +144,8 @@ class SummaryTracker:
     def __init__(self, theta_d: FloatArray,
                  on_growth: Callable[[GrowthEvent], None] | None = None) -> None:
         self._theta_d = np.asarray(theta_d, dtype=np.float64)
-        # 1 s windows of |u(t, l)|, counted from 1 mm: the settling threshold, well above the
-        # 10 s paper run's unstable high modes (3e-5 m) and well below a diverged beam.
-        self._growth = GrowthDetector(TIP_SETTLE_THRESHOLD_M)
+        # 1 s windows of |u(t, l)|, counted from 1 mm (what a node watching |û(t, l)| uses).
+        self._growth = GrowthDetector(TIP_FLOOR_M)
         self._on_growth = on_growth
         self._max_tip = 0.0
         self._last_tip = math.nan

@@ -45,6 +45,10 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
+#: Floor for the tip deflection |u(t, l)| or |û(t, l)| [m], the same for `flexbeam sil` and a
+#: node: the 1 mm of the tip settling criterion (issue 4), far above the 10 s paper run's
+#: unstable modes (3·10⁻⁵ m) and far below a diverged beam (0.1-0.7 m).
+TIP_FLOOR_M = 1e-3
 #: Window of the envelope [s].
 DEFAULT_WINDOW_S = 1.0
 #: Consecutive rising windows that make growth sustained.
