@@ -1,5 +1,6 @@
 """The controller node through the rclpy double: eq. 51 from the estimate messages, watchdog."""
 
+import copy
 from typing import Any
 
 import numpy as np
@@ -164,3 +165,78 @@ def test_bad_estimate_messages_are_dropped(start_ros: Any) -> None:
         ros_double.inject(topic, m)
     ros_double.spin_until_idle()
     assert len(ros_double.published('/effort_controller/commands')) == 1
+
+
+def _run_with_estimates(node: ControllerNode, pairs: list[tuple[Any, Any]],
+                        delivered: Any) -> list[str]:
+    """Feed each sample, its estimate messages only where ``delivered(t)``; label each command.
+
+    Returns 'law' or 'gravity' per command, checked against eq. 51 on the same estimate or
+    against G(θ), in the order published.
+    """
+    params = node.base.params
+    reference = Controller(ArmBeamModel(ModelParams.from_parameters(params, 'observer')), params)
+    labels = []
+    for msg, estimate in pairs:
+        before = len(ros_double.published('/effort_controller/commands'))
+        ros_double.inject('/joint_states', msg)
+        ros_double.spin_until_idle()
+        if delivered(estimate.t):
+            for topic, m in _estimate_messages(estimate):
+                ros_double.inject(topic, m)
+            ros_double.spin_until_idle()
+        ros_double.advance(1e-3)  # steady time moves with the samples (no timer fires)
+        commands = ros_double.published('/effort_controller/commands')[before:]
+        assert len(commands) <= 1  # never two answers to one sample
+        if not commands:
+            labels.append('none')
+            continue
+        sample = joint_state_arrays(msg, JOINTS)
+        command = effort_command_array(commands[0], 3)
+        # The law has state (the k3 filter): it advances only on the samples it answered.
+        trial = copy.deepcopy(reference)
+        law = trial.torque(estimate, sample.position, sample.velocity, t=sample.t,
+                           estimate_torque=sample.effort)
+        if np.allclose(command, law, rtol=1e-9, atol=1e-9):
+            reference = trial
+            labels.append('law')
+        else:
+            np.testing.assert_array_equal(command, node.controller.gravity_torque(
+                sample.position))
+            labels.append('gravity')
+    return labels
+
+
+def test_law_from_the_first_sample_when_the_observer_is_up_first(start_ros: Any) -> None:
+    start_ros('beam.modes:=2')
+    node = ControllerNode()
+    labels = _run_with_estimates(node, _estimates(node.base.params, 200), lambda t: True)
+    assert labels == ['law'] * 200
+    assert node.watchdog.expiries == 0
+
+
+def test_law_resumes_when_the_observer_starts_after_the_driver(start_ros: Any) -> None:
+    # The driver publishes for 0.3 s (3 s on a real bring-up) before any estimate comes.
+    start_ros('beam.modes:=2')
+    node = ControllerNode()
+    labels = _run_with_estimates(node, _estimates(node.base.params, 500), lambda t: t >= 0.3)
+    # Samples 0-50 ms wait for the estimate that never comes; then G(θ) up to 0.3 s (that
+    # sample is answered on arrival, before its estimate comes); the law from the next one on.
+    assert labels[:51] == ['none'] * 51
+    assert labels[51:301] == ['gravity'] * 250
+    assert labels[301:] == ['law'] * 199
+    assert node.watchdog.expiries == 1
+
+
+def test_law_resumes_after_a_100_ms_estimate_gap(start_ros: Any) -> None:
+    start_ros('beam.modes:=2')
+    node = ControllerNode()
+    pairs = _estimates(node.base.params, 400)
+    labels = _run_with_estimates(node, pairs, lambda t: not 0.1 <= t < 0.2)
+    # Last estimate at 0.099 s: samples to 0.149 s wait, later ones get G(θ) at once.
+    assert labels[:100] == ['law'] * 100
+    assert labels[100:150] == ['none'] * 50
+    assert labels[150:201] == ['gravity'] * 51
+    assert labels[201:] == ['law'] * 199
+    assert node.watchdog.expiries == 1
+    assert any('resumed' in r.message for r in ros_double.graph().logs)

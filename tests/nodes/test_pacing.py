@@ -82,3 +82,15 @@ def test_watchdog_expires_after_the_timeout() -> None:
     assert not dog.expired(2.01)
     assert dog.expired(3.0)
     assert dog.expiries == 2
+
+
+def test_watchdog_expire_and_late_inputs() -> None:
+    dog = Watchdog(0.05)
+    dog.feed(1.0)
+    dog.feed(0.5)  # a late input never moves the newest one back
+    assert not dog.expired(1.04)
+    dog.expire()  # the steady-clock timer: nothing came
+    assert dog.stale
+    assert dog.expiries == 1
+    dog.feed(1.1)
+    assert not dog.stale

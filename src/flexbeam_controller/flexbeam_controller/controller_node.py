@@ -10,12 +10,14 @@ JointGroupEffortController ``effort_controller`` takes): τ of eq. 51 once the e
 with the same stamp (``/flexbeam/estimate/joint_states``, ``root_wrench``, ``beam``) are in,
 with the k3 algebraic loop solved for the torque the estimate used (the previous sample's
 effort, as in the embedded runner; F̂ as estimated when JointState carries no effort).
-Watchdog: when the newest estimate is older than ``controller.timeout`` (counted from the first
-sample, and on the node clock: simulation time with ``use_sim_time``), each sample gets the
-gravity torque G(θ) only, clamped to ``controller.torque_limits``, with a warning once a second;
-a timer publishes it too when no sample comes either. With θ̇ missing from JointState the
-observer's dθ̂/dt stands in for it. Gains, target, limits, k3 form and timeout may be changed
-at run time (``ros2 param set /controller controller.k1 "[60.0, 20.0, 12.0]"``).
+Watchdog, on sample time (stamps, so the same under simulation and wall time): a sample whose
+newest estimate is older than ``controller.timeout`` (the first sample counts as the newest
+estimate until one comes) gets the gravity torque G(θ) only, clamped to
+``controller.torque_limits``, with a warning once a second; the law resumes at the first fresh
+estimate. A steady-clock timer publishes G(θ) too when for ``controller.timeout`` of steady
+time no command could be sent (no sample, or its estimate did not come). With θ̇ missing from
+JointState the observer's dθ̂/dt stands in for it. Gains, target, limits, k3 form and timeout
+may be changed at run time (``ros2 param set /controller controller.k1 "[60.0, 20.0, 12.0]"``).
 """
 
 from typing import Any
@@ -73,6 +75,7 @@ class ControllerNode:
         self.armed = False
         self.last_effort: np.ndarray | None = None
         self.last_theta: np.ndarray | None = None
+        self.last_stamp = -1
         self.last_command_at = -np.inf
         points = int(params['beam.sample_points'])
         self.guard = self.base.guard(JOINT_STATES.name, {'position': 3, 'velocity': 3},
@@ -87,7 +90,8 @@ class ControllerNode:
         self.base.subscribe(ESTIMATE_ROOT_WRENCH, self._on_wrench)
         self.base.subscribe(ESTIMATE_BEAM, self._on_beam)
         self.timer = self.base.node.create_timer(
-            0.5 * float(params['controller.timeout']), self._on_watchdog_timer)
+            0.5 * float(params['controller.timeout']), self._on_watchdog_timer,
+            clock=self.base.steady)
 
     def _on_update(self, params: Parameters, changed: frozenset[str]) -> None:
         counts = (self.controller.saturation_count, self.controller.nonfinite_count)
@@ -104,16 +108,19 @@ class ControllerNode:
             return
         stamp = stamp_to_ns(msg.header.stamp)
         self.last_theta = sample.position
+        self.last_stamp = stamp
         if not self.armed:
             self.watchdog.feed(sample.t)  # the timeout counts from the first sample
+            self.last_command_at = self.base.steady_seconds()  # and the timer's too
             self.armed = True
-        if self.watchdog.expired(sample.t):
-            self._publish_gravity(stamp, sample.position)
-            return
         # F̂ of the estimate of this sample was computed with the torque held before it: the
         # effort of the previous sample (this one's at the first), as the embedded runner has it.
         used = sample.effort if self.last_effort is None else self.last_effort
         self.last_effort = sample.effort
+        if self.watchdog.expired(sample.t):
+            self._publish_gravity(stamp, sample.position)
+        # Queued even when answered: its estimate, when it comes, feeds the watchdog, so the
+        # law resumes at the next sample (issue 14: the watchdog latched without it).
         self._try(stamp, self.sync.add(_MEASURED, stamp, (sample, used)))
 
     def _on_theta_hat(self, msg: Any) -> None:
@@ -142,16 +149,20 @@ class ControllerNode:
             self._try(stamp, self.sync.add(_BEAM, stamp, field))
 
     def _try(self, stamp: int, complete: dict[str, Any] | None) -> None:
-        if complete is None or stamp <= self.answered_ns:
+        if complete is None:
             return
         measured, used = complete[_MEASURED]
+        if self.watchdog.stale:
+            self.base.logger.info(f'estimate at {measured.t:.3f} s: eq. 51 resumed')
+        self.watchdog.feed(measured.t)
+        if stamp <= self.answered_ns:
+            return
         try:
             estimate = estimate_from_messages(self.model, measured.position, complete[_WRENCH],
                                               complete[_BEAM])
         except MessageError as err:
             self.guard_beam.reject('malformed', str(err))
             return
-        self.watchdog.feed(estimate.t)
         rate = (measured.velocity if measured.velocity is not None
                 else complete[_THETA_HAT].velocity)
         tau = self.controller.torque(estimate, measured.position, rate, t=measured.t,
@@ -168,15 +179,16 @@ class ControllerNode:
 
     def _publish(self, stamp: int, tau: np.ndarray) -> None:
         self.answered_ns = max(self.answered_ns, stamp)
-        self.last_command_at = self.base.now_seconds()
+        self.last_command_at = self.base.steady_seconds()
         self.pub_command.publish(effort_command_msg(tau))
 
     def _on_watchdog_timer(self) -> None:
-        now = self.base.now_seconds()
+        # Steady time: it must fire when nothing comes at all, also when /clock stops.
+        now = self.base.steady_seconds()
         if self.last_theta is None or now - self.last_command_at <= self.watchdog.timeout:
             return
-        if self.watchdog.expired(now):
-            self._publish_gravity(self.answered_ns, self.last_theta)
+        self.watchdog.expire()
+        self._publish_gravity(max(self.answered_ns, self.last_stamp), self.last_theta)
 
 
 def main(args: list[str] | None = None) -> int:

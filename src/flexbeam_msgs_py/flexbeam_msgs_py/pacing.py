@@ -132,10 +132,21 @@ class Watchdog:
         """Times the watchdog went from fresh to expired."""
         self._was_expired = True
 
+    @property
+    def stale(self) -> bool:
+        """Whether the last `expired` or `expire` left the watchdog expired."""
+        return self._was_expired and self._last is not None
+
     def feed(self, now: float) -> None:
-        """Record an input arriving at ``now`` [s]."""
-        self._last = now
+        """Record an input of time ``now`` [s] (never moves the newest input back)."""
+        self._last = now if self._last is None else max(self._last, now)
         self._was_expired = False
+
+    def expire(self) -> None:
+        """Declare the input stale now (a steady-clock timeout without any input)."""
+        if not self._was_expired:
+            self.expiries += 1
+        self._was_expired = True
 
     def expired(self, now: float) -> bool:
         """Tell whether nothing arrived yet or the newest input is older than the timeout."""
