@@ -189,3 +189,23 @@ def test_without_faults_there_is_no_truth_joint_states_topic(start_ros: Any) -> 
     node = PlantNode()
     ros_double.spin_until(lambda: node.plant.t >= 0.0015)
     assert ros_double.published('/flexbeam/truth/joint_states') == []
+
+
+def test_paced_plant_waits_for_late_commands_instead_of_stepping_on_old_ones(
+        start_ros: Any) -> None:
+    start_ros('beam.modes:=2', 'sim.real_time_factor:=1.0', 'sim.command_lag:=3')
+    node = PlantNode()
+    ros_double.run_for(0.02)  # open loop: no controller yet, real time
+    sent = len(ros_double.published('/joint_states'))
+    assert sent >= 15
+    ros_double.inject('/effort_controller/commands', effort_command_msg([1.0, 2.0, 3.0]))
+    ros_double.run_for(0.1)  # the loop is closed, and then no answer comes for 100 ms
+    # At most command_lag states wait for their answer: 3 more, then it waits (counted).
+    assert len(ros_double.published('/joint_states')) == sent + 3
+    assert node.pacer.waits == 1
+    for _ in range(3):
+        ros_double.inject('/effort_controller/commands', effort_command_msg([1.0, 2.0, 3.0]))
+    ros_double.spin_until_idle()
+    assert len(ros_double.published('/joint_states')) == sent + 6
+    ros_double.run_for(1.0)
+    assert any('behind real time' in r.message for r in ros_double.graph().logs)

@@ -44,7 +44,7 @@ from flexbeam_msgs_py.topics import (
     ESTIMATE_ROOT_WRENCH,
     JOINT_STATES,
 )
-from flexbeam_sim.model import ArmBeamModel, ModelParams
+from flexbeam_sim.model import ArmBeamModel, ModelParams, compiled
 
 #: Parameters the controller node applies while running.
 LIVE_PARAMETERS = (
@@ -64,7 +64,8 @@ class ControllerNode:
     """The controller node: one command per measured sample, eq. 51 or the watchdog's G(θ)."""
 
     def __init__(self) -> None:
-        self.base = FlexbeamNode('controller', LIVE_PARAMETERS, self._on_update)
+        self.base = FlexbeamNode('controller', LIVE_PARAMETERS, self._on_update,
+                                 compiled=compiled.available())
         params = self.base.params
         self.model = ArmBeamModel(ModelParams.from_parameters(params, scope='observer'))
         self.controller = Controller(self.model, params)

@@ -44,6 +44,8 @@ class FlexbeamNode:
         Parameters this node applies while running; other changes are rejected with a reason.
     on_update : Callable[[Parameters, frozenset of str], None], optional
         Called after accepted run-time changes with the new values and the changed names.
+    compiled : bool, optional
+        Whether the node's kernels are compiled (numba); if not, it says so at start.
 
     Attributes
     ----------
@@ -60,6 +62,7 @@ class FlexbeamNode:
         name: str,
         live: Iterable[str] = (),
         on_update: Callable[[Parameters, frozenset[str]], None] | None = None,
+        compiled: bool = True,
     ) -> None:
         self.node = Node(name)
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -69,6 +72,11 @@ class FlexbeamNode:
         self._pending: Parameters | None = None
         self.node.add_on_set_parameters_callback(self._validate)
         self.node.add_post_set_parameters_callback(self._apply)
+        if not compiled:
+            self.logger.info(
+                'numba is not installed (or FLEXBEAM_COMPILED=0): the numpy kernels do not '
+                'hold a 1 kHz loop in real time; a paced plant falls behind and says so '
+                '(docs/ros2.md, "Timing")')
 
     @property
     def logger(self) -> Any:

@@ -1,78 +1,114 @@
 """Timing decisions of the flexbeam nodes, without ROS: plant pacing and the controller watchdog.
 
 The plant node publishes ``/clock``, so it cannot run on ROS time itself; it paces its steps
-from steady (monotonic wall) time. `Pacer` says how many plant periods are due at a steady
-time; the node steps that many inside one timer callback, because rclpy timers at the plant
-rate (1 kHz) stall the executor (ros2/rclpy#1223). `Watchdog` tells the controller node when
-its newest estimate is too old to act on.
+from steady (monotonic wall) time. `Pacer` says how many plant periods may be stepped at a
+steady time: those due by the real-time factor, as long as no more than L states wait for
+their answer, L the command lag (1 in lockstep, ``sim.command_lag`` paced). So the torque held
+over a period answers a state at most L periods old: a late answer makes the plant wait
+(simulated time falls behind wall time) instead of stepping on an old torque. The node steps
+inside a 200 Hz timer callback and inside the command callback, because rclpy timers at the
+plant rate (1 kHz) stall the executor (ros2/rclpy#1223). `Watchdog` tells the controller node
+when its newest estimate is too old.
+
+A Float64MultiArray command carries no stamp; the controller answers every sample once, in
+order, so the plant counts: the states sent since the loop closed (the first command) minus
+the commands received are the states waiting. A command with none waiting (one the controller
+had queued at start-up) only replaces the torque held.
 """
 
 import math
 
-#: Steady time the lockstep plant waits for a command before it steps anyway [s].
+#: Steady time the plant waits for a command before it steps on the one it holds [s].
 LOCKSTEP_TIMEOUT = 1.0
 
 #: Period of the plant node's steady-clock timer [s]: 200 Hz, below the ~500 Hz at which rclpy
-#: timers start to stall (ros2/rclpy#1223), so at 1 kHz each callback steps about 5 periods.
+#: timers start to stall (ros2/rclpy#1223); the command callback steps the periods in between.
 TICK_PERIOD = 0.005
 
-#: Periods stepped at most in one timer callback; a plant further behind drops the backlog
-#: (counted in `Pacer.overruns`) instead of bursting, so that it cannot fall behind for ever.
-MAX_BURST = 100
+#: Simulated time the paced plant may fall behind its real-time line and still catch up [s];
+#: further behind, the line is moved (the time is lost, counted in `Pacer.lost`).
+MAX_BACKLOG = 0.1
 
 
 class Pacer:
-    """How many plant periods are due, paced by the real-time factor or in lockstep.
+    """How many plant periods may be stepped: due by the real-time factor, at most L unanswered.
 
     Parameters
     ----------
     period : float
-        Plant period 1/sim.rate_hz [s].
+        Plant period T = 1/sim.rate_hz [s].
     real_time_factor : float
-        Simulated time per steady time (``sim.real_time_factor``). 0 = lockstep: one period
-        after each command that answers the last published state, or after
-        ``lockstep_timeout`` without one.
+        Simulated time per steady time (``sim.real_time_factor``). 0 = lockstep: as fast as
+        the answers come, with a lag of one period (the embedded runner's timing: the answer to
+        the state at t_k is held from t_k+1 on).
+    command_lag : int, optional
+        L ≥ 1 (``sim.command_lag``, paced mode): states that may wait for their answer.
+        Lockstep always uses 1.
     lockstep_timeout : float, optional
-        Steady time to wait for the command in lockstep [s].
-    max_burst : int, optional
-        Most periods due at once; beyond it the backlog is dropped and counted.
+        Steady time to wait for an answer before stepping on the command held [s].
+    max_backlog : float, optional
+        Simulated time the paced plant may be behind and catch up [s].
 
     Notes
     -----
-    Paced mode keeps the simulated time t_k = k·period on the line
-    t = t_0 + factor·(s − s_0) of steady time s, re-anchored whenever the factor changes or
-    the backlog exceeds ``max_burst`` (so a stalled machine resumes in real time instead of
-    racing to catch up).
+    Paced mode keeps t_k = k·T on the line t = t_0 + factor·(s − s_0) of steady time s. Before
+    the first command (no controller yet) it runs open loop; after it, a due period with L
+    states waiting waits (`waits` counts those periods). A backlog beyond ``max_backlog``
+    moves the line (a stalled machine resumes in real time instead of racing), and changing
+    the factor re-anchors it. Lockstep waits for the answer from the first state on.
     """
 
     def __init__(
         self,
         period: float,
         real_time_factor: float,
+        command_lag: int = 1,
         lockstep_timeout: float = LOCKSTEP_TIMEOUT,
-        max_burst: int = MAX_BURST,
+        max_backlog: float = MAX_BACKLOG,
     ) -> None:
         if not period > 0.0:
             msg = f'period must be > 0, got {period}'
             raise ValueError(msg)
+        if command_lag < 1:
+            msg = f'command lag must be >= 1 period, got {command_lag}'
+            raise ValueError(msg)
         self._period = period
+        self._paced_lag = int(command_lag)
         self._timeout = lockstep_timeout
-        self._max_burst = max_burst
+        self._max_backlog = max(1, round(max_backlog / period))
         self._factor = 0.0
         self._anchor: tuple[float, int] | None = None
-        self._steps = 0
-        self._published_at: float | None = None
-        self._answered = True
-        self.overruns = 0
-        """Periods dropped because the plant fell more than ``max_burst`` behind."""
+        self._closed = False
+        self._waiting_since: float | None = None
+        self._waited_for = -1
+        self.steps = 0
+        """Periods stepped (= states published)."""
+        self.unanswered = 0
+        """States sent since the loop closed that no command has answered yet."""
+        self.commands = 0
+        """Commands received."""
+        self.waits = 0
+        """Paced periods that were due but had to wait for an answer."""
+        self.lost = 0
+        """Periods of real time lost: the paced line moved after a backlog (a stall)."""
         self.timeouts = 0
-        """Lockstep periods stepped without a command (the command did not come in time)."""
+        """Periods stepped without their answer (none came within ``lockstep_timeout``)."""
         self.set_real_time_factor(real_time_factor)
 
     @property
     def lockstep(self) -> bool:
-        """True when the plant waits for the command after each publish."""
+        """True when the plant steps as fast as the answers come."""
         return self._factor == 0.0
+
+    @property
+    def real_time_factor(self) -> float:
+        """The factor asked for (0 = lockstep)."""
+        return self._factor
+
+    @property
+    def lag(self) -> int:
+        """Command lag L [periods]: states that may wait for their answer."""
+        return 1 if self.lockstep else self._paced_lag
 
     def set_real_time_factor(self, real_time_factor: float) -> None:
         """Change the pacing (run-time parameter ``sim.real_time_factor``)."""
@@ -81,39 +117,109 @@ class Pacer:
             raise ValueError(msg)
         self._factor = real_time_factor
         self._anchor = None
+        self.unanswered = min(self.unanswered, self.lag)
 
     def due(self, now: float) -> int:
         """Return the number of periods to step at steady time ``now`` [s]."""
-        if self.lockstep:
-            if self._answered:
-                return 1
-            if self._published_at is not None and now - self._published_at >= self._timeout:
-                self.timeouts += 1
-                return 1
+        wanted = self._wall_due(now)
+        if wanted <= 0:
             return 0
+        if not self._closed and not self.lockstep:
+            return wanted  # open loop: no controller has answered yet
+        count = min(wanted, self.lag - self.unanswered)
+        if count > 0:
+            self._waiting_since = None
+            return count
+        if self._waited_for != self.steps and not self.lockstep:
+            self._waited_for = self.steps
+            self.waits += 1
+        if self._waiting_since is None:
+            self._waiting_since = now
+        elif now - self._waiting_since >= self._timeout:
+            # Nothing for so long (a lost message, a dead controller): step on what is held.
+            self._waiting_since = None
+            self.timeouts += 1
+            self.unanswered = self.lag - 1
+            return 1
+        return 0
+
+    def _wall_due(self, now: float) -> int:
+        if self.lockstep:
+            return 1
         if self._anchor is None:
-            self._anchor = (now, self._steps)
+            self._anchor = (now, self.steps)
             return 1
         start, start_steps = self._anchor
         # A millionth of a period absorbs the round-off of summed clock readings.
         elapsed = (now - start) * self._factor / self._period
-        target = start_steps + math.floor(elapsed + 1e-6) + 1
-        count = target - self._steps
-        if count > self._max_burst:
-            self.overruns += count - self._max_burst
-            self._anchor = (now, self._steps + self._max_burst - 1)
-            count = self._max_burst
-        return max(count, 0)
+        count = start_steps + math.floor(elapsed + 1e-6) + 1 - self.steps
+        if count > self._max_backlog:
+            self.lost += count - 1
+            self._anchor = (now, self.steps)
+            return 1
+        return count
 
-    def published(self, now: float, count: int = 1) -> None:
-        """Record that ``count`` periods were stepped and their states published at ``now``."""
-        self._steps += count
-        self._published_at = now
-        self._answered = False
+    def published(self, sent: bool = True) -> None:
+        """Record that a period was stepped; ``sent``: its state went out (not a dropout)."""
+        self.steps += 1
+        if sent and (self._closed or self.lockstep):
+            self.unanswered += 1
 
     def command_received(self) -> None:
-        """Record that a command answering the last published state arrived."""
-        self._answered = True
+        """Record a command: it answers the oldest state waiting, if any."""
+        self.commands += 1
+        if not self._closed:
+            # The loop closes: this answers the newest state; any older one the controller
+            # still answers finds none waiting.
+            self._closed = True
+            self.unanswered = 0
+        self.unanswered = max(0, self.unanswered - 1)
+
+
+class PaceReport:
+    """Once a second of steady time, the real-time factor achieved while the plant falls behind.
+
+    Parameters
+    ----------
+    pacer : Pacer
+        The plant's pacer.
+    period : float
+        Plant period T [s].
+    start : float
+        Steady time of the start [s].
+    """
+
+    def __init__(self, pacer: Pacer, period: float, start: float) -> None:
+        self._pacer = pacer
+        self._period = period
+        self._start = (start, 0)
+        self._last = (start, 0, 0)
+
+    def line(self, now: float) -> str | None:
+        """Return the report due at ``now`` [s]: None unless a second passed and it fell behind."""
+        since, steps, waits = self._last
+        if now - since < 1.0:
+            return None
+        pacer = self._pacer
+        self._last = (now, pacer.steps, pacer.waits)
+        if pacer.lockstep or (pacer.waits == waits and pacer.lost == 0):
+            return None
+        factor = (pacer.steps - steps) * self._period / (now - since)
+        return (f'behind real time: {factor:.3f}x achieved of {pacer.real_time_factor}x '
+                f'wanted in the last {now - since:.1f} s; {pacer.waits - waits} periods waited '
+                f'for their command (lag {pacer.lag} periods)')
+
+    def summary(self, now: float) -> str:
+        """Return the whole run: periods, simulated per wall time, waits, stalls, timeouts."""
+        pacer = self._pacer
+        wall = max(now - self._start[0], 1e-9)
+        simulated = pacer.steps * self._period
+        mode = ('lockstep' if pacer.lockstep
+                else f'paced at {pacer.real_time_factor}x, lag {pacer.lag} periods')
+        return (f'{pacer.steps} periods ({simulated:.3f} s simulated) in {wall:.3f} s wall, '
+                f'{mode}: {simulated / wall:.3f}x real time, {pacer.steps / wall:.0f} periods/s; '
+                f'{pacer.waits} periods waited, {pacer.lost} lost to stalls, '
+                f'{pacer.timeouts} without their command')
 
 
 class Watchdog:

@@ -47,7 +47,7 @@ from flexbeam_msgs_py.topics import (
 )
 from flexbeam_observer.estimate import Estimate
 from flexbeam_observer.observer import Observer
-from flexbeam_sim.model import ArmBeamModel, ModelParams
+from flexbeam_sim.model import ArmBeamModel, ModelParams, compiled
 
 #: Parameters the observer node applies while running.
 LIVE_PARAMETERS = ('observer.kp', 'observer.kd')
@@ -57,7 +57,8 @@ class ObserverNode:
     """The observer node: one `Observer` updated by each accepted ``/joint_states`` sample."""
 
     def __init__(self) -> None:
-        self.base = FlexbeamNode('observer', LIVE_PARAMETERS, self._on_update)
+        self.base = FlexbeamNode('observer', LIVE_PARAMETERS, self._on_update,
+                                 compiled=compiled.available())
         params = self.base.params
         model = ArmBeamModel(ModelParams.from_parameters(params, scope='observer'))
         self.model = model

@@ -10,9 +10,14 @@ gravity torque G(θ) of A19-A21 at the current θ) through the actuator faults; 
 ``/clock`` = t_k, ``/joint_states`` (θ, θ̇ as the sensors deliver them, effort = that torque;
 with measurement faults on also the true values on ``/flexbeam/truth/joint_states``) and,
 every ``sim.rate_hz / sim.field_rate_hz`` periods, the truth topics and the beam marker; then
-it steps the plant. The periods are stepped inside one steady-clock timer callback,
-paced by ``sim.real_time_factor`` (0: lockstep, the next period starts when the controller's
-command for the last state arrives). A numerical blow-up stops the node with the reason.
+it steps the plant. The command held answers a state at most L periods old
+(`flexbeam_msgs_py.pacing`; the controller answers every sample once, in order): L = 1 in
+lockstep (``sim.real_time_factor`` 0, as fast as the loop goes: `flexbeam sil`'s timing), L =
+``sim.command_lag`` paced. A period that would hold an older one waits, so a slow machine gives
+a slower run, not one on stale torques; the node reports the real-time factor it achieves and
+the waits once a second while it falls behind, and a summary at exit. Periods are stepped in a
+200 Hz steady-clock timer and in the command callback. A numerical blow-up stops the node with
+the reason.
 """
 
 from typing import Any
@@ -30,7 +35,7 @@ from flexbeam_msgs_py.conversions import (
     tip_msg,
 )
 from flexbeam_msgs_py.markers import BEAM_MARKERS, TRUTH, beam_markers
-from flexbeam_msgs_py.pacing import TICK_PERIOD, Pacer
+from flexbeam_msgs_py.pacing import TICK_PERIOD, Pacer, PaceReport
 from flexbeam_msgs_py.parameters import Parameters
 from flexbeam_msgs_py.topics import (
     CLOCK_TOPIC,
@@ -43,7 +48,7 @@ from flexbeam_msgs_py.topics import (
     absolute,
 )
 from flexbeam_sim.faults import FaultPipeline
-from flexbeam_sim.model import ArmBeamModel, ModelParams
+from flexbeam_sim.model import ArmBeamModel, ModelParams, compiled
 from flexbeam_sim.plant import Plant
 
 #: Parameters the plant node applies while running.
@@ -59,7 +64,8 @@ class PlantNode:
     """The plant node: a `Plant` stepped by a paced timer, its state published as messages."""
 
     def __init__(self) -> None:
-        self.base = FlexbeamNode('plant', LIVE_PARAMETERS, self._on_update)
+        self.base = FlexbeamNode('plant', LIVE_PARAMETERS, self._on_update,
+                                 compiled=compiled.available())
         params = self.base.params
         self.model = ArmBeamModel(ModelParams.from_parameters(params))
         self.plant = Plant.from_parameters(params, self.model)
@@ -71,7 +77,9 @@ class PlantNode:
         self.field_every = max(1, round(rate / float(params['sim.field_rate_hz'])))
         self.no_command = str(params['sim.no_command_torque'])
         self.command: np.ndarray | None = None
-        self.pacer = Pacer(1.0 / rate, float(params['sim.real_time_factor']))
+        self.pacer = Pacer(1.0 / rate, float(params['sim.real_time_factor']),
+                           int(params['sim.command_lag']))
+        self.report = PaceReport(self.pacer, 1.0 / rate, self.base.steady_seconds())
         self.command_guard = self.base.guard(EFFORT_COMMAND.name, {'effort': 3})
         # /clock is absolute: rclpy's TimeSource subscribes to exactly '/clock'.
         self.pub_clock = self.base.publisher(CLOCK_TOPIC, absolute(CLOCK_TOPIC.name))
@@ -96,12 +104,15 @@ class PlantNode:
             return
         self.command = np.asarray(tau, dtype=np.float64)
         self.pacer.command_received()
-        if self.pacer.lockstep:
-            self._on_tick()
+        self._on_tick()
 
     def _on_tick(self) -> None:
-        for _ in range(self.pacer.due(self.base.steady_seconds())):
+        now = self.base.steady_seconds()
+        for _ in range(self.pacer.due(now)):
             self._period()
+        line = self.report.line(now)
+        if line is not None:
+            self.base.logger.info(line)
 
     def _held_torque(self) -> np.ndarray:
         if self.command is not None:
@@ -123,7 +134,7 @@ class PlantNode:
         if round(t * self.plant.rate_hz) % self.field_every == 0:
             self._publish_truth()
         self.plant.step(tau)
-        self.pacer.published(self.base.steady_seconds())
+        self.pacer.published(sent=sample is not None)
 
     def _publish_truth(self) -> None:
         truth = self.plant.truth(self.sample_points)
