@@ -1,4 +1,4 @@
-"""The controller node through the rclpy double: eq. 51 from the estimate messages, watchdog."""
+"""The controller node through the rclpy double: eq. 51 from the control link, watchdog."""
 
 import copy
 from typing import Any
@@ -9,22 +9,13 @@ import ros_double
 
 from flexbeam_controller.controller import Controller
 from flexbeam_controller.controller_node import ControllerNode
-from flexbeam_controller.estimate_messages import estimate_from_messages
-from flexbeam_msgs_py.conversions import (
-    BeamField,
-    RootWrench,
-    beam_cloud_msg,
-    effort_command_array,
-    joint_state_arrays,
-    joint_state_msg,
-    root_wrench_msg,
-)
+from flexbeam_msgs_py.control_message import control_msg
+from flexbeam_msgs_py.conversions import effort_command_array, joint_state_arrays, joint_state_msg
 from flexbeam_observer.observer import Observer
 from flexbeam_sim.model import ArmBeamModel, ModelParams
 
 JOINTS = ('joint1', 'joint2', 'joint3')
 THETA = np.array([2.2, 1.7, 0.2])
-R = np.linspace(0.0, 1.0, 21)
 
 
 def _estimates(params: Any, samples: int) -> list[tuple[Any, Any]]:
@@ -44,30 +35,9 @@ def _estimates(params: Any, samples: int) -> list[tuple[Any, Any]]:
 
 
 def _estimate_messages(estimate: Any) -> list[tuple[str, Any]]:
-    t = estimate.t
-    return [
-        ('/flexbeam/estimate/joint_states',
-         joint_state_msg(t, JOINTS, estimate.theta, estimate.dtheta)),
-        ('/flexbeam/estimate/root_wrench',
-         root_wrench_msg(t, estimate.root_moment, estimate.root_shear)),
-        ('/flexbeam/estimate/beam',
-         beam_cloud_msg(t, R, estimate.deflection(R), estimate.deflection_rate(R))),
-    ]
-
-
-def test_estimate_rebuilt_from_messages_is_exact(start_ros: Any) -> None:
-    start_ros('beam.modes:=4')
-    node = ControllerNode()
-    for msg, estimate in _estimates(node.base.params, 6)[1:]:
-        theta = joint_state_arrays(msg, JOINTS).position
-        field = BeamField(t=estimate.t, r=R, u=estimate.deflection(R),
-                          u_dot=estimate.deflection_rate(R))
-        wrench = RootWrench(t=estimate.t, moment=estimate.root_moment,
-                            shear=estimate.root_shear)
-        rebuilt = estimate_from_messages(node.model, theta, wrench, field)
-        np.testing.assert_allclose(rebuilt.q, estimate.q, rtol=1e-9, atol=1e-15)
-        np.testing.assert_allclose(rebuilt.dq, estimate.dq, rtol=1e-9, atol=1e-15)
-        np.testing.assert_allclose(rebuilt.joint_load, estimate.joint_load, rtol=1e-12)
+    return [('/flexbeam/estimate/control',
+             control_msg(estimate.t, JOINTS, estimate.theta, estimate.dtheta,
+                         estimate.joint_load, estimate.q, estimate.dq))]
 
 
 @pytest.mark.parametrize('estimate_first', [False, True])
@@ -144,23 +114,27 @@ def test_gravity_torque_is_clamped_to_the_limits(start_ros: Any) -> None:
     assert np.all(np.abs(command) <= [10.0, 10.0, 1.0])
 
 
-def test_bad_estimate_messages_are_dropped(start_ros: Any) -> None:
+@pytest.mark.parametrize('spoil', ['nan', 'names', 'length'])
+def test_bad_estimate_messages_are_dropped(spoil: str, start_ros: Any) -> None:
     start_ros('beam.modes:=4')
     node = ControllerNode()
     msg, estimate = _estimates(node.base.params, 1)[0]
-    wrench = root_wrench_msg(0.0, 1.0, 2.0)
-    wrench.wrench.torque.z = float('nan')
-    short = beam_cloud_msg(0.0, R[:3], np.zeros(3), np.zeros(3))
-    for topic, bad in (('/flexbeam/estimate/root_wrench', wrench),
-                       ('/flexbeam/estimate/beam', short)):
-        ros_double.inject(topic, bad)
+    [(topic, bad)] = _estimate_messages(estimate)
+    if spoil == 'nan':
+        bad.position[4] = float('nan')
+    elif spoil == 'names':
+        bad.name = [*JOINTS, 'beam_mode_1', 'beam_mode_2', 'beam_mode_3']
+        bad.position, bad.velocity, bad.effort = (a[:6] for a in (bad.position, bad.velocity,
+                                                                  bad.effort))
+    else:
+        bad.velocity = bad.velocity[:-1]
+    ros_double.inject(topic, bad)
     ros_double.inject('/joint_states', msg)
     ros_double.spin_until_idle()
     assert ros_double.published('/effort_controller/commands') == []
-    assert node.guard_wrench.dropped == 1
-    assert node.guard_beam.dropped == 1
-    assert len(ros_double.warnings('controller')) == 2
-    # The good set of the same sample still gives the command.
+    assert node.guard_estimate.dropped == 1
+    assert len(ros_double.warnings('controller')) == 1
+    # The good estimate of the same sample still gives the command.
     for topic, m in _estimate_messages(estimate):
         ros_double.inject(topic, m)
     ros_double.spin_until_idle()

@@ -93,7 +93,8 @@ def _nodes(description: Any) -> list[Any]:
     return [e for e in description.args[0] if 'package' in e.kwargs]
 
 
-def test_sil_launch_starts_the_three_nodes_on_sim_time(fake_launch: None) -> None:
+def test_sil_launch_starts_the_three_nodes_without_a_clock_subscription(
+        fake_launch: None) -> None:
     description = _load(SRC / 'flexbeam_sim' / 'launch' / 'sil.launch.py')
     nodes = _nodes(description)
     started = {(n.kwargs['package'], n.kwargs['executable']) for n in nodes}
@@ -103,7 +104,8 @@ def test_sil_launch_starts_the_three_nodes_on_sim_time(fake_launch: None) -> Non
     for node in nodes:
         params_file, overrides = node.kwargs['parameters']
         assert params_file.args == ('params_file',)
-        assert overrides == {'use_sim_time': True}
+        # Time is the stamps' and the steady clock's: no /clock callback per period.
+        assert overrides == {'use_sim_time': False}
     arguments = {e.args[0]: e.kwargs['default_value'] for e in description.args[0]
                  if e.args and isinstance(e.args[0], str)}
     assert set(arguments) == {'params_file', 'record', 'bag'}

@@ -15,15 +15,15 @@ STEPS = 40
 
 
 def test_nodes_in_lockstep_reproduce_the_embedded_runner(start_ros: Any) -> None:
-    # Same parameters, same timing (one period of delay): the only difference is that the
-    # controller node rebuilds q̂, q̂̇ from the beam cloud by least squares (round-off).
+    # Same parameters, same timing (one period of delay), the estimate passed as float64 in
+    # the control link: the same loop bit for bit.
     start_ros('beam.modes:=3', 'sim.real_time_factor:=0.0')
     plant, observer, controller = PlantNode(), ObserverNode(), ControllerNode()
     ros_double.spin_until(lambda: plant.plant.t >= STEPS * 1e-3 - 1e-12)
     reference = ClosedLoop(plant.base.params)
     reference.run(STEPS * 1e-3)
     assert reference.plant.t == plant.plant.t
-    np.testing.assert_allclose(plant.plant.state, reference.plant.state, rtol=1e-9, atol=1e-12)
+    np.testing.assert_array_equal(plant.plant.state, reference.plant.state)
     commands = ros_double.published('/effort_controller/commands')
     # The plant steps [t_k, t_k+1] right after publishing the state at t_k, with the command
     # of t_k-1: at t = 40 ms the answer to the state at 39 ms is still on its way.

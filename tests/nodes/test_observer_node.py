@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 import ros_double
 
+from flexbeam_msgs_py.control_message import control_arrays
 from flexbeam_msgs_py.conversions import (
     beam_cloud_arrays,
     effort_command_msg,
@@ -61,13 +62,24 @@ def test_estimates_equal_the_observer_core_with_joints_picked_by_name(start_ros:
         assert got.t == pytest.approx(t, abs=1e-12)
         np.testing.assert_array_equal(got.position, expected.theta)
         np.testing.assert_array_equal(got.velocity, expected.dtheta)
-        wrench = root_wrench_values(ros_double.published('/flexbeam/estimate/root_wrench')[-1])
-        assert (wrench.moment, wrench.shear) == (expected.root_moment, expected.root_shear)
-        field = beam_cloud_arrays(ros_double.published('/flexbeam/estimate/beam')[-1])
-        np.testing.assert_array_equal(field.u, expected.deflection(field.r))
-    # Every sample: joint states, root wrench and beam (the controller's inputs); the tip and
-    # the marker at the field rate (t = 0 and 10 ms).
-    assert len(ros_double.published('/flexbeam/estimate/beam')) == 12
+        # The controller's link, bit for bit what the core estimated.
+        control = control_arrays(ros_double.published('/flexbeam/estimate/control')[-1],
+                                 JOINTS, 2)
+        assert control.t == got.t
+        for name in ('theta', 'dtheta', 'q', 'dq', 'joint_load'):
+            np.testing.assert_array_equal(getattr(control, name), getattr(expected, name))
+        if k % 10 == 0:
+            wrench = root_wrench_values(
+                ros_double.published('/flexbeam/estimate/root_wrench')[-1])
+            assert (wrench.moment, wrench.shear) == (expected.root_moment, expected.root_shear)
+            field = beam_cloud_arrays(ros_double.published('/flexbeam/estimate/beam')[-1])
+            np.testing.assert_array_equal(field.u, expected.deflection(field.r))
+    # Every sample: the control link and the joint states; root wrench, beam, tip and the
+    # marker at the field rate (t = 0 and 10 ms).
+    assert len(ros_double.published('/flexbeam/estimate/control')) == 12
+    assert len(ros_double.published('/flexbeam/estimate/joint_states')) == 12
+    assert len(ros_double.published('/flexbeam/estimate/beam')) == 2
+    assert len(ros_double.published('/flexbeam/estimate/root_wrench')) == 2
     assert len(ros_double.published('/flexbeam/estimate/tip')) == 2
     assert [m.markers[0].ns for m in ros_double.published('/flexbeam/beam_markers')] == [
         'estimate', 'estimate']

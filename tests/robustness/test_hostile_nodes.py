@@ -24,9 +24,10 @@ import rclpy  # noqa: E402  (the test double)
 import ros_double  # noqa: E402
 
 from flexbeam_msgs_py import conversions  # noqa: E402
+from flexbeam_msgs_py.control_message import control_msg  # noqa: E402
 from flexbeam_msgs_py.topics import (  # noqa: E402
     EFFORT_COMMAND,
-    ESTIMATE_BEAM,
+    ESTIMATE_CONTROL,
     ESTIMATE_JOINT_STATES,
     ESTIMATE_ROOT_WRENCH,
     JOINT_STATES,
@@ -81,20 +82,6 @@ def corrupt_joint_state(msg, kind: str, rng: np.random.Generator):
     return msg
 
 
-def corrupt_other(msg, kind: str):
-    replace = dataclasses.replace
-    if kind == 'no_header':
-        return replace(msg, header=None)
-    if hasattr(msg, 'wrench') and kind == 'nan':
-        force = replace(msg.wrench.force, y=math.nan)
-        return replace(msg, wrench=replace(msg.wrench, force=force))
-    if hasattr(msg, 'data') and kind in ('short', 'nan'):
-        return replace(msg, data=np.asarray(msg.data)[:-3])
-    if hasattr(msg, 'fields') and kind == 'wrong_type':
-        return replace(msg, fields=[])
-    return msg
-
-
 KINDS = [
     'ok',
     'ok',
@@ -119,15 +106,11 @@ KINDS = [
 def messages_for_step(t: float, rng: np.random.Generator):
     theta = np.array([2.2, 1.7, 0.2]) + 0.01 * rng.standard_normal(3)
     dtheta = 0.1 * rng.standard_normal(3)
-    r = np.linspace(0.0, 1.0, POINTS)
-    u = 1e-3 * rng.standard_normal(POINTS) * r
+    q = 1e-3 * rng.standard_normal(2)
     return {
         JOINT_STATES: conversions.joint_state_msg(t, JOINTS, theta, dtheta, [100.0, 30.0, 3.0]),
-        ESTIMATE_JOINT_STATES: conversions.joint_state_msg(t, JOINTS, theta + 1e-3, dtheta),
-        ESTIMATE_ROOT_WRENCH: conversions.root_wrench_msg(
-            t, float(rng.normal(0, 2)), float(rng.normal(0, 5))
-        ),
-        ESTIMATE_BEAM: conversions.beam_cloud_msg(t, r, u, 10 * u),
+        ESTIMATE_CONTROL: control_msg(t, JOINTS, theta + 1e-3, dtheta,
+                                      rng.normal(0, 5, 3), q, 10 * q),
     }
 
 
@@ -149,10 +132,8 @@ def hostile_stream(node_topics, steps, seed):
         for contract, msg in messages_for_step(t_msg, rng).items():
             if contract not in node_topics or (kind == 'skip' and contract is JOINT_STATES):
                 continue
-            if contract is JOINT_STATES or contract is ESTIMATE_JOINT_STATES:
-                msg = corrupt_joint_state(msg, kind, rng)
-            else:
-                msg = corrupt_other(msg, kind)
+            # Both are JointStates (the control link is one too).
+            msg = corrupt_joint_state(msg, kind, rng)
             yield topic(contract.name), t_msg, msg
 
 
@@ -168,7 +149,7 @@ def test_hostile_messages_never_break_the_controller_node(steps, seed):
 
     ros_double.reset()
     start(ControllerNode)
-    node_topics = (JOINT_STATES, ESTIMATE_JOINT_STATES, ESTIMATE_ROOT_WRENCH, ESTIMATE_BEAM)
+    node_topics = (JOINT_STATES, ESTIMATE_CONTROL)
     for name, _, msg in hostile_stream(node_topics, steps, seed):
         ros_double.inject(name, msg)
         ros_double.advance(H)
@@ -201,6 +182,9 @@ def test_hostile_joint_states_never_break_the_observer_node(steps, seed):
     for msg in ros_double.published(topic(ESTIMATE_ROOT_WRENCH.name)):
         assert math.isfinite(msg.wrench.force.y)
         assert math.isfinite(msg.wrench.torque.z)
+    for msg in ros_double.published(topic(ESTIMATE_CONTROL.name)):
+        for values in (msg.position, msg.velocity, msg.effort):
+            assert np.all(np.isfinite(np.asarray(values, dtype=np.float64)))
     ros_double.reset()
 
 
@@ -210,7 +194,7 @@ def test_the_stream_reaches_the_law_when_nothing_is_broken():
 
     ros_double.reset()
     start(ControllerNode)
-    node_topics = (JOINT_STATES, ESTIMATE_JOINT_STATES, ESTIMATE_ROOT_WRENCH, ESTIMATE_BEAM)
+    node_topics = (JOINT_STATES, ESTIMATE_CONTROL)
     for name, _, msg in hostile_stream(node_topics, ['ok'] * 30, seed=0):
         ros_double.inject(name, msg)
         ros_double.spin_until_idle()

@@ -1,15 +1,18 @@
 """``ros2 run flexbeam_controller controller``: the controller of eq. 51 as a ROS 2 node.
 
 Wiring only: the control law is `flexbeam_controller.controller.Controller` on the observer's
-design model, the estimate is rebuilt from the estimate messages by
-`flexbeam_controller.estimate_messages`, the staleness test is `flexbeam_msgs_py.pacing.Watchdog`.
+design model, the estimate is the observer's ``/flexbeam/estimate/control`` message
+(`flexbeam_msgs_py.control_message`: θ̂, dθ̂/dt, F̂, q̂, q̂̇, float64 as the observer computed
+them), paired with its sample by stamp (`flexbeam_controller.estimate_messages.StampSync`), the
+staleness test is `flexbeam_msgs_py.pacing.Watchdog`.
 
 For every ``/joint_states`` sample (θ, θ̇ measured) the node publishes one command on
 ``/effort_controller/commands`` (Float64MultiArray, joint order, what ros2_control's
-JointGroupEffortController ``effort_controller`` takes): τ of eq. 51 once the estimate messages
-with the same stamp (``/flexbeam/estimate/joint_states``, ``root_wrench``, ``beam``) are in,
-with the k3 algebraic loop solved for the torque the estimate used (the previous sample's
-effort, as in the embedded runner; F̂ as estimated when JointState carries no effort).
+JointGroupEffortController ``effort_controller`` takes): τ of eq. 51 once the estimate with the
+same stamp is in, with the k3 algebraic loop solved for the torque the estimate used (the
+previous sample's effort, as in the embedded runner; F̂ as estimated when JointState carries no
+effort). Two subscriptions, one callback each per sample; no ``/clock`` needed (time is the
+stamps', and the steady clock's for the timer).
 Watchdog, on sample time (stamps, so the same under simulation and wall time): a sample whose
 newest estimate is older than ``controller.timeout`` (the first sample counts as the newest
 estimate until one comes) gets the gravity torque G(θ) only, clamped to
@@ -25,25 +28,13 @@ from typing import Any
 import numpy as np
 
 from flexbeam_controller.controller import Controller
-from flexbeam_controller.estimate_messages import StampSync, estimate_from_messages
+from flexbeam_controller.estimate_messages import StampSync
 from flexbeam_msgs_py.common_node import FlexbeamNode, run
-from flexbeam_msgs_py.conversions import (
-    beam_cloud_arrays,
-    effort_command_msg,
-    joint_state_arrays,
-    root_wrench_values,
-    stamp_to_ns,
-)
-from flexbeam_msgs_py.errors import MessageError
+from flexbeam_msgs_py.control_message import ControlEstimate, control_arrays
+from flexbeam_msgs_py.conversions import effort_command_msg, joint_state_arrays, stamp_to_ns
 from flexbeam_msgs_py.pacing import Watchdog
 from flexbeam_msgs_py.parameters import Parameters
-from flexbeam_msgs_py.topics import (
-    EFFORT_COMMAND,
-    ESTIMATE_BEAM,
-    ESTIMATE_JOINT_STATES,
-    ESTIMATE_ROOT_WRENCH,
-    JOINT_STATES,
-)
+from flexbeam_msgs_py.topics import EFFORT_COMMAND, ESTIMATE_CONTROL, JOINT_STATES
 from flexbeam_sim.model import ArmBeamModel, ModelParams, compiled
 
 #: Parameters the controller node applies while running.
@@ -57,7 +48,7 @@ LIVE_PARAMETERS = (
     'controller.timeout',
 )
 
-_MEASURED, _THETA_HAT, _WRENCH, _BEAM = 'measured', 'theta_hat', 'wrench', 'beam'
+_MEASURED, _ESTIMATE = 'measured', 'estimate'
 
 
 class ControllerNode:
@@ -71,25 +62,19 @@ class ControllerNode:
         self.controller = Controller(self.model, params)
         self.joints = tuple(params['joints'])
         self.watchdog = Watchdog(float(params['controller.timeout']))
-        self.sync = StampSync((_MEASURED, _THETA_HAT, _WRENCH, _BEAM))
+        self.sync = StampSync((_MEASURED, _ESTIMATE))
         self.answered_ns = -1
         self.armed = False
         self.last_effort: np.ndarray | None = None
         self.last_theta: np.ndarray | None = None
         self.last_stamp = -1
         self.last_command_at = -np.inf
-        points = int(params['beam.sample_points'])
         self.guard = self.base.guard(JOINT_STATES.name, {'position': 3, 'velocity': 3},
                                      frozenset({'velocity'}))
-        self.guard_theta_hat = self.base.guard(ESTIMATE_JOINT_STATES.name,
-                                               {'position': 3, 'velocity': 3})
-        self.guard_wrench = self.base.guard(ESTIMATE_ROOT_WRENCH.name, {'loads': 2})
-        self.guard_beam = self.base.guard(ESTIMATE_BEAM.name, {'u': points, 'u_dot': points})
+        self.guard_estimate = self.base.guard(ESTIMATE_CONTROL.name, {})
         self.pub_command = self.base.publisher(EFFORT_COMMAND)
         self.base.subscribe(JOINT_STATES, self._on_joint_states)
-        self.base.subscribe(ESTIMATE_JOINT_STATES, self._on_theta_hat)
-        self.base.subscribe(ESTIMATE_ROOT_WRENCH, self._on_wrench)
-        self.base.subscribe(ESTIMATE_BEAM, self._on_beam)
+        self.base.subscribe(ESTIMATE_CONTROL, self._on_estimate)
         self.timer = self.base.node.create_timer(
             0.5 * float(params['controller.timeout']), self._on_watchdog_timer,
             clock=self.base.steady)
@@ -124,30 +109,12 @@ class ControllerNode:
         # law resumes at the next sample (issue 14: the watchdog latched without it).
         self._try(stamp, self.sync.add(_MEASURED, stamp, (sample, used)))
 
-    def _on_theta_hat(self, msg: Any) -> None:
-        sample = self.guard_theta_hat.convert(lambda: joint_state_arrays(msg, self.joints))
-        if sample is None or sample.velocity is None:
-            if sample is not None:
-                self.guard_theta_hat.reject('malformed', 'estimate has no dθ̂/dt')
-            return
-        if self.guard_theta_hat.admit(sample.t, position=sample.position,
-                                      velocity=sample.velocity).usable:
+    def _on_estimate(self, msg: Any) -> None:
+        estimate = self.guard_estimate.convert(
+            lambda: control_arrays(msg, self.joints, self.model.n_modes))
+        if estimate is not None and self.guard_estimate.admit(estimate.t).usable:
             stamp = stamp_to_ns(msg.header.stamp)
-            self._try(stamp, self.sync.add(_THETA_HAT, stamp, sample))
-
-    def _on_wrench(self, msg: Any) -> None:
-        wrench = self.guard_wrench.convert(lambda: root_wrench_values(msg))
-        if wrench is not None and self.guard_wrench.admit(
-                wrench.t, loads=[wrench.moment, wrench.shear]).usable:
-            stamp = stamp_to_ns(msg.header.stamp)
-            self._try(stamp, self.sync.add(_WRENCH, stamp, wrench))
-
-    def _on_beam(self, msg: Any) -> None:
-        field = self.guard_beam.convert(lambda: beam_cloud_arrays(msg))
-        if field is not None and self.guard_beam.admit(field.t, u=field.u,
-                                                       u_dot=field.u_dot).usable:
-            stamp = stamp_to_ns(msg.header.stamp)
-            self._try(stamp, self.sync.add(_BEAM, stamp, field))
+            self._try(stamp, self.sync.add(_ESTIMATE, stamp, estimate))
 
     def _try(self, stamp: int, complete: dict[str, Any] | None) -> None:
         if complete is None:
@@ -158,14 +125,8 @@ class ControllerNode:
         self.watchdog.feed(measured.t)
         if stamp <= self.answered_ns:
             return
-        try:
-            estimate = estimate_from_messages(self.model, measured.position, complete[_WRENCH],
-                                              complete[_BEAM])
-        except MessageError as err:
-            self.guard_beam.reject('malformed', str(err))
-            return
-        rate = (measured.velocity if measured.velocity is not None
-                else complete[_THETA_HAT].velocity)
+        estimate: ControlEstimate = complete[_ESTIMATE]
+        rate = measured.velocity if measured.velocity is not None else estimate.dtheta
         tau = self.controller.torque(estimate, measured.position, rate, t=measured.t,
                                      estimate_torque=used)
         self._publish(stamp, tau)

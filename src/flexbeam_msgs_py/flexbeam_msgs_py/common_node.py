@@ -87,10 +87,6 @@ class FlexbeamNode:
         """Steady time [s]."""
         return float(self.steady.now().nanoseconds) * 1e-9
 
-    def now_seconds(self) -> float:
-        """Node clock time [s]: simulation time with ``use_sim_time``, else wall time."""
-        return float(self.node.get_clock().now().nanoseconds) * 1e-9
-
     def publisher(self, topic: Topic, name: str | None = None) -> Any:
         """Create a publisher of a contract topic (relative name, so remapping applies)."""
         return self.node.create_publisher(

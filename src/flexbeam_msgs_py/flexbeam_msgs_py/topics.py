@@ -65,8 +65,12 @@ ESTIMATE_ROOT_WRENCH = Topic('flexbeam/estimate/root_wrench', 'geometry_msgs/msg
                              DEFAULT, 'field', 'observer root loads EI û″(t,0), EI û‴(t,0)')
 ESTIMATE_JOINT_STATES = Topic('flexbeam/estimate/joint_states', 'sensor_msgs/msg/JointState',
                               DEFAULT, 'full', 'observer θ̂ as position, dθ̂/dt as velocity')
+ESTIMATE_CONTROL = Topic('flexbeam/estimate/control', 'sensor_msgs/msg/JointState', DEFAULT,
+                         'full', 'observer → controller, one per sample: joint1..3 θ̂, dθ̂/dt, '
+                         'F̂; beam_mode_1..N q̂, q̂̇ (flexbeam_msgs_py.control_message)')
 
-#: Every topic of the contract, in the README table's order.
+#: Every topic of the contract, in the README table's order. `ESTIMATE_CONTROL` is not one:
+#: it is the nodes' internal link (``flexbeam sil`` passes the estimate in memory).
 TOPICS: tuple[Topic, ...] = (
     JOINT_STATES, EFFORT_COMMAND, CLOCK_TOPIC, TRUTH_BEAM, ESTIMATE_BEAM, TRUTH_TIP,
     ESTIMATE_TIP, TRUTH_ROOT_WRENCH, ESTIMATE_ROOT_WRENCH, ESTIMATE_JOINT_STATES,

@@ -13,10 +13,11 @@ counted, rate-limited warning; after a gap of more than ``input.gap_periods`` pe
 observer restarts from the measurement. The injection gains ``observer.kp``, ``observer.kd``
 may be changed at run time; the observer then continues from its current state.
 
-Output, stamped with the sample's time: ``/flexbeam/estimate/joint_states`` (θ̂, dθ̂/dt),
-``/flexbeam/estimate/root_wrench`` (EI û''(t,0), EI û'''(t,0)) and ``/flexbeam/estimate/beam``
-(û, ∂û/∂t at the sample points) every sample, because the controller needs F̂ and the beam
-estimate each period; the tip û(t,l) and the ``estimate`` beam marker at the field rate.
+Output, stamped with the sample's time: every sample ``/flexbeam/estimate/control`` (θ̂, dθ̂/dt,
+F̂, q̂, q̂̇: what the controller reads, `flexbeam_msgs_py.control_message`) and
+``/flexbeam/estimate/joint_states`` (θ̂, dθ̂/dt, as ``flexbeam sil`` records it); at the field
+rate ``/flexbeam/estimate/root_wrench`` (EI û''(t,0), EI û'''(t,0)), ``/flexbeam/estimate/beam``
+(û, ∂û/∂t at the sample points), the tip û(t,l) and the ``estimate`` beam marker.
 """
 
 from typing import Any
@@ -24,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from flexbeam_msgs_py.common_node import FlexbeamNode, run
+from flexbeam_msgs_py.control_message import control_msg
 from flexbeam_msgs_py.conversions import (
     BeamField,
     beam_cloud_msg,
@@ -40,6 +42,7 @@ from flexbeam_msgs_py.parameters import Parameters
 from flexbeam_msgs_py.topics import (
     EFFORT_COMMAND,
     ESTIMATE_BEAM,
+    ESTIMATE_CONTROL,
     ESTIMATE_JOINT_STATES,
     ESTIMATE_ROOT_WRENCH,
     ESTIMATE_TIP,
@@ -75,6 +78,7 @@ class ObserverNode:
         lengths = {'position': 3, 'velocity': 3, 'effort': 3}
         self.guard = self.base.guard(JOINT_STATES.name, lengths, frozenset({'velocity'}))
         self.command_guard = self.base.guard(EFFORT_COMMAND.name, {'effort': 3})
+        self.pub_control = self.base.publisher(ESTIMATE_CONTROL)
         self.pub_joints = self.base.publisher(ESTIMATE_JOINT_STATES)
         self.pub_wrench = self.base.publisher(ESTIMATE_ROOT_WRENCH)
         self.pub_beam = self.base.publisher(ESTIMATE_BEAM)
@@ -133,13 +137,15 @@ class ObserverNode:
 
     def _publish(self, estimate: Estimate) -> None:
         t = estimate.t
+        self.pub_control.publish(control_msg(t, self.joints, estimate.theta, estimate.dtheta,
+                                             estimate.joint_load, estimate.q, estimate.dq))
         self.pub_joints.publish(joint_state_msg(t, self.joints, estimate.theta, estimate.dtheta))
+        if round(t * self.rate) % self.field_every != 0:
+            return
         self.pub_wrench.publish(root_wrench_msg(t, estimate.root_moment, estimate.root_shear))
         r = self.sample_points
         u, u_dot = estimate.deflection(r), estimate.deflection_rate(r)
         self.pub_beam.publish(beam_cloud_msg(t, r, u, u_dot))
-        if round(t * self.rate) % self.field_every != 0:
-            return
         self.pub_tip.publish(tip_msg(t, float(r[-1]), estimate.tip_deflection))
         self.pub_markers.publish(beam_markers(BeamField(t=t, r=r, u=u, u_dot=u_dot), ESTIMATE))
 

@@ -3,9 +3,11 @@
     ros2 launch flexbeam_sim sil.launch.py [params_file:=FILE] [record:=true] [bag:=DIR]
 
 The plant publishes /clock and paces itself from steady time (sim.real_time_factor; 0 =
-lockstep with the controller); every node, robot_state_publisher and the recorder run on
-/clock time (use_sim_time). record:=true starts `ros2 bag record -s mcap` of the contract
-topics and the beam markers (the bag directory is `bag`, or rosbag2's rosbag2_<date> default).
+lockstep with the controller). The three flexbeam nodes take time from the message stamps and
+the steady clock, so they do not subscribe to /clock (a callback per period each, on a 1 kHz
+clock); robot_state_publisher and the recorder run on /clock time (use_sim_time).
+record:=true starts `ros2 bag record -s mcap` of the contract topics and the beam markers (the
+bag directory is `bag`, or rosbag2's rosbag2_<date> default).
 """
 
 from pathlib import Path
@@ -46,7 +48,7 @@ def generate_launch_description():
     params_file = LaunchConfiguration('params_file')
     flexbeam_nodes = [
         Node(package=package, executable=executable, name=executable, output='screen',
-             parameters=[params_file, {'use_sim_time': True}])
+             parameters=[params_file, {'use_sim_time': False}])
         for package, executable in (('flexbeam_sim', 'plant'),
                                     ('flexbeam_observer', 'observer'),
                                     ('flexbeam_controller', 'controller'))
