@@ -1,6 +1,8 @@
 """Each node's ``main()``: clean exit on Ctrl-C and on external shutdown, node destroyed."""
 
 from collections.abc import Callable
+import os
+import signal
 
 from node_helpers import ros_args
 import pytest
@@ -25,3 +27,30 @@ def test_main_exits_cleanly(name: str, exit_exception: type[BaseException]) -> N
     assert graph.nodes == []  # destroy_node() ran
     assert graph.subscriptions == graph.publishers == graph.timers == []
     assert not graph.initialized  # rclpy.try_shutdown() ran
+
+
+@pytest.mark.parametrize('signum', [signal.SIGINT, signal.SIGTERM])
+@pytest.mark.parametrize('name', sorted(MAINS))
+def test_a_second_signal_during_cleanup_is_no_traceback(
+        name: str, signum: int, monkeypatch: pytest.MonkeyPatch) -> None:
+    # Ctrl-C under ros2 launch: the terminal's SIGINT and launch's; the second one arrives
+    # while the node is being destroyed (on a real rclpy, after spin raised).
+    from rclpy.node import Node
+
+    destroy = Node.destroy_node
+
+    def destroy_under_signal(self: Node) -> None:
+        os.kill(os.getpid(), signum)
+        destroy(self)
+
+    monkeypatch.setattr(Node, 'destroy_node', destroy_under_signal)
+    graph = ros_double.graph()
+    graph.spin_exit = ExternalShutdownException
+    graph.spin_duration = 0.01
+    handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    assert MAINS[name](ros_args('beam.modes:=2')) == 0
+    assert graph.nodes == []
+    # The summary line went out, and the process's own handlers are back.
+    assert any(r.severity == 'INFO' and ('samples' in r.message or 'periods' in r.message)
+               for r in graph.logs)
+    assert {s: signal.getsignal(s) for s in handlers} == handlers

@@ -69,6 +69,8 @@ class ControllerNode:
         self.last_theta: np.ndarray | None = None
         self.last_stamp = -1
         self.last_command_at = -np.inf
+        self.law_commands = 0
+        self.gravity_commands = 0
         self.guard = self.base.guard(JOINT_STATES.name, {'position': 3, 'velocity': 3},
                                      frozenset({'velocity'}))
         self.guard_estimate = self.base.guard(ESTIMATE_CONTROL.name, {})
@@ -129,7 +131,14 @@ class ControllerNode:
         rate = measured.velocity if measured.velocity is not None else estimate.dtheta
         tau = self.controller.torque(estimate, measured.position, rate, t=measured.t,
                                      estimate_torque=used)
+        self.law_commands += 1
         self._publish(stamp, tau)
+
+    def summary(self) -> str:
+        """Return the run in a line: samples received, answered by the law and by G(θ) only."""
+        return (f'{self.guard.accepted + self.guard.dropped} samples received, '
+                f'{self.law_commands} answered by eq. 51, {self.gravity_commands} by G(θ) only '
+                f'(watchdog), {self.guard.dropped} dropped')
 
     def _publish_gravity(self, stamp: int, theta: np.ndarray) -> None:
         limits = self.controller.limits
@@ -137,6 +146,7 @@ class ControllerNode:
         self.base.logger.warning(
             f'no estimate newer than controller.timeout = {self.watchdog.timeout} s: '
             'publishing the gravity torque G(θ) only', throttle_duration_sec=1.0)
+        self.gravity_commands += 1
         self._publish(stamp, tau)
 
     def _publish(self, stamp: int, tau: np.ndarray) -> None:

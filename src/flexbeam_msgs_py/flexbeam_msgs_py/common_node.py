@@ -7,6 +7,7 @@ cores). A node module composes one `FlexbeamNode` with its core object and hands
 """
 
 from collections.abc import Callable, Iterable
+import signal
 import sys
 from typing import Any, Protocol
 
@@ -147,9 +148,17 @@ class FlexbeamNode:
 
 
 class NodeWrapper(Protocol):
-    """What `run` needs of a node module's class: its `FlexbeamNode`."""
+    """What `run` needs of a node module's class: its `FlexbeamNode` and an exit summary."""
 
     base: FlexbeamNode
+
+    def summary(self) -> str:
+        """Return one line on what the node did (logged at exit)."""
+
+
+#: The signals that stop a node: a terminal's Ctrl-C (to launch and every node), launch's own
+#: SIGINT, and SIGTERM (systemd, docker, launch's escalation).
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
 def run(factory: Callable[[], NodeWrapper], args: list[str] | None = None) -> int:
@@ -165,14 +174,26 @@ def run(factory: Callable[[], NodeWrapper], args: list[str] | None = None) -> in
     Returns
     -------
     int
-        Exit status: 0 after Ctrl-C or an external shutdown, 1 when the node could not start
-        (bad parameters) or a callback raised a flexbeam error (e.g. the plant blew up); the
-        error is printed as one line.
+        Exit status: 0 after SIGINT, SIGTERM or an external shutdown, 1 when the node could
+        not start (bad parameters) or a callback raised a flexbeam error (e.g. the plant blew
+        up); the error is printed as one line.
+
+    Notes
+    -----
+    rclpy's signal handler shuts the context down (``spin`` then raises
+    ExternalShutdownException) and calls the handler that was installed before it: Python's
+    default one would raise KeyboardInterrupt, also for the second SIGINT a terminal's Ctrl-C
+    under ``ros2 launch`` delivers (the terminal's and launch's), typically inside
+    ``destroy_node``. So, until the node is cleaned up, that handler only notes the signal, and
+    a signal during start-up ends the node quietly too.
     """
-    rclpy.init(args=sys.argv if args is None else args)
+    received: list[int] = []
+    previous = {signum: signal.signal(signum, lambda signum, _: received.append(signum))
+                for signum in STOP_SIGNALS}
     wrapper: NodeWrapper | None = None
     status = 0
     try:
+        rclpy.init(args=sys.argv if args is None else args)
         wrapper = factory()
         rclpy.spin(wrapper.base.node)
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -180,8 +201,15 @@ def run(factory: Callable[[], NodeWrapper], args: list[str] | None = None) -> in
     except FlexbeamError as err:
         print(f'error: {err}', file=sys.stderr)
         status = 1
+    except Exception:
+        if not received:
+            raise
+        # A signal shut the context down under a starting node: it was asked to stop.
     finally:
         if wrapper is not None:
+            wrapper.base.logger.info(wrapper.summary())
             wrapper.base.node.destroy_node()
         rclpy.try_shutdown()
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
     return status

@@ -75,6 +75,7 @@ class ObserverNode:
         self.rate = rate
         self.field_every = max(1, round(rate / float(params['sim.field_rate_hz'])))
         self.command = np.zeros(3)
+        self.estimates = 0
         lengths = {'position': 3, 'velocity': 3, 'effort': 3}
         self.guard = self.base.guard(JOINT_STATES.name, lengths, frozenset({'velocity'}))
         self.command_guard = self.base.guard(EFFORT_COMMAND.name, {'effort': 3})
@@ -135,8 +136,14 @@ class ObserverNode:
             self.base.logger.info(notice)
         self._publish(estimate)
 
+    def summary(self) -> str:
+        """Return the run in a line: samples received and answered with an estimate."""
+        return (f'{self.guard.accepted + self.guard.dropped} samples received, '
+                f'{self.estimates} answered with an estimate, {self.guard.dropped} dropped')
+
     def _publish(self, estimate: Estimate) -> None:
         t = estimate.t
+        self.estimates += 1
         self.pub_control.publish(control_msg(t, self.joints, estimate.theta, estimate.dtheta,
                                              estimate.joint_load, estimate.q, estimate.dq))
         self.pub_joints.publish(joint_state_msg(t, self.joints, estimate.theta, estimate.dtheta))

@@ -114,6 +114,10 @@ class PlantNode:
         if line is not None:
             self.base.logger.info(line)
 
+    def summary(self) -> str:
+        """Return the run in a line: periods, real-time factor achieved, waits for commands."""
+        return self.report.summary(self.base.steady_seconds())
+
     def _held_torque(self) -> np.ndarray:
         if self.command is not None:
             return self.command
