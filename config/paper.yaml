@@ -26,6 +26,7 @@
       rate_hz: 1000.0
       field_rate_hz: 100.0
       real_time_factor: 1.0
+      start_timeout: 5.0
       command_lag: 3
       initial_positions: [2.2, 1.7, 0.2]
       initial_velocities: [0.0, 0.0, 0.0]

@@ -28,7 +28,7 @@ def _bad_command(data: list[float]) -> Any:
 
 
 def test_publishes_clock_joint_states_and_truth_at_their_rates(start_ros: Any) -> None:
-    start_ros('beam.modes:=2')
+    start_ros('beam.modes:=2', 'sim.start_timeout:=0.0')
     node = PlantNode()
     ros_double.spin_until(lambda: node.plant.t >= 0.0205)
     clock = ros_double.published('/clock')
@@ -55,7 +55,7 @@ def test_publishes_clock_joint_states_and_truth_at_their_rates(start_ros: Any) -
 
 def test_messages_equal_the_plant_core_stepped_alike(start_ros: Any) -> None:
     # The node is wiring: its JointState and truth equal a Plant stepped with the same torque.
-    start_ros('beam.modes:=2', 'sim.no_command_torque:=gravity')
+    start_ros('beam.modes:=2', 'sim.start_timeout:=0.0', 'sim.no_command_torque:=gravity')
     node = PlantNode()
     ros_double.spin_until(lambda: node.plant.t >= 0.0105)
     params = node.base.params
@@ -80,7 +80,7 @@ def test_messages_equal_the_plant_core_stepped_alike(start_ros: Any) -> None:
 
 @pytest.mark.parametrize('factor', [0.5, 1.0, 2.0])
 def test_real_time_factor_paces_simulated_time(factor: float, start_ros: Any) -> None:
-    start_ros('beam.modes:=2', f'sim.real_time_factor:={factor}')
+    start_ros('beam.modes:=2', 'sim.start_timeout:=0.0', f'sim.real_time_factor:={factor}')
     node = PlantNode()
     ros_double.run_for(0.1)  # 100 ms of steady time
     # First period at the first 5 ms tick, then factor * elapsed / 1 ms more (to one period).
@@ -89,7 +89,7 @@ def test_real_time_factor_paces_simulated_time(factor: float, start_ros: Any) ->
 
 
 def test_lockstep_steps_once_per_command(start_ros: Any) -> None:
-    start_ros('beam.modes:=2', 'sim.real_time_factor:=0.0')
+    start_ros('beam.modes:=2', 'sim.start_timeout:=0.0', 'sim.real_time_factor:=0.0')
     node = PlantNode()
     ros_double.run_for(0.5)
     assert len(ros_double.published('/joint_states')) == 1  # waits for the controller
@@ -107,7 +107,7 @@ def test_lockstep_steps_once_per_command(start_ros: Any) -> None:
 
 
 def test_holds_the_last_command(start_ros: Any) -> None:
-    start_ros('beam.modes:=2')
+    start_ros('beam.modes:=2', 'sim.start_timeout:=0.0')
     node = PlantNode()
     ros_double.inject('/effort_controller/commands', effort_command_msg([3.0, -2.0, 1.0]))
     ros_double.spin_until(lambda: node.plant.t >= 0.0155)
@@ -123,7 +123,7 @@ def test_holds_the_last_command(start_ros: Any) -> None:
 ])
 def test_bad_commands_are_dropped_with_a_warning(data: list[float], reason: str,
                                                  start_ros: Any) -> None:
-    start_ros('beam.modes:=2')
+    start_ros('beam.modes:=2', 'sim.start_timeout:=0.0')
     node = PlantNode()
     ros_double.inject('/effort_controller/commands', effort_command_msg([3.0, -2.0, 1.0]))
     for _ in range(3):
@@ -142,7 +142,7 @@ def test_bad_commands_are_dropped_with_a_warning(data: list[float], reason: str,
 
 def test_an_all_nan_command_means_no_command_yet(start_ros: Any) -> None:
     # ros2_control's forward command controllers treat an all-NaN message as "no command".
-    start_ros('beam.modes:=2')
+    start_ros('beam.modes:=2', 'sim.start_timeout:=0.0')
     node = PlantNode()
     ros_double.inject('/effort_controller/commands', _bad_command([float('nan')] * 3))
     ros_double.spin_until(lambda: node.plant.t >= 0.0035)
@@ -158,8 +158,8 @@ def test_blow_up_stops_the_node_with_the_reason(capsys: pytest.CaptureFixture[st
     # An energy bound far below the integrator's error: the blow-up monitor trips at once,
     # as it would on a real blow-up, and the node stops instead of publishing.
     ros_double.graph().spin_duration = 0.3
-    status = main(ros_args('beam.modes:=2', 'sim.blowup_energy_rtol:=1e-15',
-                           'sim.blowup_energy_atol:=1e-15',
+    status = main(ros_args('beam.modes:=2', 'sim.start_timeout:=0.0',
+                           'sim.blowup_energy_rtol:=1e-15', 'sim.blowup_energy_atol:=1e-15',
                            'sim.initial_velocities:=[1.0, -1.0, 1.0]'))
     err = capsys.readouterr().err
     assert status == 1
@@ -172,7 +172,8 @@ def test_blow_up_stops_the_node_with_the_reason(capsys: pytest.CaptureFixture[st
 
 
 def test_with_measurement_faults_the_truth_joint_states_are_published(start_ros: Any) -> None:
-    start_ros('beam.modes:=2', 'faults.position_noise_std:=[0.001, 0.001, 0.001]')
+    start_ros('beam.modes:=2', 'sim.start_timeout:=0.0',
+              'faults.position_noise_std:=[0.001, 0.001, 0.001]')
     node = PlantNode()
     ros_double.spin_until(lambda: node.plant.t >= 0.0045)
     measured = [joint_state_arrays(m, JOINTS) for m in ros_double.published('/joint_states')]
@@ -185,7 +186,7 @@ def test_with_measurement_faults_the_truth_joint_states_are_published(start_ros:
 
 
 def test_without_faults_there_is_no_truth_joint_states_topic(start_ros: Any) -> None:
-    start_ros('beam.modes:=2')
+    start_ros('beam.modes:=2', 'sim.start_timeout:=0.0')
     node = PlantNode()
     ros_double.spin_until(lambda: node.plant.t >= 0.0015)
     assert ros_double.published('/flexbeam/truth/joint_states') == []
@@ -193,7 +194,8 @@ def test_without_faults_there_is_no_truth_joint_states_topic(start_ros: Any) -> 
 
 def test_paced_plant_waits_for_late_commands_instead_of_stepping_on_old_ones(
         start_ros: Any) -> None:
-    start_ros('beam.modes:=2', 'sim.real_time_factor:=1.0', 'sim.command_lag:=3')
+    start_ros('beam.modes:=2', 'sim.start_timeout:=0.0', 'sim.real_time_factor:=1.0',
+              'sim.command_lag:=3')
     node = PlantNode()
     ros_double.run_for(0.02)  # open loop: no controller yet, real time
     sent = len(ros_double.published('/joint_states'))
@@ -209,3 +211,31 @@ def test_paced_plant_waits_for_late_commands_instead_of_stepping_on_old_ones(
     assert len(ros_double.published('/joint_states')) == sent + 6
     ros_double.run_for(1.0)
     assert any('behind real time' in r.message for r in ros_double.graph().logs)
+
+
+def test_the_first_state_waits_for_a_controller_and_an_observer(start_ros: Any) -> None:
+    from flexbeam_controller.controller_node import ControllerNode
+    from flexbeam_observer.observer_node import ObserverNode
+
+    start_ros('beam.modes:=2', 'sim.start_timeout:=5.0')
+    PlantNode()
+    ros_double.run_for(0.5)
+    assert ros_double.published('/joint_states') == []  # nobody would get it
+    ObserverNode()
+    ros_double.run_for(0.5)
+    assert ros_double.published('/joint_states') == []
+    ControllerNode()
+    ros_double.run_for(0.01)
+    states = ros_double.published('/joint_states')
+    assert states
+    assert joint_state_arrays(states[0], JOINTS).t == 0.0
+
+
+def test_alone_the_plant_starts_after_the_start_timeout(start_ros: Any) -> None:
+    start_ros('beam.modes:=2', 'sim.start_timeout:=0.5')
+    PlantNode()
+    ros_double.run_for(0.49)
+    assert ros_double.published('/joint_states') == []
+    ros_double.run_for(0.02)
+    assert ros_double.published('/joint_states')
+    assert any('no controller and no observer' in r.message for r in ros_double.graph().logs)

@@ -62,6 +62,8 @@ JAZZY_SIGNATURES: dict[str, str] = {
         'self, timer_period_sec, callback, callback_group=None, clock=None, autostart=True'
     ),
     'rclpy.node.Node.destroy_node': 'self',
+    'rclpy.node.Node.count_publishers': 'self, topic_name',
+    'rclpy.node.Node.count_subscribers': 'self, topic_name',
     'rclpy.publisher.Publisher.publish': 'self, msg',
     'rclpy.timer.Timer.is_ready': 'self',
     'rclpy.timer.Timer.is_canceled': 'self',

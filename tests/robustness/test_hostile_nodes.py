@@ -242,7 +242,7 @@ def test_hostile_commands_never_make_the_plant_publish_garbage(kinds, seed):
     from flexbeam_sim.plant_node import PlantNode
 
     ros_double.reset()
-    rclpy.init(args=[*ARGS, '-p', 'sim.real_time_factor:=1.0'])
+    rclpy.init(args=[*ARGS, '-p', 'sim.real_time_factor:=1.0', '-p', 'sim.start_timeout:=0.0'])
     PlantNode()
     rng = np.random.default_rng(seed)
     try:

@@ -195,6 +195,11 @@ class PaceReport:
         self._start = (start, 0)
         self._last = (start, 0, 0)
 
+    def restart(self, now: float) -> None:
+        """Count the run from ``now`` [s] (when the loop closes: the first command)."""
+        self._start = (now, self._pacer.steps)
+        self._last = (now, self._pacer.steps, self._pacer.waits)
+
     def line(self, now: float) -> str | None:
         """Return the report due at ``now`` [s]: None unless a second passed and it fell behind."""
         since, steps, waits = self._last
@@ -212,14 +217,16 @@ class PaceReport:
     def summary(self, now: float) -> str:
         """Return the whole run: periods, simulated per wall time, waits, stalls, timeouts."""
         pacer = self._pacer
-        wall = max(now - self._start[0], 1e-9)
-        simulated = pacer.steps * self._period
+        since, steps0 = self._start
+        wall = max(now - since, 1e-9)
+        steps = pacer.steps - steps0
+        simulated = steps * self._period
         mode = ('lockstep' if pacer.lockstep
                 else f'paced at {pacer.real_time_factor}x, lag {pacer.lag} periods')
-        return (f'{pacer.steps} periods ({simulated:.3f} s simulated) in {wall:.3f} s wall, '
-                f'{mode}: {simulated / wall:.3f}x real time, {pacer.steps / wall:.0f} periods/s; '
-                f'{pacer.waits} periods waited, {pacer.lost} lost to stalls, '
-                f'{pacer.timeouts} without their command')
+        return (f'{steps} periods ({simulated:.3f} s simulated) in {wall:.3f} s wall since the '
+                f'loop closed, {mode}: {simulated / wall:.3f}x real time, '
+                f'{steps / wall:.0f} periods/s; {pacer.waits} periods waited, {pacer.lost} lost '
+                f'to stalls, {pacer.timeouts} without their command')
 
 
 class Watchdog:

@@ -40,6 +40,7 @@ from flexbeam_msgs_py.parameters import Parameters
 from flexbeam_msgs_py.topics import (
     CLOCK_TOPIC,
     EFFORT_COMMAND,
+    ESTIMATE_CONTROL,
     JOINT_STATES,
     TRUTH_BEAM,
     TRUTH_ROOT_WRENCH,
@@ -79,7 +80,10 @@ class PlantNode:
         self.command: np.ndarray | None = None
         self.pacer = Pacer(1.0 / rate, float(params['sim.real_time_factor']),
                            int(params['sim.command_lag']))
-        self.report = PaceReport(self.pacer, 1.0 / rate, self.base.steady_seconds())
+        self.created_at = self.base.steady_seconds()
+        self.start_timeout = float(params['sim.start_timeout'])
+        self.started = False
+        self.report = PaceReport(self.pacer, 1.0 / rate, self.created_at)
         self.command_guard = self.base.guard(EFFORT_COMMAND.name, {'effort': 3})
         # /clock is absolute: rclpy's TimeSource subscribes to exactly '/clock'.
         self.pub_clock = self.base.publisher(CLOCK_TOPIC, absolute(CLOCK_TOPIC.name))
@@ -103,11 +107,36 @@ class PlantNode:
         if tau is None or not self.command_guard.admit(None, effort=tau).usable:
             return
         self.command = np.asarray(tau, dtype=np.float64)
-        self.pacer.command_received()
-        self._on_tick()
+        if self.started:
+            if not self.pacer.commands:
+                self.report.restart(self.base.steady_seconds())
+            self.pacer.command_received()
+            self._on_tick()
+
+    def _ready(self, now: float) -> bool:
+        # Its first state goes out once a controller and an observer are in the graph (their
+        # outputs have publishers), so that they get it: a volatile message sent before a
+        # subscription has matched is lost, and the loop would start open loop.
+        if self.started:
+            return True
+        node = self.base.node
+        present = [node.count_publishers(topic.name) > 0 for topic in (EFFORT_COMMAND,
+                                                                       ESTIMATE_CONTROL)]
+        waited = now - self.created_at
+        if all(present) or waited >= self.start_timeout:
+            self.started = True
+            if not all(present):
+                missing = ' and no '.join(
+                    name for name, there in zip(('controller', 'observer'), present, strict=True)
+                    if not there)
+                self.base.logger.info(f'no {missing} after sim.start_timeout = '
+                                      f'{self.start_timeout} s: starting anyway')
+        return self.started
 
     def _on_tick(self) -> None:
         now = self.base.steady_seconds()
+        if not self._ready(now):
+            return
         for _ in range(self.pacer.due(now)):
             self._period()
         line = self.report.line(now)
@@ -116,7 +145,9 @@ class PlantNode:
 
     def summary(self) -> str:
         """Return the run in a line: periods, real-time factor achieved, waits for commands."""
-        return self.report.summary(self.base.steady_seconds())
+        t, theta, _ = self.plant.measurement()
+        return (f'{self.report.summary(self.base.steady_seconds())}; at t = {t:.6f} s '
+                f'θ = {np.array2string(theta, precision=17, separator=", ")} rad')
 
     def _held_torque(self) -> np.ndarray:
         if self.command is not None:

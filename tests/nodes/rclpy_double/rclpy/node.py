@@ -279,6 +279,16 @@ class Node:
         ros_double.graph().timers.append(timer)
         return timer
 
+    def count_publishers(self, topic_name: str) -> int:
+        """Publishers on the topic in the fake graph (relative names in this node's namespace)."""
+        name = ros_double.resolve(topic_name, self._name, self._namespace)
+        return sum(p.topic_name == name for p in ros_double.graph().publishers)
+
+    def count_subscribers(self, topic_name: str) -> int:
+        """Subscriptions on the topic in the fake graph."""
+        name = ros_double.resolve(topic_name, self._name, self._namespace)
+        return sum(s.topic_name == name for s in ros_double.graph().subscriptions)
+
     def destroy_node(self) -> None:
         """Remove every entity of this node from the graph."""
         graph = ros_double.graph()
