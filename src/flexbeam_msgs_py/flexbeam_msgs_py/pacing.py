@@ -224,7 +224,7 @@ class PaceReport:
         mode = ('lockstep' if pacer.lockstep
                 else f'paced at {pacer.real_time_factor}x, lag {pacer.lag} periods')
         return (f'{steps} periods ({simulated:.3f} s simulated) in {wall:.3f} s wall since the '
-                f'loop closed, {mode}: {simulated / wall:.3f}x real time, '
+                f'loop closed ({pacer.steps} in all), {mode}: {simulated / wall:.3f}x real time, '
                 f'{steps / wall:.0f} periods/s; {pacer.waits} periods waited, {pacer.lost} lost '
                 f'to stalls, {pacer.timeouts} without their command')
 

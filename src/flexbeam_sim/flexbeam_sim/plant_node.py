@@ -110,6 +110,8 @@ class PlantNode:
         if self.started:
             if not self.pacer.commands:
                 self.report.restart(self.base.steady_seconds())
+                self.base.logger.info(f'first command at t = {self.plant.t:.3f} s: the loop '
+                                      'is closed')
             self.pacer.command_received()
             self._on_tick()
 
@@ -147,7 +149,7 @@ class PlantNode:
         """Return the run in a line: periods, real-time factor achieved, waits for commands."""
         t, theta, _ = self.plant.measurement()
         return (f'{self.report.summary(self.base.steady_seconds())}; at t = {t:.6f} s '
-                f'θ = {np.array2string(theta, precision=17, separator=", ")} rad')
+                f'θ = [{", ".join(repr(float(v)) for v in theta)}] rad')
 
     def _held_torque(self) -> np.ndarray:
         if self.command is not None:

@@ -1,0 +1,92 @@
+"""The node loop on a real ROS 2: lockstep periods per wall second, paced real-time factor.
+
+Starts the installed plant, observer and controller executables (paper params file) over DDS,
+waits for the plant's "the loop is closed", lets the loop run for ``--lockstep`` or
+``--paced`` wall seconds, stops every node with SIGINT and reads their exit summaries:
+
+* lockstep (``sim.real_time_factor:=0.0``): periods per wall second, and the largest |θ − θ of
+  ``flexbeam sil``| at the same simulated time (0 to round-off: the same loop);
+* paced (the default factor 1.0, ``sim.command_lag`` 3): simulated / wall time, the periods that
+  waited for their command, the fraction of the plant's samples the observer answered with an
+  estimate and the controller with eq. 51, and |θ − θ of ``flexbeam sil``|.
+
+Each runs with the compiled kernels and without them (``FLEXBEAM_COMPILED=0``, the numpy
+path). Needs a sourced ROS 2 with this repository built in a colcon workspace, a
+``ROS_DOMAIN_ID`` of your own and ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``. Usage::
+
+    python benchmarks/ros_loop.py [--lockstep 10] [--paced 20] [--kernels compiled numpy]
+"""
+
+import argparse
+from pathlib import Path
+import sys
+import time
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).parents[1]))
+
+from flexbeam_bringup.sil import ClosedLoop
+from flexbeam_msgs_py.parameters import load_parameters
+from tests.ros.node_processes import (
+    PARAMS,
+    answered,
+    nodes,
+    plant_summary,
+    stop,
+    wait_for,
+)
+
+LOOP = ('plant', 'observer', 'controller')
+
+
+def sil_theta(overrides: list[str], t: float) -> np.ndarray:
+    """θ of ``flexbeam sil`` (the embedded loop, same parameters) at simulated time t."""
+    loop = ClosedLoop(load_parameters(PARAMS, overrides))
+    loop.run(t)
+    return loop.plant.measurement()[1]
+
+
+def measure(overrides: list[str], wall: float, compiled: bool) -> dict[str, float]:
+    """One run of the three nodes: the plant's summary and the answered fractions."""
+    with nodes(LOOP, overrides, compiled=compiled) as started:
+        wait_for(started['plant'], 'the loop is closed', 120.0)
+        time.sleep(wall)
+        codes = stop(started)
+        plant = plant_summary(started['plant'].output())
+        observer = answered(started['observer'].output())
+        controller = answered(started['controller'].output())
+    if any(codes.values()):
+        msg = f'a node exited non-zero: {codes}'
+        raise RuntimeError(msg)
+    error = float(np.max(np.abs(plant.theta - sil_theta(overrides, plant.t))))
+    return {'rate': plant.rate, 'rtf': plant.real_time_factor, 'waits': plant.waits,
+            'timeouts': plant.timeouts, 'simulated': plant.simulated, 'wall': plant.wall,
+            'observer': observer[1] / plant.total, 'controller': controller[1] / plant.total,
+            'error': error}
+
+
+def main() -> None:
+    """Run the benchmark and print a table."""
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('--lockstep', type=float, default=10.0, help='wall s (0: skip)')
+    parser.add_argument('--paced', type=float, default=20.0, help='wall s (0: skip)')
+    parser.add_argument('--kernels', nargs='+', choices=('compiled', 'numpy'),
+                        default=['compiled', 'numpy'])
+    args = parser.parse_args()
+    print('kernels   mode      periods/s  sim/wall  waited  no-cmd  observer  controller  '
+          '|θ − sil| [rad]')
+    for kernels in args.kernels:
+        for mode, wall, overrides in (('lockstep', args.lockstep, ['sim.real_time_factor:=0.0']),
+                                      ('paced', args.paced, [])):
+            if wall <= 0:
+                continue
+            r = measure(overrides, wall, compiled=kernels == 'compiled')
+            print(f'{kernels:9s} {mode:9s} {r["rate"]:9.0f}  {r["rtf"]:8.3f}  '
+                  f'{r["waits"]:6.0f}  {r["timeouts"]:6.0f}  {r["observer"]:8.2%}  '
+                  f'{r["controller"]:10.2%}  {r["error"]:.2e}  '
+                  f'({r["simulated"]:.2f} s simulated in {r["wall"]:.2f} s)', flush=True)
+
+
+if __name__ == '__main__':
+    main()
