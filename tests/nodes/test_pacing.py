@@ -156,3 +156,16 @@ def test_watchdog_expire_and_late_inputs() -> None:
     assert dog.expiries == 1
     dog.feed(1.1)
     assert not dog.stale
+
+
+def test_a_loop_closed_from_the_start_counts_every_state() -> None:
+    # A controller is up: states 0.. wait for their answers from the first one on, so the
+    # first command answers state 0 and the plant is never more than L states ahead.
+    pacer = Pacer(PERIOD, 1.0, command_lag=3)
+    pacer.close_loop()
+    for k in range(3):
+        assert pacer.due(k * PERIOD) == 1
+        pacer.published()
+    assert pacer.due(0.1) == 0  # the fourth state waits for the answer to the first
+    pacer.command_received()
+    assert pacer.due(0.1) == 1

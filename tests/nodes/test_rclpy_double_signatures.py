@@ -5,7 +5,7 @@ The table below was written by reading the sources (none of them is committed he
 * ros2/rclpy, branch ``jazzy`` at 85415f713bf7f03152799496dc4287a75df1fc36 (2024-12-18):
   ``rclpy/rclpy/__init__.py``, ``utilities.py``, ``node.py``, ``parameter.py``, ``qos.py``,
   ``clock.py``, ``time.py``, ``timer.py``, ``publisher.py``, ``executors.py``,
-  ``exceptions.py``, ``impl/rcutils_logger.py``;
+  ``exceptions.py``, ``logging.py``, ``impl/rcutils_logger.py``;
 * ros2/rcl_interfaces, branch ``jazzy`` at 003987ecb81a32802ab27dd6d325b8c6b8b813cc:
   ``rcl_interfaces/msg/{ParameterDescriptor,FloatingPointRange,IntegerRange,
   SetParametersResult,ParameterType}.msg``.
@@ -78,6 +78,7 @@ JAZZY_SIGNATURES: dict[str, str] = {
     'rclpy.time.Time.seconds_nanoseconds': 'self',
     'rclpy.time.Time.to_msg': 'self',
     'rclpy.time.Time.from_msg': 'msg, clock_type=...',
+    'rclpy.logging.get_logger': 'name',
     'rclpy.impl.rcutils_logger.RcutilsLogger': "name=''",
     'rclpy.impl.rcutils_logger.RcutilsLogger.log': 'self, message, severity, **kwargs',
     'rclpy.impl.rcutils_logger.RcutilsLogger.debug': 'self, message, **kwargs',

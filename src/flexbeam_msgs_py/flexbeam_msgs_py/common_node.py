@@ -21,6 +21,7 @@ import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
+import rclpy.logging
 from rclpy.node import Node
 
 from flexbeam_msgs_py.errors import FlexbeamError, ParameterError
@@ -207,8 +208,10 @@ def run(factory: Callable[[], NodeWrapper], args: list[str] | None = None) -> in
         # A signal shut the context down under a starting node: it was asked to stop.
     finally:
         if wrapper is not None:
-            wrapper.base.logger.info(wrapper.summary())
+            name, summary = wrapper.base.node.get_name(), wrapper.summary()
             wrapper.base.node.destroy_node()
+            # After destroy_node: the node's logger would also try its (shut down) /rosout.
+            rclpy.logging.get_logger(name).info(summary)
         rclpy.try_shutdown()
         for signum, handler in previous.items():
             signal.signal(signum, handler)

@@ -51,9 +51,10 @@ class Pacer:
 
     Notes
     -----
-    Paced mode keeps t_k = k·T on the line t = t_0 + factor·(s − s_0) of steady time s. Before
-    the first command (no controller yet) it runs open loop; after it, a due period with L
-    states waiting waits (`waits` counts those periods). A backlog beyond ``max_backlog``
+    Paced mode keeps t_k = k·T on the line t = t_0 + factor·(s − s_0) of steady time s. Once
+    the loop is closed (`close_loop`, or else the first command) a due period with L states
+    waiting waits (`waits` counts those periods); before, with no controller, it runs open
+    loop. A backlog beyond ``max_backlog``
     moves the line (a stalled machine resumes in real time instead of racing), and changing
     the factor re-anchors it. Lockstep waits for the answer from the first state on.
     """
@@ -164,6 +165,16 @@ class Pacer:
         self.steps += 1
         if sent and (self._closed or self.lockstep):
             self.unanswered += 1
+
+    def close_loop(self) -> None:
+        """Count every state from the next one on as waiting for its answer (a controller is up).
+
+        Without it the loop closes at the first command, which is then taken to answer the
+        newest state; when the controller answers an older one the plant runs that many states
+        further ahead of the commands than the lag allows, and the law does not tolerate a
+        delay of several periods (6 periods of 1 ms destabilise the paper's loop).
+        """
+        self._closed = True
 
     def command_received(self) -> None:
         """Record a command: it answers the oldest state waiting, if any."""

@@ -127,7 +127,9 @@ class PlantNode:
         waited = now - self.created_at
         if all(present) or waited >= self.start_timeout:
             self.started = True
-            if not all(present):
+            if all(present):
+                self.pacer.close_loop()
+            else:
                 missing = ' and no '.join(
                     name for name, there in zip(('controller', 'observer'), present, strict=True)
                     if not there)
