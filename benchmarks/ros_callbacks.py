@@ -1,9 +1,10 @@
 """CPU per subscription callback on a real rclpy: typed messages vs raw CDR and the project codec.
 
-A publisher process floods ``/bench/joint_states`` with JointStates of the plant's shape (3
-joints, stamped, position/velocity/effort; reliable, keep last 10) while this process takes
-them on a SingleThreadedExecutor for ``--seconds`` and counts callbacks per CPU second of its
-own, in four ways:
+A publisher process sends ``/bench/joint_states`` at ``--rate`` (JointStates of the plant's
+shape: 3 joints, stamped, position/velocity/effort; reliable, keep last 10; the rate below what
+the subscriber takes, so that every message is taken and the receive thread's work is per
+callback) while this process takes them on a SingleThreadedExecutor for ``--seconds`` and
+counts its own CPU time per callback, in four ways:
 
 * ``typed``: rclpy deserialises into a message object, the callback does nothing;
 * ``typed+read``: and the callback reads it as the nodes do (`joint_state_arrays`);
@@ -13,7 +14,7 @@ own, in four ways:
 The user-visible figure is ``typed+read`` vs ``raw+read``: what a node would save per sample.
 Needs a sourced ROS 2 (``ROS_DOMAIN_ID`` of your own). Usage::
 
-    python benchmarks/ros_callbacks.py [--seconds 5]
+    python benchmarks/ros_callbacks.py [--seconds 5] [--rounds 3] [--rate 1000]
 """
 
 import argparse
@@ -21,6 +22,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -32,23 +34,26 @@ TOPIC = '/bench/joint_states'
 JOINTS = ('joint1', 'joint2', 'joint3')
 
 
-def publish_forever() -> None:
-    """Publish JointStates one after the other, as fast as rclpy can (the flood)."""
+def publish_forever(rate: float) -> None:
+    """Publish JointStates at ``rate`` [Hz] until terminated."""
     rclpy.init()
     node = Node('bench_publisher')
     pub = node.create_publisher(JointState, TOPIC, 10)
     msg = JointState(name=list(JOINTS), position=[2.2, 1.7, 0.2], velocity=[0.0, 0.1, 0.2],
                      effort=[-100.0, -40.0, -4.0])
+    next_at = time.monotonic()
     try:
         while rclpy.ok():
             msg.header.stamp = node.get_clock().now().to_msg()
             pub.publish(msg)
+            next_at += 1.0 / rate
+            time.sleep(max(0.0, next_at - time.monotonic()))
     except KeyboardInterrupt:
         pass
 
 
 def measure(mode: str, seconds: float) -> float:
-    """Callbacks per CPU second of this process in ``mode``."""
+    """Callbacks per CPU second of this process in ``mode`` (and the fraction of wall time)."""
     node = Node(f'bench_{mode.replace("+", "_")}')
     count = 0
 
@@ -79,17 +84,22 @@ def measure(mode: str, seconds: float) -> float:
 def main() -> None:
     """Start the flood, measure the four modes, print them."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
-    parser.add_argument('--seconds', type=float, default=5.0)
+    parser.add_argument('--seconds', type=float, default=5.0, help='per mode and round')
+    parser.add_argument('--rounds', type=int, default=3, help='interleaved rounds (median)')
+    parser.add_argument('--rate', type=float, default=1000.0, help='messages per second')
     parser.add_argument('--publish', action='store_true', help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.publish:
-        publish_forever()
+        publish_forever(args.rate)
         return
-    flood = subprocess.Popen([sys.executable, __file__, '--publish'])
+    flood = subprocess.Popen([sys.executable, __file__, '--publish', '--rate', str(args.rate)])
     rclpy.init()
     try:
-        rates = {mode: measure(mode, args.seconds)
-                 for mode in ('typed', 'typed+read', 'raw', 'raw+read')}
+        modes = ('typed', 'typed+read', 'raw', 'raw+read')
+        # Interleaved rounds and the median: a shared machine's load drifts over a run.
+        runs = [[measure(mode, args.seconds) for mode in modes] for _ in range(args.rounds)]
+        rates = {mode: float(np.median([run[k] for run in runs]))
+                 for k, mode in enumerate(modes)}
     finally:
         flood.terminate()
         flood.wait()
