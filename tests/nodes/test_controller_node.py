@@ -96,7 +96,10 @@ def test_watchdog_timer_publishes_when_nothing_comes(start_ros: Any) -> None:
     ros_double.inject('/joint_states', joint_state_msg(now, JOINTS, THETA, np.zeros(3)))
     ros_double.spin_until_idle()
     assert ros_double.published('/effort_controller/commands') == []
-    ros_double.run_for(0.2, step=0.005)  # wall time on the node clock (use_sim_time false)
+    # A slow machine may stall a simulated loop for a while: no answer within 1 s of steady time.
+    ros_double.run_for(0.99, step=0.005)
+    assert ros_double.published('/effort_controller/commands') == []
+    ros_double.run_for(1.1, step=0.005)  # then G(θ), and again while nothing comes
     commands = ros_double.published('/effort_controller/commands')
     assert len(commands) >= 2
     np.testing.assert_array_equal(effort_command_array(commands[-1], 3),

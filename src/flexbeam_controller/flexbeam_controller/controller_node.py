@@ -17,8 +17,10 @@ Watchdog, on sample time (stamps, so the same under simulation and wall time): a
 newest estimate is older than ``controller.timeout`` (the first sample counts as the newest
 estimate until one comes) gets the gravity torque G(θ) only, clamped to
 ``controller.torque_limits``, with a warning once a second; the law resumes at the first fresh
-estimate. A steady-clock timer publishes G(θ) too when for ``controller.timeout`` of steady
-time no command could be sent (no sample, or its estimate did not come). With θ̇ missing from
+estimate. A steady-clock timer publishes G(θ) too when for `SILENCE_TIMEOUT` (1 s) of steady
+time no command could be sent (no sample, or its estimate did not come): long, so that a slow
+machine does not change a simulated loop (whose samples keep their time while it waits), which
+the sample-time test alone decides. With θ̇ missing from
 JointState the observer's dθ̂/dt stands in for it. Gains, target, limits, k3 form and timeout
 may be changed at run time (``ros2 param set /controller controller.k1 "[60.0, 20.0, 12.0]"``).
 """
@@ -32,7 +34,7 @@ from flexbeam_controller.estimate_messages import StampSync
 from flexbeam_msgs_py.common_node import FlexbeamNode, run
 from flexbeam_msgs_py.control_message import ControlEstimate, control_arrays
 from flexbeam_msgs_py.conversions import effort_command_msg, joint_state_arrays, stamp_to_ns
-from flexbeam_msgs_py.pacing import Watchdog
+from flexbeam_msgs_py.pacing import SILENCE_TIMEOUT, Watchdog
 from flexbeam_msgs_py.parameters import Parameters
 from flexbeam_msgs_py.topics import EFFORT_COMMAND, ESTIMATE_CONTROL, JOINT_STATES
 from flexbeam_sim.model import ArmBeamModel, ModelParams, compiled
@@ -157,7 +159,7 @@ class ControllerNode:
     def _on_watchdog_timer(self) -> None:
         # Steady time: it must fire when nothing comes at all, also when /clock stops.
         now = self.base.steady_seconds()
-        if self.last_theta is None or now - self.last_command_at <= self.watchdog.timeout:
+        if self.last_theta is None or now - self.last_command_at <= SILENCE_TIMEOUT:
             return
         self.watchdog.expire()
         self._publish_gravity(max(self.answered_ns, self.last_stamp), self.last_theta)

@@ -21,6 +21,11 @@ import math
 #: Steady time the plant waits for a command before it steps on the one it holds [s].
 LOCKSTEP_TIMEOUT = 1.0
 
+#: Steady time after which the controller node answers with G(θ) when no command could be sent
+#: (no sample, or its estimate did not come) [s]. Not ``controller.timeout``: a loaded machine
+#: can stall a simulated loop that long, and its answer must not depend on the machine.
+SILENCE_TIMEOUT = 1.0
+
 #: Period of the plant node's steady-clock timer [s]: 200 Hz, below the ~500 Hz at which rclpy
 #: timers start to stall (ros2/rclpy#1223); the command callback steps the periods in between.
 TICK_PERIOD = 0.005
