@@ -65,6 +65,8 @@ JAZZY_SIGNATURES: dict[str, str] = {
     'rclpy.node.Node.count_publishers': 'self, topic_name',
     'rclpy.node.Node.count_subscribers': 'self, topic_name',
     'rclpy.publisher.Publisher.publish': 'self, msg',
+    'rclpy.publisher.Publisher.get_subscription_count': 'self',
+    'rclpy.subscription.Subscription.get_publisher_count': 'self',
     'rclpy.timer.Timer.is_ready': 'self',
     'rclpy.timer.Timer.is_canceled': 'self',
     'rclpy.timer.Timer.cancel': 'self',

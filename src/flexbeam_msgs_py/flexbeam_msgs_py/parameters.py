@@ -236,7 +236,7 @@ _SPECS: tuple[ParameterSpec, ...] = (
     _P('sim.real_time_factor', 1.0, 'float', 'pacing of the plant node: simulated per wall '
        'time; 0 = as fast as possible in lockstep with the controller', min=0.0),
     _P('sim.start_timeout', 5.0, 'float', 'plant node: wall time it waits for a controller and '
-       'an observer (their topics in the graph) before its first period; 0 = none', 's',
+       'an observer to be matched before its first period; 0 = none', 's',
        min=0.0, read_only=True),
     _P('sim.command_lag', 3, 'int', 'paced plant node: period k holds the command that '
        'answers the state of period k − lag, and waits for it (lockstep: 1)', 'periods',

@@ -94,7 +94,7 @@ class PlantNode:
         self.pub_markers = self.base.publisher(BEAM_MARKERS)
         self.pub_true_joints = (self.base.publisher(TRUTH_JOINT_STATES)
                                 if self.faults.params.measurement_faults_on else None)
-        self.base.subscribe(EFFORT_COMMAND, self._on_command)
+        self.sub_command = self.base.subscribe(EFFORT_COMMAND, self._on_command)
         self.timer = self.base.node.create_timer(TICK_PERIOD, self._on_tick,
                                                  clock=self.base.steady)
 
@@ -116,14 +116,17 @@ class PlantNode:
             self._on_tick()
 
     def _ready(self, now: float) -> bool:
-        # Its first state goes out once a controller and an observer are in the graph (their
-        # outputs have publishers), so that they get it: a volatile message sent before a
-        # subscription has matched is lost, and the loop would start open loop.
+        # Its first state goes out once a controller and an observer are up and matched, so
+        # that they get it: a volatile message sent before a subscription has matched is lost
+        # (on a real ROS 2 the graph shows a node before its readers have matched), and the
+        # loop would wait for answers that never come. Matched: the command reader has a
+        # writer, /joint_states two readers (observer and controller; the observer's control
+        # link is in the graph).
         if self.started:
             return True
-        node = self.base.node
-        present = [node.count_publishers(topic.name) > 0 for topic in (EFFORT_COMMAND,
-                                                                       ESTIMATE_CONTROL)]
+        present = [self.sub_command.get_publisher_count() > 0,
+                   self.base.node.count_publishers(ESTIMATE_CONTROL.name) > 0
+                   and self.pub_joints.get_subscription_count() >= 2]
         waited = now - self.created_at
         if all(present) or waited >= self.start_timeout:
             self.started = True

@@ -22,6 +22,11 @@ class Publisher:
         """Fully qualified topic name."""
         return self.topic
 
+    def get_subscription_count(self) -> int:
+        """Subscriptions matched: the compatible ones on the topic in the fake graph."""
+        return sum(sub.topic_name == self.topic and _compatible(self.qos_profile, sub.qos_profile)
+                   for sub in ros_double.graph().subscriptions)
+
     def publish(self, msg: Any) -> None:
         """Send ``msg``; TypeError unless it is an instance of the publisher's type."""
         if not isinstance(msg, self.msg_type):

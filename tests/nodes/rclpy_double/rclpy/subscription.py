@@ -27,6 +27,10 @@ class Subscription:
         """Fully qualified topic name."""
         return self.topic
 
+    def get_publisher_count(self) -> int:
+        """Publishers matched: those on the topic in the fake graph (QoS not compared)."""
+        return sum(pub.topic_name == self.topic for pub in ros_double.graph().publishers)
+
     def _enqueue(self, msg: Any) -> None:
         """Queue ``msg`` (the oldest is dropped when the queue is full)."""
         if not isinstance(msg, self.msg_type):
