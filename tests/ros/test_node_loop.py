@@ -64,9 +64,10 @@ def test_paced_on_a_loaded_machine_stays_the_loop_of_flexbeam_sil() -> None:
     assert plant.timeouts == 0
     assert np.all(np.isfinite(plant.theta))
     assert np.max(np.abs(plant.theta - _sil_theta([], plant.t))) < 0.02
-    # Every state the plant sent got its estimate and its command.
-    assert observer[0] == controller[0] == plant.total
-    assert controller[1] > 0
+    # Every state the plant sent got its estimate and its command by eq. 51, but for the
+    # (at most sim.command_lag = 3) in flight when the signal came.
+    for received, answers in (observer, controller):
+        assert plant.total - 3 <= answers <= received <= plant.total
 
 
 @pytest.mark.parametrize('signals', [(signal.SIGINT,), (signal.SIGINT, signal.SIGINT),
