@@ -41,12 +41,29 @@ class _PathJoinSubstitution(_Entity):
         return '/'.join(p if isinstance(p, str) else p.perform(context) for p in self.args[0])
 
 
+class _PackageNotFoundError(KeyError):
+    pass
+
+
+#: Packages the stand-in ament index has (robot_state_publisher unless a test removes it).
+_INSTALLED = {'robot_state_publisher'}
+
+
+def _package_prefix(name: str) -> str:
+    if name not in _INSTALLED:
+        raise _PackageNotFoundError(name)
+    return '/opt/ros/jazzy'
+
+
 @pytest.fixture
 def fake_launch(monkeypatch: pytest.MonkeyPatch) -> None:
     names = {
         'launch': {'LaunchDescription': _Entity},
         'launch.actions': {'DeclareLaunchArgument': _Entity, 'ExecuteProcess': _Entity,
-                           'OpaqueFunction': _Entity},
+                           'LogInfo': _Entity, 'OpaqueFunction': _Entity},
+        'ament_index_python': {},
+        'ament_index_python.packages': {'PackageNotFoundError': _PackageNotFoundError,
+                                        'get_package_prefix': _package_prefix},
         'launch.conditions': {'IfCondition': _Entity},
         'launch.substitutions': {'LaunchConfiguration': _LaunchConfiguration,
                                  'PathJoinSubstitution': _PathJoinSubstitution},
@@ -144,3 +161,15 @@ def test_hardware_launch_runs_observer_and_controller_on_wall_time(fake_launch: 
     assert '/flexbeam/truth/beam' not in cmd
     assert '/joint_states' in cmd
     assert '/effort_controller/commands' in cmd
+
+
+def test_sil_launch_runs_without_robot_state_publisher(fake_launch: None,
+                                                      monkeypatch: pytest.MonkeyPatch) -> None:
+    # A minimal ROS 2 install (the one the loop was measured on has none): say so, run on.
+    monkeypatch.setattr(sys.modules[__name__], '_INSTALLED', set())
+    description = _load(SRC / 'flexbeam_sim' / 'launch' / 'sil.launch.py')
+    functions = [e.kwargs['function'] for e in description.args[0] if 'function' in e.kwargs]
+    actions = [a for f in functions for a in f({'bag': '', 'record': 'false'})]
+    assert not any(a.kwargs.get('package') == 'robot_state_publisher' for a in actions)
+    assert any('robot_state_publisher is not installed' in a.kwargs.get('msg', '')
+               for a in actions)

@@ -13,7 +13,7 @@ bag directory is `bag`, or rosbag2's rosbag2_<date> default).
 from pathlib import Path
 
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, ExecuteProcess, OpaqueFunction
+from launch.actions import DeclareLaunchArgument, ExecuteProcess, LogInfo, OpaqueFunction
 from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import Node
@@ -24,6 +24,14 @@ from flexbeam_msgs_py.topics import TOPICS, absolute
 
 
 def _robot_state_publisher(context, *args, **kwargs):
+    from ament_index_python.packages import PackageNotFoundError, get_package_prefix
+
+    try:
+        get_package_prefix('robot_state_publisher')
+    except PackageNotFoundError:
+        # A minimal ROS 2 install: the loop needs no TF, RViz does.
+        return [LogInfo(msg='robot_state_publisher is not installed: no /robot_description '
+                            'and no TF of the arm; the loop runs without them')]
     urdf = Path(PathJoinSubstitution(
         [FindPackageShare('flexbeam_sim'), 'urdf', 'flexbeam.urdf']).perform(context))
     return [Node(
