@@ -169,3 +169,25 @@ def test_injection_gains_change_at_run_time_without_a_restart(start_ros: Any) ->
     ros_double.inject('/joint_states', joint_state_msg(t, JOINTS, theta, dtheta, effort))
     ros_double.spin_until_idle()
     assert len(ros_double.published('/flexbeam/estimate/joint_states')) == 4
+
+
+def test_outputs_carry_the_samples_own_stamp_to_the_nanosecond(start_ros: Any) -> None:
+    # A driver stamps with wall time (~1.8e9 s): float64 seconds have 238 ns steps there, so
+    # a stamp rebuilt from t would not pair with its sample in the controller.
+    start_ros('beam.modes:=2')
+    ObserverNode()
+    for k in range(12):
+        _, theta, dtheta, effort = _sample(k)
+        msg = joint_state_msg(0.0, JOINTS, theta, dtheta, effort)
+        msg.header.stamp.sec = 1_798_205_117
+        msg.header.stamp.nanosec = 565_123_457 + k * 2_000_000
+        ros_double.inject('/joint_states', msg)
+        ros_double.spin_until_idle()
+        for topic in ('/flexbeam/estimate/control', '/flexbeam/estimate/joint_states'):
+            out = ros_double.published(topic)[-1].header.stamp
+            assert (out.sec, out.nanosec) == (msg.header.stamp.sec, msg.header.stamp.nanosec)
+    # The field topics every 10 ms of sample time (sim.field_rate_hz): samples 0, 5 and 10
+    # of a 500 Hz driver, whose stamps are not multiples of 10 ms.
+    wrench = ros_double.published('/flexbeam/estimate/root_wrench')
+    assert [m.header.stamp.nanosec for m in wrench] == [565_123_457 + k * 2_000_000
+                                                        for k in (0, 5, 10)]

@@ -7,6 +7,7 @@ signalled with ``killpg``.
 
 import os
 from pathlib import Path
+import re
 import shutil
 import signal
 import subprocess
@@ -50,20 +51,40 @@ def _stop(process: subprocess.Popen[bytes], signum: int, timeout: float = 30.0) 
         raise
 
 
-@pytest.mark.parametrize('signum', [signal.SIGINT, signal.SIGTERM], ids=['ctrl-c', 'sigterm'])
-def test_sil_launch_finishes_cleanly(signum: int, tmp_path: Path) -> None:
+def test_sil_launch_finishes_cleanly_on_ctrl_c(tmp_path: Path) -> None:
     log = tmp_path / 'launch.log'
     launch = _launch(['flexbeam_sim', 'sil.launch.py'], log)
     _wait_for(log, 'the loop is closed', launch, START)
     time.sleep(1.0)
-    status = _stop(launch, signum)
+    status = _stop(launch, signal.SIGINT)
     text = log.read_text(errors='replace')
     assert status == 0, text[-3000:]
     for node in ('plant', 'observer', 'controller'):
-        assert f'[{node}-' in text
-    assert text.count('process has finished cleanly') >= 3, text[-3000:]
+        assert re.search(rf'\[INFO\] \[{node}-\d+\]: process has finished cleanly', text), node
     assert 'process has died' not in text
     assert 'Traceback' not in text
+
+
+def test_sigterm_to_the_launch_group_stops_every_node_without_a_traceback(
+        tmp_path: Path) -> None:
+    # What systemd or docker does. launch itself only cancels on SIGTERM (it says "using
+    # SIGTERM can result in orphaned processes") and reports no exit of its children; each
+    # node has the signal too and must be gone, without a traceback.
+    log = tmp_path / 'launch.log'
+    launch = _launch(['flexbeam_sim', 'sil.launch.py'], log)
+    _wait_for(log, 'the loop is closed', launch, START)
+    time.sleep(1.0)
+    pids = [int(p) for p in re.findall(r'process started with pid \[(\d+)\]',
+                                       log.read_text(errors='replace'))]
+    assert len(pids) == 3
+    _stop(launch, signal.SIGTERM)
+    end = time.monotonic() + 10.0
+    while any(Path(f'/proc/{pid}').exists() for pid in pids) and time.monotonic() < end:
+        time.sleep(0.1)
+    text = log.read_text(errors='replace')
+    assert not any(Path(f'/proc/{pid}').exists() for pid in pids), text[-3000:]
+    assert 'Traceback' not in text
+    # (Their exit status launch no longer reads: test_node_loop signals each node directly.)
 
 
 def test_hardware_launch_takes_over_from_a_driver_started_first(tmp_path: Path) -> None:

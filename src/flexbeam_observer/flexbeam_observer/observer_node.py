@@ -76,6 +76,7 @@ class ObserverNode:
         self.field_every = max(1, round(rate / float(params['sim.field_rate_hz'])))
         self.command = np.zeros(3)
         self.estimates = 0
+        self.last_field_t: float | None = None
         lengths = {'position': 3, 'velocity': 3, 'effort': 3}
         self.guard = self.base.guard(JOINT_STATES.name, lengths, frozenset({'velocity'}))
         self.command_guard = self.base.guard(EFFORT_COMMAND.name, {'effort': 3})
@@ -134,27 +135,49 @@ class ObserverNode:
         notice = self.observer.take_notice()
         if notice is not None:
             self.base.logger.info(notice)
-        self._publish(estimate)
+        self._publish(estimate, msg.header.stamp)
 
     def summary(self) -> str:
         """Return the run in a line: samples received and answered with an estimate."""
         return (f'{self.guard.accepted + self.guard.dropped} samples received, '
                 f'{self.estimates} answered with an estimate, {self.guard.dropped} dropped')
 
-    def _publish(self, estimate: Estimate) -> None:
+    def _field_due(self, t: float) -> bool:
+        # Every 1/sim.field_rate_hz of sample time (half a period early, for round-off): on a
+        # simulation's t = k/rate that is every field_every-th sample, as flexbeam sil records;
+        # a driver's wall-time stamps need not sit on multiples of the field period.
+        last = self.last_field_t
+        if last is not None and last <= t < last + (self.field_every - 0.5) / self.rate:
+            return False
+        self.last_field_t = t
+        return True
+
+    def _publish(self, estimate: Estimate, stamp: Any) -> None:
+        # Every output carries the sample's own stamp, not one rebuilt from t in float seconds:
+        # a wall-time stamp (a driver's, ~1.8e9 s) has 238 ns steps in float64, and the
+        # controller pairs the estimate with its sample by the exact stamp.
         t = estimate.t
+        messages = [(self.pub_control, control_msg(
+            t, self.joints, estimate.theta, estimate.dtheta, estimate.joint_load, estimate.q,
+            estimate.dq)), (self.pub_joints, joint_state_msg(t, self.joints, estimate.theta,
+                                                             estimate.dtheta))]
+        if self._field_due(t):
+            r = self.sample_points
+            u, u_dot = estimate.deflection(r), estimate.deflection_rate(r)
+            messages += [
+                (self.pub_wrench, root_wrench_msg(t, estimate.root_moment, estimate.root_shear)),
+                (self.pub_beam, beam_cloud_msg(t, r, u, u_dot)),
+                (self.pub_tip, tip_msg(t, float(r[-1]), estimate.tip_deflection)),
+            ]
+            markers = beam_markers(BeamField(t=t, r=r, u=u, u_dot=u_dot), ESTIMATE)
+            for marker in markers.markers:
+                marker.header.stamp = stamp
+            messages.append((self.pub_markers, markers))
         self.estimates += 1
-        self.pub_control.publish(control_msg(t, self.joints, estimate.theta, estimate.dtheta,
-                                             estimate.joint_load, estimate.q, estimate.dq))
-        self.pub_joints.publish(joint_state_msg(t, self.joints, estimate.theta, estimate.dtheta))
-        if round(t * self.rate) % self.field_every != 0:
-            return
-        self.pub_wrench.publish(root_wrench_msg(t, estimate.root_moment, estimate.root_shear))
-        r = self.sample_points
-        u, u_dot = estimate.deflection(r), estimate.deflection_rate(r)
-        self.pub_beam.publish(beam_cloud_msg(t, r, u, u_dot))
-        self.pub_tip.publish(tip_msg(t, float(r[-1]), estimate.tip_deflection))
-        self.pub_markers.publish(beam_markers(BeamField(t=t, r=r, u=u, u_dot=u_dot), ESTIMATE))
+        for publisher, message in messages:
+            if hasattr(message, 'header'):
+                message.header.stamp = stamp
+            publisher.publish(message)
 
 
 def main(args: list[str] | None = None) -> int:
