@@ -27,7 +27,7 @@
       field_rate_hz: 100.0
       real_time_factor: 1.0
       start_timeout: 5.0
-      command_lag: 3
+      command_lag: 1
       initial_positions: [2.2, 1.7, 0.2]
       initial_velocities: [0.0, 0.0, 0.0]
       initial_tip_deflection: 0.0

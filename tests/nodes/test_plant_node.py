@@ -101,7 +101,7 @@ def test_lockstep_steps_once_per_command(start_ros: Any) -> None:
     # The command answering the state at t_k is held from t_{k+1}: effort of state k+1.
     np.testing.assert_array_equal(joint_state_arrays(states[3], JOINTS).effort, [1.0, 2.0, 2.0])
     assert node.pacer.timeouts == 0
-    ros_double.run_for(1.01)  # no command for 1 s of steady time: the plant steps anyway
+    ros_double.run_for(1.06)  # no command for 1 s (+ a 50 ms lockstep tick): it steps anyway
     assert node.pacer.timeouts == 1
     assert len(ros_double.published('/joint_states')) == 7
 

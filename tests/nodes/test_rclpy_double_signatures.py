@@ -63,6 +63,7 @@ JAZZY_SIGNATURES: dict[str, str] = {
     ),
     'rclpy.node.Node.destroy_node': 'self',
     'rclpy.node.Node.count_publishers': 'self, topic_name',
+    'rclpy.node.Node.destroy_timer': 'self, timer',
     'rclpy.node.Node.count_subscribers': 'self, topic_name',
     'rclpy.publisher.Publisher.publish': 'self, msg',
     'rclpy.publisher.Publisher.get_subscription_count': 'self',

@@ -30,6 +30,10 @@ SILENCE_TIMEOUT = 1.0
 #: timers start to stall (ros2/rclpy#1223); the command callback steps the periods in between.
 TICK_PERIOD = 0.005
 
+#: Period of that timer in lockstep [s], where the command callback steps: it only catches the
+#: start gate and a missing answer (`LOCKSTEP_TIMEOUT`).
+LOCKSTEP_TICK = 0.05
+
 #: Simulated time the paced plant may fall behind its real-time line and still catch up [s];
 #: further behind, the line is moved (the time is lost, counted in `Pacer.lost`).
 MAX_BACKLOG = 0.1

@@ -238,9 +238,9 @@ _SPECS: tuple[ParameterSpec, ...] = (
     _P('sim.start_timeout', 5.0, 'float', 'plant node: wall time it waits for a controller and '
        'an observer to be matched before its first period; 0 = none', 's',
        min=0.0, read_only=True),
-    _P('sim.command_lag', 3, 'int', 'paced plant node: period k holds the command that '
-       'answers the state of period k − lag, and waits for it (lockstep: 1)', 'periods',
-       min=1, max=1000, read_only=True),
+    _P('sim.command_lag', 1, 'int', 'paced plant node: states that may wait for their command '
+       'before it waits; 1 = the timing of flexbeam sil and lockstep (the paper law drifts off '
+       'it with 2 or 3: docs/ros2.md)', 'periods', min=1, max=1000, read_only=True),
     _P('sim.initial_positions', (2.2, 1.7, 0.2), 'float_list', 'initial joint angles', 'rad',
        'θ(0)', length=3, read_only=True),
     _P('sim.initial_velocities', (0.0, 0.0, 0.0), 'float_list', 'initial joint velocities',

@@ -35,7 +35,7 @@ from flexbeam_msgs_py.conversions import (
     tip_msg,
 )
 from flexbeam_msgs_py.markers import BEAM_MARKERS, TRUTH, beam_markers
-from flexbeam_msgs_py.pacing import TICK_PERIOD, Pacer, PaceReport
+from flexbeam_msgs_py.pacing import LOCKSTEP_TICK, TICK_PERIOD, Pacer, PaceReport
 from flexbeam_msgs_py.parameters import Parameters
 from flexbeam_msgs_py.topics import (
     CLOCK_TOPIC,
@@ -95,12 +95,22 @@ class PlantNode:
         self.pub_true_joints = (self.base.publisher(TRUTH_JOINT_STATES)
                                 if self.faults.params.measurement_faults_on else None)
         self.sub_command = self.base.subscribe(EFFORT_COMMAND, self._on_command)
-        self.timer = self.base.node.create_timer(TICK_PERIOD, self._on_tick,
-                                                 clock=self.base.steady)
+        self.timer = self._create_timer()
+
+    def _create_timer(self) -> Any:
+        # Paced: a 200 Hz tick steps the periods due. Lockstep: the command callback steps;
+        # the timer only catches the start and a missing answer, and each tick is an executor
+        # wake-up that the loop's three processes share two cores with.
+        period = LOCKSTEP_TICK if self.pacer.lockstep else TICK_PERIOD
+        return self.base.node.create_timer(period, self._on_tick, clock=self.base.steady)
 
     def _on_update(self, params: Parameters, changed: frozenset[str]) -> None:
         if 'sim.real_time_factor' in changed:
+            was_lockstep = self.pacer.lockstep
             self.pacer.set_real_time_factor(float(params['sim.real_time_factor']))
+            if self.pacer.lockstep != was_lockstep:
+                self.base.node.destroy_timer(self.timer)
+                self.timer = self._create_timer()
 
     def _on_command(self, msg: Any) -> None:
         tau = self.command_guard.convert(lambda: effort_command_array(msg, 3))
@@ -166,11 +176,13 @@ class PlantNode:
     def _period(self) -> None:
         tau = self.faults.actuation.apply(self._held_torque())
         t, theta, dtheta = self.plant.measurement()
-        self.pub_clock.publish(clock_msg(t))
         sample = self.faults.measurement.sample(t, theta, dtheta, tau)
+        # The state first: the observer and the controller work on it while the plant
+        # publishes /clock and steps (in lockstep that is the loop's critical path).
         if sample is not None:
             self.pub_joints.publish(joint_state_msg(
                 sample.t, self.joints, sample.position, sample.velocity, sample.effort))
+        self.pub_clock.publish(clock_msg(t))
         if self.pub_true_joints is not None:
             self.pub_true_joints.publish(joint_state_msg(t, self.joints, theta, dtheta, tau))
         if round(t * self.plant.rate_hz) % self.field_every == 0:

@@ -279,6 +279,15 @@ class Node:
         ros_double.graph().timers.append(timer)
         return timer
 
+    def destroy_timer(self, timer: Timer) -> bool:
+        """Remove ``timer`` from the node and the graph; whether it was this node's."""
+        if timer not in self._timers:
+            return False
+        self._timers.remove(timer)
+        graph = ros_double.graph()
+        graph.timers = [t for t in graph.timers if t is not timer]
+        return True
+
     def count_publishers(self, topic_name: str) -> int:
         """Publishers on the topic in the fake graph (relative names in this node's namespace)."""
         name = ros_double.resolve(topic_name, self._name, self._namespace)
