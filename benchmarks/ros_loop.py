@@ -6,7 +6,7 @@ waits for the plant's "the loop is closed", lets the loop run for ``--lockstep``
 
 * lockstep (``sim.real_time_factor:=0.0``): periods per wall second, and the largest |θ − θ of
   ``flexbeam sil``| at the same simulated time (0 to round-off: the same loop);
-* paced (the default factor 1.0, ``sim.command_lag`` 3): simulated / wall time, the periods that
+* paced (the default factor 1.0, ``sim.command_lag`` 1): simulated / wall time, the periods that
   waited for their command, the fraction of the plant's samples the observer answered with an
   estimate and the controller with eq. 51, and |θ − θ of ``flexbeam sil``|.
 
@@ -15,6 +15,7 @@ path). Needs a sourced ROS 2 with this repository built in a colcon workspace, a
 ``ROS_DOMAIN_ID`` of your own and ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``. Usage::
 
     python benchmarks/ros_loop.py [--lockstep 10] [--paced 20] [--kernels compiled numpy]
+                                  [--set sim.command_lag:=3 ...]
 """
 
 import argparse
@@ -73,12 +74,15 @@ def main() -> None:
     parser.add_argument('--paced', type=float, default=20.0, help='wall s (0: skip)')
     parser.add_argument('--kernels', nargs='+', choices=('compiled', 'numpy'),
                         default=['compiled', 'numpy'])
+    parser.add_argument('--set', action='append', default=[], metavar='NAME:=VALUE',
+                        help='a parameter override for every node (and flexbeam sil)')
     args = parser.parse_args()
     print('kernels   mode      periods/s  sim/wall  waited  no-cmd  observer  controller  '
           '|θ − sil| [rad]')
     for kernels in args.kernels:
-        for mode, wall, overrides in (('lockstep', args.lockstep, ['sim.real_time_factor:=0.0']),
-                                      ('paced', args.paced, [])):
+        for mode, wall, overrides in (('lockstep', args.lockstep,
+                                       ['sim.real_time_factor:=0.0', *args.set]),
+                                      ('paced', args.paced, args.set)):
             if wall <= 0:
                 continue
             r = measure(overrides, wall, compiled=kernels == 'compiled')
