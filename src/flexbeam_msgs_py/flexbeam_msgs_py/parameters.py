@@ -240,7 +240,8 @@ _SPECS: tuple[ParameterSpec, ...] = (
        min=0.0, read_only=True),
     _P('sim.command_lag', 1, 'int', 'paced plant node: states that may wait for their command '
        'before it waits; 1 = the timing of flexbeam sil and lockstep (the paper law drifts off '
-       'it with 2 or 3: docs/ros2.md)', 'periods', min=1, max=1000, read_only=True),
+       'it with 2 or 3: benchmarks/command_lag.py)', 'periods', min=1, max=1000,
+       read_only=True),
     _P('sim.initial_positions', (2.2, 1.7, 0.2), 'float_list', 'initial joint angles', 'rad',
        'θ(0)', length=3, read_only=True),
     _P('sim.initial_velocities', (0.0, 0.0, 0.0), 'float_list', 'initial joint velocities',
