@@ -16,6 +16,15 @@ Semantics copied from Jazzy where the nodes depend on them:
   reach a RELIABLE subscription.
 * System and steady time are one fake monotonic clock that only :func:`advance` moves;
   ROS time follows ``/clock`` when ``use_sim_time`` is true (rclpy ``TimeSource``).
+* Graph queries (``count_publishers``, ``get_subscription_count`` …) count the fake graph's
+  entities on the topic.
+
+Not modelled, as a real Jazzy showed (rclpy 7.1.3, Cyclone DDS; its signatures equal the
+table of ``test_rclpy_double_signatures.py``): discovery takes time (a node shows in the graph
+before its readers have matched, and a volatile message published before is lost; here
+everything matches at once); rclpy's signal handlers (here ``rclpy.init`` installs none); the
+``/rosout`` publisher of a node's logger (logging through it after shutdown fails there); CPU
+cost (≈ 200 µs per callback there, nothing here). tests/ros runs the nodes on the real one.
 """
 
 from __future__ import annotations
