@@ -1,5 +1,6 @@
-"""The controller node through the rclpy double: eq. 51 from the estimate messages, watchdog."""
+"""The controller node through the rclpy double: eq. 51 from the control link, watchdog."""
 
+import copy
 from typing import Any
 
 import numpy as np
@@ -8,22 +9,13 @@ import ros_double
 
 from flexbeam_controller.controller import Controller
 from flexbeam_controller.controller_node import ControllerNode
-from flexbeam_controller.estimate_messages import estimate_from_messages
-from flexbeam_msgs_py.conversions import (
-    BeamField,
-    RootWrench,
-    beam_cloud_msg,
-    effort_command_array,
-    joint_state_arrays,
-    joint_state_msg,
-    root_wrench_msg,
-)
+from flexbeam_msgs_py.control_message import control_msg
+from flexbeam_msgs_py.conversions import effort_command_array, joint_state_arrays, joint_state_msg
 from flexbeam_observer.observer import Observer
 from flexbeam_sim.model import ArmBeamModel, ModelParams
 
 JOINTS = ('joint1', 'joint2', 'joint3')
 THETA = np.array([2.2, 1.7, 0.2])
-R = np.linspace(0.0, 1.0, 21)
 
 
 def _estimates(params: Any, samples: int) -> list[tuple[Any, Any]]:
@@ -43,30 +35,9 @@ def _estimates(params: Any, samples: int) -> list[tuple[Any, Any]]:
 
 
 def _estimate_messages(estimate: Any) -> list[tuple[str, Any]]:
-    t = estimate.t
-    return [
-        ('/flexbeam/estimate/joint_states',
-         joint_state_msg(t, JOINTS, estimate.theta, estimate.dtheta)),
-        ('/flexbeam/estimate/root_wrench',
-         root_wrench_msg(t, estimate.root_moment, estimate.root_shear)),
-        ('/flexbeam/estimate/beam',
-         beam_cloud_msg(t, R, estimate.deflection(R), estimate.deflection_rate(R))),
-    ]
-
-
-def test_estimate_rebuilt_from_messages_is_exact(start_ros: Any) -> None:
-    start_ros('beam.modes:=4')
-    node = ControllerNode()
-    for msg, estimate in _estimates(node.base.params, 6)[1:]:
-        theta = joint_state_arrays(msg, JOINTS).position
-        field = BeamField(t=estimate.t, r=R, u=estimate.deflection(R),
-                          u_dot=estimate.deflection_rate(R))
-        wrench = RootWrench(t=estimate.t, moment=estimate.root_moment,
-                            shear=estimate.root_shear)
-        rebuilt = estimate_from_messages(node.model, theta, wrench, field)
-        np.testing.assert_allclose(rebuilt.q, estimate.q, rtol=1e-9, atol=1e-15)
-        np.testing.assert_allclose(rebuilt.dq, estimate.dq, rtol=1e-9, atol=1e-15)
-        np.testing.assert_allclose(rebuilt.joint_load, estimate.joint_load, rtol=1e-12)
+    return [('/flexbeam/estimate/control',
+             control_msg(estimate.t, JOINTS, estimate.theta, estimate.dtheta,
+                         estimate.joint_load, estimate.q, estimate.dq))]
 
 
 @pytest.mark.parametrize('estimate_first', [False, True])
@@ -125,7 +96,10 @@ def test_watchdog_timer_publishes_when_nothing_comes(start_ros: Any) -> None:
     ros_double.inject('/joint_states', joint_state_msg(now, JOINTS, THETA, np.zeros(3)))
     ros_double.spin_until_idle()
     assert ros_double.published('/effort_controller/commands') == []
-    ros_double.run_for(0.2, step=0.005)  # wall time on the node clock (use_sim_time false)
+    # A slow machine may stall a simulated loop for a while: no answer within 1 s of steady time.
+    ros_double.run_for(0.99, step=0.005)
+    assert ros_double.published('/effort_controller/commands') == []
+    ros_double.run_for(1.1, step=0.005)  # then G(θ), and again while nothing comes
     commands = ros_double.published('/effort_controller/commands')
     assert len(commands) >= 2
     np.testing.assert_array_equal(effort_command_array(commands[-1], 3),
@@ -143,24 +117,103 @@ def test_gravity_torque_is_clamped_to_the_limits(start_ros: Any) -> None:
     assert np.all(np.abs(command) <= [10.0, 10.0, 1.0])
 
 
-def test_bad_estimate_messages_are_dropped(start_ros: Any) -> None:
+@pytest.mark.parametrize('spoil', ['nan', 'names', 'length'])
+def test_bad_estimate_messages_are_dropped(spoil: str, start_ros: Any) -> None:
     start_ros('beam.modes:=4')
     node = ControllerNode()
     msg, estimate = _estimates(node.base.params, 1)[0]
-    wrench = root_wrench_msg(0.0, 1.0, 2.0)
-    wrench.wrench.torque.z = float('nan')
-    short = beam_cloud_msg(0.0, R[:3], np.zeros(3), np.zeros(3))
-    for topic, bad in (('/flexbeam/estimate/root_wrench', wrench),
-                       ('/flexbeam/estimate/beam', short)):
-        ros_double.inject(topic, bad)
+    [(topic, bad)] = _estimate_messages(estimate)
+    if spoil == 'nan':
+        bad.position[4] = float('nan')
+    elif spoil == 'names':
+        bad.name = [*JOINTS, 'beam_mode_1', 'beam_mode_2', 'beam_mode_3']
+        bad.position, bad.velocity, bad.effort = (a[:6] for a in (bad.position, bad.velocity,
+                                                                  bad.effort))
+    else:
+        bad.velocity = bad.velocity[:-1]
+    ros_double.inject(topic, bad)
     ros_double.inject('/joint_states', msg)
     ros_double.spin_until_idle()
     assert ros_double.published('/effort_controller/commands') == []
-    assert node.guard_wrench.dropped == 1
-    assert node.guard_beam.dropped == 1
-    assert len(ros_double.warnings('controller')) == 2
-    # The good set of the same sample still gives the command.
+    assert node.guard_estimate.dropped == 1
+    assert len(ros_double.warnings('controller')) == 1
+    # The good estimate of the same sample still gives the command.
     for topic, m in _estimate_messages(estimate):
         ros_double.inject(topic, m)
     ros_double.spin_until_idle()
     assert len(ros_double.published('/effort_controller/commands')) == 1
+
+
+def _run_with_estimates(node: ControllerNode, pairs: list[tuple[Any, Any]],
+                        delivered: Any) -> list[str]:
+    """Feed each sample, its estimate messages only where ``delivered(t)``; label each command.
+
+    Returns 'law' or 'gravity' per command, checked against eq. 51 on the same estimate or
+    against G(θ), in the order published.
+    """
+    params = node.base.params
+    reference = Controller(ArmBeamModel(ModelParams.from_parameters(params, 'observer')), params)
+    labels = []
+    for msg, estimate in pairs:
+        before = len(ros_double.published('/effort_controller/commands'))
+        ros_double.inject('/joint_states', msg)
+        ros_double.spin_until_idle()
+        if delivered(estimate.t):
+            for topic, m in _estimate_messages(estimate):
+                ros_double.inject(topic, m)
+            ros_double.spin_until_idle()
+        ros_double.advance(1e-3)  # steady time moves with the samples (no timer fires)
+        commands = ros_double.published('/effort_controller/commands')[before:]
+        assert len(commands) <= 1  # never two answers to one sample
+        if not commands:
+            labels.append('none')
+            continue
+        sample = joint_state_arrays(msg, JOINTS)
+        command = effort_command_array(commands[0], 3)
+        # The law has state (the k3 filter): it advances only on the samples it answered.
+        trial = copy.deepcopy(reference)
+        law = trial.torque(estimate, sample.position, sample.velocity, t=sample.t,
+                           estimate_torque=sample.effort)
+        if np.allclose(command, law, rtol=1e-9, atol=1e-9):
+            reference = trial
+            labels.append('law')
+        else:
+            np.testing.assert_array_equal(command, node.controller.gravity_torque(
+                sample.position))
+            labels.append('gravity')
+    return labels
+
+
+def test_law_from_the_first_sample_when_the_observer_is_up_first(start_ros: Any) -> None:
+    start_ros('beam.modes:=2')
+    node = ControllerNode()
+    labels = _run_with_estimates(node, _estimates(node.base.params, 200), lambda t: True)
+    assert labels == ['law'] * 200
+    assert node.watchdog.expiries == 0
+
+
+def test_law_resumes_when_the_observer_starts_after_the_driver(start_ros: Any) -> None:
+    # The driver publishes for 0.3 s (3 s on a real bring-up) before any estimate comes.
+    start_ros('beam.modes:=2')
+    node = ControllerNode()
+    labels = _run_with_estimates(node, _estimates(node.base.params, 500), lambda t: t >= 0.3)
+    # Samples 0-50 ms wait for the estimate that never comes; then G(θ) up to 0.3 s (that
+    # sample is answered on arrival, before its estimate comes); the law from the next one on.
+    assert labels[:51] == ['none'] * 51
+    assert labels[51:301] == ['gravity'] * 250
+    assert labels[301:] == ['law'] * 199
+    assert node.watchdog.expiries == 1
+
+
+def test_law_resumes_after_a_100_ms_estimate_gap(start_ros: Any) -> None:
+    start_ros('beam.modes:=2')
+    node = ControllerNode()
+    pairs = _estimates(node.base.params, 400)
+    labels = _run_with_estimates(node, pairs, lambda t: not 0.1 <= t < 0.2)
+    # Last estimate at 0.099 s: samples to 0.149 s wait, later ones get G(θ) at once.
+    assert labels[:100] == ['law'] * 100
+    assert labels[100:150] == ['none'] * 50
+    assert labels[150:201] == ['gravity'] * 51
+    assert labels[201:] == ['law'] * 199
+    assert node.watchdog.expiries == 1
+    assert any('resumed' in r.message for r in ros_double.graph().logs)

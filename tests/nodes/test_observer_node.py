@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 import ros_double
 
+from flexbeam_msgs_py.control_message import control_arrays
 from flexbeam_msgs_py.conversions import (
     beam_cloud_arrays,
     effort_command_msg,
@@ -61,13 +62,24 @@ def test_estimates_equal_the_observer_core_with_joints_picked_by_name(start_ros:
         assert got.t == pytest.approx(t, abs=1e-12)
         np.testing.assert_array_equal(got.position, expected.theta)
         np.testing.assert_array_equal(got.velocity, expected.dtheta)
-        wrench = root_wrench_values(ros_double.published('/flexbeam/estimate/root_wrench')[-1])
-        assert (wrench.moment, wrench.shear) == (expected.root_moment, expected.root_shear)
-        field = beam_cloud_arrays(ros_double.published('/flexbeam/estimate/beam')[-1])
-        np.testing.assert_array_equal(field.u, expected.deflection(field.r))
-    # Every sample: joint states, root wrench and beam (the controller's inputs); the tip and
-    # the marker at the field rate (t = 0 and 10 ms).
-    assert len(ros_double.published('/flexbeam/estimate/beam')) == 12
+        # The controller's link, bit for bit what the core estimated.
+        control = control_arrays(ros_double.published('/flexbeam/estimate/control')[-1],
+                                 JOINTS, 2)
+        assert control.t == got.t
+        for name in ('theta', 'dtheta', 'q', 'dq', 'joint_load'):
+            np.testing.assert_array_equal(getattr(control, name), getattr(expected, name))
+        if k % 10 == 0:
+            wrench = root_wrench_values(
+                ros_double.published('/flexbeam/estimate/root_wrench')[-1])
+            assert (wrench.moment, wrench.shear) == (expected.root_moment, expected.root_shear)
+            field = beam_cloud_arrays(ros_double.published('/flexbeam/estimate/beam')[-1])
+            np.testing.assert_array_equal(field.u, expected.deflection(field.r))
+    # Every sample: the control link and the joint states; root wrench, beam, tip and the
+    # marker at the field rate (t = 0 and 10 ms).
+    assert len(ros_double.published('/flexbeam/estimate/control')) == 12
+    assert len(ros_double.published('/flexbeam/estimate/joint_states')) == 12
+    assert len(ros_double.published('/flexbeam/estimate/beam')) == 2
+    assert len(ros_double.published('/flexbeam/estimate/root_wrench')) == 2
     assert len(ros_double.published('/flexbeam/estimate/tip')) == 2
     assert [m.markers[0].ns for m in ros_double.published('/flexbeam/beam_markers')] == [
         'estimate', 'estimate']
@@ -157,3 +169,25 @@ def test_injection_gains_change_at_run_time_without_a_restart(start_ros: Any) ->
     ros_double.inject('/joint_states', joint_state_msg(t, JOINTS, theta, dtheta, effort))
     ros_double.spin_until_idle()
     assert len(ros_double.published('/flexbeam/estimate/joint_states')) == 4
+
+
+def test_outputs_carry_the_samples_own_stamp_to_the_nanosecond(start_ros: Any) -> None:
+    # A driver stamps with wall time (~1.8e9 s): float64 seconds have 238 ns steps there, so
+    # a stamp rebuilt from t would not pair with its sample in the controller.
+    start_ros('beam.modes:=2')
+    ObserverNode()
+    for k in range(12):
+        _, theta, dtheta, effort = _sample(k)
+        msg = joint_state_msg(0.0, JOINTS, theta, dtheta, effort)
+        msg.header.stamp.sec = 1_798_205_117
+        msg.header.stamp.nanosec = 565_123_457 + k * 2_000_000
+        ros_double.inject('/joint_states', msg)
+        ros_double.spin_until_idle()
+        for topic in ('/flexbeam/estimate/control', '/flexbeam/estimate/joint_states'):
+            out = ros_double.published(topic)[-1].header.stamp
+            assert (out.sec, out.nanosec) == (msg.header.stamp.sec, msg.header.stamp.nanosec)
+    # The field topics every 10 ms of sample time (sim.field_rate_hz): samples 0, 5 and 10
+    # of a 500 Hz driver, whose stamps are not multiples of 10 ms.
+    wrench = ros_double.published('/flexbeam/estimate/root_wrench')
+    assert [m.header.stamp.nanosec for m in wrench] == [565_123_457 + k * 2_000_000
+                                                        for k in (0, 5, 10)]

@@ -7,6 +7,7 @@ cores). A node module composes one `FlexbeamNode` with its core object and hands
 """
 
 from collections.abc import Callable, Iterable
+import signal
 import sys
 from typing import Any, Protocol
 
@@ -20,6 +21,7 @@ import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
+import rclpy.logging
 from rclpy.node import Node
 
 from flexbeam_msgs_py.errors import FlexbeamError, ParameterError
@@ -44,6 +46,8 @@ class FlexbeamNode:
         Parameters this node applies while running; other changes are rejected with a reason.
     on_update : Callable[[Parameters, frozenset of str], None], optional
         Called after accepted run-time changes with the new values and the changed names.
+    compiled : bool, optional
+        Whether the node's kernels are compiled (numba); if not, it says so at start.
 
     Attributes
     ----------
@@ -60,6 +64,7 @@ class FlexbeamNode:
         name: str,
         live: Iterable[str] = (),
         on_update: Callable[[Parameters, frozenset[str]], None] | None = None,
+        compiled: bool = True,
     ) -> None:
         self.node = Node(name)
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -69,6 +74,11 @@ class FlexbeamNode:
         self._pending: Parameters | None = None
         self.node.add_on_set_parameters_callback(self._validate)
         self.node.add_post_set_parameters_callback(self._apply)
+        if not compiled:
+            self.logger.info(
+                'numba is not installed (or FLEXBEAM_COMPILED=0): the numpy kernels do not '
+                'hold a 1 kHz loop in real time; a paced plant falls behind and says so '
+                '(docs/ros2.md, "Timing")')
 
     @property
     def logger(self) -> Any:
@@ -78,10 +88,6 @@ class FlexbeamNode:
     def steady_seconds(self) -> float:
         """Steady time [s]."""
         return float(self.steady.now().nanoseconds) * 1e-9
-
-    def now_seconds(self) -> float:
-        """Node clock time [s]: simulation time with ``use_sim_time``, else wall time."""
-        return float(self.node.get_clock().now().nanoseconds) * 1e-9
 
     def publisher(self, topic: Topic, name: str | None = None) -> Any:
         """Create a publisher of a contract topic (relative name, so remapping applies)."""
@@ -143,9 +149,17 @@ class FlexbeamNode:
 
 
 class NodeWrapper(Protocol):
-    """What `run` needs of a node module's class: its `FlexbeamNode`."""
+    """What `run` needs of a node module's class: its `FlexbeamNode` and an exit summary."""
 
     base: FlexbeamNode
+
+    def summary(self) -> str:
+        """Return one line on what the node did (logged at exit)."""
+
+
+#: The signals that stop a node: a terminal's Ctrl-C (to launch and every node), launch's own
+#: SIGINT, and SIGTERM (systemd, docker, launch's escalation).
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
 def run(factory: Callable[[], NodeWrapper], args: list[str] | None = None) -> int:
@@ -161,14 +175,26 @@ def run(factory: Callable[[], NodeWrapper], args: list[str] | None = None) -> in
     Returns
     -------
     int
-        Exit status: 0 after Ctrl-C or an external shutdown, 1 when the node could not start
-        (bad parameters) or a callback raised a flexbeam error (e.g. the plant blew up); the
-        error is printed as one line.
+        Exit status: 0 after SIGINT, SIGTERM or an external shutdown, 1 when the node could
+        not start (bad parameters) or a callback raised a flexbeam error (e.g. the plant blew
+        up); the error is printed as one line.
+
+    Notes
+    -----
+    rclpy's signal handler shuts the context down (``spin`` then raises
+    ExternalShutdownException) and calls the handler that was installed before it: Python's
+    default one would raise KeyboardInterrupt, also for the second SIGINT a terminal's Ctrl-C
+    under ``ros2 launch`` delivers (the terminal's and launch's), typically inside
+    ``destroy_node``. So, until the node is cleaned up, that handler only notes the signal, and
+    a signal during start-up ends the node quietly too.
     """
-    rclpy.init(args=sys.argv if args is None else args)
+    received: list[int] = []
+    previous = {signum: signal.signal(signum, lambda signum, _: received.append(signum))
+                for signum in STOP_SIGNALS}
     wrapper: NodeWrapper | None = None
     status = 0
     try:
+        rclpy.init(args=sys.argv if args is None else args)
         wrapper = factory()
         rclpy.spin(wrapper.base.node)
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -176,8 +202,17 @@ def run(factory: Callable[[], NodeWrapper], args: list[str] | None = None) -> in
     except FlexbeamError as err:
         print(f'error: {err}', file=sys.stderr)
         status = 1
+    except Exception:
+        if not received:
+            raise
+        # A signal shut the context down under a starting node: it was asked to stop.
     finally:
         if wrapper is not None:
+            name, summary = wrapper.base.node.get_name(), wrapper.summary()
             wrapper.base.node.destroy_node()
+            # After destroy_node: the node's logger would also try its (shut down) /rosout.
+            rclpy.logging.get_logger(name).info(summary)
         rclpy.try_shutdown()
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
     return status

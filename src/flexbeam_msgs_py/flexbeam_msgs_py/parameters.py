@@ -235,6 +235,13 @@ _SPECS: tuple[ParameterSpec, ...] = (
        'topics', 'Hz', min=0.0, min_exclusive=True, read_only=True),
     _P('sim.real_time_factor', 1.0, 'float', 'pacing of the plant node: simulated per wall '
        'time; 0 = as fast as possible in lockstep with the controller', min=0.0),
+    _P('sim.start_timeout', 5.0, 'float', 'plant node: wall time it waits for a controller and '
+       'an observer to be matched before its first period; 0 = none', 's',
+       min=0.0, read_only=True),
+    _P('sim.command_lag', 1, 'int', 'paced plant node: states that may wait for their command '
+       'before it waits; 1 = the timing of flexbeam sil and lockstep (the paper law drifts off '
+       'it with 2 or 3: benchmarks/command_lag.py)', 'periods', min=1, max=1000,
+       read_only=True),
     _P('sim.initial_positions', (2.2, 1.7, 0.2), 'float_list', 'initial joint angles', 'rad',
        'θ(0)', length=3, read_only=True),
     _P('sim.initial_velocities', (0.0, 0.0, 0.0), 'float_list', 'initial joint velocities',

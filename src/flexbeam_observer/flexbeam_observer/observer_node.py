@@ -13,10 +13,11 @@ counted, rate-limited warning; after a gap of more than ``input.gap_periods`` pe
 observer restarts from the measurement. The injection gains ``observer.kp``, ``observer.kd``
 may be changed at run time; the observer then continues from its current state.
 
-Output, stamped with the sample's time: ``/flexbeam/estimate/joint_states`` (θ̂, dθ̂/dt),
-``/flexbeam/estimate/root_wrench`` (EI û''(t,0), EI û'''(t,0)) and ``/flexbeam/estimate/beam``
-(û, ∂û/∂t at the sample points) every sample, because the controller needs F̂ and the beam
-estimate each period; the tip û(t,l) and the ``estimate`` beam marker at the field rate.
+Output, stamped with the sample's time: every sample ``/flexbeam/estimate/control`` (θ̂, dθ̂/dt,
+F̂, q̂, q̂̇: what the controller reads, `flexbeam_msgs_py.control_message`) and
+``/flexbeam/estimate/joint_states`` (θ̂, dθ̂/dt, as ``flexbeam sil`` records it); at the field
+rate ``/flexbeam/estimate/root_wrench`` (EI û''(t,0), EI û'''(t,0)), ``/flexbeam/estimate/beam``
+(û, ∂û/∂t at the sample points), the tip û(t,l) and the ``estimate`` beam marker.
 """
 
 from typing import Any
@@ -24,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from flexbeam_msgs_py.common_node import FlexbeamNode, run
+from flexbeam_msgs_py.control_message import control_msg
 from flexbeam_msgs_py.conversions import (
     BeamField,
     beam_cloud_msg,
@@ -40,6 +42,7 @@ from flexbeam_msgs_py.parameters import Parameters
 from flexbeam_msgs_py.topics import (
     EFFORT_COMMAND,
     ESTIMATE_BEAM,
+    ESTIMATE_CONTROL,
     ESTIMATE_JOINT_STATES,
     ESTIMATE_ROOT_WRENCH,
     ESTIMATE_TIP,
@@ -47,7 +50,7 @@ from flexbeam_msgs_py.topics import (
 )
 from flexbeam_observer.estimate import Estimate
 from flexbeam_observer.observer import Observer
-from flexbeam_sim.model import ArmBeamModel, ModelParams
+from flexbeam_sim.model import ArmBeamModel, ModelParams, compiled
 
 #: Parameters the observer node applies while running.
 LIVE_PARAMETERS = ('observer.kp', 'observer.kd')
@@ -57,7 +60,8 @@ class ObserverNode:
     """The observer node: one `Observer` updated by each accepted ``/joint_states`` sample."""
 
     def __init__(self) -> None:
-        self.base = FlexbeamNode('observer', LIVE_PARAMETERS, self._on_update)
+        self.base = FlexbeamNode('observer', LIVE_PARAMETERS, self._on_update,
+                                 compiled=compiled.available())
         params = self.base.params
         model = ArmBeamModel(ModelParams.from_parameters(params, scope='observer'))
         self.model = model
@@ -71,9 +75,12 @@ class ObserverNode:
         self.rate = rate
         self.field_every = max(1, round(rate / float(params['sim.field_rate_hz'])))
         self.command = np.zeros(3)
+        self.estimates = 0
+        self.last_field_t: float | None = None
         lengths = {'position': 3, 'velocity': 3, 'effort': 3}
         self.guard = self.base.guard(JOINT_STATES.name, lengths, frozenset({'velocity'}))
         self.command_guard = self.base.guard(EFFORT_COMMAND.name, {'effort': 3})
+        self.pub_control = self.base.publisher(ESTIMATE_CONTROL)
         self.pub_joints = self.base.publisher(ESTIMATE_JOINT_STATES)
         self.pub_wrench = self.base.publisher(ESTIMATE_ROOT_WRENCH)
         self.pub_beam = self.base.publisher(ESTIMATE_BEAM)
@@ -128,19 +135,49 @@ class ObserverNode:
         notice = self.observer.take_notice()
         if notice is not None:
             self.base.logger.info(notice)
-        self._publish(estimate)
+        self._publish(estimate, msg.header.stamp)
 
-    def _publish(self, estimate: Estimate) -> None:
+    def summary(self) -> str:
+        """Return the run in a line: samples received and answered with an estimate."""
+        return (f'{self.guard.accepted + self.guard.dropped} samples received, '
+                f'{self.estimates} answered with an estimate, {self.guard.dropped} dropped')
+
+    def _field_due(self, t: float) -> bool:
+        # Every 1/sim.field_rate_hz of sample time (half a period early, for round-off): on a
+        # simulation's t = k/rate that is every field_every-th sample, as flexbeam sil records;
+        # a driver's wall-time stamps need not sit on multiples of the field period.
+        last = self.last_field_t
+        if last is not None and last <= t < last + (self.field_every - 0.5) / self.rate:
+            return False
+        self.last_field_t = t
+        return True
+
+    def _publish(self, estimate: Estimate, stamp: Any) -> None:
+        # Every output carries the sample's own stamp, not one rebuilt from t in float seconds:
+        # a wall-time stamp (a driver's, ~1.8e9 s) has 238 ns steps in float64, and the
+        # controller pairs the estimate with its sample by the exact stamp.
         t = estimate.t
-        self.pub_joints.publish(joint_state_msg(t, self.joints, estimate.theta, estimate.dtheta))
-        self.pub_wrench.publish(root_wrench_msg(t, estimate.root_moment, estimate.root_shear))
-        r = self.sample_points
-        u, u_dot = estimate.deflection(r), estimate.deflection_rate(r)
-        self.pub_beam.publish(beam_cloud_msg(t, r, u, u_dot))
-        if round(t * self.rate) % self.field_every != 0:
-            return
-        self.pub_tip.publish(tip_msg(t, float(r[-1]), estimate.tip_deflection))
-        self.pub_markers.publish(beam_markers(BeamField(t=t, r=r, u=u, u_dot=u_dot), ESTIMATE))
+        messages = [(self.pub_control, control_msg(
+            t, self.joints, estimate.theta, estimate.dtheta, estimate.joint_load, estimate.q,
+            estimate.dq)), (self.pub_joints, joint_state_msg(t, self.joints, estimate.theta,
+                                                             estimate.dtheta))]
+        if self._field_due(t):
+            r = self.sample_points
+            u, u_dot = estimate.deflection(r), estimate.deflection_rate(r)
+            messages += [
+                (self.pub_wrench, root_wrench_msg(t, estimate.root_moment, estimate.root_shear)),
+                (self.pub_beam, beam_cloud_msg(t, r, u, u_dot)),
+                (self.pub_tip, tip_msg(t, float(r[-1]), estimate.tip_deflection)),
+            ]
+            markers = beam_markers(BeamField(t=t, r=r, u=u, u_dot=u_dot), ESTIMATE)
+            for marker in markers.markers:
+                marker.header.stamp = stamp
+            messages.append((self.pub_markers, markers))
+        self.estimates += 1
+        for publisher, message in messages:
+            if hasattr(message, 'header'):
+                message.header.stamp = stamp
+            publisher.publish(message)
 
 
 def main(args: list[str] | None = None) -> int:
