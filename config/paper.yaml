@@ -24,6 +24,7 @@
     gravity: 9.81
     sim:
       rate_hz: 1000.0
+      max_substeps: 1000
       field_rate_hz: 100.0
       real_time_factor: 1.0
       initial_positions: [2.2, 1.7, 0.2]

@@ -177,6 +177,28 @@ def test_stopped_between_chunks(tmp_path: Path) -> None:
     assert counts[topics.absolute(topics.JOINT_STATES.name)] == 201
 
 
+def test_costly_periods_shorten_the_chunks(tmp_path: Path,
+                                          monkeypatch: pytest.MonkeyPatch) -> None:
+    # A wall budget below one period's cost: every compiled call runs one period, so the stop
+    # flag is polled after each (not after 100, issue 14 item 4) and the run stops where the
+    # Python path stops, with the same messages.
+    monkeypatch.setattr(sil, 'CHUNK_WALL_S', 1e-12)
+
+    def stop(loop: ClosedLoop) -> bool:
+        return loop.plant.t >= 0.0305
+
+    ours, theirs = both(tmp_path, [], 0.1, should_stop=stop)
+    assert ours.summary.steps == theirs.summary.steps == 31
+    assert_same_run(ours, theirs)
+
+
+def test_chunk_budget_follows_the_wall_time_per_period() -> None:
+    assert sil._chunk_budget(10, 1.0, 5) == 1                     # 0.1 s per period
+    assert sil._chunk_budget(40, 0.2, 5) == 20                    # 5 ms per period
+    assert sil._chunk_budget(100, 1e-3, 1) == sil.COMPILED_CHUNK  # capped
+    assert sil._chunk_budget(0, 0.0, 7) == 7                      # nothing timed
+
+
 def test_faults_take_the_python_path(monkeypatch: pytest.MonkeyPatch) -> None:
     params = load_parameters(None, ['faults.position_noise_std:=[1e-4, 1e-4, 1e-4]'])
     assert not ClosedLoop(params).compiled_loop_used()

@@ -35,6 +35,7 @@ def sil(*args: str, cwd: Path) -> subprocess.Popen[str]:
     (['--duration', 'ten'], '--duration'),
     (['--params-file', 'missing.yaml'], 'missing.yaml'),
     (['--frobnicate'], 'frobnicate'),
+    (['-p', 'beam.flexural_rigidity:=1e30'], 'sim.max_substeps'),
 ])
 def test_bad_command_line_is_one_line(tmp_path: Path, args: list[str], needle: str) -> None:
     proc = sil(*args, '--bag', str(tmp_path / 'bag'), cwd=tmp_path)
@@ -109,3 +110,29 @@ def test_signal_closes_the_bag_with_every_step(tmp_path: Path, sig: signal.Signa
     assert counts['/effort_controller/commands'] == steps + 1
     assert counts['/flexbeam/truth/beam'] == len(range(0, steps + 1, 10))
     assert list(BagReader(bag).messages(['/joint_states']))[-1][1] == steps * 1_000_000
+
+
+def test_ctrl_c_during_start_up_is_one_line(tmp_path: Path) -> None:
+    # SIGINT while the modules are imported and the models built (the first ≈ 1-2 s): exit
+    # 130 and one line, no traceback (issue 14 item 7), whatever the phase it lands in.
+    proc = sil('--duration', '3600', '--no-bag', '--no-progress', cwd=tmp_path)
+    time.sleep(0.3)
+    proc.send_signal(signal.SIGINT)
+    _out, err = proc.communicate(timeout=120)
+    # 130, or killed by SIGINT after its one line (CPython's exit when an extension module's
+    # import saw the KeyboardInterrupt): a shell reports both as 130.
+    assert proc.returncode in (130, -signal.SIGINT), err
+    assert 'Traceback' not in err
+    assert len(err.strip().splitlines()) <= 1, err
+
+
+def test_keyboard_interrupt_anywhere_in_the_command_is_exit_130(
+        monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    from flexbeam_bringup import cli
+
+    def interrupted(*_args: object) -> None:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, 'build_parser', interrupted)  # Ctrl-C while importing
+    assert cli.main(['sil', '--no-bag']) == 130
+    assert capsys.readouterr().err == 'flexbeam: interrupted\n'

@@ -125,3 +125,14 @@ def test_plant_real_time_factor_changes_at_run_time(start_ros: Any) -> None:
     assert _set(wrapper.base.node, 'sim.real_time_factor', 0.0).successful
     assert wrapper.pacer.lockstep
     assert not _set(wrapper.base.node, 'controller.k1', [1.0, 1.0, 1.0]).successful
+
+
+def test_the_plant_node_refuses_a_beam_too_stiff_for_its_rate(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    # The bound lives where the plant is built (Plant.from_parameters): the node inherits it.
+    from flexbeam_sim.plant_node import main
+
+    assert main(ros_args('beam.length:=0.001')) == 1
+    err = capsys.readouterr().err.strip()
+    assert err.startswith('error: parameter sim.max_substeps')
+    assert '\n' not in err

@@ -9,6 +9,7 @@ import pytest
 from flexbeam_msgs_py.parameters import load_parameters
 from flexbeam_sim.blowup import BlowupMonitor, PlantBlowupError
 from flexbeam_sim.cli import register
+from flexbeam_sim.integrators import SubstepLimitError
 from flexbeam_sim.model import ArmBeamModel, ModelParams
 from flexbeam_sim.plant import Plant
 
@@ -109,6 +110,26 @@ def test_plant_from_parameters():
 def test_plant_rejects_bad_settings(small_model, kwargs, match):
     with pytest.raises(ValueError, match=match):
         Plant(small_model, **kwargs)
+
+
+@pytest.mark.parametrize('overrides', [
+    ['beam.length:=0.001'],                               # ω_max ≈ 3.7e9 rad/s
+    ['beam.flexural_rigidity:=1e30'],                     # ω_max ≈ 8e17 rad/s
+    ['sim.rate_hz:=1.0', 'sim.field_rate_hz:=1.0'],       # 3.7e3 sub-steps per period
+])
+def test_a_period_of_too_many_substeps_is_refused_at_start(overrides):
+    # Each period is one call no signal interrupts: these ran for hours (issue 14, item 4).
+    params = load_parameters(None, overrides)
+    with pytest.raises(SubstepLimitError, match=r'sim\.max_substeps.*beam\.flexural_rigidity'
+                       r'.*beam\.length.*sim\.rate_hz'):
+        Plant.from_parameters(params)
+
+
+def test_the_substep_bound_is_a_parameter():
+    params = load_parameters(None, ['sim.rate_hz:=1.0', 'sim.field_rate_hz:=1.0',
+                                    'sim.max_substeps:=4000'])
+    plant = Plant.from_parameters(params)
+    assert 1000 < plant.integrator.substeps <= 4000
 
 
 def test_plant_rejects_bad_torque(small_model):

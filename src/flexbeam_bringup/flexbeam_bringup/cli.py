@@ -100,7 +100,17 @@ def build_parser(
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run ``flexbeam``; return the exit code."""
+    """Run ``flexbeam``; return the exit code (130 after Ctrl-C, at any point)."""
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:
+        # Ctrl-C while the command's modules are imported or its models built (numba
+        # compiling): one line, as for a run stopped by the signal.
+        print('flexbeam: interrupted', file=sys.stderr)
+        return 130
+
+
+def _main(argv: Sequence[str] | None) -> int:
     words = list(sys.argv[1:] if argv is None else argv)
     module = COMMANDS.get(words[0]) if words else None
     parser, failed = build_parser([module] if module in REGISTRARS else None)

@@ -302,6 +302,19 @@ class PeriodRunner:
         self._monitor = np.zeros(MONITOR_SIZE)
         self._previous = np.zeros(PREVIOUS_SIZE)
         self._velocity = np.zeros(VELOCITY_SIZE)
+        self._warm_up()
+
+    def _warm_up(self) -> None:
+        # A call of no period with arguments of `run`'s types: numba compiles (or loads from
+        # its cache) the kernel for them now, at construction, not inside the first chunk.
+        plant, osize = self.plant, 2 * self.observer.model.n_dof
+        self._run(self._pconsts, self._pwork, plant._x.copy(), np.zeros(3), np.zeros(3),
+                  np.zeros(3), np.zeros(MONITOR_SIZE), self._pack, self._lgain, self._scale,
+                  np.zeros(osize), np.zeros(PREVIOUS_SIZE), np.zeros(VELOCITY_SIZE), self._law,
+                  self._gain, compiled_law.law_state(self.controller), self._tip_row, plant.dt,
+                  plant._steps, 0, 0, self.stride, self.t[0:], self.tm[0:], self.joint[0:],
+                  self.command[0:], self.estimate[0:], self.x[0:], self.loads[0:],
+                  np.zeros(2, dtype=np.int64))
 
     def run(self, k0: int, count: int, held: FloatArray, command: FloatArray,
             row: int = 0) -> tuple[int, int]:

@@ -32,8 +32,9 @@ the summary tracks |u(t,l)| and EI u'''(t,0) every period through ``Plant.tip_de
 Compiled loop
 -------------
 `ClosedLoop.run` runs the same periods in compiled chunks (`flexbeam_bringup.compiled_loop`:
-plant step, observer update, controller law, 100 periods per numba call; the messages of up to
-1000 periods packed and recorded in bulk between the calls) when it supports the run: numba
+plant step, observer update, controller law, up to 100 periods per numba call, fewer when a
+period is costly, so that a call lasts at most ≈ ``CHUNK_WALL_S``; the messages of up to 1000
+periods packed and recorded in bulk between the calls) when it supports the run: numba
 available and not disabled (``FLEXBEAM_COMPILED=0``), the plant's and the observer's compiled
 kernels in use, every fault off, ``beam_source`` 'observer', a controller configuration of
 `flexbeam_controller.compiled_law.supports` (gravity ``paper``, the k3 filter on, the
@@ -45,9 +46,13 @@ observer output), the Python path runs. Both give the same run: the same message
 except the truth root wrench (compiled force summation against `Plant.truth`'s numpy one, equal
 to round-off), the same final states (tests/bringup/test_compiled_loop.py).
 
-SIGINT or SIGTERM stops the loop between two periods (on the compiled loop between two chunks,
-at a multiple of 100 periods); the bag is then closed with every period simulated so far, the
-summary says ``interrupted`` and the exit code is 130 or 143.
+SIGINT or SIGTERM stops the loop between two periods (on the compiled loop between two chunks:
+at a multiple of 100 periods, or within ≈ ``CHUNK_WALL_S`` of wall time when periods are
+costly); the bag is then closed with every period simulated so far, the summary says
+``interrupted`` and the exit code is 130 or 143. Before the run starts (imports, the models
+built, the compiled kernels loaded or compiled: seconds; `ClosedLoop.prepare`) nothing is
+recorded yet and the signals keep their default action: Ctrl-C ends the command at once with one
+line and exit code 130, SIGTERM ends it (143).
 """
 
 from __future__ import annotations
@@ -90,6 +95,10 @@ BeamSource = Literal['observer', 'truth']
 #: Periods per call of the compiled loop (a multiple of the field stride at the defaults): the
 #: stop flag and the progress bar are polled between two calls.
 COMPILED_CHUNK = 100
+#: Wall time [s] a compiled call may last: the periods of the next call are this over the
+#: last call's wall time per period (1 for the first call), at most `COMPILED_CHUNK`, so the
+#: stop flag is polled at least every ≈ 0.1 s also when each period has many sub-steps.
+CHUNK_WALL_S = 0.1
 #: Periods whose messages the compiled loop packs and records at once (the bag writer's cost
 #: per message falls with the block: docs/design.md "bulk-recording").
 RECORD_BLOCK = 1000
@@ -167,6 +176,21 @@ class ClosedLoop:
         self._estimate_torque: FloatArray | None = None
         self._last_effort: FloatArray | None = None
         self.command = self.held.copy()
+        self._runner: Any = None
+
+    def prepare(self) -> None:
+        """
+        Load or compile the compiled loop's kernel now if `run` takes it (else do nothing).
+
+        Seconds when numba compiles it; `run_sil` calls this before it catches the signals,
+        so that Ctrl-C interrupts it. `run` prepares what is not prepared yet.
+        """
+        if self._runner is None and self.compiled_loop_used():
+            from flexbeam_bringup import compiled_loop
+
+            self._runner = compiled_loop.PeriodRunner(self.plant, self.observer,
+                                                      self.controller, self.stride,
+                                                      RECORD_BLOCK)
 
     def steps_for(self, duration: float) -> int:
         """Return the number K of plant steps of a run of ``duration`` [s] (duration · rate)."""
@@ -192,7 +216,7 @@ class ClosedLoop:
             Progress display.
         should_stop : callable, optional
             Polled after each sample, before the next step (the signal flag of the CLI); on
-            the compiled loop after each chunk of periods.
+            the compiled loop after each chunk of periods (module docstring).
 
         Returns
         -------
@@ -267,11 +291,13 @@ class ClosedLoop:
         # any Python-path period, so that the messages stay in time order).
         from flexbeam_bringup import compiled_loop
 
-        runner = compiled_loop.PeriodRunner(self.plant, self.observer, self.controller,
-                                            self.stride, RECORD_BLOCK)
+        self.prepare()
+        runner = self._runner
         self._sample(0, recorder, tracker)
         k = 0
         rows = 0
+        # Periods the next call may run (CHUNK_WALL_S): one until a call has been timed.
+        budget = 1
         try:
             while True:
                 if progress is not None:
@@ -281,13 +307,15 @@ class ClosedLoop:
                 if should_stop():
                     return True
                 # Chunks end at multiples of COMPILED_CHUNK periods (the stop polls, whatever
-                # the hand-overs before them did).
-                count = min(COMPILED_CHUNK - k % COMPILED_CHUNK, n_steps - k)
+                # the hand-overs before them did), or sooner when periods are costly.
+                count = min(COMPILED_CHUNK - k % COMPILED_CHUNK, n_steps - k, budget)
                 if rows + count > RECORD_BLOCK:
                     pending, rows = rows, 0
                     self._record_rows(runner, k - pending, pending, recorder, tracker)
                 held, command = self.held.copy(), self.command.copy()
+                began = time.perf_counter()
                 samples, reason = runner.run(k, count, held, command, rows)
+                budget = _chunk_budget(samples, time.perf_counter() - began, budget)
                 self.held, self.command = held, command
                 if samples:
                     rows += samples
@@ -460,6 +488,14 @@ class ClosedLoop:
             est.t, est.root_moment, est.root_shear))
 
 
+def _chunk_budget(periods: int, wall: float, budget: int) -> int:
+    # Periods of CHUNK_WALL_S at the wall time per period of the last call (kept if it ran
+    # none), between 1 and COMPILED_CHUNK.
+    if periods <= 0 or not wall > 0.0:
+        return budget
+    return max(1, min(COMPILED_CHUNK, int(CHUNK_WALL_S * periods / wall)))
+
+
 def default_bag_path(now: datetime.datetime | None = None) -> Path:
     """Return ``bags/sil_YYYY_MM_DD-HH_MM_SS`` (UTC), rosbag2's default naming pattern."""
     now = now or datetime.datetime.now(datetime.UTC)
@@ -538,12 +574,15 @@ def run_sil(args: argparse.Namespace) -> int:
         from flexbeam_observer.figures import require_matplotlib
 
         require_matplotlib()
+    # Models built and kernels compiled under the default signal actions (module docstring):
+    # Ctrl-C interrupts them at once; nothing is recorded yet.
+    loop = ClosedLoop(params)
+    loop.prepare()
     flag = _StopFlag()
     recorder = None
-    # Signals caught from here on: one arriving while the models are built or the bag is
-    # opened stops the run after its first sample, with the bag closed.
+    # Signals caught from here on: one arriving while the bag is opened stops the run after
+    # its first sample, with the bag closed.
     with _signals_stop(flag):
-        loop = ClosedLoop(params)
         try:
             if not args.no_bag:
                 path = args.bag if args.bag is not None else default_bag_path()

@@ -231,6 +231,9 @@ _SPECS: tuple[ParameterSpec, ...] = (
     # Simulation and scenario (paper, "Simulation").
     _P('sim.rate_hz', 1000.0, 'float', 'plant step and publish rate', 'Hz', min=0.0,
        min_exclusive=True, read_only=True),
+    _P('sim.max_substeps', 1000, 'int', 'most RK4 sub-steps per plant period (the stiffest '
+       'beam mode sets how many it needs; more is refused at start, as a period cannot be '
+       'interrupted)', min=1, read_only=True),
     _P('sim.field_rate_hz', 100.0, 'float', 'rate of the beam field, tip and root wrench '
        'topics', 'Hz', min=0.0, min_exclusive=True, read_only=True),
     _P('sim.real_time_factor', 1.0, 'float', 'pacing of the plant node: simulated per wall '

@@ -7,6 +7,11 @@ fixed-step integrator therefore splits each publish period into n equal RK4 sub-
 the first mode ~1e-12; docs/model.md "Integrators"), where ω_max is the largest linearised
 frequency over the reachable poses. M(θ) depends only on θ2, θ3, so a grid over those two
 angles bounds ω_max once, at construction.
+
+A period is one uninterruptible call (compiled, or the numpy loop of sub-steps), so the number
+of sub-steps is bounded (``max_substeps``; the ``sim.max_substeps`` parameter of the plant):
+a stiffer beam or a lower rate than it allows is refused at construction, naming the
+parameters that set ω_max, instead of running periods of minutes that no signal can stop.
 """
 
 from __future__ import annotations
@@ -18,6 +23,7 @@ from numpy.typing import NDArray
 from scipy.integrate import solve_ivp
 from scipy.linalg import eigh
 
+from flexbeam_msgs_py.errors import ParameterError
 from flexbeam_sim.model import ArmBeamModel
 from flexbeam_sim.model.compiled import period_kernel
 
@@ -26,7 +32,14 @@ FloatArray = NDArray[np.float64]
 # RK4's stability interval on the imaginary axis is |ω h| < 2√2.
 RK4_STABILITY_LIMIT = 2.0 * np.sqrt(2.0)
 DEFAULT_COURANT = 1.0
+#: Default bound on the RK4 sub-steps per period (``sim.max_substeps``): ≈ 2-15 µs each
+#: compiled, 0.2-0.6 ms on the numpy path (N = 8 … 40), so a period stays well under a second.
+DEFAULT_MAX_SUBSTEPS = 1000
 _POSE_GRID = 12
+
+
+class SubstepLimitError(ParameterError):
+    """The stiffest beam mode needs more RK4 sub-steps per period than allowed."""
 
 
 def max_linearised_frequency(model: ArmBeamModel, n_grid: int = _POSE_GRID) -> float:
@@ -59,6 +72,15 @@ def max_linearised_frequency(model: ArmBeamModel, n_grid: int = _POSE_GRID) -> f
             lam = eigh(stiffness, m_eff, eigvals_only=True)
             largest = max(largest, float(np.sqrt(lam[-1])))
     return 1.05 * largest
+
+
+def _substep_message(needed: float, omega_max: float, dt: float, max_substeps: int) -> str:
+    # One line naming what sets ω_max (EI, ρK, l, N; the arm's inertia a little) and the rate.
+    return (f'parameter sim.max_substeps: the stiffest beam mode (ω_max = {omega_max:.3g} '
+            f'rad/s, set by beam.flexural_rigidity, beam.linear_density, beam.length and '
+            f'beam.modes) needs {needed:.3g} RK4 sub-steps per period 1/sim.rate_hz = '
+            f'{dt:.3g} s, more than sim.max_substeps = {max_substeps}: lower beam.modes, '
+            f'check the beam parameters or raise sim.rate_hz')
 
 
 def rk4_step(f: Callable[[FloatArray], FloatArray], x: FloatArray, h: float) -> FloatArray:
@@ -99,6 +121,13 @@ class FixedStepIntegrator:
         Period [s] (1/sim.rate_hz).
     courant : float
         Bound on ω_max h per sub-step, < 2√2 (stability); smaller is more accurate.
+    max_substeps : int or None
+        Most sub-steps n = ⌈ω_max dt / courant⌉ per period (None: no bound).
+
+    Raises
+    ------
+    SubstepLimitError
+        n exceeds ``max_substeps`` (checked before any kernel is compiled).
 
     Attributes
     ----------
@@ -123,7 +152,8 @@ class FixedStepIntegrator:
         Bound on the highest linearised frequency [rad/s].
     """
 
-    def __init__(self, model: ArmBeamModel, dt: float, courant: float = DEFAULT_COURANT) -> None:
+    def __init__(self, model: ArmBeamModel, dt: float, courant: float = DEFAULT_COURANT,
+                 max_substeps: int | None = DEFAULT_MAX_SUBSTEPS) -> None:
         if not 0.0 < courant < RK4_STABILITY_LIMIT:
             msg = f'courant must be in (0, {RK4_STABILITY_LIMIT:.3f}), got {courant}'
             raise ValueError(msg)
@@ -133,6 +163,9 @@ class FixedStepIntegrator:
         self.model = model
         self.dt = dt
         self.omega_max = max_linearised_frequency(model)
+        needed = self.omega_max * dt / courant
+        if max_substeps is not None and not needed <= max_substeps:
+            raise SubstepLimitError(_substep_message(needed, self.omega_max, dt, max_substeps))
         # The same RK4 sub-steps in compiled code when numba is installed (extra ``fast``,
         # flexbeam_sim.model.compiled); None: the numpy path below.
         self.kernel = period_kernel(model)

@@ -10,7 +10,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from flexbeam_sim.blowup import BlowupMonitor
-from flexbeam_sim.integrators import FixedStepIntegrator
+from flexbeam_sim.integrators import DEFAULT_MAX_SUBSTEPS, FixedStepIntegrator
 from flexbeam_sim.model import ArmBeamModel, ModelParams
 
 FloatArray = NDArray[np.float64]
@@ -73,6 +73,13 @@ class Plant:
         Initial tip deflection u(0, l) [m], in the first mode's shape (q_1 = tip0/φ_1(1)).
     blowup : BlowupMonitor, optional
         Checked after every step; default one with the monitor's default tolerances.
+    max_substeps : int
+        Most RK4 sub-steps per period (``sim.max_substeps``).
+
+    Raises
+    ------
+    flexbeam_sim.integrators.SubstepLimitError
+        The stiffest beam mode needs more sub-steps per period than ``max_substeps``.
 
     Attributes
     ----------
@@ -92,6 +99,7 @@ class Plant:
         dtheta0: ArrayLike = (0.0, 0.0, 0.0),
         tip0: float = 0.0,
         blowup: BlowupMonitor | None = None,
+        max_substeps: int = DEFAULT_MAX_SUBSTEPS,
     ) -> None:
         if not rate_hz > 0.0:
             msg = f'sim.rate_hz must be > 0, got {rate_hz}'
@@ -99,7 +107,7 @@ class Plant:
         self.model = model
         self.rate_hz = float(rate_hz)
         self.dt = 1.0 / self.rate_hz
-        self.integrator = FixedStepIntegrator(model, self.dt)
+        self.integrator = FixedStepIntegrator(model, self.dt, max_substeps=max_substeps)
         q0 = np.zeros(model.n_modes)
         q0[0] = float(tip0) / float(model.modes.shape(1.0)[0, 0])
         self.state = model.state(_vector('sim.initial_positions', theta0), q0,
@@ -132,7 +140,8 @@ class Plant:
         params : Mapping[str, Any]
             ``sim.rate_hz``, ``sim.initial_positions``, ``sim.initial_velocities``,
             ``sim.initial_tip_deflection``, ``sim.blowup_energy_rtol``,
-            ``sim.blowup_energy_atol`` and the model parameters; missing names take defaults.
+            ``sim.blowup_energy_atol``, ``sim.max_substeps`` and the model parameters;
+            missing names take defaults.
         model : ArmBeamModel, optional
             Use this model instead of building one from ``params``.
 
@@ -151,7 +160,8 @@ class Plant:
                    theta0=params.get('sim.initial_positions', PAPER_INITIAL_POSITIONS),
                    dtheta0=params.get('sim.initial_velocities', (0.0, 0.0, 0.0)),
                    tip0=float(params.get('sim.initial_tip_deflection', 0.0)),
-                   blowup=monitor)
+                   blowup=monitor,
+                   max_substeps=int(params.get('sim.max_substeps', DEFAULT_MAX_SUBSTEPS)))
 
     @property
     def state(self) -> FloatArray:
