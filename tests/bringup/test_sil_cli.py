@@ -36,6 +36,8 @@ def sil(*args: str, cwd: Path) -> subprocess.Popen[str]:
     (['--params-file', 'missing.yaml'], 'missing.yaml'),
     (['--frobnicate'], 'frobnicate'),
     (['-p', 'beam.flexural_rigidity:=1e30'], 'sim.max_substeps'),
+    (['-p', 'controller.variant:=damping', '-p', 'controller.damping.modes:=9'],
+     'observer.beam.modes'),
 ])
 def test_bad_command_line_is_one_line(tmp_path: Path, args: list[str], needle: str) -> None:
     proc = sil(*args, '--bag', str(tmp_path / 'bag'), cwd=tmp_path)
@@ -46,6 +48,17 @@ def test_bad_command_line_is_one_line(tmp_path: Path, args: list[str], needle: s
     assert len(lines) == 1, err
     assert needle in lines[0]
     assert not (tmp_path / 'bag').exists()  # nothing is created on a bad command line
+
+
+def test_params_file_not_utf8_is_one_line(tmp_path: Path) -> None:
+    (tmp_path / 'latin1.yaml').write_bytes(
+        '/**:\n  ros__parameters:\n    gravity: 9.81  # m/s²\n'.encode('latin-1'))
+    proc = sil('--params-file', 'latin1.yaml', '--no-bag', cwd=tmp_path)
+    _out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 2
+    assert 'Traceback' not in err
+    assert err.strip() == ('flexbeam sil: error: params file latin1.yaml: not UTF-8 text '
+                           '(byte 48: invalid start byte)')
 
 
 def test_existing_bag_needs_overwrite(tmp_path: Path) -> None:

@@ -1,10 +1,14 @@
 """Eq. 51 term by term, saturation, matched gravity and the k3 algebraic loop."""
 
+import dataclasses
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike
 import pytest
 
 from flexbeam_controller.controller import Controller
+from flexbeam_msgs_py.errors import MessageError
 from flexbeam_msgs_py.parameters import load_parameters
 from flexbeam_sim.model import ArmBeamModel, ModelParams
 
@@ -86,6 +90,49 @@ def test_stale_estimate_is_ignored() -> None:
     expected = model.G(theta) - ctl.k1 * 0.1 - ctl.k2
     np.testing.assert_allclose(stale, expected, rtol=1e-14)
     assert not np.allclose(fresh, stale)
+
+
+@pytest.mark.parametrize(('field', 'value'), [
+    ('joint_load', np.ones(2)), ('joint_load', np.ones(4)), ('joint_load', np.ones(1)),
+    ('q', np.ones(2)), ('dq', np.ones(9)),
+])
+def test_an_estimate_of_the_wrong_shape_is_refused_and_changes_nothing(field: str,
+                                                                       value: Any) -> None:
+    # One such call used to be accepted (a 1-value F̂ broadcast, a 2-value one stored in the
+    # k3 filter) and then every valid call raised (issue 14, item 9).
+    model, ctl = make('controller.variant:=damping')   # q̂, q̂̇ in the law too
+    _, twin = make('controller.variant:=damping')      # never sees the bad call
+    theta, dtheta = ctl.theta_d + 0.1, np.ones(3)
+    bad = dataclasses.replace(estimate(model, [0.4, -0.3, 0.2]), **{field: value})
+    with pytest.raises(MessageError, match=f'estimate.{field} must hold'):
+        ctl.torque(bad, theta, dtheta, t=0.0)
+    for k in range(3):
+        good = estimate(model, [0.4, -0.3, 0.2], t=k * 1e-3)
+        np.testing.assert_array_equal(ctl.torque(good, theta, dtheta, t=k * 1e-3),
+                                      twin.torque(good, theta, dtheta, t=k * 1e-3))
+    assert (ctl.saturation_count, ctl.nonfinite_count) == (twin.saturation_count,
+                                                           twin.nonfinite_count)
+
+
+@pytest.mark.parametrize('kwargs', [
+    {'theta': np.ones(2)}, {'dtheta': np.ones((3, 1))}, {'estimate_torque': np.zeros(4)},
+])
+def test_measurements_of_the_wrong_shape_are_refused(kwargs: dict[str, Any]) -> None:
+    model, ctl = make()
+    args = {'theta': ctl.theta_d, 'dtheta': np.zeros(3), **kwargs}
+    with pytest.raises(MessageError, match=f'{next(iter(kwargs))} must hold'):
+        ctl.torque(estimate(model, np.zeros(3)), t=0.0, **args)
+
+
+@pytest.mark.parametrize(('estimate_time', 'now'), [(np.nan, 0.0), (np.nan, None),
+                                                    (0.0, np.nan)])
+def test_an_estimate_without_a_finite_age_is_stale(estimate_time: float,
+                                                   now: float | None) -> None:
+    # t − t̂ > timeout is false for NaN: such an estimate never counted as stale.
+    model, ctl = make()
+    theta, dtheta = ctl.theta_d + 0.1, np.ones(3)
+    tau = ctl.torque(estimate(model, [5.0, 5.0, 5.0], t=estimate_time), theta, dtheta, t=now)
+    np.testing.assert_allclose(tau, model.G(theta) - ctl.k1 * 0.1 - ctl.k2, rtol=1e-14)
 
 
 def test_matched_gravity_holds_the_hanging_beam_without_k3_action() -> None:

@@ -15,6 +15,7 @@ from flexbeam_controller.damping_design import (
     sampled_closed_loop_poles,
     settling_time,
 )
+from flexbeam_msgs_py.errors import ParameterError
 from flexbeam_msgs_py.parameters import load_parameters
 from flexbeam_sim.model import ArmBeamModel, ModelParams
 
@@ -137,7 +138,8 @@ def test_beam_gain_rejects_inconsistent_shapes(overrides: list[str]) -> None:
                                     'controller.damping.position_gains:=[1, 2, 3]',
                                     'controller.damping.velocity_gains:=[4, 5, 6]', *overrides])
     model = ArmBeamModel(ModelParams.from_parameters(params))
-    with pytest.raises(ValueError, match=r'controller\.damping'):
+    # A ParameterError: the CLI and the nodes report it in one line (issue 14, item 7).
+    with pytest.raises(ParameterError, match=r'parameter controller\.damping'):
         design_beam_gain(model, params)
 
 

@@ -87,6 +87,13 @@ def test_wrong_type(bag: Path, tmp_path: Path) -> None:
     )
 
 
+def test_params_file_not_utf8(bag: Path, tmp_path: Path) -> None:
+    latin = tmp_path / 'latin1.yaml'
+    latin.write_bytes('/**:\n  ros__parameters:\n    gravity: 9.81  # m/s²\n'.encode('latin-1'))
+    assert_one_line_error(flexbeam('eval', bag, '--params-file', latin), 'latin1.yaml',
+                          'not UTF-8')
+
+
 def test_bad_parameter_and_bad_sweep(bag: Path) -> None:
     assert_one_line_error(flexbeam('eval', bag, '-p', 'observer.kp:=[1, 2]'), 'observer.kp')
     assert_one_line_error(flexbeam('eval', bag, '--sweep', 'observer.kp'), '--sweep')

@@ -110,6 +110,12 @@ def test_override_parses_yaml_like_ros2_run() -> None:
     ('beam.modes', r'expected NAME:=VALUE'),
     ('beam.modes:=', r'beam\.modes: override has no value'),
     ('beam.modes:=[1', r'beam\.modes: value .* is not valid YAML'),
+    # Named here, not later by the effect ("sample time 0.0 s is not after the previous
+    # sample", "the integration step is too long"): issue 14, item 8.
+    ('sim.rate_hz:=1e12', r'sim\.rate_hz: must be <= 1e\+06'),
+    ('sim.initial_positions:=[1e300, 0, 0]', r'sim\.initial_positions\[0\]: must be <= 6\.28'),
+    ('controller.target_positions:=[0, -7, 0]',
+     r'controller\.target_positions\[1\]: must be >= -6\.28'),
 ])
 def test_bad_value_names_parameter_and_rule(override: str, match: str) -> None:
     with pytest.raises(ParameterError, match=match):
@@ -221,6 +227,14 @@ def test_params_text_as_stored_in_a_bag() -> None:
     assert build_parameters(given)['beam.modes'] == 5
     with pytest.raises(ParameterError, match=r"^bag custom_data '[^']*': top level"):
         parse_params_text('[1]', source="bag custom_data 'flexbeam.parameters'")
+
+
+def test_params_file_not_utf8_is_one_parameter_error(tmp_path: Path) -> None:
+    path = tmp_path / 'latin1.yaml'
+    text = '/**:\n  ros__parameters:\n    gravity: 9.81  # g in m/s²\n'
+    path.write_bytes(text.encode('latin-1'))
+    with pytest.raises(ParameterError, match=r'latin1\.yaml: not UTF-8 text \(byte 53'):
+        load_parameters(path)
 
 
 def test_missing_params_file(tmp_path: Path) -> None:

@@ -65,6 +65,7 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from flexbeam_msgs_py.errors import MessageError
 from flexbeam_sim.model import ArmBeamModel
 
 FloatArray = NDArray[np.float64]
@@ -458,10 +459,23 @@ class Controller:
         -------
         numpy.ndarray
             τ [N m], shape (3,), finite and within ±``controller.torque_limits``.
+
+        Raises
+        ------
+        flexbeam_msgs_py.errors.MessageError
+            An argument has the wrong shape (θ, θ̇, F̂, τ of the estimate not 3 values, q̂,
+            q̂̇ not N): checked before any state changes, so the call leaves the
+            controller's filters and counters as they were.
+
+        Notes
+        -----
+        Non-finite values are not errors: a non-finite θ gives zero torque, a non-finite
+        estimate PD + G, and an estimate whose time t̂ is not finite counts as stale.
         """
-        theta = np.asarray(theta, dtype=np.float64)
-        dtheta = np.asarray(dtheta, dtype=np.float64)
-        stale = t is not None and t - estimate.t > self.timeout
+        theta, dtheta = self._checked(estimate, theta, dtheta, estimate_torque)
+        # Stale unless provably fresh: a NaN t̂ (or t) is never fresh.
+        stale = (not np.isfinite(estimate.t)
+                 or (t is not None and not t - estimate.t <= self.timeout))
         if not np.isfinite(theta).all():
             # No torque law is defined without a finite angle (G(θ) itself is not).
             self.nonfinite_count += 1
@@ -496,6 +510,25 @@ class Controller:
         if (clamped != tau).any():
             self.saturation_count += 1
         return clamped
+
+    def _checked(self, estimate: BeamEstimate, theta: Any, dtheta: Any,
+                 estimate_torque: Any) -> tuple[FloatArray, FloatArray]:
+        # The shapes `torque` needs, as float64 θ, θ̇: a wrong one would be stored in the k3
+        # filter or the washout and make every later call fail.
+        n = self.model.n_modes
+        theta = np.asarray(theta, dtype=np.float64)
+        dtheta = np.asarray(dtheta, dtype=np.float64)
+        for name, value, size in (('theta', theta, 3), ('dtheta', dtheta, 3),
+                                  ('estimate.joint_load', estimate.joint_load, 3),
+                                  ('estimate.q', estimate.q, n), ('estimate.dq', estimate.dq, n),
+                                  ('estimate_torque', estimate_torque, 3)):
+            if name == 'estimate_torque' and value is None:
+                continue
+            if np.shape(value) != (size,):
+                msg = (f'Controller.torque: {name} must hold {size} values, got shape '
+                       f'{np.shape(value)}')
+                raise MessageError(msg)
+        return theta, dtheta
 
     def filter_load(self, joint_load: FloatArray, t: float) -> FloatArray:
         """

@@ -38,6 +38,7 @@ from numpy.typing import NDArray
 import scipy.linalg
 import scipy.optimize
 
+from flexbeam_msgs_py.errors import ParameterError
 from flexbeam_sim.model import ArmBeamModel, linearise
 
 FloatArray = NDArray[np.float64]
@@ -66,21 +67,23 @@ def design_beam_gain(model: ArmBeamModel, params: Mapping[str, Any]) -> FloatArr
 
     Raises
     ------
-    ValueError
+    flexbeam_msgs_py.errors.ParameterError
         If M exceeds N or a gain list does not hold 3 M values.
     """
     n = model.n_modes
     modes = int(params['controller.damping.modes'])
     if modes > n:
-        msg = f'parameter controller.damping.modes: at most beam.modes = {n}, got {modes}'
-        raise ValueError(msg)
+        # The design model is the observer's (observer.beam.modes, by default beam.modes).
+        msg = (f'parameter controller.damping.modes: at most observer.beam.modes = {n}, '
+               f'got {modes}')
+        raise ParameterError(msg)
     gain = np.zeros((3, 2 * n))
     for name, offset in (('position_gains', 0), ('velocity_gains', n)):
         values = np.asarray(params[f'controller.damping.{name}'], dtype=np.float64)
         if values.shape != (3 * modes,):
             msg = (f'parameter controller.damping.{name}: {3 * modes} values for '
                    f'controller.damping.modes = {modes}, got {values.size}')
-            raise ValueError(msg)
+            raise ParameterError(msg)
         gain[:, offset:offset + modes] = values.reshape(modes, 3).T
     return gain
 

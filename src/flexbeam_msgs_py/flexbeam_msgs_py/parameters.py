@@ -190,6 +190,12 @@ def _number_text(number: float) -> str:
 
 _P = ParameterSpec
 
+#: Highest sim.rate_hz [Hz]: a period of 1 µs spans 1000 of the stamps' nanoseconds (above
+#: ≈ 2 GHz consecutive stamps coincide).
+MAX_RATE_HZ = 1e6
+#: Bound on |θ(0)| and |θd| [rad]: one turn.
+TURN = 2.0 * math.pi
+
 # One line per parameter: adding a parameter is adding a line here.
 _SPECS: tuple[ParameterSpec, ...] = (
     # Model terms (model-notes section 12). The presets below set the four switches together.
@@ -229,8 +235,9 @@ _SPECS: tuple[ParameterSpec, ...] = (
     _P('gravity', 9.81, 'float', 'gravitational acceleration (the paper gives none)', 'm/s²',
        'g', min=0.0, read_only=True, model=True),
     # Simulation and scenario (paper, "Simulation").
-    _P('sim.rate_hz', 1000.0, 'float', 'plant step and publish rate', 'Hz', min=0.0,
-       min_exclusive=True, read_only=True),
+    _P('sim.rate_hz', 1000.0, 'float', 'plant step and publish rate (at most 1 MHz: the '
+       'stamps are integer nanoseconds, a period must span many)', 'Hz', min=0.0,
+       min_exclusive=True, max=MAX_RATE_HZ, read_only=True),
     _P('sim.max_substeps', 1000, 'int', 'most RK4 sub-steps per plant period (the stiffest '
        'beam mode sets how many it needs; more is refused at start, as a period cannot be '
        'interrupted)', min=1, read_only=True),
@@ -238,8 +245,9 @@ _SPECS: tuple[ParameterSpec, ...] = (
        'topics', 'Hz', min=0.0, min_exclusive=True, read_only=True),
     _P('sim.real_time_factor', 1.0, 'float', 'pacing of the plant node: simulated per wall '
        'time; 0 = as fast as possible in lockstep with the controller', min=0.0),
-    _P('sim.initial_positions', (2.2, 1.7, 0.2), 'float_list', 'initial joint angles', 'rad',
-       'θ(0)', length=3, read_only=True),
+    _P('sim.initial_positions', (2.2, 1.7, 0.2), 'float_list', 'initial joint angles (within '
+       'a turn either way: more is a unit error)', 'rad', 'θ(0)', length=3, min=-TURN,
+       max=TURN, read_only=True),
     _P('sim.initial_velocities', (0.0, 0.0, 0.0), 'float_list', 'initial joint velocities',
        'rad/s', 'θ̇(0)', length=3, read_only=True),
     _P('sim.initial_tip_deflection', 0.0, 'float', 'initial tip deflection, in the first '
@@ -271,8 +279,8 @@ _SPECS: tuple[ParameterSpec, ...] = (
        'measurement-noise intensity (smaller = larger gains)', '', 'r', min=0.0,
        min_exclusive=True, read_only=True),
     # Controller, eq. 51 and paper Table 2.
-    _P('controller.target_positions', (2.3, 1.8, 0.1), 'float_list', 'target joint angles',
-       'rad', 'θd', length=3),
+    _P('controller.target_positions', (2.3, 1.8, 0.1), 'float_list', 'target joint angles '
+       '(within a turn either way, as θ(0))', 'rad', 'θd', length=3, min=-TURN, max=TURN),
     _P('controller.k1', (50.0, 20.0, 12.0), 'float_list', 'proportional gains', 'N m/rad',
        'k1', length=3, min=0.0),
     _P('controller.k2', (45.0, 20.0, 9.0), 'float_list', 'derivative gains', 'N m s/rad',
@@ -549,6 +557,9 @@ def read_params_file(path: str | Path, node_name: str | None = None) -> dict[str
         text = path.read_text(encoding='utf-8')
     except OSError as err:
         raise ParameterError(f'params file {path}: cannot read ({err.strerror})') from None
+    except UnicodeDecodeError as err:
+        raise ParameterError(f'params file {path}: not UTF-8 text (byte {err.start}: '
+                             f'{err.reason})') from None
     return parse_params_text(text, node_name, source=f'params file {path}')
 
 
