@@ -17,6 +17,8 @@ import pytest
 
 from flexbeam_controller.controller import Controller
 from flexbeam_controller.damping_design import sampled_loop_map
+from flexbeam_msgs_py import topics
+from flexbeam_msgs_py.bag import BagReader
 from flexbeam_msgs_py.parameters import load_parameters
 from flexbeam_sim.faults import FaultParams
 from flexbeam_sim.model import ArmBeamModel, ModelParams
@@ -131,6 +133,13 @@ BASE_LAW = ('-p', 'controller.variant:=damping', '-p', 'controller.k3:=[0.0, 0.0
 """The law of docs/robustness.md's tables (the paper's k3 = 10 diverges without faults too)."""
 
 
+def tip_envelope(bag: Path, start: float, stop: float) -> float:
+    """Return max |u(t, l)| [m] over start ≤ t < stop [s] of the bag's true tip."""
+    name = topics.absolute(topics.TRUTH_TIP.name)
+    return max(abs(float(msg.point.y)) for _, stamp, msg in BagReader(bag).messages([name])
+               if start <= stamp * 1e-9 < stop)
+
+
 @pytest.mark.slow
 def test_realistic_faults_with_a_lightly_damped_beam_converge(tmp_path):
     # docs/robustness.md, row "all, with 0.5 % beam damping": 4.6e-5 rad, 1.0e-4 rad, 5.8 µm.
@@ -140,14 +149,19 @@ def test_realistic_faults_with_a_lightly_damped_beam_converge(tmp_path):
     assert summary['observer_error_rad_final'] < 1e-3
     assert summary['final_tip_deflection_m'] < 1e-4
     assert summary['actuator_saturation_count'] == 0
+    # After the start the beam's vibration stays at the noise floor (measured ≤ 5.9e-5 m per
+    # second from 3 s on); its undamped counterpart below grows past it.
+    assert tip_envelope(tmp_path / 'bag', 3.0, 10.0) < 1e-4
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason='three periods of delay destabilise a beam mode of the '
-    'undamped paper beam (growth 1.5/s, docs/robustness.md)',
-)
-def test_realistic_faults_on_the_undamped_paper_beam_converge(tmp_path):
-    summary = run_sil(tmp_path, 10.0, *BASE_LAW, '-p', 'beam.damping_ratio:=0.0')
-    assert summary['final_error_rad'] < 1e-3
+def test_realistic_faults_destabilise_the_undamped_paper_beam(tmp_path):
+    # The growth the linearised loop predicts (three periods of delay,
+    # test_realistic_delay_destabilises_the_undamped_beam_but_not_a_damped_one), in the
+    # nonlinear run: the tip's envelope grows from 3-4 s to 9-10 s. This was a strict xfail of
+    # "converges" that an error just above its bound (1.05e-3 > 1e-3 rad at 10 s) kept
+    # failing: it said nothing of the growth. Measured: 3.9e-4 m (3-4 s), 1.1e-2 m (9-10 s),
+    # rising every second from 4 s on (≈ 0.56/s).
+    run_sil(tmp_path, 10.0, *BASE_LAW, '-p', 'beam.damping_ratio:=0.0')
+    bag = tmp_path / 'bag'
+    assert tip_envelope(bag, 9.0, 10.0) > 10.0 * tip_envelope(bag, 3.0, 4.0)

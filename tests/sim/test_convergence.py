@@ -7,6 +7,7 @@ RK4 with the fixed integrator's sub-step (ω_max h ≤ 1) and τ(t) evaluated in
 so the input stays smooth; its error (checked below) is far below the spatial errors tested.
 """
 
+import functools
 import itertools
 
 import numpy as np
@@ -23,8 +24,13 @@ def torque(t: float) -> np.ndarray:
     return AMPLITUDE * np.sin(np.pi * t) ** 3
 
 
+@functools.cache
 def run(n_modes: int, courant: float = 1.0, duration: float = 2.0) -> np.ndarray:
-    """Samples [u(t,l), EIu''(0) fs, EIu'''(0) fs, EIu''(0) modal, EIu'''(0) modal]."""
+    """
+    Samples [u(t,l), EIu''(0) fs, EIu'''(0) fs, EIu''(0) modal, EIu'''(0) modal].
+
+    Cached, read-only: the tests share the runs (N = 12 costs ≈ 6 s).
+    """
     model = ArmBeamModel(ModelParams(modes=n_modes, gravity=0.0))
     steps_per_sample = round(0.05 / FixedStepIntegrator(model, 1e-3, courant=courant).h)
     h = 0.05 / steps_per_sample
@@ -43,7 +49,9 @@ def run(n_modes: int, courant: float = 1.0, duration: float = 2.0) -> np.ndarray
         acc = model.accelerations(x[:3], x[3:n], x[n:n + 3], x[n + 3:], torque(t))
         out.append([model.tip_deflection(x[3:n]), *model.root_loads(x, *acc),
                     *model.root_loads_modal(x[3:n])])
-    return np.array(out)
+    samples = np.array(out)
+    samples.flags.writeable = False
+    return samples
 
 
 def relative_errors(ns, reference):
@@ -77,6 +85,16 @@ def test_convergence_rates_force_summation_fast_modal_slow():
     for quantity in range(5):
         values = [err[n][quantity] for n in (2, 3, 4, 6)]
         assert all(a > b for a, b in itertools.pairwise(values))
+
+
+def test_rates_hold_up_to_the_default_modes():
+    # The claim of the sweep below (the rates from N = 2 hold up to the default N = 8)
+    # against the N = 12 reference of the test above (cached: one more run, N = 8, in CI).
+    # Measured: orders 5.1 (tip), 5.6 and 5.5 (force summation), 2.5 (modal moment).
+    err = relative_errors((2, 8), reference=12)
+    tip, fs_moment, fs_shear, modal_moment, _ = observed_order(err[2], err[8], 2, 8)
+    assert min(tip, fs_moment, fs_shear) > 4.0
+    assert modal_moment < 3.0
 
 
 @pytest.mark.slow

@@ -36,7 +36,7 @@ def fixed_step_energy(model: ArmBeamModel, x0: np.ndarray, duration: float,
 @pytest.mark.parametrize(('preset', 'modes'), [('paper', 4), ('physical', 2)])
 def test_adaptive_energy_drift_below_1e_6_over_10_s(preset, modes):
     # τ = 0, g = 0, no damping: T + U is conserved by the exact flow. Few modes keep the run
-    # short (DOP853's step is stability-limited, ∝ 1/ω_max); N = 8 in the slow test below.
+    # short (DOP853's step is stability-limited, ∝ 1/ω_max); N = 8 over 1 s below.
     model = ArmBeamModel(ModelParams.preset_params(preset, modes=modes, gravity=0.0,
                                                    damping_ratio=0.0))
     x0 = deflected_start(model)
@@ -45,12 +45,13 @@ def test_adaptive_energy_drift_below_1e_6_over_10_s(preset, modes):
     assert np.abs(e / e[0] - 1).max() < 1e-6
 
 
-@pytest.mark.slow
 def test_adaptive_energy_drift_default_modes():
+    # N = 8 over 1 s (≈ 3 s of CPU; 10 s took 33 s and never ran in CI): measured 9.7e-13,
+    # 1.9e-12 over 2 s, growing about linearly, so far below 1e-6 over 10 s as well.
     model = ArmBeamModel(ModelParams(gravity=0.0))
-    xs = integrate_reference(model, deflected_start(model), np.linspace(0, 10, 21))
+    xs = integrate_reference(model, deflected_start(model), np.linspace(0, 1, 11))
     e = np.array([model.energy(x) for x in xs])
-    assert np.abs(e / e[0] - 1).max() < 1e-6
+    assert np.abs(e / e[0] - 1).max() < 1e-10
 
 
 def test_fixed_step_energy_drift_below_1e_3_over_10_s():
