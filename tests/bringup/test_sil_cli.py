@@ -147,5 +147,9 @@ def test_keyboard_interrupt_anywhere_in_the_command_is_exit_130(
         raise KeyboardInterrupt
 
     monkeypatch.setattr(cli, 'build_parser', interrupted)  # Ctrl-C while importing
-    assert cli.main(['sil', '--no-bag']) == 130
+    try:
+        code = cli.main(['sil', '--no-bag'])
+    except KeyboardInterrupt:  # would stop pytest itself
+        pytest.fail('KeyboardInterrupt escaped flexbeam main')
+    assert code == 130
     assert capsys.readouterr().err == 'flexbeam: interrupted\n'
