@@ -190,3 +190,17 @@ def test_physical_observer_model_runs(model: ArmBeamModel) -> None:
         estimate = observer.update(k * 1e-3, theta_d, np.zeros(3), tau)
     np.testing.assert_allclose(estimate.q, q_static, atol=1e-6 * np.abs(q_static).max())
     assert observer.error_poles().slowest_decay_rate > 0.0
+
+
+def test_a_design_model_too_stiff_for_the_rate_is_refused_at_start() -> None:
+    # Each update of such a model took seconds to forever (observer.beam.flexural_rigidity
+    # 1e30 needs 8e14 steps per period): refused by the plant's rule, naming the observer's
+    # parameters (issue 14, item 4).
+    from flexbeam_msgs_py.parameters import load_parameters
+    from flexbeam_sim.integrators import SubstepLimitError
+
+    params = load_parameters(None, ['observer.beam.flexural_rigidity:=1e30'])
+    stiff = ArmBeamModel(ModelParams.from_parameters(params, scope='observer'))
+    with pytest.raises(SubstepLimitError, match=r'sim\.max_substeps.*observer\.beam\.'
+                       r'flexural_rigidity.*observer\.beam\.modes'):
+        Observer(stiff, params)

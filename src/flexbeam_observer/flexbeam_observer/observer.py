@@ -56,6 +56,7 @@ from flexbeam_observer.error_poles import ErrorPoles
 from flexbeam_observer.estimate import BatchEstimates, Estimate
 from flexbeam_observer.injection_design import design_injection_gain
 from flexbeam_observer.velocity_filter import VelocityFilter
+from flexbeam_sim.integrators import DEFAULT_MAX_SUBSTEPS, check_substeps
 from flexbeam_sim.model import ArmBeamModel
 from flexbeam_sim.model.compiled_observer import update_kernel
 
@@ -152,7 +153,9 @@ class Observer:
     model : ArmBeamModel
         The observer's model (its discretisation N and parameters may differ from the plant's).
     params : Mapping or ObserverConfig
-        Parameters (``observer.*``, ``controller.target_positions``) or a ready config.
+        Parameters (``observer.*``, ``controller.target_positions``; ``sim.rate_hz`` and
+        ``sim.max_substeps`` bound the stiffness of ``model``: `check_substeps`) or a ready
+        config (no such check).
 
     Notes
     -----
@@ -161,6 +164,12 @@ class Observer:
     """
 
     def __init__(self, model: ArmBeamModel, params: Mapping[str, Any] | ObserverConfig) -> None:
+        if not isinstance(params, ObserverConfig):
+            # The exponential step's cost grows with ω_max dt as the plant's sub-steps do: a
+            # design model too stiff for the rate would hang every update (issue 14, item 4).
+            check_substeps(model, 1.0 / float(params.get('sim.rate_hz', 1000.0)),
+                           int(params.get('sim.max_substeps', DEFAULT_MAX_SUBSTEPS)),
+                           scope='observer.')
         self.model = model
         self.config = (
             params

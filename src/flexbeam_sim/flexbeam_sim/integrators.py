@@ -12,6 +12,8 @@ A period is one uninterruptible call (compiled, or the numpy loop of sub-steps),
 of sub-steps is bounded (``max_substeps``; the ``sim.max_substeps`` parameter of the plant):
 a stiffer beam or a lower rate than it allows is refused at construction, naming the
 parameters that set ω_max, instead of running periods of minutes that no signal can stop.
+The observer's exponential step needs steps in proportion to ω_max dt as well; it checks its
+design model by the same rule (`check_substeps`).
 """
 
 from __future__ import annotations
@@ -20,11 +22,10 @@ from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.integrate import solve_ivp
 from scipy.linalg import eigh
 
 from flexbeam_msgs_py.errors import ParameterError
-from flexbeam_sim.model import ArmBeamModel
+from flexbeam_sim.model import ArmBeamModel, ModelParams
 from flexbeam_sim.model.compiled import period_kernel
 
 FloatArray = NDArray[np.float64]
@@ -36,6 +37,10 @@ DEFAULT_COURANT = 1.0
 #: compiled, 0.2-0.6 ms on the numpy path (N = 8 … 40), so a period stays well under a second.
 DEFAULT_MAX_SUBSTEPS = 1000
 _POSE_GRID = 12
+
+
+# ω_max by model parameters and grid: plant and observer usually share one model.
+_OMEGA_MAX: dict[tuple[ModelParams, int], float] = {}
 
 
 class SubstepLimitError(ParameterError):
@@ -60,6 +65,9 @@ def max_linearised_frequency(model: ArmBeamModel, n_grid: int = _POSE_GRID) -> f
         free arm, M_eff = m_q I − M_θqᵀ M_θθ⁻¹ M_θq (at q = 0), times 1.05 for poses between
         grid points.
     """
+    key = (model.params, n_grid)
+    if key in _OMEGA_MAX:
+        return _OMEGA_MAX[key]
     stiffness = model.locked_stiffness(np.zeros(3))
     angles = np.linspace(0.0, 2.0 * np.pi, n_grid, endpoint=False)
     largest = 0.0
@@ -71,16 +79,48 @@ def max_linearised_frequency(model: ArmBeamModel, n_grid: int = _POSE_GRID) -> f
             m_eff = mass[3:, 3:] - m_tq.T @ np.linalg.solve(m_tt, m_tq)
             lam = eigh(stiffness, m_eff, eigvals_only=True)
             largest = max(largest, float(np.sqrt(lam[-1])))
-    return 1.05 * largest
+    _OMEGA_MAX[key] = 1.05 * largest
+    return _OMEGA_MAX[key]
 
 
-def _substep_message(needed: float, omega_max: float, dt: float, max_substeps: int) -> str:
-    # One line naming what sets ω_max (EI, ρK, l, N; the arm's inertia a little) and the rate.
-    return (f'parameter sim.max_substeps: the stiffest beam mode (ω_max = {omega_max:.3g} '
-            f'rad/s, set by beam.flexural_rigidity, beam.linear_density, beam.length and '
-            f'beam.modes) needs {needed:.3g} RK4 sub-steps per period 1/sim.rate_hz = '
-            f'{dt:.3g} s, more than sim.max_substeps = {max_substeps}: lower beam.modes, '
-            f'check the beam parameters or raise sim.rate_hz')
+def check_substeps(model: ArmBeamModel, dt: float, max_substeps: int,
+                   courant: float = DEFAULT_COURANT, scope: str = '') -> float:
+    """
+    Return the sub-steps n = ω_max dt / courant a period needs; raise if above the bound.
+
+    Parameters
+    ----------
+    model : ArmBeamModel
+        The plant's model, or the observer's design model.
+    dt : float
+        Period 1/sim.rate_hz [s].
+    max_substeps : int
+        ``sim.max_substeps``.
+    courant : float
+        ω_max h per sub-step.
+    scope : str
+        Prefix of the model parameters named in the error: '' (plant) or 'observer.'.
+
+    Raises
+    ------
+    SubstepLimitError
+        n exceeds ``max_substeps`` (or is not finite), in one line naming
+        ``sim.max_substeps``, the rate and the parameters that set ω_max (EI, ρK, l, N; the
+        arm's inertia a little).
+    """
+    omega_max = max_linearised_frequency(model)
+    needed = omega_max * dt / courant
+    if not needed <= max_substeps:
+        whose = "the observer design model's" if scope else 'the'
+        names = ', '.join(f'{scope}beam.{name}' for name in ('flexural_rigidity',
+                                                             'linear_density', 'length'))
+        msg = (f'parameter sim.max_substeps: {whose} stiffest beam mode (ω_max = '
+               f'{omega_max:.3g} rad/s, set by {names} and {scope}beam.modes) needs '
+               f'{needed:.3g} sub-steps per period 1/sim.rate_hz = {dt:.3g} s, more than '
+               f'sim.max_substeps = {max_substeps}: lower {scope}beam.modes, check the beam '
+               f'parameters or raise sim.rate_hz')
+        raise SubstepLimitError(msg)
+    return needed
 
 
 def rk4_step(f: Callable[[FloatArray], FloatArray], x: FloatArray, h: float) -> FloatArray:
@@ -163,9 +203,8 @@ class FixedStepIntegrator:
         self.model = model
         self.dt = dt
         self.omega_max = max_linearised_frequency(model)
-        needed = self.omega_max * dt / courant
-        if max_substeps is not None and not needed <= max_substeps:
-            raise SubstepLimitError(_substep_message(needed, self.omega_max, dt, max_substeps))
+        if max_substeps is not None:
+            check_substeps(model, dt, max_substeps, courant)
         # The same RK4 sub-steps in compiled code when numba is installed (extra ``fast``,
         # flexbeam_sim.model.compiled); None: the numpy path below.
         self.kernel = period_kernel(model)
@@ -272,6 +311,10 @@ def integrate_reference(
     numpy.ndarray
         States at t_eval, shape (len(t_eval), 2(3+N)).
     """
+    # Imported here: scipy.integrate costs ≈ 0.4 s, and the observer (flexbeam eval) imports
+    # this module for `check_substeps` only.
+    from scipy.integrate import solve_ivp
+
     zero = np.zeros(3)
 
     def f(t: float, x: FloatArray) -> FloatArray:
