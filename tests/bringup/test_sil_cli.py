@@ -35,6 +35,9 @@ def sil(*args: str, cwd: Path) -> subprocess.Popen[str]:
     (['--duration', 'ten'], '--duration'),
     (['--params-file', 'missing.yaml'], 'missing.yaml'),
     (['--frobnicate'], 'frobnicate'),
+    (['-p', 'beam.flexural_rigidity:=1e30'], 'sim.max_substeps'),
+    (['-p', 'controller.variant:=damping', '-p', 'controller.damping.modes:=9'],
+     'observer.beam.modes'),
 ])
 def test_bad_command_line_is_one_line(tmp_path: Path, args: list[str], needle: str) -> None:
     proc = sil(*args, '--bag', str(tmp_path / 'bag'), cwd=tmp_path)
@@ -59,6 +62,17 @@ def test_plots_without_a_bag_are_refused(tmp_path: Path) -> None:
     assert '--no-bag' in lines[0]
     assert not out  # no run, no summary
     assert not (tmp_path / 'figs').exists()
+
+
+def test_params_file_not_utf8_is_one_line(tmp_path: Path) -> None:
+    (tmp_path / 'latin1.yaml').write_bytes(
+        '/**:\n  ros__parameters:\n    gravity: 9.81  # m/s²\n'.encode('latin-1'))
+    proc = sil('--params-file', 'latin1.yaml', '--no-bag', cwd=tmp_path)
+    _out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 2
+    assert 'Traceback' not in err
+    assert err.strip() == ('flexbeam sil: error: params file latin1.yaml: not UTF-8 text '
+                           '(byte 48: invalid start byte)')
 
 
 def test_existing_bag_needs_overwrite(tmp_path: Path) -> None:
@@ -123,3 +137,33 @@ def test_signal_closes_the_bag_with_every_step(tmp_path: Path, sig: signal.Signa
     assert counts['/effort_controller/commands'] == steps + 1
     assert counts['/flexbeam/truth/beam'] == len(range(0, steps + 1, 10))
     assert list(BagReader(bag).messages(['/joint_states']))[-1][1] == steps * 1_000_000
+
+
+def test_ctrl_c_during_start_up_is_one_line(tmp_path: Path) -> None:
+    # SIGINT while the modules are imported and the models built (the first ≈ 1-2 s): exit
+    # 130 and one line, no traceback (issue 14 item 7), whatever the phase it lands in.
+    proc = sil('--duration', '3600', '--no-bag', '--no-progress', cwd=tmp_path)
+    time.sleep(0.3)
+    proc.send_signal(signal.SIGINT)
+    _out, err = proc.communicate(timeout=120)
+    # 130, or killed by SIGINT after its one line (CPython's exit when an extension module's
+    # import saw the KeyboardInterrupt): a shell reports both as 130.
+    assert proc.returncode in (130, -signal.SIGINT), err
+    assert 'Traceback' not in err
+    assert len(err.strip().splitlines()) <= 1, err
+
+
+def test_keyboard_interrupt_anywhere_in_the_command_is_exit_130(
+        monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    from flexbeam_bringup import cli
+
+    def interrupted(*_args: object) -> None:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, 'build_parser', interrupted)  # Ctrl-C while importing
+    try:
+        code = cli.main(['sil', '--no-bag'])
+    except KeyboardInterrupt:  # would stop pytest itself
+        pytest.fail('KeyboardInterrupt escaped flexbeam main')
+    assert code == 130
+    assert capsys.readouterr().err == 'flexbeam: interrupted\n'

@@ -7,6 +7,13 @@ fixed-step integrator therefore splits each publish period into n equal RK4 sub-
 the first mode ~1e-12; docs/model.md "Integrators"), where ω_max is the largest linearised
 frequency over the reachable poses. M(θ) depends only on θ2, θ3, so a grid over those two
 angles bounds ω_max once, at construction.
+
+A period is one uninterruptible call (compiled, or the numpy loop of sub-steps), so the number
+of sub-steps is bounded (``max_substeps``; the ``sim.max_substeps`` parameter of the plant):
+a stiffer beam or a lower rate than it allows is refused at construction, naming the
+parameters that set ω_max, instead of running periods of minutes that no signal can stop.
+The observer's exponential step needs steps in proportion to ω_max dt as well; it checks its
+design model by the same rule (`check_substeps`).
 """
 
 from __future__ import annotations
@@ -15,10 +22,10 @@ from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.integrate import solve_ivp
 from scipy.linalg import eigh
 
-from flexbeam_sim.model import ArmBeamModel
+from flexbeam_msgs_py.errors import ParameterError
+from flexbeam_sim.model import ArmBeamModel, ModelParams
 from flexbeam_sim.model.compiled import period_kernel
 
 FloatArray = NDArray[np.float64]
@@ -26,7 +33,18 @@ FloatArray = NDArray[np.float64]
 # RK4's stability interval on the imaginary axis is |ω h| < 2√2.
 RK4_STABILITY_LIMIT = 2.0 * np.sqrt(2.0)
 DEFAULT_COURANT = 1.0
+#: Default bound on the RK4 sub-steps per period (``sim.max_substeps``): ≈ 2-15 µs each
+#: compiled, 0.2-0.6 ms on the numpy path (N = 8 … 40), so a period stays well under a second.
+DEFAULT_MAX_SUBSTEPS = 1000
 _POSE_GRID = 12
+
+
+# ω_max by model parameters and grid: plant and observer usually share one model.
+_OMEGA_MAX: dict[tuple[ModelParams, int], float] = {}
+
+
+class SubstepLimitError(ParameterError):
+    """The stiffest beam mode needs more RK4 sub-steps per period than allowed."""
 
 
 def max_linearised_frequency(model: ArmBeamModel, n_grid: int = _POSE_GRID) -> float:
@@ -47,6 +65,9 @@ def max_linearised_frequency(model: ArmBeamModel, n_grid: int = _POSE_GRID) -> f
         free arm, M_eff = m_q I − M_θqᵀ M_θθ⁻¹ M_θq (at q = 0), times 1.05 for poses between
         grid points.
     """
+    key = (model.params, n_grid)
+    if key in _OMEGA_MAX:
+        return _OMEGA_MAX[key]
     stiffness = model.locked_stiffness(np.zeros(3))
     angles = np.linspace(0.0, 2.0 * np.pi, n_grid, endpoint=False)
     largest = 0.0
@@ -58,7 +79,48 @@ def max_linearised_frequency(model: ArmBeamModel, n_grid: int = _POSE_GRID) -> f
             m_eff = mass[3:, 3:] - m_tq.T @ np.linalg.solve(m_tt, m_tq)
             lam = eigh(stiffness, m_eff, eigvals_only=True)
             largest = max(largest, float(np.sqrt(lam[-1])))
-    return 1.05 * largest
+    _OMEGA_MAX[key] = 1.05 * largest
+    return _OMEGA_MAX[key]
+
+
+def check_substeps(model: ArmBeamModel, dt: float, max_substeps: int,
+                   courant: float = DEFAULT_COURANT, scope: str = '') -> float:
+    """
+    Return the sub-steps n = ω_max dt / courant a period needs; raise if above the bound.
+
+    Parameters
+    ----------
+    model : ArmBeamModel
+        The plant's model, or the observer's design model.
+    dt : float
+        Period 1/sim.rate_hz [s].
+    max_substeps : int
+        ``sim.max_substeps``.
+    courant : float
+        ω_max h per sub-step.
+    scope : str
+        Prefix of the model parameters named in the error: '' (plant) or 'observer.'.
+
+    Raises
+    ------
+    SubstepLimitError
+        n exceeds ``max_substeps`` (or is not finite), in one line naming
+        ``sim.max_substeps``, the rate and the parameters that set ω_max (EI, ρK, l, N; the
+        arm's inertia a little).
+    """
+    omega_max = max_linearised_frequency(model)
+    needed = omega_max * dt / courant
+    if not needed <= max_substeps:
+        whose = "the observer design model's" if scope else 'the'
+        names = ', '.join(f'{scope}beam.{name}' for name in ('flexural_rigidity',
+                                                             'linear_density', 'length'))
+        msg = (f'parameter sim.max_substeps: {whose} stiffest beam mode (ω_max = '
+               f'{omega_max:.3g} rad/s, set by {names} and {scope}beam.modes) needs '
+               f'{needed:.3g} sub-steps per period 1/sim.rate_hz = {dt:.3g} s, more than '
+               f'sim.max_substeps = {max_substeps}: lower {scope}beam.modes, check the beam '
+               f'parameters or raise sim.rate_hz')
+        raise SubstepLimitError(msg)
+    return needed
 
 
 def rk4_step(f: Callable[[FloatArray], FloatArray], x: FloatArray, h: float) -> FloatArray:
@@ -99,6 +161,13 @@ class FixedStepIntegrator:
         Period [s] (1/sim.rate_hz).
     courant : float
         Bound on ω_max h per sub-step, < 2√2 (stability); smaller is more accurate.
+    max_substeps : int or None
+        Most sub-steps n = ⌈ω_max dt / courant⌉ per period (None: no bound).
+
+    Raises
+    ------
+    SubstepLimitError
+        n exceeds ``max_substeps`` (checked before any kernel is compiled).
 
     Attributes
     ----------
@@ -123,7 +192,8 @@ class FixedStepIntegrator:
         Bound on the highest linearised frequency [rad/s].
     """
 
-    def __init__(self, model: ArmBeamModel, dt: float, courant: float = DEFAULT_COURANT) -> None:
+    def __init__(self, model: ArmBeamModel, dt: float, courant: float = DEFAULT_COURANT,
+                 max_substeps: int | None = DEFAULT_MAX_SUBSTEPS) -> None:
         if not 0.0 < courant < RK4_STABILITY_LIMIT:
             msg = f'courant must be in (0, {RK4_STABILITY_LIMIT:.3f}), got {courant}'
             raise ValueError(msg)
@@ -133,6 +203,8 @@ class FixedStepIntegrator:
         self.model = model
         self.dt = dt
         self.omega_max = max_linearised_frequency(model)
+        if max_substeps is not None:
+            check_substeps(model, dt, max_substeps, courant)
         # The same RK4 sub-steps in compiled code when numba is installed (extra ``fast``,
         # flexbeam_sim.model.compiled); None: the numpy path below.
         self.kernel = period_kernel(model)
@@ -239,6 +311,10 @@ def integrate_reference(
     numpy.ndarray
         States at t_eval, shape (len(t_eval), 2(3+N)).
     """
+    # Imported here: scipy.integrate costs ≈ 0.4 s, and the observer (flexbeam eval) imports
+    # this module for `check_substeps` only.
+    from scipy.integrate import solve_ivp
+
     zero = np.zeros(3)
 
     def f(t: float, x: FloatArray) -> FloatArray:
