@@ -143,8 +143,8 @@ def test_a_command_imports_only_its_registrar() -> None:
 
 
 def test_command_map_is_what_the_registrars_register() -> None:
-    # cli.COMMANDS picks the one registrar a command needs: it must list every command of
-    # every registrar, each under the registrar that registers it.
+    # cli.COMMANDS picks the registrars a command needs: it must list every command of every
+    # registrar, the registrar that registers it first.
     def commands(registrars: list[str]) -> set[str]:
         parser, failed = cli.build_parser(registrars)
         assert not failed
@@ -153,4 +153,7 @@ def test_command_map_is_what_the_registrars_register() -> None:
 
     assert commands(list(cli.REGISTRARS)) == set(cli.COMMANDS)
     for module_name in cli.REGISTRARS:
-        assert commands([module_name]) == {c for c, m in cli.COMMANDS.items() if m == module_name}
+        assert commands([module_name]) == {c for c, m in cli.COMMANDS.items()
+                                           if m[0] == module_name}
+    for command, modules in cli.COMMANDS.items():
+        assert set(modules) <= set(cli.REGISTRARS), command

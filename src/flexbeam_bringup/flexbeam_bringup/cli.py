@@ -34,13 +34,14 @@ REGISTRARS = (
 #: only (``flexbeam eval`` then loads neither the simulator, the controller nor rosbags' bag
 #: repair); no command, an option first or a name not listed here imports every registrar.
 COMMANDS = {
-    'bag': 'flexbeam_msgs_py.bag_repair',
-    'modes': 'flexbeam_sim.cli',
-    'observer-poles': 'flexbeam_observer.cli',
-    'eval': 'flexbeam_observer.eval_cli',
-    'plot': 'flexbeam_observer.eval_cli',
-    'closed-loop-poles': 'flexbeam_controller.cli',
-    'sil': 'flexbeam_bringup.sil',
+    'bag': ('flexbeam_msgs_py.bag_repair',),
+    # The controller's registrar adds the closed-loop poles to ``flexbeam modes``.
+    'modes': ('flexbeam_sim.cli', 'flexbeam_controller.cli'),
+    'observer-poles': ('flexbeam_observer.cli',),
+    'eval': ('flexbeam_observer.eval_cli',),
+    'plot': ('flexbeam_observer.eval_cli',),
+    'closed-loop-poles': ('flexbeam_controller.cli',),
+    'sil': ('flexbeam_bringup.sil',),
 }
 
 #: Exit code for usage and user errors (argparse's).
@@ -112,8 +113,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _main(argv: Sequence[str] | None) -> int:
     words = list(sys.argv[1:] if argv is None else argv)
-    module = COMMANDS.get(words[0]) if words else None
-    parser, failed = build_parser([module] if module in REGISTRARS else None)
+    modules = COMMANDS.get(words[0]) if words else None
+    parser, failed = build_parser(modules)
     try:
         args = parser.parse_args(argv)
     except SystemExit as stop:
