@@ -12,6 +12,11 @@ sample after a gap is marked as a restart of the observer.
 
 Stamped messages are placed at their header stamp; the torque command (Float64MultiArray, no
 header) at its log time, which ``flexbeam sil`` writes as the simulation time of the step.
+
+A bag of the nodes may hold ``/flexbeam/estimate/control`` (the observer's whole state per
+sample, `flexbeam_msgs_py.control_message`): the online estimate at the first joint sample
+that has one is kept (`OnlineStart`), so that ``flexbeam eval`` can start its offline observer
+there, from the same state, when ``ros2 bag record`` started after the observer.
 """
 
 from __future__ import annotations
@@ -31,6 +36,7 @@ from numpy.typing import NDArray
 
 from flexbeam_msgs_py import cdr, conversions, topics
 from flexbeam_msgs_py.bag import BagReader, BagWriter
+from flexbeam_msgs_py.control_message import ControlEstimate, entry_names
 from flexbeam_msgs_py.errors import BagError, MessageError, ParameterError
 from flexbeam_msgs_py.input_guard import InputGuard, Verdict
 from flexbeam_msgs_py.mcap_read import open_mcap_bag
@@ -57,6 +63,10 @@ TRUTH_WRENCH = topics.absolute(topics.TRUTH_ROOT_WRENCH.name)
 ESTIMATE_WRENCH = topics.absolute(topics.ESTIMATE_ROOT_WRENCH.name)
 # Recorded by flexbeam sil with measurement faults on (docs/design.md, robustness hooks).
 TRUTH_JOINTS = '/flexbeam/truth/joint_states'
+# The observer node's state per sample (not a topic of flexbeam sil's bags).
+ESTIMATE_CONTROL = topics.absolute(topics.ESTIMATE_CONTROL.name)
+# The topics outside `topics.TOPICS` that eval reads, with their contract.
+_OTHER_TOPICS = {TRUTH_JOINTS: topics.JOINT_STATES, ESTIMATE_CONTROL: topics.ESTIMATE_CONTROL}
 READ_TOPICS = (
     MEASUREMENT,
     COMMAND,
@@ -68,7 +78,31 @@ READ_TOPICS = (
     TRUTH_WRENCH,
     ESTIMATE_WRENCH,
     TRUTH_JOINTS,
+    ESTIMATE_CONTROL,
 )
+
+
+@dataclass(frozen=True)
+class OnlineStart:
+    """The online observer's estimate at one joint sample of the bag.
+
+    Attributes
+    ----------
+    index : int
+        The joint sample (index into ``RunSeries.joints``) whose stamp the estimate has: the
+        first usable one with a valid ``/flexbeam/estimate/control`` message.
+    estimate : ControlEstimate
+        θ̂, dθ̂/dt, q̂, q̂̇ (and F̂) there, as the observer node published them (float64).
+    """
+
+    index: int
+    estimate: ControlEstimate
+
+    @property
+    def state(self) -> NDArray[np.float64]:
+        """The observer state x̂ = [θ̂, q̂, dθ̂/dt, q̂̇] (`Observer.state`'s order)."""
+        e = self.estimate
+        return np.concatenate((e.theta, e.q, e.dtheta, e.dq))
 
 
 @dataclass(frozen=True)
@@ -88,6 +122,9 @@ class BagContents:
         undecodable), per topic; a long recording with a few damaged messages still evaluates.
     custom_data : dict[str, str]
         The bag's ``custom_data`` metadata (``flexbeam sil`` stores its parameters there).
+    online_start : OnlineStart | None
+        The online estimate at the first joint sample that has one; None when the bag has no
+        usable ``/flexbeam/estimate/control`` message at a joint sample's stamp.
     """
 
     series: RunSeries
@@ -95,6 +132,7 @@ class BagContents:
     dropped: dict[str, int] = field(default_factory=dict)
     bad_messages: dict[str, int] = field(default_factory=dict)
     custom_data: dict[str, str] = field(default_factory=dict)
+    online_start: OnlineStart | None = None
 
 
 def parse_remaps(remaps: list[str] | tuple[str, ...]) -> dict[str, str]:
@@ -198,7 +236,8 @@ def read_bag(
             custom = dict(reader.custom_data)
     with _collector_paused():
         series = replace(acc.series(path), target=stored_target(custom))
-    return BagContents(series, tuple(acc.restarts), guard.counts, dict(acc.bad_messages), custom)
+    return BagContents(series, tuple(acc.restarts), guard.counts, dict(acc.bad_messages), custom,
+                       acc.online_start(series.joints.t))
 
 
 def _wanted(path: str | Path, names: Mapping[str, str], present: Mapping[str, str]
@@ -215,7 +254,7 @@ def _wanted(path: str | Path, names: Mapping[str, str], present: Mapping[str, st
     for topic, bag_name in names.items():
         if bag_name not in present:
             continue
-        contract = topics.JOINT_STATES if topic == TRUTH_JOINTS else topics.by_name(topic)
+        contract = _OTHER_TOPICS.get(topic) or topics.by_name(topic)
         expected = contract.type
         if present[bag_name] != expected:
             msg = f'{path}: topic {bag_name} has type {present[bag_name]}, expected {expected}'
@@ -495,6 +534,36 @@ class _Accumulator:
         return BeamSeries(t=t, r=r[0].copy(), u=_kept(columns.u, kept),
                           u_dot=_kept(columns.u_dot, kept))
 
+    def online_start(self, joint_t: NDArray[np.float64]) -> OnlineStart | None:
+        """Return the online estimate of the first control message at a joint stamp.
+
+        ``joint_t`` are the usable joint samples' stamps [s].
+
+        Its entries must be the joints and then ``beam_mode_1..N`` with finite values; a
+        message that breaks that (or is not a JointState of one layout) is passed over.
+        Usually the first message matches, so the topic is not decoded as a whole.
+        """
+        raw = self._raw[ESTIMATE_CONTROL]
+        for k in range(len(raw)):
+            fields = cdr.parse_joint_state(_message(raw, k))
+            if fields is None:
+                continue
+            t = (fields.sec * 1_000_000_000 + fields.nanosec) / NS_PER_S  # as the joint stamps
+            index = int(np.searchsorted(joint_t, t))
+            n_modes = len(fields.names) - len(self.joints)
+            values = (fields.position, fields.velocity, fields.effort[:len(self.joints)])
+            if (index == joint_t.size or joint_t[index] != t or n_modes < 1
+                    or fields.names != entry_names(self.joints, n_modes)
+                    or any(v.size != len(fields.names) for v in values[:2])
+                    or not all(np.isfinite(v).all() for v in values)):
+                continue
+            j = len(self.joints)
+            position, velocity = fields.position.copy(), fields.velocity.copy()
+            return OnlineStart(index, ControlEstimate(
+                t=t, theta=position[:j], dtheta=velocity[:j], q=position[j:],
+                dq=velocity[j:], joint_load=fields.effort[:j].copy()))
+        return None
+
     def series(self, path: str | Path) -> RunSeries:
         measurement = self._measurement()
         if measurement is None:
@@ -627,6 +696,11 @@ def _kept(values: NDArray[G], keep: NDArray[np.bool_] | None) -> NDArray[G]:
 def _all_or(keep: NDArray[np.bool_]) -> NDArray[np.bool_] | None:
     # keep, or None when it keeps every row (for `_kept`).
     return None if keep.all() else keep
+
+
+def _message(raw: cdr.Messages, k: int) -> bytes | memoryview:
+    # Message k of a topic as bytes (an array's row copied).
+    return raw[k].tobytes() if isinstance(raw, np.ndarray) else raw[k]
 
 
 def _picked(raw: cdr.Messages, rows: list[int] | NDArray[np.intp]) -> cdr.Messages:

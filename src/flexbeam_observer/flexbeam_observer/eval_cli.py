@@ -216,6 +216,7 @@ def run_eval(args: argparse.Namespace) -> int:
             params,
             progress=bar.update if bar.active else None,
             restarts=contents.restarts,
+            online_start=contents.online_start,
         )
     finally:
         bar.close()

@@ -26,6 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from flexbeam_msgs_py.errors import BagError
+from flexbeam_observer.bag_series import ESTIMATE_CONTROL, OnlineStart
 from flexbeam_observer.metrics import ErrorMetrics, beam_rms, error_metrics
 from flexbeam_observer.observer import Observer
 from flexbeam_observer.series import (
@@ -60,6 +61,12 @@ class Evaluation:
         (empty when it holds none) [unit of the quantity].
     velocity_estimated : bool
         True when the bag has no joint velocities and the observer estimated θ̇ itself.
+    start : str
+        How the offline observer started, and, where it cannot match the online one, why
+        the two differ (one line; empty for a fresh start at the online observer's first
+        sample, as in a bag of ``flexbeam sil``).
+    started_online : bool
+        True when the offline observer started from the online estimate in the bag.
     """
 
     reference: str
@@ -67,6 +74,8 @@ class Evaluation:
     series: RunSeries
     online_difference: dict[str, float]
     velocity_estimated: bool
+    start: str = ''
+    started_online: bool = False
 
     def as_dict(self) -> dict[str, Any]:
         """Return the evaluation as a JSON-ready dict."""
@@ -77,6 +86,8 @@ class Evaluation:
             'velocity_estimated': self.velocity_estimated,
             'metrics': {m.name: m.as_dict() for m in self.metrics},
             'online_offline_max_difference': self.online_difference,
+            'offline_start': 'online estimate' if self.started_online else 'fresh',
+            'offline_start_note': self.start,
         }
 
 
@@ -138,6 +149,7 @@ def run_observer(
     sample_points: NDArray[np.float64] | None = None,
     progress: ProgressCallback | None = None,
     restarts: Sequence[int] = (),
+    start: OnlineStart | None = None,
 ) -> RunSeries:
     """Run the observer over the recorded joint states and return its estimates.
 
@@ -157,6 +169,13 @@ def run_observer(
         Joint samples after a gap (`bag_series.BagContents.restarts`): there the observer
         restarts from the measurement (`Observer.restart`, as the observer node does), and the
         estimate at that sample is the restart state θ̂ = θ, dθ̂/dt = θ̇, û = 0.
+    start : OnlineStart | None
+        Start from this online estimate at the first joint sample (``start.index`` must be 0,
+        `evaluate` cuts the run there): x̂ is the online observer's state there, the estimate
+        at that sample is the online one (root loads from the bag's online root wrench at
+        that stamp; without one the field estimates begin at the next field stamp), and the
+        samples after it are updated as the observer node did. None: the initial conditions
+        of eqs. 22-25 at the first sample (`Observer.update`).
 
     Returns
     -------
@@ -170,11 +189,19 @@ def run_observer(
     joints = series.joints
     torque = torque_inputs(series, str(params['observer.torque_source']))
     r = _sample_points(series, params, model_params, sample_points)
+    if start is not None and start.index != 0:
+        msg = f'run_observer starts at sample 0, the online start is at sample {start.index}'
+        raise ValueError(msg)
     # Estimate.deflection / .tip_deflection compute Φ(r) q̂ and Σ φ_j(1) q̂_j; the shapes are
     # evaluated once here (the same products, the same numbers).
     shapes = model.shape_matrix(np.atleast_1d(np.asarray(r, dtype=float)))
     tip_row = model.modes.shape(1.0)[0]
     wanted = field_times(series)
+    first_loads = None if start is None else _loads_at(series.estimate_wrench, joints.t[0])
+    if start is not None and first_loads is None:
+        # The online root loads at the start sample are not in the bag (they need the torque
+        # held before it): the field estimates begin at the next field stamp.
+        wanted = wanted[wanted > joints.t[0]]
     n = joints.t.size
     theta_hat = np.empty((n, 3))
     dtheta_hat = np.empty((n, 3))
@@ -188,20 +215,30 @@ def run_observer(
     # moves (each batch costs ≈ 0.1 ms of Python).
     bounds = [0, n] if progress is None else np.linspace(0, n, 51).astype(int).tolist()
     beam = []
-    for start, stop in itertools.pairwise(bounds):
-        if stop <= start:
+    if start is not None:
+        # Sample 0 is the online estimate; the updates begin with sample 1.
+        e = start.estimate
+        observer.reset(float(joints.t[0]), start.state, joints.position[0],
+                       None if joints.velocity is None else joints.velocity[0], torque[0])
+        theta_hat[0], dtheta_hat[0] = e.theta, e.dtheta
+        if at_field[0] and first_loads is not None:
+            beam.append((np.zeros(1, dtype=np.intp), e.q[None, :], e.dq[None, :],
+                         np.array([first_loads[0]]), np.array([first_loads[1]])))
+        bounds = [max(1, k) for k in bounds]
+    for begin, stop in itertools.pairwise(bounds):
+        if stop <= begin:
             continue
         batch = observer.update_many(
-            joints.t[start:stop],
-            joints.position[start:stop],
-            None if joints.velocity is None else joints.velocity[start:stop],
-            torque[start:stop],
-            restarts=[k - start for k in restarts if start <= k < stop],
-            field_mask=at_field[start:stop],
+            joints.t[begin:stop],
+            joints.position[begin:stop],
+            None if joints.velocity is None else joints.velocity[begin:stop],
+            torque[begin:stop],
+            restarts=[k - begin for k in restarts if begin <= k < stop],
+            field_mask=at_field[begin:stop],
         )
-        theta_hat[start:stop] = batch.theta
-        dtheta_hat[start:stop] = batch.dtheta
-        beam.append((batch.field_index + start, batch.q, batch.dq, batch.root_moment,
+        theta_hat[begin:stop] = batch.theta
+        dtheta_hat[begin:stop] = batch.dtheta
+        beam.append((batch.field_index + begin, batch.q, batch.dq, batch.root_moment,
                      batch.root_shear))
         if progress is not None:
             progress(float(joints.t[stop - 1] - joints.t[0]))
@@ -228,6 +265,14 @@ def run_observer(
         estimate_tip=TimeSeries(wanted, tip),
         estimate_wrench=WrenchSeries(wanted, moment[row], shear[row]),
     )
+
+
+def _loads_at(wrench: WrenchSeries | None, t: float) -> tuple[float, float] | None:
+    # (EI û''(t,0), EI û'''(t,0)) of the online root wrench stamped t, None if it has none.
+    if wrench is None:
+        return None
+    hit = np.flatnonzero(wrench.t == t)
+    return None if not hit.size else (float(wrench.moment[hit[0]]), float(wrench.shear[hit[0]]))
 
 
 def _row_products(matrix: NDArray[np.float64], rows: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -355,6 +400,7 @@ def evaluate(
     params: Mapping[str, Any],
     progress: ProgressCallback | None = None,
     restarts: Sequence[int] = (),
+    online_start: OnlineStart | None = None,
 ) -> Evaluation:
     """Run the observer offline on a recorded run and compare it with the run's reference.
 
@@ -368,20 +414,72 @@ def evaluate(
         Called now and then with the simulated time reached [s].
     restarts : Sequence[int]
         Joint samples after a gap, see :func:`run_observer`.
+    online_start : OnlineStart | None
+        The online estimate at a joint sample (`bag_series.BagContents.online_start`): the
+        offline observer starts from it there, so that offline and online compare like with
+        like on a bag that ``ros2 bag record`` started after the observer; the samples before
+        it (no online estimate) are left out of the evaluation. Not used when the online
+        estimate has another number of modes than the observer's ``beam.modes``.
 
     Returns
     -------
     Evaluation
-        Metrics of the offline estimates, and their difference from the online ones.
+        Metrics of the offline estimates, their difference from the online ones, and how the
+        offline observer started.
     """
-    offline = run_observer(series, params, progress=progress, restarts=restarts)
+    model = ModelParams.from_parameters(params, scope='observer')
+    start, note = _start(series, params, model.modes, online_start)
+    if start is not None and start.index:
+        t0 = float(series.joints.t[start.index])
+        restarts = [k - start.index for k in restarts if k > start.index]
+        series = series.since(t0)
+        start = OnlineStart(0, start.estimate)
+    offline = run_observer(series, params, progress=progress, restarts=restarts, start=start)
     return Evaluation(
         reference=reference_kind(series),
         metrics=compare(offline),
         series=offline,
         online_difference=online_difference(series, offline),
         velocity_estimated=series.joints.velocity is None,
+        start=note,
+        started_online=start is not None,
     )
+
+
+def _start(series: RunSeries, params: Mapping[str, Any], n_modes: int,
+           online: OnlineStart | None) -> tuple[OnlineStart | None, str]:
+    # The online start to use (None: fresh) and the line that says how the offline observer
+    # started, or why it differs from the online one (empty: nothing to say).
+    joints = series.joints
+    if online is not None:
+        t = float(joints.t[online.index])
+        modes = online.estimate.q.size
+        if modes != n_modes:
+            return None, (f'offline vs online: the online estimate ({ESTIMATE_CONTROL}) has '
+                          f'{modes} beam modes, the offline observer beam.modes = {n_modes}: '
+                          f'started afresh at the first sample, t = {joints.t[0]:.6f} s')
+        note = f'offline observer started from the online estimate at t = {t:.6f} s'
+        if online.index:
+            note += (f' ({ESTIMATE_CONTROL}); the {online.index} joint samples before it, '
+                     f'without an online estimate, are left out')
+        if joints.velocity is None:
+            note += ("; the bag has no joint velocities and the velocity filter's state is not "
+                     'in it: the offline filter starts at rest there, so θ̇ and the '
+                     'estimates differ from the online ones until it settles')
+        return online, note
+    estimate = series.estimate_joints
+    if estimate is None or not estimate.t.size:
+        return None, ''
+    # A fresh start matches the online observer only if that one started at this sample too
+    # (its estimate there is the initial condition θ̂ = θ + observer.initial_offset).
+    fresh = joints.position[0] + np.asarray(params['observer.initial_offset'], dtype=float)
+    if estimate.t[0] == joints.t[0] and np.allclose(estimate.position[0], fresh,
+                                                    rtol=0.0, atol=1e-12):
+        return None, ''
+    return None, (f"offline vs online: the offline observer starts afresh at the bag's first "
+                  f'sample, t = {joints.t[0]:.6f} s, where the online one had been running '
+                  f'(the recording started late), and the bag has no {ESTIMATE_CONTROL} '
+                  f'to start from')
 
 
 def display_width(text: str) -> int:
@@ -432,6 +530,8 @@ def format_table(evaluation: Evaluation) -> str:
     if evaluation.online_difference:
         worst = max(evaluation.online_difference.values())
         notes.append(f'offline vs online estimates in the bag: max difference {worst:.2e}')
+    if evaluation.start:
+        notes.append(evaluation.start)
     return '\n'.join(lines + notes)
 
 

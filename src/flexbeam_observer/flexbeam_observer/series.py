@@ -146,21 +146,27 @@ class RunSeries:
 
     def until(self, seconds: float) -> RunSeries:
         """Return the part of the run up to ``seconds`` after its first joint sample."""
-        end = float(self.joints.t[0]) + seconds
-        joints = _cut(self.joints, end)
+        return self._between(-np.inf, float(self.joints.t[0]) + seconds)
+
+    def since(self, t: float) -> RunSeries:
+        """Return the part of the run from time ``t`` [s] on (every topic)."""
+        return self._between(t, np.inf)
+
+    def _between(self, start: float, end: float) -> RunSeries:
+        joints = _cut(self.joints, start, end)
         assert joints is not None
         return replace(
             self,
             joints=joints,
-            command=_cut(self.command, end),
-            estimate_joints=_cut(self.estimate_joints, end),
-            truth_beam=_cut(self.truth_beam, end),
-            estimate_beam=_cut(self.estimate_beam, end),
-            truth_tip=_cut(self.truth_tip, end),
-            estimate_tip=_cut(self.estimate_tip, end),
-            truth_wrench=_cut(self.truth_wrench, end),
-            estimate_wrench=_cut(self.estimate_wrench, end),
-            truth_joints=_cut(self.truth_joints, end),
+            command=_cut(self.command, start, end),
+            estimate_joints=_cut(self.estimate_joints, start, end),
+            truth_beam=_cut(self.truth_beam, start, end),
+            estimate_beam=_cut(self.estimate_beam, start, end),
+            truth_tip=_cut(self.truth_tip, start, end),
+            estimate_tip=_cut(self.estimate_tip, start, end),
+            truth_wrench=_cut(self.truth_wrench, start, end),
+            estimate_wrench=_cut(self.estimate_wrench, start, end),
+            truth_joints=_cut(self.truth_joints, start, end),
         )
 
     def applied_torque(self) -> TimeSeries | None:
@@ -173,11 +179,11 @@ class RunSeries:
 _Part = TypeVar('_Part', TimeSeries, JointSeries, BeamSeries, WrenchSeries)
 
 
-def _cut(part: _Part | None, end: float) -> _Part | None:
-    # Every array field whose first axis runs over the part's times is cut at `end`.
+def _cut(part: _Part | None, start: float, end: float) -> _Part | None:
+    # Every array field whose first axis runs over the part's times is cut to [start, end].
     if part is None:
         return None
-    keep = part.t <= end
+    keep = (part.t >= start) & (part.t <= end)
     changes = {}
     for f in fields(part):
         value = getattr(part, f.name)
