@@ -15,9 +15,11 @@ from typing import Any
 import pytest
 
 from flexbeam_msgs_py.markers import BEAM_MARKERS
-from flexbeam_msgs_py.topics import TOPICS, absolute
+from flexbeam_msgs_py.parameters import build_parameters, parse_params_text, read_params_file
+from flexbeam_msgs_py.topics import ESTIMATE_CONTROL, TOPICS, absolute
 
 SRC = Path(__file__).parents[2] / 'src'
+PARAMS = Path(__file__).parents[2] / 'config' / 'paper.yaml'
 
 
 class _Entity:
@@ -117,7 +119,7 @@ def test_sil_launch_publishes_the_urdf_and_records_every_contract_topic(
         fake_launch: None) -> None:
     description = _load(SRC / 'flexbeam_sim' / 'launch' / 'sil.launch.py')
     functions = [e.kwargs['function'] for e in description.args[0] if 'function' in e.kwargs]
-    context = {'bag': 'bags/run1', 'record': 'true'}
+    context = {'bag': 'bags/run1', 'record': 'true', 'params_file': str(PARAMS)}
     rsp = next(a for f in functions for a in f(context) if 'package' in a.kwargs)
     assert rsp.kwargs['package'] == 'robot_state_publisher'
     description_xml = rsp.kwargs['parameters'][0]['robot_description']
@@ -126,8 +128,27 @@ def test_sil_launch_publishes_the_urdf_and_records_every_contract_topic(
     cmd = _recorded_command(description, context)
     assert cmd[:6] == ['ros2', 'bag', 'record', '-s', 'mcap', '--use-sim-time']
     assert cmd[6:8] == ['-o', 'bags/run1']
-    assert set(cmd[8:]) == {absolute(t.name) for t in TOPICS} | {absolute(BEAM_MARKERS.name)}
-    assert '-o' not in _recorded_command(description, {'bag': '', 'record': 'true'})
+    # The observer's parameters, as flexbeam sil stores them, for flexbeam eval.
+    assert cmd[8] == '--custom-data'
+    key, value = cmd[9].split('=')  # rosbag2 splits at every '='
+    assert key == 'flexbeam.parameters'
+    assert build_parameters(parse_params_text(value)) == build_parameters(
+        read_params_file(PARAMS))
+    # The contract, the observer's state per sample (eval starts from it) and the markers.
+    assert cmd[10] == '--topics'
+    assert set(cmd[11:]) == ({absolute(t.name) for t in TOPICS}
+                             | {absolute(BEAM_MARKERS.name), absolute(ESTIMATE_CONTROL.name)})
+    assert '-o' not in _recorded_command(description, {**context, 'bag': ''})
+
+
+def test_sil_launch_records_without_parameters_from_a_bad_params_file(
+        fake_launch: None, tmp_path: Path) -> None:
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('/**:\n  ros__parameters:\n    beam:\n      modes: -1\n', encoding='utf-8')
+    description = _load(SRC / 'flexbeam_sim' / 'launch' / 'sil.launch.py')
+    cmd = _recorded_command(description, {'bag': '', 'record': 'true', 'params_file': str(bad)})
+    assert '--custom-data' not in cmd
+    assert '/joint_states' in cmd
 
 
 def test_hardware_launch_runs_observer_and_controller_on_wall_time(fake_launch: None) -> None:

@@ -6,8 +6,11 @@ The plant publishes /clock and paces itself from steady time (sim.real_time_fact
 lockstep with the controller). The three flexbeam nodes take time from the message stamps and
 the steady clock, so they do not subscribe to /clock (a callback per period each, on a 1 kHz
 clock); robot_state_publisher and the recorder run on /clock time (use_sim_time).
-record:=true starts `ros2 bag record -s mcap` of the contract topics and the beam markers (the
-bag directory is `bag`, or rosbag2's rosbag2_<date> default).
+record:=true starts `ros2 bag record -s mcap` of the contract topics, the observer's
+/flexbeam/estimate/control (so that `flexbeam eval` starts its offline observer from the online
+estimate when the recorder missed the first samples) and the beam markers, with the observer's
+parameters in the bag's custom_data as `flexbeam sil` stores them (the bag directory is `bag`,
+or rosbag2's rosbag2_<date> default).
 """
 
 from pathlib import Path
@@ -19,8 +22,13 @@ from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import Node
 from launch_ros.substitutions import FindPackageShare
 
+from flexbeam_msgs_py.errors import FlexbeamError
 from flexbeam_msgs_py.markers import BEAM_MARKERS
-from flexbeam_msgs_py.topics import TOPICS, absolute
+from flexbeam_msgs_py.parameters import build_parameters, read_params_file
+from flexbeam_msgs_py.topics import ESTIMATE_CONTROL, TOPICS, absolute
+
+#: custom_data key of the run's parameters (`flexbeam_bringup.recording.PARAMETERS_KEY`).
+PARAMETERS_KEY = 'flexbeam.parameters'
 
 
 def _robot_state_publisher(context, *args, **kwargs):
@@ -35,12 +43,20 @@ def _robot_state_publisher(context, *args, **kwargs):
 
 
 def _recorder(context, *args, **kwargs):
-    topics = [absolute(topic.name) for topic in TOPICS] + [absolute(BEAM_MARKERS.name)]
+    topics = [absolute(topic.name) for topic in (*TOPICS, ESTIMATE_CONTROL, BEAM_MARKERS)]
     cmd = ['ros2', 'bag', 'record', '-s', 'mcap', '--use-sim-time']
     bag = LaunchConfiguration('bag').perform(context)
     if bag:
         cmd += ['-o', bag]
-    return [ExecuteProcess(cmd=cmd + topics, output='screen',
+    try:
+        params = build_parameters(read_params_file(
+            LaunchConfiguration('params_file').perform(context), node_name='observer'))
+    except FlexbeamError:
+        params = None  # the nodes refuse the file and say why; the bag then stores none
+    if params is not None:
+        # rosbag2 splits KEY=VALUE at every '=': the canonical YAML has none.
+        cmd += ['--custom-data', f'{PARAMETERS_KEY}={params.to_ros_yaml()}']
+    return [ExecuteProcess(cmd=[*cmd, '--topics', *topics], output='screen',
                            condition=IfCondition(LaunchConfiguration('record')))]
 
 
