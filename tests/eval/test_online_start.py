@@ -1,12 +1,14 @@
 """eval on a bag whose recording started late: the offline observer starts from the online
 estimate (/flexbeam/estimate/control) at the first sample, or eval says why the two differ."""
 
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 
-from flexbeam_msgs_py import topics
+from flexbeam_msgs_py import conversions, topics
 from flexbeam_msgs_py.bag import BagReader, BagWriter
 from flexbeam_msgs_py.control_message import control_msg
 from flexbeam_observer.bag_series import ESTIMATE_CONTROL, read_bag
@@ -14,6 +16,8 @@ from flexbeam_observer.eval_cli import eval_parameters, stored_parameters
 from flexbeam_observer.evaluation import Evaluation, evaluate, format_table
 from flexbeam_observer.observer import Observer
 from flexbeam_sim.model import ArmBeamModel, ModelParams
+
+from .bags import rewrite_bag
 
 JOINTS = ('joint1', 'joint2', 'joint3')
 LATE_S = 0.05
@@ -114,3 +118,26 @@ def test_online_estimate_of_other_modes_is_not_used(late: tuple[Path, Path]) -> 
     assert 'has 8 beam modes, the offline observer beam.modes = 4' in evaluation.start
     assert evaluation.series.estimate_joints is not None
     assert np.isfinite(evaluation.series.estimate_joints.position).all()
+
+
+def _without(topic: str, stamps_ns: set[int]) -> Callable[[str, Any], tuple[str, Any] | None]:
+    def transform(name: str, msg: Any) -> tuple[str, Any] | None:
+        if name == topic and conversions.stamp_to_ns(msg.header.stamp) in stamps_ns:
+            return None
+        return name, msg
+    return transform
+
+
+@pytest.mark.parametrize(('topic', 'says'), [
+    ('/joint_states', 'the bag lacks 2 joint samples the online observer answered'),
+    ('/flexbeam/estimate/joint_states', 'the online observer did not answer 2 of the bag'),
+], ids=['recorder-lost-samples', 'observer-lost-samples'])
+def test_eval_says_where_the_inputs_of_offline_and_online_differ(
+        late: tuple[Path, Path], tmp_path: Path, topic: str, says: str) -> None:
+    t = read_bag(late[0]).series.joints.t
+    lost = {conversions.seconds_to_ns(s) for s in t[40:42]}
+    bag = rewrite_bag(late[0], tmp_path / 'lossy', _without(topic, lost))
+    evaluation = _evaluate(bag)
+    assert evaluation.started_online
+    assert says in evaluation.start
+    assert says in format_table(evaluation)

@@ -267,6 +267,30 @@ def run_observer(
     )
 
 
+def _input_differences(joint_t: NDArray[np.float64], estimate: JointSeries | None,
+                       since: float) -> str:
+    # Why an observer started from the online estimate still differs from it: from `since`
+    # on, the samples of one side that the other did not have (stamps of the bag's
+    # /joint_states against those of the online estimate), up to the end of the shorter one
+    # (a recorder stops between a sample and its estimate). Empty when they are the same.
+    if estimate is None or not estimate.t.size:
+        return ''
+    end = min(joint_t[-1], estimate.t[-1])
+    ours = joint_t[(joint_t >= since) & (joint_t <= end)]
+    theirs = estimate.t[(estimate.t >= since) & (estimate.t <= end)]
+    unanswered = np.setdiff1d(ours, theirs, assume_unique=True).size
+    unrecorded = np.setdiff1d(theirs, ours, assume_unique=True).size
+    text = ''
+    if unanswered:
+        text += (f'; offline vs online: the online observer did not answer {unanswered} of '
+                 f"the bag's {ours.size} joint samples (lost on the way to it, or restarts): "
+                 f"from there its inputs differ from the bag's")
+    if unrecorded:
+        text += (f'; offline vs online: the bag lacks {unrecorded} joint samples the online '
+                 f'observer answered (the recorder lost them)')
+    return text
+
+
 def _loads_at(wrench: WrenchSeries | None, t: float) -> tuple[float, float] | None:
     # (EI û''(t,0), EI û'''(t,0)) of the online root wrench stamped t, None if it has none.
     if wrench is None:
@@ -466,7 +490,7 @@ def _start(series: RunSeries, params: Mapping[str, Any], n_modes: int,
             note += ("; the bag has no joint velocities and the velocity filter's state is not "
                      'in it: the offline filter starts at rest there, so θ̇ and the '
                      'estimates differ from the online ones until it settles')
-        return online, note
+        return online, note + _input_differences(joints.t, series.estimate_joints, t)
     estimate = series.estimate_joints
     if estimate is None or not estimate.t.size:
         return None, ''
