@@ -26,7 +26,14 @@ from flexbeam_msgs_py.markers import BEAM_MARKERS
 from flexbeam_observer.bag_series import ESTIMATE_CONTROL, read_bag
 from flexbeam_observer.eval_cli import eval_parameters, stored_parameters
 from flexbeam_observer.evaluation import Evaluation, evaluate
-from tests.ros.node_processes import NodeProcess, answered, nodes, stop, wait_for
+from tests.ros.node_processes import (
+    NodeProcess,
+    answered,
+    nodes,
+    plant_summary,
+    stop,
+    wait_for,
+)
 
 START = 60.0  # s of wall time the nodes may take to start (imports, numba caches)
 RECORDED = [topics.absolute(t.name)
@@ -113,11 +120,14 @@ def test_bag_play_into_a_live_observer_reproduces_the_recorded_estimates(
     _ros2()
     bag, replayed = tmp_path / 'loop', tmp_path / 'replayed'
     # Record a lockstep run from its first sample: the recorder, then the plant (it waits for
-    # an observer and a controller), and those once the recorder has /joint_states.
-    with _ros2_process('record', ['bag', 'record', '-s', 'mcap', '--use-sim-time', '-o',
-                                  str(bag), '--topics', *RECORDED], tmp_path) as recorder:
+    # an observer and a controller), and those once the recorder has /joint_states. On wall
+    # time: with --use-sim-time the recorder would subscribe only after the first /clock,
+    # which comes with the first period.
+    with _ros2_process('record', ['bag', 'record', '-s', 'mcap', '-o', str(bag), '--topics',
+                                  *RECORDED], tmp_path) as recorder:
         wait_for(recorder, 'Recording...', START)
-        with nodes(['plant'], ['sim.real_time_factor:=0.0'], logs=tmp_path) as plant:
+        with nodes(['plant'], ['sim.real_time_factor:=0.0', f'sim.start_timeout:={START}'],
+                   logs=tmp_path) as plant:
             wait_for(recorder, "Subscribed to topic '/joint_states'", START)
             with nodes(['observer', 'controller'], ['sim.real_time_factor:=0.0'],
                        logs=tmp_path) as others:
@@ -125,17 +135,18 @@ def test_bag_play_into_a_live_observer_reproduces_the_recorded_estimates(
                 time.sleep(3.0)
                 assert stop({**plant, **others}) == dict.fromkeys(
                     ('plant', 'observer', 'controller'), 0)
+                published = plant_summary(plant['plant'].output()).total
                 online = answered(others['observer'].output())
         assert _finish(recorder) == 0
     recorded = read_bag(bag).series
-    assert recorded.joints.t.size == online[0], 'the recorder missed samples'
+    assert recorded.joints.t.size == published, 'the recorder missed samples'
     # Play /clock, /joint_states and the commands into a fresh observer, its estimates
     # recorded; the player waits (--delay) until its publishers are matched.
     replay_folder = tmp_path / 'replay'
     replay_folder.mkdir()
     with nodes(['observer'], logs=replay_folder) as observer, _ros2_process(
             'record', ['bag', 'record', '-s', 'mcap', '-o', str(replayed), '--topics',
-                       ESTIMATE_CONTROL, '/flexbeam/estimate/joint_states'],
+                       '/joint_states', ESTIMATE_CONTROL, '/flexbeam/estimate/joint_states'],
             replay_folder) as recorder:
         wait_for(recorder, f"Subscribed to topic '{ESTIMATE_CONTROL}'", START)
         with _ros2_process('play', ['bag', 'play', str(bag), '--delay', '2.0',
@@ -147,14 +158,27 @@ def test_bag_play_into_a_live_observer_reproduces_the_recorded_estimates(
         assert stop(observer) == {'observer': 0}
         received, estimated = answered(observer['observer'].output())
         assert _finish(recorder) == 0
-    # Every sample answered, none restarted the observer, and the estimates are the ones the
-    # loop's observer published (float64 in and out, the same updates).
+    # Every sample answered, none restarted the observer, and the estimates are those of
+    # eval's offline observer started afresh at the bag's first sample, as the live one was
+    # (float64 in and out, the same updates).
     assert received == estimated == recorded.joints.t.size
     again = read_bag(replayed).series.estimate_joints
     assert again is not None
+    offline = evaluate(recorded, eval_parameters(None, None, ())).series.estimate_joints
+    assert offline is not None
+    np.testing.assert_array_equal(again.t, offline.t)
+    np.testing.assert_allclose(again.position, offline.position, rtol=0, atol=LIKE_WITH_LIKE)
+    # Against the loop's own estimates: the same when the loop's observer had the first state
+    # too; a volatile topic's first message can be lost to a subscriber not yet matched, and
+    # an observer that starts one sample later differs by what its start does (measured:
+    # docs/ros2.md), decaying as the error equations say.
     assert recorded.estimate_joints is not None
     common, mine, theirs = np.intersect1d(again.t, recorded.estimate_joints.t,
                                           return_indices=True)
-    assert common.size == again.t.size
+    assert common.size == recorded.estimate_joints.t.size
     difference = np.abs(again.position[mine] - recorded.estimate_joints.position[theirs])
-    assert difference.max() <= LIKE_WITH_LIKE
+    print(f'replayed vs recorded θ̂ over {common.size} samples: max {difference.max():.3e}, '
+          f'final {difference[-1].max():.3e} rad; the loop observer received {online[0]} of '
+          f'{published} states')
+    if online[0] == published:
+        assert difference.max() <= LIKE_WITH_LIKE
