@@ -141,3 +141,23 @@ def test_eval_says_where_the_inputs_of_offline_and_online_differ(
     assert evaluation.started_online
     assert says in evaluation.start
     assert says in format_table(evaluation)
+
+
+def test_an_estimate_topic_with_repeated_stamps_is_compared(short_bag: Path,
+                                                            tmp_path: Path) -> None:
+    # Two observer nodes on one graph publish every estimate twice (seen on a shared ROS
+    # domain: a stray observer): eval compared them with np.intersect1d(assume_unique=True)
+    # and stopped with an IndexError.
+    with BagReader(short_bag) as reader:
+        messages = list(reader.messages(list(reader.topics)))
+        types, custom = reader.topics, reader.custom_data
+    estimates = [m for m in messages if m[0] == '/flexbeam/estimate/joint_states']
+    with BagWriter(tmp_path / 'twice') as writer:
+        for key, value in custom.items():
+            writer.set_custom_data(key, value)
+        for topic, type_name in types.items():
+            writer.add_topic(topic, type_name)
+        for topic, t_ns, msg in sorted(messages + estimates, key=lambda m: m[1]):
+            writer.write(topic, t_ns, msg)
+    evaluation = _evaluate(tmp_path / 'twice')
+    assert evaluation.online_difference['θ̂ [rad]'] <= 1e-9

@@ -411,7 +411,9 @@ def online_difference(online: RunSeries, offline: RunSeries) -> dict[str, float]
             ia = ib = slice(None)
             shared = a.t.size
         else:
-            common, ia, ib = np.intersect1d(a.t, b.t, assume_unique=True, return_indices=True)
+            # Not assumed unique: two observers publishing (or a repeated stamp) give an
+            # estimate topic its stamps twice; the first of each is compared.
+            common, ia, ib = np.intersect1d(a.t, b.t, return_indices=True)
             shared = common.size
         if shared == 0 or va.shape[1:] != vb.shape[1:]:
             continue
