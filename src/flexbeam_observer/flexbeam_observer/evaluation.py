@@ -278,8 +278,8 @@ def _input_differences(joint_t: NDArray[np.float64], estimate: JointSeries | Non
     end = min(joint_t[-1], estimate.t[-1])
     ours = joint_t[(joint_t >= since) & (joint_t <= end)]
     theirs = estimate.t[(estimate.t >= since) & (estimate.t <= end)]
-    unanswered = np.setdiff1d(ours, theirs, assume_unique=True).size
-    unrecorded = np.setdiff1d(theirs, ours, assume_unique=True).size
+    unanswered = np.setdiff1d(ours, theirs).size
+    unrecorded = np.setdiff1d(theirs, ours).size
     text = ''
     if unanswered:
         text += (f'; offline vs online: the online observer did not answer {unanswered} of '
