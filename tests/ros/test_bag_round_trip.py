@@ -141,7 +141,10 @@ def test_bag_play_into_a_live_observer_reproduces_the_recorded_estimates(
     recorded = read_bag(bag).series
     assert recorded.joints.t.size == published, 'the recorder missed samples'
     # Play /clock, /joint_states and the commands into a fresh observer, its estimates
-    # recorded; the player waits (--delay) until its publishers are matched.
+    # recorded. Started paused and resumed once its publishers are matched: a player that
+    # starts at once sends the first messages in a burst that keep-last-10 subscriptions
+    # lose; and at a quarter of the loop's pace (at most 250 samples/s), which a loaded
+    # machine holds (measured: docs/ros2.md).
     replay_folder = tmp_path / 'replay'
     replay_folder.mkdir()
     with nodes(['observer'], logs=replay_folder) as observer, _ros2_process(
@@ -149,10 +152,15 @@ def test_bag_play_into_a_live_observer_reproduces_the_recorded_estimates(
                        '/joint_states', ESTIMATE_CONTROL, '/flexbeam/estimate/joint_states'],
             replay_folder) as recorder:
         wait_for(recorder, f"Subscribed to topic '{ESTIMATE_CONTROL}'", START)
-        with _ros2_process('play', ['bag', 'play', str(bag), '--delay', '2.0',
+        with _ros2_process('play', ['bag', 'play', str(bag), '--start-paused', '--rate', '0.25',
                                     '--disable-keyboard-controls', '--topics', '/clock',
                                     '/joint_states', '/effort_controller/commands'],
                            replay_folder) as player:
+            time.sleep(2.0)
+            resume = subprocess.run([_ros2(), 'service', 'call', '/rosbag2_player/resume',
+                                     'rosbag2_interfaces/srv/Resume'], capture_output=True,
+                                    text=True, check=False, timeout=START)
+            assert resume.returncode == 0, resume.stderr
             assert player.process.wait(120) == 0, player.output()[-3000:]
         time.sleep(1.0)
         assert stop(observer) == {'observer': 0}
