@@ -130,7 +130,7 @@ def _without(topic: str, stamps_ns: set[int]) -> Callable[[str, Any], tuple[str,
 
 @pytest.mark.parametrize(('topic', 'says'), [
     ('/joint_states', 'the bag lacks 2 joint samples the online observer answered'),
-    ('/flexbeam/estimate/joint_states', 'the online observer did not answer 2 of the bag'),
+    ('/flexbeam/estimate/joint_states', "2 of the bag's 99 joint samples have no online"),
 ], ids=['recorder-lost-samples', 'observer-lost-samples'])
 def test_eval_says_where_the_inputs_of_offline_and_online_differ(
         late: tuple[Path, Path], tmp_path: Path, topic: str, says: str) -> None:

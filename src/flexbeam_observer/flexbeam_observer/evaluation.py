@@ -282,9 +282,10 @@ def _input_differences(joint_t: NDArray[np.float64], estimate: JointSeries | Non
     unrecorded = np.setdiff1d(theirs, ours).size
     text = ''
     if unanswered:
-        text += (f'; offline vs online: the online observer did not answer {unanswered} of '
-                 f"the bag's {ours.size} joint samples (lost on the way to it, or restarts): "
-                 f"from there its inputs differ from the bag's")
+        text += (f"; offline vs online: {unanswered} of the bag's {ours.size} joint samples "
+                 f'have no online estimate (the online observer did not get them, or '
+                 f'restarted there, or the recorder lost the estimate): where it did not get '
+                 f"them, its inputs differ from the bag's")
     if unrecorded:
         text += (f'; offline vs online: the bag lacks {unrecorded} joint samples the online '
                  f'observer answered (the recorder lost them)')
