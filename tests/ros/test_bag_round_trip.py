@@ -163,7 +163,7 @@ def test_bag_play_into_a_live_observer_reproduces_the_recorded_estimates(
             assert resume.returncode == 0, resume.stderr
             assert player.process.wait(120) == 0, player.output()[-3000:]
         time.sleep(1.0)
-        assert stop(observer) == {'observer': 0}
+        assert stop(observer, timeout=30.0) == {'observer': 0}
         received, estimated = answered(observer['observer'].output())
         assert _finish(recorder) == 0
     # Every sample answered, none restarted the observer, and the estimates are those of
