@@ -190,7 +190,8 @@ def test_sil_launch_runs_without_robot_state_publisher(fake_launch: None,
     monkeypatch.setattr(sys.modules[__name__], '_INSTALLED', set())
     description = _load(SRC / 'flexbeam_sim' / 'launch' / 'sil.launch.py')
     functions = [e.kwargs['function'] for e in description.args[0] if 'function' in e.kwargs]
-    actions = [a for f in functions for a in f({'bag': '', 'record': 'false'})]
+    actions = [a for f in functions for a in f({'bag': '', 'record': 'false',
+                                                   'params_file': str(PARAMS)})]
     assert not any(a.kwargs.get('package') == 'robot_state_publisher' for a in actions)
     assert any('robot_state_publisher is not installed' in a.kwargs.get('msg', '')
                for a in actions)
