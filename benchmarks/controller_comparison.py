@@ -25,7 +25,7 @@ os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 from damping_design import TracedLoop
 import numpy as np
 
-from flexbeam_controller.damping_design import settling_time
+from flexbeam_controller.design.poles import settling_time
 from flexbeam_msgs_py.parameters import load_parameters
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -2,7 +2,7 @@
 
 Two stages, both seeded/deterministic, printing the gains as ``-p`` overrides:
 
-1. :func:`flexbeam_controller.damping_design.optimise_beam_gains` on the observer's design
+1. :func:`flexbeam_controller.design.beam_gains.optimise_beam_gains` on the observer's design
    model: differential evolution + Nelder-Mead on the linearised sampled loop closed through
    the observer, minimising the time |u(t,l)| stays below 1 mm subject to tracking no worse
    than PD + G (the 1 % settling of ‖e‖ earlier, the final ‖e‖ smaller, the peak |u(t,l)| no
@@ -41,16 +41,13 @@ import scipy.optimize
 from flexbeam_bringup.recording import Recorder
 from flexbeam_bringup.sil import BeamSource, ClosedLoop
 from flexbeam_bringup.summary import SummaryTracker
-from flexbeam_controller.controller import Controller
-from flexbeam_controller.damping_design import (
-    closed_loop_poles,
-    design_beam_gain,
-    loop_response,
+from flexbeam_controller.controller import Controller, design_beam_gain
+from flexbeam_controller.design.beam_gains import (
     observed_loop_map,
     observed_loop_state,
     optimise_beam_gains,
-    settling_time,
 )
+from flexbeam_controller.design.poles import closed_loop_poles, loop_response, settling_time
 from flexbeam_msgs_py.parameters import Parameters, load_parameters
 from flexbeam_sim.model import ArmBeamModel, ModelParams
 

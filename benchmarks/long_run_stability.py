@@ -49,7 +49,7 @@ import numpy as np
 from flexbeam_bringup.sil import BeamSource, ClosedLoop
 from flexbeam_bringup.summary import RunSummary, SummaryTracker
 from flexbeam_controller.controller import Controller
-from flexbeam_controller.damping_design import sampled_closed_loop_poles
+from flexbeam_controller.design.poles import sampled_closed_loop_poles
 from flexbeam_controller.growth import TIP_FLOOR_M, GrowthDetector
 from flexbeam_msgs_py.parameters import load_parameters
 

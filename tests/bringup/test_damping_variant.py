@@ -14,12 +14,8 @@ PD + G 3.659 s hybrid vs 3.657 s nonlinear). ``--runslow`` adds the full 10 s no
 import numpy as np
 import pytest
 
-from flexbeam_controller.damping_design import (
-    loop_response,
-    observed_loop_map,
-    observed_loop_state,
-    settling_time,
-)
+from flexbeam_controller.design.beam_gains import observed_loop_map, observed_loop_state
+from flexbeam_controller.design.poles import loop_response, settling_time
 
 from .loop_runs import Run, run_loop
 

@@ -9,7 +9,7 @@ docs/controller.md); with the k3 gain's F̂ low-passed (the default) it converge
 import numpy as np
 import pytest
 
-from flexbeam_controller.damping_design import closed_loop_poles, sampled_closed_loop_poles
+from flexbeam_controller.design.poles import closed_loop_poles, sampled_closed_loop_poles
 
 from .loop_runs import Run, run_loop
 

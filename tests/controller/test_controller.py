@@ -206,7 +206,7 @@ def test_matched_gravity_rest_state_is_the_target() -> None:
     # weight's torque at the sag is compensated exactly). With G + G_beam of the undeformed
     # beam, −g sin φ (p·q_static) [− ½ g cos φ q_staticᵀH0 q_static] ≈ 0.025 N m per joint was
     # left over and the arm rested 2.5·10⁻³ rad away (measured 2.51·10⁻³).
-    from flexbeam_controller.damping_design import equilibrium
+    from flexbeam_controller.design.poles import equilibrium
 
     params = load_parameters(None, ['model.preset:=physical', 'controller.gravity:=matched',
                                     'controller.k3:=[0.0, 0.0, 0.0]'])

@@ -4,14 +4,15 @@ import numpy as np
 import pytest
 
 from flexbeam_controller.cli import closed_loop_report
-from flexbeam_controller.controller import Controller
-from flexbeam_controller.damping_design import (
-    closed_loop_poles,
-    design_beam_gain,
-    linear_response,
+from flexbeam_controller.controller import Controller, design_beam_gain
+from flexbeam_controller.design.beam_gains import (
     observed_linear_response,
     observed_loop_map,
     observed_loop_state,
+)
+from flexbeam_controller.design.poles import (
+    closed_loop_poles,
+    linear_response,
     sampled_closed_loop_poles,
     settling_time,
 )

@@ -1,8 +1,8 @@
 """The five ament_python packages, the root pyproject and the layering rule agree.
 
 colcon builds from ``src/<pkg>/{package.xml,setup.py,setup.cfg}``; pip installs from the root
-``pyproject.toml``. These tests keep the two descriptions of the same packages consistent and
-check that a lower package never imports a higher one (docs/design.md).
+``pyproject.toml``. These tests keep the two descriptions of the same packages consistent; the
+import graph is checked by test_import_graph.py.
 """
 
 import ast
@@ -80,27 +80,6 @@ def test_pyproject_installs_every_package_and_the_command() -> None:
     assert where == [f'src/{pkg}' for pkg in LAYERS]
     deps = {d.split('>')[0].split('=')[0] for d in config['project']['dependencies']}
     assert deps == {'numpy', 'scipy', 'pyyaml'}
-
-
-def imported_modules(path: Path) -> set[str]:
-    names = set()
-    for node in ast.walk(ast.parse(path.read_text(encoding='utf-8'))):
-        if isinstance(node, ast.Import):
-            names.update(alias.name for alias in node.names)
-        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            names.add(node.module)
-    return names
-
-
-@pytest.mark.parametrize('pkg', LAYERS)
-def test_lower_packages_never_import_higher_ones(pkg: str) -> None:
-    higher = set(LAYERS[LAYERS.index(pkg) + 1:])
-    offenders = []
-    for path in sorted((ROOT / 'src' / pkg / pkg).rglob('*.py')):
-        for module in imported_modules(path):
-            if module.split('.')[0] in higher:
-                offenders.append(f'{path.relative_to(ROOT)} imports {module}')
-    assert not offenders
 
 
 @pytest.mark.parametrize('pkg', LAYERS)

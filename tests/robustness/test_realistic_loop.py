@@ -3,7 +3,7 @@
 The realistic preset delays τ by three periods in all (the runner's own period, one of
 measurement and one of actuation). The linearised, sampled loop about θd (true states,
 k1, k2; the k3 term is of third order there) tells how much delay the beam modes stand:
-`flexbeam_controller.damping_design.sampled_loop_map` is the one-period map with one period of
+`flexbeam_controller.design.poles.sampled_loop_map` is the one-period map with one period of
 delay; further whole periods of delay are a queue of held torques in front of the plant.
 """
 
@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from flexbeam_controller.controller import Controller
-from flexbeam_controller.damping_design import sampled_loop_map
+from flexbeam_controller.design.poles import sampled_loop_map
 from flexbeam_msgs_py import topics
 from flexbeam_msgs_py.bag import BagReader
 from flexbeam_msgs_py.parameters import load_parameters

@@ -3,7 +3,7 @@
 ``flexbeam closed-loop-poles [--params-file F] [-p NAME:=VALUE ...] [--json]`` prints the poles
 of the continuous closed loop (true states, k1, k2 and the damping variant's gains; the k3
 term drops out of the linearisation) and of the loop as ``flexbeam sil`` runs it (ZOH at
-sim.rate_hz, one period of delay), slowest first (:mod:`flexbeam_controller.damping_design`).
+sim.rate_hz, one period of delay), slowest first (:mod:`flexbeam_controller.design.poles`).
 When ``flexbeam_sim.cli`` offers the ``MODES_EXTENSIONS`` hook, ``flexbeam modes`` also
 reports them under ``closed_loop_poles``.
 """
@@ -34,7 +34,7 @@ def closed_loop_report(params: Mapping[str, Any]) -> dict[str, Any]:
         slowest first; ``rate_hz``; ``variant``.
     """
     from flexbeam_controller.controller import Controller
-    from flexbeam_controller.damping_design import closed_loop_poles, sampled_closed_loop_poles
+    from flexbeam_controller.design.poles import closed_loop_poles, sampled_closed_loop_poles
     from flexbeam_sim.model import ArmBeamModel, ModelParams
 
     plant = ArmBeamModel(ModelParams.from_parameters(params))

@@ -9,8 +9,9 @@ with F̂ = F(θ, û''(0), û'''(0)) from the observer (A16-A18, by force summati
 The paper leaves e undefined; e = θ − θd is the only reading consistent with eqs. 54-57, and
 ė is the measured θ̇ (θd is constant). The k3 term is read as the scalar ‖F̂‖² times k3 ė
 (eq. 51, ``controller.k3_form: norm``); the proof terms N1-N3 use F̂_i² k3_i ė_i instead
-(``componentwise``). τ_b is the beam-damping term of ``controller.variant: damping``
-(:mod:`flexbeam_controller.damping_design`).
+(``componentwise``). τ_b is the beam-damping term of ``controller.variant: damping``, its gain
+K_b from the parameters (:func:`design_beam_gain`; designed offline by
+:mod:`flexbeam_controller.design.beam_gains`).
 
 The algebraic loop of the k3 term (model notes 7): F̂ comes from the observer's accelerations,
 which depend on the torque, which depends on F̂. The estimate is computed with the torque held
@@ -65,7 +66,7 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from flexbeam_msgs_py.errors import MessageError
+from flexbeam_msgs_py.errors import MessageError, ParameterError
 from flexbeam_sim.model import ArmBeamModel
 
 FloatArray = NDArray[np.float64]
@@ -98,6 +99,73 @@ def _vector(params: Mapping[str, Any], name: str) -> FloatArray:
         msg = f'parameter {name}: expected 3 finite numbers, got {params[name]!r}'
         raise ValueError(msg)
     return value
+
+
+def lowpass_gain(cutoff_hz: float, rate_hz: float) -> float:
+    """
+    1 − e^{−2π f T}: the step gain of a first-order low-pass discretised exactly at 1/T.
+
+    ẏ = 2π f (u − y) with u held over each period gives y_{k+1} = y_k + (1 − e^{−2π f T})
+    (u_k − y_k): the k3 filter (f = ``controller.k3_filter_hz``) and the washout's low-passed
+    state (f = ``controller.damping.washout_hz``).
+
+    Parameters
+    ----------
+    cutoff_hz : float
+        f [Hz]; 0 gives 0 (no filter).
+    rate_hz : float
+        1/T, ``sim.rate_hz`` [Hz].
+
+    Returns
+    -------
+    float
+        [1], in [0, 1).
+    """
+    period = 1.0 / rate_hz
+    return 1.0 - float(np.exp(-2.0 * np.pi * cutoff_hz * period))
+
+
+def design_beam_gain(model: ArmBeamModel, params: Mapping[str, Any]) -> FloatArray:
+    """
+    K_b of the damping term τ_b = −K_b [q̂; q̂̇]: the gains on modes 1 … M from the parameters.
+
+    ``controller.damping.modes`` M; ``position_gains`` [N m/m] and ``velocity_gains``
+    [N m s/m] hold 3 M values each, mode by mode (mode 1 on joints 1-3, then mode 2, …):
+    K_b[i, j] = position_gains[3 j + i], K_b[i, N + j] = velocity_gains[3 j + i].
+
+    Parameters
+    ----------
+    model : ArmBeamModel
+        The design model (sets N ≥ M).
+    params : Mapping[str, Any]
+        ``controller.damping.modes``, ``position_gains`` and ``velocity_gains``.
+
+    Returns
+    -------
+    numpy.ndarray
+        K_b, shape (3, 2N).
+
+    Raises
+    ------
+    flexbeam_msgs_py.errors.ParameterError
+        If M exceeds N or a gain list does not hold 3 M values.
+    """
+    n = model.n_modes
+    modes = int(params['controller.damping.modes'])
+    if modes > n:
+        # The design model is the observer's (observer.beam.modes, by default beam.modes).
+        msg = (f'parameter controller.damping.modes: at most observer.beam.modes = {n}, '
+               f'got {modes}')
+        raise ParameterError(msg)
+    gain = np.zeros((3, 2 * n))
+    for name, offset in (('position_gains', 0), ('velocity_gains', n)):
+        values = np.asarray(params[f'controller.damping.{name}'], dtype=np.float64)
+        if values.shape != (3 * modes,):
+            msg = (f'parameter controller.damping.{name}: {3 * modes} values for '
+                   f'controller.damping.modes = {modes}, got {values.size}')
+            raise ParameterError(msg)
+        gain[:, offset:offset + modes] = values.reshape(modes, 3).T
+    return gain
 
 
 class Controller:
@@ -139,10 +207,9 @@ class Controller:
         self.gravity = str(params['controller.gravity'])
         self.variant = str(params['controller.variant'])
         self.timeout = float(params['controller.timeout'])
-        cutoff = float(params['controller.k3_filter_hz'])
-        period = 1.0 / float(params['sim.rate_hz'])
-        # Exact ZOH discretisation of dF̄/dt = 2π f_c (F̂ − F̄); 0 = raw F̂ (the paper's law).
-        self.k3_filter_gain = 1.0 - float(np.exp(-2.0 * np.pi * cutoff * period))
+        rate = float(params['sim.rate_hz'])
+        # 0 = raw F̂ (the paper's law).
+        self.k3_filter_gain = lowpass_gain(float(params['controller.k3_filter_hz']), rate)
         self._filtered_load: FloatArray | None = None
         # With a static load to remove, the filter runs on F̂ − F_static and starts at rest.
         self._filter_starts_at_rest = (self.gravity == 'matched'
@@ -161,13 +228,10 @@ class Controller:
         # Washout of τ_b: 1 − a of w_{k+1} = a w_k + (1 − a) τ_b,k, and 2π f_w [1/s].
         washout = float(params['controller.damping.washout_hz'])
         self.washout_rate = 2.0 * np.pi * washout
-        self.washout_gain = 1.0 - float(np.exp(-self.washout_rate * period))
+        self.washout_gain = lowpass_gain(washout, rate)
         self._washout_state = np.zeros(3)
         self._washout_time: float | None = None
         if self.variant == 'damping':
-            # Imported here: damping_design builds a Controller to linearise the loop.
-            from flexbeam_controller.damping_design import design_beam_gain
-
             self.beam_gain = design_beam_gain(model, params)
         self.saturation_count = 0
         self.nonfinite_count = 0
@@ -295,8 +359,8 @@ class Controller:
         Unsaturated torque of eq. 51 (+ τ_b) for given measurement and beam estimate.
 
         Stateless: τ_b enters before the washout and the k3 filter is not applied (the
-        linearisation of :mod:`flexbeam_controller.damping_design` differentiates this and
-        adds the washout's own state).
+        linearisation of :mod:`flexbeam_controller.design.poles` differentiates this and adds
+        the washout's own state).
 
         Parameters
         ----------

@@ -1,0 +1,254 @@
+"""The linear design stage of the damping variant's beam gains (offline).
+
+The damping variant adds τ_b = −K_b [q̂; q̂̇] with gains on the observer's modes 1 … M
+(``controller.damping.modes``; :func:`flexbeam_controller.controller.design_beam_gain`),
+high-passed by the washout of ``controller.damping.washout_hz``. The defaults feed back mode 1
+only: higher modes carry little of the tip deflection (their amplitudes fall like β_j⁻⁵), mode 2
+did not help in the design, and modes above the Nyquist rate (π · 1000 rad/s) alias.
+:func:`optimise_beam_gains` minimises the time after which |u(t,l)| stays below 1 mm in the
+linearised sampled loop of the paper scenario closed through the observer
+(:func:`observed_loop_map`), subject to joint tracking no worse than PD + G (1 % settling time
+and final ‖e‖) and no sampled pole moving right of the PD's; ``benchmarks/damping_design.py``
+then refines on the nonlinear loop continued linearly (:func:`observed_loop_state`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+import scipy.linalg
+import scipy.optimize
+
+from flexbeam_controller.controller import Controller, lowpass_gain
+from flexbeam_controller.design.poles import (
+    initial_deviation,
+    loop_response,
+    sampled_loop_map,
+    settling_time,
+)
+from flexbeam_observer.observer import Observer
+from flexbeam_sim.model import ArmBeamModel
+
+FloatArray = NDArray[np.float64]
+
+
+def optimise_beam_gains(model: ArmBeamModel, params: Mapping[str, Any], modes: int = 2,
+                        duration: float = 6.0, max_iterations: int = 60, seed: int = 1,
+                        settling_margin: float = 0.015) -> tuple[FloatArray, FloatArray]:
+    """
+    Gains on modes 1 … M of the damping term minimising the linear 1 mm settling time.
+
+    The cost is the time after which |u(t,l)| of the linearised sampled loop of the scenario
+    (θ(0) = ``sim.initial_positions``, the beam at rest), closed through the observer's
+    estimate (its linear error system from ``observer.initial_offset``), stays below 1 mm,
+    plus 10⁻³ × its peak over PD + G's. Tracking-aware penalties (10 per unit of excess):
+    the time from which ‖e‖ stays below 1 % of ‖e(0)‖ must be ``settling_margin`` earlier
+    than PD + G's, ‖e‖ at the end of the horizon at most 0.9 × PD + G's, the peak |u(t,l)|
+    no larger (weight 1). Candidates with a sampled pole right of the rightmost sampled pole
+    of PD + G (the delay-limited high modes) are rejected. Searched by scipy's differential
+    evolution (seeded, Sobol start including the zero gain), within ±4000 N m/m and
+    ±200 N m s/m on mode 1 and ±3000 N m/m, ±60 N m s/m on higher modes, then polished by
+    Nelder-Mead.
+
+    Parameters
+    ----------
+    model : ArmBeamModel
+        The design model.
+    params : Mapping[str, Any]
+        Parameters (gains, θd, θ(0), sim.rate_hz, observer gains).
+    modes : int
+        M, the number of modes fed back.
+    duration : float
+        Horizon of the linear response [s] (beyond PD + G's 1 % settling, 3.65 s).
+    max_iterations : int
+        Generations of the differential evolution.
+    seed : int
+        Its seed.
+    settling_margin : float
+        Required lead of the 1 % settling of ‖e‖ over PD + G's [s] (the nonlinear loop's
+        differs from the linear one by a few ms).
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``controller.damping.position_gains`` [N m/m] and ``velocity_gains`` [N m s/m],
+        3 M values each, mode by mode.
+    """
+    rate = float(params['sim.rate_hz'])
+    steps = round(duration * rate)
+    zmap_pd, z0 = observed_loop_map(model, params)
+    tip_pd, err_pd = loop_response(model, zmap_pd, z0, steps)
+    settle_pd = settling_time(err_pd, rate, 0.01 * float(err_pd[0]))
+    right_pd = float(np.max(np.log(np.abs(np.linalg.eigvals(zmap_pd))))) * rate
+    n = model.n_modes
+
+    def gain(x: FloatArray) -> FloatArray:
+        k = np.zeros((3, 2 * n))
+        k[:, :modes] = x[:3 * modes].reshape(modes, 3).T
+        k[:, n:n + modes] = x[3 * modes:].reshape(modes, 3).T
+        return k
+
+    washout = lowpass_gain(float(params['controller.damping.washout_hz']), rate)
+
+    def cost(x: FloatArray) -> float:
+        zmap, z0_b = _with_beam_gain(model, zmap_pd, z0, gain(x), washout)
+        right = float(np.max(np.log(np.abs(np.linalg.eigvals(zmap))))) * rate
+        if right > right_pd + 0.05:
+            # Less stable than PD + G: rejected without simulating (the response may overflow).
+            return 100.0 + right
+        tip, err = loop_response(model, zmap, z0_b, steps)
+        peak = float(np.max(tip) / np.max(tip_pd))
+        penalty = 10.0 * max(0.0, settling_time(err, rate, 0.01 * float(err[0]))
+                             - (settle_pd - settling_margin))
+        penalty += 10.0 * max(0.0, float(err[-1] / err_pd[-1]) - 0.9)
+        penalty += max(0.0, peak - 1.0)
+        return settling_time(tip, rate) + 1e-3 * peak + penalty
+
+    position = [(-4000.0, 4000.0)] * 3 + [(-3000.0, 3000.0)] * 3 * (modes - 1)
+    velocity = [(-200.0, 200.0)] * 3 + [(-60.0, 60.0)] * 3 * (modes - 1)
+    result = scipy.optimize.differential_evolution(
+        cost, position + velocity, maxiter=max_iterations, popsize=15, seed=seed, tol=1e-8,
+        polish=False, init='sobol', x0=np.zeros(6 * modes))
+    polished = scipy.optimize.minimize(cost, result.x, method='Nelder-Mead',
+                                       options={'maxfev': 3000, 'xatol': 1e-3, 'fatol': 1e-6})
+    x: FloatArray = polished.x if polished.fun <= result.fun else result.x
+    return x[:3 * modes].copy(), x[3 * modes:].copy()
+
+
+def observed_loop_map(model: ArmBeamModel, params: Mapping[str, Any],
+                      beam_gain: FloatArray | None = None) -> tuple[FloatArray, FloatArray]:
+    """
+    One-period map of the sampled loop closed through the observer, and the scenario's z(0).
+
+    State z = [δx, τ_held − G(θd), ε], ε = x − x̂ the observer error: PD + G (k3 = 0 at the
+    linearisation) plus one period of delay, and the observer's own linear error system
+    ε̇ = A_ε ε (same model, eqs. 26-30), which evolves whatever the torque. The damping term
+    acts on the estimate, τ_b = −K_b x̂_beam = −K_b x_beam + K_b ε_beam; with
+    ``controller.damping.washout_hz`` > 0 it passes the washout, whose state w ends z
+    (τ_held,k+1 ∋ τ_b,k − w_k, w_{k+1} = a w_k + (1 − a) τ_b,k).
+
+    Parameters
+    ----------
+    model : ArmBeamModel
+        The design model.
+    params : Mapping[str, Any]
+        Parameters (θd, θ(0) = ``sim.initial_positions``, sim.rate_hz, observer gains,
+        ``observer.initial_offset``).
+    beam_gain : numpy.ndarray, optional
+        K_b, shape (3, 2N) (:func:`flexbeam_controller.controller.design_beam_gain`); None
+        for PD + G.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        The map, shape (2 ns + 3,)², ns = 2 (3 + N) (+ 3 with the washout), and z(0) of the
+        scenario (θ(0), the beam at rest and undeformed, zero torque held,
+        ε(0) = −``observer.initial_offset``, w = 0).
+    """
+    base = dict(params)
+    base['controller.variant'] = 'paper'
+    pd = Controller(model, base)
+    rate = float(params['sim.rate_hz'])
+    theta0 = np.asarray(params['sim.initial_positions'], dtype=np.float64)
+    ns = 2 * model.n_dof
+    error = Observer(model, params).error_matrix(pd.theta_d)
+    zmap = np.zeros((2 * ns + 3, 2 * ns + 3))
+    zmap[:ns + 3, :ns + 3] = sampled_loop_map(model, pd, rate)
+    zmap[ns + 3:, ns + 3:] = scipy.linalg.expm(error / rate)
+    z0 = np.zeros(2 * ns + 3)
+    z0[:ns + 3] = initial_deviation(model, pd, theta0, None)
+    z0[ns + 3:ns + 6] = -np.asarray(params['observer.initial_offset'], dtype=np.float64)
+    if beam_gain is None:
+        return zmap, z0
+    return _with_beam_gain(model, zmap, z0, beam_gain, pd.washout_gain)
+
+
+def _with_beam_gain(model: ArmBeamModel, zmap_pd: FloatArray, z0_pd: FloatArray,
+                    beam_gain: FloatArray, washout: float) -> tuple[FloatArray, FloatArray]:
+    # The PD + G map through the observer with τ_b (and its washout state w) added.
+    ns = 2 * model.n_dof
+    size = 2 * ns + (6 if washout > 0.0 else 3)
+    zmap = np.zeros((size, size))
+    zmap[:2 * ns + 3, :2 * ns + 3] = zmap_pd
+    z0 = np.zeros(size)
+    z0[:2 * ns + 3] = z0_pd
+    n, n_modes = model.n_dof, model.n_modes
+    beam = np.r_[3:n, n + 3:n + 3 + n_modes]
+    # τ_b,k = U z_k on the estimate x − ε.
+    u = np.zeros((3, size))
+    u[:, beam] = -beam_gain
+    u[:, ns + 3 + beam] = beam_gain
+    zmap[ns:ns + 3] += u
+    if washout > 0.0:
+        w = slice(2 * ns + 3, size)
+        zmap[ns:ns + 3, w] -= np.eye(3)
+        zmap[w] = washout * u
+        zmap[w, w] += (1.0 - washout) * np.eye(3)
+    return zmap, z0
+
+
+def observed_loop_state(model: ArmBeamModel, theta_d: FloatArray, x: FloatArray,
+                        held: FloatArray, x_hat: FloatArray, gravity_d: FloatArray,
+                        washout_state: FloatArray | None = None) -> FloatArray:
+    """
+    State z of :func:`observed_loop_map` for a loop at plant state x with estimate x̂.
+
+    Lets a nonlinear run be continued linearly once it is near θd.
+
+    Parameters
+    ----------
+    model : ArmBeamModel
+        The design model.
+    theta_d : numpy.ndarray
+        θd [rad], shape (3,).
+    x, x_hat : numpy.ndarray
+        Plant state and the observer's estimate [θ, q, θ̇, q̇], shape (2(3+N),).
+    held : numpy.ndarray
+        Torque held over the next period [N m], shape (3,).
+    gravity_d : numpy.ndarray
+        The controller's gravity torque at θd [N m], shape (3,).
+    washout_state : numpy.ndarray, optional
+        The washout's w [N m] (``Controller.washout_state``), for a map with the washout.
+
+    Returns
+    -------
+    numpy.ndarray
+        z, shape (4(3+N) + 3,) (+ 3 with ``washout_state``).
+    """
+    parts = [x - model.state(theta_d), held - gravity_d, x - x_hat]
+    if washout_state is not None:
+        parts.append(washout_state)
+    return np.concatenate(parts)
+
+
+
+def observed_linear_response(model: ArmBeamModel, params: Mapping[str, Any],
+                             beam_gain: FloatArray | None,
+                             duration: float) -> tuple[FloatArray, FloatArray]:
+    """
+    Tip deflection and joint error of the linearised sampled loop closed through the observer.
+
+    The loop of :func:`optimise_beam_gains` (:func:`observed_loop_map`) from the scenario's
+    start.
+
+    Parameters
+    ----------
+    model : ArmBeamModel
+        The design model.
+    params : Mapping[str, Any]
+        Parameters (gains, θd, θ(0), sim.rate_hz, observer gains).
+    beam_gain : numpy.ndarray or None
+        K_b, shape (3, 2N); None for PD + G.
+    duration : float
+        Simulated time [s].
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        |u(t_k, l)| [m] and ‖θ(t_k) − θd‖ [rad] at t_k = k / sim.rate_hz.
+    """
+    zmap, z0 = observed_loop_map(model, params, beam_gain)
+    return loop_response(model, zmap, z0, round(duration * float(params['sim.rate_hz'])))

@@ -1,0 +1,339 @@
+r"""Poles and linear responses of the closed loop about θd (offline analysis).
+
+With true states, about the equilibrium (θd, q = 0, at rest) of the weightless paper model,
+eq. 51 becomes τ = G(θ) − k1 (θ − θd) − k2 θ̇ [− K_b (q, q̇)]: the k3 term ‖F̂‖² k3 ė is third
+order (F̂ and ė both vanish there) and drops out of the linearisation entirely, so **it cannot
+change any closed-loop pole**. The loop is
+
+.. math:: \dot{δx} = (A + B K_τ) δx,
+
+A, B from ``flexbeam_sim.model.linearise`` and K_τ = ∂τ/∂x of the controller's own law
+(:meth:`Controller.law`, differentiated numerically with F̂ held at its equilibrium value,
+exact because ∂(‖F̂‖² ė)/∂F̂ = 0 at ė = 0). :func:`closed_loop_poles` returns its eigenvalues.
+:func:`sampled_closed_loop_poles` gives the poles of the loop as the embedded runner and the
+nodes run it: ZOH at sim.rate_hz and one period of delay (``flexbeam_bringup.sil``), as rates
+ln(z)/h. The delay costs phase at the high beam modes: at 1 kHz the PD's derivative action
+makes modes 5-6 (≈1.3·10³ and 1.9·10³ rad/s at N = 8) grow slowly (≈ +0.3 1/s). The damping
+variant's washout (``controller.damping.washout_hz``) adds its state w to the loops here.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from numpy.typing import NDArray
+import scipy.linalg
+import scipy.optimize
+
+from flexbeam_controller.controller import Controller
+from flexbeam_sim.model import ArmBeamModel, linearise
+
+FloatArray = NDArray[np.float64]
+ComplexArray = NDArray[np.complex128]
+
+
+def equilibrium(model: ArmBeamModel, tau: Callable[[FloatArray], FloatArray],
+                theta_d: FloatArray) -> FloatArray:
+    """
+    Rest state of the closed loop near θd: accelerations zero under τ(x), velocities zero.
+
+    Weightless beam with the paper's G: exactly (θd, q = 0). With the beam's weight it is
+    found by Newton's method (scipy ``fsolve``) from θd and the locked static sag; with the
+    paper's G it sits away from θd (the steady error of model notes 12, item 4).
+
+    Parameters
+    ----------
+    model : ArmBeamModel
+        Plant model.
+    tau : callable
+        The control torque τ(x) [N m] with true states.
+    theta_d : numpy.ndarray
+        θd [rad], the starting point.
+
+    Returns
+    -------
+    numpy.ndarray
+        x_eq = [θ, q, 0, 0].
+    """
+    n = model.n_dof
+    if not model.params.beam_weight:
+        return model.state(theta_d)
+    x0 = model.state(theta_d, model.locked_static_deflection(theta_d))
+
+    def residual(pos: FloatArray) -> FloatArray:
+        x = np.concatenate((pos, np.zeros(n)))
+        ddth, ddq = model.accelerations(pos[:3], pos[3:], x[n:n + 3], x[n + 3:], tau(x))
+        return np.concatenate((ddth, ddq))
+
+    pos = scipy.optimize.fsolve(residual, x0[:n], xtol=1e-13)
+    return np.concatenate((pos, np.zeros(n)))
+
+
+def closed_loop_matrices(model: ArmBeamModel, controller: Controller, rel_step: float = 1e-6,
+                         ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """
+    Linearisation of plant and control law about θd with true states.
+
+    The law is :meth:`Controller.law` (τ_b before the washout); its beam term's own Jacobian
+    K_b' = ∂τ_b/∂x is returned too, for the washout's state (``controller.damping.washout_hz``).
+
+    Parameters
+    ----------
+    model : ArmBeamModel
+        The plant model the loop is closed around.
+    controller : flexbeam_controller.controller.Controller
+        The control law (its :meth:`law`, with F̂ held at its equilibrium value).
+    rel_step : float
+        Relative difference step of the law's Jacobian.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        A (2n × 2n), B (2n × 3) of the plant, K_τ = ∂τ/∂x and K_b' = ∂τ_b/∂x (3 × 2n each),
+        n = 3 + N.
+    """
+    n = model.n_dof
+    load_eq = (controller.static_joint_load(controller.theta_d) if model.params.beam_weight
+               else np.zeros(3))
+
+    def tau(x: FloatArray) -> FloatArray:
+        result: FloatArray = controller.law(x[:3], x[n:n + 3], x[3:n], x[n + 3:], load_eq)
+        return result
+
+    x_eq = equilibrium(model, tau, controller.theta_d)
+    tau_eq = tau(x_eq)
+    a, b = linearise(model, x_eq, tau_eq)
+    def beam(x: FloatArray) -> FloatArray:
+        result: FloatArray = controller.beam_torque(x[:3], x[3:n], x[n + 3:])
+        return result
+
+    k = np.empty((3, x_eq.size))
+    k_beam = np.empty((3, x_eq.size))
+    for i in range(x_eq.size):
+        step = rel_step * max(1.0, abs(x_eq[i]))
+        dx = np.zeros(x_eq.size)
+        dx[i] = step
+        k[:, i] = (tau(x_eq + dx) - tau(x_eq - dx)) / (2.0 * step)
+        k_beam[:, i] = (beam(x_eq + dx) - beam(x_eq - dx)) / (2.0 * step)
+    return a, b, k, k_beam
+
+
+def _washes_out(controller: Controller) -> bool:
+    # The washout adds a state only where there is a beam term to filter.
+    return controller.beam_gain is not None and controller.washout_gain > 0.0
+
+
+def closed_loop_poles(model: ArmBeamModel, controller: Controller) -> ComplexArray:
+    """
+    Poles of the linearised continuous closed loop about θd (true states; module docstring).
+
+    Parameters
+    ----------
+    model : ArmBeamModel
+        Plant model.
+    controller : flexbeam_controller.controller.Controller
+        Control law (k1, k2 and, for the damping variant, K_b; k3 drops out).
+
+    Returns
+    -------
+    numpy.ndarray
+        Eigenvalues of A + B K_τ [1/s], slowest (largest real part) first; with the washout
+        (state w, ẇ = ω_w (K_b' x − w), τ = K_τ x − w) those of the loop augmented by w.
+    """
+    a, b, k, k_beam = closed_loop_matrices(model, controller)
+    loop = a + b @ k
+    if _washes_out(controller):
+        rate = controller.washout_rate
+        loop = np.block([[loop, -b], [rate * k_beam, -rate * np.eye(3)]])
+    poles = np.linalg.eigvals(loop).astype(np.complex128)
+    return _sorted(poles)
+
+
+def sampled_closed_loop_poles(model: ArmBeamModel, controller: Controller,
+                              rate_hz: float) -> ComplexArray:
+    """
+    Poles of the loop as the runner closes it: ZOH at ``rate_hz``, one period of delay.
+
+    The state z_k = [δx_k; τ_held,k] evolves as δx_{k+1} = A_d δx_k + B_d τ_held,k,
+    τ_held,k+1 = K_τ δx_k (the command computed at t_k is held from t_{k+1}); with the washout
+    z_k ends with its state w_k: τ_held,k+1 = K_τ δx_k − w_k, w_{k+1} = a w_k + (1 − a) K_b' δx_k.
+    The eigenvalues z of that map are returned as equivalent continuous rates ln(z)/h.
+
+    Parameters
+    ----------
+    model : ArmBeamModel
+        Plant model.
+    controller : flexbeam_controller.controller.Controller
+        Control law.
+    rate_hz : float
+        sim.rate_hz [Hz].
+
+    Returns
+    -------
+    numpy.ndarray
+        ln(z)·rate_hz [1/s], slowest (largest real part) first; the imaginary parts of modes
+        above the Nyquist rate π·rate_hz alias.
+    """
+    zmap = sampled_loop_map(model, controller, rate_hz)
+    z: ComplexArray = np.linalg.eigvals(zmap).astype(np.complex128)
+    rates: ComplexArray = np.log(z).astype(np.complex128) * rate_hz
+    return _sorted(rates)
+
+
+def sampled_loop_map(model: ArmBeamModel, controller: Controller, rate_hz: float) -> FloatArray:
+    """
+    One-period map of [δx; τ_held] (and the washout's w) of the sampled, delayed loop.
+
+    See :func:`sampled_closed_loop_poles`.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (2n + 3, 2n + 3), n = 3 + N; (2n + 6, 2n + 6) with the washout.
+    """
+    a, b, k, k_beam = closed_loop_matrices(model, controller)
+    ns = a.shape[0]
+    h = 1.0 / rate_hz
+    block = np.zeros((ns + 3, ns + 3))
+    block[:ns, :ns] = a * h
+    block[:ns, ns:] = b * h
+    # ZOH discretisation: exp([[A, B], [0, 0]] h) = [[A_d, B_d], [0, I]].
+    expo = scipy.linalg.expm(block)
+    washes = _washes_out(controller)
+    size = ns + (6 if washes else 3)
+    zmap = np.zeros((size, size))
+    zmap[:ns, :ns] = expo[:ns, :ns]
+    zmap[:ns, ns:ns + 3] = expo[:ns, ns:]
+    zmap[ns:ns + 3, :ns] = k
+    if washes:
+        gain = controller.washout_gain
+        zmap[ns:ns + 3, ns + 3:] = -np.eye(3)
+        zmap[ns + 3:, :ns] = gain * k_beam
+        zmap[ns + 3:, ns + 3:] = (1.0 - gain) * np.eye(3)
+    return zmap
+
+
+def _sorted(poles: ComplexArray) -> ComplexArray:
+    order = np.lexsort((np.abs(poles.imag), -poles.real))
+    result: ComplexArray = poles[order]
+    return result
+
+
+def linear_response(model: ArmBeamModel, controller: Controller, rate_hz: float,
+                    theta0: FloatArray, duration: float, tau0: FloatArray | None = None,
+                    ) -> tuple[FloatArray, FloatArray]:
+    """
+    Tip deflection and joint error of the linearised sampled loop from a joint offset.
+
+    Parameters
+    ----------
+    model : ArmBeamModel
+        Plant model.
+    controller : flexbeam_controller.controller.Controller
+        Control law.
+    rate_hz : float
+        sim.rate_hz [Hz].
+    theta0 : numpy.ndarray
+        θ(0) [rad] (the beam at rest, undeformed).
+    duration : float
+        Simulated time [s].
+    tau0 : numpy.ndarray, optional
+        Torque held over the first period [N m] (default zero, ``sim.no_command_torque``).
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        |u(t_k, l)| [m] and ‖θ(t_k) − θd‖ [rad] at t_k = k / rate_hz, k = 0 … K − 1.
+    """
+    zmap = sampled_loop_map(model, controller, rate_hz)
+    z0 = np.zeros(zmap.shape[0])
+    z0[:2 * model.n_dof + 3] = initial_deviation(model, controller, theta0, tau0)
+    return loop_response(model, zmap, z0, round(duration * rate_hz))
+
+
+def initial_deviation(model: ArmBeamModel, controller: Controller, theta0: FloatArray,
+                      tau0: FloatArray | None) -> FloatArray:
+    """
+    [δx; τ_held − G(θd)] of a start at θ(0), the beam at rest and undeformed.
+
+    Parameters
+    ----------
+    model : ArmBeamModel
+        Plant model.
+    controller : flexbeam_controller.controller.Controller
+        Control law (θd, G).
+    theta0 : numpy.ndarray
+        θ(0) [rad], shape (3,).
+    tau0 : numpy.ndarray or None
+        Torque held over the first period [N m] (None: zero).
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (2(3+N) + 3,).
+    """
+    ns = 2 * model.n_dof
+    z = np.zeros(ns + 3)
+    z[:3] = np.asarray(theta0, dtype=np.float64) - controller.theta_d
+    z[ns:] = (np.zeros(3) if tau0 is None else tau0) - controller.gravity_torque(
+        controller.theta_d)
+    return z
+
+
+
+
+def loop_response(model: ArmBeamModel, zmap: FloatArray, z0: FloatArray,
+                  steps: int) -> tuple[FloatArray, FloatArray]:
+    """
+    |u(t_k, l)| [m] and ‖θ(t_k) − θd‖ [rad] of z_{k+1} = Φ z_k, k = 0 … steps − 1.
+
+    Parameters
+    ----------
+    model : ArmBeamModel
+        The model (tip row).
+    zmap : numpy.ndarray
+        Φ, whose first 2(3+N) state entries are δx.
+    z0 : numpy.ndarray
+        z_0.
+    steps : int
+        Number of samples.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        Shape (steps,) each.
+    """
+    # z_k = V Λ^k V⁻¹ z_0: every sample at once from the eigen-decomposition of the map.
+    n = model.n_dof
+    tip_row = np.zeros(z0.size)
+    tip_row[3:n] = model.modes.shape(1.0)[0]
+    lam, vec = np.linalg.eig(zmap)
+    coeff = np.linalg.solve(vec, z0.astype(np.complex128))
+    # λ^k by a running product: 10× cheaper than complex powers, error ~k·eps (1e-12 here).
+    powers = np.empty((lam.size, steps), dtype=np.complex128)
+    powers[:, :1] = 1.0
+    powers[:, 1:] = lam[:, None]
+    np.cumprod(powers, axis=1, out=powers)
+    rows = np.vstack((tip_row, np.eye(z0.size)[:3])) @ vec
+    out = ((rows * coeff[None, :]) @ powers).real
+    tip: FloatArray = np.abs(out[0])
+    err: FloatArray = np.linalg.norm(out[1:], axis=0)
+    return tip, err
+
+
+def settling_time(tip: FloatArray, rate_hz: float, threshold: float = 1e-3) -> float:
+    """
+    Time from which |u(t, l)| stays below ``threshold`` [s] (0 if it never reaches it).
+
+    Parameters
+    ----------
+    tip : numpy.ndarray
+        |u(t_k, l)| [m] at t_k = k / rate_hz.
+    rate_hz : float
+        Sampling rate [Hz].
+    threshold : float
+        [m], 1 mm by default (issue 4).
+    """
+    above = np.nonzero(tip >= threshold)[0]
+    return 0.0 if above.size == 0 else float(above[-1] + 1) / rate_hz
