@@ -1,9 +1,11 @@
-"""Root pytest configuration: the opt-in ``slow`` marker (``pytest --runslow``)."""
+"""Root pytest configuration: one BLAS thread, and the opt-in ``slow`` marker (``--runslow``)."""
 
-# Before anything imports numpy: one BLAS thread (see flexbeam_msgs_py/__init__.py).
 import pytest
 
-import flexbeam_msgs_py  # noqa: F401
+from flexbeam_msgs_py.blas_threads import use_one_blas_thread
+
+# Before any test module imports numpy (pytest and its plugins do not).
+use_one_blas_thread()
 
 
 def pytest_addoption(parser: pytest.Parser) -> None:

@@ -37,7 +37,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'controller = flexbeam_controller.controller_node:main',
+            'controller = flexbeam_controller.executables:controller',
         ],
     },
 )

@@ -37,7 +37,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'observer = flexbeam_observer.observer_node:main',
+            'observer = flexbeam_observer.executables:observer',
         ],
     },
 )

@@ -37,7 +37,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'plant = flexbeam_sim.plant_node:main',
+            'plant = flexbeam_sim.executables:plant',
         ],
     },
 )

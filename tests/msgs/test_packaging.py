@@ -17,9 +17,9 @@ ROOT = Path(__file__).resolve().parents[2]
 LAYERS = ('flexbeam_msgs_py', 'flexbeam_sim', 'flexbeam_observer', 'flexbeam_controller',
           'flexbeam_bringup')
 EXECUTABLES = {
-    'flexbeam_sim': {'plant': 'flexbeam_sim.plant_node:main'},
-    'flexbeam_observer': {'observer': 'flexbeam_observer.observer_node:main'},
-    'flexbeam_controller': {'controller': 'flexbeam_controller.controller_node:main'},
+    'flexbeam_sim': {'plant': 'flexbeam_sim.executables:plant'},
+    'flexbeam_observer': {'observer': 'flexbeam_observer.executables:observer'},
+    'flexbeam_controller': {'controller': 'flexbeam_controller.executables:controller'},
     'flexbeam_bringup': {'flexbeam': 'flexbeam_bringup.cli:main'},
     'flexbeam_msgs_py': {},
 }

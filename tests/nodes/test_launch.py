@@ -90,7 +90,7 @@ def _load(path: Path) -> Any:
 def _console_scripts() -> set[tuple[str, str]]:
     found = set()
     for setup in SRC.glob('*/setup.py'):
-        for exe in re.findall(r"'(\w+) = [\w.]+:main'", setup.read_text(encoding='utf-8')):
+        for exe in re.findall(r"'(\w+) = [\w.]+:\w+'", setup.read_text(encoding='utf-8')):
             found.add((setup.parent.name, exe))
     return found
 

@@ -18,6 +18,7 @@ import importlib
 import sys
 from typing import NoReturn
 
+from flexbeam_msgs_py.blas_threads import use_one_blas_thread
 from flexbeam_msgs_py.errors import FlexbeamError
 
 #: Modules whose ``register(subparsers)`` adds subcommands, lowest package first.
@@ -102,6 +103,8 @@ def build_parser(
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``flexbeam``; return the exit code (130 after Ctrl-C, at any point)."""
+    # Before a command's modules load numpy (nothing above imports it).
+    use_one_blas_thread()
     try:
         return _main(argv)
     except KeyboardInterrupt:

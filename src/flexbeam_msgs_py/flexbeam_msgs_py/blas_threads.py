@@ -1,0 +1,22 @@
+"""One BLAS thread for flexbeam's processes, set by each entry point before numpy loads.
+
+flexbeam's matrices are at most ~70 × 70 (3 + N with N ≤ 16 modes, doubled for the state):
+threaded BLAS only adds synchronisation there, and on a loaded 2-core machine it made scipy's
+expm of a 4 × 4 matrix ≈ 200× slower (3.4 ms against 15 µs, docs/design.md). OpenBLAS, OpenMP
+and MKL read their thread count once, when the library loads, i.e. when numpy (or scipy's
+own BLAS) is first imported: so the entry points (the ``flexbeam`` command, the node
+executables, the test session) call :func:`use_one_blas_thread` before they import anything
+that imports numpy, and importing a flexbeam module changes no setting. This module imports
+nothing but :mod:`os`.
+"""
+
+import os
+
+#: The variables the BLAS and OpenMP runtimes numpy and scipy ship with read.
+BLAS_THREAD_VARIABLES = ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS', 'MKL_NUM_THREADS')
+
+
+def use_one_blas_thread() -> None:
+    """Default every variable of :data:`BLAS_THREAD_VARIABLES` to 1; a user's own setting wins."""
+    for name in BLAS_THREAD_VARIABLES:
+        os.environ.setdefault(name, '1')
