@@ -27,11 +27,13 @@ executables=(flexbeam_sim:plant flexbeam_observer:observer flexbeam_controller:c
 # Installed data files that `ros2 launch` and the nodes need.
 data_files=(
     flexbeam_sim/launch/sil.launch.py
-    flexbeam_sim/config/paper.yaml
     flexbeam_sim/urdf/flexbeam.urdf
     flexbeam_observer/launch/hardware.launch.py
-    flexbeam_observer/config/paper.yaml
+    flexbeam_msgs_py/config/paper.yaml
+    flexbeam_msgs_py/config/realistic.yaml
 )
+# The params-file presets: installed by flexbeam_msgs_py only (share/ and package data).
+presets=(paper realistic)
 
 failures=0
 fail() { echo "FAIL: $*" >&2; failures=$((failures + 1)); }
@@ -98,6 +100,25 @@ for file in "${data_files[@]}"; do
     if [[ -f $install/$pkg/share/$file ]]; then ok "share/$file"; else fail "share/$file missing"; fi
 done
 
+# The presets: real files (not links into the source tree), byte-equal to their one source,
+# as package data beside the module too (importlib.resources without ROS), and no other
+# package installs a config/.
+for name in "${presets[@]}"; do
+    source=$repo/src/flexbeam_msgs_py/flexbeam_msgs_py/config/$name.yaml
+    for copy in "$install/flexbeam_msgs_py/share/flexbeam_msgs_py/config/$name.yaml" \
+            "$install"/flexbeam_msgs_py/lib/python3*/site-packages/flexbeam_msgs_py/config/$name.yaml; do
+        if [[ -f $copy && ! -L $copy ]] && cmp -s "$copy" "$source"; then
+            ok "${copy#"$install"/}"
+        else
+            fail "${copy#"$install"/}: missing, a symlink or not equal to its source"
+        fi
+    done
+done
+links=$(find "$install" -type l -lname "$repo/*" | head -n 5)
+[[ -z $links ]] || fail "links into the source tree in a plain install: $links"
+others=$(find "$install" -path '*/share/*/config' -not -path '*/share/flexbeam_msgs_py/config')
+[[ -z $others ]] || fail "config/ installed by another package: $others"
+
 # Smoke run: each installed node executable starts, declares its parameters from the installed
 # params file and shuts down cleanly, against the rclpy test double (no ROS here).
 python=$venv/bin/python
@@ -105,7 +126,7 @@ if "$python" -c 'import numpy, scipy, yaml, rosbags' 2>/dev/null; then
     site=$(printf '%s:' "$install"/*/lib/python3*/site-packages)
     for entry in "${executables[@]:0:3}"; do
         pkg=${entry%%:*}; exe=${entry##*:}
-        params=$install/flexbeam_sim/share/flexbeam_sim/config/paper.yaml
+        params=$install/flexbeam_msgs_py/share/flexbeam_msgs_py/config/paper.yaml
         if PYTHONPATH="$repo/tests/nodes/rclpy_double:$site" "$python" \
             "$install/$pkg/lib/$pkg/$exe" --ros-args --params-file "$params" \
             >"$work/run-$exe.txt" 2>&1; then

@@ -15,7 +15,7 @@ a spring EI/h, so the joints sit at (k − ½) h; the half element at the root i
 ρK length³/12. Chosen because it converges as h² (f1-3 from above); the chain with its first
 joint at the clamp (n segments of h) converges as h, from below (section 1 prints both).
 
-The beam (l, EI, ρK) and the arm (L_i, L_ig, m_i, I_i) come from config/paper.yaml through
+The beam (l, EI, ρK) and the arm (L_i, L_ig, m_i, I_i) come from paper.yaml through
 ``ModelParams``; the clamp is rigid at the end P3 of link 3, along the link axis (model notes 1).
 
 1. Clamped beam (arm locked, no gravity): the first three bending frequencies against the
@@ -50,7 +50,7 @@ The beam (l, EI, ρK) and the arm (L_i, L_ig, m_i, I_i) come from config/paper.y
    pose θ0 = (2.2, 1.7, 0.2) rad to (2.3, 1.8, 0.1) rad along a quintic in 2 s, then held, 5 s
    in all; joints driven by PD torques τ = k_p (θ_ref − θ) − k_d θ̇ (``PD_GAINS``). Ours:
    ``Plant.step`` (compiled RK4 period where numba is installed) with τ computed per period
-   in Python and held, the paper model (config/paper.yaml) and, for the comparison, the
+   in Python and held, the paper model (paper.yaml) and, for the comparison, the
    floating-frame + geometric-stiffening model (compiled too). Exudyn: 2D rigid bodies with
    ``RevoluteJoint2D``, the cable clamped with a ``GenericJoint`` (x, y, rotation z), the PD as
    ``CoordinateSpringDamper`` on the relative angles with the offset set by a pre-step
@@ -112,12 +112,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from flexbeam_msgs_py.parameters import load_parameters
+from flexbeam_msgs_py.params_files import preset_params_file
 from flexbeam_sim.model import ArmBeamModel, ModelParams
 from flexbeam_sim.plant import Plant
 
 FloatArray = NDArray[np.float64]
 
-PAPER_YAML = Path(__file__).resolve().parents[1] / 'config' / 'paper.yaml'
+PAPER_YAML = preset_params_file('paper')
 #: β_n l of the clamped-free beam, modes 1-3.
 BETA_L = np.array([1.8751040687, 4.6940911330, 7.8547574382])
 DT = 1e-3
@@ -159,7 +160,7 @@ def peer(name: str) -> Any:
 
 @dataclass(frozen=True)
 class Setup:
-    """Our parameters (config/paper.yaml) and the move: the one input of every simulator."""
+    """Our parameters (paper.yaml) and the move: the one input of every simulator."""
 
     params: ModelParams
 
@@ -187,7 +188,7 @@ class Setup:
 
 
 def load_setup() -> Setup:
-    """Read config/paper.yaml; g = 0 for the comparison (the beam weight is off there too)."""
+    """Read paper.yaml; g = 0 for the comparison (the beam weight is off there too)."""
     params = ModelParams.from_parameters(load_parameters(PAPER_YAML)).replace(gravity=0.0)
     return Setup(params)
 

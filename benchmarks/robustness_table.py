@@ -1,7 +1,7 @@
 """Fault and model-mismatch tables of docs/robustness.md, from runs of ``flexbeam sil``.
 
 Each case is one ``flexbeam sil`` run of the paper scenario (10 s by default) with one fault, all
-the faults of ``config/realistic.yaml``, or a wrong design model in the observer and controller.
+the faults of ``realistic.yaml``, or a wrong design model in the observer and controller.
 It reports the observer error and the final tracking error from the run's summary JSON, and the
 tip-estimate error from its bag. Run from the repository root::
 
@@ -29,10 +29,11 @@ import tempfile
 
 import numpy as np
 
+from flexbeam_msgs_py.params_files import preset_params_file
 from flexbeam_observer.bag_series import read_series
 
 ROOT = Path(__file__).resolve().parents[1]
-REALISTIC = ROOT / 'config' / 'realistic.yaml'
+REALISTIC = preset_params_file('realistic')
 DOCS = (ROOT / 'docs' / 'robustness.md', ROOT / 'README.md')
 """The files whose ``<!-- table:NAME -->`` blocks ``--write`` updates."""
 STEADY_FROM_S = 5.0
@@ -70,10 +71,10 @@ def base(label: str, *overrides: str, params_file: Path | None = None) -> Case:
 
 FAULT_CASES = (
     Case('ref: paper law (k3 = 10), no faults'),
-    Case('ref: paper law (k3 = 10), config/realistic.yaml, undamped beam',
+    Case('ref: paper law (k3 = 10), realistic.yaml, undamped beam',
          ('beam.damping_ratio:=0.0',), REALISTIC),
     Case('ref: PD + G (k3 = 0), no faults', (K3_OFF,)),
-    Case('ref: PD + G (k3 = 0), config/realistic.yaml, undamped beam',
+    Case('ref: PD + G (k3 = 0), realistic.yaml, undamped beam',
          (K3_OFF, 'beam.damping_ratio:=0.0'), REALISTIC),
     base('none'),
     base('θ noise σ = 1e-5 rad', NOISE),
@@ -83,9 +84,9 @@ FAULT_CASES = (
     base('0.1 % JointStates dropped', 'faults.drop_probability:=0.001'),
     base('torque delay 1 period', 'faults.torque_delay_periods:=1'),
     base('actuator limits 150/60/15 N m', 'faults.actuator_torque_limits:=[150.0, 60.0, 15.0]'),
-    base('all faults of config/realistic.yaml, undamped paper beam', 'beam.damping_ratio:=0.0',
+    base('all faults of realistic.yaml, undamped paper beam', 'beam.damping_ratio:=0.0',
          params_file=REALISTIC),
-    base('**all: config/realistic.yaml (0.5 % beam damping)**', params_file=REALISTIC),
+    base('**all: realistic.yaml (0.5 % beam damping)**', params_file=REALISTIC),
     base(
         'stress: σ 1e-4 rad, 16 bit, delays 3 + 3, 5 % drops in bursts of 10',
         'faults.position_noise_std:=[1.0e-4, 1.0e-4, 1.0e-4]',

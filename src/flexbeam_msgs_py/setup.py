@@ -17,11 +17,14 @@ setup(
     name=package_name,
     version='0.1.0',
     packages=find_packages(exclude=['test', 'test.*']),
+    # The presets as package data too, so importlib.resources finds them without ROS.
+    package_data={package_name: ['config/*.yaml']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         _share('launch', 'launch/*.launch.py'),
-        _share('config', 'config/*.yaml'),
+        # The params-file presets: their one home (flexbeam_msgs_py.params_files).
+        _share('config', 'flexbeam_msgs_py/config/*.yaml'),
         _share('urdf', 'urdf/*'),
     ],
     install_requires=['setuptools'],

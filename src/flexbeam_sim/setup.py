@@ -21,7 +21,6 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         _share('launch', 'launch/*.launch.py'),
-        _share('config', 'config/*.yaml'),
         _share('urdf', 'urdf/*'),
     ],
     install_requires=['setuptools'],

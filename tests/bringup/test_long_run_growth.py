@@ -16,8 +16,7 @@ import pytest
 from flexbeam_bringup.cli import main
 from flexbeam_bringup.summary import SummaryTracker
 from flexbeam_controller.growth import GrowthEvent
-
-ROOT = Path(__file__).resolve().parents[2]
+from flexbeam_msgs_py.params_files import preset_params_file
 
 
 def _sil(capsys: pytest.CaptureFixture[str], tmp_path: Path,
@@ -61,11 +60,11 @@ def test_stop_on_growth_ends_the_run_at_the_detection(
 
 def test_a_fast_divergence_is_reported_within_seconds(capsys: pytest.CaptureFixture[str],
                                                      tmp_path: Path) -> None:
-    # config/realistic.yaml without its beam damping: three periods of loop delay make a mode
+    # realistic.yaml without its beam damping: three periods of loop delay make a mode
     # near 770 rad/s grow at +1.53 1/s (docs/robustness.md); |u(t,l)| passes 3 cm by 3 s, the
     # torques saturate and the envelope stops rising after 5 s. Python path (faults on).
     code, _out, err, summary = _sil(capsys, tmp_path, '--duration', '3.5', '--params-file',
-                                    str(ROOT / 'config' / 'realistic.yaml'),
+                                    str(preset_params_file('realistic')),
                                     '-p', 'beam.damping_ratio:=0.0')
     assert code == 0
     assert 'sustained growth of |u(t,l)| from t = 0 s' in err

@@ -92,7 +92,7 @@ def test_a_slow_growth_is_reported_once_it_has_doubled() -> None:
 
 
 def test_a_loop_that_diverges_into_saturation_within_seconds_is_reported() -> None:
-    # The envelope of config/realistic.yaml with an undamped beam (three periods of loop
+    # The envelope of realistic.yaml with an undamped beam (three periods of loop
     # delay: a mode near 770 rad/s grows at +1.53 1/s, then the torques saturate), per 1 s
     # window [mm]: it rises only four windows in a row, and slows down.
     windows = [3.6, 13.6, 24.9, 29.6, 31.8, 29.1, 28.4]

@@ -12,6 +12,9 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
+from flexbeam_msgs_py.params_files import PARAMS_FILE_PRESETS
+from tests.installed_data import data_files
+
 ROOT = Path(__file__).resolve().parents[2]
 # Lowest first; each may depend only on those before it.
 LAYERS = ('flexbeam_msgs_py', 'flexbeam_sim', 'flexbeam_observer', 'flexbeam_controller',
@@ -96,3 +99,28 @@ def test_only_node_modules_import_rclpy(pkg: str) -> None:
                            else [node.module or ''])
                 offenders += [f'{path.name}: {m}' for m in modules if m.split('.')[0] == 'rclpy']
     assert not offenders
+
+
+def test_no_symlinks_under_src() -> None:
+    # A symlink breaks in a release tarball, a Docker build copying one package, on Windows.
+    assert [str(p.relative_to(ROOT)) for p in (ROOT / 'src').rglob('*') if p.is_symlink()] == []
+
+
+@pytest.mark.parametrize('pkg', LAYERS)
+def test_only_flexbeam_msgs_py_installs_params_files(pkg: str) -> None:
+    # Their one home: flexbeam_msgs_py/config/, to share/flexbeam_msgs_py/config/ (colcon).
+    installed = {path for path in data_files(pkg) if path.endswith('.yaml')}
+    expected = ({f'share/{pkg}/config/{name}.yaml' for name in PARAMS_FILE_PRESETS}
+                if pkg == 'flexbeam_msgs_py' else set())
+    assert installed == expected
+    for path, source in data_files(pkg).items():
+        assert source.is_file(), path
+        assert not source.is_symlink(), path
+
+
+def test_pyproject_installs_the_presets_as_package_data() -> None:
+    config = tomllib.loads((ROOT / 'pyproject.toml').read_text())
+    patterns = config['tool']['setuptools']['package-data']['flexbeam_msgs_py']
+    package = ROOT / 'src' / 'flexbeam_msgs_py' / 'flexbeam_msgs_py'
+    found = {p.name for pattern in patterns for p in package.glob(pattern)}
+    assert found == {f'{name}.yaml' for name in PARAMS_FILE_PRESETS}

@@ -18,8 +18,7 @@ from flexbeam_msgs_py.parameters import (
     read_params_file,
     to_ros_yaml,
 )
-
-ROOT = Path(__file__).resolve().parents[2]
+from flexbeam_msgs_py.params_files import PARAMS_FILE_PRESETS, preset_params_file
 
 
 def write(tmp_path: Path, text: str) -> Path:
@@ -268,17 +267,17 @@ def test_dump_writes_floats_as_floats() -> None:
 
 
 def test_paper_yaml_matches_the_schema_one_to_one() -> None:
-    given = read_params_file(ROOT / 'config' / 'paper.yaml')
+    given = read_params_file('paper')  # the preset, by name
     expected = {name: spec.default for name, spec in SCHEMA.items() if spec.mirror_of is None}
     assert set(given) == set(expected)
     for name, value in given.items():
         assert SCHEMA[name].validate(value) == expected[name], name
-    assert dict(load_parameters(ROOT / 'config' / 'paper.yaml')) == dict(load_parameters())
+    assert dict(load_parameters('paper')) == dict(load_parameters())
 
 
 def test_paper_yaml_is_the_generated_dump() -> None:
     # Regenerate with: python tools/param_table.py --write
-    text = (ROOT / 'config' / 'paper.yaml').read_text()
+    text = preset_params_file('paper').read_text()
     body = ''.join(line + '\n' for line in text.splitlines() if not line.startswith('#'))
     assert body == to_ros_yaml(load_parameters())
 
@@ -313,13 +312,13 @@ def test_describe_names_symbol_unit_and_rule() -> None:
     assert 'one of paper, physical' in SCHEMA['model.preset'].describe()
 
 
-@pytest.mark.parametrize('name', ['paper.yaml', 'realistic.yaml'])
+@pytest.mark.parametrize('name', PARAMS_FILE_PRESETS)
 def test_params_text_same_document_with_either_yaml_loader(name, monkeypatch):
     # parse_params_text uses libyaml's loader where available: the same values as PyYAML's
     # pure-Python SafeLoader (the only difference is a syntax error's wording).
     from flexbeam_msgs_py import parameters
 
-    text = (ROOT / 'config' / name).read_text()
+    text = preset_params_file(name).read_text()
     fast = parse_params_text(text)
     monkeypatch.setattr(parameters, '_SAFE_LOADER', yaml.SafeLoader)
     slow = parse_params_text(text)

@@ -2,7 +2,9 @@
 
 from pathlib import Path
 
-PAPER = Path(__file__).parents[2] / 'config' / 'paper.yaml'
+from flexbeam_msgs_py.params_files import preset_params_file
+
+PAPER = preset_params_file('paper')
 
 
 def ros_args(*overrides: str, params_file: Path = PAPER) -> list[str]:

@@ -8,6 +8,7 @@ executable exist as console scripts), their parameters, the robot description an
 import importlib.util
 from pathlib import Path
 import re
+import shutil
 import sys
 import types
 from typing import Any
@@ -15,7 +16,9 @@ from typing import Any
 import pytest
 
 from flexbeam_msgs_py.markers import BEAM_MARKERS
+from flexbeam_msgs_py.params_files import preset_params_file
 from flexbeam_msgs_py.topics import TOPICS, absolute
+from tests.installed_data import data_files
 
 SRC = Path(__file__).parents[2] / 'src'
 
@@ -32,8 +35,11 @@ class _LaunchConfiguration(_Entity):
 
 
 class _FindPackageShare(_Entity):
+    #: A prefix holding what setup.py's data_files install (set by ``fake_launch``).
+    prefix = Path()
+
     def perform(self, context: dict[str, str]) -> str:
-        return str(SRC / self.args[0])  # the source tree holds what share/<pkg> gets
+        return str(self.prefix / 'share' / self.args[0])
 
 
 class _PathJoinSubstitution(_Entity):
@@ -56,7 +62,12 @@ def _package_prefix(name: str) -> str:
 
 
 @pytest.fixture
-def fake_launch(monkeypatch: pytest.MonkeyPatch) -> None:
+def fake_launch(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    for setup in SRC.glob('*/setup.py'):
+        for installed, source in data_files(setup.parent.name).items():
+            (tmp_path / installed).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(source, tmp_path / installed)
+    monkeypatch.setattr(_FindPackageShare, 'prefix', tmp_path)
     names = {
         'launch': {'LaunchDescription': _Entity},
         'launch.actions': {'DeclareLaunchArgument': _Entity, 'ExecuteProcess': _Entity,
@@ -173,3 +184,15 @@ def test_sil_launch_runs_without_robot_state_publisher(fake_launch: None,
     assert not any(a.kwargs.get('package') == 'robot_state_publisher' for a in actions)
     assert any('robot_state_publisher is not installed' in a.kwargs.get('msg', '')
                for a in actions)
+
+
+@pytest.mark.parametrize('launch', ['flexbeam_sim/launch/sil.launch.py',
+                                    'flexbeam_observer/launch/hardware.launch.py'])
+def test_launch_default_params_file_is_the_installed_paper_preset(
+        launch: str, fake_launch: None) -> None:
+    # The presets' one home is flexbeam_msgs_py's share/ (the ament index on ROS).
+    description = _load(SRC / launch)
+    default = next(e.kwargs['default_value'] for e in description.args[0]
+                   if e.args and e.args[0] == 'params_file').perform({})
+    assert default.endswith('/share/flexbeam_msgs_py/config/paper.yaml')
+    assert Path(default).read_bytes() == preset_params_file('paper').read_bytes()

@@ -7,6 +7,7 @@ from typing import Any
 import pytest
 
 from flexbeam_msgs_py.parameters import SCHEMA, load_parameters, read_params_file
+from flexbeam_msgs_py.params_files import preset_params_file
 from flexbeam_msgs_py.ros_parameters import (
     ROS_TYPES,
     DescriptorData,
@@ -17,7 +18,7 @@ from flexbeam_msgs_py.ros_parameters import (
     ros_value,
 )
 
-PAPER = Path(__file__).parents[2] / 'config' / 'paper.yaml'
+PAPER = preset_params_file('paper')
 
 
 def _declare_from(given: dict[str, Any]) -> Any:

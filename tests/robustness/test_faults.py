@@ -1,7 +1,6 @@
 """The fault pipeline against exact and statistical expectations (flexbeam_sim.faults)."""
 
 import math
-from pathlib import Path
 
 from hypothesis import given
 from hypothesis import strategies as st
@@ -10,9 +9,9 @@ import numpy as np
 import pytest
 
 from flexbeam_msgs_py.parameters import load_parameters
+from flexbeam_msgs_py.params_files import preset_params_file
 from flexbeam_sim.faults import ActuationFaults, FaultParams, FaultPipeline, MeasurementFaults
 
-ROOT = Path(__file__).resolve().parents[2]
 H = 1e-3
 finite3 = arrays(np.float64, 3, elements=st.floats(-1e6, 1e6))
 
@@ -148,7 +147,7 @@ def test_torque_delay_and_saturation():
 
 
 def test_realistic_preset_switches_every_fault_on():
-    params = load_parameters(ROOT / 'config' / 'realistic.yaml', [])
+    params = load_parameters(preset_params_file('realistic'), [])
     pipeline = FaultPipeline.from_parameters(params)
     assert pipeline.params.measurement_faults_on
     assert pipeline.params.actuation_faults_on

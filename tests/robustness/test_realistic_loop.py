@@ -1,4 +1,4 @@
-"""The closed loop under config/realistic.yaml: delay margin of the linearised loop, and runs.
+"""The closed loop under realistic.yaml: delay margin of the linearised loop, and runs.
 
 The realistic preset delays τ by three periods in all (the runner's own period, one of
 measurement and one of actuation). The linearised, sampled loop about θd (true states,
@@ -20,11 +20,12 @@ from flexbeam_controller.design.poles import sampled_loop_map
 from flexbeam_msgs_py import topics
 from flexbeam_msgs_py.bag import BagReader
 from flexbeam_msgs_py.parameters import load_parameters
+from flexbeam_msgs_py.params_files import preset_params_file
 from flexbeam_sim.faults import FaultParams
 from flexbeam_sim.model import ArmBeamModel, ModelParams
 
 ROOT = Path(__file__).resolve().parents[2]
-REALISTIC = ROOT / 'config' / 'realistic.yaml'
+REALISTIC = preset_params_file('realistic')
 PACKAGES = (
     'flexbeam_msgs_py',
     'flexbeam_sim',
@@ -119,7 +120,7 @@ def test_a_short_realistic_run_stays_finite_and_drops_samples(tmp_path):
 
 
 def test_the_default_law_converges_under_config_realistic(tmp_path):
-    # Issue 6: noise, delay and drops of config/realistic.yaml (with its 0.5 % beam damping)
+    # Issue 6: noise, delay and drops of realistic.yaml (with its 0.5 % beam damping)
     # on the paper scenario, default law: 10 s end at 2.4e-5 rad (docs/robustness.md); after
     # 3 s the joints are within 1e-2 rad of θd (‖e(0)‖ = 0.17 rad) and nothing saturated.
     summary = run_sil(tmp_path, 3.0)
@@ -143,7 +144,7 @@ def tip_envelope(bag: Path, start: float, stop: float) -> float:
 @pytest.mark.slow
 def test_realistic_faults_with_a_lightly_damped_beam_converge(tmp_path):
     # docs/robustness.md, row "all, with 0.5 % beam damping": 4.6e-5 rad, 1.0e-4 rad, 5.8 µm.
-    # config/realistic.yaml carries the 0.5 % beam damping itself.
+    # realistic.yaml carries the 0.5 % beam damping itself.
     summary = run_sil(tmp_path, 10.0, *BASE_LAW)
     assert summary['final_error_rad'] < 1e-3
     assert summary['observer_error_rad_final'] < 1e-3

@@ -23,7 +23,9 @@ import time
 
 import numpy as np
 
-PARAMS = Path(__file__).parents[2] / 'config' / 'paper.yaml'
+from flexbeam_msgs_py.params_files import preset_params_file
+
+PARAMS = preset_params_file('paper')
 
 #: Node name → (package, executable).
 EXECUTABLES = {

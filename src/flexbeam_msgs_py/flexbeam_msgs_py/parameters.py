@@ -28,6 +28,7 @@ from typing import Any, Literal
 import yaml
 
 from flexbeam_msgs_py.errors import ParameterError
+from flexbeam_msgs_py.params_files import PARAMS_FILE_PRESETS, params_file_path
 
 Kind = Literal['float', 'int', 'bool', 'str', 'float_list', 'str_list']
 
@@ -326,7 +327,7 @@ _SPECS: tuple[ParameterSpec, ...] = (
        'of the first-order high-pass on τ_b (0 = none), keeping it off the slow rigid motion',
        'Hz', 'f_w', min=0.0),
     # Faults of a real robot between plant and loop, all off by default (flexbeam_sim.faults,
-    # docs/robustness.md; config/realistic.yaml sets typical values).
+    # docs/robustness.md; realistic.yaml sets typical values).
     _P('faults.seed', 0, 'int', 'seed of the fault random streams', min=0, read_only=True),
     _P('faults.position_noise_std', (0.0, 0.0, 0.0), 'float_list', 'σ of the Gaussian noise '
        'on the measured joint angles', 'rad', 'σ_θ', length=3, min=0.0, read_only=True),
@@ -558,12 +559,18 @@ def parse_override(text: str) -> tuple[str, Any]:
 
 
 def read_params_file(path: str | Path, node_name: str | None = None) -> dict[str, Any]:
-    """Read a ROS 2 params file into dotted names (see :func:`parse_params_text`)."""
-    path = Path(path)
+    """Read a ROS 2 params file, or a preset by name, into dotted names.
+
+    ``path`` is resolved by :func:`flexbeam_msgs_py.params_files.params_file_path` (``paper``
+    and ``realistic`` name the shipped presets); the text is parsed by
+    :func:`parse_params_text`.
+    """
+    path = params_file_path(path)
     try:
         text = path.read_text(encoding='utf-8')
     except OSError as err:
-        raise ParameterError(f'params file {path}: cannot read ({err.strerror})') from None
+        raise ParameterError(f'params file {path}: cannot read ({err.strerror}; presets: '
+                             f'{", ".join(PARAMS_FILE_PRESETS)})') from None
     except UnicodeDecodeError as err:
         raise ParameterError(f'params file {path}: not UTF-8 text (byte {err.start}: '
                              f'{err.reason})') from None

@@ -39,7 +39,7 @@ def generate_launch_description():
         DeclareLaunchArgument(
             'params_file',
             default_value=PathJoinSubstitution(
-                [FindPackageShare('flexbeam_observer'), 'config', 'paper.yaml']),
+                [FindPackageShare('flexbeam_msgs_py'), 'config', 'paper.yaml']),
             description='ROS 2 params file of the observer and the controller'),
         DeclareLaunchArgument('record', default_value='false',
                               description='true: ros2 bag record -s mcap of the contract topics'),

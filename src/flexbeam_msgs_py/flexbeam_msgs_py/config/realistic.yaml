@@ -1,5 +1,5 @@
 # flexbeam parameters: the paper's scenario as a real robot would see it. Everything not set here
-# is the paper preset (config/paper.yaml). Use: flexbeam sil --params-file config/realistic.yaml
+# is the paper preset (paper.yaml beside this file). Use: flexbeam sil --params-file realistic
 #
 # The numbers describe a typical encoder-and-fieldbus setup of a research arm of this size
 # (docs/robustness.md has the reasoning and the measured effect of each fault):
