@@ -21,7 +21,6 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         _share('launch', 'launch/*.launch.py'),
-        _share('config', 'config/*.yaml'),
         _share('urdf', 'urdf/*'),
     ],
     install_requires=['setuptools'],
@@ -37,7 +36,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'observer = flexbeam_observer.observer_node:main',
+            'observer = flexbeam_observer.executables:observer',
         ],
     },
 )

@@ -1,8 +1,8 @@
 """The five ament_python packages, the root pyproject and the layering rule agree.
 
 colcon builds from ``src/<pkg>/{package.xml,setup.py,setup.cfg}``; pip installs from the root
-``pyproject.toml``. These tests keep the two descriptions of the same packages consistent and
-check that a lower package never imports a higher one (docs/design.md).
+``pyproject.toml``. These tests keep the two descriptions of the same packages consistent; the
+import graph is checked by test_import_graph.py.
 """
 
 import ast
@@ -12,14 +12,17 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
+from flexbeam_msgs_py.params_files import PARAMS_FILE_PRESETS
+from tests.installed_data import data_files
+
 ROOT = Path(__file__).resolve().parents[2]
 # Lowest first; each may depend only on those before it.
 LAYERS = ('flexbeam_msgs_py', 'flexbeam_sim', 'flexbeam_observer', 'flexbeam_controller',
           'flexbeam_bringup')
 EXECUTABLES = {
-    'flexbeam_sim': {'plant': 'flexbeam_sim.plant_node:main'},
-    'flexbeam_observer': {'observer': 'flexbeam_observer.observer_node:main'},
-    'flexbeam_controller': {'controller': 'flexbeam_controller.controller_node:main'},
+    'flexbeam_sim': {'plant': 'flexbeam_sim.executables:plant'},
+    'flexbeam_observer': {'observer': 'flexbeam_observer.executables:observer'},
+    'flexbeam_controller': {'controller': 'flexbeam_controller.executables:controller'},
     'flexbeam_bringup': {'flexbeam': 'flexbeam_bringup.cli:main'},
     'flexbeam_msgs_py': {},
 }
@@ -82,27 +85,6 @@ def test_pyproject_installs_every_package_and_the_command() -> None:
     assert deps == {'numpy', 'scipy', 'pyyaml'}
 
 
-def imported_modules(path: Path) -> set[str]:
-    names = set()
-    for node in ast.walk(ast.parse(path.read_text(encoding='utf-8'))):
-        if isinstance(node, ast.Import):
-            names.update(alias.name for alias in node.names)
-        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            names.add(node.module)
-    return names
-
-
-@pytest.mark.parametrize('pkg', LAYERS)
-def test_lower_packages_never_import_higher_ones(pkg: str) -> None:
-    higher = set(LAYERS[LAYERS.index(pkg) + 1:])
-    offenders = []
-    for path in sorted((ROOT / 'src' / pkg / pkg).rglob('*.py')):
-        for module in imported_modules(path):
-            if module.split('.')[0] in higher:
-                offenders.append(f'{path.relative_to(ROOT)} imports {module}')
-    assert not offenders
-
-
 @pytest.mark.parametrize('pkg', LAYERS)
 def test_only_node_modules_import_rclpy(pkg: str) -> None:
     offenders = []
@@ -117,3 +99,28 @@ def test_only_node_modules_import_rclpy(pkg: str) -> None:
                            else [node.module or ''])
                 offenders += [f'{path.name}: {m}' for m in modules if m.split('.')[0] == 'rclpy']
     assert not offenders
+
+
+def test_no_symlinks_under_src() -> None:
+    # A symlink breaks in a release tarball, a Docker build copying one package, on Windows.
+    assert [str(p.relative_to(ROOT)) for p in (ROOT / 'src').rglob('*') if p.is_symlink()] == []
+
+
+@pytest.mark.parametrize('pkg', LAYERS)
+def test_only_flexbeam_msgs_py_installs_params_files(pkg: str) -> None:
+    # Their one home: flexbeam_msgs_py/config/, to share/flexbeam_msgs_py/config/ (colcon).
+    installed = {path for path in data_files(pkg) if path.endswith('.yaml')}
+    expected = ({f'share/{pkg}/config/{name}.yaml' for name in PARAMS_FILE_PRESETS}
+                if pkg == 'flexbeam_msgs_py' else set())
+    assert installed == expected
+    for path, source in data_files(pkg).items():
+        assert source.is_file(), path
+        assert not source.is_symlink(), path
+
+
+def test_pyproject_installs_the_presets_as_package_data() -> None:
+    config = tomllib.loads((ROOT / 'pyproject.toml').read_text())
+    patterns = config['tool']['setuptools']['package-data']['flexbeam_msgs_py']
+    package = ROOT / 'src' / 'flexbeam_msgs_py' / 'flexbeam_msgs_py'
+    found = {p.name for pattern in patterns for p in package.glob(pattern)}
+    assert found == {f'{name}.yaml' for name in PARAMS_FILE_PRESETS}
