@@ -54,3 +54,27 @@ def test_a_second_signal_during_cleanup_is_no_traceback(
     assert any(r.severity == 'INFO' and ('samples' in r.message or 'periods' in r.message)
                for r in graph.logs)
     assert {s: signal.getsignal(s) for s in handlers} == handlers
+
+
+@pytest.mark.parametrize('signum', [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_while_the_node_starts_ends_the_start_up_at_once(
+        signum: int, monkeypatch: pytest.MonkeyPatch) -> None:
+    # Building a node can compile the numba kernels for tens of seconds: a Ctrl-C then must
+    # not wait for the compile (it did: 17 s on a real Jazzy, past launch's SIGTERM).
+    from flexbeam_sim import plant_node
+
+    build = plant_node.ArmBeamModel
+    calls_after_signal = []
+
+    def slow_build(*args: object, **kwargs: object) -> object:
+        os.kill(os.getpid(), signum)
+        for _ in range(1000):  # the compile: Python code the signal handler can interrupt
+            calls_after_signal.append(None)
+        return build(*args, **kwargs)
+
+    monkeypatch.setattr(plant_node, 'ArmBeamModel', slow_build)
+    graph = ros_double.graph()
+    graph.spin_duration = 5.0  # would be reached only if the start-up went on
+    assert plant_main(ros_args('beam.modes:=2')) == 0
+    assert len(calls_after_signal) < 1000
+    assert not graph.initialized  # rclpy.try_shutdown() ran

@@ -157,6 +157,10 @@ class NodeWrapper(Protocol):
         """Return one line on what the node did (logged at exit)."""
 
 
+class _StartUpInterrupted(BaseException):
+    """A stop signal arrived while the node was starting: leave at once, exit 0."""
+
+
 #: The signals that stop a node: a terminal's Ctrl-C (to launch and every node), launch's own
 #: SIGINT, and SIGTERM (systemd, docker, launch's escalation).
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
@@ -185,19 +189,28 @@ def run(factory: Callable[[], NodeWrapper], args: list[str] | None = None) -> in
     ExternalShutdownException) and calls the handler that was installed before it: Python's
     default one would raise KeyboardInterrupt, also for the second SIGINT a terminal's Ctrl-C
     under ``ros2 launch`` delivers (the terminal's and launch's), typically inside
-    ``destroy_node``. So, until the node is cleaned up, that handler only notes the signal, and
-    a signal during start-up ends the node quietly too.
+    ``destroy_node``. So, once the node spins and until it is cleaned up, that handler only notes
+    the signal. Before, it ends the start-up at once: building a node can compile the numba
+    kernels (tens of seconds from a cold cache), and a Ctrl-C there waited for the compile
+    (17 s on a real Jazzy, past launch's SIGTERM) before it was seen.
     """
     received: list[int] = []
-    previous = {signum: signal.signal(signum, lambda signum, _: received.append(signum))
-                for signum in STOP_SIGNALS}
+    spinning = False
+
+    def stop(signum: int, _frame: Any) -> None:
+        received.append(signum)
+        if not spinning:
+            raise _StartUpInterrupted  # leave the start-up (a numba compile, seconds) at once
+
+    previous = {signum: signal.signal(signum, stop) for signum in STOP_SIGNALS}
     wrapper: NodeWrapper | None = None
     status = 0
     try:
         rclpy.init(args=sys.argv if args is None else args)
         wrapper = factory()
+        spinning = True
         rclpy.spin(wrapper.base.node)
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except (KeyboardInterrupt, ExternalShutdownException, _StartUpInterrupted):
         pass
     except FlexbeamError as err:
         print(f'error: {err}', file=sys.stderr)
