@@ -23,6 +23,7 @@ fi
 packages=(flexbeam_msgs_py flexbeam_sim flexbeam_observer flexbeam_controller flexbeam_bringup)
 # package:executable, as `ros2 run PACKAGE EXECUTABLE` finds them (lib/<pkg>/<exe>).
 executables=(flexbeam_sim:plant flexbeam_observer:observer flexbeam_controller:controller
+             flexbeam_controller:observer_controller
              flexbeam_bringup:flexbeam)
 # Installed data files that `ros2 launch` and the nodes need.
 data_files=(

@@ -32,12 +32,13 @@ setup(
     maintainer_email='flexbeam@example.com',
     description=(
         'flexbeam controller: the observer-based joint controller of eq. 51, a beam- '
-        'damping variant, and the controller node'
+        'damping variant, the controller node and the combined observer_controller node'
     ),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
             'controller = flexbeam_controller.controller_node:main',
+            'observer_controller = flexbeam_controller.observer_controller_node:main',
         ],
     },
 )

@@ -31,9 +31,15 @@ import numpy as np
 
 from flexbeam_controller.controller import Controller
 from flexbeam_controller.estimate_messages import StampSync
+from flexbeam_controller.growth import TIP_FLOOR_M, GrowthDetector
 from flexbeam_msgs_py.common_node import FlexbeamNode, run
 from flexbeam_msgs_py.control_message import ControlEstimate, control_arrays
-from flexbeam_msgs_py.conversions import effort_command_msg, joint_state_arrays, stamp_to_ns
+from flexbeam_msgs_py.conversions import (
+    JointSample,
+    effort_command_msg,
+    joint_state_arrays,
+    stamp_to_ns,
+)
 from flexbeam_msgs_py.pacing import SILENCE_TIMEOUT, Watchdog
 from flexbeam_msgs_py.parameters import Parameters
 from flexbeam_msgs_py.topics import EFFORT_COMMAND, ESTIMATE_CONTROL, JOINT_STATES
@@ -54,17 +60,31 @@ _MEASURED, _ESTIMATE = 'measured', 'estimate'
 
 
 class ControllerNode:
-    """The controller node: one command per measured sample, eq. 51 or the watchdog's G(θ)."""
+    """The controller node: one command per measured sample, eq. 51 or the watchdog's G(θ).
 
-    def __init__(self) -> None:
-        self.base = FlexbeamNode('controller', LIVE_PARAMETERS, self._on_update,
-                                 compiled=compiled.available())
+    Parameters
+    ----------
+    base : FlexbeamNode, optional
+        A node shared with the observer (`flexbeam_controller.observer_controller`, which
+        calls `measured` and `estimated` itself); default: a node ``controller`` of its own
+        with the two subscriptions.
+    model : ArmBeamModel, optional
+        The observer's design model, if already built.
+    """
+
+    def __init__(self, base: FlexbeamNode | None = None,
+                 model: ArmBeamModel | None = None) -> None:
+        self.base = base or FlexbeamNode('controller', LIVE_PARAMETERS, self.on_update,
+                                         compiled=compiled.available())
         params = self.base.params
-        self.model = ArmBeamModel(ModelParams.from_parameters(params, scope='observer'))
+        self.model = model or ArmBeamModel(ModelParams.from_parameters(params, scope='observer'))
         self.controller = Controller(self.model, params)
         self.joints = tuple(params['joints'])
         self.watchdog = Watchdog(float(params['controller.timeout']))
         self.sync = StampSync((_MEASURED, _ESTIMATE))
+        # û(t,l) = φ(l)·q̂: the mode shapes' values at the tip, once (growth watch per estimate).
+        self.tip_shape = self.model.shape_matrix(np.array([self.model.params.beam_length]))[0]
+        self.growth = GrowthDetector(TIP_FLOOR_M)
         self.answered_ns = -1
         self.armed = False
         self.last_effort: np.ndarray | None = None
@@ -77,13 +97,15 @@ class ControllerNode:
                                      frozenset({'velocity'}))
         self.guard_estimate = self.base.guard(ESTIMATE_CONTROL.name, {})
         self.pub_command = self.base.publisher(EFFORT_COMMAND)
-        self.base.subscribe(JOINT_STATES, self._on_joint_states)
-        self.base.subscribe(ESTIMATE_CONTROL, self._on_estimate)
+        if base is None:
+            self.base.subscribe(JOINT_STATES, self._on_joint_states)
+            self.base.subscribe(ESTIMATE_CONTROL, self._on_estimate)
         self.timer = self.base.node.create_timer(
             0.5 * float(params['controller.timeout']), self._on_watchdog_timer,
             clock=self.base.steady)
 
-    def _on_update(self, params: Parameters, changed: frozenset[str]) -> None:
+    def on_update(self, params: Parameters, changed: frozenset[str]) -> None:
+        """Apply run-time parameter changes (`LIVE_PARAMETERS`)."""
         counts = (self.controller.saturation_count, self.controller.nonfinite_count)
         self.controller = Controller(self.model, params)
         self.controller.saturation_count, self.controller.nonfinite_count = counts
@@ -94,9 +116,15 @@ class ControllerNode:
         if sample is None:
             return
         velocity = np.empty(0) if sample.velocity is None else sample.velocity
-        if not self.guard.admit(sample.t, position=sample.position, velocity=velocity).usable:
-            return
-        stamp = stamp_to_ns(msg.header.stamp)
+        if self.guard.admit(sample.t, position=sample.position, velocity=velocity).usable:
+            self.measured(sample, stamp_to_ns(msg.header.stamp))
+
+    def measured(self, sample: JointSample, stamp: int) -> None:
+        """Take one checked sample (θ, θ̇ measured) of stamp ``stamp`` [ns]; answer it if due.
+
+        G(θ) at once when the watchdog has expired; eq. 51 when its estimate is in (now or in
+        `estimated`).
+        """
         self.last_theta = sample.position
         self.last_stamp = stamp
         if not self.armed:
@@ -117,8 +145,18 @@ class ControllerNode:
         estimate = self.guard_estimate.convert(
             lambda: control_arrays(msg, self.joints, self.model.n_modes))
         if estimate is not None and self.guard_estimate.admit(estimate.t).usable:
-            stamp = stamp_to_ns(msg.header.stamp)
-            self._try(stamp, self.sync.add(_ESTIMATE, stamp, estimate))
+            self.estimated(stamp_to_ns(msg.header.stamp), estimate)
+
+    def estimated(self, stamp: int, estimate: ControlEstimate) -> None:
+        """Take the estimate of the sample of stamp ``stamp`` [ns]; answer it if due.
+
+        Also watches |û(t,l)| = |φ(l)·q̂| for sustained growth (`GrowthDetector`) and warns
+        once when it is detected.
+        """
+        event = self.growth.update(estimate.t, abs(float(self.tip_shape @ estimate.q)))
+        if event is not None:
+            self.base.logger.warning(event.message('|û(t,l)|', 'm'))
+        self._try(stamp, self.sync.add(_ESTIMATE, stamp, estimate))
 
     def _try(self, stamp: int, complete: dict[str, Any] | None) -> None:
         if complete is None:
@@ -139,8 +177,20 @@ class ControllerNode:
     def summary(self) -> str:
         """Return the run in a line: samples received, answered by the law and by G(θ) only."""
         return (f'{self.guard.accepted + self.guard.dropped} samples received, '
-                f'{self.law_commands} answered by eq. 51, {self.gravity_commands} by G(θ) only '
-                f'(watchdog), {self.guard.dropped} dropped')
+                f'{self.answers()}, {self.guard.dropped} dropped{self.growth_summary()}')
+
+    def answers(self) -> str:
+        """Return the commands sent so far: by eq. 51 and by the watchdog's G(θ)."""
+        return (f'{self.law_commands} answered by eq. 51, {self.gravity_commands} by G(θ) only '
+                '(watchdog)')
+
+    def growth_summary(self) -> str:
+        """Return '; sustained growth of |û(t,l)| from t = … s' once detected, else ''."""
+        event = self.growth.event
+        if event is None:
+            return ''
+        return (f'; sustained growth of |û(t,l)| from t = {event.onset_s:.4g} s (detected at '
+                f'{event.detected_s:.4g} s)')
 
     def _publish_gravity(self, stamp: int, theta: np.ndarray) -> None:
         limits = self.controller.limits

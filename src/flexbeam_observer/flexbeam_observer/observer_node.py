@@ -28,6 +28,7 @@ from flexbeam_msgs_py.common_node import FlexbeamNode, run
 from flexbeam_msgs_py.control_message import control_msg
 from flexbeam_msgs_py.conversions import (
     BeamField,
+    JointSample,
     beam_cloud_msg,
     effort_command_array,
     joint_state_arrays,
@@ -59,9 +60,11 @@ LIVE_PARAMETERS = ('observer.kp', 'observer.kd')
 class ObserverNode:
     """The observer node: one `Observer` updated by each accepted ``/joint_states`` sample."""
 
-    def __init__(self) -> None:
-        self.base = FlexbeamNode('observer', LIVE_PARAMETERS, self._on_update,
-                                 compiled=compiled.available())
+    def __init__(self, base: FlexbeamNode | None = None) -> None:
+        # ``base``: a node shared with the controller (`flexbeam_controller.observer_controller`
+        # subscribes to /joint_states itself and calls `observe`, `publish`).
+        self.base = base or FlexbeamNode('observer', LIVE_PARAMETERS, self.on_update,
+                                         compiled=compiled.available())
         params = self.base.params
         model = ArmBeamModel(ModelParams.from_parameters(params, scope='observer'))
         self.model = model
@@ -86,11 +89,13 @@ class ObserverNode:
         self.pub_beam = self.base.publisher(ESTIMATE_BEAM)
         self.pub_tip = self.base.publisher(ESTIMATE_TIP)
         self.pub_markers = self.base.publisher(BEAM_MARKERS)
-        self.base.subscribe(JOINT_STATES, self._on_joint_states)
+        if base is None:
+            self.base.subscribe(JOINT_STATES, self._on_joint_states)
         if not self.use_effort:
             self.base.subscribe(EFFORT_COMMAND, self._on_command)
 
-    def _on_update(self, params: Parameters, changed: frozenset[str]) -> None:
+    def on_update(self, params: Parameters, changed: frozenset[str]) -> None:
+        """Apply run-time parameter changes (`LIVE_PARAMETERS`)."""
         # New injection gains kp, kd: a new observer that continues from the current state x̂
         # at the last sample, so the estimate does not restart.
         observer = Observer(self.model, params)
@@ -105,9 +110,23 @@ class ObserverNode:
             self.command = np.asarray(tau, dtype=np.float64)
 
     def _on_joint_states(self, msg: Any) -> None:
+        observed = self.observe(msg)
+        if observed is not None and observed[1] is not None:
+            self.publish(observed[1], msg.header.stamp)
+
+    def observe(self, msg: Any) -> tuple[JointSample, Estimate | None] | None:
+        """Check one ``/joint_states`` message and update the observer with it.
+
+        Returns
+        -------
+        tuple of (JointSample, Estimate or None) or None
+            None when the sample was dropped (counted, warned); the sample and None when the
+            observer restarted from it (after a gap: no estimate); else the sample and the
+            estimate x̂(t_k) of eqs. 22-25.
+        """
         sample = self.guard.convert(lambda: joint_state_arrays(msg, self.joints))
         if sample is None:
-            return
+            return None
         velocity = np.empty(0) if sample.velocity is None else sample.velocity
         if not self.use_effort:
             tau = self.command
@@ -115,27 +134,27 @@ class ObserverNode:
         elif sample.effort is None:
             self.guard.reject('malformed', 'JointState has no effort; with no effort '
                               'interface set observer.torque_source: command')
-            return
+            return None
         else:
             tau = sample.effort
             admission = self.guard.admit(sample.t, position=sample.position, velocity=velocity,
                                          effort=tau)
         if admission.verdict is Verdict.DROP:
-            return
+            return None
         try:
             if admission.verdict is Verdict.RESTART:
                 self.observer.restart(sample.t, sample.position, sample.velocity, tau)
                 self.last_sample = (sample.position, sample.velocity, tau)
-                return
+                return sample, None
             estimate = self.observer.update(sample.t, sample.position, sample.velocity, tau)
         except MessageError as err:
             self.guard.reject('malformed', str(err))
-            return
+            return None
         self.last_sample = (sample.position, sample.velocity, tau)
         notice = self.observer.take_notice()
         if notice is not None:
             self.base.logger.info(notice)
-        self._publish(estimate, msg.header.stamp)
+        return sample, estimate
 
     def summary(self) -> str:
         """Return the run in a line: samples received and answered with an estimate."""
@@ -152,15 +171,18 @@ class ObserverNode:
         self.last_field_t = t
         return True
 
-    def _publish(self, estimate: Estimate, stamp: Any) -> None:
+    def publish(self, estimate: Estimate, stamp: Any, control: bool = True) -> None:
+        """Publish the estimate topics of one sample (``control``: with the control message)."""
         # Every output carries the sample's own stamp, not one rebuilt from t in float seconds:
         # a wall-time stamp (a driver's, ~1.8e9 s) has 238 ns steps in float64, and the
         # controller pairs the estimate with its sample by the exact stamp.
         t = estimate.t
-        messages = [(self.pub_control, control_msg(
-            t, self.joints, estimate.theta, estimate.dtheta, estimate.joint_load, estimate.q,
-            estimate.dq)), (self.pub_joints, joint_state_msg(t, self.joints, estimate.theta,
-                                                             estimate.dtheta))]
+        messages = [(self.pub_joints, joint_state_msg(t, self.joints, estimate.theta,
+                                                      estimate.dtheta))]
+        if control:
+            messages.insert(0, (self.pub_control, control_msg(
+                t, self.joints, estimate.theta, estimate.dtheta, estimate.joint_load,
+                estimate.q, estimate.dq)))
         if self._field_due(t):
             r = self.sample_points
             u, u_dot = estimate.deflection(r), estimate.deflection_rate(r)

@@ -40,7 +40,7 @@ from flexbeam_msgs_py.parameters import Parameters
 from flexbeam_msgs_py.topics import (
     CLOCK_TOPIC,
     EFFORT_COMMAND,
-    ESTIMATE_CONTROL,
+    ESTIMATE_JOINT_STATES,
     JOINT_STATES,
     TRUTH_BEAM,
     TRUTH_ROOT_WRENCH,
@@ -130,13 +130,14 @@ class PlantNode:
         # that they get it: a volatile message sent before a subscription has matched is lost
         # (on a real ROS 2 the graph shows a node before its readers have matched), and the
         # loop would wait for answers that never come. Matched: the command reader has a
-        # writer, /joint_states two readers (observer and controller; the observer's control
-        # link is in the graph).
+        # writer, an estimate writer is in the graph, and /joint_states has a matched reader
+        # for each node that writes commands or estimates (two in the three-node layout, one
+        # for the combined observer_controller).
         if self.started:
             return True
         present = [self.sub_command.get_publisher_count() > 0,
-                   self.base.node.count_publishers(ESTIMATE_CONTROL.name) > 0
-                   and self.pub_joints.get_subscription_count() >= 2]
+                   self.base.node.count_publishers(ESTIMATE_JOINT_STATES.name) > 0
+                   and self.pub_joints.get_subscription_count() >= self._loop_nodes()]
         waited = now - self.created_at
         if all(present) or waited >= self.start_timeout:
             self.started = True
@@ -149,6 +150,13 @@ class PlantNode:
                 self.base.logger.info(f'no {missing} after sim.start_timeout = '
                                       f'{self.start_timeout} s: starting anyway')
         return self.started
+
+    def _loop_nodes(self) -> int:
+        # The nodes that write commands or estimates: each must read every state.
+        node = self.base.node
+        return len({(info.node_namespace, info.node_name)
+                    for topic in (EFFORT_COMMAND, ESTIMATE_JOINT_STATES)
+                    for info in node.get_publishers_info_by_topic(topic.name)})
 
     def _on_tick(self) -> None:
         now = self.base.steady_seconds()

@@ -32,6 +32,7 @@ from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.subscription import Subscription
 from rclpy.timer import Timer
+from rclpy.topic_endpoint_info import TopicEndpointInfo
 
 PARAM_REL_TOL = 1e-6
 
@@ -292,6 +293,19 @@ class Node:
         """Publishers on the topic in the fake graph (relative names in this node's namespace)."""
         name = ros_double.resolve(topic_name, self._name, self._namespace)
         return sum(p.topic_name == name for p in ros_double.graph().publishers)
+
+    def get_publishers_info_by_topic(
+        self, topic_name: str, no_mangle: bool = False
+    ) -> list[TopicEndpointInfo]:
+        """Publishers on the topic in the fake graph, with their node's name and namespace."""
+        name = topic_name if no_mangle else ros_double.resolve(
+            topic_name, self._name, self._namespace)
+        return [
+            TopicEndpointInfo(node_name=node._name, node_namespace=node._namespace)
+            for node in ros_double.graph().nodes
+            for pub in node._publishers
+            if pub.topic_name == name
+        ]
 
     def count_subscribers(self, topic_name: str) -> int:
         """Subscriptions on the topic in the fake graph."""
