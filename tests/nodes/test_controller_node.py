@@ -217,3 +217,40 @@ def test_law_resumes_after_a_100_ms_estimate_gap(start_ros: Any) -> None:
     assert labels[201:] == ['law'] * 199
     assert node.watchdog.expiries == 1
     assert any('resumed' in r.message for r in ros_double.graph().logs)
+
+
+def _feed_tip(node: ControllerNode, tip: Any, seconds: float, rate: float) -> None:
+    """Samples at ``rate`` with control messages whose q̂ puts û(t,l) = tip(t) (mode 1 only)."""
+    model = node.model
+    phi_tip = float(model.shape_matrix(np.array([model.params.beam_length]))[0, 0])
+    n = model.n_modes
+    for k in range(round(seconds * rate)):
+        t = k / rate
+        q = np.zeros(n)
+        q[0] = tip(t) / phi_tip
+        ros_double.inject('/joint_states', joint_state_msg(t, JOINTS, THETA, np.zeros(3)))
+        ros_double.inject('/flexbeam/estimate/control', control_msg(
+            t, JOINTS, THETA, np.zeros(3), np.zeros(3), q, np.zeros(n)))
+        ros_double.spin_until_idle()
+
+
+def test_sustained_growth_of_the_estimated_tip_is_said_once(start_ros: Any) -> None:
+    # |û(t,l)| from 2 mm ×4.5 per second: risen in two 1 s windows by ×20, growth from t = 0.
+    start_ros('beam.modes:=2', 'sim.rate_hz:=100.0', 'sim.field_rate_hz:=100.0')
+    node = ControllerNode()
+    _feed_tip(node, lambda t: 2e-3 * np.exp(1.5 * t) * np.cos(2 * np.pi * 5 * t), 5.0, 100.0)
+    growth = [w for w in ros_double.warnings('controller') if 'sustained growth' in w]
+    assert len(growth) == 1
+    assert growth[0].startswith('sustained growth of |û(t,l)| from t = 0 s')
+    assert node.summary().endswith('; sustained growth of |û(t,l)| from t = 0 s (detected at '
+                                   '3 s)')
+    assert node.law_commands == 500  # the run goes on
+
+
+def test_a_decaying_estimated_tip_is_no_growth(start_ros: Any) -> None:
+    start_ros('beam.modes:=2', 'sim.rate_hz:=100.0', 'sim.field_rate_hz:=100.0')
+    node = ControllerNode()
+    _feed_tip(node, lambda t: 0.05 * np.exp(-1.0 * t) * np.cos(2 * np.pi * 5 * t), 8.0, 100.0)
+    assert not any('growth' in w for w in ros_double.warnings('controller'))
+    assert 'growth' not in node.summary()
+    assert node.growth.event is None
