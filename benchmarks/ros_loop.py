@@ -1,6 +1,8 @@
 """The node loop on a real ROS 2: lockstep periods per wall second, paced real-time factor.
 
-Starts the installed plant, observer and controller executables (paper params file) over DDS,
+Starts the installed node executables (paper params file) over DDS, in either layout: the
+plant, observer and controller (``split``) or the plant and the combined observer_controller
+(``combined``);
 waits for the plant's "the loop is closed", lets the loop run for ``--lockstep`` or
 ``--paced`` wall seconds, stops every node with SIGINT and reads their exit summaries:
 
@@ -11,15 +13,22 @@ waits for the plant's "the loop is closed", lets the loop run for ``--lockstep``
   estimate and the controller with eq. 51, and |θ − θ of ``flexbeam sil``|.
 
 Each runs with the compiled kernels and without them (``FLEXBEAM_COMPILED=0``, the numpy
-path). Needs a sourced ROS 2 with this repository built in a colcon workspace, a
-``ROS_DOMAIN_ID`` of your own and ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``. Usage::
+path). The machine is likely shared: before each run the bare ring of
+``benchmarks/ros_ring.py`` runs for ``--ring`` seconds, and each row gives its round trips per
+second and the 1-minute load average next to the loop's figure. Needs a sourced ROS 2 with
+this repository built in a colcon workspace, a ``ROS_DOMAIN_ID`` of your own and
+``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``. Usage::
 
     python benchmarks/ros_loop.py [--lockstep 10] [--paced 20] [--kernels compiled numpy]
+                                  [--layouts split combined] [--ring 5]
                                   [--set sim.command_lag:=3 ...]
 """
 
 import argparse
+import os
 from pathlib import Path
+import re
+import subprocess
 import sys
 import time
 
@@ -30,15 +39,17 @@ sys.path.insert(0, str(Path(__file__).parents[1]))
 from flexbeam_bringup.sil import ClosedLoop
 from flexbeam_msgs_py.parameters import load_parameters
 from tests.ros.node_processes import (
+    LAYOUTS,
     PARAMS,
     answered,
+    law_answers,
     nodes,
     plant_summary,
     stop,
     wait_for,
 )
 
-LOOP = ('plant', 'observer', 'controller')
+RING = Path(__file__).parent / 'ros_ring.py'
 
 
 def sil_theta(overrides: list[str], t: float) -> np.ndarray:
@@ -48,22 +59,35 @@ def sil_theta(overrides: list[str], t: float) -> np.ndarray:
     return loop.plant.measurement()[1]
 
 
-def measure(overrides: list[str], wall: float, compiled: bool) -> dict[str, float]:
-    """One run of the three nodes: the plant's summary and the answered fractions."""
-    with nodes(LOOP, overrides, compiled=compiled) as started:
+def ring(seconds: float) -> float:
+    """Round trips per wall second of the bare typed ring (``benchmarks/ros_ring.py``)."""
+    out = subprocess.run([sys.executable, str(RING), '--seconds', str(seconds)],
+                         capture_output=True, text=True, check=True).stdout
+    match = re.search(r'(\d+) round trips', out)
+    if match is None:
+        msg = f'no ring figure in {out!r}'
+        raise RuntimeError(msg)
+    return float(match[1])
+
+
+def measure(layout: str, overrides: list[str], wall: float,
+            compiled: bool) -> dict[str, float]:
+    """One run of the layout's nodes: the plant's summary and the answered fractions."""
+    loop = LAYOUTS[layout]
+    with nodes(loop, overrides, compiled=compiled) as started:
         wait_for(started['plant'], 'the loop is closed', 120.0)
         time.sleep(wall)
         codes = stop(started)
         plant = plant_summary(started['plant'].output())
-        observer = answered(started['observer'].output())
-        controller = answered(started['controller'].output())
+        observer = answered(started[loop[1]].output())
+        controller = law_answers(started[loop[-1]].output())
     if any(codes.values()):
         msg = f'a node exited non-zero: {codes}'
         raise RuntimeError(msg)
     error = float(np.max(np.abs(plant.theta - sil_theta(overrides, plant.t))))
     return {'rate': plant.rate, 'rtf': plant.real_time_factor, 'waits': plant.waits,
             'timeouts': plant.timeouts, 'simulated': plant.simulated, 'wall': plant.wall,
-            'observer': observer[1] / plant.total, 'controller': controller[1] / plant.total,
+            'observer': observer[1] / plant.total, 'controller': controller / plant.total,
             'error': error}
 
 
@@ -74,22 +98,29 @@ def main() -> None:
     parser.add_argument('--paced', type=float, default=20.0, help='wall s (0: skip)')
     parser.add_argument('--kernels', nargs='+', choices=('compiled', 'numpy'),
                         default=['compiled', 'numpy'])
+    parser.add_argument('--layouts', nargs='+', choices=tuple(LAYOUTS),
+                        default=list(LAYOUTS))
+    parser.add_argument('--ring', type=float, default=5.0,
+                        help='wall s of the bare ring before each run (0: skip)')
     parser.add_argument('--set', action='append', default=[], metavar='NAME:=VALUE',
                         help='a parameter override for every node (and flexbeam sil)')
     args = parser.parse_args()
-    print('kernels   mode      periods/s  sim/wall  waited  no-cmd  observer  controller  '
-          '|θ − sil| [rad]')
+    print('kernels   layout    mode      periods/s  sim/wall  waited  no-cmd  observer  '
+          'controller  |θ − sil| [rad]  ring/s  load')
     for kernels in args.kernels:
-        for mode, wall, overrides in (('lockstep', args.lockstep,
-                                       ['sim.real_time_factor:=0.0', *args.set]),
-                                      ('paced', args.paced, args.set)):
-            if wall <= 0:
-                continue
-            r = measure(overrides, wall, compiled=kernels == 'compiled')
-            print(f'{kernels:9s} {mode:9s} {r["rate"]:9.0f}  {r["rtf"]:8.3f}  '
-                  f'{r["waits"]:6.0f}  {r["timeouts"]:6.0f}  {r["observer"]:8.2%}  '
-                  f'{r["controller"]:10.2%}  {r["error"]:.2e}  '
-                  f'({r["simulated"]:.2f} s simulated in {r["wall"]:.2f} s)', flush=True)
+        for layout in args.layouts:
+            for mode, wall, overrides in (('lockstep', args.lockstep,
+                                           ['sim.real_time_factor:=0.0', *args.set]),
+                                          ('paced', args.paced, args.set)):
+                if wall <= 0:
+                    continue
+                floor = ring(args.ring) if args.ring > 0 else float('nan')
+                r = measure(layout, overrides, wall, compiled=kernels == 'compiled')
+                print(f'{kernels:9s} {layout:9s} {mode:9s} {r["rate"]:9.0f}  {r["rtf"]:8.3f}  '
+                      f'{r["waits"]:6.0f}  {r["timeouts"]:6.0f}  {r["observer"]:8.2%}  '
+                      f'{r["controller"]:10.2%}  {r["error"]:.2e}         {floor:6.0f}  '
+                      f'{os.getloadavg()[0]:4.1f}  ({r["simulated"]:.2f} s simulated in '
+                      f'{r["wall"]:.2f} s)', flush=True)
 
 
 if __name__ == '__main__':

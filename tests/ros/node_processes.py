@@ -30,6 +30,13 @@ EXECUTABLES = {
     'plant': ('flexbeam_sim', 'plant'),
     'observer': ('flexbeam_observer', 'observer'),
     'controller': ('flexbeam_controller', 'controller'),
+    'observer_controller': ('flexbeam_controller', 'observer_controller'),
+}
+
+#: The node loop: three nodes, or the plant and the combined observer_controller node.
+LAYOUTS = {
+    'split': ('plant', 'observer', 'controller'),
+    'combined': ('plant', 'observer_controller'),
 }
 
 _PLANT = re.compile(
@@ -38,6 +45,7 @@ _PLANT = re.compile(
     r'(?P<rate>\d+) periods/s; (?P<waits>\d+) periods waited, (?P<lost>\d+) lost to stalls, '
     r'(?P<timeouts>\d+) without their command; at t = (?P<t>[\d.]+) s θ = \[(?P<theta>[^\]]+)\]')
 _ANSWERS = re.compile(r'(?P<received>\d+) samples received, (?P<answered>\d+) answered')
+_LAW = re.compile(r'(?P<law>\d+) answered by eq\. 51')
 
 
 def executable(name: str) -> Path:
@@ -107,6 +115,15 @@ def answered(text: str) -> tuple[int, int]:
         msg = f'no summary in:\n{text[-2000:]}'
         raise AssertionError(msg)
     return int(match['received']), int(match['answered'])
+
+
+def law_answers(text: str) -> int:
+    """Samples answered by eq. 51, from the controller's or observer_controller's exit line."""
+    match = _LAW.search(text)
+    if match is None:
+        msg = f'no commands in the summary:\n{text[-2000:]}'
+        raise AssertionError(msg)
+    return int(match['law'])
 
 
 @contextlib.contextmanager
