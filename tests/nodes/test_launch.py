@@ -41,6 +41,16 @@ class _PathJoinSubstitution(_Entity):
         return '/'.join(p if isinstance(p, str) else p.perform(context) for p in self.args[0])
 
 
+class _IfCondition(_Entity):
+    def evaluate(self, context: dict[str, str]) -> bool:
+        return self.args[0].perform(context) == 'true'
+
+
+class _UnlessCondition(_IfCondition):
+    def evaluate(self, context: dict[str, str]) -> bool:
+        return not super().evaluate(context)
+
+
 class _PackageNotFoundError(KeyError):
     pass
 
@@ -64,7 +74,7 @@ def fake_launch(monkeypatch: pytest.MonkeyPatch) -> None:
         'ament_index_python': {},
         'ament_index_python.packages': {'PackageNotFoundError': _PackageNotFoundError,
                                         'get_package_prefix': _package_prefix},
-        'launch.conditions': {'IfCondition': _Entity},
+        'launch.conditions': {'IfCondition': _IfCondition, 'UnlessCondition': _UnlessCondition},
         'launch.substitutions': {'LaunchConfiguration': _LaunchConfiguration,
                                  'PathJoinSubstitution': _PathJoinSubstitution},
         'launch_ros': {},
@@ -106,17 +116,23 @@ def _recorded_command(description: Any, context: dict[str, str]) -> list[str]:
     raise AssertionError('no ExecuteProcess')
 
 
-def _nodes(description: Any) -> list[Any]:
-    return [e for e in description.args[0] if 'package' in e.kwargs]
+def _nodes(description: Any, split: str = 'false') -> list[Any]:
+    """The nodes the launch starts with ``split:=<split>``."""
+    return [e for e in description.args[0] if 'package' in e.kwargs
+            and (e.kwargs.get('condition') is None
+                 or e.kwargs['condition'].evaluate({'split': split}))]
 
 
-def test_sil_launch_starts_the_three_nodes_without_a_clock_subscription(
-        fake_launch: None) -> None:
+@pytest.mark.parametrize(('split', 'loop'), [
+    ('false', {('flexbeam_controller', 'observer_controller')}),
+    ('true', {('flexbeam_observer', 'observer'), ('flexbeam_controller', 'controller')})])
+def test_sil_launch_starts_the_loop_without_a_clock_subscription(
+        split: str, loop: set[tuple[str, str]], fake_launch: None) -> None:
+    # Default: the plant and the combined observer_controller; split:=true: three nodes.
     description = _load(SRC / 'flexbeam_sim' / 'launch' / 'sil.launch.py')
-    nodes = _nodes(description)
+    nodes = _nodes(description, split)
     started = {(n.kwargs['package'], n.kwargs['executable']) for n in nodes}
-    assert started == {('flexbeam_sim', 'plant'), ('flexbeam_observer', 'observer'),
-                       ('flexbeam_controller', 'controller')}
+    assert started == {('flexbeam_sim', 'plant')} | loop
     assert started <= _console_scripts()
     for node in nodes:
         params_file, overrides = node.kwargs['parameters']
@@ -125,7 +141,7 @@ def test_sil_launch_starts_the_three_nodes_without_a_clock_subscription(
         assert overrides == {'use_sim_time': False}
     arguments = {e.args[0]: e.kwargs['default_value'] for e in description.args[0]
                  if e.args and isinstance(e.args[0], str)}
-    assert set(arguments) == {'params_file', 'record', 'bag'}
+    assert set(arguments) == {'params_file', 'split', 'record', 'bag'}
     default = arguments['params_file'].perform({})
     assert Path(default).is_file()  # share/flexbeam_sim/config/paper.yaml
 
@@ -147,11 +163,15 @@ def test_sil_launch_publishes_the_urdf_and_records_every_contract_topic(
     assert '-o' not in _recorded_command(description, {'bag': '', 'record': 'true'})
 
 
-def test_hardware_launch_runs_observer_and_controller_on_wall_time(fake_launch: None) -> None:
+@pytest.mark.parametrize(('split', 'loop'), [
+    ('false', {('flexbeam_controller', 'observer_controller')}),
+    ('true', {('flexbeam_observer', 'observer'), ('flexbeam_controller', 'controller')})])
+def test_hardware_launch_runs_observer_and_controller_on_wall_time(
+        split: str, loop: set[tuple[str, str]], fake_launch: None) -> None:
     description = _load(SRC / 'flexbeam_observer' / 'launch' / 'hardware.launch.py')
-    nodes = _nodes(description)
+    nodes = _nodes(description, split)
     started = {(n.kwargs['package'], n.kwargs['executable']) for n in nodes}
-    assert started == {('flexbeam_observer', 'observer'), ('flexbeam_controller', 'controller')}
+    assert started == loop
     assert started <= _console_scripts()
     for node in nodes:
         assert node.kwargs['parameters'][1] == {'use_sim_time': False}

@@ -16,10 +16,13 @@ import time
 
 import pytest
 
-from tests.ros.node_processes import answered
+from tests.ros.node_processes import answered, law_answers
 
 HERE = Path(__file__).parent
 START = 60.0  # s of wall time the nodes may take to start
+#: Launch argument → the nodes besides the plant: the default one node, or split:=true's two.
+LAYOUTS = {'combined': ([], ('observer_controller',)),
+           'split': (['split:=true'], ('observer', 'controller'))}
 
 
 def _launch(args: list[str], log: Path) -> subprocess.Popen[bytes]:
@@ -51,15 +54,17 @@ def _stop(process: subprocess.Popen[bytes], signum: int, timeout: float = 30.0) 
         raise
 
 
-def test_sil_launch_finishes_cleanly_on_ctrl_c(tmp_path: Path) -> None:
+@pytest.mark.parametrize('layout', LAYOUTS)
+def test_sil_launch_finishes_cleanly_on_ctrl_c(layout: str, tmp_path: Path) -> None:
+    arguments, loop = LAYOUTS[layout]
     log = tmp_path / 'launch.log'
-    launch = _launch(['flexbeam_sim', 'sil.launch.py'], log)
+    launch = _launch(['flexbeam_sim', 'sil.launch.py', *arguments], log)
     _wait_for(log, 'the loop is closed', launch, START)
     time.sleep(1.0)
     status = _stop(launch, signal.SIGINT)
     text = log.read_text(errors='replace')
     assert status == 0, text[-3000:]
-    for node in ('plant', 'observer', 'controller'):
+    for node in ('plant', *loop):
         assert re.search(rf'\[INFO\] \[{node}-\d+\]: process has finished cleanly', text), node
     assert 'process has died' not in text
     assert 'Traceback' not in text
@@ -76,7 +81,7 @@ def test_sigterm_to_the_launch_group_stops_every_node_without_a_traceback(
     time.sleep(1.0)
     pids = [int(p) for p in re.findall(r'process started with pid \[(\d+)\]',
                                        log.read_text(errors='replace'))]
-    assert len(pids) == 3
+    assert len(pids) == 2  # the plant and observer_controller
     _stop(launch, signal.SIGTERM)
     end = time.monotonic() + 10.0
     while any(Path(f'/proc/{pid}').exists() for pid in pids) and time.monotonic() < end:
@@ -87,8 +92,11 @@ def test_sigterm_to_the_launch_group_stops_every_node_without_a_traceback(
     # (Their exit status launch no longer reads: test_node_loop signals each node directly.)
 
 
-def test_hardware_launch_takes_over_from_a_driver_started_first(tmp_path: Path) -> None:
+@pytest.mark.parametrize('layout', LAYOUTS)
+def test_hardware_launch_takes_over_from_a_driver_started_first(layout: str,
+                                                                tmp_path: Path) -> None:
     # A driver that has been publishing for 3 s when the observer and controller come up.
+    arguments, loop = LAYOUTS[layout]
     driver_log = tmp_path / 'driver.log'
     with driver_log.open('wb') as out:
         driver = subprocess.Popen([sys.executable, str(HERE / 'standin_driver.py')],
@@ -96,8 +104,11 @@ def test_hardware_launch_takes_over_from_a_driver_started_first(tmp_path: Path) 
     try:
         time.sleep(3.0)
         log = tmp_path / 'launch.log'
-        launch = _launch(['flexbeam_observer', 'hardware.launch.py'], log)
-        _wait_for(log, 'eq. 51 resumed', launch, START)
+        launch = _launch(['flexbeam_observer', 'hardware.launch.py', *arguments], log)
+        # Split, the controller starts on G(θ) and says when eq. 51 resumes; combined, the
+        # estimate of a sample is there when its command is computed, so it starts on eq. 51.
+        _wait_for(log, 'eq. 51 resumed' if layout == 'split' else 'carries no velocity',
+                  launch, START)
         time.sleep(2.0)
         status = _stop(launch, signal.SIGINT)
     finally:
@@ -106,8 +117,9 @@ def test_hardware_launch_takes_over_from_a_driver_started_first(tmp_path: Path) 
     text = log.read_text(errors='replace')
     assert status == 0, text[-3000:]
     summary = [line for line in text.splitlines()
-               if line.startswith('[controller-') and 'samples received' in line]
-    received, law = answered(summary[-1])
+               if line.startswith(f'[{loop[-1]}-') and 'samples received' in line]
+    received, _ = answered(summary[-1])
+    law = law_answers(summary[-1])
     # After the start-up (the observer's first estimates), every sample gets eq. 51.
     assert law > 0.9 * received - 500 * 1.0, text[-3000:]
     assert 'Traceback' not in text

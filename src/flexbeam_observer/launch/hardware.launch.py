@@ -1,6 +1,10 @@
 """Observer and controller against real joint drivers, on wall time.
 
-    ros2 launch flexbeam_observer hardware.launch.py [params_file:=FILE] [record:=true] [bag:=DIR]
+    ros2 launch flexbeam_observer hardware.launch.py [params_file:=FILE] [split:=true]
+                                                     [record:=true] [bag:=DIR]
+
+The observer and the controller run in one node (flexbeam_controller's observer_controller);
+split:=true runs them as two (observer, controller).
 
 The robot side provides /joint_states (joint1..3: position, velocity, effort) and takes
 /effort_controller/commands (std_msgs/Float64MultiArray, joint order): ros2_control's
@@ -10,7 +14,7 @@ Its bringup also runs robot_state_publisher with the robot's URDF. No plant, no 
 
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, ExecuteProcess, OpaqueFunction
-from launch.conditions import IfCondition
+from launch.conditions import IfCondition, UnlessCondition
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import Node
 from launch_ros.substitutions import FindPackageShare
@@ -45,9 +49,15 @@ def generate_launch_description():
                               description='true: ros2 bag record -s mcap of the contract topics'),
         DeclareLaunchArgument('bag', default_value='',
                               description='bag directory for record:=true (default: rosbag2)'),
-        Node(package='flexbeam_observer', executable='observer', name='observer',
-             output='screen', parameters=[params_file, {'use_sim_time': False}]),
-        Node(package='flexbeam_controller', executable='controller', name='controller',
-             output='screen', parameters=[params_file, {'use_sim_time': False}]),
+        DeclareLaunchArgument('split', default_value='false',
+                              description='true: the observer and the controller as two nodes '
+                                          '(default: one observer_controller node)'),
+        *(Node(package=package, executable=executable, name=executable, output='screen',
+               parameters=[params_file, {'use_sim_time': False}], condition=condition)
+          for package, executable, condition in (
+              ('flexbeam_controller', 'observer_controller',
+               UnlessCondition(LaunchConfiguration('split'))),
+              ('flexbeam_observer', 'observer', IfCondition(LaunchConfiguration('split'))),
+              ('flexbeam_controller', 'controller', IfCondition(LaunchConfiguration('split'))))),
         OpaqueFunction(function=_recorder),
     ])

@@ -1,7 +1,12 @@
-"""Software in the loop: plant, observer and controller nodes on simulation time.
+"""Software in the loop: the plant and the observer_controller node on simulation time.
 
-    ros2 launch flexbeam_sim sil.launch.py [params_file:=FILE] [record:=true] [bag:=DIR]
+    ros2 launch flexbeam_sim sil.launch.py [params_file:=FILE] [split:=true] [record:=true]
+                                           [bag:=DIR]
 
+By default the observer and the controller run in one node (flexbeam_controller's
+observer_controller: one callback per period less in the loop's serial chain, which a 1 kHz
+loop in real time needs on a small machine, docs/ros2.md); split:=true runs them as the two
+nodes observer and controller, with the /flexbeam/estimate/control link between them.
 The plant publishes /clock and paces itself from steady time (sim.real_time_factor; 0 =
 lockstep with the controller). The three flexbeam nodes take time from the message stamps and
 the steady clock, so they do not subscribe to /clock (a callback per period each, on a 1 kHz
@@ -14,7 +19,7 @@ from pathlib import Path
 
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, ExecuteProcess, LogInfo, OpaqueFunction
-from launch.conditions import IfCondition
+from launch.conditions import IfCondition, UnlessCondition
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import Node
 from launch_ros.substitutions import FindPackageShare
@@ -54,19 +59,25 @@ def _recorder(context, *args, **kwargs):
 
 def generate_launch_description():
     params_file = LaunchConfiguration('params_file')
+    split = LaunchConfiguration('split')
     flexbeam_nodes = [
         Node(package=package, executable=executable, name=executable, output='screen',
-             parameters=[params_file, {'use_sim_time': False}])
-        for package, executable in (('flexbeam_sim', 'plant'),
-                                    ('flexbeam_observer', 'observer'),
-                                    ('flexbeam_controller', 'controller'))
+             parameters=[params_file, {'use_sim_time': False}], condition=condition)
+        for package, executable, condition in (
+            ('flexbeam_sim', 'plant', None),
+            ('flexbeam_controller', 'observer_controller', UnlessCondition(split)),
+            ('flexbeam_observer', 'observer', IfCondition(split)),
+            ('flexbeam_controller', 'controller', IfCondition(split)))
     ]
     return LaunchDescription([
         DeclareLaunchArgument(
             'params_file',
             default_value=PathJoinSubstitution(
                 [FindPackageShare('flexbeam_sim'), 'config', 'paper.yaml']),
-            description='ROS 2 params file of all three nodes (the same file flexbeam sil reads)'),
+            description='ROS 2 params file of every node (the same file flexbeam sil reads)'),
+        DeclareLaunchArgument('split', default_value='false',
+                              description='true: the observer and the controller as two nodes '
+                                          '(default: one observer_controller node)'),
         DeclareLaunchArgument('record', default_value='false',
                               description='true: ros2 bag record -s mcap of the contract topics'),
         DeclareLaunchArgument('bag', default_value='',
