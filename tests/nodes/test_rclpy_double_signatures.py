@@ -5,7 +5,8 @@ The table below was written by reading the sources (none of them is committed he
 * ros2/rclpy, branch ``jazzy`` at 85415f713bf7f03152799496dc4287a75df1fc36 (2024-12-18):
   ``rclpy/rclpy/__init__.py``, ``utilities.py``, ``node.py``, ``parameter.py``, ``qos.py``,
   ``clock.py``, ``time.py``, ``timer.py``, ``publisher.py``, ``executors.py``,
-  ``exceptions.py``, ``logging.py``, ``impl/rcutils_logger.py``;
+  ``exceptions.py``, ``logging.py``, ``impl/rcutils_logger.py``, ``event_handler.py``,
+  ``topic_endpoint_info.py`` (the last two checked against the installed rclpy 7.1.3);
 * ros2/rcl_interfaces, branch ``jazzy`` at 003987ecb81a32802ab27dd6d325b8c6b8b813cc:
   ``rcl_interfaces/msg/{ParameterDescriptor,FloatingPointRange,IntegerRange,
   SetParametersResult,ParameterType}.msg``.
@@ -67,6 +68,10 @@ JAZZY_SIGNATURES: dict[str, str] = {
     'rclpy.node.Node.count_subscribers': 'self, topic_name',
     'rclpy.node.Node.get_publishers_info_by_topic': 'self, topic_name, no_mangle=False',
     'rclpy.publisher.Publisher.publish': 'self, msg',
+    'rclpy.event_handler.PublisherEventCallbacks': (
+        '*, deadline=None, liveliness=None, incompatible_qos=None, incompatible_type=None, '
+        'matched=None, use_default_callbacks=True'
+    ),
     'rclpy.publisher.Publisher.get_subscription_count': 'self',
     'rclpy.subscription.Subscription.get_publisher_count': 'self',
     'rclpy.timer.Timer.is_ready': 'self',

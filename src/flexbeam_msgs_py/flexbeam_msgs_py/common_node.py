@@ -19,6 +19,7 @@ from rcl_interfaces.msg import (
 )
 import rclpy
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
 import rclpy.logging
@@ -90,9 +91,17 @@ class FlexbeamNode:
         return float(self.steady.now().nanoseconds) * 1e-9
 
     def publisher(self, topic: Topic, name: str | None = None) -> Any:
-        """Create a publisher of a contract topic (relative name, so remapping applies)."""
+        """Create a publisher of a contract topic (relative name, so remapping applies).
+
+        Without rclpy's default QoS event handlers (incompatible QoS, incompatible type): each
+        is a waitable that the executor adds to its wait set at every spin, and with a node's
+        seven or so publishers they cost more CPU per 1 kHz period than the callback's own
+        work (on real Jazzy ~30 % of the loop's CPU per period). The subscriptions keep them:
+        a reader is where an incompatible writer is reported.
+        """
         return self.node.create_publisher(
-            message_class(topic.type), name or topic.name, topic.qos.to_rclpy())
+            message_class(topic.type), name or topic.name, topic.qos.to_rclpy(),
+            event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
 
     def subscribe(self, topic: Topic, callback: Callable[[Any], None]) -> Any:
         """Create a subscription to a contract topic."""
