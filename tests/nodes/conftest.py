@@ -37,3 +37,14 @@ def start_ros() -> Iterator[object]:
 
     yield start
     rclpy.try_shutdown()
+
+
+@pytest.fixture
+def viewers() -> None:
+    """A reader on every topic a node publishes (RViz, a recorder): so that they go out."""
+    from flexbeam_msgs_py.markers import BEAM_MARKERS
+    from flexbeam_msgs_py.topics import ESTIMATE_CONTROL, TOPICS, absolute
+    from flexbeam_sim.plant_node import TRUTH_JOINT_STATES
+
+    ros_double.listen(*(absolute(t.name) for t in (*TOPICS, ESTIMATE_CONTROL, BEAM_MARKERS,
+                                                   TRUTH_JOINT_STATES)))

@@ -38,6 +38,7 @@ def test_nodes_in_lockstep_reproduce_the_embedded_runner(start_ros: Any) -> None
 def test_plant_and_combined_observer_controller_in_lockstep_reproduce_it(start_ros: Any) -> None:
     # One node instead of two: the same commands bit for bit, one /joint_states reader.
     start_ros('beam.modes:=3', 'sim.real_time_factor:=0.0')
+    ros_double.listen('/flexbeam/estimate/joint_states')  # a viewer of θ̂
     plant, combined = PlantNode(), ObserverControllerNode()
     ros_double.spin_until(lambda: plant.plant.t >= STEPS * 1e-3 - 1e-12)
     reference = ClosedLoop(plant.base.params)
@@ -54,9 +55,12 @@ def test_plant_and_combined_observer_controller_in_lockstep_reproduce_it(start_r
     assert ros_double.warnings() == []
     answered = STEPS - 1  # the state at 39 ms is on its way, as above
     assert combined.observer.estimates == answered
-    # Nobody subscribes to the control link: it is not published; the viewers' topics are.
-    assert ros_double.published('/flexbeam/estimate/control') == []
+    # Each output only while it has a reader: θ̂ for the viewer; not the control link, not
+    # /clock, not the field topics.
     assert len(ros_double.published('/flexbeam/estimate/joint_states')) == answered
+    for topic in ('/flexbeam/estimate/control', '/clock', '/flexbeam/estimate/beam',
+                  '/flexbeam/truth/beam', '/flexbeam/beam_markers'):
+        assert ros_double.published(topic) == [], topic
     assert combined.summary() == (f'{answered} samples received, {answered} answered with an '
                                   f'estimate, 0 dropped; {answered} answered by eq. 51, 0 by '
                                   'G(θ) only (watchdog)')

@@ -19,6 +19,9 @@ from flexbeam_observer.observer import Observer
 from flexbeam_observer.observer_node import ObserverNode
 from flexbeam_sim.model import ArmBeamModel, ModelParams
 
+# A viewer reads every topic: the nodes publish only what has a reader.
+pytestmark = pytest.mark.usefixtures('viewers')
+
 JOINTS = ('joint1', 'joint2', 'joint3')
 THETA = np.array([2.2, 1.7, 0.2])
 

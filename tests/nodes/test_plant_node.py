@@ -18,6 +18,9 @@ from flexbeam_sim.model import ArmBeamModel, ModelParams
 from flexbeam_sim.plant import Plant
 from flexbeam_sim.plant_node import PlantNode
 
+# A viewer reads every topic: the nodes publish only what has a reader.
+pytestmark = pytest.mark.usefixtures('viewers')
+
 JOINTS = ('joint1', 'joint2', 'joint3')
 
 

@@ -7,13 +7,14 @@ on one `FlexbeamNode` named ``observer_controller`` and one design model.
 
 One ``/joint_states`` subscription: per sample the observer update, then the law on that
 estimate, then the command on ``/effort_controller/commands``; the estimate topics go out after
-the command, off the loop's critical path (``/flexbeam/estimate/joint_states`` every sample,
-the field topics at ``sim.field_rate_hz``, as the observer node does). The observer → controller
-link ``/flexbeam/estimate/control`` is published only while something subscribes to it (a
-recorder, a second controller): in this node it is a function call. Against the three-node
-layout that removes one callback and one publication from each period's serial chain
-(plant → observer → controller → plant becomes plant → observer_controller → plant) and one
-reliable reader of ``/joint_states``; the commands are the same, bit for bit.
+the command, off the loop's critical path, as the observer node publishes them
+(``/flexbeam/estimate/joint_states`` every sample, the field topics at ``sim.field_rate_hz``,
+each while it has a reader). The observer → controller link ``/flexbeam/estimate/control`` is
+a function call here; it is published only when something else reads it (a recorder).
+Against the three-node layout that removes one callback and one publication from each
+period's serial chain (plant → observer → controller → plant becomes plant →
+observer_controller → plant) and one reliable reader of ``/joint_states``; the commands are
+the same, bit for bit.
 """
 
 from typing import Any
@@ -61,8 +62,7 @@ class ObserverControllerNode:
         self.controller.estimated(stamp, ControlEstimate(
             t=estimate.t, theta=estimate.theta, dtheta=estimate.dtheta, q=estimate.q,
             dq=estimate.dq, joint_load=estimate.joint_load))
-        control = self.observer.pub_control.get_subscription_count() > 0
-        self.observer.publish(estimate, msg.header.stamp, control=control)
+        self.observer.publish(estimate, msg.header.stamp)
 
     def summary(self) -> str:
         """Return the run in a line: the observer's, then the commands and any growth."""

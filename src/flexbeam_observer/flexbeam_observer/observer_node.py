@@ -17,7 +17,8 @@ Output, stamped with the sample's time: every sample ``/flexbeam/estimate/contro
 F̂, q̂, q̂̇: what the controller reads, `flexbeam_msgs_py.control_message`) and
 ``/flexbeam/estimate/joint_states`` (θ̂, dθ̂/dt, as ``flexbeam sil`` records it); at the field
 rate ``/flexbeam/estimate/root_wrench`` (EI û''(t,0), EI û'''(t,0)), ``/flexbeam/estimate/beam``
-(û, ∂û/∂t at the sample points), the tip û(t,l) and the ``estimate`` beam marker.
+(û, ∂û/∂t at the sample points), the tip û(t,l) and the ``estimate`` beam marker. Each topic
+only while it has a matched reader (`FlexbeamNode.wanted`): no message is built for nobody.
 """
 
 from typing import Any
@@ -171,36 +172,38 @@ class ObserverNode:
         self.last_field_t = t
         return True
 
-    def publish(self, estimate: Estimate, stamp: Any, control: bool = True) -> None:
-        """Publish the estimate topics of one sample (``control``: with the control message)."""
+    def publish(self, estimate: Estimate, stamp: Any) -> None:
+        """Publish the estimate topics of one sample, each only while it has a reader."""
         # Every output carries the sample's own stamp, not one rebuilt from t in float seconds:
         # a wall-time stamp (a driver's, ~1.8e9 s) has 238 ns steps in float64, and the
         # controller pairs the estimate with its sample by the exact stamp.
-        t = estimate.t
-        messages = [(self.pub_joints, joint_state_msg(t, self.joints, estimate.theta,
-                                                      estimate.dtheta))]
-        if control:
-            messages.insert(0, (self.pub_control, control_msg(
+        t, wanted = estimate.t, self.base.wanted
+        messages = []
+        if wanted(self.pub_control):
+            messages.append((self.pub_control, control_msg(
                 t, self.joints, estimate.theta, estimate.dtheta, estimate.joint_load,
                 estimate.q, estimate.dq)))
-        if self._field_due(t):
+        if wanted(self.pub_joints):
+            messages.append((self.pub_joints, joint_state_msg(t, self.joints, estimate.theta,
+                                                              estimate.dtheta)))
+        field = [pub for pub in (self.pub_wrench, self.pub_beam, self.pub_tip, self.pub_markers)
+                 if wanted(pub)] if self._field_due(t) else []
+        if field:
             r = self.sample_points
             u, u_dot = estimate.deflection(r), estimate.deflection_rate(r)
-            messages += [
-                (self.pub_wrench, root_wrench_msg(t, estimate.root_moment, estimate.root_shear)),
-                (self.pub_beam, beam_cloud_msg(t, r, u, u_dot)),
-                (self.pub_tip, tip_msg(t, float(r[-1]), estimate.tip_deflection)),
-            ]
             markers = beam_markers(BeamField(t=t, r=r, u=u, u_dot=u_dot), ESTIMATE)
             for marker in markers.markers:
                 marker.header.stamp = stamp
-            messages.append((self.pub_markers, markers))
+            messages += [(pub, message) for pub, message in (
+                (self.pub_wrench, root_wrench_msg(t, estimate.root_moment, estimate.root_shear)),
+                (self.pub_beam, beam_cloud_msg(t, r, u, u_dot)),
+                (self.pub_tip, tip_msg(t, float(r[-1]), estimate.tip_deflection)),
+                (self.pub_markers, markers)) if pub in field]
         self.estimates += 1
         for publisher, message in messages:
             if hasattr(message, 'header'):
                 message.header.stamp = stamp
             publisher.publish(message)
-
 
 def main(args: list[str] | None = None) -> int:
     """Run the observer node until Ctrl-C (``ros2 run flexbeam_observer observer ...``)."""

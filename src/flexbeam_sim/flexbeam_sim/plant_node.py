@@ -7,17 +7,17 @@ Wiring only: the dynamics are `flexbeam_sim.plant.Plant`, the sensor and actuato
 Per period k, as the embedded runner does (docs/design.md, "Runner timing"): the torque held
 over [t_k, t_{k+1}] is the last command (before any, ``sim.no_command_torque``: zero or the
 gravity torque G(θ) of A19-A21 at the current θ) through the actuator faults; the node publishes
-``/clock`` = t_k, ``/joint_states`` (θ, θ̇ as the sensors deliver them, effort = that torque;
-with measurement faults on also the true values on ``/flexbeam/truth/joint_states``) and,
-every ``sim.rate_hz / sim.field_rate_hz`` periods, the truth topics and the beam marker; then
-it steps the plant. The command held answers a state at most L periods old
-(`flexbeam_msgs_py.pacing`; the controller answers every sample once, in order): L = 1 in
-lockstep (``sim.real_time_factor`` 0, as fast as the loop goes: `flexbeam sil`'s timing), L =
-``sim.command_lag`` paced. A period that would hold an older one waits, so a slow machine gives
-a slower run, not one on stale torques; the node reports the real-time factor it achieves and
-the waits once a second while it falls behind, and a summary at exit. Periods are stepped in a
-200 Hz steady-clock timer and in the command callback. A numerical blow-up stops the node with
-the reason.
+``/joint_states`` (θ, θ̇ as the sensors deliver them, effort = that torque), ``/clock`` = t_k
+(with measurement faults on also the true values on ``/flexbeam/truth/joint_states``) and,
+every ``sim.rate_hz / sim.field_rate_hz`` periods, the truth topics and the beam marker, each
+of these while it has a matched reader; then it steps the plant. The command held answers a
+state at most L periods old (`flexbeam_msgs_py.pacing`; the controller answers every sample
+once, in order): L = 1 in lockstep (``sim.real_time_factor`` 0, as fast as the loop goes:
+`flexbeam sil`'s timing), L = ``sim.command_lag`` paced. A period that would hold an older one
+waits, so a slow machine gives a slower run, not one on stale torques; the node reports the
+real-time factor it achieves and the waits once a second while it falls behind, and a summary
+at exit. Periods are stepped in a 200 Hz steady-clock timer and in the command callback. A
+numerical blow-up stops the node with the reason.
 """
 
 from typing import Any
@@ -92,6 +92,7 @@ class PlantNode:
         self.pub_tip = self.base.publisher(TRUTH_TIP)
         self.pub_wrench = self.base.publisher(TRUTH_ROOT_WRENCH)
         self.pub_markers = self.base.publisher(BEAM_MARKERS)
+        self.truth_publishers = (self.pub_beam, self.pub_tip, self.pub_wrench, self.pub_markers)
         self.pub_true_joints = (self.base.publisher(TRUTH_JOINT_STATES)
                                 if self.faults.params.measurement_faults_on else None)
         self.sub_command = self.base.subscribe(EFFORT_COMMAND, self._on_command)
@@ -190,10 +191,15 @@ class PlantNode:
         if sample is not None:
             self.pub_joints.publish(joint_state_msg(
                 sample.t, self.joints, sample.position, sample.velocity, sample.effort))
-        self.pub_clock.publish(clock_msg(t))
-        if self.pub_true_joints is not None:
+        # The outputs nobody reads are not built (FlexbeamNode.wanted): no flexbeam node reads
+        # /clock, and the truth topics are for viewers and the recorder.
+        wanted = self.base.wanted
+        if wanted(self.pub_clock):
+            self.pub_clock.publish(clock_msg(t))
+        if self.pub_true_joints is not None and wanted(self.pub_true_joints):
             self.pub_true_joints.publish(joint_state_msg(t, self.joints, theta, dtheta, tau))
-        if round(t * self.plant.rate_hz) % self.field_every == 0:
+        if round(t * self.plant.rate_hz) % self.field_every == 0 and any(
+                wanted(pub) for pub in self.truth_publishers):
             self._publish_truth()
         self.plant.step(tau)
         self.pacer.published(sent=sample is not None)

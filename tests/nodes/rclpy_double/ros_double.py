@@ -105,6 +105,20 @@ def inject(topic: str, msg: Any) -> None:
             sub._enqueue(msg)
 
 
+def listen(*topics: str) -> None:
+    """Add an outside reliable reader (a viewer, a recorder) on each resolved topic.
+
+    The nodes publish a topic only while it has a matched reader; its messages are still the
+    ones `published` lists.
+    """
+    from rclpy.qos import QoSProfile
+    from rclpy.subscription import Subscription
+
+    for topic in topics:
+        _GRAPH.subscriptions.append(Subscription(object, topic, lambda msg: None,
+                                                 QoSProfile(depth=10)))
+
+
 def warnings(node_name: str | None = None) -> list[str]:
     """Messages logged at WARN or above, optionally only by ``node_name``'s logger."""
     return [
