@@ -19,7 +19,10 @@ LAYERS = ('flexbeam_msgs_py', 'flexbeam_sim', 'flexbeam_observer', 'flexbeam_con
 EXECUTABLES = {
     'flexbeam_sim': {'plant': 'flexbeam_sim.plant_node:main'},
     'flexbeam_observer': {'observer': 'flexbeam_observer.observer_node:main'},
-    'flexbeam_controller': {'controller': 'flexbeam_controller.controller_node:main'},
+    'flexbeam_controller': {
+        'controller': 'flexbeam_controller.controller_node:main',
+        'observer_controller': 'flexbeam_controller.observer_controller_node:main',
+    },
     'flexbeam_bringup': {'flexbeam': 'flexbeam_bringup.cli:main'},
     'flexbeam_msgs_py': {},
 }
