@@ -15,9 +15,10 @@ waits for the plant's "the loop is closed", lets the loop run for ``--lockstep``
 Each runs with the compiled kernels and without them (``FLEXBEAM_COMPILED=0``, the numpy
 path). The machine is likely shared: before each run the bare ring of
 ``benchmarks/ros_ring.py`` runs for ``--ring`` seconds, and each row gives its round trips per
-second and the 1-minute load average next to the loop's figure. Needs a sourced ROS 2 with
-this repository built in a colcon workspace, a ``ROS_DOMAIN_ID`` of your own and
-``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``. Usage::
+second and the 1-minute load average next to the loop's figure, and the CPU time the loop's
+processes used per period (user + system, all nodes; less dependent on the other load). Needs
+a sourced ROS 2 with this repository built in a colcon workspace, a ``ROS_DOMAIN_ID`` of your
+own and ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``. Usage::
 
     python benchmarks/ros_loop.py [--lockstep 10] [--paced 20] [--kernels compiled numpy]
                                   [--layouts split combined] [--ring 5]
@@ -28,6 +29,7 @@ import argparse
 import os
 from pathlib import Path
 import re
+import signal
 import subprocess
 import sys
 import time
@@ -61,13 +63,26 @@ def sil_theta(overrides: list[str], t: float) -> np.ndarray:
 
 def ring(seconds: float) -> float:
     """Round trips per wall second of the bare typed ring (``benchmarks/ros_ring.py``)."""
-    out = subprocess.run([sys.executable, str(RING), '--seconds', str(seconds)],
-                         capture_output=True, text=True, check=True).stdout
+    process = subprocess.Popen([sys.executable, str(RING), '--seconds', str(seconds)],
+                               stdout=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        out, _ = process.communicate(timeout=seconds + 60.0)
+    except subprocess.TimeoutExpired:
+        # A ring member lost at start (seen once): stop the ring's processes, no figure.
+        os.killpg(process.pid, signal.SIGTERM)
+        process.wait()
+        return float('nan')
     match = re.search(r'(\d+) round trips', out)
     if match is None:
         msg = f'no ring figure in {out!r}'
         raise RuntimeError(msg)
     return float(match[1])
+
+
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time of a process so far [s] (``/proc/<pid>/stat``)."""
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
 def measure(layout: str, overrides: list[str], wall: float,
@@ -76,7 +91,9 @@ def measure(layout: str, overrides: list[str], wall: float,
     loop = LAYOUTS[layout]
     with nodes(loop, overrides, compiled=compiled) as started:
         wait_for(started['plant'], 'the loop is closed', 120.0)
+        cpu = -sum(cpu_seconds(node.process.pid) for node in started.values())
         time.sleep(wall)
+        cpu += sum(cpu_seconds(node.process.pid) for node in started.values())
         codes = stop(started)
         plant = plant_summary(started['plant'].output())
         observer = answered(started[loop[1]].output())
@@ -88,7 +105,7 @@ def measure(layout: str, overrides: list[str], wall: float,
     return {'rate': plant.rate, 'rtf': plant.real_time_factor, 'waits': plant.waits,
             'timeouts': plant.timeouts, 'simulated': plant.simulated, 'wall': plant.wall,
             'observer': observer[1] / plant.total, 'controller': controller / plant.total,
-            'error': error}
+            'error': error, 'cpu': cpu / plant.steps}
 
 
 def main() -> None:
@@ -106,7 +123,7 @@ def main() -> None:
                         help='a parameter override for every node (and flexbeam sil)')
     args = parser.parse_args()
     print('kernels   layout    mode      periods/s  sim/wall  waited  no-cmd  observer  '
-          'controller  |θ − sil| [rad]  ring/s  load')
+          'controller  |θ − sil| [rad]  CPU/period  ring/s  load')
     for kernels in args.kernels:
         for layout in args.layouts:
             for mode, wall, overrides in (('lockstep', args.lockstep,
@@ -118,7 +135,8 @@ def main() -> None:
                 r = measure(layout, overrides, wall, compiled=kernels == 'compiled')
                 print(f'{kernels:9s} {layout:9s} {mode:9s} {r["rate"]:9.0f}  {r["rtf"]:8.3f}  '
                       f'{r["waits"]:6.0f}  {r["timeouts"]:6.0f}  {r["observer"]:8.2%}  '
-                      f'{r["controller"]:10.2%}  {r["error"]:.2e}         {floor:6.0f}  '
+                      f'{r["controller"]:10.2%}  {r["error"]:.2e}         '
+                      f'{r["cpu"] * 1e3:6.2f} ms  {floor:6.0f}  '
                       f'{os.getloadavg()[0]:4.1f}  ({r["simulated"]:.2f} s simulated in '
                       f'{r["wall"]:.2f} s)', flush=True)
 
