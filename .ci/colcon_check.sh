@@ -104,7 +104,7 @@ done
 python=$venv/bin/python
 if "$python" -c 'import numpy, scipy, yaml, rosbags' 2>/dev/null; then
     site=$(printf '%s:' "$install"/*/lib/python3*/site-packages)
-    for entry in "${executables[@]:0:3}"; do
+    for entry in "${executables[@]:0:4}"; do  # the node executables
         pkg=${entry%%:*}; exe=${entry##*:}
         params=$install/flexbeam_sim/share/flexbeam_sim/config/paper.yaml
         if PYTHONPATH="$repo/tests/nodes/rclpy_double:$site" "$python" \
