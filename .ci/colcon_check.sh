@@ -23,6 +23,7 @@ fi
 packages=(flexbeam_msgs_py flexbeam_sim flexbeam_observer flexbeam_controller flexbeam_bringup)
 # package:executable, as `ros2 run PACKAGE EXECUTABLE` finds them (lib/<pkg>/<exe>).
 executables=(flexbeam_sim:plant flexbeam_observer:observer flexbeam_controller:controller
+             flexbeam_controller:observer_controller
              flexbeam_bringup:flexbeam)
 # Installed data files that `ros2 launch` and the nodes need.
 data_files=(
@@ -124,7 +125,7 @@ others=$(find "$install" -path '*/share/*/config' -not -path '*/share/flexbeam_m
 python=$venv/bin/python
 if "$python" -c 'import numpy, scipy, yaml, rosbags' 2>/dev/null; then
     site=$(printf '%s:' "$install"/*/lib/python3*/site-packages)
-    for entry in "${executables[@]:0:3}"; do
+    for entry in "${executables[@]:0:4}"; do  # the node executables
         pkg=${entry%%:*}; exe=${entry##*:}
         params=$install/flexbeam_msgs_py/share/flexbeam_msgs_py/config/paper.yaml
         if PYTHONPATH="$repo/tests/nodes/rclpy_double:$site" "$python" \

@@ -61,6 +61,8 @@ def test_importing_flexbeam_leaves_the_environment_unchanged() -> None:
     ('flexbeam_sim.executables:plant', ['--ros-args', '-p', 'beam.modes:=2']),
     ('flexbeam_observer.executables:observer', ['--ros-args', '-p', 'beam.modes:=2']),
     ('flexbeam_controller.executables:controller', ['--ros-args', '-p', 'beam.modes:=2']),
+    ('flexbeam_controller.executables:observer_controller',
+     ['--ros-args', '-p', 'beam.modes:=2']),
 ])
 def test_entry_points_set_one_blas_thread_before_numpy_loads(entry: str, args: list[str]) -> None:
     code = f'VARIABLES = {BLAS_THREAD_VARIABLES!r}\n' + PROBE

@@ -22,7 +22,10 @@ LAYERS = ('flexbeam_msgs_py', 'flexbeam_sim', 'flexbeam_observer', 'flexbeam_con
 EXECUTABLES = {
     'flexbeam_sim': {'plant': 'flexbeam_sim.executables:plant'},
     'flexbeam_observer': {'observer': 'flexbeam_observer.executables:observer'},
-    'flexbeam_controller': {'controller': 'flexbeam_controller.executables:controller'},
+    'flexbeam_controller': {
+        'controller': 'flexbeam_controller.executables:controller',
+        'observer_controller': 'flexbeam_controller.executables:observer_controller',
+    },
     'flexbeam_bringup': {'flexbeam': 'flexbeam_bringup.cli:main'},
     'flexbeam_msgs_py': {},
 }

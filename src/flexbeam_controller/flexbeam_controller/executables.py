@@ -14,3 +14,11 @@ def controller(args: list[str] | None = None) -> int:
     from flexbeam_controller.controller_node import main
 
     return main(args)
+
+
+def observer_controller(args: list[str] | None = None) -> int:
+    """Run ``ros2 run flexbeam_controller observer_controller``; return the node's status."""
+    use_one_blas_thread()
+    from flexbeam_controller.observer_controller_node import main
+
+    return main(args)

@@ -17,7 +17,8 @@ Output, stamped with the sample's time: every sample ``/flexbeam/estimate/contro
 F̂, q̂, q̂̇: what the controller reads, `flexbeam_msgs_py.control_message`) and
 ``/flexbeam/estimate/joint_states`` (θ̂, dθ̂/dt, as ``flexbeam sil`` records it); at the field
 rate ``/flexbeam/estimate/root_wrench`` (EI û''(t,0), EI û'''(t,0)), ``/flexbeam/estimate/beam``
-(û, ∂û/∂t at the sample points), the tip û(t,l) and the ``estimate`` beam marker.
+(û, ∂û/∂t at the sample points), the tip û(t,l) and the ``estimate`` beam marker. Each topic
+only while it has a matched reader (`FlexbeamNode.wanted`): no message is built for nobody.
 """
 
 from typing import Any
@@ -28,6 +29,7 @@ from flexbeam_msgs_py.common_node import FlexbeamNode, run
 from flexbeam_msgs_py.control_message import control_msg
 from flexbeam_msgs_py.conversions import (
     BeamField,
+    JointSample,
     beam_cloud_msg,
     effort_command_array,
     joint_state_arrays,
@@ -59,9 +61,11 @@ LIVE_PARAMETERS = ('observer.kp', 'observer.kd')
 class ObserverNode:
     """The observer node: one `Observer` updated by each accepted ``/joint_states`` sample."""
 
-    def __init__(self) -> None:
-        self.base = FlexbeamNode('observer', LIVE_PARAMETERS, self._on_update,
-                                 compiled=compiled.available())
+    def __init__(self, base: FlexbeamNode | None = None) -> None:
+        # ``base``: a node shared with the controller (`flexbeam_controller.observer_controller`
+        # subscribes to /joint_states itself and calls `observe`, `publish`).
+        self.base = base or FlexbeamNode('observer', LIVE_PARAMETERS, self.on_update,
+                                         compiled=compiled.available())
         params = self.base.params
         model = ArmBeamModel(ModelParams.from_parameters(params, scope='observer'))
         self.model = model
@@ -86,11 +90,13 @@ class ObserverNode:
         self.pub_beam = self.base.publisher(ESTIMATE_BEAM)
         self.pub_tip = self.base.publisher(ESTIMATE_TIP)
         self.pub_markers = self.base.publisher(BEAM_MARKERS)
-        self.base.subscribe(JOINT_STATES, self._on_joint_states)
+        if base is None:
+            self.base.subscribe(JOINT_STATES, self._on_joint_states)
         if not self.use_effort:
             self.base.subscribe(EFFORT_COMMAND, self._on_command)
 
-    def _on_update(self, params: Parameters, changed: frozenset[str]) -> None:
+    def on_update(self, params: Parameters, changed: frozenset[str]) -> None:
+        """Apply run-time parameter changes (`LIVE_PARAMETERS`)."""
         # New injection gains kp, kd: a new observer that continues from the current state x̂
         # at the last sample, so the estimate does not restart.
         observer = Observer(self.model, params)
@@ -105,9 +111,23 @@ class ObserverNode:
             self.command = np.asarray(tau, dtype=np.float64)
 
     def _on_joint_states(self, msg: Any) -> None:
+        observed = self.observe(msg)
+        if observed is not None and observed[1] is not None:
+            self.publish(observed[1], msg.header.stamp)
+
+    def observe(self, msg: Any) -> tuple[JointSample, Estimate | None] | None:
+        """Check one ``/joint_states`` message and update the observer with it.
+
+        Returns
+        -------
+        tuple of (JointSample, Estimate or None) or None
+            None when the sample was dropped (counted, warned); the sample and None when the
+            observer restarted from it (after a gap: no estimate); else the sample and the
+            estimate x̂(t_k) of eqs. 22-25.
+        """
         sample = self.guard.convert(lambda: joint_state_arrays(msg, self.joints))
         if sample is None:
-            return
+            return None
         velocity = np.empty(0) if sample.velocity is None else sample.velocity
         if not self.use_effort:
             tau = self.command
@@ -115,27 +135,27 @@ class ObserverNode:
         elif sample.effort is None:
             self.guard.reject('malformed', 'JointState has no effort; with no effort '
                               'interface set observer.torque_source: command')
-            return
+            return None
         else:
             tau = sample.effort
             admission = self.guard.admit(sample.t, position=sample.position, velocity=velocity,
                                          effort=tau)
         if admission.verdict is Verdict.DROP:
-            return
+            return None
         try:
             if admission.verdict is Verdict.RESTART:
                 self.observer.restart(sample.t, sample.position, sample.velocity, tau)
                 self.last_sample = (sample.position, sample.velocity, tau)
-                return
+                return sample, None
             estimate = self.observer.update(sample.t, sample.position, sample.velocity, tau)
         except MessageError as err:
             self.guard.reject('malformed', str(err))
-            return
+            return None
         self.last_sample = (sample.position, sample.velocity, tau)
         notice = self.observer.take_notice()
         if notice is not None:
             self.base.logger.info(notice)
-        self._publish(estimate, msg.header.stamp)
+        return sample, estimate
 
     def summary(self) -> str:
         """Return the run in a line: samples received and answered with an estimate."""
@@ -152,33 +172,38 @@ class ObserverNode:
         self.last_field_t = t
         return True
 
-    def _publish(self, estimate: Estimate, stamp: Any) -> None:
+    def publish(self, estimate: Estimate, stamp: Any) -> None:
+        """Publish the estimate topics of one sample, each only while it has a reader."""
         # Every output carries the sample's own stamp, not one rebuilt from t in float seconds:
         # a wall-time stamp (a driver's, ~1.8e9 s) has 238 ns steps in float64, and the
         # controller pairs the estimate with its sample by the exact stamp.
-        t = estimate.t
-        messages = [(self.pub_control, control_msg(
-            t, self.joints, estimate.theta, estimate.dtheta, estimate.joint_load, estimate.q,
-            estimate.dq)), (self.pub_joints, joint_state_msg(t, self.joints, estimate.theta,
-                                                             estimate.dtheta))]
-        if self._field_due(t):
+        t, wanted = estimate.t, self.base.wanted
+        messages = []
+        if wanted(self.pub_control):
+            messages.append((self.pub_control, control_msg(
+                t, self.joints, estimate.theta, estimate.dtheta, estimate.joint_load,
+                estimate.q, estimate.dq)))
+        if wanted(self.pub_joints):
+            messages.append((self.pub_joints, joint_state_msg(t, self.joints, estimate.theta,
+                                                              estimate.dtheta)))
+        field = [pub for pub in (self.pub_wrench, self.pub_beam, self.pub_tip, self.pub_markers)
+                 if wanted(pub)] if self._field_due(t) else []
+        if field:
             r = self.sample_points
             u, u_dot = estimate.deflection(r), estimate.deflection_rate(r)
-            messages += [
-                (self.pub_wrench, root_wrench_msg(t, estimate.root_moment, estimate.root_shear)),
-                (self.pub_beam, beam_cloud_msg(t, r, u, u_dot)),
-                (self.pub_tip, tip_msg(t, float(r[-1]), estimate.tip_deflection)),
-            ]
             markers = beam_markers(BeamField(t=t, r=r, u=u, u_dot=u_dot), ESTIMATE)
             for marker in markers.markers:
                 marker.header.stamp = stamp
-            messages.append((self.pub_markers, markers))
+            messages += [(pub, message) for pub, message in (
+                (self.pub_wrench, root_wrench_msg(t, estimate.root_moment, estimate.root_shear)),
+                (self.pub_beam, beam_cloud_msg(t, r, u, u_dot)),
+                (self.pub_tip, tip_msg(t, float(r[-1]), estimate.tip_deflection)),
+                (self.pub_markers, markers)) if pub in field]
         self.estimates += 1
         for publisher, message in messages:
             if hasattr(message, 'header'):
                 message.header.stamp = stamp
             publisher.publish(message)
-
 
 def main(args: list[str] | None = None) -> int:
     """Run the observer node until Ctrl-C (``ros2 run flexbeam_observer observer ...``)."""
