@@ -15,11 +15,8 @@ from flexbeam_sim.plant_node import PlantNode
 STEPS = 40
 
 
-def test_nodes_in_lockstep_reproduce_the_embedded_runner(start_ros: Any) -> None:
-    # Same parameters, same timing (one period of delay), the estimate passed as float64 in
-    # the control link: the same loop bit for bit.
-    start_ros('beam.modes:=3', 'sim.real_time_factor:=0.0')
-    plant, observer, controller = PlantNode(), ObserverNode(), ControllerNode()
+def _run_and_compare_with_the_runner(plant: PlantNode) -> None:
+    """Spin STEPS periods; assert the plant and its last command equal `ClosedLoop`'s."""
     ros_double.spin_until(lambda: plant.plant.t >= STEPS * 1e-3 - 1e-12)
     reference = ClosedLoop(plant.base.params)
     reference.run(STEPS * 1e-3)
@@ -30,6 +27,14 @@ def test_nodes_in_lockstep_reproduce_the_embedded_runner(start_ros: Any) -> None
     # of t_k-1: at t = 40 ms the answer to the state at 39 ms is still on its way.
     assert len(commands) == STEPS - 1
     np.testing.assert_array_equal(effort_command_array(commands[-1], 3), plant.plant.tau)
+
+
+def test_nodes_in_lockstep_reproduce_the_embedded_runner(start_ros: Any) -> None:
+    # Same parameters, same timing (one period of delay), the estimate passed as float64 in
+    # the control link: the same loop bit for bit.
+    start_ros('beam.modes:=3', 'sim.real_time_factor:=0.0')
+    plant, observer, controller = PlantNode(), ObserverNode(), ControllerNode()
+    _run_and_compare_with_the_runner(plant)
     assert plant.pacer.timeouts == 0
     assert ros_double.warnings() == []
     assert observer.guard.dropped == controller.guard.dropped == 0
@@ -40,14 +45,7 @@ def test_plant_and_combined_observer_controller_in_lockstep_reproduce_it(start_r
     start_ros('beam.modes:=3', 'sim.real_time_factor:=0.0')
     ros_double.listen('/flexbeam/estimate/joint_states')  # a viewer of θ̂
     plant, combined = PlantNode(), ObserverControllerNode()
-    ros_double.spin_until(lambda: plant.plant.t >= STEPS * 1e-3 - 1e-12)
-    reference = ClosedLoop(plant.base.params)
-    reference.run(STEPS * 1e-3)
-    assert reference.plant.t == plant.plant.t
-    np.testing.assert_array_equal(plant.plant.state, reference.plant.state)
-    commands = ros_double.published('/effort_controller/commands')
-    assert len(commands) == STEPS - 1
-    np.testing.assert_array_equal(effort_command_array(commands[-1], 3), plant.plant.tau)
+    _run_and_compare_with_the_runner(plant)
     # The loop closed on the first state, not after sim.start_timeout: the start gate counts
     # one reader of /joint_states for the one node that writes commands and estimates.
     assert plant.pacer.timeouts == 0
