@@ -1,9 +1,9 @@
 """``ros2 bag`` on a real ROS 2: record the node loop, evaluate the bag, play it into an observer.
 
-Skipped, with the reason, without rclpy (conftest), without ``ros2 bag`` (rosbag2's ros2bag and
-its MCAP plugin), and, for the launch test, without robot_state_publisher (sil.launch.py
-starts it). The figures these tests hold the code to were measured on this kind of machine
-(docs/ros2.md, "Recording and evaluating with ros2 bag").
+Skipped, with the reason, without rclpy (conftest) and without ``ros2 bag`` (rosbag2's ros2bag
+and its MCAP plugin); the launch test runs with or without robot_state_publisher. The figures
+these tests hold the code to were measured on this kind of machine (docs/ros2.md, "Recording
+and evaluating with ros2 bag").
 """
 
 from __future__ import annotations
@@ -85,9 +85,6 @@ def _evaluate(bag: Path) -> Evaluation:
 
 def test_sil_launch_record_gives_a_bag_ros2_bag_info_reads_and_eval_evaluates(
         tmp_path: Path) -> None:
-    if subprocess.run([_ros2(), 'pkg', 'prefix', 'robot_state_publisher'],
-                      capture_output=True, check=False).returncode:
-        pytest.skip('robot_state_publisher is not installed (sil.launch.py starts it)')
     bag = tmp_path / 'run'
     with _ros2_process('launch', ['launch', 'flexbeam_sim', 'sil.launch.py', 'record:=true',
                                   f'bag:={bag}'], tmp_path) as launch:
