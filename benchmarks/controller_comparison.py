@@ -26,7 +26,7 @@ from damping_design import TracedLoop
 import numpy as np
 
 from flexbeam_controller.design.poles import settling_time
-from flexbeam_msgs_py.parameters import load_parameters
+from flexbeam_msgs_py.params.schema import load_parameters
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = (ROOT / 'README.md', ROOT / 'docs' / 'controller.md')

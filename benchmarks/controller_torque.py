@@ -23,7 +23,7 @@ import numpy as np
 
 from flexbeam_bringup.sil import ClosedLoop
 from flexbeam_controller.controller import Controller
-from flexbeam_msgs_py.parameters import load_parameters
+from flexbeam_msgs_py.params.schema import load_parameters
 
 #: (label, overrides): the laws whose torque call is timed.
 LAWS = (

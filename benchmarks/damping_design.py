@@ -48,7 +48,7 @@ from flexbeam_controller.design.beam_gains import (
     optimise_beam_gains,
 )
 from flexbeam_controller.design.poles import closed_loop_poles, loop_response, settling_time
-from flexbeam_msgs_py.parameters import Parameters, load_parameters
+from flexbeam_msgs_py.params.schema import Parameters, load_parameters
 from flexbeam_sim.model import ArmBeamModel, ModelParams
 
 NO_K3 = 'controller.k3:=[0.0, 0.0, 0.0]'

@@ -46,15 +46,15 @@ import sys
 import time
 from typing import Any
 
-from flexbeam_msgs_py import mcap_read
-from flexbeam_msgs_py.input_guard import InputGuard
-from flexbeam_observer import bag_series
-from flexbeam_observer.bag_series import read_bag
-from flexbeam_observer.eval_cli import (
+from flexbeam_bringup.eval_cli import (
     _setting_parameters,
     eval_parameters,
     stored_parameters,
 )
+from flexbeam_msgs_py import mcap_read
+from flexbeam_msgs_py.node.input_guard import InputGuard
+from flexbeam_observer import bag_series
+from flexbeam_observer.bag_series import read_bag
 from flexbeam_observer.evaluation import evaluate
 from flexbeam_observer.sweep import parse_sweep, run_sweep
 
@@ -160,7 +160,7 @@ from pathlib import Path
 import flexbeam_bringup.cli  # the entry point: dispatcher and every registrar module
 from flexbeam_observer import bag_series
 from flexbeam_observer.bag_series import read_bag
-from flexbeam_observer.eval_cli import eval_parameters, stored_parameters
+from flexbeam_bringup.eval_cli import eval_parameters, stored_parameters
 from flexbeam_observer.evaluation import evaluate
 imported = time.process_time()
 bag = Path(sys.argv[1])

@@ -51,7 +51,7 @@ from flexbeam_bringup.summary import RunSummary, SummaryTracker
 from flexbeam_controller.controller import Controller
 from flexbeam_controller.design.poles import sampled_closed_loop_poles
 from flexbeam_controller.growth import TIP_FLOOR_M, GrowthDetector
-from flexbeam_msgs_py.parameters import load_parameters
+from flexbeam_msgs_py.params.schema import load_parameters
 
 NO_K3 = 'controller.k3:=[0.0, 0.0, 0.0]'
 RAW = 'controller.k3_filter_hz:=0.0'

@@ -41,7 +41,7 @@ import numpy as np
 
 from flexbeam_msgs_py.bag import BagReader
 from flexbeam_msgs_py.conversions import joint_state_cdr_arrays
-from flexbeam_msgs_py.parameters import load_parameters
+from flexbeam_msgs_py.params.schema import load_parameters
 from flexbeam_msgs_py.topics import JOINT_NAMES
 from flexbeam_observer.observer import Observer
 from flexbeam_sim.model import ArmBeamModel, ModelParams
@@ -59,7 +59,7 @@ _STARTUP = (
     'import time; t0 = time.process_time(); w0 = time.perf_counter(); '
     'from flexbeam_sim.model import ArmBeamModel, ModelParams; '
     'from flexbeam_sim.model.compiled_observer import update_kernel; import numpy as np; '
-    'from flexbeam_msgs_py.parameters import load_parameters; '
+    'from flexbeam_msgs_py.params.schema import load_parameters; '
     'm = ArmBeamModel(ModelParams.from_parameters(load_parameters(None, []))); '
     't1 = time.process_time(); w1 = time.perf_counter(); '
     'k = update_kernel(m, 1.0, np.ones(3), np.ones(3), None, np.zeros(3)); '

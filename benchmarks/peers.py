@@ -111,8 +111,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from flexbeam_msgs_py.parameters import load_parameters
-from flexbeam_msgs_py.params_files import preset_params_file
+from flexbeam_msgs_py.params.files import preset_params_file
+from flexbeam_msgs_py.params.schema import load_parameters
 from flexbeam_sim.model import ArmBeamModel, ModelParams
 from flexbeam_sim.plant import Plant
 

@@ -47,7 +47,7 @@ import plant as plant_benchmark  # benchmarks/plant.py, beside this script
 
 from flexbeam_bringup.recording import Recorder
 from flexbeam_bringup.sil import ClosedLoop
-from flexbeam_msgs_py.parameters import load_parameters
+from flexbeam_msgs_py.params.schema import load_parameters
 from flexbeam_observer.bag_series import read_bag
 from flexbeam_observer.observer import Observer
 from flexbeam_sim.model import ArmBeamModel, ModelParams
@@ -219,7 +219,7 @@ from pathlib import Path
 os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 from flexbeam_bringup.recording import Recorder
 from flexbeam_bringup.sil import ClosedLoop
-from flexbeam_msgs_py.parameters import load_parameters
+from flexbeam_msgs_py.params.schema import load_parameters
 params = load_parameters(None, ['controller.k3:=[0.0, 0.0, 0.0]'])
 loop = ClosedLoop(params)
 with tempfile.TemporaryDirectory() as tmp:

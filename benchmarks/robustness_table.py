@@ -29,7 +29,7 @@ import tempfile
 
 import numpy as np
 
-from flexbeam_msgs_py.params_files import preset_params_file
+from flexbeam_msgs_py.params.files import preset_params_file
 from flexbeam_observer.bag_series import read_series
 
 ROOT = Path(__file__).resolve().parents[1]

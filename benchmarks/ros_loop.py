@@ -39,7 +39,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).parents[1]))
 
 from flexbeam_bringup.sil import ClosedLoop
-from flexbeam_msgs_py.parameters import load_parameters
+from flexbeam_msgs_py.params.schema import load_parameters
 from tests.ros.node_processes import (
     LAYOUTS,
     PARAMS,

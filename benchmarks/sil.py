@@ -19,7 +19,7 @@ os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 
 from flexbeam_bringup.recording import Recorder
 from flexbeam_bringup.sil import ClosedLoop
-from flexbeam_msgs_py.parameters import load_parameters
+from flexbeam_msgs_py.params.schema import load_parameters
 
 
 def rtf(modes: int, duration: float, bag: Path | None) -> float:

@@ -23,7 +23,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         _share('launch', 'launch/*.launch.py'),
-        # The params-file presets: their one home (flexbeam_msgs_py.params_files).
+        # The params-file presets: their one home (flexbeam_msgs_py.params.files).
         _share('config', 'flexbeam_msgs_py/config/*.yaml'),
         _share('urdf', 'urdf/*'),
     ],

@@ -8,7 +8,7 @@ import numpy as np
 from flexbeam_bringup.recording import Recorder
 from flexbeam_bringup.sil import BeamSource, ClosedLoop
 from flexbeam_bringup.summary import RunSummary, SummaryTracker
-from flexbeam_msgs_py.parameters import Parameters, load_parameters
+from flexbeam_msgs_py.params.schema import Parameters, load_parameters
 
 
 @dataclass

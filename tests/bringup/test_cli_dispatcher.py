@@ -9,8 +9,8 @@ import types
 import pytest
 
 from flexbeam_bringup import cli
-from flexbeam_msgs_py.cli_options import add_parameter_options, parameters_from_args
 from flexbeam_msgs_py.errors import ParameterError
+from flexbeam_msgs_py.params.overrides import add_parameter_options, parameters_from_args
 
 
 def fake_registrar(name: str, handler: object) -> types.ModuleType:
@@ -133,10 +133,10 @@ def test_a_command_imports_only_its_registrar() -> None:
     # `--version` still answers without a command.
     code = ('import sys; from flexbeam_bringup import cli; code = cli.main(["eval", "--help"]); '
             'print(sorted(m for m in ("flexbeam_bringup.sil", "flexbeam_msgs_py.bag_repair", '
-            '"flexbeam_observer.eval_cli") if m in sys.modules))')
+            '"flexbeam_bringup.eval_cli") if m in sys.modules))')
     result = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                             check=False)
-    assert result.stdout.splitlines()[-1] == "['flexbeam_observer.eval_cli']"
+    assert result.stdout.splitlines()[-1] == "['flexbeam_bringup.eval_cli']"
     version = subprocess.run([sys.executable, '-m', 'flexbeam_bringup.cli', '--version'],
                              capture_output=True, text=True, check=True)
     assert version.stdout.startswith('flexbeam ')

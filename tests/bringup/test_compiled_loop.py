@@ -25,7 +25,7 @@ from flexbeam_controller import compiled_law
 from flexbeam_msgs_py import conversions, topics
 from flexbeam_msgs_py.bag import BagReader
 from flexbeam_msgs_py.messages import deserialize
-from flexbeam_msgs_py.parameters import load_parameters
+from flexbeam_msgs_py.params.schema import load_parameters
 from flexbeam_sim.blowup import PlantBlowupError
 from flexbeam_sim.model import compiled
 

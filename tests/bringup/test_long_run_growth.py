@@ -16,7 +16,7 @@ import pytest
 from flexbeam_bringup.cli import main
 from flexbeam_bringup.summary import SummaryTracker
 from flexbeam_controller.growth import GrowthEvent
-from flexbeam_msgs_py.params_files import preset_params_file
+from flexbeam_msgs_py.params.files import preset_params_file
 
 
 def _sil(capsys: pytest.CaptureFixture[str], tmp_path: Path,

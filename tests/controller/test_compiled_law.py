@@ -5,7 +5,7 @@ import pytest
 
 from flexbeam_controller import compiled_law
 from flexbeam_controller.controller import Controller
-from flexbeam_msgs_py.parameters import load_parameters
+from flexbeam_msgs_py.params.schema import load_parameters
 from flexbeam_sim.model import ArmBeamModel, ModelParams, compiled
 
 from .estimates import FakeEstimate

@@ -9,7 +9,7 @@ import pytest
 
 from flexbeam_controller.controller import Controller
 from flexbeam_msgs_py.errors import MessageError
-from flexbeam_msgs_py.parameters import load_parameters
+from flexbeam_msgs_py.params.schema import load_parameters
 from flexbeam_sim.model import ArmBeamModel, ModelParams
 
 from .estimates import FakeEstimate

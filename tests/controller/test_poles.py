@@ -17,7 +17,7 @@ from flexbeam_controller.design.poles import (
     settling_time,
 )
 from flexbeam_msgs_py.errors import ParameterError
-from flexbeam_msgs_py.parameters import load_parameters
+from flexbeam_msgs_py.params.schema import load_parameters
 from flexbeam_sim.model import ArmBeamModel, ModelParams
 
 

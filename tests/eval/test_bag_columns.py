@@ -17,7 +17,7 @@ import pytest
 from flexbeam_msgs_py import conversions
 from flexbeam_msgs_py.bag import BagReader
 from flexbeam_msgs_py.errors import MessageError
-from flexbeam_msgs_py.input_guard import InputGuard, Verdict
+from flexbeam_msgs_py.node.input_guard import InputGuard, Verdict
 from flexbeam_observer import bag_series
 from flexbeam_observer.bag_series import read_bag
 from flexbeam_observer.series import BeamSeries, JointSeries, TimeSeries, WrenchSeries

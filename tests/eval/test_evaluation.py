@@ -11,10 +11,10 @@ from typing import Any
 import numpy as np
 import pytest
 
+from flexbeam_bringup.eval_cli import eval_parameters, stored_parameters
 from flexbeam_msgs_py import conversions
 from flexbeam_msgs_py.bag import BagReader
 from flexbeam_observer.bag_series import OFFLINE_PREFIX, parse_remaps, read_bag
-from flexbeam_observer.eval_cli import eval_parameters, stored_parameters
 from flexbeam_observer.evaluation import (
     Evaluation,
     evaluate,
@@ -232,7 +232,7 @@ def test_cli_writes_table_json_plots_and_output_bag(short_bag: Path, tmp_path: P
 def test_sweep_rows_in_two_processes(short_bag: Path, short_eval: Evaluation) -> None:
     import functools
 
-    from flexbeam_observer.eval_cli import _setting_parameters
+    from flexbeam_bringup.eval_cli import _setting_parameters
     from flexbeam_observer.sweep import run_sweep
 
     series = replace(read_bag(short_bag).series)

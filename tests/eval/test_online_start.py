@@ -8,11 +8,11 @@ from typing import Any
 import numpy as np
 import pytest
 
+from flexbeam_bringup.eval_cli import eval_parameters, stored_parameters
 from flexbeam_msgs_py import conversions, topics
 from flexbeam_msgs_py.bag import BagReader, BagWriter
 from flexbeam_msgs_py.control_message import control_msg
 from flexbeam_observer.bag_series import ESTIMATE_CONTROL, read_bag
-from flexbeam_observer.eval_cli import eval_parameters, stored_parameters
 from flexbeam_observer.evaluation import Evaluation, evaluate, format_table
 from flexbeam_observer.observer import Observer
 from flexbeam_sim.model import ArmBeamModel, ModelParams

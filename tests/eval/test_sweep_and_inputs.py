@@ -6,8 +6,8 @@ import io
 import numpy as np
 import pytest
 
+from flexbeam_bringup.progress import ProgressBar
 from flexbeam_msgs_py.errors import BagError, ParameterError
-from flexbeam_msgs_py.progress import ProgressBar
 from flexbeam_observer.evaluation import torque_inputs
 from flexbeam_observer.series import TimeSeries
 from flexbeam_observer.sweep import parse_sweep, split_values

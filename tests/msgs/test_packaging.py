@@ -12,7 +12,7 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
-from flexbeam_msgs_py.params_files import PARAMS_FILE_PRESETS
+from flexbeam_msgs_py.params.files import PARAMS_FILE_PRESETS
 from tests.installed_data import data_files
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -92,7 +92,8 @@ def test_pyproject_installs_every_package_and_the_command() -> None:
 def test_only_node_modules_import_rclpy(pkg: str) -> None:
     offenders = []
     for path in sorted((ROOT / 'src' / pkg / pkg).rglob('*.py')):
-        if path.name.endswith('_node.py'):
+        # The nodes' modules, and the rclpy wiring they share in flexbeam_msgs_py.node.
+        if path.name.endswith('_node.py') or path.parent.name == 'node':
             continue
         tree = ast.parse(path.read_text(encoding='utf-8'))
         # Imports inside a function are allowed (the converters in qos.py and messages.py).

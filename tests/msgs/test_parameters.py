@@ -7,7 +7,8 @@ import pytest
 import yaml
 
 from flexbeam_msgs_py.errors import ParameterError
-from flexbeam_msgs_py.parameters import (
+from flexbeam_msgs_py.params.files import PARAMS_FILE_PRESETS, preset_params_file
+from flexbeam_msgs_py.params.schema import (
     PRESETS,
     SCHEMA,
     Parameters,
@@ -18,7 +19,6 @@ from flexbeam_msgs_py.parameters import (
     read_params_file,
     to_ros_yaml,
 )
-from flexbeam_msgs_py.params_files import PARAMS_FILE_PRESETS, preset_params_file
 
 
 def write(tmp_path: Path, text: str) -> Path:
@@ -316,7 +316,7 @@ def test_describe_names_symbol_unit_and_rule() -> None:
 def test_params_text_same_document_with_either_yaml_loader(name, monkeypatch):
     # parse_params_text uses libyaml's loader where available: the same values as PyYAML's
     # pure-Python SafeLoader (the only difference is a syntax error's wording).
-    from flexbeam_msgs_py import parameters
+    from flexbeam_msgs_py.params import schema as parameters
 
     text = preset_params_file(name).read_text()
     fast = parse_params_text(text)

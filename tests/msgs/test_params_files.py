@@ -9,12 +9,12 @@ import pytest
 from flexbeam_bringup.cli import main
 import flexbeam_msgs_py
 from flexbeam_msgs_py.errors import ParameterError
-from flexbeam_msgs_py.parameters import load_parameters
-from flexbeam_msgs_py.params_files import (
+from flexbeam_msgs_py.params.files import (
     PARAMS_FILE_PRESETS,
     params_file_path,
     preset_params_file,
 )
+from flexbeam_msgs_py.params.schema import load_parameters
 
 # The imported package's own copy (src/ in a pip install, site-packages in a colcon one).
 PACKAGE_DATA = Path(flexbeam_msgs_py.__file__).parent / 'config'

@@ -3,7 +3,7 @@
 from pathlib import Path
 import re
 
-from flexbeam_msgs_py.parameters import markdown_table
+from flexbeam_msgs_py.params.schema import markdown_table
 
 ROOT = Path(__file__).resolve().parents[2]
 README = (ROOT / 'README.md').read_text(encoding='utf-8')

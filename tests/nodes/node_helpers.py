@@ -2,7 +2,7 @@
 
 from pathlib import Path
 
-from flexbeam_msgs_py.params_files import preset_params_file
+from flexbeam_msgs_py.params.files import preset_params_file
 
 PAPER = preset_params_file('paper')
 

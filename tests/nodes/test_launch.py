@@ -16,8 +16,8 @@ from typing import Any
 import pytest
 
 from flexbeam_msgs_py.markers import BEAM_MARKERS
-from flexbeam_msgs_py.parameters import build_parameters, parse_params_text, read_params_file
-from flexbeam_msgs_py.params_files import preset_params_file
+from flexbeam_msgs_py.params.files import preset_params_file
+from flexbeam_msgs_py.params.schema import build_parameters, parse_params_text, read_params_file
 from flexbeam_msgs_py.topics import ESTIMATE_CONTROL, TOPICS, absolute
 from tests.installed_data import data_files
 

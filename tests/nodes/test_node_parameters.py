@@ -10,7 +10,7 @@ import ros_double
 
 from flexbeam_controller.controller_node import ControllerNode
 from flexbeam_msgs_py.errors import ParameterError
-from flexbeam_msgs_py.parameters import SCHEMA, load_parameters, read_params_file
+from flexbeam_msgs_py.params.schema import SCHEMA, load_parameters, read_params_file
 from flexbeam_observer.observer_node import ObserverNode
 from flexbeam_sim.plant_node import PlantNode
 

@@ -2,7 +2,7 @@
 
 import pytest
 
-from flexbeam_msgs_py.pacing import Pacer, PaceReport, Watchdog
+from flexbeam_msgs_py.node.pacing import Pacer, PaceReport, Watchdog
 
 PERIOD = 1e-3
 

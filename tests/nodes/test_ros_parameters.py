@@ -6,9 +6,8 @@ from typing import Any
 
 import pytest
 
-from flexbeam_msgs_py.parameters import SCHEMA, load_parameters, read_params_file
-from flexbeam_msgs_py.params_files import preset_params_file
-from flexbeam_msgs_py.ros_parameters import (
+from flexbeam_msgs_py.params.files import preset_params_file
+from flexbeam_msgs_py.params.ros import (
     ROS_TYPES,
     DescriptorData,
     check_update,
@@ -17,6 +16,7 @@ from flexbeam_msgs_py.ros_parameters import (
     descriptor_data,
     ros_value,
 )
+from flexbeam_msgs_py.params.schema import SCHEMA, load_parameters, read_params_file
 
 PAPER = preset_params_file('paper')
 

@@ -6,7 +6,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-from flexbeam_msgs_py.parameters import load_parameters
+from flexbeam_msgs_py.params.schema import load_parameters
 
 URDF = Path(__file__).parents[2] / 'src' / 'flexbeam_sim' / 'urdf' / 'flexbeam.urdf'
 PARAMS = load_parameters(None)

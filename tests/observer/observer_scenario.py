@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from flexbeam_msgs_py.parameters import load_parameters
+from flexbeam_msgs_py.params.schema import load_parameters
 from flexbeam_observer.observer import Observer
 from flexbeam_sim.model import ArmBeamModel, ModelParams
 from flexbeam_sim.plant import Plant

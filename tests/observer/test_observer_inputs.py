@@ -196,7 +196,7 @@ def test_a_design_model_too_stiff_for_the_rate_is_refused_at_start() -> None:
     # Each update of such a model took seconds to forever (observer.beam.flexural_rigidity
     # 1e30 needs 8e14 steps per period): refused by the plant's rule, naming the observer's
     # parameters (issue 14, item 4).
-    from flexbeam_msgs_py.parameters import load_parameters
+    from flexbeam_msgs_py.params.schema import load_parameters
     from flexbeam_sim.integrators import SubstepLimitError
 
     params = load_parameters(None, ['observer.beam.flexural_rigidity:=1e30'])

@@ -1,6 +1,6 @@
 """The joint-state gate of the guard tests: 1 kHz, three joints, a controllable clock."""
 
-from flexbeam_msgs_py.input_guard import InputGuard
+from flexbeam_msgs_py.node.input_guard import InputGuard
 
 H = 1e-3
 JOINTS = ('joint1', 'joint2', 'joint3')

@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 import numpy as np
 import pytest
 
-from flexbeam_msgs_py.input_guard import InputGuard, Verdict
+from flexbeam_msgs_py.node.input_guard import InputGuard, Verdict
 
 from .guard_cases import JOINTS, LENGTHS, FakeClock, H
 from .guard_cases import make_guard as make_gate

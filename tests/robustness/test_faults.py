@@ -8,8 +8,8 @@ from hypothesis.extra.numpy import arrays
 import numpy as np
 import pytest
 
-from flexbeam_msgs_py.parameters import load_parameters
-from flexbeam_msgs_py.params_files import preset_params_file
+from flexbeam_msgs_py.params.files import preset_params_file
+from flexbeam_msgs_py.params.schema import load_parameters
 from flexbeam_sim.faults import ActuationFaults, FaultParams, FaultPipeline, MeasurementFaults
 
 H = 1e-3

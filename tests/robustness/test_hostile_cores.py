@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 from flexbeam_controller.controller import Controller
-from flexbeam_msgs_py.input_guard import InputGuard, Verdict
-from flexbeam_msgs_py.parameters import load_parameters
+from flexbeam_msgs_py.node.input_guard import InputGuard, Verdict
+from flexbeam_msgs_py.params.schema import load_parameters
 from flexbeam_observer.observer import Observer
 from flexbeam_sim.model import ArmBeamModel, ModelParams
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from flexbeam_msgs_py.errors import MessageError
-from flexbeam_msgs_py.input_guard import DROP_REASONS, InputGuard, Verdict
+from flexbeam_msgs_py.node.input_guard import DROP_REASONS, InputGuard, Verdict
 
 from .guard_cases import JOINTS, FakeClock, H, make_guard
 

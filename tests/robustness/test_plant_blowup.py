@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from flexbeam_msgs_py.parameters import load_parameters
+from flexbeam_msgs_py.params.schema import load_parameters
 from flexbeam_sim.blowup import PlantBlowupError
 from flexbeam_sim.model import ArmBeamModel, ModelParams
 from flexbeam_sim.plant import Plant

@@ -18,7 +18,7 @@ import pytest
 
 from flexbeam_msgs_py.bag import BagReader, read_custom_data
 from flexbeam_msgs_py.bag_repair import needs_repair, repair_bag
-from flexbeam_msgs_py.parameters import parse_params_text
+from flexbeam_msgs_py.params.schema import parse_params_text
 
 ROOT = Path(__file__).resolve().parents[2]
 PACKAGES = (

@@ -23,7 +23,7 @@ import time
 
 import numpy as np
 
-from flexbeam_msgs_py.params_files import preset_params_file
+from flexbeam_msgs_py.params.files import preset_params_file
 
 PARAMS = preset_params_file('paper')
 
@@ -98,7 +98,7 @@ class Plant:
 
 
 def plant_summary(text: str) -> Plant:
-    """Parse the plant's exit line (`flexbeam_msgs_py.pacing.PaceReport.summary`)."""
+    """Parse the plant's exit line (`flexbeam_msgs_py.node.pacing.PaceReport.summary`)."""
     match = _PLANT.search(text)
     if match is None:
         msg = f'no plant summary in:\n{text[-2000:]}'

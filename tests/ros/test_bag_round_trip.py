@@ -21,10 +21,10 @@ import time
 import numpy as np
 import pytest
 
+from flexbeam_bringup.eval_cli import eval_parameters, stored_parameters
 from flexbeam_msgs_py import topics
 from flexbeam_msgs_py.markers import BEAM_MARKERS
 from flexbeam_observer.bag_series import ESTIMATE_CONTROL, read_bag
-from flexbeam_observer.eval_cli import eval_parameters, stored_parameters
 from flexbeam_observer.evaluation import Evaluation, evaluate
 from tests.ros.node_processes import (
     NodeProcess,

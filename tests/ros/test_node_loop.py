@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from flexbeam_bringup.sil import ClosedLoop
-from flexbeam_msgs_py.parameters import load_parameters
+from flexbeam_msgs_py.params.schema import load_parameters
 from tests.ros.node_processes import (
     LAYOUTS,
     PARAMS,

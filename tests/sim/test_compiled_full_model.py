@@ -159,7 +159,7 @@ def test_compiled_closed_loop_runs_a_full_model_plant():
     # that the plant's period be compiled), and its `_advance_period` enters the full model's
     # period from the packed switches: the Python loop's run, bit for bit.
     from flexbeam_bringup.sil import ClosedLoop
-    from flexbeam_msgs_py.parameters import load_parameters
+    from flexbeam_msgs_py.params.schema import load_parameters
 
     overrides = ['model.preset:=physical', 'observer.model.preset:=paper']
     ours, theirs = (ClosedLoop(load_parameters(None, overrides)) for _ in range(2))

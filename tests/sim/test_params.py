@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from flexbeam_msgs_py.parameters import load_parameters
+from flexbeam_msgs_py.params.schema import load_parameters
 from flexbeam_sim.model import ModelParams
 
 

@@ -6,7 +6,7 @@ import json
 import numpy as np
 import pytest
 
-from flexbeam_msgs_py.parameters import load_parameters
+from flexbeam_msgs_py.params.schema import load_parameters
 from flexbeam_sim.blowup import BlowupMonitor, PlantBlowupError
 from flexbeam_sim.cli import register
 from flexbeam_sim.integrators import SubstepLimitError

@@ -4,7 +4,7 @@ Convention (docs/design.md "CLI"): a package module listed in :data:`REGISTRARS`
 ``register(subparsers)``, which adds its subcommands with ``subparsers.add_parser(...)`` and
 sets ``func`` (``parser.set_defaults(func=handler)``); ``handler(args) -> int`` returns the exit
 code. Commands that build a model take the shared options of
-:func:`flexbeam_msgs_py.cli_options.add_parameter_options`.
+:func:`flexbeam_msgs_py.params.overrides.add_parameter_options`.
 
 Registrars are imported one by one: a module that does not exist yet is skipped, one that fails
 to import is reported only when its subcommand is asked for. Errors a user can fix
@@ -26,8 +26,8 @@ REGISTRARS = (
     'flexbeam_msgs_py.bag_repair',     # bag repair
     'flexbeam_sim.cli',                # modes
     'flexbeam_observer.cli',           # observer-poles
-    'flexbeam_observer.eval_cli',      # eval, plot
-    'flexbeam_controller.cli',
+    'flexbeam_controller.cli',         # closed-loop-poles
+    'flexbeam_bringup.eval_cli',       # eval, plot
     'flexbeam_bringup.sil',            # sil
 )
 
@@ -39,8 +39,8 @@ COMMANDS = {
     # The controller's registrar adds the closed-loop poles to ``flexbeam modes``.
     'modes': ('flexbeam_sim.cli', 'flexbeam_controller.cli'),
     'observer-poles': ('flexbeam_observer.cli',),
-    'eval': ('flexbeam_observer.eval_cli',),
-    'plot': ('flexbeam_observer.eval_cli',),
+    'eval': ('flexbeam_bringup.eval_cli',),
+    'plot': ('flexbeam_bringup.eval_cli',),
     'closed-loop-poles': ('flexbeam_controller.cli',),
     'sil': ('flexbeam_bringup.sil',),
 }

@@ -81,14 +81,14 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from flexbeam_bringup.progress import ProgressBar
 from flexbeam_bringup.recording import Recorder, field_stride
 from flexbeam_bringup.summary import RunSummary, SummaryTracker
 from flexbeam_controller.controller import Controller
 from flexbeam_controller.growth import GrowthEvent
 from flexbeam_msgs_py import conversions, topics
-from flexbeam_msgs_py.cli_options import add_parameter_options, parameters_from_args
 from flexbeam_msgs_py.errors import FlexbeamError
-from flexbeam_msgs_py.progress import ProgressBar
+from flexbeam_msgs_py.params.overrides import add_parameter_options, parameters_from_args
 from flexbeam_observer.estimate import Estimate
 from flexbeam_observer.observer import Observer
 from flexbeam_sim.faults import FaultPipeline, JointSample
@@ -151,7 +151,7 @@ class ClosedLoop:
     Parameters
     ----------
     params : Mapping[str, Any]
-        Validated parameters (``flexbeam_msgs_py.parameters.load_parameters``).
+        Validated parameters (``flexbeam_msgs_py.params.schema.load_parameters``).
     beam_source : {'observer', 'truth'}
         What the controller's F̂, q̂, q̂̇ come from: the observer (the paper's loop) or the
         plant's true beam state (for the comparison of docs/controller.md). The observer runs

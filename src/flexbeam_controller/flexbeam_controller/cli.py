@@ -15,7 +15,7 @@ from collections.abc import Mapping
 import json
 from typing import Any
 
-from flexbeam_msgs_py.cli_options import add_parameter_options, parameters_from_args
+from flexbeam_msgs_py.params.overrides import add_parameter_options, parameters_from_args
 
 
 def closed_loop_report(params: Mapping[str, Any]) -> dict[str, Any]:

@@ -4,7 +4,7 @@ Wiring only: the control law is `flexbeam_controller.controller.Controller` on t
 design model, the estimate is the observer's ``/flexbeam/estimate/control`` message
 (`flexbeam_msgs_py.control_message`: θ̂, dθ̂/dt, F̂, q̂, q̂̇, float64 as the observer computed
 them), paired with its sample by stamp (`flexbeam_controller.estimate_messages.StampSync`), the
-staleness test is `flexbeam_msgs_py.pacing.Watchdog`.
+staleness test is `flexbeam_msgs_py.node.pacing.Watchdog`.
 
 For every ``/joint_states`` sample (θ, θ̇ measured) the node publishes one command on
 ``/effort_controller/commands`` (Float64MultiArray, joint order, what ros2_control's
@@ -32,7 +32,6 @@ import numpy as np
 from flexbeam_controller.controller import Controller
 from flexbeam_controller.estimate_messages import StampSync
 from flexbeam_controller.growth import TIP_FLOOR_M, GrowthDetector
-from flexbeam_msgs_py.common_node import FlexbeamNode, run
 from flexbeam_msgs_py.control_message import ControlEstimate, control_arrays
 from flexbeam_msgs_py.conversions import (
     JointSample,
@@ -40,8 +39,9 @@ from flexbeam_msgs_py.conversions import (
     joint_state_arrays,
     stamp_to_ns,
 )
-from flexbeam_msgs_py.pacing import SILENCE_TIMEOUT, Watchdog
-from flexbeam_msgs_py.parameters import Parameters
+from flexbeam_msgs_py.node.common import FlexbeamNode, run
+from flexbeam_msgs_py.node.pacing import SILENCE_TIMEOUT, Watchdog
+from flexbeam_msgs_py.params.schema import Parameters
 from flexbeam_msgs_py.topics import EFFORT_COMMAND, ESTIMATE_CONTROL, JOINT_STATES
 from flexbeam_sim.model import ArmBeamModel, ModelParams, compiled
 

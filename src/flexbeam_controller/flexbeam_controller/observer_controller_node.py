@@ -21,10 +21,10 @@ from typing import Any
 
 from flexbeam_controller.controller_node import LIVE_PARAMETERS as CONTROLLER_PARAMETERS
 from flexbeam_controller.controller_node import ControllerNode
-from flexbeam_msgs_py.common_node import FlexbeamNode, run
 from flexbeam_msgs_py.control_message import ControlEstimate
 from flexbeam_msgs_py.conversions import stamp_to_ns
-from flexbeam_msgs_py.parameters import Parameters
+from flexbeam_msgs_py.node.common import FlexbeamNode, run
+from flexbeam_msgs_py.params.schema import Parameters
 from flexbeam_msgs_py.topics import JOINT_STATES
 from flexbeam_observer.observer_node import LIVE_PARAMETERS as OBSERVER_PARAMETERS
 from flexbeam_observer.observer_node import ObserverNode

@@ -3,7 +3,7 @@
 import numpy as np
 
 from flexbeam_controller.controller import Controller
-from flexbeam_msgs_py.parameters import load_parameters
+from flexbeam_msgs_py.params.schema import load_parameters
 from flexbeam_sim.model import ArmBeamModel, ModelParams
 
 

@@ -3,7 +3,7 @@
 import numpy as np
 
 from flexbeam_msgs_py.conversions import joint_state_arrays, joint_state_msg
-from flexbeam_msgs_py.parameters import load_parameters
+from flexbeam_msgs_py.params.schema import load_parameters
 
 
 def test_defaults_are_the_papers_tables():

@@ -38,9 +38,9 @@ from flexbeam_msgs_py import cdr, conversions, topics
 from flexbeam_msgs_py.bag import BagReader, BagWriter
 from flexbeam_msgs_py.control_message import ControlEstimate, entry_names
 from flexbeam_msgs_py.errors import BagError, MessageError, ParameterError
-from flexbeam_msgs_py.input_guard import InputGuard, Verdict
 from flexbeam_msgs_py.mcap_read import open_mcap_bag
-from flexbeam_msgs_py.parameters import parse_params_text
+from flexbeam_msgs_py.node.input_guard import InputGuard, Verdict
+from flexbeam_msgs_py.params.schema import parse_params_text
 from flexbeam_msgs_py.qos import DEFAULT, QosProfile
 from flexbeam_observer.series import BeamSeries, JointSeries, RunSeries, TimeSeries, WrenchSeries
 

@@ -90,7 +90,7 @@ def format_report(report: Mapping[str, Any]) -> str:
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add ``observer-poles`` to the ``flexbeam`` dispatcher."""
-    from flexbeam_msgs_py.cli_options import add_parameter_options
+    from flexbeam_msgs_py.params.overrides import add_parameter_options
 
     parser = subparsers.add_parser(
         'observer-poles',
@@ -116,7 +116,7 @@ def run_observer_poles(args: argparse.Namespace) -> int:
     int
         Exit code 0.
     """
-    from flexbeam_msgs_py.cli_options import parameters_from_args
+    from flexbeam_msgs_py.params.overrides import parameters_from_args
 
     report = poles_report(parameters_from_args(args))
     print(json.dumps(report) if args.json else format_report(report))

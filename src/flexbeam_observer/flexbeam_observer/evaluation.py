@@ -158,7 +158,7 @@ def run_observer(
     series : RunSeries
         The recorded run (joint states, and the command topic if the torque source needs it).
     params : Mapping[str, Any]
-        Parameters (flexbeam_msgs_py.parameters); the observer reads its own
+        Parameters (flexbeam_msgs_py.params.schema); the observer reads its own
         ``observer.*`` names and its model mirrors.
     sample_points : NDArray[np.float64] | None
         Abscissae r_k for û(t,r_k) [m]; default those of the bag's beam topics, else

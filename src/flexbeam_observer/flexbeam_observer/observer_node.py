@@ -2,7 +2,7 @@
 
 Wiring only: the observer is `flexbeam_observer.observer.Observer` on the observer's design
 model (the ``observer.*`` mirrors), the messages `flexbeam_msgs_py.conversions`, the input
-checks `flexbeam_msgs_py.input_guard.InputGuard`.
+checks `flexbeam_msgs_py.node.input_guard.InputGuard`.
 
 Input: ``/joint_states``; the joints are picked by name (parameter ``joints``; extra joints and
 any order are fine). τ is ``JointState.effort`` (``observer.torque_source: effort``, what the
@@ -25,7 +25,6 @@ from typing import Any
 
 import numpy as np
 
-from flexbeam_msgs_py.common_node import FlexbeamNode, run
 from flexbeam_msgs_py.control_message import control_msg
 from flexbeam_msgs_py.conversions import (
     BeamField,
@@ -38,9 +37,10 @@ from flexbeam_msgs_py.conversions import (
     tip_msg,
 )
 from flexbeam_msgs_py.errors import MessageError
-from flexbeam_msgs_py.input_guard import Verdict
 from flexbeam_msgs_py.markers import BEAM_MARKERS, ESTIMATE, beam_markers
-from flexbeam_msgs_py.parameters import Parameters
+from flexbeam_msgs_py.node.common import FlexbeamNode, run
+from flexbeam_msgs_py.node.input_guard import Verdict
+from flexbeam_msgs_py.params.schema import Parameters
 from flexbeam_msgs_py.topics import (
     EFFORT_COMMAND,
     ESTIMATE_BEAM,

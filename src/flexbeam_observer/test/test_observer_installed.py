@@ -1,6 +1,6 @@
 """colcon test of flexbeam_observer: the installed observer's error system (eqs. 26-28)."""
 
-from flexbeam_msgs_py.parameters import load_parameters
+from flexbeam_msgs_py.params.schema import load_parameters
 from flexbeam_observer.cli import poles_report
 
 

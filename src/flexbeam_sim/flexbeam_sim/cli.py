@@ -164,7 +164,7 @@ def run_modes(args: argparse.Namespace) -> int:
         Exit code 0.
     """
     # Imported here: the parameter schema is only needed by the command, not by the model.
-    from flexbeam_msgs_py.parameters import load_parameters
+    from flexbeam_msgs_py.params.schema import load_parameters
 
     params = load_parameters(args.params_file, args.overrides)
     model = ArmBeamModel(ModelParams.from_parameters(params))

@@ -92,7 +92,7 @@ class FaultParams:
 
     @classmethod
     def from_parameters(cls, params: Mapping[str, Any]) -> FaultParams:
-        """Read the ``faults.*`` parameters of the schema (flexbeam_msgs_py.parameters)."""
+        """Read the ``faults.*`` parameters of the schema (flexbeam_msgs_py.params.schema)."""
         return cls(
             seed=int(params['faults.seed']),
             position_noise_std=_vector(params['faults.position_noise_std']),

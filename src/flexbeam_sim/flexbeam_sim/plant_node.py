@@ -2,7 +2,7 @@
 
 Wiring only: the dynamics are `flexbeam_sim.plant.Plant`, the sensor and actuator faults
 `flexbeam_sim.faults.FaultPipeline`, the messages `flexbeam_msgs_py.conversions`, the pacing
-`flexbeam_msgs_py.pacing.Pacer`.
+`flexbeam_msgs_py.node.pacing.Pacer`.
 
 Per period k, as the embedded runner does (docs/design.md, "Runner timing"): the torque held
 over [t_k, t_{k+1}] is the last command (before any, ``sim.no_command_torque``: zero or the
@@ -11,7 +11,7 @@ gravity torque G(θ) of A19-A21 at the current θ) through the actuator faults; 
 (with measurement faults on also the true values on ``/flexbeam/truth/joint_states``) and,
 every ``sim.rate_hz / sim.field_rate_hz`` periods, the truth topics and the beam marker, each
 of these while it has a matched reader; then it steps the plant. The command held answers a
-state at most L periods old (`flexbeam_msgs_py.pacing`; the controller answers every sample
+state at most L periods old (`flexbeam_msgs_py.node.pacing`; the controller answers every sample
 once, in order): L = 1 in lockstep (``sim.real_time_factor`` 0, as fast as the loop goes:
 `flexbeam sil`'s timing), L = ``sim.command_lag`` paced. A period that would hold an older one
 waits, so a slow machine gives a slower run, not one on stale torques; the node reports the
@@ -24,7 +24,6 @@ from typing import Any
 
 import numpy as np
 
-from flexbeam_msgs_py.common_node import FlexbeamNode, run
 from flexbeam_msgs_py.conversions import (
     BeamField,
     beam_cloud_msg,
@@ -35,8 +34,9 @@ from flexbeam_msgs_py.conversions import (
     tip_msg,
 )
 from flexbeam_msgs_py.markers import BEAM_MARKERS, TRUTH, beam_markers
-from flexbeam_msgs_py.pacing import LOCKSTEP_TICK, TICK_PERIOD, Pacer, PaceReport
-from flexbeam_msgs_py.parameters import Parameters
+from flexbeam_msgs_py.node.common import FlexbeamNode, run
+from flexbeam_msgs_py.node.pacing import LOCKSTEP_TICK, TICK_PERIOD, Pacer, PaceReport
+from flexbeam_msgs_py.params.schema import Parameters
 from flexbeam_msgs_py.topics import (
     CLOCK_TOPIC,
     EFFORT_COMMAND,

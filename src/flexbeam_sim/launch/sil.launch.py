@@ -29,7 +29,7 @@ from launch_ros.substitutions import FindPackageShare
 
 from flexbeam_msgs_py.errors import FlexbeamError
 from flexbeam_msgs_py.markers import BEAM_MARKERS
-from flexbeam_msgs_py.parameters import build_parameters, read_params_file
+from flexbeam_msgs_py.params.schema import build_parameters, read_params_file
 from flexbeam_msgs_py.topics import ESTIMATE_CONTROL, TOPICS, absolute
 
 #: custom_data key of the run's parameters (`flexbeam_bringup.recording.PARAMETERS_KEY`).

@@ -1,6 +1,6 @@
 # flexbeam parameters: the paper's scenario (Tables 1 and 2), equal to the schema defaults.
 # The same names serve `flexbeam ... --params-file` and the ROS 2 nodes (--ros-args --params-file).
-# Generated from flexbeam_msgs_py.parameters: python tools/param_table.py --write
+# Generated from flexbeam_msgs_py.params.schema: python tools/param_table.py --write
 # Observer mirrors (observer.beam.*, observer.arm.*, ...) are left out: they follow the plant.
 /**:
   ros__parameters:

@@ -7,10 +7,10 @@ from dataclasses import dataclass
 import math
 from typing import Any
 
-from flexbeam_msgs_py.parameters import PRESETS as _PRESET_VALUES
-from flexbeam_msgs_py.parameters import SCHEMA
+from flexbeam_msgs_py.params.schema import PRESETS as _PRESET_VALUES
+from flexbeam_msgs_py.params.schema import SCHEMA
 
-#: Model presets; what each sets lives with the parameter schema (flexbeam_msgs_py.parameters).
+#: Model presets; what each sets lives with the parameter schema (flexbeam_msgs_py.params.schema).
 PRESETS = tuple(_PRESET_VALUES)
 
 #: Switches that a preset sets unless they are given explicitly (model notes 12; the schema's
@@ -146,7 +146,7 @@ class ModelParams:
         Parameters
         ----------
         params : Mapping[str, Any]
-            Dotted parameter names to values (``flexbeam_msgs_py.parameters.Parameters`` or a
+            Dotted parameter names to values (``flexbeam_msgs_py.params.schema.Parameters`` or a
             plain dict). Missing names take the paper defaults; missing switches take the
             defaults of ``model.preset``.
         scope : str

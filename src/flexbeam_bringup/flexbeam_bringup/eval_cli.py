@@ -22,16 +22,16 @@ from pathlib import Path
 import sys
 from typing import Any
 
-from flexbeam_msgs_py.cli_options import add_parameter_options
+from flexbeam_bringup.progress import ProgressBar
 from flexbeam_msgs_py.errors import FlexbeamError
 from flexbeam_msgs_py.mcap_read import custom_data
-from flexbeam_msgs_py.parameters import (
+from flexbeam_msgs_py.params.overrides import add_parameter_options
+from flexbeam_msgs_py.params.schema import (
     Parameters,
     build_parameters,
     parse_override,
     read_params_file,
 )
-from flexbeam_msgs_py.progress import ProgressBar
 from flexbeam_observer.bag_series import (
     STORED_PARAMETERS_KEY,
     parse_remaps,

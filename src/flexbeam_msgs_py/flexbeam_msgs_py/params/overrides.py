@@ -7,7 +7,7 @@
 
 import argparse
 
-from flexbeam_msgs_py.parameters import Parameters, load_parameters
+from flexbeam_msgs_py.params.schema import Parameters, load_parameters
 
 
 def add_parameter_options(parser: argparse.ArgumentParser) -> None:

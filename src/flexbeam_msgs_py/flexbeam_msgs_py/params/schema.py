@@ -28,7 +28,7 @@ from typing import Any, Literal
 import yaml
 
 from flexbeam_msgs_py.errors import ParameterError
-from flexbeam_msgs_py.params_files import PARAMS_FILE_PRESETS, params_file_path
+from flexbeam_msgs_py.params.files import PARAMS_FILE_PRESETS, params_file_path
 
 Kind = Literal['float', 'int', 'bool', 'str', 'float_list', 'str_list']
 
@@ -348,7 +348,7 @@ _SPECS: tuple[ParameterSpec, ...] = (
     _P('faults.actuator_torque_limits', (0.0, 0.0, 0.0), 'float_list', 'actuator peak torque '
        '(saturation after the controller; 0 = unlimited)', 'N m', length=3, min=0.0,
        read_only=True),
-    # Input validation (flexbeam_msgs_py.input_guard) and plant blow-up detection.
+    # Input validation (flexbeam_msgs_py.node.input_guard) and plant blow-up detection.
     _P('input.gap_periods', 20, 'int', 'a sample this many periods after the last one (or '
        'before it) restarts the consumer from it', min=1, read_only=True),
     _P('input.warn_interval', 1.0, 'float', 'minimum wall time between two warnings of the '
@@ -561,7 +561,7 @@ def parse_override(text: str) -> tuple[str, Any]:
 def read_params_file(path: str | Path, node_name: str | None = None) -> dict[str, Any]:
     """Read a ROS 2 params file, or a preset by name, into dotted names.
 
-    ``path`` is resolved by :func:`flexbeam_msgs_py.params_files.params_file_path` (``paper``
+    ``path`` is resolved by :func:`flexbeam_msgs_py.params.files.params_file_path` (``paper``
     and ``realistic`` name the shipped presets); the text is parsed by
     :func:`parse_params_text`.
     """

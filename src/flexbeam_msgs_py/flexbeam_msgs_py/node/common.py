@@ -1,7 +1,7 @@
 """The rclpy wiring every flexbeam node shares: parameters, run-time updates, topics, ``main``.
 
 Imports rclpy (hence the ``_node`` suffix); the logic behind it is ROS-free and tested without
-ROS (`flexbeam_msgs_py.ros_parameters`, `flexbeam_msgs_py.pacing`, the conversions and the
+ROS (`flexbeam_msgs_py.params.ros`, `flexbeam_msgs_py.node.pacing`, the conversions and the
 cores). A node module composes one `FlexbeamNode` with its core object and hands its class to
 `run`.
 """
@@ -26,10 +26,10 @@ import rclpy.logging
 from rclpy.node import Node
 
 from flexbeam_msgs_py.errors import FlexbeamError, ParameterError
-from flexbeam_msgs_py.input_guard import InputGuard
 from flexbeam_msgs_py.messages import message_class
-from flexbeam_msgs_py.parameters import Parameters
-from flexbeam_msgs_py.ros_parameters import DescriptorData, check_update, declare_schema
+from flexbeam_msgs_py.node.input_guard import InputGuard
+from flexbeam_msgs_py.params.ros import DescriptorData, check_update, declare_schema
+from flexbeam_msgs_py.params.schema import Parameters
 from flexbeam_msgs_py.topics import Topic
 
 _TYPED_HINT = ('ROS 2 parameters are typed: write a float with a decimal point '

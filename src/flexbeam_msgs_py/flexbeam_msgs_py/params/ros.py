@@ -24,7 +24,7 @@ import sys
 from typing import Any
 
 from flexbeam_msgs_py.errors import ParameterError
-from flexbeam_msgs_py.parameters import (
+from flexbeam_msgs_py.params.schema import (
     OBSERVER_PREFIX,
     SCHEMA,
     Parameters,

@@ -1,0 +1,1 @@
+"""The rclpy side of the nodes: the common node, pacing, and admission of incoming samples."""

@@ -1,0 +1,1 @@
+"""Run parameters: the schema, params files and presets, ``-p`` overrides, ROS descriptors."""
