@@ -32,7 +32,7 @@ ROOT = Path(__file__).resolve().parents[1]
 DOCS = (ROOT / 'README.md', ROOT / 'docs' / 'controller.md')
 NO_K3 = 'controller.k3:=[0.0, 0.0, 0.0]'
 RAW = 'controller.k3_filter_hz:=0.0'
-#: The defaults before the washout (session 1: first mode, no washout; docs/controller.md).
+#: First-mode gains without the washout (docs/controller.md, "What limits the first-mode design").
 FIRST_MODE = ['controller.damping.modes:=1', 'controller.damping.washout_hz:=0.0',
               'controller.damping.position_gains:=[-817.43, 477.417, -154.272]',
               'controller.damping.velocity_gains:=[56.961, 17.697, 7.503]']
@@ -56,7 +56,7 @@ CASES = (
      'truth'),
     ('damping variant, observer (k3 = 10, F̂ filtered 2 Hz)', ['controller.variant:=damping'],
      'observer'),
-    ('damping variant, session-1 gains (no washout), observer (k3 = 0)',
+    ('damping variant, first-mode gains without washout, observer (k3 = 0)',
      ['controller.variant:=damping', NO_K3, *FIRST_MODE], 'observer'),
 )
 HEADER = ('| control law | peak abs u(t,l) [mm] | final abs u(t,l) [mm] | peak root shear [N] '
