@@ -31,7 +31,7 @@ Ratios within one run are what to compare; absolute times depend on the machine'
 import os
 
 # One BLAS thread per process: the sweep's workers share 2 cores, and threaded BLAS makes the
-# observer's small matrix operations far slower under load (docs/design.md, observer notes).
+# observer's small matrix operations far slower under load (docs/architecture.md).
 os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 os.environ.setdefault('OMP_NUM_THREADS', '1')
 

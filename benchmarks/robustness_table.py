@@ -59,7 +59,7 @@ BASE = ('controller.variant:=damping', K3_OFF)
 
 It puts the observer in the loop (its first-mode estimate q̂1, q̂̇1 feeds the beam damping
 term), so faults and a wrong design model reach the tracking. With the paper's k3 = 10 the
-sampled loop diverges with or without faults (docs/design.md, controller finding), which would
+sampled loop diverges with or without faults (docs/controller.md, "Finding"), which would
 hide every fault's effect; the reference rows show it, and PD + G (k3 = 0, observer not in the
 loop) for comparison."""
 

@@ -3,7 +3,7 @@
 Every ``import`` and ``from ... import`` of every module counts, wherever it stands: a
 function-local import that closes a cycle is still a cycle (it only moves the failure from
 import time to the first call). Layers, lowest first: msgs_py < sim < observer < controller <
-bringup; a package may import only itself and those below it (docs/design.md).
+bringup; a package may import only itself and those below it (docs/architecture.md).
 """
 
 import ast

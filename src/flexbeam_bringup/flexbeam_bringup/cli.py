@@ -1,6 +1,6 @@
 """The ``flexbeam`` command: one dispatcher, subcommands contributed by each package.
 
-Convention (docs/design.md "CLI"): a package module listed in :data:`REGISTRARS` defines
+Convention (docs/architecture.md): a package module listed in :data:`REGISTRARS` defines
 ``register(subparsers)``, which adds its subcommands with ``subparsers.add_parser(...)`` and
 sets ``func`` (``parser.set_defaults(func=handler)``); ``handler(args) -> int`` returns the exit
 code. Commands that build a model take the shared options of

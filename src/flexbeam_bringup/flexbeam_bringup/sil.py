@@ -113,7 +113,7 @@ COMPILED_CHUNK = 100
 #: stop flag is polled at least every ≈ 0.1 s also when each period has many sub-steps.
 CHUNK_WALL_S = 0.1
 #: Periods whose messages the compiled loop packs and records at once (the bag writer's cost
-#: per message falls with the block: docs/design.md "bulk-recording").
+#: per message falls with the block: docs/performance.md, "Recording").
 RECORD_BLOCK = 1000
 
 

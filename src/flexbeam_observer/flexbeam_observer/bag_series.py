@@ -49,7 +49,7 @@ T = TypeVar('T')
 G = TypeVar('G', bound=np.generic)
 
 STORED_PARAMETERS_KEY = 'flexbeam.parameters'
-"""``custom_data`` key under which ``flexbeam sil`` stores its parameters (docs/design.md)."""
+"""``custom_data`` key of the parameters ``flexbeam sil`` stores (docs/architecture.md)."""
 
 # Contract topics (absolute default names) this module reads, with the series field they fill.
 MEASUREMENT = topics.absolute(topics.JOINT_STATES.name)
@@ -61,7 +61,7 @@ TRUTH_TIP = topics.absolute(topics.TRUTH_TIP.name)
 ESTIMATE_TIP = topics.absolute(topics.ESTIMATE_TIP.name)
 TRUTH_WRENCH = topics.absolute(topics.TRUTH_ROOT_WRENCH.name)
 ESTIMATE_WRENCH = topics.absolute(topics.ESTIMATE_ROOT_WRENCH.name)
-# Recorded by flexbeam sil with measurement faults on (docs/design.md, robustness hooks).
+# Recorded by flexbeam sil with measurement faults on (docs/architecture.md §2).
 TRUTH_JOINTS = '/flexbeam/truth/joint_states'
 # The observer node's state per sample (not a topic of flexbeam sil's bags).
 ESTIMATE_CONTROL = topics.absolute(topics.ESTIMATE_CONTROL.name)
@@ -739,7 +739,7 @@ def _beam_series(fields: list[conversions.BeamField]) -> BeamSeries | None:
 
 
 OFFLINE_PREFIX = '/flexbeam/offline/estimate/'
-"""Namespace of the offline estimates in an ``--output-bag`` copy (docs/design.md)."""
+"""Namespace of the offline estimates in an ``--output-bag`` copy (docs/evaluation.md)."""
 
 OFFLINE_TOPICS = {
     'joint_states': topics.ESTIMATE_JOINT_STATES,

@@ -1,6 +1,6 @@
 """Time series of one run of the arm + beam system, as arrays (no messages, no bag).
 
-A `RunSeries` holds what the message contract carries (docs/design.md, issue 4): the measured
+A `RunSeries` holds what the message contract carries (docs/architecture.md, issue 4): the measured
 joint states (θ, θ̇, τ applied), the torque command, the observer's estimates (θ̂, dθ̂/dt,
 û(t,r), û(t,l), EI û''(t,0), EI û'''(t,0)) and, from a simulator or a wrist force/torque sensor,
 the reference values of the beam. Every part but the joint states is optional. Times are in

@@ -57,7 +57,7 @@ class VelocityFilter:
             raise ValueError(msg)
         self._omega = 2.0 * math.pi * cutoff_hz
         # The per-joint state as Python floats: for three joints scalar arithmetic costs a
-        # fraction of the numpy calls (the observer's hot path, docs/observer.md "Speed").
+        # fraction of the numpy calls (the observer's hot path, docs/observer.md "Two paths").
         self._position: list[float] = np.array(initial_position, dtype=float).tolist()
         self._y = list(self._position)
         self._v = [0.0] * len(self._y)

@@ -4,7 +4,7 @@ Wiring only: the dynamics are `flexbeam_sim.plant.Plant`, the sensor and actuato
 `flexbeam_sim.faults.FaultPipeline`, the messages `flexbeam_msgs_py.conversions`, the pacing
 `flexbeam_msgs_py.node.pacing.Pacer`.
 
-Per period k, as the embedded runner does (docs/design.md, "Runner timing"): the torque held
+Per period k, as the embedded runner does (docs/architecture.md §2): the torque held
 over [t_k, t_{k+1}] is the last command (before any, ``sim.no_command_torque``: zero or the
 gravity torque G(θ) of A19-A21 at the current θ) through the actuator faults; the node publishes
 ``/joint_states`` (θ, θ̇ as the sensors deliver them, effort = that torque), ``/clock`` = t_k

@@ -14,7 +14,7 @@
 # * Fieldbus: EtherCAT at 1 kHz (sim.rate_hz) in distributed-clock mode. The drives latch their
 #   inputs at SYNC0 and the frame reaches the controller one cycle later (measurement delay 1
 #   period); a command written in cycle k is applied at the next SYNC0 (torque delay 1 period).
-#   Together with the loop's own period (docs/design.md) τ acts three periods after the state
+#   Together with the loop's own period (docs/architecture.md) τ acts three periods after the state
 #   it was computed from.
 # * Lost samples: 0.1 % of the JointState messages, independently (burst length 1): not the bus
 #   itself, which loses far fewer frames, but a ROS 2 executor on a non-real-time kernel that

@@ -606,7 +606,7 @@ class ArmBeamModel:
         For the paper kinematics (no floating frame, no geometric stiffening) r is affine in
         the state's q, θ̇, q̇ once the coefficients are evaluated at θ_c, θ̇_c, and the mass
         blocks do not depend on the state: the observer (eq. 23) builds its exact Jacobian from
-        these (added by the observer engineer, docs/design.md "Requests from observer").
+        these (added by the observer engineer, docs/observer.md, "Two paths").
 
         Parameters
         ----------
