@@ -5,15 +5,13 @@ import pytest
 
 from flexbeam_controller.cli import closed_loop_report
 from flexbeam_controller.controller import Controller, design_beam_gain
-from flexbeam_controller.design.beam_gains import (
-    observed_linear_response,
-    observed_loop_map,
-    observed_loop_state,
-)
+from flexbeam_controller.design.beam_gains import observed_loop_map, observed_loop_state
 from flexbeam_controller.design.poles import (
     closed_loop_poles,
-    linear_response,
+    initial_deviation,
+    loop_response,
     sampled_closed_loop_poles,
+    sampled_loop_map,
     settling_time,
 )
 from flexbeam_msgs_py.errors import ParameterError
@@ -88,9 +86,16 @@ def test_damping_variant_moves_the_first_mode_left() -> None:
     assert first_damped.real < 1.5 * first_pd.real  # at least 50 % faster decay
     # and the linearised sampled loop settles below 1 mm faster
     theta0 = np.array([2.2, 1.7, 0.2])
-    tip_pd, _ = linear_response(model, pd, 1000.0, theta0, 3.0)
-    tip_damped, _ = linear_response(model, damped, 1000.0, theta0, 3.0)
+    tip_pd, tip_damped = (_linear_tip(model, ctl, theta0) for ctl in (pd, damped))
     assert settling_time(tip_damped, 1000.0) < settling_time(tip_pd, 1000.0)
+
+
+def _linear_tip(model, ctl, theta0):
+    # |u(t_k, l)| of the linearised sampled loop from θ(0), 3 s at 1 kHz.
+    zmap = sampled_loop_map(model, ctl, 1000.0)
+    z0 = np.zeros(zmap.shape[0])
+    z0[:2 * model.n_dof + 3] = initial_deviation(model, ctl, theta0, None)
+    return loop_response(model, zmap, z0, 3000)[0]
 
 
 @pytest.mark.parametrize('variant', ['paper', 'damping'])
@@ -158,8 +163,8 @@ def test_observed_loop_state_reproduces_the_scenario_start() -> None:
     z = observed_loop_state(model, ctl.theta_d, x, np.zeros(3), x_hat,
                             ctl.gravity_torque(ctl.theta_d), ctl.washout_state)
     np.testing.assert_allclose(z, z0, rtol=0, atol=1e-15)
-    # and the response from it is observed_linear_response's
-    tip, err = observed_linear_response(model, params, ctl.beam_gain, 0.5)
+    # and the response from it is the map's
+    tip, err = loop_response(model, zmap, z0, 500)
     n = model.n_dof
     step = zmap @ z0
     assert err[1] == pytest.approx(np.linalg.norm(step[:3]), rel=1e-9)

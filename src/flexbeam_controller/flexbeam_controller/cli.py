@@ -4,8 +4,8 @@
 of the continuous closed loop (true states, k1, k2 and the damping variant's gains; the k3
 term drops out of the linearisation) and of the loop as ``flexbeam sil`` runs it (ZOH at
 sim.rate_hz, one period of delay), slowest first (:mod:`flexbeam_controller.design.poles`).
-When ``flexbeam_sim.cli`` offers the ``MODES_EXTENSIONS`` hook, ``flexbeam modes`` also
-reports them under ``closed_loop_poles``.
+``flexbeam modes`` reports them too, under ``closed_loop_poles`` (``flexbeam_sim.cli``'s
+``MODES_EXTENSIONS``).
 """
 
 from __future__ import annotations
@@ -19,19 +19,10 @@ from flexbeam_msgs_py.params.overrides import add_parameter_options, parameters_
 
 
 def closed_loop_report(params: Mapping[str, Any]) -> dict[str, Any]:
-    """
-    Continuous and sampled closed-loop poles for the given parameters.
+    """Return the continuous and sampled closed-loop poles [1/s] for validated parameters.
 
-    Parameters
-    ----------
-    params : Mapping[str, Any]
-        Validated parameters.
-
-    Returns
-    -------
-    dict
-        ``closed_loop_poles`` and ``sampled_closed_loop_poles``: lists of [re, im] [1/s],
-        slowest first; ``rate_hz``; ``variant``.
+    Keys ``closed_loop_poles`` and ``sampled_closed_loop_poles`` (lists of [re, im], slowest
+    first), ``rate_hz``, ``variant``.
     """
     from flexbeam_controller.controller import Controller
     from flexbeam_controller.design.poles import closed_loop_poles, sampled_closed_loop_poles
@@ -67,20 +58,17 @@ def _modes_extension(params: Mapping[str, Any]) -> tuple[str, Any, str]:
 
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    """Add ``closed-loop-poles`` (and, if offered, the ``modes`` extension)."""
+    """Add ``closed-loop-poles``, and the closed-loop poles to ``modes``."""
     parser = subparsers.add_parser(
         'closed-loop-poles', help='poles of the linearised closed loop about θd',
         description=__doc__.split('\n', 1)[0] if __doc__ else None)
     add_parameter_options(parser)
     parser.add_argument('--json', action='store_true', help='print one JSON object')
     parser.set_defaults(func=run_closed_loop_poles)
-    try:
-        from flexbeam_sim import cli as sim_cli
-    except ImportError:
-        return
-    hooks = getattr(sim_cli, 'MODES_EXTENSIONS', None)
-    if hooks is not None and _modes_extension not in hooks:
-        hooks.append(_modes_extension)
+    from flexbeam_sim.cli import MODES_EXTENSIONS
+
+    if _modes_extension not in MODES_EXTENSIONS:
+        MODES_EXTENSIONS.append(_modes_extension)
 
 
 def run_closed_loop_poles(args: argparse.Namespace) -> int:

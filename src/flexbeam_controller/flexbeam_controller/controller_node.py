@@ -62,14 +62,9 @@ _MEASURED, _ESTIMATE = 'measured', 'estimate'
 class ControllerNode:
     """The controller node: one command per measured sample, eq. 51 or the watchdog's G(θ).
 
-    Parameters
-    ----------
-    base : FlexbeamNode, optional
-        A node shared with the observer (`flexbeam_controller.observer_controller`, which
-        calls `measured` and `estimated` itself); default: a node ``controller`` of its own
-        with the two subscriptions.
-    model : ArmBeamModel, optional
-        The observer's design model, if already built.
+    ``base``: a node shared with the observer (`flexbeam_controller.observer_controller_node`,
+    which calls `measured` and `estimated` itself); default a node ``controller`` of its own with
+    the two subscriptions. ``model``: the observer's design model, if already built.
     """
 
     def __init__(self, base: FlexbeamNode | None = None,

@@ -63,8 +63,7 @@ _EDGE_SLACK = 1e-9
 
 @dataclass(frozen=True)
 class GrowthEvent:
-    """
-    Sustained growth, as detected.
+    """Sustained growth, as detected.
 
     Attributes
     ----------
@@ -73,8 +72,8 @@ class GrowthEvent:
     detected_s : float
         End of the window that confirmed it [s].
     rate_per_s : float
-        Growth rate of the envelope since the onset, ln(envelope / envelope at onset) /
-        elapsed [1/s] (inf if the envelope rose from 0).
+        Growth rate of the envelope since the onset, ln(envelope / envelope at onset) / elapsed
+        [1/s] (inf if the envelope rose from 0).
     envelope : float
         Envelope of the confirming window (the signal's unit).
     """
@@ -85,42 +84,19 @@ class GrowthEvent:
     envelope: float
 
     def message(self, signal: str, unit: str) -> str:
-        """
-        Return the one-line report, e.g. for ``signal='|u(t,l)|'``, ``unit='m'``.
-
-        Parameters
-        ----------
-        signal : str
-            Name of the watched signal.
-        unit : str
-            Its unit.
-        """
+        """Return the one-line report, e.g. for ``signal='|u(t,l)|'``, ``unit='m'``."""
         return (f'sustained growth of {signal} from t = {self.onset_s:.4g} s: its envelope '
                 f'grows ×{math.exp(self.rate_per_s):.3g} per second ({self.envelope:.3g} '
                 f'{unit} at t = {self.detected_s:.4g} s); the closed loop is unstable')
 
 
 class GrowthDetector:
-    """
-    Watches the envelope of a non-negative signal and reports sustained growth once.
+    """Watches the envelope of a non-negative signal and reports sustained growth once.
 
-    Parameters
-    ----------
-    floor : float
-        Envelope the growth must reach to count (the signal's unit; e.g. 1e-3 m of tip).
-    window_s : float, optional
-        Window of the envelope [s].
-    windows : int, optional
-        Consecutive rising windows required.
-    factor : float, optional
-        Least growth of the envelope over the rise (> 1).
-    fast_factor : float, optional
-        Least growth over two or more rising windows that counts at once (> 1).
-
-    Notes
-    -----
-    Samples must come in time order. NaN values are ignored; +inf counts as growth (a
-    diverged signal). The last, incomplete window is not judged.
+    ``floor`` is the envelope the growth must reach (the signal's unit, e.g. 1e-3 m of tip);
+    ``window_s`` [s], ``windows``, ``factor`` and ``fast_factor`` (> 1) as in the module docstring.
+    Samples must come in time order. NaN values are ignored; +inf counts as growth (a diverged
+    signal). The last, incomplete window is not judged.
     """
 
     def __init__(self, floor: float, window_s: float = DEFAULT_WINDOW_S,
@@ -152,16 +128,7 @@ class GrowthDetector:
         return self._event
 
     def update(self, t: float, value: float) -> GrowthEvent | None:
-        """
-        Feed one sample; return the event at the sample that detects it, else None.
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-        value : float
-            s(t), non-negative (pass an absolute value).
-        """
+        """Feed one sample s(t) ≥ 0 at t [s]; return the event at the sample that detects it."""
         index = self._window_of(t)
         event = None
         if index != self._index:
@@ -171,21 +138,7 @@ class GrowthDetector:
         return event
 
     def update_many(self, t: ArrayLike, values: ArrayLike) -> GrowthEvent | None:
-        """
-        Feed K samples at once: the same result as K calls of `update`.
-
-        Parameters
-        ----------
-        t : array_like, shape (K,)
-            Times [s], increasing.
-        values : array_like, shape (K,)
-            s(t), non-negative.
-
-        Returns
-        -------
-        GrowthEvent or None
-            The event if one of these samples detected it.
-        """
+        """Feed K samples (increasing t [s], s(t) ≥ 0) at once: the result of K `update` calls."""
         times = np.asarray(t, dtype=np.float64)
         signal = np.asarray(values, dtype=np.float64)
         if times.size == 0:

@@ -38,44 +38,22 @@ FloatArray = NDArray[np.float64]
 def optimise_beam_gains(model: ArmBeamModel, params: Mapping[str, Any], modes: int = 2,
                         duration: float = 6.0, max_iterations: int = 60, seed: int = 1,
                         settling_margin: float = 0.015) -> tuple[FloatArray, FloatArray]:
-    """
-    Gains on modes 1 … M of the damping term minimising the linear 1 mm settling time.
+    """Gains on modes 1 … M of the damping term minimising the linear 1 mm settling time.
 
     The cost is the time after which |u(t,l)| of the linearised sampled loop of the scenario
-    (θ(0) = ``sim.initial_positions``, the beam at rest), closed through the observer's
-    estimate (its linear error system from ``observer.initial_offset``), stays below 1 mm,
-    plus 10⁻³ × its peak over PD + G's. Tracking-aware penalties (10 per unit of excess):
-    the time from which ‖e‖ stays below 1 % of ‖e(0)‖ must be ``settling_margin`` earlier
-    than PD + G's, ‖e‖ at the end of the horizon at most 0.9 × PD + G's, the peak |u(t,l)|
-    no larger (weight 1). Candidates with a sampled pole right of the rightmost sampled pole
-    of PD + G (the delay-limited high modes) are rejected. Searched by scipy's differential
-    evolution (seeded, Sobol start including the zero gain), within ±4000 N m/m and
-    ±200 N m s/m on mode 1 and ±3000 N m/m, ±60 N m s/m on higher modes, then polished by
-    Nelder-Mead.
+    (θ(0) = ``sim.initial_positions``, the beam at rest), closed through the observer's estimate
+    (its linear error system from ``observer.initial_offset``), stays below 1 mm over ``duration``
+    [s], plus 10⁻³ × its peak over PD + G's. Tracking-aware penalties (10 per unit of excess): the
+    time from which ‖e‖ stays below 1 % of ‖e(0)‖ must be ``settling_margin`` [s] earlier than
+    PD + G's (the nonlinear loop's differs from the linear one by a few ms), ‖e‖ at the end at
+    most 0.9 × PD + G's, the peak |u(t,l)| no larger (weight 1). Candidates with a sampled pole
+    right of the rightmost sampled pole of PD + G (the delay-limited high modes) are rejected.
+    Searched by scipy's differential evolution (``max_iterations`` generations, ``seed``, Sobol
+    start including the zero gain) within ±4000 N m/m and ±200 N m s/m on mode 1 and ±3000 N m/m,
+    ±60 N m s/m on higher modes, then polished by Nelder-Mead.
 
-    Parameters
-    ----------
-    model : ArmBeamModel
-        The design model.
-    params : Mapping[str, Any]
-        Parameters (gains, θd, θ(0), sim.rate_hz, observer gains).
-    modes : int
-        M, the number of modes fed back.
-    duration : float
-        Horizon of the linear response [s] (beyond PD + G's 1 % settling, 3.65 s).
-    max_iterations : int
-        Generations of the differential evolution.
-    seed : int
-        Its seed.
-    settling_margin : float
-        Required lead of the 1 % settling of ‖e‖ over PD + G's [s] (the nonlinear loop's
-        differs from the linear one by a few ms).
-
-    Returns
-    -------
-    tuple of numpy.ndarray
-        ``controller.damping.position_gains`` [N m/m] and ``velocity_gains`` [N m s/m],
-        3 M values each, mode by mode.
+    Returns ``controller.damping.position_gains`` [N m/m] and ``velocity_gains`` [N m s/m],
+    3 M values each, mode by mode.
     """
     rate = float(params['sim.rate_hz'])
     steps = round(duration * rate)
@@ -120,33 +98,15 @@ def optimise_beam_gains(model: ArmBeamModel, params: Mapping[str, Any], modes: i
 
 def observed_loop_map(model: ArmBeamModel, params: Mapping[str, Any],
                       beam_gain: FloatArray | None = None) -> tuple[FloatArray, FloatArray]:
-    """
-    One-period map of the sampled loop closed through the observer, and the scenario's z(0).
+    """One-period map of the sampled loop closed through the observer, and the scenario's z(0).
 
     State z = [δx, τ_held − G(θd), ε], ε = x − x̂ the observer error: PD + G (k3 = 0 at the
     linearisation) plus one period of delay, and the observer's own linear error system
-    ε̇ = A_ε ε (same model, eqs. 26-30), which evolves whatever the torque. The damping term
-    acts on the estimate, τ_b = −K_b x̂_beam = −K_b x_beam + K_b ε_beam; with
-    ``controller.damping.washout_hz`` > 0 it passes the washout, whose state w ends z
-    (τ_held,k+1 ∋ τ_b,k − w_k, w_{k+1} = a w_k + (1 − a) τ_b,k).
-
-    Parameters
-    ----------
-    model : ArmBeamModel
-        The design model.
-    params : Mapping[str, Any]
-        Parameters (θd, θ(0) = ``sim.initial_positions``, sim.rate_hz, observer gains,
-        ``observer.initial_offset``).
-    beam_gain : numpy.ndarray, optional
-        K_b, shape (3, 2N) (:func:`flexbeam_controller.controller.design_beam_gain`); None
-        for PD + G.
-
-    Returns
-    -------
-    tuple of numpy.ndarray
-        The map, shape (2 ns + 3,)², ns = 2 (3 + N) (+ 3 with the washout), and z(0) of the
-        scenario (θ(0), the beam at rest and undeformed, zero torque held,
-        ε(0) = −``observer.initial_offset``, w = 0).
+    ε̇ = A_ε ε (same model, eqs. 26-30), which evolves whatever the torque. The damping term with
+    ``beam_gain`` K_b (3, 2N) acts on the estimate, τ_b = −K_b x̂_beam = −K_b x_beam + K_b ε_beam;
+    with ``controller.damping.washout_hz`` > 0 it passes the washout, whose state w ends z
+    (τ_held,k+1 ∋ τ_b,k − w_k, w_{k+1} = a w_k + (1 − a) τ_b,k). z(0): θ(0), the beam at rest and
+    undeformed, zero torque held, ε(0) = −``observer.initial_offset``, w = 0.
     """
     base = dict(params)
     base['controller.variant'] = 'paper'
@@ -193,62 +153,13 @@ def _with_beam_gain(model: ArmBeamModel, zmap_pd: FloatArray, z0_pd: FloatArray,
 def observed_loop_state(model: ArmBeamModel, theta_d: FloatArray, x: FloatArray,
                         held: FloatArray, x_hat: FloatArray, gravity_d: FloatArray,
                         washout_state: FloatArray | None = None) -> FloatArray:
-    """
-    State z of :func:`observed_loop_map` for a loop at plant state x with estimate x̂.
+    """State z of :func:`observed_loop_map` for plant state x and estimate x̂ [θ, q, θ̇, q̇].
 
-    Lets a nonlinear run be continued linearly once it is near θd.
-
-    Parameters
-    ----------
-    model : ArmBeamModel
-        The design model.
-    theta_d : numpy.ndarray
-        θd [rad], shape (3,).
-    x, x_hat : numpy.ndarray
-        Plant state and the observer's estimate [θ, q, θ̇, q̇], shape (2(3+N),).
-    held : numpy.ndarray
-        Torque held over the next period [N m], shape (3,).
-    gravity_d : numpy.ndarray
-        The controller's gravity torque at θd [N m], shape (3,).
-    washout_state : numpy.ndarray, optional
-        The washout's w [N m] (``Controller.washout_state``), for a map with the washout.
-
-    Returns
-    -------
-    numpy.ndarray
-        z, shape (4(3+N) + 3,) (+ 3 with ``washout_state``).
+    ``held`` is the torque held over the next period [N m], ``gravity_d`` the controller's G(θd)
+    [N m], ``washout_state`` the washout's w [N m] (``Controller.washout_state``) for a map with
+    the washout. Lets a nonlinear run be continued linearly once it is near θd.
     """
     parts = [x - model.state(theta_d), held - gravity_d, x - x_hat]
     if washout_state is not None:
         parts.append(washout_state)
     return np.concatenate(parts)
-
-
-
-def observed_linear_response(model: ArmBeamModel, params: Mapping[str, Any],
-                             beam_gain: FloatArray | None,
-                             duration: float) -> tuple[FloatArray, FloatArray]:
-    """
-    Tip deflection and joint error of the linearised sampled loop closed through the observer.
-
-    The loop of :func:`optimise_beam_gains` (:func:`observed_loop_map`) from the scenario's
-    start.
-
-    Parameters
-    ----------
-    model : ArmBeamModel
-        The design model.
-    params : Mapping[str, Any]
-        Parameters (gains, θd, θ(0), sim.rate_hz, observer gains).
-    beam_gain : numpy.ndarray or None
-        K_b, shape (3, 2N); None for PD + G.
-    duration : float
-        Simulated time [s].
-
-    Returns
-    -------
-    tuple of numpy.ndarray
-        |u(t_k, l)| [m] and ‖θ(t_k) − θd‖ [rad] at t_k = k / sim.rate_hz.
-    """
-    zmap, z0 = observed_loop_map(model, params, beam_gain)
-    return loop_response(model, zmap, z0, round(duration * float(params['sim.rate_hz'])))

@@ -35,26 +35,11 @@ ComplexArray = NDArray[np.complex128]
 
 def equilibrium(model: ArmBeamModel, tau: Callable[[FloatArray], FloatArray],
                 theta_d: FloatArray) -> FloatArray:
-    """
-    Rest state of the closed loop near θd: accelerations zero under τ(x), velocities zero.
+    """Return the rest state x_eq = [θ, q, 0, 0] of the closed loop τ(x) [N m] near θd [rad].
 
-    Weightless beam with the paper's G: exactly (θd, q = 0). With the beam's weight it is
-    found by Newton's method (scipy ``fsolve``) from θd and the locked static sag; with the
-    paper's G it sits away from θd (the steady error of model notes 12, item 4).
-
-    Parameters
-    ----------
-    model : ArmBeamModel
-        Plant model.
-    tau : callable
-        The control torque τ(x) [N m] with true states.
-    theta_d : numpy.ndarray
-        θd [rad], the starting point.
-
-    Returns
-    -------
-    numpy.ndarray
-        x_eq = [θ, q, 0, 0].
+    Weightless beam: exactly (θd, q = 0). With the beam's weight it is found by scipy ``fsolve``
+    from θd and the locked static sag; with the paper's G it sits away from θd (the steady error
+    of model notes 12, item 4).
     """
     n = model.n_dof
     if not model.params.beam_weight:
@@ -72,26 +57,11 @@ def equilibrium(model: ArmBeamModel, tau: Callable[[FloatArray], FloatArray],
 
 def closed_loop_matrices(model: ArmBeamModel, controller: Controller, rel_step: float = 1e-6,
                          ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-    """
-    Linearisation of plant and control law about θd with true states.
+    """Linearise plant and control law about θd with true states: A, B, K_τ, K_b'.
 
-    The law is :meth:`Controller.law` (τ_b before the washout); its beam term's own Jacobian
-    K_b' = ∂τ_b/∂x is returned too, for the washout's state (``controller.damping.washout_hz``).
-
-    Parameters
-    ----------
-    model : ArmBeamModel
-        The plant model the loop is closed around.
-    controller : flexbeam_controller.controller.Controller
-        The control law (its :meth:`law`, with F̂ held at its equilibrium value).
-    rel_step : float
-        Relative difference step of the law's Jacobian.
-
-    Returns
-    -------
-    tuple of numpy.ndarray
-        A (2n × 2n), B (2n × 3) of the plant, K_τ = ∂τ/∂x and K_b' = ∂τ_b/∂x (3 × 2n each),
-        n = 3 + N.
+    A (2n × 2n) and B (2n × 3) of the plant (n = 3 + N), K_τ = ∂τ/∂x of :meth:`Controller.law`
+    with F̂ held at its equilibrium value (τ_b before the washout), and K_b' = ∂τ_b/∂x of the beam
+    term alone, for the washout's state; central differences of relative step ``rel_step``.
     """
     n = model.n_dof
     load_eq = (controller.static_joint_load(controller.theta_d) if model.params.beam_weight
@@ -104,6 +74,7 @@ def closed_loop_matrices(model: ArmBeamModel, controller: Controller, rel_step: 
     x_eq = equilibrium(model, tau, controller.theta_d)
     tau_eq = tau(x_eq)
     a, b = linearise(model, x_eq, tau_eq)
+
     def beam(x: FloatArray) -> FloatArray:
         result: FloatArray = controller.beam_torque(x[:3], x[3:n], x[n + 3:])
         return result
@@ -125,21 +96,10 @@ def _washes_out(controller: Controller) -> bool:
 
 
 def closed_loop_poles(model: ArmBeamModel, controller: Controller) -> ComplexArray:
-    """
-    Poles of the linearised continuous closed loop about θd (true states; module docstring).
+    """Poles [1/s] of the linearised continuous closed loop about θd, slowest first.
 
-    Parameters
-    ----------
-    model : ArmBeamModel
-        Plant model.
-    controller : flexbeam_controller.controller.Controller
-        Control law (k1, k2 and, for the damping variant, K_b; k3 drops out).
-
-    Returns
-    -------
-    numpy.ndarray
-        Eigenvalues of A + B K_τ [1/s], slowest (largest real part) first; with the washout
-        (state w, ẇ = ω_w (K_b' x − w), τ = K_τ x − w) those of the loop augmented by w.
+    The eigenvalues of A + B K_τ (true states; k3 drops out, module docstring); with the washout
+    (state w, ẇ = ω_w (K_b' x − w), τ = K_τ x − w) those of the loop augmented by w.
     """
     a, b, k, k_beam = closed_loop_matrices(model, controller)
     loop = a + b @ k
@@ -152,28 +112,13 @@ def closed_loop_poles(model: ArmBeamModel, controller: Controller) -> ComplexArr
 
 def sampled_closed_loop_poles(model: ArmBeamModel, controller: Controller,
                               rate_hz: float) -> ComplexArray:
-    """
-    Poles of the loop as the runner closes it: ZOH at ``rate_hz``, one period of delay.
+    """Poles of the loop as the runner closes it: ZOH at ``rate_hz``, one period of delay.
 
     The state z_k = [δx_k; τ_held,k] evolves as δx_{k+1} = A_d δx_k + B_d τ_held,k,
-    τ_held,k+1 = K_τ δx_k (the command computed at t_k is held from t_{k+1}); with the washout
-    z_k ends with its state w_k: τ_held,k+1 = K_τ δx_k − w_k, w_{k+1} = a w_k + (1 − a) K_b' δx_k.
-    The eigenvalues z of that map are returned as equivalent continuous rates ln(z)/h.
-
-    Parameters
-    ----------
-    model : ArmBeamModel
-        Plant model.
-    controller : flexbeam_controller.controller.Controller
-        Control law.
-    rate_hz : float
-        sim.rate_hz [Hz].
-
-    Returns
-    -------
-    numpy.ndarray
-        ln(z)·rate_hz [1/s], slowest (largest real part) first; the imaginary parts of modes
-        above the Nyquist rate π·rate_hz alias.
+    τ_held,k+1 = K_τ δx_k (the command computed at t_k is held from t_{k+1}); with the washout z_k
+    ends with its state w_k: τ_held,k+1 = K_τ δx_k − w_k, w_{k+1} = a w_k + (1 − a) K_b' δx_k.
+    Returns the eigenvalues z of that map as rates ln(z)·rate_hz [1/s], slowest first; the
+    imaginary parts of modes above the Nyquist rate π·rate_hz alias.
     """
     zmap = sampled_loop_map(model, controller, rate_hz)
     z: ComplexArray = np.linalg.eigvals(zmap).astype(np.complex128)
@@ -182,15 +127,10 @@ def sampled_closed_loop_poles(model: ArmBeamModel, controller: Controller,
 
 
 def sampled_loop_map(model: ArmBeamModel, controller: Controller, rate_hz: float) -> FloatArray:
-    """
-    One-period map of [δx; τ_held] (and the washout's w) of the sampled, delayed loop.
+    """One-period map of [δx; τ_held] (and the washout's w) of the sampled, delayed loop.
 
-    See :func:`sampled_closed_loop_poles`.
-
-    Returns
-    -------
-    numpy.ndarray
-        Shape (2n + 3, 2n + 3), n = 3 + N; (2n + 6, 2n + 6) with the washout.
+    Shape (2n + 3)² with n = 3 + N, (2n + 6)² with the washout; see
+    :func:`sampled_closed_loop_poles`.
     """
     a, b, k, k_beam = closed_loop_matrices(model, controller)
     ns = a.shape[0]
@@ -220,58 +160,11 @@ def _sorted(poles: ComplexArray) -> ComplexArray:
     return result
 
 
-def linear_response(model: ArmBeamModel, controller: Controller, rate_hz: float,
-                    theta0: FloatArray, duration: float, tau0: FloatArray | None = None,
-                    ) -> tuple[FloatArray, FloatArray]:
-    """
-    Tip deflection and joint error of the linearised sampled loop from a joint offset.
-
-    Parameters
-    ----------
-    model : ArmBeamModel
-        Plant model.
-    controller : flexbeam_controller.controller.Controller
-        Control law.
-    rate_hz : float
-        sim.rate_hz [Hz].
-    theta0 : numpy.ndarray
-        θ(0) [rad] (the beam at rest, undeformed).
-    duration : float
-        Simulated time [s].
-    tau0 : numpy.ndarray, optional
-        Torque held over the first period [N m] (default zero, ``sim.no_command_torque``).
-
-    Returns
-    -------
-    tuple of numpy.ndarray
-        |u(t_k, l)| [m] and ‖θ(t_k) − θd‖ [rad] at t_k = k / rate_hz, k = 0 … K − 1.
-    """
-    zmap = sampled_loop_map(model, controller, rate_hz)
-    z0 = np.zeros(zmap.shape[0])
-    z0[:2 * model.n_dof + 3] = initial_deviation(model, controller, theta0, tau0)
-    return loop_response(model, zmap, z0, round(duration * rate_hz))
-
-
 def initial_deviation(model: ArmBeamModel, controller: Controller, theta0: FloatArray,
                       tau0: FloatArray | None) -> FloatArray:
-    """
-    [δx; τ_held − G(θd)] of a start at θ(0), the beam at rest and undeformed.
+    """Return [δx; τ_held − G(θd)] of a start at θ(0) [rad], the beam at rest and undeformed.
 
-    Parameters
-    ----------
-    model : ArmBeamModel
-        Plant model.
-    controller : flexbeam_controller.controller.Controller
-        Control law (θd, G).
-    theta0 : numpy.ndarray
-        θ(0) [rad], shape (3,).
-    tau0 : numpy.ndarray or None
-        Torque held over the first period [N m] (None: zero).
-
-    Returns
-    -------
-    numpy.ndarray
-        Shape (2(3+N) + 3,).
+    ``tau0`` is the torque held over the first period [N m] (None: zero).
     """
     ns = 2 * model.n_dof
     z = np.zeros(ns + 3)
@@ -281,28 +174,11 @@ def initial_deviation(model: ArmBeamModel, controller: Controller, theta0: Float
     return z
 
 
-
-
 def loop_response(model: ArmBeamModel, zmap: FloatArray, z0: FloatArray,
                   steps: int) -> tuple[FloatArray, FloatArray]:
-    """
-    |u(t_k, l)| [m] and ‖θ(t_k) − θd‖ [rad] of z_{k+1} = Φ z_k, k = 0 … steps − 1.
+    """Return |u(t_k, l)| [m] and ‖θ(t_k) − θd‖ [rad] of z_{k+1} = Φ z_k, k = 0 … steps − 1.
 
-    Parameters
-    ----------
-    model : ArmBeamModel
-        The model (tip row).
-    zmap : numpy.ndarray
-        Φ, whose first 2(3+N) state entries are δx.
-    z0 : numpy.ndarray
-        z_0.
-    steps : int
-        Number of samples.
-
-    Returns
-    -------
-    tuple of numpy.ndarray
-        Shape (steps,) each.
+    Φ = ``zmap``, whose first 2(3 + N) state entries are δx, from z_0 = ``z0``.
     """
     # z_k = V Λ^k V⁻¹ z_0: every sample at once from the eigen-decomposition of the map.
     n = model.n_dof
@@ -323,17 +199,9 @@ def loop_response(model: ArmBeamModel, zmap: FloatArray, z0: FloatArray,
 
 
 def settling_time(tip: FloatArray, rate_hz: float, threshold: float = 1e-3) -> float:
-    """
-    Time from which |u(t, l)| stays below ``threshold`` [s] (0 if it never reaches it).
+    """Return the time [s] from which |u(t_k, l)| stays below ``threshold`` [m] (default 1 mm).
 
-    Parameters
-    ----------
-    tip : numpy.ndarray
-        |u(t_k, l)| [m] at t_k = k / rate_hz.
-    rate_hz : float
-        Sampling rate [Hz].
-    threshold : float
-        [m], 1 mm by default (issue 4).
+    ``tip`` is sampled at t_k = k / ``rate_hz``; 0 if it is never above the threshold.
     """
     above = np.nonzero(tip >= threshold)[0]
     return 0.0 if above.size == 0 else float(above[-1] + 1) / rate_hz
