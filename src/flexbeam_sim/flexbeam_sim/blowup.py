@@ -32,8 +32,7 @@ FloatArray = NDArray[np.float64]
 
 def energy_balance(energy: float, e0: float, work: float, abs_work: float, rtol: float,
                    atol: float) -> tuple[float, float, float]:
-    """
-    Return the energy balance: ΔE, the excess ΔE − W, its bound atol + rtol (|ΔE| + Σ|W|) [J].
+    """Return ΔE, the excess ΔE − W and its bound atol + rtol (|ΔE| + Σ|W|) [J].
 
     The state has blown up when E is not finite or the excess exceeds the bound. The one home
     of the test: `BlowupMonitor` and the compiled loop (flexbeam_bringup.compiled_loop) call it.
@@ -49,19 +48,10 @@ class PlantBlowupError(FlexbeamError, RuntimeError):
 class BlowupMonitor:
     """Watches the plant state step by step and raises `PlantBlowupError` on a blow-up.
 
-    Parameters
-    ----------
-    energy : Callable[[FloatArray], float]
-        Total mechanical energy E(x) [J] of the plant model for the state
-        x = [θ(3), q(N), θ̇(3), q̇(N)].
-    n_joints : int, optional
-        Number of joints (θ are the first ``n_joints`` state entries).
-    rtol : float, optional
-        Allowed energy excess relative to the energy exchanged so far.
-    atol : float, optional
-        Allowed absolute energy excess [J] (integration error of the quiet start).
-    energy_every : int, optional
-        Steps between two energy checks.
+    ``energy`` is E(x) [J] of the plant model for x = [θ(3), q(N), θ̇(3), q̇(N)]; θ are the first
+    ``n_joints`` entries. ``rtol`` is the allowed energy excess relative to the energy exchanged,
+    ``atol`` [J] the absolute one (integration error of the quiet start); the energy is checked
+    every ``energy_every`` steps.
     """
 
     def __init__(
@@ -106,10 +96,8 @@ class BlowupMonitor:
     def check(self, t: float, state: ArrayLike, tau: ArrayLike) -> None:
         """Check the state reached at t [s] after one step with the held torque τ [N m].
 
-        Raises
-        ------
-        PlantBlowupError
-            The state is not finite, or E grew beyond the work of τ and the tolerance.
+        PlantBlowupError if the state is not finite, or E grew beyond the work of τ and the
+        tolerance.
         """
         x = self._finite(t, state)
         if self._e0 is None or self._theta is None:
@@ -124,27 +112,13 @@ class BlowupMonitor:
 
     def record(self, t: float, state: FloatArray, step_work: float,
                energy: float | None = None) -> None:
-        """Book one step whose state the caller has checked to be finite.
+        """Book one step whose state x(t) the caller has checked to be finite.
 
         The plant's fast path: the compiled period (`FixedStepIntegrator.advance`) checks
-        finiteness and computes the work and the energy itself. Use either `check` or this
-        method for one run (`check` tracks θ for the work, this one does not).
-
-        Parameters
-        ----------
-        t : float
-            Time reached [s].
-        state : numpy.ndarray
-            The finite state x(t), for E(x) when it is due and ``energy`` is None.
-        step_work : float
-            Work of the held torque over the step, τ·(θ(t) − θ(t − h)) [J].
-        energy : float, optional
-            E(x(t)) [J] if the caller has it (the monitor's own energy function otherwise).
-
-        Raises
-        ------
-        PlantBlowupError
-            E grew beyond the work of τ and the tolerance.
+        finiteness and computes the work τ·(θ(t) − θ(t − h)) [J] and the energy [J] itself (without
+        ``energy``, the monitor computes E(x) when it is due). Use either `check` or this method
+        for one run (`check` tracks θ for the work, this one does not). PlantBlowupError if E grew
+        beyond the work of τ and the tolerance.
         """
         self._work += step_work
         self._abs_work += abs(step_work)

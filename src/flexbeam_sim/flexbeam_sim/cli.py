@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg import eigh
 
+from flexbeam_msgs_py.params.overrides import add_parameter_options, parameters_from_args
 from flexbeam_sim.model import ArmBeamModel, ModelParams
 
 FloatArray = NDArray[np.float64]
@@ -25,7 +26,6 @@ FloatArray = NDArray[np.float64]
 # β_n l of the clamped-free beam to 9 digits (e.g. Blevins, Formulas for Natural Frequency and
 # Mode Shape, table 8-1); beyond n = 4, (2n − 1)π/2 is exact to better than 1e-7 relative.
 TABULATED_BETA = (1.87510407, 4.69409113, 7.85475744, 10.99554073)
-PAPER_TARGET_POSE = (2.3, 1.8, 0.1)
 
 ModesExtension = Callable[[Mapping[str, Any]], tuple[str, Any, str]]
 MODES_EXTENSIONS: list[ModesExtension] = []
@@ -35,19 +35,7 @@ text block for the table output). The sim package cannot import them, so they re
 
 
 def analytical_betas(n_modes: int) -> FloatArray:
-    """
-    Return β_n l of the clamped-free beam: the tabulated values, then (2n − 1)π/2.
-
-    Parameters
-    ----------
-    n_modes : int
-        Number N of modes.
-
-    Returns
-    -------
-    numpy.ndarray
-        β_n l, shape (N,).
-    """
+    """Return β_n l (N,) of the clamped-free beam: the tabulated values, then (2n − 1)π/2."""
     n = np.arange(1, n_modes + 1)
     betas = (2 * n - 1) * np.pi / 2
     k = min(n_modes, len(TABULATED_BETA))
@@ -56,21 +44,10 @@ def analytical_betas(n_modes: int) -> FloatArray:
 
 
 def coupled_free_frequencies(model: ArmBeamModel, pose: FloatArray) -> FloatArray:
-    """
-    Frequencies of the arm + beam modes with the arm free (τ = 0, no gravity) at a pose.
+    """Return ω_j [rad/s], shape (N,), of the arm + beam modes with the arm free at pose θ [rad].
 
-    Parameters
-    ----------
-    model : ArmBeamModel
-        The model.
-    pose : numpy.ndarray
-        θ [rad], shape (3,).
-
-    Returns
-    -------
-    numpy.ndarray
-        ω_j [rad/s], shape (N,): √ of the eigenvalues of K v = λ M_eff v with the free arm's
-        reduced mode mass M_eff = m_q I − M_θqᵀ M_θθ⁻¹ M_θq (the 3 rigid modes are at 0).
+    τ = 0 and no gravity: √ of the eigenvalues of K v = λ M_eff v with the free arm's reduced
+    mode mass M_eff = m_q I − M_θqᵀ M_θθ⁻¹ M_θq (the 3 rigid modes are at 0).
     """
     mass = model.mass_matrix(pose, np.zeros(model.n_modes)).real
     m_tt, m_tq = mass[:3, :3], mass[:3, 3:]
@@ -81,21 +58,10 @@ def coupled_free_frequencies(model: ArmBeamModel, pose: FloatArray) -> FloatArra
 
 
 def modes_report(model: ArmBeamModel, pose: Sequence[float] | FloatArray) -> dict[str, Any]:
-    """
-    Collect the clamped, analytical and coupled frequencies of a model.
+    """Collect the clamped, analytical and coupled frequencies of a model at a pose θ [rad].
 
-    Parameters
-    ----------
-    model : ArmBeamModel
-        The model.
-    pose : array_like
-        θ [rad] where the arm is locked (clamped) or free (coupled), shape (3,).
-
-    Returns
-    -------
-    dict
-        ``modes`` (1..N), ``clamped_hz``, ``analytical_hz``, ``relative_error``,
-        ``coupled_free_hz``, ``pose``.
+    The arm is locked (clamped) or free (coupled) at ``pose``. Keys ``modes`` (1..N),
+    ``clamped_hz``, ``analytical_hz``, ``relative_error``, ``coupled_free_hz``, ``pose``.
     """
     theta = np.asarray(pose, dtype=np.float64)
     prm = model.params
@@ -140,9 +106,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     parser = subparsers.add_parser(
         'modes', help='natural frequencies of the beam (clamped, analytical, coupled)',
         description=__doc__.split('\n', 1)[0] if __doc__ else None)
-    parser.add_argument('--params-file', help='ROS 2 params file')
-    parser.add_argument('-p', dest='overrides', action='append', default=[],
-                        metavar='NAME:=VALUE', help='parameter override (repeatable)')
+    add_parameter_options(parser)
     parser.add_argument('--pose', type=_pose, default=None, metavar='θ1,θ2,θ3',
                         help='pose [rad] (default controller.target_positions)')
     parser.add_argument('--json', action='store_true', help='print one JSON object')
@@ -150,26 +114,10 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
 
 
 def run_modes(args: argparse.Namespace) -> int:
-    """
-    Run ``flexbeam modes``.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-        ``params_file``, ``overrides``, ``pose``, ``json``.
-
-    Returns
-    -------
-    int
-        Exit code 0.
-    """
-    # Imported here: the parameter schema is only needed by the command, not by the model.
-    from flexbeam_msgs_py.params.schema import load_parameters
-
-    params = load_parameters(args.params_file, args.overrides)
+    """Run ``flexbeam modes``; return 0."""
+    params = parameters_from_args(args)
     model = ArmBeamModel(ModelParams.from_parameters(params))
-    pose = args.pose if args.pose is not None else params.get('controller.target_positions',
-                                                              PAPER_TARGET_POSE)
+    pose = args.pose if args.pose is not None else params['controller.target_positions']
     report = modes_report(model, pose)
     blocks = [format_report(report)]
     for extension in MODES_EXTENSIONS:

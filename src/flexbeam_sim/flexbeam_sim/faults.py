@@ -53,31 +53,7 @@ FloatArray = NDArray[np.float64]
 
 @dataclass(frozen=True)
 class FaultParams:
-    """Fault settings in SI units; see the module docstring for the meaning of each.
-
-    Attributes
-    ----------
-    seed : int
-        Seed of the fault random streams.
-    position_noise_std : FloatArray
-        σ of the Gaussian noise on θ per joint [rad].
-    velocity_noise_std : FloatArray
-        σ of the Gaussian noise on θ̇ per joint [rad/s].
-    encoder_counts_per_rev : int
-        Encoder counts per revolution; 0 = no quantisation.
-    velocity_from_difference : bool
-        θ̇ is the backward difference of the measured θ instead of the true θ̇.
-    measurement_delay_periods : int
-        Delay of each JointState sample [periods].
-    drop_probability : float
-        Probability per period that a burst of lost samples starts.
-    drop_burst_length : int
-        Length of a burst of lost samples [periods].
-    torque_delay_periods : int
-        Delay of the torque command [periods].
-    actuator_torque_limits : FloatArray
-        Actuator saturation per joint [N m]; 0 = unlimited.
-    """
+    """Fault settings in SI units, the ``faults.*`` parameters; see the module docstring."""
 
     seed: int = 0
     position_noise_std: FloatArray = field(default_factory=lambda: np.zeros(3))
@@ -128,16 +104,8 @@ class FaultParams:
 class JointSample:
     """One JointState sample as the loop receives it.
 
-    Attributes
-    ----------
-    t : float
-        Time the state was sampled [s] (the message stamp).
-    position : FloatArray
-        Measured θ [rad].
-    velocity : FloatArray
-        Measured θ̇ [rad/s].
-    effort : FloatArray
-        Torque applied over the period that ended at t [N m].
+    Stamped ``t`` [s] (when the state was sampled), measured θ ``position`` [rad], θ̇
+    ``velocity`` [rad/s], and the ``effort`` [N m] applied over the period that ended at t.
     """
 
     t: float
@@ -147,15 +115,7 @@ class JointSample:
 
 
 class MeasurementFaults:
-    """Sensor and fieldbus faults (steps 1-5 of the module docstring).
-
-    Parameters
-    ----------
-    params : FaultParams
-        Fault settings.
-    period : float
-        Control period h [s].
-    """
+    """Sensor and fieldbus faults (steps 1-5 of the module docstring) at control period h [s]."""
 
     def __init__(self, params: FaultParams, period: float) -> None:
         self._params = params
@@ -175,22 +135,11 @@ class MeasurementFaults:
     def sample(
         self, t: float, theta: ArrayLike, dtheta: ArrayLike, effort: ArrayLike
     ) -> JointSample | None:
-        """Sample the true state at t; return the sample delivered this period, if any.
+        """Sample the true state at t [s]; return the sample delivered this period, if any.
 
-        Parameters
-        ----------
-        t : float
-            Simulation time [s].
-        theta, dtheta : ArrayLike
-            True joint angles θ [rad] and rates θ̇ [rad/s].
-        effort : ArrayLike
-            Torque applied over the period that ended at t [N m].
-
-        Returns
-        -------
-        JointSample or None
-            The sample taken ``measurement_delay_periods`` periods ago, or None while the delay
-            line fills and when the fieldbus lost this period's message.
+        ``theta`` θ [rad], ``dtheta`` θ̇ [rad/s] are true, ``effort`` [N m] the torque applied over
+        the period that ended at t. Returns the sample taken ``measurement_delay_periods`` periods
+        ago, or None while the delay line fills and when the fieldbus lost this period's message.
         """
         p = self._params
         position = np.array(theta, dtype=np.float64)
@@ -238,13 +187,7 @@ class MeasurementFaults:
 
 
 class ActuationFaults:
-    """Actuator faults (steps 6-7 of the module docstring).
-
-    Parameters
-    ----------
-    params : FaultParams
-        Fault settings.
-    """
+    """Actuator faults (steps 6-7 of the module docstring)."""
 
     def __init__(self, params: FaultParams) -> None:
         self._limits = np.where(
@@ -269,17 +212,8 @@ class ActuationFaults:
 
 
 class FaultPipeline:
-    """Measurement and actuation faults of one simulated robot.
+    """Measurement and actuation faults of one simulated robot at control period h = 1/sim.rate_hz.
 
-    Parameters
-    ----------
-    params : FaultParams
-        Fault settings.
-    period : float
-        Control period h = 1/sim.rate_hz [s].
-
-    Examples
-    --------
     Once per period, in the runner or the plant node::
 
         sample = faults.measurement.sample(plant.t, theta, dtheta, tau_applied)

@@ -21,13 +21,10 @@ _FLOAT64 = np.dtype(np.float64)
 
 @dataclass(frozen=True)
 class PlantTruth:
-    """
-    The plant's true beam state at time t (what the observer tries to estimate).
+    """The plant's true beam state at time t [s] (what the observer tries to estimate).
 
     Attributes
     ----------
-    t : float
-        Time [s].
     u, u_dot : numpy.ndarray
         u(t, r_k) [m] and ∂u/∂t(t, r_k) [m/s] at the sample points r_k, shape (P,).
     tip : float
@@ -56,30 +53,13 @@ def _vector(name: str, value: ArrayLike, size: int = 3) -> FloatArray:
 
 
 class Plant:
-    """
-    Arm + flexible beam plant stepped at a fixed rate with the joint torque held (ZOH).
+    """Arm + flexible beam plant stepped at a fixed rate with the joint torque held (ZOH).
 
-    Parameters
-    ----------
-    model : ArmBeamModel
-        The plant model.
-    rate_hz : float
-        Step and publish rate 1/dt [Hz].
-    theta0 : array_like
-        θ(0) [rad], shape (3,).
-    dtheta0 : array_like
-        θ̇(0) [rad/s], shape (3,).
-    tip0 : float
-        Initial tip deflection u(0, l) [m], in the first mode's shape (q_1 = tip0/φ_1(1)).
-    blowup : BlowupMonitor, optional
-        Checked after every step; default one with the monitor's default tolerances.
-    max_substeps : int
-        Most RK4 sub-steps per period (``sim.max_substeps``).
-
-    Raises
-    ------
-    flexbeam_sim.integrators.SubstepLimitError
-        The stiffest beam mode needs more sub-steps per period than ``max_substeps``.
+    ``rate_hz`` is the step and publish rate 1/dt [Hz]; the start is θ(0) = ``theta0`` [rad],
+    θ̇(0) = ``dtheta0`` [rad/s] and a tip deflection u(0, l) = ``tip0`` [m] in the first mode's
+    shape (q_1 = tip0/φ_1(1)). ``blowup`` is checked after every step (default: the monitor's
+    default tolerances); ``max_substeps`` bounds the RK4 sub-steps per period
+    (``sim.max_substeps``): SubstepLimitError if the stiffest beam mode needs more.
 
     Attributes
     ----------
@@ -132,36 +112,16 @@ class Plant:
     @classmethod
     def from_parameters(cls, params: Mapping[str, Any],
                         model: ArmBeamModel | None = None) -> Plant:
-        """
-        Build the plant from dotted parameters (``sim.*`` and the model's names).
-
-        Parameters
-        ----------
-        params : Mapping[str, Any]
-            ``sim.rate_hz``, ``sim.initial_positions``, ``sim.initial_velocities``,
-            ``sim.initial_tip_deflection``, ``sim.blowup_energy_rtol``,
-            ``sim.blowup_energy_atol``, ``sim.max_substeps`` and the model parameters;
-            missing names take defaults.
-        model : ArmBeamModel, optional
-            Use this model instead of building one from ``params``.
-
-        Returns
-        -------
-        Plant
-            The plant at t = 0.
-        """
+        """Build the plant at t = 0 from the ``sim.*`` and model parameters (or ``model``)."""
         if model is None:
             model = ArmBeamModel(ModelParams.from_parameters(params))
-        monitor = BlowupMonitor(model.energy,
-                                rtol=float(params.get('sim.blowup_energy_rtol', 0.05)),
-                                atol=float(params.get('sim.blowup_energy_atol', 1e-3)))
-        return cls(model,
-                   rate_hz=float(params.get('sim.rate_hz', 1000.0)),
-                   theta0=params.get('sim.initial_positions', PAPER_INITIAL_POSITIONS),
-                   dtheta0=params.get('sim.initial_velocities', (0.0, 0.0, 0.0)),
-                   tip0=float(params.get('sim.initial_tip_deflection', 0.0)),
-                   blowup=monitor,
-                   max_substeps=int(params.get('sim.max_substeps', DEFAULT_MAX_SUBSTEPS)))
+        monitor = BlowupMonitor(model.energy, rtol=float(params['sim.blowup_energy_rtol']),
+                                atol=float(params['sim.blowup_energy_atol']))
+        return cls(model, rate_hz=float(params['sim.rate_hz']),
+                   theta0=params['sim.initial_positions'],
+                   dtheta0=params['sim.initial_velocities'],
+                   tip0=float(params['sim.initial_tip_deflection']), blowup=monitor,
+                   max_substeps=int(params['sim.max_substeps']))
 
     @property
     def state(self) -> FloatArray:
@@ -178,25 +138,13 @@ class Plant:
         self._x = x
 
     def step(self, tau: ArrayLike) -> None:
-        """
-        Advance one period 1/rate_hz with τ held.
+        """Advance one period 1/rate_hz with τ [N m] held.
 
-        One compiled call per period when numba is installed: the RK4 sub-steps, the torque
-        and state finiteness checks, the work of τ and the energy
-        (`FixedStepIntegrator.advance`); `BlowupMonitor.record` books the energy balance.
-
-        Parameters
-        ----------
-        tau : array_like
-            Joint torques τ [N m], shape (3,). A float64 array of that shape is held as given
-            (`tau` is that array); anything else is converted first.
-
-        Raises
-        ------
-        ValueError
-            τ is not three finite numbers.
-        flexbeam_sim.blowup.PlantBlowupError
-            The state became non-finite or gained energy the torques did not supply.
+        One compiled call per period when numba is installed: the RK4 sub-steps, the torque and
+        state finiteness checks, the work of τ and the energy (`FixedStepIntegrator.advance`);
+        `BlowupMonitor.record` books the energy balance. A float64 array of shape (3,) is held as
+        given (`tau` is that array). ValueError if τ is not three finite numbers, PlantBlowupError
+        if the state became non-finite or gained energy the torques did not supply.
         """
         if not (type(tau) is np.ndarray and tau.dtype is _FLOAT64 and tau.shape == (3,)):
             tau = _vector('tau', tau)
@@ -239,19 +187,10 @@ class Plant:
         return self.t, self.state[:3].copy(), self.state[n:n + 3].copy()
 
     def truth(self, sample_points: Sequence[float] | FloatArray) -> PlantTruth:
-        """
-        Return the true beam field and root loads at the current time.
+        """Return the true beam field at the abscissae r_k [m], and the root loads, now.
 
-        Parameters
-        ----------
-        sample_points : array_like
-            Abscissae r_k along the beam [m], in [0, l].
-
-        Returns
-        -------
-        PlantTruth
-            u, ∂u/∂t at r_k, tip deflection, force-summation EI u''(0), EI u'''(0) (with the
-            accelerations of the current state under the held torque), energy.
+        The root loads EI u''(0), EI u'''(0) by force summation, with the accelerations of the
+        current state under the held torque.
         """
         m = self.model
         n = m.n_dof

@@ -46,39 +46,17 @@ def _triple(name: str, value: Any) -> Triple:
 
 @dataclass(frozen=True)
 class ModelParams:
-    """
-    Parameters of the arm + beam model, SI units.
+    """Parameters of the arm + beam model, SI units (paper Tables 1-2).
 
-    Attributes
-    ----------
-    link_lengths : tuple of float
-        L1, L2, L3 [m].
-    com_distances : tuple of float
-        L1g, L2g, L3g, centre of mass of link i from its proximal joint [m].
-    masses : tuple of float
-        m1, m2, m3 [kg].
-    inertias : tuple of float
-        I1, I2, I3, centroidal inertias [kg m²].
-    flexural_rigidity : float
-        EI [N m²].
-    linear_density : float
-        ρK, mass per unit length of the beam [kg/m].
-    beam_length : float
-        l [m].
-    modes : int
-        N, number of assumed modes of the semi-discretisation.
-    damping_ratio : float
-        ζ, modal damping ratio of every beam mode (damping force 2ζω_j m_q q̇_j).
-    gravity : float
-        g [m/s²], acting along −Y.
-    preset : str
-        'paper' or 'physical' (what the switches default to).
-    beam_weight : bool
-        Beam weight ρK g in the plant (missing from the paper's (12) and (A19)-(A21)).
-    floating_frame : bool
-        Keep the −u φ̇ axial velocity of the beam points (dropped by the paper's eq. 15).
-    geometric_stiffening : bool
-        Second-order foreshortening, giving the axial-force stiffening (H0, H1 terms).
+    Arm: ``link_lengths`` L1, L2, L3 [m]; ``com_distances`` L1g, L2g, L3g, the centre of mass of
+    link i from its proximal joint [m]; ``masses`` m1, m2, m3 [kg]; ``inertias`` I1, I2, I3,
+    centroidal [kg m²]. Beam: ``flexural_rigidity`` EI [N m²]; ``linear_density`` ρK [kg/m];
+    ``beam_length`` l [m]; ``modes`` N, the assumed modes of the semi-discretisation;
+    ``damping_ratio`` ζ of every beam mode (damping force 2ζω_j m_q q̇_j). ``gravity`` g [m/s²],
+    along −Y. ``preset`` 'paper' or 'physical' names what the switches default to:
+    ``beam_weight`` (ρK g, missing from the paper's (12) and (A19)-(A21)), ``floating_frame``
+    (keep the −u φ̇ axial velocity of the beam points the paper's eq. 15 drops) and
+    ``geometric_stiffening`` (second-order foreshortening, the axial-force H0, H1 terms).
     """
 
     link_lengths: Triple = DEFAULTS['arm.link_lengths']
@@ -116,21 +94,7 @@ class ModelParams:
 
     @classmethod
     def preset_params(cls, preset: str, **overrides: Any) -> ModelParams:
-        """
-        Build parameters of a preset with the paper's physical values.
-
-        Parameters
-        ----------
-        preset : str
-            'paper' or 'physical'.
-        **overrides
-            Field values that replace the preset's (e.g. ``modes=16``).
-
-        Returns
-        -------
-        ModelParams
-            The parameters.
-        """
+        """Build ``preset`` with the paper's physical values and field ``overrides``."""
         return cls.from_parameters({'model.preset': preset}).replace(**overrides)
 
     def replace(self, **changes: Any) -> ModelParams:
@@ -140,56 +104,42 @@ class ModelParams:
 
     @classmethod
     def from_parameters(cls, params: Mapping[str, Any], scope: str = '') -> ModelParams:
-        """
-        Read the model parameters from a flat mapping of dotted names.
+        """Read the model parameters from a flat mapping of dotted names.
 
-        Parameters
-        ----------
-        params : Mapping[str, Any]
-            Dotted parameter names to values (``flexbeam_msgs_py.params.schema.Parameters`` or a
-            plain dict). Missing names take the paper defaults; missing switches take the
-            defaults of ``model.preset``.
-        scope : str
-            '' for the plant; 'observer' reads ``observer.<name>`` when present, else
-            ``<name>`` (the observer's own model).
-
-        Returns
-        -------
-        ModelParams
-            The validated parameters.
+        ``params`` is ``flexbeam_msgs_py.params.schema.Parameters`` or a plain dict: missing names
+        take the paper defaults, missing switches the defaults of ``model.preset``. ``scope`` '' is
+        the plant; 'observer' reads ``observer.<name>`` when present, else ``<name>`` (the
+        observer's own model).
         """
 
-        def get(name: str, default: Any) -> Any:
+        def get(name: str) -> Any:
             if scope and f'{scope}.{name}' in params:
                 return params[f'{scope}.{name}']
-            return params.get(name, default)
+            return params.get(name, defaults[name])
 
-        preset = str(get('model.preset', DEFAULTS['model.preset']))
+        defaults = DEFAULTS
+        preset = str(get('model.preset'))
         if preset not in PRESETS:
             msg = f'model.preset must be one of {PRESETS}, got {preset!r}'
             raise ValueError(msg)
         defaults = {**DEFAULTS, **PRESET_DEFAULTS[preset]}
-        modes = get('beam.modes', defaults['beam.modes'])
+        modes = get('beam.modes')
         if isinstance(modes, float) and not modes.is_integer():
             msg = f'beam.modes must be an integer, got {modes!r}'
             raise ValueError(msg)
         return cls(
-            link_lengths=_triple('arm.link_lengths', get('arm.link_lengths',
-                                                         defaults['arm.link_lengths'])),
-            com_distances=_triple('arm.com_distances', get('arm.com_distances',
-                                                           defaults['arm.com_distances'])),
-            masses=_triple('arm.masses', get('arm.masses', defaults['arm.masses'])),
-            inertias=_triple('arm.inertias', get('arm.inertias', defaults['arm.inertias'])),
-            flexural_rigidity=float(get('beam.flexural_rigidity',
-                                        defaults['beam.flexural_rigidity'])),
-            linear_density=float(get('beam.linear_density', defaults['beam.linear_density'])),
-            beam_length=float(get('beam.length', defaults['beam.length'])),
+            link_lengths=_triple('arm.link_lengths', get('arm.link_lengths')),
+            com_distances=_triple('arm.com_distances', get('arm.com_distances')),
+            masses=_triple('arm.masses', get('arm.masses')),
+            inertias=_triple('arm.inertias', get('arm.inertias')),
+            flexural_rigidity=float(get('beam.flexural_rigidity')),
+            linear_density=float(get('beam.linear_density')),
+            beam_length=float(get('beam.length')),
             modes=int(modes),
-            damping_ratio=float(get('beam.damping_ratio', defaults['beam.damping_ratio'])),
-            gravity=float(get('gravity', defaults['gravity'])),
+            damping_ratio=float(get('beam.damping_ratio')),
+            gravity=float(get('gravity')),
             preset=preset,
-            beam_weight=bool(get('model.beam_weight', defaults['model.beam_weight'])),
-            floating_frame=bool(get('model.floating_frame', defaults['model.floating_frame'])),
-            geometric_stiffening=bool(get('model.geometric_stiffening',
-                                          defaults['model.geometric_stiffening'])),
+            beam_weight=bool(get('model.beam_weight')),
+            floating_frame=bool(get('model.floating_frame')),
+            geometric_stiffening=bool(get('model.geometric_stiffening')),
         )
