@@ -25,24 +25,11 @@ _PACKAGE = 'flexbeam_msgs_py'
 
 
 def preset_params_file(name: str) -> Path:
-    """
-    Return the installed file of a preset: the ament index's copy on ROS, else package data.
+    """Return the installed file of a preset: the ament index's copy on ROS, else package data.
 
-    Parameters
-    ----------
-    name : str
-        One of :data:`PARAMS_FILE_PRESETS`.
-
-    Returns
-    -------
-    pathlib.Path
-        ``<share>/flexbeam_msgs_py/config/<name>.yaml`` when ament_index_python knows the
-        package (a colcon install), else the file inside this Python package (pip).
-
-    Raises
-    ------
-    flexbeam_msgs_py.errors.ParameterError
-        If ``name`` is not a preset, or its file is installed nowhere.
+    ``<share>/flexbeam_msgs_py/config/<name>.yaml`` when ament_index_python knows the package (a
+    colcon install), else the file inside this Python package (pip). ParameterError if ``name``
+    is not one of :data:`PARAMS_FILE_PRESETS`, or its file is installed nowhere.
     """
     if name not in PARAMS_FILE_PRESETS:
         msg = f'params file preset {name!r}: one of {", ".join(PARAMS_FILE_PRESETS)}'
@@ -60,22 +47,11 @@ def preset_params_file(name: str) -> Path:
 
 
 def params_file_path(value: str | Path) -> Path:
-    """
-    Resolve a ``--params-file`` argument: a preset name or a path.
+    """Resolve a ``--params-file`` argument: a preset name or a path (not checked to exist).
 
     A bare preset name (``paper``, ``realistic``) is that preset's installed file
     (:func:`preset_params_file`); anything else is a path, as given (a file named like a preset in
     the current directory is ``./paper``).
-
-    Parameters
-    ----------
-    value : str or pathlib.Path
-        The argument.
-
-    Returns
-    -------
-    pathlib.Path
-        The file to read (not checked to exist: the reader reports that).
     """
     return preset_params_file(str(value)) if str(value) in PARAMS_FILE_PRESETS else Path(value)
 

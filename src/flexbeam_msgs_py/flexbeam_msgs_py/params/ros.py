@@ -52,22 +52,10 @@ _INT_MAX = 2**63 - 1
 class DescriptorData:
     """The fields of an ``rcl_interfaces/msg/ParameterDescriptor``, without ROS.
 
-    Attributes
-    ----------
-    name : str
-        Dotted parameter name.
-    type : int
-        ``rcl_interfaces/msg/ParameterType`` value.
-    description : str
-        Meaning, the paper's symbol and the SI unit, e.g. ``EI: flexural rigidity [N m²]``.
-    additional_constraints : str
-        The validation rule in words (``> 0``, ``3 values``, ``one of paper, physical``).
-    read_only : bool
-        Physical constants, sizes and rates: fixed for the node's lifetime.
-    floating_point_range : tuple of (float, float, float) or None
-        (from_value, to_value, step) for a bounded float scalar.
-    integer_range : tuple of (int, int, int) or None
-        (from_value, to_value, step) for a bounded int scalar.
+    ``type`` is the ``rcl_interfaces/msg/ParameterType``; ``description`` the meaning with the
+    paper's symbol and SI unit (``EI: flexural rigidity [N m²]``); ``additional_constraints`` the
+    rule in words (``> 0``, ``3 values``, ``one of paper, physical``); ``floating_point_range`` and
+    ``integer_range`` (from_value, to_value, step) of a bounded scalar.
     """
 
     name: str
@@ -117,10 +105,7 @@ def ros_value(spec: ParameterSpec, value: Any) -> Any:
 def schema_value(spec: ParameterSpec, value: Any) -> Any:
     """Return a ROS 2 parameter value (``array.array``, list, scalar) validated by the schema.
 
-    Raises
-    ------
-    ParameterError
-        The value breaks the parameter's rule; the message names the parameter and the rule.
+    ParameterError, naming the parameter and the rule, when the value breaks it.
     """
     if spec.kind in ('float_list', 'str_list') and not isinstance(value, str):
         with contextlib.suppress(TypeError):
@@ -136,41 +121,26 @@ def declaration_order(names: Iterable[str]) -> list[str]:
     (a mirror defaults to the plant's value).
     """
 
-    def rank(name: str) -> tuple[int, int]:
+    def rank(name: str) -> int:
         if name == 'model.preset':
-            return (0, 0)
+            return 0
         if name == OBSERVER_PREFIX + 'model.preset':
-            return (2, 0)
-        return (3 if name.startswith(OBSERVER_PREFIX) else 1, 0)
+            return 2
+        return 3 if name.startswith(OBSERVER_PREFIX) else 1
 
-    listed = list(names)
-    return sorted(listed, key=lambda n: (rank(n), listed.index(n)))
+    return sorted(names, key=rank)  # stable: the schema's order within a rank
 
 
 def declare_schema(
     declare: Callable[[str, Any, DescriptorData], Any],
     names: Sequence[str] | None = None,
 ) -> Parameters:
-    """Declare every schema parameter through ``declare`` and return the resolved values.
+    """Declare the schema's parameters (default every one) through ``declare``; return the values.
 
-    Parameters
-    ----------
-    declare : Callable[[str, Any, DescriptorData], Any]
-        Declares one parameter with a typed default and returns its effective value (the
-        override from the params file or ``-p`` when there is one): a node passes a wrapper
-        of ``Node.declare_parameter``.
-    names : sequence of str, optional
-        Parameters to declare; default every name of the schema.
-
-    Returns
-    -------
-    params : Parameters
-        The same values ``load_parameters`` gives for the same params file.
-
-    Raises
-    ------
-    ParameterError
-        A value breaks its rule, or the values are inconsistent.
+    ``declare(name, typed_default, descriptor)`` declares one parameter and returns its effective
+    value (the override from the params file or ``-p`` if there is one): a node passes a wrapper
+    of ``Node.declare_parameter``. The result is what ``load_parameters`` gives for the same
+    params file; ParameterError if a value breaks its rule or the values are inconsistent.
     """
     given: dict[str, Any] = {}
     defaults = build_parameters(given)
@@ -190,21 +160,9 @@ def check_update(
 ) -> tuple[Parameters | None, str]:
     """Validate run-time parameter changes (``ros2 param set``) for one node.
 
-    Parameters
-    ----------
-    params : Parameters
-        The node's current values.
-    changes : Mapping[str, Any]
-        New ROS 2 values by name (``use_sim_time`` is rclpy's own and is skipped).
-    live : iterable of str
-        The parameters this node applies while running (gains, target, pacing).
-
-    Returns
-    -------
-    updated : Parameters or None
-        The new values, or None when a change is rejected.
-    reason : str
-        Why a change was rejected; empty when accepted.
+    ``changes`` are the new ROS 2 values by name (rclpy's own ``use_sim_time`` is skipped),
+    ``live`` the parameters this node applies while running. Returns the updated parameters and
+    '', or None and the reason a change was rejected.
     """
     live_names = frozenset(live)
     checked: dict[str, Any] = {}

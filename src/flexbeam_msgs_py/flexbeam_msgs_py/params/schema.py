@@ -51,32 +51,13 @@ _FLOAT_TEXT = re.compile(r'^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$')
 class ParameterSpec:
     """Declaration of one parameter.
 
-    Parameters
-    ----------
-    name : str
-        Dotted name, e.g. ``beam.flexural_rigidity``.
-    default : Any
-        Default value (a tuple for list kinds).
-    kind : {'float', 'int', 'bool', 'str', 'float_list', 'str_list'}
-        Value type. Ints are accepted and converted where a float is expected.
-    description : str
-        What the parameter means, one line.
-    unit : str
-        SI unit, e.g. ``N m²``; empty for dimensionless values.
-    symbol : str
-        The paper's symbol, e.g. ``EI``; empty if the paper has none.
-    length : int or None
-        Required length of a list value.
-    min, max : float or None
-        Bounds of a number, or of every element of a float list.
-    min_exclusive, max_exclusive : bool
-        Whether the bound itself is excluded.
-    choices : tuple of str
-        Allowed values of a ``str`` parameter.
-    read_only : bool
-        Fixed for the lifetime of a node (physical constants, sizes, rates).
-    model : bool
-        Part of the plant model; the observer has the mirror ``observer.<name>``.
+    ``name`` is dotted (``beam.flexural_rigidity``); ``default`` a tuple for list kinds; ``kind``
+    the value type (ints are accepted where a float is expected); ``description`` one line;
+    ``unit`` SI (``N m²``, empty if dimensionless); ``symbol`` the paper's (``EI``, may be empty);
+    ``length`` the required length of a list; ``min``, ``max`` bounds of a number or of every
+    element of a float list, excluded with ``min_exclusive``, ``max_exclusive``; ``choices`` the
+    allowed values of a ``str``. ``read_only``: fixed for a node's lifetime (physical constants,
+    sizes, rates). ``model``: part of the plant model, mirrored as ``observer.<name>``.
     """
 
     name: str
@@ -450,22 +431,10 @@ class Parameters(Mapping[str, Any]):
 
 
 def build_parameters(given: Mapping[str, Any]) -> Parameters:
-    """Validate explicitly given values and resolve defaults, presets and mirrors.
+    """Validate explicitly given values (by dotted name) and resolve defaults, presets and mirrors.
 
-    Parameters
-    ----------
-    given : Mapping[str, Any]
-        Values by dotted name, as read from a params file and overrides.
-
-    Returns
-    -------
-    params : Parameters
-        Every schema parameter.
-
-    Raises
-    ------
-    ParameterError
-        Unknown name, wrong type, out of range, wrong list length, NaN, unknown preset.
+    ParameterError for an unknown name, a wrong type, a value out of range, a wrong list length,
+    NaN or an unknown preset.
     """
     checked: dict[str, Any] = {}
     for name, value in given.items():
@@ -580,25 +549,14 @@ def read_params_file(path: str | Path, node_name: str | None = None) -> dict[str
 def parse_params_text(
     text: str, node_name: str | None = None, source: str = 'params text',
 ) -> dict[str, Any]:
-    """Parse the text of a ROS 2 params file into dotted names.
+    """Parse the text of a ROS 2 params file into dotted names (values not yet validated).
 
-    Parameters
-    ----------
-    text : str
-        YAML with top-level node keys (``/**``, ``plant``, ``/ns/plant``), each holding
-        ``ros__parameters``; nested maps become dotted names.
-    node_name : str or None
-        If given, ``/**`` sections are merged first, then sections naming this node (with or
-        without namespace and leading slash); other nodes' sections are ignored. If None,
-        every section is merged (``/**`` first) and two sections that disagree on a value
-        are an error.
-    source : str
-        Where the text comes from, for error messages (e.g. a bag's ``custom_data``).
-
-    Returns
-    -------
-    dict
-        Values by dotted name, not yet validated.
+    ``text`` is YAML with top-level node keys (``/**``, ``plant``, ``/ns/plant``), each holding
+    ``ros__parameters``; nested maps become dotted names. With ``node_name``, ``/**`` sections
+    are merged first, then the sections naming this node (with or without namespace and leading
+    slash); other nodes' sections are ignored. Without, every section is merged (``/**`` first)
+    and two sections that disagree on a value are an error. ``source`` says where the text comes
+    from in error messages (e.g. a bag's ``custom_data``).
     """
     try:
         document = yaml.load(text, Loader=_SAFE_LOADER)
@@ -657,24 +615,9 @@ def load_parameters(
 ) -> Parameters:
     """Load parameters: defaults, preset, params file, then ``-p NAME:=VALUE`` overrides.
 
-    Parameters
-    ----------
-    params_file : str, Path or None
-        ROS 2 params file (see :func:`read_params_file`).
-    overrides : sequence of str
-        ``NAME:=VALUE`` strings; later ones win.
-    node_name : str or None
-        Node whose sections of the params file apply (see :func:`read_params_file`).
-
-    Returns
-    -------
-    params : Parameters
-        Every schema parameter, validated.
-
-    Raises
-    ------
-    ParameterError
-        Naming the parameter and the rule broken.
+    ``params_file`` as :func:`read_params_file` takes it, its sections for ``node_name``;
+    ``overrides`` are ``NAME:=VALUE`` strings, later ones win. ParameterError names the
+    parameter and the rule broken.
     """
     given = read_params_file(params_file, node_name) if params_file is not None else {}
     for text in overrides:
@@ -683,31 +626,23 @@ def load_parameters(
     return build_parameters(given)
 
 
-def _plain(value: Any) -> Any:
-    return list(value) if isinstance(value, tuple) else value
-
-
-def to_ros_yaml(
-    params: Mapping[str, Any], node_name: str = '/**', include_mirrors: bool = False,
-) -> str:
+def to_ros_yaml(params: Parameters, node_name: str = '/**') -> str:
     """Dump parameters as a ROS 2 params file (nested maps under ``ros__parameters``).
 
     Floats are written as floats (``1000.0``), as ROS 2 requires for double parameters.
-    Observer mirrors are written only when given explicitly (or with ``include_mirrors``),
-    so that a file read back keeps them following the plant's values.
+    Observer mirrors are written only when given explicitly, so that a file read back keeps
+    them following the plant's values.
     """
-    explicit = params.explicit if isinstance(params, Parameters) else None
     tree: dict[str, Any] = {}
     for name, spec in SCHEMA.items():
-        if name not in params:
-            continue
-        if spec.mirror_of and not include_mirrors and not (explicit and explicit(name)):
+        if spec.mirror_of and not params.explicit(name):
             continue
         node = tree
         *parents, leaf = name.split('.')
         for part in parents:
             node = node.setdefault(part, {})
-        node[leaf] = _plain(params[name])
+        value = params[name]
+        node[leaf] = list(value) if isinstance(value, tuple) else value
     document = {node_name: {'ros__parameters': tree}}
     return yaml.dump(document, Dumper=_ParamsDumper, sort_keys=False, allow_unicode=True,
                      width=99)
