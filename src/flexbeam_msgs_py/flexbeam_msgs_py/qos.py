@@ -20,22 +20,11 @@ INFINITE_DURATION = (9223372036, 854775807)
 
 @dataclass(frozen=True)
 class QosProfile:
-    """A QoS profile in ROS 2 terms.
-
-    Parameters
-    ----------
-    depth : int
-        History depth (keep last ``depth``).
-    reliability : {'reliable', 'best_effort'}
-        Delivery guarantee.
-    durability : {'volatile', 'transient_local'}
-        Whether late joiners get old messages.
-    """
+    """A QoS profile in ROS 2 terms: keep last ``depth``, reliability and durability."""
 
     depth: int
     reliability: Literal['reliable', 'best_effort'] = 'reliable'
     durability: Literal['volatile', 'transient_local'] = 'volatile'
-    history: Literal['keep_last'] = 'keep_last'
 
     def to_rosbags(self) -> 'Qos':
         """Return the rosbags ``Qos`` stored in a bag's ``offered_qos_profiles``."""

@@ -39,16 +39,10 @@ _TYPED_HINT = ('ROS 2 parameters are typed: write a float with a decimal point '
 class FlexbeamNode:
     """An rclpy node with every schema parameter declared and run-time updates validated.
 
-    Parameters
-    ----------
-    name : str
-        Node name (``plant``, ``observer``, ``controller``).
-    live : iterable of str
-        Parameters this node applies while running; other changes are rejected with a reason.
-    on_update : Callable[[Parameters, frozenset of str], None], optional
-        Called after accepted run-time changes with the new values and the changed names.
-    compiled : bool, optional
-        Whether the node's kernels are compiled (numba); if not, it says so at start.
+    ``name`` is the node name (``plant``, ``observer``, ``controller``); ``live`` the parameters it
+    applies while running (other changes are rejected with a reason); ``on_update(params,
+    changed)`` is called after accepted run-time changes; ``compiled``: whether the node's kernels
+    are compiled (numba), else it says so at start.
 
     Attributes
     ----------
@@ -188,30 +182,18 @@ STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 def run(factory: Callable[[], NodeWrapper], args: list[str] | None = None) -> int:
     """Initialise rclpy, spin one node until shutdown, clean up; the body of every ``main``.
 
-    Parameters
-    ----------
-    factory : Callable[[], NodeWrapper]
-        Builds the node (declares parameters, builds the core); called after ``rclpy.init``.
-    args : list of str, optional
-        Command line (``--ros-args ...``); default ``sys.argv``.
+    ``factory`` builds the node (declares parameters, builds the core) after ``rclpy.init``;
+    ``args`` is the command line (``--ros-args ...``, default ``sys.argv``). Returns 0 after
+    SIGINT, SIGTERM or an external shutdown, 1 when the node could not start (bad parameters) or
+    a callback raised a flexbeam error (e.g. the plant blew up), printed as one line.
 
-    Returns
-    -------
-    int
-        Exit status: 0 after SIGINT, SIGTERM or an external shutdown, 1 when the node could
-        not start (bad parameters) or a callback raised a flexbeam error (e.g. the plant blew
-        up); the error is printed as one line.
-
-    Notes
-    -----
     rclpy's signal handler shuts the context down (``spin`` then raises
-    ExternalShutdownException) and calls the handler that was installed before it: Python's
-    default one would raise KeyboardInterrupt, also for the second SIGINT a terminal's Ctrl-C
-    under ``ros2 launch`` delivers (the terminal's and launch's), typically inside
-    ``destroy_node``. So, once the node spins and until it is cleaned up, that handler only notes
-    the signal. Before, it ends the start-up at once: building a node can compile the numba
-    kernels (tens of seconds from a cold cache), and a Ctrl-C there waited for the compile
-    (17 s on a real Jazzy, past launch's SIGTERM) before it was seen.
+    ExternalShutdownException) and calls the handler installed before it: Python's default one
+    would raise KeyboardInterrupt, also for the second SIGINT a terminal's Ctrl-C under ``ros2
+    launch`` delivers (the terminal's and launch's), typically inside ``destroy_node``. So, once
+    the node spins and until it is cleaned up, that handler only notes the signal. Before, it
+    ends the start-up at once: building a node can compile the numba kernels (tens of seconds
+    from a cold cache), and a Ctrl-C there would wait for the compile, past launch's SIGTERM.
     """
     received: list[int] = []
     spinning = False

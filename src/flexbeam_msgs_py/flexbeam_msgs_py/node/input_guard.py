@@ -97,14 +97,9 @@ class Verdict(enum.Enum):
 
 @dataclass(frozen=True)
 class Admission:
-    """The guard's decision on one sample.
+    """The guard's decision on one sample: a `Verdict` and its reason.
 
-    Attributes
-    ----------
-    verdict : Verdict
-        What to do with the sample.
-    reason : str or None
-        One of `DROP_REASONS` or `RESTART_REASONS`; None for a plain accept.
+    ``reason`` is one of `DROP_REASONS` or `RESTART_REASONS`; None for a plain accept.
     """
 
     verdict: Verdict
@@ -124,14 +119,10 @@ _VERDICTS = (Verdict.ACCEPT, Verdict.DROP, Verdict.RESTART)
 
 @dataclass(frozen=True, eq=False)
 class Admissions:
-    """The guard's decisions on K samples (`InputGuard.admit_many`), as arrays.
+    """The guard's decisions on K samples (`InputGuard.admit_many`), as arrays of shape (K,).
 
-    Attributes
-    ----------
-    codes : numpy.ndarray of int8, shape (K,)
-        0 ACCEPT, 1 DROP, 2 RESTART.
-    reasons : numpy.ndarray of int8, shape (K,)
-        Index into ``DROP_REASONS + RESTART_REASONS``; −1 for a plain accept.
+    ``codes``: 0 ACCEPT, 1 DROP, 2 RESTART (int8); ``reasons``: index into
+    ``DROP_REASONS + RESTART_REASONS``, −1 for a plain accept (int8).
     """
 
     codes: NDArray[np.int8]
@@ -161,29 +152,15 @@ class Admissions:
 class InputGuard:
     """Validates the samples of one input stream; counts and reports what it rejects.
 
-    Parameters
-    ----------
-    source : str
-        Name of the stream in warnings, e.g. ``'observer /joint_states'``.
-    lengths : Mapping[str, int]
-        Expected length of each array of a sample, e.g. ``{'position': 3, 'velocity': 3}``.
-    period : float
-        Nominal sample period [s] (1/sim.rate_hz), the unit of ``gap_periods``.
-    optional : frozenset of str, optional
-        Arrays that may also be empty (JointState.velocity when only θ is measured).
-    limits : Mapping[str, float], optional
-        Largest physically possible magnitude of each array's entries (default
-        `PHYSICAL_LIMITS`); finite values beyond it are corrupt data, not a state to track.
-    gap_periods : int, optional
-        A sample more than this many periods after (or before) the last accepted one is a gap
-        (a clock reset) and gets the verdict RESTART.
-    warn_interval : float, optional
-        Minimum wall time between two warnings of the same reason [s].
-    warn : Callable[[str], None], optional
-        Where warnings go (a node passes ``node.get_logger().warning``); default the
-        ``flexbeam.input`` logger.
-    clock : Callable[[], float], optional
-        Monotonic wall clock [s] for the rate limit (injectable for tests).
+    ``source`` names the stream in warnings (``'observer /joint_states'``); ``lengths`` gives the
+    expected length of each array of a sample (``{'position': 3, 'velocity': 3}``), and the arrays
+    in ``optional`` may also be empty (JointState.velocity when only θ is measured). ``period`` is
+    the nominal sample period [s] (1/sim.rate_hz), the unit of ``gap_periods``: a sample more than
+    that many periods after (or before) the last accepted one is a gap (a clock reset) and gets
+    RESTART. ``limits`` bounds the magnitude of each array's entries (default
+    `PHYSICAL_LIMITS`): finite values beyond are corrupt data, not a state to track. Warnings of
+    one reason come at most every ``warn_interval`` [s] of the monotonic ``clock``, through
+    ``warn`` (a node passes ``node.get_logger().warning``; default the ``flexbeam.input`` logger).
     """
 
     def __init__(
@@ -231,18 +208,7 @@ class InputGuard:
         return self._last_t
 
     def convert(self, decode: Callable[[], T]) -> T | None:
-        """Run a message conversion; a conversion error becomes a counted drop.
-
-        Parameters
-        ----------
-        decode : Callable[[], T]
-            The conversion, e.g. ``lambda: joint_state_to_arrays(msg, joints)``.
-
-        Returns
-        -------
-        T or None
-            The conversion's result, or None when it raised (the sample is dropped).
-        """
+        """Run the conversion ``decode()``; a conversion error becomes a counted drop (None)."""
         try:
             return decode()
         except _CONVERSION_ERRORS as err:
@@ -259,22 +225,10 @@ class InputGuard:
     ) -> Admission:
         """Check one sample and decide what to do with it.
 
-        Parameters
-        ----------
-        t : float or None
-            Stamp of the sample [s]; None for messages without a stamp (Float64MultiArray
-            torque commands), which skips the time checks.
-        names : sequence of str, optional
-            JointState.name, checked against ``joints`` when given.
-        joints : tuple of str, optional
-            The joints the consumer needs (parameter ``joints``).
-        **arrays : array_like
-            The sample's arrays by name; each must have the length given in ``lengths``.
-
-        Returns
-        -------
-        Admission
-            The verdict and its reason.
+        ``t`` is its stamp [s], None for messages without one (Float64MultiArray torque commands:
+        no time checks). ``names`` (JointState.name), when given, must hold the ``joints`` the
+        consumer needs; ``arrays`` are the sample's arrays by name, each of the length given in
+        ``lengths``.
         """
         problem = self._array_problem(arrays) or _name_problem(names, joints)
         if problem is not None:
@@ -295,30 +249,12 @@ class InputGuard:
         """Check K samples at once: the same as `admit` called on each sample in order.
 
         Verdicts, reasons, counts, warnings (with their rate limit) and the guard's state
-        (`last_time`, `accepted`) end up as after the K calls; the array checks are vectorised
-        and the time rules run on whole runs of increasing stamps, so a clean stream costs
-        about the same for 10 000 samples as `admit` for a few (``flexbeam eval``).
-
-        Parameters
-        ----------
-        t : array_like, shape (K,), or None
-            Stamps [s]; None for unstamped messages (no time checks).
-        names : sequence of str, optional
-            JointState.name shared by every sample (one layout), checked against ``joints``.
-        joints : tuple of str, optional
-            The joints the consumer needs.
-        **arrays : array_like, shape (K, L)
-            Row k is sample k's array of that name (L = 0: empty, as a missing velocity).
-
-        Returns
-        -------
-        Admissions
-            The verdict and reason of every sample.
-
-        Raises
-        ------
-        ValueError
-            If ``t`` or an array does not have one entry (row) per sample.
+        (`last_time`, `accepted`) end up as after the K calls; the array checks are vectorised and
+        the time rules run on whole runs of increasing stamps, so a clean stream costs about the
+        same for 10 000 samples as `admit` for a few (``flexbeam eval``). ``t``: (K,) stamps [s] or
+        None; ``names``: JointState.name shared by every sample; ``arrays``: (K, L) blocks, row k
+        being sample k's (L = 0: empty, as a missing velocity). ValueError if ``t`` or an array
+        does not have one entry (row) per sample.
         """
         stamps = None if t is None else np.asarray(t, dtype=np.float64).reshape(-1)
         blocks = {key: np.asarray(value, dtype=np.float64) for key, value in arrays.items()}

@@ -42,30 +42,19 @@ MAX_BACKLOG = 0.1
 class Pacer:
     """How many plant periods may be stepped: due by the real-time factor, at most L unanswered.
 
-    Parameters
-    ----------
-    period : float
-        Plant period T = 1/sim.rate_hz [s].
-    real_time_factor : float
-        Simulated time per steady time (``sim.real_time_factor``). 0 = lockstep: as fast as
-        the answers come, with a lag of one period (the embedded runner's timing: the answer to
-        the state at t_k is held from t_k+1 on).
-    command_lag : int, optional
-        L ≥ 1 (``sim.command_lag``, paced mode): states that may wait for their answer.
-        Lockstep always uses 1.
-    lockstep_timeout : float, optional
-        Steady time to wait for an answer before stepping on the command held [s].
-    max_backlog : float, optional
-        Simulated time the paced plant may be behind and catch up [s].
+    ``period`` is the plant period T = 1/sim.rate_hz [s]. ``real_time_factor`` is simulated per
+    steady time (``sim.real_time_factor``); 0 = lockstep, as fast as the answers come with a lag
+    of one period (the embedded runner's timing: the answer to the state at t_k is held from
+    t_k+1 on). ``command_lag`` L ≥ 1 (``sim.command_lag``, paced only): the states that may wait
+    for their answer. ``lockstep_timeout`` [s]: how long to wait for an answer before stepping on
+    the command held; ``max_backlog`` [s]: how far behind the paced plant may be and catch up.
 
-    Notes
-    -----
-    Paced mode keeps t_k = k·T on the line t = t_0 + factor·(s − s_0) of steady time s. Once
-    the loop is closed (`close_loop`, or else the first command) a due period with L states
-    waiting waits (`waits` counts those periods); before, with no controller, it runs open
-    loop. A backlog beyond ``max_backlog``
-    moves the line (a stalled machine resumes in real time instead of racing), and changing
-    the factor re-anchors it. Lockstep waits for the answer from the first state on.
+    Paced mode keeps t_k = k·T on the line t = t_0 + factor·(s − s_0) of steady time s. Once the
+    loop is closed (`close_loop`, or else the first command) a due period with L states waiting
+    waits (`waits` counts those periods); before, with no controller, it runs open loop. A backlog
+    beyond ``max_backlog`` moves the line (a stalled machine resumes in real time instead of
+    racing), and changing the factor re-anchors it. Lockstep waits for the answer from the first
+    state on.
     """
 
     def __init__(
@@ -199,14 +188,7 @@ class Pacer:
 class PaceReport:
     """Once a second of steady time, the real-time factor achieved while the plant falls behind.
 
-    Parameters
-    ----------
-    pacer : Pacer
-        The plant's pacer.
-    period : float
-        Plant period T [s].
-    start : float
-        Steady time of the start [s].
+    For the plant's ``pacer`` at period T [s], counted from the steady time ``start`` [s].
     """
 
     def __init__(self, pacer: Pacer, period: float, start: float) -> None:
@@ -250,13 +232,7 @@ class PaceReport:
 
 
 class Watchdog:
-    """Whether the newest input is older than a timeout.
-
-    Parameters
-    ----------
-    timeout : float
-        Maximum age of the newest input (``controller.timeout``) [s].
-    """
+    """Whether the newest input is older than ``timeout`` [s] (``controller.timeout``)."""
 
     def __init__(self, timeout: float) -> None:
         self.timeout = timeout
