@@ -26,21 +26,12 @@ VARIANTS = ('paper', 'injected')
 
 
 def poles_report(params: Mapping[str, Any]) -> dict[str, Any]:
-    """
-    Error-system poles of the configured observer and of the other variant.
+    """Return the error-system poles of the configured observer and of the other variant.
 
-    Parameters
-    ----------
-    params : Mapping
-        Loaded parameters.
-
-    Returns
-    -------
-    dict
-        ``poles`` ([re, im] pairs [1/s], slowest first), ``slowest_decay_rate`` [1/s],
-        ``time_to_1pct`` [s] (null when the error system is unstable), ``variant``,
-        ``injection_sign``, ``modes``, ``pose`` [rad], and ``variants``: the
-        ``slowest_decay_rate`` and ``time_to_1pct`` of each variant.
+    Keys ``poles`` ([re, im] pairs [1/s], slowest first), ``slowest_decay_rate`` [1/s],
+    ``time_to_1pct`` [s] (null when the error system is unstable), ``variant``,
+    ``injection_sign``, ``modes``, ``pose`` [rad], and ``variants``: the ``slowest_decay_rate``
+    and ``time_to_1pct`` of each variant.
     """
     model = ArmBeamModel(ModelParams.from_parameters(params, scope='observer'))
     config = ObserverConfig.from_parameters(params)
@@ -103,19 +94,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
 
 
 def run_observer_poles(args: argparse.Namespace) -> int:
-    """
-    Run ``flexbeam observer-poles``.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-        ``params_file``, ``overrides``, ``json``.
-
-    Returns
-    -------
-    int
-        Exit code 0.
-    """
+    """Run ``flexbeam observer-poles``; return 0."""
     from flexbeam_msgs_py.params.overrides import parameters_from_args
 
     report = poles_report(parameters_from_args(args))

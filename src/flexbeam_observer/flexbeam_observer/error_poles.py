@@ -28,12 +28,12 @@ class ErrorPoles:
     Attributes
     ----------
     poles : numpy.ndarray of complex, shape (2(3+N),)
-        Eigenvalues λ of A, sorted by decreasing real part (slowest first) [1/s].
+        Eigenvalues λ of A, slowest (largest real part) first [1/s].
     slowest_decay_rate : float
         σ = −max Re λ [1/s]; positive when the observer converges, negative when it diverges
         (the printed sign of eq. 23).
     time_to_1pct : float
-        ln(100)/σ [s]: the time the slowest pole needs to decay to 1 %; ``inf`` when σ <= 0.
+        ln(100)/σ [s], the time the slowest pole needs to decay to 1 %; ``inf`` when σ <= 0.
     """
 
     poles: NDArray[np.complex128]

@@ -56,11 +56,10 @@ class Estimate:
 
     @classmethod
     def from_trusted(cls, **fields: Any) -> Estimate:
-        """
-        Build from all fields without the frozen dataclass's per-field ``__setattr__``.
+        """Build from all fields without the frozen dataclass's per-field ``__setattr__``.
 
-        The observer's hot path (≈ 3 µs of a ≈ 20 µs compiled update); for values the
-        observer has computed itself. Same object as ``Estimate(**fields)``.
+        The observer's hot path (≈ 3 µs of a ≈ 20 µs compiled update), for values the observer has
+        computed itself; the same object as ``Estimate(**fields)``.
         """
         estimate = object.__new__(cls)
         estimate.__dict__.update(fields)
@@ -70,16 +69,6 @@ class Estimate:
     def state(self) -> FloatArray:
         """Observer state x̂ = [θ̂, q̂, dθ̂/dt, q̂̇] in the model's layout."""
         return np.concatenate((self.theta, self.q, self.dtheta, self.dq))
-
-    @property
-    def u2_0(self) -> float:
-        """Root curvature û''(t, 0) [1/m] (force summation)."""
-        return self.root_moment / self.model.EI
-
-    @property
-    def u3_0(self) -> float:
-        """Root curvature derivative û'''(t, 0) [1/m²] (force summation)."""
-        return self.root_shear / self.model.EI
 
     @property
     def tip_deflection(self) -> float:

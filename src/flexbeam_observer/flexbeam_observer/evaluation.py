@@ -50,21 +50,18 @@ class Evaluation:
     Attributes
     ----------
     reference : str
-        ``'simulator'`` (truth topics), ``'force/torque sensor'`` (root wrench only) or
-        ``'none'``.
+        ``'simulator'`` (truth topics), ``'force/torque sensor'`` (root wrench only) or ``'none'``.
     metrics : tuple[ErrorMetrics, ...]
         One entry per compared quantity, in table order.
     series : RunSeries
         The run with its estimate fields replaced by the offline estimates.
     online_difference : dict[str, float]
-        Largest |offline − online| per estimated quantity, for the estimates the bag holds
-        (empty when it holds none) [unit of the quantity].
+        Largest |offline − online| per estimated quantity the bag holds [unit of the quantity].
     velocity_estimated : bool
         True when the bag has no joint velocities and the observer estimated θ̇ itself.
     start : str
-        How the offline observer started, and, where it cannot match the online one, why
-        the two differ (one line; empty for a fresh start at the online observer's first
-        sample, as in a bag of ``flexbeam sil``).
+        How the offline observer started and, where it cannot match the online one, why the two
+        differ (one line; empty for a fresh start at the online observer's first sample).
     started_online : bool
         True when the offline observer started from the online estimate in the bag.
     """
@@ -94,35 +91,21 @@ class Evaluation:
 def torque_inputs(series: RunSeries, source: str) -> NDArray[np.float64]:
     """Return the torque τ_k given to the observer with each joint sample k [N m], shape (n, 3).
 
-    Parameters
-    ----------
-    series : RunSeries
-        The recorded run.
-    source : {'effort', 'command'}
-        ``observer.torque_source``. ``effort``: the effort field of the same /joint_states
-        message (τ applied). ``command``: the last /effort_controller/commands message stamped
-        strictly before the joint state (the command in force when the sample was taken);
-        zero before the first command, as a robot whose controller has not yet spoken.
-
-    Raises
-    ------
-    BagError
-        The chosen source is not in the bag.
+    ``source`` is ``observer.torque_source``. ``effort``: the effort field of the same
+    /joint_states message (τ applied). ``command``: the last /effort_controller/commands message
+    stamped strictly before the joint state (the command in force when the sample was taken);
+    zero before the first command. BagError if the chosen source is not in the bag.
     """
     joints = series.joints
     if source == 'effort':
         if joints.effort is None:
-            msg = (
-                'observer.torque_source is effort but /joint_states carries no effort; '
-                'use -p observer.torque_source:=command'
-            )
+            msg = ('observer.torque_source is effort but /joint_states carries no effort; '
+                   'use -p observer.torque_source:=command')
             raise BagError(msg)
         return joints.effort
     if series.command is None:
-        msg = (
-            'observer.torque_source is command but the bag has no torque command topic; '
-            'use -p observer.torque_source:=effort'
-        )
+        msg = ('observer.torque_source is command but the bag has no torque command topic; '
+               'use -p observer.torque_source:=effort')
         raise BagError(msg)
     index = np.searchsorted(series.command.t, joints.t, side='left') - 1
     torque = np.zeros((joints.t.size, 3))
@@ -153,35 +136,21 @@ def run_observer(
 ) -> RunSeries:
     """Run the observer over the recorded joint states and return its estimates.
 
-    Parameters
-    ----------
-    series : RunSeries
-        The recorded run (joint states, and the command topic if the torque source needs it).
-    params : Mapping[str, Any]
-        Parameters (flexbeam_msgs_py.params.schema); the observer reads its own
-        ``observer.*`` names and its model mirrors.
-    sample_points : NDArray[np.float64] | None
-        Abscissae r_k for û(t,r_k) [m]; default those of the bag's beam topics, else
-        ``beam.sample_points`` points spread evenly over the observer's beam length.
-    progress : ProgressCallback | None
-        Called now and then with the simulated time reached [s].
-    restarts : Sequence[int]
-        Joint samples after a gap (`bag_series.BagContents.restarts`): there the observer
-        restarts from the measurement (`Observer.restart`, as the observer node does), and the
-        estimate at that sample is the restart state θ̂ = θ, dθ̂/dt = θ̇, û = 0.
-    start : OnlineStart | None
-        Start from this online estimate at the first joint sample (``start.index`` must be 0,
-        `evaluate` cuts the run there): x̂ is the online observer's state there, the estimate
-        at that sample is the online one (root loads from the bag's online root wrench at
-        that stamp; without one the field estimates begin at the next field stamp), and the
-        samples after it are updated as the observer node did. None: the initial conditions
-        of eqs. 22-25 at the first sample (`Observer.update`).
+    The observer reads its own ``observer.*`` parameters and model mirrors. ``sample_points`` are
+    the abscissae r_k of û(t,r_k) [m] (default those of the bag's beam topics, else
+    ``beam.sample_points`` points over the observer's beam); ``progress`` is called now and then
+    with the simulated time reached [s]. At the joint samples in ``restarts`` (after a gap,
+    `bag_series.BagContents.restarts`) the observer restarts from the measurement
+    (`Observer.restart`, as the node does): the estimate there is θ̂ = θ, dθ̂/dt = θ̇, û = 0.
 
-    Returns
-    -------
-    RunSeries
-        ``series`` with every estimate field replaced by the offline estimates: joint states at
-        every joint sample, beam, tip and root wrench at :func:`field_times`.
+    With ``start`` the observer starts from that online estimate at sample 0 (``start.index``
+    must be 0; `evaluate` cuts the run there): x̂ is the online observer's state, the estimate
+    there is the online one (root loads from the bag's online root wrench at that stamp; without
+    one the field estimates begin at the next field stamp), and the later samples are updated as
+    the observer node did. Without, the initial conditions of eqs. 22-25 at the first sample.
+
+    Returns ``series`` with every estimate field replaced by the offline estimates: joint states
+    at every joint sample, beam, tip and root wrench at :func:`field_times`.
     """
     model_params = ModelParams.from_parameters(params, scope='observer')
     model = ArmBeamModel(model_params)
@@ -330,20 +299,11 @@ def reference_kind(series: RunSeries) -> str:
 
 
 def compare(series: RunSeries) -> tuple[ErrorMetrics, ...]:
-    """Metrics of the series' estimates against its measurement and reference.
+    """Metrics of the series' estimates (online, or offline from :func:`run_observer`).
 
-    Parameters
-    ----------
-    series : RunSeries
-        A run with estimates (online from the bag, or offline from :func:`run_observer`).
-
-    Returns
-    -------
-    tuple[ErrorMetrics, ...]
-        θ̃ and dθ̃/dt (against the true joint states if recorded, else the measured ones),
-        then, with a reference, ũ(t,l),
-        EI ũ''(t,0), EI ũ'''(t,0) and the field error ‖ũ(t,·)‖/√l, each at the reference's
-        stamps with the estimate interpolated linearly in time (exact at shared stamps).
+    θ̃ and dθ̃/dt (against the true joint states if recorded, else the measured ones), then, with
+    a reference, ũ(t,l), EI ũ''(t,0), EI ũ'''(t,0) and the field error ‖ũ(t,·)‖/√l, each at the
+    reference's stamps with the estimate interpolated linearly in time (exact at shared stamps).
     """
     out: list[ErrorMetrics] = []
     estimate = series.estimate_joints
@@ -431,28 +391,12 @@ def evaluate(
 ) -> Evaluation:
     """Run the observer offline on a recorded run and compare it with the run's reference.
 
-    Parameters
-    ----------
-    series : RunSeries
-        The recorded run (:func:`flexbeam_observer.bag_series.read_series`).
-    params : Mapping[str, Any]
-        The evaluation's parameters (observer gains, model mirrors, torque source).
-    progress : ProgressCallback | None
-        Called now and then with the simulated time reached [s].
-    restarts : Sequence[int]
-        Joint samples after a gap, see :func:`run_observer`.
-    online_start : OnlineStart | None
-        The online estimate at a joint sample (`bag_series.BagContents.online_start`): the
-        offline observer starts from it there, so that offline and online compare like with
-        like on a bag that ``ros2 bag record`` started after the observer; the samples before
-        it (no online estimate) are left out of the evaluation. Not used when the online
-        estimate has another number of modes than the observer's ``beam.modes``.
-
-    Returns
-    -------
-    Evaluation
-        Metrics of the offline estimates, their difference from the online ones, and how the
-        offline observer started.
+    ``params`` are the evaluation's (observer gains, model mirrors, torque source); ``progress``
+    and ``restarts`` as in :func:`run_observer`. With ``online_start``, the online estimate at a
+    joint sample (`bag_series.BagContents.online_start`), the offline observer starts from it
+    there, so that offline and online compare like with like on a bag that ``ros2 bag record``
+    started after the observer; the samples before it are left out. It is not used when the
+    online estimate has another number of modes than the observer's ``beam.modes``.
     """
     model = ModelParams.from_parameters(params, scope='observer')
     start, note = _start(series, params, model.modes, online_start)
@@ -530,26 +474,12 @@ def text_table(rows: Sequence[Sequence[str]]) -> list[str]:
 def format_table(evaluation: Evaluation) -> str:
     """Format the metrics as a plain-text table for the terminal."""
     rows = [('quantity', 'unit', 'RMS', 'max', 'final', 't 5% [s]', 't 1% [s]')]
-    for m in evaluation.metrics:
-        rows.append(
-            (
-                m.name,
-                m.unit,
-                f'{m.rms:.3e}',
-                f'{m.max:.3e}',
-                f'{m.final:.3e}',
-                _time(m.t_5pct),
-                _time(m.t_1pct),
-            )
-        )
+    rows += [(m.name, m.unit, f'{m.rms:.3e}', f'{m.max:.3e}', f'{m.final:.3e}',
+              _time(m.t_5pct), _time(m.t_1pct)) for m in evaluation.metrics]
     lines = text_table(rows)
-    notes = [
-        (
-            f'reference: {evaluation.reference}; {evaluation.series.joints.t.size} joint '
-            f'samples over {evaluation.series.duration:.3f} s; settling times are to 5 % / '
-            f'1 % of the peak error'
-        )
-    ]
+    notes = [(f'reference: {evaluation.reference}; {evaluation.series.joints.t.size} joint '
+              f'samples over {evaluation.series.duration:.3f} s; settling times are to 5 % / '
+              f'1 % of the peak error')]
     if evaluation.reference != 'simulator' and evaluation.series.truth_joints is None:
         notes.append('θ̃ and dθ̃/dt are measurement residuals (estimate − measured joint state)')
     if evaluation.velocity_estimated:

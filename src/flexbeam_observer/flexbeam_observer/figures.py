@@ -52,45 +52,17 @@ def require_matplotlib() -> None:
 
 
 def write_bag_figures(bag: str | Path, out_dir: str | Path) -> list[Path]:
-    """Read a bag of the contract and write its figures (for ``flexbeam sil --plots``).
-
-    Parameters
-    ----------
-    bag : str | Path
-        Bag directory or bare ``.mcap`` file.
-    out_dir : str | Path
-        Directory for the PNG files (created if missing).
-
-    Returns
-    -------
-    list[Path]
-        The files written.
-    """
+    """Read a bag of the contract and write its figures to ``out_dir`` (``sil --plots``)."""
     from flexbeam_observer.bag_series import read_series
 
     return write_figures(read_series(bag), out_dir)
 
 
 def write_figures(series: RunSeries, out_dir: str | Path) -> list[Path]:
-    """Write every figure the series has data for.
+    """Write every figure the series has data for into ``out_dir``; return the files, in order.
 
-    Parameters
-    ----------
-    series : RunSeries
-        The run (measurement, estimates, reference).
-    out_dir : str | Path
-        Directory for the PNG files (created if missing).
-
-    Returns
-    -------
-    list[Path]
-        The files written, in figure order. A figure whose data the series lacks (e.g. Fig. 7
-        without a true beam) is left out.
-
-    Raises
-    ------
-    FlexbeamError
-        matplotlib is not installed (`require_matplotlib`).
+    A figure whose data the series lacks (e.g. Fig. 7 without a true beam) is left out;
+    FlexbeamError if matplotlib is not installed (`require_matplotlib`).
     """
     require_matplotlib()
     out = Path(out_dir)
@@ -131,28 +103,17 @@ def joints_figure(series: RunSeries) -> Figure:
         ax_pos, ax_vel = axes[i, 0], axes[i, 1]
         ax_pos.plot(measured.t, measured.position[:, i], label=rf'$\theta_{j}$', **TRUTH_STYLE)
         if measured.velocity is not None:
-            ax_vel.plot(
-                measured.t, measured.velocity[:, i], label=rf'$\dot\theta_{j}$', **TRUTH_STYLE
-            )
+            ax_vel.plot(measured.t, measured.velocity[:, i], label=rf'$\dot\theta_{j}$',
+                        **TRUTH_STYLE)
         if estimate is not None:
-            ax_pos.plot(
-                estimate.t, estimate.position[:, i], label=rf'$\hat\theta_{j}$', **ESTIMATE_STYLE
-            )
+            ax_pos.plot(estimate.t, estimate.position[:, i], label=rf'$\hat\theta_{j}$',
+                        **ESTIMATE_STYLE)
             if estimate.velocity is not None:
-                ax_vel.plot(
-                    estimate.t,
-                    estimate.velocity[:, i],
-                    label=rf'$\dot{{\hat\theta}}_{j}$',
-                    **ESTIMATE_STYLE,
-                )
+                ax_vel.plot(estimate.t, estimate.velocity[:, i],
+                            label=rf'$\dot{{\hat\theta}}_{j}$', **ESTIMATE_STYLE)
         if series.target is not None:
-            ax_pos.axhline(
-                float(series.target[i]),
-                color='0.4',
-                linewidth=0.9,
-                linestyle=':',
-                label=rf'$\theta_{{{j}d}}$',
-            )
+            ax_pos.axhline(float(series.target[i]), color='0.4', linewidth=0.9, linestyle=':',
+                           label=rf'$\theta_{{{j}d}}$')
         ax_pos.set_ylabel(rf'$\theta_{j}$ [rad]')
         ax_vel.set_ylabel(rf'$\dot\theta_{j}$ [rad/s]')
         for ax in (ax_pos, ax_vel):
@@ -173,14 +134,8 @@ def _tip(beam: BeamSeries | None, tip: TimeSeries | None) -> TimeSeries | None:
     return None
 
 
-def _signal_with_error(
-    title: str,
-    ylabel: str,
-    symbol: str,
-    scale: float,
-    truth: TimeSeries | None,
-    estimate: TimeSeries | None,
-) -> Figure | None:
+def _signal_with_error(title: str, ylabel: str, symbol: str, scale: float,
+                       truth: TimeSeries | None, estimate: TimeSeries | None) -> Figure | None:
     """Signal and estimate on top; |estimate − truth| on a log axis below when both exist."""
     if truth is None and estimate is None:
         return None
@@ -211,14 +166,9 @@ def _signal_with_error(
 
 def tip_figure(series: RunSeries) -> Figure | None:
     """Fig. 3: tip deflection u(t,l) and its estimate û(t,l) [mm]."""
-    return _signal_with_error(
-        'Fig. 3  Tip deflection and its estimate',
-        'tip deflection [mm]',
-        'u(t,l)',
-        MM_PER_M,
-        _tip(series.truth_beam, series.truth_tip),
-        _tip(series.estimate_beam, series.estimate_tip),
-    )
+    return _signal_with_error('Fig. 3  Tip deflection and its estimate', 'tip deflection [mm]',
+                              'u(t,l)', MM_PER_M, _tip(series.truth_beam, series.truth_tip),
+                              _tip(series.estimate_beam, series.estimate_tip))
 
 
 def _wrench_part(wrench: WrenchSeries | None, part: str) -> TimeSeries | None:
@@ -229,38 +179,23 @@ def _wrench_part(wrench: WrenchSeries | None, part: str) -> TimeSeries | None:
 
 def root_strain_figure(series: RunSeries) -> Figure | None:
     """Fig. 4: root bending moment EI u''(t,0) (the paper's "strain force") and estimate."""
-    return _signal_with_error(
-        "Fig. 4  Root strain: bending moment EI u''(t,0) at the clamp",
-        'bending moment [N m]',
-        "EI\\,u''(t,0)",
-        1.0,
-        _wrench_part(series.truth_wrench, 'moment'),
-        _wrench_part(series.estimate_wrench, 'moment'),
-    )
+    return _signal_with_error("Fig. 4  Root strain: bending moment EI u''(t,0) at the clamp",
+                              'bending moment [N m]', "EI\\,u''(t,0)", 1.0,
+                              _wrench_part(series.truth_wrench, 'moment'),
+                              _wrench_part(series.estimate_wrench, 'moment'))
 
 
 def root_shear_figure(series: RunSeries) -> Figure | None:
     """Fig. 5: root shear force EI u'''(t,0) and estimate."""
-    return _signal_with_error(
-        "Fig. 5  Root shear force EI u'''(t,0) at the clamp",
-        'shear force [N]',
-        "EI\\,u'''(t,0)",
-        1.0,
-        _wrench_part(series.truth_wrench, 'shear'),
-        _wrench_part(series.estimate_wrench, 'shear'),
-    )
+    return _signal_with_error("Fig. 5  Root shear force EI u'''(t,0) at the clamp",
+                              'shear force [N]', "EI\\,u'''(t,0)", 1.0,
+                              _wrench_part(series.truth_wrench, 'shear'),
+                              _wrench_part(series.estimate_wrench, 'shear'))
 
 
-def _field_panels(
-    fig: Figure,
-    column: int,
-    columns: int,
-    beam_t: NDArray[np.float64],
-    r: NDArray[np.float64],
-    u: NDArray[np.float64],
-    limit: float,
-    symbol: str,
-) -> None:
+def _field_panels(fig: Figure, column: int, columns: int, beam_t: NDArray[np.float64],
+                  r: NDArray[np.float64], u: NDArray[np.float64], limit: float,
+                  symbol: str) -> None:
     """Draw a field in mm as a surface (the paper's view) above a t-r colour map of it.
 
     The beam rings at ≈ 4 Hz for seconds and its error decays over decades, so a surface alone
@@ -276,17 +211,8 @@ def _field_panels(
     tt, rr = np.meshgrid(beam_t[::stride], r, indexing='ij')
     field = MM_PER_M * u[::stride]
     ax3 = fig.add_subplot(2, columns, column + 1, projection='3d')
-    ax3.plot_surface(
-        tt,
-        rr,
-        field,
-        cmap='coolwarm',
-        norm=Normalize(-scale, scale),
-        linewidth=0,
-        antialiased=False,
-        rcount=tt.shape[0],
-        ccount=r.size,
-    )
+    ax3.plot_surface(tt, rr, field, cmap='coolwarm', norm=Normalize(-scale, scale), linewidth=0,
+                     antialiased=False, rcount=tt.shape[0], ccount=r.size)
     ax3.set_zlim(-scale, scale)
     ax3.xaxis.set_major_locator(MaxNLocator(5))  # tick labels of short runs would overlap
     ax3.set_xlabel('t [s]')
@@ -308,11 +234,8 @@ def _field_panels(
 
 def deformation_figure(series: RunSeries) -> Figure | None:
     """Fig. 6: the deformation u(t,r) and its estimate û(t,r) [mm]."""
-    beams = [
-        (b, s)
-        for b, s in ((series.truth_beam, '$u(t,r)$'), (series.estimate_beam, r'$\hat{u}(t,r)$'))
-        if b is not None
-    ]
+    beams = [(b, s) for b, s in ((series.truth_beam, '$u(t,r)$'),
+                                 (series.estimate_beam, r'$\hat{u}(t,r)$')) if b is not None]
     if not beams:
         return None
     # One scale for both, so that û can be compared with u at a glance.
@@ -331,9 +254,8 @@ def deformation_error_figure(series: RunSeries) -> Figure | None:
         return None
     error = beam_error(truth, estimate)
     fig = _new_figure(7.0, 8.0)
-    _field_panels(
-        fig, 0, 1, truth.t, truth.r, error, float(np.max(np.abs(error))), r'$\tilde{u}(t,r)$'
-    )
+    _field_panels(fig, 0, 1, truth.t, truth.r, error, float(np.max(np.abs(error))),
+                  r'$\tilde{u}(t,r)$')
     fig.suptitle(r'Fig. 7  Deformation error $\tilde{u} = \hat{u} - u$ of the beam estimate')
     return fig
 

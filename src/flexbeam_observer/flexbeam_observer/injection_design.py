@@ -38,33 +38,16 @@ def design_injection_gain(
     decay_rate: float,
     measurement_weight: float,
 ) -> FloatArray:
-    """Return the LQE output-injection gain L with a guaranteed decay rate.
+    """Return the LQE output-injection gain L (n, m) with a guaranteed decay rate.
 
-    Parameters
-    ----------
-    error_matrix : numpy.ndarray, shape (n, n)
-        A: the observer error system ė = A e linearised at the design point (arm at rest at
-        θd), with the paper's kp, kd injection already in it [1/s].
-    output_matrix : numpy.ndarray, shape (m, n)
-        H: the measured error outputs (θ̃, dθ̃/dt) as rows of the error state.
-    noise_input : numpy.ndarray, shape (n, k)
-        B: how unit-intensity disturbance forces enter the error state (M⁻¹ in the
-        acceleration rows), so that Q = B Bᵀ.
-    decay_rate : float
-        α: guaranteed decay rate of every error pole [1/s], >= 0.
-    measurement_weight : float
-        r: the measurement noise intensity R = r I; smaller means larger gains.
-
-    Returns
-    -------
-    numpy.ndarray, shape (n, m)
-        L such that every eigenvalue of ``A − L H`` has real part < −α.
-
-    Raises
-    ------
-    ValueError
-        If the Riccati equation has no stabilising solution (a mode not detectable from θ, θ̇
-        with decay slower than α) or the result misses the guarantee.
+    ``error_matrix`` A (n, n) [1/s]: the observer error system ė = A e linearised at the design
+    point (arm at rest at θd), the paper's kp, kd injection already in it. ``output_matrix`` H
+    (m, n): the measured error outputs (θ̃, dθ̃/dt). ``noise_input`` B (n, k): how unit-intensity
+    disturbance forces enter the error state (M⁻¹ in the acceleration rows), Q = B Bᵀ.
+    ``decay_rate`` α ≥ 0 [1/s] and ``measurement_weight`` r (R = r I; smaller = larger gains).
+    Every eigenvalue of A − L H then has real part < −α; ValueError if the Riccati equation has
+    no stabilising solution (a mode not detectable from θ, θ̇ that decays slower than α) or the
+    result misses the guarantee.
     """
     n = error_matrix.shape[0]
     shifted = error_matrix + decay_rate * np.eye(n)

@@ -34,26 +34,19 @@ SETTLING_FRACTIONS = (0.05, 0.01)
 
 @dataclass(frozen=True)
 class ErrorMetrics:
-    """Summary of one error signal.
+    """Summary of one error signal (module docstring).
 
     Attributes
     ----------
-    name : str
-        Quantity, e.g. ``'θ̃'`` or ``"EI ũ''(t,0)"``.
-    unit : str
-        SI unit of the values, e.g. ``'rad'``.
+    name, unit : str
+        Quantity (``'θ̃'``, ``"EI ũ''(t,0)"``) and the SI unit of its values (``'rad'``).
     samples : int
         Number of samples compared.
-    initial : float
-        Magnitude at the first sample [unit].
-    rms : float
-        Time-weighted root mean square of the magnitude [unit].
-    max : float
-        Peak magnitude [unit], the reference of the settling times.
+    initial, rms, max, final : float
+        Magnitude at the first sample, its time-weighted RMS, its peak (the reference of the
+        settling times) and its last value [unit].
     t_max : float
         Time of the peak, from the first sample [s].
-    final : float
-        Magnitude at the last sample [unit].
     t_5pct, t_1pct : float | None
         Time, from the first sample, to enter and stay within 5 % / 1 % of the peak [s];
         ``None`` if the record ends outside the band.
@@ -109,22 +102,10 @@ def _trapezoid(y: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.flo
 def settling_time(
     t: NDArray[np.float64], mag: NDArray[np.float64], threshold: float
 ) -> float | None:
-    """Time from ``t[0]`` after which ``mag`` stays at or below ``threshold`` [s].
+    """Return the time [s] from ``t[0]`` after which ``mag`` stays at or below ``threshold``.
 
-    Parameters
-    ----------
-    t : NDArray[np.float64]
-        Sample times, shape (n,), increasing [s].
-    mag : NDArray[np.float64]
-        Error magnitude at ``t``, shape (n,) [unit].
-    threshold : float
-        Band half-width [unit].
-
-    Returns
-    -------
-    float | None
-        The interpolated time of the last upward-to-downward crossing of ``threshold``, 0 if
-        the signal never exceeds it, ``None`` if the last sample exceeds it.
+    The crossing of ``threshold`` after the last sample above it, interpolated linearly; 0 if
+    the signal never exceeds it, ``None`` if the last sample does.
     """
     above = np.flatnonzero(mag > threshold)
     if above.size == 0:
@@ -142,23 +123,10 @@ def settling_time(
 def error_metrics(
     name: str, unit: str, t: NDArray[np.float64], error: NDArray[np.float64]
 ) -> ErrorMetrics:
-    """Summarise an error signal e(t) = estimate − reference.
+    """Summarise an error signal e(t) = estimate − reference (module docstring).
 
-    Parameters
-    ----------
-    name : str
-        Quantity name for tables and JSON.
-    unit : str
-        SI unit of ``error``.
-    t : NDArray[np.float64]
-        Sample times, shape (n,), increasing, n ≥ 1 [s].
-    error : NDArray[np.float64]
-        Error samples, shape (n,) or (n, k) (norm over the trailing axes) [unit].
-
-    Returns
-    -------
-    ErrorMetrics
-        RMS, max, final and the 5 % / 1 % settling times (module docstring).
+    ``t``: increasing sample times [s], shape (n,), n ≥ 1; ``error``: shape (n,) or (n, k), the
+    norm taken over the trailing axes, in ``unit``.
     """
     times = np.asarray(t, dtype=np.float64)
     mag = magnitude(error)
@@ -188,21 +156,10 @@ def error_metrics(
 
 
 def beam_rms(r: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[np.float64]:
-    """RMS over the beam of a field sampled at points r_k: ``sqrt(∫₀ˡ u² dr / l)``.
+    """Return the RMS over the beam of a field sampled at r_k: ``sqrt(∫₀ˡ u² dr / l)`` [m], (n,).
 
-    This is the L2 norm ‖u(t,·)‖ divided by √l, so that it keeps the unit of u [m].
-
-    Parameters
-    ----------
-    r : NDArray[np.float64]
-        Sample abscissae r_k from the clamp, shape (p,), increasing, r_0 = 0, r_{p-1} = l [m].
-    u : NDArray[np.float64]
-        Field values at r_k, shape (n, p) (one row per time) [m].
-
-    Returns
-    -------
-    NDArray[np.float64]
-        Shape (n,) [m].
+    The L2 norm ‖u(t,·)‖ divided by √l, so that it keeps the unit of u. ``r``: increasing
+    abscissae from the clamp, r_0 = 0 … l [m], shape (p,); ``u``: shape (n, p), one row per time.
     """
     length = float(r[-1] - r[0])
     return np.asarray(np.sqrt(_trapezoid(np.asarray(u) ** 2, r) / length))

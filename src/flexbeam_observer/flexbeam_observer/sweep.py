@@ -27,15 +27,7 @@ BuildParameters = Callable[[Sequence[str]], Mapping[str, Any]]
 
 @dataclass(frozen=True)
 class SweepRow:
-    """The evaluation of one setting.
-
-    Attributes
-    ----------
-    setting : tuple[str, ...]
-        Its ``NAME:=VALUE`` overrides.
-    metrics : tuple[ErrorMetrics, ...]
-        As `Evaluation.metrics`.
-    """
+    """The evaluation of one setting: its ``NAME:=VALUE`` overrides and metrics."""
 
     setting: tuple[str, ...]
     metrics: tuple[ErrorMetrics, ...]
@@ -69,10 +61,7 @@ def split_values(text: str) -> list[str]:
 def parse_sweep(options: Sequence[str]) -> list[tuple[str, ...]]:
     """Expand ``NAME=V1,V2,...`` options into settings (lists of ``NAME:=VALUE``).
 
-    Raises
-    ------
-    ParameterError
-        An option without ``=`` or with an empty value.
+    ParameterError for an option without ``=`` or with an empty value.
     """
     if not options:
         return []
@@ -101,24 +90,11 @@ def run_sweep(
     settings: Sequence[tuple[str, ...]],
     workers: int = DEFAULT_WORKERS,
 ) -> list[SweepRow]:
-    """Evaluate every setting on the run, ``workers`` at a time, in the given order.
+    """Evaluate every setting on the run, ``workers`` processes at a time, in the given order.
 
-    Parameters
-    ----------
-    series : RunSeries
-        The recorded run (sent to each worker once per setting).
-    build : BuildParameters
-        Builds the parameters of a setting in the worker; validating every setting first, in
-        the parent, makes a bad value fail before any work starts.
-    settings : Sequence[tuple[str, ...]]
-        From :func:`parse_sweep`.
-    workers : int
-        Worker processes; 1 runs in this process.
-
-    Returns
-    -------
-    list[SweepRow]
-        One row per setting.
+    ``build`` turns a setting's overrides into parameters in the worker; every setting is built
+    first, in the parent, so a bad value fails before any work starts. ``workers`` 1 runs in
+    this process.
     """
     for setting in settings:
         build(setting)
