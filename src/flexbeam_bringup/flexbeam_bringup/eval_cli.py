@@ -46,61 +46,38 @@ from flexbeam_observer.sweep import DEFAULT_WORKERS, format_sweep, parse_sweep, 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add ``eval`` and ``plot`` to the ``flexbeam`` dispatcher."""
     ev = subparsers.add_parser(
-        'eval',
-        help='run the observer offline on a bag and compare it with the reference',
-        description=(
-            'Run the observer offline (the same Observer class as the node, with these '
-            'parameters) on the /joint_states and torque of a recorded bag, and compare its '
-            'estimates with the reference the bag holds (simulator truth or a wrist F/T '
-            'sensor): RMS, max, final, time to stay within 5 % / 1 % of the peak error '
-            '(docs/evaluation.md).'
-        ),
-    )
+        'eval', help='run the observer offline on a bag and compare it with the reference',
+        description=('Run the observer offline (the same Observer class as the node, with these '
+                     'parameters) on the /joint_states and torque of a recorded bag, and '
+                     'compare its estimates with the reference the bag holds (simulator truth '
+                     'or a wrist F/T sensor): RMS, max, final, time to stay within 5 % / 1 % '
+                     'of the peak error (docs/evaluation.md).'))
     ev.add_argument('bag', type=Path, help='bag directory or bare .mcap file')
     add_parameter_options(ev)
-    ev.add_argument(
-        '--json', type=Path, metavar='FILE', help='write the metrics as JSON to this file'
-    )
+    ev.add_argument('--json', type=Path, metavar='FILE',
+                    help='write the metrics as JSON to this file')
     ev.add_argument('--plots', type=Path, metavar='DIR', help='write Figs. 2-8 (offline)')
-    ev.add_argument(
-        '--output-bag',
-        type=Path,
-        metavar='DIR',
-        help='copy of the bag with the offline estimates under /flexbeam/offline/estimate/',
-    )
+    ev.add_argument('--output-bag', type=Path, metavar='DIR',
+                    help='copy of the bag with the offline estimates under '
+                         '/flexbeam/offline/estimate/')
     ev.add_argument('--overwrite', action='store_true', help='replace an existing --output-bag')
-    ev.add_argument(
-        '--remap',
-        action='append',
-        default=[],
-        metavar='FROM:=TO',
-        help='topic remapping, e.g. joint_states:=/arm/joint_states (repeatable)',
-    )
-    ev.add_argument(
-        '--sweep',
-        action='append',
-        default=[],
-        metavar='NAME=V1,V2,...',
-        help='evaluate several values of a parameter (repeatable: all combinations)',
-    )
+    ev.add_argument('--remap', action='append', default=[], metavar='FROM:=TO',
+                    help='topic remapping, e.g. joint_states:=/arm/joint_states (repeatable)')
+    ev.add_argument('--sweep', action='append', default=[], metavar='NAME=V1,V2,...',
+                    help='evaluate several values of a parameter (repeatable: all combinations)')
     ev.add_argument('--workers', type=int, default=DEFAULT_WORKERS, help='processes for --sweep')
     ev.add_argument('--no-progress', action='store_true', help='no progress bar')
     ev.set_defaults(func=run_eval)
 
     plot = subparsers.add_parser(
-        'plot',
-        help="draw the paper's Figs. 2-8 from a bag of the contract as PNG files",
-        description=(
-            "Draw the paper's Figs. 2-8 (joints, tip deflection, root strain, root shear, "
-            'deformation surfaces, error surface, torques) from the estimates and truth a bag '
-            'holds, as PNG files in DIR.'
-        ),
-    )
+        'plot', help="draw the paper's Figs. 2-8 from a bag of the contract as PNG files",
+        description=("Draw the paper's Figs. 2-8 (joints, tip deflection, root strain, root "
+                     'shear, deformation surfaces, error surface, torques) from the estimates '
+                     'and truth a bag holds, as PNG files in DIR.'))
     plot.add_argument('bag', type=Path, help='bag directory or bare .mcap file')
     plot.add_argument('--out', type=Path, required=True, metavar='DIR', help='output directory')
-    plot.add_argument(
-        '--remap', action='append', default=[], metavar='FROM:=TO', help='topic remapping'
-    )
+    plot.add_argument('--remap', action='append', default=[], metavar='FROM:=TO',
+                      help='topic remapping')
     plot.set_defaults(func=run_plot)
 
 
@@ -109,19 +86,8 @@ def eval_parameters(
 ) -> Parameters:
     """Build the evaluation's parameters: stored in the bag, then the file, then ``-p``.
 
-    Parameters
-    ----------
-    stored : str | None
-        ROS 2 params YAML from the bag's ``custom_data`` (None: schema defaults).
-    params_file : str | Path | None
-        The user's params file.
-    overrides : Sequence[str]
-        ``NAME:=VALUE`` overrides, later ones win.
-
-    Returns
-    -------
-    params : Parameters
-        Validated parameters.
+    ``stored`` is the params YAML of the bag's ``custom_data`` (None: schema defaults),
+    ``overrides`` are ``NAME:=VALUE`` strings, later ones win.
     """
     given: dict[str, Any] = {}
     if stored:
@@ -144,16 +110,9 @@ ASSUMED_NAMES = (
 
 
 def assumed_parameters_warning(bag: Path, params: Parameters, given: bool) -> str:
-    """Return the warning line for a bag without stored parameters: what eval assumed.
+    """Return the warning for a bag without stored parameters: what eval assumed.
 
-    Parameters
-    ----------
-    bag : Path
-        The bag.
-    params : Parameters
-        The parameters eval uses.
-    given : bool
-        Whether ``--params-file`` or ``-p`` set any.
+    ``given``: whether ``--params-file`` or ``-p`` set any.
     """
     source = 'schema defaults with the --params-file / -p given' if given else 'schema defaults'
     values = ', '.join(f'{name}={_text(params[name])}' for name in ASSUMED_NAMES)
@@ -169,12 +128,8 @@ def _text(value: Any) -> str:
     return str(value)
 
 
-def _setting_parameters(
-    stored: str | None,
-    params_file: str | Path | None,
-    overrides: tuple[str, ...],
-    setting: Sequence[str],
-) -> Mapping[str, Any]:
+def _setting_parameters(stored: str | None, params_file: str | Path | None,
+                        overrides: tuple[str, ...], setting: Sequence[str]) -> Mapping[str, Any]:
     return eval_parameters(stored, params_file, (*overrides, *setting))
 
 
@@ -194,16 +149,14 @@ def run_eval(args: argparse.Namespace) -> int:
     # The stored parameters decide the joints and the period before the messages are read.
     with_params = stored_parameters(args.bag)
     params = eval_parameters(with_params, args.params_file, args.overrides)
-    contents = read_bag(
-        args.bag, tuple(params['joints']), remaps, 1.0 / float(params['sim.rate_hz'])
-    )
+    contents = read_bag(args.bag, tuple(params['joints']), remaps,
+                        1.0 / float(params['sim.rate_hz']))
     if with_params is None:
         given = args.params_file is not None or bool(args.overrides)
         print(assumed_parameters_warning(args.bag, params, given), file=sys.stderr)
     if settings:
-        build = functools.partial(
-            _setting_parameters, with_params, args.params_file, tuple(args.overrides)
-        )
+        build = functools.partial(_setting_parameters, with_params, args.params_file,
+                                  tuple(args.overrides))
         rows = run_sweep(contents.series, build, settings, workers=args.workers)
         print(format_sweep(rows))
         if args.json is not None:
@@ -211,13 +164,8 @@ def run_eval(args: argparse.Namespace) -> int:
         return 0
     bar = ProgressBar(contents.series.duration, enabled=not args.no_progress)
     try:
-        evaluation = evaluate(
-            contents.series,
-            params,
-            progress=bar.update if bar.active else None,
-            restarts=contents.restarts,
-            online_start=contents.online_start,
-        )
+        evaluation = evaluate(contents.series, params, progress=bar.update if bar.active else None,
+                              restarts=contents.restarts, online_start=contents.online_start)
     finally:
         bar.close()
     print(format_table(evaluation))
@@ -238,9 +186,8 @@ def run_eval(args: argparse.Namespace) -> int:
         for path in write_figures(evaluation.series, args.plots):
             print(f'wrote {path}')
     if args.output_bag is not None:
-        counts = write_with_estimates(
-            args.bag, args.output_bag, evaluation.series, overwrite=args.overwrite
-        )
+        counts = write_with_estimates(args.bag, args.output_bag, evaluation.series,
+                                      overwrite=args.overwrite)
         print(f'wrote {args.output_bag} ({sum(counts.values())} messages)')
     return 0
 

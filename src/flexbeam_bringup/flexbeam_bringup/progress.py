@@ -17,17 +17,9 @@ _REDRAW_PERIOD_S = 0.2
 
 
 class ProgressBar:
-    """
-    Progress of a simulation in simulated seconds, drawn on one terminal line.
+    """Progress of a simulation of ``total_s`` simulated seconds, drawn on one terminal line.
 
-    Parameters
-    ----------
-    total_s : float
-        Simulated duration of the run [s].
-    stream : TextIO, optional
-        Where to draw (default ``sys.stderr``).
-    enabled : bool, optional
-        Draw at all; even when true, nothing is drawn unless ``stream`` is a TTY.
+    Drawn on ``stream`` (default ``sys.stderr``) when ``enabled``, and then only if it is a TTY.
     """
 
     def __init__(self, total_s: float, stream: TextIO | None = None, enabled: bool = True) -> None:
@@ -45,14 +37,7 @@ class ProgressBar:
         return self._active
 
     def update(self, t_s: float) -> None:
-        """
-        Redraw the bar for simulated time ``t_s`` [s] if enough wall time has passed.
-
-        Parameters
-        ----------
-        t_s : float
-            Simulated time reached [s].
-        """
+        """Redraw the bar for simulated time ``t_s`` [s] if enough wall time has passed."""
         self._t_s = t_s
         if not self._active:
             return
@@ -63,14 +48,7 @@ class ProgressBar:
         self._draw(t_s, now)
 
     def close(self, t_s: float | None = None) -> None:
-        """
-        Draw the final state and end the line.
-
-        Parameters
-        ----------
-        t_s : float, optional
-            Simulated time reached [s] (default: the last one given to :meth:`update`).
-        """
+        """Draw the final state at ``t_s`` [s] (default: the last `update`) and end the line."""
         if not self._active:
             return
         self._draw(self._t_s if t_s is None else t_s, time.monotonic())

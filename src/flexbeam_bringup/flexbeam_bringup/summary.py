@@ -28,45 +28,36 @@ TIP_SETTLE_THRESHOLD_M = 1e-3
 
 @dataclass(frozen=True)
 class RunSummary:
-    """
-    Figures of one closed-loop run.
+    """Figures of one closed-loop run.
 
     Attributes
     ----------
     final_error_rad : float
         ‖θ − θd‖ at the end of the run [rad].
-    max_tip_deflection_m : float
-        max over the run of |u(t, l)| [m].
-    final_tip_deflection_m : float
-        |u(t, l)| at the end [m].
-    observer_error_rad_4s : float or None
-        ‖θ̂ − θ‖ at t = 4 s [rad]; None when the run ended earlier.
-    observer_error_rad_final : float
-        ‖θ̂ − θ‖ at the end [rad].
+    max_tip_deflection_m, final_tip_deflection_m : float
+        max over the run and final value of |u(t, l)| [m].
+    observer_error_rad_4s, observer_error_rad_final : float
+        ‖θ̂ − θ‖ at t = 4 s (None when the run ended earlier) and at the end [rad].
     saturation_count : int
-        Number of control periods in which at least one torque hit ``controller.torque_limits``.
+        Control periods in which at least one torque hit ``controller.torque_limits``.
     real_time_factor : float
         Simulated time over wall-clock time of the loop.
     interrupted : bool
         The run was stopped by SIGINT/SIGTERM before its duration.
-    simulated_time_s : float
-        Simulated time reached [s].
-    steps : int
-        Control periods simulated.
+    simulated_time_s, steps : float, int
+        Simulated time reached [s] and control periods simulated.
     tip_settle_time_s : float
-        Time from which |u(t, l)| stays below 1 mm up to the end [s] (0 if it never exceeds
-        it; the end time if it is still above).
+        Time from which |u(t, l)| stays below 1 mm up to the end [s] (0 if it never exceeds it;
+        the end time if it is still above).
     max_root_shear_n : float
         max over the run of |EI u'''(t, 0)| (force summation) [N].
-    dropped_samples : int
-        JointState samples lost to ``faults.*`` (0 without faults).
-    actuator_saturation_count : int
-        Periods in which ``faults.actuator_torque_limits`` clipped the torque.
-    growth_onset_s, growth_detected_s : float or None
-        Sustained growth of |u(t, l)| (`flexbeam_controller.growth`, 1 s windows, reaching
-        1 mm): when it began and when it was detected [s]; None if none was.
-    growth_rate_per_s : float or None
-        Its envelope's growth rate since the onset [1/s].
+    dropped_samples, actuator_saturation_count : int
+        JointState samples lost to ``faults.*``, and periods in which
+        ``faults.actuator_torque_limits`` clipped the torque (0 without faults).
+    growth_onset_s, growth_detected_s, growth_rate_per_s : float or None
+        Sustained growth of |u(t, l)| (`flexbeam_controller.growth`, 1 s windows, reaching 1 mm):
+        when it began and was detected [s], its envelope's rate since the onset [1/s]; None if
+        none was.
     stopped_on_growth : bool
         The run ended at the detection because ``--stop-on-growth`` asked so.
     """
@@ -130,15 +121,10 @@ class RunSummary:
 
 
 class SummaryTracker:
-    """
-    Running figures of a closed-loop run, updated once per control period.
+    """Running figures of a closed-loop run towards θd [rad], updated once per control period.
 
-    Parameters
-    ----------
-    theta_d : array_like, shape (3,)
-        Target joint angles θd [rad].
-    on_growth : callable, optional
-        Called once with the `GrowthEvent` when sustained growth of |u(t, l)| is detected.
+    ``on_growth`` is called once with the `GrowthEvent` when sustained growth of |u(t, l)| is
+    detected.
     """
 
     def __init__(self, theta_d: FloatArray,
@@ -160,21 +146,10 @@ class SummaryTracker:
 
     def observe(self, t: float, theta: FloatArray, theta_hat: FloatArray | None, tip: float,
                 root_shear: float) -> None:
-        """
-        Record the state at one sampling instant.
+        """Record the state at one sampling instant.
 
-        Parameters
-        ----------
-        t : float
-            Simulation time [s].
-        theta : ndarray, shape (3,)
-            True joint angles θ [rad].
-        theta_hat : ndarray, shape (3,), or None
-            Observer's joint angles θ̂ [rad]; None before the first estimate.
-        tip : float
-            True tip deflection u(t, l) [m].
-        root_shear : float
-            True root shear EI u'''(t, 0) [N].
+        At time t [s]: the true θ [rad], the observer's θ̂ [rad] (None before the first estimate),
+        the true tip deflection u(t, l) [m] and root shear EI u'''(t, 0) [N].
         """
         if self._steps > 0 and math.isnan(self._period):
             self._period = t - self._t
@@ -198,20 +173,11 @@ class SummaryTracker:
 
     def observe_many(self, t: FloatArray, theta: FloatArray, theta_hat: FloatArray,
                      tip: FloatArray, root_shear: FloatArray, stepped: bool = False) -> None:
-        """
-        Record K sampling instants at once: the same figures as K calls of `observe`.
+        """Record K sampling instants at once: the same figures as K calls of `observe`.
 
-        Parameters
-        ----------
-        t : ndarray, shape (K,)
-            Simulation times [s], increasing.
-        theta, theta_hat : ndarray, shape (K, 3)
-            True θ and the observer's θ̂ [rad].
-        tip, root_shear : ndarray, shape (K,)
-            True u(t, l) [m] and EI u'''(t, 0) [N].
-        stepped : bool
-            Each sample follows a simulated period: as `count_step` then `observe`, row by
-            row (the compiled loop's periods).
+        ``t`` (K,) increasing [s], ``theta``, ``theta_hat`` (K, 3) [rad], ``tip`` [m] and
+        ``root_shear`` [N] (K,). ``stepped``: each sample follows a simulated period, as
+        `count_step` then `observe` row by row (the compiled loop's periods).
         """
         count = len(t)
         if count == 0:
@@ -260,21 +226,11 @@ class SummaryTracker:
     def finish(self, saturation_count: int, wall_time_s: float, interrupted: bool,
                dropped_samples: int = 0, actuator_saturation_count: int = 0,
                stopped_on_growth: bool = False) -> RunSummary:
-        """
-        Return the summary of the run so far.
+        """Return the summary of the run so far.
 
-        Parameters
-        ----------
-        saturation_count : int
-            Control periods with a saturated torque.
-        wall_time_s : float
-            Wall-clock time spent in the loop [s].
-        interrupted : bool
-            Whether the run was stopped early by a signal.
-        dropped_samples, actuator_saturation_count : int
-            Counters of the fault pipeline.
-        stopped_on_growth : bool
-            Whether the run was stopped at the growth's detection.
+        ``saturation_count`` periods with a saturated torque, ``wall_time_s`` spent in the loop
+        [s], ``interrupted`` by a signal, the fault pipeline's ``dropped_samples`` and
+        ``actuator_saturation_count``, and ``stopped_on_growth`` at the growth's detection.
         """
         if self._last_above == -math.inf:
             settle = 0.0
