@@ -6,10 +6,11 @@ expm of a 4 × 4 matrix ≈ 200× slower (3.4 ms against 15 µs, docs/design.md)
 and MKL read their thread count once, when the library loads, i.e. when numpy (or scipy's
 own BLAS) is first imported: so the entry points (the ``flexbeam`` command, the node
 executables, the test session) call :func:`use_one_blas_thread` before they import anything
-that imports numpy, and importing a flexbeam module changes no setting. This module imports
-nothing but :mod:`os`.
+that imports numpy (the node executables through :func:`run_node`), and importing a flexbeam
+module changes no setting. This module imports nothing that loads numpy.
 """
 
+import importlib
 import os
 
 #: The variables the BLAS and OpenMP runtimes numpy and scipy ship with read.
@@ -20,3 +21,9 @@ def use_one_blas_thread() -> None:
     """Default every variable of :data:`BLAS_THREAD_VARIABLES` to 1; a user's own setting wins."""
     for name in BLAS_THREAD_VARIABLES:
         os.environ.setdefault(name, '1')
+
+
+def run_node(module: str, args: list[str] | None) -> int:
+    """Set one BLAS thread, then import the node ``module`` (numpy with it) and run its main."""
+    use_one_blas_thread()
+    return int(importlib.import_module(module).main(args))

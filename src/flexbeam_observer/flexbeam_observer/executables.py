@@ -1,16 +1,12 @@
 """The console scripts of flexbeam_observer's ROS executables (setup.py ``entry_points``).
 
-Each sets one BLAS thread (:mod:`flexbeam_msgs_py.blas_threads`) before its node module, and
-with it numpy, is imported; the node modules themselves change no setting when imported.
+Each sets one BLAS thread before its node module, and numpy with it, is imported
+(:func:`flexbeam_msgs_py.blas_threads.run_node`).
 """
 
-from flexbeam_msgs_py.blas_threads import use_one_blas_thread
+from flexbeam_msgs_py.blas_threads import run_node
 
 
 def observer(args: list[str] | None = None) -> int:
-    """Run ``ros2 run flexbeam_observer observer``: the node's ``main``; return its status."""
-    use_one_blas_thread()
-    # Imported only now: the node module loads numpy, whose BLAS reads the thread count.
-    from flexbeam_observer.observer_node import main
-
-    return main(args)
+    """Run ``ros2 run flexbeam_observer observer``; return the node's exit status."""
+    return run_node('flexbeam_observer.observer_node', args)
