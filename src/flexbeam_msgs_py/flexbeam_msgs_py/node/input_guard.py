@@ -11,7 +11,7 @@ reason            condition                                       behaviour
 ``non_finite``    NaN or ±inf in any array                        sample dropped
 ``wrong_length``  an array has the wrong length                   sample dropped
 ``out_of_range``  a value beyond the array's physical bound       sample dropped
-                  (``limits``; e.g. |θ̇| > 1000 rad/s)
+                  (`PHYSICAL_LIMITS`; e.g. |θ̇| > 1000 rad/s)
 ``missing_joint`` a configured joint is not in ``name``           sample dropped
 ``duplicate_joint`` a joint name occurs twice                     sample dropped
 ``bad_stamp``     the stamp is not finite                         sample dropped
@@ -157,8 +157,8 @@ class InputGuard:
     in ``optional`` may also be empty (JointState.velocity when only θ is measured). ``period`` is
     the nominal sample period [s] (1/sim.rate_hz), the unit of ``gap_periods``: a sample more than
     that many periods after (or before) the last accepted one is a gap (a clock reset) and gets
-    RESTART. ``limits`` bounds the magnitude of each array's entries (default
-    `PHYSICAL_LIMITS`): finite values beyond are corrupt data, not a state to track. Warnings of
+    RESTART. `PHYSICAL_LIMITS` bounds the magnitude of each array's entries: finite values
+    beyond are corrupt data, not a state to track. Warnings of
     one reason come at most every ``warn_interval`` [s] of the monotonic ``clock``, through
     ``warn`` (a node passes ``node.get_logger().warning``; default the ``flexbeam.input`` logger).
     """
@@ -170,7 +170,6 @@ class InputGuard:
         period: float,
         *,
         optional: frozenset[str] = frozenset(),
-        limits: Mapping[str, float] | None = None,
         gap_periods: int = 20,
         warn_interval: float = 1.0,
         warn: Callable[[str], None] | None = None,
@@ -179,7 +178,7 @@ class InputGuard:
         self._source = source
         self._lengths = dict(lengths)
         self._optional = optional
-        self._limits = dict(PHYSICAL_LIMITS if limits is None else limits)
+        self._limits = PHYSICAL_LIMITS
         # Half a period of slack: stamps are rounded to nanoseconds.
         self._gap = (gap_periods + 0.5) * period
         self._warn_interval = warn_interval

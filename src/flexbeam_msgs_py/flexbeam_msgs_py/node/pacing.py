@@ -65,12 +65,6 @@ class Pacer:
         lockstep_timeout: float = LOCKSTEP_TIMEOUT,
         max_backlog: float = MAX_BACKLOG,
     ) -> None:
-        if not period > 0.0:
-            msg = f'period must be > 0, got {period}'
-            raise ValueError(msg)
-        if command_lag < 1:
-            msg = f'command lag must be >= 1 period, got {command_lag}'
-            raise ValueError(msg)
         self._period = period
         self._paced_lag = int(command_lag)
         self._timeout = lockstep_timeout
