@@ -126,7 +126,9 @@ class Controller:
 
     ``model`` is the controller's design model, the observer's
     (``ModelParams.from_parameters(params, 'observer')``): the only model it may know. ``params``:
-    the ``controller.*`` parameters and ``sim.rate_hz``, the rate :meth:`torque` is called at.
+    the ``controller.*`` parameters (θd [rad], k1 [N m/rad], k2 [N m s/rad], k3 [s/(N m rad)],
+    τ_max [N m], timeout [s], the damping variant's K_b) and ``sim.rate_hz`` 1/T [Hz], the rate
+    :meth:`torque` is called at (the filters are discretised at it).
 
     Attributes
     ----------
