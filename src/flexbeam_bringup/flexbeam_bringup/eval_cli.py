@@ -149,8 +149,9 @@ def run_eval(args: argparse.Namespace) -> int:
     # The stored parameters decide the joints and the period before the messages are read.
     with_params = stored_parameters(args.bag)
     params = eval_parameters(with_params, args.params_file, args.overrides)
-    contents = read_bag(args.bag, tuple(params['joints']), remaps,
-                        1.0 / float(params['sim.rate_hz']))
+    contents = read_bag(
+        args.bag, tuple(params['joints']), remaps, 1.0 / float(params['sim.rate_hz'])
+    )
     if with_params is None:
         given = args.params_file is not None or bool(args.overrides)
         print(assumed_parameters_warning(args.bag, params, given), file=sys.stderr)
@@ -186,8 +187,9 @@ def run_eval(args: argparse.Namespace) -> int:
         for path in write_figures(evaluation.series, args.plots):
             print(f'wrote {path}')
     if args.output_bag is not None:
-        counts = write_with_estimates(args.bag, args.output_bag, evaluation.series,
-                                      overwrite=args.overwrite)
+        counts = write_with_estimates(
+            args.bag, args.output_bag, evaluation.series, overwrite=args.overwrite
+        )
         print(f'wrote {args.output_bag} ({sum(counts.values())} messages)')
     return 0
 

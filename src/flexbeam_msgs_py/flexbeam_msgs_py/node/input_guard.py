@@ -318,7 +318,7 @@ class InputGuard:
         return [('non_finite', ~finite), ('out_of_range', beyond)]
 
     def _row_detail(self, reason: str, key: str, row: NDArray[np.float64]) -> str:
-        # The warning text `_array_problem` gives for this row.
+        # The warning text of a sample's array (a row of `admit_many`'s block).
         if reason == 'wrong_length':
             return f'{key} has shape {row.shape}, expected ({self._lengths[key]},)'
         if reason == 'non_finite':
@@ -403,15 +403,16 @@ class InputGuard:
                 array: NDArray[np.float64] = np.asarray(value, dtype=np.float64)
             except (TypeError, ValueError, OverflowError) as err:
                 return 'malformed', f'{key}: {type(err).__name__}: {err}'
-            expected = self._lengths[key]
             empty_ok = key in self._optional and array.size == 0
-            if array.ndim != 1 or (array.shape[0] != expected and not empty_ok):
-                return 'wrong_length', f'{key} has shape {array.shape}, expected ({expected},)'
-            if not np.all(np.isfinite(array)):
-                return 'non_finite', f'{key} = {array.tolist()} is not finite'
-            bound = self._limits.get(key, math.inf)
-            if array.size and np.max(np.abs(array)) > bound:
-                return 'out_of_range', f'{key} = {array.tolist()} beyond ±{bound:g}'
+            if array.ndim != 1 or (array.shape[0] != self._lengths[key] and not empty_ok):
+                reason = 'wrong_length'
+            elif not np.all(np.isfinite(array)):
+                reason = 'non_finite'
+            elif array.size and np.max(np.abs(array)) > self._limits.get(key, math.inf):
+                reason = 'out_of_range'
+            else:
+                continue
+            return reason, self._row_detail(reason, key, array)
         return None
 
     def _record(self, reason: str, detail: str) -> None:
