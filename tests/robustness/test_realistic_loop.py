@@ -121,7 +121,7 @@ def test_a_short_realistic_run_stays_finite_and_drops_samples(tmp_path):
 
 def test_the_default_law_converges_under_config_realistic(tmp_path):
     # Issue 6: noise, delay and drops of realistic.yaml (with its 0.5 % beam damping)
-    # on the paper scenario, default law: 10 s end at 2.4e-5 rad (docs/robustness.md); after
+    # on the paper scenario, default law: 10 s end at 2.5e-5 rad (docs/robustness.md); after
     # 3 s the joints are within 1e-2 rad of θd (‖e(0)‖ = 0.17 rad) and nothing saturated.
     summary = run_sil(tmp_path, 3.0)
     assert summary['final_error_rad'] < 1e-2
@@ -143,7 +143,7 @@ def tip_envelope(bag: Path, start: float, stop: float) -> float:
 
 @pytest.mark.slow
 def test_realistic_faults_with_a_lightly_damped_beam_converge(tmp_path):
-    # docs/robustness.md, row "all, with 0.5 % beam damping": 4.6e-5 rad, 1.0e-4 rad, 5.8 µm.
+    # docs/robustness.md, row "all: realistic.yaml": 5.4e-5 rad, 9.3e-5 rad, 2.8 µm.
     # realistic.yaml carries the 0.5 % beam damping itself.
     summary = run_sil(tmp_path, 10.0, *BASE_LAW)
     assert summary['final_error_rad'] < 1e-3

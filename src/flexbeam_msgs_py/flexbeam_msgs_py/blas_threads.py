@@ -1,8 +1,8 @@
 """One BLAS thread for flexbeam's processes, set by each entry point before numpy loads.
 
 flexbeam's matrices are at most ~70 × 70 (3 + N with N ≤ 16 modes, doubled for the state):
-threaded BLAS only adds synchronisation there, and on a loaded 2-core machine it made scipy's
-expm of a 4 × 4 matrix ≈ 200× slower (3.4 ms against 15 µs, docs/architecture.md). OpenBLAS, OpenMP
+threaded BLAS only adds synchronisation there: on a loaded 2-core machine two threads made
+scipy's expm of a 4 × 4 matrix ≈ 9× slower (87 µs against 9.9 µs CPU, docs/architecture.md). OpenBLAS, OpenMP
 and MKL read their thread count once, when the library loads, i.e. when numpy (or scipy's
 own BLAS) is first imported: so the entry points (the ``flexbeam`` command, the node
 executables, the test session) call :func:`use_one_blas_thread` before they import anything

@@ -27,8 +27,8 @@
 #   physical preset's value, low for a bare metal beam). Measured (docs/robustness.md): each
 #   fault alone is harmless, but the three periods of loop delay destabilise a beam mode near
 #   770 rad/s of the paper's undamped beam (linear growth +1.53 1/s; `flexbeam sil` with these
-#   faults and -p beam.damping_ratio:=0.0 ends 0.42 rad off target with 1887 saturated
-#   periods); with the 0.5 % damping the default loop converges (final |e| 2.4e-5 rad,
+#   faults and -p beam.damping_ratio:=0.0 ends 0.40 rad off target with 1898 saturated
+#   periods); with the 0.5 % damping the default loop converges (final |e| 2.5e-5 rad,
 #   max |u(t,l)| 3.6 mm, no saturation).
 /**:
   ros__parameters:
