@@ -39,7 +39,7 @@ from typing import Any
 
 import numpy as np
 
-from flexbeam_msgs_py.bag import BagReader
+from flexbeam_msgs_py.bag.reader import BagReader
 from flexbeam_msgs_py.conversions import joint_state_cdr_arrays
 from flexbeam_msgs_py.params.schema import load_parameters
 from flexbeam_msgs_py.topics import JOINT_NAMES

@@ -1,21 +1,20 @@
-"""Packing and writing one 1 ms period's messages: per message vs in blocks of periods (issue 7).
+"""Recording of ``flexbeam sil``: typed messages vs the numpy rows of `bag.cdr_rows` (issue 16).
 
-Run: ``python benchmarks/recording.py [--periods N] [--block K] [--repeat R]`` (PYTHONPATH as
-in the README). CPU time of this process (``time.process_time``), one BLAS thread, on the
-messages of the default ``flexbeam sil`` recording: per 1 kHz period a JointState, the
-estimated JointState, the effort command and the clock; every 10th period the truth and
-estimate beam clouds (21 points), tips and root wrenches (4.6 messages per period). The values
-are stand-ins (random); the layouts and sizes are the runner's.
+Run: ``python benchmarks/recording.py [--periods N] [--block K] [--repeat R] [--runs N]``
+(PYTHONPATH as in the README). On the messages of the default recording (per 1 kHz period a
+JointState, the estimated JointState, the effort command and the clock; every 10th period the
+truth and estimate beam clouds (21 points), tips and root wrenches: 4.6 messages per period;
+stand-in values, the runner's layouts):
 
-1. Per message: ``conversions.*_cdr`` + ``Recorder.write_cdr`` (the per-period runner).
-2. In blocks: ``conversions.*_cdr_rows`` + ``Recorder.write_block`` per block of K periods.
-   Both write a zstd-compressed bag (the Recorder's); the two bags are checked byte-identical.
-3. zstd: the CPU time of rosbags' chunk compressor inside the block path (its share of the
-   write), and what level 1 / no compression would cost (a proposal only: the bag's
-   compression is a user-visible setting).
-
-Each figure is the best of ``--repeat`` runs (the machine is shared: the minimum is the least
-disturbed).
+1. pack, CPU µs per period (``time.process_time``, one BLAS thread): each message built by
+   `flexbeam_msgs_py.conversions` (rosbags' classes) and serialised by rosbags' typestore,
+   vs the rows of `flexbeam_msgs_py.bag.cdr_rows` per block of K periods (bytes checked equal);
+2. write: the rows through rosbags' public ``Writer.write``, one call per message
+   (`BagWriter.write_block`, zstd chunks), CPU µs per period;
+3. the whole loop: ``flexbeam sil`` (10 s paper run) as a subprocess, its summary's real-time
+   factor with the rows (as shipped), with typed serialisation instead (the rows functions
+   replaced by build + serialise per message), and without a bag. Best of ``--runs`` (the
+   machine is shared: the best is the least disturbed).
 """
 
 from __future__ import annotations
@@ -28,6 +27,9 @@ os.environ.setdefault('OMP_NUM_THREADS', '1')
 import argparse
 from collections.abc import Callable
 from pathlib import Path
+import re
+import subprocess
+import sys
 import tempfile
 import time
 from typing import Any
@@ -37,11 +39,42 @@ import numpy as np
 from flexbeam_bringup.recording import Recorder
 from flexbeam_msgs_py import conversions as cv
 from flexbeam_msgs_py import topics
+from flexbeam_msgs_py.bag import cdr_rows
+from flexbeam_msgs_py.messages import rosbags_class, serialize
 
 JOINTS = topics.JOINT_NAMES
 POINTS = np.linspace(0.0, 1.0, 21)
 STRIDE = 10
 PARAMETERS = '/**:\n  ros__parameters: {}\n'
+
+#: The rows functions of `cdr_rows` done the typed way: one message built and serialised by
+#: rosbags per sample (what the recorder would cost without the rows codec).
+TYPED_ROWS = '''
+import numpy as np
+from flexbeam_msgs_py import conversions as cv
+from flexbeam_msgs_py.bag import cdr_rows
+from flexbeam_msgs_py.messages import rosbags_class as R, serialize
+
+def stack(items):
+    return np.array([np.frombuffer(b, dtype=np.uint8) for b in items])
+
+def js(t, joints, p, v=None, e=None, frame_id='base_link'):
+    return stack([serialize(cv.joint_state_msg(t[k], joints, p[k], None if v is None else v[k],
+                  None if e is None else e[k], frame_id, R), 'sensor_msgs/msg/JointState')
+                  for k in range(len(t))])
+
+cdr_rows.joint_state_rows = js
+cdr_rows.effort_command_rows = lambda tau: stack([serialize(cv.effort_command_msg(x, R),
+    'std_msgs/msg/Float64MultiArray') for x in tau])
+cdr_rows.clock_rows = lambda t: stack([serialize(cv.clock_msg(x, R), 'rosgraph_msgs/msg/Clock')
+    for x in t])
+cdr_rows.beam_cloud_rows = lambda t, r, u, ud: stack([serialize(cv.beam_cloud_msg(
+    t[k], r, u[k], ud[k], classes=R), 'sensor_msgs/msg/PointCloud2') for k in range(len(t))])
+cdr_rows.tip_rows = lambda t, l, d: stack([serialize(cv.tip_msg(t[k], l, d[k], classes=R),
+    'geometry_msgs/msg/PointStamped') for k in range(len(t))])
+cdr_rows.root_wrench_rows = lambda t, m, s: stack([serialize(cv.root_wrench_msg(
+    t[k], m[k], s[k], classes=R), 'geometry_msgs/msg/WrenchStamped') for k in range(len(t))])
+'''
 
 
 def signals(periods: int) -> dict[str, np.ndarray]:
@@ -59,35 +92,39 @@ def signals(periods: int) -> dict[str, np.ndarray]:
             'loads': rng.normal(size=(m, 6))}
 
 
-def pack_per_message(s: dict[str, np.ndarray]) -> list[tuple[topics.Topic, float, bytes]]:
-    """Pack the runner's messages one by one, in its per-period order."""
-    out = []
+Block = list[tuple[topics.Topic, np.ndarray, np.ndarray]]
+
+
+def pack_typed(s: dict[str, np.ndarray]) -> dict[str, list[bytes]]:
+    """Each message built (rosbags' classes) and serialised by rosbags, per topic."""
+    out: dict[str, list[bytes]] = {}
+
+    def add(topic: topics.Topic, msg: Any) -> None:
+        out.setdefault(topic.name, []).append(serialize(msg, topic.type))
+
     j = 0
     for k, t in enumerate(s['t'].tolist()):
-        out.append((topics.JOINT_STATES, t, cv.joint_state_cdr(
-            t, JOINTS, s['theta'][k], s['dtheta'][k], s['tau'][k])))
-        out.append((topics.ESTIMATE_JOINT_STATES, t, cv.joint_state_cdr(
-            t, JOINTS, s['hat'][k], s['dhat'][k])))
-        out.append((topics.EFFORT_COMMAND, t, cv.effort_command_cdr(s['command'][k])))
-        out.append((topics.CLOCK_TOPIC, t, cv.clock_cdr(t)))
+        add(topics.JOINT_STATES, cv.joint_state_msg(t, JOINTS, s['theta'][k], s['dtheta'][k],
+                                                    s['tau'][k], classes=rosbags_class))
+        add(topics.ESTIMATE_JOINT_STATES, cv.joint_state_msg(t, JOINTS, s['hat'][k],
+                                                             s['dhat'][k], classes=rosbags_class))
+        add(topics.EFFORT_COMMAND, cv.effort_command_msg(s['command'][k], rosbags_class))
+        add(topics.CLOCK_TOPIC, cv.clock_msg(t, rosbags_class))
         if s['field'][k]:
             u, u_dot, loads = s['u'][j], s['u_dot'][j], s['loads'][j]
-            out.append((topics.TRUTH_BEAM, t, cv.beam_cloud_cdr(t, POINTS, u, u_dot)))
-            out.append((topics.TRUTH_TIP, t, cv.tip_cdr(t, 1.0, loads[0])))
-            out.append((topics.TRUTH_ROOT_WRENCH, t, cv.root_wrench_cdr(t, loads[1], loads[2])))
-            out.append((topics.ESTIMATE_BEAM, t, cv.beam_cloud_cdr(t, POINTS, u, u_dot)))
-            out.append((topics.ESTIMATE_TIP, t, cv.tip_cdr(t, 1.0, loads[3])))
-            out.append((topics.ESTIMATE_ROOT_WRENCH, t,
-                        cv.root_wrench_cdr(t, loads[4], loads[5])))
+            for beam, tip, wrench, (a, b, c) in (
+                    (topics.TRUTH_BEAM, topics.TRUTH_TIP, topics.TRUTH_ROOT_WRENCH, loads[:3]),
+                    (topics.ESTIMATE_BEAM, topics.ESTIMATE_TIP, topics.ESTIMATE_ROOT_WRENCH,
+                     loads[3:])):
+                add(beam, cv.beam_cloud_msg(t, POINTS, u, u_dot, classes=rosbags_class))
+                add(tip, cv.tip_msg(t, 1.0, a, classes=rosbags_class))
+                add(wrench, cv.root_wrench_msg(t, b, c, classes=rosbags_class))
             j += 1
     return out
 
 
-Block = list[tuple[topics.Topic, np.ndarray, np.ndarray]]
-
-
 def pack_blocks(s: dict[str, np.ndarray], block: int) -> list[Block]:
-    """Pack the same messages K periods at a time, entries in the runner's order."""
+    """The same messages as rows, K periods at a time, entries in the runner's order."""
     out = []
     field_index = np.cumsum(s['field']) - 1
     for first in range(0, s['t'].size, block):
@@ -96,20 +133,20 @@ def pack_blocks(s: dict[str, np.ndarray], block: int) -> list[Block]:
         rows = field_index[sl][field]
         tf, u, u_dot, loads = t[field], s['u'][rows], s['u_dot'][rows], s['loads'][rows]
         out.append([
-            (topics.JOINT_STATES, t, cv.joint_state_cdr_rows(
+            (topics.JOINT_STATES, t, cdr_rows.joint_state_rows(
                 t, JOINTS, s['theta'][sl], s['dtheta'][sl], s['tau'][sl])),
-            (topics.ESTIMATE_JOINT_STATES, t, cv.joint_state_cdr_rows(
+            (topics.ESTIMATE_JOINT_STATES, t, cdr_rows.joint_state_rows(
                 t, JOINTS, s['hat'][sl], s['dhat'][sl])),
-            (topics.EFFORT_COMMAND, t, cv.effort_command_cdr_rows(s['command'][sl])),
-            (topics.CLOCK_TOPIC, t, cv.clock_cdr_rows(t)),
-            (topics.TRUTH_BEAM, tf, cv.beam_cloud_cdr_rows(tf, POINTS, u, u_dot)),
-            (topics.TRUTH_TIP, tf, cv.tip_cdr_rows(tf, 1.0, loads[:, 0])),
-            (topics.TRUTH_ROOT_WRENCH, tf, cv.root_wrench_cdr_rows(tf, loads[:, 1],
-                                                                   loads[:, 2])),
-            (topics.ESTIMATE_BEAM, tf, cv.beam_cloud_cdr_rows(tf, POINTS, u, u_dot)),
-            (topics.ESTIMATE_TIP, tf, cv.tip_cdr_rows(tf, 1.0, loads[:, 3])),
-            (topics.ESTIMATE_ROOT_WRENCH, tf, cv.root_wrench_cdr_rows(tf, loads[:, 4],
-                                                                      loads[:, 5])),
+            (topics.EFFORT_COMMAND, t, cdr_rows.effort_command_rows(s['command'][sl])),
+            (topics.CLOCK_TOPIC, t, cdr_rows.clock_rows(t)),
+            (topics.TRUTH_BEAM, tf, cdr_rows.beam_cloud_rows(tf, POINTS, u, u_dot)),
+            (topics.TRUTH_TIP, tf, cdr_rows.tip_rows(tf, 1.0, loads[:, 0])),
+            (topics.TRUTH_ROOT_WRENCH, tf, cdr_rows.root_wrench_rows(tf, loads[:, 1],
+                                                                     loads[:, 2])),
+            (topics.ESTIMATE_BEAM, tf, cdr_rows.beam_cloud_rows(tf, POINTS, u, u_dot)),
+            (topics.ESTIMATE_TIP, tf, cdr_rows.tip_rows(tf, 1.0, loads[:, 3])),
+            (topics.ESTIMATE_ROOT_WRENCH, tf, cdr_rows.root_wrench_rows(tf, loads[:, 4],
+                                                                        loads[:, 5])),
         ])
     return out
 
@@ -120,45 +157,22 @@ def cpu(function: Callable[[], Any]) -> tuple[float, Any]:
     return time.process_time() - start, result
 
 
-class CompressorClock:
-    """Wraps a bag's chunk compressor: CPU time and bytes in/out (optionally another level)."""
-
-    def __init__(self, recorder: Recorder, level: int | None = None) -> None:
-        storage = recorder.bag._writer.storage  # type: ignore[union-attr]
-        self.compress = storage.compressor
-        self.level = level
-        self.seconds = self.during_writes = 0.0
-        self.bytes_in = self.bytes_out = 0
-        storage.compressor = self
-
-    def __call__(self, data: bytes) -> bytes:
-        """Compress ``data`` as the bag's compressor does, timed."""
-        start = time.process_time()
-        out: bytes = (self.compress(data) if self.level is None
-                      else self.compress(data, level=self.level))
-        self.seconds += time.process_time() - start
-        self.bytes_in += len(data)
-        self.bytes_out += len(out)
-        return out
-
-
-def record(path: Path, write: Callable[[Recorder], None], compress: bool = True,
-           level: int | None = None) -> tuple[float, float, CompressorClock | None]:
-    """CPU time of ``write`` and of the close on a fresh Recorder (its compression)."""
-    recorder = Recorder(path, overwrite=True, joints=JOINTS, parameters_yaml=PARAMETERS)
-    if not compress:
-        recorder.bag.close()
-        recorder.bag = type(recorder.bag)(path, overwrite=True, compress=False)
-        for topic in topics.TOPICS:
-            recorder.bag.add_topic(topics.absolute(topic.name), topic.type, topic.qos)
-    clock = CompressorClock(recorder, level) if compress else None
-    seconds, _ = cpu(lambda: write(recorder))
-    if clock is not None:
-        clock.during_writes = clock.seconds
-    # The close compresses the last chunk and writes the summary and metadata.yaml: a cost
-    # per bag, not per period.
-    closing, _ = cpu(recorder.close)
-    return seconds, closing, clock
+def sil_rtf(bag: Path | None, typed: bool, runs: int) -> float:
+    """Best real-time factor of ``flexbeam sil`` (10 s) in a fresh process."""
+    code = (TYPED_ROWS if typed else '') + (
+        'import sys\nfrom flexbeam_bringup.cli import main\n'
+        f'sys.argv = ["flexbeam", "sil", "--no-progress", '
+        f'{f"{chr(34)}--bag{chr(34)}, {chr(34)}{bag}{chr(34)}, {chr(34)}--overwrite{chr(34)}" if bag else chr(34) + "--no-bag" + chr(34)}]\n'
+        'main()\n')
+    best = 0.0
+    for _ in range(runs):
+        out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                             check=False).stdout
+        found = re.search(r'real-time factor\s+([0-9.]+)', out)
+        if found is None:
+            raise SystemExit(f'no real-time factor in the output of flexbeam sil:\n{out}')
+        best = max(best, float(found.group(1)))
+    return best
 
 
 def main() -> None:
@@ -166,6 +180,7 @@ def main() -> None:
     parser.add_argument('--periods', type=int, default=10_000, help='1 ms periods (10 s)')
     parser.add_argument('--block', type=int, default=100, help='periods per block')
     parser.add_argument('--repeat', type=int, default=3)
+    parser.add_argument('--runs', type=int, default=5, help='flexbeam sil runs per variant')
     args = parser.parse_args()
     s = signals(args.periods)
     n = args.periods
@@ -177,56 +192,35 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
         for _ in range(args.repeat):
-            seconds, messages = cpu(lambda: pack_per_message(s))
-            keep('pack_single', seconds)
+            seconds, typed = cpu(lambda: pack_typed(s))
+            keep('pack_typed', seconds)
             seconds, blocks = cpu(lambda: pack_blocks(s, args.block))
-            keep('pack_block', seconds)
-
-            def single(recorder: Recorder, messages: Any = messages) -> None:
-                for topic, t, data in messages:
-                    recorder.write_cdr(topic, t, data)
-
-            def bulk(recorder: Recorder, blocks: Any = blocks) -> None:
-                for entries in blocks:
-                    recorder.write_block(entries)
-
-            seconds, closing, _ = record(root / 'single' / 'bag', single)
-            keep('write_single', seconds)
-            keep('close_single', closing * n)
-            seconds, closing, clock = record(root / 'block' / 'bag', bulk)
-            keep('write_block', seconds)
-            keep('close_block', closing * n)
-            assert clock is not None
-            keep('zstd_block', clock.during_writes)
-            seconds, _, clock1 = record(root / 'level1' / 'bag', bulk, level=1)
-            keep('write_block_level1', seconds)
-            seconds, _, _ = record(root / 'plain' / 'bag', bulk, compress=False)
-            keep('write_block_plain', seconds)
-            files = [{p.name: p.read_bytes() for p in sorted((root / m / 'bag').iterdir())}
-                     for m in ('single', 'block')]
-            if files[0] != files[1]:
-                raise SystemExit('the block bag differs from the per-message bag')
-        ratio_in = clock.bytes_in / clock.bytes_out
-        bytes_per_period = clock.bytes_in / n
-        ratio_1 = clock1.bytes_in / clock1.bytes_out if clock1 else float('nan')
-
-    per_message = best['pack_single'] + best['write_single']
-    per_block = best['pack_block'] + best['write_block']
-    print(f'{n} periods of 1 ms, {len(messages) / n:.1f} messages per period, blocks of '
-          f"{args.block} periods, zstd chunks (the Recorder's); µs of CPU per period, best "
-          f'of {args.repeat}:')
-    print(f'  per message : pack {best["pack_single"]:6.2f} + write {best["write_single"]:6.2f}'
-          f' = {per_message:6.2f}')
-    print(f'  in blocks   : pack {best["pack_block"]:6.2f} + write {best["write_block"]:6.2f}'
-          f' = {per_block:6.2f}   (ratio {per_message / per_block:.1f}x; bags byte-identical)')
-    print(f'  of the block write, zstd (default level 3) of the chunks: '
-          f'{best["zstd_block"]:.2f} µs ({best["zstd_block"] / best["write_block"]:.0%}); '
-          f'{bytes_per_period:.0f} bytes per period before compression, ratio {ratio_in:.2f}')
-    print(f'  block write with zstd level 1: {best["write_block_level1"]:.2f} µs (ratio '
-          f'{ratio_1:.2f}); uncompressed: {best["write_block_plain"]:.2f} µs')
-    print(f'  closing the bag (last chunk, summary, metadata.yaml): '
-          f'{best["close_single"] / 1e3:.0f} / {best["close_block"] / 1e3:.0f} ms per bag '
-          '(per message / blocks; not in the per-period figures)')
+            keep('pack_rows', seconds)
+            recorder = Recorder(root / 'bag', overwrite=True, joints=JOINTS,
+                                parameters_yaml=PARAMETERS)
+            seconds, _ = cpu(lambda blocks=blocks, recorder=recorder: [
+                recorder.write_block(entries) for entries in blocks])
+            keep('write', seconds)
+            recorder.close()
+        rows = {topic.name: [row.tobytes() for entries in blocks for t, _, r in entries
+                             if t is topic for row in r] for topic in topics.TOPICS}
+        if rows != typed:
+            raise SystemExit('the rows differ from the typed messages serialised by rosbags')
+        messages = sum(len(v) for v in typed.values())
+        rtf = {'rows': sil_rtf(root / 'sil', False, args.runs),
+               'typed': sil_rtf(root / 'sil', True, args.runs),
+               'no bag': sil_rtf(None, False, args.runs)}
+    print(f'{n} periods of 1 ms, {messages / n:.1f} messages per period; CPU µs per period, '
+          f'best of {args.repeat}:')
+    print(f'  pack typed (build + rosbags serialise): {best["pack_typed"]:6.2f}')
+    print(f'  pack rows (cdr_rows, blocks of {args.block}):   {best["pack_rows"]:6.2f}   '
+          f'(ratio {best["pack_typed"] / best["pack_rows"]:.1f}x; bytes equal)')
+    print(f'  write (rosbags Writer.write per message): {best["write"]:6.2f}  '
+          f'({best["write"] * n / messages:.2f} per message)')
+    print(f'  typed + write / rows + write: '
+          f'{(best["pack_typed"] + best["write"]) / (best["pack_rows"] + best["write"]):.1f}x')
+    print(f'flexbeam sil, 10 s, real-time factor (best of {args.runs}): rows {rtf["rows"]:.1f}, '
+          f'typed {rtf["typed"]:.1f}, no bag {rtf["no bag"]:.1f}')
 
 
 if __name__ == '__main__':

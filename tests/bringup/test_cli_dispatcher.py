@@ -132,7 +132,7 @@ def test_a_command_imports_only_its_registrar() -> None:
     # `flexbeam eval` loads neither the simulator's loop nor the bag repair (start-up time);
     # `--version` still answers without a command.
     code = ('import sys; from flexbeam_bringup import cli; code = cli.main(["eval", "--help"]); '
-            'print(sorted(m for m in ("flexbeam_bringup.sil", "flexbeam_msgs_py.bag_repair", '
+            'print(sorted(m for m in ("flexbeam_bringup.sil", "flexbeam_msgs_py.bag.repair", '
             '"flexbeam_bringup.eval_cli") if m in sys.modules))')
     result = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                             check=False)

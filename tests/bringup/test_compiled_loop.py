@@ -23,7 +23,7 @@ from flexbeam_bringup.sil import ClosedLoop
 from flexbeam_bringup.summary import RunSummary
 from flexbeam_controller import compiled_law
 from flexbeam_msgs_py import conversions, topics
-from flexbeam_msgs_py.bag import BagReader
+from flexbeam_msgs_py.bag.reader import BagReader
 from flexbeam_msgs_py.messages import deserialize
 from flexbeam_msgs_py.params.schema import load_parameters
 from flexbeam_sim.blowup import PlantBlowupError

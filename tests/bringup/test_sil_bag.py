@@ -8,7 +8,7 @@ import yaml
 
 from flexbeam_bringup.recording import PARAMETERS_KEY
 from flexbeam_msgs_py import conversions, topics
-from flexbeam_msgs_py.bag import BagReader
+from flexbeam_msgs_py.bag.reader import BagReader
 
 from .loop_runs import Run, run_loop
 

@@ -10,7 +10,7 @@ import time
 
 import pytest
 
-from flexbeam_msgs_py.bag import BagReader
+from flexbeam_msgs_py.bag.reader import BagReader
 
 ROOT = Path(__file__).resolve().parents[2]
 PACKAGES = ('flexbeam_msgs_py', 'flexbeam_sim', 'flexbeam_observer', 'flexbeam_controller',

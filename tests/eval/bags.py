@@ -5,7 +5,8 @@ from pathlib import Path
 from typing import Any
 
 from flexbeam_msgs_py import conversions, topics
-from flexbeam_msgs_py.bag import BagReader, BagWriter
+from flexbeam_msgs_py.bag.reader import BagReader
+from flexbeam_msgs_py.bag.writer import BagWriter
 from flexbeam_observer.series import RunSeries
 
 Transform = Callable[[str, Any], tuple[str, Any] | None]

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from flexbeam_msgs_py import conversions
-from flexbeam_msgs_py.bag import BagReader
+from flexbeam_msgs_py.bag.reader import BagReader
 from flexbeam_msgs_py.errors import MessageError
 from flexbeam_msgs_py.node.input_guard import InputGuard, Verdict
 from flexbeam_observer import bag_series

@@ -13,7 +13,7 @@ import pytest
 
 from flexbeam_bringup.eval_cli import eval_parameters, stored_parameters
 from flexbeam_msgs_py import conversions
-from flexbeam_msgs_py.bag import BagReader
+from flexbeam_msgs_py.bag.reader import BagReader
 from flexbeam_observer.bag_series import OFFLINE_PREFIX, parse_remaps, read_bag
 from flexbeam_observer.evaluation import (
     Evaluation,

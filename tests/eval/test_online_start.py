@@ -10,7 +10,8 @@ import pytest
 
 from flexbeam_bringup.eval_cli import eval_parameters, stored_parameters
 from flexbeam_msgs_py import conversions, topics
-from flexbeam_msgs_py.bag import BagReader, BagWriter
+from flexbeam_msgs_py.bag.reader import BagReader
+from flexbeam_msgs_py.bag.writer import BagWriter
 from flexbeam_msgs_py.control_message import control_msg
 from flexbeam_observer.bag_series import ESTIMATE_CONTROL, read_bag
 from flexbeam_observer.evaluation import Evaluation, evaluate, format_table

@@ -1,7 +1,6 @@
 """rosbag2 bags: write → read with rosbags and, independently, with mcap + mcap-ros2-support."""
 
 from pathlib import Path
-import signal
 import sqlite3
 
 import numpy as np
@@ -9,7 +8,8 @@ import pytest
 import yaml
 
 from flexbeam_msgs_py import conversions as cv
-from flexbeam_msgs_py.bag import BagReader, BagWriter
+from flexbeam_msgs_py.bag.reader import BagReader
+from flexbeam_msgs_py.bag.writer import BagWriter
 from flexbeam_msgs_py.errors import BagError
 from flexbeam_msgs_py.messages import serialize, typestore
 from flexbeam_msgs_py.topics import TOPICS, absolute
@@ -251,32 +251,6 @@ def test_writer_errors(tmp_path: Path) -> None:
     bag.close()  # idempotent
 
 
-@pytest.mark.parametrize('direct', [True, False])
-def test_close_from_a_signal_handler_during_a_write(tmp_path: Path, direct: bool) -> None:
-    # A handler that closes the bag while write() runs defers the close to the write's end:
-    # the bag is complete, holds that message, and reads back.
-    bag = BagWriter(tmp_path / 'sig', direct=direct)
-    bag.add_topic('/clock', 'rosgraph_msgs/msg/Clock')
-    data = serialize(cv.clock_msg(0.0), 'rosgraph_msgs/msg/Clock')
-    previous = signal.signal(signal.SIGUSR1, lambda *_: bag.close())
-    try:
-        writer = bag._appender if direct else bag._writer
-        assert writer is not None
-        original = writer.write
-
-        def write_and_signal(*args: object) -> None:
-            signal.raise_signal(signal.SIGUSR1)
-            original(*args)  # type: ignore[arg-type]
-
-        writer.write = write_and_signal  # type: ignore[method-assign,assignment]
-        bag.write_raw('/clock', 0, data)
-    finally:
-        signal.signal(signal.SIGUSR1, previous)
-    assert bag.closed
-    with BagReader(tmp_path / 'sig') as reader:
-        assert reader.message_counts == {'/clock': 1}
-
-
 def test_streaming_flushes_chunks_before_close(tmp_path: Path) -> None:
     # Chunks reach the disk as they fill (about 1 MiB), so memory stays flat in the duration.
     bag = BagWriter(tmp_path / 's', compress=False)
@@ -310,50 +284,29 @@ def test_typestore_is_jazzy() -> None:
         'RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e')
 
 
-def test_bag_says_jazzy_and_holds_custom_data_from_the_start(bag_dir: Path) -> None:
-    from mcap.records import Chunk, Metadata
+def test_bag_says_jazzy_and_keeps_custom_data_beside_it_while_open(tmp_path: Path) -> None:
+    from mcap.records import Metadata
     from mcap.stream_reader import StreamReader
 
-    from flexbeam_msgs_py.bag import CUSTOM_DATA_RECORD
+    from flexbeam_msgs_py.bag.writer import CUSTOM_DATA_FILE
 
-    info = yaml.safe_load((bag_dir / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    bag = BagWriter(tmp_path / 'open')
+    bag.add_topic('/clock', 'rosgraph_msgs/msg/Clock')
+    bag.set_custom_data('flexbeam.parameters', 'beam:\n  modes: 8\n')
+    bag.set_custom_data('other', 'x')
+    # While the bag is open (a killed run leaves it so) the side file holds custom_data.
+    side = tmp_path / 'open' / CUSTOM_DATA_FILE
+    assert yaml.safe_load(side.read_text()) == {'flexbeam.parameters': 'beam:\n  modes: 8\n',
+                                                 'other': 'x'}
+    bag.write('/clock', 0, cv.clock_msg(0.0))
+    bag.close()
+    assert not side.exists()
+    info = yaml.safe_load((tmp_path / 'open' / 'metadata.yaml').read_text())[
+        'rosbag2_bagfile_information']
     assert info['ros_distro'] == 'jazzy'
-    with (bag_dir / 'run.mcap').open('rb') as f:
+    assert info['custom_data'] == {'flexbeam.parameters': 'beam:\n  modes: 8\n', 'other': 'x'}
+    with (tmp_path / 'open' / 'open.mcap').open('rb') as f:
         records = list(StreamReader(f, emit_chunks=True, validate_crcs=True).records)
-    kinds = [type(record).__name__ for record in records]
-    metadata = [record for record in records if isinstance(record, Metadata)]
-    # The parameters before the first chunk (a killed run keeps them), rosbag2's record at
-    # the end, and the statistics count both.
-    assert [m.name for m in metadata] == [CUSTOM_DATA_RECORD, 'rosbag2']
-    assert kinds.index('Metadata') < kinds.index('Chunk')
-    assert metadata[0].metadata == {'flexbeam.parameters': 'beam:\n  modes: 8\n'}
-    stored = yaml.safe_load(metadata[1].metadata['serialized_metadata'])
-    assert stored['ros_distro'] == 'jazzy'
-    statistics = next(r for r in records if type(r).__name__ == 'Statistics')
-    assert statistics.metadata_count == len(metadata)
-    assert any(isinstance(r, Chunk) for r in records)
-
-
-def test_direct_mcap_append_writes_the_bytes_of_rosbags_writer(tmp_path: Path) -> None:
-    # Enough messages over several topics to close chunks on the way (> 1 MiB).
-    rng = np.random.default_rng(7)
-    messages = [(topic, k, serialize(cv.joint_state_msg(k * 1e-3, ('a', 'b'), rng.normal(size=2)),
-                                     'sensor_msgs/msg/JointState'))
-                for k in range(6000) for topic in ('/x', '/y', '/z')]
-    files = {}
-    for direct in (True, False):
-        path = tmp_path / str(direct) / 'bag'
-        with BagWriter(path, direct=direct) as bag:
-            assert (bag._appender is not None) == direct
-            for topic in ('/x', '/y', '/z'):
-                bag.add_topic(topic, 'sensor_msgs/msg/JointState')
-            for topic, k, data in messages:
-                bag.write_raw(topic, 1_000_000 * k + 7, data)
-        files[direct] = {p.name: p.read_bytes() for p in sorted(path.iterdir())}
-    assert files[True] == files[False]
-    from mcap.reader import make_reader
-
-    with (tmp_path / 'True' / 'bag' / 'bag.mcap').open('rb') as stream:
-        summary = make_reader(stream).get_summary()
-    assert summary is not None
-    assert len(summary.chunk_indexes) >= 2
+    (stored,) = [r for r in records if isinstance(r, Metadata)]
+    assert yaml.safe_load(stored.metadata['serialized_metadata'])['custom_data'] == info[
+        'custom_data']

@@ -1,4 +1,4 @@
-"""Bulk CDR builders (``conversions.*_cdr_rows``): row k is byte for byte the single builder's."""
+"""`bag.cdr_rows`: row k is byte for byte rosbags' serialisation of the builder's message."""
 
 from collections.abc import Callable
 from typing import Any
@@ -10,9 +10,12 @@ import numpy as np
 import pytest
 
 from flexbeam_msgs_py import conversions as cv
+from flexbeam_msgs_py.bag import cdr_rows as cr
 from flexbeam_msgs_py.errors import MessageError
+from flexbeam_msgs_py.messages import rosbags_class, typestore
 
 JOINTS = ('joint1', 'joint2', 'joint3')
+R = rosbags_class
 finite = st.floats(min_value=-1e300, max_value=1e300, allow_nan=False, allow_infinity=False)
 # Stamps of either sign, half-nanosecond ties included (k / 2e9 s), up to ~30 years.
 times = st.one_of(
@@ -33,6 +36,11 @@ def values(shape: tuple[int, ...]) -> st.SearchStrategy[np.ndarray]:
     return hnp.arrays(np.float64, shape, elements=finite)
 
 
+def cdr(msg: Any) -> bytes:
+    """rosbags' typestore serialisation of a message built with rosbags' classes."""
+    return bytes(typestore().serialize_cdr(msg, msg.__msgtype__))
+
+
 def assert_rows(rows: np.ndarray, singles: list[bytes]) -> None:
     assert rows.dtype == np.uint8
     assert rows.ndim == 2
@@ -49,10 +57,11 @@ def test_joint_state_rows_are_the_single_messages(data: st.DataObject, k: int, v
     arrays = [data.draw(values((k, 3))) for _ in range(3)]
     vel = arrays[1] if velocity else None
     eff = arrays[2] if effort else None
-    rows = cv.joint_state_cdr_rows(t, JOINTS, arrays[0], vel, eff)
-    assert_rows(rows, [cv.joint_state_cdr(t[i], JOINTS, arrays[0][i],
-                                          None if vel is None else vel[i],
-                                          None if eff is None else eff[i]) for i in range(k)])
+    rows = cr.joint_state_rows(t, JOINTS, arrays[0], vel, eff)
+    assert_rows(rows, [cdr(cv.joint_state_msg(t[i], JOINTS, arrays[0][i],
+                                              None if vel is None else vel[i],
+                                              None if eff is None else eff[i], classes=R))
+                       for i in range(k)])
 
 
 @given(data=st.data(), k=counts, n=st.integers(min_value=0, max_value=4))
@@ -60,27 +69,24 @@ def test_command_and_clock_rows_are_the_single_messages(data: st.DataObject, k: 
                                                         n: int) -> None:
     t = data.draw(stamps(k))
     tau = data.draw(values((k, n)))
-    assert_rows(cv.effort_command_cdr_rows(tau), [cv.effort_command_cdr(tau[i])
-                                                  for i in range(k)])
-    assert_rows(cv.clock_cdr_rows(t), [cv.clock_cdr(t[i]) for i in range(k)])
+    assert_rows(cr.effort_command_rows(tau), [cdr(cv.effort_command_msg(tau[i], R))
+                                              for i in range(k)])
+    assert_rows(cr.clock_rows(t), [cdr(cv.clock_msg(t[i], R)) for i in range(k)])
 
 
-@given(data=st.data(), k=counts, p=st.integers(min_value=0, max_value=7),
-       per_row_r=st.booleans())
-def test_field_rows_are_the_single_messages(data: st.DataObject, k: int, p: int,
-                                            per_row_r: bool) -> None:
+@given(data=st.data(), k=counts, p=st.integers(min_value=0, max_value=7))
+def test_field_rows_are_the_single_messages(data: st.DataObject, k: int, p: int) -> None:
     t = data.draw(stamps(k))
-    r = data.draw(hnp.arrays(np.float64, (k, p) if per_row_r else (p,), elements=small))
+    r = data.draw(hnp.arrays(np.float64, (p,), elements=small))
     u, u_dot = (data.draw(hnp.arrays(np.float64, (k, p), elements=small)) for _ in range(2))
     length = data.draw(finite)
     tip, moment, shear = (data.draw(values((k,))) for _ in range(3))
-    assert_rows(cv.beam_cloud_cdr_rows(t, r, u, u_dot),
-                [cv.beam_cloud_cdr(t[i], r[i] if per_row_r else r, u[i], u_dot[i])
-                 for i in range(k)])
-    assert_rows(cv.tip_cdr_rows(t, length, tip), [cv.tip_cdr(t[i], length, tip[i])
-                                                   for i in range(k)])
-    assert_rows(cv.root_wrench_cdr_rows(t, moment, shear, frame_id='wrist'),
-                [cv.root_wrench_cdr(t[i], moment[i], shear[i], frame_id='wrist')
+    assert_rows(cr.beam_cloud_rows(t, r, u, u_dot),
+                [cdr(cv.beam_cloud_msg(t[i], r, u[i], u_dot[i], classes=R)) for i in range(k)])
+    assert_rows(cr.tip_rows(t, length, tip), [cdr(cv.tip_msg(t[i], length, tip[i], classes=R))
+                                              for i in range(k)])
+    assert_rows(cr.root_wrench_rows(t, moment, shear, frame_id='wrist'),
+                [cdr(cv.root_wrench_msg(t[i], moment[i], shear[i], 'wrist', R))
                  for i in range(k)])
 
 
@@ -113,12 +119,12 @@ def test_bad_joint_state_samples_raise_the_single_builders_error(
             t[row] = bad
         else:
             arrays[where][row, data.draw(st.integers(min_value=0, max_value=2))] = bad
-    expected = _first_error([lambda i=i: cv.joint_state_cdr(t[i], JOINTS, arrays['position'][i],
+    expected = _first_error([lambda i=i: cv.joint_state_msg(t[i], JOINTS, arrays['position'][i],
                                                             arrays['velocity'][i],
                                                             arrays['effort'][i])
                              for i in range(k)])
     assert expected is not None
-    assert _error(lambda: cv.joint_state_cdr_rows(t, JOINTS, arrays['position'],
+    assert _error(lambda: cr.joint_state_rows(t, JOINTS, arrays['position'],
                                                   arrays['velocity'], arrays['effort'])) \
         == expected
 
@@ -139,18 +145,18 @@ def test_bad_samples_of_other_topics_raise_the_single_builders_error(
         {'a': a, 'b': b, 'c': c}[target][row, column] = bad
     r = a[0]
     single: dict[str, Callable[[int], Any]] = {
-        'command': lambda i: cv.effort_command_cdr(a[i]),
-        'clock': lambda i: cv.clock_cdr(t[i]),
-        'beam': lambda i: cv.beam_cloud_cdr(t[i], r, b[i], c[i]),
-        'tip': lambda i: cv.tip_cdr(t[i], a[i, 0], b[i, 0]),
-        'wrench': lambda i: cv.root_wrench_cdr(t[i], a[i, 0], b[i, 0]),
+        'command': lambda i: cv.effort_command_msg(a[i]),
+        'clock': lambda i: cv.clock_msg(t[i]),
+        'beam': lambda i: cv.beam_cloud_msg(t[i], r, b[i], c[i]),
+        'tip': lambda i: cv.tip_msg(t[i], a[i, 0], b[i, 0]),
+        'wrench': lambda i: cv.root_wrench_msg(t[i], a[i, 0], b[i, 0]),
     }
     bulk: dict[str, Callable[[], Any]] = {
-        'command': lambda: cv.effort_command_cdr_rows(a),
-        'clock': lambda: cv.clock_cdr_rows(t),
-        'beam': lambda: cv.beam_cloud_cdr_rows(t, r, b, c),
-        'tip': lambda: cv.tip_cdr_rows(t, a[:, 0], b[:, 0]),
-        'wrench': lambda: cv.root_wrench_cdr_rows(t, a[:, 0], b[:, 0]),
+        'command': lambda: cr.effort_command_rows(a),
+        'clock': lambda: cr.clock_rows(t),
+        'beam': lambda: cr.beam_cloud_rows(t, r, b, c),
+        'tip': lambda: cr.tip_rows(t, a[:, 0], b[:, 0]),
+        'wrench': lambda: cr.root_wrench_rows(t, a[:, 0], b[:, 0]),
     }
     expected = _first_error([lambda i=i: single[topic](i) for i in range(k)])
     assert _error(bulk[topic]) == expected
@@ -159,11 +165,11 @@ def test_bad_samples_of_other_topics_raise_the_single_builders_error(
 def test_wrong_lengths_raise_the_single_builders_error() -> None:
     t = np.array([0.0, 1e-3])
     with pytest.raises(MessageError, match='JointState position needs 3 values, got 2'):
-        cv.joint_state_cdr_rows(t, JOINTS, np.zeros((2, 2)))
+        cr.joint_state_rows(t, JOINTS, np.zeros((2, 2)))
     with pytest.raises(MessageError, match='JointState effort needs 3 values, got 4'):
-        cv.joint_state_cdr_rows(t, JOINTS, np.zeros((2, 3)), None, np.zeros((2, 4)))
+        cr.joint_state_rows(t, JOINTS, np.zeros((2, 3)), None, np.zeros((2, 4)))
     with pytest.raises(MessageError, match='beam u needs 3 values, got 2'):
-        cv.beam_cloud_cdr_rows(t, np.zeros(3), np.zeros((2, 2)), np.zeros((2, 3)))
+        cr.beam_cloud_rows(t, np.zeros(3), np.zeros((2, 2)), np.zeros((2, 3)))
 
 
 def test_runner_stamps_are_exact_milliseconds() -> None:
@@ -180,5 +186,6 @@ def test_reused_stamp_buffers_give_each_calls_stamps() -> None:
     t = np.arange(10) / 1000.0
     for block in range(3):
         t[:] = (np.arange(10) + 10 * block) / 1000.0
-        for rows in (cv.clock_cdr_rows(t), cv.joint_state_cdr_rows(t, JOINTS, np.ones((10, 3)))):
-            assert [cv.clock_cdr(float(s))[4:12] for s in t] == [r[4:12].tobytes() for r in rows]
+        for rows in (cr.clock_rows(t), cr.joint_state_rows(t, JOINTS, np.ones((10, 3)))):
+            assert [cdr(cv.clock_msg(float(s), R))[4:12] for s in t] == [
+                r[4:12].tobytes() for r in rows]

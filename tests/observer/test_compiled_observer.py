@@ -14,7 +14,7 @@ from observer_scenario import parameters
 import pytest
 from scipy.linalg import expm
 
-from flexbeam_msgs_py.bag import BagReader
+from flexbeam_msgs_py.bag.reader import BagReader
 from flexbeam_msgs_py.conversions import joint_state_cdr_arrays
 from flexbeam_msgs_py.errors import MessageError
 from flexbeam_msgs_py.topics import JOINT_NAMES

@@ -16,8 +16,9 @@ import numpy as np
 import pytest
 import yaml
 
-from flexbeam_msgs_py.bag import BagReader, BagWriter, read_custom_data
-from flexbeam_msgs_py.bag_repair import needs_repair, register, repair_bag
+from flexbeam_msgs_py.bag.reader import BagReader, read_custom_data
+from flexbeam_msgs_py.bag.writer import BagWriter
+from flexbeam_msgs_py.bag.repair import needs_repair, register, repair_bag
 from flexbeam_msgs_py.conversions import joint_state_arrays, joint_state_msg
 from flexbeam_msgs_py.errors import BagError
 
@@ -176,7 +177,7 @@ def test_a_closed_bag_needs_no_repair_and_bad_input_is_a_clear_error(complete_ba
 CHILD = textwrap.dedent("""
     import sys
     import numpy as np
-    from flexbeam_msgs_py.bag import BagWriter
+    from flexbeam_msgs_py.bag.writer import BagWriter
     from flexbeam_msgs_py.conversions import joint_state_msg
     with BagWriter(sys.argv[1]) as bag:
         bag.add_topic('/joint_states', 'sensor_msgs/msg/JointState')

@@ -18,7 +18,7 @@ import pytest
 from flexbeam_controller.controller import Controller
 from flexbeam_controller.design.poles import sampled_loop_map
 from flexbeam_msgs_py import topics
-from flexbeam_msgs_py.bag import BagReader
+from flexbeam_msgs_py.bag.reader import BagReader
 from flexbeam_msgs_py.params.files import preset_params_file
 from flexbeam_msgs_py.params.schema import load_parameters
 from flexbeam_sim.faults import FaultParams

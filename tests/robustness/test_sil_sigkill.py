@@ -16,8 +16,8 @@ from mcap_ros2.decoder import DecoderFactory
 import numpy as np
 import pytest
 
-from flexbeam_msgs_py.bag import BagReader, read_custom_data
-from flexbeam_msgs_py.bag_repair import needs_repair, repair_bag
+from flexbeam_msgs_py.bag.reader import BagReader, read_custom_data
+from flexbeam_msgs_py.bag.repair import needs_repair, repair_bag
 from flexbeam_msgs_py.params.schema import parse_params_text
 
 ROOT = Path(__file__).resolve().parents[2]

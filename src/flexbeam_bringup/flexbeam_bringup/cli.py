@@ -23,7 +23,7 @@ from flexbeam_msgs_py.errors import FlexbeamError
 
 #: Modules whose ``register(subparsers)`` adds subcommands, lowest package first.
 REGISTRARS = (
-    'flexbeam_msgs_py.bag_repair',     # bag repair
+    'flexbeam_msgs_py.bag.repair',     # bag repair
     'flexbeam_sim.cli',                # modes
     'flexbeam_observer.cli',           # observer-poles
     'flexbeam_controller.cli',         # closed-loop-poles
@@ -35,7 +35,7 @@ REGISTRARS = (
 #: only (``flexbeam eval`` then loads neither the simulator, the controller nor rosbags' bag
 #: repair); no command, an option first or a name not listed here imports every registrar.
 COMMANDS = {
-    'bag': ('flexbeam_msgs_py.bag_repair',),
+    'bag': ('flexbeam_msgs_py.bag.repair',),
     # The controller's registrar adds the closed-loop poles to ``flexbeam modes``.
     'modes': ('flexbeam_sim.cli', 'flexbeam_controller.cli'),
     'observer-poles': ('flexbeam_observer.cli',),

@@ -5,7 +5,7 @@ over [t_{k−1}, t_k] with the held torque, then the sample at t_k: the measured
 held torque as effort, the observer update (eqs. 22-25), the controller law (eq. 51) and the
 recording. In Python that is one call per component per period (≈ 220 µs); this module runs K
 consecutive periods in one compiled call on preallocated arrays and leaves the messages to the
-caller, which packs and records them in bulk (``conversions.*_cdr_rows``,
+caller, which packs and records them in bulk (``flexbeam_msgs_py.bag.cdr_rows``,
 ``Recorder.write_block``).
 
 It calls the existing compiled pieces, it does not re-derive them: the plant's period

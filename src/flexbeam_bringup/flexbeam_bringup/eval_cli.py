@@ -24,7 +24,7 @@ from typing import Any
 
 from flexbeam_bringup.progress import ProgressBar
 from flexbeam_msgs_py.errors import FlexbeamError
-from flexbeam_msgs_py.mcap_read import custom_data
+from flexbeam_msgs_py.bag.reader import read_custom_data
 from flexbeam_msgs_py.params.overrides import add_parameter_options
 from flexbeam_msgs_py.params.schema import (
     Parameters,
@@ -248,7 +248,7 @@ def run_eval(args: argparse.Namespace) -> int:
 def stored_parameters(bag: Path) -> str | None:
     """Return the params YAML ``flexbeam sil`` stored in the bag, None if there is none."""
     # metadata.yaml only: read_bag opens the storage afterwards (and names any problem).
-    return custom_data(bag).get(STORED_PARAMETERS_KEY)
+    return read_custom_data(bag).get(STORED_PARAMETERS_KEY)
 
 
 def run_plot(args: argparse.Namespace) -> int:

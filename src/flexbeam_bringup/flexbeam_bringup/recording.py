@@ -1,26 +1,25 @@
 """Recording of the embedded closed loop to a rosbag2 bag, one topic of the contract each.
 
-Every message is packed to CDR by the ``*_cdr`` builders of :mod:`flexbeam_msgs_py.conversions`:
-the bytes of the message builders the nodes publish with (same checks, no message objects), so
-the bytes written are the bytes a node would put on the wire.
 Full-rate topics (JointState, command, clock, estimated joints) are written every control
-period, the field topics (beam clouds, tips, root wrenches) every ``field_stride`` periods:
-one message at a time (:meth:`Recorder.write_cdr`), or the messages of many periods at once
-(:meth:`Recorder.write_block` with the ``*_cdr_rows`` builders; the same bag, byte for byte).
-The bag is streamed (:class:`flexbeam_msgs_py.bag.BagWriter`), so memory does not grow with the
-run's duration.
+period, the field topics (beam clouds, tips, root wrenches) every ``field_stride`` periods: one
+typed message at a time (:meth:`Recorder.write`, built by :mod:`flexbeam_msgs_py.conversions`
+as the nodes build theirs), or the messages of many periods at once (:meth:`Recorder.write_block`
+with the rows of :mod:`flexbeam_msgs_py.bag.cdr_rows`: the same bytes, without a message
+object each). The bag is streamed (:class:`flexbeam_msgs_py.bag.writer.BagWriter`), so memory
+does not grow with the run's duration.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from flexbeam_msgs_py import conversions, topics
-from flexbeam_msgs_py.bag import BagWriter
+from flexbeam_msgs_py.bag.writer import BagWriter
 from flexbeam_msgs_py.errors import BagError
 
 FloatArray = NDArray[np.float64]
@@ -104,9 +103,9 @@ class Recorder:
         """Messages written per topic so far."""
         return dict(self.bag.counts)
 
-    def write_cdr(self, topic: topics.Topic, t: float, data: bytes) -> None:
+    def write(self, topic: topics.Topic, t: float, msg: Any) -> None:
         """
-        Write already serialised CDR bytes on a contract topic at receive time t.
+        Write a typed message on a contract topic at receive time t.
 
         Parameters
         ----------
@@ -114,10 +113,10 @@ class Recorder:
             Contract topic.
         t : float
             Simulation time [s], the bag's receive time (and the message stamp).
-        data : bytes
-            A CDR message of ``topic.type`` (``flexbeam_msgs_py.conversions.*_cdr``).
+        msg : message
+            A message of ``topic.type`` (``flexbeam_msgs_py.conversions.*_msg``).
         """
-        self.bag.write_raw(self._names[topic.name], conversions.seconds_to_ns(t), data)
+        self.bag.write(self._names[topic.name], conversions.seconds_to_ns(t), msg)
 
     def write_block(self, entries: Sequence[tuple[topics.Topic, FloatArray, ByteRows]]) -> None:
         """
@@ -127,18 +126,17 @@ class Recorder:
         ----------
         entries : sequence of (topic, t, rows)
             Contract topic (or :data:`TRUTH_JOINT_STATES_TOPIC`), stamps t [s] (shape (K,),
-            the receive times as in :meth:`write_cdr`) and the K CDR messages as the rows of
-            a uint8 array (K, L) (``flexbeam_msgs_py.conversions.*_cdr_rows``).
+            the receive times as in :meth:`write`) and the K CDR messages as the rows of a
+            uint8 array (K, L) (``flexbeam_msgs_py.bag.cdr_rows``).
 
         Notes
         -----
         A stable merge by time, ties in the order of ``entries``: listed in the per-period
         order of the runner (joint states, estimated joint states, command, clock, [truth
         joint states], truth beam, tip, root wrench, estimated beam, tip, root wrench) the bag
-        holds exactly the messages :meth:`write_cdr` period by period writes, in that order.
+        holds exactly the messages :meth:`write` period by period writes, in that order.
         """
-        # Entries given one stamps array share one converted array (the bag groups entries
-        # with equal times; the same array is the cheapest check).
+        # Entries given one stamps array share one converted array.
         converted: dict[int, NDArray[np.int64]] = {}
         block = []
         for topic, t, rows in entries:
@@ -154,9 +152,9 @@ class Recorder:
     def write_truth_joint_state(self, t: float, theta: FloatArray, dtheta: FloatArray,
                                 tau: FloatArray) -> None:
         """Write the true joint state on ``/flexbeam/truth/joint_states``."""
-        self.bag.write_raw(self.TRUTH_JOINT_STATES, conversions.seconds_to_ns(t),
-                           conversions.joint_state_cdr(t, self.joints, theta, dtheta, tau))
+        self.bag.write(self.TRUTH_JOINT_STATES, conversions.seconds_to_ns(t),
+                       conversions.joint_state_msg(t, self.joints, theta, dtheta, tau))
 
     def close(self) -> None:
-        """Finish the bag (MCAP summary, metadata.yaml); idempotent and signal-safe."""
+        """Finish the bag (MCAP summary, metadata.yaml); idempotent."""
         self.bag.close()

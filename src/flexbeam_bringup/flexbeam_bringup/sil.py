@@ -87,6 +87,7 @@ from flexbeam_bringup.summary import RunSummary, SummaryTracker
 from flexbeam_controller.controller import Controller
 from flexbeam_controller.growth import GrowthEvent
 from flexbeam_msgs_py import conversions, topics
+from flexbeam_msgs_py.bag import cdr_rows
 from flexbeam_msgs_py.errors import FlexbeamError
 from flexbeam_msgs_py.params.overrides import add_parameter_options, parameters_from_args
 from flexbeam_observer.estimate import Estimate
@@ -396,12 +397,12 @@ class ClosedLoop:
             return
         commands = runner.command[:samples]
         entries = [
-            (topics.JOINT_STATES, t, conversions.joint_state_cdr_rows(
+            (topics.JOINT_STATES, t, cdr_rows.joint_state_rows(
                 t, self.joints, joint[:, 0:3], joint[:, 3:6], joint[:, 6:9])),
-            (topics.ESTIMATE_JOINT_STATES, tm, conversions.joint_state_cdr_rows(
+            (topics.ESTIMATE_JOINT_STATES, tm, cdr_rows.joint_state_rows(
                 tm, self.joints, estimate[:, 0:3], estimate[:, n:n + 3])),
-            (topics.EFFORT_COMMAND, t, conversions.effort_command_cdr_rows(commands)),
-            (topics.CLOCK_TOPIC, t, conversions.clock_cdr_rows(t)),
+            (topics.EFFORT_COMMAND, t, cdr_rows.effort_command_rows(commands)),
+            (topics.CLOCK_TOPIC, t, cdr_rows.clock_rows(t)),
         ]
         first = (-(k0 + 1)) % self.stride
         if first < samples:
@@ -427,22 +428,22 @@ class ClosedLoop:
         tip_hat = _rows_product(self._estimate_tip, q_hat)
         size = 2 * nd
         return [
-            (topics.TRUTH_BEAM, t, conversions.beam_cloud_cdr_rows(t, self.sample_points, u,
-                                                                   u_dot)),
-            (topics.TRUTH_TIP, t, conversions.tip_cdr_rows(t, length, loads[:, 0])),
-            (topics.TRUTH_ROOT_WRENCH, t, conversions.root_wrench_cdr_rows(t, loads[:, 1],
-                                                                           loads[:, 2])),
-            (topics.ESTIMATE_BEAM, tm, conversions.beam_cloud_cdr_rows(tm, self.sample_points,
-                                                                       u_hat, u_hat_dot)),
-            (topics.ESTIMATE_TIP, tm, conversions.tip_cdr_rows(tm, length, tip_hat)),
-            (topics.ESTIMATE_ROOT_WRENCH, tm, conversions.root_wrench_cdr_rows(
+            (topics.TRUTH_BEAM, t, cdr_rows.beam_cloud_rows(t, self.sample_points, u,
+                                                            u_dot)),
+            (topics.TRUTH_TIP, t, cdr_rows.tip_rows(t, length, loads[:, 0])),
+            (topics.TRUTH_ROOT_WRENCH, t, cdr_rows.root_wrench_rows(t, loads[:, 1],
+                                                                    loads[:, 2])),
+            (topics.ESTIMATE_BEAM, tm, cdr_rows.beam_cloud_rows(tm, self.sample_points,
+                                                                u_hat, u_hat_dot)),
+            (topics.ESTIMATE_TIP, tm, cdr_rows.tip_rows(tm, length, tip_hat)),
+            (topics.ESTIMATE_ROOT_WRENCH, tm, cdr_rows.root_wrench_rows(
                 tm, est[:, size + nd], est[:, size + nd + 1])),
         ]
 
     def _sample(self, k: int, recorder: Recorder | None, tracker: SummaryTracker) -> None:
         # Steps 1-3 of the module docstring at t_k, and the recording of that instant. The
-        # full-rate messages are packed straight to CDR (flexbeam_msgs_py.conversions: the
-        # same bytes as the message builders); the plant's truth (accelerations, root loads,
+        # full-rate messages are the nodes' typed messages (flexbeam_msgs_py.conversions);
+        # the plant's truth (accelerations, root loads,
         # field) is evaluated only at the field rate unless the controller is fed with it.
         t, theta, dtheta = self.plant.measurement()
         # With every measurement fault off the pipeline returns its inputs (copied): skip it.
@@ -450,22 +451,22 @@ class ClosedLoop:
                   if self._measurement_faults else JointSample(t, theta, dtheta, self.held))
         measured: conversions.JointSample | None = None
         if sample is not None:
-            data = conversions.joint_state_cdr(sample.t, self.joints, sample.position,
-                                               sample.velocity, sample.effort)
+            msg = conversions.joint_state_msg(sample.t, self.joints, sample.position,
+                                              sample.velocity, sample.effort)
             if recorder is not None:
-                recorder.write_cdr(topics.JOINT_STATES, sample.t, data)
-            # The observer reads what a subscriber would: the arrays decoded from the bytes.
-            measured = conversions.joint_state_cdr_arrays(data, self.joints)
+                recorder.write(topics.JOINT_STATES, sample.t, msg)
+            # The observer reads what a subscriber would: the arrays read from the message.
+            measured = conversions.joint_state_arrays(msg, self.joints)
             effort = measured.effort if measured.effort is not None else self.held
             self.estimate = self.observer.update(measured.t, measured.position,
                                                  measured.velocity, effort)
             self._estimate_torque = effort if self._last_effort is None else self._last_effort
             self._last_effort = effort
             if recorder is not None:
-                recorder.write_cdr(topics.ESTIMATE_JOINT_STATES, measured.t,
-                                   conversions.joint_state_cdr(measured.t, self.joints,
-                                                               self.estimate.theta,
-                                                               self.estimate.dtheta))
+                recorder.write(topics.ESTIMATE_JOINT_STATES, measured.t,
+                               conversions.joint_state_msg(measured.t, self.joints,
+                                                           self.estimate.theta,
+                                                           self.estimate.dtheta))
         at_field = k % self.stride == 0
         truth = (self.plant.truth(self.sample_points)
                  if at_field or self.beam_source == 'truth' else None)
@@ -481,9 +482,9 @@ class ClosedLoop:
             self.command = self.controller.torque(beam, measured.position, velocity, t=t,
                                                   estimate_torque=used)
         if recorder is not None:
-            recorder.write_cdr(topics.EFFORT_COMMAND, t,
-                               conversions.effort_command_cdr(self.command))
-            recorder.write_cdr(topics.CLOCK_TOPIC, t, conversions.clock_cdr(t))
+            recorder.write(topics.EFFORT_COMMAND, t,
+                           conversions.effort_command_msg(self.command))
+            recorder.write(topics.CLOCK_TOPIC, t, conversions.clock_msg(t))
             if recorder.truth_joint_states:
                 recorder.write_truth_joint_state(t, theta, dtheta, self.held)
             if truth is not None and at_field:
@@ -506,22 +507,22 @@ class ClosedLoop:
 
     def _record_fields(self, recorder: Recorder, t: float, truth: Any) -> None:
         length = self.plant_model.l
-        recorder.write_cdr(topics.TRUTH_BEAM, t, conversions.beam_cloud_cdr(
+        recorder.write(topics.TRUTH_BEAM, t, conversions.beam_cloud_msg(
             t, self.sample_points, truth.u, truth.u_dot))
-        recorder.write_cdr(topics.TRUTH_TIP, t, conversions.tip_cdr(t, length, truth.tip))
-        recorder.write_cdr(topics.TRUTH_ROOT_WRENCH, t, conversions.root_wrench_cdr(
+        recorder.write(topics.TRUTH_TIP, t, conversions.tip_msg(t, length, truth.tip))
+        recorder.write(topics.TRUTH_ROOT_WRENCH, t, conversions.root_wrench_msg(
             t, truth.root_moment, truth.root_shear))
         est = self.estimate
         if est is None:
             return
         # û = Φ(r_k) q̂ and û(t, l) = Σ φ_j(1) q̂_j (Estimate.deflection, .tip_deflection) with
         # the design model's shapes evaluated once: the same products, the same numbers.
-        recorder.write_cdr(topics.ESTIMATE_BEAM, est.t, conversions.beam_cloud_cdr(
+        recorder.write(topics.ESTIMATE_BEAM, est.t, conversions.beam_cloud_msg(
             est.t, self.sample_points, self._estimate_shapes @ est.q,
             self._estimate_shapes @ est.dq))
-        recorder.write_cdr(topics.ESTIMATE_TIP, est.t, conversions.tip_cdr(
+        recorder.write(topics.ESTIMATE_TIP, est.t, conversions.tip_msg(
             est.t, length, float(self._estimate_tip @ est.q)))
-        recorder.write_cdr(topics.ESTIMATE_ROOT_WRENCH, est.t, conversions.root_wrench_cdr(
+        recorder.write(topics.ESTIMATE_ROOT_WRENCH, est.t, conversions.root_wrench_msg(
             est.t, est.root_moment, est.root_shear))
 
 

@@ -6,6 +6,7 @@ whose dataclasses have the same field names, so the conversions have a single co
 What differs between the two kinds of class is confined to this module: how a float64[] or
 uint8[] field is built (``array.array`` for rosidl, ``numpy`` arrays for rosbags) and which
 library writes CDR. Both produce the same bytes (plain little-endian CDR, ros2-notes section 4).
+Bags are written and read with rosbags' classes (:func:`rosbags_class`), on ROS too.
 
 Set ``FLEXBEAM_MESSAGES=rosbags`` to force the rosbags classes on a ROS machine.
 """
@@ -22,7 +23,6 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from flexbeam_msgs_py.cdr import pack_message
 from flexbeam_msgs_py.errors import FlexbeamError, MessageError
 
 
@@ -51,6 +51,11 @@ def message_class(type_name: str) -> Any:
     if uses_ros():
         package, _, name = type_name.split('/')
         return getattr(importlib.import_module(f'{package}.msg'), name)
+    return rosbags_class(type_name)
+
+
+def rosbags_class(type_name: str) -> Any:
+    """Return rosbags' (Jazzy typestore) class of a message type, with or without ROS."""
     try:
         return typestore().types[type_name]
     except KeyError:
@@ -85,10 +90,6 @@ def as_float64(field: Sequence[float] | npt.ArrayLike) -> npt.NDArray[np.float64
 def serialize(msg: Any, type_name: str) -> bytes:
     """Serialise ``msg`` of ``type_name`` to CDR bytes (with the 4-byte encapsulation header)."""
     if _is_rosbags(msg):
-        # The full-rate types are packed directly (same bytes, several times faster).
-        packed = pack_message(msg, type_name)
-        if packed is not None:
-            return packed
         return bytes(typestore().serialize_cdr(msg, type_name))
     from rclpy.serialization import serialize_message
 
@@ -96,14 +97,9 @@ def serialize(msg: Any, type_name: str) -> bytes:
 
 
 def deserialize(data: bytes | memoryview, type_name: str) -> Any:
-    """Deserialise CDR bytes into a message of ``type_name`` (class of :func:`message_class`)."""
-    cls = message_class(type_name)
+    """Deserialise CDR bytes into a rosbags message of ``type_name`` (a bag's; on ROS too)."""
     try:
-        if _is_rosbags(cls):
-            return typestore().deserialize_cdr(data, type_name)
-        from rclpy.serialization import deserialize_message
-
-        return deserialize_message(bytes(data), cls)
+        return typestore().deserialize_cdr(data, type_name)
     except _decode_errors() as err:
         raise MessageError(f'cannot deserialise {type_name}: {err}') from err
 

@@ -1,14 +1,13 @@
 """Read a rosbag2 bag of the message contract into a `RunSeries`; write a copy with estimates.
 
-Messages come through `flexbeam_msgs_py.mcap_read` (an MCAP bag's messages per topic from its
-indexes, with numpy) or, for anything it does not handle (sqlite3, a damaged file, ...),
-flexbeam_msgs_py's `BagReader`, and are decoded by flexbeam_msgs_py's CDR column readers and
-conversions, the same rules the nodes use, so nothing here knows a message layout: whole
-topics at once, and only the messages a column reader cannot take (another layout, a
-non-finite value) one by one. The /joint_states samples pass the same `InputGuard` as in the
-observer node (`admit_many` over the clean rows, in order with the others): a sample the node
-would drop (NaN, missing joint, repeated stamp, ...) is dropped and counted here too, and a
-sample after a gap is marked as a restart of the observer.
+`read_bag` reads the bag in one call (`flexbeam_msgs_py.bag.reader.read_topics`: rosbags'
+reader and typestore, every message through its topic's reader in
+`flexbeam_msgs_py.conversions`, the rules the nodes use) and builds the series from those
+arrays. The /joint_states samples pass the same `InputGuard` as in the observer node (in
+order, `admit_many` over runs of one layout): a sample the node would drop (NaN, missing
+joint, repeated stamp, ...) is dropped and counted here too, and a sample after a gap is
+marked as a restart of the observer. Messages of the other topics that break the contract are
+left out and counted.
 
 Stamped messages are placed at their header stamp; the torque command (Float64MultiArray, no
 header) at its log time, which ``flexbeam sil`` writes as the simulation time of the step.
@@ -21,32 +20,28 @@ there, from the same state, when ``ros2 bag record`` started after the observer.
 
 from __future__ import annotations
 
-import collections
-from collections.abc import Callable, Iterator, Mapping
-import contextlib
+from collections.abc import Callable, Mapping
 import copy
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 import functools
-import gc
+import itertools
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from flexbeam_msgs_py import cdr, conversions, topics
-from flexbeam_msgs_py.bag import BagReader, BagWriter
-from flexbeam_msgs_py.control_message import ControlEstimate, entry_names
+from flexbeam_msgs_py import conversions, topics
+from flexbeam_msgs_py.bag.reader import BagReader, TopicValues, read_topics
+from flexbeam_msgs_py.bag.writer import BagWriter
+from flexbeam_msgs_py.control_message import ControlEstimate, control_arrays
 from flexbeam_msgs_py.errors import BagError, MessageError, ParameterError
-from flexbeam_msgs_py.mcap_read import open_mcap_bag
-from flexbeam_msgs_py.node.input_guard import InputGuard, Verdict
+from flexbeam_msgs_py.node.input_guard import InputGuard
 from flexbeam_msgs_py.params.schema import parse_params_text
 from flexbeam_msgs_py.qos import DEFAULT, QosProfile
 from flexbeam_observer.series import BeamSeries, JointSeries, RunSeries, TimeSeries, WrenchSeries
 
 NS_PER_S = 1e9
-T = TypeVar('T')
-G = TypeVar('G', bound=np.generic)
 
 STORED_PARAMETERS_KEY = 'flexbeam.parameters'
 """``custom_data`` key under which ``flexbeam sil`` stores its parameters (docs/design.md)."""
@@ -207,74 +202,133 @@ def read_bag(
         period,
         optional=frozenset({'velocity', 'effort'}),
     )
-    acc = _Accumulator(joints, guard)
-    fast = open_mcap_bag(path)
-    read = None
-    if fast is not None:
-        wanted = _wanted(path, names, fast.topics)
-        read = fast.read(list(wanted))
-    if fast is not None and read is not None:
-        for bag_name, messages in read.items():
-            # One (messages, bytes) array when the topic has one message size (a recorded
-            # topic does): no bytes object per message.
-            rows = messages.rows()
-            acc.add_topic(wanted[bag_name], messages.log_ns,
-                          messages.payloads() if rows is None else rows)
-        custom = fast.custom_data
-    else:
-        with BagReader(path) as reader:
-            present = dict(reader.topics)
-            wanted = _wanted(path, names, present)
-            raw: dict[str, tuple[list[int], list[bytes]]] = {name: ([], []) for name in wanted}
-            with _collector_paused():
-                for bag_name, t_ns, data in reader.raw_messages(list(wanted)):
-                    times, payloads = raw[bag_name]
-                    times.append(t_ns)
-                    payloads.append(data)
-            for bag_name, (times, payloads) in raw.items():
-                acc.add_topic(wanted[bag_name], times, payloads)
-            custom = dict(reader.custom_data)
-    with _collector_paused():
-        series = replace(acc.series(path), target=stored_target(custom))
-    return BagContents(series, tuple(acc.restarts), guard.counts, dict(acc.bad_messages), custom,
-                       acc.online_start(series.joints.t))
 
+    def joint_sample(msg: Any) -> conversions.JointSample:
+        return conversions.joint_state_arrays(msg, joints)
 
-def _wanted(path: str | Path, names: Mapping[str, str], present: Mapping[str, str]
-            ) -> dict[str, str]:
-    # Bag name -> contract topic of every contract topic the bag has, types checked.
-    if names[MEASUREMENT] not in present:
-        msg = (
-            f'{path}: no {names[MEASUREMENT]} topic (has: '
-            f'{", ".join(sorted(present)) or "none"}); remap with --remap '
-            f'joint_states:=NAME'
-        )
+    readers: dict[str, Callable[[Any], Any]] = {
+        MEASUREMENT: lambda msg: guard.convert(lambda: joint_sample(msg)),
+        COMMAND: lambda msg: conversions.effort_command_array(msg, len(joints)),
+        ESTIMATE_JOINTS: joint_sample, TRUTH_JOINTS: joint_sample,
+        TRUTH_BEAM: conversions.beam_cloud_arrays, ESTIMATE_BEAM: conversions.beam_cloud_arrays,
+        TRUTH_TIP: conversions.tip_values, ESTIMATE_TIP: conversions.tip_values,
+        TRUTH_WRENCH: conversions.root_wrench_values,
+        ESTIMATE_WRENCH: conversions.root_wrench_values,
+        ESTIMATE_CONTROL: lambda msg: msg,  # read in `_online_start`
+    }
+    bag = read_topics(path, {names[topic]: ((_OTHER_TOPICS.get(topic) or topics.by_name(topic)
+                                             ).type, readers[topic]) for topic in READ_TOPICS})
+    if names[MEASUREMENT] not in bag.topics:
+        msg = (f'{path}: no {names[MEASUREMENT]} topic (has: '
+               f'{", ".join(sorted(bag.types)) or "none"}); remap with --remap '
+               f'joint_states:=NAME')
         raise BagError(msg)
-    wanted = {}
-    for topic, bag_name in names.items():
-        if bag_name not in present:
+    read = {topic: bag.topics.get(names[topic], TopicValues[Any]()) for topic in READ_TOPICS}
+    measurement, restarts = _measurement(read[MEASUREMENT].values, guard)
+    if measurement is None:
+        raise BagError(f'{path}: no usable {MEASUREMENT} sample')
+    command = [(t_ns, tau) for t_ns, tau in zip(read[COMMAND].log_ns, read[COMMAND].values,
+                                                 strict=True) if tau is not None]
+    series = RunSeries(
+        joint_names=joints,
+        joints=measurement,
+        command=TimeSeries(np.array([t for t, _ in command], dtype=np.int64) / NS_PER_S,
+                           np.array([tau for _, tau in command])) if command else None,
+        estimate_joints=_joint_series(read[ESTIMATE_JOINTS].values),
+        truth_beam=_beam_series(read[TRUTH_BEAM].values),
+        estimate_beam=_beam_series(read[ESTIMATE_BEAM].values),
+        truth_tip=_tip_series(read[TRUTH_TIP].values),
+        estimate_tip=_tip_series(read[ESTIMATE_TIP].values),
+        truth_wrench=_wrench_series(read[TRUTH_WRENCH].values),
+        estimate_wrench=_wrench_series(read[ESTIMATE_WRENCH].values),
+        truth_joints=_joint_series(read[TRUTH_JOINTS].values),
+        target=stored_target(bag.custom_data),
+    )
+    bad = {topic: read[topic].bad for topic in READ_TOPICS if read[topic].bad}
+    return BagContents(series, restarts, guard.counts, bad, bag.custom_data,
+                       _online_start(read[ESTIMATE_CONTROL].values, joints, measurement.t))
+
+
+def _measurement(samples: list[conversions.JointSample | None], guard: InputGuard
+                 ) -> tuple[JointSeries | None, tuple[int, ...]]:
+    # The samples the guard converted (None: it dropped the message), in bag order through
+    # the guard as in the observer node. A velocity or effort that at least half of them
+    # carry is a field of the topic: a sample without it is dropped as malformed (as the node
+    # drops a JointState without effort), so one such sample does not cost the topic that
+    # field; a field most samples lack (a driver without velocities) is none of the topic's.
+    decoded = [sample for sample in samples if sample is not None]
+    carried = [name for name in ('velocity', 'effort')
+               if (present := sum(getattr(s, name) is not None for s in decoded)) > 0
+               and 2 * present >= len(decoded)]
+    kept = []
+    for sample in decoded:
+        absent = [name for name in carried if getattr(sample, name) is None]
+        if absent:
+            guard.reject('malformed', f'no {absent[0]} (empty or all NaN) where most samples '
+                                      'have one')
+        else:
+            kept.append(sample)
+    usable: list[conversions.JointSample] = []
+    restart: list[bool] = []
+    # Runs of one layout (which optional fields are present) through `admit_many`, in order:
+    # the guard's state carries over from run to run.
+    for _, run in itertools.groupby(kept, key=lambda s: (s.velocity is None, s.effort is None)):
+        group = list(run)
+        empty = np.zeros((len(group), 0))
+        admissions = guard.admit_many(
+            [s.t for s in group], position=np.array([s.position for s in group]),
+            **{name: empty if getattr(group[0], name) is None else
+               np.array([getattr(s, name) for s in group]) for name in ('velocity', 'effort')})
+        usable += [s for s, use in zip(group, admissions.usable.tolist(), strict=True) if use]
+        restart += admissions.restarts[admissions.usable].tolist()
+    return _joint_series(usable), tuple(np.flatnonzero(restart).tolist())
+
+
+def _joint_series(samples: list[conversions.JointSample]) -> JointSeries | None:
+    # A velocity or effort missing in any sample is None for the whole series (it cannot be
+    # filled in honestly; the observer then estimates θ̇ throughout).
+    if not samples:
+        return None
+
+    def column(name: str) -> NDArray[np.float64] | None:
+        values = [getattr(s, name) for s in samples]
+        return None if any(v is None for v in values) else np.array(values, dtype=np.float64)
+
+    return JointSeries(np.array([s.t for s in samples]),
+                       np.array([s.position for s in samples], dtype=np.float64),
+                       column('velocity'), column('effort'))
+
+
+def _tip_series(tips: list[conversions.TipSample]) -> TimeSeries | None:
+    # PointStamped: point.x = l, point.y = u(t, l) (conversions.tip_values).
+    return TimeSeries(np.array([s.t for s in tips]),
+                      np.array([s.deflection for s in tips])) if tips else None
+
+
+def _wrench_series(wrenches: list[conversions.RootWrench]) -> WrenchSeries | None:
+    # WrenchStamped: torque.z = EI u''(t,0), force.y = EI u'''(t,0) (root_wrench_values).
+    if not wrenches:
+        return None
+    return WrenchSeries(t=np.array([s.t for s in wrenches]),
+                        moment=np.array([s.moment for s in wrenches]),
+                        shear=np.array([s.shear for s in wrenches]))
+
+
+def _online_start(messages: list[Any], joints: tuple[str, ...],
+                  joint_t: NDArray[np.float64]) -> OnlineStart | None:
+    # The first control message at a usable joint sample's stamp whose entries are the
+    # joints and then beam_mode_1..N (N ≥ 1) with finite values; others are passed over.
+    for msg in messages:
+        t = conversions.stamp_to_seconds(msg.header.stamp)
+        index = int(np.searchsorted(joint_t, t))
+        n_modes = len(msg.name) - len(joints)
+        if index == joint_t.size or joint_t[index] != t or n_modes < 1:
             continue
-        contract = _OTHER_TOPICS.get(topic) or topics.by_name(topic)
-        expected = contract.type
-        if present[bag_name] != expected:
-            msg = f'{path}: topic {bag_name} has type {present[bag_name]}, expected {expected}'
-            raise BagError(msg)
-        wanted[bag_name] = topic
-    return wanted
-
-
-@contextlib.contextmanager
-def _collector_paused() -> Iterator[None]:
-    # Reading a bag creates tens of thousands of small objects that all stay alive (messages,
-    # samples); the cyclic garbage collector would rescan them again and again, for ≈ 15 % of
-    # the read (measured on bags/paper), and find no cycle. Paused, then restored as it was.
-    enabled = gc.isenabled()
-    gc.disable()
-    try:
-        yield
-    finally:
-        if enabled:
-            gc.enable()
+        try:
+            return OnlineStart(index, control_arrays(msg, joints, n_modes))
+        except MessageError:
+            continue
+    return None
 
 
 def parse_stored_parameters(text: str) -> dict[str, Any]:
@@ -317,409 +371,8 @@ def stored_target(custom_data: Mapping[str, str]) -> NDArray[np.float64] | None:
     return target
 
 
-class _Accumulator:
-    """Collects the raw messages per topic, then decodes each topic at once into arrays."""
-
-    def __init__(self, joints: tuple[str, ...], guard: InputGuard) -> None:
-        self.joints = joints
-        self.guard = guard
-        self.restarts: list[int] = []
-        self.bad_messages: collections.Counter[str] = collections.Counter()
-        self._raw: dict[str, cdr.Messages] = collections.defaultdict(list)
-        self._command_ns: list[int] | NDArray[np.int64] = []
-
-    def add_topic(self, topic: str, t_ns: list[int] | NDArray[np.int64],
-                  payloads: cdr.Messages) -> None:
-        """Keep a contract topic's messages (log times [ns], CDR; type checked by read_bag).
-
-        ``payloads`` is one bytes object per message, or the (messages, bytes) uint8 rows.
-        """
-        self._raw[topic] = payloads
-        if topic == COMMAND:
-            # The command has no header: its log time is its time.
-            self._command_ns = t_ns
-
-    def _good(self, topic: str, decoders: list[conversions.Decode[T]]) -> list[T]:
-        # The values of the messages that keep the contract; the others are counted.
-        out = []
-        for decode in decoders:
-            try:
-                out.append(decode())
-            except MessageError:
-                self.bad_messages[topic] += 1
-        return out
-
-    def _measurement(self) -> JointSeries | None:
-        # In bag order through the same input guard as the observer node: the clean rows of
-        # a one-layout topic in runs through `admit_many`, every other message by the
-        # message-by-message rules and `admit`, in order (the guard's state carries over).
-        # A sample without a velocity or effort that most samples carry is dropped and
-        # counted (`_carried`), before the guard sees its stamp, as the observer node drops a
-        # JointState without effort: one such sample does not cost the topic that field.
-        raw = self._raw[MEASUREMENT]
-        rows = _JointRows.read(raw, self.joints)
-        special = rows.special.tolist()
-        decoders = conversions.joint_state_decoders(_picked(raw, special), self.joints)
-        samples = [self.guard.convert(decode) for decode in decoders]
-        carried = _carried(rows, samples)
-        usable = np.zeros(rows.count, dtype=bool)
-        restart = np.zeros(rows.count, dtype=bool)
-        start = 0
-        for k, sample in [*zip(special, samples, strict=True), (rows.count, None)]:
-            if k > start:
-                missing = rows.missing_block(carried)
-                if missing is not None:
-                    for _ in range(k - start):
-                        self.guard.reject('malformed', missing)
-                else:
-                    batch = self.guard.admit_many(
-                        rows.t[start:k],
-                        position=rows.position[start:k],
-                        velocity=rows.velocity[start:k],
-                        effort=rows.effort[start:k],
-                    )
-                    usable[start:k], restart[start:k] = batch.usable, batch.restarts
-            start = k + 1
-            if k == rows.count:
-                break
-            if sample is None:
-                continue
-            absent = [name for name in carried if getattr(sample, name) is None]
-            if absent:
-                self.guard.reject('malformed', _missing_text(absent[0]))
-                continue
-            admission = self.guard.admit(
-                sample.t,
-                position=sample.position,
-                velocity=_EMPTY if sample.velocity is None else sample.velocity,
-                effort=_EMPTY if sample.effort is None else sample.effort,
-            )
-            usable[k] = admission.verdict is not Verdict.DROP
-            restart[k] = admission.verdict is Verdict.RESTART
-            rows.take(k, sample)
-        self.restarts = np.flatnonzero(restart[usable]).tolist()
-        return rows.series(usable) if usable.any() else None
-
-    def _command(self) -> TimeSeries | None:
-        raw = self._raw[COMMAND]
-        if not len(raw):
-            return None
-        n = len(self.joints)
-        data = cdr.float64_multi_array_columns(raw)
-        if data is None or data.shape[1] != n:
-            data, special = np.zeros((len(raw), n)), np.arange(len(raw))
-        else:
-            special = np.flatnonzero(~cdr.finite_rows(data))
-        # Finite rows are commands; the others take the rules (all NaN: no command).
-        keep = np.ones(len(raw), dtype=bool)
-        decoders = conversions.effort_command_decoders(_picked(raw, special), n)
-        for k, decode in zip(special.tolist(), decoders, strict=True):
-            try:
-                tau = decode()
-            except MessageError:
-                self.bad_messages[COMMAND] += 1
-                tau = None
-            if tau is None:
-                keep[k] = False
-            else:
-                data[k] = tau
-        if not keep.any():
-            return None
-        t = np.array(self._command_ns, dtype=np.int64) / NS_PER_S
-        kept = _all_or(keep)
-        return TimeSeries(_kept(t, kept), _kept(data, kept))
-
-    def _joints(self, topic: str) -> JointSeries | None:
-        # A recorded joint-state topic without the guard: messages breaking the contract
-        # are counted and left out.
-        raw = self._raw[topic]
-        if not len(raw):
-            return None
-        rows = _JointRows.read(raw, self.joints)
-        keep = np.ones(rows.count, dtype=bool)
-        special = rows.special.tolist()
-        decoders = conversions.joint_state_decoders(_picked(raw, special), self.joints)
-        for k, decode in zip(special, decoders, strict=True):
-            try:
-                rows.take(k, decode())
-            except MessageError:
-                self.bad_messages[topic] += 1
-                keep[k] = False
-        return rows.series(keep) if keep.any() else None
-
-    def _by_rules(self, topic: str, special: NDArray[np.intp],
-                  decoders: list[conversions.Decode[T]]) -> list[tuple[int, T]]:
-        # The rows in ``special`` by the message-by-message rules: (row, value) of those that
-        # keep the contract, the others counted.
-        out = []
-        for k, decode in zip(special.tolist(), decoders, strict=True):
-            try:
-                out.append((k, decode()))
-            except MessageError:
-                self.bad_messages[topic] += 1
-        return out
-
-    def _stamped(self, topic: str, columns: cdr.StampedColumns | None, picked: tuple[int, int]
-                 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.intp]]:
-        # Stamps [s] and the two values the contract reads of fixed-layout stamped messages;
-        # rows where either is not finite (or all, without one layout) are left to the rules.
-        count = len(self._raw[topic])
-        if columns is None:
-            return np.zeros(count), np.zeros((count, 2)), np.arange(count)
-        values = columns.values[:, list(picked)]
-        return (columns.stamp_ns / NS_PER_S, values,
-                np.flatnonzero(~cdr.finite_rows(values)))
-
-    def _stamped_rows(
-        self, topic: str, columns: cdr.StampedColumns | None, picked: tuple[int, int],
-        decoders: Callable[[cdr.Messages], list[conversions.Decode[T]]],
-        stamped_values: Callable[[T], tuple[float, float, float]],
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
-        # Stamps and two values per message of a stamped topic: the columns where they keep
-        # the contract, the message-by-message rules (``decoders``, then ``stamped_values``:
-        # t and the two values of a decoded sample) for the other rows; None when no row is
-        # usable.
-        raw = self._raw[topic]
-        t, values, special = self._stamped(topic, columns, picked)
-        keep = np.ones(t.size, dtype=bool)
-        keep[special] = False
-        for k, sample in self._by_rules(topic, special, decoders(_picked(raw, special))):
-            t[k], values[k, 0], values[k, 1] = stamped_values(sample)
-            keep[k] = True
-        kept = _all_or(keep)
-        return (_kept(t, kept), _kept(values, kept)) if keep.any() else None
-
-    def _tip(self, topic: str) -> TimeSeries | None:
-        raw = self._raw[topic]
-        if not len(raw):
-            return None
-        # PointStamped: point.x = l, point.y = u(t, l) (conversions.tip_values).
-        rows = self._stamped_rows(topic, cdr.point_stamped_columns(raw), (0, 1),
-                                  conversions.tip_decoders,
-                                  lambda tip: (tip.t, tip.length, tip.deflection))
-        return None if rows is None else TimeSeries(rows[0], rows[1][:, 1])
-
-    def _wrench(self, topic: str) -> WrenchSeries | None:
-        raw = self._raw[topic]
-        if not len(raw):
-            return None
-        # WrenchStamped: torque.z = EI u''(t,0), force.y = EI u'''(t,0) (root_wrench_values).
-        rows = self._stamped_rows(topic, cdr.wrench_stamped_columns(raw), (5, 1),
-                                  conversions.root_wrench_decoders,
-                                  lambda wrench: (wrench.t, wrench.moment, wrench.shear))
-        if rows is None:
-            return None
-        t, values = rows
-        return WrenchSeries(t=t, moment=values[:, 0], shear=values[:, 1])
-
-    def _beam(self, topic: str) -> BeamSeries | None:
-        # A one-layout topic as columns (without one layout: message by message). Its rows
-        # that are not finite break the rules of `beam_cloud_arrays` (NaN): counted.
-        raw = self._raw[topic]
-        columns = conversions.beam_cloud_columns(raw)
-        if columns is None:
-            return _beam_series(self._good(topic, conversions.beam_cloud_decoders(raw)))
-        keep = columns.finite
-        if not keep.all():
-            self.bad_messages[topic] += int(keep.size - np.count_nonzero(keep))
-        if not keep.any():
-            return None
-        # The checks of `_beam_series` on the columns: r must not change within the bag.
-        kept = _all_or(keep)
-        t, r = _kept(columns.t, kept), _kept(columns.r, kept)
-        moved = np.flatnonzero(~cdr.rows_all(r == r[0]))
-        if moved.size:
-            msg = f'beam sample points change within the bag (at t = {t[moved[0]]:.6f} s)'
-            raise BagError(msg)
-        return BeamSeries(t=t, r=r[0].copy(), u=_kept(columns.u, kept),
-                          u_dot=_kept(columns.u_dot, kept))
-
-    def online_start(self, joint_t: NDArray[np.float64]) -> OnlineStart | None:
-        """Return the online estimate of the first control message at a joint stamp.
-
-        ``joint_t`` are the usable joint samples' stamps [s].
-
-        Its entries must be the joints and then ``beam_mode_1..N`` with finite values; a
-        message that breaks that (or is not a JointState of one layout) is passed over.
-        Usually the first message matches, so the topic is not decoded as a whole.
-        """
-        raw = self._raw[ESTIMATE_CONTROL]
-        for k in range(len(raw)):
-            fields = cdr.parse_joint_state(_message(raw, k))
-            if fields is None:
-                continue
-            t = (fields.sec * 1_000_000_000 + fields.nanosec) / NS_PER_S  # as the joint stamps
-            index = int(np.searchsorted(joint_t, t))
-            n_modes = len(fields.names) - len(self.joints)
-            values = (fields.position, fields.velocity, fields.effort[:len(self.joints)])
-            if (index == joint_t.size or joint_t[index] != t or n_modes < 1
-                    or fields.names != entry_names(self.joints, n_modes)
-                    or any(v.size != len(fields.names) for v in values[:2])
-                    or not all(np.isfinite(v).all() for v in values)):
-                continue
-            j = len(self.joints)
-            position, velocity = fields.position.copy(), fields.velocity.copy()
-            return OnlineStart(index, ControlEstimate(
-                t=t, theta=position[:j], dtheta=velocity[:j], q=position[j:],
-                dq=velocity[j:], joint_load=fields.effort[:j].copy()))
-        return None
-
-    def series(self, path: str | Path) -> RunSeries:
-        measurement = self._measurement()
-        if measurement is None:
-            msg = f'{path}: no usable {MEASUREMENT} sample'
-            raise BagError(msg)
-        beams = {topic: self._beam(topic) for topic in (TRUTH_BEAM, ESTIMATE_BEAM)}
-        tips = {topic: self._tip(topic) for topic in (TRUTH_TIP, ESTIMATE_TIP)}
-        wrenches = {topic: self._wrench(topic) for topic in (TRUTH_WRENCH, ESTIMATE_WRENCH)}
-        return RunSeries(
-            joint_names=self.joints,
-            joints=measurement,
-            command=self._command(),
-            estimate_joints=self._joints(ESTIMATE_JOINTS),
-            truth_beam=beams[TRUTH_BEAM],
-            estimate_beam=beams[ESTIMATE_BEAM],
-            truth_tip=tips[TRUTH_TIP],
-            estimate_tip=tips[ESTIMATE_TIP],
-            truth_wrench=wrenches[TRUTH_WRENCH],
-            estimate_wrench=wrenches[ESTIMATE_WRENCH],
-            truth_joints=self._joints(TRUTH_JOINTS),
-        )
-
-
-_EMPTY = np.empty(0)
-
-
-class _JointRows:
-    """A JointState topic as columns in model joint order (bulk-read where the layout allows).
-
-    Row k is message k. The rows in ``special`` (a topic without one layout: all of them)
-    are not filled in yet: they take the message-by-message rules of
-    `conversions.joint_state_decoders`, and `take` stores what those give.
-    """
-
-    def __init__(self, t: NDArray[np.float64], position: NDArray[np.float64],
-                 velocity: NDArray[np.float64], effort: NDArray[np.float64],
-                 special: NDArray[np.intp]) -> None:
-        self.count = t.size
-        self.t, self.position, self.velocity, self.effort = t, position, velocity, effort
-        self.special = special
-        # Rows whose velocity / effort came out None (empty, or all NaN by the rules).
-        self._missing = {name: np.full(self.count, block.shape[1] == 0)
-                         for name, block in (('velocity', velocity), ('effort', effort))}
-
-    @classmethod
-    def read(cls, raw: cdr.Messages, joints: tuple[str, ...]) -> _JointRows:
-        count, n = len(raw), len(joints)
-        columns = cdr.joint_state_columns(raw) if count else None
-        index = None if columns is None else _joint_order(columns.names, joints)
-        if columns is None or index is None:
-            # No single layout, or the names break the rules: every message by the rules.
-            full = np.zeros((count, n))
-            return cls(np.zeros(count), full, full.copy(), full.copy(), np.arange(count))
-        width = len(columns.names)
-        fields = []
-        for values in (columns.velocity, columns.effort):
-            # Full (a value per name) or empty (None); anything else takes the rules.
-            fields.append(values[:, index] if values.shape[1] == width else np.zeros((count, 0)))
-        velocity, effort = fields
-        clean = (columns.velocity.shape[1] in (0, width)
-                 and columns.effort.shape[1] in (0, width) and columns.position.shape[1] == width)
-        position = columns.position[:, index] if clean else np.zeros((count, n))
-        if not clean:
-            return cls(np.zeros(count), position, np.zeros((count, n)), np.zeros((count, n)),
-                       np.arange(count))
-        finite = cdr.finite_rows(position, velocity, effort)
-        return cls(columns.stamp_ns / NS_PER_S, position, velocity, effort,
-                   np.flatnonzero(~finite))
-
-    def missing_block(self, carried: tuple[str, ...]) -> str | None:
-        """Why the bulk-read rows break the rule of `_carried` (None: they carry them all)."""
-        for name in carried:
-            if getattr(self, name).shape[1] == 0:
-                return _missing_text(name)
-        return None
-
-    def take(self, k: int, sample: conversions.JointSample) -> None:
-        """Store the sample the rules gave for message k."""
-        self.t[k] = sample.t
-        self.position[k] = sample.position
-        for name, values in (('velocity', sample.velocity), ('effort', sample.effort)):
-            block = getattr(self, name)
-            if values is None or block.shape[1] == 0:
-                self._missing[name][k] = True
-            else:
-                block[k] = values
-
-    def series(self, keep: NDArray[np.bool_]) -> JointSeries:
-        """Return the kept rows; a field missing in any kept row is None for the whole series.
-
-        (A velocity missing in some messages cannot be filled in honestly; the observer then
-        estimates θ̇ throughout.)
-        """
-        kept = _all_or(keep)
-        velocity = (None if _kept(self._missing['velocity'], kept).any()
-                    else _kept(self.velocity, kept))
-        effort = None if _kept(self._missing['effort'], kept).any() else _kept(self.effort, kept)
-        return JointSeries(_kept(self.t, kept), _kept(self.position, kept), velocity, effort)
-
-
-def _carried(rows: _JointRows, samples: list[conversions.JointSample | None]
-             ) -> tuple[str, ...]:
-    # The optional fields (velocity, effort) that at least half of the decodable samples
-    # carry: the topic has them, and a sample without one is a bad sample. A field most
-    # samples lack (a driver without velocities) is no field of the topic's.
-    bulk = rows.count - len(samples)
-    decoded = [sample for sample in samples if sample is not None]
-    voters = bulk + len(decoded)
-    carried = []
-    for name in ('velocity', 'effort'):
-        present = (bulk if getattr(rows, name).shape[1] else 0) + sum(
-            getattr(sample, name) is not None for sample in decoded)
-        if present and 2 * present >= voters:
-            carried.append(name)
-    return tuple(carried)
-
-
-def _missing_text(name: str) -> str:
-    return f'no {name} (empty or all NaN) where most samples have one'
-
-
-def _kept(values: NDArray[G], keep: NDArray[np.bool_] | None) -> NDArray[G]:
-    # values[keep], C-ordered as a masked copy is (the layout the series always had); keep
-    # None: every row (a recorded topic's usual case), the (fresh, unshared) values
-    # themselves where already C-ordered, else one contiguous copy (≈ 0.3 ms less than the
-    # mask for 10 k joint samples of 3 values).
-    return np.ascontiguousarray(values) if keep is None else values[keep]
-
-
-def _all_or(keep: NDArray[np.bool_]) -> NDArray[np.bool_] | None:
-    # keep, or None when it keeps every row (for `_kept`).
-    return None if keep.all() else keep
-
-
-def _message(raw: cdr.Messages, k: int) -> bytes | memoryview:
-    # Message k of a topic as bytes (an array's row copied).
-    return raw[k].tobytes() if isinstance(raw, np.ndarray) else raw[k]
-
-
-def _picked(raw: cdr.Messages, rows: list[int] | NDArray[np.intp]) -> cdr.Messages:
-    # The messages ``rows`` of a topic (an array's rows as an array).
-    if isinstance(raw, np.ndarray):
-        picked: cdr.Messages = raw[np.asarray(rows, dtype=np.intp)]
-        return picked
-    return [raw[k] for k in rows]
-
-
-def _joint_order(names: tuple[str, ...], joints: tuple[str, ...]) -> NDArray[np.intp] | None:
-    # Column of each model joint when every joint is named exactly once (extras allowed);
-    # None otherwise (the rules then say which joint is missing or repeated).
-    if len(set(names)) != len(names) or not set(joints) <= set(names):
-        return None
-    return np.array([names.index(joint) for joint in joints], dtype=np.intp)
-
-
 def _beam_series(fields: list[conversions.BeamField]) -> BeamSeries | None:
+    # Every message must sample the beam at the same points r_k.
     if not fields:
         return None
     r = fields[0].r

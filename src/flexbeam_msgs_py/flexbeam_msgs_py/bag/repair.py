@@ -14,9 +14,10 @@ version 9, MCAP storage, the original chunk compression, each topic's QoS profil
 channel metadata (``offered_qos_profiles``) and its RIHS01 type hash. Message payloads are
 copied byte for byte with their original log times. Only what was in the unfinished last chunk
 is lost; that chunk was still in the writer's memory when it died. ``custom_data`` (the run's
-parameters, which ``flexbeam eval`` reads) comes back from the Metadata records that
-`flexbeam_msgs_py.bag.BagWriter` writes when it is set, before the first chunk
-(`flexbeam_msgs_py.bag.CUSTOM_DATA_RECORD`), and from a ``rosbag2`` record if the file has one.
+parameters, which ``flexbeam eval`` reads) comes back from the side file that
+`flexbeam_msgs_py.bag.writer.BagWriter` writes when it is set
+(`flexbeam_msgs_py.bag.writer.CUSTOM_DATA_FILE`), and from a ``rosbag2`` record if the file has
+one.
 
 The command line is ``flexbeam bag repair BAG [--output DIR]``: in place by default (the
 damaged file is kept beside the new one as ``<name>.mcap.damaged``), or into a new directory.
@@ -35,17 +36,16 @@ from typing import TYPE_CHECKING, BinaryIO
 
 from mcap.records import Channel, Chunk, Footer, McapRecord, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
-from rosbags.rosbag2 import Writer
-from rosbags.rosbag2.enums import CompressionFormat, CompressionMode, StoragePlugin
 from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 import yaml
 
 if TYPE_CHECKING:
     from rosbags.interfaces import Connection, Qos
+    from rosbags.rosbag2 import Writer
     from rosbags.typesys.store import Typestore
 
-from flexbeam_msgs_py.bag import CUSTOM_DATA_RECORD, close_writer, open_writer
+from flexbeam_msgs_py.bag.writer import CUSTOM_DATA_FILE, close_writer, open_writer
 from flexbeam_msgs_py.errors import BagError
 
 MCAP_MAGIC = b'\x89MCAP0\r\n'
@@ -175,7 +175,8 @@ def _rewrite(damaged: Path, staging: Path) -> RepairReport:
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
     connections: dict[int, Connection] = {}
-    writer = Writer(staging, version=9, storage_plugin=StoragePlugin.MCAP)
+    report.custom_data.update(_side_file(damaged.parent / CUSTOM_DATA_FILE))
+    writer: Writer | None = None
     with damaged.open('rb') as stream:
         for compression, record in _complete_records(stream, report):
             if isinstance(record, Metadata):
@@ -185,11 +186,8 @@ def _rewrite(damaged: Path, staging: Path) -> RepairReport:
             elif isinstance(record, Channel):
                 channels[record.id] = record
             elif isinstance(record, Message) and record.channel_id in channels:
-                if not connections and compression == 'zstd':
-                    # Same chunk compression as the original; must be set before open().
-                    writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
-                if not connections:
-                    open_writer(writer)
+                if writer is None:  # the original's chunk compression
+                    writer = open_writer(staging, compress=compression == 'zstd')
                 if record.channel_id not in connections:
                     channel = channels[record.channel_id]
                     connections[record.channel_id] = _connect(
@@ -199,7 +197,7 @@ def _rewrite(damaged: Path, staging: Path) -> RepairReport:
                 topic = channels[record.channel_id].topic
                 report.topics[topic] = report.topics.get(topic, 0) + 1
                 report.messages += 1
-    if report.messages == 0:
+    if writer is None:
         msg = f'{damaged}: no complete chunk to recover ({report.reason})'
         raise BagError(msg)
     for key, value in report.custom_data.items():
@@ -209,16 +207,25 @@ def _rewrite(damaged: Path, staging: Path) -> RepairReport:
 
 
 def _custom_data(record: Metadata) -> dict[str, str]:
-    """``custom_data`` entries of a Metadata record: ours, or those of rosbag2's (if a map)."""
-    if record.name == CUSTOM_DATA_RECORD:
-        return dict(record.metadata)
+    """``custom_data`` entries of rosbag2's Metadata record (a closed file's)."""
     if record.name != 'rosbag2':
         return {}
     try:
         info = yaml.safe_load(record.metadata.get('serialized_metadata', ''))
     except yaml.YAMLError:
         return {}
-    custom = info.get('custom_data') if isinstance(info, dict) else None
+    return _strings(info.get('custom_data') if isinstance(info, dict) else None)
+
+
+def _side_file(path: Path) -> dict[str, str]:
+    """``custom_data`` of the writer's side file (empty when it is missing or unreadable)."""
+    try:
+        return _strings(yaml.safe_load(path.read_text(encoding='utf-8')))
+    except (OSError, UnicodeDecodeError, yaml.YAMLError):
+        return {}
+
+
+def _strings(custom: object) -> dict[str, str]:
     return {str(k): str(v) for k, v in custom.items()} if isinstance(custom, dict) else {}
 
 
@@ -298,6 +305,7 @@ def _install(staging: Path, source: Path, damaged: Path, target: Path, *, in_pla
         shutil.move(staging, target)
         return
     damaged.rename(damaged.with_name(damaged.name + DAMAGED_SUFFIX))
+    (source / CUSTOM_DATA_FILE).unlink(missing_ok=True)  # now in metadata.yaml
     for item in staging.iterdir():
         destination = source / item.name
         if destination.exists():

@@ -1,0 +1,267 @@
+"""Read rosbag2 bags with rosbags' public ``Reader``, decoded by its typestore.
+
+:class:`BagReader` opens a bag directory (MCAP or sqlite3 storage) or a bare ``.mcap`` file and
+yields messages in time order, raw or deserialised into rosbags' classes (the attribute names
+of rclpy's, so the readers of :mod:`flexbeam_msgs_py.conversions` take them). :func:`read_topics`
+is a whole read in one call, as ``flexbeam eval`` needs it: open, check the topics' types, read
+``custom_data`` and the QoS, decode every message of the wanted topics and turn each into arrays
+by the topic's reader, counting the messages that break the contract. Problems raise
+:class:`~flexbeam_msgs_py.errors.BagError`, naming ``flexbeam bag repair`` for an unclosed file.
+"""
+
+from collections.abc import Callable, Iterable, Iterator, Mapping
+from dataclasses import dataclass, field
+import gc
+from pathlib import Path
+from types import TracebackType
+from typing import TYPE_CHECKING, Any, Generic, Self, TypeVar
+
+import yaml
+
+from flexbeam_msgs_py.errors import BagError, FlexbeamError, MessageError
+from flexbeam_msgs_py.messages import deserialize
+
+if TYPE_CHECKING:
+    from rosbags.interfaces import Connection, Qos
+
+T = TypeVar('T')
+
+_MAGIC = b'\x89MCAP0\r\n'
+
+
+def read_custom_data(path: str | Path) -> dict[str, str]:
+    """
+    Return ``custom_data`` of a bag's ``metadata.yaml`` without opening its storage.
+
+    Parameters
+    ----------
+    path : str or Path
+        Bag directory (a bare ``.mcap`` file has no ``metadata.yaml``).
+
+    Returns
+    -------
+    dict
+        Key → string; empty when there is no (readable) ``metadata.yaml`` or nothing stored
+        (:class:`BagReader` then says what is wrong with the bag).
+    """
+    # rosbags' Reader does not expose custom_data; libyaml reads the file in ≈ 4 ms.
+    metadata = Path(path) / 'metadata.yaml'
+    if not metadata.is_file():
+        return {}
+    loader = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
+    try:
+        info = yaml.load(metadata.read_text(encoding='utf-8'), Loader=loader)
+    except (yaml.YAMLError, UnicodeDecodeError):
+        return {}
+    bag_info = info.get('rosbag2_bagfile_information') if isinstance(info, dict) else None
+    custom = bag_info.get('custom_data') if isinstance(bag_info, dict) else None
+    if not isinstance(custom, dict):
+        return {}
+    return {str(k): str(v) for k, v in custom.items()}
+
+
+def _repair_hint(path: Path) -> str:
+    # An MCAP file that does not end with the magic was never closed (a killed run): name
+    # the command that recovers it (on its directory, which a bare file names too).
+    directory = path if path.is_dir() else path.parent
+    for file in sorted(directory.glob('*.mcap')) if path.is_dir() else [path]:
+        try:
+            with file.open('rb') as stream:
+                stream.seek(max(stream.seek(0, 2) - len(_MAGIC), 0))
+                unclosed = stream.read() != _MAGIC
+        except OSError:
+            continue
+        if file.suffix == '.mcap' and unclosed:
+            return (f' (unclosed MCAP file: interrupted recording? try: flexbeam bag repair '
+                    f'{directory})')
+    return ''
+
+
+class BagReader:
+    """Read a rosbag2 bag: a directory (MCAP or sqlite3 storage) or a bare ``.mcap`` file.
+
+    Parameters
+    ----------
+    path : str or Path
+        Bag directory or ``.mcap`` file.
+
+    Raises
+    ------
+    BagError
+        Missing path, no ``metadata.yaml``, corrupt or truncated storage.
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        try:
+            from rosbags.rosbag2 import Reader
+        except ImportError:
+            raise FlexbeamError("bags need rosbags: pip install 'flexbeam[bag]'") from None
+        self.path = Path(path)
+        if not self.path.exists():
+            raise BagError(f'bag {self.path} does not exist')
+        if self.path.is_dir() and not (self.path / 'metadata.yaml').exists():
+            hint = (' (interrupted recording? try: flexbeam bag repair '
+                    f'{self.path})' if any(self.path.glob('*.mcap')) else '')
+            raise BagError(f'bag {self.path} has no metadata.yaml{hint}')
+        try:
+            self._reader = Reader(self.path)
+            self._reader.open()
+        except Exception as err:  # rosbags raises many types for a damaged file
+            raise BagError(f'bag {self.path} cannot be read: {err}{_repair_hint(self.path)}'
+                           ) from None
+        self._by_topic = {c.topic: c for c in self._reader.connections}
+
+    @property
+    def topics(self) -> dict[str, str]:
+        """Topic name → message type."""
+        return {topic: c.msgtype for topic, c in self._by_topic.items()}
+
+    @property
+    def message_counts(self) -> dict[str, int]:
+        """Topic name → number of messages (from the bag's metadata)."""
+        return {topic: c.msgcount for topic, c in self._by_topic.items()}
+
+    @property
+    def start_ns(self) -> int:
+        """Time of the first message [ns]."""
+        return int(self._reader.start_time)
+
+    @property
+    def custom_data(self) -> dict[str, str]:
+        """``custom_data`` of ``metadata.yaml`` (empty for a bare ``.mcap`` or none stored)."""
+        return read_custom_data(self.path)
+
+    def qos(self, topic: str) -> list['Qos']:
+        """Offered QoS profiles stored for ``topic``."""
+        return list(getattr(self._connection(topic).ext, 'offered_qos_profiles', []))
+
+    def require(self, expected: Mapping[str, str]) -> None:
+        """Check that each topic exists with the given type; BagError naming what differs."""
+        for topic, type_name in expected.items():
+            actual = self._connection(topic).msgtype
+            if actual != type_name:
+                raise BagError(f'bag {self.path}: topic {topic} has type {actual}, '
+                               f'expected {type_name}')
+
+    def raw_messages(
+        self, topics: Iterable[str] | None = None,
+    ) -> Iterator[tuple[str, int, bytes]]:
+        """Yield ``(topic, t_ns, cdr_bytes)`` in time order (all topics if None)."""
+        connections = [] if topics is None else [self._connection(t) for t in topics]
+        try:
+            for connection, t_ns, data in self._reader.messages(connections=connections):
+                yield connection.topic, t_ns, data
+        except Exception as err:  # truncated chunk, bad compression, bad index
+            raise BagError(f'bag {self.path} is damaged: {err}') from None
+
+    def messages(self, topics: Iterable[str] | None = None) -> Iterator[tuple[str, int, Any]]:
+        """Yield ``(topic, t_ns, msg)`` in time order, deserialised (all topics if None)."""
+        types = self.topics
+        for topic, t_ns, data in self.raw_messages(topics):
+            yield topic, t_ns, deserialize(data, types[topic])
+
+    def close(self) -> None:
+        """Close the storage files. Idempotent."""
+        if self._reader.is_open:
+            self._reader.close()
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        self.close()
+
+    def _connection(self, topic: str) -> 'Connection':
+        try:
+            return self._by_topic[topic]
+        except KeyError:
+            raise BagError(f'bag {self.path} has no topic {topic}; it has '
+                           f'{sorted(self._by_topic)!r}') from None
+
+
+@dataclass
+class TopicValues(Generic[T]):
+    """One topic of a bag through its reader (:func:`read_topics`).
+
+    Attributes
+    ----------
+    log_ns : list of int
+        Receive time of each message kept [ns].
+    values : list
+        What the topic's reader returned for each message kept, in time order.
+    bad : int
+        Messages left out: not decodable, or breaking the contract (MessageError).
+    """
+
+    log_ns: list[int] = field(default_factory=list)
+    values: list[T] = field(default_factory=list)
+    bad: int = 0
+
+
+@dataclass(frozen=True)
+class BagTopics:
+    """What :func:`read_topics` read.
+
+    Attributes
+    ----------
+    types : dict of str to str
+        Every topic of the bag → its message type.
+    topics : dict of str to TopicValues
+        Each wanted topic the bag has.
+    custom_data : dict of str to str
+        The bag's ``custom_data`` (``flexbeam sil`` stores its parameters there).
+    qos : dict of str to list
+        Offered QoS profiles of each wanted topic (rosbags ``Qos``).
+    """
+
+    types: dict[str, str]
+    topics: dict[str, TopicValues[Any]]
+    custom_data: dict[str, str]
+    qos: dict[str, list['Qos']]
+
+
+def read_topics(path: str | Path,
+                wanted: Mapping[str, tuple[str, Callable[[Any], Any]]]) -> BagTopics:
+    """
+    Read the wanted topics of a bag, each message through its topic's reader.
+
+    Parameters
+    ----------
+    path : str or Path
+        Bag directory or bare ``.mcap`` file.
+    wanted : mapping
+        Topic name → (expected message type, reader). The reader takes the deserialised
+        message (e.g. `conversions.tip_values`) and returns its arrays, or raises
+        MessageError when it breaks the contract; topics the bag lacks are left out.
+
+    Raises
+    ------
+    BagError
+        Unreadable or damaged bag, or a wanted topic of another type.
+    """
+    with BagReader(path) as reader:
+        types = reader.topics
+        present = [topic for topic in wanted if topic in types]
+        reader.require({topic: wanted[topic][0] for topic in present})
+        read = {topic: TopicValues[Any]() for topic in present}
+        converters = {topic: wanted[topic][1] for topic in present}
+        # Tens of thousands of small objects that all stay alive: the cyclic collector would
+        # rescan them again and again and find no cycle (≈ 15 % of the read).
+        enabled = gc.isenabled()
+        gc.disable()
+        try:
+            for topic, t_ns, data in reader.raw_messages(present):
+                into = read[topic]
+                try:
+                    value = converters[topic](deserialize(data, types[topic]))
+                except MessageError:
+                    into.bad += 1
+                    continue
+                into.log_ns.append(t_ns)
+                into.values.append(value)
+        finally:
+            if enabled:
+                gc.enable()
+        return BagTopics(types, read, reader.custom_data,
+                         {topic: reader.qos(topic) for topic in present})
