@@ -6,9 +6,9 @@ Run: ``python benchmarks/eval.py [--bag bags/paper] [--seconds S] [--repeat R] [
 1. ``flexbeam eval``'s work after start-up, the issue 7 figure (target ≥ 100× real time):
    CPU time of the read (stored parameters, the bag into arrays: `read_bag`) plus one offline
    evaluation (the Observer over every joint sample, then the metrics: `evaluate`), median of
-   ``--repeat`` runs in this process, one BLAS thread; its parts: the MCAP storage read
-   (`flexbeam_msgs_py.mcap_read`, or rosbags where that does not apply), the input guard
-   (`InputGuard.admit_many`), decoding and arrays (the rest of the read), the compiled
+   ``--repeat`` runs in this process, one BLAS thread; its parts: rosbags' typestore decode
+   (`deserialize_cdr` of every message), the input guard (`InputGuard.admit_many`), the
+   storage read, the conversions' readers and the series (the rest of the read), the compiled
    observer kernel (`ObserverKernel.many`) and the rest of the evaluation. The offline
    estimates are checked against the online ones in the bag (must agree to 1e-9).
 2. Start-up of a fresh ``flexbeam eval`` process, separately: CPU time of a child process
@@ -51,7 +51,7 @@ from flexbeam_bringup.eval_cli import (
     eval_parameters,
     stored_parameters,
 )
-from flexbeam_msgs_py import mcap_read
+from flexbeam_msgs_py.bag import reader as bag_reader
 from flexbeam_msgs_py.node.input_guard import InputGuard
 from flexbeam_observer import bag_series
 from flexbeam_observer.bag_series import read_bag
@@ -105,14 +105,10 @@ def eval_breakdown(bag: Path, seconds: float | None = None, repeat: int = 5) -> 
     worst = float('nan')
     duration = simulated = 0.0
     for attempt in range(repeat + 1):
-        with (_Timed(mcap_read.McapBag, 'read') as storage,
-              _Timed(mcap_read, 'open_mcap_bag') as opening,
+        with (_Timed(bag_reader, 'deserialize') as decode,
               _Timed(InputGuard, 'admit_many') as guard):
-            # A fresh process parses metadata.yaml, the QoS texts and the stored parameters
-            # once each: no cached parse across runs.
+            # A fresh process parses the stored parameters once: no cached parse across runs.
             bag_series._parsed_parameters.cache_clear()
-            mcap_read._parse_yaml.cache_clear()
-            mcap_read._parsed_qos.cache_clear()
             start = time.process_time()
             params = eval_parameters(stored_parameters(bag), None, ())
             contents = read_bag(bag, tuple(params['joints']), None,
@@ -139,16 +135,14 @@ def eval_breakdown(bag: Path, seconds: float | None = None, repeat: int = 5) -> 
         kernel_s = kernel_timer.seconds if kernel_timer is not None else float('nan')
         read_part = read_s * simulated / duration
         runs.append({
-            'read_s': read_s, 'read_storage_s': storage.seconds + opening.seconds,
-            'read_guard_s': guard.seconds,
-            'read_decode_s': read_s - storage.seconds - opening.seconds - guard.seconds,
+            'read_s': read_s, 'read_decode_s': decode.seconds, 'read_guard_s': guard.seconds,
+            'read_rest_s': read_s - decode.seconds - guard.seconds,
             'evaluate_s': evaluate_s, 'evaluate_kernel_s': kernel_s,
             'evaluate_rest_s': evaluate_s - kernel_s, 'total_s': read_part + evaluate_s})
     out: dict[str, Any] = {key: statistics.median(run[key] for run in runs) for key in runs[0]}
     out.update(seconds=simulated, joint_samples=int(contents.series.joints.t.size),
                rtf=simulated / out['total_s'], rtf_evaluate_only=simulated / out['evaluate_s'],
-               online_difference=worst, repeat=repeat,
-               fast_reader=mcap_read.open_mcap_bag(bag) is not None)
+               online_difference=worst, repeat=repeat)
     return out
 
 
@@ -218,15 +212,15 @@ def whole_command(bag: Path, processes: int = 5) -> dict[str, float]:
 
 def _print_breakdown(figures: dict[str, Any], boot: dict[str, float]) -> None:
     rows: list[tuple[str, float]] = [
-        ('storage read (mcap_read; rosbags where it does not apply)', figures['read_storage_s']),
+        ('decode (rosbags typestore deserialize_cdr)', figures['read_decode_s']),
         ('input guard (InputGuard.admit_many)', figures['read_guard_s']),
-        ('decode, arrays, stored parameters (rest of the read)', figures['read_decode_s']),
+        ('storage, readers, series, parameters (rest of the read)', figures['read_rest_s']),
         ('observer kernel (ObserverKernel.many)', figures['evaluate_kernel_s']),
         ('rest of evaluate (observer batch, estimates, metrics)', figures['evaluate_rest_s']),
     ]
     samples = figures['joint_samples']
     print(f'flexbeam eval after start-up, median of {figures["repeat"]} runs '
-          f'({samples} joint samples; fast MCAP reader: {figures["fast_reader"]}):')
+          f'({samples} joint samples):')
     print(f'  {"part":58s} {"CPU [s]":>8s} {"us/sample":>10s}')
     for label, value in rows:
         print(f'  {label:58s} {value:8.4f} {1e6 * value / samples:10.2f}')

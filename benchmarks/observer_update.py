@@ -40,7 +40,7 @@ from typing import Any
 import numpy as np
 
 from flexbeam_msgs_py.bag.reader import BagReader
-from flexbeam_msgs_py.conversions import joint_state_cdr_arrays
+from flexbeam_msgs_py.conversions import joint_state_arrays
 from flexbeam_msgs_py.params.schema import load_parameters
 from flexbeam_msgs_py.topics import JOINT_NAMES
 from flexbeam_observer.observer import Observer
@@ -71,8 +71,8 @@ _STARTUP = (
 def _samples(updates: int) -> list[tuple[float, np.ndarray, np.ndarray | None, np.ndarray]]:
     out = []
     with BagReader(BAG) as reader:
-        for _topic, _t_ns, data in reader.raw_messages(['/joint_states']):
-            s = joint_state_cdr_arrays(data, JOINT_NAMES)
+        for _topic, _t_ns, msg in reader.messages(['/joint_states']):
+            s = joint_state_arrays(msg, JOINT_NAMES)
             assert s.effort is not None
             out.append((s.t, s.position, s.velocity, s.effort))
             if len(out) == updates + 1:

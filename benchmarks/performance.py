@@ -118,7 +118,7 @@ def loop_breakdown(duration: float, bag: Path) -> dict[str, float]:
     The parts of the compiled loop (``ClosedLoop.run`` → ``_run_compiled``), each wrapped with
     a CPU timer: the compiled call (plant step, observer update, controller law and the
     outputs of 100 periods, `compiled_loop.kernel`), the runner's state sync around it
-    (`PeriodRunner.run` minus the call), the bulk CDR packing (``conversions.*_cdr_rows``),
+    (`PeriodRunner.run` minus the call), the bulk CDR packing (``bag.cdr_rows``),
     the bag writes (``Recorder.write_block``), the summary (``SummaryTracker.observe_many``);
     ``loop`` is the rest (the chunk loop's lines, the field products Φ q and Φ̂ q̂, the
     Python-path samples: the first one and the hand-overs). Each wrapper adds ≈ 0.3 µs per
@@ -126,7 +126,7 @@ def loop_breakdown(duration: float, bag: Path) -> dict[str, float]:
     """
     from flexbeam_bringup import compiled_loop
     from flexbeam_bringup.summary import SummaryTracker
-    from flexbeam_msgs_py import conversions
+    from flexbeam_msgs_py.bag import cdr_rows
 
     params = load_parameters(None, [])
     loop = ClosedLoop(params)
@@ -135,9 +135,9 @@ def loop_breakdown(duration: float, bag: Path) -> dict[str, float]:
     kernel = _Timed(compiled_loop.kernel())
     owners: dict[str, tuple[Any, tuple[str, ...]]] = {
         'runner (PeriodRunner.run)': (compiled_loop.PeriodRunner, ('run',)),
-        'pack CDR rows (conversions)': (conversions, (
-            'joint_state_cdr_rows', 'effort_command_cdr_rows', 'clock_cdr_rows',
-            'beam_cloud_cdr_rows', 'tip_cdr_rows', 'root_wrench_cdr_rows')),
+        'pack CDR rows (bag.cdr_rows)': (cdr_rows, (
+            'joint_state_rows', 'effort_command_rows', 'clock_rows',
+            'beam_cloud_rows', 'tip_rows', 'root_wrench_rows')),
         'bag writes (Recorder.write_block)': (recorder, ('write_block',)),
         'summary (SummaryTracker.observe_many)': (SummaryTracker, ('observe_many',)),
     }

@@ -49,7 +49,7 @@ PARAMETERS = '/**:\n  ros__parameters: {}\n'
 
 #: The rows functions of `cdr_rows` done the typed way: one message built and serialised by
 #: rosbags per sample (what the recorder would cost without the rows codec).
-TYPED_ROWS = '''
+TYPED_ROWS = """
 import numpy as np
 from flexbeam_msgs_py import conversions as cv
 from flexbeam_msgs_py.bag import cdr_rows
@@ -74,7 +74,7 @@ cdr_rows.tip_rows = lambda t, l, d: stack([serialize(cv.tip_msg(t[k], l, d[k], c
     'geometry_msgs/msg/PointStamped') for k in range(len(t))])
 cdr_rows.root_wrench_rows = lambda t, m, s: stack([serialize(cv.root_wrench_msg(
     t[k], m[k], s[k], classes=R), 'geometry_msgs/msg/WrenchStamped') for k in range(len(t))])
-'''
+"""
 
 
 def signals(periods: int) -> dict[str, np.ndarray]:
@@ -124,7 +124,7 @@ def pack_typed(s: dict[str, np.ndarray]) -> dict[str, list[bytes]]:
 
 
 def pack_blocks(s: dict[str, np.ndarray], block: int) -> list[Block]:
-    """The same messages as rows, K periods at a time, entries in the runner's order."""
+    """Pack the same messages as rows, K periods at a time, entries in the runner's order."""
     out = []
     field_index = np.cumsum(s['field']) - 1
     for first in range(0, s['t'].size, block):
@@ -159,11 +159,10 @@ def cpu(function: Callable[[], Any]) -> tuple[float, Any]:
 
 def sil_rtf(bag: Path | None, typed: bool, runs: int) -> float:
     """Best real-time factor of ``flexbeam sil`` (10 s) in a fresh process."""
+    options = ['--bag', str(bag), '--overwrite'] if bag else ['--no-bag']
     code = (TYPED_ROWS if typed else '') + (
         'import sys\nfrom flexbeam_bringup.cli import main\n'
-        f'sys.argv = ["flexbeam", "sil", "--no-progress", '
-        f'{f"{chr(34)}--bag{chr(34)}, {chr(34)}{bag}{chr(34)}, {chr(34)}--overwrite{chr(34)}" if bag else chr(34) + "--no-bag" + chr(34)}]\n'
-        'main()\n')
+        f'sys.argv = {["flexbeam", "sil", "--no-progress", *options]!r}\nmain()\n')
     best = 0.0
     for _ in range(runs):
         out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,

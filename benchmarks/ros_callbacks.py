@@ -9,7 +9,8 @@ counts its own CPU time per callback, in four ways:
 * ``typed``: rclpy deserialises into a message object, the callback does nothing;
 * ``typed+read``: and the callback reads it as the nodes do (`joint_state_arrays`);
 * ``raw``: ``raw=True``, the callback gets the CDR bytes and does nothing;
-* ``raw+read``: and reads them with the project's codec (`joint_state_cdr_arrays`).
+* ``raw+read``: and reads them with rosbags' typestore and `joint_state_arrays` (the project's
+  own CDR codec, measured 1.13x faster than ``typed+read`` here in issue 15, was removed).
 
 The user-visible figure is ``typed+read`` vs ``raw+read``: what a node would save per sample.
 Needs a sourced ROS 2 (``ROS_DOMAIN_ID`` of your own). Usage::
@@ -28,7 +29,8 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from flexbeam_msgs_py.conversions import joint_state_arrays, joint_state_cdr_arrays
+from flexbeam_msgs_py.conversions import joint_state_arrays
+from flexbeam_msgs_py.messages import deserialize
 
 TOPIC = '/bench/joint_states'
 JOINTS = ('joint1', 'joint2', 'joint3')
@@ -63,7 +65,8 @@ def measure(mode: str, seconds: float) -> float:
         if mode == 'typed+read':
             joint_state_arrays(msg, JOINTS)
         elif mode == 'raw+read':
-            joint_state_cdr_arrays(msg, JOINTS)  # type: ignore[arg-type]
+            data: bytes = msg  # type: ignore[assignment]
+            joint_state_arrays(deserialize(data, 'sensor_msgs/msg/JointState'), JOINTS)
 
     node.create_subscription(JointState, TOPIC, callback, 10, raw=mode.startswith('raw'))
     executor = SingleThreadedExecutor()

@@ -1,4 +1,4 @@
-"""``Recorder.write_block``: the bag of the per-period ``write_cdr`` calls, byte for byte."""
+"""``Recorder.write_block`` (rows) writes the bag of the per-period typed ``write`` calls."""
 
 from pathlib import Path
 
@@ -8,6 +8,7 @@ import pytest
 from flexbeam_bringup.recording import TRUTH_JOINT_STATES_TOPIC, Recorder
 from flexbeam_msgs_py import conversions as cv
 from flexbeam_msgs_py import topics
+from flexbeam_msgs_py.bag import cdr_rows
 from flexbeam_msgs_py.errors import BagError
 
 JOINTS = ('joint1', 'joint2', 'joint3')
@@ -31,12 +32,12 @@ def write_per_period(recorder: Recorder, a: dict[str, np.ndarray]) -> None:
     j = 0
     for k, t in enumerate(a['t'].tolist()):
         theta, hat, tau = a['theta'][k], a['theta_hat'][k], a['tau'][k]
-        recorder.write_cdr(topics.JOINT_STATES, t, cv.joint_state_cdr(t, JOINTS, theta, theta,
+        recorder.write(topics.JOINT_STATES, t, cv.joint_state_msg(t, JOINTS, theta, theta,
                                                                       tau))
-        recorder.write_cdr(topics.ESTIMATE_JOINT_STATES, t,
-                           cv.joint_state_cdr(t, JOINTS, hat, hat))
-        recorder.write_cdr(topics.EFFORT_COMMAND, t, cv.effort_command_cdr(tau))
-        recorder.write_cdr(topics.CLOCK_TOPIC, t, cv.clock_cdr(t))
+        recorder.write(topics.ESTIMATE_JOINT_STATES, t,
+                           cv.joint_state_msg(t, JOINTS, hat, hat))
+        recorder.write(topics.EFFORT_COMMAND, t, cv.effort_command_msg(tau))
+        recorder.write(topics.CLOCK_TOPIC, t, cv.clock_msg(t))
         if recorder.truth_joint_states:
             recorder.write_truth_joint_state(t, theta, hat, tau)
         if a['field'][k]:
@@ -44,9 +45,9 @@ def write_per_period(recorder: Recorder, a: dict[str, np.ndarray]) -> None:
             for beam, tip_topic, wrench in (
                     (topics.TRUTH_BEAM, topics.TRUTH_TIP, topics.TRUTH_ROOT_WRENCH),
                     (topics.ESTIMATE_BEAM, topics.ESTIMATE_TIP, topics.ESTIMATE_ROOT_WRENCH)):
-                recorder.write_cdr(beam, t, cv.beam_cloud_cdr(t, POINTS, u, 2 * u))
-                recorder.write_cdr(tip_topic, t, cv.tip_cdr(t, 1.0, tip))
-                recorder.write_cdr(wrench, t, cv.root_wrench_cdr(t, moment, shear))
+                recorder.write(beam, t, cv.beam_cloud_msg(t, POINTS, u, 2 * u))
+                recorder.write(tip_topic, t, cv.tip_msg(t, 1.0, tip))
+                recorder.write(wrench, t, cv.root_wrench_msg(t, moment, shear))
             j += 1
 
 
@@ -54,22 +55,22 @@ def write_as_block(recorder: Recorder, a: dict[str, np.ndarray]) -> None:
     t, tf = a['t'], a['t'][a['field']]
     u, (tip, moment, shear) = a['u'], a['loads'].T
     entries = [
-        (topics.JOINT_STATES, t, cv.joint_state_cdr_rows(t, JOINTS, a['theta'], a['theta'],
+        (topics.JOINT_STATES, t, cdr_rows.joint_state_rows(t, JOINTS, a['theta'], a['theta'],
                                                          a['tau'])),
         (topics.ESTIMATE_JOINT_STATES, t,
-         cv.joint_state_cdr_rows(t, JOINTS, a['theta_hat'], a['theta_hat'])),
-        (topics.EFFORT_COMMAND, t, cv.effort_command_cdr_rows(a['tau'])),
-        (topics.CLOCK_TOPIC, t, cv.clock_cdr_rows(t)),
+         cdr_rows.joint_state_rows(t, JOINTS, a['theta_hat'], a['theta_hat'])),
+        (topics.EFFORT_COMMAND, t, cdr_rows.effort_command_rows(a['tau'])),
+        (topics.CLOCK_TOPIC, t, cdr_rows.clock_rows(t)),
     ]
     if recorder.truth_joint_states:
-        entries.append((TRUTH_JOINT_STATES_TOPIC, t, cv.joint_state_cdr_rows(
+        entries.append((TRUTH_JOINT_STATES_TOPIC, t, cdr_rows.joint_state_rows(
             t, JOINTS, a['theta'], a['theta_hat'], a['tau'])))
     for beam, tip_topic, wrench in (
             (topics.TRUTH_BEAM, topics.TRUTH_TIP, topics.TRUTH_ROOT_WRENCH),
             (topics.ESTIMATE_BEAM, topics.ESTIMATE_TIP, topics.ESTIMATE_ROOT_WRENCH)):
-        entries += [(beam, tf, cv.beam_cloud_cdr_rows(tf, POINTS, u, 2 * u)),
-                    (tip_topic, tf, cv.tip_cdr_rows(tf, 1.0, tip)),
-                    (wrench, tf, cv.root_wrench_cdr_rows(tf, moment, shear))]
+        entries += [(beam, tf, cdr_rows.beam_cloud_rows(tf, POINTS, u, 2 * u)),
+                    (tip_topic, tf, cdr_rows.tip_rows(tf, 1.0, tip)),
+                    (wrench, tf, cdr_rows.root_wrench_rows(tf, moment, shear))]
     recorder.write_block(entries)
 
 
@@ -102,5 +103,5 @@ def test_truth_joint_states_need_the_truth_recorder(tmp_path: Path) -> None:
     t = np.array([0.0])
     with pytest.raises(BagError, match='truth_joint_states=True'):
         recorder.write_block([(TRUTH_JOINT_STATES_TOPIC, t,
-                               cv.joint_state_cdr_rows(t, JOINTS, np.zeros((1, 3))))])
+                               cdr_rows.joint_state_rows(t, JOINTS, np.zeros((1, 3))))])
     recorder.close()

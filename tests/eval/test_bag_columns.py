@@ -1,4 +1,4 @@
-"""read_bag's bulk path (columns, admit_many, fast MCAP reader) = the message-by-message rules.
+"""read_bag (runs through admit_many, series built from arrays) = the message-by-message rules.
 
 The reference below is the contract written out one message at a time: rosbags' reader,
 the generic deserialiser, the conversions' per-message readers and `InputGuard.admit` per
@@ -18,7 +18,6 @@ from flexbeam_msgs_py import conversions
 from flexbeam_msgs_py.bag.reader import BagReader
 from flexbeam_msgs_py.errors import MessageError
 from flexbeam_msgs_py.node.input_guard import InputGuard, Verdict
-from flexbeam_observer import bag_series
 from flexbeam_observer.bag_series import read_bag
 from flexbeam_observer.series import BeamSeries, JointSeries, TimeSeries, WrenchSeries
 
@@ -178,14 +177,10 @@ def assert_equal(a: Any, b: Any) -> None:
 
 
 @pytest.mark.parametrize('velocity_all_nan', [False, True])
-@pytest.mark.parametrize('reader', ['fast', 'rosbags'])
 def test_damaged_bag_reads_as_message_by_message(clean_bag: Path, tmp_path: Path,
-                                                   monkeypatch: pytest.MonkeyPatch,
-                                                   velocity_all_nan: bool, reader: str) -> None:
+                                                   velocity_all_nan: bool) -> None:
     bag = rewrite_bag(clean_bag, tmp_path / 'damaged', Damage(velocity_all_nan))
     expected = reference(bag)
-    if reader == 'rosbags':
-        monkeypatch.setattr(bag_series, 'open_mcap_bag', lambda path: None)
     contents = read_bag(bag)
     s = contents.series
     assert_equal(s.joints, expected['joints'])

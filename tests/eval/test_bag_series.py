@@ -9,7 +9,6 @@ import pytest
 
 from flexbeam_msgs_py import conversions
 from flexbeam_msgs_py.errors import BagError
-from flexbeam_observer import bag_series
 from flexbeam_observer.bag_series import parse_remaps, read_bag
 
 from .bags import rewrite_bag, write_series_bag
@@ -63,14 +62,11 @@ def _one_without(k_effort: int, k_velocity: int) -> Any:
     return transform
 
 
-@pytest.mark.parametrize('reader', ['fast', 'rosbags'])
 def test_one_sample_without_effort_or_velocity_is_dropped_and_counted(
-    run_and_bag: tuple[Any, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch, reader: str
+    run_and_bag: tuple[Any, Path], tmp_path: Path
 ) -> None:
     run, bag = run_and_bag
     damaged = rewrite_bag(bag, tmp_path / 'glitch', _one_without(7, 11))
-    if reader == 'rosbags':
-        monkeypatch.setattr(bag_series, 'open_mcap_bag', lambda path: None)
     contents = read_bag(damaged)
     joints = contents.series.joints
     keep = np.ones(run.joints.t.size, dtype=bool)

@@ -15,7 +15,7 @@ import pytest
 from scipy.linalg import expm
 
 from flexbeam_msgs_py.bag.reader import BagReader
-from flexbeam_msgs_py.conversions import joint_state_cdr_arrays
+from flexbeam_msgs_py.conversions import joint_state_arrays
 from flexbeam_msgs_py.errors import MessageError
 from flexbeam_msgs_py.topics import JOINT_NAMES
 from flexbeam_observer.observer import Observer
@@ -55,8 +55,8 @@ def samples() -> list[tuple[float, np.ndarray, np.ndarray, np.ndarray]]:
     """The first 1001 recorded /joint_states of bags/paper (t, θ, θ̇, effort)."""
     out = []
     with BagReader(PAPER_BAG) as reader:
-        for _topic, _t_ns, data in reader.raw_messages(['/joint_states']):
-            sample = joint_state_cdr_arrays(data, JOINT_NAMES)
+        for _topic, _t_ns, msg in reader.messages(['/joint_states']):
+            sample = joint_state_arrays(msg, JOINT_NAMES)
             assert sample.velocity is not None
             assert sample.effort is not None
             out.append((sample.t, sample.position, sample.velocity, sample.effort))

@@ -17,8 +17,8 @@ import pytest
 import yaml
 
 from flexbeam_msgs_py.bag.reader import BagReader, read_custom_data
-from flexbeam_msgs_py.bag.writer import BagWriter
 from flexbeam_msgs_py.bag.repair import needs_repair, register, repair_bag
+from flexbeam_msgs_py.bag.writer import CUSTOM_DATA_FILE, BagWriter
 from flexbeam_msgs_py.conversions import joint_state_arrays, joint_state_msg
 from flexbeam_msgs_py.errors import BagError
 
@@ -84,6 +84,8 @@ def truncated_copy(complete: Path, where: Path, cut: int) -> Path:
     bag.mkdir()
     data = (complete / 'complete.mcap').read_bytes()[:cut]
     (bag / 'killed.mcap').write_bytes(data)
+    # What the killed writer leaves beside it: custom_data, written when it was set.
+    (bag / CUSTOM_DATA_FILE).write_text(yaml.safe_dump({'flexbeam.parameters': PARAMETERS}))
     return bag
 
 
@@ -108,10 +110,11 @@ def test_every_complete_chunk_is_recovered_wherever_the_file_stops(
     assert recovered_sequence(bag) == list(range(complete))
     assert not needs_repair(bag)
     assert (bag / 'killed.mcap.damaged').is_file()
-    # The parameters were written before the first chunk: they come back with it.
+    # The parameters come back from the side file; the repaired bag needs it no more.
     assert read_custom_data(bag) == report.custom_data == {'flexbeam.parameters': PARAMETERS}
     meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     assert meta['ros_distro'] == 'jazzy'
+    assert not (bag / CUSTOM_DATA_FILE).exists()
 
 
 def test_the_repaired_bag_keeps_types_hashes_qos_and_compression(complete_bag, tmp_path):

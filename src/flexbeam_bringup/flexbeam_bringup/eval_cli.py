@@ -23,8 +23,8 @@ import sys
 from typing import Any
 
 from flexbeam_bringup.progress import ProgressBar
-from flexbeam_msgs_py.errors import FlexbeamError
 from flexbeam_msgs_py.bag.reader import read_custom_data
+from flexbeam_msgs_py.errors import FlexbeamError
 from flexbeam_msgs_py.params.overrides import add_parameter_options
 from flexbeam_msgs_py.params.schema import (
     Parameters,

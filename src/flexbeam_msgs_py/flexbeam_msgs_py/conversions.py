@@ -221,12 +221,21 @@ def joint_state_arrays(msg: Any, joints: tuple[str, ...] | list[str]) -> JointSa
     """
     names = tuple(msg.name)
     index = _joint_index(names, tuple(joints))
-    position = as_float64(msg.position)
+    fields = (as_float64(msg.position), as_float64(msg.velocity), as_float64(msg.effort))
+    full = [values.size == len(names) for values in fields]
+    if full[0] and all(f or values.size == 0 for f, values in zip(full, fields, strict=True)):
+        # The usual message (fields full or empty, all finite) checked at once: what the
+        # rules below return for it, in a third of the time (``flexbeam eval`` reads 20 k).
+        picked = np.array([values for f, values in zip(full, fields, strict=True) if f])[:, index]
+        if np.isfinite(picked).all():
+            rows = iter(picked)
+            return JointSample(stamp_to_seconds(msg.header.stamp), next(rows),
+                               next(rows) if full[1] else None, next(rows) if full[2] else None)
+    position = fields[0]
     if position.size != len(names):
         raise MessageError(f'JointState has {len(names)} names but {position.size} positions')
     selected: dict[str, FloatArray | None] = {}
-    for key in ('velocity', 'effort'):
-        values = as_float64(getattr(msg, key))
+    for key, values in (('velocity', fields[1]), ('effort', fields[2])):
         if values.size == 0:
             selected[key] = None
             continue

@@ -274,11 +274,12 @@ def _measurement(samples: list[conversions.JointSample | None], guard: InputGuar
     # the guard's state carries over from run to run.
     for _, run in itertools.groupby(kept, key=lambda s: (s.velocity is None, s.effort is None)):
         group = list(run)
-        empty = np.zeros((len(group), 0))
-        admissions = guard.admit_many(
-            [s.t for s in group], position=np.array([s.position for s in group]),
-            **{name: empty if getattr(group[0], name) is None else
-               np.array([getattr(s, name) for s in group]) for name in ('velocity', 'effort')})
+        velocity, effort = (np.array([getattr(s, name) for s in group]).reshape(len(group), -1)
+                            if getattr(group[0], name) is not None
+                            else np.zeros((len(group), 0)) for name in ('velocity', 'effort'))
+        admissions = guard.admit_many([s.t for s in group],
+                                      position=np.array([s.position for s in group]),
+                                      velocity=velocity, effort=effort)
         usable += [s for s, use in zip(group, admissions.usable.tolist(), strict=True) if use]
         restart += admissions.restarts[admissions.usable].tolist()
     return _joint_series(usable), tuple(np.flatnonzero(restart).tolist())

@@ -134,10 +134,10 @@ def joint_state_rows(t: npt.ArrayLike, joints: Sequence[str], position: npt.Arra
     arrays = dict(given)
 
     def single(k: int) -> object:
-        return conversions.joint_state_msg(
-            float(np.reshape(t, -1)[k]), list(joints),
-            *(arrays[key][k] if key in arrays else None
-              for key in ('position', 'velocity', 'effort')), frame_id=frame_id)
+        velocity, effort = (arrays[key][k] if key in arrays else None
+                            for key in ('velocity', 'effort'))
+        return conversions.joint_state_msg(float(np.reshape(t, -1)[k]), list(joints),
+                                           arrays['position'][k], velocity, effort, frame_id)
 
     if count and any(a.shape[1] != len(joints) for a in arrays.values()):
         single(0)  # its MessageError names the field of the wrong length
@@ -150,8 +150,8 @@ def joint_state_rows(t: npt.ArrayLike, joints: Sequence[str], position: npt.Arra
 def _joint_state_template(joints: tuple[str, ...], frame_id: str,
                           fields: tuple[str, ...]) -> Template:
     marks = {key: _marks(len(joints), salt) for salt, key in enumerate(fields)}
-    msg = conversions.joint_state_msg(_MARK_T, joints, *(marks.get(key) for key in (
-        'position', 'velocity', 'effort')), frame_id=frame_id, classes=rosbags_class)
+    msg = conversions.joint_state_msg(_MARK_T, joints, marks['position'], marks.get('velocity'),
+                                      marks.get('effort'), frame_id, rosbags_class)
     return _template(msg, 'sensor_msgs/msg/JointState', [m.tobytes() for m in marks.values()])
 
 

@@ -122,6 +122,11 @@ class BagReader:
         return {topic: c.msgcount for topic, c in self._by_topic.items()}
 
     @property
+    def type_hashes(self) -> dict[str, str]:
+        """Topic name → RIHS01 type hash ('' when the bag has none)."""
+        return {topic: c.digest for topic, c in self._by_topic.items()}
+
+    @property
     def start_ns(self) -> int:
         """Time of the first message [ns]."""
         return int(self._reader.start_time)
