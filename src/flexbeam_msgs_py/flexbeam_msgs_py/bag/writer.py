@@ -44,7 +44,7 @@ ROS_DISTRO = 'jazzy'
 CUSTOM_DATA_FILE = 'custom_data.yaml'
 
 #: Files a bag directory may hold; ``overwrite`` deletes a directory only if it holds no others.
-_BAG_FILE_SUFFIXES = ('.mcap', '.db3', '.yaml', '.damaged', '.zstd')
+_BAG_FILE_SUFFIXES = ('.mcap', '.db3', '.yaml', '.damaged', '.zstd', '.tmp')
 
 _DISTRO_LINE = re.compile(r'^( *)ros_distro: rosbags$', re.MULTILINE)
 
