@@ -26,7 +26,8 @@ if TYPE_CHECKING:
 
 T = TypeVar('T')
 
-_MAGIC = b'\x89MCAP0\r\n'
+MCAP_MAGIC = b'\x89MCAP0\r\n'
+"""First (and last) eight bytes of an MCAP file."""
 
 
 def read_custom_data(path: str | Path) -> dict[str, str]:
@@ -60,18 +61,24 @@ def read_custom_data(path: str | Path) -> dict[str, str]:
     return {str(k): str(v) for k, v in custom.items()}
 
 
+def mcap_closed(file: Path) -> bool:
+    """Tell whether an MCAP file ends with the magic, i.e. whether its writer closed it."""
+    with file.open('rb') as stream:
+        size = stream.seek(0, 2)
+        stream.seek(max(size - len(MCAP_MAGIC), 0))
+        return size >= 2 * len(MCAP_MAGIC) and stream.read() == MCAP_MAGIC
+
+
 def _repair_hint(path: Path) -> str:
-    # An MCAP file that does not end with the magic was never closed (a killed run): name
-    # the command that recovers it (on its directory, which a bare file names too).
+    # An unclosed MCAP file is a killed run: name the command that recovers it (on its
+    # directory, which a bare file names too).
     directory = path if path.is_dir() else path.parent
     for file in sorted(directory.glob('*.mcap')) if path.is_dir() else [path]:
         try:
-            with file.open('rb') as stream:
-                stream.seek(max(stream.seek(0, 2) - len(_MAGIC), 0))
-                unclosed = stream.read() != _MAGIC
+            unclosed = file.suffix == '.mcap' and not mcap_closed(file)
         except OSError:
             continue
-        if file.suffix == '.mcap' and unclosed:
+        if unclosed:
             return (f' (unclosed MCAP file: interrupted recording? try: flexbeam bag repair '
                     f'{directory})')
     return ''

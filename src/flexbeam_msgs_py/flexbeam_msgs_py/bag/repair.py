@@ -45,11 +45,9 @@ if TYPE_CHECKING:
     from rosbags.rosbag2 import Writer
     from rosbags.typesys.store import Typestore
 
+from flexbeam_msgs_py.bag.reader import MCAP_MAGIC, mcap_closed
 from flexbeam_msgs_py.bag.writer import CUSTOM_DATA_FILE, close_writer, open_writer
 from flexbeam_msgs_py.errors import BagError
-
-MCAP_MAGIC = b'\x89MCAP0\r\n'
-"""First (and last) eight bytes of an MCAP file."""
 
 DAMAGED_SUFFIX = '.damaged'
 """Suffix given to the damaged file when a bag is repaired in place."""
@@ -114,7 +112,7 @@ def needs_repair(bag: str | Path) -> bool:
     path = Path(bag)
     if not (path / 'metadata.yaml').is_file():
         return True
-    return any(not _has_footer(mcap) for mcap in _mcap_files(path))
+    return any(not mcap_closed(mcap) for mcap in _mcap_files(path))
 
 
 def repair_bag(bag: str | Path, output: str | Path | None = None) -> RepairReport:
@@ -171,7 +169,7 @@ def repair_bag(bag: str | Path, output: str | Path | None = None) -> RepairRepor
 
 def _rewrite(damaged: Path, staging: Path) -> RepairReport:
     report = RepairReport(source=damaged.parent, output=staging, file_size=damaged.stat().st_size)
-    typestore = get_typestore(Stores.ROS2_JAZZY)
+    typestore = get_typestore(Stores.ROS2_JAZZY)  # its own: the bag's other types join it
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
     connections: dict[int, Connection] = {}
@@ -229,20 +227,15 @@ def _strings(custom: object) -> dict[str, str]:
     return {str(k): str(v) for k, v in custom.items()} if isinstance(custom, dict) else {}
 
 
-def _connect(
-    writer: Writer, channel: Channel, schema: Schema | None, typestore: Typestore
-) -> Connection:
+def _connect(writer: Writer, channel: Channel, schema: Schema | None,
+             typestore: Typestore) -> Connection:
     """Add the channel's topic to the new bag, with its type hash and QoS."""
     msgtype = schema.name if schema is not None else ''
     if schema is not None and msgtype not in typestore.fielddefs:
         typestore.register(get_types_from_msg(schema.data.decode(), msgtype))
-    return writer.add_connection(
-        channel.topic,
-        msgtype,
-        typestore=typestore,
-        serialization_format=channel.message_encoding,
-        offered_qos_profiles=_qos(channel),
-    )
+    return writer.add_connection(channel.topic, msgtype, typestore=typestore,
+                                 serialization_format=channel.message_encoding,
+                                 offered_qos_profiles=_qos(channel))
 
 
 def _complete_records(stream: BinaryIO, report: RepairReport) -> Iterator[tuple[str, McapRecord]]:
@@ -289,16 +282,6 @@ def _mcap_files(path: Path) -> list[Path]:
     return sorted(path.glob('*.mcap'))
 
 
-def _has_footer(mcap: Path) -> bool:
-    """Tell whether the file ends with the MCAP magic, i.e. whether its writer closed it."""
-    size = mcap.stat().st_size
-    if size < 2 * len(MCAP_MAGIC):
-        return False
-    with mcap.open('rb') as stream:
-        stream.seek(size - len(MCAP_MAGIC))
-        return stream.read() == MCAP_MAGIC
-
-
 def _install(staging: Path, source: Path, damaged: Path, target: Path, *, in_place: bool) -> None:
     """Move the staged bag to its place; in place, keep the damaged file beside it."""
     if not in_place:
@@ -318,18 +301,11 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     bag = subparsers.add_parser('bag', help='rosbag2 bag utilities')
     actions = bag.add_subparsers(dest='bag_command', required=True, metavar='ACTION')
     repair = actions.add_parser(
-        'repair',
-        help='recover a bag whose recording was killed (every complete chunk)',
-        description=__doc__.split('\n', 1)[0] if __doc__ else None,
-    )
+        'repair', help='recover a bag whose recording was killed (every complete chunk)',
+        description=__doc__.split('\n', 1)[0] if __doc__ else None)
     repair.add_argument('bag', type=Path, metavar='BAG', help='bag directory')
-    repair.add_argument(
-        '--output',
-        type=Path,
-        default=None,
-        metavar='DIR',
-        help='write the repaired bag here instead of repairing in place',
-    )
+    repair.add_argument('--output', type=Path, default=None, metavar='DIR',
+                        help='write the repaired bag here instead of repairing in place')
     repair.set_defaults(func=run_repair)
 
 
