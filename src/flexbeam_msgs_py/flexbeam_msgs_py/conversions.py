@@ -23,7 +23,7 @@ between link 3 and the beam, reporting the load the beam applies to it, reads
 ``(force.y, torque.z) = (+P, +P l)``: flip the sign of ``force.y`` to compare.
 """
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
@@ -115,10 +115,12 @@ def _header(t: float, frame_id: str, classes: Classes) -> Any:
                                           frame_id=frame_id)
 
 
-def _finite(values: FloatArray, what: str) -> FloatArray:
-    # The ndarray method: np.all's dispatch costs more than the check on 3 values.
-    if not np.isfinite(values).all():
-        raise MessageError(f'{what} is not finite: {values.tolist()!r}')
+def _finite(values: FloatArray, what: str, joints: Sequence[str] | None = None) -> FloatArray:
+    # count_nonzero: half the time of .all() on the few values of a message; the text (of
+    # ``joints``, if given) is built only for the error.
+    if np.count_nonzero(np.isfinite(values)) != values.size:
+        of = '' if joints is None else f' of {list(joints)!r}'
+        raise MessageError(f'{what}{of} is not finite: {values.tolist()!r}')
     return values
 
 
@@ -222,15 +224,6 @@ def joint_state_arrays(msg: Any, joints: tuple[str, ...] | list[str]) -> JointSa
     names = tuple(msg.name)
     index = _joint_index(names, tuple(joints))
     fields = (as_float64(msg.position), as_float64(msg.velocity), as_float64(msg.effort))
-    full = [values.size == len(names) for values in fields]
-    if full[0] and all(f or values.size == 0 for f, values in zip(full, fields, strict=True)):
-        # The usual message (fields full or empty, all finite) checked at once: what the
-        # rules below return for it, in a third of the time (``flexbeam eval`` reads 20 k).
-        picked = np.array([values for f, values in zip(full, fields, strict=True) if f])[:, index]
-        if np.isfinite(picked).all():
-            rows = iter(picked)
-            return JointSample(stamp_to_seconds(msg.header.stamp), next(rows),
-                               next(rows) if full[1] else None, next(rows) if full[2] else None)
     position = fields[0]
     if position.size != len(names):
         raise MessageError(f'JointState has {len(names)} names but {position.size} positions')
@@ -243,13 +236,13 @@ def joint_state_arrays(msg: Any, joints: tuple[str, ...] | list[str]) -> JointSa
             raise MessageError(f'JointState has {len(names)} names but {values.size} {key} '
                                'values')
         picked = values[index]
-        if np.isnan(picked).all():
+        if np.count_nonzero(np.isnan(picked)) == picked.size:
             selected[key] = None
             continue
-        selected[key] = _finite(picked, f'JointState {key} of {list(joints)!r}')
+        selected[key] = _finite(picked, f'JointState {key}', joints)
     return JointSample(
         t=stamp_to_seconds(msg.header.stamp),
-        position=_finite(position[index], f'JointState position of {list(joints)!r}'),
+        position=_finite(position[index], 'JointState position', joints),
         velocity=selected['velocity'],
         effort=selected['effort'],
     )
