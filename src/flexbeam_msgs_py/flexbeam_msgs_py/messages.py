@@ -96,10 +96,13 @@ def serialize(msg: Any, type_name: str) -> bytes:
     return bytes(serialize_message(msg))
 
 
-def deserialize(data: bytes | memoryview, type_name: str) -> Any:
-    """Deserialise CDR bytes into a rosbags message of ``type_name`` (a bag's; on ROS too)."""
+def deserialize(data: bytes | memoryview, type_name: str, store: Any = None) -> Any:
+    """Deserialise CDR bytes into a rosbags message of ``type_name`` (a bag's; on ROS too).
+
+    ``store`` is the rosbags typestore to use (default :func:`typestore`).
+    """
     try:
-        return typestore().deserialize_cdr(data, type_name)
+        return (store or typestore()).deserialize_cdr(data, type_name)
     except _decode_errors() as err:
         raise MessageError(f'cannot deserialise {type_name}: {err}') from err
 

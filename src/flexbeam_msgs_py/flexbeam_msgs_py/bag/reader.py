@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any, Generic, Self, TypeVar
 import yaml
 
 from flexbeam_msgs_py.errors import BagError, FlexbeamError, MessageError
-from flexbeam_msgs_py.messages import deserialize
+from flexbeam_msgs_py.messages import deserialize, typestore
 
 if TYPE_CHECKING:
     from rosbags.interfaces import Connection, Qos
@@ -256,6 +256,7 @@ def read_topics(path: str | Path,
         types = reader.topics
         present = [topic for topic in wanted if topic in types]
         reader.require({topic: wanted[topic][0] for topic in present})
+        store = _bag_typestore([reader._connection(topic) for topic in present])
         read = {topic: TopicValues[Any]() for topic in present}
         converters = {topic: wanted[topic][1] for topic in present}
         # Tens of thousands of small objects that all stay alive: the cyclic collector would
@@ -266,7 +267,7 @@ def read_topics(path: str | Path,
             for topic, t_ns, data in reader.raw_messages(present):
                 into = read[topic]
                 try:
-                    value = converters[topic](deserialize(data, types[topic]))
+                    value = converters[topic](deserialize(data, types[topic], store))
                 except MessageError:
                     into.bad += 1
                     continue
@@ -277,3 +278,23 @@ def read_topics(path: str | Path,
                 gc.enable()
         return BagTopics(types, read, reader.custom_data,
                          {topic: reader.qos(topic) for topic in present})
+
+
+def _bag_typestore(connections: list['Connection']) -> Any:
+    # A typestore of the bag's own message definitions: a fifth of the time of the whole
+    # Jazzy store for a few types, and right for a bag of another distribution; the Jazzy
+    # store when a definition is missing or does not parse.
+    from rosbags.interfaces import MessageDefinitionFormat
+    from rosbags.typesys import Stores, TypesysError, get_types_from_msg, get_typestore
+
+    types: dict[str, Any] = {}
+    try:
+        for connection in connections:
+            if connection.msgdef.format is not MessageDefinitionFormat.MSG:
+                return typestore()
+            types.update(get_types_from_msg(connection.msgdef.data, connection.msgtype))
+    except TypesysError:
+        return typestore()
+    store = get_typestore(Stores.EMPTY)
+    store.register(types)
+    return store
