@@ -89,6 +89,7 @@ from flexbeam_controller.growth import GrowthEvent
 from flexbeam_msgs_py import conversions, topics
 from flexbeam_msgs_py.bag import cdr_rows
 from flexbeam_msgs_py.errors import FlexbeamError
+from flexbeam_msgs_py.messages import message_class
 from flexbeam_msgs_py.params.overrides import add_parameter_options, parameters_from_args
 from flexbeam_observer.estimate import Estimate
 from flexbeam_observer.observer import Observer
@@ -197,8 +198,11 @@ class ClosedLoop:
         Load or compile the compiled loop's kernel now if `run` takes it (else do nothing).
 
         Seconds when numba compiles it; `run_sil` calls this before it catches the signals,
-        so that Ctrl-C interrupts it. `run` prepares what is not prepared yet.
+        so that Ctrl-C interrupts it. `run` prepares what is not prepared yet. The message
+        classes `_sample` builds are loaded here too (without ROS, rosbags' typestore: ≈ 0.1 s
+        once per process), not in the timed run.
         """
+        message_class(topics.JOINT_STATES.type)
         if self._runner is None and self.compiled_loop_used():
             from flexbeam_bringup import compiled_loop
 
