@@ -373,7 +373,7 @@ class InputGuard:
         if width != self._lengths[key] and not (key in self._optional and width == 0):
             return [('wrong_length', np.ones(count, dtype=bool))]
         # Row reductions of a C-ordered (K, 3) block run one inner loop per row, ≈ 6x slower
-        # than down the columns of a Fortran-ordered copy (`cdr.rows_all`): the same results.
+        # than down the columns of a Fortran-ordered copy: the same results.
         block = np.asfortranarray(block)
         finite: NDArray[np.bool_] = np.logical_and.reduce(np.isfinite(block), axis=1)
         if not width:
