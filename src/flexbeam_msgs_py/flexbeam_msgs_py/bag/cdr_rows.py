@@ -44,8 +44,9 @@ Template = tuple[bytes, tuple[int, ...]]
 
 
 def _marks(count: int, salt: int) -> FloatArray:
-    # Values whose bytes occur nowhere else in a template (random mantissas).
-    return np.random.default_rng(salt).uniform(1.0, 2.0, count)
+    # Values whose bytes occur nowhere else in a template: multiples of π (full mantissas),
+    # distinct across the markers of one template (``salt``).
+    return np.pi * np.arange(1 + 1000 * salt, 1 + 1000 * salt + count)
 
 
 def _template(msg: Any, type_name: str, marks: Sequence[bytes]) -> Template:
