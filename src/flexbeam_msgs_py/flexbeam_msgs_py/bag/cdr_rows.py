@@ -46,7 +46,7 @@ Template = tuple[bytes, tuple[int, ...]]
 def _marks(count: int, salt: int) -> FloatArray:
     # Values whose bytes occur nowhere else in a template: multiples of π (full mantissas),
     # distinct across the markers of one template (``salt``).
-    return np.pi * np.arange(1 + 1000 * salt, 1 + 1000 * salt + count)
+    return np.pi * np.arange(1 + 1000 * salt, 1 + 1000 * salt + count, dtype=np.float64)
 
 
 def _template(msg: Any, type_name: str, marks: Sequence[bytes]) -> Template:
