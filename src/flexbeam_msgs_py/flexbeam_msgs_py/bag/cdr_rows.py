@@ -2,10 +2,11 @@
 
 Why it exists: the embedded loop records 4.6 messages per 1 ms period (46,010 in the 10 s
 paper run). Built one by one by :mod:`flexbeam_msgs_py.conversions` and serialised by rosbags'
-typestore they cost ≈ 5× what they cost here (``benchmarks/recording.py``, "pack": typed
-messages vs rows), enough to take the loop's real-time factor with recording below the target
-of 30 (figures in that benchmark's docstring). The nodes do not need it: they publish typed
-messages and rclpy serialises them.
+typestore they cost 17-19x what the rows cost, 3.1-3.6x for packing and rosbags'
+``Writer.write`` together, and ``flexbeam sil`` with recording ran 2.8-3.4x slower (real-time
+factor 5-10 against 18-27 and a target of 30; ``python benchmarks/recording.py``, 2026-12-25,
+a shared 2-core machine). The nodes do not need it: they publish typed messages and rclpy
+serialises them.
 
 How: one message of the rows' layout is built by the topic's builder (rosbags' classes, with
 marker values) and serialised by rosbags' typestore: the template. Row k is the template with
