@@ -260,7 +260,7 @@ def read_topics(path: str | Path,
         read = {topic: TopicValues[Any]() for topic in present}
         converters = {topic: wanted[topic][1] for topic in present}
         # Tens of thousands of small objects that all stay alive: the cyclic collector would
-        # rescan them again and again and find no cycle (≈ 15 % of the read).
+        # rescan them again and again and find no cycle (≈ 8 % of the read of bags/paper).
         enabled = gc.isenabled()
         gc.disable()
         try:
