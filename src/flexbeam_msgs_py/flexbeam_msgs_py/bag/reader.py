@@ -281,7 +281,7 @@ def read_topics(path: str | Path,
 
 
 def _bag_typestore(connections: list['Connection']) -> Any:
-    # A typestore of the bag's own message definitions: a fifth of the time of the whole
+    # A typestore of the bag's own message definitions: a quarter of the time of the whole
     # Jazzy store for a few types, and right for a bag of another distribution; the Jazzy
     # store when a definition is missing or does not parse.
     from rosbags.interfaces import MessageDefinitionFormat

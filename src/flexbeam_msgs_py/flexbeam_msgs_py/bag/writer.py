@@ -129,7 +129,7 @@ class BagWriter:
             raise BagError(f'bag {self.path}: topic {topic} added twice')
         self._connections[topic] = writer.add_connection(
             topic, type_name, typestore=typestore(), offered_qos_profiles=[qos.to_rosbags()])
-        # rosbags generates a type's (de)serialisers on first use (≈ 10 ms): now, not at the
+        # rosbags generates a type's (de)serialisers on first use (≈ 7 ms): now, not at the
         # first message (inside the timed loop of `flexbeam sil`).
         typestore().get_msgdef(type_name)
         self.counts[topic] = 0
