@@ -4,7 +4,7 @@ Why it exists: the embedded loop records 4.6 messages per 1 ms period (46,010 in
 paper run). Built one by one by :mod:`flexbeam_msgs_py.conversions` and serialised by rosbags'
 typestore they cost 17-19x what the rows cost, 3.1-3.6x for packing and rosbags'
 ``Writer.write`` together, and ``flexbeam sil`` with recording ran 2.8-3.4x slower (real-time
-factor 5-10 against 18-27 and a target of 30; ``python benchmarks/recording.py``, 2026-12-25,
+factor 5-14 against 18-42 and a target of 30; ``python benchmarks/recording.py``, 2026-12-25,
 a shared 2-core machine). The nodes do not need it: they publish typed messages and rclpy
 serialises them.
 
