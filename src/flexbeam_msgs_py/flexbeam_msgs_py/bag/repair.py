@@ -14,9 +14,10 @@ version 9, MCAP storage, the original chunk compression, each topic's QoS profil
 channel metadata (``offered_qos_profiles``) and its RIHS01 type hash. Message payloads are
 copied byte for byte with their original log times. Only what was in the unfinished last chunk
 is lost; that chunk was still in the writer's memory when it died. ``custom_data`` (the run's
-parameters, which ``flexbeam eval`` reads) comes back from the Metadata records that
-`flexbeam_msgs_py.bag.BagWriter` writes when it is set, before the first chunk
-(`flexbeam_msgs_py.bag.CUSTOM_DATA_RECORD`), and from a ``rosbag2`` record if the file has one.
+parameters, which ``flexbeam eval`` reads) comes back from the side file that
+`flexbeam_msgs_py.bag.writer.BagWriter` writes when it is set
+(`flexbeam_msgs_py.bag.writer.CUSTOM_DATA_FILE`), and from a ``rosbag2`` record if the file has
+one.
 
 The command line is ``flexbeam bag repair BAG [--output DIR]``: in place by default (the
 damaged file is kept beside the new one as ``<name>.mcap.damaged``), or into a new directory.
@@ -35,21 +36,18 @@ from typing import TYPE_CHECKING, BinaryIO
 
 from mcap.records import Channel, Chunk, Footer, McapRecord, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
-from rosbags.rosbag2 import Writer
-from rosbags.rosbag2.enums import CompressionFormat, CompressionMode, StoragePlugin
 from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 import yaml
 
 if TYPE_CHECKING:
     from rosbags.interfaces import Connection, Qos
+    from rosbags.rosbag2 import Writer
     from rosbags.typesys.store import Typestore
 
-from flexbeam_msgs_py.bag import CUSTOM_DATA_RECORD, close_writer, open_writer
+from flexbeam_msgs_py.bag.reader import MCAP_MAGIC, mcap_closed
+from flexbeam_msgs_py.bag.writer import CUSTOM_DATA_FILE, close_writer, open_writer
 from flexbeam_msgs_py.errors import BagError
-
-MCAP_MAGIC = b'\x89MCAP0\r\n'
-"""First (and last) eight bytes of an MCAP file."""
 
 DAMAGED_SUFFIX = '.damaged'
 """Suffix given to the damaged file when a bag is repaired in place."""
@@ -114,7 +112,7 @@ def needs_repair(bag: str | Path) -> bool:
     path = Path(bag)
     if not (path / 'metadata.yaml').is_file():
         return True
-    return any(not _has_footer(mcap) for mcap in _mcap_files(path))
+    return any(not mcap_closed(mcap) for mcap in _mcap_files(path))
 
 
 def repair_bag(bag: str | Path, output: str | Path | None = None) -> RepairReport:
@@ -171,11 +169,12 @@ def repair_bag(bag: str | Path, output: str | Path | None = None) -> RepairRepor
 
 def _rewrite(damaged: Path, staging: Path) -> RepairReport:
     report = RepairReport(source=damaged.parent, output=staging, file_size=damaged.stat().st_size)
-    typestore = get_typestore(Stores.ROS2_JAZZY)
+    typestore = get_typestore(Stores.ROS2_JAZZY)  # its own: the bag's other types join it
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
     connections: dict[int, Connection] = {}
-    writer = Writer(staging, version=9, storage_plugin=StoragePlugin.MCAP)
+    report.custom_data.update(_side_file(damaged.parent / CUSTOM_DATA_FILE))
+    writer: Writer | None = None
     with damaged.open('rb') as stream:
         for compression, record in _complete_records(stream, report):
             if isinstance(record, Metadata):
@@ -185,11 +184,8 @@ def _rewrite(damaged: Path, staging: Path) -> RepairReport:
             elif isinstance(record, Channel):
                 channels[record.id] = record
             elif isinstance(record, Message) and record.channel_id in channels:
-                if not connections and compression == 'zstd':
-                    # Same chunk compression as the original; must be set before open().
-                    writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
-                if not connections:
-                    open_writer(writer)
+                if writer is None:  # the original's chunk compression
+                    writer = open_writer(staging, compress=compression == 'zstd')
                 if record.channel_id not in connections:
                     channel = channels[record.channel_id]
                     connections[record.channel_id] = _connect(
@@ -199,7 +195,7 @@ def _rewrite(damaged: Path, staging: Path) -> RepairReport:
                 topic = channels[record.channel_id].topic
                 report.topics[topic] = report.topics.get(topic, 0) + 1
                 report.messages += 1
-    if report.messages == 0:
+    if writer is None:
         msg = f'{damaged}: no complete chunk to recover ({report.reason})'
         raise BagError(msg)
     for key, value in report.custom_data.items():
@@ -209,33 +205,37 @@ def _rewrite(damaged: Path, staging: Path) -> RepairReport:
 
 
 def _custom_data(record: Metadata) -> dict[str, str]:
-    """``custom_data`` entries of a Metadata record: ours, or those of rosbag2's (if a map)."""
-    if record.name == CUSTOM_DATA_RECORD:
-        return dict(record.metadata)
+    """``custom_data`` entries of rosbag2's Metadata record (a closed file's)."""
     if record.name != 'rosbag2':
         return {}
     try:
         info = yaml.safe_load(record.metadata.get('serialized_metadata', ''))
     except yaml.YAMLError:
         return {}
-    custom = info.get('custom_data') if isinstance(info, dict) else None
+    return _strings(info.get('custom_data') if isinstance(info, dict) else None)
+
+
+def _side_file(path: Path) -> dict[str, str]:
+    """``custom_data`` of the writer's side file (empty when it is missing or unreadable)."""
+    try:
+        return _strings(yaml.safe_load(path.read_text(encoding='utf-8')))
+    except (OSError, UnicodeDecodeError, yaml.YAMLError):
+        return {}
+
+
+def _strings(custom: object) -> dict[str, str]:
     return {str(k): str(v) for k, v in custom.items()} if isinstance(custom, dict) else {}
 
 
-def _connect(
-    writer: Writer, channel: Channel, schema: Schema | None, typestore: Typestore
-) -> Connection:
+def _connect(writer: Writer, channel: Channel, schema: Schema | None,
+             typestore: Typestore) -> Connection:
     """Add the channel's topic to the new bag, with its type hash and QoS."""
     msgtype = schema.name if schema is not None else ''
     if schema is not None and msgtype not in typestore.fielddefs:
         typestore.register(get_types_from_msg(schema.data.decode(), msgtype))
-    return writer.add_connection(
-        channel.topic,
-        msgtype,
-        typestore=typestore,
-        serialization_format=channel.message_encoding,
-        offered_qos_profiles=_qos(channel),
-    )
+    return writer.add_connection(channel.topic, msgtype, typestore=typestore,
+                                 serialization_format=channel.message_encoding,
+                                 offered_qos_profiles=_qos(channel))
 
 
 def _complete_records(stream: BinaryIO, report: RepairReport) -> Iterator[tuple[str, McapRecord]]:
@@ -282,22 +282,13 @@ def _mcap_files(path: Path) -> list[Path]:
     return sorted(path.glob('*.mcap'))
 
 
-def _has_footer(mcap: Path) -> bool:
-    """Tell whether the file ends with the MCAP magic, i.e. whether its writer closed it."""
-    size = mcap.stat().st_size
-    if size < 2 * len(MCAP_MAGIC):
-        return False
-    with mcap.open('rb') as stream:
-        stream.seek(size - len(MCAP_MAGIC))
-        return stream.read() == MCAP_MAGIC
-
-
 def _install(staging: Path, source: Path, damaged: Path, target: Path, *, in_place: bool) -> None:
     """Move the staged bag to its place; in place, keep the damaged file beside it."""
     if not in_place:
         shutil.move(staging, target)
         return
     damaged.rename(damaged.with_name(damaged.name + DAMAGED_SUFFIX))
+    (source / CUSTOM_DATA_FILE).unlink(missing_ok=True)  # now in metadata.yaml
     for item in staging.iterdir():
         destination = source / item.name
         if destination.exists():
@@ -310,18 +301,11 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     bag = subparsers.add_parser('bag', help='rosbag2 bag utilities')
     actions = bag.add_subparsers(dest='bag_command', required=True, metavar='ACTION')
     repair = actions.add_parser(
-        'repair',
-        help='recover a bag whose recording was killed (every complete chunk)',
-        description=__doc__.split('\n', 1)[0] if __doc__ else None,
-    )
+        'repair', help='recover a bag whose recording was killed (every complete chunk)',
+        description=__doc__.split('\n', 1)[0] if __doc__ else None)
     repair.add_argument('bag', type=Path, metavar='BAG', help='bag directory')
-    repair.add_argument(
-        '--output',
-        type=Path,
-        default=None,
-        metavar='DIR',
-        help='write the repaired bag here instead of repairing in place',
-    )
+    repair.add_argument('--output', type=Path, default=None, metavar='DIR',
+                        help='write the repaired bag here instead of repairing in place')
     repair.set_defaults(func=run_repair)
 
 
