@@ -2,12 +2,12 @@
 
 flexbeam's matrices are at most ~70 × 70 (3 + N with N ≤ 16 modes, doubled for the state):
 threaded BLAS only adds synchronisation there: on a loaded 2-core machine two threads made
-scipy's expm of a 4 × 4 matrix ≈ 9× slower (87 µs against 9.9 µs CPU, docs/architecture.md). OpenBLAS, OpenMP
-and MKL read their thread count once, when the library loads, i.e. when numpy (or scipy's
-own BLAS) is first imported: so the entry points (the ``flexbeam`` command, the node
-executables, the test session) call :func:`use_one_blas_thread` before they import anything
-that imports numpy (the node executables through :func:`run_node`), and importing a flexbeam
-module changes no setting. This module imports nothing that loads numpy.
+scipy's expm of a 4 × 4 matrix ≈ 9× slower (87 µs against 9.9 µs CPU, docs/architecture.md).
+OpenBLAS, OpenMP and MKL read their thread count once, when the library loads, i.e. when numpy
+(or scipy's own BLAS) is first imported: so the entry points (the ``flexbeam`` command, the
+node executables, the test session) call :func:`use_one_blas_thread` before they import
+anything that imports numpy (the node executables through :func:`run_node`), and importing a
+flexbeam module changes no setting. This module imports nothing that loads numpy.
 """
 
 import importlib
