@@ -28,38 +28,15 @@ TIP_SETTLE_THRESHOLD_M = 1e-3
 
 @dataclass(frozen=True)
 class RunSummary:
-    """Figures of one closed-loop run.
+    """Figures of one closed-loop run (the names carry the units).
 
-    Attributes
-    ----------
-    final_error_rad : float
-        ‖θ − θd‖ at the end of the run [rad].
-    max_tip_deflection_m, final_tip_deflection_m : float
-        max over the run and final value of |u(t, l)| [m].
-    observer_error_rad_4s, observer_error_rad_final : float
-        ‖θ̂ − θ‖ at t = 4 s (None when the run ended earlier) and at the end [rad].
-    saturation_count : int
-        Control periods in which at least one torque hit ``controller.torque_limits``.
-    real_time_factor : float
-        Simulated time over wall-clock time of the loop.
-    interrupted : bool
-        The run was stopped by SIGINT/SIGTERM before its duration.
-    simulated_time_s, steps : float, int
-        Simulated time reached [s] and control periods simulated.
-    tip_settle_time_s : float
-        Time from which |u(t, l)| stays below 1 mm up to the end [s] (0 if it never exceeds it;
-        the end time if it is still above).
-    max_root_shear_n : float
-        max over the run of |EI u'''(t, 0)| (force summation) [N].
-    dropped_samples, actuator_saturation_count : int
-        JointState samples lost to ``faults.*``, and periods in which
-        ``faults.actuator_torque_limits`` clipped the torque (0 without faults).
-    growth_onset_s, growth_detected_s, growth_rate_per_s : float or None
-        Sustained growth of |u(t, l)| (`flexbeam_controller.growth`, 1 s windows, reaching 1 mm):
-        when it began and was detected [s], its envelope's rate since the onset [1/s]; None if
-        none was.
-    stopped_on_growth : bool
-        The run ended at the detection because ``--stop-on-growth`` asked so.
+    Errors ‖θ − θd‖ and ‖θ̂ − θ‖ (at 4 s: None when the run ended earlier); |u(t, l)|;
+    ``saturation_count``: periods with a torque at ``controller.torque_limits``; the real-time
+    factor of the loop; ``interrupted`` by SIGINT/SIGTERM; ``tip_settle_time_s``: from when
+    |u(t, l)| stays below 1 mm (0 if it never exceeds it, the end time if still above); the max of
+    |EI u'''(t, 0)| (force summation); ``dropped_samples`` and ``actuator_saturation_count`` of
+    ``faults.*``; sustained growth of |u(t, l)| (`flexbeam_controller.growth`, 1 s windows, 1 mm),
+    its onset, detection and rate, None if none; ``stopped_on_growth`` (``--stop-on-growth``).
     """
 
     final_error_rad: float

@@ -1,53 +1,10 @@
 r"""The observer-based independent joint controller of eq. 51, and its `damping` variant.
 
-.. math::
-
-    τ = −k_1 e − k_2 \dot e − k_3 \dot e\, ‖\hat F‖² + G(θ) \;[+ τ_b],
-    \qquad e = θ − θ_d,\; \dot e = \dot θ
-
-with F̂ = F(θ, û''(0), û'''(0)) from the observer (A16-A18, by force summation; model notes 7).
-The paper leaves e undefined; e = θ − θd is the only reading consistent with eqs. 54-57, and
-ė is the measured θ̇ (θd is constant). The k3 term is read as the scalar ‖F̂‖² times k3 ė
-(eq. 51, ``controller.k3_form: norm``); the proof terms N1-N3 use F̂_i² k3_i ė_i instead
-(``componentwise``). τ_b is the beam-damping term of ``controller.variant: damping``, with the
-gain K_b of the parameters (:func:`design_beam_gain`, designed offline by
-:mod:`flexbeam_controller.design.beam_gains`).
-
-The algebraic loop of the k3 term (model notes 7): F̂ comes from the observer's accelerations,
-which depend on the torque, which depends on F̂. Fed back as estimated with the torque held
-over the last interval, a sampled loop iterates F̂_k = F̂(τ_{k−1}) with a loop gain
-2 k3 |θ̇| ‖F̂‖ ‖∂F̂/∂τ‖ that exceeds 1 in the paper's transient (k3 = 10): the torque chatters
-and diverges. Given the torque the estimate was computed with, :meth:`Controller.torque`
-removes it: F̂ is affine in τ, F̂(τ) = F̂_est + J (τ − τ_est) with J = ∂F̂/∂τ from the design
-model's mass blocks, and eq. 51 is solved for the consistent pair (τ, F̂): in closed form for
-the norm form (the smaller root of |v|² s² − (1 + 2a'·v) s + |a'|² = 0, s = ‖F̂‖²), by Newton's
-method componentwise.
-
-``controller.k3_filter_hz`` f_c > 0 (beyond the paper, docs/controller.md): the F̂ of the k3
-term passes a first-order low-pass discretised exactly at ``sim.rate_hz``,
-F̄_k = F̄_{k−1} + (1 − e^{−2π f_c T}) (F̂_k − F̄_{k−1}), started at the first F̂. Raw, ‖F̂‖²
-carries the aliased high-mode content of the force summation, and at 1 kHz with one period of
-delay Table 2's k3 = 10 diverges for N ≥ 3. The algebraic loop is then not solved: the current
-F̂ enters with weight 1 − e^{−2π f_c T} ≪ 1.
-
-``controller.gravity: matched`` adds the beam's weight to G (A19-A21 leave it out, model notes
-4.1/12): ``beam_weight_torque`` at the locked static sag. k3 then acts on the dynamic part
-F̂ − F_static(θ) only (at rest F̂ equals the static root load, and the k3 term would add damping
-that never vanishes); with the k3 filter that part is filtered and, on a weighted design model,
-started from its rest value 0 (the undeformed start makes the first F̂ − F_static ≈ −F_static,
-a release transient). The damping term likewise acts on the motion about the sag,
-τ_b = −K_b [q̂ − q_static(θ); q̂̇].
-
-``controller.damping.washout_hz`` f_w > 0: τ_b passes a first-order high-pass,
-τ_b,hp = τ_b − w, ẇ = 2π f_w (τ_b − w), discretised exactly for τ_b held over each period
-(w_{k+1} = a w_k + (1 − a) τ_b,k, a = e^{−2π f_w T}; w restarts at 0 when the estimate's time
-jumps back). The damping acts at the beam's frequencies (≥ 25 rad/s against 2π f_w ≈ 2 rad/s)
-and leaves the slow rigid motion to PD + G (docs/controller.md).
-
-References
-----------
-.. [1] Dynamic modeling and infinite-dimensional observer-based control for manipulation of
-   flexible beam by a multi-link robot, Complex & Intelligent Systems 9:3249-3260 (2023).
+τ = −k1 e − k2 ė − k3 ė ‖F̂‖² + G(θ) [+ τ_b], e = θ − θd, ė = θ̇, F̂ = F(θ, û''(0), û'''(0))
+(A16-A18). docs/controller.md gives the reading of the law ("The law (eq. 51)"), the k3 term's
+algebraic loop and how :meth:`Controller.torque` solves it, the k3 filter
+(``controller.k3_filter_hz``), ``controller.gravity: matched`` and the damping variant's
+τ_b = −K_b [q̂ − q_static(θ); q̂̇] with its washout (``controller.damping.washout_hz``).
 """
 
 from __future__ import annotations
@@ -128,16 +85,9 @@ class Controller:
     (``ModelParams.from_parameters(params, 'observer')``): the only model it may know. ``params``:
     the ``controller.*`` parameters (θd [rad], k1 [N m/rad], k2 [N m s/rad], k3 [s/(N m rad)],
     τ_max [N m], timeout [s], the damping variant's K_b) and ``sim.rate_hz`` 1/T [Hz], the rate
-    :meth:`torque` is called at (the filters are discretised at it).
-
-    Attributes
-    ----------
-    saturation_count : int
-        Calls of :meth:`torque` in which at least one joint torque was clamped.
-    nonfinite_count : int
-        Calls in which the law gave a non-finite torque (then PD + G alone was used).
-    beam_gain : numpy.ndarray or None
-        K_b of the damping term, shape (3, 2N); None for ``variant: paper``.
+        :meth:`torque` is called at (the filters are discretised at it). ``saturation_count``,
+    ``nonfinite_count``: calls of :meth:`torque` that clamped a torque, or whose law was not
+    finite (PD + G used); ``beam_gain``: K_b (3, 2N), None for ``variant: paper``.
     """
 
     def __init__(self, model: ArmBeamModel, params: Mapping[str, Any]) -> None:

@@ -13,14 +13,9 @@ from typing import Any
 
 
 class StampSync:
-    """Collect messages of several topics until every topic has one with the same stamp.
+    """Collect messages of several ``topics`` until every topic has one with the same stamp.
 
-    Parameters
-    ----------
-    topics : tuple of str
-        The topics of one set.
-    keep : int, optional
-        Stamps kept waiting at most; older incomplete sets are dropped (a lost message).
+    At most ``keep`` stamps wait; older incomplete sets are dropped (a lost message).
     """
 
     def __init__(self, topics: tuple[str, ...], keep: int = 32) -> None:

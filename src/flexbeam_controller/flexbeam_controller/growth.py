@@ -1,38 +1,14 @@
 """Detection of sustained growth in a closed loop: the loop losing stability, said once.
 
-Different from `flexbeam_sim.blowup`, which stops the plant when its *integrator* creates
-energy (the energy balance fails): here the simulation is correct and the *closed loop* is
-unstable, e.g. the paper scenario's beam modes 5-6 (201 and 301 Hz), which the one period
-of delay of the sampled PD makes grow at +0.34 1/s (docs/controller.md, "Long runs"). The
-energy balance of such a run closes; only the amplitudes keep growing.
-
-The detector watches the envelope of a non-negative signal s(t) (the tip deflection
-|u(t, l)| in `flexbeam sil`, |û(t, l)| in a node): the maximum of s over consecutive windows
-of ``window_s`` seconds, aligned at the first sample. Growth is *sustained* when the envelope
-has reached ``floor`` (in the signal's unit: growth of amplitudes nobody would notice, like the
-paper scenario's unstable modes at 3·10⁻⁵ m after 10 s, is not reported) and either grows
-exponentially:
-
-* the envelope has risen in each of the last ``windows`` windows (each window's envelope
-  larger than the one before it): a decaying transient, a steady oscillation or stationary
-  noise breaks such a rise within a window or two;
-* it is not slowing down: over the last ``windows // 2`` of those windows it grew (in log)
-  at least half as much as over the first ``windows // 2``. An exponential grows by the same
-  ratio every window; a transient settling to a new level rises by shrinking ratios;
-* over that rise it has grown at least by ``factor``: slow drifts of a few per cent do not
-  count;
-
-or fast, beyond what a transient does: it has risen in at least two consecutive windows, by
-``fast_factor`` or more since the rise began, slowing down or not. A loop that diverges within
-seconds saturates (torque limits, large deflections) before five windows have passed; a
-transient peaks in the window of its excitation and then falls.
-
-The onset is the start of the window at which the rise began (the envelope's last minimum), so
-the report says when the growth started, not only when it became large. The envelope grows
-there at the fitted rate ln(envelope / envelope at the onset) / elapsed time [1/s].
-
-Pure numpy and O(1) memory; `GrowthDetector.update` costs a few comparisons per sample (for
-a node), `GrowthDetector.update_many` one reduction per window (for the runner's blocks).
+Unlike `flexbeam_sim.blowup` (the integrator creating energy), here the simulation is correct
+and the closed loop unstable, e.g. the paper scenario's beam modes 5-6 under the sampled PD's
+one period of delay. The detector watches the envelope of a non-negative signal s(t) (|u(t, l)|
+in `flexbeam sil`), its maximum over windows of ``window_s`` aligned at the first sample, and
+reports growth once the envelope has reached ``floor`` and either rose in each of the last
+``windows`` windows by at least ``factor`` without slowing down (the last ``windows // 2`` grew,
+in log, at least half as much as the first), or rose in two or more consecutive windows by
+``fast_factor``. The onset is the start of the window where the rise began; the rate is
+ln(envelope / envelope at the onset) / elapsed [1/s] (docs/robustness.md, "Closed-loop growth").
 """
 
 from __future__ import annotations
@@ -65,17 +41,9 @@ _EDGE_SLACK = 1e-9
 class GrowthEvent:
     """Sustained growth, as detected.
 
-    Attributes
-    ----------
-    onset_s : float
-        Start of the window at which the rise began [s].
-    detected_s : float
-        End of the window that confirmed it [s].
-    rate_per_s : float
-        Growth rate of the envelope since the onset, ln(envelope / envelope at onset) / elapsed
-        [1/s] (inf if the envelope rose from 0).
-    envelope : float
-        Envelope of the confirming window (the signal's unit).
+    ``onset_s``: start of the window at which the rise began [s]; ``detected_s``: end of the window
+    that confirmed it [s]; ``rate_per_s``: ln(envelope / envelope at onset) / elapsed [1/s] (inf if
+    it rose from 0); ``envelope``: of the confirming window (the signal's unit).
     """
 
     onset_s: float

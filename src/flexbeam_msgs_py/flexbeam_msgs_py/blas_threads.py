@@ -1,13 +1,9 @@
 """One BLAS thread for flexbeam's processes, set by each entry point before numpy loads.
 
-flexbeam's matrices are at most ~70 × 70 (3 + N with N ≤ 16 modes, doubled for the state):
-threaded BLAS only adds synchronisation there: on a loaded 2-core machine two threads made
-scipy's expm of a 4 × 4 matrix ≈ 9× slower (87 µs against 9.9 µs CPU, docs/architecture.md). OpenBLAS, OpenMP
-and MKL read their thread count once, when the library loads, i.e. when numpy (or scipy's
-own BLAS) is first imported: so the entry points (the ``flexbeam`` command, the node
-executables, the test session) call :func:`use_one_blas_thread` before they import anything
-that imports numpy (the node executables through :func:`run_node`), and importing a flexbeam
-module changes no setting. This module imports nothing that loads numpy.
+flexbeam's matrices are at most ~70 × 70, where threaded BLAS only adds synchronisation
+(docs/architecture.md). The runtimes read their thread count when numpy first loads, so the
+entry points (``flexbeam``, the node executables through :func:`run_node`, the test session)
+call :func:`use_one_blas_thread` first; importing a flexbeam module changes no setting.
 """
 
 import importlib

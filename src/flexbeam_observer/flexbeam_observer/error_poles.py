@@ -25,15 +25,9 @@ _LN_100 = math.log(100.0)
 class ErrorPoles:
     """Eigenvalues of the error system and what they predict.
 
-    Attributes
-    ----------
-    poles : numpy.ndarray of complex, shape (2(3+N),)
-        Eigenvalues λ of A, slowest (largest real part) first [1/s].
-    slowest_decay_rate : float
-        σ = −max Re λ [1/s]; positive when the observer converges, negative when it diverges
-        (the printed sign of eq. 23).
-    time_to_1pct : float
-        ln(100)/σ [s], the time the slowest pole needs to decay to 1 %; ``inf`` when σ <= 0.
+    ``poles``: the eigenvalues λ of A [1/s], slowest (largest real part) first, shape (2(3+N),);
+    ``slowest_decay_rate`` σ = −max Re λ [1/s], negative when the observer diverges (the printed
+    sign of eq. 23); ``time_to_1pct`` ln(100)/σ [s], ``inf`` when σ <= 0.
     """
 
     poles: NDArray[np.complex128]

@@ -15,30 +15,13 @@ FloatArray = NDArray[np.float64]
 
 @dataclass(frozen=True, eq=False)
 class Estimate:
-    """
-    State estimate of the observer (eqs. 22-25) at time t.
+    """State estimate of the observer (eqs. 22-25) at time ``t`` [s].
 
-    Attributes
-    ----------
-    t : float
-        Sample time [s].
-    theta, dtheta : numpy.ndarray
-        θ̂ [rad] and dθ̂/dt [rad/s], shape (3,).
-    q, dq : numpy.ndarray
-        Modal coordinates q̂ [m] and their rates [m/s] of û(t, r) = Σ φ_j(r/l) q̂_j, shape (N,).
-    ddtheta, ddq : numpy.ndarray
-        θ̂̈ [rad/s²] (3,) and q̂̈ [m/s²] (N,) from eqs. 23-24 at t, with the measured θ, θ̇ of
-        this sample and the torque held over the interval ending at t (as the plant truth).
-    root_moment : float
-        EI û''(t, 0) [N m], by force summation over the observer's beam (model notes 5.3).
-    root_shear : float
-        EI û'''(t, 0) [N], by force summation.
-    joint_load : numpy.ndarray
-        F̂ = F(θ, û''(0), û'''(0)) (A16-A18) at the measured θ [N m], shape (3,).
-    velocity_estimated : bool
-        True when the sample had no velocity and θ̇ came from the velocity filter.
-    model : ArmBeamModel
-        The observer's model, for field evaluation.
+    θ̂ [rad], dθ̂/dt [rad/s] (3,); q̂ [m], q̂̇ [m/s] (N,) of û(t, r) = Σ φ_j(r/l) q̂_j; θ̂̈ [rad/s²],
+    q̂̈ [m/s²] from eqs. 23-24 at t with this sample's θ, θ̇ and the torque held over the interval
+    ending at t; EI û''(t, 0) [N m], EI û'''(t, 0) [N] by force summation (model notes 5.3);
+    F̂ = F(θ, û''(0), û'''(0)) (A16-A18) at the measured θ [N m]; ``velocity_estimated``: the
+    sample had no velocity and θ̇ came from the velocity filter; ``model``: the observer's.
     """
 
     t: float
@@ -86,22 +69,11 @@ class Estimate:
 
 @dataclass(frozen=True, eq=False)
 class BatchEstimates:
-    """
-    Estimates of `Observer.update_many` at K samples, the beam at the flagged ones.
+    """Estimates of `Observer.update_many` at K samples, the beam at the flagged ones.
 
-    Attributes
-    ----------
-    t : numpy.ndarray
-        Sample times [s], shape (K,).
-    theta, dtheta : numpy.ndarray
-        θ̂ [rad] and dθ̂/dt [rad/s] after each sample, shape (K, 3).
-    field_index : numpy.ndarray
-        Indices of the samples flagged in ``field_mask`` (ascending), shape (M,).
-    q, dq : numpy.ndarray
-        q̂ [m] and q̂̇ [m/s] at those samples, shape (M, N).
-    root_moment, root_shear : numpy.ndarray
-        EI û''(t, 0) [N m] and EI û'''(t, 0) [N] at those samples (force summation, as
-        `Estimate`; 0 at a restart sample), shape (M,).
+    ``t`` (K,) [s], θ̂ [rad] and dθ̂/dt [rad/s] after each sample (K, 3); at the M samples
+    ``field_index`` flagged in ``field_mask`` (ascending): q̂ [m], q̂̇ [m/s] (M, N) and
+    EI û''(t, 0) [N m], EI û'''(t, 0) [N] (M,) as in `Estimate` (0 at a restart sample).
     """
 
     t: FloatArray

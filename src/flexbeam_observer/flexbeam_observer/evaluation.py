@@ -47,23 +47,13 @@ ProgressCallback = Callable[[float], None]
 class Evaluation:
     """Result of one offline evaluation.
 
-    Attributes
-    ----------
-    reference : str
-        ``'simulator'`` (truth topics), ``'force/torque sensor'`` (root wrench only) or ``'none'``.
-    metrics : tuple[ErrorMetrics, ...]
-        One entry per compared quantity, in table order.
-    series : RunSeries
-        The run with its estimate fields replaced by the offline estimates.
-    online_difference : dict[str, float]
-        Largest |offline − online| per estimated quantity the bag holds [unit of the quantity].
-    velocity_estimated : bool
-        True when the bag has no joint velocities and the observer estimated θ̇ itself.
-    start : str
-        How the offline observer started and, where it cannot match the online one, why the two
-        differ (one line; empty for a fresh start at the online observer's first sample).
-    started_online : bool
-        True when the offline observer started from the online estimate in the bag.
+    ``reference``: ``'simulator'`` (truth topics), ``'force/torque sensor'`` (root wrench only)
+    or ``'none'``; ``metrics``: one per compared quantity, in table order; ``series``: the run
+    with the offline estimates; ``online_difference``: the largest |offline − online| per
+    estimate in the bag; ``velocity_estimated``: the bag has no θ̇ and the observer estimated it;
+    ``start``: one line on how the offline observer started and why it cannot match the online
+    one (empty for a fresh start at the online observer's first sample); ``started_online``: it
+    started from the online estimate.
     """
 
     reference: str

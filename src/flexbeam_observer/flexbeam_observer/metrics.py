@@ -1,24 +1,10 @@
-"""Error metrics of an estimate against a reference time series.
+"""Error metrics of an estimate against a reference time series (docs/evaluation.md, "Metrics").
 
-The observer of eqs. 22-25 is judged by how its errors θ̃ = θ̂ − θ, dθ̃/dt, ũ(t,l),
-EI ũ''(t,0), EI ũ'''(t,0) and the field error ‖ũ(t,·)‖ decay. Every error signal is reduced
-to a magnitude m(t) (absolute value, or the Euclidean norm over joints) and summarised by
-`ErrorMetrics`.
-
-Definitions (also in docs/evaluation.md)
-----------------------------------------
-* RMS: ``sqrt(∫ m² dt / T)`` over the sampled span T (trapezoidal rule), so uneven sample
-  times are weighted by the time they cover.
-* max, final: the largest and the last sampled magnitude.
-* settling time to x % (x = 5, 1): the time, from the first sample, after which m(t) stays at or
-  below ``x/100 · m_ref`` up to the end of the record. The crossing is interpolated linearly
-  between the last sample above and the first sample below the threshold. ``None`` when the
-  last sample is still above it (not settled within the record).
-* m_ref is the **peak** magnitude of the record. For θ̃ this is the initial error (the observer
-  starts offset, θ̂(0) = θ(0) + observer.initial_offset, and the error decays from there). The
-  rate and beam errors start at zero (θ̂̇(0) = θ̇(0) = 0 and both beams start at rest), so the
-  "initial error" of the issue's wording is zero for them; their peak is the only scale that
-  makes a percentage meaningful.
+Each error of the observer (eqs. 22-25: θ̃ = θ̂ − θ, dθ̃/dt, ũ(t,l), EI ũ''(t,0), EI ũ'''(t,0),
+‖ũ(t,·)‖) is reduced to a magnitude m(t) (|e| or the norm over joints) and summarised by
+`ErrorMetrics`: time-weighted RMS (trapezoidal), max, final, and the times after which m stays
+within 5 % / 1 % of its peak (the rate and beam errors start at zero, so the peak, not the
+initial error, is the scale).
 """
 
 from __future__ import annotations
@@ -34,22 +20,12 @@ SETTLING_FRACTIONS = (0.05, 0.01)
 
 @dataclass(frozen=True)
 class ErrorMetrics:
-    """Summary of one error signal (module docstring).
+    """Summary of one error signal (module docstring), in ``unit`` (SI, ``'rad'``).
 
-    Attributes
-    ----------
-    name, unit : str
-        Quantity (``'θ̃'``, ``"EI ũ''(t,0)"``) and the SI unit of its values (``'rad'``).
-    samples : int
-        Number of samples compared.
-    initial, rms, max, final : float
-        Magnitude at the first sample, its time-weighted RMS, its peak (the reference of the
-        settling times) and its last value [unit].
-    t_max : float
-        Time of the peak, from the first sample [s].
-    t_5pct, t_1pct : float | None
-        Time, from the first sample, to enter and stay within 5 % / 1 % of the peak [s];
-        ``None`` if the record ends outside the band.
+    Over ``samples`` samples: the magnitude at the first one, its time-weighted RMS, its peak (the
+    settling times' reference) at ``t_max`` [s] and its last value; ``t_5pct``, ``t_1pct`` [s]:
+    the time from the first sample to enter and stay within 5 % / 1 % of the peak, ``None`` if the
+    record ends outside the band.
     """
 
     name: str

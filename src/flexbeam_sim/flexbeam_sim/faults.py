@@ -1,40 +1,11 @@
 """Measurement and actuation faults between the plant and the loop: what a real robot adds.
 
-A real joint is read by an encoder, sent over a fieldbus and driven by a current-controlled
-motor. Each of these adds an imperfection that the paper's simulation (exact θ, θ̇ and τ, no
-delay) does not have. `FaultPipeline` inserts them, each one a parameter and off by default:
-
-Sensor side, in this order, once per control period h = 1/sim.rate_hz:
-
-1. Gaussian noise on θ, σ per joint (``faults.position_noise_std`` [rad]).
-2. Encoder quantisation to the nearest of ``faults.encoder_counts_per_rev`` counts per
-   revolution (resolution 2π/counts [rad]; 0 = off).
-3. θ̇ either as the sensor gives it plus Gaussian noise (``faults.velocity_noise_std``
-   [rad/s]), or, with ``faults.velocity_from_difference``, as the backward difference of the
-   measured (noisy, quantised) θ over one period, as drives without a velocity sensor compute
-   it (the first sample's velocity is then zero). The velocity noise is added in both cases.
-
-Fieldbus side:
-
-4. Measurement delay of ``faults.measurement_delay_periods`` whole periods: the sample taken
-   at t_k is delivered at t_{k+d}, still stamped t_k (a stamp says when the state was
-   sampled, not when it arrived).
-5. Dropped JointState messages: at each period a burst of ``faults.drop_burst_length``
-   consecutive lost messages starts with probability ``faults.drop_probability`` (burst
-   length 1 = independent drops). The long-run lost fraction is p L / (1 + p (L − 1)).
-
-Actuator side:
-
-6. Torque delay of ``faults.torque_delay_periods`` whole periods; before the first delayed
-   command arrives the actuator applies zero torque (the plant's "no command yet" default).
-7. Saturation at ±``faults.actuator_torque_limits`` [N m] per joint (0 = unlimited): the
-   motor's peak torque, independent of the controller's own ``controller.torque_limits``.
-
-The effort reported in JointState is the torque actually applied (after 6 and 7), carried
-through the delay with its sample. Each random source has its own stream spawned from
-``faults.seed``, so switching one fault on does not change the random numbers of another and
-a run is reproducible. With every fault off the pipeline passes values through unchanged
-(bit for bit), so the paper preset stays deterministic and byte-identical.
+`FaultPipeline` inserts them once per control period h = 1/sim.rate_hz, each a ``faults.*``
+parameter, off by default: θ noise, encoder quantisation and θ̇ noise or backward difference at
+the sensor (steps 1-3), measurement delay and burst drops on the bus (4-5), torque delay and
+saturation at the drive (6-7); the table is docs/robustness.md, "Faults between the plant and
+the loop". Each random source has its own stream from ``faults.seed``; with every fault off the
+values pass through bit for bit.
 """
 
 from __future__ import annotations

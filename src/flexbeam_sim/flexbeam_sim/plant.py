@@ -23,16 +23,8 @@ _FLOAT64 = np.dtype(np.float64)
 class PlantTruth:
     """The plant's true beam state at time t [s] (what the observer tries to estimate).
 
-    Attributes
-    ----------
-    u, u_dot : numpy.ndarray
-        u(t, r_k) [m] and ∂u/∂t(t, r_k) [m/s] at the sample points r_k, shape (P,).
-    tip : float
-        u(t, l) [m].
-    root_moment, root_shear : float
-        EI u''(t, 0) [N m] and EI u'''(t, 0) [N], by force summation.
-    energy : float
-        Total mechanical energy [J].
+    u(t, r_k) [m], ∂u/∂t(t, r_k) [m/s] at the sample points (P,), the tip u(t, l) [m], EI u''(t, 0)
+    [N m] and EI u'''(t, 0) [N] by force summation, and the mechanical energy [J].
     """
 
     t: float
@@ -59,16 +51,9 @@ class Plant:
     θ̇(0) = ``dtheta0`` [rad/s] and a tip deflection u(0, l) = ``tip0`` [m] in the first mode's
     shape (q_1 = tip0/φ_1(1)). ``blowup`` is checked after every step (default: the monitor's
     default tolerances); ``max_substeps`` bounds the RK4 sub-steps per period
-    (``sim.max_substeps``): SubstepLimitError if the stiffest beam mode needs more.
-
-    Attributes
-    ----------
-    t : float
-        Simulated time [s].
-    state : numpy.ndarray
-        x = [θ, q, θ̇, q̇], updated in place by `step`.
-    tau : numpy.ndarray
-        The torque held over the last step [N m].
+    (``sim.max_substeps``): SubstepLimitError if the stiffest beam mode needs more. ``t`` is the
+    simulated time [s], ``state`` x = [θ, q, θ̇, q̇] (updated in place by `step`), ``tau`` the torque
+    held over the last step [N m].
     """
 
     def __init__(

@@ -42,16 +42,9 @@ class FlexbeamNode:
     ``name`` is the node name (``plant``, ``observer``, ``controller``); ``live`` the parameters it
     applies while running (other changes are rejected with a reason); ``on_update(params,
     changed)`` is called after accepted run-time changes; ``compiled``: whether the node's kernels
-    are compiled (numba), else it says so at start.
-
-    Attributes
-    ----------
-    node : rclpy.node.Node
-        The node.
-    params : Parameters
-        Current parameter values (as ``load_parameters`` resolves the same params file).
-    steady : rclpy.clock.Clock
-        Steady clock for pacing and warning rate limits (unaffected by ``use_sim_time``).
+    are compiled (numba), else it says so at start. ``node`` is the rclpy node, ``params`` the
+    current values, ``steady`` a steady clock for pacing and warning rate limits (unaffected by
+    ``use_sim_time``).
     """
 
     def __init__(

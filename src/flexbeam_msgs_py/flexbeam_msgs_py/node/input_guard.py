@@ -1,39 +1,11 @@
 """Validation of every sample that enters a flexbeam core: the one gate for bad input.
 
-Real joint drivers and networks deliver broken data now and then. Wherever a message enters
-(observer, controller, plant, ``flexbeam eval``) it passes an `InputGuard` first, so that
-nothing broken reaches the numerics and the node keeps running. The defined behaviour:
-
-================  ==============================================  =========================
-reason            condition                                       behaviour
-================  ==============================================  =========================
-``malformed``     the message cannot be converted at all          sample dropped
-``non_finite``    NaN or ±inf in any array                        sample dropped
-``wrong_length``  an array has the wrong length                   sample dropped
-``out_of_range``  a value beyond the array's physical bound       sample dropped
-                  (`PHYSICAL_LIMITS`; e.g. |θ̇| > 1000 rad/s)
-``missing_joint`` a configured joint is not in ``name``           sample dropped
-``duplicate_joint`` a joint name occurs twice                     sample dropped
-``bad_stamp``     the stamp is not finite                         sample dropped
-``time_repeated`` the stamp equals the last accepted one          sample dropped
-``time_backwards`` the stamp is older than the last accepted one  sample dropped
-``gap``           more than ``gap_periods`` periods since the     sample used, verdict
-                  last accepted sample                            ``RESTART``
-``clock_reset``   the stamp jumped back by more than              sample used, verdict
-                  ``gap_periods`` periods (simulator restarted,   ``RESTART``
-                  bag replayed from the start)
-================  ==============================================  =========================
-
-``RESTART`` tells the consumer that its state no longer connects to the new sample: the
-observer re-initialises its joint estimate from the measurement instead of integrating eqs.
-23-25 across the gap with inputs held for many periods (short gaps, up to ``gap_periods``,
-are integrated across as usual). A small backwards step is a reordered or duplicated message
-and is dropped, a big one is a new time base and restarts, so a restarted simulator is not
-ignored until its clock catches up.
-
-Every event is counted per reason (`InputGuard.counts`) and reported through a warning that
-is rate-limited per reason to one every ``warn_interval`` seconds of wall time; the next
-warning says how many similar events it suppressed.
+Wherever a message enters (observer, controller, plant, ``flexbeam eval``) it passes an
+`InputGuard`, which never raises on data: it drops a sample (`DROP_REASONS`) or uses it with the
+verdict ``RESTART`` after a gap or a clock reset (`RESTART_REASONS`, the observer then
+re-initialises instead of integrating eqs. 23-25 across the gap), counts each event per reason
+and warns at most once per reason every ``warn_interval`` seconds. The table of reasons and
+conditions is docs/robustness.md, "Bad input everywhere a message enters".
 """
 
 from __future__ import annotations

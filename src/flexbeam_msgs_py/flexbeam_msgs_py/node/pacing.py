@@ -1,19 +1,10 @@
 """Timing decisions of the flexbeam nodes, without ROS: plant pacing and the controller watchdog.
 
-The plant node publishes ``/clock``, so it cannot run on ROS time itself; it paces its steps
-from steady (monotonic wall) time. `Pacer` says how many plant periods may be stepped at a
-steady time: those due by the real-time factor, as long as no more than L states wait for
-their answer, L the command lag (1 in lockstep, ``sim.command_lag`` paced). So the torque held
-over a period answers a state at most L periods old: a late answer makes the plant wait
-(simulated time falls behind wall time) instead of stepping on an old torque. The node steps
-inside a 200 Hz timer callback and inside the command callback, because rclpy timers at the
-plant rate (1 kHz) stall the executor (ros2/rclpy#1223). `Watchdog` tells the controller node
-when its newest estimate is too old.
-
-A Float64MultiArray command carries no stamp; the controller answers every sample once, in
-order, so the plant counts: the states sent since the loop closed (the first command) minus
-the commands received are the states waiting. A command with none waiting (one the controller
-had queued at start-up) only replaces the torque held.
+`Pacer` says how many plant periods the plant node (which publishes ``/clock`` and so paces from
+steady time) may step: those due by the real-time factor, while at most L = ``sim.command_lag``
+states wait for their answer (1 in lockstep). The controller answers each state once, in order,
+so states sent minus commands received are the states waiting. `Watchdog` tells the controller
+node when its newest estimate is too old. docs/ros2.md, "Timing", gives the rules and reasons.
 """
 
 import math
