@@ -25,54 +25,35 @@ from flexbeam_msgs_py.errors import MessageError
 
 T = TypeVar('T')
 
-DROP_REASONS = (
-    'malformed',
-    'non_finite',
-    'wrong_length',
-    'out_of_range',
-    'missing_joint',
-    'duplicate_joint',
-    'bad_stamp',
-    'time_repeated',
-    'time_backwards',
-)
-"""Reasons for which a sample is dropped."""
+#: Reasons for which a sample is dropped.
+DROP_REASONS = ('malformed', 'non_finite', 'wrong_length', 'out_of_range', 'missing_joint',
+                'duplicate_joint', 'bad_stamp', 'time_repeated', 'time_backwards')
 
+#: Bounds: |θ| ≤ 1000 rad (160 turns), |θ̇| ≤ 1000 rad/s, |τ| ≤ 1e5 N m.
 PHYSICAL_LIMITS: Mapping[str, float] = {'position': 1e3, 'velocity': 1e3, 'effort': 1e5}
-"""Default bounds: |θ| ≤ 1000 rad (160 turns), |θ̇| ≤ 1000 rad/s, |τ| ≤ 1e5 N m."""
-
+#: Reasons for which a sample is used but the consumer restarts from it.
 RESTART_REASONS = ('gap', 'clock_reset')
-"""Reasons for which a sample is used but the consumer restarts from it."""
 
-_CONVERSION_ERRORS = (
-    MessageError,
-    ValueError,
-    TypeError,
-    IndexError,
-    AttributeError,
-    OverflowError,
-)
 # What converting a hostile message can raise: contract violations (MessageError), and what
 # numpy and attribute access raise on fields of the wrong type or shape.
+_CONVERSION_ERRORS = (MessageError, ValueError, TypeError, IndexError, AttributeError,
+                      OverflowError)
 
 
 class Verdict(enum.Enum):
-    """What the consumer does with a sample."""
+    """What the consumer does with a sample: use, ignore (keep the state), or use re-initialising.
+
+    RESTART follows a gap or a clock reset.
+    """
 
     ACCEPT = 'accept'
-    """Use the sample."""
     DROP = 'drop'
-    """Ignore the sample; keep the previous state."""
     RESTART = 'restart'
-    """Use the sample, re-initialising the state from it (after a gap or a clock reset)."""
 
 
 @dataclass(frozen=True)
 class Admission:
-    """The guard's decision on one sample: a `Verdict` and its reason.
-
-    ``reason`` is one of `DROP_REASONS` or `RESTART_REASONS`; None for a plain accept.
-    """
+    """The guard's decision on one sample: a `Verdict` and its reason (None: plain accept)."""
 
     verdict: Verdict
     reason: str | None = None
@@ -91,10 +72,9 @@ _VERDICTS = (Verdict.ACCEPT, Verdict.DROP, Verdict.RESTART)
 
 @dataclass(frozen=True, eq=False)
 class Admissions:
-    """The guard's decisions on K samples (`InputGuard.admit_many`), as arrays of shape (K,).
+    """The guard's decisions on K samples (`InputGuard.admit_many`), as int8 arrays (K,).
 
-    ``codes``: 0 ACCEPT, 1 DROP, 2 RESTART (int8); ``reasons``: index into
-    ``DROP_REASONS + RESTART_REASONS``, −1 for a plain accept (int8).
+    ``codes``: 0 ACCEPT, 1 DROP, 2 RESTART; ``reasons``: index into ``_REASONS``, −1 for none.
     """
 
     codes: NDArray[np.int8]
@@ -129,10 +109,9 @@ class InputGuard:
     in ``optional`` may also be empty (JointState.velocity when only θ is measured). ``period`` is
     the nominal sample period [s] (1/sim.rate_hz), the unit of ``gap_periods``: a sample more than
     that many periods after (or before) the last accepted one is a gap (a clock reset) and gets
-    RESTART. `PHYSICAL_LIMITS` bounds the magnitude of each array's entries: finite values
-    beyond are corrupt data, not a state to track. Warnings of
-    one reason come at most every ``warn_interval`` [s] of the monotonic ``clock``, through
-    ``warn`` (a node passes ``node.get_logger().warning``; default the ``flexbeam.input`` logger).
+    RESTART. `PHYSICAL_LIMITS` bounds each array's entries. Warnings of one reason come at most
+    every ``warn_interval`` [s] of the monotonic ``clock``, through ``warn`` (a node passes
+    ``node.get_logger().warning``; default the ``flexbeam.input`` logger).
     """
 
     def __init__(
@@ -150,7 +129,6 @@ class InputGuard:
         self._source = source
         self._lengths = dict(lengths)
         self._optional = optional
-        self._limits = PHYSICAL_LIMITS
         # Half a period of slack: stamps are rounded to nanoseconds.
         self._gap = (gap_periods + 0.5) * period
         self._warn_interval = warn_interval
@@ -219,13 +197,10 @@ class InputGuard:
     ) -> Admissions:
         """Check K samples at once: the same as `admit` called on each sample in order.
 
-        Verdicts, reasons, counts, warnings (with their rate limit) and the guard's state
-        (`last_time`, `accepted`) end up as after the K calls; the array checks are vectorised and
-        the time rules run on whole runs of increasing stamps, so a clean stream costs about the
-        same for 10 000 samples as `admit` for a few (``flexbeam eval``). ``t``: (K,) stamps [s] or
-        None; ``names``: JointState.name shared by every sample; ``arrays``: (K, L) blocks, row k
-        being sample k's (L = 0: empty, as a missing velocity). ValueError if ``t`` or an array
-        does not have one entry (row) per sample.
+        Verdicts, counts, warnings and state end up as after the K calls (vectorised: the time
+        rules run on whole runs of increasing stamps). ``t``: (K,) stamps [s] or None;
+        ``names``: shared by every sample; ``arrays``: (K, L) blocks, row k sample k's (L = 0:
+        empty). ValueError if ``t`` or an array does not have one entry (row) per sample.
         """
         stamps = None if t is None else np.asarray(t, dtype=np.float64).reshape(-1)
         blocks = {key: np.asarray(value, dtype=np.float64) for key, value in arrays.items()}
@@ -286,7 +261,7 @@ class InputGuard:
         if not width:
             return [('non_finite', ~finite)]
         magnitude = np.where(finite[:, None], np.abs(block), 0.0).max(axis=1)
-        beyond: NDArray[np.bool_] = finite & (magnitude > self._limits.get(key, math.inf))
+        beyond: NDArray[np.bool_] = finite & (magnitude > PHYSICAL_LIMITS.get(key, math.inf))
         return [('non_finite', ~finite), ('out_of_range', beyond)]
 
     def _row_detail(self, reason: str, key: str, row: NDArray[np.float64]) -> str:
@@ -295,7 +270,7 @@ class InputGuard:
             return f'{key} has shape {row.shape}, expected ({self._lengths[key]},)'
         if reason == 'non_finite':
             return f'{key} = {row.tolist()} is not finite'
-        bound = self._limits.get(key, math.inf)
+        bound = PHYSICAL_LIMITS.get(key, math.inf)
         return f'{key} = {row.tolist()} beyond ±{bound:g}'
 
     def _time_events(
@@ -380,7 +355,7 @@ class InputGuard:
                 reason = 'wrong_length'
             elif not np.all(np.isfinite(array)):
                 reason = 'non_finite'
-            elif array.size and np.max(np.abs(array)) > self._limits.get(key, math.inf):
+            elif array.size and np.max(np.abs(array)) > PHYSICAL_LIMITS.get(key, math.inf):
                 reason = 'out_of_range'
             else:
                 continue
