@@ -1,8 +1,4 @@
-"""Terminal progress bar of long runs (`flexbeam sil`, `flexbeam eval`).
-
-A dependency-free text bar drawn on a terminal only: when the stream is not a TTY (pipes,
-CI logs, tests) nothing is written, so captured output stays the summary alone.
-"""
+"""Terminal progress bar of long runs (`flexbeam sil`, `flexbeam eval`), drawn on a TTY only."""
 
 from __future__ import annotations
 

@@ -1,9 +1,7 @@
 """Run summary of the embedded closed loop: the numbers `flexbeam sil` prints at the end.
 
-The tracker is fed one control period at a time and keeps only running values, so the
-memory of a run does not grow with its duration. It also watches the tip deflection's envelope
-for sustained growth (`flexbeam_controller.growth`): the closed loop losing stability, which
-the summary then reports with the time it began (docs/controller.md, "Long runs").
+The tracker keeps only running values (memory does not grow with the run) and watches the tip
+deflection's envelope for sustained growth (`flexbeam_controller.growth`).
 """
 
 from __future__ import annotations

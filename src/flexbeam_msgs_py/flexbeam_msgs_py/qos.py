@@ -1,11 +1,8 @@
-"""QoS profiles of the topic contract, as plain data (issue 4; ros2-notes section 3).
+"""QoS profiles of the topic contract, as plain data (docs/ros2.md).
 
-Every topic uses the ROS 2 default profile (reliable, volatile, keep last 10); ``/clock`` keeps
-only the newest message (keep last 1, reliable). A reliable publisher matches both reliable and
-best-effort subscribers, so rclpy's own best-effort ``/clock`` subscription still connects.
-
-The profiles convert to rosbags' ``Qos`` (for a bag's ``offered_qos_profiles``) and to an rclpy
-``QoSProfile`` (for the nodes); each converter imports its library only when called.
+Every topic uses the ROS 2 default (reliable, volatile, keep last 10), ``/clock`` keep last 1
+(reliable matches rclpy's own best-effort ``/clock`` reader too). They convert to rosbags' ``Qos`` and to an rclpy ``QoSProfile``, importing each library only
+when called.
 """
 
 from dataclasses import dataclass

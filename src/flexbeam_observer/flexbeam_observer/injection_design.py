@@ -1,25 +1,10 @@
-r"""Gains of the ``injected`` observer variant (beyond the paper).
+r"""Gains of the ``injected`` observer variant (beyond the paper; docs/observer.md).
 
-The paper's observer (eq. 23, corrected sign) injects the joint errors θ̂ − θ and θ̂̇ − θ̇ only
-into the joint equations. The beam errors ũ then decay only through their coupling with the
-joints, and the decay rate of beam mode j falls with j (mode 8 of the paper scenario decays at
-about 0.13 1/s): the convergence is asymptotic, not exponential.
-
-The ``injected`` variant adds a Luenberger output injection ``L (y − ŷ)`` with the measured
-y = (θ, θ̇) to every state of the observer, beam coordinates included, on top of the paper's
-kp, kd. L is a Kalman-Bucy (LQE) gain with a prescribed degree of stability α, computed on the
-linearised error system of the observer's own discretisation, all modes included:
-
-.. math::
-
-    (A + \alpha I) P + P (A + \alpha I)^T - P H^T R^{-1} H P + B B^T = 0,
-    \qquad L = P H^T R^{-1}.
-
-The stabilising solution makes ``A + αI − L H`` Hurwitz, so every pole of the error system
-``A − L H`` has real part below −α: the decay rate α is guaranteed for all modes of the
-model, none is destabilised. Designing on the lowest modes only was tried and rejected: the
-extra joint damping then *slows* the untargeted high modes (mode 8 from 0.13 to 0.08-0.10 1/s,
-see docs/observer.md).
+The paper's observer (eq. 23) injects θ̂ − θ, θ̂̇ − θ̇ into the joint equations only, so the beam
+errors decay only through the coupling (mode 8 of the paper scenario at ≈ 0.13 1/s). The
+variant adds L (y − ŷ), y = (θ, θ̇), to every state: L = P Hᵀ R⁻¹ with P the stabilising
+solution of (A + αI) P + P (A + αI)ᵀ − P Hᵀ R⁻¹ H P + B Bᵀ = 0 on the error system of all modes,
+so every pole of A − L H has real part below −α.
 """
 
 from __future__ import annotations

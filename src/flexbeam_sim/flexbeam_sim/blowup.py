@@ -1,21 +1,10 @@
 """Detection of a numerical blow-up of the plant, so that it stops instead of publishing garbage.
 
-Two symptoms are checked after every step:
-
-* a non-finite state (NaN or ±inf in θ, q, θ̇, q̇): the integrator has already failed;
-* mechanical energy E (kinetic + elastic + gravitational, the plant model's own energy)
-  growing beyond what the joint torques put in. Over one period h the torque τ is held, so
-  the work it does is exactly ``W = τ·(θ(t+h) − θ(t))``, whatever the integrator. The balance
-  ``E(t) − E(0) − ΣW ≤ 0`` holds for the conservative paper model and for a damped beam
-  (damping only removes energy); integration error makes it slightly positive. An excess
-  beyond ``atol + rtol·(|E(t) − E(0)| + Σ|W|)`` means energy is being created: the step is
-  too long for the stiffest mode, or a term is wrong. It is caught while E is still finite,
-  long before the state overflows.
-
-The energy check needs one energy evaluation, so it runs every ``energy_every`` steps; the work
-is accumulated every step (one dot product), and the finiteness check runs every step. On the
-plant's compiled path the kernel does the finiteness check, the work and the energy in the
-period's call and hands them to `BlowupMonitor.record` (same balance, same messages).
+After every step: a non-finite state, or an energy balance E(t) − E(0) − ΣW exceeding
+``atol + rtol·(|E(t) − E(0)| + Σ|W|)``, W = τ·(θ(t+h) − θ(t)) the exact work of the held torque
+(energy created: a step too long for the stiffest mode, or a wrong term); docs/robustness.md,
+"Plant blow-up". The energy is evaluated every ``energy_every`` steps; on the compiled path the
+kernel computes finiteness, work and energy and hands them to `BlowupMonitor.record`.
 """
 
 from __future__ import annotations

@@ -1,15 +1,9 @@
-"""The linear design stage of the damping variant's beam gains (offline).
+"""The linear design stage of the damping variant's beam gains (offline; docs/controller.md).
 
-The damping variant adds τ_b = −K_b [q̂; q̂̇] with gains on the observer's modes 1 … M
-(``controller.damping.modes``; :func:`flexbeam_controller.controller.design_beam_gain`),
-high-passed by the washout of ``controller.damping.washout_hz``. The defaults feed back mode 1
-only: higher modes carry little of the tip deflection (their amplitudes fall like β_j⁻⁵), mode 2
-did not help in the design, and modes above the Nyquist rate (π · 1000 rad/s) alias.
-:func:`optimise_beam_gains` minimises the time after which |u(t,l)| stays below 1 mm in the
-linearised sampled loop of the paper scenario closed through the observer
-(:func:`observed_loop_map`), subject to joint tracking no worse than PD + G (1 % settling time
-and final ‖e‖) and no sampled pole moving right of the PD's; ``benchmarks/damping_design.py``
-then refines on the nonlinear loop continued linearly (:func:`observed_loop_state`).
+τ_b = −K_b [q̂; q̂̇] on the observer's modes 1 … M (``controller.damping.modes``), high-passed by
+the washout. :func:`optimise_beam_gains` minimises the 1 mm settling time of |u(t,l)| in the
+linearised sampled loop closed through the observer (:func:`observed_loop_map`), with joint
+tracking no worse than PD + G; ``benchmarks/damping_design.py`` refines on the nonlinear loop.
 """
 
 from __future__ import annotations

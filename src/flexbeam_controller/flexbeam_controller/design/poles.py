@@ -1,20 +1,11 @@
 r"""Poles and linear responses of the closed loop about θd (offline analysis).
 
-With true states, about the equilibrium (θd, q = 0, at rest) of the weightless paper model,
-eq. 51 becomes τ = G(θ) − k1 (θ − θd) − k2 θ̇ [− K_b (q, q̇)]: the k3 term ‖F̂‖² k3 ė is third
-order (F̂ and ė both vanish there) and drops out of the linearisation entirely, so **it cannot
-change any closed-loop pole**. The loop is
-
-.. math:: \dot{δx} = (A + B K_τ) δx,
-
-A, B from ``flexbeam_sim.model.linearise`` and K_τ = ∂τ/∂x of the controller's own law
-(:meth:`Controller.law`, differentiated numerically with F̂ held at its equilibrium value,
-exact because ∂(‖F̂‖² ė)/∂F̂ = 0 at ė = 0). :func:`closed_loop_poles` returns its eigenvalues.
-:func:`sampled_closed_loop_poles` gives the poles of the loop as the embedded runner and the
-nodes run it: ZOH at sim.rate_hz and one period of delay (``flexbeam_bringup.sil``), as rates
-ln(z)/h. The delay costs phase at the high beam modes: at 1 kHz the PD's derivative action
-makes modes 5-6 (≈1.3·10³ and 1.9·10³ rad/s at N = 8) grow slowly (≈ +0.3 1/s). The damping
-variant's washout (``controller.damping.washout_hz``) adds its state w to the loops here.
+About the rest state at θd, eq. 51's k3 term ‖F̂‖² k3 ė is third order and drops out: it cannot
+change a closed-loop pole. :func:`closed_loop_poles` gives the eigenvalues of A + B K_τ (A, B of
+``flexbeam_sim.model.linearise``, K_τ = ∂τ/∂x of :meth:`Controller.law`);
+:func:`sampled_closed_loop_poles` those of the loop ZOH at sim.rate_hz with one period of delay
+as ``flexbeam sil`` runs it, as rates ln(z)/h (the damping variant's washout adds its state w).
+docs/controller.md, "Linearised closed loop and its poles", has the derivation and results.
 """
 
 from __future__ import annotations

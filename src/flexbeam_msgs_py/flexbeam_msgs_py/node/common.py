@@ -80,11 +80,9 @@ class FlexbeamNode:
     def publisher(self, topic: Topic, name: str | None = None) -> Any:
         """Create a publisher of a contract topic (relative name, so remapping applies).
 
-        Without rclpy's default QoS event handlers (incompatible QoS, incompatible type): each
-        is a waitable that the executor adds to its wait set at every spin, and with a node's
-        seven or so publishers they cost more CPU per 1 kHz period than the callback's own
-        work (on real Jazzy ~30 % of the loop's CPU per period). The subscriptions keep them:
-        a reader is where an incompatible writer is reported.
+        Without rclpy's default QoS event handlers: waitables in every spin's wait set that cost
+        more per 1 kHz period than the callback (docs/ros2.md, "Measured on ROS 2"). The
+        subscriptions keep them: a reader is where an incompatible writer is reported.
         """
         return self.node.create_publisher(
             message_class(topic.type), name or topic.name, topic.qos.to_rclpy(),
@@ -92,12 +90,7 @@ class FlexbeamNode:
 
     @staticmethod
     def wanted(publisher: Any) -> bool:
-        """Whether a publisher has a matched reader, i.e. whether a message is worth building.
-
-        An output nobody reads (a viewer's topic with no viewer up) costs a message and a
-        publication every period for nothing: on real Jazzy skipping those cut the loop's CPU
-        per period by 10-20 %. The check is one call into rmw (~2 µs).
-        """
+        """Whether a publisher has a matched reader, i.e. whether a message is worth building."""
         return bool(publisher.get_subscription_count() > 0)
 
     def subscribe(self, topic: Topic, callback: Callable[[Any], None]) -> Any:
@@ -180,13 +173,10 @@ def run(factory: Callable[[], NodeWrapper], args: list[str] | None = None) -> in
     SIGINT, SIGTERM or an external shutdown, 1 when the node could not start (bad parameters) or
     a callback raised a flexbeam error (e.g. the plant blew up), printed as one line.
 
-    rclpy's signal handler shuts the context down (``spin`` then raises
-    ExternalShutdownException) and calls the handler installed before it: Python's default one
-    would raise KeyboardInterrupt, also for the second SIGINT a terminal's Ctrl-C under ``ros2
-    launch`` delivers (the terminal's and launch's), typically inside ``destroy_node``. So, once
-    the node spins and until it is cleaned up, that handler only notes the signal. Before, it
-    ends the start-up at once: building a node can compile the numba kernels (tens of seconds
-    from a cold cache), and a Ctrl-C there would wait for the compile, past launch's SIGTERM.
+    rclpy's signal handler shuts the context down and calls the handler installed before it.
+    Python's default one would raise KeyboardInterrupt for the second SIGINT of a Ctrl-C under
+    ``ros2 launch`` (typically inside ``destroy_node``), so once the node spins ours only notes
+    the signal; before, it ends the start-up at once (a numba compile would outlast SIGTERM).
     """
     received: list[int] = []
     spinning = False

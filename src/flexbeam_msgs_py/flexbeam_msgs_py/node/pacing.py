@@ -40,12 +40,9 @@ class Pacer:
     for their answer. ``lockstep_timeout`` [s]: how long to wait for an answer before stepping on
     the command held; ``max_backlog`` [s]: how far behind the paced plant may be and catch up.
 
-    Paced mode keeps t_k = k·T on the line t = t_0 + factor·(s − s_0) of steady time s. Once the
-    loop is closed (`close_loop`, or else the first command) a due period with L states waiting
-    waits (`waits` counts those periods); before, with no controller, it runs open loop. A backlog
-    beyond ``max_backlog`` moves the line (a stalled machine resumes in real time instead of
-    racing), and changing the factor re-anchors it. Lockstep waits for the answer from the first
-    state on.
+    Paced, t_k = k·T follows t = t_0 + factor·(s − s_0) of steady time s; open loop until the
+    loop closes (`close_loop` or the first command); a backlog beyond ``max_backlog`` moves the
+    line, as does a new factor. Lockstep waits for the answer from the first state on.
     """
 
     def __init__(
@@ -65,18 +62,11 @@ class Pacer:
         self._closed = False
         self._waiting_since: float | None = None
         self._waited_for = -1
-        self.steps = 0
-        """Periods stepped (= states published)."""
-        self.unanswered = 0
-        """States sent since the loop closed that no command has answered yet."""
-        self.commands = 0
-        """Commands received."""
-        self.waits = 0
-        """Paced periods that were due but had to wait for an answer."""
-        self.lost = 0
-        """Periods of real time lost: the paced line moved after a backlog (a stall)."""
+        # Periods stepped (= states published), states sent since the loop closed that no
+        # command answered yet, commands received, paced periods that waited for an answer,
+        # periods lost to a stall (the line moved), periods stepped without their answer.
+        self.steps = self.unanswered = self.commands = self.waits = self.lost = 0
         self.timeouts = 0
-        """Periods stepped without their answer (none came within ``lockstep_timeout``)."""
         self.set_real_time_factor(real_time_factor)
 
     @property
@@ -152,10 +142,8 @@ class Pacer:
     def close_loop(self) -> None:
         """Count every state from the next one on as waiting for its answer (a controller is up).
 
-        Without it the loop closes at the first command, which is then taken to answer the
-        newest state; when the controller answers an older one the plant runs that many states
-        further ahead of the commands than the lag allows, and the law does not tolerate a
-        delay of several periods (6 periods of 1 ms destabilise the paper's loop).
+        Else the first command is taken to answer the newest state, and if it answered an older
+        one the plant runs ahead of the lag (6 periods of 1 ms destabilise the paper's loop).
         """
         self._closed = True
 
@@ -222,8 +210,7 @@ class Watchdog:
     def __init__(self, timeout: float) -> None:
         self.timeout = timeout
         self._last: float | None = None
-        self.expiries = 0
-        """Times the watchdog went from fresh to expired."""
+        self.expiries = 0  # times it went from fresh to expired
         self._was_expired = True
 
     @property
