@@ -1,8 +1,8 @@
 """QoS profiles of the topic contract, as plain data (docs/ros2.md).
 
 Every topic uses the ROS 2 default (reliable, volatile, keep last 10), ``/clock`` keep last 1
-(reliable matches rclpy's own best-effort ``/clock`` reader too). They convert to rosbags' ``Qos`` and to an rclpy ``QoSProfile``, importing each library only
-when called.
+(reliable matches rclpy's own best-effort ``/clock`` reader too). They convert to rosbags'
+``Qos`` and to an rclpy ``QoSProfile``, importing each library only when called.
 """
 
 from dataclasses import dataclass

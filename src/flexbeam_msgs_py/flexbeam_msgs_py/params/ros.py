@@ -1,20 +1,11 @@
 """ROS 2 parameter declarations of the flexbeam nodes, derived from the parameter schema.
 
-ROS-free, so it is tested without rclpy. The nodes (``*_node.py``) turn `DescriptorData` into
-``rcl_interfaces/msg/ParameterDescriptor`` and hand `declare_schema` a function that calls
-``Node.declare_parameter``.
-
-Three things differ between ROS 2 parameters and the schema, and are handled here:
-
-* ROS 2 parameters are strictly typed: a float parameter needs a float default (``1000.0``)
-  and a float override; a list needs one element type. `ros_value` gives the typed default.
-* ``FloatingPointRange``/``IntegerRange`` apply only to scalars and always include their
-  ends; the full rule (exclusive bounds, list lengths, element bounds, choices) is written
-  in ``additional_constraints`` and enforced by `check_update` in the on-set callback.
-* The schema resolves presets and observer mirrors from what was *given*. ROS 2 only hands a
-  node the value of each parameter it declares, so `declare_schema` declares in dependency
-  order (``model.preset`` first, the observer mirrors last) and passes each parameter the
-  default that the values read so far imply; a value that differs from that default was given.
+ROS-free (tested without rclpy): the nodes turn `DescriptorData` into ParameterDescriptors and
+hand `declare_schema` a wrapper of ``Node.declare_parameter``. ROS 2 parameters are strictly
+typed (`ros_value` gives typed defaults); its ranges hold only scalars with inclusive ends, so
+the full rule goes to ``additional_constraints`` and `check_update`; and a node gets only the
+values it declares, so `declare_schema` declares in dependency order (presets first, observer
+mirrors last), each with the default the values read so far imply.
 """
 
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -33,14 +24,8 @@ from flexbeam_msgs_py.params.schema import (
 )
 
 #: ``rcl_interfaces/msg/ParameterType`` of each schema kind.
-ROS_TYPES: Mapping[str, int] = {
-    'bool': 1,
-    'int': 2,
-    'float': 3,
-    'str': 4,
-    'float_list': 8,
-    'str_list': 9,
-}
+ROS_TYPES: Mapping[str, int] = {'bool': 1, 'int': 2, 'float': 3, 'str': 4, 'float_list': 8,
+                                'str_list': 9}
 
 # A FloatingPointRange needs two ends; an open end is the largest double, as
 # generate_parameter_library writes it.
@@ -70,25 +55,15 @@ class DescriptorData:
 def descriptor_data(spec: ParameterSpec) -> DescriptorData:
     """Return the ROS 2 descriptor fields of one schema parameter."""
     bounded = spec.min is not None or spec.max is not None
-    float_range = None
-    int_range = None
+    float_range = int_range = None
     if bounded and spec.kind == 'float':
-        low = -_FLOAT_MAX if spec.min is None else float(spec.min)
-        high = _FLOAT_MAX if spec.max is None else float(spec.max)
-        float_range = (low, high, 0.0)
+        float_range = (-_FLOAT_MAX if spec.min is None else float(spec.min),
+                       _FLOAT_MAX if spec.max is None else float(spec.max), 0.0)
     elif bounded and spec.kind == 'int':
-        low_i = -_INT_MAX if spec.min is None else int(spec.min)
-        high_i = _INT_MAX if spec.max is None else int(spec.max)
-        int_range = (low_i, high_i, 0)
-    return DescriptorData(
-        name=spec.name,
-        type=ROS_TYPES[spec.kind],
-        description=spec.describe(),
-        additional_constraints=spec.rule(),
-        read_only=spec.read_only,
-        floating_point_range=float_range,
-        integer_range=int_range,
-    )
+        int_range = (-_INT_MAX if spec.min is None else int(spec.min),
+                     _INT_MAX if spec.max is None else int(spec.max), 0)
+    return DescriptorData(spec.name, ROS_TYPES[spec.kind], spec.describe(), spec.rule(),
+                          spec.read_only, float_range, int_range)
 
 
 def ros_value(spec: ParameterSpec, value: Any) -> Any:

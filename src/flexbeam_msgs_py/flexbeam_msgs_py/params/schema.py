@@ -19,7 +19,7 @@ the plant's value, so plant and observer agree unless a model mismatch is asked 
 """
 
 from collections.abc import Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import math
 from pathlib import Path
 import re
@@ -364,13 +364,9 @@ PRESETS: Mapping[str, Mapping[str, Any]] = {
 
 
 def _mirror(spec: ParameterSpec) -> ParameterSpec:
-    return ParameterSpec(
-        name=OBSERVER_PREFIX + spec.name, default=spec.default, kind=spec.kind,
-        description=f"observer's design model: {spec.description} (default: {spec.name})",
-        unit=spec.unit, symbol=spec.symbol, length=spec.length, min=spec.min, max=spec.max,
-        min_exclusive=spec.min_exclusive, max_exclusive=spec.max_exclusive,
-        choices=spec.choices, read_only=True, model=False, mirror_of=spec.name,
-    )
+    return replace(
+        spec, name=OBSERVER_PREFIX + spec.name, read_only=True, model=False, mirror_of=spec.name,
+        description=f"observer's design model: {spec.description} (default: {spec.name})")
 
 
 #: Every parameter by name: the ones declared above, then the observer's model mirrors.
