@@ -1,28 +1,12 @@
 """``ros2 run flexbeam_controller controller``: the controller of eq. 51 as a ROS 2 node.
 
-Wiring only: the control law is `flexbeam_controller.controller.Controller` on the observer's
-design model, the estimate is the observer's ``/flexbeam/estimate/control`` message
-(`flexbeam_msgs_py.control_message`: θ̂, dθ̂/dt, F̂, q̂, q̂̇, float64 as the observer computed
-them), paired with its sample by stamp (`flexbeam_controller.estimate_messages.StampSync`), the
-staleness test is `flexbeam_msgs_py.node.pacing.Watchdog`.
-
-For every ``/joint_states`` sample (θ, θ̇ measured) the node publishes one command on
-``/effort_controller/commands`` (Float64MultiArray, joint order, what ros2_control's
-JointGroupEffortController ``effort_controller`` takes): τ of eq. 51 once the estimate with the
-same stamp is in, with the k3 algebraic loop solved for the torque the estimate used (the
-previous sample's effort, as in the embedded runner; F̂ as estimated when JointState carries no
-effort). Two subscriptions, one callback each per sample; no ``/clock`` needed (time is the
-stamps', and the steady clock's for the timer).
-Watchdog, on sample time (stamps, so the same under simulation and wall time): a sample whose
-newest estimate is older than ``controller.timeout`` (the first sample counts as the newest
-estimate until one comes) gets the gravity torque G(θ) only, clamped to
-``controller.torque_limits``, with a warning once a second; the law resumes at the first fresh
-estimate. A steady-clock timer publishes G(θ) too when for `SILENCE_TIMEOUT` (1 s) of steady
-time no command could be sent (no sample, or its estimate did not come): long, so that a slow
-machine does not change a simulated loop (whose samples keep their time while it waits), which
-the sample-time test alone decides. With θ̇ missing from
-JointState the observer's dθ̂/dt stands in for it. Gains, target, limits, k3 form and timeout
-may be changed at run time (``ros2 param set /controller controller.k1 "[60.0, 20.0, 12.0]"``).
+Wiring only: `flexbeam_controller.controller.Controller` on the observer's design model, fed
+the ``/flexbeam/estimate/control`` message paired with its ``/joint_states`` sample by stamp
+(`flexbeam_controller.estimate_messages.StampSync`). One command on ``/effort_controller/commands``
+per sample, the k3 loop solved for the previous sample's effort. The watchdog
+(`flexbeam_msgs_py.node.pacing.Watchdog`) works on sample time: an estimate older than
+``controller.timeout`` gives G(θ) only, as does a steady-clock timer after `SILENCE_TIMEOUT`
+without a command (docs/robustness.md). Gains, target, limits, k3 form and timeout are live.
 """
 
 from typing import Any

@@ -1,20 +1,10 @@
 """``ros2 run flexbeam_controller observer_controller``: observer and controller in one node.
 
-Wiring only, over the two nodes' own code paths: `flexbeam_observer.observer_node.ObserverNode`
-(input checks, the observer of eqs. 22-25, the estimate topics) and
-`flexbeam_controller.controller_node.ControllerNode` (eq. 51, the watchdog, the growth watch)
-on one `FlexbeamNode` named ``observer_controller`` and one design model.
-
-One ``/joint_states`` subscription: per sample the observer update, then the law on that
-estimate, then the command on ``/effort_controller/commands``; the estimate topics go out after
-the command, off the loop's critical path, as the observer node publishes them
-(``/flexbeam/estimate/joint_states`` every sample, the field topics at ``sim.field_rate_hz``,
-each while it has a reader). The observer → controller link ``/flexbeam/estimate/control`` is
-a function call here; it is published only when something else reads it (a recorder).
-Against the three-node layout that removes one callback and one publication from each
-period's serial chain (plant → observer → controller → plant becomes plant →
-observer_controller → plant) and one reliable reader of ``/joint_states``; the commands are
-the same, bit for bit.
+Wiring only, over the two nodes' own code paths (`flexbeam_observer.observer_node.ObserverNode`,
+`flexbeam_controller.controller_node.ControllerNode`) on one `FlexbeamNode` and one design model.
+Per ``/joint_states`` sample: the observer update, the law, the command, then the estimate topics
+(``/flexbeam/estimate/control`` only when something reads it). One callback and publication less
+per period than the three-node layout; the same commands, bit for bit.
 """
 
 from typing import Any

@@ -81,10 +81,9 @@ class Evaluation:
 def torque_inputs(series: RunSeries, source: str) -> NDArray[np.float64]:
     """Return the torque τ_k given to the observer with each joint sample k [N m], shape (n, 3).
 
-    ``source`` is ``observer.torque_source``. ``effort``: the effort field of the same
-    /joint_states message (τ applied). ``command``: the last /effort_controller/commands message
-    stamped strictly before the joint state (the command in force when the sample was taken);
-    zero before the first command. BagError if the chosen source is not in the bag.
+    ``source`` (``observer.torque_source``) ``effort``: the sample's own effort (τ applied);
+    ``command``: the last command stamped strictly before it (zero before the first). BagError
+    if the source is not in the bag.
     """
     joints = series.joints
     if source == 'effort':
@@ -126,21 +125,15 @@ def run_observer(
 ) -> RunSeries:
     """Run the observer over the recorded joint states and return its estimates.
 
-    The observer reads its own ``observer.*`` parameters and model mirrors. ``sample_points`` are
-    the abscissae r_k of û(t,r_k) [m] (default those of the bag's beam topics, else
-    ``beam.sample_points`` points over the observer's beam); ``progress`` is called now and then
-    with the simulated time reached [s]. At the joint samples in ``restarts`` (after a gap,
-    `bag_series.BagContents.restarts`) the observer restarts from the measurement
-    (`Observer.restart`, as the node does): the estimate there is θ̂ = θ, dθ̂/dt = θ̇, û = 0.
-
-    With ``start`` the observer starts from that online estimate at sample 0 (``start.index``
-    must be 0; `evaluate` cuts the run there): x̂ is the online observer's state, the estimate
-    there is the online one (root loads from the bag's online root wrench at that stamp; without
-    one the field estimates begin at the next field stamp), and the later samples are updated as
-    the observer node did. Without, the initial conditions of eqs. 22-25 at the first sample.
-
-    Returns ``series`` with every estimate field replaced by the offline estimates: joint states
-    at every joint sample, beam, tip and root wrench at :func:`field_times`.
+    The observer reads its own ``observer.*`` parameters and model mirrors. ``sample_points``:
+    the r_k of û(t,r_k) [m] (default the bag's beam topics', else ``beam.sample_points`` over the
+    observer's beam); ``progress`` gets the simulated time reached [s]; at the joint samples in
+    ``restarts`` (`bag_series.BagContents.restarts`) it restarts from the measurement as the node
+    does (θ̂ = θ, dθ̂/dt = θ̇, û = 0). With ``start`` (``start.index`` must be 0) sample 0 is that
+    online estimate and state (its root loads from the bag's online root wrench at that stamp,
+    else the fields begin at the next field stamp); without, eqs. 22-25 start at sample 0.
+    Returns ``series`` with every estimate replaced: joints at every joint sample, beam, tip
+    and root wrench at :func:`field_times`.
     """
     model_params = ModelParams.from_parameters(params, scope='observer')
     model = ArmBeamModel(model_params)
@@ -151,8 +144,7 @@ def run_observer(
     if start is not None and start.index != 0:
         msg = f'run_observer starts at sample 0, the online start is at sample {start.index}'
         raise ValueError(msg)
-    # Estimate.deflection / .tip_deflection compute Φ(r) q̂ and Σ φ_j(1) q̂_j; the shapes are
-    # evaluated once here (the same products, the same numbers).
+    # Φ(r) and φ(1) once, for the products of Estimate.deflection / .tip_deflection.
     shapes = model.shape_matrix(np.atleast_1d(np.asarray(r, dtype=float)))
     tip_row = model.modes.shape(1.0)[0]
     wanted = field_times(series)
@@ -169,9 +161,7 @@ def run_observer(
     field_index = np.clip(np.searchsorted(joints.t, wanted, side='right') - 1, 0, n - 1)
     at_field = np.zeros(n, dtype=bool)
     at_field[field_index] = True
-    # update_many runs the samples between restarts in one compiled call, bit for bit the
-    # per-sample updates: the whole run at once, or in 50 batches so that a progress display
-    # moves (each batch costs ≈ 0.1 ms of Python).
+    # The whole run in one update_many call, or in 50 batches so that a progress display moves.
     bounds = [0, n] if progress is None else np.linspace(0, n, 51).astype(int).tolist()
     beam = []
     if start is not None:
@@ -204,10 +194,8 @@ def run_observer(
     if progress is not None:
         progress(series.duration)
     index, q, dq, moment, shear = (np.concatenate(parts) for parts in zip(*beam, strict=True))
-    # Φ(r) q̂ for every row in one stacked matmul: numpy runs the same matrix-vector kernel
-    # per row as `shapes @ row` (which the runner records), so the same numbers, without a
-    # Python loop (≈ 4.5 ms for the 10 s bag); a (M, N) @ (N, p) product would differ at
-    # round-off. The tip the same way, Σ φ_j(1) q̂_j as one (1, N) @ (N, 1) per row.
+    # Φ(r) q̂ per row by a stacked matmul: the numbers of `shapes @ row`, which the runner
+    # records (one (M, N) @ (N, p) product would differ at round-off).
     u_rows = _row_products(shapes, q)
     u_dot_rows = _row_products(shapes, dq)
     tip_rows = _row_products(tip_row[None, :], q)[:, 0]
@@ -337,8 +325,7 @@ def _interp_rows(
 def online_difference(online: RunSeries, offline: RunSeries) -> dict[str, float]:
     """Largest |offline − online| per estimate, at the online stamps.
 
-    Both runs of the same `Observer` on the same inputs must agree to round-off; a larger
-    difference means different parameters or a different torque source.
+    The same `Observer` on the same inputs agrees to round-off; more means other parameters.
     """
     out: dict[str, float] = {}
     pairs: Sequence[tuple[str, Any, Any, Callable[[Any], NDArray[np.float64]]]] = (
@@ -381,12 +368,10 @@ def evaluate(
 ) -> Evaluation:
     """Run the observer offline on a recorded run and compare it with the run's reference.
 
-    ``params`` are the evaluation's (observer gains, model mirrors, torque source); ``progress``
-    and ``restarts`` as in :func:`run_observer`. With ``online_start``, the online estimate at a
-    joint sample (`bag_series.BagContents.online_start`), the offline observer starts from it
-    there, so that offline and online compare like with like on a bag that ``ros2 bag record``
-    started after the observer; the samples before it are left out. It is not used when the
-    online estimate has another number of modes than the observer's ``beam.modes``.
+    ``progress`` and ``restarts`` as in :func:`run_observer`. With ``online_start``
+    (`bag_series.BagContents.online_start`) the offline observer starts from that online
+    estimate, leaving out the samples before it, so that the two compare like with like on a bag
+    recorded after the observer started (not when its number of modes differs).
     """
     model = ModelParams.from_parameters(params, scope='observer')
     start, note = _start(series, params, model.modes, online_start)

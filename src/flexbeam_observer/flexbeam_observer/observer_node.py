@@ -1,24 +1,11 @@
 """``ros2 run flexbeam_observer observer``: the observer of eqs. 22-25 as a ROS 2 node.
 
-Wiring only: the observer is `flexbeam_observer.observer.Observer` on the observer's design
-model (the ``observer.*`` mirrors), the messages `flexbeam_msgs_py.conversions`, the input
-checks `flexbeam_msgs_py.node.input_guard.InputGuard`.
-
-Input: ``/joint_states``; the joints are picked by name (parameter ``joints``; extra joints and
-any order are fine). τ is ``JointState.effort`` (``observer.torque_source: effort``, what the
-plant or a ros2_control broadcaster reports as applied) or the last
-``/effort_controller/commands`` message (``command``; zero before the first). A bad sample
-(NaN, wrong length, missing or duplicate joint, time not moving forward) is dropped with a
-counted, rate-limited warning; after a gap of more than ``input.gap_periods`` periods the
-observer restarts from the measurement. The injection gains ``observer.kp``, ``observer.kd``
-may be changed at run time; the observer then continues from its current state.
-
-Output, stamped with the sample's time: every sample ``/flexbeam/estimate/control`` (θ̂, dθ̂/dt,
-F̂, q̂, q̂̇: what the controller reads, `flexbeam_msgs_py.control_message`) and
-``/flexbeam/estimate/joint_states`` (θ̂, dθ̂/dt, as ``flexbeam sil`` records it); at the field
-rate ``/flexbeam/estimate/root_wrench`` (EI û''(t,0), EI û'''(t,0)), ``/flexbeam/estimate/beam``
-(û, ∂û/∂t at the sample points), the tip û(t,l) and the ``estimate`` beam marker. Each topic
-only while it has a matched reader (`FlexbeamNode.wanted`): no message is built for nobody.
+Wiring only: `flexbeam_observer.observer.Observer` on the observer's design model, its inputs
+checked by `flexbeam_msgs_py.node.input_guard.InputGuard`. Input: ``/joint_states`` (joints by
+name), τ from its effort or the last command (``observer.torque_source``); ``observer.kp``,
+``observer.kd`` are live. Output, stamped with the sample's time: ``/flexbeam/estimate/control``
+and ``/flexbeam/estimate/joint_states`` every sample, the root wrench, beam, tip and marker at
+the field rate, each only while it has a matched reader (docs/ros2.md).
 """
 
 from typing import Any

@@ -1,23 +1,12 @@
 """``ros2 run flexbeam_sim plant``: the simulated arm + beam as a ROS 2 node.
 
-Wiring only: the dynamics are `flexbeam_sim.plant.Plant`, the sensor and actuator faults
-`flexbeam_sim.faults.FaultPipeline`, the messages `flexbeam_msgs_py.conversions`, the pacing
-`flexbeam_msgs_py.node.pacing.Pacer`.
-
-Per period k, as the embedded runner does (docs/architecture.md §2): the torque held
-over [t_k, t_{k+1}] is the last command (before any, ``sim.no_command_torque``: zero or the
-gravity torque G(θ) of A19-A21 at the current θ) through the actuator faults; the node publishes
-``/joint_states`` (θ, θ̇ as the sensors deliver them, effort = that torque), ``/clock`` = t_k
-(with measurement faults on also the true values on ``/flexbeam/truth/joint_states``) and,
-every ``sim.rate_hz / sim.field_rate_hz`` periods, the truth topics and the beam marker, each
-of these while it has a matched reader; then it steps the plant. The command held answers a
-state at most L periods old (`flexbeam_msgs_py.node.pacing`; the controller answers every sample
-once, in order): L = 1 in lockstep (``sim.real_time_factor`` 0, as fast as the loop goes:
-`flexbeam sil`'s timing), L = ``sim.command_lag`` paced. A period that would hold an older one
-waits, so a slow machine gives a slower run, not one on stale torques; the node reports the
-real-time factor it achieves and the waits once a second while it falls behind, and a summary
-at exit. Periods are stepped in a 200 Hz steady-clock timer and in the command callback. A
-numerical blow-up stops the node with the reason.
+Wiring only: `flexbeam_sim.plant.Plant`, `flexbeam_sim.faults.FaultPipeline` and the pacing of
+`flexbeam_msgs_py.node.pacing.Pacer`. Per period k, as the embedded runner does: the last
+command (before any, ``sim.no_command_torque``) through the actuator faults is held over
+[t_k, t_{k+1}]; ``/joint_states``, ``/clock`` = t_k and, at the field rate, the truth topics
+and marker go out (each while it has a matched reader); then the plant steps. Lockstep or paced
+with at most ``sim.command_lag`` states unanswered (docs/ros2.md, "Timing"). A numerical
+blow-up stops the node with the reason.
 """
 
 from typing import Any

@@ -34,20 +34,14 @@ def optimise_beam_gains(model: ArmBeamModel, params: Mapping[str, Any], modes: i
                         settling_margin: float = 0.015) -> tuple[FloatArray, FloatArray]:
     """Gains on modes 1 … M of the damping term minimising the linear 1 mm settling time.
 
-    The cost is the time after which |u(t,l)| of the linearised sampled loop of the scenario
-    (θ(0) = ``sim.initial_positions``, the beam at rest), closed through the observer's estimate
-    (its linear error system from ``observer.initial_offset``), stays below 1 mm over ``duration``
-    [s], plus 10⁻³ × its peak over PD + G's. Tracking-aware penalties (10 per unit of excess): the
-    time from which ‖e‖ stays below 1 % of ‖e(0)‖ must be ``settling_margin`` [s] earlier than
-    PD + G's (the nonlinear loop's differs from the linear one by a few ms), ‖e‖ at the end at
-    most 0.9 × PD + G's, the peak |u(t,l)| no larger (weight 1). Candidates with a sampled pole
-    right of the rightmost sampled pole of PD + G (the delay-limited high modes) are rejected.
-    Searched by scipy's differential evolution (``max_iterations`` generations, ``seed``, Sobol
-    start including the zero gain) within ±4000 N m/m and ±200 N m s/m on mode 1 and ±3000 N m/m,
-    ±60 N m s/m on higher modes, then polished by Nelder-Mead.
-
-    Returns ``controller.damping.position_gains`` [N m/m] and ``velocity_gains`` [N m s/m],
-    3 M values each, mode by mode.
+    The cost: the time |u(t,l)| of the linearised sampled scenario loop through the observer
+    (:func:`observed_loop_map`) stays below 1 mm within ``duration`` [s], + 10⁻³ × its peak over
+    PD + G's, + penalties (weight 10) unless ‖e‖ settles to 1 % ``settling_margin`` [s] before
+    PD + G's and ends at most 0.9 × PD + G's, + the peak excess (weight 1); a sampled pole right
+    of PD + G's rightmost is rejected. Searched by differential evolution (``max_iterations``,
+    ``seed``, Sobol start with the zero gain; ±4000 N m/m, ±200 N m s/m on mode 1, ±3000, ±60
+    above), polished by Nelder-Mead. Returns ``controller.damping.position_gains`` [N m/m] and
+    ``velocity_gains`` [N m s/m], 3 M values each, mode by mode.
     """
     rate = float(params['sim.rate_hz'])
     steps = round(duration * rate)
@@ -94,13 +88,10 @@ def observed_loop_map(model: ArmBeamModel, params: Mapping[str, Any],
                       beam_gain: FloatArray | None = None) -> tuple[FloatArray, FloatArray]:
     """One-period map of the sampled loop closed through the observer, and the scenario's z(0).
 
-    State z = [δx, τ_held − G(θd), ε], ε = x − x̂ the observer error: PD + G (k3 = 0 at the
-    linearisation) plus one period of delay, and the observer's own linear error system
-    ε̇ = A_ε ε (same model, eqs. 26-30), which evolves whatever the torque. The damping term with
-    ``beam_gain`` K_b (3, 2N) acts on the estimate, τ_b = −K_b x̂_beam = −K_b x_beam + K_b ε_beam;
-    with ``controller.damping.washout_hz`` > 0 it passes the washout, whose state w ends z
-    (τ_held,k+1 ∋ τ_b,k − w_k, w_{k+1} = a w_k + (1 − a) τ_b,k). z(0): θ(0), the beam at rest and
-    undeformed, zero torque held, ε(0) = −``observer.initial_offset``, w = 0.
+    z = [δx, τ_held − G(θd), ε]: PD + G (k3 = 0 at the linearisation) with one period of delay,
+    and the observer error ε = x − x̂ of its linear error system (eqs. 26-30). With ``beam_gain``
+    K_b (3, 2N), τ_b = −K_b x̂_beam, through the washout whose state w ends z. z(0): θ(0), the beam
+    at rest and undeformed, zero torque held, ε(0) = −``observer.initial_offset``, w = 0.
     """
     base = dict(params)
     base['controller.variant'] = 'paper'
