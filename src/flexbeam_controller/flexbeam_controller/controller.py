@@ -43,10 +43,9 @@ class BeamEstimate(Protocol):
 
 
 def lowpass_gain(cutoff_hz: float, rate_hz: float) -> float:
-    """1 − e^{−2π f T} for f = ``cutoff_hz`` [Hz], 1/T = ``rate_hz`` [Hz]; 0 for f = 0.
+    """1 − e^{−2π f T}, f = ``cutoff_hz``, 1/T = ``rate_hz`` [Hz]: ẏ = 2π f (u − y) held-u exact.
 
-    The step gain of ẏ = 2π f (u − y) discretised exactly for u held over each period,
-    y_{k+1} = y_k + (1 − e^{−2π f T}) (u_k − y_k): the k3 filter and the washout's low-pass.
+    The step gain of the k3 filter and of the washout's low-pass; 0 for f = 0.
     """
     period = 1.0 / rate_hz
     return 1.0 - float(np.exp(-2.0 * np.pi * cutoff_hz * period))
@@ -55,10 +54,9 @@ def lowpass_gain(cutoff_hz: float, rate_hz: float) -> float:
 def design_beam_gain(model: ArmBeamModel, params: Mapping[str, Any]) -> FloatArray:
     """K_b, shape (3, 2N), of τ_b = −K_b [q̂; q̂̇] from the ``controller.damping.*`` parameters.
 
-    ``position_gains`` [N m/m] and ``velocity_gains`` [N m s/m] hold 3 M values each for the
-    M = ``modes`` fed back, mode by mode: K_b[i, j] = position_gains[3 j + i],
-    K_b[i, N + j] = velocity_gains[3 j + i]. N is the design model's; ParameterError if M > N or
-    a list does not hold 3 M values.
+    ``position_gains`` [N m/m], ``velocity_gains`` [N m s/m]: 3 M values each for the M modes,
+    K_b[i, j] = position_gains[3 j + i], K_b[i, N + j] = velocity_gains[3 j + i]. ParameterError
+    if M > N (the design model's) or a list does not hold 3 M values.
     """
     n = model.n_modes
     modes = int(params['controller.damping.modes'])
@@ -131,9 +129,7 @@ class Controller:
         """Gravity compensation [N m] at θ [rad]: G(θ) (A19-A21), + the beam's weight if matched.
 
         The beam's part is ``beam_weight_torque(θ, q_static(θ))`` = ∂U_weight/∂θ at the locked
-        static sag (model notes 4.1): at rest at θd in the sag exactly what holds the arm still
-        (G_beam of the undeformed beam alone leaves ≈ 0.025 N m per joint on the physical preset).
-        A weightless design model has no sag, and the term reduces to G_beam(θ).
+        static sag (model notes 4.1): what holds the arm still at rest at θd.
         """
         g = self.model.G(theta)
         if self.gravity == 'matched':
@@ -143,8 +139,7 @@ class Controller:
     def static_deflection(self, theta: FloatArray) -> FloatArray:
         """q_static(θ) [m]: the locked static deflection under the beam's weight, 0 if weightless.
 
-        Gravity, F_static and the damping term need it at the same θ in one period, so the last
-        result is kept and returned again for an equal θ (do not modify it).
+        The last result is kept for an equal θ (gravity, F_static and τ_b ask in one period).
         """
         key = np.asarray(theta, dtype=np.float64).tobytes()
         if key != self._static_key:
@@ -155,11 +150,7 @@ class Controller:
         return self._static_q
 
     def static_joint_load(self, theta: FloatArray) -> FloatArray:
-        """F_static(θ) [N m]: the joint load of the beam hanging under its weight at pose θ [rad].
-
-        Force summation (``ArmBeamModel.root_loads``) at rest with the locked static deflection;
-        zero for a weightless design model.
-        """
+        """F_static(θ) [N m]: the joint load of the beam hanging at rest at θ (0 if weightless)."""
         m = self.model
         if not m.params.beam_weight:
             return np.zeros(3)
@@ -170,10 +161,8 @@ class Controller:
     def load_sensitivity(self, theta: FloatArray, q: FloatArray) -> FloatArray:
         """J = ∂F̂/∂τ (3, 3): how the force-summation joint load responds to the joint torque.
 
-        The accelerations are affine in τ (M(x) ẍ = r + [τ; 0]), so ∂ẍ/∂τ = M(x)⁻¹ [I; 0]: one
-        solve with the three unit torques as right-hand sides. The root loads are affine in the
-        accelerations and F (A16-A18) linear in them, so J is exact (no difference step). Evaluated
-        at θ and q̂ with zero velocities: the velocity terms do not depend on τ.
+        Exact: ∂ẍ/∂τ = M(x)⁻¹ [I; 0] (one solve), the root loads affine in ẍ and F (A16-A18)
+        linear in them; at θ, q̂ with zero velocities (the velocity terms do not depend on τ).
         """
         m = self.model
         x = m.state(theta, q)
@@ -193,10 +182,9 @@ class Controller:
             joint_load: FloatArray, load_sensitivity: FloatArray | None = None) -> FloatArray:
         """Return the unsaturated τ [N m] of eq. 51 (+ τ_b) for measured θ, θ̇ and q̂, q̂̇, F̂.
 
-        Stateless: τ_b before the washout, no k3 filter (:mod:`flexbeam_controller.design.poles`
-        differentiates this and adds the washout's own state). With ``load_sensitivity`` J
-        (:meth:`load_sensitivity`), ``joint_load`` is F̂ at τ = 0 and the k3 loop is solved; else
-        F̂ as estimated. The result may be beyond the limits or non-finite.
+        Stateless (no washout, no k3 filter: what design.poles differentiates). With
+        ``load_sensitivity`` J, ``joint_load`` is F̂ at τ = 0 and the k3 loop is solved. The
+        result may be beyond the limits or non-finite.
         """
         return self._law_dynamic(theta, dtheta, self.dynamic_joint_load(theta, joint_load),
                                  load_sensitivity, self.beam_torque(theta, q, dq))
@@ -216,10 +204,7 @@ class Controller:
         return q
 
     def beam_torque(self, theta: FloatArray, q: FloatArray, dq: FloatArray) -> FloatArray:
-        """τ_b = −K_b [q̂ − q_static(θ); q̂̇] [N m] before the washout; zero for variant paper.
-
-        It vanishes at rest, where gravity compensation alone holds the hanging beam.
-        """
+        """τ_b = −K_b [q̂ − q_static(θ); q̂̇] [N m] before the washout; zero for variant paper."""
         if self.beam_gain is None:
             return _ZERO3
         result: FloatArray = -(self.beam_gain @ np.concatenate(
@@ -234,9 +219,8 @@ class Controller:
     def washout(self, beam_torque: FloatArray, t: float) -> FloatArray:
         """One period of the washout: return τ_b − w_k [N m], then w_{k+1} = a w_k + (1 − a) τ_b.
 
-        ``t`` is the estimate's time [s]; earlier than the last one, the loop restarted and w = 0.
-        A non-finite τ_b is returned as it is and leaves w alone (the torque then falls back to PD
-        + G); with ``washout_hz: 0`` τ_b is returned unchanged.
+        ``t``: the estimate's time [s] (earlier than the last: w = 0 again). A non-finite τ_b, or
+        ``washout_hz: 0``, returns τ_b as it is and leaves w alone.
         """
         if self.washout_gain == 0.0 or not np.isfinite(beam_torque).all():
             return beam_torque
@@ -268,15 +252,11 @@ class Controller:
                estimate_torque: FloatArray | None = None) -> FloatArray:
         """Torque command τ [N m] for the measured θ [rad], θ̇ [rad/s] and the observer's estimate.
 
-        The result is finite and within ±``controller.torque_limits``. ``t`` [s], if given, is the
-        current time: an estimate older than ``controller.timeout`` is not used (PD + G alone, the
-        watchdog). ``estimate_torque`` [N m], if given, is the torque the estimate's accelerations
-        (hence F̂) were computed with, and the k3 term's algebraic loop is solved (module
-        docstring); else F̂ is used as estimated.
-
-        Non-finite values are not errors: a non-finite θ gives zero torque, a non-finite estimate
-        PD + G, and an estimate whose time is not finite counts as stale. MessageError if an
-        argument has the wrong shape, raised before any state changes.
+        Finite and within ±``controller.torque_limits``. With the current time ``t`` [s], an
+        estimate older than ``controller.timeout`` gives PD + G (the watchdog); with the torque
+        ``estimate_torque`` [N m] F̂ was computed with, the k3 loop is solved. A non-finite θ gives
+        zero torque, a non-finite estimate PD + G; MessageError for a wrong shape, before any
+        state changes.
         """
         theta, dtheta = self._checked(estimate, theta, dtheta, estimate_torque)
         # Stale unless provably fresh: a NaN t̂ (or t) is never fresh.
@@ -339,10 +319,9 @@ class Controller:
     def filter_load(self, joint_load: FloatArray, t: float) -> FloatArray:
         """Run one period of the k3 filter, F̄_k = F̄_{k−1} + (1 − e^{−2π f_c T})(F̂_k − F̄_{k−1}).
 
-        ``t`` is the estimate's time [s]; earlier than the last one, the loop restarted and the
-        filter starts again. It starts at F̂_k, or, with ``gravity: matched`` on a weighted design
-        model (F̂ is then the dynamic part, whose rest value is 0), with the step from F̄ = 0. A
-        non-finite F̂ is returned as it is and leaves the filter alone.
+        ``t``: the estimate's time [s] (earlier than the last: the filter starts again). It
+        starts at F̂_k, or from F̄ = 0 for the dynamic part (``gravity: matched``, weighted model).
+        A non-finite F̂ is returned as it is and leaves the filter alone.
         """
         if not np.isfinite(joint_load).all():
             return joint_load

@@ -1,21 +1,10 @@
-"""The parameter schema of flexbeam and the loader of ROS 2 params files.
+"""The parameter schema of flexbeam and the loader of ROS 2 params files (README, "Parameters").
 
-Every parameter is declared once, in ``_SPECS`` below, by a :class:`ParameterSpec`: dotted
-name, default, kind, list length, range, choices, unit, the paper's symbol and a description.
-The same names are ROS 2 parameter names of the nodes and ``-p NAME:=VALUE`` overrides of
-the ``flexbeam`` command. Defaults are the paper's Tables 1 and 2 and its simulation scenario.
-
-Values are resolved in this order (later wins):
-
-1. schema defaults;
-2. the defaults of the preset chosen by ``model.preset`` (and ``observer.model.preset``);
-3. the params file (ROS 2 format: ``/**:`` or node-name keys, ``ros__parameters``, nested maps
-   are dotted names);
-4. ``-p NAME:=VALUE`` overrides, VALUE parsed as YAML like ``ros2 run ... --ros-args -p``.
-
-The observer's design model mirrors every model parameter as ``observer.<name>``
-(``observer.beam.flexural_rigidity``, ``observer.model.preset``, ...). A mirror not given takes
-the plant's value, so plant and observer agree unless a model mismatch is asked for.
+Every parameter is one :class:`ParameterSpec` line in ``_SPECS``: a ROS 2 parameter name of
+the nodes and a ``-p NAME:=VALUE`` override of ``flexbeam``, defaulting to the paper's Tables 1
+and 2 and scenario. Values resolve as schema defaults → ``model.preset``'s → params file → ``-p``.
+Each model parameter has an observer mirror ``observer.<name>`` that follows the plant's value
+unless given (a model mismatch).
 """
 
 from collections.abc import Iterator, Mapping, Sequence
