@@ -1,9 +1,7 @@
 """Pairing of the controller node's inputs: a sample and its estimate, by stamp.
 
-ROS-free support of the controller node. ROS 2 does not order messages across topics, so the
-``/joint_states`` sample and the observer's ``/flexbeam/estimate/control`` message of the same
-sample time are paired by their stamp (`StampSync`). The estimate itself is read by
-`flexbeam_msgs_py.control_message.control_arrays`.
+ROS 2 does not order messages across topics, so a ``/joint_states`` sample and the
+``/flexbeam/estimate/control`` message of the same sample time are paired by stamp (ROS-free).
 """
 
 from __future__ import annotations

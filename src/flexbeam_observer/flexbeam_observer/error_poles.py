@@ -1,10 +1,8 @@
 """Poles of the observer's linearised error system (eqs. 26-30) about the arm at rest.
 
-With the arm at rest (θ̇ = 0) at θd the error equations (26)-(30) are linear and time-invariant,
-ė = A e with e = x − x̂ = (θ̃, q̃, dθ̃/dt, dq̃/dt). Because the observer's right-hand side is affine
-in its own state (its coefficient matrices are evaluated at the measured θ, θ̇), A is exactly the
-Jacobian of the observer's right-hand side with respect to the observer state (see
-`flexbeam_observer.observer.Observer.error_matrix`); this module summarises its eigenvalues.
+At rest at θd the error equations are ė = A e, e = x − x̂, with A exactly the Jacobian of the
+observer's right-hand side in its own state (`flexbeam_observer.observer.Observer.error_matrix`);
+this module summarises its eigenvalues.
 """
 
 from __future__ import annotations

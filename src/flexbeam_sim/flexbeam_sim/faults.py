@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from collections import deque
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 import math
 from typing import Any
 
@@ -39,31 +39,19 @@ class FaultParams:
 
     @classmethod
     def from_parameters(cls, params: Mapping[str, Any]) -> FaultParams:
-        """Read the ``faults.*`` parameters of the schema (flexbeam_msgs_py.params.schema)."""
-        return cls(
-            seed=int(params['faults.seed']),
-            position_noise_std=_vector(params['faults.position_noise_std']),
-            velocity_noise_std=_vector(params['faults.velocity_noise_std']),
-            encoder_counts_per_rev=int(params['faults.encoder_counts_per_rev']),
-            velocity_from_difference=bool(params['faults.velocity_from_difference']),
-            measurement_delay_periods=int(params['faults.measurement_delay_periods']),
-            drop_probability=float(params['faults.drop_probability']),
-            drop_burst_length=int(params['faults.drop_burst_length']),
-            torque_delay_periods=int(params['faults.torque_delay_periods']),
-            actuator_torque_limits=_vector(params['faults.actuator_torque_limits']),
-        )
+        """Read the ``faults.<field>`` parameters (validated by the schema; lists as arrays)."""
+        given = {f.name: params[f'faults.{f.name}'] for f in fields(cls)}
+        values: dict[str, Any] = {name: np.asarray(value, dtype=np.float64)
+                                  if isinstance(value, tuple | list) else value
+                                  for name, value in given.items()}
+        return cls(**values)
 
     @property
     def measurement_faults_on(self) -> bool:
         """True when any sensor or fieldbus fault changes the JointState samples."""
-        return bool(
-            np.any(self.position_noise_std > 0)
-            or np.any(self.velocity_noise_std > 0)
-            or self.encoder_counts_per_rev > 0
-            or self.velocity_from_difference
-            or self.measurement_delay_periods > 0
-            or self.drop_probability > 0
-        )
+        return bool(np.any(self.position_noise_std > 0) or np.any(self.velocity_noise_std > 0)
+                    or self.encoder_counts_per_rev > 0 or self.velocity_from_difference
+                    or self.measurement_delay_periods > 0 or self.drop_probability > 0)
 
     @property
     def actuation_faults_on(self) -> bool:
@@ -73,11 +61,7 @@ class FaultParams:
 
 @dataclass(frozen=True)
 class JointSample:
-    """One JointState sample as the loop receives it.
-
-    Stamped ``t`` [s] (when the state was sampled), measured θ ``position`` [rad], θ̇
-    ``velocity`` [rad/s], and the ``effort`` [N m] applied over the period that ended at t.
-    """
+    """One JointState sample as the loop receives it: stamped when sampled, θ, θ̇, τ applied."""
 
     t: float
     position: FloatArray
@@ -108,35 +92,28 @@ class MeasurementFaults:
     ) -> JointSample | None:
         """Sample the true state at t [s]; return the sample delivered this period, if any.
 
-        ``theta`` θ [rad], ``dtheta`` θ̇ [rad/s] are true, ``effort`` [N m] the torque applied over
-        the period that ended at t. Returns the sample taken ``measurement_delay_periods`` periods
-        ago, or None while the delay line fills and when the fieldbus lost this period's message.
+        θ [rad], θ̇ [rad/s] true, ``effort`` [N m] applied over the period that ended at t. Returns
+        the sample taken ``measurement_delay_periods`` ago, or None (delay line filling, lost).
         """
         p = self._params
         position = np.array(theta, dtype=np.float64)
         if np.any(p.position_noise_std > 0):
-            position = position + p.position_noise_std * self._pos_rng.standard_normal(
-                position.shape
-            )
+            noise = self._pos_rng.standard_normal(position.shape)
+            position = position + p.position_noise_std * noise
         if self._resolution > 0.0:
             position = np.round(position / self._resolution) * self._resolution
         if p.velocity_from_difference:
             previous = self._previous_position
-            velocity = (
-                np.zeros_like(position)
-                if previous is None
-                else (position - previous) / self._period
-            )
+            velocity = (np.zeros_like(position) if previous is None
+                        else (position - previous) / self._period)
             self._previous_position = position
         else:
             velocity = np.array(dtheta, dtype=np.float64)
         if np.any(p.velocity_noise_std > 0):
-            velocity = velocity + p.velocity_noise_std * self._vel_rng.standard_normal(
-                velocity.shape
-            )
+            noise = self._vel_rng.standard_normal(velocity.shape)
+            velocity = velocity + p.velocity_noise_std * noise
         self._in_flight.append(
-            JointSample(float(t), position, velocity, np.array(effort, dtype=np.float64))
-        )
+            JointSample(float(t), position, velocity, np.array(effort, dtype=np.float64)))
         if len(self._in_flight) <= p.measurement_delay_periods:
             return None
         delivered = self._in_flight.popleft()
@@ -161,9 +138,8 @@ class ActuationFaults:
     """Actuator faults (steps 6-7 of the module docstring)."""
 
     def __init__(self, params: FaultParams) -> None:
-        self._limits = np.where(
-            params.actuator_torque_limits > 0, params.actuator_torque_limits, np.inf
-        )
+        limits = params.actuator_torque_limits
+        self._limits = np.where(limits > 0, limits, np.inf)
         self._delay = params.torque_delay_periods
         self._queue: deque[FloatArray] = deque()
         self.saturated = 0
@@ -204,6 +180,3 @@ class FaultPipeline:
         """Build the pipeline from the ``faults.*`` and ``sim.rate_hz`` parameters."""
         return cls(FaultParams.from_parameters(params), 1.0 / float(params['sim.rate_hz']))
 
-
-def _vector(value: Any) -> FloatArray:
-    return np.asarray(value, dtype=np.float64)

@@ -125,11 +125,9 @@ class Plant:
     def step(self, tau: ArrayLike) -> None:
         """Advance one period 1/rate_hz with τ [N m] held.
 
-        One compiled call per period when numba is installed: the RK4 sub-steps, the torque and
-        state finiteness checks, the work of τ and the energy (`FixedStepIntegrator.advance`);
-        `BlowupMonitor.record` books the energy balance. A float64 array of shape (3,) is held as
-        given (`tau` is that array). ValueError if τ is not three finite numbers, PlantBlowupError
-        if the state became non-finite or gained energy the torques did not supply.
+        One compiled call (`FixedStepIntegrator.advance`: sub-steps, checks, work, energy) when
+        numba is installed; a float64 (3,) τ is held as given. ValueError if τ is not three
+        finite numbers, PlantBlowupError if the state blew up (`BlowupMonitor`).
         """
         if not (type(tau) is np.ndarray and tau.dtype is _FLOAT64 and tau.shape == (3,)):
             tau = _vector('tau', tau)
@@ -152,11 +150,9 @@ class Plant:
         return float(self._tip_row.dot(self._x[3:self.model.n_dof]))
 
     def root_loads(self) -> tuple[float, float]:
-        """
-        Return EI u''(t, 0) [N m] and EI u'''(t, 0) [N] of the current state under the held τ.
+        """Return EI u''(t, 0) [N m] and EI u'''(t, 0) [N] now, by force summation.
 
-        Force summation with the accelerations of eq. 11 (`ArmBeamModel.root_loads`; the
-        numbers of `truth` to round-off), compiled when the period is.
+        Compiled when the period is; the numbers of `truth` to round-off.
         """
         kernel = self.integrator.kernel
         if kernel is not None:
@@ -172,11 +168,7 @@ class Plant:
         return self.t, self.state[:3].copy(), self.state[n:n + 3].copy()
 
     def truth(self, sample_points: Sequence[float] | FloatArray) -> PlantTruth:
-        """Return the true beam field at the abscissae r_k [m], and the root loads, now.
-
-        The root loads EI u''(0), EI u'''(0) by force summation, with the accelerations of the
-        current state under the held torque.
-        """
+        """Return the true beam field at the abscissae r_k [m], and the root loads, now."""
         m = self.model
         n = m.n_dof
         x = self.state
