@@ -84,11 +84,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
 def eval_parameters(
     stored: str | None, params_file: str | Path | None, overrides: Sequence[str]
 ) -> Parameters:
-    """Build the evaluation's parameters: stored in the bag, then the file, then ``-p``.
-
-    ``stored`` is the params YAML of the bag's ``custom_data`` (None: schema defaults),
-    ``overrides`` are ``NAME:=VALUE`` strings, later ones win.
-    """
+    """Build the evaluation's parameters: the bag's stored YAML (None: defaults), file, ``-p``."""
     given: dict[str, Any] = {}
     if stored:
         given.update(parse_stored_parameters(stored))
@@ -110,10 +106,7 @@ ASSUMED_NAMES = (
 
 
 def assumed_parameters_warning(bag: Path, params: Parameters, given: bool) -> str:
-    """Return the warning for a bag without stored parameters: what eval assumed.
-
-    ``given``: whether ``--params-file`` or ``-p`` set any.
-    """
+    """Return the warning for a bag without stored parameters (``given``: options set any)."""
     source = 'schema defaults with the --params-file / -p given' if given else 'schema defaults'
     values = ', '.join(f'{name}={_text(params[name])}' for name in ASSUMED_NAMES)
     return (f'flexbeam eval: warning: {bag} stores no parameters (custom_data '

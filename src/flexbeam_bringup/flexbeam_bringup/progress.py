@@ -13,10 +13,7 @@ _REDRAW_PERIOD_S = 0.2
 
 
 class ProgressBar:
-    """Progress of a simulation of ``total_s`` simulated seconds, drawn on one terminal line.
-
-    Drawn on ``stream`` (default ``sys.stderr``) when ``enabled``, and then only if it is a TTY.
-    """
+    """Progress of ``total_s`` simulated seconds on a line of ``stream``, drawn if it is a TTY."""
 
     def __init__(self, total_s: float, stream: TextIO | None = None, enabled: bool = True) -> None:
         self._total_s = max(float(total_s), 1e-12)

@@ -96,11 +96,7 @@ class RunSummary:
 
 
 class SummaryTracker:
-    """Running figures of a closed-loop run towards θd [rad], updated once per control period.
-
-    ``on_growth`` is called once with the `GrowthEvent` when sustained growth of |u(t, l)| is
-    detected.
-    """
+    """Running figures of a run towards θd [rad]; ``on_growth`` gets the `GrowthEvent` once."""
 
     def __init__(self, theta_d: FloatArray,
                  on_growth: Callable[[GrowthEvent], None] | None = None) -> None:
@@ -121,11 +117,7 @@ class SummaryTracker:
 
     def observe(self, t: float, theta: FloatArray, theta_hat: FloatArray | None, tip: float,
                 root_shear: float) -> None:
-        """Record the state at one sampling instant.
-
-        At time t [s]: the true θ [rad], the observer's θ̂ [rad] (None before the first estimate),
-        the true tip deflection u(t, l) [m] and root shear EI u'''(t, 0) [N].
-        """
+        """Record t [s], θ, θ̂ [rad] (None before an estimate), u(t, l) [m], EI u'''(t, 0) [N]."""
         if self._steps > 0 and math.isnan(self._period):
             self._period = t - self._t
         self._t = t
@@ -148,12 +140,7 @@ class SummaryTracker:
 
     def observe_many(self, t: FloatArray, theta: FloatArray, theta_hat: FloatArray,
                      tip: FloatArray, root_shear: FloatArray, stepped: bool = False) -> None:
-        """Record K sampling instants at once: the same figures as K calls of `observe`.
-
-        ``t`` (K,) increasing [s], ``theta``, ``theta_hat`` (K, 3) [rad], ``tip`` [m] and
-        ``root_shear`` [N] (K,). ``stepped``: each sample follows a simulated period, as
-        `count_step` then `observe` row by row (the compiled loop's periods).
-        """
+        """Record K instants, as K calls of `observe` (``stepped``: `count_step` before each)."""
         count = len(t)
         if count == 0:
             return
@@ -201,12 +188,7 @@ class SummaryTracker:
     def finish(self, saturation_count: int, wall_time_s: float, interrupted: bool,
                dropped_samples: int = 0, actuator_saturation_count: int = 0,
                stopped_on_growth: bool = False) -> RunSummary:
-        """Return the summary of the run so far.
-
-        ``saturation_count`` periods with a saturated torque, ``wall_time_s`` spent in the loop
-        [s], ``interrupted`` by a signal, the fault pipeline's ``dropped_samples`` and
-        ``actuator_saturation_count``, and ``stopped_on_growth`` at the growth's detection.
-        """
+        """Return the summary of the run so far, with the loop's counts and wall time [s]."""
         if self._last_above == -math.inf:
             settle = 0.0
         elif self._last_above >= self._t or math.isnan(self._period):

@@ -19,11 +19,7 @@ from flexbeam_msgs_py.params.overrides import add_parameter_options, parameters_
 
 
 def closed_loop_report(params: Mapping[str, Any]) -> dict[str, Any]:
-    """Return the continuous and sampled closed-loop poles [1/s] for validated parameters.
-
-    Keys ``closed_loop_poles`` and ``sampled_closed_loop_poles`` (lists of [re, im], slowest
-    first), ``rate_hz``, ``variant``.
-    """
+    """Return the continuous and sampled closed-loop poles ([re, im] [1/s], slowest first)."""
     from flexbeam_controller.controller import Controller
     from flexbeam_controller.design.poles import closed_loop_poles, sampled_closed_loop_poles
     from flexbeam_sim.model import ArmBeamModel, ModelParams

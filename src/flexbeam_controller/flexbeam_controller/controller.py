@@ -79,13 +79,10 @@ def design_beam_gain(model: ArmBeamModel, params: Mapping[str, Any]) -> FloatArr
 class Controller:
     """Eq. 51 with torque saturation, optional matched gravity and optional beam damping.
 
-    ``model`` is the controller's design model, the observer's
-    (``ModelParams.from_parameters(params, 'observer')``): the only model it may know. ``params``:
-    the ``controller.*`` parameters (θd [rad], k1 [N m/rad], k2 [N m s/rad], k3 [s/(N m rad)],
-    τ_max [N m], timeout [s], the damping variant's K_b) and ``sim.rate_hz`` 1/T [Hz], the rate
-        :meth:`torque` is called at (the filters are discretised at it). ``saturation_count``,
-    ``nonfinite_count``: calls of :meth:`torque` that clamped a torque, or whose law was not
-    finite (PD + G used); ``beam_gain``: K_b (3, 2N), None for ``variant: paper``.
+    ``model`` is the design model, the observer's: the only model it may know. ``params``: the
+    ``controller.*`` parameters and ``sim.rate_hz`` 1/T [Hz], the rate :meth:`torque` is called at.
+    ``saturation_count``, ``nonfinite_count``: calls of :meth:`torque` that clamped, or whose law
+    was not finite (PD + G used); ``beam_gain``: K_b (3, 2N), None for ``variant: paper``.
     """
 
     def __init__(self, model: ArmBeamModel, params: Mapping[str, Any]) -> None:

@@ -61,10 +61,9 @@ class GrowthEvent:
 class GrowthDetector:
     """Watches the envelope of a non-negative signal and reports sustained growth once.
 
-    ``floor`` is the envelope the growth must reach (the signal's unit, e.g. 1e-3 m of tip);
-    ``window_s`` [s], ``windows``, ``factor`` and ``fast_factor`` (> 1) as in the module docstring.
-    Samples must come in time order. NaN values are ignored; +inf counts as growth (a diverged
-    signal). The last, incomplete window is not judged.
+    ``floor`` (the signal's unit), ``window_s`` [s], ``windows``, ``factor``, ``fast_factor``: the
+    module docstring. Samples in time order; NaN is ignored, +inf counts as growth; the last,
+    incomplete window is not judged.
     """
 
     def __init__(self, floor: float, window_s: float = DEFAULT_WINDOW_S,

@@ -138,11 +138,9 @@ def _with_beam_gain(model: ArmBeamModel, zmap_pd: FloatArray, z0_pd: FloatArray,
 def observed_loop_state(model: ArmBeamModel, theta_d: FloatArray, x: FloatArray,
                         held: FloatArray, x_hat: FloatArray, gravity_d: FloatArray,
                         washout_state: FloatArray | None = None) -> FloatArray:
-    """State z of :func:`observed_loop_map` for plant state x and estimate x̂ [θ, q, θ̇, q̇].
+    """State z of :func:`observed_loop_map` for plant x, estimate x̂, torque held [N m], G(θd), w.
 
-    ``held`` is the torque held over the next period [N m], ``gravity_d`` the controller's G(θd)
-    [N m], ``washout_state`` the washout's w [N m] (``Controller.washout_state``) for a map with
-    the washout. Lets a nonlinear run be continued linearly once it is near θd.
+    Continues a nonlinear run linearly once it is near θd.
     """
     parts = [x - model.state(theta_d), held - gravity_d, x - x_hat]
     if washout_state is not None:

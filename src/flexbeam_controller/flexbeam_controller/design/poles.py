@@ -26,11 +26,9 @@ ComplexArray = NDArray[np.complex128]
 
 def equilibrium(model: ArmBeamModel, tau: Callable[[FloatArray], FloatArray],
                 theta_d: FloatArray) -> FloatArray:
-    """Return the rest state x_eq = [θ, q, 0, 0] of the closed loop τ(x) [N m] near θd [rad].
+    """Return the rest state [θ, q, 0, 0] of the closed loop τ(x) [N m] near θd [rad].
 
-    Weightless beam: exactly (θd, q = 0). With the beam's weight it is found by scipy ``fsolve``
-    from θd and the locked static sag; with the paper's G it sits away from θd (the steady error
-    of model notes 12, item 4).
+    (θd, 0) for a weightless beam, else by ``fsolve`` from θd and the locked static sag.
     """
     n = model.n_dof
     if not model.params.beam_weight:
@@ -48,11 +46,9 @@ def equilibrium(model: ArmBeamModel, tau: Callable[[FloatArray], FloatArray],
 
 def closed_loop_matrices(model: ArmBeamModel, controller: Controller, rel_step: float = 1e-6,
                          ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-    """Linearise plant and control law about θd with true states: A, B, K_τ, K_b'.
+    """Linearise plant and law about θd with true states: A, B, K_τ = ∂τ/∂x, K_b' = ∂τ_b/∂x.
 
-    A (2n × 2n) and B (2n × 3) of the plant (n = 3 + N), K_τ = ∂τ/∂x of :meth:`Controller.law`
-    with F̂ held at its equilibrium value (τ_b before the washout), and K_b' = ∂τ_b/∂x of the beam
-    term alone, for the washout's state; central differences of relative step ``rel_step``.
+    F̂ held at its equilibrium value; central differences of relative step ``rel_step``.
     """
     n = model.n_dof
     load_eq = (controller.static_joint_load(controller.theta_d) if model.params.beam_weight
@@ -87,11 +83,7 @@ def _washes_out(controller: Controller) -> bool:
 
 
 def closed_loop_poles(model: ArmBeamModel, controller: Controller) -> ComplexArray:
-    """Poles [1/s] of the linearised continuous closed loop about θd, slowest first.
-
-    The eigenvalues of A + B K_τ (true states; k3 drops out, module docstring); with the washout
-    (state w, ẇ = ω_w (K_b' x − w), τ = K_τ x − w) those of the loop augmented by w.
-    """
+    """Poles [1/s] of A + B K_τ (with the washout's state w if any), slowest first."""
     a, b, k, k_beam = closed_loop_matrices(model, controller)
     loop = a + b @ k
     if _washes_out(controller):
@@ -103,13 +95,10 @@ def closed_loop_poles(model: ArmBeamModel, controller: Controller) -> ComplexArr
 
 def sampled_closed_loop_poles(model: ArmBeamModel, controller: Controller,
                               rate_hz: float) -> ComplexArray:
-    """Poles of the loop as the runner closes it: ZOH at ``rate_hz``, one period of delay.
+    """Poles ln(z)·rate_hz [1/s] of the loop ZOH at ``rate_hz`` with one period of delay.
 
-    The state z_k = [δx_k; τ_held,k] evolves as δx_{k+1} = A_d δx_k + B_d τ_held,k,
-    τ_held,k+1 = K_τ δx_k (the command computed at t_k is held from t_{k+1}); with the washout z_k
-    ends with its state w_k: τ_held,k+1 = K_τ δx_k − w_k, w_{k+1} = a w_k + (1 − a) K_b' δx_k.
-    Returns the eigenvalues z of that map as rates ln(z)·rate_hz [1/s], slowest first; the
-    imaginary parts of modes above the Nyquist rate π·rate_hz alias.
+    z_k = [δx_k; τ_held,k (; w_k)]: δx_{k+1} = A_d δx_k + B_d τ_held,k, τ_held,k+1 = K_τ δx_k
+    (− w_k), w_{k+1} = a w_k + (1 − a) K_b' δx_k. Slowest first; modes above π·rate_hz alias.
     """
     zmap = sampled_loop_map(model, controller, rate_hz)
     z: ComplexArray = np.linalg.eigvals(zmap).astype(np.complex128)
@@ -118,11 +107,7 @@ def sampled_closed_loop_poles(model: ArmBeamModel, controller: Controller,
 
 
 def sampled_loop_map(model: ArmBeamModel, controller: Controller, rate_hz: float) -> FloatArray:
-    """One-period map of [δx; τ_held] (and the washout's w) of the sampled, delayed loop.
-
-    Shape (2n + 3)² with n = 3 + N, (2n + 6)² with the washout; see
-    :func:`sampled_closed_loop_poles`.
-    """
+    """One-period map of [δx; τ_held] (and w) of :func:`sampled_closed_loop_poles`."""
     a, b, k, k_beam = closed_loop_matrices(model, controller)
     ns = a.shape[0]
     h = 1.0 / rate_hz
@@ -153,10 +138,7 @@ def _sorted(poles: ComplexArray) -> ComplexArray:
 
 def initial_deviation(model: ArmBeamModel, controller: Controller, theta0: FloatArray,
                       tau0: FloatArray | None) -> FloatArray:
-    """Return [δx; τ_held − G(θd)] of a start at θ(0) [rad], the beam at rest and undeformed.
-
-    ``tau0`` is the torque held over the first period [N m] (None: zero).
-    """
+    """Return [δx; τ_held − G(θd)] at θ(0) [rad], beam at rest, ``tau0`` [N m] held (None: 0)."""
     ns = 2 * model.n_dof
     z = np.zeros(ns + 3)
     z[:3] = np.asarray(theta0, dtype=np.float64) - controller.theta_d
@@ -167,10 +149,7 @@ def initial_deviation(model: ArmBeamModel, controller: Controller, theta0: Float
 
 def loop_response(model: ArmBeamModel, zmap: FloatArray, z0: FloatArray,
                   steps: int) -> tuple[FloatArray, FloatArray]:
-    """Return |u(t_k, l)| [m] and ‖θ(t_k) − θd‖ [rad] of z_{k+1} = Φ z_k, k = 0 … steps − 1.
-
-    Φ = ``zmap``, whose first 2(3 + N) state entries are δx, from z_0 = ``z0``.
-    """
+    """Return |u(t_k, l)| [m] and ‖θ(t_k) − θd‖ [rad] of z_{k+1} = ``zmap`` z_k from ``z0``."""
     # z_k = V Λ^k V⁻¹ z_0: every sample at once from the eigen-decomposition of the map.
     n = model.n_dof
     tip_row = np.zeros(z0.size)
@@ -190,9 +169,6 @@ def loop_response(model: ArmBeamModel, zmap: FloatArray, z0: FloatArray,
 
 
 def settling_time(tip: FloatArray, rate_hz: float, threshold: float = 1e-3) -> float:
-    """Return the time [s] from which |u(t_k, l)| stays below ``threshold`` [m] (default 1 mm).
-
-    ``tip`` is sampled at t_k = k / ``rate_hz``; 0 if it is never above the threshold.
-    """
+    """Return when |u(t_k, l)|, t_k = k/``rate_hz``, stays below ``threshold`` [m] (0: never)."""
     above = np.nonzero(tip >= threshold)[0]
     return 0.0 if above.size == 0 else float(above[-1] + 1) / rate_hz

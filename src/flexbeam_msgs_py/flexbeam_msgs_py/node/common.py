@@ -39,12 +39,9 @@ _TYPED_HINT = ('ROS 2 parameters are typed: write a float with a decimal point '
 class FlexbeamNode:
     """An rclpy node with every schema parameter declared and run-time updates validated.
 
-    ``name`` is the node name (``plant``, ``observer``, ``controller``); ``live`` the parameters it
-    applies while running (other changes are rejected with a reason); ``on_update(params,
-    changed)`` is called after accepted run-time changes; ``compiled``: whether the node's kernels
-    are compiled (numba), else it says so at start. ``node`` is the rclpy node, ``params`` the
-    current values, ``steady`` a steady clock for pacing and warning rate limits (unaffected by
-    ``use_sim_time``).
+    ``live``: the parameters it applies while running (others are refused with a reason);
+    ``on_update(params, changed)`` after accepted changes; ``compiled``: else it says so at start.
+    ``node``, ``params`` (current), ``steady`` (a clock ``use_sim_time`` leaves alone).
     """
 
     def __init__(
@@ -168,15 +165,11 @@ STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 def run(factory: Callable[[], NodeWrapper], args: list[str] | None = None) -> int:
     """Initialise rclpy, spin one node until shutdown, clean up; the body of every ``main``.
 
-    ``factory`` builds the node (declares parameters, builds the core) after ``rclpy.init``;
-    ``args`` is the command line (``--ros-args ...``, default ``sys.argv``). Returns 0 after
-    SIGINT, SIGTERM or an external shutdown, 1 when the node could not start (bad parameters) or
-    a callback raised a flexbeam error (e.g. the plant blew up), printed as one line.
-
-    rclpy's signal handler shuts the context down and calls the handler installed before it.
-    Python's default one would raise KeyboardInterrupt for the second SIGINT of a Ctrl-C under
-    ``ros2 launch`` (typically inside ``destroy_node``), so once the node spins ours only notes
-    the signal; before, it ends the start-up at once (a numba compile would outlast SIGTERM).
+    ``factory`` builds the node after ``rclpy.init``; ``args`` default ``sys.argv``. Returns 0
+    after SIGINT, SIGTERM or a shutdown, 1 if the node could not start or a callback raised a
+    flexbeam error (one line). Once the node spins, a signal is only noted (Python's handler would
+    raise KeyboardInterrupt for launch's second SIGINT inside ``destroy_node``); before, it ends
+    the start-up at once, as a numba compile would outlast launch's SIGTERM.
     """
     received: list[int] = []
     spinning = False
