@@ -26,12 +26,10 @@ VARIANTS = ('paper', 'injected')
 
 
 def poles_report(params: Mapping[str, Any]) -> dict[str, Any]:
-    """Return the error-system poles of the configured observer and of the other variant.
+    """Return the error-system poles of the configured observer, and each variant's summary.
 
-    Keys ``poles`` ([re, im] pairs [1/s], slowest first), ``slowest_decay_rate`` [1/s],
-    ``time_to_1pct`` [s] (null when the error system is unstable), ``variant``,
-    ``injection_sign``, ``modes``, ``pose`` [rad], and ``variants``: the ``slowest_decay_rate``
-    and ``time_to_1pct`` of each variant.
+    ``poles`` ([re, im] [1/s], slowest first), ``slowest_decay_rate`` [1/s], ``time_to_1pct`` [s]
+    (null if unstable), and the variant, sign, modes, pose [rad].
     """
     model = ArmBeamModel(ModelParams.from_parameters(params, scope='observer'))
     config = ObserverConfig.from_parameters(params)

@@ -39,11 +39,7 @@ class Estimate:
 
     @classmethod
     def from_trusted(cls, **fields: Any) -> Estimate:
-        """Build from all fields without the frozen dataclass's per-field ``__setattr__``.
-
-        The observer's hot path (≈ 3 µs of a ≈ 20 µs compiled update), for values the observer has
-        computed itself; the same object as ``Estimate(**fields)``.
-        """
+        """Build from all fields without the frozen dataclass's ``__setattr__`` (the hot path)."""
         estimate = object.__new__(cls)
         estimate.__dict__.update(fields)
         return estimate

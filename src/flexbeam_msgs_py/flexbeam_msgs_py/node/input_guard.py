@@ -104,14 +104,11 @@ class Admissions:
 class InputGuard:
     """Validates the samples of one input stream; counts and reports what it rejects.
 
-    ``source`` names the stream in warnings (``'observer /joint_states'``); ``lengths`` gives the
-    expected length of each array of a sample (``{'position': 3, 'velocity': 3}``), and the arrays
-    in ``optional`` may also be empty (JointState.velocity when only θ is measured). ``period`` is
-    the nominal sample period [s] (1/sim.rate_hz), the unit of ``gap_periods``: a sample more than
-    that many periods after (or before) the last accepted one is a gap (a clock reset) and gets
-    RESTART. `PHYSICAL_LIMITS` bounds each array's entries. Warnings of one reason come at most
-    every ``warn_interval`` [s] of the monotonic ``clock``, through ``warn`` (a node passes
-    ``node.get_logger().warning``; default the ``flexbeam.input`` logger).
+    ``source`` names the stream in warnings; ``lengths`` the length of each array of a sample, the
+    arrays in ``optional`` may be empty (θ̇ when only θ is measured). ``period`` [s] (1/sim.rate_hz)
+    is the unit of ``gap_periods``: a sample further after (before) the last one is a gap (clock
+    reset) and gets RESTART. Warnings of one reason come at most every ``warn_interval`` [s] of
+    ``clock``, through ``warn`` (default the ``flexbeam.input`` logger).
     """
 
     def __init__(
@@ -174,10 +171,8 @@ class InputGuard:
     ) -> Admission:
         """Check one sample and decide what to do with it.
 
-        ``t`` is its stamp [s], None for messages without one (Float64MultiArray torque commands:
-        no time checks). ``names`` (JointState.name), when given, must hold the ``joints`` the
-        consumer needs; ``arrays`` are the sample's arrays by name, each of the length given in
-        ``lengths``.
+        ``t``: its stamp [s], None for a message without one (no time checks); ``names``, when
+        given, must hold the ``joints`` the consumer needs; ``arrays`` by name, of the ``lengths``.
         """
         problem = self._array_problem(arrays) or _name_problem(names, joints)
         if problem is not None:

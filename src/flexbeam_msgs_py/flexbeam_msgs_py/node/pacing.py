@@ -33,16 +33,12 @@ MAX_BACKLOG = 0.1
 class Pacer:
     """How many plant periods may be stepped: due by the real-time factor, at most L unanswered.
 
-    ``period`` is the plant period T = 1/sim.rate_hz [s]. ``real_time_factor`` is simulated per
-    steady time (``sim.real_time_factor``); 0 = lockstep, as fast as the answers come with a lag
-    of one period (the embedded runner's timing: the answer to the state at t_k is held from
-    t_k+1 on). ``command_lag`` L ≥ 1 (``sim.command_lag``, paced only): the states that may wait
-    for their answer. ``lockstep_timeout`` [s]: how long to wait for an answer before stepping on
-    the command held; ``max_backlog`` [s]: how far behind the paced plant may be and catch up.
-
-    Paced, t_k = k·T follows t = t_0 + factor·(s − s_0) of steady time s; open loop until the
-    loop closes (`close_loop` or the first command); a backlog beyond ``max_backlog`` moves the
-    line, as does a new factor. Lockstep waits for the answer from the first state on.
+    ``period`` T = 1/sim.rate_hz [s]; ``real_time_factor`` simulated per steady time, 0 = lockstep
+    (the answer to the state at t_k held from t_k+1 on, the embedded runner's timing);
+    ``command_lag`` L ≥ 1 (paced only); ``lockstep_timeout`` [s] before stepping on the command
+    held; ``max_backlog`` [s] the paced plant may fall behind and catch up. Paced, t_k = k·T
+    follows t = t_0 + factor·(s − s_0) of steady time s, open loop until the loop closes
+    (`close_loop` or the first command); a larger backlog or a new factor moves the line.
     """
 
     def __init__(
@@ -159,10 +155,7 @@ class Pacer:
 
 
 class PaceReport:
-    """Once a second of steady time, the real-time factor achieved while the plant falls behind.
-
-    For the plant's ``pacer`` at period T [s], counted from the steady time ``start`` [s].
-    """
+    """Once a second of steady time, the real-time factor achieved while the plant falls behind."""
 
     def __init__(self, pacer: Pacer, period: float, start: float) -> None:
         self._pacer = pacer

@@ -18,11 +18,9 @@ _PACKAGE = 'flexbeam_msgs_py'
 
 
 def preset_params_file(name: str) -> Path:
-    """Return the installed file of a preset: the ament index's copy on ROS, else package data.
+    """Return a preset's installed file: the ament index's copy (colcon), else package data (pip).
 
-    ``<share>/flexbeam_msgs_py/config/<name>.yaml`` when ament_index_python knows the package (a
-    colcon install), else the file inside this Python package (pip). ParameterError if ``name``
-    is not one of :data:`PARAMS_FILE_PRESETS`, or its file is installed nowhere.
+    ParameterError if ``name`` is not in :data:`PARAMS_FILE_PRESETS` or installed nowhere.
     """
     if name not in PARAMS_FILE_PRESETS:
         msg = f'params file preset {name!r}: one of {", ".join(PARAMS_FILE_PRESETS)}'
@@ -42,9 +40,7 @@ def preset_params_file(name: str) -> Path:
 def params_file_path(value: str | Path) -> Path:
     """Resolve a ``--params-file`` argument: a preset name or a path (not checked to exist).
 
-    A bare preset name (``paper``, ``realistic``) is that preset's installed file
-    (:func:`preset_params_file`); anything else is a path, as given (a file named like a preset in
-    the current directory is ``./paper``).
+    A bare preset name is that preset's installed file; a file named like one is ``./paper``.
     """
     return preset_params_file(str(value)) if str(value) in PARAMS_FILE_PRESETS else Path(value)
 

@@ -37,10 +37,8 @@ _INT_MAX = 2**63 - 1
 class DescriptorData:
     """The fields of an ``rcl_interfaces/msg/ParameterDescriptor``, without ROS.
 
-    ``type`` is the ``rcl_interfaces/msg/ParameterType``; ``description`` the meaning with the
-    paper's symbol and SI unit (``EI: flexural rigidity [N m²]``); ``additional_constraints`` the
-    rule in words (``> 0``, ``3 values``, ``one of paper, physical``); ``floating_point_range`` and
-    ``integer_range`` (from_value, to_value, step) of a bounded scalar.
+    ``description`` with symbol and unit, ``additional_constraints`` the rule in words, the
+    ranges (from_value, to_value, step) of a bounded scalar.
     """
 
     name: str
@@ -78,10 +76,7 @@ def ros_value(spec: ParameterSpec, value: Any) -> Any:
 
 
 def schema_value(spec: ParameterSpec, value: Any) -> Any:
-    """Return a ROS 2 parameter value (``array.array``, list, scalar) validated by the schema.
-
-    ParameterError, naming the parameter and the rule, when the value breaks it.
-    """
+    """Return a ROS 2 parameter value (``array.array``, list, scalar) validated by the schema."""
     if spec.kind in ('float_list', 'str_list') and not isinstance(value, str):
         with contextlib.suppress(TypeError):
             value = list(value)
@@ -89,12 +84,7 @@ def schema_value(spec: ParameterSpec, value: Any) -> Any:
 
 
 def declaration_order(names: Iterable[str]) -> list[str]:
-    """Order ``names`` so that each parameter comes after the ones its default depends on.
-
-    ``model.preset`` first (it sets the model switches), then the other plant and node
-    parameters, then ``observer.model.preset``, then the observer's parameters and mirrors
-    (a mirror defaults to the plant's value).
-    """
+    """Order ``names`` after what their defaults depend on: presets first, mirrors last."""
 
     def rank(name: str) -> int:
         if name == 'model.preset':
@@ -112,10 +102,8 @@ def declare_schema(
 ) -> Parameters:
     """Declare the schema's parameters (default every one) through ``declare``; return the values.
 
-    ``declare(name, typed_default, descriptor)`` declares one parameter and returns its effective
-    value (the override from the params file or ``-p`` if there is one): a node passes a wrapper
-    of ``Node.declare_parameter``. The result is what ``load_parameters`` gives for the same
-    params file; ParameterError if a value breaks its rule or the values are inconsistent.
+    ``declare(name, typed_default, descriptor)`` returns the effective value (a node wraps
+    ``Node.declare_parameter``); the result is what ``load_parameters`` gives for the same file.
     """
     given: dict[str, Any] = {}
     defaults = build_parameters(given)
@@ -133,11 +121,9 @@ def declare_schema(
 def check_update(
     params: Parameters, changes: Mapping[str, Any], live: Iterable[str]
 ) -> tuple[Parameters | None, str]:
-    """Validate run-time parameter changes (``ros2 param set``) for one node.
+    """Validate run-time changes (``ros2 param set``) to the ``live`` parameters of one node.
 
-    ``changes`` are the new ROS 2 values by name (rclpy's own ``use_sim_time`` is skipped),
-    ``live`` the parameters this node applies while running. Returns the updated parameters and
-    '', or None and the reason a change was rejected.
+    Returns the updated parameters and '', or None and the reason a change was rejected.
     """
     live_names = frozenset(live)
     checked: dict[str, Any] = {}

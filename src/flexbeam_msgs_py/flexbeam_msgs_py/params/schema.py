@@ -66,10 +66,7 @@ class ParameterSpec:
     mirror_of: str | None = field(default=None, compare=False)
 
     def validate(self, value: Any) -> Any:
-        """Return ``value`` converted to this parameter's kind, or raise ParameterError.
-
-        Lists become tuples (immutable), ints given for floats become floats.
-        """
+        """Return ``value`` as this kind (lists as tuples, ints as floats), else ParameterError."""
         if self.kind in ('float_list', 'str_list'):
             return self._validate_list(value)
         return self._validate_scalar(value, self.name)
@@ -366,10 +363,7 @@ SCHEMA: Mapping[str, ParameterSpec] = {
 
 
 class Parameters(Mapping[str, Any]):
-    """Validated, read-only parameter values (every name of :data:`SCHEMA`).
-
-    Lists are tuples. Build it with :func:`load_parameters` or :func:`build_parameters`.
-    """
+    """Validated, read-only parameter values (every name of :data:`SCHEMA`), lists as tuples."""
 
     def __init__(self, values: Mapping[str, Any], explicit: frozenset[str]) -> None:
         self._values = dict(values)
@@ -407,20 +401,12 @@ class Parameters(Mapping[str, Any]):
         return to_ros_yaml(self, node_name)
 
     def updated(self, changes: Mapping[str, Any]) -> 'Parameters':
-        """Return new parameters with ``changes`` applied on top of the given values.
-
-        Mirrors and presets are resolved again, so e.g. changing ``beam.modes`` also changes
-        ``observer.beam.modes`` unless that was given.
-        """
+        """Return ``changes`` on the given values, mirrors and presets resolved again."""
         return build_parameters({**self.given(), **changes})
 
 
 def build_parameters(given: Mapping[str, Any]) -> Parameters:
-    """Validate explicitly given values (by dotted name) and resolve defaults, presets and mirrors.
-
-    ParameterError for an unknown name, a wrong type, a value out of range, a wrong list length,
-    NaN or an unknown preset.
-    """
+    """Validate given values (by dotted name) and resolve defaults, presets and mirrors."""
     checked: dict[str, Any] = {}
     for name, value in given.items():
         if _is_ros_reserved(name):
@@ -513,12 +499,7 @@ def parse_override(text: str) -> tuple[str, Any]:
 
 
 def read_params_file(path: str | Path, node_name: str | None = None) -> dict[str, Any]:
-    """Read a ROS 2 params file, or a preset by name, into dotted names.
-
-    ``path`` is resolved by :func:`flexbeam_msgs_py.params.files.params_file_path` (``paper``
-    and ``realistic`` name the shipped presets); the text is parsed by
-    :func:`parse_params_text`.
-    """
+    """Read a ROS 2 params file, or a preset by name (``params_file_path``), into dotted names."""
     path = params_file_path(path)
     try:
         text = path.read_text(encoding='utf-8')
@@ -536,12 +517,9 @@ def parse_params_text(
 ) -> dict[str, Any]:
     """Parse the text of a ROS 2 params file into dotted names (values not yet validated).
 
-    ``text`` is YAML with top-level node keys (``/**``, ``plant``, ``/ns/plant``), each holding
-    ``ros__parameters``; nested maps become dotted names. With ``node_name``, ``/**`` sections
-    are merged first, then the sections naming this node (with or without namespace and leading
-    slash); other nodes' sections are ignored. Without, every section is merged (``/**`` first)
-    and two sections that disagree on a value are an error. ``source`` says where the text comes
-    from in error messages (e.g. a bag's ``custom_data``).
+    Top-level node keys (``/**``, ``plant``, ``/ns/plant``) hold ``ros__parameters``. With
+    ``node_name``: the ``/**`` sections, then this node's; without: every section, and two that
+    disagree are an error. ``source`` names the text in errors (e.g. a bag's ``custom_data``).
     """
     try:
         document = yaml.load(text, Loader=_SAFE_LOADER)
@@ -598,12 +576,7 @@ def load_parameters(
     overrides: Sequence[str] = (),
     node_name: str | None = None,
 ) -> Parameters:
-    """Load parameters: defaults, preset, params file, then ``-p NAME:=VALUE`` overrides.
-
-    ``params_file`` as :func:`read_params_file` takes it, its sections for ``node_name``;
-    ``overrides`` are ``NAME:=VALUE`` strings, later ones win. ParameterError names the
-    parameter and the rule broken.
-    """
+    """Load parameters: defaults, preset, ``params_file`` (for ``node_name``), ``overrides``."""
     given = read_params_file(params_file, node_name) if params_file is not None else {}
     for text in overrides:
         name, value = parse_override(text)
@@ -612,11 +585,9 @@ def load_parameters(
 
 
 def to_ros_yaml(params: Parameters, node_name: str = '/**') -> str:
-    """Dump parameters as a ROS 2 params file (nested maps under ``ros__parameters``).
+    """Dump parameters as a ROS 2 params file (floats as floats, as ROS 2 doubles need).
 
-    Floats are written as floats (``1000.0``), as ROS 2 requires for double parameters.
-    Observer mirrors are written only when given explicitly, so that a file read back keeps
-    them following the plant's values.
+    Observer mirrors only when given, so a file read back keeps them following the plant.
     """
     tree: dict[str, Any] = {}
     for name, spec in SCHEMA.items():
