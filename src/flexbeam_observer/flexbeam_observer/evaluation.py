@@ -1,17 +1,9 @@
-"""Offline evaluation of the observer (eqs. 22-25) on a recorded run.
+"""Offline evaluation of the observer (eqs. 22-25) on a recorded run (docs/evaluation.md).
 
-The recorded measurement (/joint_states: θ, θ̇, τ) is fed through the **same** `Observer` class
-the observer node and ``flexbeam sil`` run, built from the evaluation's own parameters, so gains
-can be tuned on a recorded run. The offline estimates θ̂, dθ̂/dt, û(t,r), û(t,l), EI û''(t,0),
-EI û'''(t,0) are then compared with whatever reference the run holds:
-
-* the simulator's truth topics (u(t,r), u(t,l), root wrench), or
-* a wrist force/torque sensor publishing the root wrench (reference for the root loads only).
-
-θ̃ = θ̂ − θ and dθ̃/dt = dθ̂/dt − θ̇ use the simulator's true joint states when the bag has them
-(/flexbeam/truth/joint_states, recorded with measurement faults on), else the measured ones: in a
-clean simulation those are the truth, on a robot they give the measurement residuals, which is
-all a run without reference has.
+The recorded /joint_states (θ, θ̇, τ) go through the same `Observer` the node and ``flexbeam sil``
+run, built from the evaluation's parameters; θ̂, dθ̂/dt, û(t,r), û(t,l), EI û''(t,0), EI û'''(t,0)
+are compared with the run's reference: the simulator's truth topics or a wrist force/torque
+sensor (root loads only). θ̃ uses the true joint states when recorded, else the measured ones.
 """
 
 from __future__ import annotations
@@ -104,11 +96,7 @@ def torque_inputs(series: RunSeries, source: str) -> NDArray[np.float64]:
 
 
 def field_times(series: RunSeries) -> NDArray[np.float64]:
-    """Stamps at which the offline beam estimate is sampled [s].
-
-    Those of the bag's beam topics (truth first, then the online estimate), so that the
-    comparison is sample by sample; for a bag without beam topics every joint sample.
-    """
+    """Stamps [s] of the offline beam estimate: the bag's beam topics', else every joint sample."""
     for beam in (series.truth_beam, series.estimate_beam):
         if beam is not None:
             return beam.t
@@ -279,9 +267,8 @@ def reference_kind(series: RunSeries) -> str:
 def compare(series: RunSeries) -> tuple[ErrorMetrics, ...]:
     """Metrics of the series' estimates (online, or offline from :func:`run_observer`).
 
-    θ̃ and dθ̃/dt (against the true joint states if recorded, else the measured ones), then, with
-    a reference, ũ(t,l), EI ũ''(t,0), EI ũ'''(t,0) and the field error ‖ũ(t,·)‖/√l, each at the
-    reference's stamps with the estimate interpolated linearly in time (exact at shared stamps).
+    θ̃, dθ̃/dt, then with a reference ũ(t,l), EI ũ''(t,0), EI ũ'''(t,0) and ‖ũ(t,·)‖/√l at the
+    reference's stamps, the estimate interpolated linearly in time (exact at shared stamps).
     """
     out: list[ErrorMetrics] = []
     estimate = series.estimate_joints

@@ -1,13 +1,8 @@
-"""The paper's Figs. 2-8 as PNG files, drawn from a `RunSeries`.
+"""The paper's Figs. 2-8 as PNG files, drawn from a `RunSeries` (docs/evaluation.md, "Figures").
 
-Fig. 2 joint angles θ_i and rates θ̇_i with the estimates θ̂_i, dθ̂_i/dt; Fig. 3 tip deflection
-u(t,l) and û(t,l); Fig. 4 root strain EI u''(t,0); Fig. 5 root shear EI u'''(t,0); Fig. 6 the
-deformation u(t,r) and û(t,r) as surfaces; Fig. 7 the error surface ũ(t,r) = û − u; Fig. 8 the
-joint torques τ_i. Figs. 3-5 add the error magnitude on a log scale below the signals, because
-the convergence the paper claims happens at values too small to see on a linear axis.
-
-matplotlib (the ``plot`` extra) is used through its object API with the Agg canvas only, so
-drawing never touches a display or pyplot's global state.
+Figs. 3-5 add the error magnitude on a log scale below the signals, where the convergence the
+paper claims shows. matplotlib (the ``plot`` extra) is used through its object API with the
+Agg canvas only: no display, no pyplot state.
 """
 
 from __future__ import annotations
@@ -39,10 +34,7 @@ MM_PER_M = 1e3
 
 
 def require_matplotlib() -> None:
-    """Raise a one-line `FlexbeamError` when matplotlib (the ``plot`` extra) is missing.
-
-    The commands that draw call it before their work, so a missing extra does not cost a run.
-    """
+    """Raise a one-line `FlexbeamError` before the work when matplotlib is missing."""
     import importlib.util
 
     if importlib.util.find_spec('matplotlib') is None:
@@ -59,11 +51,7 @@ def write_bag_figures(bag: str | Path, out_dir: str | Path) -> list[Path]:
 
 
 def write_figures(series: RunSeries, out_dir: str | Path) -> list[Path]:
-    """Write every figure the series has data for into ``out_dir``; return the files, in order.
-
-    A figure whose data the series lacks (e.g. Fig. 7 without a true beam) is left out;
-    FlexbeamError if matplotlib is not installed (`require_matplotlib`).
-    """
+    """Write each figure the series has data for into ``out_dir``; return the files, in order."""
     require_matplotlib()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -196,12 +184,10 @@ def root_shear_figure(series: RunSeries) -> Figure | None:
 def _field_panels(fig: Figure, column: int, columns: int, beam_t: NDArray[np.float64],
                   r: NDArray[np.float64], u: NDArray[np.float64], limit: float,
                   symbol: str) -> None:
-    """Draw a field in mm as a surface (the paper's view) above a t-r colour map of it.
+    """Draw a field in mm as a surface (the paper's view) above a t-r colour map of it, ±``limit``.
 
-    The beam rings at ≈ 4 Hz for seconds and its error decays over decades, so a surface alone
-    shows little but the first second's envelope. The map below it uses a symmetric
-    logarithmic colour scale (linear within 0.1 % of ``limit``), which shows the oscillation,
-    the mode shape along r and the decay to the end of the run. Both share ±``limit`` [m].
+    The map's symmetric log scale (linear within 0.1 % of ``limit``) shows the ≈ 4 Hz ringing,
+    the mode shape and the decay over decades that a surface alone hides.
     """
     from matplotlib.colors import Normalize, SymLogNorm
     from matplotlib.ticker import MaxNLocator

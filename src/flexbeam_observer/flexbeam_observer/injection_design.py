@@ -23,16 +23,12 @@ def design_injection_gain(
     decay_rate: float,
     measurement_weight: float,
 ) -> FloatArray:
-    """Return the LQE output-injection gain L (n, m) with a guaranteed decay rate.
+    """Return the LQE output-injection gain L (n, m): every eigenvalue of A − L H below −α.
 
-    ``error_matrix`` A (n, n) [1/s]: the observer error system ė = A e linearised at the design
-    point (arm at rest at θd), the paper's kp, kd injection already in it. ``output_matrix`` H
-    (m, n): the measured error outputs (θ̃, dθ̃/dt). ``noise_input`` B (n, k): how unit-intensity
-    disturbance forces enter the error state (M⁻¹ in the acceleration rows), Q = B Bᵀ.
-    ``decay_rate`` α ≥ 0 [1/s] and ``measurement_weight`` r (R = r I; smaller = larger gains).
-    Every eigenvalue of A − L H then has real part < −α; ValueError if the Riccati equation has
-    no stabilising solution (a mode not detectable from θ, θ̇ that decays slower than α) or the
-    result misses the guarantee.
+    A = ``error_matrix`` (n, n) [1/s] at the design point (kp, kd in it), H = ``output_matrix``
+    (θ̃, dθ̃/dt), Q = B Bᵀ with B = ``noise_input``, α = ``decay_rate`` [1/s], R = r I with r =
+    ``measurement_weight``. ValueError if no stabilising solution exists (a mode not detectable
+    from θ, θ̇ decays slower than α) or the result misses the guarantee.
     """
     n = error_matrix.shape[0]
     shifted = error_matrix + decay_rate * np.eye(n)

@@ -45,11 +45,9 @@ class ErrorMetrics:
 
 
 def magnitude(error: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Return |e(t)| for a scalar signal (n,) or the Euclidean norm ‖e(t)‖ for (n, k).
+    """Return |e(t)| of a signal (n,), or ‖e(t)‖ of (n, k), a column at a time.
 
-    The norm is sqrt(((e_1² + e_2²) + e_3²) + …), a column at a time: for the joints (k = 3)
-    the same numbers as ``np.linalg.norm(e, axis=1)`` (tests/eval/test_metrics.py), at a
-    fifth of its cost (its sum over a short row runs a loop per row).
+    For k = 3 the numbers of ``np.linalg.norm(e, axis=1)`` at a fifth of its cost.
     """
     values = np.asarray(error, dtype=np.float64)
     if values.ndim == 1:
@@ -62,12 +60,7 @@ def magnitude(error: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 def _trapezoid(y: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float64]:
-    """∫ y dx by the trapezoidal rule over the last axis of y, x of shape (m,).
-
-    The operations of ``scipy.integrate.trapezoid`` and numpy's ``trapezoid`` / ``trapz``
-    (Σ Δx (y_i + y_i+1) / 2), so their numbers, without importing scipy.integrate
-    (≈ 0.2-0.4 s of a ``flexbeam eval`` process's start-up) or depending on numpy's name.
-    """
+    """∫ y dx by the trapezoidal rule over the last axis of y: scipy's numbers, unimported."""
     values = np.asarray(y, dtype=np.float64)
     steps = np.diff(np.asarray(x, dtype=np.float64))
     areas = steps * (values[..., 1:] + values[..., :-1]) / 2.0
@@ -80,8 +73,7 @@ def settling_time(
 ) -> float | None:
     """Return the time [s] from ``t[0]`` after which ``mag`` stays at or below ``threshold``.
 
-    The crossing of ``threshold`` after the last sample above it, interpolated linearly; 0 if
-    the signal never exceeds it, ``None`` if the last sample does.
+    Interpolated linearly; 0 if it never exceeds it, ``None`` if the last sample does.
     """
     above = np.flatnonzero(mag > threshold)
     if above.size == 0:
@@ -99,11 +91,7 @@ def settling_time(
 def error_metrics(
     name: str, unit: str, t: NDArray[np.float64], error: NDArray[np.float64]
 ) -> ErrorMetrics:
-    """Summarise an error signal e(t) = estimate − reference (module docstring).
-
-    ``t``: increasing sample times [s], shape (n,), n ≥ 1; ``error``: shape (n,) or (n, k), the
-    norm taken over the trailing axes, in ``unit``.
-    """
+    """Summarise e(t) = estimate − reference, (n,) or (n, k), at increasing t [s], in ``unit``."""
     times = np.asarray(t, dtype=np.float64)
     mag = magnitude(error)
     if times.shape != mag.shape or times.size == 0:
@@ -132,10 +120,6 @@ def error_metrics(
 
 
 def beam_rms(r: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Return the RMS over the beam of a field sampled at r_k: ``sqrt(∫₀ˡ u² dr / l)`` [m], (n,).
-
-    The L2 norm ‖u(t,·)‖ divided by √l, so that it keeps the unit of u. ``r``: increasing
-    abscissae from the clamp, r_0 = 0 … l [m], shape (p,); ``u``: shape (n, p), one row per time.
-    """
+    """Return ``sqrt(∫₀ˡ u² dr / l)`` [m] of ``u`` (n, p) sampled at increasing r = 0 … l (p,)."""
     length = float(r[-1] - r[0])
     return np.asarray(np.sqrt(_trapezoid(np.asarray(u) ** 2, r) / length))

@@ -1,9 +1,8 @@
 """Several observer settings evaluated on one recorded run, in parallel processes.
 
-``--sweep NAME=V1,V2,...`` gives one parameter and its values; several ``--sweep`` options
-combine as a Cartesian product. Each setting is a list of ``-p NAME:=VALUE`` overrides on top
-of the evaluation's own, run by `flexbeam_observer.evaluation.evaluate` in a worker process
-(`concurrent.futures.ProcessPoolExecutor`), so two settings use two cores.
+Each ``--sweep NAME=V1,V2,...`` gives one parameter's values, several combine as a Cartesian
+product; each setting (``-p`` overrides on the evaluation's) runs `evaluation.evaluate` in a
+worker of a `concurrent.futures.ProcessPoolExecutor`.
 """
 
 from __future__ import annotations
@@ -41,10 +40,7 @@ class SweepRow:
 
 
 def split_values(text: str) -> list[str]:
-    """Split ``V1,V2,...`` at the commas outside brackets, so list values stay whole.
-
-    ``'[22, 17, 8],[44, 34, 16]'`` → ``['[22, 17, 8]', '[44, 34, 16]']``.
-    """
+    """Split ``V1,V2,...`` at the commas outside brackets: ``'[1, 2],[3, 4]'`` → two values."""
     values, depth, start = [], 0, 0
     for i, char in enumerate(text):
         if char in '[{':
@@ -59,10 +55,7 @@ def split_values(text: str) -> list[str]:
 
 
 def parse_sweep(options: Sequence[str]) -> list[tuple[str, ...]]:
-    """Expand ``NAME=V1,V2,...`` options into settings (lists of ``NAME:=VALUE``).
-
-    ParameterError for an option without ``=`` or with an empty value.
-    """
+    """Expand ``NAME=V1,V2,...`` options into settings (``NAME:=VALUE`` lists); ParameterError."""
     if not options:
         return []
     axes = []
@@ -90,11 +83,9 @@ def run_sweep(
     settings: Sequence[tuple[str, ...]],
     workers: int = DEFAULT_WORKERS,
 ) -> list[SweepRow]:
-    """Evaluate every setting on the run, ``workers`` processes at a time, in the given order.
+    """Evaluate every setting, ``workers`` processes at a time (1: this process), in order.
 
-    ``build`` turns a setting's overrides into parameters in the worker; every setting is built
-    first, in the parent, so a bad value fails before any work starts. ``workers`` 1 runs in
-    this process.
+    Every setting is built by ``build`` in the parent first, so a bad value fails before any work.
     """
     for setting in settings:
         build(setting)

@@ -23,8 +23,7 @@ def energy_balance(energy: float, e0: float, work: float, abs_work: float, rtol:
                    atol: float) -> tuple[float, float, float]:
     """Return ΔE, the excess ΔE − W and its bound atol + rtol (|ΔE| + Σ|W|) [J].
 
-    The state has blown up when E is not finite or the excess exceeds the bound. The one home
-    of the test: `BlowupMonitor` and the compiled loop (flexbeam_bringup.compiled_loop) call it.
+    The one home of the test (`BlowupMonitor`, flexbeam_bringup.compiled_loop).
     """
     change = energy - e0
     return change, change - work, atol + rtol * (abs(change) + abs_work)
@@ -37,10 +36,8 @@ class PlantBlowupError(FlexbeamError, RuntimeError):
 class BlowupMonitor:
     """Watches the plant state step by step and raises `PlantBlowupError` on a blow-up.
 
-    ``energy`` is E(x) [J] of the plant model for x = [θ(3), q(N), θ̇(3), q̇(N)]; θ are the first
-    ``n_joints`` entries. ``rtol`` is the allowed energy excess relative to the energy exchanged,
-    ``atol`` [J] the absolute one (integration error of the quiet start); the energy is checked
-    every ``energy_every`` steps.
+    ``energy`` E(x) [J] of x = [θ, q, θ̇, q̇] (θ the first ``n_joints``); ``rtol`` relative to the
+    energy exchanged, ``atol`` [J]; the energy is checked every ``energy_every`` steps.
     """
 
     def __init__(
@@ -83,11 +80,7 @@ class BlowupMonitor:
         self._steps = 0
 
     def check(self, t: float, state: ArrayLike, tau: ArrayLike) -> None:
-        """Check the state reached at t [s] after one step with the held torque τ [N m].
-
-        PlantBlowupError if the state is not finite, or E grew beyond the work of τ and the
-        tolerance.
-        """
+        """Check the state at t [s] after a step with τ [N m] held (it tracks θ for the work)."""
         x = self._finite(t, state)
         if self._e0 is None or self._theta is None:
             self.start(t, x)
@@ -101,13 +94,10 @@ class BlowupMonitor:
 
     def record(self, t: float, state: FloatArray, step_work: float,
                energy: float | None = None) -> None:
-        """Book one step whose state x(t) the caller has checked to be finite.
+        """Book one step whose finite state x(t) the caller checked, with its work τ·Δθ [J].
 
-        The plant's fast path: the compiled period (`FixedStepIntegrator.advance`) checks
-        finiteness and computes the work τ·(θ(t) − θ(t − h)) [J] and the energy [J] itself (without
-        ``energy``, the monitor computes E(x) when it is due). Use either `check` or this method
-        for one run (`check` tracks θ for the work, this one does not). PlantBlowupError if E grew
-        beyond the work of τ and the tolerance.
+        The compiled period's path; without ``energy`` [J] the monitor computes E(x) when due. Use
+        either `check` or this method for one run. PlantBlowupError as `check`.
         """
         self._work += step_work
         self._abs_work += abs(step_work)

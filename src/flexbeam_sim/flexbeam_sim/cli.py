@@ -44,10 +44,9 @@ def analytical_betas(n_modes: int) -> FloatArray:
 
 
 def coupled_free_frequencies(model: ArmBeamModel, pose: FloatArray) -> FloatArray:
-    """Return ω_j [rad/s], shape (N,), of the arm + beam modes with the arm free at pose θ [rad].
+    """Return ω_j [rad/s] (N,) of the arm + beam modes with the arm free at θ [rad] (τ = 0, g = 0).
 
-    τ = 0 and no gravity: √ of the eigenvalues of K v = λ M_eff v with the free arm's reduced
-    mode mass M_eff = m_q I − M_θqᵀ M_θθ⁻¹ M_θq (the 3 rigid modes are at 0).
+    √ of the eigenvalues of K v = λ M_eff v, M_eff = m_q I − M_θqᵀ M_θθ⁻¹ M_θq.
     """
     mass = model.mass_matrix(pose, np.zeros(model.n_modes)).real
     m_tt, m_tq = mass[:3, :3], mass[:3, 3:]
@@ -58,11 +57,7 @@ def coupled_free_frequencies(model: ArmBeamModel, pose: FloatArray) -> FloatArra
 
 
 def modes_report(model: ArmBeamModel, pose: Sequence[float] | FloatArray) -> dict[str, Any]:
-    """Collect the clamped, analytical and coupled frequencies of a model at a pose θ [rad].
-
-    The arm is locked (clamped) or free (coupled) at ``pose``. Keys ``modes`` (1..N),
-    ``clamped_hz``, ``analytical_hz``, ``relative_error``, ``coupled_free_hz``, ``pose``.
-    """
+    """Collect the clamped, analytical and coupled frequencies [Hz] of a model at pose θ [rad]."""
     theta = np.asarray(pose, dtype=np.float64)
     prm = model.params
     scale = np.sqrt(prm.flexural_rigidity / (prm.linear_density * prm.beam_length**4))

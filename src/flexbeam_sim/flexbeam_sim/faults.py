@@ -161,13 +161,8 @@ class ActuationFaults:
 class FaultPipeline:
     """Measurement and actuation faults of one simulated robot at control period h = 1/sim.rate_hz.
 
-    Once per period, in the runner or the plant node::
-
-        sample = faults.measurement.sample(plant.t, theta, dtheta, tau_applied)
-        if sample is not None:
-            ...  # publish / feed the observer
-        tau_applied = faults.actuation.apply(tau_command)
-        plant.step(tau_applied)
+    Once per period: ``faults.measurement.sample(t, θ, θ̇, τ_applied)`` (None: nothing delivered),
+    then ``plant.step(faults.actuation.apply(τ_command))``.
     """
 
     def __init__(self, params: FaultParams, period: float) -> None:

@@ -104,12 +104,10 @@ class ModelParams:
 
     @classmethod
     def from_parameters(cls, params: Mapping[str, Any], scope: str = '') -> ModelParams:
-        """Read the model parameters from a flat mapping of dotted names.
+        """Read the model parameters from a flat mapping of dotted names (or a partial dict).
 
-        ``params`` is ``flexbeam_msgs_py.params.schema.Parameters`` or a plain dict: missing names
-        take the paper defaults, missing switches the defaults of ``model.preset``. ``scope`` '' is
-        the plant; 'observer' reads ``observer.<name>`` when present, else ``<name>`` (the
-        observer's own model).
+        Missing names take the defaults and ``model.preset``'s; ``scope`` 'observer' reads
+        ``observer.<name>`` where present (the observer's own model).
         """
 
         def get(name: str) -> Any:
