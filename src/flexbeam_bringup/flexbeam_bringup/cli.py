@@ -1,15 +1,9 @@
 """The ``flexbeam`` command: one dispatcher, subcommands contributed by each package.
 
-Convention (docs/architecture.md): a package module listed in :data:`REGISTRARS` defines
-``register(subparsers)``, which adds its subcommands with ``subparsers.add_parser(...)`` and
-sets ``func`` (``parser.set_defaults(func=handler)``); ``handler(args) -> int`` returns the exit
-code. Commands that build a model take the shared options of
-:func:`flexbeam_msgs_py.params.overrides.add_parameter_options`.
-
-Registrars are imported one by one: a module that does not exist yet is skipped, one that fails
-to import is reported only when its subcommand is asked for. Errors a user can fix
-(:class:`~flexbeam_msgs_py.errors.FlexbeamError`, bad arguments, files) end in one line on
-stderr and exit code 2, without a traceback.
+Each module of :data:`REGISTRARS` defines ``register(subparsers)``, whose parsers set ``func``
+(``handler(args) -> int``; docs/architecture.md). A registrar that is not installed is skipped,
+one that fails to import is reported when its command is asked for. User errors (FlexbeamError,
+bad arguments, files) end in one line on stderr and exit code 2.
 """
 
 import argparse

@@ -1,15 +1,8 @@
 """``flexbeam eval`` and ``flexbeam plot``: the observer judged on a recorded bag, and the figures.
 
-``flexbeam eval BAG [--params-file F] [-p NAME:=VALUE ...] [--json FILE] [--plots DIR]
-[--output-bag DIR] [--remap FROM:=TO ...] [--sweep NAME=V1,V2,...]`` runs the observer offline
-on the bag's /joint_states and torque source and prints the error metrics; ``flexbeam plot BAG
---out DIR`` draws the paper's Figs. 2-8 from the bag as it is.
-
-Parameters: those stored in the bag by ``flexbeam sil`` (``custom_data``), then the params file,
-then ``-p``; a bag without stored parameters starts from the schema defaults, and eval says so
-in a warning line on stderr that names the values it assumed. Every error a user
-can cause (bag, topic, type, parameter) is a `FlexbeamError`, which the dispatcher prints as one
-line with a non-zero exit code.
+``eval`` runs the observer offline on the bag and prints the error metrics (docs/evaluation.md);
+``plot`` draws Figs. 2-8 from the bag as it is. Parameters: the bag's stored ones (else the
+defaults, with a warning naming them), the params file, ``-p``. User errors are `FlexbeamError`.
 """
 
 from __future__ import annotations

@@ -1,11 +1,8 @@
 """``flexbeam closed-loop-poles``: poles of the linearised closed loop about θd.
 
-``flexbeam closed-loop-poles [--params-file F] [-p NAME:=VALUE ...] [--json]`` prints the poles
-of the continuous closed loop (true states, k1, k2 and the damping variant's gains; the k3
-term drops out of the linearisation) and of the loop as ``flexbeam sil`` runs it (ZOH at
-sim.rate_hz, one period of delay), slowest first (:mod:`flexbeam_controller.design.poles`).
-``flexbeam modes`` reports them too, under ``closed_loop_poles`` (``flexbeam_sim.cli``'s
-``MODES_EXTENSIONS``).
+The continuous loop with true states and the loop as ``flexbeam sil`` runs it (ZOH, one period
+of delay), slowest first (:mod:`flexbeam_controller.design.poles`); ``flexbeam modes`` shows
+them too (``MODES_EXTENSIONS``).
 """
 
 from __future__ import annotations

@@ -1,10 +1,8 @@
 """``flexbeam observer-poles``: eigenvalues of the observer's linearised error system.
 
-``flexbeam observer-poles [--params-file F] [-p NAME:=VALUE ...] [--json]`` linearises the
-error equations (26)-(30) of the observer (``observer.variant``, ``observer.injection_sign``,
-the observer's own model ``observer.*``) about the arm at rest at ``controller.target_positions``
-and prints every pole, the slowest decay rate and the time it predicts for a 1 % error. The
-other variant's figures are printed too, for comparison.
+The error equations (26)-(30) of the configured observer about the arm at rest at
+``controller.target_positions``: every pole, the slowest decay rate, the 1 % time it predicts,
+and the other variant's figures for comparison.
 """
 
 from __future__ import annotations

@@ -1,10 +1,8 @@
 """``flexbeam modes``: natural frequencies of the beam, clamped to the locked arm and coupled.
 
-``flexbeam modes [--params-file F] [-p NAME:=VALUE ...] [--pose θ1,θ2,θ3] [--json]`` prints,
-for each of the N assumed modes, the natural frequency of the beam clamped to the locked arm,
-the analytical Euler–Bernoulli value (β_n l)² √(EI/(ρK l⁴)) / 2π beside it with the relative
-error, and the frequency of the coupled arm + beam mode with the arm free (unactuated, no
-gravity) at the pose (default ``controller.target_positions``).
+Per assumed mode: clamped to the locked arm, the Euler–Bernoulli value
+(β_n l)² √(EI/(ρK l⁴)) / 2π with the relative error, and coupled with the arm free
+(unactuated, no gravity) at ``--pose`` (default ``controller.target_positions``).
 """
 
 from __future__ import annotations

@@ -1,9 +1,7 @@
 """The rclpy wiring every flexbeam node shares: parameters, run-time updates, topics, ``main``.
 
-Imports rclpy (hence the ``_node`` suffix); the logic behind it is ROS-free and tested without
-ROS (`flexbeam_msgs_py.params.ros`, `flexbeam_msgs_py.node.pacing`, the conversions and the
-cores). A node module composes one `FlexbeamNode` with its core object and hands its class to
-`run`.
+The logic behind it is ROS-free and tested without ROS. A node module composes one
+`FlexbeamNode` with its core object and hands its class to `run`.
 """
 
 from collections.abc import Callable, Iterable

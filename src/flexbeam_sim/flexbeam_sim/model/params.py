@@ -46,17 +46,12 @@ def _triple(name: str, value: Any) -> Triple:
 
 @dataclass(frozen=True)
 class ModelParams:
-    """Parameters of the arm + beam model, SI units (paper Tables 1-2).
+    """Parameters of the arm + beam model, SI units (paper Tables 1-2; README, "Parameters").
 
-    Arm: ``link_lengths`` L1, L2, L3 [m]; ``com_distances`` L1g, L2g, L3g, the centre of mass of
-    link i from its proximal joint [m]; ``masses`` m1, m2, m3 [kg]; ``inertias`` I1, I2, I3,
-    centroidal [kg m²]. Beam: ``flexural_rigidity`` EI [N m²]; ``linear_density`` ρK [kg/m];
-    ``beam_length`` l [m]; ``modes`` N, the assumed modes of the semi-discretisation;
-    ``damping_ratio`` ζ of every beam mode (damping force 2ζω_j m_q q̇_j). ``gravity`` g [m/s²],
-    along −Y. ``preset`` 'paper' or 'physical' names what the switches default to:
-    ``beam_weight`` (ρK g, missing from the paper's (12) and (A19)-(A21)), ``floating_frame``
-    (keep the −u φ̇ axial velocity of the beam points the paper's eq. 15 drops) and
-    ``geometric_stiffening`` (second-order foreshortening, the axial-force H0, H1 terms).
+    Arm: ``link_lengths`` L_i and ``com_distances`` L_ig [m], ``masses`` m_i [kg], centroidal
+    ``inertias`` I_i [kg m²]; beam: EI [N m²], ρK [kg/m], l [m], N ``modes``, modal
+    ``damping_ratio`` ζ (force 2ζω_j m_q q̇_j); g [m/s²] along −Y. ``preset`` names the defaults of
+    the switches ``beam_weight``, ``floating_frame``, ``geometric_stiffening`` (model notes 12).
     """
 
     link_lengths: Triple = DEFAULTS['arm.link_lengths']
