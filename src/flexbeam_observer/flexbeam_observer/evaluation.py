@@ -204,10 +204,8 @@ def run_observer(
 
 def _input_differences(joint_t: NDArray[np.float64], estimate: JointSeries | None,
                        since: float) -> str:
-    # Why an observer started from the online estimate still differs from it: from `since`
-    # on, the samples of one side that the other did not have (stamps of the bag's
-    # /joint_states against those of the online estimate), up to the end of the shorter one
-    # (a recorder stops between a sample and its estimate). Empty when they are the same.
+    # Why an observer started from the online estimate still differs from it: the joint
+    # samples from ``since`` on that one side has and the other not (to the shorter's end).
     if estimate is None or not estimate.t.size:
         return ''
     end = min(joint_t[-1], estimate.t[-1])
@@ -274,9 +272,7 @@ def compare(series: RunSeries) -> tuple[ErrorMetrics, ...]:
     estimate = series.estimate_joints
     if estimate is None:
         return ()
-    # Against the simulator's true joint states when the bag has them (measurement faults),
-    # else against the measurement: the true error in a clean simulation, the residual on a
-    # robot.
+    # The true error in a clean simulation, the residual on a robot.
     reference = series.truth_joints if series.truth_joints is not None else series.joints
     theta_hat = _interp_rows(reference.t, estimate.t, estimate.position)
     out.append(error_metrics('θ̃ = θ̂ − θ', 'rad', reference.t, theta_hat - reference.position))

@@ -147,9 +147,8 @@ class ObserverNode:
                 f'{self.estimates} answered with an estimate, {self.guard.dropped} dropped')
 
     def _field_due(self, t: float) -> bool:
-        # Every 1/sim.field_rate_hz of sample time (half a period early, for round-off): on a
-        # simulation's t = k/rate that is every field_every-th sample, as flexbeam sil records;
-        # a driver's wall-time stamps need not sit on multiples of the field period.
+        # Every 1/sim.field_rate_hz of sample time (half a period early, for round-off): every
+        # field_every-th sample of a simulation; a driver's stamps need not sit on multiples.
         last = self.last_field_t
         if last is not None and last <= t < last + (self.field_every - 0.5) / self.rate:
             return False
@@ -158,9 +157,8 @@ class ObserverNode:
 
     def publish(self, estimate: Estimate, stamp: Any) -> None:
         """Publish the estimate topics of one sample, each only while it has a reader."""
-        # Every output carries the sample's own stamp, not one rebuilt from t in float seconds:
-        # a wall-time stamp (a driver's, ~1.8e9 s) has 238 ns steps in float64, and the
-        # controller pairs the estimate with its sample by the exact stamp.
+        # Every output carries the sample's own stamp: a wall-time stamp (~1.8e9 s) has 238 ns
+        # steps in float64, and the controller pairs estimate and sample by the exact stamp.
         t, wanted = estimate.t, self.base.wanted
         messages = []
         if wanted(self.pub_control):

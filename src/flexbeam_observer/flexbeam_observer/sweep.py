@@ -91,8 +91,7 @@ def run_sweep(
         build(setting)
     if workers <= 1:
         return [_evaluate_setting(series, build, s) for s in settings]
-    # Imported here: concurrent.futures' process pool costs ≈ 15 ms of every `flexbeam eval`
-    # start-up, and only --sweep uses it.
+    # Imported here: the process pool's import slows every `flexbeam eval` start-up.
     from concurrent.futures import ProcessPoolExecutor
 
     with ProcessPoolExecutor(max_workers=workers) as pool:

@@ -88,9 +88,8 @@ class PlantNode:
         self.timer = self._create_timer()
 
     def _create_timer(self) -> Any:
-        # Paced: a 200 Hz tick steps the periods due. Lockstep: the command callback steps;
-        # the timer only catches the start and a missing answer, and each tick is an executor
-        # wake-up that the loop's three processes share two cores with.
+        # Paced: a 200 Hz tick steps the periods due. Lockstep: the command callback steps, the
+        # timer only catches the start and a missing answer (each tick is a wake-up).
         period = LOCKSTEP_TICK if self.pacer.lockstep else TICK_PERIOD
         return self.base.node.create_timer(period, self._on_tick, clock=self.base.steady)
 
@@ -116,13 +115,8 @@ class PlantNode:
             self._on_tick()
 
     def _ready(self, now: float) -> bool:
-        # Its first state goes out once a controller and an observer are up and matched, so
-        # that they get it: a volatile message sent before a subscription has matched is lost
-        # (on a real ROS 2 the graph shows a node before its readers have matched), and the
-        # loop would wait for answers that never come. Matched: the command reader has a
-        # writer, an estimate writer is in the graph, and /joint_states has a matched reader
-        # for each node that writes commands or estimates (two in the three-node layout, one
-        # for the combined observer_controller).
+        # Its first state goes out once a controller and an observer are matched, or else a
+        # volatile message is lost and the loop waits for answers (docs/ros2.md, "Timing").
         if self.started:
             return True
         present = [self.sub_command.get_publisher_count() > 0,

@@ -249,8 +249,7 @@ class InputGuard:
         count, width = block.shape
         if width != self._lengths[key] and not (key in self._optional and width == 0):
             return [('wrong_length', np.ones(count, dtype=bool))]
-        # Row reductions of a C-ordered (K, 3) block run one inner loop per row, ≈ 6x slower
-        # than down the columns of a Fortran-ordered copy (`cdr.rows_all`): the same results.
+        # Reduced down the columns of a Fortran-ordered copy: faster than per row, same results.
         block = np.asfortranarray(block)
         finite: NDArray[np.bool_] = np.logical_and.reduce(np.isfinite(block), axis=1)
         if not width:
@@ -271,10 +270,8 @@ class InputGuard:
     def _time_events(
         self, times: NDArray[np.float64], samples: NDArray[np.intp]
     ) -> list[tuple[int, str, str]]:
-        # `_time_rule` on each of ``times`` (the stamps of ``samples``) in order, skipping the
-        # samples whose verdict is known: right after a usable sample, a finite stamp at most
-        # the gap later is a plain accept. Only the others (first, dropped, restarts, the
-        # sample after a drop) take the rule one by one.
+        # `_time_rule` on ``times`` in order, except where the verdict is known: a finite stamp
+        # at most the gap after a usable sample is a plain accept.
         events: list[tuple[int, str, str]] = []
         with np.errstate(invalid='ignore'):  # inf − inf: not plain, the rule says why
             steps = np.diff(times)

@@ -28,8 +28,7 @@ OBSERVER_PREFIX = 'observer.'
 ROS_RESERVED_NAMES = frozenset({'use_sim_time', 'start_type_description_service'})
 _ROS_RESERVED_PREFIXES = ('qos_overrides.',)
 
-# libyaml's loader where PyYAML was built with it (the same documents, ≈ 9× faster on a bag's
-# stored parameters); only the wording of a syntax error differs from the pure-Python one.
+# libyaml's loader where PyYAML has it (faster; only a syntax error's wording differs).
 _SAFE_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
 
 # PyYAML resolves YAML 1.1, which reads '1e-3' as a string; ROS 2 reads it as a double.
@@ -278,10 +277,8 @@ _SPECS: tuple[ParameterSpec, ...] = (
        read_only=True),
     _P('controller.timeout', 0.05, 'float', 'watchdog: estimates older than this give the '
        'gravity torque only', 's', min=0.0, min_exclusive=True),
-    # Damping variant: τ_b = −K_b [q̂ − q_static; q̂̇] on the observer's first M modes
-    # (damping_design); defaults from benchmarks/damping_design.py for the paper scenario.
-    # The gain lists are read-only: their length must match controller.damping.modes, which
-    # a live update of one list at a time could not keep.
+    # Damping variant, defaults from benchmarks/damping_design.py. The gain lists are read-only:
+    # their length must match controller.damping.modes, which a live update could break.
     _P('controller.damping.modes', 1, 'int', 'damping variant: number M of beam modes fed '
        'back (1 … beam.modes)', '', 'M', min=1, read_only=True),
     _P('controller.damping.position_gains', (-4735.132, 86.226, 40.579), 'float_list',

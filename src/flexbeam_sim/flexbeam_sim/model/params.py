@@ -23,9 +23,7 @@ def _default(name: str) -> Any:
     return tuple(float(v) for v in value) if isinstance(value, list | tuple) else value
 
 
-# Defaults: the schema's (the paper's Tables 1 and 2; g = 9.81 m/s², not given there). N = 8
-# modes: the convergence tests (tests/sim/test_convergence.py) show u(t,l) and the
-# force-summation root loads of the 2 s scenario within ~1e-3 of the N = 16 result at N = 8.
+# Defaults: the schema's (Tables 1 and 2; g = 9.81 m/s²; N = 8 modes, docs/model.md section 6).
 DEFAULTS: dict[str, Any] = {
     name: _default(name)
     for name in ('model.preset', 'arm.link_lengths', 'arm.com_distances', 'arm.masses',
