@@ -97,10 +97,12 @@ def torque_inputs(series: RunSeries, source: str) -> NDArray[np.float64]:
 
 def field_times(series: RunSeries) -> NDArray[np.float64]:
     """Stamps [s] of the offline beam estimate: the bag's beam topics', else every joint sample."""
-    for beam in (series.truth_beam, series.estimate_beam):
-        if beam is not None:
-            return beam.t
-    return series.joints.t
+    recorded = _recorded_beam(series)
+    return series.joints.t if recorded is None else recorded.t
+
+
+def _recorded_beam(series: RunSeries) -> BeamSeries | None:
+    return series.truth_beam if series.truth_beam is not None else series.estimate_beam
 
 
 def run_observer(
@@ -128,7 +130,12 @@ def run_observer(
     observer = Observer(model, params)
     joints = series.joints
     torque = torque_inputs(series, str(params['observer.torque_source']))
-    r = _sample_points(series, params, model_params, sample_points)
+    recorded = _recorded_beam(series)
+    if sample_points is not None:
+        r = np.asarray(sample_points, dtype=np.float64)
+    else:
+        r = (np.linspace(0.0, model_params.beam_length, int(params['beam.sample_points']))
+             if recorded is None else recorded.r)
     if start is not None and start.index != 0:
         msg = f'run_observer starts at sample 0, the online start is at sample {start.index}'
         raise ValueError(msg)
@@ -237,20 +244,6 @@ def _row_products(matrix: NDArray[np.float64], rows: NDArray[np.float64]) -> NDA
     """``matrix @ rows[k]`` for every row k, shape (M, p), the numbers of one call per row."""
     products: NDArray[np.float64] = np.matmul(matrix, rows[:, :, None])[:, :, 0]
     return products
-
-
-def _sample_points(
-    series: RunSeries,
-    params: Mapping[str, Any],
-    model_params: ModelParams,
-    sample_points: NDArray[np.float64] | None,
-) -> NDArray[np.float64]:
-    if sample_points is not None:
-        return np.asarray(sample_points, dtype=np.float64)
-    for beam in (series.truth_beam, series.estimate_beam):
-        if beam is not None:
-            return beam.r
-    return np.linspace(0.0, model_params.beam_length, int(params['beam.sample_points']))
 
 
 def reference_kind(series: RunSeries) -> str:

@@ -9,6 +9,7 @@ unless given (a model mismatch).
 
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, replace
+from functools import partial
 import math
 from pathlib import Path
 import re
@@ -156,6 +157,9 @@ def _number_text(number: float) -> str:
 
 
 _P = ParameterSpec
+#: A parameter of the plant model: fixed for a node's lifetime, mirrored for the observer.
+_M = partial(ParameterSpec, read_only=True, model=True)
+_PRESET_NAMES = ('paper', 'physical')
 
 #: Highest sim.rate_hz [Hz]: a period of 1 µs spans 1000 of the stamps' nanoseconds (above
 #: ≈ 2 GHz consecutive stamps coincide).
@@ -166,41 +170,35 @@ TURN = 2.0 * math.pi
 # One line per parameter: adding a parameter is adding a line here.
 _SPECS: tuple[ParameterSpec, ...] = (
     # Model terms (model-notes section 12). The presets below set the four switches together.
-    _P('model.preset', 'paper', 'str', 'model preset: paper (printed model, typos corrected) '
-       'or physical (beam weight, damping, floating frame, stiffening)',
-       choices=('paper', 'physical'), read_only=True, model=True),
-    _P('model.beam_weight', False, 'bool', 'beam weight ρK g in the beam PDE and in G (G_beam)',
-       read_only=True, model=True),
-    _P('model.floating_frame', False, 'bool', 'exact floating-frame velocity field: keeps the '
-       'φ̇ A_e forcing and the −φ̇² u softening the paper drops (eq. 12)',
-       read_only=True, model=True),
-    _P('model.geometric_stiffening', False, 'bool', 'geometric stiffening by the axial force '
-       '(second-order foreshortening)', read_only=True, model=True),
-    # Arm, paper Table 1.
-    _P('arm.link_lengths', (0.7, 0.6, 0.2), 'float_list', 'link lengths', 'm', 'L1, L2, L3',
-       length=3, min=0.0, min_exclusive=True, read_only=True, model=True),
-    _P('arm.com_distances', (0.35, 0.35, 0.17), 'float_list', 'centre of mass of each link '
-       'from its proximal joint', 'm', 'L1g, L2g, L3g', length=3, min=0.0, read_only=True,
-       model=True),
-    _P('arm.masses', (8.0, 8.0, 4.0), 'float_list', 'link masses', 'kg', 'm1, m2, m3',
-       length=3, min=0.0, min_exclusive=True, read_only=True, model=True),
-    _P('arm.inertias', (37e-5, 37e-5, 37e-5), 'float_list', 'centroidal link inertias',
-       'kg m²', 'I1, I2, I3', length=3, min=0.0, read_only=True, model=True),
-    # Beam, paper Table 1.
-    _P('beam.flexural_rigidity', 20.0, 'float', 'flexural rigidity of the beam', 'N m²', 'EI',
-       min=0.0, min_exclusive=True, read_only=True, model=True),
-    _P('beam.linear_density', 0.5, 'float', 'mass per unit length of the beam', 'kg/m', 'ρK',
-       min=0.0, min_exclusive=True, read_only=True, model=True),
-    _P('beam.length', 1.0, 'float', 'beam length', 'm', 'l', min=0.0, min_exclusive=True,
-       read_only=True, model=True),
-    _P('beam.modes', 8, 'int', 'number of clamped-free modes of the semi-discretisation', '',
-       'N', min=1, max=40, read_only=True, model=True),
-    _P('beam.damping_ratio', 0.0, 'float', 'modal damping ratio of every beam mode', '', 'ζ',
-       min=0.0, max=1.0, max_exclusive=True, read_only=True, model=True),
+    _M('model.preset', 'paper', 'str', 'model preset: paper (printed model, typos corrected) or '
+       'physical (beam weight, damping, floating frame, stiffening)', choices=_PRESET_NAMES),
+    _M('model.beam_weight', False, 'bool', 'beam weight ρK g in the beam PDE and in G (G_beam)'),
+    _M('model.floating_frame', False, 'bool', 'exact floating-frame velocity field: keeps the '
+       'φ̇ A_e forcing and the −φ̇² u softening the paper drops (eq. 12)'),
+    _M('model.geometric_stiffening', False, 'bool', 'geometric stiffening by the axial force '
+       '(second-order foreshortening)'),
+    # Arm and beam, paper Table 1.
+    _M('arm.link_lengths', (0.7, 0.6, 0.2), 'float_list', 'link lengths', 'm', 'L1, L2, L3',
+       length=3, min=0.0, min_exclusive=True),
+    _M('arm.com_distances', (0.35, 0.35, 0.17), 'float_list', 'centre of mass of each link '
+       'from its proximal joint', 'm', 'L1g, L2g, L3g', length=3, min=0.0),
+    _M('arm.masses', (8.0, 8.0, 4.0), 'float_list', 'link masses', 'kg', 'm1, m2, m3',
+       length=3, min=0.0, min_exclusive=True),
+    _M('arm.inertias', (37e-5, 37e-5, 37e-5), 'float_list', 'centroidal link inertias',
+       'kg m²', 'I1, I2, I3', length=3, min=0.0),
+    _M('beam.flexural_rigidity', 20.0, 'float', 'flexural rigidity of the beam', 'N m²', 'EI',
+       min=0.0, min_exclusive=True),
+    _M('beam.linear_density', 0.5, 'float', 'mass per unit length of the beam', 'kg/m', 'ρK',
+       min=0.0, min_exclusive=True),
+    _M('beam.length', 1.0, 'float', 'beam length', 'm', 'l', min=0.0, min_exclusive=True),
+    _M('beam.modes', 8, 'int', 'number of clamped-free modes of the semi-discretisation', '',
+       'N', min=1, max=40),
+    _M('beam.damping_ratio', 0.0, 'float', 'modal damping ratio of every beam mode', '', 'ζ',
+       min=0.0, max=1.0, max_exclusive=True),
     _P('beam.sample_points', 21, 'int', 'points r_k along the beam in the beam field topics',
        min=2, max=1000, read_only=True),
-    _P('gravity', 9.81, 'float', 'gravitational acceleration (the paper gives none)', 'm/s²',
-       'g', min=0.0, read_only=True, model=True),
+    _M('gravity', 9.81, 'float', 'gravitational acceleration (the paper gives none)', 'm/s²',
+       'g', min=0.0),
     # Simulation and scenario (paper, "Simulation").
     _P('sim.rate_hz', 1000.0, 'float', 'plant step and publish rate (at most 1 MHz: the '
        'stamps are integer nanoseconds, a period must span many)', 'Hz', min=0.0,
