@@ -43,10 +43,7 @@ class BeamEstimate(Protocol):
 
 
 def lowpass_gain(cutoff_hz: float, rate_hz: float) -> float:
-    """1 − e^{−2π f T}, f = ``cutoff_hz``, 1/T = ``rate_hz`` [Hz]: ẏ = 2π f (u − y) held-u exact.
-
-    The step gain of the k3 filter and of the washout's low-pass; 0 for f = 0.
-    """
+    """1 − e^{−2π f T}, f = ``cutoff_hz``, 1/T = ``rate_hz``: step gain of ẏ = 2π f (u − y)."""
     period = 1.0 / rate_hz
     return 1.0 - float(np.exp(-2.0 * np.pi * cutoff_hz * period))
 
@@ -123,21 +120,14 @@ class Controller:
         self._unit_torques[:3] = np.eye(3)
 
     def gravity_torque(self, theta: FloatArray) -> FloatArray:
-        """Gravity compensation [N m] at θ [rad]: G(θ) (A19-A21), + the beam's weight if matched.
-
-        The beam's part is ``beam_weight_torque(θ, q_static(θ))`` = ∂U_weight/∂θ at the locked
-        static sag (model notes 4.1): what holds the arm still at rest at θd.
-        """
+        """G(θ) [N m] (A19-A21), + ∂U_weight/∂θ at the static sag q_static(θ) if matched."""
         g = self.model.G(theta)
         if self.gravity == 'matched':
             g = g + self.model.beam_weight_torque(theta, self.static_deflection(theta))
         return g
 
     def static_deflection(self, theta: FloatArray) -> FloatArray:
-        """q_static(θ) [m]: the locked static deflection under the beam's weight, 0 if weightless.
-
-        The last result is kept for an equal θ (gravity, F_static and τ_b ask in one period).
-        """
+        """q_static(θ) [m] under the beam's weight (0 if weightless); kept for an equal θ."""
         key = np.asarray(theta, dtype=np.float64).tobytes()
         if key != self._static_key:
             m = self.model
@@ -156,11 +146,7 @@ class Controller:
         return m.F(theta, moment / m.EI, shear / m.EI)
 
     def load_sensitivity(self, theta: FloatArray, q: FloatArray) -> FloatArray:
-        """J = ∂F̂/∂τ (3, 3): how the force-summation joint load responds to the joint torque.
-
-        Exact: ∂ẍ/∂τ = M(x)⁻¹ [I; 0] (one solve), the root loads affine in ẍ and F (A16-A18)
-        linear in them; at θ, q̂ with zero velocities (the velocity terms do not depend on τ).
-        """
+        """J = ∂F̂/∂τ (3, 3), exact: ∂ẍ/∂τ = M(x)⁻¹ [I; 0] at θ, q̂ at rest, through A16-A18."""
         m = self.model
         x = m.state(theta, q)
         acc = np.linalg.solve(m.mass_matrix(theta, q), self._unit_torques).astype(np.float64)
@@ -214,10 +200,9 @@ class Controller:
         return self._washout_state
 
     def washout(self, beam_torque: FloatArray, t: float) -> FloatArray:
-        """One period of the washout: return τ_b − w_k [N m], then w_{k+1} = a w_k + (1 − a) τ_b.
+        """One period of the washout: τ_b − w_k [N m], then w_{k+1} = a w_k + (1 − a) τ_b.
 
-        ``t``: the estimate's time [s] (earlier than the last: w = 0 again). A non-finite τ_b, or
-        ``washout_hz: 0``, returns τ_b as it is and leaves w alone.
+        ``t``: the estimate's time [s] (going back resets w); a non-finite τ_b passes unchanged.
         """
         if self.washout_gain == 0.0 or not np.isfinite(beam_torque).all():
             return beam_torque

@@ -11,10 +11,7 @@ from typing import Any
 
 
 class StampSync:
-    """Collect messages of several ``topics`` until every topic has one with the same stamp.
-
-    At most ``keep`` stamps wait; older incomplete sets are dropped (a lost message).
-    """
+    """Collect one message per topic of a stamp; at most ``keep`` stamps wait (older: lost)."""
 
     def __init__(self, topics: tuple[str, ...], keep: int = 32) -> None:
         self._topics = frozenset(topics)

@@ -39,12 +39,7 @@ _EDGE_SLACK = 1e-9
 
 @dataclass(frozen=True)
 class GrowthEvent:
-    """Sustained growth, as detected.
-
-    ``onset_s``: start of the window at which the rise began [s]; ``detected_s``: end of the window
-    that confirmed it [s]; ``rate_per_s``: ln(envelope / envelope at onset) / elapsed [1/s] (inf if
-    it rose from 0); ``envelope``: of the confirming window (the signal's unit).
-    """
+    """Sustained growth: onset, detection [s], rate ln(envelope ratio)/elapsed [1/s], envelope."""
 
     onset_s: float
     detected_s: float

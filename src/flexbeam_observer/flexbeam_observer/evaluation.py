@@ -299,10 +299,7 @@ def _interp_rows(
 
 
 def online_difference(online: RunSeries, offline: RunSeries) -> dict[str, float]:
-    """Largest |offline − online| per estimate, at the online stamps.
-
-    The same `Observer` on the same inputs agrees to round-off; more means other parameters.
-    """
+    """Largest |offline − online| per estimate at shared stamps (round-off for one `Observer`)."""
     out: dict[str, float] = {}
     pairs: Sequence[tuple[str, Any, Any, Callable[[Any], NDArray[np.float64]]]] = (
         ('θ̂ [rad]', online.estimate_joints, offline.estimate_joints, lambda s: s.position),

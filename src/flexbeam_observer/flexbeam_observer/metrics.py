@@ -45,10 +45,7 @@ class ErrorMetrics:
 
 
 def magnitude(error: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Return |e(t)| of a signal (n,), or ‖e(t)‖ of (n, k), a column at a time.
-
-    For k = 3 the numbers of ``np.linalg.norm(e, axis=1)`` at a fifth of its cost.
-    """
+    """|e(t)| of (n,), or ‖e(t)‖ of (n, k) a column at a time (the numbers of np.linalg.norm)."""
     values = np.asarray(error, dtype=np.float64)
     if values.ndim == 1:
         return np.abs(values)
@@ -71,10 +68,7 @@ def _trapezoid(y: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.flo
 def settling_time(
     t: NDArray[np.float64], mag: NDArray[np.float64], threshold: float
 ) -> float | None:
-    """Return the time [s] from ``t[0]`` after which ``mag`` stays at or below ``threshold``.
-
-    Interpolated linearly; 0 if it never exceeds it, ``None`` if the last sample does.
-    """
+    """Time [s] from ``t[0]`` after which ``mag`` stays ≤ ``threshold`` (0: never above; None)."""
     above = np.flatnonzero(mag > threshold)
     if above.size == 0:
         return 0.0

@@ -83,10 +83,7 @@ def run_sweep(
     settings: Sequence[tuple[str, ...]],
     workers: int = DEFAULT_WORKERS,
 ) -> list[SweepRow]:
-    """Evaluate every setting, ``workers`` processes at a time (1: this process), in order.
-
-    Every setting is built by ``build`` in the parent first, so a bad value fails before any work.
-    """
+    """Evaluate each setting, ``workers`` processes at a time, all built by ``build`` first."""
     for setting in settings:
         build(setting)
     if workers <= 1:

@@ -21,10 +21,7 @@ FloatArray = NDArray[np.float64]
 
 def energy_balance(energy: float, e0: float, work: float, abs_work: float, rtol: float,
                    atol: float) -> tuple[float, float, float]:
-    """Return ΔE, the excess ΔE − W and its bound atol + rtol (|ΔE| + Σ|W|) [J].
-
-    The one home of the test (`BlowupMonitor`, flexbeam_bringup.compiled_loop).
-    """
+    """ΔE, the excess ΔE − W and its bound atol + rtol (|ΔE| + Σ|W|) [J]: the test's one home."""
     change = energy - e0
     return change, change - work, atol + rtol * (abs(change) + abs_work)
 

@@ -42,10 +42,7 @@ def analytical_betas(n_modes: int) -> FloatArray:
 
 
 def coupled_free_frequencies(model: ArmBeamModel, pose: FloatArray) -> FloatArray:
-    """Return ω_j [rad/s] (N,) of the arm + beam modes with the arm free at θ [rad] (τ = 0, g = 0).
-
-    √ of the eigenvalues of K v = λ M_eff v, M_eff = m_q I − M_θqᵀ M_θθ⁻¹ M_θq.
-    """
+    """ω_j [rad/s] with the arm free at θ (τ = 0, g = 0): K v = λ (m_q I − M_θqᵀ M_θθ⁻¹ M_θq) v."""
     mass = model.mass_matrix(pose, np.zeros(model.n_modes)).real
     m_tt, m_tq = mass[:3, :3], mass[:3, 3:]
     m_eff = mass[3:, 3:] - m_tq.T @ np.linalg.solve(m_tt, m_tq)

@@ -21,11 +21,7 @@ _FLOAT64 = np.dtype(np.float64)
 
 @dataclass(frozen=True)
 class PlantTruth:
-    """The plant's true beam state at time t [s] (what the observer tries to estimate).
-
-    u(t, r_k) [m], ∂u/∂t(t, r_k) [m/s] at the sample points (P,), the tip u(t, l) [m], EI u''(t, 0)
-    [N m] and EI u'''(t, 0) [N] by force summation, and the mechanical energy [J].
-    """
+    """The true beam at t [s]: u, ∂u/∂t at r_k, tip [m], EI u''(t,0), EI u'''(t,0), energy [J]."""
 
     t: float
     u: FloatArray
@@ -150,10 +146,7 @@ class Plant:
         return float(self._tip_row.dot(self._x[3:self.model.n_dof]))
 
     def root_loads(self) -> tuple[float, float]:
-        """Return EI u''(t, 0) [N m] and EI u'''(t, 0) [N] now, by force summation.
-
-        Compiled when the period is; the numbers of `truth` to round-off.
-        """
+        """EI u''(t, 0) [N m] and EI u'''(t, 0) [N] now, by force summation (compiled if it is)."""
         kernel = self.integrator.kernel
         if kernel is not None:
             return kernel.root_loads(self._x, self.tau)

@@ -138,10 +138,7 @@ def _with_beam_gain(model: ArmBeamModel, zmap_pd: FloatArray, z0_pd: FloatArray,
 def observed_loop_state(model: ArmBeamModel, theta_d: FloatArray, x: FloatArray,
                         held: FloatArray, x_hat: FloatArray, gravity_d: FloatArray,
                         washout_state: FloatArray | None = None) -> FloatArray:
-    """State z of :func:`observed_loop_map` for plant x, estimate x̂, torque held [N m], G(θd), w.
-
-    Continues a nonlinear run linearly once it is near θd.
-    """
+    """State z of :func:`observed_loop_map` for plant x, estimate x̂, held τ, G(θd) and w [N m]."""
     parts = [x - model.state(theta_d), held - gravity_d, x - x_hat]
     if washout_state is not None:
         parts.append(washout_state)

@@ -26,10 +26,7 @@ ComplexArray = NDArray[np.complex128]
 
 def equilibrium(model: ArmBeamModel, tau: Callable[[FloatArray], FloatArray],
                 theta_d: FloatArray) -> FloatArray:
-    """Return the rest state [θ, q, 0, 0] of the closed loop τ(x) [N m] near θd [rad].
-
-    (θd, 0) for a weightless beam, else by ``fsolve`` from θd and the locked static sag.
-    """
+    """Rest state [θ, q, 0, 0] of the loop τ(x) near θd: (θd, 0), or by ``fsolve`` with weight."""
     n = model.n_dof
     if not model.params.beam_weight:
         return model.state(theta_d)
@@ -46,10 +43,7 @@ def equilibrium(model: ArmBeamModel, tau: Callable[[FloatArray], FloatArray],
 
 def closed_loop_matrices(model: ArmBeamModel, controller: Controller, rel_step: float = 1e-6,
                          ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-    """Linearise plant and law about θd with true states: A, B, K_τ = ∂τ/∂x, K_b' = ∂τ_b/∂x.
-
-    F̂ held at its equilibrium value; central differences of relative step ``rel_step``.
-    """
+    """Return A, B, K_τ = ∂τ/∂x (F̂ at equilibrium) and K_b' = ∂τ_b/∂x about θd, true states."""
     n = model.n_dof
     load_eq = (controller.static_joint_load(controller.theta_d) if model.params.beam_weight
                else np.zeros(3))

@@ -41,10 +41,7 @@ _CONVERSION_ERRORS = (MessageError, ValueError, TypeError, IndexError, Attribute
 
 
 class Verdict(enum.Enum):
-    """What the consumer does with a sample: use, ignore (keep the state), or use re-initialising.
-
-    RESTART follows a gap or a clock reset.
-    """
+    """What the consumer does with a sample: use, ignore, or use re-initialising (RESTART)."""
 
     ACCEPT = 'accept'
     DROP = 'drop'
@@ -72,10 +69,7 @@ _VERDICTS = (Verdict.ACCEPT, Verdict.DROP, Verdict.RESTART)
 
 @dataclass(frozen=True, eq=False)
 class Admissions:
-    """The guard's decisions on K samples (`InputGuard.admit_many`), as int8 arrays (K,).
-
-    ``codes``: 0 ACCEPT, 1 DROP, 2 RESTART; ``reasons``: index into ``_REASONS``, −1 for none.
-    """
+    """Decisions on K samples: ``codes`` 0 ACCEPT, 1 DROP, 2 RESTART; ``reasons`` (−1: none)."""
 
     codes: NDArray[np.int8]
     reasons: NDArray[np.int8]

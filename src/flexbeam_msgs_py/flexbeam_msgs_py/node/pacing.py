@@ -138,8 +138,7 @@ class Pacer:
     def close_loop(self) -> None:
         """Count every state from the next one on as waiting for its answer (a controller is up).
 
-        Else the first command is taken to answer the newest state, and if it answered an older
-        one the plant runs ahead of the lag (6 periods of 1 ms destabilise the paper's loop).
+        Else the first command answers the newest state, and one for an older puts the plant ahead.
         """
         self._closed = True
 

@@ -18,10 +18,7 @@ _PACKAGE = 'flexbeam_msgs_py'
 
 
 def preset_params_file(name: str) -> Path:
-    """Return a preset's installed file: the ament index's copy (colcon), else package data (pip).
-
-    ParameterError if ``name`` is not in :data:`PARAMS_FILE_PRESETS` or installed nowhere.
-    """
+    """Return a preset's installed file: the ament index's (colcon), else package data."""
     if name not in PARAMS_FILE_PRESETS:
         msg = f'params file preset {name!r}: one of {", ".join(PARAMS_FILE_PRESETS)}'
         raise ParameterError(msg)
@@ -38,10 +35,7 @@ def preset_params_file(name: str) -> Path:
 
 
 def params_file_path(value: str | Path) -> Path:
-    """Resolve a ``--params-file`` argument: a preset name or a path (not checked to exist).
-
-    A bare preset name is that preset's installed file; a file named like one is ``./paper``.
-    """
+    """Resolve ``--params-file``: a bare preset name is its installed file, else a path."""
     return preset_params_file(str(value)) if str(value) in PARAMS_FILE_PRESETS else Path(value)
 
 

@@ -121,10 +121,7 @@ def declare_schema(
 def check_update(
     params: Parameters, changes: Mapping[str, Any], live: Iterable[str]
 ) -> tuple[Parameters | None, str]:
-    """Validate run-time changes (``ros2 param set``) to the ``live`` parameters of one node.
-
-    Returns the updated parameters and '', or None and the reason a change was rejected.
-    """
+    """Validate run-time changes to the ``live`` parameters: (updated, '') or (None, reason)."""
     live_names = frozenset(live)
     checked: dict[str, Any] = {}
     for name, value in changes.items():

@@ -475,8 +475,6 @@ def _suggestion(name: str) -> str:
 def parse_override(text: str) -> tuple[str, Any]:
     """Parse one ``NAME:=VALUE`` override; VALUE is YAML, as in ``ros2 run --ros-args -p``.
 
-    Examples
-    --------
     >>> parse_override('sim.initial_positions:=[2.0, 1.5, 0.3]')
     ('sim.initial_positions', [2.0, 1.5, 0.3])
     """
@@ -580,10 +578,7 @@ def load_parameters(
 
 
 def to_ros_yaml(params: Parameters, node_name: str = '/**') -> str:
-    """Dump parameters as a ROS 2 params file (floats as floats, as ROS 2 doubles need).
-
-    Observer mirrors only when given, so a file read back keeps them following the plant.
-    """
+    """Dump as a ROS 2 params file: floats as floats, observer mirrors only when given."""
     tree: dict[str, Any] = {}
     for name, spec in SCHEMA.items():
         if spec.mirror_of and not params.explicit(name):
