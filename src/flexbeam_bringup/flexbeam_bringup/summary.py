@@ -26,15 +26,11 @@ TIP_SETTLE_THRESHOLD_M = 1e-3
 
 @dataclass(frozen=True)
 class RunSummary:
-    """Figures of one closed-loop run (the names carry the units).
+    """Figures of one closed-loop run (the names carry the units; `SummaryTracker.finish`).
 
-    Errors ‖θ − θd‖ and ‖θ̂ − θ‖ (at 4 s: None when the run ended earlier); |u(t, l)|;
-    ``saturation_count``: periods with a torque at ``controller.torque_limits``; the real-time
-    factor of the loop; ``interrupted`` by SIGINT/SIGTERM; ``tip_settle_time_s``: from when
-    |u(t, l)| stays below 1 mm (0 if it never exceeds it, the end time if still above); the max of
-    |EI u'''(t, 0)| (force summation); ``dropped_samples`` and ``actuator_saturation_count`` of
-    ``faults.*``; sustained growth of |u(t, l)| (`flexbeam_controller.growth`, 1 s windows, 1 mm),
-    its onset, detection and rate, None if none; ``stopped_on_growth`` (``--stop-on-growth``).
+    ``tip_settle_time_s``: from when |u(t, l)| stays below 1 mm (0: never above; the end time if
+    still above); ``growth_*``: sustained growth of |u(t, l)| (`flexbeam_controller.growth`), None
+    if none; the fault counts are 0 without ``faults.*``.
     """
 
     final_error_rad: float

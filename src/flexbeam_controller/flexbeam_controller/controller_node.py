@@ -99,11 +99,7 @@ class ControllerNode:
             self.measured(sample, stamp_to_ns(msg.header.stamp))
 
     def measured(self, sample: JointSample, stamp: int) -> None:
-        """Take one checked sample (θ, θ̇ measured) of stamp ``stamp`` [ns]; answer it if due.
-
-        G(θ) at once when the watchdog has expired; eq. 51 when its estimate is in (now or in
-        `estimated`).
-        """
+        """Take a checked sample (θ, θ̇) of ``stamp`` [ns]; answer it if due (G(θ) or eq. 51)."""
         self.last_theta = sample.position
         self.last_stamp = stamp
         if not self.armed:
@@ -127,11 +123,7 @@ class ControllerNode:
             self.estimated(stamp_to_ns(msg.header.stamp), estimate)
 
     def estimated(self, stamp: int, estimate: ControlEstimate) -> None:
-        """Take the estimate of the sample of stamp ``stamp`` [ns]; answer it if due.
-
-        Also watches |û(t,l)| = |φ(l)·q̂| for sustained growth (`GrowthDetector`) and warns
-        once when it is detected.
-        """
+        """Take the estimate of ``stamp`` [ns]; answer if due; watch |û(t,l)| for growth."""
         event = self.growth.update(estimate.t, abs(float(self.tip_shape @ estimate.q)))
         if event is not None:
             self.base.logger.warning(event.message('|û(t,l)|', 'm'))

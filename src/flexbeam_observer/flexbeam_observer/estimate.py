@@ -17,11 +17,9 @@ FloatArray = NDArray[np.float64]
 class Estimate:
     """State estimate of the observer (eqs. 22-25) at time ``t`` [s].
 
-    θ̂ [rad], dθ̂/dt [rad/s] (3,); q̂ [m], q̂̇ [m/s] (N,) of û(t, r) = Σ φ_j(r/l) q̂_j; θ̂̈ [rad/s²],
-    q̂̈ [m/s²] from eqs. 23-24 at t with this sample's θ, θ̇ and the torque held over the interval
-    ending at t; EI û''(t, 0) [N m], EI û'''(t, 0) [N] by force summation (model notes 5.3);
-    F̂ = F(θ, û''(0), û'''(0)) (A16-A18) at the measured θ [N m]; ``velocity_estimated``: the
-    sample had no velocity and θ̇ came from the velocity filter; ``model``: the observer's.
+    θ̂ [rad], dθ̂/dt [rad/s]; q̂ [m], q̂̇ [m/s] of û(t, r) = Σ φ_j(r/l) q̂_j; θ̂̈, q̂̈ of eqs. 23-24 at
+    t; EI û''(t, 0) [N m], EI û'''(t, 0) [N] by force summation; F̂ (A16-A18) [N m];
+    ``velocity_estimated``: θ̇ came from the velocity filter.
     """
 
     t: float

@@ -37,15 +37,11 @@ ProgressCallback = Callable[[float], None]
 
 @dataclass(frozen=True)
 class Evaluation:
-    """Result of one offline evaluation.
+    """Result of one offline evaluation, and `as_dict` for JSON.
 
-    ``reference``: ``'simulator'`` (truth topics), ``'force/torque sensor'`` (root wrench only)
-    or ``'none'``; ``metrics``: one per compared quantity, in table order; ``series``: the run
+    ``reference``: ``'simulator'``, ``'force/torque sensor'`` or ``'none'``; ``series``: the run
     with the offline estimates; ``online_difference``: the largest |offline − online| per
-    estimate in the bag; ``velocity_estimated``: the bag has no θ̇ and the observer estimated it;
-    ``start``: one line on how the offline observer started and why it cannot match the online
-    one (empty for a fresh start at the online observer's first sample); ``started_online``: it
-    started from the online estimate.
+    estimate; ``start``: how the offline observer started and why it cannot match the online one.
     """
 
     reference: str
@@ -341,10 +337,8 @@ def evaluate(
 ) -> Evaluation:
     """Run the observer offline on a recorded run and compare it with the run's reference.
 
-    ``progress`` and ``restarts`` as in :func:`run_observer`. With ``online_start``
-    (`bag_series.BagContents.online_start`) the offline observer starts from that online
-    estimate, leaving out the samples before it, so that the two compare like with like on a bag
-    recorded after the observer started (not when its number of modes differs).
+    With ``online_start`` (`bag_series.BagContents.online_start`) it starts from that online
+    estimate, leaving out the samples before, so that the two compare like with like.
     """
     model = ModelParams.from_parameters(params, scope='observer')
     start, note = _start(series, params, model.modes, online_start)

@@ -25,10 +25,9 @@ def design_injection_gain(
 ) -> FloatArray:
     """Return the LQE output-injection gain L (n, m): every eigenvalue of A − L H below −α.
 
-    A = ``error_matrix`` (n, n) [1/s] at the design point (kp, kd in it), H = ``output_matrix``
-    (θ̃, dθ̃/dt), Q = B Bᵀ with B = ``noise_input``, α = ``decay_rate`` [1/s], R = r I with r =
-    ``measurement_weight``. ValueError if no stabilising solution exists (a mode not detectable
-    from θ, θ̇ decays slower than α) or the result misses the guarantee.
+    A = ``error_matrix`` [1/s] (kp, kd in it), H = ``output_matrix`` (θ̃, dθ̃/dt), Q = B Bᵀ of
+    ``noise_input``, α = ``decay_rate`` [1/s], R = r I. ValueError without a stabilising solution
+    (a mode not detectable from θ, θ̇ decays slower than α) or if the guarantee is missed.
     """
     n = error_matrix.shape[0]
     shifted = error_matrix + decay_rate * np.eye(n)

@@ -20,12 +20,10 @@ SETTLING_FRACTIONS = (0.05, 0.01)
 
 @dataclass(frozen=True)
 class ErrorMetrics:
-    """Summary of one error signal (module docstring), in ``unit`` (SI, ``'rad'``).
+    """Summary of one error signal (module docstring), in ``unit``.
 
-    Over ``samples`` samples: the magnitude at the first one, its time-weighted RMS, its peak (the
-    settling times' reference) at ``t_max`` [s] and its last value; ``t_5pct``, ``t_1pct`` [s]:
-    the time from the first sample to enter and stay within 5 % / 1 % of the peak, ``None`` if the
-    record ends outside the band.
+    The magnitude at the first sample, its RMS, peak (at ``t_max`` [s]) and last value;
+    ``t_5pct``, ``t_1pct`` [s]: to stay within 5 % / 1 % of the peak, None if not reached.
     """
 
     name: str

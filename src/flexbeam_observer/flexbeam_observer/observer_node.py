@@ -105,9 +105,7 @@ class ObserverNode:
     def observe(self, msg: Any) -> tuple[JointSample, Estimate | None] | None:
         """Check one ``/joint_states`` message and update the observer with it.
 
-        Returns None when the sample was dropped (counted, warned); the sample and None when the
-        observer restarted from it (after a gap: no estimate); else the sample and the estimate
-        x̂(t_k) of eqs. 22-25.
+        None when dropped; (sample, None) after a restart from it; else (sample, x̂(t_k)).
         """
         sample = self.guard.convert(lambda: joint_state_arrays(msg, self.joints))
         if sample is None:

@@ -43,13 +43,10 @@ def _vector(name: str, value: ArrayLike, size: int = 3) -> FloatArray:
 class Plant:
     """Arm + flexible beam plant stepped at a fixed rate with the joint torque held (ZOH).
 
-    ``rate_hz`` is the step and publish rate 1/dt [Hz]; the start is θ(0) = ``theta0`` [rad],
-    θ̇(0) = ``dtheta0`` [rad/s] and a tip deflection u(0, l) = ``tip0`` [m] in the first mode's
-    shape (q_1 = tip0/φ_1(1)). ``blowup`` is checked after every step (default: the monitor's
-    default tolerances); ``max_substeps`` bounds the RK4 sub-steps per period
-    (``sim.max_substeps``): SubstepLimitError if the stiffest beam mode needs more. ``t`` is the
-    simulated time [s], ``state`` x = [θ, q, θ̇, q̇] (updated in place by `step`), ``tau`` the torque
-    held over the last step [N m].
+    ``rate_hz`` 1/dt [Hz]; θ(0) = ``theta0`` [rad], θ̇(0) = ``dtheta0`` [rad/s], u(0, l) = ``tip0``
+    [m] in the first mode's shape; ``blowup`` is checked after every step; at most
+    ``max_substeps`` RK4 sub-steps per period (SubstepLimitError). ``t`` [s], ``state``, ``tau``
+    (the torque held over the last step [N m]).
     """
 
     def __init__(

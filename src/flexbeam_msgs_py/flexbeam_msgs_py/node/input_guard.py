@@ -186,10 +186,8 @@ class InputGuard:
     ) -> Admissions:
         """Check K samples at once: the same as `admit` called on each sample in order.
 
-        Verdicts, counts, warnings and state end up as after the K calls (vectorised: the time
-        rules run on whole runs of increasing stamps). ``t``: (K,) stamps [s] or None;
-        ``names``: shared by every sample; ``arrays``: (K, L) blocks, row k sample k's (L = 0:
-        empty). ValueError if ``t`` or an array does not have one entry (row) per sample.
+        ``t``: (K,) stamps [s] or None; ``arrays``: (K, L) blocks (L = 0: empty); ``names`` shared.
+        ValueError if ``t`` or an array does not have one entry (row) per sample.
         """
         stamps = None if t is None else np.asarray(t, dtype=np.float64).reshape(-1)
         blocks = {key: np.asarray(value, dtype=np.float64) for key, value in arrays.items()}

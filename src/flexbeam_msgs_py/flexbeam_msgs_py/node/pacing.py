@@ -33,12 +33,9 @@ MAX_BACKLOG = 0.1
 class Pacer:
     """How many plant periods may be stepped: due by the real-time factor, at most L unanswered.
 
-    ``period`` T = 1/sim.rate_hz [s]; ``real_time_factor`` simulated per steady time, 0 = lockstep
-    (the answer to the state at t_k held from t_k+1 on, the embedded runner's timing);
-    ``command_lag`` L ≥ 1 (paced only); ``lockstep_timeout`` [s] before stepping on the command
-    held; ``max_backlog`` [s] the paced plant may fall behind and catch up. Paced, t_k = k·T
-    follows t = t_0 + factor·(s − s_0) of steady time s, open loop until the loop closes
-    (`close_loop` or the first command); a larger backlog or a new factor moves the line.
+    ``period`` T [s]; ``real_time_factor`` 0 = lockstep (the embedded runner's timing);
+    ``command_lag`` L (paced only); ``lockstep_timeout`` [s] before stepping on the command held;
+    ``max_backlog`` [s] behind the real-time line t = t_0 + factor·(s − s_0) that is caught up.
     """
 
     def __init__(

@@ -38,15 +38,12 @@ _FLOAT_TEXT = re.compile(r'^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$')
 
 @dataclass(frozen=True)
 class ParameterSpec:
-    """Declaration of one parameter.
+    """Declaration of one parameter (README's table is generated from these).
 
-    ``name`` is dotted (``beam.flexural_rigidity``); ``default`` a tuple for list kinds; ``kind``
-    the value type (ints are accepted where a float is expected); ``description`` one line;
-    ``unit`` SI (``N m²``, empty if dimensionless); ``symbol`` the paper's (``EI``, may be empty);
-    ``length`` the required length of a list; ``min``, ``max`` bounds of a number or of every
-    element of a float list, excluded with ``min_exclusive``, ``max_exclusive``; ``choices`` the
-    allowed values of a ``str``. ``read_only``: fixed for a node's lifetime (physical constants,
-    sizes, rates). ``model``: part of the plant model, mirrored as ``observer.<name>``.
+    ``default``: a tuple for list kinds; ``unit`` SI, ``symbol`` the paper's (either may be empty);
+    ``length`` of a list; ``min``, ``max`` bounds of a number or of each element, excluded with
+    ``min_exclusive``, ``max_exclusive``; ``choices`` of a ``str``; ``read_only``: fixed for a
+    node's lifetime; ``model``: part of the plant model, mirrored as ``observer.<name>``.
     """
 
     name: str

@@ -46,10 +46,8 @@ def _triple(name: str, value: Any) -> Triple:
 class ModelParams:
     """Parameters of the arm + beam model, SI units (paper Tables 1-2; README, "Parameters").
 
-    Arm: ``link_lengths`` L_i and ``com_distances`` L_ig [m], ``masses`` m_i [kg], centroidal
-    ``inertias`` I_i [kg m²]; beam: EI [N m²], ρK [kg/m], l [m], N ``modes``, modal
-    ``damping_ratio`` ζ (force 2ζω_j m_q q̇_j); g [m/s²] along −Y. ``preset`` names the defaults of
-    the switches ``beam_weight``, ``floating_frame``, ``geometric_stiffening`` (model notes 12).
+    Arm L_i, L_ig [m], m_i [kg], centroidal I_i [kg m²]; beam EI [N m²], ρK [kg/m], l [m], N
+    modes, modal damping ζ (force 2ζω_j m_q q̇_j); g [m/s²] along −Y; ``preset`` sets the switches.
     """
 
     link_lengths: Triple = DEFAULTS['arm.link_lengths']
