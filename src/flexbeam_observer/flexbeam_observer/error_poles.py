@@ -21,11 +21,10 @@ _LN_100 = math.log(100.0)
 
 @dataclass(frozen=True)
 class ErrorPoles:
-    """Eigenvalues of the error system and what they predict.
+    """Eigenvalues λ of the error system A [1/s], slowest first, and what they predict.
 
-    ``poles``: the eigenvalues λ of A [1/s], slowest (largest real part) first, shape (2(3+N),);
-    ``slowest_decay_rate`` σ = −max Re λ [1/s], negative when the observer diverges (the printed
-    sign of eq. 23); ``time_to_1pct`` ln(100)/σ [s], ``inf`` when σ <= 0.
+    σ = −max Re λ [1/s] (negative: the observer diverges, as with eq. 23's printed sign) and the
+    time ln(100)/σ [s] to 1 % (``inf`` when σ <= 0).
     """
 
     poles: NDArray[np.complex128]

@@ -63,11 +63,10 @@ class Estimate:
 
 @dataclass(frozen=True, eq=False)
 class BatchEstimates:
-    """Estimates of `Observer.update_many` at K samples, the beam at the flagged ones.
+    """Estimates of `Observer.update_many` at K samples: t, θ̂, dθ̂/dt (K, ·) after each sample.
 
-    ``t`` (K,) [s], θ̂ [rad] and dθ̂/dt [rad/s] after each sample (K, 3); at the M samples
-    ``field_index`` flagged in ``field_mask`` (ascending): q̂ [m], q̂̇ [m/s] (M, N) and
-    EI û''(t, 0) [N m], EI û'''(t, 0) [N] (M,) as in `Estimate` (0 at a restart sample).
+    At the M samples ``field_index`` of ``field_mask``: q̂, q̂̇ (M, N) and the root loads (M,) as
+    in `Estimate` (0 at a restart sample).
     """
 
     t: FloatArray

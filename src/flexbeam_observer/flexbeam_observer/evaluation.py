@@ -67,11 +67,10 @@ class Evaluation:
 
 
 def torque_inputs(series: RunSeries, source: str) -> NDArray[np.float64]:
-    """Return the torque τ_k given to the observer with each joint sample k [N m], shape (n, 3).
+    """Return the τ_k [N m] (n, 3) given to the observer with each joint sample k.
 
-    ``source`` (``observer.torque_source``) ``effort``: the sample's own effort (τ applied);
-    ``command``: the last command stamped strictly before it (zero before the first). BagError
-    if the source is not in the bag.
+    ``source`` ``effort``: the sample's own effort; ``command``: the last command stamped before
+    it (zero before the first). BagError if the source is not in the bag.
     """
     joints = series.joints
     if source == 'effort':

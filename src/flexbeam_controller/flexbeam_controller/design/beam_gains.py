@@ -88,10 +88,9 @@ def observed_loop_map(model: ArmBeamModel, params: Mapping[str, Any],
                       beam_gain: FloatArray | None = None) -> tuple[FloatArray, FloatArray]:
     """One-period map of the sampled loop closed through the observer, and the scenario's z(0).
 
-    z = [δx, τ_held − G(θd), ε]: PD + G (k3 = 0 at the linearisation) with one period of delay,
-    and the observer error ε = x − x̂ of its linear error system (eqs. 26-30). With ``beam_gain``
-    K_b (3, 2N), τ_b = −K_b x̂_beam, through the washout whose state w ends z. z(0): θ(0), the beam
-    at rest and undeformed, zero torque held, ε(0) = −``observer.initial_offset``, w = 0.
+    z = [δx, τ_held − G(θd), ε(, w)]: PD + G with one period of delay, the observer error
+    ε = x − x̂ (eqs. 26-30), τ_b = −K_b x̂_beam of ``beam_gain`` through the washout's w.
+    z(0): θ(0), beam at rest and undeformed, no torque, ε(0) = −``observer.initial_offset``.
     """
     base = dict(params)
     base['controller.variant'] = 'paper'

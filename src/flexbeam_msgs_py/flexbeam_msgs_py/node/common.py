@@ -75,9 +75,8 @@ class FlexbeamNode:
     def publisher(self, topic: Topic, name: str | None = None) -> Any:
         """Create a publisher of a contract topic (relative name, so remapping applies).
 
-        Without rclpy's default QoS event handlers: waitables in every spin's wait set that cost
-        more per 1 kHz period than the callback (docs/ros2.md, "Measured on ROS 2"). The
-        subscriptions keep them: a reader is where an incompatible writer is reported.
+        Without rclpy's default QoS event handlers, waitables that cost more per 1 kHz period than
+        the callback (docs/ros2.md, "Measured on ROS 2"); readers report an incompatible writer.
         """
         return self.node.create_publisher(
             message_class(topic.type), name or topic.name, topic.qos.to_rclpy(),

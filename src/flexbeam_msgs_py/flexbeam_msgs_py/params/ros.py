@@ -35,11 +35,7 @@ _INT_MAX = 2**63 - 1
 
 @dataclass(frozen=True)
 class DescriptorData:
-    """The fields of an ``rcl_interfaces/msg/ParameterDescriptor``, without ROS.
-
-    ``description`` with symbol and unit, ``additional_constraints`` the rule in words, the
-    ranges (from_value, to_value, step) of a bounded scalar.
-    """
+    """The fields of an ``rcl_interfaces/msg/ParameterDescriptor``, without ROS."""
 
     name: str
     type: int
