@@ -6,7 +6,8 @@ the ``/flexbeam/estimate/control`` message paired with its ``/joint_states`` sam
 per sample, the k3 loop solved for the previous sample's effort. The watchdog
 (`flexbeam_msgs_py.node.pacing.Watchdog`) works on sample time: an estimate older than
 ``controller.timeout`` gives G(θ) only, as does a steady-clock timer after `SILENCE_TIMEOUT`
-without a command (docs/robustness.md). Gains, target, limits, k3 form and timeout are live.
+without a command (docs/robustness.md). Without θ̇ in JointState the observer's dθ̂/dt stands
+in for it. Gains, target, limits, k3 form and timeout are live.
 """
 
 from typing import Any
