@@ -1,15 +1,8 @@
 """``flexbeam eval`` and ``flexbeam plot``: the observer judged on a recorded bag, and the figures.
 
-``flexbeam eval BAG [--params-file F] [-p NAME:=VALUE ...] [--json FILE] [--plots DIR]
-[--output-bag DIR] [--remap FROM:=TO ...] [--sweep NAME=V1,V2,...]`` runs the observer offline
-on the bag's /joint_states and torque source and prints the error metrics; ``flexbeam plot BAG
---out DIR`` draws the paper's Figs. 2-8 from the bag as it is.
-
-Parameters: those stored in the bag by ``flexbeam sil`` (``custom_data``), then the params file,
-then ``-p``; a bag without stored parameters starts from the schema defaults, and eval says so
-in a warning line on stderr that names the values it assumed. Every error a user
-can cause (bag, topic, type, parameter) is a `FlexbeamError`, which the dispatcher prints as one
-line with a non-zero exit code.
+``eval`` runs the observer offline on the bag and prints the error metrics (docs/evaluation.md);
+``plot`` draws Figs. 2-8 from the bag as it is. Parameters: the bag's stored ones (else the
+defaults, with a warning naming them), the params file, ``-p``. User errors are `FlexbeamError`.
 """
 
 from __future__ import annotations
@@ -84,11 +77,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
 def eval_parameters(
     stored: str | None, params_file: str | Path | None, overrides: Sequence[str]
 ) -> Parameters:
-    """Build the evaluation's parameters: stored in the bag, then the file, then ``-p``.
-
-    ``stored`` is the params YAML of the bag's ``custom_data`` (None: schema defaults),
-    ``overrides`` are ``NAME:=VALUE`` strings, later ones win.
-    """
+    """Build the evaluation's parameters: the bag's stored YAML (None: defaults), file, ``-p``."""
     given: dict[str, Any] = {}
     if stored:
         given.update(parse_stored_parameters(stored))
@@ -110,10 +99,7 @@ ASSUMED_NAMES = (
 
 
 def assumed_parameters_warning(bag: Path, params: Parameters, given: bool) -> str:
-    """Return the warning for a bag without stored parameters: what eval assumed.
-
-    ``given``: whether ``--params-file`` or ``-p`` set any.
-    """
+    """Return the warning for a bag without stored parameters (``given``: options set any)."""
     source = 'schema defaults with the --params-file / -p given' if given else 'schema defaults'
     values = ', '.join(f'{name}={_text(params[name])}' for name in ASSUMED_NAMES)
     return (f'flexbeam eval: warning: {bag} stores no parameters (custom_data '

@@ -1,9 +1,7 @@
 """Run summary of the embedded closed loop: the numbers `flexbeam sil` prints at the end.
 
-The tracker is fed one control period at a time and keeps only running values, so the
-memory of a run does not grow with its duration. It also watches the tip deflection's envelope
-for sustained growth (`flexbeam_controller.growth`): the closed loop losing stability, which
-the summary then reports with the time it began (docs/controller.md, "Long runs").
+The tracker keeps only running values (memory does not grow with the run) and watches the tip
+deflection's envelope for sustained growth (`flexbeam_controller.growth`).
 """
 
 from __future__ import annotations
@@ -28,38 +26,11 @@ TIP_SETTLE_THRESHOLD_M = 1e-3
 
 @dataclass(frozen=True)
 class RunSummary:
-    """Figures of one closed-loop run.
+    """Figures of one closed-loop run (the names carry the units; `SummaryTracker.finish`).
 
-    Attributes
-    ----------
-    final_error_rad : float
-        ‖θ − θd‖ at the end of the run [rad].
-    max_tip_deflection_m, final_tip_deflection_m : float
-        max over the run and final value of |u(t, l)| [m].
-    observer_error_rad_4s, observer_error_rad_final : float
-        ‖θ̂ − θ‖ at t = 4 s (None when the run ended earlier) and at the end [rad].
-    saturation_count : int
-        Control periods in which at least one torque hit ``controller.torque_limits``.
-    real_time_factor : float
-        Simulated time over wall-clock time of the loop.
-    interrupted : bool
-        The run was stopped by SIGINT/SIGTERM before its duration.
-    simulated_time_s, steps : float, int
-        Simulated time reached [s] and control periods simulated.
-    tip_settle_time_s : float
-        Time from which |u(t, l)| stays below 1 mm up to the end [s] (0 if it never exceeds it;
-        the end time if it is still above).
-    max_root_shear_n : float
-        max over the run of |EI u'''(t, 0)| (force summation) [N].
-    dropped_samples, actuator_saturation_count : int
-        JointState samples lost to ``faults.*``, and periods in which
-        ``faults.actuator_torque_limits`` clipped the torque (0 without faults).
-    growth_onset_s, growth_detected_s, growth_rate_per_s : float or None
-        Sustained growth of |u(t, l)| (`flexbeam_controller.growth`, 1 s windows, reaching 1 mm):
-        when it began and was detected [s], its envelope's rate since the onset [1/s]; None if
-        none was.
-    stopped_on_growth : bool
-        The run ended at the detection because ``--stop-on-growth`` asked so.
+    ``tip_settle_time_s``: from when |u(t, l)| stays below 1 mm (0: never above; the end time if
+    still above); ``growth_*``: sustained growth of |u(t, l)| (`flexbeam_controller.growth`), None
+    if none; the fault counts are 0 without ``faults.*``.
     """
 
     final_error_rad: float
@@ -121,11 +92,7 @@ class RunSummary:
 
 
 class SummaryTracker:
-    """Running figures of a closed-loop run towards θd [rad], updated once per control period.
-
-    ``on_growth`` is called once with the `GrowthEvent` when sustained growth of |u(t, l)| is
-    detected.
-    """
+    """Running figures of a run towards θd [rad]; ``on_growth`` gets the `GrowthEvent` once."""
 
     def __init__(self, theta_d: FloatArray,
                  on_growth: Callable[[GrowthEvent], None] | None = None) -> None:
@@ -146,11 +113,7 @@ class SummaryTracker:
 
     def observe(self, t: float, theta: FloatArray, theta_hat: FloatArray | None, tip: float,
                 root_shear: float) -> None:
-        """Record the state at one sampling instant.
-
-        At time t [s]: the true θ [rad], the observer's θ̂ [rad] (None before the first estimate),
-        the true tip deflection u(t, l) [m] and root shear EI u'''(t, 0) [N].
-        """
+        """Record t [s], θ, θ̂ [rad] (None before an estimate), u(t, l) [m], EI u'''(t, 0) [N]."""
         if self._steps > 0 and math.isnan(self._period):
             self._period = t - self._t
         self._t = t
@@ -173,12 +136,7 @@ class SummaryTracker:
 
     def observe_many(self, t: FloatArray, theta: FloatArray, theta_hat: FloatArray,
                      tip: FloatArray, root_shear: FloatArray, stepped: bool = False) -> None:
-        """Record K sampling instants at once: the same figures as K calls of `observe`.
-
-        ``t`` (K,) increasing [s], ``theta``, ``theta_hat`` (K, 3) [rad], ``tip`` [m] and
-        ``root_shear`` [N] (K,). ``stepped``: each sample follows a simulated period, as
-        `count_step` then `observe` row by row (the compiled loop's periods).
-        """
+        """Record K instants, as K calls of `observe` (``stepped``: `count_step` before each)."""
         count = len(t)
         if count == 0:
             return
@@ -226,12 +184,7 @@ class SummaryTracker:
     def finish(self, saturation_count: int, wall_time_s: float, interrupted: bool,
                dropped_samples: int = 0, actuator_saturation_count: int = 0,
                stopped_on_growth: bool = False) -> RunSummary:
-        """Return the summary of the run so far.
-
-        ``saturation_count`` periods with a saturated torque, ``wall_time_s`` spent in the loop
-        [s], ``interrupted`` by a signal, the fault pipeline's ``dropped_samples`` and
-        ``actuator_saturation_count``, and ``stopped_on_growth`` at the growth's detection.
-        """
+        """Return the summary of the run so far, with the loop's counts and wall time [s]."""
         if self._last_above == -math.inf:
             settle = 0.0
         elif self._last_above >= self._t or math.isnan(self._period):

@@ -1,53 +1,10 @@
 r"""The observer-based independent joint controller of eq. 51, and its `damping` variant.
 
-.. math::
-
-    τ = −k_1 e − k_2 \dot e − k_3 \dot e\, ‖\hat F‖² + G(θ) \;[+ τ_b],
-    \qquad e = θ − θ_d,\; \dot e = \dot θ
-
-with F̂ = F(θ, û''(0), û'''(0)) from the observer (A16-A18, by force summation; model notes 7).
-The paper leaves e undefined; e = θ − θd is the only reading consistent with eqs. 54-57, and
-ė is the measured θ̇ (θd is constant). The k3 term is read as the scalar ‖F̂‖² times k3 ė
-(eq. 51, ``controller.k3_form: norm``); the proof terms N1-N3 use F̂_i² k3_i ė_i instead
-(``componentwise``). τ_b is the beam-damping term of ``controller.variant: damping``, with the
-gain K_b of the parameters (:func:`design_beam_gain`, designed offline by
-:mod:`flexbeam_controller.design.beam_gains`).
-
-The algebraic loop of the k3 term (model notes 7): F̂ comes from the observer's accelerations,
-which depend on the torque, which depends on F̂. Fed back as estimated with the torque held
-over the last interval, a sampled loop iterates F̂_k = F̂(τ_{k−1}) with a loop gain
-2 k3 |θ̇| ‖F̂‖ ‖∂F̂/∂τ‖ that exceeds 1 in the paper's transient (k3 = 10): the torque chatters
-and diverges. Given the torque the estimate was computed with, :meth:`Controller.torque`
-removes it: F̂ is affine in τ, F̂(τ) = F̂_est + J (τ − τ_est) with J = ∂F̂/∂τ from the design
-model's mass blocks, and eq. 51 is solved for the consistent pair (τ, F̂): in closed form for
-the norm form (the smaller root of |v|² s² − (1 + 2a'·v) s + |a'|² = 0, s = ‖F̂‖²), by Newton's
-method componentwise.
-
-``controller.k3_filter_hz`` f_c > 0 (beyond the paper, docs/controller.md): the F̂ of the k3
-term passes a first-order low-pass discretised exactly at ``sim.rate_hz``,
-F̄_k = F̄_{k−1} + (1 − e^{−2π f_c T}) (F̂_k − F̄_{k−1}), started at the first F̂. Raw, ‖F̂‖²
-carries the aliased high-mode content of the force summation, and at 1 kHz with one period of
-delay Table 2's k3 = 10 diverges for N ≥ 3. The algebraic loop is then not solved: the current
-F̂ enters with weight 1 − e^{−2π f_c T} ≪ 1.
-
-``controller.gravity: matched`` adds the beam's weight to G (A19-A21 leave it out, model notes
-4.1/12): ``beam_weight_torque`` at the locked static sag. k3 then acts on the dynamic part
-F̂ − F_static(θ) only (at rest F̂ equals the static root load, and the k3 term would add damping
-that never vanishes); with the k3 filter that part is filtered and, on a weighted design model,
-started from its rest value 0 (the undeformed start makes the first F̂ − F_static ≈ −F_static,
-a release transient). The damping term likewise acts on the motion about the sag,
-τ_b = −K_b [q̂ − q_static(θ); q̂̇].
-
-``controller.damping.washout_hz`` f_w > 0: τ_b passes a first-order high-pass,
-τ_b,hp = τ_b − w, ẇ = 2π f_w (τ_b − w), discretised exactly for τ_b held over each period
-(w_{k+1} = a w_k + (1 − a) τ_b,k, a = e^{−2π f_w T}; w restarts at 0 when the estimate's time
-jumps back). The damping acts at the beam's frequencies (≥ 25 rad/s against 2π f_w ≈ 2 rad/s)
-and leaves the slow rigid motion to PD + G (docs/controller.md).
-
-References
-----------
-.. [1] Dynamic modeling and infinite-dimensional observer-based control for manipulation of
-   flexible beam by a multi-link robot, Complex & Intelligent Systems 9:3249-3260 (2023).
+τ = −k1 e − k2 ė − k3 ė ‖F̂‖² + G(θ) [+ τ_b], e = θ − θd, ė = θ̇, F̂ = F(θ, û''(0), û'''(0))
+(A16-A18). docs/controller.md gives the reading of the law ("The law (eq. 51)"), the k3 term's
+algebraic loop and how :meth:`Controller.torque` solves it, the k3 filter
+(``controller.k3_filter_hz``), ``controller.gravity: matched`` and the damping variant's
+τ_b = −K_b [q̂ − q_static(θ); q̂̇] with its washout (``controller.damping.washout_hz``).
 """
 
 from __future__ import annotations
@@ -86,11 +43,7 @@ class BeamEstimate(Protocol):
 
 
 def lowpass_gain(cutoff_hz: float, rate_hz: float) -> float:
-    """1 − e^{−2π f T} for f = ``cutoff_hz`` [Hz], 1/T = ``rate_hz`` [Hz]; 0 for f = 0.
-
-    The step gain of ẏ = 2π f (u − y) discretised exactly for u held over each period,
-    y_{k+1} = y_k + (1 − e^{−2π f T}) (u_k − y_k): the k3 filter and the washout's low-pass.
-    """
+    """1 − e^{−2π f T}, f = ``cutoff_hz``, 1/T = ``rate_hz``: step gain of ẏ = 2π f (u − y)."""
     period = 1.0 / rate_hz
     return 1.0 - float(np.exp(-2.0 * np.pi * cutoff_hz * period))
 
@@ -98,10 +51,9 @@ def lowpass_gain(cutoff_hz: float, rate_hz: float) -> float:
 def design_beam_gain(model: ArmBeamModel, params: Mapping[str, Any]) -> FloatArray:
     """K_b, shape (3, 2N), of τ_b = −K_b [q̂; q̂̇] from the ``controller.damping.*`` parameters.
 
-    ``position_gains`` [N m/m] and ``velocity_gains`` [N m s/m] hold 3 M values each for the
-    M = ``modes`` fed back, mode by mode: K_b[i, j] = position_gains[3 j + i],
-    K_b[i, N + j] = velocity_gains[3 j + i]. N is the design model's; ParameterError if M > N or
-    a list does not hold 3 M values.
+    ``position_gains`` [N m/m], ``velocity_gains`` [N m s/m]: 3 M values each for the M modes,
+    K_b[i, j] = position_gains[3 j + i], K_b[i, N + j] = velocity_gains[3 j + i]. ParameterError
+    if M > N (the design model's) or a list does not hold 3 M values.
     """
     n = model.n_modes
     modes = int(params['controller.damping.modes'])
@@ -124,20 +76,10 @@ def design_beam_gain(model: ArmBeamModel, params: Mapping[str, Any]) -> FloatArr
 class Controller:
     """Eq. 51 with torque saturation, optional matched gravity and optional beam damping.
 
-    ``model`` is the controller's design model, the observer's
-    (``ModelParams.from_parameters(params, 'observer')``): the only model it may know. ``params``:
-    the ``controller.*`` parameters (θd [rad], k1 [N m/rad], k2 [N m s/rad], k3 [s/(N m rad)],
-    τ_max [N m], timeout [s], the damping variant's K_b) and ``sim.rate_hz`` 1/T [Hz], the rate
-    :meth:`torque` is called at (the filters are discretised at it).
-
-    Attributes
-    ----------
-    saturation_count : int
-        Calls of :meth:`torque` in which at least one joint torque was clamped.
-    nonfinite_count : int
-        Calls in which the law gave a non-finite torque (then PD + G alone was used).
-    beam_gain : numpy.ndarray or None
-        K_b of the damping term, shape (3, 2N); None for ``variant: paper``.
+    ``model`` is the design model, the observer's: the only model it may know. ``params``: the
+    ``controller.*`` parameters and ``sim.rate_hz`` 1/T [Hz], the rate :meth:`torque` is called at.
+    ``saturation_count``, ``nonfinite_count``: calls of :meth:`torque` that clamped, or whose law
+    was not finite (PD + G used); ``beam_gain``: K_b (3, 2N), None for ``variant: paper``.
     """
 
     def __init__(self, model: ArmBeamModel, params: Mapping[str, Any]) -> None:
@@ -178,24 +120,14 @@ class Controller:
         self._unit_torques[:3] = np.eye(3)
 
     def gravity_torque(self, theta: FloatArray) -> FloatArray:
-        """Gravity compensation [N m] at θ [rad]: G(θ) (A19-A21), + the beam's weight if matched.
-
-        The beam's part is ``beam_weight_torque(θ, q_static(θ))`` = ∂U_weight/∂θ at the locked
-        static sag (model notes 4.1): at rest at θd in the sag exactly what holds the arm still
-        (G_beam of the undeformed beam alone leaves ≈ 0.025 N m per joint on the physical preset).
-        A weightless design model has no sag, and the term reduces to G_beam(θ).
-        """
+        """G(θ) [N m] (A19-A21), + ∂U_weight/∂θ at the static sag q_static(θ) if matched."""
         g = self.model.G(theta)
         if self.gravity == 'matched':
             g = g + self.model.beam_weight_torque(theta, self.static_deflection(theta))
         return g
 
     def static_deflection(self, theta: FloatArray) -> FloatArray:
-        """q_static(θ) [m]: the locked static deflection under the beam's weight, 0 if weightless.
-
-        Gravity, F_static and the damping term need it at the same θ in one period, so the last
-        result is kept and returned again for an equal θ (do not modify it).
-        """
+        """q_static(θ) [m] under the beam's weight (0 if weightless); kept for an equal θ."""
         key = np.asarray(theta, dtype=np.float64).tobytes()
         if key != self._static_key:
             m = self.model
@@ -205,11 +137,7 @@ class Controller:
         return self._static_q
 
     def static_joint_load(self, theta: FloatArray) -> FloatArray:
-        """F_static(θ) [N m]: the joint load of the beam hanging under its weight at pose θ [rad].
-
-        Force summation (``ArmBeamModel.root_loads``) at rest with the locked static deflection;
-        zero for a weightless design model.
-        """
+        """F_static(θ) [N m]: the joint load of the beam hanging at rest at θ (0 if weightless)."""
         m = self.model
         if not m.params.beam_weight:
             return np.zeros(3)
@@ -218,13 +146,7 @@ class Controller:
         return m.F(theta, moment / m.EI, shear / m.EI)
 
     def load_sensitivity(self, theta: FloatArray, q: FloatArray) -> FloatArray:
-        """J = ∂F̂/∂τ (3, 3): how the force-summation joint load responds to the joint torque.
-
-        The accelerations are affine in τ (M(x) ẍ = r + [τ; 0]), so ∂ẍ/∂τ = M(x)⁻¹ [I; 0]: one
-        solve with the three unit torques as right-hand sides. The root loads are affine in the
-        accelerations and F (A16-A18) linear in them, so J is exact (no difference step). Evaluated
-        at θ and q̂ with zero velocities: the velocity terms do not depend on τ.
-        """
+        """J = ∂F̂/∂τ (3, 3), exact: ∂ẍ/∂τ = M(x)⁻¹ [I; 0] at θ, q̂ at rest, through A16-A18."""
         m = self.model
         x = m.state(theta, q)
         acc = np.linalg.solve(m.mass_matrix(theta, q), self._unit_torques).astype(np.float64)
@@ -243,10 +165,9 @@ class Controller:
             joint_load: FloatArray, load_sensitivity: FloatArray | None = None) -> FloatArray:
         """Return the unsaturated τ [N m] of eq. 51 (+ τ_b) for measured θ, θ̇ and q̂, q̂̇, F̂.
 
-        Stateless: τ_b before the washout, no k3 filter (:mod:`flexbeam_controller.design.poles`
-        differentiates this and adds the washout's own state). With ``load_sensitivity`` J
-        (:meth:`load_sensitivity`), ``joint_load`` is F̂ at τ = 0 and the k3 loop is solved; else
-        F̂ as estimated. The result may be beyond the limits or non-finite.
+        Stateless (no washout, no k3 filter: what design.poles differentiates). With
+        ``load_sensitivity`` J, ``joint_load`` is F̂ at τ = 0 and the k3 loop is solved. The
+        result may be beyond the limits or non-finite.
         """
         return self._law_dynamic(theta, dtheta, self.dynamic_joint_load(theta, joint_load),
                                  load_sensitivity, self.beam_torque(theta, q, dq))
@@ -266,10 +187,7 @@ class Controller:
         return q
 
     def beam_torque(self, theta: FloatArray, q: FloatArray, dq: FloatArray) -> FloatArray:
-        """τ_b = −K_b [q̂ − q_static(θ); q̂̇] [N m] before the washout; zero for variant paper.
-
-        It vanishes at rest, where gravity compensation alone holds the hanging beam.
-        """
+        """τ_b = −K_b [q̂ − q_static(θ); q̂̇] [N m] before the washout; zero for variant paper."""
         if self.beam_gain is None:
             return _ZERO3
         result: FloatArray = -(self.beam_gain @ np.concatenate(
@@ -282,11 +200,9 @@ class Controller:
         return self._washout_state
 
     def washout(self, beam_torque: FloatArray, t: float) -> FloatArray:
-        """One period of the washout: return τ_b − w_k [N m], then w_{k+1} = a w_k + (1 − a) τ_b.
+        """One period of the washout: τ_b − w_k [N m], then w_{k+1} = a w_k + (1 − a) τ_b.
 
-        ``t`` is the estimate's time [s]; earlier than the last one, the loop restarted and w = 0.
-        A non-finite τ_b is returned as it is and leaves w alone (the torque then falls back to PD
-        + G); with ``washout_hz: 0`` τ_b is returned unchanged.
+        ``t``: the estimate's time [s] (going back resets w); a non-finite τ_b passes unchanged.
         """
         if self.washout_gain == 0.0 or not np.isfinite(beam_torque).all():
             return beam_torque
@@ -318,15 +234,11 @@ class Controller:
                estimate_torque: FloatArray | None = None) -> FloatArray:
         """Torque command τ [N m] for the measured θ [rad], θ̇ [rad/s] and the observer's estimate.
 
-        The result is finite and within ±``controller.torque_limits``. ``t`` [s], if given, is the
-        current time: an estimate older than ``controller.timeout`` is not used (PD + G alone, the
-        watchdog). ``estimate_torque`` [N m], if given, is the torque the estimate's accelerations
-        (hence F̂) were computed with, and the k3 term's algebraic loop is solved (module
-        docstring); else F̂ is used as estimated.
-
-        Non-finite values are not errors: a non-finite θ gives zero torque, a non-finite estimate
-        PD + G, and an estimate whose time is not finite counts as stale. MessageError if an
-        argument has the wrong shape, raised before any state changes.
+        Finite and within ±``controller.torque_limits``. With the current time ``t`` [s], an
+        estimate older than ``controller.timeout`` gives PD + G (the watchdog); with the torque
+        ``estimate_torque`` [N m] F̂ was computed with, the k3 loop is solved. A non-finite θ gives
+        zero torque, a non-finite estimate PD + G; MessageError for a wrong shape, before any
+        state changes.
         """
         theta, dtheta = self._checked(estimate, theta, dtheta, estimate_torque)
         # Stale unless provably fresh: a NaN t̂ (or t) is never fresh.
@@ -389,10 +301,9 @@ class Controller:
     def filter_load(self, joint_load: FloatArray, t: float) -> FloatArray:
         """Run one period of the k3 filter, F̄_k = F̄_{k−1} + (1 − e^{−2π f_c T})(F̂_k − F̄_{k−1}).
 
-        ``t`` is the estimate's time [s]; earlier than the last one, the loop restarted and the
-        filter starts again. It starts at F̂_k, or, with ``gravity: matched`` on a weighted design
-        model (F̂ is then the dynamic part, whose rest value is 0), with the step from F̄ = 0. A
-        non-finite F̂ is returned as it is and leaves the filter alone.
+        ``t``: the estimate's time [s] (earlier than the last: the filter starts again). It
+        starts at F̂_k, or from F̄ = 0 for the dynamic part (``gravity: matched``, weighted model).
+        A non-finite F̂ is returned as it is and leaves the filter alone.
         """
         if not np.isfinite(joint_load).all():
             return joint_load

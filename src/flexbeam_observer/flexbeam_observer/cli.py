@@ -1,10 +1,8 @@
 """``flexbeam observer-poles``: eigenvalues of the observer's linearised error system.
 
-``flexbeam observer-poles [--params-file F] [-p NAME:=VALUE ...] [--json]`` linearises the
-error equations (26)-(30) of the observer (``observer.variant``, ``observer.injection_sign``,
-the observer's own model ``observer.*``) about the arm at rest at ``controller.target_positions``
-and prints every pole, the slowest decay rate and the time it predicts for a 1 % error. The
-other variant's figures are printed too, for comparison.
+The error equations (26)-(30) of the configured observer about the arm at rest at
+``controller.target_positions``: every pole, the slowest decay rate, the 1 % time it predicts,
+and the other variant's figures for comparison.
 """
 
 from __future__ import annotations
@@ -26,12 +24,10 @@ VARIANTS = ('paper', 'injected')
 
 
 def poles_report(params: Mapping[str, Any]) -> dict[str, Any]:
-    """Return the error-system poles of the configured observer and of the other variant.
+    """Return the error-system poles of the configured observer, and each variant's summary.
 
-    Keys ``poles`` ([re, im] pairs [1/s], slowest first), ``slowest_decay_rate`` [1/s],
-    ``time_to_1pct`` [s] (null when the error system is unstable), ``variant``,
-    ``injection_sign``, ``modes``, ``pose`` [rad], and ``variants``: the ``slowest_decay_rate``
-    and ``time_to_1pct`` of each variant.
+    ``poles`` ([re, im] [1/s], slowest first), ``slowest_decay_rate`` [1/s], ``time_to_1pct`` [s]
+    (null if unstable), and the variant, sign, modes, pose [rad].
     """
     model = ArmBeamModel(ModelParams.from_parameters(params, scope='observer'))
     config = ObserverConfig.from_parameters(params)

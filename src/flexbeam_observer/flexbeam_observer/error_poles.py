@@ -1,10 +1,8 @@
 """Poles of the observer's linearised error system (eqs. 26-30) about the arm at rest.
 
-With the arm at rest (θ̇ = 0) at θd the error equations (26)-(30) are linear and time-invariant,
-ė = A e with e = x − x̂ = (θ̃, q̃, dθ̃/dt, dq̃/dt). Because the observer's right-hand side is affine
-in its own state (its coefficient matrices are evaluated at the measured θ, θ̇), A is exactly the
-Jacobian of the observer's right-hand side with respect to the observer state (see
-`flexbeam_observer.observer.Observer.error_matrix`); this module summarises its eigenvalues.
+At rest at θd the error equations are ė = A e, e = x − x̂, with A exactly the Jacobian of the
+observer's right-hand side in its own state (`flexbeam_observer.observer.Observer.error_matrix`);
+this module summarises its eigenvalues.
 """
 
 from __future__ import annotations
@@ -23,17 +21,10 @@ _LN_100 = math.log(100.0)
 
 @dataclass(frozen=True)
 class ErrorPoles:
-    """Eigenvalues of the error system and what they predict.
+    """Eigenvalues λ of the error system A [1/s], slowest first, and what they predict.
 
-    Attributes
-    ----------
-    poles : numpy.ndarray of complex, shape (2(3+N),)
-        Eigenvalues λ of A, slowest (largest real part) first [1/s].
-    slowest_decay_rate : float
-        σ = −max Re λ [1/s]; positive when the observer converges, negative when it diverges
-        (the printed sign of eq. 23).
-    time_to_1pct : float
-        ln(100)/σ [s], the time the slowest pole needs to decay to 1 %; ``inf`` when σ <= 0.
+    σ = −max Re λ [1/s] (negative: the observer diverges, as with eq. 23's printed sign) and the
+    time ln(100)/σ [s] to 1 % (``inf`` when σ <= 0).
     """
 
     poles: NDArray[np.complex128]

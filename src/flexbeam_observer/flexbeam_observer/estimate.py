@@ -15,30 +15,11 @@ FloatArray = NDArray[np.float64]
 
 @dataclass(frozen=True, eq=False)
 class Estimate:
-    """
-    State estimate of the observer (eqs. 22-25) at time t.
+    """State estimate of the observer (eqs. 22-25) at time ``t`` [s].
 
-    Attributes
-    ----------
-    t : float
-        Sample time [s].
-    theta, dtheta : numpy.ndarray
-        θ̂ [rad] and dθ̂/dt [rad/s], shape (3,).
-    q, dq : numpy.ndarray
-        Modal coordinates q̂ [m] and their rates [m/s] of û(t, r) = Σ φ_j(r/l) q̂_j, shape (N,).
-    ddtheta, ddq : numpy.ndarray
-        θ̂̈ [rad/s²] (3,) and q̂̈ [m/s²] (N,) from eqs. 23-24 at t, with the measured θ, θ̇ of
-        this sample and the torque held over the interval ending at t (as the plant truth).
-    root_moment : float
-        EI û''(t, 0) [N m], by force summation over the observer's beam (model notes 5.3).
-    root_shear : float
-        EI û'''(t, 0) [N], by force summation.
-    joint_load : numpy.ndarray
-        F̂ = F(θ, û''(0), û'''(0)) (A16-A18) at the measured θ [N m], shape (3,).
-    velocity_estimated : bool
-        True when the sample had no velocity and θ̇ came from the velocity filter.
-    model : ArmBeamModel
-        The observer's model, for field evaluation.
+    θ̂ [rad], dθ̂/dt [rad/s]; q̂ [m], q̂̇ [m/s] of û(t, r) = Σ φ_j(r/l) q̂_j; θ̂̈, q̂̈ of eqs. 23-24 at
+    t; EI û''(t, 0) [N m], EI û'''(t, 0) [N] by force summation; F̂ (A16-A18) [N m];
+    ``velocity_estimated``: θ̇ came from the velocity filter.
     """
 
     t: float
@@ -56,11 +37,7 @@ class Estimate:
 
     @classmethod
     def from_trusted(cls, **fields: Any) -> Estimate:
-        """Build from all fields without the frozen dataclass's per-field ``__setattr__``.
-
-        The observer's hot path (≈ 3 µs of a ≈ 20 µs compiled update), for values the observer has
-        computed itself; the same object as ``Estimate(**fields)``.
-        """
+        """Build from all fields without the frozen dataclass's ``__setattr__`` (the hot path)."""
         estimate = object.__new__(cls)
         estimate.__dict__.update(fields)
         return estimate
@@ -86,22 +63,10 @@ class Estimate:
 
 @dataclass(frozen=True, eq=False)
 class BatchEstimates:
-    """
-    Estimates of `Observer.update_many` at K samples, the beam at the flagged ones.
+    """Estimates of `Observer.update_many` at K samples: t, θ̂, dθ̂/dt (K, ·) after each sample.
 
-    Attributes
-    ----------
-    t : numpy.ndarray
-        Sample times [s], shape (K,).
-    theta, dtheta : numpy.ndarray
-        θ̂ [rad] and dθ̂/dt [rad/s] after each sample, shape (K, 3).
-    field_index : numpy.ndarray
-        Indices of the samples flagged in ``field_mask`` (ascending), shape (M,).
-    q, dq : numpy.ndarray
-        q̂ [m] and q̂̇ [m/s] at those samples, shape (M, N).
-    root_moment, root_shear : numpy.ndarray
-        EI û''(t, 0) [N m] and EI û'''(t, 0) [N] at those samples (force summation, as
-        `Estimate`; 0 at a restart sample), shape (M,).
+    At the M samples ``field_index`` of ``field_mask``: q̂, q̂̇ (M, N) and the root loads (M,) as
+    in `Estimate` (0 at a restart sample).
     """
 
     t: FloatArray

@@ -1,17 +1,9 @@
-"""Offline evaluation of the observer (eqs. 22-25) on a recorded run.
+"""Offline evaluation of the observer (eqs. 22-25) on a recorded run (docs/evaluation.md).
 
-The recorded measurement (/joint_states: θ, θ̇, τ) is fed through the **same** `Observer` class
-the observer node and ``flexbeam sil`` run, built from the evaluation's own parameters, so gains
-can be tuned on a recorded run. The offline estimates θ̂, dθ̂/dt, û(t,r), û(t,l), EI û''(t,0),
-EI û'''(t,0) are then compared with whatever reference the run holds:
-
-* the simulator's truth topics (u(t,r), u(t,l), root wrench), or
-* a wrist force/torque sensor publishing the root wrench (reference for the root loads only).
-
-θ̃ = θ̂ − θ and dθ̃/dt = dθ̂/dt − θ̇ use the simulator's true joint states when the bag has them
-(/flexbeam/truth/joint_states, recorded with measurement faults on), else the measured ones: in a
-clean simulation those are the truth, on a robot they give the measurement residuals, which is
-all a run without reference has.
+The recorded /joint_states (θ, θ̇, τ) go through the same `Observer` the node and ``flexbeam sil``
+run, built from the evaluation's parameters; θ̂, dθ̂/dt, û(t,r), û(t,l), EI û''(t,0), EI û'''(t,0)
+are compared with the run's reference: the simulator's truth topics or a wrist force/torque
+sensor (root loads only). θ̃ uses the true joint states when recorded, else the measured ones.
 """
 
 from __future__ import annotations
@@ -45,25 +37,11 @@ ProgressCallback = Callable[[float], None]
 
 @dataclass(frozen=True)
 class Evaluation:
-    """Result of one offline evaluation.
+    """Result of one offline evaluation, and `as_dict` for JSON.
 
-    Attributes
-    ----------
-    reference : str
-        ``'simulator'`` (truth topics), ``'force/torque sensor'`` (root wrench only) or ``'none'``.
-    metrics : tuple[ErrorMetrics, ...]
-        One entry per compared quantity, in table order.
-    series : RunSeries
-        The run with its estimate fields replaced by the offline estimates.
-    online_difference : dict[str, float]
-        Largest |offline − online| per estimated quantity the bag holds [unit of the quantity].
-    velocity_estimated : bool
-        True when the bag has no joint velocities and the observer estimated θ̇ itself.
-    start : str
-        How the offline observer started and, where it cannot match the online one, why the two
-        differ (one line; empty for a fresh start at the online observer's first sample).
-    started_online : bool
-        True when the offline observer started from the online estimate in the bag.
+    ``reference``: ``'simulator'``, ``'force/torque sensor'`` or ``'none'``; ``series``: the run
+    with the offline estimates; ``online_difference``: the largest |offline − online| per
+    estimate; ``start``: how the offline observer started and why it cannot match the online one.
     """
 
     reference: str
@@ -89,12 +67,10 @@ class Evaluation:
 
 
 def torque_inputs(series: RunSeries, source: str) -> NDArray[np.float64]:
-    """Return the torque τ_k given to the observer with each joint sample k [N m], shape (n, 3).
+    """Return the τ_k [N m] (n, 3) given to the observer with each joint sample k.
 
-    ``source`` is ``observer.torque_source``. ``effort``: the effort field of the same
-    /joint_states message (τ applied). ``command``: the last /effort_controller/commands message
-    stamped strictly before the joint state (the command in force when the sample was taken);
-    zero before the first command. BagError if the chosen source is not in the bag.
+    ``source`` ``effort``: the sample's own effort; ``command``: the last command stamped before
+    it (zero before the first). BagError if the source is not in the bag.
     """
     joints = series.joints
     if source == 'effort':
@@ -115,15 +91,13 @@ def torque_inputs(series: RunSeries, source: str) -> NDArray[np.float64]:
 
 
 def field_times(series: RunSeries) -> NDArray[np.float64]:
-    """Stamps at which the offline beam estimate is sampled [s].
+    """Stamps [s] of the offline beam estimate: the bag's beam topics', else every joint sample."""
+    recorded = _recorded_beam(series)
+    return series.joints.t if recorded is None else recorded.t
 
-    Those of the bag's beam topics (truth first, then the online estimate), so that the
-    comparison is sample by sample; for a bag without beam topics every joint sample.
-    """
-    for beam in (series.truth_beam, series.estimate_beam):
-        if beam is not None:
-            return beam.t
-    return series.joints.t
+
+def _recorded_beam(series: RunSeries) -> BeamSeries | None:
+    return series.truth_beam if series.truth_beam is not None else series.estimate_beam
 
 
 def run_observer(
@@ -136,33 +110,31 @@ def run_observer(
 ) -> RunSeries:
     """Run the observer over the recorded joint states and return its estimates.
 
-    The observer reads its own ``observer.*`` parameters and model mirrors. ``sample_points`` are
-    the abscissae r_k of û(t,r_k) [m] (default those of the bag's beam topics, else
-    ``beam.sample_points`` points over the observer's beam); ``progress`` is called now and then
-    with the simulated time reached [s]. At the joint samples in ``restarts`` (after a gap,
-    `bag_series.BagContents.restarts`) the observer restarts from the measurement
-    (`Observer.restart`, as the node does): the estimate there is θ̂ = θ, dθ̂/dt = θ̇, û = 0.
-
-    With ``start`` the observer starts from that online estimate at sample 0 (``start.index``
-    must be 0; `evaluate` cuts the run there): x̂ is the online observer's state, the estimate
-    there is the online one (root loads from the bag's online root wrench at that stamp; without
-    one the field estimates begin at the next field stamp), and the later samples are updated as
-    the observer node did. Without, the initial conditions of eqs. 22-25 at the first sample.
-
-    Returns ``series`` with every estimate field replaced by the offline estimates: joint states
-    at every joint sample, beam, tip and root wrench at :func:`field_times`.
+    The observer reads its own ``observer.*`` parameters and model mirrors. ``sample_points``:
+    the r_k of û(t,r_k) [m] (default the bag's beam topics', else ``beam.sample_points`` over the
+    observer's beam); ``progress`` gets the simulated time reached [s]; at the joint samples in
+    ``restarts`` (`bag_series.BagContents.restarts`) it restarts from the measurement as the node
+    does (θ̂ = θ, dθ̂/dt = θ̇, û = 0). With ``start`` (``start.index`` must be 0) sample 0 is that
+    online estimate and state (its root loads from the bag's online root wrench at that stamp,
+    else the fields begin at the next field stamp); without, eqs. 22-25 start at sample 0.
+    Returns ``series`` with every estimate replaced: joints at every joint sample, beam, tip
+    and root wrench at :func:`field_times`.
     """
     model_params = ModelParams.from_parameters(params, scope='observer')
     model = ArmBeamModel(model_params)
     observer = Observer(model, params)
     joints = series.joints
     torque = torque_inputs(series, str(params['observer.torque_source']))
-    r = _sample_points(series, params, model_params, sample_points)
+    recorded = _recorded_beam(series)
+    if sample_points is not None:
+        r = np.asarray(sample_points, dtype=np.float64)
+    else:
+        r = (np.linspace(0.0, model_params.beam_length, int(params['beam.sample_points']))
+             if recorded is None else recorded.r)
     if start is not None and start.index != 0:
         msg = f'run_observer starts at sample 0, the online start is at sample {start.index}'
         raise ValueError(msg)
-    # Estimate.deflection / .tip_deflection compute Φ(r) q̂ and Σ φ_j(1) q̂_j; the shapes are
-    # evaluated once here (the same products, the same numbers).
+    # Φ(r) and φ(1) once, for the products of Estimate.deflection / .tip_deflection.
     shapes = model.shape_matrix(np.atleast_1d(np.asarray(r, dtype=float)))
     tip_row = model.modes.shape(1.0)[0]
     wanted = field_times(series)
@@ -179,9 +151,7 @@ def run_observer(
     field_index = np.clip(np.searchsorted(joints.t, wanted, side='right') - 1, 0, n - 1)
     at_field = np.zeros(n, dtype=bool)
     at_field[field_index] = True
-    # update_many runs the samples between restarts in one compiled call, bit for bit the
-    # per-sample updates: the whole run at once, or in 50 batches so that a progress display
-    # moves (each batch costs ≈ 0.1 ms of Python).
+    # The whole run in one update_many call, or in 50 batches so that a progress display moves.
     bounds = [0, n] if progress is None else np.linspace(0, n, 51).astype(int).tolist()
     beam = []
     if start is not None:
@@ -214,10 +184,8 @@ def run_observer(
     if progress is not None:
         progress(series.duration)
     index, q, dq, moment, shear = (np.concatenate(parts) for parts in zip(*beam, strict=True))
-    # Φ(r) q̂ for every row in one stacked matmul: numpy runs the same matrix-vector kernel
-    # per row as `shapes @ row` (which the runner records), so the same numbers, without a
-    # Python loop (≈ 4.5 ms for the 10 s bag); a (M, N) @ (N, p) product would differ at
-    # round-off. The tip the same way, Σ φ_j(1) q̂_j as one (1, N) @ (N, 1) per row.
+    # Φ(r) q̂ per row by a stacked matmul: the numbers of `shapes @ row`, which the runner
+    # records (one (M, N) @ (N, p) product would differ at round-off).
     u_rows = _row_products(shapes, q)
     u_dot_rows = _row_products(shapes, dq)
     tip_rows = _row_products(tip_row[None, :], q)[:, 0]
@@ -238,10 +206,8 @@ def run_observer(
 
 def _input_differences(joint_t: NDArray[np.float64], estimate: JointSeries | None,
                        since: float) -> str:
-    # Why an observer started from the online estimate still differs from it: from `since`
-    # on, the samples of one side that the other did not have (stamps of the bag's
-    # /joint_states against those of the online estimate), up to the end of the shorter one
-    # (a recorder stops between a sample and its estimate). Empty when they are the same.
+    # Why an observer started from the online estimate still differs from it: the joint
+    # samples from ``since`` on that one side has and the other not (to the shorter's end).
     if estimate is None or not estimate.t.size:
         return ''
     end = min(joint_t[-1], estimate.t[-1])
@@ -275,20 +241,6 @@ def _row_products(matrix: NDArray[np.float64], rows: NDArray[np.float64]) -> NDA
     return products
 
 
-def _sample_points(
-    series: RunSeries,
-    params: Mapping[str, Any],
-    model_params: ModelParams,
-    sample_points: NDArray[np.float64] | None,
-) -> NDArray[np.float64]:
-    if sample_points is not None:
-        return np.asarray(sample_points, dtype=np.float64)
-    for beam in (series.truth_beam, series.estimate_beam):
-        if beam is not None:
-            return beam.r
-    return np.linspace(0.0, model_params.beam_length, int(params['beam.sample_points']))
-
-
 def reference_kind(series: RunSeries) -> str:
     """Which reference the run holds: ``'simulator'``, ``'force/torque sensor'`` or ``'none'``."""
     if series.truth_beam is not None or series.truth_tip is not None:
@@ -301,17 +253,14 @@ def reference_kind(series: RunSeries) -> str:
 def compare(series: RunSeries) -> tuple[ErrorMetrics, ...]:
     """Metrics of the series' estimates (online, or offline from :func:`run_observer`).
 
-    θ̃ and dθ̃/dt (against the true joint states if recorded, else the measured ones), then, with
-    a reference, ũ(t,l), EI ũ''(t,0), EI ũ'''(t,0) and the field error ‖ũ(t,·)‖/√l, each at the
-    reference's stamps with the estimate interpolated linearly in time (exact at shared stamps).
+    θ̃, dθ̃/dt, then with a reference ũ(t,l), EI ũ''(t,0), EI ũ'''(t,0) and ‖ũ(t,·)‖/√l at the
+    reference's stamps, the estimate interpolated linearly in time (exact at shared stamps).
     """
     out: list[ErrorMetrics] = []
     estimate = series.estimate_joints
     if estimate is None:
         return ()
-    # Against the simulator's true joint states when the bag has them (measurement faults),
-    # else against the measurement: the true error in a clean simulation, the residual on a
-    # robot.
+    # The true error in a clean simulation, the residual on a robot.
     reference = series.truth_joints if series.truth_joints is not None else series.joints
     theta_hat = _interp_rows(reference.t, estimate.t, estimate.position)
     out.append(error_metrics('θ̃ = θ̂ − θ', 'rad', reference.t, theta_hat - reference.position))
@@ -345,11 +294,7 @@ def _interp_rows(
 
 
 def online_difference(online: RunSeries, offline: RunSeries) -> dict[str, float]:
-    """Largest |offline − online| per estimate, at the online stamps.
-
-    Both runs of the same `Observer` on the same inputs must agree to round-off; a larger
-    difference means different parameters or a different torque source.
-    """
+    """Largest |offline − online| per estimate at shared stamps (round-off for one `Observer`)."""
     out: dict[str, float] = {}
     pairs: Sequence[tuple[str, Any, Any, Callable[[Any], NDArray[np.float64]]]] = (
         ('θ̂ [rad]', online.estimate_joints, offline.estimate_joints, lambda s: s.position),
@@ -391,12 +336,8 @@ def evaluate(
 ) -> Evaluation:
     """Run the observer offline on a recorded run and compare it with the run's reference.
 
-    ``params`` are the evaluation's (observer gains, model mirrors, torque source); ``progress``
-    and ``restarts`` as in :func:`run_observer`. With ``online_start``, the online estimate at a
-    joint sample (`bag_series.BagContents.online_start`), the offline observer starts from it
-    there, so that offline and online compare like with like on a bag that ``ros2 bag record``
-    started after the observer; the samples before it are left out. It is not used when the
-    online estimate has another number of modes than the observer's ``beam.modes``.
+    With ``online_start`` (`bag_series.BagContents.online_start`) it starts from that online
+    estimate, leaving out the samples before, so that the two compare like with like.
     """
     model = ModelParams.from_parameters(params, scope='observer')
     start, note = _start(series, params, model.modes, online_start)

@@ -1,24 +1,10 @@
-"""Error metrics of an estimate against a reference time series.
+"""Error metrics of an estimate against a reference time series (docs/evaluation.md, "Metrics").
 
-The observer of eqs. 22-25 is judged by how its errors θ̃ = θ̂ − θ, dθ̃/dt, ũ(t,l),
-EI ũ''(t,0), EI ũ'''(t,0) and the field error ‖ũ(t,·)‖ decay. Every error signal is reduced
-to a magnitude m(t) (absolute value, or the Euclidean norm over joints) and summarised by
-`ErrorMetrics`.
-
-Definitions (also in docs/evaluation.md)
-----------------------------------------
-* RMS: ``sqrt(∫ m² dt / T)`` over the sampled span T (trapezoidal rule), so uneven sample
-  times are weighted by the time they cover.
-* max, final: the largest and the last sampled magnitude.
-* settling time to x % (x = 5, 1): the time, from the first sample, after which m(t) stays at or
-  below ``x/100 · m_ref`` up to the end of the record. The crossing is interpolated linearly
-  between the last sample above and the first sample below the threshold. ``None`` when the
-  last sample is still above it (not settled within the record).
-* m_ref is the **peak** magnitude of the record. For θ̃ this is the initial error (the observer
-  starts offset, θ̂(0) = θ(0) + observer.initial_offset, and the error decays from there). The
-  rate and beam errors start at zero (θ̂̇(0) = θ̇(0) = 0 and both beams start at rest), so the
-  "initial error" of the issue's wording is zero for them; their peak is the only scale that
-  makes a percentage meaningful.
+Each error of the observer (eqs. 22-25: θ̃ = θ̂ − θ, dθ̃/dt, ũ(t,l), EI ũ''(t,0), EI ũ'''(t,0),
+‖ũ(t,·)‖) is reduced to a magnitude m(t) (|e| or the norm over joints) and summarised by
+`ErrorMetrics`: time-weighted RMS (trapezoidal), max, final, and the times after which m stays
+within 5 % / 1 % of its peak (the rate and beam errors start at zero, so the peak, not the
+initial error, is the scale).
 """
 
 from __future__ import annotations
@@ -34,22 +20,10 @@ SETTLING_FRACTIONS = (0.05, 0.01)
 
 @dataclass(frozen=True)
 class ErrorMetrics:
-    """Summary of one error signal (module docstring).
+    """Summary of one error signal (module docstring), in ``unit``.
 
-    Attributes
-    ----------
-    name, unit : str
-        Quantity (``'θ̃'``, ``"EI ũ''(t,0)"``) and the SI unit of its values (``'rad'``).
-    samples : int
-        Number of samples compared.
-    initial, rms, max, final : float
-        Magnitude at the first sample, its time-weighted RMS, its peak (the reference of the
-        settling times) and its last value [unit].
-    t_max : float
-        Time of the peak, from the first sample [s].
-    t_5pct, t_1pct : float | None
-        Time, from the first sample, to enter and stay within 5 % / 1 % of the peak [s];
-        ``None`` if the record ends outside the band.
+    The magnitude at the first sample, its RMS, peak (at ``t_max`` [s]) and last value;
+    ``t_5pct``, ``t_1pct`` [s]: to stay within 5 % / 1 % of the peak, None if not reached.
     """
 
     name: str
@@ -69,12 +43,7 @@ class ErrorMetrics:
 
 
 def magnitude(error: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Return |e(t)| for a scalar signal (n,) or the Euclidean norm ‖e(t)‖ for (n, k).
-
-    The norm is sqrt(((e_1² + e_2²) + e_3²) + …), a column at a time: for the joints (k = 3)
-    the same numbers as ``np.linalg.norm(e, axis=1)`` (tests/eval/test_metrics.py), at a
-    fifth of its cost (its sum over a short row runs a loop per row).
-    """
+    """|e(t)| of (n,), or ‖e(t)‖ of (n, k) a column at a time (the numbers of np.linalg.norm)."""
     values = np.asarray(error, dtype=np.float64)
     if values.ndim == 1:
         return np.abs(values)
@@ -86,12 +55,7 @@ def magnitude(error: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 def _trapezoid(y: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float64]:
-    """∫ y dx by the trapezoidal rule over the last axis of y, x of shape (m,).
-
-    The operations of ``scipy.integrate.trapezoid`` and numpy's ``trapezoid`` / ``trapz``
-    (Σ Δx (y_i + y_i+1) / 2), so their numbers, without importing scipy.integrate
-    (≈ 0.2-0.4 s of a ``flexbeam eval`` process's start-up) or depending on numpy's name.
-    """
+    """∫ y dx by the trapezoidal rule over the last axis of y: scipy's numbers, unimported."""
     values = np.asarray(y, dtype=np.float64)
     steps = np.diff(np.asarray(x, dtype=np.float64))
     areas = steps * (values[..., 1:] + values[..., :-1]) / 2.0
@@ -102,11 +66,7 @@ def _trapezoid(y: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.flo
 def settling_time(
     t: NDArray[np.float64], mag: NDArray[np.float64], threshold: float
 ) -> float | None:
-    """Return the time [s] from ``t[0]`` after which ``mag`` stays at or below ``threshold``.
-
-    The crossing of ``threshold`` after the last sample above it, interpolated linearly; 0 if
-    the signal never exceeds it, ``None`` if the last sample does.
-    """
+    """Time [s] from ``t[0]`` after which ``mag`` stays ≤ ``threshold`` (0: never above; None)."""
     above = np.flatnonzero(mag > threshold)
     if above.size == 0:
         return 0.0
@@ -123,11 +83,7 @@ def settling_time(
 def error_metrics(
     name: str, unit: str, t: NDArray[np.float64], error: NDArray[np.float64]
 ) -> ErrorMetrics:
-    """Summarise an error signal e(t) = estimate − reference (module docstring).
-
-    ``t``: increasing sample times [s], shape (n,), n ≥ 1; ``error``: shape (n,) or (n, k), the
-    norm taken over the trailing axes, in ``unit``.
-    """
+    """Summarise e(t) = estimate − reference, (n,) or (n, k), at increasing t [s], in ``unit``."""
     times = np.asarray(t, dtype=np.float64)
     mag = magnitude(error)
     if times.shape != mag.shape or times.size == 0:
@@ -156,10 +112,6 @@ def error_metrics(
 
 
 def beam_rms(r: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Return the RMS over the beam of a field sampled at r_k: ``sqrt(∫₀ˡ u² dr / l)`` [m], (n,).
-
-    The L2 norm ‖u(t,·)‖ divided by √l, so that it keeps the unit of u. ``r``: increasing
-    abscissae from the clamp, r_0 = 0 … l [m], shape (p,); ``u``: shape (n, p), one row per time.
-    """
+    """Return ``sqrt(∫₀ˡ u² dr / l)`` [m] of ``u`` (n, p) sampled at increasing r = 0 … l (p,)."""
     length = float(r[-1] - r[0])
     return np.asarray(np.sqrt(_trapezoid(np.asarray(u) ** 2, r) / length))

@@ -1,10 +1,8 @@
 """``flexbeam modes``: natural frequencies of the beam, clamped to the locked arm and coupled.
 
-``flexbeam modes [--params-file F] [-p NAME:=VALUE ...] [--pose θ1,θ2,θ3] [--json]`` prints,
-for each of the N assumed modes, the natural frequency of the beam clamped to the locked arm,
-the analytical Euler–Bernoulli value (β_n l)² √(EI/(ρK l⁴)) / 2π beside it with the relative
-error, and the frequency of the coupled arm + beam mode with the arm free (unactuated, no
-gravity) at the pose (default ``controller.target_positions``).
+Per assumed mode: clamped to the locked arm, the Euler–Bernoulli value
+(β_n l)² √(EI/(ρK l⁴)) / 2π with the relative error, and coupled with the arm free
+(unactuated, no gravity) at ``--pose`` (default ``controller.target_positions``).
 """
 
 from __future__ import annotations
@@ -44,11 +42,7 @@ def analytical_betas(n_modes: int) -> FloatArray:
 
 
 def coupled_free_frequencies(model: ArmBeamModel, pose: FloatArray) -> FloatArray:
-    """Return ω_j [rad/s], shape (N,), of the arm + beam modes with the arm free at pose θ [rad].
-
-    τ = 0 and no gravity: √ of the eigenvalues of K v = λ M_eff v with the free arm's reduced
-    mode mass M_eff = m_q I − M_θqᵀ M_θθ⁻¹ M_θq (the 3 rigid modes are at 0).
-    """
+    """ω_j [rad/s] with the arm free at θ (τ = 0, g = 0): K v = λ (m_q I − M_θqᵀ M_θθ⁻¹ M_θq) v."""
     mass = model.mass_matrix(pose, np.zeros(model.n_modes)).real
     m_tt, m_tq = mass[:3, :3], mass[:3, 3:]
     m_eff = mass[3:, 3:] - m_tq.T @ np.linalg.solve(m_tt, m_tq)
@@ -58,11 +52,7 @@ def coupled_free_frequencies(model: ArmBeamModel, pose: FloatArray) -> FloatArra
 
 
 def modes_report(model: ArmBeamModel, pose: Sequence[float] | FloatArray) -> dict[str, Any]:
-    """Collect the clamped, analytical and coupled frequencies of a model at a pose θ [rad].
-
-    The arm is locked (clamped) or free (coupled) at ``pose``. Keys ``modes`` (1..N),
-    ``clamped_hz``, ``analytical_hz``, ``relative_error``, ``coupled_free_hz``, ``pose``.
-    """
+    """Collect the clamped, analytical and coupled frequencies [Hz] of a model at pose θ [rad]."""
     theta = np.asarray(pose, dtype=np.float64)
     prm = model.params
     scale = np.sqrt(prm.flexural_rigidity / (prm.linear_density * prm.beam_length**4))

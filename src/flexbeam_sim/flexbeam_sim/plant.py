@@ -21,19 +21,7 @@ _FLOAT64 = np.dtype(np.float64)
 
 @dataclass(frozen=True)
 class PlantTruth:
-    """The plant's true beam state at time t [s] (what the observer tries to estimate).
-
-    Attributes
-    ----------
-    u, u_dot : numpy.ndarray
-        u(t, r_k) [m] and ∂u/∂t(t, r_k) [m/s] at the sample points r_k, shape (P,).
-    tip : float
-        u(t, l) [m].
-    root_moment, root_shear : float
-        EI u''(t, 0) [N m] and EI u'''(t, 0) [N], by force summation.
-    energy : float
-        Total mechanical energy [J].
-    """
+    """The true beam at t [s]: u, ∂u/∂t at r_k, tip [m], EI u''(t,0), EI u'''(t,0), energy [J]."""
 
     t: float
     u: FloatArray
@@ -55,20 +43,10 @@ def _vector(name: str, value: ArrayLike, size: int = 3) -> FloatArray:
 class Plant:
     """Arm + flexible beam plant stepped at a fixed rate with the joint torque held (ZOH).
 
-    ``rate_hz`` is the step and publish rate 1/dt [Hz]; the start is θ(0) = ``theta0`` [rad],
-    θ̇(0) = ``dtheta0`` [rad/s] and a tip deflection u(0, l) = ``tip0`` [m] in the first mode's
-    shape (q_1 = tip0/φ_1(1)). ``blowup`` is checked after every step (default: the monitor's
-    default tolerances); ``max_substeps`` bounds the RK4 sub-steps per period
-    (``sim.max_substeps``): SubstepLimitError if the stiffest beam mode needs more.
-
-    Attributes
-    ----------
-    t : float
-        Simulated time [s].
-    state : numpy.ndarray
-        x = [θ, q, θ̇, q̇], updated in place by `step`.
-    tau : numpy.ndarray
-        The torque held over the last step [N m].
+    ``rate_hz`` 1/dt [Hz]; θ(0) = ``theta0`` [rad], θ̇(0) = ``dtheta0`` [rad/s], u(0, l) = ``tip0``
+    [m] in the first mode's shape; ``blowup`` is checked after every step; at most
+    ``max_substeps`` RK4 sub-steps per period (SubstepLimitError). ``t`` [s], ``state``, ``tau``
+    (the torque held over the last step [N m]).
     """
 
     def __init__(
@@ -140,11 +118,9 @@ class Plant:
     def step(self, tau: ArrayLike) -> None:
         """Advance one period 1/rate_hz with τ [N m] held.
 
-        One compiled call per period when numba is installed: the RK4 sub-steps, the torque and
-        state finiteness checks, the work of τ and the energy (`FixedStepIntegrator.advance`);
-        `BlowupMonitor.record` books the energy balance. A float64 array of shape (3,) is held as
-        given (`tau` is that array). ValueError if τ is not three finite numbers, PlantBlowupError
-        if the state became non-finite or gained energy the torques did not supply.
+        One compiled call (`FixedStepIntegrator.advance`: sub-steps, checks, work, energy) when
+        numba is installed; a float64 (3,) τ is held as given. ValueError if τ is not three
+        finite numbers, PlantBlowupError if the state blew up (`BlowupMonitor`).
         """
         if not (type(tau) is np.ndarray and tau.dtype is _FLOAT64 and tau.shape == (3,)):
             tau = _vector('tau', tau)
@@ -167,12 +143,7 @@ class Plant:
         return float(self._tip_row.dot(self._x[3:self.model.n_dof]))
 
     def root_loads(self) -> tuple[float, float]:
-        """
-        Return EI u''(t, 0) [N m] and EI u'''(t, 0) [N] of the current state under the held τ.
-
-        Force summation with the accelerations of eq. 11 (`ArmBeamModel.root_loads`; the
-        numbers of `truth` to round-off), compiled when the period is.
-        """
+        """EI u''(t, 0) [N m] and EI u'''(t, 0) [N] now, by force summation (compiled if it is)."""
         kernel = self.integrator.kernel
         if kernel is not None:
             return kernel.root_loads(self._x, self.tau)
@@ -187,11 +158,7 @@ class Plant:
         return self.t, self.state[:3].copy(), self.state[n:n + 3].copy()
 
     def truth(self, sample_points: Sequence[float] | FloatArray) -> PlantTruth:
-        """Return the true beam field at the abscissae r_k [m], and the root loads, now.
-
-        The root loads EI u''(0), EI u'''(0) by force summation, with the accelerations of the
-        current state under the held torque.
-        """
+        """Return the true beam field at the abscissae r_k [m], and the root loads, now."""
         m = self.model
         n = m.n_dof
         x = self.state

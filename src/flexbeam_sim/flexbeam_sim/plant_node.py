@@ -1,23 +1,12 @@
 """``ros2 run flexbeam_sim plant``: the simulated arm + beam as a ROS 2 node.
 
-Wiring only: the dynamics are `flexbeam_sim.plant.Plant`, the sensor and actuator faults
-`flexbeam_sim.faults.FaultPipeline`, the messages `flexbeam_msgs_py.conversions`, the pacing
-`flexbeam_msgs_py.node.pacing.Pacer`.
-
-Per period k, as the embedded runner does (docs/architecture.md §2): the torque held
-over [t_k, t_{k+1}] is the last command (before any, ``sim.no_command_torque``: zero or the
-gravity torque G(θ) of A19-A21 at the current θ) through the actuator faults; the node publishes
-``/joint_states`` (θ, θ̇ as the sensors deliver them, effort = that torque), ``/clock`` = t_k
-(with measurement faults on also the true values on ``/flexbeam/truth/joint_states``) and,
-every ``sim.rate_hz / sim.field_rate_hz`` periods, the truth topics and the beam marker, each
-of these while it has a matched reader; then it steps the plant. The command held answers a
-state at most L periods old (`flexbeam_msgs_py.node.pacing`; the controller answers every sample
-once, in order): L = 1 in lockstep (``sim.real_time_factor`` 0, as fast as the loop goes:
-`flexbeam sil`'s timing), L = ``sim.command_lag`` paced. A period that would hold an older one
-waits, so a slow machine gives a slower run, not one on stale torques; the node reports the
-real-time factor it achieves and the waits once a second while it falls behind, and a summary
-at exit. Periods are stepped in a 200 Hz steady-clock timer and in the command callback. A
-numerical blow-up stops the node with the reason.
+Wiring only: `flexbeam_sim.plant.Plant`, `flexbeam_sim.faults.FaultPipeline` and the pacing of
+`flexbeam_msgs_py.node.pacing.Pacer`. Per period k, as the embedded runner does: the last
+command (before any, ``sim.no_command_torque``) through the actuator faults is held over
+[t_k, t_{k+1}]; ``/joint_states``, ``/clock`` = t_k and, at the field rate, the truth topics
+and marker go out (each while it has a matched reader); then the plant steps. Lockstep or paced
+with at most ``sim.command_lag`` states unanswered (docs/ros2.md, "Timing"). A numerical
+blow-up stops the node with the reason.
 """
 
 from typing import Any
@@ -99,9 +88,8 @@ class PlantNode:
         self.timer = self._create_timer()
 
     def _create_timer(self) -> Any:
-        # Paced: a 200 Hz tick steps the periods due. Lockstep: the command callback steps;
-        # the timer only catches the start and a missing answer, and each tick is an executor
-        # wake-up that the loop's three processes share two cores with.
+        # Paced: a 200 Hz tick steps the periods due. Lockstep: the command callback steps, the
+        # timer only catches the start and a missing answer (each tick is a wake-up).
         period = LOCKSTEP_TICK if self.pacer.lockstep else TICK_PERIOD
         return self.base.node.create_timer(period, self._on_tick, clock=self.base.steady)
 
@@ -127,13 +115,8 @@ class PlantNode:
             self._on_tick()
 
     def _ready(self, now: float) -> bool:
-        # Its first state goes out once a controller and an observer are up and matched, so
-        # that they get it: a volatile message sent before a subscription has matched is lost
-        # (on a real ROS 2 the graph shows a node before its readers have matched), and the
-        # loop would wait for answers that never come. Matched: the command reader has a
-        # writer, an estimate writer is in the graph, and /joint_states has a matched reader
-        # for each node that writes commands or estimates (two in the three-node layout, one
-        # for the combined observer_controller).
+        # Its first state goes out once a controller and an observer are matched, or else a
+        # volatile message is lost and the loop waits for answers (docs/ros2.md, "Timing").
         if self.started:
             return True
         present = [self.sub_command.get_publisher_count() > 0,

@@ -1,15 +1,9 @@
-"""The linear design stage of the damping variant's beam gains (offline).
+"""The linear design stage of the damping variant's beam gains (offline; docs/controller.md).
 
-The damping variant adds τ_b = −K_b [q̂; q̂̇] with gains on the observer's modes 1 … M
-(``controller.damping.modes``; :func:`flexbeam_controller.controller.design_beam_gain`),
-high-passed by the washout of ``controller.damping.washout_hz``. The defaults feed back mode 1
-only: higher modes carry little of the tip deflection (their amplitudes fall like β_j⁻⁵), mode 2
-did not help in the design, and modes above the Nyquist rate (π · 1000 rad/s) alias.
-:func:`optimise_beam_gains` minimises the time after which |u(t,l)| stays below 1 mm in the
-linearised sampled loop of the paper scenario closed through the observer
-(:func:`observed_loop_map`), subject to joint tracking no worse than PD + G (1 % settling time
-and final ‖e‖) and no sampled pole moving right of the PD's; ``benchmarks/damping_design.py``
-then refines on the nonlinear loop continued linearly (:func:`observed_loop_state`).
+τ_b = −K_b [q̂; q̂̇] on the observer's modes 1 … M (``controller.damping.modes``), high-passed by
+the washout. :func:`optimise_beam_gains` minimises the 1 mm settling time of |u(t,l)| in the
+linearised sampled loop closed through the observer (:func:`observed_loop_map`), with joint
+tracking no worse than PD + G; ``benchmarks/damping_design.py`` refines on the nonlinear loop.
 """
 
 from __future__ import annotations
@@ -40,20 +34,14 @@ def optimise_beam_gains(model: ArmBeamModel, params: Mapping[str, Any], modes: i
                         settling_margin: float = 0.015) -> tuple[FloatArray, FloatArray]:
     """Gains on modes 1 … M of the damping term minimising the linear 1 mm settling time.
 
-    The cost is the time after which |u(t,l)| of the linearised sampled loop of the scenario
-    (θ(0) = ``sim.initial_positions``, the beam at rest), closed through the observer's estimate
-    (its linear error system from ``observer.initial_offset``), stays below 1 mm over ``duration``
-    [s], plus 10⁻³ × its peak over PD + G's. Tracking-aware penalties (10 per unit of excess): the
-    time from which ‖e‖ stays below 1 % of ‖e(0)‖ must be ``settling_margin`` [s] earlier than
-    PD + G's (the nonlinear loop's differs from the linear one by a few ms), ‖e‖ at the end at
-    most 0.9 × PD + G's, the peak |u(t,l)| no larger (weight 1). Candidates with a sampled pole
-    right of the rightmost sampled pole of PD + G (the delay-limited high modes) are rejected.
-    Searched by scipy's differential evolution (``max_iterations`` generations, ``seed``, Sobol
-    start including the zero gain) within ±4000 N m/m and ±200 N m s/m on mode 1 and ±3000 N m/m,
-    ±60 N m s/m on higher modes, then polished by Nelder-Mead.
-
-    Returns ``controller.damping.position_gains`` [N m/m] and ``velocity_gains`` [N m s/m],
-    3 M values each, mode by mode.
+    The cost: the time |u(t,l)| of the linearised sampled scenario loop through the observer
+    (:func:`observed_loop_map`) stays below 1 mm within ``duration`` [s], + 10⁻³ × its peak over
+    PD + G's, + penalties (weight 10) unless ‖e‖ settles to 1 % ``settling_margin`` [s] before
+    PD + G's and ends at most 0.9 × PD + G's, + the peak excess (weight 1); a sampled pole right
+    of PD + G's rightmost is rejected. Searched by differential evolution (``max_iterations``,
+    ``seed``, Sobol start with the zero gain; ±4000 N m/m, ±200 N m s/m on mode 1, ±3000, ±60
+    above), polished by Nelder-Mead. Returns ``controller.damping.position_gains`` [N m/m] and
+    ``velocity_gains`` [N m s/m], 3 M values each, mode by mode.
     """
     rate = float(params['sim.rate_hz'])
     steps = round(duration * rate)
@@ -100,13 +88,9 @@ def observed_loop_map(model: ArmBeamModel, params: Mapping[str, Any],
                       beam_gain: FloatArray | None = None) -> tuple[FloatArray, FloatArray]:
     """One-period map of the sampled loop closed through the observer, and the scenario's z(0).
 
-    State z = [δx, τ_held − G(θd), ε], ε = x − x̂ the observer error: PD + G (k3 = 0 at the
-    linearisation) plus one period of delay, and the observer's own linear error system
-    ε̇ = A_ε ε (same model, eqs. 26-30), which evolves whatever the torque. The damping term with
-    ``beam_gain`` K_b (3, 2N) acts on the estimate, τ_b = −K_b x̂_beam = −K_b x_beam + K_b ε_beam;
-    with ``controller.damping.washout_hz`` > 0 it passes the washout, whose state w ends z
-    (τ_held,k+1 ∋ τ_b,k − w_k, w_{k+1} = a w_k + (1 − a) τ_b,k). z(0): θ(0), the beam at rest and
-    undeformed, zero torque held, ε(0) = −``observer.initial_offset``, w = 0.
+    z = [δx, τ_held − G(θd), ε(, w)]: PD + G with one period of delay, the observer error
+    ε = x − x̂ (eqs. 26-30), τ_b = −K_b x̂_beam of ``beam_gain`` through the washout's w.
+    z(0): θ(0), beam at rest and undeformed, no torque, ε(0) = −``observer.initial_offset``.
     """
     base = dict(params)
     base['controller.variant'] = 'paper'
@@ -153,12 +137,7 @@ def _with_beam_gain(model: ArmBeamModel, zmap_pd: FloatArray, z0_pd: FloatArray,
 def observed_loop_state(model: ArmBeamModel, theta_d: FloatArray, x: FloatArray,
                         held: FloatArray, x_hat: FloatArray, gravity_d: FloatArray,
                         washout_state: FloatArray | None = None) -> FloatArray:
-    """State z of :func:`observed_loop_map` for plant state x and estimate x̂ [θ, q, θ̇, q̇].
-
-    ``held`` is the torque held over the next period [N m], ``gravity_d`` the controller's G(θd)
-    [N m], ``washout_state`` the washout's w [N m] (``Controller.washout_state``) for a map with
-    the washout. Lets a nonlinear run be continued linearly once it is near θd.
-    """
+    """State z of :func:`observed_loop_map` for plant x, estimate x̂, held τ, G(θd) and w [N m]."""
     parts = [x - model.state(theta_d), held - gravity_d, x - x_hat]
     if washout_state is not None:
         parts.append(washout_state)

@@ -1,20 +1,11 @@
 r"""Poles and linear responses of the closed loop about θd (offline analysis).
 
-With true states, about the equilibrium (θd, q = 0, at rest) of the weightless paper model,
-eq. 51 becomes τ = G(θ) − k1 (θ − θd) − k2 θ̇ [− K_b (q, q̇)]: the k3 term ‖F̂‖² k3 ė is third
-order (F̂ and ė both vanish there) and drops out of the linearisation entirely, so **it cannot
-change any closed-loop pole**. The loop is
-
-.. math:: \dot{δx} = (A + B K_τ) δx,
-
-A, B from ``flexbeam_sim.model.linearise`` and K_τ = ∂τ/∂x of the controller's own law
-(:meth:`Controller.law`, differentiated numerically with F̂ held at its equilibrium value,
-exact because ∂(‖F̂‖² ė)/∂F̂ = 0 at ė = 0). :func:`closed_loop_poles` returns its eigenvalues.
-:func:`sampled_closed_loop_poles` gives the poles of the loop as the embedded runner and the
-nodes run it: ZOH at sim.rate_hz and one period of delay (``flexbeam_bringup.sil``), as rates
-ln(z)/h. The delay costs phase at the high beam modes: at 1 kHz the PD's derivative action
-makes modes 5-6 (≈1.3·10³ and 1.9·10³ rad/s at N = 8) grow slowly (≈ +0.3 1/s). The damping
-variant's washout (``controller.damping.washout_hz``) adds its state w to the loops here.
+About the rest state at θd, eq. 51's k3 term ‖F̂‖² k3 ė is third order and drops out: it cannot
+change a closed-loop pole. :func:`closed_loop_poles` gives the eigenvalues of A + B K_τ (A, B of
+``flexbeam_sim.model.linearise``, K_τ = ∂τ/∂x of :meth:`Controller.law`);
+:func:`sampled_closed_loop_poles` those of the loop ZOH at sim.rate_hz with one period of delay
+as ``flexbeam sil`` runs it, as rates ln(z)/h (the damping variant's washout adds its state w).
+docs/controller.md, "Linearised closed loop and its poles", has the derivation and results.
 """
 
 from __future__ import annotations
@@ -35,12 +26,7 @@ ComplexArray = NDArray[np.complex128]
 
 def equilibrium(model: ArmBeamModel, tau: Callable[[FloatArray], FloatArray],
                 theta_d: FloatArray) -> FloatArray:
-    """Return the rest state x_eq = [θ, q, 0, 0] of the closed loop τ(x) [N m] near θd [rad].
-
-    Weightless beam: exactly (θd, q = 0). With the beam's weight it is found by scipy ``fsolve``
-    from θd and the locked static sag; with the paper's G it sits away from θd (the steady error
-    of model notes 12, item 4).
-    """
+    """Rest state [θ, q, 0, 0] of the loop τ(x) near θd: (θd, 0), or by ``fsolve`` with weight."""
     n = model.n_dof
     if not model.params.beam_weight:
         return model.state(theta_d)
@@ -57,12 +43,7 @@ def equilibrium(model: ArmBeamModel, tau: Callable[[FloatArray], FloatArray],
 
 def closed_loop_matrices(model: ArmBeamModel, controller: Controller, rel_step: float = 1e-6,
                          ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-    """Linearise plant and control law about θd with true states: A, B, K_τ, K_b'.
-
-    A (2n × 2n) and B (2n × 3) of the plant (n = 3 + N), K_τ = ∂τ/∂x of :meth:`Controller.law`
-    with F̂ held at its equilibrium value (τ_b before the washout), and K_b' = ∂τ_b/∂x of the beam
-    term alone, for the washout's state; central differences of relative step ``rel_step``.
-    """
+    """Return A, B, K_τ = ∂τ/∂x (F̂ at equilibrium) and K_b' = ∂τ_b/∂x about θd, true states."""
     n = model.n_dof
     load_eq = (controller.static_joint_load(controller.theta_d) if model.params.beam_weight
                else np.zeros(3))
@@ -96,11 +77,7 @@ def _washes_out(controller: Controller) -> bool:
 
 
 def closed_loop_poles(model: ArmBeamModel, controller: Controller) -> ComplexArray:
-    """Poles [1/s] of the linearised continuous closed loop about θd, slowest first.
-
-    The eigenvalues of A + B K_τ (true states; k3 drops out, module docstring); with the washout
-    (state w, ẇ = ω_w (K_b' x − w), τ = K_τ x − w) those of the loop augmented by w.
-    """
+    """Poles [1/s] of A + B K_τ (with the washout's state w if any), slowest first."""
     a, b, k, k_beam = closed_loop_matrices(model, controller)
     loop = a + b @ k
     if _washes_out(controller):
@@ -112,13 +89,10 @@ def closed_loop_poles(model: ArmBeamModel, controller: Controller) -> ComplexArr
 
 def sampled_closed_loop_poles(model: ArmBeamModel, controller: Controller,
                               rate_hz: float) -> ComplexArray:
-    """Poles of the loop as the runner closes it: ZOH at ``rate_hz``, one period of delay.
+    """Poles ln(z)·rate_hz [1/s] of the loop ZOH at ``rate_hz`` with one period of delay.
 
-    The state z_k = [δx_k; τ_held,k] evolves as δx_{k+1} = A_d δx_k + B_d τ_held,k,
-    τ_held,k+1 = K_τ δx_k (the command computed at t_k is held from t_{k+1}); with the washout z_k
-    ends with its state w_k: τ_held,k+1 = K_τ δx_k − w_k, w_{k+1} = a w_k + (1 − a) K_b' δx_k.
-    Returns the eigenvalues z of that map as rates ln(z)·rate_hz [1/s], slowest first; the
-    imaginary parts of modes above the Nyquist rate π·rate_hz alias.
+    z_k = [δx_k; τ_held,k (; w_k)]: δx_{k+1} = A_d δx_k + B_d τ_held,k, τ_held,k+1 = K_τ δx_k
+    (− w_k), w_{k+1} = a w_k + (1 − a) K_b' δx_k. Slowest first; modes above π·rate_hz alias.
     """
     zmap = sampled_loop_map(model, controller, rate_hz)
     z: ComplexArray = np.linalg.eigvals(zmap).astype(np.complex128)
@@ -127,11 +101,7 @@ def sampled_closed_loop_poles(model: ArmBeamModel, controller: Controller,
 
 
 def sampled_loop_map(model: ArmBeamModel, controller: Controller, rate_hz: float) -> FloatArray:
-    """One-period map of [δx; τ_held] (and the washout's w) of the sampled, delayed loop.
-
-    Shape (2n + 3)² with n = 3 + N, (2n + 6)² with the washout; see
-    :func:`sampled_closed_loop_poles`.
-    """
+    """One-period map of [δx; τ_held] (and w) of :func:`sampled_closed_loop_poles`."""
     a, b, k, k_beam = closed_loop_matrices(model, controller)
     ns = a.shape[0]
     h = 1.0 / rate_hz
@@ -162,10 +132,7 @@ def _sorted(poles: ComplexArray) -> ComplexArray:
 
 def initial_deviation(model: ArmBeamModel, controller: Controller, theta0: FloatArray,
                       tau0: FloatArray | None) -> FloatArray:
-    """Return [δx; τ_held − G(θd)] of a start at θ(0) [rad], the beam at rest and undeformed.
-
-    ``tau0`` is the torque held over the first period [N m] (None: zero).
-    """
+    """Return [δx; τ_held − G(θd)] at θ(0) [rad], beam at rest, ``tau0`` [N m] held (None: 0)."""
     ns = 2 * model.n_dof
     z = np.zeros(ns + 3)
     z[:3] = np.asarray(theta0, dtype=np.float64) - controller.theta_d
@@ -176,10 +143,7 @@ def initial_deviation(model: ArmBeamModel, controller: Controller, theta0: Float
 
 def loop_response(model: ArmBeamModel, zmap: FloatArray, z0: FloatArray,
                   steps: int) -> tuple[FloatArray, FloatArray]:
-    """Return |u(t_k, l)| [m] and ‖θ(t_k) − θd‖ [rad] of z_{k+1} = Φ z_k, k = 0 … steps − 1.
-
-    Φ = ``zmap``, whose first 2(3 + N) state entries are δx, from z_0 = ``z0``.
-    """
+    """Return |u(t_k, l)| [m] and ‖θ(t_k) − θd‖ [rad] of z_{k+1} = ``zmap`` z_k from ``z0``."""
     # z_k = V Λ^k V⁻¹ z_0: every sample at once from the eigen-decomposition of the map.
     n = model.n_dof
     tip_row = np.zeros(z0.size)
@@ -199,9 +163,6 @@ def loop_response(model: ArmBeamModel, zmap: FloatArray, z0: FloatArray,
 
 
 def settling_time(tip: FloatArray, rate_hz: float, threshold: float = 1e-3) -> float:
-    """Return the time [s] from which |u(t_k, l)| stays below ``threshold`` [m] (default 1 mm).
-
-    ``tip`` is sampled at t_k = k / ``rate_hz``; 0 if it is never above the threshold.
-    """
+    """Return when |u(t_k, l)|, t_k = k/``rate_hz``, stays below ``threshold`` [m] (0: never)."""
     above = np.nonzero(tip >= threshold)[0]
     return 0.0 if above.size == 0 else float(above[-1] + 1) / rate_hz

@@ -1,9 +1,7 @@
 """The rclpy wiring every flexbeam node shares: parameters, run-time updates, topics, ``main``.
 
-Imports rclpy (hence the ``_node`` suffix); the logic behind it is ROS-free and tested without
-ROS (`flexbeam_msgs_py.params.ros`, `flexbeam_msgs_py.node.pacing`, the conversions and the
-cores). A node module composes one `FlexbeamNode` with its core object and hands its class to
-`run`.
+The logic behind it is ROS-free and tested without ROS. A node module composes one
+`FlexbeamNode` with its core object and hands its class to `run`.
 """
 
 from collections.abc import Callable, Iterable
@@ -39,19 +37,9 @@ _TYPED_HINT = ('ROS 2 parameters are typed: write a float with a decimal point '
 class FlexbeamNode:
     """An rclpy node with every schema parameter declared and run-time updates validated.
 
-    ``name`` is the node name (``plant``, ``observer``, ``controller``); ``live`` the parameters it
-    applies while running (other changes are rejected with a reason); ``on_update(params,
-    changed)`` is called after accepted run-time changes; ``compiled``: whether the node's kernels
-    are compiled (numba), else it says so at start.
-
-    Attributes
-    ----------
-    node : rclpy.node.Node
-        The node.
-    params : Parameters
-        Current parameter values (as ``load_parameters`` resolves the same params file).
-    steady : rclpy.clock.Clock
-        Steady clock for pacing and warning rate limits (unaffected by ``use_sim_time``).
+    ``live``: the parameters it applies while running (others are refused with a reason);
+    ``on_update(params, changed)`` after accepted changes; ``compiled``: else it says so at start.
+    ``node``, ``params`` (current), ``steady`` (a clock ``use_sim_time`` leaves alone).
     """
 
     def __init__(
@@ -87,11 +75,8 @@ class FlexbeamNode:
     def publisher(self, topic: Topic, name: str | None = None) -> Any:
         """Create a publisher of a contract topic (relative name, so remapping applies).
 
-        Without rclpy's default QoS event handlers (incompatible QoS, incompatible type): each
-        is a waitable that the executor adds to its wait set at every spin, and with a node's
-        seven or so publishers they cost more CPU per 1 kHz period than the callback's own
-        work (on real Jazzy ~30 % of the loop's CPU per period). The subscriptions keep them:
-        a reader is where an incompatible writer is reported.
+        Without rclpy's default QoS event handlers, waitables that cost more per 1 kHz period than
+        the callback (docs/ros2.md, "Measured on ROS 2"); readers report an incompatible writer.
         """
         return self.node.create_publisher(
             message_class(topic.type), name or topic.name, topic.qos.to_rclpy(),
@@ -99,12 +84,7 @@ class FlexbeamNode:
 
     @staticmethod
     def wanted(publisher: Any) -> bool:
-        """Whether a publisher has a matched reader, i.e. whether a message is worth building.
-
-        An output nobody reads (a viewer's topic with no viewer up) costs a message and a
-        publication every period for nothing: on real Jazzy skipping those cut the loop's CPU
-        per period by 10-20 %. The check is one call into rmw (~2 µs).
-        """
+        """Whether a publisher has a matched reader, i.e. whether a message is worth building."""
         return bool(publisher.get_subscription_count() > 0)
 
     def subscribe(self, topic: Topic, callback: Callable[[Any], None]) -> Any:
@@ -182,18 +162,11 @@ STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 def run(factory: Callable[[], NodeWrapper], args: list[str] | None = None) -> int:
     """Initialise rclpy, spin one node until shutdown, clean up; the body of every ``main``.
 
-    ``factory`` builds the node (declares parameters, builds the core) after ``rclpy.init``;
-    ``args`` is the command line (``--ros-args ...``, default ``sys.argv``). Returns 0 after
-    SIGINT, SIGTERM or an external shutdown, 1 when the node could not start (bad parameters) or
-    a callback raised a flexbeam error (e.g. the plant blew up), printed as one line.
-
-    rclpy's signal handler shuts the context down (``spin`` then raises
-    ExternalShutdownException) and calls the handler installed before it: Python's default one
-    would raise KeyboardInterrupt, also for the second SIGINT a terminal's Ctrl-C under ``ros2
-    launch`` delivers (the terminal's and launch's), typically inside ``destroy_node``. So, once
-    the node spins and until it is cleaned up, that handler only notes the signal. Before, it
-    ends the start-up at once: building a node can compile the numba kernels (tens of seconds
-    from a cold cache), and a Ctrl-C there would wait for the compile, past launch's SIGTERM.
+    ``factory`` builds the node after ``rclpy.init``; ``args`` default ``sys.argv``. Returns 0
+    after SIGINT, SIGTERM or a shutdown, 1 if the node could not start or a callback raised a
+    flexbeam error (one line). Once the node spins, a signal is only noted (Python's handler would
+    raise KeyboardInterrupt for launch's second SIGINT inside ``destroy_node``); before, it ends
+    the start-up at once, as a numba compile would outlast launch's SIGTERM.
     """
     received: list[int] = []
     spinning = False

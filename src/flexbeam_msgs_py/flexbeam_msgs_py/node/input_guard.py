@@ -1,39 +1,11 @@
 """Validation of every sample that enters a flexbeam core: the one gate for bad input.
 
-Real joint drivers and networks deliver broken data now and then. Wherever a message enters
-(observer, controller, plant, ``flexbeam eval``) it passes an `InputGuard` first, so that
-nothing broken reaches the numerics and the node keeps running. The defined behaviour:
-
-================  ==============================================  =========================
-reason            condition                                       behaviour
-================  ==============================================  =========================
-``malformed``     the message cannot be converted at all          sample dropped
-``non_finite``    NaN or ±inf in any array                        sample dropped
-``wrong_length``  an array has the wrong length                   sample dropped
-``out_of_range``  a value beyond the array's physical bound       sample dropped
-                  (`PHYSICAL_LIMITS`; e.g. |θ̇| > 1000 rad/s)
-``missing_joint`` a configured joint is not in ``name``           sample dropped
-``duplicate_joint`` a joint name occurs twice                     sample dropped
-``bad_stamp``     the stamp is not finite                         sample dropped
-``time_repeated`` the stamp equals the last accepted one          sample dropped
-``time_backwards`` the stamp is older than the last accepted one  sample dropped
-``gap``           more than ``gap_periods`` periods since the     sample used, verdict
-                  last accepted sample                            ``RESTART``
-``clock_reset``   the stamp jumped back by more than              sample used, verdict
-                  ``gap_periods`` periods (simulator restarted,   ``RESTART``
-                  bag replayed from the start)
-================  ==============================================  =========================
-
-``RESTART`` tells the consumer that its state no longer connects to the new sample: the
-observer re-initialises its joint estimate from the measurement instead of integrating eqs.
-23-25 across the gap with inputs held for many periods (short gaps, up to ``gap_periods``,
-are integrated across as usual). A small backwards step is a reordered or duplicated message
-and is dropped, a big one is a new time base and restarts, so a restarted simulator is not
-ignored until its clock catches up.
-
-Every event is counted per reason (`InputGuard.counts`) and reported through a warning that
-is rate-limited per reason to one every ``warn_interval`` seconds of wall time; the next
-warning says how many similar events it suppressed.
+Wherever a message enters (observer, controller, plant, ``flexbeam eval``) it passes an
+`InputGuard`, which never raises on data: it drops a sample (`DROP_REASONS`) or uses it with the
+verdict ``RESTART`` after a gap or a clock reset (`RESTART_REASONS`, the observer then
+re-initialises instead of integrating eqs. 23-25 across the gap), counts each event per reason
+and warns at most once per reason every ``warn_interval`` seconds. The table of reasons and
+conditions is docs/robustness.md, "Bad input everywhere a message enters".
 """
 
 from __future__ import annotations
@@ -53,54 +25,32 @@ from flexbeam_msgs_py.errors import MessageError
 
 T = TypeVar('T')
 
-DROP_REASONS = (
-    'malformed',
-    'non_finite',
-    'wrong_length',
-    'out_of_range',
-    'missing_joint',
-    'duplicate_joint',
-    'bad_stamp',
-    'time_repeated',
-    'time_backwards',
-)
-"""Reasons for which a sample is dropped."""
+#: Reasons for which a sample is dropped.
+DROP_REASONS = ('malformed', 'non_finite', 'wrong_length', 'out_of_range', 'missing_joint',
+                'duplicate_joint', 'bad_stamp', 'time_repeated', 'time_backwards')
 
+#: Bounds: |θ| ≤ 1000 rad (160 turns), |θ̇| ≤ 1000 rad/s, |τ| ≤ 1e5 N m.
 PHYSICAL_LIMITS: Mapping[str, float] = {'position': 1e3, 'velocity': 1e3, 'effort': 1e5}
-"""Default bounds: |θ| ≤ 1000 rad (160 turns), |θ̇| ≤ 1000 rad/s, |τ| ≤ 1e5 N m."""
-
+#: Reasons for which a sample is used but the consumer restarts from it.
 RESTART_REASONS = ('gap', 'clock_reset')
-"""Reasons for which a sample is used but the consumer restarts from it."""
 
-_CONVERSION_ERRORS = (
-    MessageError,
-    ValueError,
-    TypeError,
-    IndexError,
-    AttributeError,
-    OverflowError,
-)
 # What converting a hostile message can raise: contract violations (MessageError), and what
 # numpy and attribute access raise on fields of the wrong type or shape.
+_CONVERSION_ERRORS = (MessageError, ValueError, TypeError, IndexError, AttributeError,
+                      OverflowError)
 
 
 class Verdict(enum.Enum):
-    """What the consumer does with a sample."""
+    """What the consumer does with a sample: use, ignore, or use re-initialising (RESTART)."""
 
     ACCEPT = 'accept'
-    """Use the sample."""
     DROP = 'drop'
-    """Ignore the sample; keep the previous state."""
     RESTART = 'restart'
-    """Use the sample, re-initialising the state from it (after a gap or a clock reset)."""
 
 
 @dataclass(frozen=True)
 class Admission:
-    """The guard's decision on one sample: a `Verdict` and its reason.
-
-    ``reason`` is one of `DROP_REASONS` or `RESTART_REASONS`; None for a plain accept.
-    """
+    """The guard's decision on one sample: a `Verdict` and its reason (None: plain accept)."""
 
     verdict: Verdict
     reason: str | None = None
@@ -119,11 +69,7 @@ _VERDICTS = (Verdict.ACCEPT, Verdict.DROP, Verdict.RESTART)
 
 @dataclass(frozen=True, eq=False)
 class Admissions:
-    """The guard's decisions on K samples (`InputGuard.admit_many`), as arrays of shape (K,).
-
-    ``codes``: 0 ACCEPT, 1 DROP, 2 RESTART (int8); ``reasons``: index into
-    ``DROP_REASONS + RESTART_REASONS``, −1 for a plain accept (int8).
-    """
+    """Decisions on K samples: ``codes`` 0 ACCEPT, 1 DROP, 2 RESTART; ``reasons`` (−1: none)."""
 
     codes: NDArray[np.int8]
     reasons: NDArray[np.int8]
@@ -152,15 +98,11 @@ class Admissions:
 class InputGuard:
     """Validates the samples of one input stream; counts and reports what it rejects.
 
-    ``source`` names the stream in warnings (``'observer /joint_states'``); ``lengths`` gives the
-    expected length of each array of a sample (``{'position': 3, 'velocity': 3}``), and the arrays
-    in ``optional`` may also be empty (JointState.velocity when only θ is measured). ``period`` is
-    the nominal sample period [s] (1/sim.rate_hz), the unit of ``gap_periods``: a sample more than
-    that many periods after (or before) the last accepted one is a gap (a clock reset) and gets
-    RESTART. `PHYSICAL_LIMITS` bounds the magnitude of each array's entries: finite values
-    beyond are corrupt data, not a state to track. Warnings of
-    one reason come at most every ``warn_interval`` [s] of the monotonic ``clock``, through
-    ``warn`` (a node passes ``node.get_logger().warning``; default the ``flexbeam.input`` logger).
+    ``source`` names the stream in warnings; ``lengths`` the length of each array of a sample, the
+    arrays in ``optional`` may be empty (θ̇ when only θ is measured). ``period`` [s] (1/sim.rate_hz)
+    is the unit of ``gap_periods``: a sample further after (before) the last one is a gap (clock
+    reset) and gets RESTART. Warnings of one reason come at most every ``warn_interval`` [s] of
+    ``clock``, through ``warn`` (default the ``flexbeam.input`` logger).
     """
 
     def __init__(
@@ -178,7 +120,6 @@ class InputGuard:
         self._source = source
         self._lengths = dict(lengths)
         self._optional = optional
-        self._limits = PHYSICAL_LIMITS
         # Half a period of slack: stamps are rounded to nanoseconds.
         self._gap = (gap_periods + 0.5) * period
         self._warn_interval = warn_interval
@@ -224,10 +165,8 @@ class InputGuard:
     ) -> Admission:
         """Check one sample and decide what to do with it.
 
-        ``t`` is its stamp [s], None for messages without one (Float64MultiArray torque commands:
-        no time checks). ``names`` (JointState.name), when given, must hold the ``joints`` the
-        consumer needs; ``arrays`` are the sample's arrays by name, each of the length given in
-        ``lengths``.
+        ``t``: its stamp [s], None for a message without one (no time checks); ``names``, when
+        given, must hold the ``joints`` the consumer needs; ``arrays`` by name, of the ``lengths``.
         """
         problem = self._array_problem(arrays) or _name_problem(names, joints)
         if problem is not None:
@@ -247,13 +186,8 @@ class InputGuard:
     ) -> Admissions:
         """Check K samples at once: the same as `admit` called on each sample in order.
 
-        Verdicts, reasons, counts, warnings (with their rate limit) and the guard's state
-        (`last_time`, `accepted`) end up as after the K calls; the array checks are vectorised and
-        the time rules run on whole runs of increasing stamps, so a clean stream costs about the
-        same for 10 000 samples as `admit` for a few (``flexbeam eval``). ``t``: (K,) stamps [s] or
-        None; ``names``: JointState.name shared by every sample; ``arrays``: (K, L) blocks, row k
-        being sample k's (L = 0: empty, as a missing velocity). ValueError if ``t`` or an array
-        does not have one entry (row) per sample.
+        ``t``: (K,) stamps [s] or None; ``arrays``: (K, L) blocks (L = 0: empty); ``names`` shared.
+        ValueError if ``t`` or an array does not have one entry (row) per sample.
         """
         stamps = None if t is None else np.asarray(t, dtype=np.float64).reshape(-1)
         blocks = {key: np.asarray(value, dtype=np.float64) for key, value in arrays.items()}
@@ -307,14 +241,13 @@ class InputGuard:
         count, width = block.shape
         if width != self._lengths[key] and not (key in self._optional and width == 0):
             return [('wrong_length', np.ones(count, dtype=bool))]
-        # Row reductions of a C-ordered (K, 3) block run one inner loop per row, ≈ 6x slower
-        # than down the columns of a Fortran-ordered copy: the same results.
+        # Reduced down the columns of a Fortran-ordered copy: faster than per row, same results.
         block = np.asfortranarray(block)
         finite: NDArray[np.bool_] = np.logical_and.reduce(np.isfinite(block), axis=1)
         if not width:
             return [('non_finite', ~finite)]
         magnitude = np.where(finite[:, None], np.abs(block), 0.0).max(axis=1)
-        beyond: NDArray[np.bool_] = finite & (magnitude > self._limits.get(key, math.inf))
+        beyond: NDArray[np.bool_] = finite & (magnitude > PHYSICAL_LIMITS.get(key, math.inf))
         return [('non_finite', ~finite), ('out_of_range', beyond)]
 
     def _row_detail(self, reason: str, key: str, row: NDArray[np.float64]) -> str:
@@ -323,16 +256,14 @@ class InputGuard:
             return f'{key} has shape {row.shape}, expected ({self._lengths[key]},)'
         if reason == 'non_finite':
             return f'{key} = {row.tolist()} is not finite'
-        bound = self._limits.get(key, math.inf)
+        bound = PHYSICAL_LIMITS.get(key, math.inf)
         return f'{key} = {row.tolist()} beyond ±{bound:g}'
 
     def _time_events(
         self, times: NDArray[np.float64], samples: NDArray[np.intp]
     ) -> list[tuple[int, str, str]]:
-        # `_time_rule` on each of ``times`` (the stamps of ``samples``) in order, skipping the
-        # samples whose verdict is known: right after a usable sample, a finite stamp at most
-        # the gap later is a plain accept. Only the others (first, dropped, restarts, the
-        # sample after a drop) take the rule one by one.
+        # `_time_rule` on ``times`` in order, except where the verdict is known: a finite stamp
+        # at most the gap after a usable sample is a plain accept.
         events: list[tuple[int, str, str]] = []
         with np.errstate(invalid='ignore'):  # inf − inf: not plain, the rule says why
             steps = np.diff(times)
@@ -408,7 +339,7 @@ class InputGuard:
                 reason = 'wrong_length'
             elif not np.all(np.isfinite(array)):
                 reason = 'non_finite'
-            elif array.size and np.max(np.abs(array)) > self._limits.get(key, math.inf):
+            elif array.size and np.max(np.abs(array)) > PHYSICAL_LIMITS.get(key, math.inf):
                 reason = 'out_of_range'
             else:
                 continue

@@ -1,19 +1,10 @@
 """Timing decisions of the flexbeam nodes, without ROS: plant pacing and the controller watchdog.
 
-The plant node publishes ``/clock``, so it cannot run on ROS time itself; it paces its steps
-from steady (monotonic wall) time. `Pacer` says how many plant periods may be stepped at a
-steady time: those due by the real-time factor, as long as no more than L states wait for
-their answer, L the command lag (1 in lockstep, ``sim.command_lag`` paced). So the torque held
-over a period answers a state at most L periods old: a late answer makes the plant wait
-(simulated time falls behind wall time) instead of stepping on an old torque. The node steps
-inside a 200 Hz timer callback and inside the command callback, because rclpy timers at the
-plant rate (1 kHz) stall the executor (ros2/rclpy#1223). `Watchdog` tells the controller node
-when its newest estimate is too old.
-
-A Float64MultiArray command carries no stamp; the controller answers every sample once, in
-order, so the plant counts: the states sent since the loop closed (the first command) minus
-the commands received are the states waiting. A command with none waiting (one the controller
-had queued at start-up) only replaces the torque held.
+`Pacer` says how many plant periods the plant node (which publishes ``/clock`` and so paces from
+steady time) may step: those due by the real-time factor, while at most L = ``sim.command_lag``
+states wait for their answer (1 in lockstep). The controller answers each state once, in order,
+so states sent minus commands received are the states waiting. `Watchdog` tells the controller
+node when its newest estimate is too old. docs/ros2.md, "Timing", gives the rules and reasons.
 """
 
 import math
@@ -42,19 +33,9 @@ MAX_BACKLOG = 0.1
 class Pacer:
     """How many plant periods may be stepped: due by the real-time factor, at most L unanswered.
 
-    ``period`` is the plant period T = 1/sim.rate_hz [s]. ``real_time_factor`` is simulated per
-    steady time (``sim.real_time_factor``); 0 = lockstep, as fast as the answers come with a lag
-    of one period (the embedded runner's timing: the answer to the state at t_k is held from
-    t_k+1 on). ``command_lag`` L ≥ 1 (``sim.command_lag``, paced only): the states that may wait
-    for their answer. ``lockstep_timeout`` [s]: how long to wait for an answer before stepping on
-    the command held; ``max_backlog`` [s]: how far behind the paced plant may be and catch up.
-
-    Paced mode keeps t_k = k·T on the line t = t_0 + factor·(s − s_0) of steady time s. Once the
-    loop is closed (`close_loop`, or else the first command) a due period with L states waiting
-    waits (`waits` counts those periods); before, with no controller, it runs open loop. A backlog
-    beyond ``max_backlog`` moves the line (a stalled machine resumes in real time instead of
-    racing), and changing the factor re-anchors it. Lockstep waits for the answer from the first
-    state on.
+    ``period`` T [s]; ``real_time_factor`` 0 = lockstep (the embedded runner's timing);
+    ``command_lag`` L (paced only); ``lockstep_timeout`` [s] before stepping on the command held;
+    ``max_backlog`` [s] behind the real-time line t = t_0 + factor·(s − s_0) that is caught up.
     """
 
     def __init__(
@@ -74,18 +55,11 @@ class Pacer:
         self._closed = False
         self._waiting_since: float | None = None
         self._waited_for = -1
-        self.steps = 0
-        """Periods stepped (= states published)."""
-        self.unanswered = 0
-        """States sent since the loop closed that no command has answered yet."""
-        self.commands = 0
-        """Commands received."""
-        self.waits = 0
-        """Paced periods that were due but had to wait for an answer."""
-        self.lost = 0
-        """Periods of real time lost: the paced line moved after a backlog (a stall)."""
+        # Periods stepped (= states published), states sent since the loop closed that no
+        # command answered yet, commands received, paced periods that waited for an answer,
+        # periods lost to a stall (the line moved), periods stepped without their answer.
+        self.steps = self.unanswered = self.commands = self.waits = self.lost = 0
         self.timeouts = 0
-        """Periods stepped without their answer (none came within ``lockstep_timeout``)."""
         self.set_real_time_factor(real_time_factor)
 
     @property
@@ -161,10 +135,7 @@ class Pacer:
     def close_loop(self) -> None:
         """Count every state from the next one on as waiting for its answer (a controller is up).
 
-        Without it the loop closes at the first command, which is then taken to answer the
-        newest state; when the controller answers an older one the plant runs that many states
-        further ahead of the commands than the lag allows, and the law does not tolerate a
-        delay of several periods (6 periods of 1 ms destabilise the paper's loop).
+        Else the first command answers the newest state, and one for an older puts the plant ahead.
         """
         self._closed = True
 
@@ -180,10 +151,7 @@ class Pacer:
 
 
 class PaceReport:
-    """Once a second of steady time, the real-time factor achieved while the plant falls behind.
-
-    For the plant's ``pacer`` at period T [s], counted from the steady time ``start`` [s].
-    """
+    """Once a second of steady time, the real-time factor achieved while the plant falls behind."""
 
     def __init__(self, pacer: Pacer, period: float, start: float) -> None:
         self._pacer = pacer
@@ -231,8 +199,7 @@ class Watchdog:
     def __init__(self, timeout: float) -> None:
         self.timeout = timeout
         self._last: float | None = None
-        self.expiries = 0
-        """Times the watchdog went from fresh to expired."""
+        self.expiries = 0  # times it went from fresh to expired
         self._was_expired = True
 
     @property

@@ -1,25 +1,15 @@
-"""The parameter schema of flexbeam and the loader of ROS 2 params files.
+"""The parameter schema of flexbeam and the loader of ROS 2 params files (README, "Parameters").
 
-Every parameter is declared once, in ``_SPECS`` below, by a :class:`ParameterSpec`: dotted
-name, default, kind, list length, range, choices, unit, the paper's symbol and a description.
-The same names are ROS 2 parameter names of the nodes and ``-p NAME:=VALUE`` overrides of
-the ``flexbeam`` command. Defaults are the paper's Tables 1 and 2 and its simulation scenario.
-
-Values are resolved in this order (later wins):
-
-1. schema defaults;
-2. the defaults of the preset chosen by ``model.preset`` (and ``observer.model.preset``);
-3. the params file (ROS 2 format: ``/**:`` or node-name keys, ``ros__parameters``, nested maps
-   are dotted names);
-4. ``-p NAME:=VALUE`` overrides, VALUE parsed as YAML like ``ros2 run ... --ros-args -p``.
-
-The observer's design model mirrors every model parameter as ``observer.<name>``
-(``observer.beam.flexural_rigidity``, ``observer.model.preset``, ...). A mirror not given takes
-the plant's value, so plant and observer agree unless a model mismatch is asked for.
+Every parameter is one :class:`ParameterSpec` line in ``_SPECS``: a ROS 2 parameter name of
+the nodes and a ``-p NAME:=VALUE`` override of ``flexbeam``, defaulting to the paper's Tables 1
+and 2 and scenario. Values resolve as schema defaults → ``model.preset``'s → params file → ``-p``.
+Each model parameter has an observer mirror ``observer.<name>`` that follows the plant's value
+unless given (a model mismatch).
 """
 
 from collections.abc import Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from functools import partial
 import math
 from pathlib import Path
 import re
@@ -39,8 +29,7 @@ OBSERVER_PREFIX = 'observer.'
 ROS_RESERVED_NAMES = frozenset({'use_sim_time', 'start_type_description_service'})
 _ROS_RESERVED_PREFIXES = ('qos_overrides.',)
 
-# libyaml's loader where PyYAML was built with it (the same documents, ≈ 9× faster on a bag's
-# stored parameters); only the wording of a syntax error differs from the pure-Python one.
+# libyaml's loader where PyYAML has it (faster; only a syntax error's wording differs).
 _SAFE_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
 
 # PyYAML resolves YAML 1.1, which reads '1e-3' as a string; ROS 2 reads it as a double.
@@ -49,15 +38,12 @@ _FLOAT_TEXT = re.compile(r'^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$')
 
 @dataclass(frozen=True)
 class ParameterSpec:
-    """Declaration of one parameter.
+    """Declaration of one parameter (README's table is generated from these).
 
-    ``name`` is dotted (``beam.flexural_rigidity``); ``default`` a tuple for list kinds; ``kind``
-    the value type (ints are accepted where a float is expected); ``description`` one line;
-    ``unit`` SI (``N m²``, empty if dimensionless); ``symbol`` the paper's (``EI``, may be empty);
-    ``length`` the required length of a list; ``min``, ``max`` bounds of a number or of every
-    element of a float list, excluded with ``min_exclusive``, ``max_exclusive``; ``choices`` the
-    allowed values of a ``str``. ``read_only``: fixed for a node's lifetime (physical constants,
-    sizes, rates). ``model``: part of the plant model, mirrored as ``observer.<name>``.
+    ``default``: a tuple for list kinds; ``unit`` SI, ``symbol`` the paper's (either may be empty);
+    ``length`` of a list; ``min``, ``max`` bounds of a number or of each element, excluded with
+    ``min_exclusive``, ``max_exclusive``; ``choices`` of a ``str``; ``read_only``: fixed for a
+    node's lifetime; ``model``: part of the plant model, mirrored as ``observer.<name>``.
     """
 
     name: str
@@ -77,10 +63,7 @@ class ParameterSpec:
     mirror_of: str | None = field(default=None, compare=False)
 
     def validate(self, value: Any) -> Any:
-        """Return ``value`` converted to this parameter's kind, or raise ParameterError.
-
-        Lists become tuples (immutable), ints given for floats become floats.
-        """
+        """Return ``value`` as this kind (lists as tuples, ints as floats), else ParameterError."""
         if self.kind in ('float_list', 'str_list'):
             return self._validate_list(value)
         return self._validate_scalar(value, self.name)
@@ -171,6 +154,9 @@ def _number_text(number: float) -> str:
 
 
 _P = ParameterSpec
+#: A parameter of the plant model: fixed for a node's lifetime, mirrored for the observer.
+_M = partial(ParameterSpec, read_only=True, model=True)
+_PRESET_NAMES = ('paper', 'physical')
 
 #: Highest sim.rate_hz [Hz]: a period of 1 µs spans 1000 of the stamps' nanoseconds (above
 #: ≈ 2 GHz consecutive stamps coincide).
@@ -181,41 +167,35 @@ TURN = 2.0 * math.pi
 # One line per parameter: adding a parameter is adding a line here.
 _SPECS: tuple[ParameterSpec, ...] = (
     # Model terms (model-notes section 12). The presets below set the four switches together.
-    _P('model.preset', 'paper', 'str', 'model preset: paper (printed model, typos corrected) '
-       'or physical (beam weight, damping, floating frame, stiffening)',
-       choices=('paper', 'physical'), read_only=True, model=True),
-    _P('model.beam_weight', False, 'bool', 'beam weight ρK g in the beam PDE and in G (G_beam)',
-       read_only=True, model=True),
-    _P('model.floating_frame', False, 'bool', 'exact floating-frame velocity field: keeps the '
-       'φ̇ A_e forcing and the −φ̇² u softening the paper drops (eq. 12)',
-       read_only=True, model=True),
-    _P('model.geometric_stiffening', False, 'bool', 'geometric stiffening by the axial force '
-       '(second-order foreshortening)', read_only=True, model=True),
-    # Arm, paper Table 1.
-    _P('arm.link_lengths', (0.7, 0.6, 0.2), 'float_list', 'link lengths', 'm', 'L1, L2, L3',
-       length=3, min=0.0, min_exclusive=True, read_only=True, model=True),
-    _P('arm.com_distances', (0.35, 0.35, 0.17), 'float_list', 'centre of mass of each link '
-       'from its proximal joint', 'm', 'L1g, L2g, L3g', length=3, min=0.0, read_only=True,
-       model=True),
-    _P('arm.masses', (8.0, 8.0, 4.0), 'float_list', 'link masses', 'kg', 'm1, m2, m3',
-       length=3, min=0.0, min_exclusive=True, read_only=True, model=True),
-    _P('arm.inertias', (37e-5, 37e-5, 37e-5), 'float_list', 'centroidal link inertias',
-       'kg m²', 'I1, I2, I3', length=3, min=0.0, read_only=True, model=True),
-    # Beam, paper Table 1.
-    _P('beam.flexural_rigidity', 20.0, 'float', 'flexural rigidity of the beam', 'N m²', 'EI',
-       min=0.0, min_exclusive=True, read_only=True, model=True),
-    _P('beam.linear_density', 0.5, 'float', 'mass per unit length of the beam', 'kg/m', 'ρK',
-       min=0.0, min_exclusive=True, read_only=True, model=True),
-    _P('beam.length', 1.0, 'float', 'beam length', 'm', 'l', min=0.0, min_exclusive=True,
-       read_only=True, model=True),
-    _P('beam.modes', 8, 'int', 'number of clamped-free modes of the semi-discretisation', '',
-       'N', min=1, max=40, read_only=True, model=True),
-    _P('beam.damping_ratio', 0.0, 'float', 'modal damping ratio of every beam mode', '', 'ζ',
-       min=0.0, max=1.0, max_exclusive=True, read_only=True, model=True),
+    _M('model.preset', 'paper', 'str', 'model preset: paper (printed model, typos corrected) or '
+       'physical (beam weight, damping, floating frame, stiffening)', choices=_PRESET_NAMES),
+    _M('model.beam_weight', False, 'bool', 'beam weight ρK g in the beam PDE and in G (G_beam)'),
+    _M('model.floating_frame', False, 'bool', 'exact floating-frame velocity field: keeps the '
+       'φ̇ A_e forcing and the −φ̇² u softening the paper drops (eq. 12)'),
+    _M('model.geometric_stiffening', False, 'bool', 'geometric stiffening by the axial force '
+       '(second-order foreshortening)'),
+    # Arm and beam, paper Table 1.
+    _M('arm.link_lengths', (0.7, 0.6, 0.2), 'float_list', 'link lengths', 'm', 'L1, L2, L3',
+       length=3, min=0.0, min_exclusive=True),
+    _M('arm.com_distances', (0.35, 0.35, 0.17), 'float_list', 'centre of mass of each link '
+       'from its proximal joint', 'm', 'L1g, L2g, L3g', length=3, min=0.0),
+    _M('arm.masses', (8.0, 8.0, 4.0), 'float_list', 'link masses', 'kg', 'm1, m2, m3',
+       length=3, min=0.0, min_exclusive=True),
+    _M('arm.inertias', (37e-5, 37e-5, 37e-5), 'float_list', 'centroidal link inertias',
+       'kg m²', 'I1, I2, I3', length=3, min=0.0),
+    _M('beam.flexural_rigidity', 20.0, 'float', 'flexural rigidity of the beam', 'N m²', 'EI',
+       min=0.0, min_exclusive=True),
+    _M('beam.linear_density', 0.5, 'float', 'mass per unit length of the beam', 'kg/m', 'ρK',
+       min=0.0, min_exclusive=True),
+    _M('beam.length', 1.0, 'float', 'beam length', 'm', 'l', min=0.0, min_exclusive=True),
+    _M('beam.modes', 8, 'int', 'number of clamped-free modes of the semi-discretisation', '',
+       'N', min=1, max=40),
+    _M('beam.damping_ratio', 0.0, 'float', 'modal damping ratio of every beam mode', '', 'ζ',
+       min=0.0, max=1.0, max_exclusive=True),
     _P('beam.sample_points', 21, 'int', 'points r_k along the beam in the beam field topics',
        min=2, max=1000, read_only=True),
-    _P('gravity', 9.81, 'float', 'gravitational acceleration (the paper gives none)', 'm/s²',
-       'g', min=0.0, read_only=True, model=True),
+    _M('gravity', 9.81, 'float', 'gravitational acceleration (the paper gives none)', 'm/s²',
+       'g', min=0.0),
     # Simulation and scenario (paper, "Simulation").
     _P('sim.rate_hz', 1000.0, 'float', 'plant step and publish rate (at most 1 MHz: the '
        'stamps are integer nanoseconds, a period must span many)', 'Hz', min=0.0,
@@ -292,10 +272,8 @@ _SPECS: tuple[ParameterSpec, ...] = (
        read_only=True),
     _P('controller.timeout', 0.05, 'float', 'watchdog: estimates older than this give the '
        'gravity torque only', 's', min=0.0, min_exclusive=True),
-    # Damping variant: τ_b = −K_b [q̂ − q_static; q̂̇] on the observer's first M modes
-    # (damping_design); defaults from benchmarks/damping_design.py for the paper scenario.
-    # The gain lists are read-only: their length must match controller.damping.modes, which
-    # a live update of one list at a time could not keep.
+    # Damping variant, defaults from benchmarks/damping_design.py. The gain lists are read-only:
+    # their length must match controller.damping.modes, which a live update could break.
     _P('controller.damping.modes', 1, 'int', 'damping variant: number M of beam modes fed '
        'back (1 … beam.modes)', '', 'M', min=1, read_only=True),
     _P('controller.damping.position_gains', (-4735.132, 86.226, 40.579), 'float_list',
@@ -364,13 +342,9 @@ PRESETS: Mapping[str, Mapping[str, Any]] = {
 
 
 def _mirror(spec: ParameterSpec) -> ParameterSpec:
-    return ParameterSpec(
-        name=OBSERVER_PREFIX + spec.name, default=spec.default, kind=spec.kind,
-        description=f"observer's design model: {spec.description} (default: {spec.name})",
-        unit=spec.unit, symbol=spec.symbol, length=spec.length, min=spec.min, max=spec.max,
-        min_exclusive=spec.min_exclusive, max_exclusive=spec.max_exclusive,
-        choices=spec.choices, read_only=True, model=False, mirror_of=spec.name,
-    )
+    return replace(
+        spec, name=OBSERVER_PREFIX + spec.name, read_only=True, model=False, mirror_of=spec.name,
+        description=f"observer's design model: {spec.description} (default: {spec.name})")
 
 
 #: Every parameter by name: the ones declared above, then the observer's model mirrors.
@@ -381,10 +355,7 @@ SCHEMA: Mapping[str, ParameterSpec] = {
 
 
 class Parameters(Mapping[str, Any]):
-    """Validated, read-only parameter values (every name of :data:`SCHEMA`).
-
-    Lists are tuples. Build it with :func:`load_parameters` or :func:`build_parameters`.
-    """
+    """Validated, read-only parameter values (every name of :data:`SCHEMA`), lists as tuples."""
 
     def __init__(self, values: Mapping[str, Any], explicit: frozenset[str]) -> None:
         self._values = dict(values)
@@ -422,20 +393,12 @@ class Parameters(Mapping[str, Any]):
         return to_ros_yaml(self, node_name)
 
     def updated(self, changes: Mapping[str, Any]) -> 'Parameters':
-        """Return new parameters with ``changes`` applied on top of the given values.
-
-        Mirrors and presets are resolved again, so e.g. changing ``beam.modes`` also changes
-        ``observer.beam.modes`` unless that was given.
-        """
+        """Return ``changes`` on the given values, mirrors and presets resolved again."""
         return build_parameters({**self.given(), **changes})
 
 
 def build_parameters(given: Mapping[str, Any]) -> Parameters:
-    """Validate explicitly given values (by dotted name) and resolve defaults, presets and mirrors.
-
-    ParameterError for an unknown name, a wrong type, a value out of range, a wrong list length,
-    NaN or an unknown preset.
-    """
+    """Validate given values (by dotted name) and resolve defaults, presets and mirrors."""
     checked: dict[str, Any] = {}
     for name, value in given.items():
         if _is_ros_reserved(name):
@@ -509,8 +472,6 @@ def _suggestion(name: str) -> str:
 def parse_override(text: str) -> tuple[str, Any]:
     """Parse one ``NAME:=VALUE`` override; VALUE is YAML, as in ``ros2 run --ros-args -p``.
 
-    Examples
-    --------
     >>> parse_override('sim.initial_positions:=[2.0, 1.5, 0.3]')
     ('sim.initial_positions', [2.0, 1.5, 0.3])
     """
@@ -528,12 +489,7 @@ def parse_override(text: str) -> tuple[str, Any]:
 
 
 def read_params_file(path: str | Path, node_name: str | None = None) -> dict[str, Any]:
-    """Read a ROS 2 params file, or a preset by name, into dotted names.
-
-    ``path`` is resolved by :func:`flexbeam_msgs_py.params.files.params_file_path` (``paper``
-    and ``realistic`` name the shipped presets); the text is parsed by
-    :func:`parse_params_text`.
-    """
+    """Read a ROS 2 params file, or a preset by name (``params_file_path``), into dotted names."""
     path = params_file_path(path)
     try:
         text = path.read_text(encoding='utf-8')
@@ -551,12 +507,9 @@ def parse_params_text(
 ) -> dict[str, Any]:
     """Parse the text of a ROS 2 params file into dotted names (values not yet validated).
 
-    ``text`` is YAML with top-level node keys (``/**``, ``plant``, ``/ns/plant``), each holding
-    ``ros__parameters``; nested maps become dotted names. With ``node_name``, ``/**`` sections
-    are merged first, then the sections naming this node (with or without namespace and leading
-    slash); other nodes' sections are ignored. Without, every section is merged (``/**`` first)
-    and two sections that disagree on a value are an error. ``source`` says where the text comes
-    from in error messages (e.g. a bag's ``custom_data``).
+    Top-level node keys (``/**``, ``plant``, ``/ns/plant``) hold ``ros__parameters``. With
+    ``node_name``: the ``/**`` sections, then this node's; without: every section, and two that
+    disagree are an error. ``source`` names the text in errors (e.g. a bag's ``custom_data``).
     """
     try:
         document = yaml.load(text, Loader=_SAFE_LOADER)
@@ -613,12 +566,7 @@ def load_parameters(
     overrides: Sequence[str] = (),
     node_name: str | None = None,
 ) -> Parameters:
-    """Load parameters: defaults, preset, params file, then ``-p NAME:=VALUE`` overrides.
-
-    ``params_file`` as :func:`read_params_file` takes it, its sections for ``node_name``;
-    ``overrides`` are ``NAME:=VALUE`` strings, later ones win. ParameterError names the
-    parameter and the rule broken.
-    """
+    """Load parameters: defaults, preset, ``params_file`` (for ``node_name``), ``overrides``."""
     given = read_params_file(params_file, node_name) if params_file is not None else {}
     for text in overrides:
         name, value = parse_override(text)
@@ -627,12 +575,7 @@ def load_parameters(
 
 
 def to_ros_yaml(params: Parameters, node_name: str = '/**') -> str:
-    """Dump parameters as a ROS 2 params file (nested maps under ``ros__parameters``).
-
-    Floats are written as floats (``1000.0``), as ROS 2 requires for double parameters.
-    Observer mirrors are written only when given explicitly, so that a file read back keeps
-    them following the plant's values.
-    """
+    """Dump as a ROS 2 params file: floats as floats, observer mirrors only when given."""
     tree: dict[str, Any] = {}
     for name, spec in SCHEMA.items():
         if spec.mirror_of and not params.explicit(name):

@@ -23,9 +23,7 @@ def _default(name: str) -> Any:
     return tuple(float(v) for v in value) if isinstance(value, list | tuple) else value
 
 
-# Defaults: the schema's (the paper's Tables 1 and 2; g = 9.81 m/s², not given there). N = 8
-# modes: the convergence tests (tests/sim/test_convergence.py) show u(t,l) and the
-# force-summation root loads of the 2 s scenario within ~1e-3 of the N = 16 result at N = 8.
+# Defaults: the schema's (Tables 1 and 2; g = 9.81 m/s²; N = 8 modes, docs/model.md section 6).
 DEFAULTS: dict[str, Any] = {
     name: _default(name)
     for name in ('model.preset', 'arm.link_lengths', 'arm.com_distances', 'arm.masses',
@@ -46,17 +44,10 @@ def _triple(name: str, value: Any) -> Triple:
 
 @dataclass(frozen=True)
 class ModelParams:
-    """Parameters of the arm + beam model, SI units (paper Tables 1-2).
+    """Parameters of the arm + beam model, SI units (paper Tables 1-2; README, "Parameters").
 
-    Arm: ``link_lengths`` L1, L2, L3 [m]; ``com_distances`` L1g, L2g, L3g, the centre of mass of
-    link i from its proximal joint [m]; ``masses`` m1, m2, m3 [kg]; ``inertias`` I1, I2, I3,
-    centroidal [kg m²]. Beam: ``flexural_rigidity`` EI [N m²]; ``linear_density`` ρK [kg/m];
-    ``beam_length`` l [m]; ``modes`` N, the assumed modes of the semi-discretisation;
-    ``damping_ratio`` ζ of every beam mode (damping force 2ζω_j m_q q̇_j). ``gravity`` g [m/s²],
-    along −Y. ``preset`` 'paper' or 'physical' names what the switches default to:
-    ``beam_weight`` (ρK g, missing from the paper's (12) and (A19)-(A21)), ``floating_frame``
-    (keep the −u φ̇ axial velocity of the beam points the paper's eq. 15 drops) and
-    ``geometric_stiffening`` (second-order foreshortening, the axial-force H0, H1 terms).
+    Arm L_i, L_ig [m], m_i [kg], centroidal I_i [kg m²]; beam EI [N m²], ρK [kg/m], l [m], N
+    modes, modal damping ζ (force 2ζω_j m_q q̇_j); g [m/s²] along −Y; ``preset`` sets the switches.
     """
 
     link_lengths: Triple = DEFAULTS['arm.link_lengths']
@@ -104,12 +95,10 @@ class ModelParams:
 
     @classmethod
     def from_parameters(cls, params: Mapping[str, Any], scope: str = '') -> ModelParams:
-        """Read the model parameters from a flat mapping of dotted names.
+        """Read the model parameters from a flat mapping of dotted names (or a partial dict).
 
-        ``params`` is ``flexbeam_msgs_py.params.schema.Parameters`` or a plain dict: missing names
-        take the paper defaults, missing switches the defaults of ``model.preset``. ``scope`` '' is
-        the plant; 'observer' reads ``observer.<name>`` when present, else ``<name>`` (the
-        observer's own model).
+        Missing names take the defaults and ``model.preset``'s; ``scope`` 'observer' reads
+        ``observer.<name>`` where present (the observer's own model).
         """
 
         def get(name: str) -> Any:
