@@ -1,10 +1,10 @@
 """The optional compiled observer update gives the numbers of the numpy path.
 
-The numpy path (``FLEXBEAM_COMPILED=0``, or no numba) is the reference: J from
+The numpy path (``sim.kernels:=numpy``) is the reference: J from
 ``ArmBeamModel.generalized_forces`` / ``force_jacobian`` and a dense solve, the step by
 ``scipy.linalg.expm`` of the augmented matrix, the estimate from ``accelerations`` and
-``root_loads``. The kernel (``flexbeam_sim.model.compiled_observer``) evaluates the same terms
-in compiled scalar code and the exponential by a Taylor action; they agree to round-off.
+``root_loads``. The kernel (``flexbeam_observer.compiled``) evaluates the same terms with the
+model kernel and the exponential by a Taylor action; they agree to round-off.
 """
 
 from pathlib import Path
@@ -18,14 +18,14 @@ from flexbeam_msgs_py.bag import BagReader
 from flexbeam_msgs_py.conversions import joint_state_cdr_arrays
 from flexbeam_msgs_py.errors import MessageError
 from flexbeam_msgs_py.topics import JOINT_NAMES
+from flexbeam_msgs_py.errors import ParameterError
+from flexbeam_observer import compiled as observer_kernel
+from flexbeam_observer.compiled import update_kernel
 from flexbeam_observer.observer import Observer
-from flexbeam_sim.model import ArmBeamModel, ModelParams, compiled
-from flexbeam_sim.model.compiled_observer import update_kernel
+from flexbeam_sim.model import ArmBeamModel, ModelParams
+from flexbeam_sim.model.compiled import unpack
 
 pytest.importorskip('numba')
-pytestmark = pytest.mark.skipif(
-    not compiled.available(), reason='compiled kernel switched off (FLEXBEAM_COMPILED=0)'
-)
 
 PAPER_BAG = Path(__file__).resolve().parents[2] / 'bags' / 'paper'
 
@@ -36,7 +36,6 @@ CASES = {
     'N = 16': ('beam.modes:=16',),
     'weight and damping': ('model.beam_weight:=true', 'beam.damping_ratio:=0.01'),
     'injected, weight': ('observer.variant:=injected', 'model.beam_weight:=true'),
-    # Above 12 modes the products take the mode columns in lifted form.
     'N = 16, weight and damping': (
         'beam.modes:=16',
         'model.beam_weight:=true',
@@ -66,11 +65,13 @@ def samples() -> list[tuple[float, np.ndarray, np.ndarray, np.ndarray]]:
 
 
 def _pair(*overrides: str) -> tuple[Observer, Observer]:
-    params = parameters(*overrides)
+    # The compiled observer and the numpy one (sim.kernels) on one model.
+    params = parameters(*overrides, 'sim.kernels:=compiled')
     model = ArmBeamModel(ModelParams.from_parameters(params, scope='observer'))
-    fast, reference = Observer(model, params), Observer(model, params)
-    reference._kernel = None
+    fast = Observer(model, params)
+    reference = Observer(model, parameters(*overrides, 'sim.kernels:=numpy'))
     assert fast._kernel is not None
+    assert reference._kernel is None
     return fast, reference
 
 
@@ -166,18 +167,24 @@ def test_a_long_interval_takes_the_numpy_path(samples) -> None:
     assert _relative(fast.state, reference.state) <= 1e-9
 
 
-def test_kernel_is_optional(monkeypatch: pytest.MonkeyPatch) -> None:
-    params = parameters()
+def test_kernels_option_and_capability_check(capsys: pytest.CaptureFixture[str]) -> None:
+    params = parameters('sim.kernels:=numpy')
     model = ArmBeamModel(ModelParams.from_parameters(params))
-    monkeypatch.setenv('FLEXBEAM_COMPILED', '0')
     assert Observer(model, params)._kernel is None
-    monkeypatch.delenv('FLEXBEAM_COMPILED')
-    # Floating-frame / stiffening terms: g is not affine, the numpy path differences it.
+    assert Observer(model, parameters())._kernel is not None
+    # Floating-frame / stiffening terms: g is not affine, the numpy path differences it; auto
+    # falls back and says so once, compiled refuses in one line.
     physical = ArmBeamModel(
         ModelParams.from_parameters(parameters('model.preset:=physical'), scope='observer')
     )
-    assert update_kernel(physical, 1.0, np.ones(3), np.ones(3), None, np.zeros(3)) is None
+    capsys.readouterr()
+    for _ in range(2):
+        assert update_kernel(physical, 1.0, np.ones(3), np.ones(3), None, np.zeros(3)) is None
+    said = capsys.readouterr().err
+    assert said.count('\n') <= 1
     assert Observer(physical, parameters('model.preset:=physical'))._kernel is None
+    with pytest.raises(ParameterError, match='sim.kernels: compiled observer unavailable'):
+        update_kernel(physical, 1.0, np.ones(3), np.ones(3), None, np.zeros(3), 'compiled')
 
 
 def test_estimates_do_not_share_memory(samples) -> None:
@@ -212,7 +219,7 @@ def test_update_many_equals_update_sample_by_sample(samples, velocity, compiled_
     if compiled_path:
         single, _ = _pair()
     else:
-        batch._kernel = None
+        _, batch = _pair()
     part = samples[:300]
     restarts = {0, 57, 210}
     expected = _sequential(single, part, restarts, velocity)
@@ -295,12 +302,9 @@ def _kernel_samples(observer: Observer, samples, count: int) -> tuple[np.ndarray
     ids=['paper', 'injected', 'N = 32'],
 )
 def test_single_update_and_work_array_equal_the_batch(samples, overrides) -> None:
-    # compiled-loop inlines `_update(pack, lgain, scale, sample, x, out)` (its own work
-    # array) or `_update_into(…, work)`: the same numbers as `ObserverKernel.many` bit for
-    # bit, whatever the work array held before (it is scratch only).
+    # The compiled loop calls `update_into(…, work)`: the same numbers as `ObserverKernel.many`
+    # (the same kernel) whatever the work array held before (it is scratch only).
     from numba import njit
-
-    from flexbeam_sim.model import compiled_observer
 
     fast, _ = _pair(*overrides)
     kernel = fast._kernel
@@ -309,23 +313,20 @@ def test_single_update_and_work_array_equal_the_batch(samples, overrides) -> Non
     n = fast.model.n_dof
     outs = np.empty((len(rows), 3 * n + 5))
     kernel.many(rows, x0, outs)
-    update, update_into = compiled_observer._update, compiled_observer._update_into
+    update_into = observer_kernel.compile_kernels()['update_into']
 
     @njit
-    def loop(pack, lgain, scale, rows, x, outs, work):  # type: ignore[no-untyped-def]
+    def loop(pack, lgain, scale, rows, x, outs, work, fill):  # type: ignore[no-untyped-def]
         state = x.copy()
         for k in range(rows.shape[0]):
-            if work.shape[0] == 0:
-                update(pack, lgain, scale, rows[k], state, outs[k])
-            else:
-                work[:] = np.nan
-                update_into(pack, lgain, scale, rows[k], state, outs[k], work)
+            work[:] = fill
+            update_into(pack, lgain, scale, rows[k], state, outs[k], work)
             state[:] = outs[k, : state.shape[0]]
 
-    size = compiled_observer._work_size(n - 3)
-    for work in (np.empty(0), np.empty(size)):
+    size = observer_kernel.compile_kernels()['work_size'](n - 3)
+    for fill in (np.nan, 0.0):
         got = np.empty_like(outs)
-        loop(kernel._pack, kernel._lgain, kernel._scale, rows, x0, got, work)
+        loop(kernel.pack, kernel.lgain, kernel.scale, rows, x0, got, np.empty(size), fill)
         np.testing.assert_array_equal(got, outs)
 
 
@@ -336,8 +337,7 @@ def test_augmented_block_is_the_balanced_augmented_matrix(modes, variant, rng) -
     # rows for the injected variant) and the kinematic rows' two entries apart; assembled, they
     # are the numpy path's B = [[hJ, hg], [0, 0]] balanced by the kernel's fixed T, and the
     # column norms it returns are that matrix's.
-    from flexbeam_sim.model import compiled_observer
-
+    compiled = observer_kernel.compile_kernels()
     fast, reference = _pair(f'beam.modes:={modes}', f'observer.variant:={variant}')
     kernel = fast._kernel
     assert kernel is not None
@@ -353,21 +353,20 @@ def test_augmented_block_is_the_balanced_augmented_matrix(modes, variant, rng) -
     )
     theta, dtheta, tau = x[:3] + 0.05 * rng.normal(size=3), rng.normal(size=3), rng.normal(size=3)
     h = 1e-3
-    r0, stride = compiled_observer._layout(nm, variant == 'injected')
+    r0, stride = compiled['_layout'](nm, variant == 'injected')
     block = np.full(stride * width, np.nan)
     kin = np.full(size, np.nan)
-    norm, last = compiled_observer._augmented(
-        kernel._pack,
-        kernel._lgain,
-        nm,
+    norm, last = compiled['_augmented'](
+        kernel.pack,
+        unpack(kernel.pack[observer_kernel._HEAD :]),
+        kernel.lgain,
         x,
         h,
         theta,
         dtheta,
         tau,
-        kernel._scale,
-        np.empty(64 + nm),
-        np.empty(nm),
+        kernel.scale,
+        np.empty(observer_kernel._RQ + nm),
         block,
         kin,
         np.empty(size),
@@ -383,88 +382,9 @@ def test_augmented_block_is_the_balanced_augmented_matrix(modes, variant, rng) -
     expected = np.zeros((width, width))
     expected[:size, :size] = h * jac
     expected[:size, size] = h * g0
-    t = kernel._scale
+    t = kernel.scale
     expected = expected * t[None, :] / t[:, None]
     assert _relative(got, expected) <= 1e-13
     sums = np.abs(got).sum(axis=0)
     assert norm == pytest.approx(sums[:size].max(), rel=1e-13)
     assert last == pytest.approx(sums[size], rel=1e-13)
-
-
-def _reference_module():  # type: ignore[no-untyped-def]
-    # A fresh copy of compiled_observer, never compiled: its `_dense_rows` and `_accumulate`
-    # are the plain-Python references (the compiled module's are the LLVM intrinsics).
-    import importlib.util
-
-    from flexbeam_sim.model import compiled_observer
-
-    spec = importlib.util.spec_from_file_location('reference_observer', compiled_observer.__file__)
-    assert spec is not None
-    assert spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-def test_vector_intrinsics_equal_their_references(rng) -> None:
-    # `_dense_rows` (rows of a column-major block times v·factor, four columns per addition),
-    # `_accumulate` (y += t, max |t|) and `_kinematic_rows` as vector intrinsics: bit for bit
-    # their Python references for every stride, column count and length remainder, offsets
-    # in the arrays, the entries outside left alone; the product is the matrix-vector product
-    # (numpy) to round-off, and a NaN in t reaches y but not the maximum.
-    from numba import njit
-
-    from flexbeam_sim.model import compiled_observer
-
-    compiled_observer._compiled()
-    dense_rows, accumulate = compiled_observer._dense_rows, compiled_observer._accumulate
-    kinematic_rows = compiled_observer._kinematic_rows
-    reference = _reference_module()
-
-    @njit
-    def dense(block, stride, count, v, voff, factor, rows, roff):  # type: ignore[no-untyped-def]
-        dense_rows(block, stride, count, v, voff, factor, rows, roff)
-
-    @njit
-    def acc(y, t, toff, n):  # type: ignore[no-untyped-def]
-        return accumulate(y, t, toff, n)
-
-    @njit
-    def kinematic(kin, nd, v, voff, factor, tail, out, ooff):  # type: ignore[no-untyped-def]
-        kinematic_rows(kin, nd, v, voff, factor, tail, out, ooff)
-
-    for stride in (4, 8, 12, 16, 20, 24, 28):
-        for count in range(1, 32):
-            block = rng.normal(size=count * stride + 3)
-            v = rng.normal(size=count + 5)
-            factor = float(rng.uniform(0.01, 1.0))
-            got = np.full(stride + 9, np.nan)
-            want = got.copy()
-            dense(block, stride, count, v, 2, factor, got, 5)
-            reference._dense_rows(block, stride, count, v, 2, factor, want, 5)
-            np.testing.assert_array_equal(got, want)
-            matrix = block[: count * stride].reshape(count, stride).T
-            product = matrix @ (v[2 : 2 + count] * factor)
-            np.testing.assert_allclose(got[5 : 5 + stride], product, rtol=1e-13, atol=1e-13)
-    for n in range(12):
-        t = rng.normal(size=n + 3)
-        if n > 4:
-            t[n - 2] = np.nan
-        y = rng.normal(size=n + 1)
-        y_ref = y.copy()
-        peak = acc(y, t, 3, n)
-        assert peak == reference._accumulate(y_ref, t, 3, n)
-        np.testing.assert_array_equal(y, y_ref)
-        finite = np.abs(t[3 : 3 + n])
-        assert peak == (np.nanmax(finite) if n > 0 and not np.isnan(finite).all() else 0.0)
-    for nd in range(1, 20):
-        kin = rng.normal(size=2 * nd)
-        v = rng.normal(size=2 * nd + 4)
-        factor, tail = float(rng.uniform(0.01, 1.0)), float(rng.normal())
-        got = np.full(nd + 6, np.nan)
-        want = got.copy()
-        kinematic(kin, nd, v, 3, factor, tail, got, 4)
-        reference._kinematic_rows(kin, nd, v, 3, factor, tail, want, 4)
-        np.testing.assert_array_equal(got, want)
-        expected = kin[:nd] * v[3 + nd : 3 + 2 * nd] * factor + kin[nd:] * tail
-        np.testing.assert_allclose(got[4 : 4 + nd], expected, rtol=1e-14, atol=1e-14)

@@ -94,23 +94,3 @@ def test_gauss_legendre_nodes_shared_read_only_and_numpys():
     np.testing.assert_array_equal(x, 0.5 * (nodes + 1.0))
     np.testing.assert_array_equal(w, 0.5 * weights)
     assert CantileverModes.first(32).gauss_legendre()[0].size == 16 * 32
-
-
-def test_roots_are_scipy_brentq_bit_for_bit():
-    # modes has its own port of scipy's brentq (no scipy.optimize at start-up): the same β_j,
-    # and the same roots of other functions, tolerances and brackets, bit for bit.
-    from scipy.optimize import brentq
-
-    from flexbeam_sim.model import modes
-
-    centres = (np.arange(64) + 0.5) * np.pi
-    expected = [brentq(modes._frequency_equation, c - 0.5, c + 0.5, xtol=1e-15, rtol=1e-15)
-                for c in centres]
-    np.testing.assert_array_equal(modes.cantilever_betas(64), expected)
-    rng = np.random.default_rng(5)
-    for shift, left, right, xtol in rng.uniform([-3, 0.1, 0.1, 1e-15], [3, 3, 3, 1e-9], (200, 4)):
-        def f(x, c=shift):
-            return float(np.tanh(x - c) + 0.1 * np.sin(3 * x) * (x - c))
-
-        a, b = shift - left, shift + right
-        assert modes._brent_root(f, a, b, xtol, 1e-15) == brentq(f, a, b, xtol=xtol, rtol=1e-15)

@@ -9,10 +9,9 @@ caller, which packs and records them in bulk (``conversions.*_cdr_rows``,
 ``Recorder.write_block``).
 
 It calls the existing compiled pieces, it does not re-derive them: the plant's period
-``flexbeam_sim.model.compiled._advance_period`` (RK4 sub-steps, finiteness, work τ·Δθ, energy)
-and its force-summation root loads, the observer's
-``flexbeam_sim.model.compiled_observer._update_into`` (one `Observer.update`, with one
-scratch array per call), and the law of
+``flexbeam_sim.model.compiled.advance_period`` (RK4 sub-steps, finiteness, work τ·Δθ, energy)
+and its force-summation root loads, the observer's ``flexbeam_observer.compiled.update_into``
+(one `Observer.update`, with one scratch array per call), and the law of
 `flexbeam_controller.compiled_law` (one `Controller.torque`). Around them it repeats, in the
 same arithmetic, the bookkeeping of the Python objects: `BlowupMonitor.record`'s energy balance,
 the sample stamps (t_k = k·dt, the observer's time decoded from the JointState's integer
@@ -29,20 +28,13 @@ call the kernel again afterwards):
   matrix (the sample interval changed, e.g. the first update), or the observer's output is
   not finite (what `Observer.update` and `Controller.torque` then do is theirs).
 
-numba's cache (``cache=True``) of a function watches only the function's own file, and this
-kernel (like the law's) inlines the plant's, the observer's (and its velocity filter's) and
-the law's compiled code from other files: `kernel` therefore drops this module's and
-`compiled_law`'s cache files when any of those sources changed since they were written (a
-digest kept beside them in ``__pycache__``), so a changed kernel is recompiled, not loaded
-stale. With ``NUMBA_CACHE_DIR`` set the cache lives elsewhere: clear it after changing those
-files.
+numba's cache (``cache=True``) of a function watches only the function's own file: after
+editing one of the kernels this one calls, clear the caches (``find src -name '*.nb[ic]'
+-delete``) or touch this file.
 """
 
 from __future__ import annotations
 
-import hashlib
-from pathlib import Path
-import sys
 from typing import Any
 
 import numpy as np
@@ -50,11 +42,12 @@ from numpy.typing import NDArray
 
 from flexbeam_controller import compiled_law
 from flexbeam_controller.controller import Controller
+from flexbeam_observer import compiled as observer_kernel
 from flexbeam_observer import velocity_filter
 from flexbeam_observer.estimate import Estimate
 from flexbeam_observer.observer import Observer
 from flexbeam_sim import blowup
-from flexbeam_sim.model import compiled, compiled_observer
+from flexbeam_sim.model import compiled
 from flexbeam_sim.plant import Plant
 
 FloatArray = NDArray[np.float64]
@@ -169,39 +162,14 @@ def _run_periods(pconsts: Any, pwork: Any, x: Any, held: Any, command: Any, plan
 
 
 # The names the kernel calls; bound to the compiled functions by `kernel`.
-_advance = compiled._advance_period
-_root_loads = compiled._root_loads_packed
-_observer_update = compiled_observer._update_into
-_observer_work_size = compiled_observer._work_size
+_advance = compiled.advance_period
+_root_loads = compiled.root_loads_packed
+_observer_update = observer_kernel.update_into
+_observer_work_size = observer_kernel.work_size
 _torque = compiled_law._torque
 _filter_step = velocity_filter.filter_step
 _energy_balance = blowup.energy_balance
 _KERNEL: dict[str, Any] = {}
-
-
-def _drop_stale_cache() -> None:
-    # The compiled sources this kernel and the law inline, as one digest; their cache files
-    # (numba's <module>.<function>-<line>.pyXY.nbi/.nbc) go when it changed.
-    modules = (compiled, compiled_observer, velocity_filter, blowup, compiled_law,
-               sys.modules[__name__])
-    files = [Path(str(module.__file__)) for module in modules]
-    digest = hashlib.sha256(b''.join(path.read_bytes() for path in files)).hexdigest()
-    cache = files[-1].parent / '__pycache__'
-    stamp = cache / 'compiled_loop.sources.sha256'
-    try:
-        if stamp.read_text(encoding='ascii') == digest:
-            return
-    except OSError:
-        pass
-    for path in files[-2:]:
-        for cached in (path.parent / '__pycache__').glob(f'{path.stem}.*.nb[ic]'):
-            cached.unlink(missing_ok=True)
-    try:
-        cache.mkdir(exist_ok=True)
-        stamp.write_text(digest, encoding='ascii')
-    except OSError:
-        # A read-only install: numba cannot cache there either.
-        pass
 
 
 def kernel() -> Any:
@@ -222,17 +190,12 @@ def kernel() -> Any:
     if not _KERNEL:
         from numba import njit
 
-        _drop_stale_cache()
         global _advance, _root_loads, _observer_update, _observer_work_size, _torque
         global _filter_step, _energy_balance
-        compiled._compiled()
-        compiled_observer._compiled()
-        # The plant's period and root loads as PeriodKernel compiles them (same flags), called
-        # here from compiled code: their explicit-signature entry points are Python-only.
-        _advance = njit(cache=True, error_model='numpy')(compiled._advance_period)
-        _root_loads = njit(cache=True, error_model='numpy')(compiled._root_loads_packed)
-        _observer_update = compiled_observer._update_into
-        _observer_work_size = compiled_observer._work_size
+        plant = compiled.compile_kernels()
+        observer = observer_kernel.compile_kernels()
+        _advance, _root_loads = plant['advance_period'], plant['root_loads_packed']
+        _observer_update, _observer_work_size = observer['update_into'], observer['work_size']
         _torque = compiled_law.compiled_torque()
         velocity_filter._compiled_run()
         _filter_step = velocity_filter._step
@@ -241,21 +204,25 @@ def kernel() -> Any:
     return _KERNEL['run']
 
 
-def supports(plant: Plant, observer: Observer, controller: Controller) -> bool:
+def unsupported(plant: Plant, observer: Observer, controller: Controller) -> str | None:
     """
-    Whether the kernel covers these objects: numba on, each one's compiled path in use.
+    Return why the kernel cannot run these objects, or None when it can.
 
-    The plant's compiled period with its monitor on the plant model's own energy (the
-    kernel's E(x)), for every plant model (the floating-frame and stiffening terms too, e.g.
-    ``model.preset:=physical`` with ``observer.model.preset:=paper``); the observer's compiled
-    update (paper kinematics only); a configuration of
+    It needs the plant's compiled period with its monitor on the plant model's own energy
+    (the kernel's E(x)), for every plant model (the floating-frame and stiffening terms too,
+    e.g. ``model.preset:=physical`` with ``observer.model.preset:=paper``), the observer's
+    compiled update (paper kinematics only) and a configuration of
     `flexbeam_controller.compiled_law.supports`.
     """
-    kernel_ = plant.integrator.kernel
-    return (compiled.available() and kernel_ is not None
-            and type(plant.blowup) is blowup.BlowupMonitor
-            and plant.blowup.energy_function == plant.model.energy
-            and observer._kernel is not None and compiled_law.supports(controller))
+    if plant.integrator.kernel is None or observer._kernel is None:
+        return 'the plant or the observer runs its numpy path'
+    if (type(plant.blowup) is not blowup.BlowupMonitor
+            or plant.blowup.energy_function != plant.model.energy):
+        return "the plant's blow-up monitor is not the default one"
+    if not compiled_law.supports(controller):
+        return ('the controller configuration is not compiled (controller.gravity matched, '
+                'controller.k3_filter_hz 0, or the damping variant on a heavy beam)')
+    return None
 
 
 class PeriodRunner:
@@ -268,7 +235,7 @@ class PeriodRunner:
     Parameters
     ----------
     plant, observer, controller : Plant, Observer, Controller
-        The loop's objects (`supports` must hold).
+        The loop's objects (`unsupported` gives None).
     stride : int
         Periods between two field samples (``recording.field_stride``).
     capacity : int
@@ -283,10 +250,10 @@ class PeriodRunner:
         self.capacity = int(capacity)
         period = plant.integrator.kernel
         assert period is not None
-        self._pconsts, self._pwork = period.consts, period._work
+        self._pconsts, self._pwork = period.consts, period.work
         obs = observer._kernel
         assert obs is not None
-        self._pack, self._lgain, self._scale = obs._pack, obs._lgain, obs._scale
+        self._pack, self._lgain, self._scale = obs.pack, obs.lgain, obs.scale
         self._law, self._gain = compiled_law.law_constants(controller)
         self._tip_row = np.ascontiguousarray(plant._tip_row, dtype=np.float64)
         size = plant.model.n_state

@@ -35,12 +35,13 @@ Compiled loop
 `ClosedLoop.run` runs the same periods in compiled chunks (`flexbeam_bringup.compiled_loop`:
 plant step, observer update, controller law, up to 100 periods per numba call, fewer when a
 period is costly, so that a call lasts at most ≈ ``CHUNK_WALL_S``; the messages of up to 1000
-periods packed and recorded in bulk between the calls) when it supports the run: numba
-available and not disabled (``FLEXBEAM_COMPILED=0``), the plant's and the observer's compiled
-kernels in use, every fault off, ``beam_source`` 'observer', a controller configuration of
-`flexbeam_controller.compiled_law.supports` (gravity ``paper``, the k3 filter on, the
-``damping`` variant on a weightless design model) and no per-period hook (`_sample` overridden,
-or `step` / `update` / `torque` replaced on the plant / observer / controller instance).
+periods packed and recorded in bulk between the calls), chosen by ``sim.kernels``: ``auto``
+takes it when it supports the run and says once on stderr why not otherwise, ``compiled``
+requires it (a one-line error otherwise), ``numpy`` never takes it. It supports a run with
+the plant's and the observer's compiled kernels in use, every fault off, ``beam_source``
+'observer' and a controller configuration of `flexbeam_controller.compiled_law.supports`
+(gravity ``paper``, the k3 filter on, the ``damping`` variant on a weightless design model); a
+subclass that must see every period in `_sample` sets `ClosedLoop.python_loop`.
 Otherwise, and for the first sample and any period the kernel hands over (a plant blow-up,
 raised by `Plant.step` as on the Python path; a velocity filter interval change; a non-finite
 observer output), the Python path runs. Both give the same run: the same messages byte for byte
@@ -92,7 +93,7 @@ from flexbeam_msgs_py.params.overrides import add_parameter_options, parameters_
 from flexbeam_observer.estimate import Estimate
 from flexbeam_observer.observer import Observer
 from flexbeam_sim.faults import FaultPipeline, JointSample
-from flexbeam_sim.model import ArmBeamModel, ModelParams
+from flexbeam_sim.model import ArmBeamModel, ModelParams, compiled
 from flexbeam_sim.plant import Plant
 
 FloatArray = NDArray[np.float64]
@@ -191,6 +192,9 @@ class ClosedLoop:
         self.command = self.held.copy()
         self._runner: Any = None
 
+    #: True: every period runs in Python, through `_sample` (for a subclass that sees each).
+    python_loop = False
+
     def prepare(self) -> None:
         """
         Load or compile the compiled loop's kernel now if `run` takes it (else do nothing).
@@ -278,22 +282,23 @@ class ClosedLoop:
         """
         Whether `run` takes the compiled loop (module docstring, "Compiled loop").
 
-        numba available and not disabled (``FLEXBEAM_COMPILED=0``), the plant's, observer's and
-        law's compiled paths in use (`flexbeam_bringup.compiled_loop.supports`), every fault
-        off, the controller fed by the observer, and no per-period hook: `_sample` not
-        overridden, `Plant.step`, `Observer.update` and `Controller.torque` not replaced on
-        the instance (a subclass or a spy that sees every call gets every call in Python).
+        Raises
+        ------
+        ParameterError
+            ``sim.kernels`` is ``compiled`` and the compiled loop does not support the run.
         """
-        hooked = (type(self)._sample is not ClosedLoop._sample
-                  or any(name in vars(owner) for owner, name in (
-                      (self.plant, 'step'), (self.observer, 'update'),
-                      (self.controller, 'torque'))))
-        if (self.beam_source != 'observer' or self._measurement_faults
-                or self._actuation_faults or hooked):
+        if self.python_loop:
             return False
-        from flexbeam_bringup import compiled_loop
+        reason = None
+        if self.beam_source != 'observer':
+            reason = 'the controller is fed by the true beam state'
+        elif self._measurement_faults or self._actuation_faults:
+            reason = 'faults are on'
+        else:
+            from flexbeam_bringup import compiled_loop
 
-        return compiled_loop.supports(self.plant, self.observer, self.controller)
+            reason = compiled_loop.unsupported(self.plant, self.observer, self.controller)
+        return compiled.use_compiled(str(self.params['sim.kernels']), reason, 'loop')
 
     def _run_python(self, n_steps: int, recorder: Recorder | None,
                     progress: ProgressBar | None, should_stop: Callable[[], bool],

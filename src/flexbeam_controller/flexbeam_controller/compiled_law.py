@@ -16,14 +16,12 @@ filter's low-passed F̂ (``controller.k3_filter_hz`` > 0, F̄_k = F̄_{k−1} + 
 estimate watchdog (PD + G alone), the non-finite fallbacks (PD + G, then zero torque) and the
 saturation count are those of `Controller.torque`, in the same order.
 
-Supported configurations (`supports`): ``controller.gravity: paper`` (G(θ) of A19-A21 from the
-shared compiled term ``model_terms()['gravity']``, with the absolute-angle cosines computed as
-``ArmBeamModel``'s ``_Trig`` does, directly, so G is the numpy G bit for bit), the k3 filter on,
-and for the damping variant a weightless design model (no static sag to subtract). ``matched``
-gravity is not supported: even on a weightless design model it adds G_beam(θ), the undeformed
-beam's weight (``Controller.gravity_torque``), so it does not equal ``paper``. The products
-K_b [q̂; q̂̇] and F̄·F̄ use ``np.dot`` (BLAS, as numpy's ``@``): the law equals `Controller.torque`
-bit for bit (tests/controller/test_compiled_law.py).
+Supported configurations (`supports`): ``controller.gravity: paper`` (G(θ) of A19-A21 by the
+model kernel's `flexbeam_sim.model.compiled.gravity`), the k3 filter on, and for the damping
+variant a weightless design model (no static sag to subtract). ``matched`` gravity is not
+supported: even on a weightless design model it adds G_beam(θ), the undeformed beam's weight
+(``Controller.gravity_torque``), so it does not equal ``paper``. The law equals
+`Controller.torque` to 1e-12 (tests/controller/test_compiled_law.py).
 
 Layouts. ``law`` (`law_constants`): θd (3), k1 (3), k2 (3), k3 (3), −τ_max (3), τ_max (3),
 1 − e^{−2π f_c T}, timeout [s], componentwise flag, washout 1 − e^{−2π f_w T}, g [m/s²], μ1 (3),
@@ -63,8 +61,7 @@ def law_constants(controller: Controller) -> tuple[FloatArray, FloatArray]:
     controller : Controller
         A supported controller (`supports`).
     """
-    consts = compiled.packed_constants(controller.model)
-    g, mu1 = consts[9], consts[compiled._MU1:compiled._WEIGHT]
+    g, mu1 = controller.model.g, controller.model.kernel_constants().mu1
     law = np.concatenate((controller.theta_d, controller.k1, controller.k2, controller.k3,
                           controller._lower, controller.limits,
                           [controller.k3_filter_gain, controller.timeout,
@@ -109,8 +106,7 @@ def _finite3_scalar(v: Any) -> bool:
 
 
 def _pd_gravity_scalar(law: Any, theta: Any, dtheta: Any, out: Any) -> None:
-    # G(θ) − k1 (θ − θd) − k2 θ̇ (Controller._pd_gravity); G from the shared term with the
-    # cosines of the absolute angles θ1, θ1+θ2, θ1+θ2+θ3 as ArmBeamModel's _Trig forms them.
+    # G(θ) − k1 (θ − θd) − k2 θ̇ (Controller._pd_gravity).
     t1, t2, t3 = theta[0], theta[1], theta[2]
     g1, g2, g3 = _gravity(law[22], law[23:26], np.cos(t1), np.cos(t1 + t2),
                           np.cos(t1 + t2 + t3))
@@ -193,7 +189,7 @@ def _torque(law: Any, gain: Any, state: Any, theta: Any, dtheta: Any, q: Any, dq
 
 
 # The names the compiled law calls; rebound to the compiled functions by `compiled_torque`.
-_gravity = compiled._gravity_scalar
+_gravity = compiled.gravity
 _finite3 = _finite3_scalar
 _pd_gravity_into = _pd_gravity_scalar
 _COMPILED: dict[str, Any] = {}
@@ -212,7 +208,7 @@ def compiled_torque() -> Any:
         from numba import njit
 
         global _gravity, _finite3, _pd_gravity_into
-        _gravity = compiled.model_terms()['gravity']
+        _gravity = compiled.compile_kernels()['gravity']
         _finite3 = njit(cache=True, inline='always')(_finite3_scalar)
         _pd_gravity_into = njit(cache=True)(_pd_gravity_scalar)
         _COMPILED['torque'] = njit(cache=True)(_torque)

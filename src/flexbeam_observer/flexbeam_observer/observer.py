@@ -52,13 +52,13 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import expm
 
 from flexbeam_msgs_py.errors import MessageError
+from flexbeam_observer.compiled import update_kernel
 from flexbeam_observer.error_poles import ErrorPoles
 from flexbeam_observer.estimate import BatchEstimates, Estimate
 from flexbeam_observer.injection_design import design_injection_gain
 from flexbeam_observer.velocity_filter import VelocityFilter
 from flexbeam_sim.integrators import DEFAULT_MAX_SUBSTEPS, check_substeps
 from flexbeam_sim.model import ArmBeamModel
-from flexbeam_sim.model.compiled_observer import update_kernel
 
 FloatArray = NDArray[np.float64]
 
@@ -105,6 +105,8 @@ class ObserverConfig:
         α [1/s]: decay rate the ``injected`` variant guarantees for every error pole.
     injected_measurement_weight : float
         r: LQE measurement-noise intensity of the ``injected`` design.
+    kernels : str
+        ``sim.kernels``: the compiled update (`flexbeam_observer.compiled`) or the numpy path.
     """
 
     kp: FloatArray
@@ -116,6 +118,7 @@ class ObserverConfig:
     velocity_filter_hz: float
     injected_decay_rate: float
     injected_measurement_weight: float
+    kernels: str = 'auto'
 
     def __post_init__(self) -> None:
         if self.injection_sign not in INJECTION_SIGNS:
@@ -141,6 +144,7 @@ class ObserverConfig:
             design_positions=np.array(params['controller.target_positions'], dtype=float),
             injected_decay_rate=float(params['observer.injected_decay_rate']),
             injected_measurement_weight=float(params['observer.injected_measurement_weight']),
+            kernels=str(params['sim.kernels']),
         )
 
 
@@ -199,8 +203,8 @@ class Observer:
         if self.config.variant == 'injected':
             self._L = self._design_gain()
             self._LH = self._L @ self._H
-        # Optional compiled update (numba, paper kinematics): the same step and estimate to
-        # round-off; None (numpy path) without numba, with FLEXBEAM_COMPILED=0 or extra terms.
+        # The compiled update (numba, paper kinematics): the same step and estimate to
+        # round-off; None: the numpy path (sim.kernels).
         self._kernel = update_kernel(
             model,
             self._sign,
@@ -208,6 +212,7 @@ class Observer:
             self.config.kd,
             self._L if self.config.variant == 'injected' else None,
             self.config.design_positions,
+            self.config.kernels,
         )
         self._sample = np.zeros(19)
         self._x: FloatArray | None = None

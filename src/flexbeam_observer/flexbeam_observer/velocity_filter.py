@@ -198,7 +198,7 @@ _COMPILED: list[Any] = []
 
 
 def _compiled_run() -> Any:
-    # `_run` compiled with numba (cached on disk), or None without numba / FLEXBEAM_COMPILED=0.
+    # `_run` compiled with numba (cached on disk), or None without numba.
     if not _COMPILED:
         if available():
             from numba import njit

@@ -163,6 +163,8 @@ class FixedStepIntegrator:
         Bound on ω_max h per sub-step, < 2√2 (stability); smaller is more accurate.
     max_substeps : int or None
         Most sub-steps n = ⌈ω_max dt / courant⌉ per period (None: no bound).
+    kernels : str
+        ``sim.kernels`` (`flexbeam_sim.model.compiled.use_compiled`): auto, compiled, numpy.
 
     Raises
     ------
@@ -187,13 +189,13 @@ class FixedStepIntegrator:
         no Python frame); numpy: the RK4 sub-steps of `step`.
     kernel : flexbeam_sim.model.compiled.PeriodKernel or None
         The compiled period (`flexbeam_sim.model.compiled.period_kernel`) used by `step` and
-        `advance`, or None (numpy path: no numba or ``FLEXBEAM_COMPILED=0``).
+        `advance`, or None (the numpy path: ``kernels`` 'numpy', or 'auto' without numba).
     omega_max : float
         Bound on the highest linearised frequency [rad/s].
     """
 
     def __init__(self, model: ArmBeamModel, dt: float, courant: float = DEFAULT_COURANT,
-                 max_substeps: int | None = DEFAULT_MAX_SUBSTEPS) -> None:
+                 max_substeps: int | None = DEFAULT_MAX_SUBSTEPS, kernels: str = 'auto') -> None:
         if not 0.0 < courant < RK4_STABILITY_LIMIT:
             msg = f'courant must be in (0, {RK4_STABILITY_LIMIT:.3f}), got {courant}'
             raise ValueError(msg)
@@ -205,9 +207,9 @@ class FixedStepIntegrator:
         self.omega_max = max_linearised_frequency(model)
         if max_substeps is not None:
             check_substeps(model, dt, max_substeps, courant)
-        # The same RK4 sub-steps in compiled code when numba is installed (extra ``fast``,
-        # flexbeam_sim.model.compiled); None: the numpy path below.
-        self.kernel = period_kernel(model)
+        # The same RK4 sub-steps in compiled code (sim.kernels, flexbeam_sim.model.compiled);
+        # None: the numpy path below.
+        self.kernel = period_kernel(model, kernels)
         self.advance: Callable[[FloatArray, FloatArray, FloatArray], None] = (
             self._advance_numpy if self.kernel is None else self.kernel.advance)
         self._substeps = max(1, int(np.ceil(self.omega_max * dt / courant)))

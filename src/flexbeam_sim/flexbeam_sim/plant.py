@@ -75,6 +75,8 @@ class Plant:
         Checked after every step; default one with the monitor's default tolerances.
     max_substeps : int
         Most RK4 sub-steps per period (``sim.max_substeps``).
+    kernels : str
+        ``sim.kernels``: the compiled or the numpy period (`FixedStepIntegrator`).
 
     Raises
     ------
@@ -100,6 +102,7 @@ class Plant:
         tip0: float = 0.0,
         blowup: BlowupMonitor | None = None,
         max_substeps: int = DEFAULT_MAX_SUBSTEPS,
+        kernels: str = 'auto',
     ) -> None:
         if not rate_hz > 0.0:
             msg = f'sim.rate_hz must be > 0, got {rate_hz}'
@@ -107,7 +110,8 @@ class Plant:
         self.model = model
         self.rate_hz = float(rate_hz)
         self.dt = 1.0 / self.rate_hz
-        self.integrator = FixedStepIntegrator(model, self.dt, max_substeps=max_substeps)
+        self.integrator = FixedStepIntegrator(model, self.dt, max_substeps=max_substeps,
+                                              kernels=kernels)
         q0 = np.zeros(model.n_modes)
         q0[0] = float(tip0) / float(model.modes.shape(1.0)[0, 0])
         self.state = model.state(_vector('sim.initial_positions', theta0), q0,
@@ -161,7 +165,8 @@ class Plant:
                    dtheta0=params.get('sim.initial_velocities', (0.0, 0.0, 0.0)),
                    tip0=float(params.get('sim.initial_tip_deflection', 0.0)),
                    blowup=monitor,
-                   max_substeps=int(params.get('sim.max_substeps', DEFAULT_MAX_SUBSTEPS)))
+                   max_substeps=int(params.get('sim.max_substeps', DEFAULT_MAX_SUBSTEPS)),
+                   kernels=str(params.get('sim.kernels', 'auto')))
 
     @property
     def state(self) -> FloatArray:

@@ -77,7 +77,7 @@ class FlexbeamNode:
         self.node.add_post_set_parameters_callback(self._apply)
         if not compiled:
             self.logger.info(
-                'numba is not installed (or FLEXBEAM_COMPILED=0): the numpy kernels do not '
+                'numba is not installed (or sim.kernels is numpy): the numpy kernels do not '
                 'hold a 1 kHz loop in real time; a paced plant falls behind and says so '
                 '(docs/ros2.md, "Timing")')
 

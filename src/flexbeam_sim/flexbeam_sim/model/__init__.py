@@ -4,7 +4,7 @@
 terms M, C, f, F, G (Appendix A, corrected), ``CantileverModes`` the clamped-free modes.
 """
 
-from flexbeam_sim.model.arm_beam import ArmBeamModel
+from flexbeam_sim.model.arm_beam import ArmBeamModel, KernelConstants
 from flexbeam_sim.model.linearise import linearise
 from flexbeam_sim.model.modes import CantileverModes, cantilever_betas
 from flexbeam_sim.model.params import DEFAULTS, PRESET_DEFAULTS, PRESETS, ModelParams
@@ -15,6 +15,7 @@ __all__ = [
     'PRESET_DEFAULTS',
     'ArmBeamModel',
     'CantileverModes',
+    'KernelConstants',
     'ModelParams',
     'cantilever_betas',
     'linearise',

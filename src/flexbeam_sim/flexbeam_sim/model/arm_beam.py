@@ -33,7 +33,7 @@ from __future__ import annotations
 import cmath
 from collections.abc import Sequence
 import math
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -88,6 +88,44 @@ def _solve_sym3(e: Sequence[float], r: Sequence[float]) -> tuple[float, float, f
     return ((k11 * r1 + k12 * r2 + k13 * r3) * inv_det,
             (k12 * r1 + k22 * r2 + k23 * r3) * inv_det,
             (k13 * r1 + k23 * r2 + k33 * r3) * inv_det)
+
+
+class KernelConstants(NamedTuple):
+    """
+    What the compiled kernels read of an `ArmBeamModel` (`ArmBeamModel.kernel_constants`).
+
+    Attributes
+    ----------
+    scalars : numpy.ndarray
+        (19,): L1, L2, L3, L2g, L3g [m]; m2, m3 [kg]; ρK [kg/m]; l [m]; g [m/s²]; m0 = ρK l
+        [kg]; S1 = ½ρK l² [kg m]; J = ⅓ρK l³ [kg m²]; m_q [kg]; p·p/m_q [kg], p·h/m_q [kg m],
+        h·h/m_q [kg m²] (what the modes take from m0, S1, J in the Schur complement of
+        M_qq = m_q I); S' = L3 l + ½ l² [m²] (Appendix A's C); EI [N m²].
+    mu : numpy.ndarray
+        (6,): μ11, μ12, μ13, μ22, μ23, μ33 [kg m²], the links' inertia in absolute angles,
+        A_kl = μ_kl cos(φ_k − φ_l) and M_links = TᵀAT (φ = Tθ).
+    mu1 : numpy.ndarray
+        (3,): the links' first moments along e(φ_k) [kg m]: G_k = g Σ_{i≥k} μ1_i cos φ_i.
+    beam_weight, floating_frame, geometric_stiffening : bool
+        The model switches of ``ModelParams``.
+    p, h, K, damping : numpy.ndarray
+        (N,): p_j [kg], h_j [kg m], K_j [N/m] and the modal damping D_j [kg/s] (0 undamped).
+    H0, H1 : numpy.ndarray
+        (N, N): the geometric-stiffening matrices [kg/m], [kg].
+    """
+
+    scalars: FloatArray
+    mu: FloatArray
+    mu1: FloatArray
+    beam_weight: bool
+    floating_frame: bool
+    geometric_stiffening: bool
+    p: FloatArray
+    h: FloatArray
+    K: FloatArray
+    damping: FloatArray
+    H0: FloatArray
+    H1: FloatArray
 
 
 class ArmBeamModel:
@@ -166,6 +204,19 @@ class ArmBeamModel:
         self._S_rigid = self.L3 * ell + 0.5 * ell**2
         self._extras = params.floating_frame or params.geometric_stiffening
         self._damped = params.damping_ratio > 0.0
+
+    def kernel_constants(self) -> KernelConstants:
+        """Return the constants of this model that the compiled kernels read."""
+        params = self.params
+        scalars = np.array([self.L1, self.L2, self.L3, self.L2g, self.L3g, self.m2, self.m3,
+                            self.rho, self.l, self.g, self.m0, self.S1, self.J, self.m_q,
+                            self._pp, self._ph, self._hh, self._S_rigid, self.EI], dtype=float)
+        damping = self.damping if self._damped else np.zeros(self.n_modes)
+        return KernelConstants(scalars, np.array(self._mu_s, dtype=float),
+                               np.array(self._mu1_s, dtype=float), bool(params.beam_weight),
+                               bool(params.floating_frame), bool(params.geometric_stiffening),
+                               self.p.copy(), self.h.copy(), self.K.copy(),
+                               np.array(damping, dtype=float), self.H0.copy(), self.H1.copy())
 
     # ----------------------------------------------------------------------------- kinematics
 

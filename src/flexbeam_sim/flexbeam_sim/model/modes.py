@@ -7,13 +7,12 @@ Their eigenvalues β_j solve 1 + cos β cosh β = 0.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 import functools
-import math
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.optimize import brentq
 
 FloatArray = NDArray[np.float64]
 
@@ -40,51 +39,6 @@ def _frequency_equation(beta: float) -> float:
     return float(np.cos(beta) + 2.0 * e / (1.0 + e * e))
 
 
-def _brent_root(f: Callable[[float], float], a: float, b: float, xtol: float,
-                rtol: float, maxiter: int = 100) -> float:
-    # scipy.optimize.brentq (its C code, scipy/optimize/Zeros/brentq.c) step for step: the
-    # same roots bit for bit (tests/sim/test_modes.py), without importing scipy.optimize
-    # (≈ 0.15-0.25 s of the start-up of every process that builds a model).
-    xpre, xcur, fpre, fcur = a, b, f(a), f(b)
-    xblk = fblk = spre = scur = 0.0
-    if fpre == 0.0:
-        return xpre
-    if fcur == 0.0:
-        return xcur
-    if math.copysign(1.0, fpre) == math.copysign(1.0, fcur):
-        msg = 'f(a) and f(b) must have different signs'
-        raise ValueError(msg)
-    for _ in range(maxiter):
-        if fpre != 0.0 and fcur != 0.0 and math.copysign(1.0, fpre) != math.copysign(1.0, fcur):
-            xblk, fblk = xpre, fpre
-            spre = scur = xcur - xpre
-        if abs(fblk) < abs(fcur):
-            xpre, xcur, xblk = xcur, xblk, xcur
-            fpre, fcur, fblk = fcur, fblk, fcur
-        delta = (xtol + rtol * abs(xcur)) / 2
-        sbis = (xblk - xcur) / 2
-        if fcur == 0.0 or abs(sbis) < delta:
-            return xcur
-        if abs(spre) > delta and abs(fcur) < abs(fpre):
-            if xpre == xblk:  # interpolate
-                stry = -fcur * (xcur - xpre) / (fcur - fpre)
-            else:  # extrapolate
-                dpre = (fpre - fcur) / (xpre - xcur)
-                dblk = (fblk - fcur) / (xblk - xcur)
-                stry = -fcur * (fblk * dblk - fpre * dpre) / (dblk * dpre * (fblk - fpre))
-            if 2 * abs(stry) < min(abs(spre), 3 * abs(sbis) - delta):
-                spre, scur = scur, stry  # good short step
-            else:
-                spre = scur = sbis  # bisect
-        else:
-            spre = scur = sbis  # bisect
-        xpre, fpre = xcur, fcur
-        xcur += scur if abs(scur) > delta else (delta if sbis > 0 else -delta)
-        fcur = f(xcur)
-    msg = f'no root within {maxiter} iterations'
-    raise RuntimeError(msg)
-
-
 def cantilever_betas(n_modes: int) -> FloatArray:
     """
     Return the first eigenvalues β_j of the clamped-free beam.
@@ -107,7 +61,8 @@ def cantilever_betas(n_modes: int) -> FloatArray:
     betas = np.empty(n_modes)
     for j in range(n_modes):
         centre = (j + 0.5) * np.pi
-        betas[j] = _brent_root(_frequency_equation, centre - 0.5, centre + 0.5, 1e-15, 1e-15)
+        betas[j] = brentq(_frequency_equation, centre - 0.5, centre + 0.5, xtol=1e-15,
+                          rtol=1e-15)
     return betas
 
 
