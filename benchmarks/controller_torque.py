@@ -75,6 +75,7 @@ def recorded_inputs(overrides: list[str], samples: int) -> tuple[ClosedLoop, lis
         return original(estimate, theta, dtheta, t=t, estimate_torque=estimate_torque)
 
     loop.controller.torque = spy  # type: ignore[method-assign]
+    loop.python_loop = True  # the spy sees every period
     loop.run(samples / float(loop.params['sim.rate_hz']))
     return loop, rows[:samples]
 

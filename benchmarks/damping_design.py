@@ -57,6 +57,8 @@ NO_K3 = 'controller.k3:=[0.0, 0.0, 0.0]'
 class TracedLoop(ClosedLoop):
     """The embedded loop keeping ‖θ − θd‖ and |u(t,l)| of every sample."""
 
+    python_loop = True
+
     def __init__(self, params: Parameters, beam_source: BeamSource = 'observer') -> None:
         super().__init__(params, beam_source)
         self.error: list[float] = []

@@ -197,6 +197,7 @@ def run_case(case: Case, duration: float) -> dict[str, Any]:
     loop = ClosedLoop(params, case.beam_source)
     probe = (_TorqueProbe(loop.controller, case.loop == 'previous') if case.probe
              or case.loop == 'previous' else None)
+    loop.python_loop = probe is not None  # the probe sees every torque call
     tracker = _Probe(loop)
     start = time.perf_counter()
     summary: RunSummary = loop.run(case.duration or duration, tracker=tracker)

@@ -1,24 +1,20 @@
 """Cost of one `Observer.update` (issue 7 target: p99 ≤ 0.2 ms), with and without the kernel.
 
-Run: ``python benchmarks/observer_update.py [--updates K] [--modes 4 8 16 32] [--startup]
-[--no-baseline]``.
+Run: ``python benchmarks/observer_update.py [--updates K] [--modes 4 8 16 32] [--startup]``.
 The samples are the recorded ``/joint_states`` of ``bags/paper`` (θ, θ̇, effort; decoded once,
 before timing), fed in order as the runner and ``flexbeam eval`` feed them. For each number of
 modes N it prints the CPU time per update (``time.process_time_ns`` around each call, so the
 percentiles include the clock's ≈ 0.1 µs) as p50 / p99 / max in µs, for the compiled update
-(`flexbeam_sim.model.compiled_observer`, numba) and for the numpy path
-(``FLEXBEAM_COMPILED=0``), the ratio of the p99 to the 0.2 ms target (≤ 1 meets it) and the
+(`flexbeam_observer.compiled`, numba) and for the numpy path
+(``sim.kernels:=numpy``), the ratio of the p99 to the 0.2 ms target (≤ 1 meets it) and the
 speed-up of the kernel. Also the injected variant at N = 8, and an observer model with the
 floating-frame and stiffening terms (numpy only: its Jacobian by differences of
 ``accelerations``). Then the batch figure, the kernel alone: CPU time per update of
 ``ObserverKernel.many`` (what the compiled loop and ``flexbeam eval`` pay per sample; the least
 over repeated runs of 500 samples, which the machine's load inflates least) on the same
-samples and on the synthetic samples of the session-3 brief (N = 8, arm held near θ = (2.2,
-1.7, 0.2) rad with θ̇ = 0, τ = 0), each against the session-2 kernel (commit ``BASELINE``,
-loaded from git into a temporary directory and compiled there, ≈ 15 s; ``--no-baseline``
-skips it) run in the same process, with the ratio old / new. ``--startup`` measures
-instead, in fresh processes, the kernel's first compilation (empty numba cache) and a later
-process's cache load (both include ``import numba``).
+samples and, at N = 8, on synthetic samples (arm held near θ = (2.2, 1.7, 0.2) rad with
+θ̇ = 0, τ = 0). ``--startup`` measures instead, in fresh processes, the kernel's first
+compilation (empty numba cache) and a later process's cache load (both include ``import numba``).
 CPU time, because wall time on the shared machine depends on the load.
 """
 
@@ -29,7 +25,6 @@ os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 os.environ.setdefault('OMP_NUM_THREADS', '1')
 
 import argparse
-import importlib.util
 from pathlib import Path
 import subprocess
 import sys
@@ -43,22 +38,19 @@ from flexbeam_msgs_py.bag import BagReader
 from flexbeam_msgs_py.conversions import joint_state_cdr_arrays
 from flexbeam_msgs_py.params.schema import load_parameters
 from flexbeam_msgs_py.topics import JOINT_NAMES
+from flexbeam_observer.compiled import ObserverKernel
 from flexbeam_observer.observer import Observer
 from flexbeam_sim.model import ArmBeamModel, ModelParams
-from flexbeam_sim.model.compiled_observer import ObserverKernel
 
 TARGET_P99_US = 200.0
 ROOT = Path(__file__).resolve().parent.parent
 BAG = ROOT / 'bags' / 'paper'
-# The session-2 kernel (≈ 19 µs per update on the loaded machine of the session-3 brief).
-BASELINE = '6eeddc6'
-KERNEL_SOURCE = 'src/flexbeam_sim/flexbeam_sim/model/compiled_observer.py'
 BATCH = 500
 
 _STARTUP = (
     'import time; t0 = time.process_time(); w0 = time.perf_counter(); '
     'from flexbeam_sim.model import ArmBeamModel, ModelParams; '
-    'from flexbeam_sim.model.compiled_observer import update_kernel; import numpy as np; '
+    'from flexbeam_observer.compiled import update_kernel; import numpy as np; '
     'from flexbeam_msgs_py.params.schema import load_parameters; '
     'm = ArmBeamModel(ModelParams.from_parameters(load_parameters(None, []))); '
     't1 = time.process_time(); w1 = time.perf_counter(); '
@@ -81,12 +73,10 @@ def _samples(updates: int) -> list[tuple[float, np.ndarray, np.ndarray | None, n
 
 
 def _observer(overrides: list[str], compiled: bool) -> Observer:
-    os.environ['FLEXBEAM_COMPILED'] = '1' if compiled else '0'
-    params = load_parameters(None, overrides)
-    observer = Observer(ArmBeamModel(ModelParams.from_parameters(params, scope='observer')),
-                        params)
-    os.environ.pop('FLEXBEAM_COMPILED')
-    return observer
+    kernels = 'sim.kernels:=' + ('auto' if compiled else 'numpy')
+    params = load_parameters(None, [*overrides, kernels])
+    return Observer(ArmBeamModel(ModelParams.from_parameters(params, scope='observer')),
+                    params)
 
 
 def _costs_us(observer: Observer, samples: list) -> np.ndarray:
@@ -105,22 +95,6 @@ def _line(name: str, costs: np.ndarray) -> str:
     p50, p99, worst = np.percentile(costs, 50), np.percentile(costs, 99), costs.max()
     return (f'{name:>34}: p50 {p50:8.1f}  p99 {p99:8.1f}  max {worst:8.1f} µs   '
             f'p99 / target {p99 / TARGET_P99_US:6.3f}')
-
-
-def _baseline(directory: str) -> Any:
-    # The session-2 kernel module, from git into ``directory`` (None when git cannot give it).
-    shown = subprocess.run(['git', '-C', str(ROOT), 'show', f'{BASELINE}:{KERNEL_SOURCE}'],
-                           capture_output=True, text=True, check=False)
-    if shown.returncode != 0:
-        return None
-    path = Path(directory) / 'session2_compiled_observer.py'
-    path.write_text(shown.stdout)
-    spec = importlib.util.spec_from_file_location('session2_compiled_observer', path)
-    assert spec is not None
-    assert spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def _kernel_rows(observer: Observer, samples: list[Any]) -> tuple[np.ndarray, np.ndarray]:
@@ -160,15 +134,8 @@ def _batch_us(kernels: list[ObserverKernel], rows: np.ndarray, x0: np.ndarray,
     return [b / len(part) * 1e6 for b in best]
 
 
-def _kernel_args(observer: Observer) -> tuple[Any, ...]:
-    config = observer.config
-    return (observer.model, observer._sign, config.kp, config.kd,
-            observer._L if config.variant == 'injected' else None, config.design_positions)
-
-
-def _batch(samples: list[Any], modes: list[int], baseline: Any) -> None:
-    print(f'batch: ObserverKernel.many, least CPU time per update over runs of {BATCH} samples'
-          + (f'; session-2 kernel ({BASELINE}) and ratio old / new' if baseline else ''))
+def _batch(samples: list[Any], modes: list[int]) -> None:
+    print(f'batch: ObserverKernel.many, least CPU time per update over runs of {BATCH} samples')
     cases = [(f'N = {n}', [f'beam.modes:={n}']) for n in modes]
     cases.append(('N = 8, injected', ['observer.variant:=injected']))
     for name, overrides in cases:
@@ -176,8 +143,6 @@ def _batch(samples: list[Any], modes: list[int], baseline: Any) -> None:
         if observer._kernel is None:
             return
         kernels = [observer._kernel]
-        if baseline is not None:
-            kernels.append(baseline.update_kernel(*_kernel_args(observer)))
         runs = [('bags/paper', *_kernel_rows(observer, samples))]
         if name == 'N = 8':
             model = observer.model
@@ -185,10 +150,7 @@ def _batch(samples: list[Any], modes: list[int], baseline: Any) -> None:
                 model.state(np.array([2.2, 1.7, 0.2]), np.zeros(model.n_modes)))))
         for label, rows, x0 in runs:
             costs = _batch_us(kernels, rows, x0)
-            line = f'{name + ", " + label:>34}: {costs[0]:8.2f} µs per update'
-            if baseline is not None:
-                line += f'   session 2: {costs[1]:8.2f} µs   ratio {costs[1] / costs[0]:5.2f}'
-            print(line)
+            print(f'{name + ", " + label:>34}: {costs[0]:8.2f} µs per update')
 
 
 def _startup() -> None:
@@ -206,8 +168,6 @@ def main() -> None:
     parser.add_argument('--updates', type=int, default=5000, help='updates per case')
     parser.add_argument('--modes', type=int, nargs='+', default=[4, 8, 16, 32])
     parser.add_argument('--startup', action='store_true', help='measure the start-up only')
-    parser.add_argument('--no-baseline', action='store_true',
-                        help='no session-2 kernel for the batch ratio')
     args = parser.parse_args()
     if args.startup:
         _startup()
@@ -232,8 +192,7 @@ def main() -> None:
     physical = ['observer.model.preset:=physical']
     print(_line('physical observer model, numpy',
                 _costs_us(_observer(physical, compiled=True), samples[: len(samples) // 10])))
-    with tempfile.TemporaryDirectory() as directory:
-        _batch(samples, args.modes, None if args.no_baseline else _baseline(directory))
+    _batch(samples, args.modes)
 
 
 if __name__ == '__main__':

@@ -237,16 +237,15 @@ from pathlib import Path
 sys.path.insert(0, sys.argv[2])
 import performance
 with tempfile.TemporaryDirectory() as tmp:
-    print(performance.loop_rtf(float(sys.argv[1]), Path(tmp) / 'bag')[0])
+    print(performance.loop_rtf(float(sys.argv[1]), Path(tmp) / 'bag', ('sim.kernels:=numpy',))[0])
 """
 
 
 def numpy_loop_rtf(duration: float) -> float:
-    """Loop + bag RTF without the compiled kernels (``FLEXBEAM_COMPILED=0``, a fresh process)."""
-    env = dict(os.environ, FLEXBEAM_COMPILED='0')
+    """Loop + bag RTF without the compiled kernels (``sim.kernels:=numpy``, a fresh process)."""
     out = subprocess.run([sys.executable, '-c', _NUMPY_LOOP, str(duration),
                           str(Path(__file__).resolve().parent)], check=True,
-                         capture_output=True, text=True, env=env)
+                         capture_output=True, text=True)
     return float(out.stdout.split()[-1])
 
 
@@ -359,7 +358,7 @@ def main() -> None:
     print(ratio_line('full loop + bag, 1 kHz (RTF)', loop_bag, TARGETS['loop_rtf'], '', True,
                      f'{loop_s:g} s, default law, final |e| {loop_e:.3f} rad; without bag RTF '
                      f"{loop_bare:.3g}; PD + G with bag {loop_pd:.3g}; numpy only "
-                     f"(FLEXBEAM_COMPILED=0) {out['loop']['rtf_bag_numpy']:.3g}; "
+                     f"(sim.kernels:=numpy) {out['loop']['rtf_bag_numpy']:.3g}; "
                      f"clamped modes 1-3 error "
                      f"{max(abs(e) for e in plant['clamped_error_vs_analytical']):.0e}"))
     print('  loop with bag, CPU us per 1 ms period: ' + ', '.join(

@@ -10,7 +10,7 @@ first three coupled free-arm frequencies against N = 32, the RK4 sub-step's own 
 the clamped frequencies against the analytical Euler–Bernoulli values, and the energy drift.
 
 Then the cost against the number of modes, N = 4, 8, 16, 32, with the compiled period (numba,
-extra ``fast``) and with the numpy path (``FLEXBEAM_COMPILED=0``, the python3.12 CI): µs per
+extra ``fast``) and with the numpy path (``sim.kernels:=numpy``, the python3.12 CI): µs per
 period, RTF, RK4 sub-steps, energy drift (checked < 1e-3 before a timing is reported), and
 the largest difference between the two paths' states after the numpy run (same numbers). The
 numpy runs are shorter (``--numpy-periods``): at N = 32 a period costs ≈ 8 ms there.
@@ -32,8 +32,6 @@ os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 os.environ.setdefault('OMP_NUM_THREADS', '1')
 
 import argparse
-from collections.abc import Iterator
-from contextlib import contextmanager
 from dataclasses import dataclass
 import time
 
@@ -65,21 +63,6 @@ class Run:
         return 1e6 / (RATE_HZ * self.us_per_period)
 
 
-@contextmanager
-def numpy_path(enabled: bool) -> Iterator[None]:
-    """Build plants on the numpy path (``FLEXBEAM_COMPILED=0``) inside the block if enabled."""
-    old = os.environ.get('FLEXBEAM_COMPILED')
-    if enabled:
-        os.environ['FLEXBEAM_COMPILED'] = '0'
-    try:
-        yield
-    finally:
-        if old is None:
-            os.environ.pop('FLEXBEAM_COMPILED', None)
-        else:
-            os.environ['FLEXBEAM_COMPILED'] = old
-
-
 def timed_run(modes: int, periods: int, use_numpy: bool = False, full: bool = False) -> Run:
     """
     Step the plant ``periods`` times (τ = 0, g = 0), timing each ``Plant.step``.
@@ -88,8 +71,8 @@ def timed_run(modes: int, periods: int, use_numpy: bool = False, full: bool = Fa
     """
     model = ArmBeamModel(ModelParams(modes=modes, gravity=0.0, floating_frame=full,
                                      geometric_stiffening=full))
-    with numpy_path(use_numpy):
-        plant = Plant(model, rate_hz=RATE_HZ, theta0=POSE, tip0=0.05)
+    plant = Plant(model, rate_hz=RATE_HZ, theta0=POSE, tip0=0.05,
+                  kernels='numpy' if use_numpy else 'auto')
     e0 = plant.energy()
     zero = np.zeros(3)
     drift = 0.0
@@ -161,7 +144,7 @@ def main() -> None:
         print(f'compiled kernel: numba, start-up {start_cpu:.2f} s CPU / {start_wall:.2f} s '
               'wall (import numba + compile or cache load, at the first Plant of a process)')
     else:
-        print('compiled kernel: not available (no numba or FLEXBEAM_COMPILED=0): numpy only')
+        print('compiled kernel: not available (no numba): numpy only')
     periods = round(args.duration * RATE_HZ)
     headline = timed_run(8, periods)
 

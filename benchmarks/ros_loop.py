@@ -12,7 +12,7 @@ waits for the plant's "the loop is closed", lets the loop run for ``--lockstep``
   waited for their command, the fraction of the plant's samples the observer answered with an
   estimate and the controller with eq. 51, and |θ − θ of ``flexbeam sil``|.
 
-Each runs with the compiled kernels and without them (``FLEXBEAM_COMPILED=0``, the numpy
+Each runs with the compiled kernels and without them (``sim.kernels:=numpy``, the numpy
 path). The machine is likely shared: before each run the bare ring of
 ``benchmarks/ros_ring.py`` runs for ``--ring`` seconds, and each row gives its round trips per
 second and the 1-minute load average next to the loop's figure, and the CPU time the loop's

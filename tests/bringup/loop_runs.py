@@ -29,6 +29,8 @@ class Run:
 class _RecordingLoop(ClosedLoop):
     """A ClosedLoop that keeps the arrays of each sample (the runner itself keeps none)."""
 
+    python_loop = True
+
     def __init__(self, params: Parameters, beam_source: BeamSource) -> None:
         super().__init__(params, beam_source)
         self.rows: list[tuple[float, np.ndarray, np.ndarray, float, np.ndarray, np.ndarray]] = []

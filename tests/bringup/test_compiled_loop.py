@@ -24,12 +24,13 @@ from flexbeam_bringup.summary import RunSummary
 from flexbeam_controller import compiled_law
 from flexbeam_msgs_py import conversions, topics
 from flexbeam_msgs_py.bag import BagReader
+from flexbeam_msgs_py.errors import ParameterError
 from flexbeam_msgs_py.messages import deserialize
 from flexbeam_msgs_py.params.schema import load_parameters
 from flexbeam_sim.blowup import PlantBlowupError
 from flexbeam_sim.model import compiled
 
-pytestmark = pytest.mark.skipif(not compiled.available(), reason='numba not available')
+pytest.importorskip('numba')
 
 ROOT_WRENCH = topics.absolute(topics.TRUTH_ROOT_WRENCH.name)
 
@@ -51,7 +52,7 @@ def run(overrides: list[str], duration: float, path: Path | None, *, compiled_pa
     if compiled_path:
         assert loop.compiled_loop_used()
     else:
-        loop.compiled_loop_used = lambda: False  # type: ignore[method-assign]
+        loop.python_loop = True
     recorder = None
     if path is not None:
         recorder = Recorder(path, overwrite=False, joints=loop.joints,
@@ -199,13 +200,24 @@ def test_chunk_budget_follows_the_wall_time_per_period() -> None:
     assert sil._chunk_budget(0, 0.0, 7) == 7                      # nothing timed
 
 
-def test_faults_take_the_python_path(monkeypatch: pytest.MonkeyPatch) -> None:
-    params = load_parameters(None, ['faults.position_noise_std:=[1e-4, 1e-4, 1e-4]'])
-    assert not ClosedLoop(params).compiled_loop_used()
+def test_unsupported_runs_take_the_python_path(capsys: pytest.CaptureFixture[str],
+                                                monkeypatch: pytest.MonkeyPatch) -> None:
+    # sim.kernels auto: the Python path, saying why once; compiled: a one-line error.
+    faults = ['faults.position_noise_std:=[1e-4, 1e-4, 1e-4]']
+    monkeypatch.setattr(compiled, '_FALLBACKS_SAID', set())  # said once per process
+    capsys.readouterr()
+    for _ in range(2):
+        assert not ClosedLoop(load_parameters(None, faults)).compiled_loop_used()
+    assert capsys.readouterr().err == (
+        'flexbeam: sim.kernels auto: numpy loop: faults are on\n')
     assert not ClosedLoop(load_parameters(None, []), beam_source='truth').compiled_loop_used()
     assert not ClosedLoop(load_parameters(None, ['controller.gravity:=matched'])
                           ).compiled_loop_used()
-    # A spy on the controller (benchmarks/controller_torque.py) sees every call.
+    strict = ClosedLoop(load_parameters(None, [*faults, 'sim.kernels:=compiled']))
+    with pytest.raises(ParameterError, match=r'^parameter sim\.kernels: compiled loop '
+                       r'unavailable: faults are on$'):
+        strict.compiled_loop_used()
+    # A subclass or a spy that must see every period sets python_loop.
     spied = ClosedLoop(load_parameters(None, []))
     calls = []
     original = spied.controller.torque
@@ -215,11 +227,13 @@ def test_faults_take_the_python_path(monkeypatch: pytest.MonkeyPatch) -> None:
         return original(*args, **kwargs)
 
     spied.controller.torque = spy  # type: ignore[method-assign]
+    spied.python_loop = True
     assert not spied.compiled_loop_used()
     spied.run(0.01)
     assert len(calls) == 11
-    monkeypatch.setenv('FLEXBEAM_COMPILED', '0')
-    loop = ClosedLoop(load_parameters(None, []))
+    loop = ClosedLoop(load_parameters(None, ['sim.kernels:=numpy']))
+    assert loop.plant.integrator.kernel is None
+    assert loop.observer._kernel is None
     assert not loop.compiled_loop_used()
     summary = loop.run(0.02)
     assert summary.steps == 20

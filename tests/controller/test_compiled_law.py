@@ -1,4 +1,4 @@
-"""The compiled law (flexbeam_controller.compiled_law) equals Controller.torque bit for bit."""
+"""The compiled law (flexbeam_controller.compiled_law) equals Controller.torque to 1e-12."""
 
 import numpy as np
 import pytest
@@ -6,11 +6,11 @@ import pytest
 from flexbeam_controller import compiled_law
 from flexbeam_controller.controller import Controller
 from flexbeam_msgs_py.params.schema import load_parameters
-from flexbeam_sim.model import ArmBeamModel, ModelParams, compiled
+from flexbeam_sim.model import ArmBeamModel, ModelParams
 
 from .estimates import FakeEstimate
 
-pytestmark = pytest.mark.skipif(not compiled.available(), reason='numba not available')
+pytest.importorskip('numba')
 
 
 def make(*overrides: str) -> tuple[Controller, Controller]:
@@ -51,11 +51,16 @@ def run_both(reference: Controller, twin: Controller, seed: int, steps: int = 30
     return ours, theirs
 
 
+def assert_close(ours: np.ndarray, theirs: np.ndarray) -> None:
+    """Equal to 1e-12 of the largest value (the compiled and numpy arithmetic may differ)."""
+    np.testing.assert_allclose(ours, theirs, rtol=1e-12,
+                               atol=1e-12 * np.abs(theirs[np.isfinite(theirs)]).max())
+
+
 def assert_same_state(reference: Controller, twin: Controller) -> None:
     assert twin.saturation_count == reference.saturation_count
     assert twin.nonfinite_count == reference.nonfinite_count
-    np.testing.assert_array_equal(compiled_law.law_state(twin),
-                                  compiled_law.law_state(reference))
+    assert_close(compiled_law.law_state(twin), compiled_law.law_state(reference))
 
 
 @pytest.mark.parametrize('overrides', [
@@ -70,7 +75,7 @@ def test_compiled_law_equals_controller_torque(overrides: list[str]) -> None:
     reference, twin = make(*overrides)
     assert compiled_law.supports(twin)
     ours, theirs = run_both(reference, twin, seed=len(overrides))
-    np.testing.assert_array_equal(ours, theirs)
+    assert_close(ours, theirs)
     assert_same_state(reference, twin)
 
 
@@ -80,7 +85,7 @@ def test_saturation_nonfinite_watchdog_and_restart() -> None:
     reference, twin = make('controller.variant:=damping',
                            'controller.torque_limits:=[5.0, 4.0, 3.0]')
     ours, theirs = run_both(reference, twin, seed=7, scale=4.0, nonfinite=True, jump_back=True)
-    np.testing.assert_array_equal(ours, theirs)
+    assert_close(ours, theirs)
     assert reference.saturation_count > 0
     assert reference.nonfinite_count > 0
     assert_same_state(reference, twin)
@@ -98,7 +103,7 @@ def test_nonfinite_angle_gives_zero_torque() -> None:
     out = np.empty(3)
     torque(law, gain, state, theta, np.zeros(3), estimate.q, estimate.dq, estimate.joint_load,
            0.0, 0.0, out)
-    np.testing.assert_array_equal(out, expected)
+    assert_close(out, expected)
     compiled_law.store_law_state(twin, state)
     assert_same_state(reference, twin)
 

@@ -16,9 +16,8 @@ from scipy.linalg import expm
 
 from flexbeam_msgs_py.bag import BagReader
 from flexbeam_msgs_py.conversions import joint_state_cdr_arrays
-from flexbeam_msgs_py.errors import MessageError
+from flexbeam_msgs_py.errors import MessageError, ParameterError
 from flexbeam_msgs_py.topics import JOINT_NAMES
-from flexbeam_msgs_py.errors import ParameterError
 from flexbeam_observer import compiled as observer_kernel
 from flexbeam_observer.compiled import update_kernel
 from flexbeam_observer.observer import Observer
@@ -183,7 +182,7 @@ def test_kernels_option_and_capability_check(capsys: pytest.CaptureFixture[str])
     said = capsys.readouterr().err
     assert said.count('\n') <= 1
     assert Observer(physical, parameters('model.preset:=physical'))._kernel is None
-    with pytest.raises(ParameterError, match='sim.kernels: compiled observer unavailable'):
+    with pytest.raises(ParameterError, match=r'sim\.kernels: compiled observer unavailable'):
         update_kernel(physical, 1.0, np.ones(3), np.ones(3), None, np.zeros(3), 'compiled')
 
 

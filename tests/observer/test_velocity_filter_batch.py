@@ -12,7 +12,7 @@ def path(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> str
     if request.param == 'python':
         monkeypatch.setattr(velocity_filter, '_COMPILED', [None])
     elif velocity_filter._compiled_run() is None:
-        pytest.skip('numba not installed (or FLEXBEAM_COMPILED=0)')
+        pytest.skip('numba not installed')
     return str(request.param)
 
 

@@ -135,7 +135,7 @@ def nodes(names: Sequence[str], overrides: Sequence[str] = (), *,
     """Start the named nodes with the paper params file and ``-p`` overrides; kill at exit."""
     environment = dict(os.environ if env is None else env)
     if not compiled:
-        environment['FLEXBEAM_COMPILED'] = '0'
+        overrides = [*overrides, 'sim.kernels:=numpy']
     folder = Path(tempfile.mkdtemp(prefix='flexbeam-ros-')) if logs is None else logs
     started: dict[str, NodeProcess] = {}
     try:

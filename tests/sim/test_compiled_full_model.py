@@ -16,8 +16,6 @@ from flexbeam_sim.plant import Plant
 from .kernel_checks import assert_energy_and_root_loads_match, random_state
 
 pytest.importorskip('numba')
-needs_kernel = pytest.mark.skipif(not compiled.available(),
-                                  reason='compiled kernel switched off (FLEXBEAM_COMPILED=0)')
 
 TERMS = [
     {'floating_frame': True},
@@ -35,7 +33,6 @@ def case_id(kwargs: dict) -> str:
     return '-'.join(f'{k}={v}' for k, v in kwargs.items())
 
 
-@needs_kernel
 @pytest.mark.parametrize('kwargs', CASES, ids=case_id)
 def test_compiled_rhs_energy_and_root_loads_equal_the_model(kwargs, rng):
     model = ArmBeamModel(ModelParams(**kwargs))
@@ -51,7 +48,6 @@ def test_compiled_rhs_energy_and_root_loads_equal_the_model(kwargs, rng):
         assert_energy_and_root_loads_match(kernel, model, x, tau)
 
 
-@needs_kernel
 @pytest.mark.parametrize('kwargs', CASES, ids=case_id)
 def test_the_extra_terms_change_the_rhs(kwargs, rng):
     # The terms are really in the compiled rhs: it differs from the paper model's (the same
@@ -69,32 +65,56 @@ def test_the_extra_terms_change_the_rhs(kwargs, rng):
                                atol=1e-11 * np.abs(paper.rhs(x, tau)).max())
 
 
-def test_packed_constants_unpack_to_the_model():
-    # The mode count of the packed layout (4N + 2N² entries with H0, H1) and the switches.
+def test_packed_constants_unpack_to_the_kernel_constants():
+    # The mode count of the packed layout (4N + 2N² entries after the head) and the switches.
     for modes in (1, 2, 3, 8, 17, 40):
         model = ArmBeamModel(ModelParams.preset_params('physical', modes=modes))
+        kc = model.kernel_constants()
         c, mu, mu1, p, h, k, damping, weight, floating, stiffening, h0, h1 = (
-            compiled._unpack_consts(compiled.packed_constants(model)))
+            compiled.unpack(compiled.packed_constants(model)))
         assert (weight, floating, stiffening) == (True, True, True)
-        assert c.tolist() == [getattr(model, name) for name in compiled._SCALARS]
-        assert (tuple(mu), tuple(mu1)) == (model._mu_s, model._mu1_s)
+        assert c.tolist() == [model.L1, model.L2, model.L3, model.L2g, model.L3g, model.m2,
+                              model.m3, model.rho, model.l, model.g, model.m0, model.S1,
+                              model.J, model.m_q, *kc.scalars[14:18], model.EI]
         column_major = (modes, modes)
-        for got, expected in ((p, model.p), (h, model.h), (k, model.K),
-                              (damping, model.damping),
+        for got, expected in ((mu, kc.mu), (mu1, kc.mu1), (p, model.p), (h, model.h),
+                              (k, model.K), (damping, model.damping),
                               (h0.reshape(column_major, order='F'), model.H0),
                               (h1.reshape(column_major, order='F'), model.H1)):
             np.testing.assert_array_equal(got, expected)
     paper = ArmBeamModel(ModelParams(modes=5, beam_weight=True))
-    unpacked = compiled._unpack_consts(compiled.packed_constants(paper))
+    unpacked = compiled.unpack(compiled.packed_constants(paper))
     assert unpacked[7:10] == (True, False, False)
-    assert unpacked[10].size == unpacked[11].size == 0
     np.testing.assert_array_equal(unpacked[5], paper.K)
+    np.testing.assert_array_equal(unpacked[6], np.zeros(5))  # undamped
 
 
-def numpy_plant(monkeypatch, model: ArmBeamModel, **kwargs) -> Plant:
-    with monkeypatch.context() as patch:
-        patch.setenv('FLEXBEAM_COMPILED', '0')
-        plant = Plant(model, **kwargs)
+def test_kernel_constants_are_the_models_terms():
+    # μ and μ1 give the links' M and G of ArmBeamModel; the Schur scalars are p·p/m_q, …
+    model = ArmBeamModel(ModelParams(modes=4))
+    kc = model.kernel_constants()
+    theta = np.array([0.3, 1.1, -0.4])
+    c2, c3, c23 = np.cos(theta[1]), np.cos(theta[2]), np.cos(theta[1] + theta[2])
+    a = np.array([[kc.mu[0], kc.mu[1] * c2, kc.mu[2] * c23],
+                  [kc.mu[1] * c2, kc.mu[3], kc.mu[4] * c3],
+                  [kc.mu[2] * c23, kc.mu[4] * c3, kc.mu[5]]])
+    t = np.tril(np.ones((3, 3)))
+    be = model.beta(theta)
+    np.testing.assert_allclose(t.T @ a @ t + model.m0 * np.outer(be, be), model.M(theta),
+                               rtol=1e-14)
+    phi = np.cumsum(theta)
+    gravity = model.g * (t.T @ (kc.mu1 * np.cos(phi)))
+    np.testing.assert_allclose(gravity, model.G(theta), rtol=1e-14)
+    mq = model.m_q
+    np.testing.assert_allclose(kc.scalars[14:17], [model.p @ model.p / mq,
+                                                   model.p @ model.h / mq,
+                                                   model.h @ model.h / mq], rtol=1e-15)
+    assert kc.scalars[17] == model.L3 * model.l + 0.5 * model.l**2
+    assert (kc.beam_weight, kc.floating_frame, kc.geometric_stiffening) == (False,) * 3
+
+
+def numpy_plant(model: ArmBeamModel, **kwargs) -> Plant:
+    plant = Plant(model, kernels='numpy', **kwargs)
     assert plant.integrator.kernel is None
     return plant
 
@@ -103,13 +123,12 @@ RUNS = ([{**terms, **loads, 'modes': 4} for terms, loads in itertools.product(TE
         + [{**TERMS[2], **loads, 'modes': 8} for loads in LOADS[::3]])
 
 
-@needs_kernel
 @pytest.mark.parametrize('kwargs', RUNS, ids=case_id)
-def test_one_second_compiled_run_equals_the_numpy_plant(kwargs, monkeypatch):
+def test_one_second_compiled_run_equals_the_numpy_plant(kwargs):
     # 1000 periods of 1 ms, the arm driven around the pose (τ = G(θ) + sin), period by period.
     model = ArmBeamModel(ModelParams(**kwargs))
     fast = Plant(model, theta0=POSE, tip0=0.03)
-    slow = numpy_plant(monkeypatch, model, theta0=POSE, tip0=0.03)
+    slow = numpy_plant(model, theta0=POSE, tip0=0.03)
     assert fast.integrator.kernel is not None
     assert fast.integrator.substeps == slow.integrator.substeps
     worst = 0.0
@@ -128,15 +147,14 @@ def test_one_second_compiled_run_equals_the_numpy_plant(kwargs, monkeypatch):
                                rtol=1e-9)
 
 
-@needs_kernel
 @pytest.mark.parametrize('modes', [4, 8])
-def test_undamped_unforced_full_model_conserves_energy(modes, monkeypatch):
+def test_undamped_unforced_full_model_conserves_energy(modes):
     # Weight, floating frame and stiffening on, ζ = 0, τ = 0: E(x) is a first integral of the
     # exact flow; RK4's drift over 0.3 s is small, and the numpy path's.
     params = ModelParams.preset_params('physical', modes=modes, damping_ratio=0.0)
     model = ArmBeamModel(params)
     fast = Plant(model, theta0=POSE, tip0=0.05)
-    slow = numpy_plant(monkeypatch, model, theta0=POSE, tip0=0.05)
+    slow = numpy_plant(model, theta0=POSE, tip0=0.05)
     e0 = model.energy(fast.state)
     zero = np.zeros(3)
     drift_fast = drift_slow = kinetic = 0.0
@@ -153,11 +171,10 @@ def test_undamped_unforced_full_model_conserves_energy(modes, monkeypatch):
     assert drift_fast == pytest.approx(drift_slow, rel=1e-3, abs=1e-12)
 
 
-@needs_kernel
 def test_compiled_closed_loop_runs_a_full_model_plant():
-    # A full-model plant with the paper observer: `compiled_loop.supports` holds (it asks only
-    # that the plant's period be compiled), and its `_advance_period` enters the full model's
-    # period from the packed switches: the Python loop's run, bit for bit.
+    # A full-model plant with the paper observer: the compiled loop supports it (it asks only
+    # that the plant's period be compiled), its `advance_period` switches the extra terms on
+    # from the packed constants: the Python loop's run (the same kernels), bit for bit.
     from flexbeam_bringup.sil import ClosedLoop
     from flexbeam_msgs_py.params.schema import load_parameters
 
@@ -166,7 +183,7 @@ def test_compiled_closed_loop_runs_a_full_model_plant():
     assert ours.plant.model.params.floating_frame
     assert not ours.observer.model.params.floating_frame
     assert ours.compiled_loop_used()
-    theirs.compiled_loop_used = lambda: False  # type: ignore[method-assign]
+    theirs.python_loop = True
     summaries = [loop.run(0.3) for loop in (ours, theirs)]
     assert summaries[0].steps == summaries[1].steps == 300
     assert abs(ours.plant.state[3:ours.plant.model.n_dof]).max() > 1e-4  # the beam moved

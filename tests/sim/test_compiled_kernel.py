@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from flexbeam_msgs_py.errors import ParameterError
 from flexbeam_sim.integrators import FixedStepIntegrator, rk4_step
 from flexbeam_sim.model import ArmBeamModel, ModelParams, compiled
 from flexbeam_sim.plant import Plant
@@ -10,8 +11,6 @@ from flexbeam_sim.plant import Plant
 from .kernel_checks import assert_energy_and_root_loads_match, random_state
 
 pytest.importorskip('numba')
-needs_kernel = pytest.mark.skipif(not compiled.available(),
-                                  reason='compiled kernel switched off (FLEXBEAM_COMPILED=0)')
 
 CASES = [
     {},
@@ -22,7 +21,6 @@ CASES = [
 ]
 
 
-@needs_kernel
 @pytest.mark.parametrize('kwargs', CASES)
 def test_compiled_rhs_equals_the_model(kwargs, rng):
     model = ArmBeamModel(ModelParams(**kwargs))
@@ -35,7 +33,6 @@ def test_compiled_rhs_equals_the_model(kwargs, rng):
                                    atol=1e-12 * np.abs(expected).max())
 
 
-@needs_kernel
 @pytest.mark.parametrize('kwargs', CASES[:2])
 def test_compiled_period_equals_numpy_rk4_sub_steps(kwargs, rng):
     model = ArmBeamModel(ModelParams(**kwargs))
@@ -52,20 +49,21 @@ def test_compiled_period_equals_numpy_rk4_sub_steps(kwargs, rng):
 
 def test_models_with_floating_frame_or_stiffening_are_compiled_too():
     model = ArmBeamModel(ModelParams.preset_params('physical', modes=2))
-    assert (compiled.period_kernel(model) is not None) == compiled.available()
-    assert (FixedStepIntegrator(model, 1e-3).kernel is not None) == compiled.available()
+    assert compiled.period_kernel(model) is not None
+    assert FixedStepIntegrator(model, 1e-3, kernels='compiled').kernel is not None
 
 
-def test_the_kernel_can_be_switched_off(monkeypatch):
-    monkeypatch.setenv('FLEXBEAM_COMPILED', '0')
-    assert not compiled.available()
-    assert FixedStepIntegrator(ArmBeamModel(ModelParams(modes=2)), 1e-3).kernel is None
+def test_the_kernels_option_chooses_the_path():
+    model = ArmBeamModel(ModelParams(modes=2))
+    assert FixedStepIntegrator(model, 1e-3, kernels='numpy').kernel is None
+    assert FixedStepIntegrator(model, 1e-3, kernels='auto').kernel is not None
+    with pytest.raises(ParameterError, match=r'sim\.kernels: expected auto, compiled or numpy'):
+        FixedStepIntegrator(model, 1e-3, kernels='fast')
 
 
 # ---------------------------------------------------------------- the plant's one call per period
 
 
-@needs_kernel
 @pytest.mark.parametrize('kwargs', CASES)
 def test_compiled_energy_and_root_loads_equal_the_model(kwargs, rng):
     model = ArmBeamModel(ModelParams(**kwargs))
@@ -76,7 +74,6 @@ def test_compiled_energy_and_root_loads_equal_the_model(kwargs, rng):
         assert_energy_and_root_loads_match(kernel, model, x, tau)
 
 
-@needs_kernel
 @pytest.mark.parametrize('kwargs', CASES[::2])
 def test_advance_reports_finite_state_exact_work_and_energy(kwargs, rng):
     model = ArmBeamModel(ModelParams(**kwargs))
@@ -94,7 +91,6 @@ def test_advance_reports_finite_state_exact_work_and_energy(kwargs, rng):
     assert info[2] == pytest.approx(model.energy(y), rel=1e-12)
 
 
-@needs_kernel
 def test_advance_flags_a_non_finite_torque_or_state():
     model = ArmBeamModel(ModelParams(modes=3))
     integ = FixedStepIntegrator(model, 1e-3)
@@ -109,20 +105,17 @@ def test_advance_flags_a_non_finite_torque_or_state():
     assert info[0] == 0.0
 
 
-def numpy_plant(monkeypatch, model: ArmBeamModel, **kwargs) -> Plant:
-    with monkeypatch.context() as patch:
-        patch.setenv('FLEXBEAM_COMPILED', '0')
-        plant = Plant(model, **kwargs)
+def numpy_plant(model: ArmBeamModel, **kwargs) -> Plant:
+    plant = Plant(model, kernels='numpy', **kwargs)
     assert plant.integrator.kernel is None
     return plant
 
 
-@needs_kernel
 @pytest.mark.parametrize('kwargs', [{}, {'beam_weight': True, 'damping_ratio': 0.01}])
-def test_compiled_plant_gives_the_numbers_of_the_numpy_plant(kwargs, monkeypatch):
+def test_compiled_plant_gives_the_numbers_of_the_numpy_plant(kwargs):
     model = ArmBeamModel(ModelParams(**kwargs))
     fast = Plant(model, tip0=0.02)
-    slow = numpy_plant(monkeypatch, model, tip0=0.02)
+    slow = numpy_plant(model, tip0=0.02)
     assert fast.integrator.kernel is not None
     for k in range(100):
         tau = model.G(fast.state[:3]) + np.sin(0.1 * k)
@@ -138,7 +131,6 @@ def test_compiled_plant_gives_the_numbers_of_the_numpy_plant(kwargs, monkeypatch
                                rtol=1e-12)
 
 
-@needs_kernel
 def test_compiled_plant_takes_any_torque_layout():
     model = ArmBeamModel(ModelParams(modes=3))
     plants = [Plant(model, tip0=0.01) for _ in range(4)]
@@ -156,7 +148,6 @@ def test_compiled_plant_takes_any_torque_layout():
         plants[0].step(np.array([0.0, np.inf, 0.0]))
 
 
-@needs_kernel
 def test_advance_follows_sub_steps_set_on_the_integrator(rng):
     model = ArmBeamModel(ModelParams(modes=3))
     integ = FixedStepIntegrator(model, 1e-3)

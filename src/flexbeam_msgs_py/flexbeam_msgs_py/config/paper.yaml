@@ -33,6 +33,7 @@
       initial_velocities: [0.0, 0.0, 0.0]
       initial_tip_deflection: 0.0
       no_command_torque: zero
+      kernels: auto
       blowup_energy_rtol: 0.05
       blowup_energy_atol: 0.001
     observer:
