@@ -303,14 +303,6 @@ class ArmBeamModel:
         b = self.L2 * tr.s3
         return -a * v[1] - (a + b) * v[2], a * v[0] - b * v[2], (a + b) * v[0] + b * v[1]
 
-    def _W_beta_times(self, tr: _Trig, dth: Array) -> Array:
-        # dβ/dt − ∇_θ(β·θ̇): the β counterpart of W(θ)θ̇.
-        a = self.L1 * tr.c23
-        b = self.L2 * tr.c3
-        return np.array([a * (dth[1] + dth[2]) + b * dth[2],
-                         b * dth[2] - a * dth[0],
-                         -a * dth[0] - b * (dth[0] + dth[1])])
-
     # ----------------------------------------------------------------------------- paper terms
 
     def M(self, theta: Array) -> Array:
