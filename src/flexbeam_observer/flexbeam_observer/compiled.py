@@ -74,6 +74,8 @@ _TOLERANCE = 2.0**-53
 _HEAD = 72
 # The frozen terms' work array: the model kernel's terms array, then r_q from _RQ.
 _RQ = 64
+# Unsigned index offsets (`_dense_rows`).
+_U1, _U2, _U3 = np.uint64(1), np.uint64(2), np.uint64(3)
 
 
 def _pack(model: ArmBeamModel, sign: float, kp: FloatArray, kd: FloatArray,
@@ -87,12 +89,13 @@ def _frozen_terms(pack: Any, model: Any, x: Any, tc: Any, dc: Any, tau: Any,
     # The observer's frozen system at θ_c = tc, θ̇_c = dc: the model's terms and right-hand
     # side r at x̂ with joint_force = s(kd(θ̂̇ − θ̇_c) + kp(θ̂ − θ_c)) (eq. 23, the sign s
     # corrected or printed) into work and work[_RQ:_RQ + N], then the Schur complement.
+    c, mu, mu1, p, _, k, damping, beam_weight, _, _, _, _ = model
     nd = x.shape[0] // 2
-    joint_terms(model, x, tc, dc, tau, work, work[_RQ:_RQ + nd - 3])
+    joint_terms(c, mu1, p, k, damping, beam_weight, x, tc, 0, dc, 0, tau, work, work, _RQ)
     sign = pack[0]
     for i in range(3):
         work[18 + i] -= sign * (pack[5 + i] * (x[nd + i] - dc[i]) + pack[2 + i] * (x[i] - tc[i]))
-    schur(model, work, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    schur(c, mu, work, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
 def _layout(nm: int, injected: bool) -> tuple[int, int]:
@@ -113,12 +116,11 @@ def work_size(nm: int) -> int:
     return _RQ + nm + 6 + stride * width + 4 * nd + width + 2 * (stride + width)
 
 
-def _column(model: Any, work: Any, f1: float, f2: float, f3: float, pr: float, hr: float,
-            extra: float, block: Any, base: int) -> None:
+def _column(c: Any, p: Any, hv: Any, work: Any, f1: float, f2: float, f3: float, pr: float,
+            hr: float, extra: float, block: Any, base: int) -> None:
     # One column of M⁻¹ f (`solve`) for the columns of B whose mode part is f_q = c e_j or
     # −p α̃̇_j: the caller gives pr = p·f_q/m_q, hr = h·f_q/m_q and extra (q̈ = −((α̃·θ̈ + extra)
     # p + (Σθ̈) h)/m_q) and adds c/m_q on row j. θ̈ into block[base + i], q̈ from base + 3.
-    c, _, _, p, hv, _, _, _, _, _, _, _ = model
     a1, a2, a3 = work[0], work[1], work[2]
     dd1, dd2, dd3 = solve3(work, f1 - (a1 * pr + hr), f2 - (a2 * pr + hr), f3 - (a3 * pr + hr))
     block[base] = dd1
@@ -166,13 +168,13 @@ def _augmented(pack: Any, model: Any, lgain: Any, x: Any, dt: float, tc: Any, dc
     for j in range(3):
         # θ̂_j: −s kp_j on joint row j.
         f = -sign * kp[j]
-        _column(model, work, f if j == 0 else 0.0, f if j == 1 else 0.0,
+        _column(c, p, hv, work, f if j == 0 else 0.0, f if j == 1 else 0.0,
                 f if j == 2 else 0.0, 0.0, 0.0, 0.0, block, j * stride + o)
     for j in range(nm):
         # q̂_j: −K_j on mode row j, the weight's axial part g sin φ p_j on every joint row.
         f = axial_coef * p[j]
         base = (3 + j) * stride + o
-        _column(model, work, f, f, f, -k[j] * p[j] / mq, -k[j] * hv[j] / mq, 0.0, block,
+        _column(c, p, hv, work, f, f, f, -k[j] * p[j] / mq, -k[j] * hv[j] / mq, 0.0, block,
                 base)
         block[base + 3 + j] -= k[j] / mq
     ald = (ad1, ad2, 0.0)
@@ -184,17 +186,16 @@ def _augmented(pack: Any, model: Any, lgain: Any, x: Any, dt: float, tc: Any, dc
         f1 = -crow[0][j] - lever[0] * ald[j] - (sign * kd[0] if j == 0 else 0.0)
         f2 = -crow[1][j] - lever[1] * ald[j] - (sign * kd[1] if j == 1 else 0.0)
         f3 = -crow[2][j] - lever[2] * ald[j] - (sign * kd[2] if j == 2 else 0.0)
-        _column(model, work, f1, f2, f3, -pp * ald[j], -ph * ald[j], ald[j],
+        _column(c, p, hv, work, f1, f2, f3, -pp * ald[j], -ph * ald[j], ald[j],
                 block, (nd + j) * stride + o)
     for j in range(nm):
         # q̂̇_j: −(W θ̇_c) p_j on the joints, −D_j on mode row j.
         base = (nd + 3 + j) * stride + o
-        _column(model, work, -work[15] * p[j], -work[16] * p[j], -work[17] * p[j],
+        _column(c, p, hv, work, -work[15] * p[j], -work[16] * p[j], -work[17] * p[j],
                 -damping[j] * p[j] / mq, -damping[j] * hv[j] / mq, 0.0, block, base)
         block[base + 3 + j] -= damping[j] / mq
     # g's dynamic part M⁻¹ r(x̂).
-    solve(model, work, work[18], work[19], work[20], work[_RQ:_RQ + nm], block,
-          size * stride + o)
+    solve(c, p, hv, work, work[18], work[19], work[20], work, _RQ, block, size * stride + o)
     if injected:
         # Injected variant: J −= L H, g += L (y − H x̂), y = (θ_c, θ̇_c), H picks θ̂, θ̂̇.
         for i in range(size):
@@ -305,34 +306,36 @@ def _scaling(pack: Any, lgain: Any, x: Any, tc: Any, scale: Any) -> None:
 def _dense_rows(block: Any, stride: int, count: int, v: Any, voff: int, factor: float,
                 rows: Any, roff: int) -> None:
     # rows[roff + i] = Σ_c block[c stride + i] (v[voff + c] factor) over the first ``count``
-    # columns of the column-major block, for i < stride (a multiple of four): four columns
-    # at a time, ((b0 v0 + b1 v1) + (b2 v2 + b3 v3)) added to the sum in column order, then
-    # a pair and a single column for the rest (independent products for the pipeline).
-    top = count - count % 4
-    for i in range(stride):
-        acc = 0.0
-        for c in range(0, top, 4):
-            acc += ((block[c * stride + i] * (v[voff + c] * factor)
-                     + block[(c + 1) * stride + i] * (v[voff + c + 1] * factor))
-                    + (block[(c + 2) * stride + i] * (v[voff + c + 2] * factor)
-                       + block[(c + 3) * stride + i] * (v[voff + c + 3] * factor)))
-        c = top
-        if count - c >= 2:
-            acc += (block[c * stride + i] * (v[voff + c] * factor)
-                    + block[(c + 1) * stride + i] * (v[voff + c + 1] * factor))
-            c += 2
-        if c < count:
-            acc += block[c * stride + i] * (v[voff + c] * factor)
-        rows[roff + i] = acc
+    # columns of the column-major block, for i < stride (a multiple of four): four rows at a
+    # time, their sums in four registers. The block's indices are unsigned: numba then has no
+    # negative-index wraparound to compute per load (≈ 2.6× faster at N = 8).
+    step = np.uint64(stride)
+    for i in range(0, stride, 4):
+        e = np.uint64(i)
+        a0 = a1 = a2 = a3 = 0.0
+        for c in range(count):
+            w = v[voff + c] * factor
+            a0 += block[e] * w
+            a1 += block[e + _U1] * w
+            a2 += block[e + _U2] * w
+            a3 += block[e + _U3] * w
+            e += step
+        rows[roff + i] = a0
+        rows[roff + i + 1] = a1
+        rows[roff + i + 2] = a2
+        rows[roff + i + 3] = a3
 
 
 def _accumulate(y: Any, t: Any, toff: int, n: int) -> float:
     # y[:n] += t[toff:toff + n] and the largest |t_i| (the next term's norm ‖·‖∞ for AMH's
-    # test; a NaN is passed over, as max(c, |t_i|) does).
+    # test; a NaN is passed over, as max(c, |t_i|) does). Unsigned indices (`_dense_rows`).
     peak = 0.0
+    k = np.uint64(toff)
     for i in range(n):
-        y[i] += t[toff + i]
-        peak = max(peak, abs(t[toff + i]))
+        value = t[k]
+        y[i] += value
+        peak = max(peak, abs(value))
+        k += _U1
     return peak
 
 
@@ -340,9 +343,13 @@ def _kinematic_rows(kin: Any, nd: int, v: Any, voff: int, factor: float, tail: f
                     out: Any, ooff: int) -> None:
     # The kinematic rows d/dt (θ̂, q̂) = (θ̂̇, q̂̇) of factor T⁻¹ B T v: out[ooff + i] =
     # kin[i] (v[voff + 3+N + i] factor) + kin[3+N + i] tail (tail = v's last coordinate times
-    # factor, or 0), i < 3+N.
+    # factor, or 0), i < 3+N. Unsigned indices (`_dense_rows`).
+    a, b, r = np.uint64(voff + nd), np.uint64(nd), np.uint64(ooff)
     for i in range(nd):
-        out[ooff + i] = kin[i] * (v[voff + nd + i] * factor) + kin[nd + i] * tail
+        out[r] = kin[i] * (v[a] * factor) + kin[b] * tail
+        a += _U1
+        b += _U1
+        r += _U1
 
 
 def _exp_action(pack: Any, nm: int, block: Any, kin: Any, norm: float, col: float, scale: Any,
@@ -461,10 +468,11 @@ def _estimate_terms(pack: Any, model: Any, x: Any, tc: Any, dc: Any, tau: Any, w
     # The estimate at the new sample: θ̂̈, q̂̈ (accelerations with θ_c, θ̇_c and the injection),
     # the force-summation root loads of the observer's beam with its kinematics at θ_c
     # (ArmBeamModel.root_loads of x̂ with theta_c) and F̂ = −EI û''(0) 1 + EI û'''(0) α̃(θ_c).
+    c, _, _, p, hv, _, _, beam_weight, _, _, _, _ = model
     nd = x.shape[0] // 2
     _frozen_terms(pack, model, x, tc, dc, tau, work)
-    solve(model, work, work[18], work[19], work[20], work[_RQ:_RQ + nd - 3], out, offset)
-    moment, shear = root_loads(model, x, work, out, offset)
+    solve(c, p, hv, work, work[18], work[19], work[20], work, _RQ, out, offset)
+    moment, shear = root_loads(c, p, hv, beam_weight, False, False, x, work, out, offset)
     out[offset + nd] = moment
     out[offset + nd + 1] = shear
     for i in range(3):
@@ -544,12 +552,15 @@ def compile_kernels() -> dict[str, Any]:
         model = model_kernel.compile_kernels()
         for name in ('joint_terms', 'schur', 'solve', 'solve3', 'root_loads', 'unpack'):
             globals()[name] = model[name]
-        for name in ('_layout', 'work_size', '_column', '_frozen_terms', '_augmented', '_balance',
-                     '_scaling', '_dense_rows', '_accumulate', '_kinematic_rows', '_exp_action',
-                     '_converged', '_dense_series', '_estimate_terms', 'update_into',
-                     '_update_many'):
-            globals()[name] = _COMPILED[name] = njit(cache=True, error_model='numpy')(
-                globals()[name])
+        # The terms of one update inline into `update_into` (one function: its array views
+        # and reference counts pruned), the exponential's loops called.
+        inline = ('_column', '_frozen_terms', '_augmented', '_estimate_terms')
+        for name in ('_layout', 'work_size', *inline, '_balance', '_scaling', '_dense_rows',
+                     '_accumulate', '_kinematic_rows', '_exp_action', '_converged',
+                     '_dense_series', 'update_into', '_update_many'):
+            globals()[name] = _COMPILED[name] = njit(
+                cache=True, error_model='numpy',
+                inline='always' if name in inline else 'never')(globals()[name])
     return _COMPILED
 
 

@@ -69,7 +69,7 @@ def packed_constants(model: ArmBeamModel) -> FloatArray:
 
 def unpack(consts: Any) -> tuple[Any, ...]:
     """
-    Return the packed constants as one tuple (the ``model`` argument of the kernels).
+    Return the packed constants as one tuple, the model arguments of the kernels.
 
     (scalars, μ, μ1, p, h, K, D, beam weight, floating frame, stiffening, H0, H1): views of
     `packed_constants`, the switches as bools.
@@ -130,20 +130,21 @@ def _coriolis(c: Any, s2: Any, s3: Any, c3: Any, s23: Any, c23: Any, e1: Any, e2
     return c11, c12, c13, c21, c22, c23_, c31, c32
 
 
-def joint_terms(model: Any, x: Any, tc: Any, dc: Any, tau: Any, t: Any, r_q: Any) -> None:
+def joint_terms(c: Any, mu1: Any, p: Any, k: Any, damping: Any, beam_weight: bool, x: Any,
+                tc: Any, ti: int, dc: Any, di: int, tau: Any, t: Any, rq: Any, ro: int) -> None:
     """
     Evaluate r of the paper form with the coefficients at θ_c (``ArmBeamModel._rhs_terms``).
 
     r at the state x (beam weight and damping included, not the floating-frame and stiffening
-    terms) with the coefficients at θ_c = tc, θ̇_c = dc and torque τ: the terms and r_θ into t
-    (module docstring), r_q into r_q (N).
+    terms) with the coefficients at θ_c = tc[ti:ti + 3], θ̇_c = dc[di:di + 3] and torque τ:
+    the terms and r_θ into t (module docstring), r_q into rq[ro:ro + N]. The arrays of
+    `unpack`: c (scalars), μ1, p, K, D and the beam-weight switch.
     """
-    c, _, mu1, p, _, k, damping, beam_weight, _, _, _, _ = model
     l1, l2, l3, g, m0, s1 = c[0], c[1], c[2], c[9], c[10], c[11]
     nm = p.shape[0]
     nd = 3 + nm
-    _, pc1, s2, c2, s3, c3, s23, c23, _, pc2, sphi, pc3 = _trig(tc[0], tc[1], tc[2])
-    e1, e2, e3 = dc[0], dc[1], dc[2]
+    _, pc1, s2, c2, s3, c3, s23, c23, _, pc2, sphi, pc3 = _trig(tc[ti], tc[ti + 1], tc[ti + 2])
+    e1, e2, e3 = dc[di], dc[di + 1], dc[di + 2]
     d1, d2, d3 = x[nd], x[nd + 1], x[nd + 2]
     a3 = l3
     a2 = l2 * c3 + a3
@@ -158,7 +159,7 @@ def joint_terms(model: Any, x: Any, tc: Any, dc: Any, tau: Any, t: Any, r_q: Any
     for j in range(nm):
         pdq += p[j] * x[nd + 3 + j]
         pq += p[j] * x[3 + j]
-        r_q[j] = -ald_v * p[j] - k[j] * x[3 + j] - damping[j] * x[nd + 3 + j]
+        rq[ro + j] = -ald_v * p[j] - k[j] * x[3 + j] - damping[j] * x[nd + 3 + j]
     c11, c12, c13, c21, c22, c23_, c31, c32 = _coriolis(c, s2, s3, c3, s23, c23, e1, e2, e3)
     # W(θ_c) θ̇_c.
     wa, wb = l1 * s23, l2 * s3
@@ -177,15 +178,15 @@ def joint_terms(model: Any, x: Any, tc: Any, dc: Any, tau: Any, t: Any, r_q: Any
         r2 -= gc * (m0 * a2 + s1) + gs * b2 - axial * pq
         r3 -= gc * (m0 * a3 + s1) - axial * pq
         for j in range(nm):
-            r_q[j] -= gc * p[j]
+            rq[ro + j] -= gc * p[j]
     t[0], t[1], t[2], t[3], t[4], t[5], t[6] = a1, a2, a3, b1, b2, ad1, ad2
     t[7], t[8], t[9], t[10], t[11], t[12], t[13], t[14] = c11, c12, c13, c21, c22, c23_, c31, c32
     t[15], t[16], t[17], t[18], t[19], t[20], t[21] = wv1, wv2, wv3, r1, r2, r3, axial
     t[22], t[23], t[24], t[25], t[26], t[27], t[28] = c2, c3, c23, pc3, s3, s23, sphi
 
 
-def schur(model: Any, t: Any, c_aw: float, c_ww: float, c_bw: float, pg: float, hg: float,
-           gg: float) -> None:
+def schur(c: Any, mu: Any, t: Any, c_aw: float, c_ww: float, c_bw: float, pg: float,
+          hg: float, gg: float) -> None:
     """
     Write the adjugate and 1/det of the Schur complement S into t[30:37].
 
@@ -193,7 +194,6 @@ def schur(model: Any, t: Any, c_aw: float, c_ww: float, c_bw: float, pg: float, 
     p·g = pg, h·g = hg, g·g = gg (g = −H0q), and the mass coefficients c_aw, c_ww, c_bw of
     the extra terms: all zero for the paper kinematics.
     """
-    c, mu, _, _, _, _, _, _, _, _, _, _ = model
     m0, s1, jj, mq = c[10], c[11], c[12], c[13]
     a1, a2, a3, b1, b2 = t[0], t[1], t[2], t[3], t[4]
     c2, c3, c23 = t[22], t[23], t[24]
@@ -229,22 +229,21 @@ def solve3(t: Any, q1: float, q2: float, q3: float) -> tuple[float, float, float
             (k13 * q1 + k23 * q2 + k33 * q3) * inv_det)
 
 
-def solve(model: Any, t: Any, f1: float, f2: float, f3: float, fq: Any, out: Any,
-           offset: int) -> None:
+def solve(c: Any, p: Any, h: Any, t: Any, f1: float, f2: float, f3: float, fq: Any, fo: int,
+          out: Any, offset: int) -> None:
     """
     Write M⁻¹ (f_θ, f_q) of the paper kinematics (M_θq = α̃pᵀ + 1hᵀ) into out.
 
-    By the Schur complement in t (`schur`): θ̈ into out[offset:offset + 3], q̈ into
-    out[offset + 3:offset + 3 + N] (which may be fq itself).
+    f_q = fq[fo:fo + N]; by the Schur complement in t (`schur`): θ̈ into
+    out[offset:offset + 3], q̈ into out[offset + 3:offset + 3 + N] (which may be f_q itself).
     """
-    c, _, _, p, h, _, _, _, _, _, _, _ = model
     mq = c[13]
     a1, a2, a3 = t[0], t[1], t[2]
     pr = 0.0
     hr = 0.0
     for j in range(p.shape[0]):
-        pr += p[j] * fq[j]
-        hr += h[j] * fq[j]
+        pr += p[j] * fq[fo + j]
+        hr += h[j] * fq[fo + j]
     pr /= mq
     hr /= mq
     dd1, dd2, dd3 = solve3(t, f1 - (a1 * pr + hr), f2 - (a2 * pr + hr), f3 - (a3 * pr + hr))
@@ -252,46 +251,48 @@ def solve(model: Any, t: Any, f1: float, f2: float, f3: float, fq: Any, out: Any
     ald = a1 * dd1 + a2 * dd2 + a3 * dd3
     sdd = dd1 + dd2 + dd3
     for j in range(p.shape[0]):
-        out[offset + 3 + j] = (fq[j] - ald * p[j] - sdd * h[j]) / mq
+        out[offset + 3 + j] = (fq[fo + j] - ald * p[j] - sdd * h[j]) / mq
 
 
-def _rhs(model: Any, x: Any, tau: Any, t: Any, scratch: Any, out: Any) -> None:
-    # ẋ = [θ̇, q̇, θ̈, q̈] of the plant (ArmBeamModel.rhs) into out (not aliasing x); scratch:
-    # 3N floats (H0q, H1q, H0q̇).
-    c, _, _, p, _, _, _, _, floating, stiffening, _, _ = model
+def _rhs(c: Any, mu: Any, mu1: Any, p: Any, h: Any, k: Any, damping: Any, beam_weight: bool,
+         floating: bool, stiffening: bool, h0: Any, h1: Any, x: Any, tau: Any, t: Any,
+         scratch: Any, out: Any) -> None:
+    # ẋ = [θ̇, q̇, θ̈, q̈] of the plant (ArmBeamModel.rhs) into out (not aliasing x), the model
+    # as `unpack` gives it; scratch: 3N floats (H0q, H1q, H0q̇).
     nm = p.shape[0]
     nd = 3 + nm
-    r_q = out[nd + 3:]
-    joint_terms(model, x, x[0:3], x[nd:nd + 3], tau, t, r_q)
-    h0q = scratch[:nm]
+    ro = nd + 3
+    joint_terms(c, mu1, p, k, damping, beam_weight, x, x, 0, x, nd, tau, t, out, ro)
     c_aw = c_ww = c_bw = pg = hg = gg = 0.0
     if floating or stiffening:
-        c_aw, c_ww, c_bw, pg, hg, gg = _extra_terms(model, x, t, scratch, r_q)
-    schur(model, t, c_aw, c_ww, c_bw, pg, hg, gg)
+        c_aw, c_ww, c_bw, pg, hg, gg = _extra_terms(c, p, h, beam_weight, floating, stiffening,
+                                                    h0, h1, x, t, scratch, out, ro)
+    schur(c, mu, t, c_aw, c_ww, c_bw, pg, hg, gg)
     r1, r2, r3 = t[18], t[19], t[20]
     if stiffening:
         # M_θq ∋ βgᵀ: the g·r_q/m_q part of the Schur right-hand side.
         gr = 0.0
         for i in range(nm):
-            gr -= h0q[i] * r_q[i]
+            gr -= scratch[i] * out[ro + i]
         gr /= c[13]
         r1, r2 = r1 - t[3] * gr, r2 - t[4] * gr
-    solve(model, t, r1, r2, r3, r_q, out, nd)
+    solve(c, p, h, t, r1, r2, r3, out, ro, out, nd)
     if stiffening:
         bdd = (t[3] * out[nd] + t[4] * out[nd + 1]) / c[13]
         for j in range(nm):
-            out[nd + 3 + j] += bdd * h0q[j]
+            out[ro + j] += bdd * scratch[j]
     for i in range(nd):
         out[i] = x[nd + i]
 
 
-def _extra_terms(model: Any, x: Any, t: Any, scratch: Any,
-                 r_q: Any) -> tuple[float, float, float, float, float, float]:
+def _extra_terms(c: Any, p: Any, h: Any, beam_weight: bool, floating: bool, stiffening: bool,
+                 h0: Any, h1: Any, x: Any, t: Any, scratch: Any, rq: Any,
+                 ro: int) -> tuple[float, float, float, float, float, float]:
     # ArmBeamModel._extra_terms at θ_c = θ: the floating-frame and stiffening terms of
     # T ∋ c_bw b w + ½ c_ww w² + c_aw a w + b gᵀq̇ (a = α̃·θ̇, b = β·θ̇, w = 1·θ̇; c_bw = −p·q,
     # c_ww = m_q q·q [floating frame], c_ww −= qᵀH1q, c_aw = −½qᵀH0q, g = −H0q [stiffening])
-    # added to r_θ (t[18:21]) and r_q; returns c_aw, c_ww, c_bw and p·g, h·g, g·g.
-    c, _, _, p, h, _, _, beam_weight, floating, stiffening, h0, h1 = model
+    # added to r_θ (t[18:21]) and r_q = rq[ro:ro + N]; returns c_aw, c_ww, c_bw and p·g, h·g,
+    # g·g.
     l1, l2, g, mq = c[0], c[1], c[9], c[13]
     nm = p.shape[0]
     nd = 3 + nm
@@ -337,9 +338,9 @@ def _extra_terms(model: Any, x: Any, t: Any, scratch: Any,
             hg -= h[i] * h0q[i]
             gg += h0q[i] * h0q[i]
             if beam_weight:
-                r_q[i] += (g * sphi) * h0q[i]
+                rq[ro + i] += (g * sphi) * h0q[i]
             bias += -h0q[i] * bed_v + (w * w) * h1q[i] + (a * w) * h0q[i]
-        r_q[i] -= bias
+        rq[ro + i] -= bias
     c_bw = c_ww = c_aw = dc_bw = dc_ww = dc_aw = dg_dq = 0.0
     if floating:
         c_bw, c_ww = -pq, mq * qq
@@ -364,12 +365,12 @@ def _extra_terms(model: Any, x: Any, t: Any, scratch: Any,
     return c_aw, c_ww, c_bw, pg, hg, gg
 
 
-def _energy(model: Any, x: Any) -> float:
+def _energy(c: Any, mu: Any, mu1: Any, p: Any, h: Any, k: Any, beam_weight: bool,
+            floating: bool, stiffening: bool, h0: Any, h1: Any, x: Any) -> float:
     # ArmBeamModel.energy: T = ½ẋᵀM(x)ẋ in the scalars a = α̃·θ̇, b = β·θ̇, w = 1·θ̇ (M_θθ =
     # M_links + m0(α̃α̃ᵀ + ββᵀ) + S1(α̃1ᵀ + 1α̃ᵀ) + J 11ᵀ, M_θq = α̃pᵀ + 1hᵀ, M_qq = m_q I, and
     # c_bw b w + ½ c_ww w² + c_aw a w + b g·q̇ with the extra terms); U = link gravity
     # + ½ΣK_j q_j² (+ the weight: ρK g ∫R_y dr, − ½ g sin φ qᵀH0q with stiffening).
-    c, mu, mu1, p, h, k, _, beam_weight, floating, stiffening, h0, h1 = model
     l1, l2, l3, g, m0, s1, jj, mq = c[0], c[1], c[2], c[9], c[10], c[11], c[12], c[13]
     nm = p.shape[0]
     nd = 3 + nm
@@ -424,14 +425,14 @@ def _energy(model: Any, x: Any) -> float:
     return result
 
 
-def root_loads(model: Any, x: Any, t: Any, acc: Any, offset: int) -> tuple[float, float]:
+def root_loads(c: Any, p: Any, h: Any, beam_weight: bool, floating: bool, stiffening: bool,
+               x: Any, t: Any, acc: Any, offset: int) -> tuple[float, float]:
     """
     Return EI u''(0) [N m] and EI u'''(0) [N] by force summation (``ArmBeamModel.root_loads``).
 
     With the coefficients in t (at θ_c), the state's rates as θ̇_c and θ̈, q̈ in
     acc[offset:] (notes 4.1, 5.3).
     """
-    c, _, _, p, h, _, _, beam_weight, floating, stiffening, _, _ = model
     l1, l2, g, m0, s1, jj, ell = c[0], c[1], c[9], c[10], c[11], c[12], c[8]
     nm = p.shape[0]
     nd = 3 + nm
@@ -502,45 +503,54 @@ def advance_period(consts: Any, work: Any, x: Any, tau: Any, info: Any) -> None:
         if not np.isfinite(tau[i]):
             info[0] = -1.0
             return
-    model = unpack(consts)
+    c, mu, mu1, p, hv, k, damping, beam_weight, floating, stiffening, h0, h1 = unpack(consts)
     h, substeps = work[0], int(work[1])
     size = x.shape[0]
     k1, k2, k3, k4, y, scratch, t = _work_views(work, size)
     th1, th2, th3 = x[0], x[1], x[2]
     for _ in range(substeps):
-        _rhs(model, x, tau, t, scratch, k1)
+        _rhs(c, mu, mu1, p, hv, k, damping, beam_weight, floating, stiffening, h0, h1, x, tau,
+             t, scratch, k1)
         for i in range(size):
             y[i] = x[i] + (0.5 * h) * k1[i]
-        _rhs(model, y, tau, t, scratch, k2)
+        _rhs(c, mu, mu1, p, hv, k, damping, beam_weight, floating, stiffening, h0, h1, y, tau,
+             t, scratch, k2)
         for i in range(size):
             y[i] = x[i] + (0.5 * h) * k2[i]
-        _rhs(model, y, tau, t, scratch, k3)
+        _rhs(c, mu, mu1, p, hv, k, damping, beam_weight, floating, stiffening, h0, h1, y, tau,
+             t, scratch, k3)
         for i in range(size):
             y[i] = x[i] + h * k3[i]
-        _rhs(model, y, tau, t, scratch, k4)
+        _rhs(c, mu, mu1, p, hv, k, damping, beam_weight, floating, stiffening, h0, h1, y, tau,
+             t, scratch, k4)
         for i in range(size):
             x[i] = x[i] + (h / 6.0) * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
     if _finish_period(x, tau, th1, th2, th3, info):
-        info[2] = _energy(model, x)
+        info[2] = _energy(c, mu, mu1, p, hv, k, beam_weight, floating, stiffening, h0, h1, x)
 
 
 def _energy_packed(consts: Any, x: Any) -> float:
-    result: float = _energy(unpack(consts), x)
+    c, mu, mu1, p, h, k, _, beam_weight, floating, stiffening, h0, h1 = unpack(consts)
+    result: float = _energy(c, mu, mu1, p, h, k, beam_weight, floating, stiffening, h0, h1, x)
     return result
 
 
 def root_loads_packed(consts: Any, work: Any, x: Any, tau: Any) -> tuple[float, float]:
-    """Root loads under τ: the accelerations of `_rhs` into the k1 slots of work."""
-    model = unpack(consts)
+    """Return the root loads under τ (`root_loads`), θ̈ and q̈ of `_rhs` into work."""
+    c, mu, mu1, p, h, k, damping, beam_weight, floating, stiffening, h0, h1 = unpack(consts)
     acc, _, _, _, _, scratch, t = _work_views(work, x.shape[0])
-    _rhs(model, x, tau, t, scratch, acc)
-    result: tuple[float, float] = root_loads(model, x, t, acc, x.shape[0] // 2)
+    _rhs(c, mu, mu1, p, h, k, damping, beam_weight, floating, stiffening, h0, h1, x, tau, t,
+         scratch, acc)
+    result: tuple[float, float] = root_loads(c, p, h, beam_weight, floating, stiffening, x, t,
+                                             acc, x.shape[0] // 2)
     return result
 
 
 def _rhs_packed(consts: Any, x: Any, tau: Any, work: Any, out: Any) -> None:
+    c, mu, mu1, p, h, k, damping, beam_weight, floating, stiffening, h0, h1 = unpack(consts)
     _, _, _, _, _, scratch, t = _work_views(work, x.shape[0])
-    _rhs(unpack(consts), x, tau, t, scratch, out)
+    _rhs(c, mu, mu1, p, h, k, damping, beam_weight, floating, stiffening, h0, h1, x, tau, t,
+         scratch, out)
 
 
 def available() -> bool:
@@ -618,14 +628,19 @@ def compile_kernels() -> dict[str, Any]:
     if not _COMPILED:
         from numba import njit
 
-        jit = njit(cache=True, error_model='numpy')
-        names = ('unpack', '_trig', 'gravity', '_coriolis', 'joint_terms', 'schur', 'solve3',
+        # The model terms inline (numba IR): one function per entry point, whose reference
+        # counts and array views the compiler then prunes (called, they cost ≈ 2× a period).
+        terms = ('unpack', '_trig', 'gravity', '_coriolis', 'joint_terms', 'schur', 'solve3',
                  'solve', '_extra_terms', '_rhs', '_energy', 'root_loads', '_finish_period',
-                 '_work_views', 'advance_period', 'root_loads_packed', '_rhs_packed',
-                 '_energy_packed')
-        python = {name: globals()[name] for name in names}
-        for name in names:
-            globals()[name] = _COMPILED[name] = jit(python[name])
+                 '_work_views')
+        entries = ('advance_period', 'root_loads_packed', '_rhs_packed', '_energy_packed')
+        python = {name: globals()[name] for name in terms + entries}
+        for name in terms:
+            globals()[name] = _COMPILED[name] = njit(cache=True, error_model='numpy',
+                                                     inline='always')(python[name])
+        for name in entries:
+            globals()[name] = _COMPILED[name] = njit(cache=True,
+                                                     error_model='numpy')(python[name])
         for name, signature in _SIGNATURES.items():
             dispatcher = njit(signature, cache=True, error_model='numpy')(python[name])
             overload = dispatcher.overloads[dispatcher.signatures[0]]
