@@ -633,16 +633,17 @@ def compile_kernels() -> dict[str, Any]:
         terms = ('unpack', '_trig', 'gravity', '_coriolis', 'joint_terms', 'schur', 'solve3',
                  'solve', '_extra_terms', '_rhs', '_energy', 'root_loads', '_finish_period',
                  '_work_views')
-        entries = ('advance_period', 'root_loads_packed', '_rhs_packed', '_energy_packed')
-        python = {name: globals()[name] for name in terms + entries}
+        python = {name: globals()[name] for name in (*terms, '_rhs_packed', *_SIGNATURES)}
         for name in terms:
             globals()[name] = _COMPILED[name] = njit(cache=True, error_model='numpy',
                                                      inline='always')(python[name])
-        for name in entries:
-            globals()[name] = _COMPILED[name] = njit(cache=True,
-                                                     error_model='numpy')(python[name])
+        globals()['_rhs_packed'] = _COMPILED['_rhs_packed'] = njit(
+            cache=True, error_model='numpy')(python['_rhs_packed'])
+        # The entry points: compiled once, for their signatures only (the compiled loop calls
+        # them with those types too), and called from Python through their entry points.
         for name, signature in _SIGNATURES.items():
             dispatcher = njit(signature, cache=True, error_model='numpy')(python[name])
+            globals()[name] = _COMPILED[name] = dispatcher
             overload = dispatcher.overloads[dispatcher.signatures[0]]
             _ENTRY_POINTS[name] = getattr(overload, 'entry_point', dispatcher)
     return _COMPILED
