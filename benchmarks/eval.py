@@ -87,10 +87,10 @@ class _Timed:
 
 
 def _kernel_class() -> Any:
-    # The compiled observer kernel's class (None without numba: no kernel part then).
-    from flexbeam_sim.model import compiled_observer
+    # The compiled observer kernel's class.
+    from flexbeam_observer.compiled import ObserverKernel
 
-    return getattr(compiled_observer, 'ObserverKernel', None)
+    return ObserverKernel
 
 
 def eval_breakdown(bag: Path, seconds: float | None = None, repeat: int = 5) -> dict[str, Any]:
