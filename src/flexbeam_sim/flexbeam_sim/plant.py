@@ -45,8 +45,9 @@ class Plant:
 
     ``rate_hz`` 1/dt [Hz]; θ(0) = ``theta0`` [rad], θ̇(0) = ``dtheta0`` [rad/s], u(0, l) = ``tip0``
     [m] in the first mode's shape; ``blowup`` is checked after every step; at most
-    ``max_substeps`` RK4 sub-steps per period (SubstepLimitError). ``t`` [s], ``state``, ``tau``
-    (the torque held over the last step [N m]).
+    ``max_substeps`` RK4 sub-steps per period (SubstepLimitError); ``kernels`` is
+    ``sim.kernels`` (the compiled or the numpy period, `FixedStepIntegrator`). ``t`` [s],
+    ``state``, ``tau`` (the torque held over the last step [N m]).
     """
 
     def __init__(
@@ -58,6 +59,7 @@ class Plant:
         tip0: float = 0.0,
         blowup: BlowupMonitor | None = None,
         max_substeps: int = DEFAULT_MAX_SUBSTEPS,
+        kernels: str = 'auto',
     ) -> None:
         if not rate_hz > 0.0:
             msg = f'sim.rate_hz must be > 0, got {rate_hz}'
@@ -65,7 +67,8 @@ class Plant:
         self.model = model
         self.rate_hz = float(rate_hz)
         self.dt = 1.0 / self.rate_hz
-        self.integrator = FixedStepIntegrator(model, self.dt, max_substeps=max_substeps)
+        self.integrator = FixedStepIntegrator(model, self.dt, max_substeps=max_substeps,
+                                              kernels=kernels)
         q0 = np.zeros(model.n_modes)
         q0[0] = float(tip0) / float(model.modes.shape(1.0)[0, 0])
         self.state = model.state(_vector('sim.initial_positions', theta0), q0,
@@ -99,7 +102,8 @@ class Plant:
                    theta0=params['sim.initial_positions'],
                    dtheta0=params['sim.initial_velocities'],
                    tip0=float(params['sim.initial_tip_deflection']), blowup=monitor,
-                   max_substeps=int(params['sim.max_substeps']))
+                   max_substeps=int(params['sim.max_substeps']),
+                   kernels=str(params['sim.kernels']))
 
     @property
     def state(self) -> FloatArray:
