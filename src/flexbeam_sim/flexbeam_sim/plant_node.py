@@ -174,6 +174,9 @@ class PlantNode:
         if sample is not None:
             self.pub_joints.publish(joint_state_msg(
                 sample.t, self.joints, sample.position, sample.velocity, sample.effort))
+        # Counted once it is out: a signal can shut the context down inside this callback, and
+        # the next rclpy call then raises, so the count would miss the state a recorder has.
+        self.pacer.published(sent=sample is not None)
         # The outputs nobody reads are not built (FlexbeamNode.wanted): no flexbeam node reads
         # /clock, and the truth topics are for viewers and the recorder.
         wanted = self.base.wanted
@@ -185,7 +188,6 @@ class PlantNode:
                 wanted(pub) for pub in self.truth_publishers):
             self._publish_truth()
         self.plant.step(tau)
-        self.pacer.published(sent=sample is not None)
 
     def _publish_truth(self) -> None:
         truth = self.plant.truth(self.sample_points)
