@@ -94,24 +94,14 @@ class KernelConstants(NamedTuple):
     """
     What the compiled kernels read of an `ArmBeamModel` (`ArmBeamModel.kernel_constants`).
 
-    Attributes
-    ----------
-    scalars : numpy.ndarray
-        (19,): L1, L2, L3, L2g, L3g [m]; m2, m3 [kg]; ρK [kg/m]; l [m]; g [m/s²]; m0 = ρK l
-        [kg]; S1 = ½ρK l² [kg m]; J = ⅓ρK l³ [kg m²]; m_q [kg]; p·p/m_q [kg], p·h/m_q [kg m],
-        h·h/m_q [kg m²] (what the modes take from m0, S1, J in the Schur complement of
-        M_qq = m_q I); S' = L3 l + ½ l² [m²] (Appendix A's C); EI [N m²].
-    mu : numpy.ndarray
-        (6,): μ11, μ12, μ13, μ22, μ23, μ33 [kg m²], the links' inertia in absolute angles,
-        A_kl = μ_kl cos(φ_k − φ_l) and M_links = TᵀAT (φ = Tθ).
-    mu1 : numpy.ndarray
-        (3,): the links' first moments along e(φ_k) [kg m]: G_k = g Σ_{i≥k} μ1_i cos φ_i.
-    beam_weight, floating_frame, geometric_stiffening : bool
-        The model switches of ``ModelParams``.
-    p, h, K, damping : numpy.ndarray
-        (N,): p_j [kg], h_j [kg m], K_j [N/m] and the modal damping D_j [kg/s] (0 undamped).
-    H0, H1 : numpy.ndarray
-        (N, N): the geometric-stiffening matrices [kg/m], [kg].
+    ``scalars`` (19): L1, L2, L3, L2g, L3g [m]; m2, m3 [kg]; ρK [kg/m]; l [m]; g [m/s²];
+    m0 = ρK l [kg]; S1 = ½ρK l² [kg m]; J = ⅓ρK l³ [kg m²]; m_q [kg]; p·p/m_q [kg], p·h/m_q
+    [kg m], h·h/m_q [kg m²] (what the modes take from m0, S1, J in the Schur complement of
+    M_qq = m_q I); S' = L3 l + ½ l² [m²] (Appendix A's C); EI [N m²]. ``mu`` (6): μ11, μ12,
+    μ13, μ22, μ23, μ33 [kg m²], the links' inertia in absolute angles, A_kl = μ_kl cos(φ_k −
+    φ_l), M_links = TᵀAT (φ = Tθ). ``mu1`` (3): first moments along e(φ_k) [kg m], G_k =
+    g Σ_{i≥k} μ1_i cos φ_i. The switches of ``ModelParams``; p_j [kg], h_j [kg m], K_j [N/m],
+    modal damping D_j [kg/s] (0 undamped); H0, H1 (N×N) [kg/m], [kg] (stiffening).
     """
 
     scalars: FloatArray
@@ -130,35 +120,13 @@ class KernelConstants(NamedTuple):
 
 class ArmBeamModel:
     """
-    Three-link arm + clamped flexible beam, assumed-modes Lagrangian model.
+    Three-link arm + clamped flexible beam, assumed-modes Lagrangian model of ``params``.
 
-    Parameters
-    ----------
-    params : ModelParams
-        Physical parameters and model switches.
-
-    Attributes
-    ----------
-    n_modes : int
-        N, number of assumed modes.
-    n_dof : int
-        3 + N generalised coordinates.
-    modes : CantileverModes
-        The clamped-free modes φ_j.
-    m0, S1, J : float
-        ρK l [kg], ½ ρK l² [kg m], ⅓ ρK l³ [kg m²]: mass, first and second moment of the beam
-        about the clamp.
-    p, h : numpy.ndarray
-        p_j = ρK ∫φ_j dr [kg], h_j = ρK ∫ r φ_j dr [kg m], shape (N,).
-    m_q : float
-        Modal mass ρK l [kg] (M_qq = m_q I).
-    K : numpy.ndarray
-        Modal stiffness K_j = EI β_j⁴ / l³ [N/m], shape (N,).
-    omega_clamped : numpy.ndarray
-        Clamped-beam natural frequencies ω_j = √(K_j/m_q) [rad/s].
-    H0, H1 : numpy.ndarray
-        Geometric-stiffening matrices ρK ∫(1−x)φ_i'φ_j' dx [kg/m] and
-        ρK l ∫½(1−x²)φ_i'φ_j' dx [kg], shape (N, N).
+    N = ``n_modes`` clamped-free modes φ_j (``modes``), 3 + N = ``n_dof`` coordinates. Beam
+    constants about the clamp: m0 = ρK l [kg], S1 = ½ρK l² [kg m], J = ⅓ρK l³ [kg m²];
+    p_j = ρK ∫φ_j dr [kg], h_j = ρK ∫ r φ_j dr [kg m]; modal mass m_q = ρK l (M_qq = m_q I);
+    K_j = EI β_j⁴/l³ [N/m]; ``omega_clamped`` ω_j = √(K_j/m_q) [rad/s]; stiffening matrices
+    H0 = ρK ∫(1−x)φ_i'φ_j' dx [kg/m], H1 = ρK l ∫½(1−x²)φ_i'φ_j' dx [kg].
     """
 
     def __init__(self, params: ModelParams) -> None:
@@ -222,29 +190,14 @@ class ArmBeamModel:
 
     def alpha_tilde(self, theta: Array) -> Array:
         """
-        Transverse clamp velocity per unit θ̇: A_n = α̃(θ)·θ̇ (model notes 2).
+        Transverse clamp velocity per unit θ̇, A_n = α̃(θ)·θ̇ (model notes 2).
 
-        Parameters
-        ----------
-        theta : numpy.ndarray
-            θ [rad], shape (3,).
-
-        Returns
-        -------
-        numpy.ndarray
-            α̃ = [L1 cos(θ2+θ3) + L2 cos θ3 + L3, L2 cos θ3 + L3, L3] [m].
+        α̃ = [L1 cos(θ2+θ3) + L2 cos θ3 + L3, L2 cos θ3 + L3, L3] [m] at θ [rad].
         """
         return self._alpha(_Trig(theta))
 
     def beta(self, theta: Array) -> Array:
-        """
-        Axial clamp velocity per unit θ̇: A_e = β(θ)·θ̇.
-
-        Returns
-        -------
-        numpy.ndarray
-            β = [L1 sin(θ2+θ3) + L2 sin θ3, L2 sin θ3, 0] [m].
-        """
+        """Axial clamp velocity per unit θ̇, A_e = β(θ)·θ̇: β = [L1 s23 + L2 s3, L2 s3, 0] [m]."""
         return self._beta(_Trig(theta))
 
     def alpha_tilde_dot(self, theta: Array, dtheta: Array) -> Array:
@@ -255,10 +208,7 @@ class ArmBeamModel:
         """
         Skew matrix with W(θ)θ̇ = dα̃/dt − ∇_θ(α̃·θ̇) (Appendix A, A22).
 
-        Returns
-        -------
-        numpy.ndarray
-            [[0, −a, −a−b], [a, 0, −b], [a+b, b, 0]], a = L1 sin(θ2+θ3), b = L2 sin θ3 [m].
+        W = [[0, −a, −a−b], [a, 0, −b], [a+b, b, 0]], a = L1 sin(θ2+θ3), b = L2 sin θ3 [m].
         """
         return self._W(_Trig(theta))
 
@@ -307,20 +257,10 @@ class ArmBeamModel:
 
     def M(self, theta: Array) -> Array:
         """
-        Return the paper's inertia matrix M(θ) (A1-A6, A5 corrected: cos θ3).
+        Return the paper's inertia matrix M(θ) [kg m²] (A1-A6, A5 corrected: cos θ3).
 
-        It is the links' inertia plus the clamp's axial-motion term ρK l ββᵀ; the beam's
-        transverse inertia is M_t (hidden in F in eq. 11).
-
-        Parameters
-        ----------
-        theta : numpy.ndarray
-            θ [rad], shape (3,).
-
-        Returns
-        -------
-        numpy.ndarray
-            M(θ) [kg m²], shape (3, 3), symmetric positive definite.
+        The links' inertia plus the clamp's axial-motion term ρK l ββᵀ; the beam's transverse
+        inertia is M_t (hidden in F in eq. 11).
         """
         return self._M_paper(_Trig(theta))
 
@@ -360,14 +300,7 @@ class ArmBeamModel:
         return _sym3(self._joint_mass_s(tr, self._alpha_s(tr), self._beta_s(tr), 0.0, 0.0, 0.0))
 
     def M_t(self, theta: Array) -> Array:
-        """
-        Rigid transverse inertia of the beam about the joints, m0 α̃α̃ᵀ + S1(α̃1ᵀ + 1α̃ᵀ) + J 11ᵀ.
-
-        Returns
-        -------
-        numpy.ndarray
-            M_t(θ) [kg m²], shape (3, 3).
-        """
+        """Rigid transverse inertia of the beam, M_t = m0 α̃α̃ᵀ + S1(α̃1ᵀ + 1α̃ᵀ) + J 11ᵀ [kg m²]."""
         return self._M_t(self._alpha(_Trig(theta)))
 
     def _M_t(self, al: Array) -> Array:
@@ -376,14 +309,7 @@ class ArmBeamModel:
         return result
 
     def M_thetaq(self, theta: Array) -> Array:
-        """
-        Joint-mode coupling block of the paper kinematics, M_θq = α̃pᵀ + 1hᵀ.
-
-        Returns
-        -------
-        numpy.ndarray
-            M_θq(θ) [kg m], shape (3, N).
-        """
+        """Joint-mode coupling block of the paper kinematics, M_θq = α̃pᵀ + 1hᵀ [kg m], (3, N)."""
         al = self._alpha(_Trig(theta))
         result: Array = np.outer(al, self.p) + np.outer(_ONES, self.h)
         return result
@@ -396,17 +322,7 @@ class ArmBeamModel:
         the factor l on ρK L2 (θ̇1+θ̇2) c3 L1 s23 and L3g for L2g; in C21 the factor L1 and L3g;
         C22 = −(m3 L3g − ρK l L2 c3) L2 θ̇3 s3. C13, C23, C31, C32 are kept as printed: they
         differ from the Christoffel form by a skew matrix D with Dθ̇ = 0, so C θ̇ and the
-        skew-symmetry of Ṁ − 2(C + f) are unchanged.
-
-        Parameters
-        ----------
-        theta, dtheta : numpy.ndarray
-            θ [rad] and θ̇ [rad/s], shape (3,).
-
-        Returns
-        -------
-        numpy.ndarray
-            C [kg m²/s], shape (3, 3).
+        skew-symmetry of Ṁ − 2(C + f) are unchanged. C [kg m²/s] at θ [rad], θ̇ [rad/s].
         """
         return self._C(_Trig(theta), dtheta)
 
@@ -442,52 +358,21 @@ class ArmBeamModel:
         return c11, c12, c13, c21, c22, c23_, c31, c32, 0.0 * c11
 
     def f(self, theta: Array, dq: Array) -> Array:
-        """
-        Return the paper's f(θ, u̇) = ρK (∫u̇ dr) W(θ) = (p·q̇) W(θ) (A22, zero diagonal).
-
-        Parameters
-        ----------
-        theta : numpy.ndarray
-            θ [rad], shape (3,).
-        dq : numpy.ndarray
-            q̇ [m/s], shape (N,).
-
-        Returns
-        -------
-        numpy.ndarray
-            f [kg m²/s], shape (3, 3), skew-symmetric.
-        """
+        """Return the paper's f(θ, u̇) = ρK (∫u̇ dr) W(θ) = (p·q̇) W(θ) [kg m²/s] (A22, skew)."""
         result: Array = (self.p @ dq) * self._W(_Trig(theta))
         return result
 
     def F(self, theta: Array, u2_0: float, u3_0: float) -> Array:
         """
-        Joint torques spent on the beam, F_i = −EI u''(0) + α̃_i EI u'''(0) (A16-A18).
+        Joint torques spent on the beam, F_i = −EI u''(0) + α̃_i EI u'''(0) [N m] (A16-A18).
 
-        Parameters
-        ----------
-        theta : numpy.ndarray
-            θ [rad], shape (3,).
-        u2_0, u3_0 : float
-            Root curvature u''(t,0) [1/m] and its derivative u'''(t,0) [1/m²].
-
-        Returns
-        -------
-        numpy.ndarray
-            F [N m], shape (3,).
+        ``u2_0``, ``u3_0``: root curvature u''(t,0) [1/m] and its derivative u'''(t,0) [1/m²].
         """
         result: Array = -self.EI * u2_0 * _ONES + self.EI * u3_0 * self.alpha_tilde(theta)
         return result
 
     def G(self, theta: Array) -> Array:
-        """
-        Link gravity torques G(θ) (A19-A21): ∂/∂θ of g Σ m_i y_i.
-
-        Returns
-        -------
-        numpy.ndarray
-            G [N m], shape (3,).
-        """
+        """Link gravity torques G(θ) = ∂/∂θ of g Σ m_i y_i [N m] (A19-A21)."""
         return self._G_links(_Trig(theta))
 
     def _G_links(self, tr: _Trig) -> Array:
@@ -504,12 +389,7 @@ class ArmBeamModel:
         r"""
         Gravity torque of the undeformed beam's weight, missing from (A19)-(A21) (notes 4.1).
 
-        .. math:: G_{beam} = ρK g [l (\tilde α \cos φ + β \sin φ) + ½ l² \cos φ\, 1]
-
-        Returns
-        -------
-        numpy.ndarray
-            G_beam [N m], shape (3,).
+        .. math:: G_{beam} = ρK g [l (\tilde α \cos φ + β \sin φ) + ½ l² \cos φ\, 1] \;[N m]
         """
         return self._G_beam(_Trig(theta))
 
@@ -527,19 +407,9 @@ class ArmBeamModel:
 
     def mass_matrix(self, theta: Array, q: Array) -> Array:
         """
-        Full mass matrix M(x) of T = ½ ẋᵀ M(x) ẋ (model notes 5.1).
+        Full mass matrix M(x) of T = ½ ẋᵀ M(x) ẋ (model notes 5.1) at θ [rad], q [m].
 
-        Parameters
-        ----------
-        theta : numpy.ndarray
-            θ [rad], shape (3,). May be complex (complex-step differentiation).
-        q : numpy.ndarray
-            Modal coordinates [m], shape (N,).
-
-        Returns
-        -------
-        numpy.ndarray
-            M(x), shape (3+N, 3+N), blocks [[M + M_t (+ extras), M_θq], [M_θqᵀ, m_q I]].
+        Blocks [[M + M_t (+ extras), M_θq], [M_θqᵀ, m_q I]]; θ may be complex (complex step).
         """
         tr = _Trig(theta)
         al, be = self._alpha(tr), self._beta(tr)
@@ -574,19 +444,9 @@ class ArmBeamModel:
 
     def potential_energy(self, theta: Array, q: Array) -> Any:
         """
-        Potential energy U: link gravity, strain ½Σ K_j q_j², beam weight if switched on.
+        Potential energy U [J] (eq. 8): link gravity, strain ½Σ K_j q_j², beam weight if on.
 
-        Parameters
-        ----------
-        theta : numpy.ndarray
-            θ [rad], shape (3,).
-        q : numpy.ndarray
-            q [m], shape (N,).
-
-        Returns
-        -------
-        float
-            U [J] (eq. 8), zero at the height of joint 1.
+        Zero at the height of joint 1.
         """
         tr = _Trig(theta)
         mu1, sp = self._mu1_s, tr.phi_s
@@ -621,14 +481,7 @@ class ArmBeamModel:
         dtheta_c: Array | None = None,
         joint_force: Array | None = None,
     ) -> tuple[Array, Array, Array, Array]:
-        """
-        Mass blocks and right-hand side of M(x) ẍ = r (see ``accelerations``).
-
-        Returns
-        -------
-        tuple of numpy.ndarray
-            M_θθ (3, 3), M_θq (3, N), r_θ (3,), r_q (N,).
-        """
+        """Mass blocks and right-hand side of M(x)ẍ = r: M_θθ, M_θq, r_θ, r_q (accelerations)."""
         tc = theta if theta_c is None else theta_c
         dtc = dtheta if dtheta_c is None else dtheta_c
         tr = _Trig(tc)
@@ -649,24 +502,12 @@ class ArmBeamModel:
         For the paper kinematics (no floating frame, no geometric stiffening) r is affine in
         the state's q, θ̇, q̇ once the coefficients are evaluated at θ_c, θ̇_c, and the mass
         blocks do not depend on the state: the observer (eq. 23) builds its exact Jacobian from
-        these (added by the observer engineer, docs/observer.md, "Two paths").
+        these (docs/observer.md, "Two paths").
 
-        Parameters
-        ----------
-        theta_c, dtheta_c : numpy.ndarray
-            θ_c [rad] and θ̇_c [rad/s], shape (3,).
-
-        Returns
-        -------
-        tuple of numpy.ndarray
-            ∂r/∂q (3+N, N), ∂r/∂θ̇ (3+N, 3), ∂r/∂q̇ (3+N, N); rows [r_θ, r_q]. r does not
-            depend on the state's θ (only on θ_c) nor, linearly, on anything else but τ and
-            joint_force, which enter r_θ with +1 and −1.
-
-        Raises
-        ------
-        ValueError
-            With the floating-frame or stiffening terms on (r is not affine in q, θ̇, q̇).
+        Returns ∂r/∂q (3+N, N), ∂r/∂θ̇ (3+N, 3), ∂r/∂q̇ (3+N, N), rows [r_θ, r_q]. r does not
+        depend on the state's θ (only on θ_c) nor, linearly, on anything else but τ and
+        joint_force, which enter r_θ with +1 and −1. ValueError with the floating-frame or
+        stiffening terms on (r is then not affine in q, θ̇, q̇).
         """
         if self._extras:
             msg = 'force_jacobian: r is affine only without floating frame and stiffening'
@@ -803,25 +644,10 @@ class ArmBeamModel:
         With θ_c = θ and θ̇_c = θ̇ (the defaults) this is the plant. The observer (eq. 23,
         model notes 6) passes its own θ̂, q̂, θ̂̇, q̂̇ as the state, the measured θ, θ̇ as θ_c,
         θ̇_c, and its injection kd(θ̂̇ − θ̇) + kp(θ̂ − θ) as ``joint_force``. Solved with the 3×3
-        Schur complement of the diagonal M_qq = m_q I.
-
-        Parameters
-        ----------
-        theta, q, dtheta, dq : numpy.ndarray
-            State: θ [rad] (3,), q [m] (N,), θ̇ [rad/s] (3,), q̇ [m/s] (N,).
-        tau : numpy.ndarray
-            Joint torques τ [N m], shape (3,).
-        theta_c, dtheta_c : numpy.ndarray, optional
-            Where the configuration-dependent coefficients are evaluated (default: the state).
-            The switchable extra terms (floating frame, stiffening) use θ_c for coefficients and
-            θ̇_c for the time derivatives of coefficients, the state for the rest.
-        joint_force : numpy.ndarray, optional
-            Extra generalised force on the joints, moved to the left-hand side [N m], (3,).
-
-        Returns
-        -------
-        tuple of numpy.ndarray
-            θ̈ [rad/s²] (3,) and q̈ [m/s²] (N,).
+        Schur complement of the diagonal M_qq = m_q I. State θ [rad], q [m], θ̇ [rad/s], q̇
+        [m/s]; τ [N m]; ``joint_force`` [N m] is moved to the left-hand side. The extra terms
+        (floating frame, stiffening) take coefficients at θ_c, their time derivatives with θ̇_c,
+        the rest from the state. Returns θ̈ [rad/s²] and q̈ [m/s²].
         """
         tc = theta if theta_c is None else theta_c
         dtc = dtheta if dtheta_c is None else dtheta_c
@@ -854,21 +680,7 @@ class ArmBeamModel:
         return np.array(dd), ddq
 
     def rhs(self, x: FloatArray, tau: FloatArray) -> FloatArray:
-        """
-        State derivative ẋ = [θ̇, q̇, θ̈, q̈] of the plant.
-
-        Parameters
-        ----------
-        x : numpy.ndarray
-            State [θ, q, θ̇, q̇], shape (2(3+N),).
-        tau : numpy.ndarray
-            τ [N m], shape (3,).
-
-        Returns
-        -------
-        numpy.ndarray
-            ẋ, shape (2(3+N),).
-        """
+        """State derivative ẋ = [θ̇, q̇, θ̈, q̈] of the plant at x = [θ, q, θ̇, q̇], τ [N m]."""
         n = self.n_dof
         ddth, ddq = self.accelerations(x[:3], x[3:n], x[n:n + 3], x[n + 3:], tau)
         return np.concatenate((x[n:], ddth, ddq))
@@ -876,21 +688,7 @@ class ArmBeamModel:
     # ----------------------------------------------------------------------------- beam field
 
     def shape_matrix(self, r: FloatArray, derivative: int = 0) -> FloatArray:
-        """
-        Matrix Φ with u^{(k)}(t, r_p) = Φ[p] · q: d^k/dr^k φ_j(r_p/l).
-
-        Parameters
-        ----------
-        r : numpy.ndarray
-            Abscissae r along the beam [m], in [0, l], shape (P,).
-        derivative : int
-            Order k of the derivative with respect to r.
-
-        Returns
-        -------
-        numpy.ndarray
-            Φ [m^-k], shape (P, N).
-        """
+        """Matrix Φ [m^-k] with u^{(k)}(t, r_p) = Φ[p]·q, r_p ∈ [0, l] [m], k = ``derivative``."""
         x = np.asarray(r) / self.l
         result: FloatArray = self.modes.shape(x, derivative) / self.l**derivative
         return result
@@ -905,13 +703,9 @@ class ArmBeamModel:
         return float(self.modes.shape(1.0)[0] @ q)
 
     def root_loads_modal(self, q: FloatArray) -> tuple[float, float]:
-        """
-        Root moment and shear from the mode derivatives (converge slowly, notes 5.3).
+        """Root moment EI u''(t,0) [N m] and shear EI u'''(t,0) [N] from the mode derivatives.
 
-        Returns
-        -------
-        tuple of float
-            EI u''(t,0) [N m] and EI u'''(t,0) [N].
+        They converge slowly in N (notes 5.3).
         """
         return (float(self.EI * (self.curvature_modal @ q)),
                 float(self.EI * (self.shear_modal @ q)))
@@ -931,22 +725,9 @@ class ArmBeamModel:
                 \;[+ S_1 φ̇ A_e − φ̇² h·q] \;[+ S_1 g \cos φ] \;[+ ∫ N u' dr]
 
         Brackets: floating frame, beam weight, geometric stiffening (axial force N, notes 4.4).
-        Converges as fast as the deflection (unlike ``root_loads_modal``).
-
-        Parameters
-        ----------
-        x : numpy.ndarray
-            State, shape (2(3+N),).
-        ddtheta, ddq : numpy.ndarray
-            θ̈ [rad/s²] and q̈ [m/s²] from ``accelerations`` at x.
-        theta_c, dtheta_c : numpy.ndarray, optional
-            As in ``accelerations``: coefficients (α̃, β, and α̃̇, β̇ with θ̇_c) at θ_c, θ̇_c,
-            velocities of the state (the observer's F̂, model notes 6-7). Default: the state.
-
-        Returns
-        -------
-        tuple of float
-            EI u''(t,0) [N m] and EI u'''(t,0) [N].
+        Converges as fast as the deflection (unlike ``root_loads_modal``). θ̈, q̈ from
+        ``accelerations`` at x; θ_c, θ̇_c as there (the observer's F̂, model notes 6-7).
+        Returns EI u''(t,0) [N m] and EI u'''(t,0) [N].
         """
         n = self.n_dof
         q, dth = x[3:n], x[n:n + 3]
@@ -977,14 +758,7 @@ class ArmBeamModel:
     # ----------------------------------------------------------------------------- locked arm
 
     def locked_stiffness(self, theta: FloatArray) -> FloatArray:
-        """
-        Modal stiffness with the arm locked at θ: K, plus −g sin φ H0 with weight + stiffening.
-
-        Returns
-        -------
-        numpy.ndarray
-            Symmetric stiffness [N/m], shape (N, N).
-        """
+        """Modal stiffness [N/m], arm locked at θ: K, − g sin φ H0 with weight and stiffening."""
         k = np.diag(self.K)
         if self.params.beam_weight and self.params.geometric_stiffening:
             k = k - self.g * float(np.sin(np.sum(theta))) * self.H0
@@ -996,11 +770,6 @@ class ArmBeamModel:
 
         Solves (K − [stiffening] g sin φ H0) q = −g cos φ p whether or not ``beam_weight`` is
         on in the dynamics (the controller's matched gravity needs it for the paper model too).
-
-        Returns
-        -------
-        numpy.ndarray
-            q [m], shape (N,).
         """
         phi = float(np.sum(theta))
         k = np.diag(self.K)
@@ -1015,17 +784,8 @@ class ArmBeamModel:
 
         .. math:: G_{beam}(θ) − g \sin φ (p·q) 1 \;[− ½ g \cos φ\, qᵀH_0q\, 1]
 
-        Parameters
-        ----------
-        theta : numpy.ndarray
-            θ [rad], shape (3,).
-        q : numpy.ndarray, optional
-            Beam deflection [m], shape (N,); default the static one under the weight.
-
-        Returns
-        -------
-        numpy.ndarray
-            Torques [N m], shape (3,): what τ must add to G(θ) to hold the arm still.
+        [N m], what τ must add to G(θ) to hold the arm still; q [m] defaults to the static
+        deflection under the weight.
         """
         if q is None:
             q = self.locked_static_deflection(theta)
@@ -1037,13 +797,9 @@ class ArmBeamModel:
         return result
 
     def clamped_frequencies(self, theta: FloatArray) -> FloatArray:
-        """
-        Natural frequencies of the beam clamped to the arm locked at θ [rad/s], ascending.
+        """Natural frequencies ω_j [rad/s], ascending, of the beam clamped to the arm locked at θ.
 
-        Returns
-        -------
-        numpy.ndarray
-            ω_j, shape (N,); √(K_j/m_q) unless weight and stiffening are both on.
+        √(K_j/m_q) unless weight and stiffening are both on.
         """
         lam = np.linalg.eigvalsh(self.locked_stiffness(theta) / self.m_q)
         result: FloatArray = np.sqrt(lam)
