@@ -33,8 +33,8 @@ FloatArray = NDArray[np.float64]
 # RK4's stability interval on the imaginary axis is |ω h| < 2√2.
 RK4_STABILITY_LIMIT = 2.0 * np.sqrt(2.0)
 DEFAULT_COURANT = 1.0
-#: Default bound on the RK4 sub-steps per period (``sim.max_substeps``): ≈ 2-15 µs each
-#: compiled, 0.2-0.6 ms on the numpy path (N = 8 … 40), so a period stays well under a second.
+#: Default bound on the RK4 sub-steps per period (``sim.max_substeps``): a period stays well
+#: under a second on either path (docs/performance.md).
 DEFAULT_MAX_SUBSTEPS = 1000
 _POSE_GRID = 12
 
@@ -51,19 +51,9 @@ def max_linearised_frequency(model: ArmBeamModel, n_grid: int = _POSE_GRID) -> f
     """
     Largest natural frequency of the linearised free-arm system over all poses [rad/s].
 
-    Parameters
-    ----------
-    model : ArmBeamModel
-        The model.
-    n_grid : int
-        Grid points per angle for θ2, θ3 ∈ [0, 2π).
-
-    Returns
-    -------
-    float
-        max over the grid of √λ_max of K_q v = λ M_eff v, with the mode mass reduced by the
-        free arm, M_eff = m_q I − M_θqᵀ M_θθ⁻¹ M_θq (at q = 0), times 1.05 for poses between
-        grid points.
+    The max over an ``n_grid``² grid of θ2, θ3 ∈ [0, 2π) of √λ_max of K_q v = λ M_eff v, with
+    the mode mass reduced by the free arm, M_eff = m_q I − M_θqᵀ M_θθ⁻¹ M_θq (at q = 0), times
+    1.05 for poses between grid points.
     """
     key = (model.params, n_grid)
     if key in _OMEGA_MAX:
@@ -86,27 +76,12 @@ def max_linearised_frequency(model: ArmBeamModel, n_grid: int = _POSE_GRID) -> f
 def check_substeps(model: ArmBeamModel, dt: float, max_substeps: int,
                    courant: float = DEFAULT_COURANT, scope: str = '') -> float:
     """
-    Return the sub-steps n = ω_max dt / courant a period needs; raise if above the bound.
+    Return the sub-steps n = ω_max dt / courant a period dt [s] needs; raise if above the bound.
 
-    Parameters
-    ----------
-    model : ArmBeamModel
-        The plant's model, or the observer's design model.
-    dt : float
-        Period 1/sim.rate_hz [s].
-    max_substeps : int
-        ``sim.max_substeps``.
-    courant : float
-        ω_max h per sub-step.
-    scope : str
-        Prefix of the model parameters named in the error: '' (plant) or 'observer.'.
-
-    Raises
-    ------
-    SubstepLimitError
-        n exceeds ``max_substeps`` (or is not finite), in one line naming
-        ``sim.max_substeps``, the rate and the parameters that set ω_max (EI, ρK, l, N; the
-        arm's inertia a little).
+    ``model`` is the plant's or the observer's design model (``scope`` '' or 'observer.', the
+    prefix of the parameters named). `SubstepLimitError` when n exceeds ``max_substeps`` or is
+    not finite, in one line naming ``sim.max_substeps``, the rate and the parameters that set
+    ω_max (EI, ρK, l, N; the arm's inertia a little).
     """
     omega_max = max_linearised_frequency(model)
     needed = omega_max * dt / courant
@@ -124,23 +99,7 @@ def check_substeps(model: ArmBeamModel, dt: float, max_substeps: int,
 
 
 def rk4_step(f: Callable[[FloatArray], FloatArray], x: FloatArray, h: float) -> FloatArray:
-    """
-    One classical Runge–Kutta step of ẋ = f(x).
-
-    Parameters
-    ----------
-    f : callable
-        Right-hand side f(x).
-    x : numpy.ndarray
-        State at the start of the step.
-    h : float
-        Step [s].
-
-    Returns
-    -------
-    numpy.ndarray
-        State after h.
-    """
+    """Return the state after one classical Runge–Kutta step h [s] of ẋ = f(x) from x."""
     k1 = f(x)
     k2 = f(x + (0.5 * h) * k1)
     k3 = f(x + (0.5 * h) * k2)
@@ -151,47 +110,21 @@ def rk4_step(f: Callable[[FloatArray], FloatArray], x: FloatArray, h: float) -> 
 
 class FixedStepIntegrator:
     """
-    Advance the model one period dt with the torque held, by n RK4 sub-steps.
+    Advance the model one period dt [s] (1/sim.rate_hz) with the torque held, by n RK4 sub-steps.
 
-    Parameters
-    ----------
-    model : ArmBeamModel
-        The model.
-    dt : float
-        Period [s] (1/sim.rate_hz).
-    courant : float
-        Bound on ω_max h per sub-step, < 2√2 (stability); smaller is more accurate.
-    max_substeps : int or None
-        Most sub-steps n = ⌈ω_max dt / courant⌉ per period (None: no bound).
-    kernels : str
-        ``sim.kernels`` (`flexbeam_sim.model.compiled.use_compiled`): auto, compiled, numpy.
+    n = ⌈ω_max dt / courant⌉ (``substeps``, sub-step ``h`` = dt/n [s], both settable), with
+    courant < 2√2 bounding ω_max h (smaller is more accurate); `SubstepLimitError` before any
+    kernel is compiled when n exceeds ``max_substeps`` (None: no bound). ``omega_max``: the
+    bound on the highest linearised frequency [rad/s]. ``kernel``: the compiled
+    `flexbeam_sim.model.compiled.PeriodKernel` chosen by ``kernels`` (``sim.kernels``,
+    `use_compiled`), or None for the numpy path.
 
-    Raises
-    ------
-    SubstepLimitError
-        n exceeds ``max_substeps`` (checked before any kernel is compiled).
-
-    Attributes
-    ----------
-    substeps : int
-        Number n of RK4 sub-steps per period (settable, with `h`, e.g. by tests).
-    h : float
-        RK4 sub-step [s], dt/n.
-    advance : callable
-        ``advance(x, τ, info)``: advance x in place by one period dt with τ held, and report
-        on the new state; the plant's hot path. x: state [θ, q, θ̇, q̇], C-contiguous
-        float64, overwritten with x(t + dt); τ [N m]: float64, shape (3,); info: output,
-        C-contiguous float64, shape (3,), [status, W, E]. status 1: x(t + dt) finite; 0: not
-        finite; −1: τ not finite (x untouched). W = τ·(θ(t + dt) − θ(t)) [J], the exact work
-        of the held torque. E = E(x(t + dt)) [J] on the compiled path when status is 1, NaN
-        on the numpy path (a full model evaluation; `BlowupMonitor.record` computes it when
-        due). Compiled: `PeriodKernel.advance` itself (one call per period, no allocation,
-        no Python frame); numpy: the RK4 sub-steps of `step`.
-    kernel : flexbeam_sim.model.compiled.PeriodKernel or None
-        The compiled period (`flexbeam_sim.model.compiled.period_kernel`) used by `step` and
-        `advance`, or None (the numpy path: ``kernels`` 'numpy', or 'auto' without numba).
-    omega_max : float
-        Bound on the highest linearised frequency [rad/s].
+    ``advance(x, τ, info)``, the plant's hot path, advances x = [θ, q, θ̇, q̇] (C-contiguous
+    float64) in place by dt with τ [N m] held and writes info = [status, W, E]: status 1 if
+    x(t + dt) is finite, 0 if not, −1 if τ is not finite (x untouched); W = τ·(θ(t + dt) −
+    θ(t)) [J], the exact work of the held torque; E = E(x(t + dt)) [J] when compiled and
+    status is 1, NaN on the numpy path (`BlowupMonitor.record` computes it when due).
+    Compiled, it is `PeriodKernel.advance` itself (no allocation, no Python frame).
     """
 
     def __init__(self, model: ArmBeamModel, dt: float, courant: float = DEFAULT_COURANT,
@@ -242,21 +175,7 @@ class FixedStepIntegrator:
             self.kernel.set_substeps(self._h, self._substeps)
 
     def step(self, x: FloatArray, tau: FloatArray) -> FloatArray:
-        """
-        Advance the state by one period dt with τ held.
-
-        Parameters
-        ----------
-        x : numpy.ndarray
-            State [θ, q, θ̇, q̇].
-        tau : numpy.ndarray
-            Joint torques [N m], shape (3,), held over the period.
-
-        Returns
-        -------
-        numpy.ndarray
-            State at t + dt (a new array; x is unchanged).
-        """
+        """Return the state at t + dt from x = [θ, q, θ̇, q̇] with τ [N m] held (x unchanged)."""
         if self.kernel is not None:
             return self.kernel(x, tau, self._h, self._substeps)
         return self._numpy_period(x, tau)
@@ -295,26 +214,11 @@ def integrate_reference(
     """
     Integrate the model with scipy's adaptive DOP853, the accuracy reference for the tests.
 
-    Parameters
-    ----------
-    model : ArmBeamModel
-        The model.
-    x0 : numpy.ndarray
-        Initial state at t_eval[0].
-    t_eval : numpy.ndarray
-        Output times [s], increasing.
-    torque : callable, optional
-        τ(t, x) [N m]; zero if omitted.
-    rtol, atol : float
-        Tolerances of solve_ivp.
-
-    Returns
-    -------
-    numpy.ndarray
-        States at t_eval, shape (len(t_eval), 2(3+N)).
+    Returns the states at the increasing times ``t_eval`` [s] from x0 at t_eval[0], under
+    τ(t, x) [N m] (zero if omitted), with solve_ivp's ``rtol``, ``atol``.
     """
-    # Imported here: scipy.integrate costs ≈ 0.4 s, and the observer (flexbeam eval) imports
-    # this module for `check_substeps` only.
+    # Imported here: the observer (flexbeam eval) imports this module for `check_substeps` only
+    # and need not pay for scipy.integrate.
     from scipy.integrate import solve_ivp
 
     zero = np.zeros(3)
