@@ -83,30 +83,17 @@ _POSITION_ONLY_NOTICE = (
 @dataclass(frozen=True, eq=False)
 class ObserverConfig:
     """
-    Observer settings (paper Table 2 and the observer parameters of the schema).
+    Observer settings (paper Table 2 and the ``observer.*`` parameters of the schema).
 
-    Attributes
-    ----------
-    kp, kd : numpy.ndarray
-        Injection gains kp [N m/rad] and kd [N m s/rad], shape (3,).
-    initial_offset : numpy.ndarray
-        θ̂(0) − θ(0) [rad], shape (3,). The paper gives none; the default 0.05 rad per joint is
-        ours (model notes 11 #22).
-    design_positions : numpy.ndarray
-        θd [rad]: the pose (arm at rest) where the error system is linearised for the
-        ``injected`` design and for `Observer.error_poles` (``controller.target_positions``).
-    injection_sign : str
-        ``corrected`` or ``printed`` (eq. 23).
-    variant : str
-        ``paper`` or ``injected``.
-    velocity_filter_hz : float
-        Cut-off of the rate estimate for position-only samples [Hz].
-    injected_decay_rate : float
-        α [1/s]: decay rate the ``injected`` variant guarantees for every error pole.
-    injected_measurement_weight : float
-        r: LQE measurement-noise intensity of the ``injected`` design.
-    kernels : str
-        ``sim.kernels``: the compiled update (`flexbeam_observer.compiled`) or the numpy path.
+    Injection gains kp [N m/rad], kd [N m s/rad]; ``initial_offset`` θ̂(0) − θ(0) [rad] (the
+    paper gives none; the default 0.05 rad per joint is ours, model notes 11 #22);
+    ``design_positions`` θd [rad], the rest pose where the error system is linearised for the
+    ``injected`` design and `Observer.error_poles` (``controller.target_positions``);
+    ``injection_sign`` corrected or printed (eq. 23); ``variant`` paper or injected;
+    ``velocity_filter_hz`` [Hz], the rate estimate's cut-off for position-only samples;
+    ``injected_decay_rate`` α [1/s] guaranteed for every error pole and
+    ``injected_measurement_weight`` r, the LQE noise intensity, of the ``injected`` design;
+    ``kernels`` (``sim.kernels``): the compiled update (`flexbeam_observer.compiled`) or numpy.
     """
 
     kp: FloatArray
@@ -152,17 +139,9 @@ class Observer:
     """
     Observer of eqs. 22-25 (sign corrected) on its own `ArmBeamModel`.
 
-    Parameters
-    ----------
-    model : ArmBeamModel
-        The observer's model (its discretisation N and parameters may differ from the plant's).
-    params : Mapping or ObserverConfig
-        Parameters (``observer.*``, ``controller.target_positions``; ``sim.rate_hz`` and
-        ``sim.max_substeps`` bound the stiffness of ``model``: `check_substeps`) or a ready
-        config (no such check).
-
-    Notes
-    -----
+    ``model`` (its N and parameters may differ from the plant's); ``params``: the parameters
+    (``observer.*``, ``controller.target_positions``; ``sim.rate_hz`` and ``sim.max_substeps``
+    bound the stiffness of ``model``, `check_substeps`) or a ready config (no such check).
     `update` is called once per sample. The first sample initialises θ̂ = θ + initial offset,
     dθ̂/dt = 0, û = ∂û/∂t = 0. A rejected sample (`MessageError`) leaves the state unchanged.
     """
@@ -260,30 +239,12 @@ class Observer:
         self, t: float, theta: ArrayLike, dtheta: ArrayLike | None, tau: ArrayLike
     ) -> Estimate:
         """
-        Advance the observer to the sample at time t and return the estimate there.
+        Advance the observer to the sample at time t [s] and return the estimate there.
 
-        Parameters
-        ----------
-        t : float
-            Sample time [s]; must be after the previous sample's.
-        theta : array_like, shape (3,)
-            Measured θ [rad].
-        dtheta : array_like, shape (3,), or None
-            Measured θ̇ [rad/s]; None or empty for position-only input (then θ̇ is estimated by
-            the velocity filter, and `take_notice` says so once).
-        tau : array_like, shape (3,)
-            Torque τ [N m] applied from t on (held until the next sample).
-
-        Returns
-        -------
-        Estimate
-            The estimate at t.
-
-        Raises
-        ------
-        MessageError
-            If a value is not finite, has the wrong length, or t is not after the last sample;
-            the observer state is then unchanged.
+        Measured θ [rad], θ̇ [rad/s] (None or empty for position-only input: the velocity
+        filter estimates it and `take_notice` says so once), τ [N m] applied from t on (held
+        until the next sample). `MessageError`, the state unchanged, if a value is not finite,
+        has the wrong length, or t is not after the last sample.
         """
         t, theta_m, dtheta_m, tau_m = self._validate(t, theta, dtheta, tau)
         x = self._x
@@ -307,10 +268,7 @@ class Observer:
             self._t = t
             self._theta, self._dtheta = theta_m, rate
         if velocity_estimated and self._notice is None:
-            hz = self.config.velocity_filter_hz
-            self._notice = _POSITION_ONLY_NOTICE.format(
-                hz=hz, lag=1e3 * math.sqrt(2.0) / (2.0 * math.pi * hz)
-            )
+            self._note_position_only()
         # The estimate's accelerations and root loads use the torque held over the interval
         # that ends at t (the plant's truth does the same); the first sample has only τ.
         estimate_tau = tau_held if started else tau_m
@@ -341,34 +299,12 @@ class Observer:
         ``restart(t[k], theta[k], dtheta[k])`` (as `flexbeam eval` after a gap; the estimate
         there is the restart state and zero root loads). The observer ends in the state K such
         calls leave, bit for bit; with the compiled kernel the updates between restarts run in
-        one compiled call, and so does the velocity filter (`VelocityFilter.update_many`): on
-        bags/paper at N = 8 the batch costs the kernel's ≈ 6-9 µs per sample and ≈ 0.1 µs
-        more (session 3), against ≈ 26-36 µs for `update`.
+        one compiled call, and so does the velocity filter (`VelocityFilter.update_many`).
 
-        Parameters
-        ----------
-        t : array_like, shape (K,)
-            Sample times [s], strictly increasing and after the previous sample.
-        theta : array_like, shape (K, 3)
-            Measured θ [rad].
-        dtheta : array_like, shape (K, 3), or None
-            Measured θ̇ [rad/s]; None for position-only input (the velocity filter).
-        tau : array_like, shape (K, 3)
-            Torque τ [N m] given with each sample (held until the next).
-        restarts : sequence of int
-            Indices of samples where the observer restarts from the measurement.
-        field_mask : array_like of bool, shape (K,), optional
-            Samples whose beam estimate (q̂, q̂̇, root loads) is returned (default none).
-
-        Returns
-        -------
-        BatchEstimates
-            θ̂, dθ̂/dt at every sample, the beam at the flagged ones.
-
-        Raises
-        ------
-        MessageError
-            If a sample is invalid (the message names its index); nothing is applied then.
+        Times t [s] strictly increasing; rows θ [rad], θ̇ [rad/s] (None: position-only), τ
+        [N m] as in `update`. Returns θ̂, dθ̂/dt at every sample and the beam (q̂, q̂̇, root
+        loads) at those ``field_mask`` flags (default none). `MessageError` naming the first
+        invalid sample; nothing is applied then.
         """
         times, positions, rates, torques = self._validate_many(t, theta, dtheta, tau)
         count = times.size
@@ -459,10 +395,12 @@ class Observer:
         self._dtheta = used[-1].copy()
         self._tau = torques[stop - 1].copy()
         if rates is None and self._notice is None:
-            hz = self.config.velocity_filter_hz
-            self._notice = _POSITION_ONLY_NOTICE.format(
-                hz=hz, lag=1e3 * math.sqrt(2.0) / (2.0 * math.pi * hz)
-            )
+            self._note_position_only()
+
+    def _note_position_only(self) -> None:
+        hz = self.config.velocity_filter_hz
+        lag = 1e3 * math.sqrt(2.0) / (2.0 * math.pi * hz)
+        self._notice = _POSITION_ONLY_NOTICE.format(hz=hz, lag=lag)
 
     @staticmethod
     def _sample_at(
@@ -533,11 +471,7 @@ class Observer:
         Restart after a gap in the input: θ̂ = θ, dθ̂/dt = θ̇ (0 if None), q̂ = q̂̇ = 0.
 
         No initial offset is applied. ``tau`` is the torque applied from t on (zero if None).
-
-        Raises
-        ------
-        MessageError
-            If the sample is invalid (the state is then unchanged).
+        `MessageError` if the sample is invalid (the state is then unchanged).
         """
         theta_m = _joint_vector('position', theta)
         state = self.model.state(
@@ -557,23 +491,10 @@ class Observer:
         tau: ArrayLike | None = None,
     ) -> None:
         """
-        Start from a given observer state x̂ at the sample (t, θ, θ̇, τ) (restarts, studies).
+        Start from x̂ = [θ̂, q̂, dθ̂/dt, q̂̇] at the sample (t, θ, θ̇, τ) (restarts, studies).
 
-        Parameters
-        ----------
-        t : float
-            Sample time [s].
-        state : array_like, shape (2(3+N),)
-            Observer state x̂ = [θ̂, q̂, dθ̂/dt, q̂̇].
-        theta, dtheta : array_like
-            The measured sample at t (θ̇ None for position-only input).
-        tau : array_like, optional
-            Torque applied from t on [N m] (zero if None).
-
-        Raises
-        ------
-        MessageError
-            If the sample or the state is invalid (the observer is then unchanged).
+        θ̇ None for position-only input, τ [N m] applied from t on (zero if None).
+        `MessageError` if the sample or the state is invalid (the observer is then unchanged).
         """
         t, theta_m, dtheta_m, tau_m = self._validate(
             t, theta, dtheta, np.zeros(3) if tau is None else tau, check_time=False
@@ -596,19 +517,7 @@ class Observer:
         The observer's right-hand side is affine in x̂ with coefficients at the measured
         signals, and equals the plant's when x̂ = x (same model), so the error obeys
         ė = g(x) − g(x̂) = J e exactly, J = ∂g/∂x̂ (with −L H for the ``injected`` variant).
-        With θ̇ = 0 it is time-invariant.
-
-        Parameters
-        ----------
-        theta : array_like, shape (3,)
-            θ [rad].
-        dtheta : array_like, shape (3,), optional
-            θ̇ [rad/s]; default 0 (arm at rest).
-
-        Returns
-        -------
-        numpy.ndarray, shape (2(3+N), 2(3+N))
-            A [1/s in the velocity rows' units].
+        With θ̇ = 0 (the default, arm at rest) it is time-invariant.
         """
         theta_c = np.asarray(theta, dtype=float)
         dtheta_c = np.zeros(3) if dtheta is None else np.asarray(dtheta, dtype=float)
@@ -634,17 +543,8 @@ class Observer:
 
         Discretised, ½∫ρK ż̃² dr + ½ θ̃̇ᵀ M θ̃̇ = ½ ẽ_vᵀ M_full(θ) ẽ_v with the velocity error
         ẽ_v = (θ̃̇, q̃̇) and ½∫EI ũ''² dr = ½ Σ K_j q̃_j². Needs the true beam state, so it is
-        an evaluation quantity, not part of the online `Estimate`.
-
-        Parameters
-        ----------
-        x_true : array_like
-            True (plant) state [θ, q, θ̇, q̇] in the observer's discretisation.
-
-        Returns
-        -------
-        float
-            Ea [J], with M at the last measured θ.
+        an evaluation quantity, not part of the online `Estimate`. ``x_true`` is in the
+        observer's discretisation; Ea [J], with M at the last measured θ.
         """
         e = np.asarray(x_true, dtype=float) - self.state
         n = self._n
@@ -698,34 +598,28 @@ class Observer:
         """
         Right-hand side g(x̂) = dx̂/dt of eqs. 23-25 (and the L injection of ``injected``).
 
-        Parameters
-        ----------
-        x : numpy.ndarray
-            Observer state x̂ = [θ̂, q̂, dθ̂/dt, q̂̇].
-        theta_c, dtheta_c : numpy.ndarray
-            Measured θ [rad] and θ̇ [rad/s], where the coefficient matrices are evaluated and
-            against which the injection acts, shape (3,).
-        tau : numpy.ndarray
-            Joint torques τ [N m], shape (3,).
-
-        Returns
-        -------
-        numpy.ndarray
-            dx̂/dt. With x̂ equal to the plant state and θ_c, θ̇_c its θ, θ̇, this is the
-            plant's ``model.rhs(x, τ)``.
+        Coefficients at the measured θ_c [rad], θ̇_c [rad/s], against which the injection
+        acts; τ [N m]. With x̂ the plant state and θ_c, θ̇_c its θ, θ̇, this is
+        ``model.rhs(x, τ)``.
         """
         n = self._n
         theta, q, dtheta, dq = x[:3], x[3:n], x[n : n + 3], x[n + 3 :]
-        injection = self._sign * (
-            self.config.kd * (dtheta - dtheta_c) + self.config.kp * (theta - theta_c)
-        )
         ddtheta, ddq = self.model.accelerations(
-            theta, q, dtheta, dq, tau, theta_c=theta_c, dtheta_c=dtheta_c, joint_force=injection
+            theta, q, dtheta, dq, tau, theta_c=theta_c, dtheta_c=dtheta_c,
+            joint_force=self._injection(x, theta_c, dtheta_c),
         )
         g = np.concatenate((dtheta, dq, ddtheta, ddq))
         if self.config.variant == 'injected':
             g += self._L @ (np.concatenate((theta_c, dtheta_c)) - self._H @ x)
         return g
+
+    def _injection(self, x: FloatArray, theta_c: FloatArray, dtheta_c: FloatArray) -> FloatArray:
+        # s[kd(θ̂̇ − θ̇) + kp(θ̂ − θ)] of eq. 23, moved to the left-hand side.
+        n = self._n
+        result: FloatArray = self._sign * (
+            self.config.kd * (x[n : n + 3] - dtheta_c) + self.config.kp * (x[:3] - theta_c)
+        )
+        return result
 
     def _jacobian(
         self, x: FloatArray, theta_c: FloatArray, dtheta_c: FloatArray, tau: FloatArray
@@ -737,11 +631,9 @@ class Observer:
         # model, ∂r/∂θ̂ and the kd part of ∂r/∂θ̂̇ from the injection (−s kp, −s kd on r_θ).
         model, n = self.model, self._n
         theta, q, dtheta, dq = x[:3], x[3:n], x[n : n + 3], x[n + 3 :]
-        injection = self._sign * (
-            self.config.kd * (dtheta - dtheta_c) + self.config.kp * (theta - theta_c)
-        )
         m_tt, m_tq, r_th, r_q = model.generalized_forces(
-            theta, q, dtheta, dq, tau, theta_c=theta_c, dtheta_c=dtheta_c, joint_force=injection
+            theta, q, dtheta, dq, tau, theta_c=theta_c, dtheta_c=dtheta_c,
+            joint_force=self._injection(x, theta_c, dtheta_c),
         )
         mass = self._mass_template.copy()
         mass[:3, :3], mass[:3, 3:], mass[3:, :3] = m_tt, m_tq, m_tq.T
@@ -793,18 +685,9 @@ class Observer:
         n = self._n
         x = self._x
         theta_c, dtheta_c = self._theta, self._dtheta
-        injection = self._sign * (
-            self.config.kd * (x[n : n + 3] - dtheta_c) + self.config.kp * (x[:3] - theta_c)
-        )
         ddtheta, ddq = self.model.accelerations(
-            x[:3],
-            x[3:n],
-            x[n : n + 3],
-            x[n + 3 :],
-            tau,
-            theta_c=theta_c,
-            dtheta_c=dtheta_c,
-            joint_force=injection,
+            x[:3], x[3:n], x[n : n + 3], x[n + 3 :], tau, theta_c=theta_c, dtheta_c=dtheta_c,
+            joint_force=self._injection(x, theta_c, dtheta_c),
         )
         # Force summation over the observer's beam: its kinematics at the measured θ.
         x_loads = x.copy()
@@ -873,9 +756,8 @@ class Observer:
 def _assign_rows(target: FloatArray, source: FloatArray) -> None:
     """``target[...] = source`` for (K, m) float blocks whose rows are contiguous.
 
-    Each row is copied as one item of m values: numpy copies a (K, 3) block of a wider array
-    value by value, with a per-row cost that makes it ≈ 4× slower (0.16 against 0.04 ms for
-    K = 10 001, the joint columns of `update_many`). The same bytes.
+    Each row is copied as one item of m values (the same bytes): numpy copies a (K, 3) block
+    of a wider array value by value, with a per-row cost (docs/performance.md).
     """
     row = np.dtype((np.void, target.shape[1] * target.itemsize))
     target.view(row)[:, 0] = source.view(row)[:, 0]
