@@ -6,63 +6,28 @@ the paper's scenario (section 8 of the model notes; 10 s by default) and leaves 
 (version 9, MCAP, zstd) under ``bags/`` (default ``bags/sil_<UTC date-time>``, rosbag2's own
 naming pattern).
 
-Timing: one period of delay, as a real loop has
-------------------------------------------------
-At step k, t_k = k / sim.rate_hz:
+The period (docs/architecture.md §2, "One control period"): at t_k = k / sim.rate_hz the
+plant's JointState carries θ(t_k), θ̇(t_k) and, as effort, the torque held over [t_k, t_{k+1}]
+(the command of t_{k-1}); the observer updates from the arrays decoded from that message's
+bytes (eqs. 22-25), the controller computes τ_k (eq. 51), the plant steps; so a command acts
+one period after its sample. Samples k = 0 … K (K = duration · rate) are recorded: the field
+topics and the plant's truth every round(sim.rate_hz / sim.field_rate_hz) periods, the rest
+every period; the summary tracks |u(t,l)| and EI u'''(t,0) every period.
 
-1. the plant's JointState at t_k carries θ(t_k), θ̇(t_k) and, as effort, the torque the plant
-   holds over [t_k, t_{k+1}]: the command computed at t_{k-1} (``sim.no_command_torque``
-   before the first one);
-2. the message is built and serialised by the same conversions the nodes use; the observer
-   gets the arrays decoded from those bytes (eqs. 22-25; its held torque over
-   [t_{k-1}, t_k] is then exactly the plant's);
-3. the controller computes τ_k from the estimate (eq. 51) and publishes it, stamped t_k;
-4. the plant steps over [t_k, t_{k+1}] with the held torque; τ_k is held from t_{k+1} on.
+`ClosedLoop.run` takes the compiled loop (`flexbeam_bringup.compiled_loop`, chunks of at most
+`COMPILED_CHUNK` periods or ≈ `CHUNK_WALL_S` of wall time, messages recorded in blocks of
+`RECORD_BLOCK`) by ``sim.kernels`` and `compiled_loop_used`; the Python path otherwise, for the
+first sample and for any period the kernel hands back. Both give the same messages byte for
+byte but the truth root wrench (equal to round-off) and the same final states
+(tests/bringup/test_compiled_loop.py). A subclass that must see every period in `_sample` sets
+`ClosedLoop.python_loop`.
 
-A command thus acts one period after the sample it was computed from, as when the nodes run
-over ROS 2 (the command arrives while the plant is stepping). The run records the samples
-k = 0 … K (K = duration · rate), so the last sample is at t = duration.
-
-Recording: every contract topic (``flexbeam_msgs_py.topics``); the field topics every
-round(sim.rate_hz / sim.field_rate_hz) periods, the rest every period. The plant's truth
-(``Plant.truth``: accelerations, force-summation root loads, the field) is evaluated at the
-field-rate periods only (every period when the controller is fed with the true beam state);
-the summary tracks |u(t,l)| and EI u'''(t,0) every period through ``Plant.tip_deflection`` and
-``Plant.root_loads`` (the truth's numbers to round-off, without the field or the energy).
-
-Compiled loop
--------------
-`ClosedLoop.run` runs the same periods in compiled chunks (`flexbeam_bringup.compiled_loop`:
-plant step, observer update, controller law, up to 100 periods per numba call, fewer when a
-period is costly, so that a call lasts at most ≈ ``CHUNK_WALL_S``; the messages of up to 1000
-periods packed and recorded in bulk between the calls), chosen by ``sim.kernels``: ``auto``
-takes it when it supports the run and says once on stderr why not otherwise, ``compiled``
-requires it (a one-line error otherwise), ``numpy`` never takes it. It supports a run with
-the plant's and the observer's compiled kernels in use, every fault off, ``beam_source``
-'observer' and a controller configuration of `flexbeam_controller.compiled_law.supports`
-(gravity ``paper``, the k3 filter on, the ``damping`` variant on a weightless design model); a
-subclass that must see every period in `_sample` sets `ClosedLoop.python_loop`.
-Otherwise, and for the first sample and any period the kernel hands over (a plant blow-up,
-raised by `Plant.step` as on the Python path; a velocity filter interval change; a non-finite
-observer output), the Python path runs. Both give the same run: the same messages byte for byte
-except the truth root wrench (compiled force summation against `Plant.truth`'s numpy one, equal
-to round-off), the same final states (tests/bringup/test_compiled_loop.py).
-
-SIGINT or SIGTERM stops the loop between two periods (on the compiled loop between two chunks:
-at a multiple of 100 periods, or within ≈ ``CHUNK_WALL_S`` of wall time when periods are
-costly); the bag is then closed with every period simulated so far, the summary says
-``interrupted`` and the exit code is 130 or 143. Before the run starts (imports, the models
-built, the compiled kernels loaded or compiled: seconds; `ClosedLoop.prepare`) nothing is
-recorded yet and the signals keep their default action: Ctrl-C ends the command at once with one
-line and exit code 130, SIGTERM ends it (143).
-
-Sustained growth
-----------------
-The summary tracker watches the envelope of |u(t, l)| (`flexbeam_controller.growth`, on the
-rows both paths record, so the compiled loop's blocks too): when the closed loop is losing
-stability (docs/controller.md, "Long runs"), one warning on stderr says when the growth began,
-and the summary has a line for it. The run goes on; with ``--stop-on-growth`` it stops at the
-detection (as after a signal: the bag closed with every period simulated, exit code 1).
+SIGINT or SIGTERM stops the loop between two periods (compiled: between two chunks); the bag
+is closed with every period simulated so far, the summary says ``interrupted``, exit code 130
+or 143. Before the run (`ClosedLoop.prepare`: models built, kernels loaded or compiled) the
+signals keep their default action. Sustained growth of |u(t, l)| (`flexbeam_controller.growth`,
+docs/controller.md "Long runs") gives one warning on stderr and a summary line; with
+``--stop-on-growth`` the run stops there (bag closed, exit code 1).
 """
 
 from __future__ import annotations
@@ -130,14 +95,7 @@ class TruthEstimate:
     """
     The plant's true beam state in the shape of an estimate, for (51) fed with the truth.
 
-    Attributes
-    ----------
-    t : float
-        Time [s].
-    theta, q, dq : numpy.ndarray
-        True θ [rad], q [m], q̇ [m/s].
-    joint_load : numpy.ndarray
-        True F = F(θ, u''(0), u'''(0)) by force summation [N m].
+    t [s], true θ [rad], q [m], q̇ [m/s] and F = F(θ, u''(0), u'''(0)) by force summation [N m].
     """
 
     t: float
@@ -151,14 +109,10 @@ class ClosedLoop:
     """
     Plant, observer and controller of one run, stepped in lockstep (module docstring).
 
-    Parameters
-    ----------
-    params : Mapping[str, Any]
-        Validated parameters (``flexbeam_msgs_py.params.schema.load_parameters``).
-    beam_source : {'observer', 'truth'}
-        What the controller's F̂, q̂, q̂̇ come from: the observer (the paper's loop) or the
-        plant's true beam state (for the comparison of docs/controller.md). The observer runs
-        in both cases and is recorded.
+    ``params`` validated (``flexbeam_msgs_py.params.schema.load_parameters``); ``beam_source``:
+    the controller's F̂, q̂, q̂̇ from the observer (the paper's loop) or from the plant's true
+    beam state (the comparison of docs/controller.md). The observer runs and is recorded in
+    both cases.
     """
 
     def __init__(self, params: Mapping[str, Any], beam_source: BeamSource = 'observer') -> None:
@@ -203,8 +157,8 @@ class ClosedLoop:
 
         Seconds when numba compiles it; `run_sil` calls this before it catches the signals,
         so that Ctrl-C interrupts it. `run` prepares what is not prepared yet. The message
-        classes `_sample` builds are loaded here too (without ROS, rosbags' typestore: ≈ 0.1 s
-        once per process), not in the timed run.
+        classes `_sample` builds are loaded here too (without ROS, rosbags' typestore, once
+        per process), not in the timed run.
         """
         message_class(topics.JOINT_STATES.type)
         if self._runner is None and self.compiled_loop_used():
@@ -229,33 +183,13 @@ class ClosedLoop:
         tracker: SummaryTracker | None = None,
     ) -> RunSummary:
         """
-        Run the loop for ``duration`` seconds, or until ``should_stop()`` is true.
+        Run the loop for ``duration`` simulated seconds, or until ``should_stop()`` is true.
 
-        Parameters
-        ----------
-        duration : float
-            Simulated time [s].
-        recorder : Recorder, optional
-            Bag to record to (messages are built and serialised in any case).
-        progress : ProgressBar, optional
-            Progress display.
-        should_stop : callable, optional
-            Polled after each sample, before the next step (the signal flag of the CLI); on
-            the compiled loop after each chunk of periods (module docstring).
-        on_growth : callable, optional
-            Called once with the event when sustained growth of |u(t, l)| is detected (module
-            docstring, "Sustained growth").
-        stop_on_growth : bool, optional
-            End the run at that detection (polled as ``should_stop``).
-        tracker : SummaryTracker, optional
-            The tracker to feed (default a new one; a subclass sees every sample's figures,
-            e.g. benchmarks/long_run_stability.py); ``on_growth`` is then the tracker's own.
-
-        Returns
-        -------
-        RunSummary
-            The run's figures; ``interrupted`` if ``should_stop`` ended it,
-            ``stopped_on_growth`` if the growth did.
+        Messages are built and serialised with or without a ``recorder``. ``should_stop`` (the
+        CLI's signal flag) is polled after each sample, on the compiled loop after each chunk;
+        ``on_growth`` is called once at sustained growth of |u(t, l)|, and ``stop_on_growth``
+        ends the run there. A ``tracker`` given (e.g. benchmarks/long_run_stability.py) brings
+        its own ``on_growth``. The summary says ``interrupted`` or ``stopped_on_growth``.
         """
         if tracker is None:
             tracker = SummaryTracker(self.controller.theta_d, on_growth)
@@ -285,12 +219,10 @@ class ClosedLoop:
 
     def compiled_loop_used(self) -> bool:
         """
-        Whether `run` takes the compiled loop (module docstring, "Compiled loop").
+        Whether `run` takes the compiled loop (`ParameterError`: compiled required, unsupported).
 
-        Raises
-        ------
-        ParameterError
-            ``sim.kernels`` is ``compiled`` and the compiled loop does not support the run.
+        It supports a run with the plant's and the observer's compiled kernels, every fault
+        off, ``beam_source`` 'observer' and a law of `flexbeam_controller.compiled_law.supports`.
         """
         if self.python_loop:
             return False
@@ -612,14 +544,9 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
 
 def run_sil(args: argparse.Namespace) -> int:
     """
-    Run ``flexbeam sil``; return the exit code.
+    Run ``flexbeam sil`` with the options of :func:`register`; return the exit code.
 
     0; 130/143 when interrupted; 1 when ``--stop-on-growth`` stopped it.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-        The options of :func:`register`.
     """
     if args.plots is not None and args.no_bag:
         # The figures are drawn from the bag: without one there is nothing to draw.
