@@ -41,20 +41,8 @@ def _frequency_equation(beta: float) -> float:
 
 def cantilever_betas(n_modes: int) -> FloatArray:
     """
-    Return the first eigenvalues β_j of the clamped-free beam.
+    Return the first N eigenvalues β_1 … β_N of the clamped-free beam (β_j l in the paper).
 
-    Parameters
-    ----------
-    n_modes : int
-        Number N of modes.
-
-    Returns
-    -------
-    numpy.ndarray
-        β_1 … β_N (dimensionless, β_j l in the paper's notation), shape (N,).
-
-    Notes
-    -----
     Roots of cos β + 2e^{-β}/(1 + e^{-2β}) = 0, which is 1 + cos β cosh β = 0 divided by
     cosh β, bracketed in (j − ½)π ± 0.5 (model notes 5.2).
     """
@@ -77,14 +65,8 @@ class CantileverModes:
 
     with trig_0 = −cos + σ sin, trig_1 = sin + σ cos, trig_2 = cos − σ sin,
     trig_3 = −sin − σ cos (period 4 in k). This form has no cancellation of large cosh/sinh
-    terms, so it is accurate for any mode number (model notes 5.2).
-
-    Attributes
-    ----------
-    beta : numpy.ndarray
-        β_j, shape (N,).
-    sigma, a_coef, b_coef : numpy.ndarray
-        σ_j, A_j, B_j of the stable form, shape (N,).
+    terms, so it is accurate for any mode number (model notes 5.2). Fields: β_j and σ_j, A_j,
+    B_j of this form.
     """
 
     beta: FloatArray
@@ -94,19 +76,7 @@ class CantileverModes:
 
     @classmethod
     def first(cls, n_modes: int) -> CantileverModes:
-        """
-        Build the first ``n_modes`` modes.
-
-        Parameters
-        ----------
-        n_modes : int
-            Number N ≥ 1 of modes.
-
-        Returns
-        -------
-        CantileverModes
-            The modes with their coefficients.
-        """
+        """Build the first ``n_modes`` (N ≥ 1) modes."""
         if n_modes < 1:
             msg = f'n_modes must be >= 1, got {n_modes}'
             raise ValueError(msg)
@@ -124,21 +94,7 @@ class CantileverModes:
         return int(self.beta.size)
 
     def shape(self, x: NDArray[np.float64] | float, derivative: int = 0) -> FloatArray:
-        """
-        Evaluate d^k φ_j / dx^k at points x.
-
-        Parameters
-        ----------
-        x : array_like
-            Points x = r/l in [0, 1], shape (P,) (a scalar gives P = 1).
-        derivative : int
-            Order k = 0 … 4 of the derivative with respect to x.
-
-        Returns
-        -------
-        numpy.ndarray
-            φ_j^{(k)}(x_p), shape (P, N).
-        """
+        """Return φ_j^{(k)}(x_p), shape (P, N), at x = r/l ∈ [0, 1] (P = 1 for a scalar), k ≤ 4."""
         if not 0 <= derivative <= 4:
             msg = f'derivative must be 0..4, got {derivative}'
             raise ValueError(msg)
@@ -160,11 +116,7 @@ class CantileverModes:
         """
         Return Gauss–Legendre nodes and weights on [0, 1] exact for the modal integrands.
 
-        Returns
-        -------
-        tuple of numpy.ndarray
-            Nodes x_k and weights w_k, each shape (K,), read-only (shared by every
-            `CantileverModes` with the same node count).
+        Read-only: shared by every `CantileverModes` with the same node count.
         """
         return _unit_gauss_legendre(max(_GAUSS_NODES_MIN, _GAUSS_NODES_PER_MODE * self.n))
 
@@ -182,16 +134,8 @@ class CantileverModes:
         """
         Weighted Gram matrix of the mode slopes, ∫0^1 w(x) φ_i'(x) φ_j'(x) dx.
 
-        Parameters
-        ----------
-        weight : {'1-x', '(1-x^2)/2'}
-            w(x) = 1 − x gives the geometric-stiffening matrix H0/ρ; w(x) = ½(1 − x²)
-            gives H1/(ρ l) (model notes 5.1).
-
-        Returns
-        -------
-        numpy.ndarray
-            Symmetric matrix, shape (N, N).
+        ``weight`` '1-x' gives the geometric-stiffening matrix H0/ρ, '(1-x^2)/2' (½(1 − x²))
+        H1/(ρ l) (model notes 5.1).
         """
         nodes, weights = self.gauss_legendre()
         if weight == '1-x':
