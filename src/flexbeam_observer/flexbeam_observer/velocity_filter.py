@@ -35,17 +35,9 @@ FloatArray = NDArray[np.float64]
 class VelocityFilter:
     """Second-order low-pass differentiator for each joint, fed with timestamped θ samples.
 
-    Parameters
-    ----------
-    cutoff_hz : float
-        Cut-off frequency f_c of the Butterworth low-pass [Hz], > 0.
-    initial_position : array_like, shape (n,)
-        First sample θ(t0) [rad]; the filter starts at rest there (θ̇ estimate 0).
-
-    Notes
-    -----
-    The state per joint is ``z = (y, v)`` with ``ẏ = v`` and
-    ``v̇ = ω_c² (θ(t) − y) − √2 ω_c v``; ``v`` is the rate estimate [rad/s]. For
+    Cut-off f_c = ``cutoff_hz`` [Hz] > 0; the filter starts at rest (θ̇ estimate 0) at the first
+    sample θ(t0) = ``initial_position`` [rad]. The state per joint is ``z = (y, v)`` with
+    ``ẏ = v`` and ``v̇ = ω_c² (θ(t) − y) − √2 ω_c v``; ``v`` is the rate estimate [rad/s]. For
     θ(t) = θ_k + s (t − t_k) on the interval the solution is exact: the 4×4 augmented matrix
     ``[[F, g, 0], [0, 0, 1], [0, 0, 0]]`` with ``F = [[0, 1], [−ω², −√2 ω]]`` and
     ``g = (0, ω²)`` is exponentiated once per interval (it is the same for all joints).
@@ -71,27 +63,13 @@ class VelocityFilter:
         return np.array(self._v)
 
     def update(self, dt: float, position: NDArray[np.float64]) -> FloatArray:
-        """Advance by ``dt`` to the new sample ``position`` and return the rate estimate.
-
-        Parameters
-        ----------
-        dt : float
-            Time since the previous sample [s], > 0.
-        position : array_like, shape (n,)
-            Joint angles θ at the new sample [rad].
-
-        Returns
-        -------
-        numpy.ndarray, shape (n,)
-            Rate estimate at the new sample [rad/s].
-        """
+        """Advance by ``dt`` [s] to the new sample θ [rad]; return the rate estimate [rad/s]."""
         end_positions = np.asarray(position, dtype=float).tolist()
         if not abs(dt - self._dt) <= 1e-9 * dt:
             # Uniform sampling reuses the last interval's transition matrix: differences of
             # stamps like k/rate vary by a few ulps of t (3.6e-12 relative at t = 10 s, and
             # growing with t); a relative change of 1e-9 in h changes the rate by ~1e-9 of it.
-            self._dt, self._transition = dt, self._transition_matrix(dt)
-            self._rows = self._transition[:2].ravel().tolist()
+            self._set_interval(dt)
         # Each joint's augmented state is (y, v, θ at the interval start, slope); only the
         # first two rows of the transition are needed.
         y_new, v_new = [], []
@@ -107,18 +85,6 @@ class VelocityFilter:
 
         With numba (extra ``fast``) the samples run in one compiled loop, which stops only
         where `update` would compute a new transition matrix; without it, `update` per sample.
-
-        Parameters
-        ----------
-        dts : numpy.ndarray, shape (K,)
-            Time since the previous sample of each [s], > 0.
-        positions : numpy.ndarray, shape (K, n)
-            Joint angles θ at the samples [rad].
-
-        Returns
-        -------
-        numpy.ndarray, shape (K, n)
-            Rate estimate after each sample [rad/s].
         """
         count = dts.shape[0]
         rates = np.empty((count, len(self._v)))
@@ -135,11 +101,14 @@ class VelocityFilter:
         while k < count:
             dt = float(steps[k])
             if not abs(dt - self._dt) <= 1e-9 * dt:
-                self._dt, self._transition = dt, self._transition_matrix(dt)
-                self._rows = self._transition[:2].ravel().tolist()
+                self._set_interval(dt)
             k = run(np.array(self._rows), self._dt, steps, ends, k, state, rates)
         self._y, self._v, self._position = (row.tolist() for row in state)
         return rates
+
+    def _set_interval(self, dt: float) -> None:
+        self._dt, self._transition = dt, self._transition_matrix(dt)
+        self._rows = self._transition[:2].ravel().tolist()
 
     def _transition_matrix(self, dt: float) -> FloatArray:
         w = self._omega
