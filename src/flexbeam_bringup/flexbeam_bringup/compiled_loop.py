@@ -3,7 +3,7 @@ r"""Optional compiled (numba) closed loop: many periods of `flexbeam sil` in one
 `flexbeam_bringup.sil.ClosedLoop` runs, per period k (its module docstring), the plant step
 over [t_{k−1}, t_k] with the held torque, then the sample at t_k: the measured θ, θ̇ with the
 held torque as effort, the observer update (eqs. 22-25), the controller law (eq. 51) and the
-recording. In Python that is one call per component per period (≈ 220 µs); this module runs K
+recording. In Python that is one call per component per period; this module runs K
 consecutive periods in one compiled call on preallocated arrays and leaves the messages to the
 caller, which packs and records them in bulk (``flexbeam_msgs_py.bag.cdr_rows``,
 ``Recorder.write_block``).
@@ -230,16 +230,9 @@ class PeriodRunner:
     The compiled periods of one plant, observer and controller, synced with the objects.
 
     Each `run` reads the objects' states, runs the kernel and writes the states back, so the
-    Python path can take over (or have run) any period in between.
-
-    Parameters
-    ----------
-    plant, observer, controller : Plant, Observer, Controller
-        The loop's objects (`unsupported` gives None).
-    stride : int
-        Periods between two field samples (``recording.field_stride``).
-    capacity : int
-        Most periods per `run`.
+    Python path can take over (or have run) any period in between. The objects are those
+    `unsupported` accepts; ``stride``: periods between two field samples
+    (``recording.field_stride``); ``capacity``: most periods per `run`.
     """
 
     def __init__(self, plant: Plant, observer: Observer, controller: Controller, stride: int,
@@ -288,23 +281,12 @@ class PeriodRunner:
         """
         Run up to ``count`` periods after the sample k0 (step, then sample k0 + 1, …).
 
-        Parameters
-        ----------
-        k0 : int
-            Index of the last sample taken (the loop's k; field samples at k % stride == 0).
-        count : int
-            Periods to run; ``row + count`` at most ``capacity``.
-        held, command : numpy.ndarray
-            The torque held over the next step and the last command [N m]; updated in place.
-        row : int
-            Output row of the first sample (the rows before it are kept).
-
-        Returns
-        -------
-        (int, int)
-            Samples done (rows of the output arrays) and the reason the call ended (`DONE`,
-            `BEFORE_STEP`: the next step is the Python path's; `BEFORE_SAMPLE`: the step
-            after the last row is done, its sample is the Python path's).
+        k0: the loop's k of the last sample (field samples at k % stride == 0); ``row + count``
+        ≤ ``capacity``, ``row`` the output row of the first sample (earlier rows are kept);
+        ``held`` (the torque over the next step) and ``command`` [N m] are updated in place.
+        Returns the samples done (output rows) and why the call ended: `DONE`, `BEFORE_STEP`
+        (the next step is the Python path's) or `BEFORE_SAMPLE` (the step after the last row
+        is done, its sample is the Python path's).
         """
         plant, observer, controller = self.plant, self.observer, self.controller
         monitor, previous, velocity = self._monitor, self._previous, self._velocity
