@@ -53,14 +53,7 @@ def supports(controller: Controller) -> bool:
 
 
 def law_constants(controller: Controller) -> tuple[FloatArray, FloatArray]:
-    """
-    Return the controller's constants ``law`` and K_b (zeros for ``paper``), shape (3, 2N).
-
-    Parameters
-    ----------
-    controller : Controller
-        A supported controller (`supports`).
-    """
+    """Return a supported controller's constants ``law`` and K_b (3, 2N; zeros for ``paper``)."""
     g, mu1 = controller.model.g, controller.model.kernel_constants().mu1
     law = np.concatenate((controller.theta_d, controller.k1, controller.k2, controller.k3,
                           controller._lower, controller.limits,

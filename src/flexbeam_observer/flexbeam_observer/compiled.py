@@ -308,7 +308,7 @@ def _dense_rows(block: Any, stride: int, count: int, v: Any, voff: int, factor: 
     # rows[roff + i] = Σ_c block[c stride + i] (v[voff + c] factor) over the first ``count``
     # columns of the column-major block, for i < stride (a multiple of four): four rows at a
     # time, their sums in four registers. The block's indices are unsigned: numba then has no
-    # negative-index wraparound to compute per load (≈ 2.6× faster at N = 8).
+    # negative-index wraparound to compute per load (docs/performance.md).
     step = np.uint64(stride)
     for i in range(0, stride, 4):
         e = np.uint64(i)
@@ -570,13 +570,9 @@ class ObserverKernel:
 
     ``kernel(sample, x, out)`` is one update; ``kernel.many(samples, x, outs)`` runs the rows
     of ``samples`` (K, 19) in turn in one call, row k starting from the state row k − 1 left
-    in ``outs`` (K, 3(3+N)+5).
-
-    Attributes
-    ----------
-    pack, lgain, scale : numpy.ndarray
-        The constants of ``update_into``: the packed constants, L (row-major, zeros for the
-        ``paper`` variant) and the balancing D.
+    in ``outs`` (K, 3(3+N)+5). ``pack``, ``lgain``, ``scale``: the constants of
+    ``update_into``, the packed constants, L (row-major, zeros for ``paper``) and the
+    balancing D.
     """
 
     def __init__(self, many: Any, pack: FloatArray, lgain: FloatArray,
@@ -599,29 +595,14 @@ def update_kernel(model: ArmBeamModel, sign: float, kp: FloatArray, kd: FloatArr
     """
     Compiled observer update ``kernel(sample, x̂, out)``, or None for the numpy path.
 
-    Parameters
-    ----------
-    model : ArmBeamModel
-        The observer's model (paper kinematics; beam weight and damping allowed).
-    sign : float
-        Injection sign s of eq. 23 (+1 corrected, −1 printed).
-    kp, kd : numpy.ndarray
-        Injection gains kp [N m/rad], kd [N m s/rad], shape (3,).
-    gain : numpy.ndarray or None
-        L of the ``injected`` variant, shape (2(3+N), 6), or None for ``paper``.
-    design_positions : numpy.ndarray
-        θd [rad], where the fixed diagonal balancing of the exponential is computed.
-    kernels : str
-        ``sim.kernels`` (`flexbeam_sim.model.compiled.use_compiled`); the floating-frame and
-        stiffening terms are not supported (g is not affine in x̂).
-
-    Returns
-    -------
-    ObserverKernel or None
-        ``kernel(sample, x, out)`` with sample = [h [s], θ_k, θ̇_k, τ_held, θ_k+1, θ̇_k+1,
-        τ_estimate] (19 values; h ≤ 0: no step; the step uses the midpoint means) and
-        out = [x̂ after the step (2(3+N)), θ̂̈ (3), q̂̈ (N), EI û''(0) [N m], EI û'''(0) [N],
-        F̂ (3) [N m]] at the second (θ, θ̇, τ).
+    The observer's model (paper kinematics; beam weight and damping allowed: the floating-frame
+    and stiffening terms make g non-affine in x̂), the injection sign s of eq. 23 (+1
+    corrected, −1 printed), kp [N m/rad], kd [N m s/rad], L of ``injected`` (None: ``paper``),
+    θd [rad] where the fixed diagonal balancing of the exponential is computed, ``kernels``
+    (`flexbeam_sim.model.compiled.use_compiled`). ``kernel(sample, x, out)``: sample = [h [s],
+    θ_k, θ̇_k, τ_held, θ_k+1, θ̇_k+1, τ_estimate] (19 values; h ≤ 0: no step; the step uses the
+    midpoint means) and out = [x̂ after the step (2(3+N)), θ̂̈ (3), q̂̈ (N), EI û''(0) [N m],
+    EI û'''(0) [N], F̂ (3) [N m]] at the second (θ, θ̇, τ).
     """
     params = model.params
     unsupported = ('the observer model has floating-frame or stiffening terms'

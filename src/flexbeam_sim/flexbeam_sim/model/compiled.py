@@ -1,7 +1,7 @@
 """Compiled (numba) form of `ArmBeamModel`: right-hand side, RK4 period, energy, root loads.
 
 `ArmBeamModel` is the reference; this module evaluates the same terms in compiled scalar code
-(a Python call of ``ArmBeamModel.rhs`` costs ≈ 28 µs, and a period at N = 8 needs 16 of them).
+(a period needs 4n calls of the right-hand side: docs/performance.md).
 One kernel serves every model: the switches of ``ModelParams`` (beam weight, floating frame,
 geometric stiffening; modal damping by its coefficients) are flags read from the packed
 constants (`packed_constants`, built from the public ``ArmBeamModel.kernel_constants``), so
@@ -569,23 +569,12 @@ _FALLBACKS_SAID: set[str] = set()
 
 def use_compiled(kernels: str, unsupported: str | None = None, what: str = 'kernels') -> bool:
     """
-    Decide whether a component runs its compiled kernel, from ``sim.kernels``.
+    Decide whether a component (``what``, for the messages) runs its compiled kernel.
 
-    Parameters
-    ----------
-    kernels : str
-        ``auto`` (compiled when numba is importable and the configuration supported, else
-        numpy, saying why once per reason on stderr), ``compiled`` (the compiled kernel or a
-        one-line `ParameterError`) or ``numpy``.
-    unsupported : str, optional
-        Why the configuration is not supported by the compiled kernel (None: it is).
-    what : str
-        The component, for the messages.
-
-    Raises
-    ------
-    ParameterError
-        ``compiled`` without numba or for an unsupported configuration, or an unknown value.
+    ``kernels`` (``sim.kernels``): ``auto``, compiled when numba is importable and
+    ``unsupported`` is None (else the reason it is not), else numpy, saying why once per
+    reason on stderr; ``compiled``, the compiled kernel or a one-line `ParameterError`;
+    ``numpy``. `ParameterError` also for an unknown value.
     """
     if kernels not in KERNEL_CHOICES:
         msg = f'parameter sim.kernels: expected auto, compiled or numpy, got {kernels!r}'
@@ -670,25 +659,14 @@ def rhs_function(model: ArmBeamModel) -> Callable[[FloatArray, FloatArray], Floa
 
 class PeriodKernel:
     """
-    The compiled plant computations of one model: RK4 period, energy, root loads.
+    The compiled plant computations of one model (any switches): RK4 period, energy, root loads.
 
-    Parameters
-    ----------
-    model : ArmBeamModel
-        The plant model, any switches.
-
-    Attributes
-    ----------
-    consts : numpy.ndarray
-        `packed_constants` of the model.
-    work : numpy.ndarray
-        The kernel's buffer: [h, n, the RK4 stages, 3N scratch, the terms array].
-    advance : callable
-        ``advance(x, τ, info)``: n RK4 sub-steps of h [s] (`set_substeps`) with τ [N m] held,
-        x updated in place, then ``info[:] = [status, τ·Δθ [J], E(x) [J]]`` (status 1: x
-        finite; 0: not finite; −1: τ not finite, x untouched; E only when status is 1). x and
-        info (3,) must be C-contiguous float64 arrays, τ a float64 array of shape (3,): the
-        compiled entry point does not check (`Plant.step` guarantees it).
+    ``consts``: `packed_constants` of the model; ``work``: the kernel's buffer [h, n, the RK4
+    stages, 3N scratch, the terms array]. ``advance(x, τ, info)``: n RK4 sub-steps of h [s]
+    (`set_substeps`) with τ [N m] held, x updated in place, then ``info[:] = [status, τ·Δθ [J],
+    E(x) [J]]`` (status 1: x finite; 0: not finite; −1: τ not finite, x untouched; E only when
+    status is 1). x and info (3,) must be C-contiguous float64 arrays, τ a float64 array of
+    shape (3,): the compiled entry point does not check (`Plant.step` guarantees it).
     """
 
     def __init__(self, model: ArmBeamModel) -> None:
@@ -743,20 +721,10 @@ class PeriodKernel:
 
 def period_kernel(model: ArmBeamModel, kernels: str = 'auto') -> PeriodKernel | None:
     """
-    Return the compiled computations of the model, or None for the numpy path.
+    Return the compiled computations of the model, or None for the numpy path (`use_compiled`).
 
-    Parameters
-    ----------
-    model : ArmBeamModel
-        The plant model: any switches of ``ModelParams``.
-    kernels : str
-        ``sim.kernels`` (`use_compiled`).
-
-    Returns
-    -------
-    PeriodKernel or None
-        Callable as ``step(x, τ, h, n) -> x(t + n h)``. Compiles (or loads the cache) here, not
-        inside the first real-time period.
+    Callable as ``step(x, τ, h, n) -> x(t + n h)``. Compiles (or loads the cache) here, not
+    inside the first real-time period.
     """
     if not use_compiled(kernels, what='plant'):
         return None
