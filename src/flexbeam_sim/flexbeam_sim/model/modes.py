@@ -24,8 +24,8 @@ _GAUSS_NODES_MIN = 96
 
 @functools.cache
 def _unit_gauss_legendre(n_nodes: int) -> tuple[FloatArray, FloatArray]:
-    # numpy's leggauss costs ≈ 3 ms at 96 nodes (most of a model's construction) and its
-    # result depends on the node count only: computed once per count, shared read-only.
+    # numpy's leggauss is most of a model's construction and its result depends on the node
+    # count only: computed once per count, shared read-only.
     nodes, weights = np.polynomial.legendre.leggauss(n_nodes)
     unit = 0.5 * (nodes + 1.0), 0.5 * weights
     for array in unit:
