@@ -41,7 +41,6 @@ from flexbeam_sim.model import compiled
 
 FloatArray = NDArray[np.float64]
 
-_LAW_SIZE = 27
 _STATE_SIZE = 12
 
 

@@ -223,11 +223,6 @@ class Observer:
             raise RuntimeError(msg)
         return self._x.copy()
 
-    @property
-    def injection_gain(self) -> FloatArray:
-        """L of the ``injected`` variant, shape (2(3+N), 6); zero for ``paper``."""
-        return self._L.copy()
-
     def take_notice(self) -> str | None:
         """Return a one-time message for the user (e.g. position-only input), else None."""
         if self._notice is None or self._notice_given:
