@@ -197,7 +197,11 @@ class ArmBeamModel:
         return self._alpha(_Trig(theta))
 
     def beta(self, theta: Array) -> Array:
-        """Axial clamp velocity per unit θ̇, A_e = β(θ)·θ̇: β = [L1 s23 + L2 s3, L2 s3, 0] [m]."""
+        """
+        Axial clamp velocity per unit θ̇, A_e = β(θ)·θ̇.
+
+        β = [L1 sin(θ2+θ3) + L2 sin θ3, L2 sin θ3, 0] [m].
+        """
         return self._beta(_Trig(theta))
 
     def alpha_tilde_dot(self, theta: Array, dtheta: Array) -> Array:
