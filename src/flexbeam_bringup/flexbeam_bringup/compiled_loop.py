@@ -28,9 +28,9 @@ call the kernel again afterwards):
   matrix (the sample interval changed, e.g. the first update), or the observer's output is
   not finite (what `Observer.update` and `Controller.torque` then do is theirs).
 
-numba's cache (``cache=True``) of a function watches only the function's own file: after
-editing one of the kernels this one calls, clear the caches (``find src -name '*.nb[ic]'
--delete``) or touch this file.
+numba's cache (``cache=True``) of a function watches only the function's own file, so
+`kernel` drops this module's cache when a kernel it inlines changed
+(`flexbeam_sim.model.compiled.drop_stale_cache`).
 """
 
 from __future__ import annotations
@@ -192,6 +192,8 @@ def kernel() -> Any:
 
         global _advance, _root_loads, _observer_update, _observer_work_size, _torque
         global _filter_step, _energy_balance
+        compiled.drop_stale_cache(__file__, *(str(module.__file__) for module in (
+            compiled, observer_kernel, compiled_law, velocity_filter, blowup)))
         plant = compiled.compile_kernels()
         observer = observer_kernel.compile_kernels()
         _advance, _root_loads = plant['advance_period'], plant['root_loads_packed']

@@ -200,6 +200,7 @@ def compiled_torque() -> Any:
         from numba import njit
 
         global _gravity, _finite3, _pd_gravity_into
+        compiled.drop_stale_cache(__file__, str(compiled.__file__))
         _gravity = compiled.compile_kernels()['gravity']
         _finite3 = njit(cache=True, inline='always')(_finite3_scalar)
         _pd_gravity_into = njit(cache=True)(_pd_gravity_scalar)

@@ -549,6 +549,7 @@ def compile_kernels() -> dict[str, Any]:
     if not _COMPILED:
         from numba import njit
 
+        model_kernel.drop_stale_cache(__file__, str(model_kernel.__file__))
         model = model_kernel.compile_kernels()
         for name in ('joint_terms', 'schur', 'solve', 'solve3', 'root_loads', 'unpack'):
             globals()[name] = model[name]

@@ -21,9 +21,8 @@ each term is written once:
 
 The kernels are checked against ``ArmBeamModel`` to 1e-12 (tests/sim/test_compiled_kernel.py,
 test_compiled_full_model.py). They are compiled on first use (`period_kernel`) with numba's
-``cache=True``; numba's cache watches each function's own file only, so after editing this
-module clear the caches of the kernels compiled in other files that call it
-(``find src -name '*.nb[ic]' -delete``).
+``cache=True``. numba's cache watches each function's own file only (numba issue #1833), so
+every module whose kernels inline another module's calls `drop_stale_cache` first.
 
 Terms array (`TERMS_SIZE` floats): α̃(θ_c) 0-2 [m], β1, β2 3-4 [m], α̃̇1, α̃̇2 5-6 [m/s],
 C11 C12 C13 C21 C22 C23 C31 C32 7-14 [kg m²/s], W(θ_c)θ̇_c 15-17 [m/s], r_θ 18-20 [N m],
@@ -35,7 +34,10 @@ k13 k22 k23 k33 and 1/det 30-36.
 from __future__ import annotations
 
 from collections.abc import Callable
+import contextlib
 import functools
+import hashlib
+from pathlib import Path
 import sys
 from typing import TYPE_CHECKING, Any
 
@@ -603,6 +605,30 @@ _SIGNATURES = {
     '_energy_packed': f'float64({_F64}, {_F64})',
     'root_loads_packed': f'UniTuple(float64, 2)({_F64}, {_F64}, {_F64}, {_F64})',
 }
+
+
+def drop_stale_cache(module_file: str, *inlined: str) -> None:
+    """
+    Delete numba's cache of ``module_file`` when it or a file its kernels inline has changed.
+
+    numba keys a cached function by its own file's time stamp only ("cache invalidation fails
+    to recognize changes in functions defined in a different file", numba's docs; issue
+    #1833): after an edit of an inlined module alone it would load the old machine code
+    (measured: the compiled loop then differed from the Python loop by 1e-18). A digest of the
+    sources, kept beside the cache, says when to delete it.
+    """
+    files = [Path(module_file), *map(Path, inlined)]
+    digest = hashlib.sha256(b''.join(path.read_bytes() for path in files)).hexdigest()
+    cache = files[0].parent / '__pycache__'
+    stamp = cache / f'{files[0].stem}.sources.sha256'
+    with contextlib.suppress(OSError):
+        if stamp.read_text(encoding='ascii') == digest:
+            return
+    for cached in cache.glob(f'{files[0].stem}.*.nb[ic]'):
+        cached.unlink(missing_ok=True)
+    with contextlib.suppress(OSError):  # a read-only install: numba caches elsewhere
+        cache.mkdir(exist_ok=True)
+        stamp.write_text(digest, encoding='ascii')
 
 
 def compile_kernels() -> dict[str, Any]:
