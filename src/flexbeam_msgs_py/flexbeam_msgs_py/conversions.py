@@ -68,13 +68,7 @@ def seconds_to_ns(t: float) -> int:
 
 
 def seconds_to_ns_array(t: npt.ArrayLike) -> npt.NDArray[np.int64]:
-    """Return times ``t`` [s] (shape (K,)) as int64 nanoseconds, each :func:`seconds_to_ns`.
-
-    Raises
-    ------
-    ValueError, OverflowError
-        As :func:`seconds_to_ns` for the first non-finite time; OverflowError beyond int64.
-    """
+    """Return times ``t`` [s] (K,) as int64 ns, each :func:`seconds_to_ns` (and its errors)."""
     seconds = np.asarray(t, dtype=np.float64).reshape(-1)
     if seconds.size and not (seconds.min() > -_INT64_SECONDS
                              and seconds.max() < _INT64_SECONDS):
@@ -147,24 +141,12 @@ def clock_seconds(msg: Any) -> float:
 
 @dataclass(frozen=True)
 class JointSample:
-    """Joint values read from a JointState, in the order of the requested joints.
+    """Joint values read from a JointState, in the order of the requested joints."""
 
-    Parameters
-    ----------
-    t : float
-        Header stamp [s].
-    position : ndarray
-        θ [rad].
-    velocity : ndarray or None
-        θ̇ [rad/s]; None when the message has no velocities.
-    effort : ndarray or None
-        τ [N m]; None when the message has no efforts.
-    """
-
-    t: float
-    position: FloatArray
-    velocity: FloatArray | None
-    effort: FloatArray | None
+    t: float  # header stamp [s]
+    position: FloatArray  # θ [rad]
+    velocity: FloatArray | None  # θ̇ [rad/s]; None when the message has none
+    effort: FloatArray | None  # τ [N m]; None when the message has none
 
 
 def joint_state_msg(
@@ -176,24 +158,11 @@ def joint_state_msg(
     frame_id: str = BASE_FRAME,
     classes: Classes = message_class,
 ) -> Any:
-    """Return a ``sensor_msgs/msg/JointState``.
+    """Return a ``sensor_msgs/msg/JointState`` at time t [s] of the joints ``names``.
 
-    Parameters
-    ----------
-    t : float
-        Simulation time of the state [s].
-    names : sequence of str
-        Joint names, in the order of the arrays.
-    position : array_like
-        θ [rad] (or θ̂ for the estimate topic).
-    velocity : array_like or None
-        θ̇ [rad/s]; None leaves the field empty.
-    effort : array_like or None
-        τ applied [N m]; None leaves the field empty.
-    frame_id : str
-        Header frame (``base_link``, as ros2_control's joint_state_broadcaster).
-    classes : callable
-        Message classes (module docstring).
+    θ [rad] (or θ̂), θ̇ [rad/s] and τ applied [N m] in the order of ``names``; a None velocity
+    or effort leaves the field empty. Frame ``base_link``, as ros2_control's
+    joint_state_broadcaster.
     """
     n = len(names)
     cls = classes('sensor_msgs/msg/JointState')
@@ -213,13 +182,9 @@ def joint_state_arrays(msg: Any, joints: tuple[str, ...] | list[str]) -> JointSa
 
     Velocity or effort may be empty (→ None). Where a joint has no such interface,
     ros2_control's joint_state_broadcaster writes NaN: all-NaN velocities or efforts of the
-    requested joints also read as None.
-
-    Raises
-    ------
-    MessageError
-        Duplicate or missing joint, a field whose length differs from ``name``, NaN position,
-        or velocity/effort NaN for only some of the requested joints.
+    requested joints also read as None. MessageError: duplicate or missing joint, a field
+    whose length differs from ``name``, NaN position, or velocity/effort NaN for only some of
+    the requested joints.
     """
     names = tuple(msg.name)
     index = _joint_index(names, tuple(joints))
@@ -277,10 +242,7 @@ def effort_command_msg(tau: npt.ArrayLike, classes: Classes = message_class) -> 
 def effort_command_array(msg: Any, n_joints: int) -> FloatArray | None:
     """Read τ [N m] from an effort command; None for an all-NaN message ("no command yet").
 
-    Raises
-    ------
-    MessageError
-        Wrong length (the controller's "command size does not match") or partly NaN.
+    MessageError: wrong length (the controller's "command size does not match") or partly NaN.
     """
     data = as_float64(msg.data)
     if data.size != n_joints:
@@ -294,24 +256,12 @@ def effort_command_array(msg: Any, n_joints: int) -> FloatArray | None:
 
 @dataclass(frozen=True)
 class BeamField:
-    """Beam deflection sampled along the beam.
+    """Beam deflection sampled along the beam."""
 
-    Parameters
-    ----------
-    t : float
-        Header stamp [s].
-    r : ndarray
-        Sample points r_k ∈ [0, l] [m].
-    u : ndarray
-        Deflection u(t, r_k) [m].
-    u_dot : ndarray
-        Deflection rate ∂u/∂t(t, r_k) [m/s].
-    """
-
-    t: float
-    r: FloatArray
-    u: FloatArray
-    u_dot: FloatArray
+    t: float  # header stamp [s]
+    r: FloatArray  # sample points r_k ∈ [0, l] [m]
+    u: FloatArray  # deflection u(t, r_k) [m]
+    u_dot: FloatArray  # deflection rate ∂u/∂t(t, r_k) [m/s]
 
 
 def beam_cloud_msg(
@@ -341,11 +291,7 @@ def cloud_points(r: npt.ArrayLike, u: npt.ArrayLike,
     """Return the :data:`CLOUD_DTYPE` points at r_k [m] of u [m] and ∂u/∂t [m/s].
 
     ``r`` has shape (n,); ``u`` and ``u_dot`` (n,) for one cloud, or (K, n) for K clouds.
-
-    Raises
-    ------
-    MessageError
-        ``u`` or ``u_dot`` not of n values each, or a value that is not finite.
+    MessageError: ``u`` or ``u_dot`` not of n values each, or a value that is not finite.
     """
     r_k = np.asarray(r, dtype=np.float64).reshape(-1)
     u_k, u_dot_k = (np.asarray(a, dtype=np.float64) for a in (u, u_dot))
@@ -365,10 +311,7 @@ def cloud_points(r: npt.ArrayLike, u: npt.ArrayLike,
 def beam_cloud_arrays(msg: Any) -> BeamField:
     """Read r, u, ∂u/∂t from a beam PointCloud2 (any layout with float64 r, u, u_dot fields).
 
-    Raises
-    ------
-    MessageError
-        Missing or non-float64 field, big-endian data, size mismatch, NaN.
+    MessageError: missing or non-float64 field, big-endian data, size mismatch, NaN.
     """
     if msg.is_bigendian:
         raise MessageError('beam PointCloud2 is big-endian; expected little-endian')
@@ -392,21 +335,11 @@ def beam_cloud_arrays(msg: Any) -> BeamField:
 
 @dataclass(frozen=True)
 class TipSample:
-    """Beam tip position in ``beam_root``: (l, u(t,l)).
+    """Beam tip position in ``beam_root``: (l, u(t,l))."""
 
-    Parameters
-    ----------
-    t : float
-        Header stamp [s].
-    length : float
-        l [m], the x coordinate.
-    deflection : float
-        u(t, l) [m], the y coordinate.
-    """
-
-    t: float
-    length: float
-    deflection: float
+    t: float  # header stamp [s]
+    length: float  # l [m], the x coordinate
+    deflection: float  # u(t, l) [m], the y coordinate
 
 
 def tip_msg(t: float, length: float, deflection: float, frame_id: str = BEAM_FRAME,
@@ -429,39 +362,18 @@ def tip_values(msg: Any) -> TipSample:
 
 @dataclass(frozen=True)
 class RootWrench:
-    """Beam root loads (signs: module docstring).
+    """Beam root loads (signs: module docstring)."""
 
-    Parameters
-    ----------
-    t : float
-        Header stamp [s].
-    moment : float
-        Bending moment EI u''(t,0) [N m] (``torque.z``).
-    shear : float
-        Shear force EI u'''(t,0) [N] (``force.y``).
-    """
-
-    t: float
-    moment: float
-    shear: float
+    t: float  # header stamp [s]
+    moment: float  # bending moment EI u''(t,0) [N m] (torque.z)
+    shear: float  # shear force EI u'''(t,0) [N] (force.y)
 
 
 def root_wrench_msg(t: float, moment: float, shear: float, frame_id: str = BEAM_FRAME,
                     classes: Classes = message_class) -> Any:
-    """Return a ``geometry_msgs/msg/WrenchStamped``: torque.z = EI u''(0), force.y = EI u'''(0).
+    """Return a ``geometry_msgs/msg/WrenchStamped`` at t [s] (signs: module docstring).
 
-    Parameters
-    ----------
-    t : float
-        Simulation time [s].
-    moment : float
-        EI u''(t,0) [N m].
-    shear : float
-        EI u'''(t,0) [N].
-    frame_id : str
-        ``beam_root``.
-    classes : callable
-        Message classes (module docstring).
+    torque.z = ``moment`` EI u''(t,0) [N m], force.y = ``shear`` EI u'''(t,0) [N].
     """
     moment_, shear_ = _vector([moment, shear], 'root wrench', 2)
     vector = classes('geometry_msgs/msg/Vector3')

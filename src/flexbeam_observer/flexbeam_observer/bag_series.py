@@ -1,21 +1,12 @@
 """Read a rosbag2 bag of the message contract into a `RunSeries`; write a copy with estimates.
 
-`read_bag` reads the bag in one call (`flexbeam_msgs_py.bag.reader.read_topics`: rosbags'
-reader and typestore, every message through its topic's reader in
-`flexbeam_msgs_py.conversions`, the rules the nodes use) and builds the series from those
-arrays. The /joint_states samples pass the same `InputGuard` as in the observer node (in
-order, `admit_many` over runs of one layout): a sample the node would drop (NaN, missing
-joint, repeated stamp, ...) is dropped and counted here too, and a sample after a gap is
-marked as a restart of the observer. Messages of the other topics that break the contract are
-left out and counted.
-
-Stamped messages are placed at their header stamp; the torque command (Float64MultiArray, no
-header) at its log time, which ``flexbeam sil`` writes as the simulation time of the step.
-
-A bag of the nodes may hold ``/flexbeam/estimate/control`` (the observer's whole state per
-sample, `flexbeam_msgs_py.control_message`): the online estimate at the first joint sample
-that has one is kept (`OnlineStart`), so that ``flexbeam eval`` can start its offline observer
-there, from the same state, when ``ros2 bag record`` started after the observer.
+`read_bag` is one `flexbeam_msgs_py.bag.reader.read_topics` call (each message through its
+topic's reader in `flexbeam_msgs_py.conversions`), then the series from those arrays. The
+/joint_states samples pass the observer node's `InputGuard` (dropped and counted as the node
+would; a sample after a gap restarts the observer); bad messages of other topics are left out
+and counted. Stamped messages sit at their header stamp, the torque command (no header) at its
+log time. The online estimate (``/flexbeam/estimate/control``) at the first joint sample that
+has one is kept (`OnlineStart`) so ``flexbeam eval`` can start its offline observer there.
 """
 
 from __future__ import annotations
@@ -46,48 +37,28 @@ NS_PER_S = 1e9
 STORED_PARAMETERS_KEY = 'flexbeam.parameters'
 """``custom_data`` key of the parameters ``flexbeam sil`` stores (docs/architecture.md)."""
 
-# Contract topics (absolute default names) this module reads, with the series field they fill.
-MEASUREMENT = topics.absolute(topics.JOINT_STATES.name)
-COMMAND = topics.absolute(topics.EFFORT_COMMAND.name)
-ESTIMATE_JOINTS = topics.absolute(topics.ESTIMATE_JOINT_STATES.name)
-TRUTH_BEAM = topics.absolute(topics.TRUTH_BEAM.name)
-ESTIMATE_BEAM = topics.absolute(topics.ESTIMATE_BEAM.name)
-TRUTH_TIP = topics.absolute(topics.TRUTH_TIP.name)
-ESTIMATE_TIP = topics.absolute(topics.ESTIMATE_TIP.name)
-TRUTH_WRENCH = topics.absolute(topics.TRUTH_ROOT_WRENCH.name)
-ESTIMATE_WRENCH = topics.absolute(topics.ESTIMATE_ROOT_WRENCH.name)
-# Recorded by flexbeam sil with measurement faults on (docs/architecture.md §2).
+# Contract topics (absolute default names) this module reads. TRUTH_JOINTS is recorded by
+# flexbeam sil with measurement faults on; ESTIMATE_CONTROL is the observer node's state.
+MEASUREMENT, COMMAND, ESTIMATE_JOINTS, ESTIMATE_CONTROL = (topics.absolute(t.name) for t in (
+    topics.JOINT_STATES, topics.EFFORT_COMMAND, topics.ESTIMATE_JOINT_STATES,
+    topics.ESTIMATE_CONTROL))
+TRUTH_BEAM, ESTIMATE_BEAM, TRUTH_TIP, ESTIMATE_TIP, TRUTH_WRENCH, ESTIMATE_WRENCH = (
+    topics.absolute(t.name) for t in (topics.TRUTH_BEAM, topics.ESTIMATE_BEAM, topics.TRUTH_TIP,
+                                      topics.ESTIMATE_TIP, topics.TRUTH_ROOT_WRENCH,
+                                      topics.ESTIMATE_ROOT_WRENCH))
 TRUTH_JOINTS = '/flexbeam/truth/joint_states'
-# The observer node's state per sample (not a topic of flexbeam sil's bags).
-ESTIMATE_CONTROL = topics.absolute(topics.ESTIMATE_CONTROL.name)
-# The topics outside `topics.TOPICS` that eval reads, with their contract.
-_OTHER_TOPICS = {TRUTH_JOINTS: topics.JOINT_STATES, ESTIMATE_CONTROL: topics.ESTIMATE_CONTROL}
-READ_TOPICS = (
-    MEASUREMENT,
-    COMMAND,
-    ESTIMATE_JOINTS,
-    TRUTH_BEAM,
-    ESTIMATE_BEAM,
-    TRUTH_TIP,
-    ESTIMATE_TIP,
-    TRUTH_WRENCH,
-    ESTIMATE_WRENCH,
-    TRUTH_JOINTS,
-    ESTIMATE_CONTROL,
-)
+# Topic → its contract (type), and the series field each fills in `read_bag`.
+_CONTRACT = {**{topics.absolute(t.name): t for t in topics.TOPICS},
+             TRUTH_JOINTS: topics.JOINT_STATES, ESTIMATE_CONTROL: topics.ESTIMATE_CONTROL}
+READ_TOPICS = (MEASUREMENT, COMMAND, ESTIMATE_JOINTS, TRUTH_BEAM, ESTIMATE_BEAM, TRUTH_TIP,
+               ESTIMATE_TIP, TRUTH_WRENCH, ESTIMATE_WRENCH, TRUTH_JOINTS, ESTIMATE_CONTROL)
 
 
 @dataclass(frozen=True)
 class OnlineStart:
-    """The online observer's estimate at one joint sample of the bag.
+    """The online observer's estimate (θ̂, dθ̂/dt, q̂, q̂̇, F̂ as published) at a joint sample.
 
-    Attributes
-    ----------
-    index : int
-        The joint sample (index into ``RunSeries.joints``) whose stamp the estimate has: the
-        first usable one with a valid ``/flexbeam/estimate/control`` message.
-    estimate : ControlEstimate
-        θ̂, dθ̂/dt, q̂, q̂̇ (and F̂) there, as the observer node published them (float64).
+    ``index`` into ``RunSeries.joints``: the first usable sample with a valid control message.
     """
 
     index: int
@@ -102,43 +73,25 @@ class OnlineStart:
 
 @dataclass(frozen=True)
 class BagContents:
-    """A bag read into arrays, with what was dropped on the way.
-
-    Attributes
-    ----------
-    series : RunSeries
-        The run.
-    restarts : tuple[int, ...]
-        Indices of joint samples after a gap or clock reset (the observer restarts there).
-    dropped : dict[str, int]
-        Joint samples dropped by the input guard, per reason.
-    bad_messages : dict[str, int]
-        Messages of the other topics left out because they break the contract (NaN,
-        undecodable), per topic; a long recording with a few damaged messages still evaluates.
-    custom_data : dict[str, str]
-        The bag's ``custom_data`` metadata (``flexbeam sil`` stores its parameters there).
-    online_start : OnlineStart | None
-        The online estimate at the first joint sample that has one; None when the bag has no
-        usable ``/flexbeam/estimate/control`` message at a joint sample's stamp.
-    """
+    """A bag read into arrays, with what was dropped on the way."""
 
     series: RunSeries
+    # Joint samples after a gap or clock reset (the observer restarts there).
     restarts: tuple[int, ...] = ()
+    # Joint samples the input guard dropped, per reason.
     dropped: dict[str, int] = field(default_factory=dict)
+    # Messages of the other topics that break the contract, per topic (left out: a long
+    # recording with a few damaged messages still evaluates).
     bad_messages: dict[str, int] = field(default_factory=dict)
-    custom_data: dict[str, str] = field(default_factory=dict)
+    custom_data: dict[str, str] = field(default_factory=dict)  # flexbeam sil's parameters
     online_start: OnlineStart | None = None
 
 
 def parse_remaps(remaps: list[str] | tuple[str, ...]) -> dict[str, str]:
     """Parse ``FROM:=TO`` topic remappings (as ``--ros-args -r``) into contract → bag names.
 
-    Names are made absolute, so ``joint_states:=/arm/joint_states`` works.
-
-    Raises
-    ------
-    BagError
-        A remapping without ``:=`` or naming no contract topic.
+    Names are made absolute, so ``joint_states:=/arm/joint_states`` works. BagError: a
+    remapping without ``:=`` or naming no topic eval reads.
     """
     out: dict[str, str] = {}
     for text in remaps:
@@ -170,30 +123,12 @@ def read_bag(
     remaps: Mapping[str, str] | None = None,
     period: float = 1e-3,
 ) -> BagContents:
-    """Read every contract topic of a bag into arrays.
+    """Read every contract topic of a bag (directory or bare ``.mcap``) into arrays.
 
-    Parameters
-    ----------
-    path : str | Path
-        Bag directory or bare ``.mcap`` file (MCAP or sqlite3 storage).
-    joints : tuple[str, ...]
-        Joint names in model order (parameter ``joints``); the JointState messages may list
-        them in any order, with extra joints.
-    remaps : Mapping[str, str] | None
-        Contract topic (absolute default name) → name in the bag.
-    period : float
-        Nominal sample period 1/sim.rate_hz [s], the input guard's unit of gaps.
-
-    Returns
-    -------
-    BagContents
-        The series and what was dropped.
-
-    Raises
-    ------
-    BagError
-        Missing, truncated or corrupt bag; no /joint_states topic or no usable sample in it; a
-        contract topic of the wrong type.
+    ``joints`` in model order (the JointStates may list them in any order, with extra joints);
+    ``remaps``: contract topic (absolute default name) → name in the bag; ``period``
+    1/sim.rate_hz [s], the input guard's unit of gaps. BagError: missing, truncated or corrupt
+    bag; no /joint_states topic or no usable sample in it; a topic of the wrong type.
     """
     names = {topic: (remaps or {}).get(topic, topic) for topic in READ_TOPICS}
     guard = InputGuard(
@@ -216,8 +151,8 @@ def read_bag(
         ESTIMATE_WRENCH: conversions.root_wrench_values,
         ESTIMATE_CONTROL: lambda msg: msg,  # read in `_online_start`
     }
-    bag = read_topics(path, {names[topic]: ((_OTHER_TOPICS.get(topic) or topics.by_name(topic)
-                                             ).type, readers[topic]) for topic in READ_TOPICS})
+    bag = read_topics(path, {names[topic]: (_CONTRACT[topic].type, readers[topic])
+                             for topic in READ_TOPICS})
     if names[MEASUREMENT] not in bag.topics:
         msg = (f'{path}: no {names[MEASUREMENT]} topic (has: '
                f'{", ".join(sorted(bag.types)) or "none"}); remap with --remap '
@@ -337,12 +272,7 @@ def parse_stored_parameters(text: str) -> dict[str, Any]:
 
     ``flexbeam eval`` needs them twice (its parameters and θd for Fig. 2), and the YAML parse
     costs ≈ 9 ms (pure-Python loader): the text is parsed once per process, each caller gets
-    its own copy.
-
-    Raises
-    ------
-    ParameterError
-        The text is not a valid params file.
+    its own copy. ParameterError: not a valid params file.
     """
     return copy.deepcopy(_parsed_parameters(text))
 
@@ -435,29 +365,12 @@ def _offline_messages(offline: RunSeries) -> list[tuple[int, str, Any]]:
 def write_with_estimates(
     source: str | Path, target: str | Path, offline: RunSeries, overwrite: bool = False
 ) -> dict[str, int]:
-    """Copy a bag and add the offline estimates under ``/flexbeam/offline/estimate/``.
+    """Copy a bag and add the offline estimates of ``offline`` under ``OFFLINE_PREFIX``.
 
-    Parameters
-    ----------
-    source : str | Path
-        The recorded bag (directory or bare ``.mcap``).
-    target : str | Path
-        New bag directory (MCAP, zstd chunks, rosbag2 version 9).
-    offline : RunSeries
-        The run with offline estimates (`flexbeam_observer.evaluation.run_observer`).
-    overwrite : bool
-        Replace an existing ``target``.
-
-    Returns
-    -------
-    dict[str, int]
-        Messages written per topic.
-
-    Notes
-    -----
-    Every message of the source is copied byte for byte at its log time, and its
-    ``custom_data`` (the run's parameters). Topics of the contract keep the contract's QoS;
-    other topics get the ROS default profile.
+    ``offline`` comes from `flexbeam_observer.evaluation.run_observer`; ``target`` is a new
+    bag directory (MCAP, zstd, version 9). Every source message is copied byte for byte at its
+    log time, with the ``custom_data``; contract topics keep their QoS, others get the ROS
+    default. Returns the messages written per topic.
     """
     added = _offline_messages(offline)
     with BagReader(source) as reader, BagWriter(target, overwrite=overwrite) as writer:

@@ -20,15 +20,7 @@ from flexbeam_msgs_py.errors import MessageError
 
 @dataclass(frozen=True)
 class TimeSeries:
-    """Samples of a scalar or vector signal.
-
-    Attributes
-    ----------
-    t : NDArray[np.float64]
-        Sample times, shape (n,) [s].
-    values : NDArray[np.float64]
-        Shape (n,) or (n, k) [unit of the signal].
-    """
+    """Samples of a scalar or vector signal: t (n,) [s], values (n,) or (n, k)."""
 
     t: NDArray[np.float64]
     values: NDArray[np.float64]
@@ -36,18 +28,11 @@ class TimeSeries:
 
 @dataclass(frozen=True)
 class JointSeries:
-    """Joint angles and rates, as measured (/joint_states) or estimated.
+    """Joint angles and rates, as measured (/joint_states) or estimated; t (n,) [s].
 
-    Attributes
-    ----------
-    t : NDArray[np.float64]
-        Sample times, shape (n,) [s].
-    position : NDArray[np.float64]
-        θ or θ̂, shape (n, 3) [rad] (θ1 absolute, θ2 and θ3 relative).
-    velocity : NDArray[np.float64] | None
-        θ̇ or dθ̂/dt, shape (n, 3) [rad/s]; ``None`` when the messages carry no velocity.
-    effort : NDArray[np.float64] | None
-        τ applied, shape (n, 3) [N m]; ``None`` when absent (and for estimates).
+    ``position`` θ or θ̂ (n, 3) [rad] (θ1 absolute, θ2 and θ3 relative); ``velocity`` θ̇ or
+    dθ̂/dt (n, 3) [rad/s], None when the messages carry none; ``effort`` τ applied (n, 3)
+    [N m], None when absent (and for estimates).
     """
 
     t: NDArray[np.float64]
@@ -58,19 +43,7 @@ class JointSeries:
 
 @dataclass(frozen=True)
 class BeamSeries:
-    """The deflection field u(t,r) and its rate ∂u/∂t at the sample points r_k.
-
-    Attributes
-    ----------
-    t : NDArray[np.float64]
-        Sample times, shape (n,) [s].
-    r : NDArray[np.float64]
-        Abscissae r_k from the clamp, shape (p,) [m].
-    u : NDArray[np.float64]
-        u(t, r_k) along the beam normal n3, shape (n, p) [m].
-    u_dot : NDArray[np.float64]
-        ∂u/∂t(t, r_k), shape (n, p) [m/s].
-    """
+    """u(t, r_k) along the beam normal n3 [m] and ∂u/∂t [m/s], (n, p), at r_k (p,) [m]."""
 
     t: NDArray[np.float64]
     r: NDArray[np.float64]
@@ -80,17 +53,7 @@ class BeamSeries:
 
 @dataclass(frozen=True)
 class WrenchSeries:
-    """Root loads of the beam at the clamp (the WrenchStamped topics).
-
-    Attributes
-    ----------
-    t : NDArray[np.float64]
-        Sample times, shape (n,) [s].
-    moment : NDArray[np.float64]
-        Bending moment EI u''(t,0), shape (n,) [N m].
-    shear : NDArray[np.float64]
-        Shear force EI u'''(t,0), shape (n,) [N].
-    """
+    """Root loads at the clamp: moment EI u''(t,0) [N m] and shear EI u'''(t,0) [N], (n,)."""
 
     t: NDArray[np.float64]
     moment: NDArray[np.float64]
@@ -99,43 +62,24 @@ class WrenchSeries:
 
 @dataclass(frozen=True)
 class RunSeries:
-    """Everything a bag of the contract holds about one run.
+    """Everything a bag of the contract holds about one run (each field's topic beside it).
 
-    Attributes
-    ----------
-    joint_names : tuple[str, ...]
-        The three joints, in model order.
-    joints : JointSeries
-        Measurement, /joint_states.
-    command : TimeSeries | None
-        τ command, /effort_controller/commands, values (n, 3) [N m].
-    estimate_joints : JointSeries | None
-        θ̂, dθ̂/dt, /flexbeam/estimate/joint_states.
-    truth_beam, estimate_beam : BeamSeries | None
-        u and û at r_k, /flexbeam/{truth,estimate}/beam.
-    truth_tip, estimate_tip : TimeSeries | None
-        u(t,l) and û(t,l), values (n,) [m], /flexbeam/{truth,estimate}/tip.
-    truth_wrench, estimate_wrench : WrenchSeries | None
-        Root loads, /flexbeam/{truth,estimate}/root_wrench (truth may be a wrist F/T sensor).
-    truth_joints : JointSeries | None
-        True θ, θ̇ of the simulator, /flexbeam/truth/joint_states, recorded by ``flexbeam sil``
-        when measurement faults make /joint_states differ from the truth.
-    target : NDArray[np.float64] | None
-        θd of the run (``controller.target_positions`` stored in the bag), shape (3,) [rad];
-        ``None`` when the bag does not say.
+    ``truth_joints`` is recorded by ``flexbeam sil`` when measurement faults make
+    /joint_states differ from the truth; ``target`` is θd (``controller.target_positions``
+    stored in the bag) (3,) [rad], None when the bag does not say.
     """
 
-    joint_names: tuple[str, ...]
-    joints: JointSeries
-    command: TimeSeries | None = None
-    estimate_joints: JointSeries | None = None
-    truth_beam: BeamSeries | None = None
-    estimate_beam: BeamSeries | None = None
-    truth_tip: TimeSeries | None = None
-    estimate_tip: TimeSeries | None = None
-    truth_wrench: WrenchSeries | None = None
-    estimate_wrench: WrenchSeries | None = None
-    truth_joints: JointSeries | None = None
+    joint_names: tuple[str, ...]  # the three joints, in model order
+    joints: JointSeries  # /joint_states
+    command: TimeSeries | None = None  # /effort_controller/commands, τ (n, 3) [N m]
+    estimate_joints: JointSeries | None = None  # /flexbeam/estimate/joint_states
+    truth_beam: BeamSeries | None = None  # /flexbeam/truth/beam
+    estimate_beam: BeamSeries | None = None  # /flexbeam/estimate/beam
+    truth_tip: TimeSeries | None = None  # /flexbeam/truth/tip, u(t,l) (n,) [m]
+    estimate_tip: TimeSeries | None = None  # /flexbeam/estimate/tip, û(t,l)
+    truth_wrench: WrenchSeries | None = None  # /flexbeam/truth/root_wrench (or a wrist F/T)
+    estimate_wrench: WrenchSeries | None = None  # /flexbeam/estimate/root_wrench
+    truth_joints: JointSeries | None = None  # /flexbeam/truth/joint_states
     target: NDArray[np.float64] | None = None
 
     @property
@@ -153,21 +97,9 @@ class RunSeries:
         return self._between(t, np.inf)
 
     def _between(self, start: float, end: float) -> RunSeries:
-        joints = _cut(self.joints, start, end)
-        assert joints is not None
-        return replace(
-            self,
-            joints=joints,
-            command=_cut(self.command, start, end),
-            estimate_joints=_cut(self.estimate_joints, start, end),
-            truth_beam=_cut(self.truth_beam, start, end),
-            estimate_beam=_cut(self.estimate_beam, start, end),
-            truth_tip=_cut(self.truth_tip, start, end),
-            estimate_tip=_cut(self.estimate_tip, start, end),
-            truth_wrench=_cut(self.truth_wrench, start, end),
-            estimate_wrench=_cut(self.estimate_wrench, start, end),
-            truth_joints=_cut(self.truth_joints, start, end),
-        )
+        # Every series (all fields but joint_names and target) cut to [start, end].
+        return replace(self, **{f.name: _cut(getattr(self, f.name), start, end)
+                                for f in fields(self) if f.name not in ('joint_names', 'target')})
 
     def applied_torque(self) -> TimeSeries | None:
         """τ for Fig. 8: the applied effort of /joint_states, else the command topic."""
