@@ -30,20 +30,9 @@ PARAMETERS_KEY = 'flexbeam.parameters'
 
 
 def field_stride(rate_hz: float, field_rate_hz: float) -> int:
-    """
-    Control periods between two field samples: round(sim.rate_hz / sim.field_rate_hz).
+    """Control periods between two field samples: round(sim.rate_hz / sim.field_rate_hz) ≥ 1.
 
-    Parameters
-    ----------
-    rate_hz : float
-        Control rate [Hz].
-    field_rate_hz : float
-        Field topic rate [Hz], at most ``rate_hz``.
-
-    Returns
-    -------
-    int
-        Stride ≥ 1 (the field rate is the nearest integer divisor of the control rate).
+    The field rate [Hz] is thus the nearest integer divisor of the control rate [Hz].
     """
     return max(1, round(rate_hz / field_rate_hz))
 
@@ -56,22 +45,11 @@ TRUTH_JOINT_STATES_TOPIC = topics.Topic(
 
 
 class Recorder:
-    """
-    The bag of one ``flexbeam sil`` run.
+    """The bag of one ``flexbeam sil`` run.
 
-    Parameters
-    ----------
-    path : str or Path
-        Bag directory (must not exist unless ``overwrite``).
-    overwrite : bool
-        Replace an existing bag directory.
-    joints : sequence of str
-        Joint names of the JointStates (parameter ``joints``).
-    parameters_yaml : str
-        The run's parameters as a ROS 2 params file, stored in ``custom_data``.
-    truth_joint_states : bool
-        Also record ``/flexbeam/truth/joint_states`` (true θ, θ̇, applied τ), for runs whose
-        ``/joint_states`` carries faulty sensor data.
+    ``parameters_yaml`` (the run's params file) goes into ``custom_data``;
+    ``truth_joint_states`` also records ``/flexbeam/truth/joint_states`` (true θ, θ̇, applied
+    τ), for runs whose ``/joint_states`` carries faulty sensor data.
     """
 
     #: Recorded topic of the true joint states under measurement faults.
@@ -104,37 +82,15 @@ class Recorder:
         return dict(self.bag.counts)
 
     def write(self, topic: topics.Topic, t: float, msg: Any) -> None:
-        """
-        Write a typed message on a contract topic at receive time t.
-
-        Parameters
-        ----------
-        topic : Topic
-            Contract topic.
-        t : float
-            Simulation time [s], the bag's receive time (and the message stamp).
-        msg : message
-            A message of ``topic.type`` (``flexbeam_msgs_py.conversions.*_msg``).
-        """
+        """Write a message of ``topic.type`` at receive time t [s] (its stamp, simulation time)."""
         self.bag.write(self._names[topic.name], conversions.seconds_to_ns(t), msg)
 
     def write_block(self, entries: Sequence[tuple[topics.Topic, FloatArray, ByteRows]]) -> None:
-        """
-        Write the messages of many periods at once, in time order.
+        """Write the messages of many periods at once, merged by time (stable).
 
-        Parameters
-        ----------
-        entries : sequence of (topic, t, rows)
-            Contract topic (or :data:`TRUTH_JOINT_STATES_TOPIC`), stamps t [s] (shape (K,),
-            the receive times as in :meth:`write`) and the K CDR messages as the rows of a
-            uint8 array (K, L) (``flexbeam_msgs_py.bag.cdr_rows``).
-
-        Notes
-        -----
-        A stable merge by time, ties in the order of ``entries``: listed in the per-period
-        order of the runner (joint states, estimated joint states, command, clock, [truth
-        joint states], truth beam, tip, root wrench, estimated beam, tip, root wrench) the bag
-        holds exactly the messages :meth:`write` period by period writes, in that order.
+        ``entries``: (topic or :data:`TRUTH_JOINT_STATES_TOPIC`, stamps t [s] (K,), the K
+        messages as `flexbeam_msgs_py.bag.cdr_rows` rows). Listed in the runner's per-period
+        order, the bag holds exactly what :meth:`write` period by period writes.
         """
         # Entries given one stamps array share one converted array.
         converted: dict[int, NDArray[np.int64]] = {}

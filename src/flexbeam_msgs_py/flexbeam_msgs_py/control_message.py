@@ -41,26 +41,14 @@ def entry_names(joints: tuple[str, ...], n_modes: int) -> tuple[str, ...]:
 
 @dataclass(frozen=True)
 class ControlEstimate:
-    """The estimate fields of one control message, at sample time t.
+    """The estimate fields of one control message."""
 
-    Attributes
-    ----------
-    t : float
-        Sample time [s].
-    theta, dtheta : numpy.ndarray
-        θ̂ [rad], dθ̂/dt [rad/s], shape (3,).
-    q, dq : numpy.ndarray
-        Modal coordinates q̂ [m] and rates q̂̇ [m/s], shape (N,).
-    joint_load : numpy.ndarray
-        F̂ [N m] at the measured θ, shape (3,).
-    """
-
-    t: float
-    theta: FloatArray
-    dtheta: FloatArray
-    q: FloatArray
-    dq: FloatArray
-    joint_load: FloatArray
+    t: float  # sample time [s]
+    theta: FloatArray  # θ̂ [rad] (3,)
+    dtheta: FloatArray  # dθ̂/dt [rad/s] (3,)
+    q: FloatArray  # modal coordinates q̂ [m] (N,)
+    dq: FloatArray  # q̂̇ [m/s] (N,)
+    joint_load: FloatArray  # F̂ [N m] at the measured θ (3,)
 
 
 def control_msg(t: float, joints: tuple[str, ...], theta: FloatArray, dtheta: FloatArray,
@@ -75,11 +63,8 @@ def control_msg(t: float, joints: tuple[str, ...], theta: FloatArray, dtheta: Fl
 def control_arrays(msg: Any, joints: tuple[str, ...], n_modes: int) -> ControlEstimate:
     """Read a control message of ``joints`` and ``n_modes`` modes.
 
-    Raises
-    ------
-    MessageError
-        Other entries than `entry_names` (names or order), a field of the wrong length, or a
-        value that is not finite.
+    MessageError: other entries than `entry_names` (names or order), a field of the wrong
+    length, or a value that is not finite.
     """
     names = entry_names(joints, n_modes)
     if tuple(msg.name) != names:

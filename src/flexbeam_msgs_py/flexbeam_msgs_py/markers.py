@@ -38,19 +38,10 @@ _LINE_STRIP, _ADD = 4, 0
 
 
 def beam_markers(field: BeamField, namespace: str) -> Any:
-    """Return a MarkerArray with the beam shape of ``field`` as one line strip.
+    """Return a MarkerArray of one line strip through (r_k, u(t,r_k)) of ``field``.
 
-    Parameters
-    ----------
-    field : BeamField
-        Sample points r_k [m] and deflections u(t,r_k) [m] at time t [s].
-    namespace : {'truth', 'estimate'}
-        Marker namespace (and colour).
-
-    Returns
-    -------
-    visualization_msgs/msg/MarkerArray
-        One ADD marker, stamped t, frame ``beam_root``, lifetime 0 (until replaced).
+    One ADD marker in ``namespace`` (truth or estimate: its colour), stamped t, frame
+    ``beam_root``, lifetime 0 (until replaced).
     """
     if namespace not in _COLORS:
         msg = f'marker namespace must be one of {sorted(_COLORS)}, got {namespace!r}'

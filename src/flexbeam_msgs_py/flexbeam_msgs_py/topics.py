@@ -22,27 +22,13 @@ JOINT_NAMES = ('joint1', 'joint2', 'joint3')
 
 @dataclass(frozen=True)
 class Topic:
-    """One topic of the contract.
+    """One topic of the contract."""
 
-    Parameters
-    ----------
-    name : str
-        Default relative name.
-    type : str
-        ROS 2 message type, e.g. ``sensor_msgs/msg/JointState``.
-    qos : QosProfile
-        Offered (and requested) QoS.
-    rate : {'full', 'field'}
-        Published every period (``sim.rate_hz``) or at ``sim.field_rate_hz``.
-    description : str
-        Content, for the README table.
-    """
-
-    name: str
-    type: str
-    qos: QosProfile
-    rate: Literal['full', 'field']
-    description: str
+    name: str  # default relative name
+    type: str  # e.g. sensor_msgs/msg/JointState
+    qos: QosProfile  # offered (and requested)
+    rate: Literal['full', 'field']  # every period (sim.rate_hz) or at sim.field_rate_hz
+    description: str  # for the README table
 
 
 JOINT_STATES = Topic('joint_states', 'sensor_msgs/msg/JointState', DEFAULT, 'full',

@@ -10,7 +10,7 @@ seconds, from the message stamps.
 from __future__ import annotations
 
 from dataclasses import dataclass, fields, replace
-from typing import TypeVar
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -98,8 +98,9 @@ class RunSeries:
 
     def _between(self, start: float, end: float) -> RunSeries:
         # Every series (all fields but joint_names and target) cut to [start, end].
-        return replace(self, **{f.name: _cut(getattr(self, f.name), start, end)
-                                for f in fields(self) if f.name not in ('joint_names', 'target')})
+        cut: dict[str, Any] = {f.name: _cut(getattr(self, f.name), start, end)
+                               for f in fields(self) if f.name not in ('joint_names', 'target')}
+        return replace(self, **cut)
 
     def applied_torque(self) -> TimeSeries | None:
         """τ for Fig. 8: the applied effort of /joint_states, else the command topic."""

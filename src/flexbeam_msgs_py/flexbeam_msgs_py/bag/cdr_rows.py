@@ -1,21 +1,16 @@
 """CDR bytes of K messages of one topic at once with numpy: for ``flexbeam sil``'s recorder only.
 
-Why it exists: the embedded loop records 4.6 messages per 1 ms period (46,010 in the 10 s
-paper run). Built one by one by :mod:`flexbeam_msgs_py.conversions` and serialised by rosbags'
-typestore they cost 17-19x what the rows cost, 3.1-3.6x for packing and rosbags'
-``Writer.write`` together, and ``flexbeam sil`` with recording ran 2.8-3.4x slower (real-time
-factor 5-14 against 18-42 and a target of 30; ``python benchmarks/recording.py``, 2026-12-25,
-a shared 2-core machine). The nodes do not need it: they publish typed messages and rclpy
-serialises them.
+Why it exists (issue 16's 3× rule): the embedded loop records 4.6 messages per 1 ms period.
+Built one by one by :mod:`flexbeam_msgs_py.conversions` and serialised by rosbags, they cost
+3.1-3.6x the rows with ``Writer.write`` included, and ``flexbeam sil`` with recording ran
+2.8-3.4x slower (real-time factor 5-14 against 18-42, target 30; ``python
+benchmarks/recording.py``). The nodes do not need it: rclpy serialises their typed messages.
 
-How: one message of the rows' layout is built by the topic's builder (rosbags' classes, with
-marker values) and serialised by rosbags' typestore: the template. Row k is the template with
-the bytes that change between messages (the stamp, the float64 values, the cloud's points)
-replaced by sample k's, written as numpy columns where the template has the markers. The
-layout (names, frame, lengths) is the same in every row, so row k is byte for byte
-``typestore.serialize_cdr`` of the builder's message for sample k
-(``tests/msgs/test_cdr_rows.py``), and the builders' checks apply: the first sample that is
-not finite raises the builder's MessageError.
+How: the topic's builder makes one message with marker values, serialised by rosbags: the
+template. Row k is the template with the stamp and the float64 values (the cloud's points)
+of sample k written where the markers are, so it is byte for byte ``serialize_cdr`` of the
+builder's message for sample k (``tests/msgs/test_cdr_rows.py``), and the first sample that
+is not finite goes to the builder, which raises its MessageError.
 """
 
 from collections.abc import Callable, Sequence
@@ -116,18 +111,8 @@ def joint_state_rows(t: npt.ArrayLike, joints: Sequence[str], position: npt.Arra
                      frame_id: str = BASE_FRAME) -> ByteRows:
     """Return K JointStates (`conversions.joint_state_msg`) as the rows of a uint8 array.
 
-    Parameters
-    ----------
-    t : array_like, shape (K,)
-        Stamps [s].
-    joints : sequence of str
-        Joint names (n of them).
-    position : array_like, shape (K, n)
-        θ [rad] (or θ̂).
-    velocity, effort : array_like, shape (K, n), or None
-        θ̇ [rad/s], τ [N m]; None leaves the field empty in every message.
-    frame_id : str
-        Header frame.
+    Stamps t [s] (K,); θ [rad], θ̇ [rad/s], τ [N m] (K, n) for the n ``joints``; a None
+    velocity or effort leaves the field empty in every message.
     """
     count = np.size(t)
     given = [(key, _samples(a, count)) for key, a in (('position', position),
@@ -189,16 +174,7 @@ def beam_cloud_rows(t: npt.ArrayLike, r: npt.ArrayLike, u: npt.ArrayLike, u_dot:
                     frame_id: str = BEAM_FRAME) -> ByteRows:
     """Return K beam clouds (`conversions.beam_cloud_msg`) as uint8 rows.
 
-    Parameters
-    ----------
-    t : array_like, shape (K,)
-        Stamps [s].
-    r : array_like, shape (P,)
-        Sample points r_k [m], the same in every message.
-    u, u_dot : array_like, shape (K, P)
-        u(t, r_k) [m], ∂u/∂t(t, r_k) [m/s].
-    frame_id : str
-        Header frame (``beam_root``).
+    Stamps t [s] (K,), points r_k [m] (P,) shared, u(t, r_k) [m] and ∂u/∂t [m/s] (K, P).
     """
     count = np.size(t)
     u_rows, u_dot_rows = _samples(u, count), _samples(u_dot, count)

@@ -31,19 +31,10 @@ MCAP_MAGIC = b'\x89MCAP0\r\n'
 
 
 def read_custom_data(path: str | Path) -> dict[str, str]:
-    """
-    Return ``custom_data`` of a bag's ``metadata.yaml`` without opening its storage.
+    """Return ``custom_data`` of a bag directory's ``metadata.yaml``, not opening its storage.
 
-    Parameters
-    ----------
-    path : str or Path
-        Bag directory (a bare ``.mcap`` file has no ``metadata.yaml``).
-
-    Returns
-    -------
-    dict
-        Key → string; empty when there is no (readable) ``metadata.yaml`` or nothing stored
-        (:class:`BagReader` then says what is wrong with the bag).
+    Empty when there is no (readable) ``metadata.yaml`` (a bare ``.mcap`` has none) or nothing
+    is stored (:class:`BagReader` then says what is wrong with the bag).
     """
     # rosbags' Reader does not expose custom_data; libyaml reads the file in ≈ 4 ms.
     metadata = Path(path) / 'metadata.yaml'
@@ -87,15 +78,7 @@ def _repair_hint(path: Path) -> str:
 class BagReader:
     """Read a rosbag2 bag: a directory (MCAP or sqlite3 storage) or a bare ``.mcap`` file.
 
-    Parameters
-    ----------
-    path : str or Path
-        Bag directory or ``.mcap`` file.
-
-    Raises
-    ------
-    BagError
-        Missing path, no ``metadata.yaml``, corrupt or truncated storage.
+    BagError: missing path, no ``metadata.yaml``, corrupt or truncated storage.
     """
 
     def __init__(self, path: str | Path) -> None:
@@ -194,63 +177,31 @@ class BagReader:
 
 @dataclass
 class TopicValues(Generic[T]):
-    """One topic of a bag through its reader (:func:`read_topics`).
+    """One topic of a bag through its reader (:func:`read_topics`), in time order."""
 
-    Attributes
-    ----------
-    log_ns : list of int
-        Receive time of each message kept [ns].
-    values : list
-        What the topic's reader returned for each message kept, in time order.
-    bad : int
-        Messages left out: not decodable, or breaking the contract (MessageError).
-    """
-
-    log_ns: list[int] = field(default_factory=list)
-    values: list[T] = field(default_factory=list)
-    bad: int = 0
+    log_ns: list[int] = field(default_factory=list)  # receive time of each message kept [ns]
+    values: list[T] = field(default_factory=list)  # what the reader returned for each
+    bad: int = 0  # messages left out: not decodable, or MessageError from the reader
 
 
 @dataclass(frozen=True)
 class BagTopics:
-    """What :func:`read_topics` read.
+    """What :func:`read_topics` read."""
 
-    Attributes
-    ----------
-    types : dict of str to str
-        Every topic of the bag → its message type.
-    topics : dict of str to TopicValues
-        Each wanted topic the bag has.
-    custom_data : dict of str to str
-        The bag's ``custom_data`` (``flexbeam sil`` stores its parameters there).
-    qos : dict of str to list
-        Offered QoS profiles of each wanted topic (rosbags ``Qos``).
-    """
-
-    types: dict[str, str]
-    topics: dict[str, TopicValues[Any]]
-    custom_data: dict[str, str]
-    qos: dict[str, list['Qos']]
+    types: dict[str, str]  # every topic of the bag → its message type
+    topics: dict[str, TopicValues[Any]]  # each wanted topic the bag has
+    custom_data: dict[str, str]  # flexbeam sil stores its parameters there
+    qos: dict[str, list['Qos']]  # offered QoS profiles of each wanted topic
 
 
 def read_topics(path: str | Path,
                 wanted: Mapping[str, tuple[str, Callable[[Any], Any]]]) -> BagTopics:
-    """
-    Read the wanted topics of a bag, each message through its topic's reader.
+    """Read the wanted topics of a bag, each message through its topic's reader.
 
-    Parameters
-    ----------
-    path : str or Path
-        Bag directory or bare ``.mcap`` file.
-    wanted : mapping
-        Topic name → (expected message type, reader). The reader takes the deserialised
-        message (e.g. `conversions.tip_values`) and returns its arrays, or raises
-        MessageError when it breaks the contract; topics the bag lacks are left out.
-
-    Raises
-    ------
-    BagError
-        Unreadable or damaged bag, or a wanted topic of another type.
+    ``wanted``: topic → (expected type, reader); the reader takes the deserialised message
+    (e.g. `conversions.tip_values`) and returns its arrays, or raises MessageError when it
+    breaks the contract. Topics the bag lacks are left out. BagError: unreadable or damaged
+    bag, or a wanted topic of another type.
     """
     with BagReader(path) as reader:
         types = reader.topics

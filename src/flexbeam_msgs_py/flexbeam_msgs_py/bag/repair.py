@@ -1,28 +1,16 @@
 """Recovery of a rosbag2 MCAP bag whose writer was killed (SIGKILL, power loss, OOM killer).
 
-rosbags' MCAP writer streams messages into chunks of about 1 MiB and writes each chunk to
-disk when it is full, but it writes the summary section (statistics, chunk indexes, footer) of
-the ``.mcap`` file and the bag's ``metadata.yaml`` only when the bag is closed. A killed run
-therefore leaves a directory without ``metadata.yaml`` and an ``.mcap`` file that stops after
-its last complete chunk, possibly in the middle of the next one. Readers that need
-``metadata.yaml`` or the summary (rosbags ``Reader``, ``ros2 bag play``) refuse it.
+A killed run leaves no ``metadata.yaml`` and an ``.mcap`` file without its summary that stops
+after its last complete chunk (rosbags writes both at close), which readers refuse.
+`repair_bag` reads the file record by record (mcap's ``StreamReader``), keeps every complete
+chunk up to the first damaged record and writes a new, closed bag with rosbags' writer
+(version 9, the original compression, each topic's QoS and type hash), payloads byte for byte
+at their log times: only the unfinished last chunk is lost. ``custom_data`` comes back from the
+writer's side file (`flexbeam_msgs_py.bag.writer.CUSTOM_DATA_FILE`) or a ``rosbag2`` record.
 
-`repair_bag` reads the file record by record from the start, keeps every chunk that is
-complete and decodes (schemas, channels and messages, in order), stops at the first truncated
-or undecodable record, and writes a new, closed bag with rosbags' writer: rosbag2 metadata
-version 9, MCAP storage, the original chunk compression, each topic's QoS profiles from the
-channel metadata (``offered_qos_profiles``) and its RIHS01 type hash. Message payloads are
-copied byte for byte with their original log times. Only what was in the unfinished last chunk
-is lost; that chunk was still in the writer's memory when it died. ``custom_data`` (the run's
-parameters, which ``flexbeam eval`` reads) comes back from the side file that
-`flexbeam_msgs_py.bag.writer.BagWriter` writes when it is set
-(`flexbeam_msgs_py.bag.writer.CUSTOM_DATA_FILE`), and from a ``rosbag2`` record if the file has
-one.
-
-The command line is ``flexbeam bag repair BAG [--output DIR]``: in place by default (the
-damaged file is kept beside the new one as ``<name>.mcap.damaged``), or into a new directory.
-The new bag is built next to where it goes (a hidden ``.<name>.repair`` directory beside it),
-so that ``--output`` on another disk works when the source's disk is full.
+``flexbeam bag repair BAG [--output DIR]``: in place by default (the damaged file kept as
+``<name>.mcap.damaged``), or into a new directory; staged in a hidden ``.<name>.repair``
+directory beside the target, so ``--output`` on another disk works when the source's is full.
 """
 
 from __future__ import annotations
@@ -55,39 +43,17 @@ DAMAGED_SUFFIX = '.damaged'
 
 @dataclass
 class RepairReport:
-    """What `repair_bag` found and recovered.
+    """What `repair_bag` found and recovered."""
 
-    Attributes
-    ----------
-    source : Path
-        The damaged bag directory.
-    output : Path
-        The repaired bag directory (equal to ``source`` for an in-place repair).
-    chunks : int
-        Complete chunks recovered.
-    messages : int
-        Messages recovered.
-    topics : dict of str to int
-        Messages recovered per topic.
-    stopped_at : int
-        Byte offset of the first record that could not be read (the file size if none).
-    file_size : int
-        Size of the damaged file [bytes].
-    reason : str
-        Why reading stopped: ``'complete'`` (the file has its footer), or the error.
-    custom_data : dict of str to str
-        ``custom_data`` restored into the repaired bag (empty: the file held none).
-    """
-
-    source: Path
-    output: Path
-    chunks: int = 0
+    source: Path  # the damaged bag directory
+    output: Path  # the repaired one (``source`` in place)
+    chunks: int = 0  # complete chunks recovered
     messages: int = 0
-    topics: dict[str, int] = field(default_factory=dict)
-    stopped_at: int = 0
-    file_size: int = 0
-    reason: str = ''
-    custom_data: dict[str, str] = field(default_factory=dict)
+    topics: dict[str, int] = field(default_factory=dict)  # messages per topic
+    stopped_at: int = 0  # byte offset of the first unreadable record (file size if none)
+    file_size: int = 0  # of the damaged file [bytes]
+    reason: str = ''  # why reading stopped: 'complete' (the file has its footer), or the error
+    custom_data: dict[str, str] = field(default_factory=dict)  # restored (empty: none held)
 
     def describe(self) -> str:
         """One paragraph for the terminal."""
@@ -118,24 +84,9 @@ def needs_repair(bag: str | Path) -> bool:
 def repair_bag(bag: str | Path, output: str | Path | None = None) -> RepairReport:
     """Rebuild a closed, readable bag from the complete chunks of a killed run.
 
-    Parameters
-    ----------
-    bag : str or Path
-        Bag directory holding one ``.mcap`` file (with or without ``metadata.yaml``).
-    output : str or Path, optional
-        New bag directory to write; must not exist. Default: repair in place, keeping the
-        damaged file as ``<name>.mcap.damaged``.
-
-    Returns
-    -------
-    RepairReport
-        Counts of what was recovered and where reading stopped.
-
-    Raises
-    ------
-    BagError
-        The directory holds no ``.mcap`` file, several, or nothing recoverable; or the output
-        exists.
+    ``bag`` holds one ``.mcap`` file; ``output`` is a new directory (default: in place, the
+    damaged file kept as ``<name>.mcap.damaged``). BagError: no ``.mcap`` file, several, or
+    nothing recoverable; or the output exists.
     """
     source = Path(bag)
     files = _mcap_files(source)

@@ -84,25 +84,11 @@ def close_writer(writer: 'Writer') -> None:
 
 
 class BagWriter:
-    """Write a rosbag2 bag (version 9, MCAP, zstd chunk compression), streaming.
+    """Write a rosbag2 bag directory (version 9, MCAP or sqlite3 storage), streaming.
 
-    Parameters
-    ----------
-    path : str or Path
-        Bag directory to create; it must not exist unless ``overwrite``.
-    overwrite : bool
-        Replace an existing bag directory (refused if it holds anything but bag files).
-    compress : bool
-        zstd chunk compression of MCAP storage (rosbag2 compresses MCAP chunks, never single
-        messages); sqlite3 storage is written uncompressed.
-    storage : {'mcap', 'sqlite3'}
-        Storage plugin; ``mcap`` is Jazzy's default.
-
-    Examples
-    --------
-    >>> with BagWriter('run') as bag:                               # doctest: +SKIP
-    ...     bag.add_topic('/clock', 'rosgraph_msgs/msg/Clock')
-    ...     bag.write('/clock', t_ns, clock_msg(t))
+    ``overwrite`` replaces an existing bag directory (refused if it holds anything but bag
+    files); ``compress``: zstd chunks of MCAP storage (rosbag2 never compresses single
+    messages; sqlite3 is written uncompressed).
     """
 
     def __init__(self, path: str | Path, *, overwrite: bool = False, compress: bool = True,
@@ -163,16 +149,10 @@ class BagWriter:
         self.counts[topic] += 1
 
     def write_block(self, entries: Sequence[BlockEntry]) -> None:
-        """
-        Append many messages of several topics, merged in time order.
+        """Append many messages of several topics (:data:`BlockEntry`), merged in time order.
 
-        Parameters
-        ----------
-        entries : sequence of (topic, t_ns, rows)
-            Absolute topic name, receive times [ns] (int, shape (K,)) and the K CDR messages
-            as the rows of a uint8 array (K, L). The order is that of the times, ties in the
-            order of ``entries`` (and of the rows): a stable merge, so the bag is the one
-            :meth:`write_raw` message by message in that order gives.
+        Ties keep the order of ``entries`` (and of the rows): a stable merge, so the bag is the
+        one :meth:`write_raw` message by message in that order gives.
         """
         writer = self._open_writer()
         connections = [self._connection(topic) for topic, _, _ in entries]
