@@ -1,12 +1,9 @@
 """Recording of the embedded closed loop to a rosbag2 bag, one topic of the contract each.
 
-Full-rate topics (JointState, command, clock, estimated joints) are written every control
-period, the field topics (beam clouds, tips, root wrenches) every ``field_stride`` periods: one
-typed message at a time (:meth:`Recorder.write`, built by :mod:`flexbeam_msgs_py.conversions`
-as the nodes build theirs), or the messages of many periods at once (:meth:`Recorder.write_block`
-with the rows of :mod:`flexbeam_msgs_py.bag.cdr_rows`: the same bytes, without a message
-object each). The bag is streamed (:class:`flexbeam_msgs_py.bag.writer.BagWriter`), so memory
-does not grow with the run's duration.
+Full-rate topics every control period, field topics every ``field_stride`` periods: one typed
+message at a time (:meth:`Recorder.write`, built as the nodes build theirs), or many periods
+at once (:meth:`Recorder.write_block`, the same bytes as :mod:`flexbeam_msgs_py.bag.cdr_rows`
+rows), streamed (:class:`flexbeam_msgs_py.bag.writer.BagWriter`).
 """
 
 from __future__ import annotations

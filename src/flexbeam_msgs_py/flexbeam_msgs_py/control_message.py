@@ -1,19 +1,11 @@
 """The observer → controller link: one stamped message per sample with what eq. 51 reads.
 
 ``/flexbeam/estimate/control`` is a ``sensor_msgs/msg/JointState`` stamped with the sample
-time. Its entries, in this order:
-
-* the joints (parameter ``joints``, default ``joint1..3``): position θ̂ [rad], velocity dθ̂/dt
-  [rad/s], effort F̂ = F(θ, û''(t,0), û'''(t,0)) [N m], the beam's joint load (A16-A18) at the
-  measured θ;
-* ``beam_mode_1`` … ``beam_mode_N`` (N = ``beam.modes``): position q̂_j [m], velocity q̂̇_j
-  [m/s], effort 0.
-
-That is everything the law reads from an estimate (`flexbeam_controller.controller.BeamEstimate`
-plus θ̂̇ when the driver sends no θ̇), bit for bit: float64 in and out, so the node loop computes
-the torques of the embedded runner. One message instead of the three typed estimate topics
-(joint states, root wrench, beam cloud) keeps the loop at one publication and one callback per
-hop; those go out for viewers and bags (`flexbeam_msgs_py.topics`).
+time: the joints (position θ̂ [rad], velocity dθ̂/dt [rad/s], effort F̂ = F(θ, û''(t,0),
+û'''(t,0)) [N m], A16-A18 at the measured θ), then ``beam_mode_1..N`` (q̂_j [m], q̂̇_j [m/s],
+effort 0), N = ``beam.modes``. float64 throughout, so the node loop computes the embedded
+runner's torques bit for bit; one message keeps one publication and one callback per hop
+(docs/ros2.md).
 """
 
 from dataclasses import dataclass

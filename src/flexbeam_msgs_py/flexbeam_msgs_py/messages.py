@@ -1,14 +1,10 @@
 """Message classes and CDR (de)serialisation: ROS 2's when available, else rosbags'.
 
-With ROS 2 sourced (``rclpy`` importable), the classes are the rosidl-generated ones of
-``sensor_msgs``, ``std_msgs``, ... Without ROS they come from rosbags' ROS 2 Jazzy typestore,
-whose dataclasses have the same field names, so the conversions have a single code path.
-What differs between the two kinds of class is confined to this module: how a float64[] or
-uint8[] field is built (``array.array`` for rosidl, ``numpy`` arrays for rosbags) and which
-library writes CDR. Both produce the same bytes (plain little-endian CDR, ros2-notes section 4).
-Bags are written and read with rosbags' classes (:func:`rosbags_class`), on ROS too.
-
-Set ``FLEXBEAM_MESSAGES=rosbags`` to force the rosbags classes on a ROS machine.
+With ``rclpy`` importable the classes are rosidl's, else those of rosbags' Jazzy typestore
+(the same field names, so the conversions have one code path). What differs is confined here:
+how a float64[] or uint8[] field is built (``array.array`` or numpy) and which library writes
+the (same) CDR bytes. Bags use rosbags' classes (:func:`rosbags_class`), on ROS too.
+``FLEXBEAM_MESSAGES=rosbags`` forces the rosbags classes on a ROS machine.
 """
 
 import array

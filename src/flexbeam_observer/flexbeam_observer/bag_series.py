@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import functools
 import itertools
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -33,6 +33,7 @@ from flexbeam_msgs_py.qos import DEFAULT, QosProfile
 from flexbeam_observer.series import BeamSeries, JointSeries, RunSeries, TimeSeries, WrenchSeries
 
 NS_PER_S = 1e9
+_S = TypeVar('_S', TimeSeries, WrenchSeries)
 
 STORED_PARAMETERS_KEY = 'flexbeam.parameters'
 """``custom_data`` key of the parameters ``flexbeam sil`` stores (docs/architecture.md)."""
@@ -172,10 +173,11 @@ def read_bag(
         estimate_joints=_joint_series(read[ESTIMATE_JOINTS].values),
         truth_beam=_beam_series(read[TRUTH_BEAM].values),
         estimate_beam=_beam_series(read[ESTIMATE_BEAM].values),
-        truth_tip=_tip_series(read[TRUTH_TIP].values),
-        estimate_tip=_tip_series(read[ESTIMATE_TIP].values),
-        truth_wrench=_wrench_series(read[TRUTH_WRENCH].values),
-        estimate_wrench=_wrench_series(read[ESTIMATE_WRENCH].values),
+        truth_tip=_columns(TimeSeries, read[TRUTH_TIP].values, 't', 'deflection'),
+        estimate_tip=_columns(TimeSeries, read[ESTIMATE_TIP].values, 't', 'deflection'),
+        truth_wrench=_columns(WrenchSeries, read[TRUTH_WRENCH].values, 't', 'moment', 'shear'),
+        estimate_wrench=_columns(WrenchSeries, read[ESTIMATE_WRENCH].values, 't', 'moment',
+                                 'shear'),
         truth_joints=_joint_series(read[TRUTH_JOINTS].values),
         target=stored_target(bag.custom_data),
     )
@@ -235,21 +237,11 @@ def _joint_series(samples: list[conversions.JointSample]) -> JointSeries | None:
                        column('velocity'), column('effort'))
 
 
-def _tip_series(tips: list[conversions.TipSample]) -> TimeSeries | None:
-    # PointStamped: point.x = l, point.y = u(t, l) (conversions.tip_values).
-    return TimeSeries(np.array([s.t for s in tips]),
-                      np.array([s.deflection for s in tips])) if tips else None
-
-
-def _wrench_series(wrenches: list[conversions.RootWrench]) -> WrenchSeries | None:
-    # WrenchStamped: torque.z = EI u''(t,0), force.y = EI u'''(t,0) (root_wrench_values).
-    if not wrenches:
-        return None
-    return WrenchSeries(t=np.array([s.t for s in wrenches]),
-                        moment=np.array([s.moment for s in wrenches]),
-                        shear=np.array([s.shear for s in wrenches]))
-
-
+def _columns(cls: type[_S], samples: list[Any], *names: str) -> _S | None:
+    # The series `cls` of one array per reader field (tip: t, u(t,l); wrench: t, EI u''(t,0),
+    # EI u'''(t,0)), None for a topic without messages.
+    return cls(*(np.array([getattr(s, name) for s in samples]) for name in names)
+               ) if samples else None
 def _online_start(messages: list[Any], joints: tuple[str, ...],
                   joint_t: NDArray[np.float64]) -> OnlineStart | None:
     # The first control message at a usable joint sample's stamp whose entries are the
@@ -334,32 +326,27 @@ OFFLINE_TOPICS = {
 
 
 def _offline_messages(offline: RunSeries) -> list[tuple[int, str, Any]]:
-    """Build the offline estimate messages (t_ns, topic, msg) with the contract's builders."""
-    out: list[tuple[int, str, Any]] = []
-    joints = offline.estimate_joints
+    # The offline estimates as (t_ns, topic, msg) by time, built by the contract's builders.
+    joints, beam = offline.estimate_joints, offline.estimate_beam
+    tip, wrench = offline.estimate_tip, offline.estimate_wrench
+    out: list[tuple[float, str, Any]] = []
     if joints is not None:
-        for k, t in enumerate(joints.t):
-            velocity = None if joints.velocity is None else joints.velocity[k]
-            msg = conversions.joint_state_msg(t, offline.joint_names, joints.position[k], velocity)
-            out.append((conversions.seconds_to_ns(t), OFFLINE_PREFIX + 'joint_states', msg))
-    beam = offline.estimate_beam
+        out += [(t, 'joint_states', conversions.joint_state_msg(
+            t, offline.joint_names, joints.position[k],
+            None if joints.velocity is None else joints.velocity[k]))
+            for k, t in enumerate(joints.t)]
     if beam is not None:
-        for k, t in enumerate(beam.t):
-            msg = conversions.beam_cloud_msg(t, beam.r, beam.u[k], beam.u_dot[k])
-            out.append((conversions.seconds_to_ns(t), OFFLINE_PREFIX + 'beam', msg))
-    tip = offline.estimate_tip
+        out += [(t, 'beam', conversions.beam_cloud_msg(t, beam.r, beam.u[k], beam.u_dot[k]))
+                for k, t in enumerate(beam.t)]
     if tip is not None:
         length = float(beam.r[-1]) if beam is not None else float('nan')
-        for t, value in zip(tip.t, tip.values, strict=True):
-            msg = conversions.tip_msg(t, length, float(value))
-            out.append((conversions.seconds_to_ns(t), OFFLINE_PREFIX + 'tip', msg))
-    wrench = offline.estimate_wrench
+        out += [(t, 'tip', conversions.tip_msg(t, length, float(value)))
+                for t, value in zip(tip.t, tip.values, strict=True)]
     if wrench is not None:
-        for t, moment, shear in zip(wrench.t, wrench.moment, wrench.shear, strict=True):
-            msg = conversions.root_wrench_msg(t, float(moment), float(shear))
-            out.append((conversions.seconds_to_ns(t), OFFLINE_PREFIX + 'root_wrench', msg))
-    out.sort(key=lambda item: item[0])
-    return out
+        out += [(t, 'root_wrench', conversions.root_wrench_msg(t, float(moment), float(shear)))
+                for t, moment, shear in zip(wrench.t, wrench.moment, wrench.shear, strict=True)]
+    return sorted(((conversions.seconds_to_ns(t), OFFLINE_PREFIX + name, msg)
+                   for t, name, msg in out), key=lambda item: item[0])
 
 
 def write_with_estimates(

@@ -1,12 +1,9 @@
 """Read rosbag2 bags with rosbags' public ``Reader``, decoded by its typestore.
 
-:class:`BagReader` opens a bag directory (MCAP or sqlite3 storage) or a bare ``.mcap`` file and
-yields messages in time order, raw or deserialised into rosbags' classes (the attribute names
-of rclpy's, so the readers of :mod:`flexbeam_msgs_py.conversions` take them). :func:`read_topics`
-is a whole read in one call, as ``flexbeam eval`` needs it: open, check the topics' types, read
-``custom_data`` and the QoS, decode every message of the wanted topics and turn each into arrays
-by the topic's reader, counting the messages that break the contract. Problems raise
-:class:`~flexbeam_msgs_py.errors.BagError`, naming ``flexbeam bag repair`` for an unclosed file.
+:class:`BagReader` yields a bag's messages in time order, raw or as rosbags' classes (rclpy's
+attribute names, so the readers of :mod:`flexbeam_msgs_py.conversions` take them);
+:func:`read_topics` is ``flexbeam eval``'s whole read in one call. BagError names ``flexbeam
+bag repair`` for an unclosed file.
 """
 
 from collections.abc import Callable, Iterable, Iterator, Mapping
@@ -191,7 +188,6 @@ class BagTopics:
     types: dict[str, str]  # every topic of the bag → its message type
     topics: dict[str, TopicValues[Any]]  # each wanted topic the bag has
     custom_data: dict[str, str]  # flexbeam sil stores its parameters there
-    qos: dict[str, list['Qos']]  # offered QoS profiles of each wanted topic
 
 
 def read_topics(path: str | Path,
@@ -227,8 +223,7 @@ def read_topics(path: str | Path,
         finally:
             if enabled:
                 gc.enable()
-        return BagTopics(types, read, reader.custom_data,
-                         {topic: reader.qos(topic) for topic in present})
+        return BagTopics(types, read, reader.custom_data)
 
 
 def _bag_typestore(connections: list['Connection']) -> Any:

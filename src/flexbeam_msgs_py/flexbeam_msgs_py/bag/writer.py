@@ -1,16 +1,10 @@
 """Write rosbag2 bags as ROS 2 Jazzy does: metadata version 9, MCAP storage, zstd chunks.
 
-:class:`BagWriter` streams messages through rosbags' public ``Writer`` (chunks of about 1 MiB
-go to disk as they fill, so memory stays flat in the run's length); each topic carries its
-offered QoS profile and its RIHS01 type hash. Problems raise
-:class:`~flexbeam_msgs_py.errors.BagError`.
-
-``custom_data`` (the run's parameters) goes into ``metadata.yaml`` at close, as rosbags writes
-it. A killed run writes neither ``metadata.yaml`` nor the MCAP summary, so each value is also
-written at once to a side file in the bag directory (:data:`CUSTOM_DATA_FILE`), from which
-``flexbeam bag repair`` restores it; the close removes the file. rosbags writes
-``ros_distro: rosbags``; the close rewrites that line of ``metadata.yaml`` to ``jazzy``, the
-distribution whose format the bag has (the copy inside the MCAP file keeps rosbags' word).
+:class:`BagWriter` streams through rosbags' public ``Writer`` (memory flat in the run's
+length), each topic with its offered QoS and RIHS01 type hash. ``custom_data`` also goes at
+once to a side file (:data:`CUSTOM_DATA_FILE`) that survives a killed run for ``flexbeam bag
+repair`` (docs/robustness.md); the close rewrites rosbags' ``ros_distro: rosbags`` line of
+``metadata.yaml`` to ``jazzy``, whose format the bag has.
 """
 
 from collections.abc import Sequence
