@@ -75,14 +75,6 @@ def _rows(template: Template, count: int, stamps: npt.NDArray[np.int64] | None,
     return rows
 
 
-def _stamps(seconds: FloatArray) -> npt.NDArray[np.int64]:
-    # Stamps [s] (K,) as int64 ns, whose seconds fit builtin_interfaces/Time's int32.
-    ns = conversions.seconds_to_ns_array(seconds)
-    if ns.size and not (ns.min() >= -2**31 * 10**9 and ns.max() < 2**31 * 10**9):
-        raise MessageError('a stamp is beyond the int32 seconds of builtin_interfaces/Time')
-    return ns
-
-
 def _samples(values: npt.ArrayLike, count: int) -> FloatArray:
     # (K, m) float64 rows of one sample each (a (K,) array is one value per sample).
     array = np.asarray(values, dtype='<f8')
@@ -91,19 +83,23 @@ def _samples(values: npt.ArrayLike, count: int) -> FloatArray:
     return array.reshape(count, math.prod(array.shape[1:]))
 
 
-def _checked(t: npt.ArrayLike, arrays: Sequence[FloatArray],
-             single: Callable[[int], object]) -> tuple[FloatArray, npt.NDArray[np.int64]]:
-    # The builders' checks on every sample at once, then the stamps [s] and [ns]: the first
-    # sample whose stamp or values are not finite goes to the builder, which raises its error.
+def _stamps(t: npt.ArrayLike, arrays: Sequence[FloatArray],
+            single: Callable[[int, float], object]) -> npt.NDArray[np.int64]:
+    # The builders' checks on every sample at once: the first sample whose stamp or values are
+    # not finite goes to the builder (`single(k, t_k)`), which raises its error. Stamps are
+    # int64 ns whose seconds fit builtin_interfaces/Time's int32.
     seconds = np.asarray(t, dtype=np.float64).reshape(-1)
     bad = ~np.isfinite(seconds)
     for array in arrays:
         bad |= ~np.isfinite(array).all(axis=1)
     if bad.any():
         k = int(np.argmax(bad))
-        single(k)
+        single(k, float(seconds[k]))
         raise AssertionError(f'sample {k} failed the row checks but not the builder')
-    return seconds, _stamps(seconds)
+    ns = conversions.seconds_to_ns_array(seconds)
+    if ns.size and not (ns.min() >= -2**31 * 10**9 and ns.max() < 2**31 * 10**9):
+        raise MessageError('a stamp is beyond the int32 seconds of builtin_interfaces/Time')
+    return ns
 
 
 def joint_state_rows(t: npt.ArrayLike, joints: Sequence[str], position: npt.ArrayLike,
@@ -120,17 +116,16 @@ def joint_state_rows(t: npt.ArrayLike, joints: Sequence[str], position: npt.Arra
                                                       ('effort', effort)) if a is not None]
     arrays = dict(given)
 
-    def single(k: int) -> object:
+    def single(k: int, t_k: float) -> object:
         velocity, effort = (arrays[key][k] if key in arrays else None
                             for key in ('velocity', 'effort'))
-        return conversions.joint_state_msg(float(np.reshape(t, -1)[k]), list(joints),
-                                           arrays['position'][k], velocity, effort, frame_id)
+        return conversions.joint_state_msg(t_k, list(joints), arrays['position'][k], velocity,
+                                           effort, frame_id)
 
     if count and any(a.shape[1] != len(joints) for a in arrays.values()):
-        single(0)  # its MessageError names the field of the wrong length
-    _, ns = _checked(t, list(arrays.values()), single)
-    template = _joint_state_template(tuple(joints), frame_id, tuple(arrays))
-    return _rows(template, count, ns, list(arrays.values()))
+        single(0, float(np.reshape(t, -1)[0]))  # its MessageError names the field's length
+    return _rows(_joint_state_template(tuple(joints), frame_id, tuple(arrays)), count,
+                 _stamps(t, list(arrays.values()), single), list(arrays.values()))
 
 
 @lru_cache(maxsize=16)
@@ -160,7 +155,7 @@ def _command_template(n: int) -> Template:
 
 def clock_rows(t: npt.ArrayLike) -> ByteRows:
     """Return K clocks (`conversions.clock_msg`, t [s] (K,)) as uint8 rows (K, 12)."""
-    _, ns = _checked(t, [], lambda k: conversions.clock_msg(float(np.reshape(t, -1)[k])))
+    ns = _stamps(t, [], lambda _, t_k: conversions.clock_msg(t_k))
     return _rows(_clock_template(), ns.size, ns, [])
 
 
@@ -181,13 +176,12 @@ def beam_cloud_rows(t: npt.ArrayLike, r: npt.ArrayLike, u: npt.ArrayLike, u_dot:
     points_r = np.broadcast_to(np.asarray(r, dtype=np.float64).reshape(1, -1),
                                (count, np.size(r)))
 
-    def single(k: int) -> object:
-        return conversions.beam_cloud_msg(float(np.reshape(t, -1)[k]), r, u_rows[k],
-                                          u_dot_rows[k], frame_id)
+    def single(k: int, t_k: float) -> object:
+        return conversions.beam_cloud_msg(t_k, r, u_rows[k], u_dot_rows[k], frame_id)
 
     if count and not u_rows.shape[1] == u_dot_rows.shape[1] == points_r.shape[1]:
-        single(0)  # its MessageError names the field of the wrong length
-    _, ns = _checked(t, [points_r, u_rows, u_dot_rows], single)
+        single(0, float(np.reshape(t, -1)[0]))  # its MessageError names the field's length
+    ns = _stamps(t, [points_r, u_rows, u_dot_rows], single)
     points = conversions.cloud_points(r, u_rows, u_dot_rows)
     return _rows(_cloud_template(points.shape[1], frame_id), count, ns, [points])
 
@@ -206,8 +200,7 @@ def tip_rows(t: npt.ArrayLike, length: float, deflection: npt.ArrayLike,
     count = np.size(t)
     points = np.zeros((count, 3))
     points[:, 0], points[:, 1] = length, _samples(deflection, count)[:, 0]
-    _, ns = _checked(t, [points], lambda k: conversions.tip_msg(float(np.reshape(t, -1)[k]),
-                                                                *points[k, :2]))
+    ns = _stamps(t, [points], lambda k, t_k: conversions.tip_msg(t_k, *points[k, :2]))
     return _rows(_tip_template(frame_id), count, ns, [points])
 
 
@@ -227,8 +220,8 @@ def root_wrench_rows(t: npt.ArrayLike, moment: npt.ArrayLike, shear: npt.ArrayLi
     """
     count = np.size(t)
     moments, shears = _samples(moment, count), _samples(shear, count)
-    _, ns = _checked(t, [moments, shears], lambda k: conversions.root_wrench_msg(
-        float(np.reshape(t, -1)[k]), moments[k, 0], shears[k, 0]))
+    ns = _stamps(t, [moments, shears],
+                 lambda k, t_k: conversions.root_wrench_msg(t_k, moments[k, 0], shears[k, 0]))
     return _rows(_wrench_template(frame_id), count, ns, [shears, moments])
 
 

@@ -34,19 +34,20 @@ def read_custom_data(path: str | Path) -> dict[str, str]:
     is stored (:class:`BagReader` then says what is wrong with the bag).
     """
     # rosbags' Reader does not expose custom_data; libyaml reads the file in ≈ 4 ms.
-    metadata = Path(path) / 'metadata.yaml'
-    if not metadata.is_file():
-        return {}
-    loader = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
+    return yaml_strings(Path(path) / 'metadata.yaml', 'rosbag2_bagfile_information',
+                        'custom_data')
+
+
+def yaml_strings(source: Path | str, *keys: str) -> dict[str, str]:
+    """Return the map at ``keys`` of a YAML file (Path) or text, as strings; {} if unreadable."""
     try:
-        info = yaml.load(metadata.read_text(encoding='utf-8'), Loader=loader)
-    except (yaml.YAMLError, UnicodeDecodeError):
+        text = source.read_text(encoding='utf-8') if isinstance(source, Path) else source
+        value = yaml.load(text, Loader=getattr(yaml, 'CSafeLoader', yaml.SafeLoader))
+    except (OSError, UnicodeDecodeError, yaml.YAMLError):
         return {}
-    bag_info = info.get('rosbag2_bagfile_information') if isinstance(info, dict) else None
-    custom = bag_info.get('custom_data') if isinstance(bag_info, dict) else None
-    if not isinstance(custom, dict):
-        return {}
-    return {str(k): str(v) for k, v in custom.items()}
+    for key in keys:
+        value = value.get(key) if isinstance(value, dict) else None
+    return {str(k): str(v) for k, v in value.items()} if isinstance(value, dict) else {}
 
 
 def mcap_closed(file: Path) -> bool:

@@ -26,14 +26,13 @@ from mcap.records import Channel, Chunk, Footer, McapRecord, Message, Metadata, 
 from mcap.stream_reader import StreamReader, breakup_chunk
 from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
-import yaml
 
 if TYPE_CHECKING:
-    from rosbags.interfaces import Connection, Qos
+    from rosbags.interfaces import Connection
     from rosbags.rosbag2 import Writer
     from rosbags.typesys.store import Typestore
 
-from flexbeam_msgs_py.bag.reader import MCAP_MAGIC, mcap_closed
+from flexbeam_msgs_py.bag.reader import MCAP_MAGIC, mcap_closed, yaml_strings
 from flexbeam_msgs_py.bag.writer import CUSTOM_DATA_FILE, close_writer, open_writer
 from flexbeam_msgs_py.errors import BagError
 
@@ -124,12 +123,13 @@ def _rewrite(damaged: Path, staging: Path) -> RepairReport:
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
     connections: dict[int, Connection] = {}
-    report.custom_data.update(_side_file(damaged.parent / CUSTOM_DATA_FILE))
+    report.custom_data.update(yaml_strings(damaged.parent / CUSTOM_DATA_FILE))
     writer: Writer | None = None
     with damaged.open('rb') as stream:
         for compression, record in _complete_records(stream, report):
-            if isinstance(record, Metadata):
-                report.custom_data.update(_custom_data(record))
+            if isinstance(record, Metadata) and record.name == 'rosbag2':  # a closed file's
+                report.custom_data.update(yaml_strings(
+                    record.metadata.get('serialized_metadata', ''), 'custom_data'))
             elif isinstance(record, Schema):
                 schemas[record.id] = record
             elif isinstance(record, Channel):
@@ -155,38 +155,16 @@ def _rewrite(damaged: Path, staging: Path) -> RepairReport:
     return report
 
 
-def _custom_data(record: Metadata) -> dict[str, str]:
-    """``custom_data`` entries of rosbag2's Metadata record (a closed file's)."""
-    if record.name != 'rosbag2':
-        return {}
-    try:
-        info = yaml.safe_load(record.metadata.get('serialized_metadata', ''))
-    except yaml.YAMLError:
-        return {}
-    return _strings(info.get('custom_data') if isinstance(info, dict) else None)
-
-
-def _side_file(path: Path) -> dict[str, str]:
-    """``custom_data`` of the writer's side file (empty when it is missing or unreadable)."""
-    try:
-        return _strings(yaml.safe_load(path.read_text(encoding='utf-8')))
-    except (OSError, UnicodeDecodeError, yaml.YAMLError):
-        return {}
-
-
-def _strings(custom: object) -> dict[str, str]:
-    return {str(k): str(v) for k, v in custom.items()} if isinstance(custom, dict) else {}
-
-
 def _connect(writer: Writer, channel: Channel, schema: Schema | None,
              typestore: Typestore) -> Connection:
     """Add the channel's topic to the new bag, with its type hash and QoS."""
     msgtype = schema.name if schema is not None else ''
+    qos = channel.metadata.get('offered_qos_profiles', '')
     if schema is not None and msgtype not in typestore.fielddefs:
         typestore.register(get_types_from_msg(schema.data.decode(), msgtype))
     return writer.add_connection(channel.topic, msgtype, typestore=typestore,
                                  serialization_format=channel.message_encoding,
-                                 offered_qos_profiles=_qos(channel))
+                                 offered_qos_profiles=parse_qos(qos) if qos else [])
 
 
 def _complete_records(stream: BinaryIO, report: RepairReport) -> Iterator[tuple[str, McapRecord]]:
@@ -218,12 +196,6 @@ def _complete_records(stream: BinaryIO, report: RepairReport) -> Iterator[tuple[
             report.stopped_at = report.file_size
             report.reason = 'complete'
             return
-
-
-def _qos(channel: Channel) -> list[Qos]:
-    """QoS profiles of a channel from its ``offered_qos_profiles`` metadata (empty if none)."""
-    text = channel.metadata.get('offered_qos_profiles', '')
-    return parse_qos(text) if text else []
 
 
 def _mcap_files(path: Path) -> list[Path]:
