@@ -16,14 +16,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from flexbeam_msgs_py import conversions, topics
-from flexbeam_msgs_py.bag.writer import BagWriter
+from flexbeam_msgs_py.bag.writer import PARAMETERS_KEY, BagWriter
 from flexbeam_msgs_py.errors import BagError
 
 FloatArray = NDArray[np.float64]
 ByteRows = NDArray[np.uint8]
 
-#: Custom-data key of the run's parameters in ``metadata.yaml`` (read by ``flexbeam eval``).
-PARAMETERS_KEY = 'flexbeam.parameters'
 
 
 def field_stride(rate_hz: float, field_rate_hz: float) -> int:
@@ -56,16 +54,12 @@ class Recorder:
                  parameters_yaml: str, truth_joint_states: bool = False) -> None:
         self.bag = BagWriter(path, overwrite=overwrite)
         self.joints = tuple(joints)
-        # Keyed by the (relative) name: a str caches its hash, a frozen Topic recomputes it.
-        self._names = {topic.name: topics.absolute(topic.name) for topic in topics.TOPICS}
-        for topic in topics.TOPICS:
-            name = self._names[topic.name]
-            self.bag.add_topic(name, topic.type, topic.qos)
         self.truth_joint_states = truth_joint_states
-        if truth_joint_states:
-            self._names[TRUTH_JOINT_STATES_TOPIC.name] = self.TRUTH_JOINT_STATES
-            self.bag.add_topic(self.TRUTH_JOINT_STATES, topics.JOINT_STATES.type,
-                               topics.JOINT_STATES.qos)
+        recorded = (*topics.TOPICS, *((TRUTH_JOINT_STATES_TOPIC,) if truth_joint_states else ()))
+        # Keyed by the (relative) name: a str caches its hash, a frozen Topic recomputes it.
+        self._names = {topic.name: topics.absolute(topic.name) for topic in recorded}
+        for topic in recorded:
+            self.bag.add_topic(self._names[topic.name], topic.type, topic.qos)
         self.bag.set_custom_data(PARAMETERS_KEY, parameters_yaml)
 
     @property

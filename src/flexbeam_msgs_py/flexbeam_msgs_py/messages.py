@@ -33,18 +33,11 @@ def typestore() -> Any:
     return get_typestore(Stores.ROS2_JAZZY)
 
 
-def uses_ros() -> bool:
-    """Whether message classes come from the ROS 2 packages (rclpy importable)."""
-    choice = os.environ.get('FLEXBEAM_MESSAGES', '')
-    if choice == 'rosbags':
-        return False
-    return importlib.util.find_spec('rclpy') is not None
-
-
 @cache
 def message_class(type_name: str) -> Any:
     """Return the class of a message type such as ``sensor_msgs/msg/JointState``."""
-    if uses_ros():
+    if (os.environ.get('FLEXBEAM_MESSAGES', '') != 'rosbags'
+            and importlib.util.find_spec('rclpy') is not None):
         package, _, name = type_name.split('/')
         return getattr(importlib.import_module(f'{package}.msg'), name)
     return rosbags_class(type_name)

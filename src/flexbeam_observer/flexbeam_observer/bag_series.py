@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 
 from flexbeam_msgs_py import conversions, topics
 from flexbeam_msgs_py.bag.reader import BagReader, TopicValues, read_topics
-from flexbeam_msgs_py.bag.writer import BagWriter
+from flexbeam_msgs_py.bag.writer import PARAMETERS_KEY, BagWriter
 from flexbeam_msgs_py.control_message import ControlEstimate, control_arrays
 from flexbeam_msgs_py.errors import BagError, MessageError, ParameterError
 from flexbeam_msgs_py.node.input_guard import InputGuard
@@ -35,8 +35,7 @@ from flexbeam_observer.series import BeamSeries, JointSeries, RunSeries, TimeSer
 NS_PER_S = 1e9
 _S = TypeVar('_S', TimeSeries, WrenchSeries)
 
-STORED_PARAMETERS_KEY = 'flexbeam.parameters'
-"""``custom_data`` key of the parameters ``flexbeam sil`` stores (docs/architecture.md)."""
+STORED_PARAMETERS_KEY = PARAMETERS_KEY
 
 # Contract topics (absolute default names) this module reads. TRUTH_JOINTS is recorded by
 # flexbeam sil with measurement faults on; ESTIMATE_CONTROL is the observer node's state.

@@ -34,6 +34,9 @@ BlockEntry = tuple[str, npt.ArrayLike, npt.NDArray[np.uint8]]
 #: ``ros_distro`` of the bags written here: the format is Jazzy's rosbag2 (metadata version 9).
 ROS_DISTRO = 'jazzy'
 
+#: ``custom_data`` key of the run's parameters (``flexbeam sil`` writes, ``flexbeam eval`` reads).
+PARAMETERS_KEY = 'flexbeam.parameters'
+
 #: Side file of an open bag: its ``custom_data`` (YAML map), for ``flexbeam bag repair``.
 CUSTOM_DATA_FILE = 'custom_data.yaml'
 
