@@ -46,39 +46,27 @@ def beam_markers(field: BeamField, namespace: str) -> Any:
     if namespace not in _COLORS:
         msg = f'marker namespace must be one of {sorted(_COLORS)}, got {namespace!r}'
         raise ValueError(msg)
-    header = message_class('std_msgs/msg/Header')(
-        stamp=stamp_from_seconds(field.t), frame_id=BEAM_FRAME
-    )
-    point = message_class('geometry_msgs/msg/Point')
-    points = [point(x=float(r), y=float(u), z=0.0) for r, u in zip(field.r, field.u, strict=True)]
+    cls = message_class
+    header = cls('std_msgs/msg/Header')(stamp=stamp_from_seconds(field.t), frame_id=BEAM_FRAME)
+    point = cls('geometry_msgs/msg/Point')
     red, green, blue, alpha = _COLORS[namespace]
-    marker_cls = message_class('visualization_msgs/msg/Marker')
+    marker_cls = cls('visualization_msgs/msg/Marker')
+    # Every field given: rosbags' classes have no defaults.
     marker = marker_cls(
-        header=header,
-        ns=namespace,
-        id=0,
-        type=_LINE_STRIP,
-        action=_ADD,
-        pose=message_class('geometry_msgs/msg/Pose')(
+        header=header, ns=namespace, id=0, type=_LINE_STRIP, action=_ADD,
+        pose=cls('geometry_msgs/msg/Pose')(
             position=point(x=0.0, y=0.0, z=0.0),
-            orientation=message_class('geometry_msgs/msg/Quaternion')(x=0.0, y=0.0, z=0.0, w=1.0),
-        ),
-        scale=message_class('geometry_msgs/msg/Vector3')(x=LINE_WIDTH, y=0.0, z=0.0),
-        color=message_class('std_msgs/msg/ColorRGBA')(r=red, g=green, b=blue, a=alpha),
-        lifetime=message_class('builtin_interfaces/msg/Duration')(sec=0, nanosec=0),
-        frame_locked=True,
-        points=points,
-        colors=[],
-        texture_resource='',
-        texture=message_class('sensor_msgs/msg/CompressedImage')(
-            header=header, format='', data=uint8_array(marker_cls, b'')
-        ),
-        uv_coordinates=[],
-        text='',
-        mesh_resource='',
-        mesh_file=message_class('visualization_msgs/msg/MeshFile')(
-            filename='', data=uint8_array(marker_cls, b'')
-        ),
+            orientation=cls('geometry_msgs/msg/Quaternion')(x=0.0, y=0.0, z=0.0, w=1.0)),
+        scale=cls('geometry_msgs/msg/Vector3')(x=LINE_WIDTH, y=0.0, z=0.0),
+        color=cls('std_msgs/msg/ColorRGBA')(r=red, g=green, b=blue, a=alpha),
+        lifetime=cls('builtin_interfaces/msg/Duration')(sec=0, nanosec=0), frame_locked=True,
+        points=[point(x=float(r), y=float(u), z=0.0) for r, u in zip(field.r, field.u,
+                                                                      strict=True)],
+        colors=[], texture_resource='', uv_coordinates=[], text='', mesh_resource='',
+        texture=cls('sensor_msgs/msg/CompressedImage')(header=header, format='',
+                                                       data=uint8_array(marker_cls, b'')),
+        mesh_file=cls('visualization_msgs/msg/MeshFile')(filename='',
+                                                         data=uint8_array(marker_cls, b'')),
         mesh_use_embedded_materials=False,
     )
-    return message_class('visualization_msgs/msg/MarkerArray')(markers=[marker])
+    return cls('visualization_msgs/msg/MarkerArray')(markers=[marker])

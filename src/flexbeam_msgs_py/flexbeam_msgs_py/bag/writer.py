@@ -71,10 +71,8 @@ def close_writer(writer: 'Writer') -> None:
     try:
         writer.close()
         text = writer.metapath.read_text(encoding='utf-8')
-        temporary = writer.metapath.with_suffix('.yaml.tmp')
-        temporary.write_text(_DISTRO_LINE.sub(rf'\g<1>ros_distro: {ROS_DISTRO}', text, count=1),
-                             encoding='utf-8')
-        os.replace(temporary, writer.metapath)
+        _replace(writer.metapath, _DISTRO_LINE.sub(rf'\g<1>ros_distro: {ROS_DISTRO}', text,
+                                                   count=1))
         (writer.path / CUSTOM_DATA_FILE).unlink(missing_ok=True)
     except OSError as err:
         raise BagError(f'bag {writer.path}: cannot finish ({err})') from None
@@ -130,10 +128,7 @@ class BagWriter:
         except WriterError as err:
             raise BagError(f'bag {self.path}: custom_data {key!r}: {err}') from None
         self._custom_data[key] = value
-        side = self.path / CUSTOM_DATA_FILE
-        temporary = side.with_suffix('.tmp')
-        temporary.write_text(yaml.safe_dump(self._custom_data), encoding='utf-8')
-        os.replace(temporary, side)
+        _replace(self.path / CUSTOM_DATA_FILE, yaml.safe_dump(self._custom_data))
 
     def write(self, topic: str, t_ns: int, msg: Any) -> None:
         """Serialise ``msg`` to CDR and append it to ``topic`` at receive time ``t_ns`` [ns]."""
@@ -201,6 +196,13 @@ class BagWriter:
             return self._connections[topic]
         except KeyError:
             raise BagError(f'bag {self.path}: topic {topic} was not added') from None
+
+
+def _replace(path: Path, text: str) -> None:
+    # Through a temporary file: a kill leaves the old file or the new one, never half of one.
+    temporary = path.with_suffix(path.suffix + '.tmp')
+    temporary.write_text(text, encoding='utf-8')
+    os.replace(temporary, path)
 
 
 def _remove_bag(path: Path) -> None:
