@@ -60,8 +60,6 @@ CLOUD_DTYPE = np.dtype({
 """One point of the beam PointCloud2 (x, y, z float32; r, u, u_dot float64; 40 bytes)."""
 
 
-# --- time -------------------------------------------------------------------------------------
-
 def seconds_to_ns(t: float) -> int:
     """Return time ``t`` [s] as integer nanoseconds (rounded to the nearest)."""
     return round(t * _NS_PER_S)
@@ -125,8 +123,6 @@ def _vector(values: npt.ArrayLike, what: str, length: int | None = None) -> Floa
     return _finite(array, what)
 
 
-# --- /clock -----------------------------------------------------------------------------------
-
 def clock_msg(t: float, classes: Classes = message_class) -> Any:
     """Return a ``rosgraph_msgs/msg/Clock`` holding simulation time ``t`` [s]."""
     return classes('rosgraph_msgs/msg/Clock')(clock=stamp_from_seconds(t, classes))
@@ -136,8 +132,6 @@ def clock_seconds(msg: Any) -> float:
     """Return the time [s] a ``rosgraph_msgs/msg/Clock`` holds."""
     return stamp_to_seconds(msg.clock)
 
-
-# --- JointState -------------------------------------------------------------------------------
 
 @dataclass(frozen=True)
 class JointSample:
@@ -227,8 +221,6 @@ def _joint_index(names: tuple[str, ...], joints: tuple[str, ...]) -> npt.NDArray
     return index
 
 
-# --- effort command ---------------------------------------------------------------------------
-
 def effort_command_msg(tau: npt.ArrayLike, classes: Classes = message_class) -> Any:
     """Return a ``std_msgs/msg/Float64MultiArray`` τ command [N m], in joint order.
 
@@ -251,8 +243,6 @@ def effort_command_array(msg: Any, n_joints: int) -> FloatArray | None:
         return None
     return _finite(data.copy(), 'effort command')
 
-
-# --- beam field (PointCloud2) -----------------------------------------------------------------
 
 @dataclass(frozen=True)
 class BeamField:
@@ -331,8 +321,6 @@ def beam_cloud_arrays(msg: Any) -> BeamField:
     return BeamField(t=stamp_to_seconds(msg.header.stamp), **values)
 
 
-# --- tip (PointStamped) -----------------------------------------------------------------------
-
 @dataclass(frozen=True)
 class TipSample:
     """Beam tip position in ``beam_root``: (l, u(t,l))."""
@@ -357,8 +345,6 @@ def tip_values(msg: Any) -> TipSample:
     return TipSample(t=stamp_to_seconds(msg.header.stamp), length=float(length),
                      deflection=float(deflection))
 
-
-# --- root wrench (WrenchStamped) --------------------------------------------------------------
 
 @dataclass(frozen=True)
 class RootWrench:

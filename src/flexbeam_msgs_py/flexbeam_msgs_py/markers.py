@@ -44,8 +44,7 @@ def beam_markers(field: BeamField, namespace: str) -> Any:
     ``beam_root``, lifetime 0 (until replaced).
     """
     if namespace not in _COLORS:
-        msg = f'marker namespace must be one of {sorted(_COLORS)}, got {namespace!r}'
-        raise ValueError(msg)
+        raise ValueError(f'marker namespace must be one of {sorted(_COLORS)}, got {namespace!r}')
     cls = message_class
     header = cls('std_msgs/msg/Header')(stamp=stamp_from_seconds(field.t), frame_id=BEAM_FRAME)
     point = cls('geometry_msgs/msg/Point')

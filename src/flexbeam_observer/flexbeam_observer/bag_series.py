@@ -101,8 +101,7 @@ def parse_remaps(remaps: list[str] | tuple[str, ...]) -> dict[str, str]:
             raise BagError(msg)
         name = topics.absolute(source)
         if name not in READ_TOPICS:
-            msg = f'remapping {text!r}: {name} is not a topic flexbeam eval reads'
-            raise BagError(msg)
+            raise BagError(f'remapping {text!r}: {name} is not a topic flexbeam eval reads')
         out[name] = topics.absolute(target)
     return out
 
@@ -303,8 +302,7 @@ def _beam_series(fields: list[conversions.BeamField]) -> BeamSeries | None:
         same = (np.array([f.r for f in fields]) == r).all(axis=1).tolist()
     if not all(same):
         f = fields[same.index(False)]
-        msg = f'beam sample points change within the bag (at t = {f.t:.6f} s)'
-        raise BagError(msg)
+        raise BagError(f'beam sample points change within the bag (at t = {f.t:.6f} s)')
     return BeamSeries(
         t=np.array([f.t for f in fields]),
         r=np.asarray(r, dtype=np.float64),

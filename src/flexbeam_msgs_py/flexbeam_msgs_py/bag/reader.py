@@ -98,21 +98,10 @@ class BagReader:
             raise BagError(f'bag {self.path} cannot be read: {err}{_repair_hint(self.path)}'
                            ) from None
         self._by_topic = {c.topic: c for c in self._reader.connections}
-
-    @property
-    def topics(self) -> dict[str, str]:
-        """Topic name → message type."""
-        return {topic: c.msgtype for topic, c in self._by_topic.items()}
-
-    @property
-    def message_counts(self) -> dict[str, int]:
-        """Topic name → number of messages (from the bag's metadata)."""
-        return {topic: c.msgcount for topic, c in self._by_topic.items()}
-
-    @property
-    def type_hashes(self) -> dict[str, str]:
-        """Topic name → RIHS01 type hash ('' when the bag has none)."""
-        return {topic: c.digest for topic, c in self._by_topic.items()}
+        #: Topic → message type, number of messages (metadata), RIHS01 type hash ('' if none).
+        self.topics = {topic: c.msgtype for topic, c in self._by_topic.items()}
+        self.message_counts = {topic: c.msgcount for topic, c in self._by_topic.items()}
+        self.type_hashes = {topic: c.digest for topic, c in self._by_topic.items()}
 
     @property
     def start_ns(self) -> int:

@@ -91,14 +91,12 @@ def repair_bag(bag: str | Path, output: str | Path | None = None) -> RepairRepor
     files = _mcap_files(source)
     if len(files) != 1:
         found = ', '.join(f.name for f in files) or 'none'
-        msg = f'{source}: expected one .mcap file in the bag directory, found {found}'
-        raise BagError(msg)
+        raise BagError(f'{source}: expected one .mcap file in the bag directory, found {found}')
     damaged = files[0]
     in_place = output is None
     target = source if output is None else Path(output)
     if not in_place and target.exists():
-        msg = f'{target} exists already; choose a new --output directory'
-        raise BagError(msg)
+        raise BagError(f'{target} exists already; choose a new --output directory')
     # Staged beside the target (the source itself in place): the same file system, so the
     # final move is a rename, and nothing is written to the source's disk for --output.
     staging_root = target.parent / f'.{target.name}.repair'
@@ -147,8 +145,7 @@ def _rewrite(damaged: Path, staging: Path) -> RepairReport:
                 report.topics[topic] = report.topics.get(topic, 0) + 1
                 report.messages += 1
     if writer is None:
-        msg = f'{damaged}: no complete chunk to recover ({report.reason})'
-        raise BagError(msg)
+        raise BagError(f'{damaged}: no complete chunk to recover ({report.reason})')
     for key, value in report.custom_data.items():
         writer.set_custom_data(key, value)
     close_writer(writer)
@@ -200,8 +197,7 @@ def _complete_records(stream: BinaryIO, report: RepairReport) -> Iterator[tuple[
 
 def _mcap_files(path: Path) -> list[Path]:
     if not path.is_dir():
-        msg = f'{path}: not a bag directory'
-        raise BagError(msg)
+        raise BagError(f'{path}: not a bag directory')
     return sorted(path.glob('*.mcap'))
 
 
