@@ -29,7 +29,7 @@ from flexbeam_msgs_py.control_message import ControlEstimate, control_arrays
 from flexbeam_msgs_py.errors import BagError, MessageError, ParameterError
 from flexbeam_msgs_py.node.input_guard import InputGuard
 from flexbeam_msgs_py.params.schema import parse_params_text
-from flexbeam_msgs_py.qos import DEFAULT, QosProfile
+from flexbeam_msgs_py.qos import DEFAULT
 from flexbeam_observer.series import BeamSeries, JointSeries, RunSeries, TimeSeries, WrenchSeries
 
 NS_PER_S = 1e9
@@ -130,12 +130,8 @@ def read_bag(
     bag; no /joint_states topic or no usable sample in it; a topic of the wrong type.
     """
     names = {topic: (remaps or {}).get(topic, topic) for topic in READ_TOPICS}
-    guard = InputGuard(
-        f'eval {names[MEASUREMENT]}',
-        {'position': 3, 'velocity': 3, 'effort': 3},
-        period,
-        optional=frozenset({'velocity', 'effort'}),
-    )
+    guard = InputGuard(f'eval {names[MEASUREMENT]}', {'position': 3, 'velocity': 3, 'effort': 3},
+                       period, optional=frozenset({'velocity', 'effort'}))
 
     def joint_sample(msg: Any) -> conversions.JointSample:
         return conversions.joint_state_arrays(msg, joints)
@@ -164,8 +160,7 @@ def read_bag(
     command = [(t_ns, tau) for t_ns, tau in zip(read[COMMAND].log_ns, read[COMMAND].values,
                                                  strict=True) if tau is not None]
     series = RunSeries(
-        joint_names=joints,
-        joints=measurement,
+        joint_names=joints, joints=measurement,
         command=TimeSeries(np.array([t for t, _ in command], dtype=np.int64) / NS_PER_S,
                            np.array([tau for _, tau in command])) if command else None,
         estimate_joints=_joint_series(read[ESTIMATE_JOINTS].values),
@@ -240,6 +235,8 @@ def _columns(cls: type[_S], samples: list[Any], *names: str) -> _S | None:
     # EI u'''(t,0)), None for a topic without messages.
     return cls(*(np.array([getattr(s, name) for s in samples]) for name in names)
                ) if samples else None
+
+
 def _online_start(messages: list[Any], joints: tuple[str, ...],
                   joint_t: NDArray[np.float64]) -> OnlineStart | None:
     # The first control message at a usable joint sample's stamp whose entries are the
@@ -362,7 +359,9 @@ def write_with_estimates(
             writer.set_custom_data(key, value)
         present = reader.topics
         for topic, type_name in present.items():
-            writer.add_topic(topic, type_name, _contract_qos(topic))
+            # Other topics (/rosout, ...) get the ROS default profile.
+            writer.add_topic(topic, type_name, _CONTRACT[topic].qos if topic in _CONTRACT
+                             else DEFAULT)
         for name, contract in OFFLINE_TOPICS.items():
             writer.add_topic(OFFLINE_PREFIX + name, contract.type, contract.qos)
         index = 0
@@ -375,9 +374,3 @@ def write_with_estimates(
             writer.write(topic, t_ns, msg)
         return dict(writer.counts)
 
-
-def _contract_qos(name: str) -> QosProfile:
-    try:
-        return topics.by_name(name).qos
-    except KeyError:  # e.g. /flexbeam/truth/joint_states, /rosout
-        return DEFAULT

@@ -30,7 +30,6 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 if TYPE_CHECKING:
     from rosbags.interfaces import Connection
     from rosbags.rosbag2 import Writer
-    from rosbags.typesys.store import Typestore
 
 from flexbeam_msgs_py.bag.reader import MCAP_MAGIC, mcap_closed, yaml_strings
 from flexbeam_msgs_py.bag.writer import CUSTOM_DATA_FILE, close_writer, open_writer
@@ -135,11 +134,17 @@ def _rewrite(damaged: Path, staging: Path) -> RepairReport:
             elif isinstance(record, Message) and record.channel_id in channels:
                 if writer is None:  # the original's chunk compression
                     writer = open_writer(staging, compress=compression == 'zstd')
-                if record.channel_id not in connections:
+                if record.channel_id not in connections:  # with its type hash and QoS
                     channel = channels[record.channel_id]
-                    connections[record.channel_id] = _connect(
-                        writer, channel, schemas.get(channel.schema_id), typestore
-                    )
+                    schema = schemas.get(channel.schema_id)
+                    msgtype = schema.name if schema is not None else ''
+                    if schema is not None and msgtype not in typestore.fielddefs:
+                        typestore.register(get_types_from_msg(schema.data.decode(), msgtype))
+                    qos = channel.metadata.get('offered_qos_profiles', '')
+                    connections[record.channel_id] = writer.add_connection(
+                        channel.topic, msgtype, typestore=typestore,
+                        serialization_format=channel.message_encoding,
+                        offered_qos_profiles=parse_qos(qos) if qos else [])
                 writer.write(connections[record.channel_id], record.log_time, record.data)
                 topic = channels[record.channel_id].topic
                 report.topics[topic] = report.topics.get(topic, 0) + 1
@@ -150,18 +155,6 @@ def _rewrite(damaged: Path, staging: Path) -> RepairReport:
         writer.set_custom_data(key, value)
     close_writer(writer)
     return report
-
-
-def _connect(writer: Writer, channel: Channel, schema: Schema | None,
-             typestore: Typestore) -> Connection:
-    """Add the channel's topic to the new bag, with its type hash and QoS."""
-    msgtype = schema.name if schema is not None else ''
-    qos = channel.metadata.get('offered_qos_profiles', '')
-    if schema is not None and msgtype not in typestore.fielddefs:
-        typestore.register(get_types_from_msg(schema.data.decode(), msgtype))
-    return writer.add_connection(channel.topic, msgtype, typestore=typestore,
-                                 serialization_format=channel.message_encoding,
-                                 offered_qos_profiles=parse_qos(qos) if qos else [])
 
 
 def _complete_records(stream: BinaryIO, report: RepairReport) -> Iterator[tuple[str, McapRecord]]:
