@@ -25,10 +25,7 @@ ByteRows = NDArray[np.uint8]
 
 
 def field_stride(rate_hz: float, field_rate_hz: float) -> int:
-    """Control periods between two field samples: round(sim.rate_hz / sim.field_rate_hz) ≥ 1.
-
-    The field rate [Hz] is thus the nearest integer divisor of the control rate [Hz].
-    """
+    """Control periods between two field samples: round(sim.rate_hz / sim.field_rate_hz) ≥ 1."""
     return max(1, round(rate_hz / field_rate_hz))
 
 

@@ -60,16 +60,14 @@ def control_arrays(msg: Any, joints: tuple[str, ...], n_modes: int) -> ControlEs
     """
     names = entry_names(joints, n_modes)
     if tuple(msg.name) != names:
-        msg_text = (f'control message entries {list(msg.name)!r} are not '
-                    f'{list(names)!r} (joints, then beam.modes modes)')
-        raise MessageError(msg_text)
+        raise MessageError(f'control message entries {list(msg.name)!r} are not '
+                           f'{list(names)!r} (joints, then beam.modes modes)')
     size = len(names)
     position, velocity, effort = (as_float64(msg.position), as_float64(msg.velocity),
                                   as_float64(msg.effort))
     if not position.size == velocity.size == effort.size == size:
-        text = (f'control message has {position.size} positions, {velocity.size} velocities, '
-                f'{effort.size} efforts for {size} entries')
-        raise MessageError(text)
+        raise MessageError(f'control message has {position.size} positions, {velocity.size} '
+                           f'velocities, {effort.size} efforts for {size} entries')
     if not (np.isfinite(position).all() and np.isfinite(velocity).all()
             and np.isfinite(effort[:3]).all()):
         raise MessageError('control message has a value that is not finite')

@@ -1,14 +1,10 @@
 """Arrays ↔ messages for every topic of the contract (issue 4, :mod:`flexbeam_msgs_py.topics`).
 
-One builder and one reader per topic. A builder takes numpy arrays and a time in seconds and
-returns a typed message of the classes ``classes`` gives (default
-:func:`~flexbeam_msgs_py.messages.message_class`: rclpy's on ROS, else rosbags'; the recorder
-passes rosbags' own). A reader takes a typed message, rclpy's or one rosbags deserialised from
-a bag (the same attribute names), and returns arrays, raising
-:class:`~flexbeam_msgs_py.errors.MessageError` when the message breaks the contract (NaN, wrong
-length, missing or duplicate joint), so a node can log and drop it. The nodes, the embedded
-runner and ``flexbeam eval`` all go through these functions: a bag recorded from either looks
-the same and reads back by the rules the nodes apply.
+One builder (arrays and t [s] → a message of the ``classes`` given, default
+:func:`~flexbeam_msgs_py.messages.message_class`) and one reader (rclpy's or rosbags' message →
+arrays, :class:`~flexbeam_msgs_py.errors.MessageError` when it breaks the contract, so a node
+can log and drop it) per topic. The nodes, the embedded runner and ``flexbeam eval`` all go
+through them: a bag from either looks the same and reads back by the nodes' rules.
 
 Frames and signs
 ----------------
@@ -188,17 +184,12 @@ def joint_state_arrays(msg: Any, joints: tuple[str, ...] | list[str]) -> JointSa
         raise MessageError(f'JointState has {len(names)} names but {position.size} positions')
     selected: dict[str, FloatArray | None] = {}
     for key, values in (('velocity', fields[1]), ('effort', fields[2])):
-        if values.size == 0:
-            selected[key] = None
-            continue
-        if values.size != len(names):
+        if values.size not in (0, len(names)):
             raise MessageError(f'JointState has {len(names)} names but {values.size} {key} '
                                'values')
-        picked = values[index]
-        if np.count_nonzero(np.isnan(picked)) == picked.size:
-            selected[key] = None
-            continue
-        selected[key] = _finite(picked, f'JointState {key}', joints)
+        picked = values[index] if values.size else values  # empty or all NaN: None
+        selected[key] = (None if np.count_nonzero(np.isnan(picked)) == picked.size
+                         else _finite(picked, f'JointState {key}', joints))
     return JointSample(
         t=stamp_to_seconds(msg.header.stamp),
         position=_finite(position[index], 'JointState position', joints),

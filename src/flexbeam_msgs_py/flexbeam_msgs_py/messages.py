@@ -59,16 +59,12 @@ def _is_rosbags(obj: Any) -> bool:
 def float64_array(cls: Any, values: npt.ArrayLike) -> Any:
     """Return ``values`` as a float64[] field value for messages of class ``cls``."""
     data = np.ascontiguousarray(values, dtype=np.float64).reshape(-1)
-    if _is_rosbags(cls):
-        return data
-    return array.array('d', data.tobytes())
+    return data if _is_rosbags(cls) else array.array('d', data.tobytes())
 
 
 def uint8_array(cls: Any, data: bytes) -> Any:
     """Return ``data`` as a uint8[] field value for messages of class ``cls``."""
-    if _is_rosbags(cls):
-        return np.frombuffer(data, dtype=np.uint8)
-    return array.array('B', data)
+    return np.frombuffer(data, dtype=np.uint8) if _is_rosbags(cls) else array.array('B', data)
 
 
 def as_float64(field: Sequence[float] | npt.ArrayLike) -> npt.NDArray[np.float64]:

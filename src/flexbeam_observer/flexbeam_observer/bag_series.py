@@ -149,10 +149,9 @@ def read_bag(
     bag = read_topics(path, {names[topic]: (_CONTRACT[topic].type, readers[topic])
                              for topic in READ_TOPICS})
     if names[MEASUREMENT] not in bag.topics:
-        msg = (f'{path}: no {names[MEASUREMENT]} topic (has: '
-               f'{", ".join(sorted(bag.types)) or "none"}); remap with --remap '
-               f'joint_states:=NAME')
-        raise BagError(msg)
+        raise BagError(f'{path}: no {names[MEASUREMENT]} topic (has: '
+                       f'{", ".join(sorted(bag.types)) or "none"}); remap with --remap '
+                       f'joint_states:=NAME')
     read = {topic: bag.topics.get(names[topic], TopicValues[Any]()) for topic in READ_TOPICS}
     measurement, restarts = _measurement(read[MEASUREMENT].values, guard)
     if measurement is None:

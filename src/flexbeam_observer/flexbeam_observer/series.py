@@ -1,10 +1,9 @@
 """Time series of one run of the arm + beam system, as arrays (no messages, no bag).
 
-A `RunSeries` holds what the message contract carries (docs/architecture.md, issue 4): the measured
-joint states (θ, θ̇, τ applied), the torque command, the observer's estimates (θ̂, dθ̂/dt,
-û(t,r), û(t,l), EI û''(t,0), EI û'''(t,0)) and, from a simulator or a wrist force/torque sensor,
-the reference values of the beam. Every part but the joint states is optional. Times are in
-seconds, from the message stamps.
+A `RunSeries` holds what the contract carries (docs/architecture.md): θ, θ̇, τ applied, the
+command, the estimates (θ̂, dθ̂/dt, û(t,r), û(t,l), EI û''(t,0), EI û'''(t,0)) and the beam's
+reference values (a simulator or a wrist F/T sensor); all optional but the joint states.
+Times [s] from the message stamps.
 """
 
 from __future__ import annotations
@@ -132,11 +131,8 @@ def beam_error(truth: BeamSeries, estimate: BeamSeries) -> NDArray[np.float64]:
     coincide, as in a bag of ``flexbeam sil``). Both must use the same r_k.
     """
     if truth.r.shape != estimate.r.shape or not np.allclose(truth.r, estimate.r):
-        msg = (
-            f'true and estimated beam use different sample points '
-            f'({truth.r.size} and {estimate.r.size} points)'
-        )
-        raise MessageError(msg)
+        raise MessageError(f'true and estimated beam use different sample points '
+                           f'({truth.r.size} and {estimate.r.size} points)')
     if np.array_equal(truth.t, estimate.t):
         # np.interp at its own nodes returns the node values: the same numbers, no copies.
         return np.asarray(estimate.u - truth.u)

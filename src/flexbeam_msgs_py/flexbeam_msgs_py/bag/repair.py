@@ -168,24 +168,19 @@ def _complete_records(stream: BinaryIO, report: RepairReport) -> Iterator[tuple[
         # Damaged bytes can fail in any way the parsers have (short reads, bad lengths, zstd
         # frame errors, bad UTF-8): each means the same thing here, stop before this record.
         try:
-            record = next(records)
-            inner = breakup_chunk(record) if isinstance(record, Chunk) else [record]
-        except StopIteration:
-            report.stopped_at = report.file_size
-            report.reason = 'complete'
-            return
+            record = next(records, None)
+            inner = breakup_chunk(record) if isinstance(record, Chunk) else []
         except Exception as err:
             report.reason = f'{type(err).__name__}: {err}' if str(err) else type(err).__name__
+            return
+        if record is None or isinstance(record, Footer):  # the end, or the file's footer
+            report.stopped_at, report.reason = report.file_size, 'complete'
             return
         compression = record.compression if isinstance(record, Chunk) else ''
         report.chunks += isinstance(record, Chunk)
         report.stopped_at = stream.tell()
-        for item in inner:
+        for item in inner or [record]:
             yield compression, item
-        if isinstance(record, Footer):
-            report.stopped_at = report.file_size
-            report.reason = 'complete'
-            return
 
 
 def _mcap_files(path: Path) -> list[Path]:
