@@ -50,6 +50,7 @@ class Recorder:
     def __init__(self, path: str | Path, *, overwrite: bool, joints: Sequence[str],
                  parameters_yaml: str, truth_joint_states: bool = False) -> None:
         self.bag = BagWriter(path, overwrite=overwrite)
+        self.path: Path = self.bag.path
         self.joints = tuple(joints)
         self.truth_joint_states = truth_joint_states
         recorded = (*topics.TOPICS, *((TRUTH_JOINT_STATES_TOPIC,) if truth_joint_states else ()))
@@ -58,11 +59,6 @@ class Recorder:
         for topic in recorded:
             self.bag.add_topic(self._names[topic.name], topic.type, topic.qos)
         self.bag.set_custom_data(PARAMETERS_KEY, parameters_yaml)
-
-    @property
-    def path(self) -> Path:
-        """The bag directory."""
-        return self.bag.path
 
     @property
     def counts(self) -> dict[str, int]:

@@ -39,20 +39,15 @@ _NS_PER_S = 1_000_000_000
 #: |t| below this [s] is within int64 nanoseconds for sure (2**63 ns ≈ 292 years).
 _INT64_SECONDS = 9.2e9
 
-# sensor_msgs/msg/PointField datatype constants.
+# PointCloud2 layout of the beam field (name, offset, PointField datatype): float32 x, y, z
+# for viewers, then float64 r, u, u_dot on 8-byte boundaries (x = r, y = u, z = 0).
 _FLOAT32, _FLOAT64 = 7, 8
-# PointCloud2 layout of the beam field: float32 x, y, z for viewers, then float64 r, u, u_dot
-# on 8-byte boundaries (x = r, y = u, z = 0 in beam_root). (name, offset, datatype)
-_CLOUD_FIELDS = (
-    ('x', 0, _FLOAT32), ('y', 4, _FLOAT32), ('z', 8, _FLOAT32),
-    ('r', 16, _FLOAT64), ('u', 24, _FLOAT64), ('u_dot', 32, _FLOAT64),
-)
-CLOUD_DTYPE = np.dtype({
-    'names': [name for name, _, _ in _CLOUD_FIELDS],
-    'formats': ['<f4' if kind == _FLOAT32 else '<f8' for _, _, kind in _CLOUD_FIELDS],
-    'offsets': [offset for _, offset, _ in _CLOUD_FIELDS],
-    'itemsize': 40,
-})
+_CLOUD_FIELDS = (('x', 0, _FLOAT32), ('y', 4, _FLOAT32), ('z', 8, _FLOAT32),
+                 ('r', 16, _FLOAT64), ('u', 24, _FLOAT64), ('u_dot', 32, _FLOAT64))
+CLOUD_DTYPE = np.dtype({'names': [name for name, _, _ in _CLOUD_FIELDS],
+                        'formats': ['<f4' if kind == _FLOAT32 else '<f8'
+                                    for _, _, kind in _CLOUD_FIELDS],
+                        'offsets': [offset for _, offset, _ in _CLOUD_FIELDS], 'itemsize': 40})
 """One point of the beam PointCloud2 (x, y, z float32; r, u, u_dot float64; 40 bytes)."""
 
 
@@ -284,8 +279,7 @@ def cloud_points(r: npt.ArrayLike, u: npt.ArrayLike,
         _finite(values, f'beam {name}')
     points = np.zeros(np.broadcast_shapes(u_k.shape, u_dot_k.shape), dtype=CLOUD_DTYPE)
     points['r'], points['u'], points['u_dot'] = r_k, u_k, u_dot_k
-    points['x'] = points['r']
-    points['y'] = points['u']
+    points['x'], points['y'] = points['r'], points['u']
     return points
 
 
