@@ -165,8 +165,7 @@ class BagWriter:
         # One bytes object per topic, sliced per message: cheaper than a numpy row each.
         blobs = [(rows.tobytes(), rows.shape[1]) for _, _, rows in entries]
         write = writer.write
-        for i, k, t_ns in zip(which.tolist(), row.tolist(), stamps[order].tolist(),
-                              strict=True):
+        for i, k, t_ns in zip(which.tolist(), row.tolist(), stamps[order].tolist(), strict=True):
             blob, size = blobs[i]
             write(connections[i], t_ns, blob[k * size:(k + 1) * size])
         for (topic, _, _), t in zip(entries, times, strict=True):
