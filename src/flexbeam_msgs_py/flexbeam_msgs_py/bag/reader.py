@@ -125,7 +125,8 @@ class BagReader:
                 raise BagError(f'bag {self.path}: topic {topic} has type {actual}, '
                                f'expected {type_name}')
 
-    def raw_messages(self, topics: Iterable[str] | None = None) -> Iterator[tuple[str, int, bytes]]:
+    def raw_messages(self, topics: Iterable[str] | None = None
+                     ) -> Iterator[tuple[str, int, bytes]]:
         """Yield ``(topic, t_ns, cdr_bytes)`` in time order (all topics if None)."""
         connections = [] if topics is None else [self._connection(t) for t in topics]
         try:
