@@ -1,12 +1,9 @@
 """Recording of the embedded closed loop to a rosbag2 bag, one topic of the contract each.
 
-Full-rate topics (JointState, command, clock, estimated joints) are written every control
-period, the field topics (beam clouds, tips, root wrenches) every ``field_stride`` periods: one
-typed message at a time (:meth:`Recorder.write`, built by :mod:`flexbeam_msgs_py.conversions`
-as the nodes build theirs), or the messages of many periods at once (:meth:`Recorder.write_block`
-with the rows of :mod:`flexbeam_msgs_py.bag.cdr_rows`: the same bytes, without a message
-object each). The bag is streamed (:class:`flexbeam_msgs_py.bag.writer.BagWriter`), so memory
-does not grow with the run's duration.
+Full-rate topics every control period, field topics every ``field_stride`` periods: one typed
+message at a time (:meth:`Recorder.write`, built as the nodes build theirs), or many periods
+at once (:meth:`Recorder.write_block`, the same bytes as :mod:`flexbeam_msgs_py.bag.cdr_rows`
+rows), streamed (:class:`flexbeam_msgs_py.bag.writer.BagWriter`).
 """
 
 from __future__ import annotations
@@ -19,32 +16,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from flexbeam_msgs_py import conversions, topics
-from flexbeam_msgs_py.bag.writer import BagWriter
+from flexbeam_msgs_py.bag.writer import PARAMETERS_KEY, BagWriter
 from flexbeam_msgs_py.errors import BagError
 
 FloatArray = NDArray[np.float64]
 ByteRows = NDArray[np.uint8]
 
-#: Custom-data key of the run's parameters in ``metadata.yaml`` (read by ``flexbeam eval``).
-PARAMETERS_KEY = 'flexbeam.parameters'
 
 
 def field_stride(rate_hz: float, field_rate_hz: float) -> int:
-    """
-    Control periods between two field samples: round(sim.rate_hz / sim.field_rate_hz).
-
-    Parameters
-    ----------
-    rate_hz : float
-        Control rate [Hz].
-    field_rate_hz : float
-        Field topic rate [Hz], at most ``rate_hz``.
-
-    Returns
-    -------
-    int
-        Stride ≥ 1 (the field rate is the nearest integer divisor of the control rate).
-    """
+    """Control periods between two field samples: round(sim.rate_hz / sim.field_rate_hz) ≥ 1."""
     return max(1, round(rate_hz / field_rate_hz))
 
 
@@ -56,22 +37,11 @@ TRUTH_JOINT_STATES_TOPIC = topics.Topic(
 
 
 class Recorder:
-    """
-    The bag of one ``flexbeam sil`` run.
+    """The bag of one ``flexbeam sil`` run.
 
-    Parameters
-    ----------
-    path : str or Path
-        Bag directory (must not exist unless ``overwrite``).
-    overwrite : bool
-        Replace an existing bag directory.
-    joints : sequence of str
-        Joint names of the JointStates (parameter ``joints``).
-    parameters_yaml : str
-        The run's parameters as a ROS 2 params file, stored in ``custom_data``.
-    truth_joint_states : bool
-        Also record ``/flexbeam/truth/joint_states`` (true θ, θ̇, applied τ), for runs whose
-        ``/joint_states`` carries faulty sensor data.
+    ``parameters_yaml`` (the run's params file) goes into ``custom_data``;
+    ``truth_joint_states`` also records ``/flexbeam/truth/joint_states`` (true θ, θ̇, applied
+    τ), for runs whose ``/joint_states`` carries faulty sensor data.
     """
 
     #: Recorded topic of the true joint states under measurement faults.
@@ -80,23 +50,15 @@ class Recorder:
     def __init__(self, path: str | Path, *, overwrite: bool, joints: Sequence[str],
                  parameters_yaml: str, truth_joint_states: bool = False) -> None:
         self.bag = BagWriter(path, overwrite=overwrite)
+        self.path: Path = self.bag.path
         self.joints = tuple(joints)
-        # Keyed by the (relative) name: a str caches its hash, a frozen Topic recomputes it.
-        self._names = {topic.name: topics.absolute(topic.name) for topic in topics.TOPICS}
-        for topic in topics.TOPICS:
-            name = self._names[topic.name]
-            self.bag.add_topic(name, topic.type, topic.qos)
         self.truth_joint_states = truth_joint_states
-        if truth_joint_states:
-            self._names[TRUTH_JOINT_STATES_TOPIC.name] = self.TRUTH_JOINT_STATES
-            self.bag.add_topic(self.TRUTH_JOINT_STATES, topics.JOINT_STATES.type,
-                               topics.JOINT_STATES.qos)
+        recorded = (*topics.TOPICS, *((TRUTH_JOINT_STATES_TOPIC,) if truth_joint_states else ()))
+        # Keyed by the (relative) name: a str caches its hash, a frozen Topic recomputes it.
+        self._names = {topic.name: topics.absolute(topic.name) for topic in recorded}
+        for topic in recorded:
+            self.bag.add_topic(self._names[topic.name], topic.type, topic.qos)
         self.bag.set_custom_data(PARAMETERS_KEY, parameters_yaml)
-
-    @property
-    def path(self) -> Path:
-        """The bag directory."""
-        return self.bag.path
 
     @property
     def counts(self) -> dict[str, int]:
@@ -104,37 +66,15 @@ class Recorder:
         return dict(self.bag.counts)
 
     def write(self, topic: topics.Topic, t: float, msg: Any) -> None:
-        """
-        Write a typed message on a contract topic at receive time t.
-
-        Parameters
-        ----------
-        topic : Topic
-            Contract topic.
-        t : float
-            Simulation time [s], the bag's receive time (and the message stamp).
-        msg : message
-            A message of ``topic.type`` (``flexbeam_msgs_py.conversions.*_msg``).
-        """
+        """Write a message of ``topic.type`` at receive time t [s] (its stamp, simulation time)."""
         self.bag.write(self._names[topic.name], conversions.seconds_to_ns(t), msg)
 
     def write_block(self, entries: Sequence[tuple[topics.Topic, FloatArray, ByteRows]]) -> None:
-        """
-        Write the messages of many periods at once, in time order.
+        """Write the messages of many periods at once, merged by time (stable).
 
-        Parameters
-        ----------
-        entries : sequence of (topic, t, rows)
-            Contract topic (or :data:`TRUTH_JOINT_STATES_TOPIC`), stamps t [s] (shape (K,),
-            the receive times as in :meth:`write`) and the K CDR messages as the rows of a
-            uint8 array (K, L) (``flexbeam_msgs_py.bag.cdr_rows``).
-
-        Notes
-        -----
-        A stable merge by time, ties in the order of ``entries``: listed in the per-period
-        order of the runner (joint states, estimated joint states, command, clock, [truth
-        joint states], truth beam, tip, root wrench, estimated beam, tip, root wrench) the bag
-        holds exactly the messages :meth:`write` period by period writes, in that order.
+        ``entries``: (topic or :data:`TRUTH_JOINT_STATES_TOPIC`, stamps t [s] (K,), the K
+        messages as `flexbeam_msgs_py.bag.cdr_rows` rows). Listed in the runner's per-period
+        order, the bag holds exactly what :meth:`write` period by period writes.
         """
         # Entries given one stamps array share one converted array.
         converted: dict[int, NDArray[np.int64]] = {}

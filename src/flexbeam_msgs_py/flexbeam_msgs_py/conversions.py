@@ -1,14 +1,10 @@
 """Arrays ↔ messages for every topic of the contract (issue 4, :mod:`flexbeam_msgs_py.topics`).
 
-One builder and one reader per topic. A builder takes numpy arrays and a time in seconds and
-returns a typed message of the classes ``classes`` gives (default
-:func:`~flexbeam_msgs_py.messages.message_class`: rclpy's on ROS, else rosbags'; the recorder
-passes rosbags' own). A reader takes a typed message, rclpy's or one rosbags deserialised from
-a bag (the same attribute names), and returns arrays, raising
-:class:`~flexbeam_msgs_py.errors.MessageError` when the message breaks the contract (NaN, wrong
-length, missing or duplicate joint), so a node can log and drop it. The nodes, the embedded
-runner and ``flexbeam eval`` all go through these functions: a bag recorded from either looks
-the same and reads back by the rules the nodes apply.
+One builder (arrays and t [s] → a message of the ``classes`` given, default
+:func:`~flexbeam_msgs_py.messages.message_class`) and one reader (rclpy's or rosbags' message →
+arrays, :class:`~flexbeam_msgs_py.errors.MessageError` when it breaks the contract, so a node
+can log and drop it) per topic. The nodes, the embedded runner and ``flexbeam eval`` all go
+through them: a bag from either looks the same and reads back by the nodes' rules.
 
 Frames and signs
 ----------------
@@ -43,24 +39,17 @@ _NS_PER_S = 1_000_000_000
 #: |t| below this [s] is within int64 nanoseconds for sure (2**63 ns ≈ 292 years).
 _INT64_SECONDS = 9.2e9
 
-# sensor_msgs/msg/PointField datatype constants.
+# PointCloud2 layout of the beam field (name, offset, PointField datatype): float32 x, y, z
+# for viewers, then float64 r, u, u_dot on 8-byte boundaries (x = r, y = u, z = 0).
 _FLOAT32, _FLOAT64 = 7, 8
-# PointCloud2 layout of the beam field: float32 x, y, z for viewers, then float64 r, u, u_dot
-# on 8-byte boundaries (x = r, y = u, z = 0 in beam_root). (name, offset, datatype)
-_CLOUD_FIELDS = (
-    ('x', 0, _FLOAT32), ('y', 4, _FLOAT32), ('z', 8, _FLOAT32),
-    ('r', 16, _FLOAT64), ('u', 24, _FLOAT64), ('u_dot', 32, _FLOAT64),
-)
-CLOUD_DTYPE = np.dtype({
-    'names': [name for name, _, _ in _CLOUD_FIELDS],
-    'formats': ['<f4' if kind == _FLOAT32 else '<f8' for _, _, kind in _CLOUD_FIELDS],
-    'offsets': [offset for _, offset, _ in _CLOUD_FIELDS],
-    'itemsize': 40,
-})
+_CLOUD_FIELDS = (('x', 0, _FLOAT32), ('y', 4, _FLOAT32), ('z', 8, _FLOAT32),
+                 ('r', 16, _FLOAT64), ('u', 24, _FLOAT64), ('u_dot', 32, _FLOAT64))
+CLOUD_DTYPE = np.dtype({'names': [name for name, _, _ in _CLOUD_FIELDS],
+                        'formats': ['<f4' if kind == _FLOAT32 else '<f8'
+                                    for _, _, kind in _CLOUD_FIELDS],
+                        'offsets': [offset for _, offset, _ in _CLOUD_FIELDS], 'itemsize': 40})
 """One point of the beam PointCloud2 (x, y, z float32; r, u, u_dot float64; 40 bytes)."""
 
-
-# --- time -------------------------------------------------------------------------------------
 
 def seconds_to_ns(t: float) -> int:
     """Return time ``t`` [s] as integer nanoseconds (rounded to the nearest)."""
@@ -68,13 +57,7 @@ def seconds_to_ns(t: float) -> int:
 
 
 def seconds_to_ns_array(t: npt.ArrayLike) -> npt.NDArray[np.int64]:
-    """Return times ``t`` [s] (shape (K,)) as int64 nanoseconds, each :func:`seconds_to_ns`.
-
-    Raises
-    ------
-    ValueError, OverflowError
-        As :func:`seconds_to_ns` for the first non-finite time; OverflowError beyond int64.
-    """
+    """Return times ``t`` [s] (K,) as int64 ns, each :func:`seconds_to_ns` (and its errors)."""
     seconds = np.asarray(t, dtype=np.float64).reshape(-1)
     if seconds.size and not (seconds.min() > -_INT64_SECONDS
                              and seconds.max() < _INT64_SECONDS):
@@ -131,8 +114,6 @@ def _vector(values: npt.ArrayLike, what: str, length: int | None = None) -> Floa
     return _finite(array, what)
 
 
-# --- /clock -----------------------------------------------------------------------------------
-
 def clock_msg(t: float, classes: Classes = message_class) -> Any:
     """Return a ``rosgraph_msgs/msg/Clock`` holding simulation time ``t`` [s]."""
     return classes('rosgraph_msgs/msg/Clock')(clock=stamp_from_seconds(t, classes))
@@ -143,28 +124,14 @@ def clock_seconds(msg: Any) -> float:
     return stamp_to_seconds(msg.clock)
 
 
-# --- JointState -------------------------------------------------------------------------------
-
 @dataclass(frozen=True)
 class JointSample:
-    """Joint values read from a JointState, in the order of the requested joints.
+    """Joint values read from a JointState, in the order of the requested joints."""
 
-    Parameters
-    ----------
-    t : float
-        Header stamp [s].
-    position : ndarray
-        θ [rad].
-    velocity : ndarray or None
-        θ̇ [rad/s]; None when the message has no velocities.
-    effort : ndarray or None
-        τ [N m]; None when the message has no efforts.
-    """
-
-    t: float
-    position: FloatArray
-    velocity: FloatArray | None
-    effort: FloatArray | None
+    t: float  # header stamp [s]
+    position: FloatArray  # θ [rad]
+    velocity: FloatArray | None  # θ̇ [rad/s]; None when the message has none
+    effort: FloatArray | None  # τ [N m]; None when the message has none
 
 
 def joint_state_msg(
@@ -176,24 +143,11 @@ def joint_state_msg(
     frame_id: str = BASE_FRAME,
     classes: Classes = message_class,
 ) -> Any:
-    """Return a ``sensor_msgs/msg/JointState``.
+    """Return a ``sensor_msgs/msg/JointState`` at time t [s] of the joints ``names``.
 
-    Parameters
-    ----------
-    t : float
-        Simulation time of the state [s].
-    names : sequence of str
-        Joint names, in the order of the arrays.
-    position : array_like
-        θ [rad] (or θ̂ for the estimate topic).
-    velocity : array_like or None
-        θ̇ [rad/s]; None leaves the field empty.
-    effort : array_like or None
-        τ applied [N m]; None leaves the field empty.
-    frame_id : str
-        Header frame (``base_link``, as ros2_control's joint_state_broadcaster).
-    classes : callable
-        Message classes (module docstring).
+    θ [rad] (or θ̂), θ̇ [rad/s] and τ applied [N m] in the order of ``names``; a None velocity
+    or effort leaves the field empty. Frame ``base_link``, as ros2_control's
+    joint_state_broadcaster.
     """
     n = len(names)
     cls = classes('sensor_msgs/msg/JointState')
@@ -213,13 +167,9 @@ def joint_state_arrays(msg: Any, joints: tuple[str, ...] | list[str]) -> JointSa
 
     Velocity or effort may be empty (→ None). Where a joint has no such interface,
     ros2_control's joint_state_broadcaster writes NaN: all-NaN velocities or efforts of the
-    requested joints also read as None.
-
-    Raises
-    ------
-    MessageError
-        Duplicate or missing joint, a field whose length differs from ``name``, NaN position,
-        or velocity/effort NaN for only some of the requested joints.
+    requested joints also read as None. MessageError: duplicate or missing joint, a field
+    whose length differs from ``name``, NaN position, or velocity/effort NaN for only some of
+    the requested joints.
     """
     names = tuple(msg.name)
     index = _joint_index(names, tuple(joints))
@@ -229,17 +179,12 @@ def joint_state_arrays(msg: Any, joints: tuple[str, ...] | list[str]) -> JointSa
         raise MessageError(f'JointState has {len(names)} names but {position.size} positions')
     selected: dict[str, FloatArray | None] = {}
     for key, values in (('velocity', fields[1]), ('effort', fields[2])):
-        if values.size == 0:
-            selected[key] = None
-            continue
-        if values.size != len(names):
+        if values.size not in (0, len(names)):
             raise MessageError(f'JointState has {len(names)} names but {values.size} {key} '
                                'values')
-        picked = values[index]
-        if np.count_nonzero(np.isnan(picked)) == picked.size:
-            selected[key] = None
-            continue
-        selected[key] = _finite(picked, f'JointState {key}', joints)
+        picked = values[index] if values.size else values  # empty or all NaN: None
+        selected[key] = (None if np.count_nonzero(np.isnan(picked)) == picked.size
+                         else _finite(picked, f'JointState {key}', joints))
     return JointSample(
         t=stamp_to_seconds(msg.header.stamp),
         position=_finite(position[index], 'JointState position', joints),
@@ -262,8 +207,6 @@ def _joint_index(names: tuple[str, ...], joints: tuple[str, ...]) -> npt.NDArray
     return index
 
 
-# --- effort command ---------------------------------------------------------------------------
-
 def effort_command_msg(tau: npt.ArrayLike, classes: Classes = message_class) -> Any:
     """Return a ``std_msgs/msg/Float64MultiArray`` τ command [N m], in joint order.
 
@@ -277,10 +220,7 @@ def effort_command_msg(tau: npt.ArrayLike, classes: Classes = message_class) -> 
 def effort_command_array(msg: Any, n_joints: int) -> FloatArray | None:
     """Read τ [N m] from an effort command; None for an all-NaN message ("no command yet").
 
-    Raises
-    ------
-    MessageError
-        Wrong length (the controller's "command size does not match") or partly NaN.
+    MessageError: wrong length (the controller's "command size does not match") or partly NaN.
     """
     data = as_float64(msg.data)
     if data.size != n_joints:
@@ -290,28 +230,14 @@ def effort_command_array(msg: Any, n_joints: int) -> FloatArray | None:
     return _finite(data.copy(), 'effort command')
 
 
-# --- beam field (PointCloud2) -----------------------------------------------------------------
-
 @dataclass(frozen=True)
 class BeamField:
-    """Beam deflection sampled along the beam.
+    """Beam deflection sampled along the beam."""
 
-    Parameters
-    ----------
-    t : float
-        Header stamp [s].
-    r : ndarray
-        Sample points r_k ∈ [0, l] [m].
-    u : ndarray
-        Deflection u(t, r_k) [m].
-    u_dot : ndarray
-        Deflection rate ∂u/∂t(t, r_k) [m/s].
-    """
-
-    t: float
-    r: FloatArray
-    u: FloatArray
-    u_dot: FloatArray
+    t: float  # header stamp [s]
+    r: FloatArray  # sample points r_k ∈ [0, l] [m]
+    u: FloatArray  # deflection u(t, r_k) [m]
+    u_dot: FloatArray  # deflection rate ∂u/∂t(t, r_k) [m/s]
 
 
 def beam_cloud_msg(
@@ -341,11 +267,7 @@ def cloud_points(r: npt.ArrayLike, u: npt.ArrayLike,
     """Return the :data:`CLOUD_DTYPE` points at r_k [m] of u [m] and ∂u/∂t [m/s].
 
     ``r`` has shape (n,); ``u`` and ``u_dot`` (n,) for one cloud, or (K, n) for K clouds.
-
-    Raises
-    ------
-    MessageError
-        ``u`` or ``u_dot`` not of n values each, or a value that is not finite.
+    MessageError: ``u`` or ``u_dot`` not of n values each, or a value that is not finite.
     """
     r_k = np.asarray(r, dtype=np.float64).reshape(-1)
     u_k, u_dot_k = (np.asarray(a, dtype=np.float64) for a in (u, u_dot))
@@ -357,18 +279,14 @@ def cloud_points(r: npt.ArrayLike, u: npt.ArrayLike,
         _finite(values, f'beam {name}')
     points = np.zeros(np.broadcast_shapes(u_k.shape, u_dot_k.shape), dtype=CLOUD_DTYPE)
     points['r'], points['u'], points['u_dot'] = r_k, u_k, u_dot_k
-    points['x'] = points['r']
-    points['y'] = points['u']
+    points['x'], points['y'] = points['r'], points['u']
     return points
 
 
 def beam_cloud_arrays(msg: Any) -> BeamField:
     """Read r, u, ∂u/∂t from a beam PointCloud2 (any layout with float64 r, u, u_dot fields).
 
-    Raises
-    ------
-    MessageError
-        Missing or non-float64 field, big-endian data, size mismatch, NaN.
+    MessageError: missing or non-float64 field, big-endian data, size mismatch, NaN.
     """
     if msg.is_bigendian:
         raise MessageError('beam PointCloud2 is big-endian; expected little-endian')
@@ -388,25 +306,13 @@ def beam_cloud_arrays(msg: Any) -> BeamField:
     return BeamField(t=stamp_to_seconds(msg.header.stamp), **values)
 
 
-# --- tip (PointStamped) -----------------------------------------------------------------------
-
 @dataclass(frozen=True)
 class TipSample:
-    """Beam tip position in ``beam_root``: (l, u(t,l)).
+    """Beam tip position in ``beam_root``: (l, u(t,l))."""
 
-    Parameters
-    ----------
-    t : float
-        Header stamp [s].
-    length : float
-        l [m], the x coordinate.
-    deflection : float
-        u(t, l) [m], the y coordinate.
-    """
-
-    t: float
-    length: float
-    deflection: float
+    t: float  # header stamp [s]
+    length: float  # l [m], the x coordinate
+    deflection: float  # u(t, l) [m], the y coordinate
 
 
 def tip_msg(t: float, length: float, deflection: float, frame_id: str = BEAM_FRAME,
@@ -425,43 +331,20 @@ def tip_values(msg: Any) -> TipSample:
                      deflection=float(deflection))
 
 
-# --- root wrench (WrenchStamped) --------------------------------------------------------------
-
 @dataclass(frozen=True)
 class RootWrench:
-    """Beam root loads (signs: module docstring).
+    """Beam root loads (signs: module docstring)."""
 
-    Parameters
-    ----------
-    t : float
-        Header stamp [s].
-    moment : float
-        Bending moment EI u''(t,0) [N m] (``torque.z``).
-    shear : float
-        Shear force EI u'''(t,0) [N] (``force.y``).
-    """
-
-    t: float
-    moment: float
-    shear: float
+    t: float  # header stamp [s]
+    moment: float  # bending moment EI u''(t,0) [N m] (torque.z)
+    shear: float  # shear force EI u'''(t,0) [N] (force.y)
 
 
 def root_wrench_msg(t: float, moment: float, shear: float, frame_id: str = BEAM_FRAME,
                     classes: Classes = message_class) -> Any:
-    """Return a ``geometry_msgs/msg/WrenchStamped``: torque.z = EI u''(0), force.y = EI u'''(0).
+    """Return a ``geometry_msgs/msg/WrenchStamped`` at t [s] (signs: module docstring).
 
-    Parameters
-    ----------
-    t : float
-        Simulation time [s].
-    moment : float
-        EI u''(t,0) [N m].
-    shear : float
-        EI u'''(t,0) [N].
-    frame_id : str
-        ``beam_root``.
-    classes : callable
-        Message classes (module docstring).
+    torque.z = ``moment`` EI u''(t,0) [N m], force.y = ``shear`` EI u'''(t,0) [N].
     """
     moment_, shear_ = _vector([moment, shear], 'root wrench', 2)
     vector = classes('geometry_msgs/msg/Vector3')

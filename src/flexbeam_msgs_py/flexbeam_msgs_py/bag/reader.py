@@ -1,12 +1,9 @@
 """Read rosbag2 bags with rosbags' public ``Reader``, decoded by its typestore.
 
-:class:`BagReader` opens a bag directory (MCAP or sqlite3 storage) or a bare ``.mcap`` file and
-yields messages in time order, raw or deserialised into rosbags' classes (the attribute names
-of rclpy's, so the readers of :mod:`flexbeam_msgs_py.conversions` take them). :func:`read_topics`
-is a whole read in one call, as ``flexbeam eval`` needs it: open, check the topics' types, read
-``custom_data`` and the QoS, decode every message of the wanted topics and turn each into arrays
-by the topic's reader, counting the messages that break the contract. Problems raise
-:class:`~flexbeam_msgs_py.errors.BagError`, naming ``flexbeam bag repair`` for an unclosed file.
+:class:`BagReader` yields a bag's messages in time order, raw or as rosbags' classes (rclpy's
+attribute names, so the readers of :mod:`flexbeam_msgs_py.conversions` take them);
+:func:`read_topics` is ``flexbeam eval``'s whole read in one call. BagError names ``flexbeam
+bag repair`` for an unclosed file.
 """
 
 from collections.abc import Callable, Iterable, Iterator, Mapping
@@ -31,34 +28,26 @@ MCAP_MAGIC = b'\x89MCAP0\r\n'
 
 
 def read_custom_data(path: str | Path) -> dict[str, str]:
-    """
-    Return ``custom_data`` of a bag's ``metadata.yaml`` without opening its storage.
+    """Return ``custom_data`` of a bag directory's ``metadata.yaml``, not opening its storage.
 
-    Parameters
-    ----------
-    path : str or Path
-        Bag directory (a bare ``.mcap`` file has no ``metadata.yaml``).
-
-    Returns
-    -------
-    dict
-        Key → string; empty when there is no (readable) ``metadata.yaml`` or nothing stored
-        (:class:`BagReader` then says what is wrong with the bag).
+    Empty when there is no (readable) ``metadata.yaml`` (a bare ``.mcap`` has none) or nothing
+    is stored (:class:`BagReader` then says what is wrong with the bag).
     """
     # rosbags' Reader does not expose custom_data; libyaml reads the file in ≈ 4 ms.
-    metadata = Path(path) / 'metadata.yaml'
-    if not metadata.is_file():
-        return {}
-    loader = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
+    return yaml_strings(Path(path) / 'metadata.yaml', 'rosbag2_bagfile_information',
+                        'custom_data')
+
+
+def yaml_strings(source: Path | str, *keys: str) -> dict[str, str]:
+    """Return the map at ``keys`` of a YAML file (Path) or text, as strings; {} if unreadable."""
     try:
-        info = yaml.load(metadata.read_text(encoding='utf-8'), Loader=loader)
-    except (yaml.YAMLError, UnicodeDecodeError):
+        text = source.read_text(encoding='utf-8') if isinstance(source, Path) else source
+        value = yaml.load(text, Loader=getattr(yaml, 'CSafeLoader', yaml.SafeLoader))
+    except (OSError, UnicodeDecodeError, yaml.YAMLError):
         return {}
-    bag_info = info.get('rosbag2_bagfile_information') if isinstance(info, dict) else None
-    custom = bag_info.get('custom_data') if isinstance(bag_info, dict) else None
-    if not isinstance(custom, dict):
-        return {}
-    return {str(k): str(v) for k, v in custom.items()}
+    for key in keys:
+        value = value.get(key) if isinstance(value, dict) else None
+    return {str(k): str(v) for k, v in value.items()} if isinstance(value, dict) else {}
 
 
 def mcap_closed(file: Path) -> bool:
@@ -87,15 +76,7 @@ def _repair_hint(path: Path) -> str:
 class BagReader:
     """Read a rosbag2 bag: a directory (MCAP or sqlite3 storage) or a bare ``.mcap`` file.
 
-    Parameters
-    ----------
-    path : str or Path
-        Bag directory or ``.mcap`` file.
-
-    Raises
-    ------
-    BagError
-        Missing path, no ``metadata.yaml``, corrupt or truncated storage.
+    BagError: missing path, no ``metadata.yaml``, corrupt or truncated storage.
     """
 
     def __init__(self, path: str | Path) -> None:
@@ -117,21 +98,10 @@ class BagReader:
             raise BagError(f'bag {self.path} cannot be read: {err}{_repair_hint(self.path)}'
                            ) from None
         self._by_topic = {c.topic: c for c in self._reader.connections}
-
-    @property
-    def topics(self) -> dict[str, str]:
-        """Topic name → message type."""
-        return {topic: c.msgtype for topic, c in self._by_topic.items()}
-
-    @property
-    def message_counts(self) -> dict[str, int]:
-        """Topic name → number of messages (from the bag's metadata)."""
-        return {topic: c.msgcount for topic, c in self._by_topic.items()}
-
-    @property
-    def type_hashes(self) -> dict[str, str]:
-        """Topic name → RIHS01 type hash ('' when the bag has none)."""
-        return {topic: c.digest for topic, c in self._by_topic.items()}
+        #: Topic → message type, number of messages (metadata), RIHS01 type hash ('' if none).
+        self.topics = {topic: c.msgtype for topic, c in self._by_topic.items()}
+        self.message_counts = {topic: c.msgcount for topic, c in self._by_topic.items()}
+        self.type_hashes = {topic: c.digest for topic, c in self._by_topic.items()}
 
     @property
     def start_ns(self) -> int:
@@ -155,9 +125,8 @@ class BagReader:
                 raise BagError(f'bag {self.path}: topic {topic} has type {actual}, '
                                f'expected {type_name}')
 
-    def raw_messages(
-        self, topics: Iterable[str] | None = None,
-    ) -> Iterator[tuple[str, int, bytes]]:
+    def raw_messages(self, topics: Iterable[str] | None = None
+                     ) -> Iterator[tuple[str, int, bytes]]:
         """Yield ``(topic, t_ns, cdr_bytes)`` in time order (all topics if None)."""
         connections = [] if topics is None else [self._connection(t) for t in topics]
         try:
@@ -194,63 +163,30 @@ class BagReader:
 
 @dataclass
 class TopicValues(Generic[T]):
-    """One topic of a bag through its reader (:func:`read_topics`).
+    """One topic of a bag through its reader (:func:`read_topics`), in time order."""
 
-    Attributes
-    ----------
-    log_ns : list of int
-        Receive time of each message kept [ns].
-    values : list
-        What the topic's reader returned for each message kept, in time order.
-    bad : int
-        Messages left out: not decodable, or breaking the contract (MessageError).
-    """
-
-    log_ns: list[int] = field(default_factory=list)
-    values: list[T] = field(default_factory=list)
-    bad: int = 0
+    log_ns: list[int] = field(default_factory=list)  # receive time of each message kept [ns]
+    values: list[T] = field(default_factory=list)  # what the reader returned for each
+    bad: int = 0  # messages left out: not decodable, or MessageError from the reader
 
 
 @dataclass(frozen=True)
 class BagTopics:
-    """What :func:`read_topics` read.
+    """What :func:`read_topics` read."""
 
-    Attributes
-    ----------
-    types : dict of str to str
-        Every topic of the bag → its message type.
-    topics : dict of str to TopicValues
-        Each wanted topic the bag has.
-    custom_data : dict of str to str
-        The bag's ``custom_data`` (``flexbeam sil`` stores its parameters there).
-    qos : dict of str to list
-        Offered QoS profiles of each wanted topic (rosbags ``Qos``).
-    """
-
-    types: dict[str, str]
-    topics: dict[str, TopicValues[Any]]
-    custom_data: dict[str, str]
-    qos: dict[str, list['Qos']]
+    types: dict[str, str]  # every topic of the bag → its message type
+    topics: dict[str, TopicValues[Any]]  # each wanted topic the bag has
+    custom_data: dict[str, str]  # flexbeam sil stores its parameters there
 
 
 def read_topics(path: str | Path,
                 wanted: Mapping[str, tuple[str, Callable[[Any], Any]]]) -> BagTopics:
-    """
-    Read the wanted topics of a bag, each message through its topic's reader.
+    """Read the wanted topics of a bag, each message through its topic's reader.
 
-    Parameters
-    ----------
-    path : str or Path
-        Bag directory or bare ``.mcap`` file.
-    wanted : mapping
-        Topic name → (expected message type, reader). The reader takes the deserialised
-        message (e.g. `conversions.tip_values`) and returns its arrays, or raises
-        MessageError when it breaks the contract; topics the bag lacks are left out.
-
-    Raises
-    ------
-    BagError
-        Unreadable or damaged bag, or a wanted topic of another type.
+    ``wanted``: topic → (expected type, reader); the reader takes the deserialised message
+    (e.g. `conversions.tip_values`) and returns its arrays, or raises MessageError when it
+    breaks the contract. Topics the bag lacks are left out. BagError: unreadable or damaged
+    bag, or a wanted topic of another type.
     """
     with BagReader(path) as reader:
         types = reader.topics
@@ -276,8 +212,7 @@ def read_topics(path: str | Path,
         finally:
             if enabled:
                 gc.enable()
-        return BagTopics(types, read, reader.custom_data,
-                         {topic: reader.qos(topic) for topic in present})
+        return BagTopics(types, read, reader.custom_data)
 
 
 def _bag_typestore(connections: list['Connection']) -> Any:
