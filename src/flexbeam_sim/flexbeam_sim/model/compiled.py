@@ -574,9 +574,10 @@ def use_compiled(kernels: str, unsupported: str | None = None, what: str = 'kern
     Decide whether a component (``what``, for the messages) runs its compiled kernel.
 
     ``kernels`` (``sim.kernels``): ``auto``, compiled when numba is importable and
-    ``unsupported`` is None (else the reason it is not), else numpy, saying why once per
-    reason on stderr; ``compiled``, the compiled kernel or a one-line `ParameterError`;
-    ``numpy``. `ParameterError` also for an unknown value.
+    ``unsupported`` is None (else the reason it is not), else numpy, saying once per reason on
+    stderr why a configuration falls back (an install without numba is a choice, not news: a
+    one-line error of the same run must stay one line); ``compiled``, the compiled kernel or a
+    one-line `ParameterError`; ``numpy``. `ParameterError` also for an unknown value.
     """
     if kernels not in KERNEL_CHOICES:
         msg = f'parameter sim.kernels: expected auto, compiled or numpy, got {kernels!r}'
@@ -589,7 +590,7 @@ def use_compiled(kernels: str, unsupported: str | None = None, what: str = 'kern
     if kernels == 'compiled':
         msg = f'parameter sim.kernels: compiled {what} unavailable: {reason}'
         raise ParameterError(msg)
-    if reason not in _FALLBACKS_SAID:
+    if available() and reason not in _FALLBACKS_SAID:
         _FALLBACKS_SAID.add(reason)
         print(f'flexbeam: sim.kernels auto: numpy {what}: {reason}', file=sys.stderr)
     return False
