@@ -224,8 +224,9 @@ _SPECS: tuple[ParameterSpec, ...] = (
     _P('sim.no_command_torque', 'zero', 'str', 'torque the plant applies before the first '
        'command: zero or gravity compensation G(θ)', choices=('zero', 'gravity')),
     _P('sim.kernels', 'auto', 'str', 'compiled (numba, extra fast) or numpy path of the '
-       'plant, observer and flexbeam sil loop: auto (compiled where supported, else numpy, '
-       'saying why once), compiled (an error where unsupported) or numpy',
+       'plant, observer and flexbeam sil loop: auto (compiled where numba is installed and '
+       'the configuration supported, else numpy, saying once which setting prevents it), '
+       'compiled (an error where unavailable) or numpy',
        choices=('auto', 'compiled', 'numpy'), read_only=True),
     # Observer, eqs. 22-25 and paper Table 2.
     _P('observer.kp', (22.0, 17.0, 8.0), 'float_list', 'observer position injection gains',
