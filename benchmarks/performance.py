@@ -370,9 +370,9 @@ def main() -> None:
     print(ratio_line('flexbeam eval, paper bag (RTF)', evaluation['rtf'], TARGETS['eval_rtf'],
                      '', True, f"{evaluation['seconds']:.3g} s evaluated, offline - online "
                      f"{evaluation['online_difference']:.1e}; read bag {evaluation['read_s']:.3f}"
-                     f" CPU s (storage {evaluation['read_storage_s']:.3f}"
-                     f", input guard {evaluation['read_guard_s']:.4f}, decode + arrays "
-                     f"{evaluation['read_decode_s']:.3f}), evaluate {evaluation['evaluate_s']:.3f}"
+                     f" CPU s (decode {evaluation['read_decode_s']:.3f}"
+                     f", input guard {evaluation['read_guard_s']:.4f}, rest "
+                     f"{evaluation['read_rest_s']:.3f}), evaluate {evaluation['evaluate_s']:.3f}"
                      f" CPU s (observer kernel {evaluation['evaluate_kernel_s']:.3f}; RTF "
                      f"{evaluation['rtf_evaluate_only']:.3g} without reading); median of "
                      f"{evaluation['repeat']}; start-up of a process apart: imports "
