@@ -1,14 +1,10 @@
 """Message classes and CDR (de)serialisation: ROS 2's when available, else rosbags'.
 
-With ROS 2 sourced (``rclpy`` importable), the classes are the rosidl-generated ones of
-``sensor_msgs``, ``std_msgs``, ... Without ROS they come from rosbags' ROS 2 Jazzy typestore,
-whose dataclasses have the same field names, so the conversions have a single code path.
-What differs between the two kinds of class is confined to this module: how a float64[] or
-uint8[] field is built (``array.array`` for rosidl, ``numpy`` arrays for rosbags) and which
-library writes CDR. Both produce the same bytes (plain little-endian CDR, ros2-notes section 4).
-Bags are written and read with rosbags' classes (:func:`rosbags_class`), on ROS too.
-
-Set ``FLEXBEAM_MESSAGES=rosbags`` to force the rosbags classes on a ROS machine.
+With ``rclpy`` importable the classes are rosidl's, else those of rosbags' Jazzy typestore
+(the same field names, so the conversions have one code path). What differs is confined here:
+how a float64[] or uint8[] field is built (``array.array`` or numpy) and which library writes
+the (same) CDR bytes. Bags use rosbags' classes (:func:`rosbags_class`), on ROS too.
+``FLEXBEAM_MESSAGES=rosbags`` forces the rosbags classes on a ROS machine.
 """
 
 import array
@@ -37,18 +33,11 @@ def typestore() -> Any:
     return get_typestore(Stores.ROS2_JAZZY)
 
 
-def uses_ros() -> bool:
-    """Whether message classes come from the ROS 2 packages (rclpy importable)."""
-    choice = os.environ.get('FLEXBEAM_MESSAGES', '')
-    if choice == 'rosbags':
-        return False
-    return importlib.util.find_spec('rclpy') is not None
-
-
 @cache
 def message_class(type_name: str) -> Any:
     """Return the class of a message type such as ``sensor_msgs/msg/JointState``."""
-    if uses_ros():
+    if (os.environ.get('FLEXBEAM_MESSAGES', '') != 'rosbags'
+            and importlib.util.find_spec('rclpy') is not None):
         package, _, name = type_name.split('/')
         return getattr(importlib.import_module(f'{package}.msg'), name)
     return rosbags_class(type_name)
@@ -70,16 +59,12 @@ def _is_rosbags(obj: Any) -> bool:
 def float64_array(cls: Any, values: npt.ArrayLike) -> Any:
     """Return ``values`` as a float64[] field value for messages of class ``cls``."""
     data = np.ascontiguousarray(values, dtype=np.float64).reshape(-1)
-    if _is_rosbags(cls):
-        return data
-    return array.array('d', data.tobytes())
+    return data if _is_rosbags(cls) else array.array('d', data.tobytes())
 
 
 def uint8_array(cls: Any, data: bytes) -> Any:
     """Return ``data`` as a uint8[] field value for messages of class ``cls``."""
-    if _is_rosbags(cls):
-        return np.frombuffer(data, dtype=np.uint8)
-    return array.array('B', data)
+    return np.frombuffer(data, dtype=np.uint8) if _is_rosbags(cls) else array.array('B', data)
 
 
 def as_float64(field: Sequence[float] | npt.ArrayLike) -> npt.NDArray[np.float64]:

@@ -1,21 +1,12 @@
 """Read a rosbag2 bag of the message contract into a `RunSeries`; write a copy with estimates.
 
-`read_bag` reads the bag in one call (`flexbeam_msgs_py.bag.reader.read_topics`: rosbags'
-reader and typestore, every message through its topic's reader in
-`flexbeam_msgs_py.conversions`, the rules the nodes use) and builds the series from those
-arrays. The /joint_states samples pass the same `InputGuard` as in the observer node (in
-order, `admit_many` over runs of one layout): a sample the node would drop (NaN, missing
-joint, repeated stamp, ...) is dropped and counted here too, and a sample after a gap is
-marked as a restart of the observer. Messages of the other topics that break the contract are
-left out and counted.
-
-Stamped messages are placed at their header stamp; the torque command (Float64MultiArray, no
-header) at its log time, which ``flexbeam sil`` writes as the simulation time of the step.
-
-A bag of the nodes may hold ``/flexbeam/estimate/control`` (the observer's whole state per
-sample, `flexbeam_msgs_py.control_message`): the online estimate at the first joint sample
-that has one is kept (`OnlineStart`), so that ``flexbeam eval`` can start its offline observer
-there, from the same state, when ``ros2 bag record`` started after the observer.
+`read_bag` is one `flexbeam_msgs_py.bag.reader.read_topics` call (each message through its
+topic's reader in `flexbeam_msgs_py.conversions`), then the series from those arrays. The
+/joint_states samples pass the observer node's `InputGuard` (dropped and counted as the node
+would; a sample after a gap restarts the observer); bad messages of other topics are left out
+and counted. Stamped messages sit at their header stamp, the torque command (no header) at its
+log time. The online estimate (``/flexbeam/estimate/control``) at the first joint sample that
+has one is kept (`OnlineStart`) so ``flexbeam eval`` can start its offline observer there.
 """
 
 from __future__ import annotations
@@ -26,68 +17,48 @@ from dataclasses import dataclass, field
 import functools
 import itertools
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
 
 from flexbeam_msgs_py import conversions, topics
 from flexbeam_msgs_py.bag.reader import BagReader, TopicValues, read_topics
-from flexbeam_msgs_py.bag.writer import BagWriter
+from flexbeam_msgs_py.bag.writer import PARAMETERS_KEY, BagWriter
 from flexbeam_msgs_py.control_message import ControlEstimate, control_arrays
 from flexbeam_msgs_py.errors import BagError, MessageError, ParameterError
 from flexbeam_msgs_py.node.input_guard import InputGuard
 from flexbeam_msgs_py.params.schema import parse_params_text
-from flexbeam_msgs_py.qos import DEFAULT, QosProfile
+from flexbeam_msgs_py.qos import DEFAULT
 from flexbeam_observer.series import BeamSeries, JointSeries, RunSeries, TimeSeries, WrenchSeries
 
 NS_PER_S = 1e9
+_S = TypeVar('_S', TimeSeries, WrenchSeries)
 
-STORED_PARAMETERS_KEY = 'flexbeam.parameters'
-"""``custom_data`` key of the parameters ``flexbeam sil`` stores (docs/architecture.md)."""
+STORED_PARAMETERS_KEY = PARAMETERS_KEY
 
-# Contract topics (absolute default names) this module reads, with the series field they fill.
-MEASUREMENT = topics.absolute(topics.JOINT_STATES.name)
-COMMAND = topics.absolute(topics.EFFORT_COMMAND.name)
-ESTIMATE_JOINTS = topics.absolute(topics.ESTIMATE_JOINT_STATES.name)
-TRUTH_BEAM = topics.absolute(topics.TRUTH_BEAM.name)
-ESTIMATE_BEAM = topics.absolute(topics.ESTIMATE_BEAM.name)
-TRUTH_TIP = topics.absolute(topics.TRUTH_TIP.name)
-ESTIMATE_TIP = topics.absolute(topics.ESTIMATE_TIP.name)
-TRUTH_WRENCH = topics.absolute(topics.TRUTH_ROOT_WRENCH.name)
-ESTIMATE_WRENCH = topics.absolute(topics.ESTIMATE_ROOT_WRENCH.name)
-# Recorded by flexbeam sil with measurement faults on (docs/architecture.md §2).
+# Contract topics (absolute default names) this module reads. TRUTH_JOINTS is recorded by
+# flexbeam sil with measurement faults on; ESTIMATE_CONTROL is the observer node's state.
+MEASUREMENT, COMMAND, ESTIMATE_JOINTS, ESTIMATE_CONTROL = (topics.absolute(t.name) for t in (
+    topics.JOINT_STATES, topics.EFFORT_COMMAND, topics.ESTIMATE_JOINT_STATES,
+    topics.ESTIMATE_CONTROL))
+TRUTH_BEAM, ESTIMATE_BEAM, TRUTH_TIP, ESTIMATE_TIP, TRUTH_WRENCH, ESTIMATE_WRENCH = (
+    topics.absolute(t.name) for t in (topics.TRUTH_BEAM, topics.ESTIMATE_BEAM, topics.TRUTH_TIP,
+                                      topics.ESTIMATE_TIP, topics.TRUTH_ROOT_WRENCH,
+                                      topics.ESTIMATE_ROOT_WRENCH))
 TRUTH_JOINTS = '/flexbeam/truth/joint_states'
-# The observer node's state per sample (not a topic of flexbeam sil's bags).
-ESTIMATE_CONTROL = topics.absolute(topics.ESTIMATE_CONTROL.name)
-# The topics outside `topics.TOPICS` that eval reads, with their contract.
-_OTHER_TOPICS = {TRUTH_JOINTS: topics.JOINT_STATES, ESTIMATE_CONTROL: topics.ESTIMATE_CONTROL}
-READ_TOPICS = (
-    MEASUREMENT,
-    COMMAND,
-    ESTIMATE_JOINTS,
-    TRUTH_BEAM,
-    ESTIMATE_BEAM,
-    TRUTH_TIP,
-    ESTIMATE_TIP,
-    TRUTH_WRENCH,
-    ESTIMATE_WRENCH,
-    TRUTH_JOINTS,
-    ESTIMATE_CONTROL,
-)
+# Topic → its contract (type), and the series field each fills in `read_bag`.
+_CONTRACT = {**{topics.absolute(t.name): t for t in topics.TOPICS},
+             TRUTH_JOINTS: topics.JOINT_STATES, ESTIMATE_CONTROL: topics.ESTIMATE_CONTROL}
+READ_TOPICS = (MEASUREMENT, COMMAND, ESTIMATE_JOINTS, TRUTH_BEAM, ESTIMATE_BEAM, TRUTH_TIP,
+               ESTIMATE_TIP, TRUTH_WRENCH, ESTIMATE_WRENCH, TRUTH_JOINTS, ESTIMATE_CONTROL)
 
 
 @dataclass(frozen=True)
 class OnlineStart:
-    """The online observer's estimate at one joint sample of the bag.
+    """The online observer's estimate (θ̂, dθ̂/dt, q̂, q̂̇, F̂ as published) at a joint sample.
 
-    Attributes
-    ----------
-    index : int
-        The joint sample (index into ``RunSeries.joints``) whose stamp the estimate has: the
-        first usable one with a valid ``/flexbeam/estimate/control`` message.
-    estimate : ControlEstimate
-        θ̂, dθ̂/dt, q̂, q̂̇ (and F̂) there, as the observer node published them (float64).
+    ``index`` into ``RunSeries.joints``: the first usable sample with a valid control message.
     """
 
     index: int
@@ -102,43 +73,25 @@ class OnlineStart:
 
 @dataclass(frozen=True)
 class BagContents:
-    """A bag read into arrays, with what was dropped on the way.
-
-    Attributes
-    ----------
-    series : RunSeries
-        The run.
-    restarts : tuple[int, ...]
-        Indices of joint samples after a gap or clock reset (the observer restarts there).
-    dropped : dict[str, int]
-        Joint samples dropped by the input guard, per reason.
-    bad_messages : dict[str, int]
-        Messages of the other topics left out because they break the contract (NaN,
-        undecodable), per topic; a long recording with a few damaged messages still evaluates.
-    custom_data : dict[str, str]
-        The bag's ``custom_data`` metadata (``flexbeam sil`` stores its parameters there).
-    online_start : OnlineStart | None
-        The online estimate at the first joint sample that has one; None when the bag has no
-        usable ``/flexbeam/estimate/control`` message at a joint sample's stamp.
-    """
+    """A bag read into arrays, with what was dropped on the way."""
 
     series: RunSeries
+    # Joint samples after a gap or clock reset (the observer restarts there).
     restarts: tuple[int, ...] = ()
+    # Joint samples the input guard dropped, per reason.
     dropped: dict[str, int] = field(default_factory=dict)
+    # Messages of the other topics that break the contract, per topic (left out: a long
+    # recording with a few damaged messages still evaluates).
     bad_messages: dict[str, int] = field(default_factory=dict)
-    custom_data: dict[str, str] = field(default_factory=dict)
+    custom_data: dict[str, str] = field(default_factory=dict)  # flexbeam sil's parameters
     online_start: OnlineStart | None = None
 
 
 def parse_remaps(remaps: list[str] | tuple[str, ...]) -> dict[str, str]:
     """Parse ``FROM:=TO`` topic remappings (as ``--ros-args -r``) into contract → bag names.
 
-    Names are made absolute, so ``joint_states:=/arm/joint_states`` works.
-
-    Raises
-    ------
-    BagError
-        A remapping without ``:=`` or naming no contract topic.
+    Names are made absolute, so ``joint_states:=/arm/joint_states`` works. BagError: a
+    remapping without ``:=`` or naming no topic eval reads.
     """
     out: dict[str, str] = {}
     for text in remaps:
@@ -148,8 +101,7 @@ def parse_remaps(remaps: list[str] | tuple[str, ...]) -> dict[str, str]:
             raise BagError(msg)
         name = topics.absolute(source)
         if name not in READ_TOPICS:
-            msg = f'remapping {text!r}: {name} is not a topic flexbeam eval reads'
-            raise BagError(msg)
+            raise BagError(f'remapping {text!r}: {name} is not a topic flexbeam eval reads')
         out[name] = topics.absolute(target)
     return out
 
@@ -170,38 +122,16 @@ def read_bag(
     remaps: Mapping[str, str] | None = None,
     period: float = 1e-3,
 ) -> BagContents:
-    """Read every contract topic of a bag into arrays.
+    """Read every contract topic of a bag (directory or bare ``.mcap``) into arrays.
 
-    Parameters
-    ----------
-    path : str | Path
-        Bag directory or bare ``.mcap`` file (MCAP or sqlite3 storage).
-    joints : tuple[str, ...]
-        Joint names in model order (parameter ``joints``); the JointState messages may list
-        them in any order, with extra joints.
-    remaps : Mapping[str, str] | None
-        Contract topic (absolute default name) → name in the bag.
-    period : float
-        Nominal sample period 1/sim.rate_hz [s], the input guard's unit of gaps.
-
-    Returns
-    -------
-    BagContents
-        The series and what was dropped.
-
-    Raises
-    ------
-    BagError
-        Missing, truncated or corrupt bag; no /joint_states topic or no usable sample in it; a
-        contract topic of the wrong type.
+    ``joints`` in model order (the JointStates may list them in any order, with extra joints);
+    ``remaps``: contract topic (absolute default name) → name in the bag; ``period``
+    1/sim.rate_hz [s], the input guard's unit of gaps. BagError: missing, truncated or corrupt
+    bag; no /joint_states topic or no usable sample in it; a topic of the wrong type.
     """
     names = {topic: (remaps or {}).get(topic, topic) for topic in READ_TOPICS}
-    guard = InputGuard(
-        f'eval {names[MEASUREMENT]}',
-        {'position': 3, 'velocity': 3, 'effort': 3},
-        period,
-        optional=frozenset({'velocity', 'effort'}),
-    )
+    guard = InputGuard(f'eval {names[MEASUREMENT]}', {'position': 3, 'velocity': 3, 'effort': 3},
+                       period, optional=frozenset({'velocity', 'effort'}))
 
     def joint_sample(msg: Any) -> conversions.JointSample:
         return conversions.joint_state_arrays(msg, joints)
@@ -216,13 +146,12 @@ def read_bag(
         ESTIMATE_WRENCH: conversions.root_wrench_values,
         ESTIMATE_CONTROL: lambda msg: msg,  # read in `_online_start`
     }
-    bag = read_topics(path, {names[topic]: ((_OTHER_TOPICS.get(topic) or topics.by_name(topic)
-                                             ).type, readers[topic]) for topic in READ_TOPICS})
+    bag = read_topics(path, {names[topic]: (_CONTRACT[topic].type, readers[topic])
+                             for topic in READ_TOPICS})
     if names[MEASUREMENT] not in bag.topics:
-        msg = (f'{path}: no {names[MEASUREMENT]} topic (has: '
-               f'{", ".join(sorted(bag.types)) or "none"}); remap with --remap '
-               f'joint_states:=NAME')
-        raise BagError(msg)
+        raise BagError(f'{path}: no {names[MEASUREMENT]} topic (has: '
+                       f'{", ".join(sorted(bag.types)) or "none"}); remap with --remap '
+                       f'joint_states:=NAME')
     read = {topic: bag.topics.get(names[topic], TopicValues[Any]()) for topic in READ_TOPICS}
     measurement, restarts = _measurement(read[MEASUREMENT].values, guard)
     if measurement is None:
@@ -230,17 +159,17 @@ def read_bag(
     command = [(t_ns, tau) for t_ns, tau in zip(read[COMMAND].log_ns, read[COMMAND].values,
                                                  strict=True) if tau is not None]
     series = RunSeries(
-        joint_names=joints,
-        joints=measurement,
+        joint_names=joints, joints=measurement,
         command=TimeSeries(np.array([t for t, _ in command], dtype=np.int64) / NS_PER_S,
                            np.array([tau for _, tau in command])) if command else None,
         estimate_joints=_joint_series(read[ESTIMATE_JOINTS].values),
         truth_beam=_beam_series(read[TRUTH_BEAM].values),
         estimate_beam=_beam_series(read[ESTIMATE_BEAM].values),
-        truth_tip=_tip_series(read[TRUTH_TIP].values),
-        estimate_tip=_tip_series(read[ESTIMATE_TIP].values),
-        truth_wrench=_wrench_series(read[TRUTH_WRENCH].values),
-        estimate_wrench=_wrench_series(read[ESTIMATE_WRENCH].values),
+        truth_tip=_columns(TimeSeries, read[TRUTH_TIP].values, 't', 'deflection'),
+        estimate_tip=_columns(TimeSeries, read[ESTIMATE_TIP].values, 't', 'deflection'),
+        truth_wrench=_columns(WrenchSeries, read[TRUTH_WRENCH].values, 't', 'moment', 'shear'),
+        estimate_wrench=_columns(WrenchSeries, read[ESTIMATE_WRENCH].values, 't', 'moment',
+                                 'shear'),
         truth_joints=_joint_series(read[TRUTH_JOINTS].values),
         target=stored_target(bag.custom_data),
     )
@@ -300,19 +229,11 @@ def _joint_series(samples: list[conversions.JointSample]) -> JointSeries | None:
                        column('velocity'), column('effort'))
 
 
-def _tip_series(tips: list[conversions.TipSample]) -> TimeSeries | None:
-    # PointStamped: point.x = l, point.y = u(t, l) (conversions.tip_values).
-    return TimeSeries(np.array([s.t for s in tips]),
-                      np.array([s.deflection for s in tips])) if tips else None
-
-
-def _wrench_series(wrenches: list[conversions.RootWrench]) -> WrenchSeries | None:
-    # WrenchStamped: torque.z = EI u''(t,0), force.y = EI u'''(t,0) (root_wrench_values).
-    if not wrenches:
-        return None
-    return WrenchSeries(t=np.array([s.t for s in wrenches]),
-                        moment=np.array([s.moment for s in wrenches]),
-                        shear=np.array([s.shear for s in wrenches]))
+def _columns(cls: type[_S], samples: list[Any], *names: str) -> _S | None:
+    # The series `cls` of one array per reader field (tip: t, u(t,l); wrench: t, EI u''(t,0),
+    # EI u'''(t,0)), None for a topic without messages.
+    return cls(*(np.array([getattr(s, name) for s in samples]) for name in names)
+               ) if samples else None
 
 
 def _online_start(messages: list[Any], joints: tuple[str, ...],
@@ -337,12 +258,7 @@ def parse_stored_parameters(text: str) -> dict[str, Any]:
 
     ``flexbeam eval`` needs them twice (its parameters and θd for Fig. 2), and the YAML parse
     costs ≈ 9 ms (pure-Python loader): the text is parsed once per process, each caller gets
-    its own copy.
-
-    Raises
-    ------
-    ParameterError
-        The text is not a valid params file.
+    its own copy. ParameterError: not a valid params file.
     """
     return copy.deepcopy(_parsed_parameters(text))
 
@@ -382,8 +298,7 @@ def _beam_series(fields: list[conversions.BeamField]) -> BeamSeries | None:
         same = (np.array([f.r for f in fields]) == r).all(axis=1).tolist()
     if not all(same):
         f = fields[same.index(False)]
-        msg = f'beam sample points change within the bag (at t = {f.t:.6f} s)'
-        raise BagError(msg)
+        raise BagError(f'beam sample points change within the bag (at t = {f.t:.6f} s)')
     return BeamSeries(
         t=np.array([f.t for f in fields]),
         r=np.asarray(r, dtype=np.float64),
@@ -404,60 +319,38 @@ OFFLINE_TOPICS = {
 
 
 def _offline_messages(offline: RunSeries) -> list[tuple[int, str, Any]]:
-    """Build the offline estimate messages (t_ns, topic, msg) with the contract's builders."""
-    out: list[tuple[int, str, Any]] = []
-    joints = offline.estimate_joints
+    # The offline estimates as (t_ns, topic, msg) by time, built by the contract's builders.
+    joints, beam = offline.estimate_joints, offline.estimate_beam
+    tip, wrench = offline.estimate_tip, offline.estimate_wrench
+    out: list[tuple[float, str, Any]] = []
     if joints is not None:
-        for k, t in enumerate(joints.t):
-            velocity = None if joints.velocity is None else joints.velocity[k]
-            msg = conversions.joint_state_msg(t, offline.joint_names, joints.position[k], velocity)
-            out.append((conversions.seconds_to_ns(t), OFFLINE_PREFIX + 'joint_states', msg))
-    beam = offline.estimate_beam
+        out += [(t, 'joint_states', conversions.joint_state_msg(
+            t, offline.joint_names, joints.position[k],
+            None if joints.velocity is None else joints.velocity[k]))
+            for k, t in enumerate(joints.t)]
     if beam is not None:
-        for k, t in enumerate(beam.t):
-            msg = conversions.beam_cloud_msg(t, beam.r, beam.u[k], beam.u_dot[k])
-            out.append((conversions.seconds_to_ns(t), OFFLINE_PREFIX + 'beam', msg))
-    tip = offline.estimate_tip
+        out += [(t, 'beam', conversions.beam_cloud_msg(t, beam.r, beam.u[k], beam.u_dot[k]))
+                for k, t in enumerate(beam.t)]
     if tip is not None:
         length = float(beam.r[-1]) if beam is not None else float('nan')
-        for t, value in zip(tip.t, tip.values, strict=True):
-            msg = conversions.tip_msg(t, length, float(value))
-            out.append((conversions.seconds_to_ns(t), OFFLINE_PREFIX + 'tip', msg))
-    wrench = offline.estimate_wrench
+        out += [(t, 'tip', conversions.tip_msg(t, length, float(value)))
+                for t, value in zip(tip.t, tip.values, strict=True)]
     if wrench is not None:
-        for t, moment, shear in zip(wrench.t, wrench.moment, wrench.shear, strict=True):
-            msg = conversions.root_wrench_msg(t, float(moment), float(shear))
-            out.append((conversions.seconds_to_ns(t), OFFLINE_PREFIX + 'root_wrench', msg))
-    out.sort(key=lambda item: item[0])
-    return out
+        out += [(t, 'root_wrench', conversions.root_wrench_msg(t, float(moment), float(shear)))
+                for t, moment, shear in zip(wrench.t, wrench.moment, wrench.shear, strict=True)]
+    return sorted(((conversions.seconds_to_ns(t), OFFLINE_PREFIX + name, msg)
+                   for t, name, msg in out), key=lambda item: item[0])
 
 
 def write_with_estimates(
     source: str | Path, target: str | Path, offline: RunSeries, overwrite: bool = False
 ) -> dict[str, int]:
-    """Copy a bag and add the offline estimates under ``/flexbeam/offline/estimate/``.
+    """Copy a bag and add the offline estimates of ``offline`` under ``OFFLINE_PREFIX``.
 
-    Parameters
-    ----------
-    source : str | Path
-        The recorded bag (directory or bare ``.mcap``).
-    target : str | Path
-        New bag directory (MCAP, zstd chunks, rosbag2 version 9).
-    offline : RunSeries
-        The run with offline estimates (`flexbeam_observer.evaluation.run_observer`).
-    overwrite : bool
-        Replace an existing ``target``.
-
-    Returns
-    -------
-    dict[str, int]
-        Messages written per topic.
-
-    Notes
-    -----
-    Every message of the source is copied byte for byte at its log time, and its
-    ``custom_data`` (the run's parameters). Topics of the contract keep the contract's QoS;
-    other topics get the ROS default profile.
+    ``offline`` comes from `flexbeam_observer.evaluation.run_observer`; ``target`` is a new
+    bag directory (MCAP, zstd, version 9). Every source message is copied byte for byte at its
+    log time, with the ``custom_data``; contract topics keep their QoS, others get the ROS
+    default. Returns the messages written per topic.
     """
     added = _offline_messages(offline)
     with BagReader(source) as reader, BagWriter(target, overwrite=overwrite) as writer:
@@ -465,7 +358,9 @@ def write_with_estimates(
             writer.set_custom_data(key, value)
         present = reader.topics
         for topic, type_name in present.items():
-            writer.add_topic(topic, type_name, _contract_qos(topic))
+            # Other topics (/rosout, ...) get the ROS default profile.
+            writer.add_topic(topic, type_name, _CONTRACT[topic].qos if topic in _CONTRACT
+                             else DEFAULT)
         for name, contract in OFFLINE_TOPICS.items():
             writer.add_topic(OFFLINE_PREFIX + name, contract.type, contract.qos)
         index = 0
@@ -478,9 +373,3 @@ def write_with_estimates(
             writer.write(topic, t_ns, msg)
         return dict(writer.counts)
 
-
-def _contract_qos(name: str) -> QosProfile:
-    try:
-        return topics.by_name(name).qos
-    except KeyError:  # e.g. /flexbeam/truth/joint_states, /rosout
-        return DEFAULT

@@ -1,28 +1,16 @@
 """Recovery of a rosbag2 MCAP bag whose writer was killed (SIGKILL, power loss, OOM killer).
 
-rosbags' MCAP writer streams messages into chunks of about 1 MiB and writes each chunk to
-disk when it is full, but it writes the summary section (statistics, chunk indexes, footer) of
-the ``.mcap`` file and the bag's ``metadata.yaml`` only when the bag is closed. A killed run
-therefore leaves a directory without ``metadata.yaml`` and an ``.mcap`` file that stops after
-its last complete chunk, possibly in the middle of the next one. Readers that need
-``metadata.yaml`` or the summary (rosbags ``Reader``, ``ros2 bag play``) refuse it.
+A killed run leaves no ``metadata.yaml`` and an ``.mcap`` file without its summary that stops
+after its last complete chunk (rosbags writes both at close), which readers refuse.
+`repair_bag` reads the file record by record (mcap's ``StreamReader``), keeps every complete
+chunk up to the first damaged record and writes a new, closed bag with rosbags' writer
+(version 9, the original compression, each topic's QoS and type hash), payloads byte for byte
+at their log times: only the unfinished last chunk is lost. ``custom_data`` comes back from the
+writer's side file (`flexbeam_msgs_py.bag.writer.CUSTOM_DATA_FILE`) or a ``rosbag2`` record.
 
-`repair_bag` reads the file record by record from the start, keeps every chunk that is
-complete and decodes (schemas, channels and messages, in order), stops at the first truncated
-or undecodable record, and writes a new, closed bag with rosbags' writer: rosbag2 metadata
-version 9, MCAP storage, the original chunk compression, each topic's QoS profiles from the
-channel metadata (``offered_qos_profiles``) and its RIHS01 type hash. Message payloads are
-copied byte for byte with their original log times. Only what was in the unfinished last chunk
-is lost; that chunk was still in the writer's memory when it died. ``custom_data`` (the run's
-parameters, which ``flexbeam eval`` reads) comes back from the side file that
-`flexbeam_msgs_py.bag.writer.BagWriter` writes when it is set
-(`flexbeam_msgs_py.bag.writer.CUSTOM_DATA_FILE`), and from a ``rosbag2`` record if the file has
-one.
-
-The command line is ``flexbeam bag repair BAG [--output DIR]``: in place by default (the
-damaged file is kept beside the new one as ``<name>.mcap.damaged``), or into a new directory.
-The new bag is built next to where it goes (a hidden ``.<name>.repair`` directory beside it),
-so that ``--output`` on another disk works when the source's disk is full.
+``flexbeam bag repair BAG [--output DIR]``: in place by default (the damaged file kept as
+``<name>.mcap.damaged``), or into a new directory; staged in a hidden ``.<name>.repair``
+directory beside the target, so ``--output`` on another disk works when the source's is full.
 """
 
 from __future__ import annotations
@@ -38,14 +26,12 @@ from mcap.records import Channel, Chunk, Footer, McapRecord, Message, Metadata, 
 from mcap.stream_reader import StreamReader, breakup_chunk
 from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
-import yaml
 
 if TYPE_CHECKING:
-    from rosbags.interfaces import Connection, Qos
+    from rosbags.interfaces import Connection
     from rosbags.rosbag2 import Writer
-    from rosbags.typesys.store import Typestore
 
-from flexbeam_msgs_py.bag.reader import MCAP_MAGIC, mcap_closed
+from flexbeam_msgs_py.bag.reader import MCAP_MAGIC, mcap_closed, yaml_strings
 from flexbeam_msgs_py.bag.writer import CUSTOM_DATA_FILE, close_writer, open_writer
 from flexbeam_msgs_py.errors import BagError
 
@@ -55,39 +41,17 @@ DAMAGED_SUFFIX = '.damaged'
 
 @dataclass
 class RepairReport:
-    """What `repair_bag` found and recovered.
+    """What `repair_bag` found and recovered."""
 
-    Attributes
-    ----------
-    source : Path
-        The damaged bag directory.
-    output : Path
-        The repaired bag directory (equal to ``source`` for an in-place repair).
-    chunks : int
-        Complete chunks recovered.
-    messages : int
-        Messages recovered.
-    topics : dict of str to int
-        Messages recovered per topic.
-    stopped_at : int
-        Byte offset of the first record that could not be read (the file size if none).
-    file_size : int
-        Size of the damaged file [bytes].
-    reason : str
-        Why reading stopped: ``'complete'`` (the file has its footer), or the error.
-    custom_data : dict of str to str
-        ``custom_data`` restored into the repaired bag (empty: the file held none).
-    """
-
-    source: Path
-    output: Path
-    chunks: int = 0
+    source: Path  # the damaged bag directory
+    output: Path  # the repaired one (``source`` in place)
+    chunks: int = 0  # complete chunks recovered
     messages: int = 0
-    topics: dict[str, int] = field(default_factory=dict)
-    stopped_at: int = 0
-    file_size: int = 0
-    reason: str = ''
-    custom_data: dict[str, str] = field(default_factory=dict)
+    topics: dict[str, int] = field(default_factory=dict)  # messages per topic
+    stopped_at: int = 0  # byte offset of the first unreadable record (file size if none)
+    file_size: int = 0  # of the damaged file [bytes]
+    reason: str = ''  # why reading stopped: 'complete' (the file has its footer), or the error
+    custom_data: dict[str, str] = field(default_factory=dict)  # restored (empty: none held)
 
     def describe(self) -> str:
         """One paragraph for the terminal."""
@@ -118,37 +82,20 @@ def needs_repair(bag: str | Path) -> bool:
 def repair_bag(bag: str | Path, output: str | Path | None = None) -> RepairReport:
     """Rebuild a closed, readable bag from the complete chunks of a killed run.
 
-    Parameters
-    ----------
-    bag : str or Path
-        Bag directory holding one ``.mcap`` file (with or without ``metadata.yaml``).
-    output : str or Path, optional
-        New bag directory to write; must not exist. Default: repair in place, keeping the
-        damaged file as ``<name>.mcap.damaged``.
-
-    Returns
-    -------
-    RepairReport
-        Counts of what was recovered and where reading stopped.
-
-    Raises
-    ------
-    BagError
-        The directory holds no ``.mcap`` file, several, or nothing recoverable; or the output
-        exists.
+    ``bag`` holds one ``.mcap`` file; ``output`` is a new directory (default: in place, the
+    damaged file kept as ``<name>.mcap.damaged``). BagError: no ``.mcap`` file, several, or
+    nothing recoverable; or the output exists.
     """
     source = Path(bag)
     files = _mcap_files(source)
     if len(files) != 1:
         found = ', '.join(f.name for f in files) or 'none'
-        msg = f'{source}: expected one .mcap file in the bag directory, found {found}'
-        raise BagError(msg)
+        raise BagError(f'{source}: expected one .mcap file in the bag directory, found {found}')
     damaged = files[0]
     in_place = output is None
     target = source if output is None else Path(output)
     if not in_place and target.exists():
-        msg = f'{target} exists already; choose a new --output directory'
-        raise BagError(msg)
+        raise BagError(f'{target} exists already; choose a new --output directory')
     # Staged beside the target (the source itself in place): the same file system, so the
     # final move is a rename, and nothing is written to the source's disk for --output.
     staging_root = target.parent / f'.{target.name}.repair'
@@ -173,12 +120,13 @@ def _rewrite(damaged: Path, staging: Path) -> RepairReport:
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
     connections: dict[int, Connection] = {}
-    report.custom_data.update(_side_file(damaged.parent / CUSTOM_DATA_FILE))
+    report.custom_data.update(yaml_strings(damaged.parent / CUSTOM_DATA_FILE))
     writer: Writer | None = None
     with damaged.open('rb') as stream:
         for compression, record in _complete_records(stream, report):
-            if isinstance(record, Metadata):
-                report.custom_data.update(_custom_data(record))
+            if isinstance(record, Metadata) and record.name == 'rosbag2':  # a closed file's
+                report.custom_data.update(yaml_strings(
+                    record.metadata.get('serialized_metadata', ''), 'custom_data'))
             elif isinstance(record, Schema):
                 schemas[record.id] = record
             elif isinstance(record, Channel):
@@ -186,56 +134,27 @@ def _rewrite(damaged: Path, staging: Path) -> RepairReport:
             elif isinstance(record, Message) and record.channel_id in channels:
                 if writer is None:  # the original's chunk compression
                     writer = open_writer(staging, compress=compression == 'zstd')
-                if record.channel_id not in connections:
+                if record.channel_id not in connections:  # with its type hash and QoS
                     channel = channels[record.channel_id]
-                    connections[record.channel_id] = _connect(
-                        writer, channel, schemas.get(channel.schema_id), typestore
-                    )
+                    schema = schemas.get(channel.schema_id)
+                    msgtype = schema.name if schema is not None else ''
+                    if schema is not None and msgtype not in typestore.fielddefs:
+                        typestore.register(get_types_from_msg(schema.data.decode(), msgtype))
+                    qos = channel.metadata.get('offered_qos_profiles', '')
+                    connections[record.channel_id] = writer.add_connection(
+                        channel.topic, msgtype, typestore=typestore,
+                        serialization_format=channel.message_encoding,
+                        offered_qos_profiles=parse_qos(qos) if qos else [])
                 writer.write(connections[record.channel_id], record.log_time, record.data)
                 topic = channels[record.channel_id].topic
                 report.topics[topic] = report.topics.get(topic, 0) + 1
                 report.messages += 1
     if writer is None:
-        msg = f'{damaged}: no complete chunk to recover ({report.reason})'
-        raise BagError(msg)
+        raise BagError(f'{damaged}: no complete chunk to recover ({report.reason})')
     for key, value in report.custom_data.items():
         writer.set_custom_data(key, value)
     close_writer(writer)
     return report
-
-
-def _custom_data(record: Metadata) -> dict[str, str]:
-    """``custom_data`` entries of rosbag2's Metadata record (a closed file's)."""
-    if record.name != 'rosbag2':
-        return {}
-    try:
-        info = yaml.safe_load(record.metadata.get('serialized_metadata', ''))
-    except yaml.YAMLError:
-        return {}
-    return _strings(info.get('custom_data') if isinstance(info, dict) else None)
-
-
-def _side_file(path: Path) -> dict[str, str]:
-    """``custom_data`` of the writer's side file (empty when it is missing or unreadable)."""
-    try:
-        return _strings(yaml.safe_load(path.read_text(encoding='utf-8')))
-    except (OSError, UnicodeDecodeError, yaml.YAMLError):
-        return {}
-
-
-def _strings(custom: object) -> dict[str, str]:
-    return {str(k): str(v) for k, v in custom.items()} if isinstance(custom, dict) else {}
-
-
-def _connect(writer: Writer, channel: Channel, schema: Schema | None,
-             typestore: Typestore) -> Connection:
-    """Add the channel's topic to the new bag, with its type hash and QoS."""
-    msgtype = schema.name if schema is not None else ''
-    if schema is not None and msgtype not in typestore.fielddefs:
-        typestore.register(get_types_from_msg(schema.data.decode(), msgtype))
-    return writer.add_connection(channel.topic, msgtype, typestore=typestore,
-                                 serialization_format=channel.message_encoding,
-                                 offered_qos_profiles=_qos(channel))
 
 
 def _complete_records(stream: BinaryIO, report: RepairReport) -> Iterator[tuple[str, McapRecord]]:
@@ -249,36 +168,24 @@ def _complete_records(stream: BinaryIO, report: RepairReport) -> Iterator[tuple[
         # Damaged bytes can fail in any way the parsers have (short reads, bad lengths, zstd
         # frame errors, bad UTF-8): each means the same thing here, stop before this record.
         try:
-            record = next(records)
-            inner = breakup_chunk(record) if isinstance(record, Chunk) else [record]
-        except StopIteration:
-            report.stopped_at = report.file_size
-            report.reason = 'complete'
-            return
+            record = next(records, None)
+            inner = breakup_chunk(record) if isinstance(record, Chunk) else []
         except Exception as err:
             report.reason = f'{type(err).__name__}: {err}' if str(err) else type(err).__name__
+            return
+        if record is None or isinstance(record, Footer):  # the end, or the file's footer
+            report.stopped_at, report.reason = report.file_size, 'complete'
             return
         compression = record.compression if isinstance(record, Chunk) else ''
         report.chunks += isinstance(record, Chunk)
         report.stopped_at = stream.tell()
-        for item in inner:
+        for item in inner or [record]:
             yield compression, item
-        if isinstance(record, Footer):
-            report.stopped_at = report.file_size
-            report.reason = 'complete'
-            return
-
-
-def _qos(channel: Channel) -> list[Qos]:
-    """QoS profiles of a channel from its ``offered_qos_profiles`` metadata (empty if none)."""
-    text = channel.metadata.get('offered_qos_profiles', '')
-    return parse_qos(text) if text else []
 
 
 def _mcap_files(path: Path) -> list[Path]:
     if not path.is_dir():
-        msg = f'{path}: not a bag directory'
-        raise BagError(msg)
+        raise BagError(f'{path}: not a bag directory')
     return sorted(path.glob('*.mcap'))
 
 

@@ -1,16 +1,10 @@
 """Write rosbag2 bags as ROS 2 Jazzy does: metadata version 9, MCAP storage, zstd chunks.
 
-:class:`BagWriter` streams messages through rosbags' public ``Writer`` (chunks of about 1 MiB
-go to disk as they fill, so memory stays flat in the run's length); each topic carries its
-offered QoS profile and its RIHS01 type hash. Problems raise
-:class:`~flexbeam_msgs_py.errors.BagError`.
-
-``custom_data`` (the run's parameters) goes into ``metadata.yaml`` at close, as rosbags writes
-it. A killed run writes neither ``metadata.yaml`` nor the MCAP summary, so each value is also
-written at once to a side file in the bag directory (:data:`CUSTOM_DATA_FILE`), from which
-``flexbeam bag repair`` restores it; the close removes the file. rosbags writes
-``ros_distro: rosbags``; the close rewrites that line of ``metadata.yaml`` to ``jazzy``, the
-distribution whose format the bag has (the copy inside the MCAP file keeps rosbags' word).
+:class:`BagWriter` streams through rosbags' public ``Writer`` (memory flat in the run's
+length), each topic with its offered QoS and RIHS01 type hash. ``custom_data`` also goes at
+once to a side file (:data:`CUSTOM_DATA_FILE`) that survives a killed run for ``flexbeam bag
+repair`` (docs/robustness.md); the close rewrites rosbags' ``ros_distro: rosbags`` line of
+``metadata.yaml`` to ``jazzy``, whose format the bag has.
 """
 
 from collections.abc import Sequence
@@ -39,6 +33,9 @@ BlockEntry = tuple[str, npt.ArrayLike, npt.NDArray[np.uint8]]
 
 #: ``ros_distro`` of the bags written here: the format is Jazzy's rosbag2 (metadata version 9).
 ROS_DISTRO = 'jazzy'
+
+#: ``custom_data`` key of the run's parameters (``flexbeam sil`` writes, ``flexbeam eval`` reads).
+PARAMETERS_KEY = 'flexbeam.parameters'
 
 #: Side file of an open bag: its ``custom_data`` (YAML map), for ``flexbeam bag repair``.
 CUSTOM_DATA_FILE = 'custom_data.yaml'
@@ -74,35 +71,19 @@ def close_writer(writer: 'Writer') -> None:
     try:
         writer.close()
         text = writer.metapath.read_text(encoding='utf-8')
-        temporary = writer.metapath.with_suffix('.yaml.tmp')
-        temporary.write_text(_DISTRO_LINE.sub(rf'\g<1>ros_distro: {ROS_DISTRO}', text, count=1),
-                             encoding='utf-8')
-        os.replace(temporary, writer.metapath)
+        _replace(writer.metapath, _DISTRO_LINE.sub(rf'\g<1>ros_distro: {ROS_DISTRO}', text,
+                                                   count=1))
         (writer.path / CUSTOM_DATA_FILE).unlink(missing_ok=True)
     except OSError as err:
         raise BagError(f'bag {writer.path}: cannot finish ({err})') from None
 
 
 class BagWriter:
-    """Write a rosbag2 bag (version 9, MCAP, zstd chunk compression), streaming.
+    """Write a rosbag2 bag directory (version 9, MCAP or sqlite3 storage), streaming.
 
-    Parameters
-    ----------
-    path : str or Path
-        Bag directory to create; it must not exist unless ``overwrite``.
-    overwrite : bool
-        Replace an existing bag directory (refused if it holds anything but bag files).
-    compress : bool
-        zstd chunk compression of MCAP storage (rosbag2 compresses MCAP chunks, never single
-        messages); sqlite3 storage is written uncompressed.
-    storage : {'mcap', 'sqlite3'}
-        Storage plugin; ``mcap`` is Jazzy's default.
-
-    Examples
-    --------
-    >>> with BagWriter('run') as bag:                               # doctest: +SKIP
-    ...     bag.add_topic('/clock', 'rosgraph_msgs/msg/Clock')
-    ...     bag.write('/clock', t_ns, clock_msg(t))
+    ``overwrite`` replaces an existing bag directory (refused if it holds anything but bag
+    files); ``compress``: zstd chunks of MCAP storage (rosbag2 never compresses single
+    messages; sqlite3 is written uncompressed).
     """
 
     def __init__(self, path: str | Path, *, overwrite: bool = False, compress: bool = True,
@@ -147,10 +128,7 @@ class BagWriter:
         except WriterError as err:
             raise BagError(f'bag {self.path}: custom_data {key!r}: {err}') from None
         self._custom_data[key] = value
-        side = self.path / CUSTOM_DATA_FILE
-        temporary = side.with_suffix('.tmp')
-        temporary.write_text(yaml.safe_dump(self._custom_data), encoding='utf-8')
-        os.replace(temporary, side)
+        _replace(self.path / CUSTOM_DATA_FILE, yaml.safe_dump(self._custom_data))
 
     def write(self, topic: str, t_ns: int, msg: Any) -> None:
         """Serialise ``msg`` to CDR and append it to ``topic`` at receive time ``t_ns`` [ns]."""
@@ -163,16 +141,10 @@ class BagWriter:
         self.counts[topic] += 1
 
     def write_block(self, entries: Sequence[BlockEntry]) -> None:
-        """
-        Append many messages of several topics, merged in time order.
+        """Append many messages of several topics (:data:`BlockEntry`), merged in time order.
 
-        Parameters
-        ----------
-        entries : sequence of (topic, t_ns, rows)
-            Absolute topic name, receive times [ns] (int, shape (K,)) and the K CDR messages
-            as the rows of a uint8 array (K, L). The order is that of the times, ties in the
-            order of ``entries`` (and of the rows): a stable merge, so the bag is the one
-            :meth:`write_raw` message by message in that order gives.
+        Ties keep the order of ``entries`` (and of the rows): a stable merge, so the bag is the
+        one :meth:`write_raw` message by message in that order gives.
         """
         writer = self._open_writer()
         connections = [self._connection(topic) for topic, _, _ in entries]
@@ -193,8 +165,7 @@ class BagWriter:
         # One bytes object per topic, sliced per message: cheaper than a numpy row each.
         blobs = [(rows.tobytes(), rows.shape[1]) for _, _, rows in entries]
         write = writer.write
-        for i, k, t_ns in zip(which.tolist(), row.tolist(), stamps[order].tolist(),
-                              strict=True):
+        for i, k, t_ns in zip(which.tolist(), row.tolist(), stamps[order].tolist(), strict=True):
             blob, size = blobs[i]
             write(connections[i], t_ns, blob[k * size:(k + 1) * size])
         for (topic, _, _), t in zip(entries, times, strict=True):
@@ -224,6 +195,13 @@ class BagWriter:
             return self._connections[topic]
         except KeyError:
             raise BagError(f'bag {self.path}: topic {topic} was not added') from None
+
+
+def _replace(path: Path, text: str) -> None:
+    # Through a temporary file: a kill leaves the old file or the new one, never half of one.
+    temporary = path.with_suffix(path.suffix + '.tmp')
+    temporary.write_text(text, encoding='utf-8')
+    os.replace(temporary, path)
 
 
 def _remove_bag(path: Path) -> None:

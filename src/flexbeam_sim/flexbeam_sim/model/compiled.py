@@ -1,7 +1,7 @@
 """Compiled (numba) form of `ArmBeamModel`: right-hand side, RK4 period, energy, root loads.
 
 `ArmBeamModel` is the reference; this module evaluates the same terms in compiled scalar code
-(a Python call of ``ArmBeamModel.rhs`` costs ≈ 28 µs, and a period at N = 8 needs 16 of them).
+(a period needs 4n calls of the right-hand side: docs/performance.md).
 One kernel serves every model: the switches of ``ModelParams`` (beam weight, floating frame,
 geometric stiffening; modal damping by its coefficients) are flags read from the packed
 constants (`packed_constants`, built from the public ``ArmBeamModel.kernel_constants``), so
@@ -21,9 +21,8 @@ each term is written once:
 
 The kernels are checked against ``ArmBeamModel`` to 1e-12 (tests/sim/test_compiled_kernel.py,
 test_compiled_full_model.py). They are compiled on first use (`period_kernel`) with numba's
-``cache=True``; numba's cache watches each function's own file only, so after editing this
-module clear the caches of the kernels compiled in other files that call it
-(``find src -name '*.nb[ic]' -delete``).
+``cache=True``. numba's cache watches each function's own file only (numba issue #1833), so
+every module whose kernels inline another module's calls `drop_stale_cache` first.
 
 Terms array (`TERMS_SIZE` floats): α̃(θ_c) 0-2 [m], β1, β2 3-4 [m], α̃̇1, α̃̇2 5-6 [m/s],
 C11 C12 C13 C21 C22 C23 C31 C32 7-14 [kg m²/s], W(θ_c)θ̇_c 15-17 [m/s], r_θ 18-20 [N m],
@@ -35,7 +34,10 @@ k13 k22 k23 k33 and 1/det 30-36.
 from __future__ import annotations
 
 from collections.abc import Callable
+import contextlib
 import functools
+import hashlib
+from pathlib import Path
 import sys
 from typing import TYPE_CHECKING, Any
 
@@ -569,23 +571,12 @@ _FALLBACKS_SAID: set[str] = set()
 
 def use_compiled(kernels: str, unsupported: str | None = None, what: str = 'kernels') -> bool:
     """
-    Decide whether a component runs its compiled kernel, from ``sim.kernels``.
+    Decide whether a component (``what``, for the messages) runs its compiled kernel.
 
-    Parameters
-    ----------
-    kernels : str
-        ``auto`` (compiled when numba is importable and the configuration supported, else
-        numpy, saying why once per reason on stderr), ``compiled`` (the compiled kernel or a
-        one-line `ParameterError`) or ``numpy``.
-    unsupported : str, optional
-        Why the configuration is not supported by the compiled kernel (None: it is).
-    what : str
-        The component, for the messages.
-
-    Raises
-    ------
-    ParameterError
-        ``compiled`` without numba or for an unsupported configuration, or an unknown value.
+    ``kernels`` (``sim.kernels``): ``auto``, compiled when numba is importable and
+    ``unsupported`` is None (else the reason it is not), else numpy, saying why once per
+    reason on stderr; ``compiled``, the compiled kernel or a one-line `ParameterError`;
+    ``numpy``. `ParameterError` also for an unknown value.
     """
     if kernels not in KERNEL_CHOICES:
         msg = f'parameter sim.kernels: expected auto, compiled or numpy, got {kernels!r}'
@@ -614,6 +605,30 @@ _SIGNATURES = {
     '_energy_packed': f'float64({_F64}, {_F64})',
     'root_loads_packed': f'UniTuple(float64, 2)({_F64}, {_F64}, {_F64}, {_F64})',
 }
+
+
+def drop_stale_cache(module_file: str, *inlined: str) -> None:
+    """
+    Delete numba's cache of ``module_file`` when it or a file its kernels inline has changed.
+
+    numba keys a cached function by its own file's time stamp only ("cache invalidation fails
+    to recognize changes in functions defined in a different file", numba's docs; issue
+    #1833): after an edit of an inlined module alone it would load the old machine code
+    (measured: the compiled loop then differed from the Python loop by 1e-18). A digest of the
+    sources, kept beside the cache, says when to delete it.
+    """
+    files = [Path(module_file), *map(Path, inlined)]
+    digest = hashlib.sha256(b''.join(path.read_bytes() for path in files)).hexdigest()
+    cache = files[0].parent / '__pycache__'
+    stamp = cache / f'{files[0].stem}.sources.sha256'
+    with contextlib.suppress(OSError):
+        if stamp.read_text(encoding='ascii') == digest:
+            return
+    for cached in cache.glob(f'{files[0].stem}.*.nb[ic]'):
+        cached.unlink(missing_ok=True)
+    with contextlib.suppress(OSError):  # a read-only install: numba caches elsewhere
+        cache.mkdir(exist_ok=True)
+        stamp.write_text(digest, encoding='ascii')
 
 
 def compile_kernels() -> dict[str, Any]:
@@ -670,25 +685,14 @@ def rhs_function(model: ArmBeamModel) -> Callable[[FloatArray, FloatArray], Floa
 
 class PeriodKernel:
     """
-    The compiled plant computations of one model: RK4 period, energy, root loads.
+    The compiled plant computations of one model (any switches): RK4 period, energy, root loads.
 
-    Parameters
-    ----------
-    model : ArmBeamModel
-        The plant model, any switches.
-
-    Attributes
-    ----------
-    consts : numpy.ndarray
-        `packed_constants` of the model.
-    work : numpy.ndarray
-        The kernel's buffer: [h, n, the RK4 stages, 3N scratch, the terms array].
-    advance : callable
-        ``advance(x, τ, info)``: n RK4 sub-steps of h [s] (`set_substeps`) with τ [N m] held,
-        x updated in place, then ``info[:] = [status, τ·Δθ [J], E(x) [J]]`` (status 1: x
-        finite; 0: not finite; −1: τ not finite, x untouched; E only when status is 1). x and
-        info (3,) must be C-contiguous float64 arrays, τ a float64 array of shape (3,): the
-        compiled entry point does not check (`Plant.step` guarantees it).
+    ``consts``: `packed_constants` of the model; ``work``: the kernel's buffer [h, n, the RK4
+    stages, 3N scratch, the terms array]. ``advance(x, τ, info)``: n RK4 sub-steps of h [s]
+    (`set_substeps`) with τ [N m] held, x updated in place, then ``info[:] = [status, τ·Δθ [J],
+    E(x) [J]]`` (status 1: x finite; 0: not finite; −1: τ not finite, x untouched; E only when
+    status is 1). x and info (3,) must be C-contiguous float64 arrays, τ a float64 array of
+    shape (3,): the compiled entry point does not check (`Plant.step` guarantees it).
     """
 
     def __init__(self, model: ArmBeamModel) -> None:
@@ -743,20 +747,10 @@ class PeriodKernel:
 
 def period_kernel(model: ArmBeamModel, kernels: str = 'auto') -> PeriodKernel | None:
     """
-    Return the compiled computations of the model, or None for the numpy path.
+    Return the compiled computations of the model, or None for the numpy path (`use_compiled`).
 
-    Parameters
-    ----------
-    model : ArmBeamModel
-        The plant model: any switches of ``ModelParams``.
-    kernels : str
-        ``sim.kernels`` (`use_compiled`).
-
-    Returns
-    -------
-    PeriodKernel or None
-        Callable as ``step(x, τ, h, n) -> x(t + n h)``. Compiles (or loads the cache) here, not
-        inside the first real-time period.
+    Callable as ``step(x, τ, h, n) -> x(t + n h)``. Compiles (or loads the cache) here, not
+    inside the first real-time period.
     """
     if not use_compiled(kernels, what='plant'):
         return None
